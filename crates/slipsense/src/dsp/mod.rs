@@ -1,0 +1,5 @@
+//! (dsp: to be written)
+
+/// Errors of this area.
+#[derive(Debug, thiserror::Error)]
+pub enum DspError {}

@@ -1,0 +1,5 @@
+//! (eval: to be written)
+
+/// Errors of this area.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {}

@@ -1,0 +1,5 @@
+//! (report: to be written)
+
+/// Errors of this area.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {}

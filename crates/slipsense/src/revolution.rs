@@ -1,0 +1,5 @@
+//! (revolution: to be written)
+
+/// Errors of pre-processing.
+#[derive(Debug, thiserror::Error)]
+pub enum PreprocessError {}

@@ -1,0 +1,5 @@
+//! (sim: to be written)
+
+/// Errors of this area.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {}
