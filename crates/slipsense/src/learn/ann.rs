@@ -1,0 +1,1 @@
+//! (ann: to be written)

@@ -1,0 +1,1 @@
+//! (gbm: to be written)

@@ -1,0 +1,1 @@
+//! (rf: to be written)

@@ -1,0 +1,1 @@
+//! (svr: to be written)
