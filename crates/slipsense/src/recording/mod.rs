@@ -188,3 +188,23 @@ pub enum RecordingError {
         path: PathBuf,
     },
 }
+
+/// One row of a simulated run's truth file `RUN.truth.csv` (INTERFACES.md, "Truth"): what the
+/// simulator knows about each revolution and the pipeline never reads.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TruthRow {
+    /// Revolution index within the run.
+    pub revolution: usize,
+    /// Time of the patch centre, s.
+    pub t_s: f64,
+    /// Encoder angle of the liner's flattened region's entry, deg (the encoder's own frame).
+    pub entry_deg: f64,
+    /// Encoder angle of its exit, deg.
+    pub exit_deg: f64,
+    /// Encoder angle of its midpoint, the patch centre, deg.
+    pub centre_deg: f64,
+    /// True slip ratio at the patch centre.
+    pub slip: f64,
+    /// True longitudinal force at the patch centre, N.
+    pub fx_n: f64,
+}
