@@ -1,1 +1,1077 @@
-//! (ann: to be written)
+//! A fully connected network trained by resilient backpropagation, with the semantics of R
+//! `neuralnet` (Fritsch, Guenther, Wright; `neuralnet(..., algorithm = "rprop+")`), METHOD.md §5.
+//!
+//! ## The network
+//!
+//! Layers `n_inputs - hidden[0] - ... - hidden[k-1] - 1` (the paper: `n_inputs-10-5-1`). Every
+//! layer `l` has a `(fan_in + 1) x fan_out` weight matrix `W_l` whose row 0 is the bias; a hidden
+//! unit computes `a_j = 1 / (1 + exp(-(W_l[0, j] + sum_k W_l[k, j] u_k)))` (logistic), the output
+//! unit is linear, `yhat = W_L[0, 0] + sum_k W_L[k, 0] u_k`. The error is
+//!
+//! ```text
+//! E(w) = 1/2 sum_rows (y - yhat)^2
+//! ```
+//!
+//! over all training rows (full batch), and its gradient `g = dE/dw` is computed by
+//! backpropagation exactly as neuralnet's `calculate.gradients` (output delta `yhat - y`; hidden
+//! delta `a (1 - a) * (W_{l+1}[1.., :] delta_{l+1})`; `g_l = [1, u]^T delta_l` summed over rows).
+//!
+//! **Weight layout** (also the fixture's and `neuralnet`'s `unlist(weights)`): each `W_l`
+//! flattened column-major (the `fan_in + 1` weights into output unit 0 first, bias first), the
+//! layers concatenated from input to output.
+//!
+//! ## Rprop+ (neuralnet `plus`, Riedmiller & Braun 1993 with weight backtracking)
+//!
+//! Every weight keeps a step `Δ` (start `init_step` = 0.1) and the sign `o` of its last move
+//! (start 0). With `s = sign(g)`, per weight and per update:
+//!
+//! ```text
+//! if o*s > 0:  Δ = min(Δ * eta_plus, step_max);  w -= s * Δ;  o = s
+//! if o*s < 0:  w += o * Δ   (undo the last move, Δ not yet shrunk)
+//!              Δ = max(Δ * eta_minus, step_min);  o = 0
+//! else:        w -= s * Δ;  o = s                 (first step: o = 0, so w -= 0.1 * sign(g))
+//! ```
+//!
+//! ## iRprop+ **[beyond the paper]**
+//!
+//! Igel & Hüsken's improved Rprop with backtracking: the undo happens only if the error grew.
+//! With `E_t` the error at the current weights and `E_{t-1}` at the previous ones:
+//!
+//! ```text
+//! if o*s > 0:  Δ = min(Δ * eta_plus, step_max);  dw = -s * Δ;  w += dw;  o = s
+//! if o*s < 0:  Δ = max(Δ * eta_minus, step_min);
+//!              if E_t > E_{t-1}: w -= dw (dw = -dw) else dw = 0;   o = 0
+//! else:        dw = -s * Δ;  w += dw;  o = s
+//! ```
+//!
+//! ## Stopping
+//!
+//! As neuralnet's `rprop`: the gradient is computed at the start weights, then
+//! `while step < stepmax && max|g| > threshold { update; recompute g; step += 1 }` with `step`
+//! starting at 1, so at most `stepmax - 1` updates are made (R's `stepmax = 200` is 199 updates)
+//! and a fit converges when `max|g| <= threshold`. Unlike R, a fit that reaches `stepmax` still
+//! returns its weights, with [`Stop::MaxSteps`] in its [`FitReport`] (whose `steps` counts weight
+//! updates: R's reported `steps` is that plus one).
+//!
+//! ## Hyperparameters ([`AnnParams`]; `--set` keys marked)
+//!
+//! | name | default (paper / neuralnet) | unit | valid range |
+//! |---|---|---|---|
+//! | `hidden` (`--set hidden=10,5`) | `[10, 5]` | units per hidden layer | 1 to 16 layers, each 1 to 10000 units |
+//! | `algorithm` (`--set algorithm=rprop+`) | `rprop+` | - | `rprop+`, `irprop+` |
+//! | `threshold` (`--set`) | 0.01 | error units per weight | finite, > 0 |
+//! | `stepmax` (`--set`) | 100000 | steps (R counting) | 1 to 10^9 |
+//! | `init_step` | 0.1 | weight units | finite, > 0 |
+//! | `eta_plus` | 1.2 | factor | finite, > 1 |
+//! | `eta_minus` | 0.5 | factor | 0 < eta_minus < 1 |
+//! | `step_min` | 1e-10 | weight units | finite, > 0, <= step_max |
+//! | `step_max` | 0.1 | weight units | finite, >= step_min |
+//!
+//! Start weights are N(0, 1) (neuralnet's `rnorm`), drawn in the layout order from
+//! `ChaCha8Rng::seed_from_u64(seed)` with `rand_distr::StandardNormal`, or given explicitly with
+//! [`ValidAnnParams::fit_from`].
+//!
+//! ## References
+//!
+//! - S. Fritsch, F. Guenther, M. N. Wright, `neuralnet` 1.44.2 (R/fit_neuralnet.R: `rprop`,
+//!   `compute.net`, `calculate.gradients`, `plus`).
+//! - M. Riedmiller, H. Braun, *A direct adaptive method for faster backpropagation learning: the
+//!   RPROP algorithm*, IEEE ICNN 1993, 586-591.
+//! - C. Igel, M. Hüsken, *Improving the Rprop learning algorithm*, Proc. 2nd Int. ICSC Symposium
+//!   on Neural Computation (NC 2000), 115-121.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Stop};
+
+/// The valid `--set` keys of the ANN.
+const KEYS: &str = "hidden, algorithm, threshold, stepmax";
+const HIDDEN_VALID: &str =
+    "a comma-separated list of 1 to 16 unit counts, each 1 to 10000 (e.g. 10,5)";
+const MAX_LAYERS: usize = 16;
+const MAX_UNITS: usize = 10_000;
+const MAX_STEPMAX: usize = 1_000_000_000;
+
+/// The Rprop variant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum RpropAlgorithm {
+    /// Rprop with weight backtracking, as R neuralnet's `"rprop+"` (the paper).
+    #[serde(rename = "rprop+")]
+    RpropPlus,
+    /// Igel & Hüsken's iRprop+: backtrack only when the error grew. **[beyond]**
+    #[serde(rename = "irprop+")]
+    IrpropPlus,
+}
+
+/// Hyperparameters of the ANN (R `neuralnet`); `Default` is the paper's setting.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AnnParams {
+    /// Units per hidden layer, input side first. Default `[10, 5]`; 1 to 16 layers of 1 to 10000.
+    pub hidden: Vec<usize>,
+    /// Training algorithm. Default [`RpropAlgorithm::RpropPlus`].
+    pub algorithm: RpropAlgorithm,
+    /// Stop when max |dE/dw| <= threshold. Default 0.01; finite, > 0.
+    pub threshold: f64,
+    /// R neuralnet's step limit: at most `stepmax - 1` weight updates. Default 100000; 1 to 1e9.
+    pub stepmax: usize,
+    /// Initial step of every weight (neuralnet: 0.1). Default 0.1; finite, > 0.
+    pub init_step: f64,
+    /// Step growth factor (neuralnet `learningrate.factor$plus`). Default 1.2; finite, > 1.
+    pub eta_plus: f64,
+    /// Step shrink factor (neuralnet `learningrate.factor$minus`). Default 0.5; in (0, 1).
+    pub eta_minus: f64,
+    /// Smallest step (neuralnet `learningrate.limit$min`). Default 1e-10; > 0, <= step_max.
+    pub step_min: f64,
+    /// Largest step (neuralnet `learningrate.limit$max`). Default 0.1; finite, >= step_min.
+    pub step_max: f64,
+}
+
+impl Default for AnnParams {
+    fn default() -> Self {
+        AnnParams {
+            hidden: vec![10, 5],
+            algorithm: RpropAlgorithm::RpropPlus,
+            threshold: 0.01,
+            stepmax: 100_000,
+            init_step: 0.1,
+            eta_plus: 1.2,
+            eta_minus: 0.5,
+            step_min: 1e-10,
+            step_max: 0.1,
+        }
+    }
+}
+
+fn invalid(name: &'static str, value: impl ToString, valid: &'static str) -> LearnError {
+    LearnError::InvalidParameter {
+        name,
+        value: value.to_string(),
+        valid,
+    }
+}
+
+fn check_hidden(hidden: &[usize]) -> Result<(), LearnError> {
+    if hidden.is_empty()
+        || hidden.len() > MAX_LAYERS
+        || hidden.iter().any(|&h| h == 0 || h > MAX_UNITS)
+    {
+        let text = hidden
+            .iter()
+            .map(|h| h.to_string())
+            .collect::<Vec<_>>()
+            .join(",");
+        return Err(invalid("hidden", text, HIDDEN_VALID));
+    }
+    Ok(())
+}
+
+fn check_threshold(v: f64) -> Result<(), LearnError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid("threshold", v, "a finite number > 0"))
+    }
+}
+
+fn check_stepmax(v: usize) -> Result<(), LearnError> {
+    if (1..=MAX_STEPMAX).contains(&v) {
+        Ok(())
+    } else {
+        Err(invalid("stepmax", v, "an integer from 1 to 1000000000"))
+    }
+}
+
+impl AnnParams {
+    /// Validate into parameters that can be fitted.
+    pub fn check(&self) -> Result<ValidAnnParams, LearnError> {
+        check_hidden(&self.hidden)?;
+        check_threshold(self.threshold)?;
+        check_stepmax(self.stepmax)?;
+        if !(self.init_step.is_finite() && self.init_step > 0.0) {
+            return Err(invalid("init_step", self.init_step, "a finite number > 0"));
+        }
+        if !(self.eta_plus.is_finite() && self.eta_plus > 1.0) {
+            return Err(invalid("eta_plus", self.eta_plus, "a finite number > 1"));
+        }
+        if !(self.eta_minus > 0.0 && self.eta_minus < 1.0) {
+            return Err(invalid("eta_minus", self.eta_minus, "a number in (0, 1)"));
+        }
+        if !(self.step_max.is_finite() && self.step_max > 0.0) {
+            return Err(invalid(
+                "step_max",
+                self.step_max,
+                "a finite number > 0, >= step_min",
+            ));
+        }
+        if !(self.step_min > 0.0 && self.step_min <= self.step_max) {
+            return Err(invalid(
+                "step_min",
+                self.step_min,
+                "a number > 0 and <= step_max",
+            ));
+        }
+        Ok(ValidAnnParams(self.clone()))
+    }
+
+    /// Set one hyperparameter from `train --set key=value`: `hidden` (`10,5`), `algorithm`
+    /// (`rprop+` or `irprop+`), `threshold`, `stepmax`. The value is parsed and range-checked.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
+        match key {
+            "hidden" => {
+                let parsed: Result<Vec<usize>, _> = value
+                    .split(',')
+                    .map(|s| s.trim().parse::<usize>())
+                    .collect();
+                let hidden = parsed.map_err(|_| invalid("hidden", value, HIDDEN_VALID))?;
+                check_hidden(&hidden).map_err(|_| invalid("hidden", value, HIDDEN_VALID))?;
+                self.hidden = hidden;
+            }
+            "algorithm" => {
+                self.algorithm = match value.trim() {
+                    "rprop+" => RpropAlgorithm::RpropPlus,
+                    "irprop+" => RpropAlgorithm::IrpropPlus,
+                    _ => return Err(invalid("algorithm", value, "rprop+ or irprop+")),
+                };
+            }
+            "threshold" => {
+                let v = value
+                    .trim()
+                    .parse::<f64>()
+                    .map_err(|_| invalid("threshold", value, "a finite number > 0"))?;
+                check_threshold(v)?;
+                self.threshold = v;
+            }
+            "stepmax" => {
+                let text = value.trim();
+                // accept R-style 1e5 as well as 100000, but only whole numbers
+                let v = match text.parse::<usize>() {
+                    Ok(v) => v,
+                    Err(_) => match text.parse::<f64>() {
+                        Ok(f) if f.fract() == 0.0 && f >= 0.0 && f <= MAX_STEPMAX as f64 => {
+                            f as usize
+                        }
+                        _ => {
+                            return Err(invalid(
+                                "stepmax",
+                                value,
+                                "an integer from 1 to 1000000000",
+                            ))
+                        }
+                    },
+                };
+                check_stepmax(v)?;
+                self.stepmax = v;
+            }
+            _ => {
+                return Err(LearnError::UnknownKey {
+                    regressor: "ann",
+                    key: key.to_string(),
+                    valid: KEYS.to_string(),
+                })
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Validated ANN hyperparameters: the only type that can [`Fit`] an ANN.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ValidAnnParams(AnnParams);
+
+impl ValidAnnParams {
+    /// The hyperparameters.
+    pub fn params(&self) -> &AnnParams {
+        &self.0
+    }
+
+    /// Layer sizes for `n_inputs` inputs: `[n_inputs, hidden..., 1]`.
+    pub fn layers(&self, n_inputs: usize) -> Vec<usize> {
+        let mut layers = Vec::with_capacity(self.0.hidden.len() + 2);
+        layers.push(n_inputs);
+        layers.extend_from_slice(&self.0.hidden);
+        layers.push(1);
+        layers
+    }
+
+    /// Number of weights (biases included) of the network for `n_inputs` inputs.
+    pub fn n_weights(&self, n_inputs: usize) -> usize {
+        n_weights(&self.layers(n_inputs))
+    }
+
+    /// The N(0, 1) start weights for `seed`, in the layout order (see the module doc).
+    pub fn start_weights(&self, n_inputs: usize, seed: u64) -> Vec<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..self.n_weights(n_inputs))
+            .map(|_| StandardNormal.sample(&mut rng))
+            .collect()
+    }
+
+    /// Fit from explicit start weights (layout in the module doc), e.g. to reproduce an R run.
+    ///
+    /// Errors: empty or non-finite data, a target length other than the row count, start weights
+    /// of the wrong length or non-finite, [`LearnError::Diverged`] if the gradient overflows.
+    pub fn fit_from(
+        &self,
+        x: &Matrix,
+        y: &[f64],
+        start_weights: &[f64],
+    ) -> Result<AnnModel, LearnError> {
+        check_training(x, y)?;
+        let layers = self.layers(x.n_cols());
+        let n_w = n_weights(&layers);
+        if start_weights.len() != n_w {
+            return Err(LearnError::Shape {
+                what: "ANN start weights",
+                expected: n_w,
+                got: start_weights.len(),
+            });
+        }
+        if let Some(k) = start_weights.iter().position(|v| !v.is_finite()) {
+            return Err(LearnError::NonFinite {
+                what: "start weight",
+                row: k,
+                col: 0,
+            });
+        }
+        train(&self.0, layers, x, y, start_weights.to_vec())
+    }
+}
+
+impl Fit for ValidAnnParams {
+    type Model = AnnModel;
+
+    /// Fit from N(0, 1) start weights drawn from `seed` ([`ValidAnnParams::start_weights`]).
+    fn fit(&self, x: &Matrix, y: &[f64], seed: u64) -> Result<AnnModel, LearnError> {
+        let w0 = self.start_weights(x.n_cols(), seed);
+        self.fit_from(x, y, &w0)
+    }
+}
+
+fn n_weights(layers: &[usize]) -> usize {
+    layers.windows(2).map(|p| (p[0] + 1) * p[1]).sum()
+}
+
+#[inline]
+fn logistic(s: f64) -> f64 {
+    1.0 / (1.0 + (-s).exp())
+}
+
+/// R's `sign`: -1, 0 or 1 (0 for a zero gradient).
+#[inline]
+fn sign(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// Preallocated buffers for full-batch gradients, reused by every step.
+///
+/// Weights and gradients are kept here *transposed*: layer `l` as a `(fan_in + 1) x fan_out`
+/// row-major block (`t[k * fan_out + j] = W_l[k, j]`), so the per-row loops run over output units
+/// contiguously (vectorisable) while every sum keeps R's order (bias, then inputs in order; rows
+/// in order).
+struct Workspace {
+    layers: Vec<usize>,
+    /// Start of each layer's block in the (transposed or not) weight vector.
+    offsets: Vec<usize>,
+    /// Start of each layer's units in `acts` / `deltas` (index `l` = output of layer `l`).
+    unit_offsets: Vec<usize>,
+    wt: Vec<f64>,
+    gt: Vec<f64>,
+    acts: Vec<f64>,
+    deltas: Vec<f64>,
+}
+
+impl Workspace {
+    fn new(layers: Vec<usize>) -> Workspace {
+        let mut offsets = Vec::with_capacity(layers.len());
+        let mut off = 0;
+        for p in layers.windows(2) {
+            offsets.push(off);
+            off += (p[0] + 1) * p[1];
+        }
+        let mut unit_offsets = Vec::with_capacity(layers.len());
+        let mut u = 0;
+        for &n in layers.iter().skip(1) {
+            unit_offsets.push(u);
+            u += n;
+        }
+        Workspace {
+            layers,
+            offsets,
+            unit_offsets,
+            wt: vec![0.0; off],
+            gt: vec![0.0; off],
+            acts: vec![0.0; u],
+            deltas: vec![0.0; u],
+        }
+    }
+
+    fn load_weights(&mut self, w: &[f64]) {
+        for (l, p) in self.layers.windows(2).enumerate() {
+            let (fi, fo) = (p[0] + 1, p[1]);
+            let off = self.offsets[l];
+            for j in 0..fo {
+                for k in 0..fi {
+                    self.wt[off + k * fo + j] = w[off + k + fi * j];
+                }
+            }
+        }
+    }
+
+    fn store_gradient(&self, g: &mut [f64]) {
+        for (l, p) in self.layers.windows(2).enumerate() {
+            let (fi, fo) = (p[0] + 1, p[1]);
+            let off = self.offsets[l];
+            for j in 0..fo {
+                for k in 0..fi {
+                    g[off + k + fi * j] = self.gt[off + k * fo + j];
+                }
+            }
+        }
+    }
+
+    /// Forward pass of one row; returns yhat (acts hold every layer's outputs).
+    fn forward(&mut self, x: &[f64]) -> f64 {
+        let n_layers = self.layers.len() - 1;
+        for l in 0..n_layers {
+            let (fan_in, fo) = (self.layers[l], self.layers[l + 1]);
+            let w = &self.wt[self.offsets[l]..self.offsets[l] + (fan_in + 1) * fo];
+            let (before, after) = self.acts.split_at_mut(self.unit_offsets[l]);
+            let out = &mut after[..fo];
+            let input: &[f64] = if l == 0 {
+                x
+            } else {
+                &before[self.unit_offsets[l - 1]..]
+            };
+            out.copy_from_slice(&w[..fo]);
+            for (u, wk) in input.iter().zip(w[fo..].chunks_exact(fo)) {
+                for (o, wkj) in out.iter_mut().zip(wk) {
+                    *o += u * wkj;
+                }
+            }
+            if l + 1 < n_layers {
+                for o in out.iter_mut() {
+                    *o = logistic(*o);
+                }
+            }
+        }
+        self.acts.last().copied().unwrap_or(0.0)
+    }
+
+    /// Full-batch error `1/2 sum (y - yhat)^2` and gradient (in `gt`, transposed layout).
+    fn gradient(&mut self, x: &Matrix, y: &[f64]) -> f64 {
+        self.gt.fill(0.0);
+        let n_layers = self.layers.len() - 1;
+        let d = x.n_cols();
+        let mut sse = 0.0;
+        for (xr, &yr) in x.as_slice().chunks_exact(d).zip(y) {
+            let yhat = self.forward(xr);
+            let e = yhat - yr;
+            sse += e * e;
+            let last = self.unit_offsets[n_layers - 1];
+            self.deltas[last] = e;
+            for l in (0..n_layers).rev() {
+                let (fan_in, fo) = (self.layers[l], self.layers[l + 1]);
+                let off = self.offsets[l];
+                let size = (fan_in + 1) * fo;
+                let uo = self.unit_offsets[l];
+                let (d_before, d_after) = self.deltas.split_at_mut(uo);
+                let delta = &d_after[..fo];
+                let input: &[f64] = if l == 0 {
+                    xr
+                } else {
+                    &self.acts[self.unit_offsets[l - 1]..uo]
+                };
+                let g = &mut self.gt[off..off + size];
+                for (gj, dj) in g[..fo].iter_mut().zip(delta) {
+                    *gj += dj;
+                }
+                for (u, gk) in input.iter().zip(g[fo..].chunks_exact_mut(fo)) {
+                    for (gkj, dj) in gk.iter_mut().zip(delta) {
+                        *gkj += u * dj;
+                    }
+                }
+                if l > 0 {
+                    let w = &self.wt[off..off + size];
+                    let prev = &mut d_before[self.unit_offsets[l - 1]..];
+                    for ((p, a), wk) in prev.iter_mut().zip(input).zip(w[fo..].chunks_exact(fo)) {
+                        let mut s = 0.0;
+                        for (wkj, dj) in wk.iter().zip(delta) {
+                            s += wkj * dj;
+                        }
+                        *p = a * (1.0 - a) * s;
+                    }
+                }
+            }
+        }
+        0.5 * sse
+    }
+}
+
+fn max_abs(g: &[f64]) -> f64 {
+    g.iter().fold(0.0, |m, v| {
+        if v.abs() > m || v.is_nan() {
+            v.abs()
+        } else {
+            m
+        }
+    })
+}
+
+/// The Rprop loop of neuralnet's `rprop`, see the module doc.
+fn train(
+    p: &AnnParams,
+    layers: Vec<usize>,
+    x: &Matrix,
+    y: &[f64],
+    mut w: Vec<f64>,
+) -> Result<AnnModel, LearnError> {
+    let n_w = w.len();
+    let mut ws = Workspace::new(layers.clone());
+    let mut g = vec![0.0; n_w];
+    let mut step = vec![p.init_step; n_w];
+    let mut o = vec![0.0; n_w];
+    let mut dw = vec![0.0; n_w];
+
+    ws.load_weights(&w);
+    let mut err = ws.gradient(x, y);
+    ws.store_gradient(&mut g);
+    let mut crit = max_abs(&g);
+    let mut prev_err = f64::INFINITY;
+    let mut updates = 0usize;
+    if !(crit.is_finite() && err.is_finite()) {
+        return Err(LearnError::Diverged {
+            what: "ANN gradient",
+            step: 0,
+        });
+    }
+    while updates + 1 < p.stepmax && crit > p.threshold {
+        match p.algorithm {
+            RpropAlgorithm::RpropPlus => {
+                for i in 0..n_w {
+                    let s = sign(g[i]);
+                    let t = o[i] * s;
+                    if t > 0.0 {
+                        step[i] = (step[i] * p.eta_plus).min(p.step_max);
+                    }
+                    if t < 0.0 {
+                        w[i] += o[i] * step[i];
+                        step[i] = (step[i] * p.eta_minus).max(p.step_min);
+                        o[i] = 0.0;
+                    } else {
+                        w[i] -= s * step[i];
+                        o[i] = s;
+                    }
+                }
+            }
+            RpropAlgorithm::IrpropPlus => {
+                let worse = err > prev_err;
+                for i in 0..n_w {
+                    let s = sign(g[i]);
+                    let t = o[i] * s;
+                    if t < 0.0 {
+                        step[i] = (step[i] * p.eta_minus).max(p.step_min);
+                        if worse {
+                            w[i] -= dw[i];
+                            dw[i] = -dw[i];
+                        } else {
+                            dw[i] = 0.0;
+                        }
+                        o[i] = 0.0;
+                    } else {
+                        if t > 0.0 {
+                            step[i] = (step[i] * p.eta_plus).min(p.step_max);
+                        }
+                        dw[i] = -s * step[i];
+                        w[i] += dw[i];
+                        o[i] = s;
+                    }
+                }
+            }
+        }
+        prev_err = err;
+        ws.load_weights(&w);
+        err = ws.gradient(x, y);
+        ws.store_gradient(&mut g);
+        crit = max_abs(&g);
+        updates += 1;
+        if !(crit.is_finite() && err.is_finite()) {
+            return Err(LearnError::Diverged {
+                what: "ANN gradient",
+                step: updates,
+            });
+        }
+    }
+    let stop = if crit <= p.threshold {
+        Stop::Converged
+    } else {
+        Stop::MaxSteps
+    };
+    Ok(AnnModel {
+        layers,
+        weights: w,
+        train_error: err,
+        report: FitReport {
+            stop,
+            steps: updates,
+            criterion: Some(crit),
+        },
+    })
+}
+
+/// A fitted ANN: layer sizes, weights in the module's layout, the final training error.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AnnModel {
+    layers: Vec<usize>,
+    weights: Vec<f64>,
+    train_error: f64,
+    report: FitReport,
+}
+
+impl AnnModel {
+    /// Layer sizes `[n_inputs, hidden..., 1]`.
+    pub fn layers(&self) -> &[usize] {
+        &self.layers
+    }
+
+    /// The weights, in the layout of the module doc (neuralnet's `unlist(weights)`).
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// `1/2 sum (y - yhat)^2` over the training rows at the final weights (neuralnet's `error`).
+    pub fn train_error(&self) -> f64 {
+        self.train_error
+    }
+}
+
+impl Predict for AnnModel {
+    fn predict(&self, x: &Matrix) -> Result<Vec<f64>, LearnError> {
+        let (Some(&n_in), true) = (self.layers.first(), self.layers.len() >= 2) else {
+            return Err(LearnError::Shape {
+                what: "ANN model layers",
+                expected: 2,
+                got: self.layers.len(),
+            });
+        };
+        if x.n_cols() != n_in {
+            return Err(LearnError::Shape {
+                what: "ANN input columns",
+                expected: n_in,
+                got: x.n_cols(),
+            });
+        }
+        let n_w = n_weights(&self.layers);
+        if self.weights.len() != n_w || self.layers.last() != Some(&1) || n_in == 0 {
+            return Err(LearnError::Shape {
+                what: "ANN model weights",
+                expected: n_w,
+                got: self.weights.len(),
+            });
+        }
+        if let Some(k) = x.as_slice().iter().position(|v| !v.is_finite()) {
+            return Err(LearnError::NonFinite {
+                what: "input",
+                row: k / n_in,
+                col: k % n_in,
+            });
+        }
+        let mut ws = Workspace::new(self.layers.clone());
+        ws.load_weights(&self.weights);
+        Ok(x.as_slice()
+            .chunks_exact(n_in)
+            .map(|r| ws.forward(r))
+            .collect())
+    }
+
+    fn report(&self) -> &FitReport {
+        &self.report
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::svr::fixture;
+    use super::*;
+
+    fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+        assert_eq!(a.len(), b.len());
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    }
+
+    fn rprop_with_stepmax(stepmax: usize) -> ValidAnnParams {
+        AnnParams {
+            stepmax,
+            ..AnnParams::default()
+        }
+        .check()
+        .unwrap()
+    }
+
+    #[test]
+    fn fixture_20_and_199_rprop_plus_updates() {
+        // Reference: R neuralnet rprop+ semantics (model_references.json `ann_rprop_plus`,
+        // layers 20-10-5-1 from its start weights); stepmax = 21 gives 20 updates, 200 gives 199.
+        // The brief allows 1e-9 / 1e-6; Rprop moves are sums of exact step sizes, so with every
+        // sign decision equal the weights agree exactly (measured: 0 and 0), hence 1e-12.
+        let (x, y) = fixture::regression("regression_train.csv");
+        let (xt, _) = fixture::regression("regression_test.csv");
+        let refs = fixture::references();
+        let r = &refs["ann_rprop_plus"];
+        let w0 = fixture::floats(&r["start_weights"]);
+
+        let m20 = rprop_with_stepmax(21).fit_from(&x, &y, &w0).unwrap();
+        assert_eq!(m20.report().steps, 20);
+        let d20 = max_diff(
+            m20.weights(),
+            &fixture::floats(&r["weights_after_20_updates"]),
+        );
+
+        let m = rprop_with_stepmax(200).fit_from(&x, &y, &w0).unwrap();
+        assert_eq!(m.report().steps, 199);
+        assert_eq!(m.report().stop, Stop::MaxSteps);
+        let d199 = max_diff(m.weights(), &fixture::floats(&r["weights_after"]));
+        let dpred = max_diff(&m.predict(&xt).unwrap(), &fixture::floats(&r["test_pred"]));
+        let want_sse = r["train_sse_half"].as_f64().unwrap();
+        let dsse = (m.train_error() - want_sse).abs();
+        eprintln!("ann: |dw| after 20 = {d20:e}, after 199 = {d199:e}, test pred {dpred:e}, sse/2 {dsse:e}");
+        assert!(d20 <= 1e-12, "after 20 updates: {d20:e}");
+        assert!(d199 <= 1e-12, "after 199 updates: {d199:e}");
+        assert!(dpred <= 1e-12, "test predictions: {dpred:e}");
+        assert!(
+            dsse <= 1e-9 * want_sse.max(1.0),
+            "train sse/2: {} vs {want_sse}",
+            m.train_error()
+        );
+    }
+
+    /// Finite-difference check of the backpropagated gradient (central differences).
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let (x, y) = fixture::regression("regression_test.csv");
+        let x = x.select_rows(&(0..30).collect::<Vec<_>>());
+        let y = &y[..30];
+        let p = AnnParams {
+            hidden: vec![4, 3],
+            ..AnnParams::default()
+        }
+        .check()
+        .unwrap();
+        let layers = p.layers(20);
+        let w = p.start_weights(20, 7);
+        let mut ws = Workspace::new(layers);
+        ws.load_weights(&w);
+        ws.gradient(&x, y);
+        let mut g = vec![0.0; w.len()];
+        ws.store_gradient(&mut g);
+        let h = 1e-6;
+        for i in (0..w.len()).step_by(5) {
+            let mut wp = w.clone();
+            wp[i] += h;
+            ws.load_weights(&wp);
+            let ep = ws.gradient(&x, y);
+            wp[i] -= 2.0 * h;
+            ws.load_weights(&wp);
+            let em = ws.gradient(&x, y);
+            let fd = (ep - em) / (2.0 * h);
+            assert!(
+                (fd - g[i]).abs() <= 1e-6 * (1.0 + g[i].abs()),
+                "weight {i}: {fd} vs {}",
+                g[i]
+            );
+        }
+    }
+
+    #[test]
+    fn converges_on_an_easy_problem_and_reports_it() {
+        // y = 0.3 + 0.5 x0: a 2-2-1 network fits it; both algorithms must get below threshold
+        let n = 40;
+        let xs: Vec<f64> = (0..n)
+            .flat_map(|i| [i as f64 / n as f64, ((i * 7) % n) as f64 / n as f64])
+            .collect();
+        let x = Matrix::new(xs, n, 2).unwrap();
+        let y: Vec<f64> = (0..n).map(|i| 0.3 + 0.5 * x.get(i, 0)).collect();
+        for algorithm in [RpropAlgorithm::RpropPlus, RpropAlgorithm::IrpropPlus] {
+            let p = AnnParams {
+                hidden: vec![2],
+                algorithm,
+                threshold: 1e-3,
+                ..AnnParams::default()
+            };
+            let m = p.check().unwrap().fit(&x, &y, 3).unwrap();
+            let r = m.report();
+            assert_eq!(r.stop, Stop::Converged, "{algorithm:?}: {r:?}");
+            assert!(r.criterion.unwrap() <= 1e-3 && r.steps > 0 && r.steps < 99_999);
+            let rmse = (2.0 * m.train_error() / n as f64).sqrt();
+            assert!(rmse < 0.01, "{algorithm:?}: rmse {rmse}");
+            let pred = m.predict(&x).unwrap();
+            let sse: f64 = pred.iter().zip(&y).map(|(a, b)| (a - b) * (a - b)).sum();
+            assert!((0.5 * sse - m.train_error()).abs() <= 1e-12);
+        }
+    }
+
+    #[test]
+    fn irprop_plus_differs_from_rprop_plus_and_does_not_end_worse() {
+        let (x, y) = fixture::regression("regression_train.csv");
+        let r = fixture::references();
+        let w0 = fixture::floats(&r["ann_rprop_plus"]["start_weights"]);
+        let plus = rprop_with_stepmax(200).fit_from(&x, &y, &w0).unwrap();
+        let ip = AnnParams {
+            stepmax: 200,
+            algorithm: RpropAlgorithm::IrpropPlus,
+            ..AnnParams::default()
+        };
+        let ip = ip.check().unwrap().fit_from(&x, &y, &w0).unwrap();
+        assert_ne!(plus.weights(), ip.weights());
+        // Igel & Hüsken 2000 report iRprop+ at least as fast as Rprop+; on this fixture it is
+        // lower after 199 updates (a behaviour check, not a reference value)
+        assert!(
+            ip.train_error() <= plus.train_error(),
+            "{} vs {}",
+            ip.train_error(),
+            plus.train_error()
+        );
+    }
+
+    #[test]
+    fn stepmax_one_makes_no_update_and_seed_is_deterministic() {
+        let (x, y) = fixture::regression("regression_test.csv");
+        let p = rprop_with_stepmax(1);
+        let a = p.fit(&x, &y, 11).unwrap();
+        assert_eq!(a.weights(), p.start_weights(20, 11).as_slice());
+        assert_eq!(a.report().steps, 0);
+        assert_eq!(a.report().stop, Stop::MaxSteps);
+        let p = rprop_with_stepmax(30);
+        assert_eq!(p.fit(&x, &y, 5).unwrap(), p.fit(&x, &y, 5).unwrap());
+        assert_ne!(
+            p.fit(&x, &y, 5).unwrap().weights(),
+            p.fit(&x, &y, 6).unwrap().weights()
+        );
+        assert_eq!(p.n_weights(20), 21 * 10 + 11 * 5 + 6);
+    }
+
+    #[test]
+    fn guards_instead_of_panics() {
+        let p = rprop_with_stepmax(5);
+        assert!(matches!(
+            p.fit(&Matrix::new(vec![], 0, 3).unwrap(), &[], 0),
+            Err(LearnError::Empty)
+        ));
+        let x = Matrix::new(vec![0.1, 0.2, 0.3, f64::NAN], 2, 2).unwrap();
+        assert!(matches!(
+            p.fit(&x, &[1.0, 2.0], 0),
+            Err(LearnError::NonFinite { row: 1, col: 1, .. })
+        ));
+        let x = Matrix::new(vec![0.1, 0.2], 1, 2).unwrap();
+        let m = p.fit(&x, &[0.4], 0).unwrap(); // one row is enough
+        assert!(matches!(
+            m.predict(&Matrix::new(vec![0.1], 1, 1).unwrap()),
+            Err(LearnError::Shape { .. })
+        ));
+        assert!(matches!(
+            p.fit_from(&x, &[0.4], &[0.0; 3]),
+            Err(LearnError::Shape { .. })
+        ));
+        let mut w = vec![0.0; p.n_weights(2)];
+        w[4] = f64::INFINITY;
+        assert!(matches!(
+            p.fit_from(&x, &[0.4], &w),
+            Err(LearnError::NonFinite { row: 4, .. })
+        ));
+        // a target whose squared error overflows is an error, not NaN weights
+        assert!(matches!(
+            p.fit(&x, &[1e300], 0),
+            Err(LearnError::Diverged { step: 0, .. })
+        ));
+    }
+
+    #[test]
+    fn serde_round_trip() {
+        let (x, y) = fixture::regression("regression_test.csv");
+        let m = rprop_with_stepmax(10).fit(&x, &y, 1).unwrap();
+        let back: AnnModel = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+        assert_eq!(back, m);
+        let p: AnnParams =
+            serde_json::from_str(&serde_json::to_string(&AnnParams::default()).unwrap()).unwrap();
+        assert_eq!(p, AnnParams::default());
+        assert!(serde_json::to_string(&p).unwrap().contains("\"rprop+\""));
+    }
+
+    #[test]
+    fn hyperparameter_ranges() {
+        let mut p = AnnParams::default();
+        // just inside
+        p.set("hidden", "1").unwrap();
+        assert_eq!(p.hidden, vec![1]);
+        p.set("hidden", "10000, 3").unwrap();
+        assert_eq!(p.hidden, vec![10_000, 3]);
+        p.set("hidden", &["2"; 16].join(",")).unwrap();
+        p.set("algorithm", "irprop+").unwrap();
+        assert_eq!(p.algorithm, RpropAlgorithm::IrpropPlus);
+        p.set("algorithm", "rprop+").unwrap();
+        p.set("threshold", "1e-300").unwrap();
+        p.set("stepmax", "1").unwrap();
+        p.set("stepmax", "1e9").unwrap();
+        assert_eq!(p.stepmax, 1_000_000_000);
+        assert!(p.check().is_ok());
+        // just outside
+        for (k, v) in [
+            ("hidden", "0"),
+            ("hidden", "10001"),
+            ("hidden", ""),
+            ("hidden", "10,-5"),
+            ("algorithm", "rprop-"),
+            ("threshold", "0"),
+            ("threshold", "nan"),
+            ("stepmax", "0"),
+            ("stepmax", "1000000001"),
+            ("stepmax", "2.5"),
+        ] {
+            match p.set(k, v) {
+                Err(LearnError::InvalidParameter { name, .. }) => assert_eq!(name, k, "{k}={v}"),
+                other => panic!("{k}={v}: {other:?}"),
+            }
+        }
+        assert!(p.set("hidden", &["2"; 17].join(",")).is_err());
+        match p.set("learningrate", "0.1") {
+            Err(LearnError::UnknownKey { valid, .. }) => assert_eq!(valid, KEYS),
+            other => panic!("{other:?}"),
+        }
+        // struct fields without a --set key, each side of the range
+        let d = AnnParams::default;
+        let ok = [
+            AnnParams {
+                init_step: 1e-300,
+                ..d()
+            },
+            AnnParams {
+                eta_plus: 1.0 + 1e-15,
+                ..d()
+            },
+            AnnParams {
+                eta_minus: 1e-300,
+                ..d()
+            },
+            AnnParams {
+                eta_minus: 1.0 - 1e-16,
+                ..d()
+            },
+            AnnParams {
+                step_min: 0.1,
+                ..d()
+            },
+            AnnParams {
+                step_min: 1e-300,
+                ..d()
+            },
+        ];
+        for p in ok {
+            assert!(p.check().is_ok(), "{p:?}");
+        }
+        let bad = [
+            (
+                AnnParams {
+                    init_step: 0.0,
+                    ..d()
+                },
+                "init_step",
+            ),
+            (
+                AnnParams {
+                    eta_plus: 1.0,
+                    ..d()
+                },
+                "eta_plus",
+            ),
+            (
+                AnnParams {
+                    eta_minus: 0.0,
+                    ..d()
+                },
+                "eta_minus",
+            ),
+            (
+                AnnParams {
+                    eta_minus: 1.0,
+                    ..d()
+                },
+                "eta_minus",
+            ),
+            (
+                AnnParams {
+                    step_min: f64::from_bits(0.1f64.to_bits() + 1),
+                    step_max: 0.1,
+                    ..d()
+                },
+                "step_min",
+            ),
+            (
+                AnnParams {
+                    step_min: 0.0,
+                    ..d()
+                },
+                "step_min",
+            ),
+            (
+                AnnParams {
+                    step_max: f64::INFINITY,
+                    ..d()
+                },
+                "step_max",
+            ),
+            (AnnParams { stepmax: 0, ..d() }, "stepmax"),
+            (
+                AnnParams {
+                    hidden: vec![],
+                    ..d()
+                },
+                "hidden",
+            ),
+        ];
+        for (p, key) in bad {
+            match p.check() {
+                Err(LearnError::InvalidParameter { name, .. }) => assert_eq!(name, key),
+                other => panic!("{key}: {other:?}"),
+            }
+        }
+    }
+
+    /// Speed of full-batch Rprop+ on the paper's size: 1500 rows x 60 inputs, 60-10-5-1.
+    /// `cargo test -p slipsense --lib ann::tests::rprop_speed -- --ignored --nocapture`
+    #[test]
+    #[ignore]
+    fn rprop_speed() {
+        use rand::Rng;
+        let (n, d) = (1500, 60);
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let x = Matrix::new((0..n * d).map(|_| rng.gen::<f64>()).collect(), n, d).unwrap();
+        let y: Vec<f64> = (0..n)
+            .map(|i| x.row(i).iter().take(5).sum::<f64>() / 5.0)
+            .collect();
+        let p = AnnParams {
+            stepmax: 2001,
+            threshold: 1e-300,
+            ..AnnParams::default()
+        }
+        .check()
+        .unwrap();
+        let t = std::time::Instant::now();
+        let m = p.fit(&x, &y, 1).unwrap();
+        let s = t.elapsed().as_secs_f64();
+        eprintln!(
+            "ann: {} Rprop+ steps in {s:.3} s = {:.0} steps/s ({n} x {d})",
+            m.report().steps,
+            m.report().steps as f64 / s
+        );
+    }
+}

@@ -189,6 +189,14 @@ pub enum LearnError {
     /// The SVR solver (linfa-svm) failed.
     #[error("SVR solver failed: {0}")]
     Solver(String),
+    /// An iterative fit produced a non-finite value (ANN: the gradient or error overflowed).
+    #[error("{what} became non-finite after {step} steps; are the inputs min-max scaled?")]
+    Diverged {
+        /// What became non-finite.
+        what: &'static str,
+        /// Weight updates done before it happened.
+        step: usize,
+    },
     /// A model file of another format version.
     #[error("{path}: model file format version {found}, this slipsense reads version {expected}")]
     Version {
