@@ -32,7 +32,7 @@
 //! else:        w -= s * Δ;  o = s                 (first step: o = 0, so w -= 0.1 * sign(g))
 //! ```
 //!
-//! ## iRprop+ **[beyond the paper]**
+//! ## iRprop+ **\[beyond the paper\]**
 //!
 //! Igel & Hüsken's improved Rprop with backtracking: the undo happens only if the error grew.
 //! With `E_t` the error at the current weights and `E_{t-1}` at the previous ones:
@@ -100,7 +100,7 @@ pub enum RpropAlgorithm {
     /// Rprop with weight backtracking, as R neuralnet's `"rprop+"` (the paper).
     #[serde(rename = "rprop+")]
     RpropPlus,
-    /// Igel & Hüsken's iRprop+: backtrack only when the error grew. **[beyond]**
+    /// Igel & Hüsken's iRprop+: backtrack only when the error grew. **\[beyond\]**
     #[serde(rename = "irprop+")]
     IrpropPlus,
 }
@@ -372,10 +372,11 @@ fn sign(v: f64) -> f64 {
 
 /// Preallocated buffers for full-batch gradients, reused by every step.
 ///
-/// Weights and gradients are kept here *transposed*: layer `l` as a `(fan_in + 1) x fan_out`
-/// row-major block (`t[k * fan_out + j] = W_l[k, j]`), so the per-row loops run over output units
-/// contiguously (vectorisable) while every sum keeps R's order (bias, then inputs in order; rows
-/// in order).
+/// The forward pass reads a *transposed* copy of the weights: layer `l` as a
+/// `(fan_in + 1) x fan_out` row-major block (`wt[k * fan_out + j] = W_l[k, j]`), so its loop runs
+/// over output units contiguously; the gradient `g` is accumulated in the natural layout, where
+/// each unit's `fan_in + 1` weights are contiguous (an axpy per unit and row). Both keep R's
+/// summation order: bias then inputs in order, rows in order.
 struct Workspace {
     layers: Vec<usize>,
     /// Start of each layer's block in the (transposed or not) weight vector.
@@ -383,7 +384,8 @@ struct Workspace {
     /// Start of each layer's units in `acts` / `deltas` (index `l` = output of layer `l`).
     unit_offsets: Vec<usize>,
     wt: Vec<f64>,
-    gt: Vec<f64>,
+    /// The gradient, natural layout.
+    g: Vec<f64>,
     acts: Vec<f64>,
     deltas: Vec<f64>,
 }
@@ -407,7 +409,7 @@ impl Workspace {
             offsets,
             unit_offsets,
             wt: vec![0.0; off],
-            gt: vec![0.0; off],
+            g: vec![0.0; off],
             acts: vec![0.0; u],
             deltas: vec![0.0; u],
         }
@@ -425,16 +427,9 @@ impl Workspace {
         }
     }
 
+    /// Copy the gradient out (layout of the module doc).
     fn store_gradient(&self, g: &mut [f64]) {
-        for (l, p) in self.layers.windows(2).enumerate() {
-            let (fi, fo) = (p[0] + 1, p[1]);
-            let off = self.offsets[l];
-            for j in 0..fo {
-                for k in 0..fi {
-                    g[off + k + fi * j] = self.gt[off + k * fo + j];
-                }
-            }
-        }
+        g.copy_from_slice(&self.g);
     }
 
     /// Forward pass of one row; returns yhat (acts hold every layer's outputs).
@@ -450,12 +445,7 @@ impl Workspace {
             } else {
                 &before[self.unit_offsets[l - 1]..]
             };
-            out.copy_from_slice(&w[..fo]);
-            for (u, wk) in input.iter().zip(w[fo..].chunks_exact(fo)) {
-                for (o, wkj) in out.iter_mut().zip(wk) {
-                    *o += u * wkj;
-                }
-            }
+            affine(w, input, out);
             if l + 1 < n_layers {
                 for o in out.iter_mut() {
                     *o = logistic(*o);
@@ -465,9 +455,9 @@ impl Workspace {
         self.acts.last().copied().unwrap_or(0.0)
     }
 
-    /// Full-batch error `1/2 sum (y - yhat)^2` and gradient (in `gt`, transposed layout).
+    /// Full-batch error `1/2 sum (y - yhat)^2`; the gradient is left in `self.g`.
     fn gradient(&mut self, x: &Matrix, y: &[f64]) -> f64 {
-        self.gt.fill(0.0);
+        self.g.fill(0.0);
         let n_layers = self.layers.len() - 1;
         let d = x.n_cols();
         let mut sse = 0.0;
@@ -489,13 +479,13 @@ impl Workspace {
                 } else {
                     &self.acts[self.unit_offsets[l - 1]..uo]
                 };
-                let g = &mut self.gt[off..off + size];
-                for (gj, dj) in g[..fo].iter_mut().zip(delta) {
-                    *gj += dj;
-                }
-                for (u, gk) in input.iter().zip(g[fo..].chunks_exact_mut(fo)) {
-                    for (gkj, dj) in gk.iter_mut().zip(delta) {
-                        *gkj += u * dj;
+                let g = &mut self.g[off..off + size];
+                for (gj, &dj) in g.chunks_exact_mut(fan_in + 1).zip(delta) {
+                    if let Some((g0, gk)) = gj.split_first_mut() {
+                        *g0 += dj;
+                        for (gkj, u) in gk.iter_mut().zip(input) {
+                            *gkj += u * dj;
+                        }
                     }
                 }
                 if l > 0 {
@@ -513,6 +503,45 @@ impl Workspace {
         }
         0.5 * sse
     }
+}
+
+/// `out[j] = w[j] + sum_k input[k] * w[(k + 1) * fo + j]` with `fo = out.len()`, summed in the
+/// order of `k` (R's `%*%` order). Common widths get a fixed-size accumulator the compiler keeps
+/// in registers.
+fn affine(w: &[f64], input: &[f64], out: &mut [f64]) {
+    macro_rules! fixed {
+        ($($n:literal)*) => {
+            match out.len() {
+                $($n => return affine_fixed::<$n>(w, input, out),)*
+                _ => {}
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+    let fo = out.len();
+    let (bias, rest) = w.split_at(fo.min(w.len()));
+    out.copy_from_slice(bias);
+    for (u, wk) in input.iter().zip(rest.chunks_exact(fo)) {
+        for (o, wkj) in out.iter_mut().zip(wk) {
+            *o += u * wkj;
+        }
+    }
+}
+
+fn affine_fixed<const FO: usize>(w: &[f64], input: &[f64], out: &mut [f64]) {
+    let mut acc = [0.0; FO];
+    let mut rows = w.chunks_exact(FO);
+    if let Some(bias) = rows.next() {
+        acc.copy_from_slice(bias);
+    }
+    for (u, wk) in input.iter().zip(rows) {
+        if let Ok(wk) = <&[f64; FO]>::try_from(wk) {
+            for j in 0..FO {
+                acc[j] += u * wk[j];
+            }
+        }
+    }
+    out.copy_from_slice(&acc);
 }
 
 fn max_abs(g: &[f64]) -> f64 {
@@ -789,6 +818,27 @@ mod tests {
                 "weight {i}: {fd} vs {}",
                 g[i]
             );
+        }
+    }
+
+    #[test]
+    fn affine_fixed_and_generic_widths_agree_with_the_formula() {
+        // out[j] = w[j] + sum_k input[k] * w[(k+1)*fo + j], for a fixed width (3) and the
+        // generic path (17)
+        let input = [0.3, -1.2, 2.5, 0.7];
+        for fo in [3usize, 17] {
+            let w: Vec<f64> = (0..(input.len() + 1) * fo)
+                .map(|i| (i as f64 * 0.37).sin())
+                .collect();
+            let mut out = vec![0.0; fo];
+            affine(&w, &input, &mut out);
+            for (j, o) in out.iter().enumerate() {
+                let mut want = w[j];
+                for (k, u) in input.iter().enumerate() {
+                    want += u * w[(k + 1) * fo + j];
+                }
+                assert_eq!(*o, want, "fo {fo}, unit {j}");
+            }
         }
     }
 
