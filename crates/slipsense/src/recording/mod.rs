@@ -9,7 +9,21 @@
 //! Files: CSV, NI TDMS and Apache Parquet ([`Format`]), with a [`ChannelMap`] for other channel
 //! names, and a campaign's [`Manifest`].
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+mod channel_map;
+mod csv_file;
+mod manifest;
+pub(crate) mod num;
+pub(crate) mod parquet_file;
+mod table;
+mod tdms_file;
+mod truth;
+mod validate;
+
+pub use channel_map::{ChannelMap, CANONICAL};
+pub use manifest::{Manifest, RunInfo};
+pub use truth::{read_truth, write_truth, TRUTH_COLUMNS};
 
 /// Canonical channel names (INTERFACES.md).
 pub mod names {
@@ -207,4 +221,142 @@ pub struct TruthRow {
     pub slip: f64,
     /// True longitudinal force at the patch centre, N.
     pub fx_n: f64,
+}
+
+impl Format {
+    /// The format a file's extension names (`.csv`, `.tdms`, `.parquet`, any case).
+    pub fn from_path(path: &Path) -> Result<Format, RecordingError> {
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("csv") => Ok(Format::Csv),
+            Some("tdms") => Ok(Format::Tdms),
+            Some("parquet") | Some("pq") => Ok(Format::Parquet),
+            _ => Err(RecordingError::UnknownFormat { path: path.to_path_buf() }),
+        }
+    }
+}
+
+/// Read a recording, in the format its extension names (`.csv`, `.tdms`, `.parquet`), with
+/// channels found and scaled through `map`, and validate it ([`Recording::validate`]). The
+/// recording's name is the file stem.
+pub fn read(path: &Path, map: &ChannelMap) -> Result<Recording, RecordingError> {
+    let format = Format::from_path(path)?;
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let rec = match format {
+        Format::Csv => scaled(csv_file::read(path, map)?, map).into_recording(name, path)?,
+        Format::Parquet => scaled(parquet_file::read(path, map)?, map).into_recording(name, path)?,
+        Format::Tdms => tdms_file::read(path, map, name)?,
+    };
+    rec.validate_as(path)?;
+    Ok(rec)
+}
+
+fn scaled(mut t: table::Table, map: &ChannelMap) -> table::Table {
+    for (slot, col) in t.cols.iter_mut().enumerate() {
+        let f = map.scale(table::slot_name(slot));
+        if let (Some(col), true) = (col, f != 1.0) {
+            // NaN marks an empty reference cell and stays NaN.
+            col.iter_mut().for_each(|x| *x *= f);
+        }
+    }
+    t
+}
+
+/// Write a recording in `format`, atomically (nothing is left at `path` if it fails). The
+/// recording is validated first. CSV and Parquet hold one table on the DAQ clock, so every
+/// reference sample time must equal a DAQ time; TDMS keeps each clock.
+pub fn write(path: &Path, rec: &Recording, format: Format) -> Result<(), RecordingError> {
+    rec.validate_as(path)?;
+    match format {
+        Format::Csv => csv_file::write(path, rec),
+        Format::Tdms => tdms_file::write(path, rec),
+        Format::Parquet => parquet_file::write(path, rec),
+    }
+}
+
+/// The median of the positive steps of `t` (`None` for fewer than two samples).
+pub(crate) fn median_dt(t: &[f64]) -> Option<f64> {
+    let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    if dt.is_empty() {
+        return None;
+    }
+    let mid = dt.len() / 2;
+    dt.select_nth_unstable_by(mid, f64::total_cmp);
+    let hi = dt[mid];
+    if dt.len() % 2 == 1 {
+        return Some(hi);
+    }
+    let lo = dt[..mid].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    Some(0.5 * (lo + hi))
+}
+
+impl Recording {
+    /// The DAQ sample rate, Hz: `1 / median(t[i+1] - t[i])`, so dropouts do not bias it. NaN for
+    /// fewer than two samples.
+    pub fn sample_rate_hz(&self) -> f64 {
+        median_dt(&self.t_s).map_or(f64::NAN, |dt| 1.0 / dt)
+    }
+}
+
+impl Series {
+    /// The value at time `t` by linear interpolation between the neighbouring samples,
+    /// `v0 + (v1 - v0) (t - t0) / (t1 - t0)`, holding the first/last value outside the series
+    /// (a sample time gives its own value exactly). NaN for an empty series.
+    pub fn interp(&self, t: f64) -> f64 {
+        let j = self.t_s.partition_point(|&x| x <= t);
+        self.interp_at(j, t)
+    }
+
+    /// Interpolate with `j` = the number of sample times `<= t`.
+    fn interp_at(&self, j: usize, t: f64) -> f64 {
+        let n = self.t_s.len().min(self.values.len());
+        if n == 0 {
+            return f64::NAN;
+        }
+        if j == 0 {
+            return self.values[0];
+        }
+        if j >= n {
+            return self.values[n - 1];
+        }
+        let (t0, t1) = (self.t_s[j - 1], self.t_s[j]);
+        let (v0, v1) = (self.values[j - 1], self.values[j]);
+        if t == t0 {
+            return v0;
+        }
+        v0 + (v1 - v0) * ((t - t0) / (t1 - t0))
+    }
+
+    /// [`Series::interp`] at every time of `t` (a merge walk when `t` increases).
+    pub fn interp_many(&self, t: &[f64]) -> Vec<f64> {
+        let mut out = Vec::with_capacity(t.len());
+        let mut j = 0;
+        let mut prev = f64::NEG_INFINITY;
+        for &x in t {
+            if x >= prev {
+                while self.t_s.get(j).is_some_and(|&s| s <= x) {
+                    j += 1;
+                }
+            } else {
+                j = self.t_s.partition_point(|&s| s <= x);
+            }
+            prev = x;
+            out.push(self.interp_at(j, x));
+        }
+        out
+    }
+}
+
+impl Reference {
+    /// Every reference channel linearly interpolated onto the times `t_s` (the DAQ base),
+    /// holding end values outside each channel's span ([`Series::interp`]).
+    pub fn on(&self, t_s: &[f64]) -> ResampledReference {
+        let f = |s: &Option<Series>| s.as_ref().map(|s| s.interp_many(t_s));
+        ResampledReference { slip: f(&self.slip), fx_n: f(&self.fx_n), fz_n: f(&self.fz_n), vx_kmh: f(&self.vx_kmh) }
+    }
+
+    /// Whether no reference channel is present.
+    pub fn is_empty(&self) -> bool {
+        self.slip.is_none() && self.fx_n.is_none() && self.fz_n.is_none() && self.vx_kmh.is_none()
+    }
 }

@@ -1,0 +1,333 @@
+//! CSV recordings (INTERFACES.md, "Recording"): a header row, then one row per DAQ sample.
+//!
+//! Reading: the whole file is read into memory, the data after the header is cut into line-aligned
+//! chunks that are parsed in parallel (rayon), each field with the exact parser of
+//! [`super::num`], and the chunks are joined in order. Columns are found by name through the
+//! [`ChannelMap`]; other columns are ignored; an empty reference cell means the rig had no sample
+//! on that row. A file with a `"` anywhere goes through the `csv` crate instead (quoted fields),
+//! with the same rules. Errors name the line (1-based, the header is line 1) and the column.
+//!
+//! Writing: rows are formatted in parallel chunks with `ryu` (shortest round-trip), so a value
+//! read back is bit-equal to the value written; the file is written atomically.
+
+use std::path::Path;
+
+use rayon::prelude::*;
+
+use super::channel_map::ChannelMap;
+use super::num::{parse_f64, push_f64};
+use super::table::{nullable, slot_name, Table};
+use super::{Recording, RecordingError};
+
+/// Lines per parallel chunk when writing.
+const WRITE_CHUNK_ROWS: usize = 32 * 1024;
+
+/// A parse failure inside one chunk, with chunk-local line and row.
+struct ChunkError {
+    line: usize,
+    row: usize,
+    kind: ErrKind,
+}
+
+enum ErrKind {
+    Fields { found: usize, expected: usize },
+    Number { column: String, text: String },
+    EmptyCell { column: String },
+    NonFinite { slot: usize },
+}
+
+/// One chunk's parsed columns.
+struct ChunkOut {
+    cols: Vec<Vec<f64>>,
+    lines: usize,
+    rows: usize,
+}
+
+/// The header: which slot each file column fills.
+struct Layout {
+    /// Per file column: the canonical slot it fills, if any.
+    slots: Vec<Option<usize>>,
+    /// Per file column: its header text (for errors).
+    names: Vec<String>,
+    /// The slots present, in slot order.
+    present: Vec<usize>,
+    /// Per slot: position in `present`.
+    pos: [Option<usize>; 9],
+}
+
+impl Layout {
+    fn new(header: Vec<String>, map: &ChannelMap, path: &Path) -> Result<Layout, RecordingError> {
+        let mut slots = Vec::with_capacity(header.len());
+        let mut seen: [Option<usize>; 9] = [None; 9];
+        for (j, h) in header.iter().enumerate() {
+            let slot = map.slot(h);
+            if let Some(s) = slot {
+                if let Some(prev) = seen.get_mut(s) {
+                    if let Some(first) = *prev {
+                        return Err(RecordingError::Malformed {
+                            path: path.to_path_buf(),
+                            what: format!(
+                                "line 1: columns {} and {} are both channel {}",
+                                first + 1,
+                                j + 1,
+                                slot_name(s)
+                            ),
+                        });
+                    }
+                    *prev = Some(j);
+                }
+            }
+            slots.push(slot);
+        }
+        let present: Vec<usize> = (0..9).filter(|&s| seen[s].is_some()).collect();
+        let mut pos = [None; 9];
+        for (k, &s) in present.iter().enumerate() {
+            pos[s] = Some(k);
+        }
+        Ok(Layout { slots, names: header, present, pos })
+    }
+
+    /// Parse one record's fields into `cols`.
+    #[inline]
+    fn record<'a>(
+        &self,
+        fields: impl Iterator<Item = &'a [u8]>,
+        cols: &mut [Vec<f64>],
+    ) -> Result<(), ErrKind> {
+        let mut n = 0;
+        for (j, field) in fields.enumerate() {
+            n = j + 1;
+            let Some(Some(slot)) = self.slots.get(j) else { continue };
+            let slot = *slot;
+            let field = trim(field);
+            let v = if field.is_empty() {
+                if nullable(slot) {
+                    f64::NAN
+                } else {
+                    return Err(ErrKind::EmptyCell { column: self.col_name(j) });
+                }
+            } else {
+                match parse_f64(field) {
+                    Some(v) if v.is_finite() => v,
+                    Some(_) => return Err(ErrKind::NonFinite { slot }),
+                    None => {
+                        return Err(ErrKind::Number {
+                            column: self.col_name(j),
+                            text: String::from_utf8_lossy(field).chars().take(40).collect(),
+                        })
+                    }
+                }
+            };
+            if let Some(Some(k)) = self.pos.get(slot) {
+                if let Some(c) = cols.get_mut(*k) {
+                    c.push(v);
+                }
+            }
+        }
+        if n != self.slots.len() {
+            return Err(ErrKind::Fields { found: n, expected: self.slots.len() });
+        }
+        Ok(())
+    }
+
+    fn col_name(&self, j: usize) -> String {
+        self.names.get(j).cloned().unwrap_or_default()
+    }
+}
+
+#[inline]
+fn trim(mut s: &[u8]) -> &[u8] {
+    while let [b' ' | b'\t', rest @ ..] = s {
+        s = rest;
+    }
+    while let [rest @ .., b' ' | b'\t' | b'\r'] = s {
+        s = rest;
+    }
+    s
+}
+
+/// Read a CSV recording.
+pub(crate) fn read(path: &Path, map: &ChannelMap) -> Result<Table, RecordingError> {
+    let bytes = std::fs::read(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
+    parse(&bytes, map, path)
+}
+
+/// Parse CSV bytes (see the module docs).
+pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table, RecordingError> {
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+        return Err(RecordingError::Empty { path: path.to_path_buf() });
+    }
+    if memchr::memchr(b'"', bytes).is_some() {
+        return parse_quoted(bytes, map, path);
+    }
+    let header_end = memchr::memchr(b'\n', bytes).unwrap_or(bytes.len());
+    let header_line = bytes.get(..header_end).unwrap_or_default();
+    let header: Vec<String> =
+        header_line.split(|&b| b == b',').map(|f| String::from_utf8_lossy(trim(f)).into_owned()).collect();
+    let layout = Layout::new(header, map, path)?;
+    let data = bytes.get(header_end + 1..).unwrap_or_default();
+
+    // Cut the data into line-aligned chunks.
+    let n_chunks = (rayon::current_num_threads() * 4).max(1);
+    let target = data.len() / n_chunks + 1;
+    let mut bounds = vec![0usize];
+    let mut start = 0;
+    while start < data.len() {
+        let mut end = (start + target).min(data.len());
+        if end < data.len() {
+            end = match memchr::memchr(b'\n', data.get(end..).unwrap_or_default()) {
+                Some(k) => end + k + 1,
+                None => data.len(),
+            };
+        }
+        bounds.push(end);
+        start = end;
+    }
+    let chunks: Vec<&[u8]> = bounds.windows(2).map(|w| data.get(w[0]..w[1]).unwrap_or_default()).collect();
+    let ncols = layout.present.len();
+    let outs: Vec<Result<ChunkOut, ChunkError>> = chunks
+        .par_iter()
+        .map(|chunk| {
+            let est = memchr::memchr_iter(b'\n', chunk).count() + 1;
+            let mut cols: Vec<Vec<f64>> = (0..ncols).map(|_| Vec::with_capacity(est)).collect();
+            let mut lines = 0;
+            let mut rows = 0;
+            for line in chunk.split(|&b| b == b'\n') {
+                lines += 1;
+                if trim(line).is_empty() {
+                    continue;
+                }
+                layout
+                    .record(line.split(|&b| b == b','), &mut cols)
+                    .map_err(|kind| ChunkError { line: lines - 1, row: rows, kind })?;
+                rows += 1;
+            }
+            // `split` yields one (empty) piece after a final newline: not a line.
+            if chunk.last() == Some(&b'\n') {
+                lines -= 1;
+            }
+            Ok(ChunkOut { cols, lines, rows })
+        })
+        .collect();
+
+    let mut table_cols: Vec<Vec<f64>> = (0..ncols).map(|_| Vec::new()).collect();
+    let total_rows: usize = outs.iter().map(|o| o.as_ref().map(|o| o.rows).unwrap_or(0)).sum();
+    for c in &mut table_cols {
+        c.reserve_exact(total_rows);
+    }
+    let (mut line0, mut row0) = (2usize, 0usize);
+    for out in outs {
+        match out {
+            Ok(o) => {
+                for (dst, src) in table_cols.iter_mut().zip(o.cols) {
+                    dst.extend_from_slice(&src);
+                }
+                line0 += o.lines;
+                row0 += o.rows;
+            }
+            Err(e) => return Err(chunk_error(e, line0, row0, path)),
+        }
+    }
+    Ok(to_table(&layout, table_cols))
+}
+
+fn to_table(layout: &Layout, cols: Vec<Vec<f64>>) -> Table {
+    let mut t = Table::default();
+    for (&slot, col) in layout.present.iter().zip(cols) {
+        if let Some(c) = t.cols.get_mut(slot) {
+            *c = Some(col);
+        }
+    }
+    t
+}
+
+fn chunk_error(e: ChunkError, line0: usize, row0: usize, path: &Path) -> RecordingError {
+    let line = line0 + e.line;
+    let path = path.to_path_buf();
+    match e.kind {
+        ErrKind::Fields { found, expected } => RecordingError::Malformed {
+            path,
+            what: format!("line {line}: {found} fields, expected {expected} (truncated or garbled row)"),
+        },
+        ErrKind::Number { column, text } => {
+            RecordingError::Malformed { path, what: format!("line {line}, column {column}: \"{text}\" is not a number") }
+        }
+        ErrKind::EmptyCell { column } => {
+            RecordingError::Malformed { path, what: format!("line {line}, column {column}: empty cell") }
+        }
+        ErrKind::NonFinite { slot } => {
+            RecordingError::NonFinite { path, channel: slot_name(slot).to_string(), index: row0 + e.row }
+        }
+    }
+}
+
+/// The slow path for files with quoted fields: the `csv` crate, one thread.
+fn parse_quoted(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table, RecordingError> {
+    let mut rdr = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(bytes);
+    let header = rdr
+        .byte_headers()
+        .map_err(|e| RecordingError::Malformed { path: path.to_path_buf(), what: format!("line 1: {e}") })?
+        .iter()
+        .map(|f| String::from_utf8_lossy(trim(f)).into_owned())
+        .collect();
+    let layout = Layout::new(header, map, path)?;
+    let mut cols: Vec<Vec<f64>> = (0..layout.present.len()).map(|_| Vec::new()).collect();
+    let mut rec = csv::ByteRecord::new();
+    let mut row = 0;
+    loop {
+        match rdr.read_byte_record(&mut rec) {
+            Ok(false) => break,
+            Ok(true) => {}
+            Err(e) => return Err(RecordingError::Malformed { path: path.to_path_buf(), what: e.to_string() }),
+        }
+        let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
+        if rec.len() == 1 && rec.get(0).is_some_and(|f| trim(f).is_empty()) {
+            continue;
+        }
+        layout
+            .record(rec.iter(), &mut cols)
+            .map_err(|kind| chunk_error(ChunkError { line: 0, row, kind }, line, 0, path))?;
+        row += 1;
+    }
+    Ok(to_table(&layout, cols))
+}
+
+/// Write a recording as CSV (atomically). Reference samples must sit on DAQ times.
+pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> {
+    let table = Table::from_recording(rec, path)?;
+    let cols = table.present();
+    let n = rec.t_s.len();
+    let mut header: Vec<u8> = cols.iter().map(|&(s, _)| slot_name(s)).collect::<Vec<_>>().join(",").into_bytes();
+    header.push(b'\n');
+    let starts: Vec<usize> = (0..n).step_by(WRITE_CHUNK_ROWS).collect();
+    let bodies: Vec<Vec<u8>> = starts
+        .par_iter()
+        .map(|&r0| {
+            let r1 = (r0 + WRITE_CHUNK_ROWS).min(n);
+            let mut out = Vec::with_capacity((r1 - r0) * cols.len() * 20);
+            let mut buf = ryu::Buffer::new();
+            for r in r0..r1 {
+                for (k, &(_, c)) in cols.iter().enumerate() {
+                    if k > 0 {
+                        out.push(b',');
+                    }
+                    match c.get(r) {
+                        Some(v) if !v.is_nan() => push_f64(&mut out, &mut buf, *v),
+                        _ => {}
+                    }
+                }
+                out.push(b'\n');
+            }
+            out
+        })
+        .collect();
+    crate::util::write_atomic(path, |w| {
+        w.write_all(&header)?;
+        for b in &bodies {
+            w.write_all(b)?;
+        }
+        Ok(())
+    })
+    .map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })
+}

@@ -1,0 +1,98 @@
+//! The campaign manifest `manifest.toml` (INTERFACES.md, "Manifest"): one `[[run]]` table per
+//! recording, with its file (relative to the manifest), the paper's data set (METHOD.md §2: 1, 2
+//! or 3; 4 is the union and never a run's label) and the nominal belt speed and load.
+//!
+//! ```toml
+//! [[run]]
+//! file = "ds1_60kmh_4020n.csv"
+//! dataset = 1
+//! vx_kmh = 60.0
+//! fz_n = 4020.0
+//! ```
+//!
+//! Valid ranges: `dataset` in 1..=3; `vx_kmh` and `fz_n` finite and > 0; `file` non-empty and
+//! unique within the manifest.
+
+use std::path::{Path, PathBuf};
+
+use super::RecordingError;
+
+/// One run of a campaign.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunInfo {
+    /// The recording's file name, relative to the manifest's directory.
+    pub file: String,
+    /// The paper's data set, 1..=3.
+    pub dataset: u8,
+    /// Nominal belt speed, km/h (> 0).
+    pub vx_kmh: f64,
+    /// Nominal vertical load, N (> 0).
+    pub fz_n: f64,
+}
+
+/// A campaign: its runs, in file order.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// The runs (`[[run]]` tables).
+    #[serde(rename = "run", default)]
+    pub runs: Vec<RunInfo>,
+}
+
+impl Manifest {
+    /// Parse manifest TOML; errors carry `path`.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Manifest, RecordingError> {
+        let m: Manifest = toml::from_str(text)
+            .map_err(|e| RecordingError::Malformed { path: path.to_path_buf(), what: format!("manifest: {e}") })?;
+        m.check(path)?;
+        Ok(m)
+    }
+
+    /// Read and check a manifest file.
+    pub fn load(path: &Path) -> Result<Manifest, RecordingError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
+        Manifest::from_toml(&text, path)
+    }
+
+    /// Check and write the manifest atomically.
+    pub fn write(&self, path: &Path) -> Result<(), RecordingError> {
+        self.check(path)?;
+        let text = toml::to_string(self)
+            .map_err(|e| RecordingError::Malformed { path: path.to_path_buf(), what: format!("manifest: {e}") })?;
+        crate::util::write_bytes_atomic(path, text.as_bytes())
+            .map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })
+    }
+
+    /// The run whose `file` is `file` (compared as written in the manifest).
+    pub fn run(&self, file: &str) -> Option<&RunInfo> {
+        self.runs.iter().find(|r| r.file == file)
+    }
+
+    /// Check every run against the valid ranges (module docs).
+    pub fn check(&self, path: &Path) -> Result<(), RecordingError> {
+        let bad = |i: usize, what: String| RecordingError::Malformed {
+            path: PathBuf::from(path),
+            what: format!("[[run]] {}: {what}", i + 1),
+        };
+        for (i, r) in self.runs.iter().enumerate() {
+            if r.file.trim().is_empty() {
+                return Err(bad(i, "empty file name".into()));
+            }
+            if !(1..=3).contains(&r.dataset) {
+                return Err(bad(i, format!("{}: dataset {} (expected 1, 2 or 3)", r.file, r.dataset)));
+            }
+            if !(r.vx_kmh.is_finite() && r.vx_kmh > 0.0) {
+                return Err(bad(i, format!("{}: vx_kmh {} (expected > 0)", r.file, r.vx_kmh)));
+            }
+            if !(r.fz_n.is_finite() && r.fz_n > 0.0) {
+                return Err(bad(i, format!("{}: fz_n {} (expected > 0)", r.file, r.fz_n)));
+            }
+            if self.runs.iter().take(i).any(|o| o.file == r.file) {
+                return Err(bad(i, format!("{}: listed twice", r.file)));
+            }
+        }
+        Ok(())
+    }
+}

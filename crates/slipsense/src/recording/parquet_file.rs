@@ -1,0 +1,347 @@
+//! Apache Parquet recordings (INTERFACES.md, "Recording"): one table with the CSV's columns, the
+//! DAQ columns `REQUIRED DOUBLE`, the reference columns `OPTIONAL DOUBLE` with nulls on rows where
+//! the rig had no sample. Written with the low-level `parquet` API (no arrow): snappy pages,
+//! plain encoding, row groups of up to 2^20 rows.
+//!
+//! Reading accepts what pandas/pyarrow write as well: DOUBLE, FLOAT, INT32 or INT64 columns,
+//! dictionary pages, several row groups, extra columns (ignored). Before the `parquet` crate sees
+//! a file, its magic bytes and footer length are checked; the decoding itself runs inside
+//! `catch_unwind`, because the crate asserts on some corrupt pages, so a corrupt file is an error,
+//! never a crash (the panic message still reaches the default panic hook's stderr).
+//!
+//! The column helpers here are shared with the samples files ([`crate::samples`]).
+
+use std::path::Path;
+use std::sync::Arc;
+
+use parquet::basic::{Compression, LogicalType, Repetition, Type as PhysicalType};
+use parquet::column::reader::{ColumnReader, ColumnReaderImpl};
+use parquet::data_type::{ByteArray, ByteArrayType, DataType, DoubleType, Int64Type};
+use parquet::file::properties::WriterProperties;
+use parquet::file::reader::{FileReader, SerializedFileReader};
+use parquet::file::writer::SerializedFileWriter;
+use parquet::schema::types::Type;
+
+use super::channel_map::ChannelMap;
+use super::table::{nullable, slot_name, Table};
+use super::{Recording, RecordingError};
+
+/// Rows per row group when writing.
+const ROW_GROUP: usize = 1 << 20;
+
+/// A column read from a Parquet file.
+#[derive(Debug)]
+pub(crate) enum PqColumn {
+    /// Numbers as f64, NaN for a null.
+    Num(Vec<f64>),
+    /// Text, `None` for a null.
+    Text(Vec<Option<String>>),
+}
+
+/// What went wrong reading or writing Parquet (mapped to each caller's error type).
+#[derive(Debug)]
+pub(crate) enum PqError {
+    Io(std::io::Error),
+    Malformed(String),
+    NonFinite { column: String, row: usize },
+}
+
+/// A column to write.
+pub(crate) enum PqOut<'a> {
+    /// f64 values; when `nullable`, NaN is written as a null, else every value is written.
+    Num { name: &'a str, values: &'a [f64], nullable: bool },
+    /// Integers, `None` a null.
+    Int { name: &'a str, values: Vec<Option<i64>> },
+    /// UTF-8 text, required.
+    Text { name: &'a str, values: Vec<&'a str> },
+}
+
+impl PqOut<'_> {
+    fn name(&self) -> &str {
+        match self {
+            PqOut::Num { name, .. } | PqOut::Int { name, .. } | PqOut::Text { name, .. } => name,
+        }
+    }
+}
+
+fn pq(e: parquet::errors::ParquetError) -> PqError {
+    PqError::Malformed(format!("parquet: {e}"))
+}
+
+/// Check the magic bytes and the footer length (a truncated file fails here).
+fn check_frame(path: &Path) -> Result<(), PqError> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).map_err(PqError::Io)?;
+    let len = f.metadata().map_err(PqError::Io)?.len();
+    if len < 12 {
+        return Err(PqError::Malformed(format!("{len} bytes: too short for a Parquet file (truncated?)")));
+    }
+    let mut head = [0u8; 4];
+    f.read_exact(&mut head).map_err(PqError::Io)?;
+    let mut tail = [0u8; 8];
+    f.seek(SeekFrom::Start(len - 8)).map_err(PqError::Io)?;
+    f.read_exact(&mut tail).map_err(PqError::Io)?;
+    if &head != b"PAR1" {
+        return Err(PqError::Malformed("byte 0: not a Parquet file (no PAR1 magic)".into()));
+    }
+    if &tail[4..] != b"PAR1" {
+        return Err(PqError::Malformed(format!("byte {}: no PAR1 footer magic (truncated?)", len - 4)));
+    }
+    let footer = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]) as u64;
+    if footer + 12 > len {
+        return Err(PqError::Malformed(format!("byte {}: footer of {footer} bytes does not fit in the file (truncated?)", len - 8)));
+    }
+    Ok(())
+}
+
+/// Read the top-level columns for which `want(name)` holds, all row groups. Returns the row count
+/// and the columns in file order.
+pub(crate) fn read_columns(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<(usize, Vec<(String, PqColumn)>), PqError> {
+    check_frame(path)?;
+    let run = std::panic::AssertUnwindSafe(|| read_columns_inner(path, want));
+    match std::panic::catch_unwind(run) {
+        Ok(r) => r,
+        Err(_) => Err(PqError::Malformed("the Parquet decoder failed on this file (corrupt data)".into())),
+    }
+}
+
+fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<(usize, Vec<(String, PqColumn)>), PqError> {
+    let file = std::fs::File::open(path).map_err(PqError::Io)?;
+    let reader = SerializedFileReader::new(file).map_err(pq)?;
+    let meta = reader.metadata();
+    let schema = meta.file_metadata().schema_descr();
+    let n_rows = usize::try_from(meta.file_metadata().num_rows())
+        .map_err(|_| PqError::Malformed("negative row count".into()))?;
+    let mut picked = Vec::new();
+    for (j, col) in schema.columns().iter().enumerate() {
+        let parts = col.path().parts();
+        let [name] = parts else { continue };
+        if !want(name) {
+            continue;
+        }
+        if col.max_rep_level() > 0 {
+            return Err(PqError::Malformed(format!("column {name} is repeated (a list), expected one value per row")));
+        }
+        let kind = match col.physical_type() {
+            PhysicalType::BYTE_ARRAY => PqColumn::Text(Vec::with_capacity(n_rows)),
+            PhysicalType::DOUBLE | PhysicalType::FLOAT | PhysicalType::INT32 | PhysicalType::INT64 => {
+                PqColumn::Num(Vec::with_capacity(n_rows))
+            }
+            t => return Err(PqError::Malformed(format!("column {name}: physical type {t} is not a number"))),
+        };
+        picked.push((j, name.clone(), col.max_def_level(), kind));
+    }
+    let mut row0 = 0usize;
+    for g in 0..reader.num_row_groups() {
+        let rg = reader.get_row_group(g).map_err(pq)?;
+        let n = usize::try_from(rg.metadata().num_rows()).map_err(|_| PqError::Malformed("negative row count".into()))?;
+        for (j, name, max_def, out) in &mut picked {
+            let cr = rg.get_column_reader(*j).map_err(pq)?;
+            let bad = |what: &str| PqError::Malformed(format!("column {name}, row group {g}: {what}"));
+            match (cr, out) {
+                (ColumnReader::DoubleColumnReader(mut r), PqColumn::Num(v)) => {
+                    read_num(&mut r, n, *max_def, v, |x| x, name, row0)?
+                }
+                (ColumnReader::FloatColumnReader(mut r), PqColumn::Num(v)) => {
+                    read_num(&mut r, n, *max_def, v, f64::from, name, row0)?
+                }
+                (ColumnReader::Int32ColumnReader(mut r), PqColumn::Num(v)) => {
+                    read_num(&mut r, n, *max_def, v, f64::from, name, row0)?
+                }
+                (ColumnReader::Int64ColumnReader(mut r), PqColumn::Num(v)) => {
+                    read_num(&mut r, n, *max_def, v, |x| x as f64, name, row0)?
+                }
+                (ColumnReader::ByteArrayColumnReader(mut r), PqColumn::Text(v)) => {
+                    let (vals, defs) = read_raw::<ByteArrayType>(&mut r, n, *max_def).map_err(|e| bad(&e))?;
+                    let mut it = vals.into_iter();
+                    for k in 0..n {
+                        let present = *max_def == 0 || defs.get(k) == Some(max_def);
+                        if present {
+                            let b = it.next().ok_or_else(|| bad("fewer values than rows"))?;
+                            let s = b.as_utf8().map_err(|_| bad(&format!("row {}: not UTF-8", row0 + k)))?;
+                            v.push(Some(s.to_string()));
+                        } else {
+                            v.push(None);
+                        }
+                    }
+                }
+                _ => return Err(bad("unexpected column reader type")),
+            }
+        }
+        row0 += n;
+    }
+    Ok((row0, picked.into_iter().map(|(_, name, _, c)| (name, c)).collect()))
+}
+
+/// Read `n` records of one column chunk: (non-null values, definition levels).
+fn read_raw<T: DataType>(r: &mut ColumnReaderImpl<T>, n: usize, max_def: i16) -> Result<(Vec<T::T>, Vec<i16>), String> {
+    let mut vals = Vec::with_capacity(n);
+    let mut defs = Vec::with_capacity(if max_def > 0 { n } else { 0 });
+    let mut got = 0;
+    while got < n {
+        let (recs, _, _) = r.read_records(n - got, Some(&mut defs), None, &mut vals).map_err(|e| e.to_string())?;
+        if recs == 0 {
+            break;
+        }
+        got += recs;
+    }
+    if got != n {
+        return Err(format!("{got} values, expected {n} rows"));
+    }
+    Ok((vals, defs))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn read_num<T: DataType>(
+    r: &mut ColumnReaderImpl<T>,
+    n: usize,
+    max_def: i16,
+    out: &mut Vec<f64>,
+    conv: impl Fn(T::T) -> f64,
+    name: &str,
+    row0: usize,
+) -> Result<(), PqError> {
+    let (vals, defs) = read_raw(r, n, max_def).map_err(|e| PqError::Malformed(format!("column {name}: {e}")))?;
+    let start = out.len();
+    if max_def == 0 {
+        out.extend(vals.into_iter().map(&conv));
+    } else {
+        let mut it = vals.into_iter();
+        for k in 0..n {
+            if defs.get(k) == Some(&max_def) {
+                let v = it.next().ok_or_else(|| PqError::Malformed(format!("column {name}: fewer values than rows")))?;
+                out.push(conv(v));
+            } else {
+                out.push(f64::NAN);
+            }
+        }
+    }
+    // A real non-finite value (not a null) is an error here, where the two can be told apart.
+    let nulls = if max_def == 0 { None } else { Some(&defs) };
+    for (k, v) in out.iter().enumerate().skip(start) {
+        if !v.is_finite() && nulls.map_or(true, |d| d.get(k - start) == Some(&max_def)) {
+            return Err(PqError::NonFinite { column: name.to_string(), row: row0 + k - start });
+        }
+    }
+    Ok(())
+}
+
+/// Write columns as one Parquet table (atomically).
+pub(crate) fn write_columns(path: &Path, n_rows: usize, cols: &[PqOut]) -> Result<(), PqError> {
+    let mut fields = Vec::with_capacity(cols.len());
+    for c in cols {
+        let t = match c {
+            PqOut::Num { name, nullable, .. } => Type::primitive_type_builder(name, PhysicalType::DOUBLE)
+                .with_repetition(if *nullable { Repetition::OPTIONAL } else { Repetition::REQUIRED }),
+            PqOut::Int { name, .. } => {
+                Type::primitive_type_builder(name, PhysicalType::INT64).with_repetition(Repetition::OPTIONAL)
+            }
+            PqOut::Text { name, .. } => Type::primitive_type_builder(name, PhysicalType::BYTE_ARRAY)
+                .with_repetition(Repetition::REQUIRED)
+                .with_logical_type(Some(LogicalType::String)),
+        };
+        fields.push(Arc::new(t.build().map_err(pq)?));
+    }
+    let schema = Arc::new(Type::group_type_builder("schema").with_fields(fields).build().map_err(pq)?);
+    let props = Arc::new(
+        WriterProperties::builder()
+            .set_compression(Compression::SNAPPY)
+            .set_dictionary_enabled(false)
+            .set_created_by("slipsense".into())
+            .build(),
+    );
+    let mut w = SerializedFileWriter::new(Vec::new(), schema, props).map_err(pq)?;
+    let mut r0 = 0;
+    while r0 < n_rows || (n_rows == 0 && r0 == 0) {
+        let r1 = (r0 + ROW_GROUP).min(n_rows);
+        let mut rg = w.next_row_group().map_err(pq)?;
+        for c in cols {
+            let mut cw = rg
+                .next_column()
+                .map_err(pq)?
+                .ok_or_else(|| PqError::Malformed(format!("column {}: no column writer", c.name())))?;
+            let short = || PqError::Malformed(format!("column {}: fewer than {n_rows} values", c.name()));
+            match c {
+                PqOut::Num { values, nullable, .. } => {
+                    let v = values.get(r0..r1).ok_or_else(short)?;
+                    if *nullable {
+                        let defs: Vec<i16> = v.iter().map(|x| i16::from(!x.is_nan())).collect();
+                        let vals: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
+                        cw.typed::<DoubleType>().write_batch(&vals, Some(&defs), None).map_err(pq)?;
+                    } else {
+                        cw.typed::<DoubleType>().write_batch(v, None, None).map_err(pq)?;
+                    }
+                }
+                PqOut::Int { values, .. } => {
+                    let v = values.get(r0..r1).ok_or_else(short)?;
+                    let defs: Vec<i16> = v.iter().map(|x| i16::from(x.is_some())).collect();
+                    let vals: Vec<i64> = v.iter().flatten().copied().collect();
+                    cw.typed::<Int64Type>().write_batch(&vals, Some(&defs), None).map_err(pq)?;
+                }
+                PqOut::Text { values, .. } => {
+                    let v = values.get(r0..r1).ok_or_else(short)?;
+                    let vals: Vec<ByteArray> = v.iter().map(|s| ByteArray::from(*s)).collect();
+                    cw.typed::<ByteArrayType>().write_batch(&vals, None, None).map_err(pq)?;
+                }
+            }
+            cw.close().map_err(pq)?;
+        }
+        rg.close().map_err(pq)?;
+        if n_rows == 0 {
+            break;
+        }
+        r0 = r1;
+    }
+    let bytes = w.into_inner().map_err(pq)?;
+    crate::util::write_bytes_atomic(path, &bytes).map_err(PqError::Io)
+}
+
+fn rec_err(path: &Path, e: PqError) -> RecordingError {
+    match e {
+        PqError::Io(source) => RecordingError::Io { path: path.to_path_buf(), source },
+        PqError::Malformed(what) => RecordingError::Malformed { path: path.to_path_buf(), what },
+        PqError::NonFinite { column, row } => RecordingError::NonFinite { path: path.to_path_buf(), channel: column, index: row },
+    }
+}
+
+/// Read a Parquet recording into the one-table layout.
+pub(crate) fn read(path: &Path, map: &ChannelMap) -> Result<Table, RecordingError> {
+    let want = |name: &str| map.slot(name).is_some();
+    let (_, cols) = read_columns(path, &want).map_err(|e| rec_err(path, e))?;
+    let mut t = Table::default();
+    for (name, col) in cols {
+        let Some(slot) = map.slot(&name) else { continue };
+        let PqColumn::Num(v) = col else {
+            return Err(RecordingError::Malformed { path: path.to_path_buf(), what: format!("column {name} is text, expected numbers") });
+        };
+        if !nullable(slot) {
+            if let Some(row) = v.iter().position(|x| x.is_nan()) {
+                return Err(RecordingError::Malformed {
+                    path: path.to_path_buf(),
+                    what: format!("column {name}, row {row}: null in a DAQ channel"),
+                });
+            }
+        }
+        if let Some(c) = t.cols.get_mut(slot) {
+            if c.is_some() {
+                return Err(RecordingError::Malformed {
+                    path: path.to_path_buf(),
+                    what: format!("two columns are channel {}", slot_name(slot)),
+                });
+            }
+            *c = Some(v);
+        }
+    }
+    Ok(t)
+}
+
+/// Write a recording as Parquet. Reference samples must sit on DAQ times.
+pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> {
+    let table = Table::from_recording(rec, path)?;
+    let cols: Vec<PqOut> = table
+        .present()
+        .into_iter()
+        .map(|(slot, values)| PqOut::Num { name: slot_name(slot), values, nullable: nullable(slot) })
+        .collect();
+    write_columns(path, rec.t_s.len(), &cols).map_err(|e| rec_err(path, e))
+}
