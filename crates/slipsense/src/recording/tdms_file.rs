@@ -687,3 +687,52 @@ pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> 
     }
     crate::util::write_bytes_atomic(path, &out).map_err(|e| io_err(path, e))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixture(name: &str) -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    }
+
+    fn index_of(name: &str) -> FileIndex {
+        let p = fixture(name);
+        let mut f = File::open(&p).unwrap();
+        index(&p, &mut f).unwrap()
+    }
+
+    #[test]
+    fn nptdms_layout_goes_through_tdms_rs() {
+        let idx = index_of("np_tchan.tdms");
+        assert!(idx.simple);
+        let wanted: Vec<&ChannelIndex> = idx.channels.iter().collect();
+        let via = read_with_tdms_rs(&fixture("np_tchan.tdms"), &wanted).unwrap();
+        let mut f = File::open(fixture("np_tchan.tdms")).unwrap();
+        for (ch, v) in wanted.iter().zip(&via) {
+            let own = read_indexed(&fixture("np_tchan.tdms"), &mut f, ch).unwrap();
+            assert_eq!(&own, v, "{}", ch.name);
+        }
+    }
+
+    #[test]
+    fn chunked_layout_uses_the_own_index_because_tdms_rs_misreads_it() {
+        // np_chunks.tdms holds 300 values per channel (npTDMS 1.13 reads 300); tdms-rs 2.0 sees
+        // only the first chunk of each segment.
+        let idx = index_of("np_chunks.tdms");
+        assert!(!idx.simple);
+        let az = idx.channels.iter().find(|c| c.name == "az_g").unwrap();
+        assert_eq!(az.len, 300);
+        let f = tdms_rs::TdmsFile::open(fixture("np_chunks.tdms")).unwrap();
+        let n = f.group("daq").unwrap().channel("az_g").unwrap().len();
+        assert_ne!(n, 300);
+    }
+
+    #[test]
+    fn object_paths_split_with_escaped_quotes() {
+        assert_eq!(split_path("/'a'/'b''c'"), Some(vec!["a".to_string(), "b'c".to_string()]));
+        assert_eq!(split_path("/"), Some(vec![]));
+        assert_eq!(split_path("/'a"), None);
+        assert_eq!(split_path("a"), None);
+    }
+}
