@@ -188,27 +188,7 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
     let ncols = layout.present.len();
     let outs: Vec<Result<ChunkOut, ChunkError>> = chunks
         .par_iter()
-        .map(|chunk| {
-            let est = memchr::memchr_iter(b'\n', chunk).count() + 1;
-            let mut cols: Vec<Vec<f64>> = (0..ncols).map(|_| Vec::with_capacity(est)).collect();
-            let mut lines = 0;
-            let mut rows = 0;
-            for line in chunk.split(|&b| b == b'\n') {
-                lines += 1;
-                if trim(line).is_empty() {
-                    continue;
-                }
-                layout
-                    .record(line.split(|&b| b == b','), &mut cols)
-                    .map_err(|kind| ChunkError { line: lines - 1, row: rows, kind })?;
-                rows += 1;
-            }
-            // `split` yields one (empty) piece after a final newline: not a line.
-            if chunk.last() == Some(&b'\n') {
-                lines -= 1;
-            }
-            Ok(ChunkOut { cols, lines, rows })
-        })
+        .map(|chunk| parse_chunk(&layout, chunk))
         .collect();
 
     let mut table_cols: Vec<Vec<f64>> = (0..ncols).map(|_| Vec::new()).collect();
@@ -230,6 +210,108 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
         }
     }
     Ok(to_table(&layout, table_cols))
+}
+
+/// Parse one line-aligned chunk in a single pass: each wanted field is parsed in place by
+/// `fast_float2::parse_partial` (correctly rounded), which also finds its end; anything unusual
+/// (spaces, an empty cell, a bad number) takes the slow path through [`Layout::record`]'s rules.
+fn parse_chunk(layout: &Layout, chunk: &[u8]) -> Result<ChunkOut, ChunkError> {
+    let est = memchr::memchr_iter(b'\n', chunk).count() + 1;
+    let mut cols: Vec<Vec<f64>> = (0..layout.present.len()).map(|_| Vec::with_capacity(est)).collect();
+    let nfields = layout.slots.len();
+    let (mut lines, mut rows, mut pos) = (0usize, 0usize, 0usize);
+    let err = |lines: usize, rows: usize, kind: ErrKind| ChunkError { line: lines, row: rows, kind };
+    while pos < chunk.len() {
+        // Blank lines are skipped (but counted).
+        match chunk.get(pos..) {
+            Some([b'\n', ..]) => {
+                pos += 1;
+                lines += 1;
+                continue;
+            }
+            Some([b'\r', b'\n', ..]) | Some([b'\r']) => {
+                pos += 2;
+                lines += 1;
+                continue;
+            }
+            _ => {}
+        }
+        let mut j = 0;
+        loop {
+            let rest = chunk.get(pos..).unwrap_or_default();
+            let slot = layout.slots.get(j).copied().flatten();
+            if let Some(slot) = slot {
+                let fast = match fast_float2::parse_partial::<f64, _>(rest) {
+                    Ok((v, used)) if matches!(rest.get(used), None | Some(b',' | b'\n' | b'\r')) => Some((v, used, false)),
+                    _ => None,
+                };
+                let (v, used, null) = match fast {
+                    Some(x) => x,
+                    None => {
+                        let end = memchr::memchr2(b',', b'\n', rest).unwrap_or(rest.len());
+                        let field = trim(rest.get(..end).unwrap_or_default());
+                        let v = if field.is_empty() {
+                            if nullable(slot) {
+                                f64::NAN
+                            } else {
+                                return Err(err(lines, rows, ErrKind::EmptyCell { column: layout.col_name(j) }));
+                            }
+                        } else {
+                            match parse_f64(field) {
+                                Some(v) => v,
+                                None => {
+                                    return Err(err(
+                                        lines,
+                                        rows,
+                                        ErrKind::Number {
+                                            column: layout.col_name(j),
+                                            text: String::from_utf8_lossy(field).chars().take(40).collect(),
+                                        },
+                                    ))
+                                }
+                            }
+                        };
+                        (v, end, field.is_empty())
+                    }
+                };
+                if !null && !v.is_finite() {
+                    return Err(err(lines, rows, ErrKind::NonFinite { slot }));
+                }
+                if let Some(Some(k)) = layout.pos.get(slot) {
+                    if let Some(c) = cols.get_mut(*k) {
+                        c.push(v);
+                    }
+                }
+                pos += used;
+            } else {
+                pos += memchr::memchr2(b',', b'\n', rest).unwrap_or(rest.len());
+            }
+            j += 1;
+            match chunk.get(pos) {
+                Some(b',') => pos += 1,
+                Some(b'\r') if matches!(chunk.get(pos + 1), None | Some(b'\n')) => {
+                    pos += 2;
+                    break;
+                }
+                Some(b'\n') | None => {
+                    pos += 1;
+                    break;
+                }
+                Some(_) => {
+                    // A stray '\r' inside a field: take the field as text and report it.
+                    let end = memchr::memchr2(b',', b'\n', rest).unwrap_or(rest.len());
+                    let text = String::from_utf8_lossy(rest.get(..end).unwrap_or_default()).chars().take(40).collect();
+                    return Err(err(lines, rows, ErrKind::Number { column: layout.col_name(j - 1), text }));
+                }
+            }
+        }
+        if j != nfields {
+            return Err(err(lines, rows, ErrKind::Fields { found: j, expected: nfields }));
+        }
+        lines += 1;
+        rows += 1;
+    }
+    Ok(ChunkOut { cols, lines, rows })
 }
 
 fn to_table(layout: &Layout, cols: Vec<Vec<f64>>) -> Table {

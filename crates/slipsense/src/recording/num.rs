@@ -7,6 +7,10 @@
 //! path of every correct strtod), so the result is the correctly rounded value. Everything else
 //! goes to `str::parse::<f64>`, which is correctly rounded too (Eisel-Lemire with a big-number
 //! fallback). Either way the value read is the nearest double to the text.
+//!
+//! The CSV recording reader parses fields in place with `fast_float2::parse_partial` (the same
+//! Eisel-Lemire algorithm with a big-number fallback, correctly rounded, and it reports where the
+//! number ends, so splitting and parsing are one pass); the tests below check it against std.
 
 /// Exact powers of ten, `10^0 .. 10^22` (all exactly representable).
 const POW10: [f64; 23] = [
@@ -161,6 +165,13 @@ mod tests {
                 let mut out = Vec::new();
                 push_f64(&mut out, &mut buf, v);
                 assert_eq!(parse_f64(&out).unwrap().to_bits(), v.to_bits());
+                out.push(b',');
+                let (w, used) = fast_float2::parse_partial::<f64, _>(&out).unwrap();
+                assert_eq!((w.to_bits(), used), (v.to_bits(), out.len() - 1));
+                // 17 significant digits that are not the shortest form: compare with std.
+                let long = format!("{v:.16e}");
+                let want: f64 = long.parse().unwrap();
+                assert_eq!(fast_float2::parse::<f64, _>(&long).unwrap().to_bits(), want.to_bits(), "{long}");
             }
         }
     }
