@@ -15,6 +15,8 @@ Files:
   np_chunks.tdms / np_chunks.csv (d) a hand-built LabVIEW-style file: one segment of 3 chunks, then
                                  a raw-data-only segment, then incremental metadata; the CSV is
                                  what npTDMS reads from it
+  pd_tchan.parquet               np_tchan.csv as pandas/pyarrow write it (snappy, dictionary
+                                 pages, nulls in the reference columns, an index column)
   garbage.tdms                   1 KiB of seeded random bytes
 """
 import os
@@ -28,11 +30,13 @@ VENV_PY = os.path.join(HERE, ".venv", "bin", "python")
 try:
     import numpy as np
     import nptdms
+    import pandas as pd
+    import pyarrow
 except ImportError:
     if os.path.abspath(sys.executable) != os.path.abspath(VENV_PY):
         if not os.path.exists(VENV_PY):
             subprocess.check_call([sys.executable, "-m", "venv", os.path.join(HERE, ".venv")])
-            subprocess.check_call([VENV_PY, "-m", "pip", "install", "-q", "numpy", "npTDMS"])
+            subprocess.check_call([VENV_PY, "-m", "pip", "install", "-q", "numpy", "npTDMS", "pandas", "pyarrow"])
         os.execv(VENV_PY, [VENV_PY] + sys.argv)
     raise
 
@@ -194,6 +198,9 @@ def main():
     fixture_tchan()
     fixture_wf()
     fixture_chunks()
+    df = pd.read_csv(os.path.join(OUT, "np_tchan.csv"))
+    df.index = df.index * 2  # a non-default index, which pyarrow stores as a column
+    df.to_parquet(os.path.join(OUT, "pd_tchan.parquet"), compression="snappy")
     rng = np.random.default_rng(20240601)
     with open(os.path.join(OUT, "garbage.tdms"), "wb") as f:
         f.write(rng.integers(0, 256, 1024, dtype=np.uint8).tobytes())

@@ -177,3 +177,30 @@ fn parquet_errors() {
     std::fs::copy(data("garbage.tdms"), &q).unwrap();
     assert!(matches!(read(&q), Err(RecordingError::Malformed { .. })));
 }
+
+#[test]
+fn csv_tolerates_crlf_blank_lines_spaces_and_no_final_newline() {
+    let dir = tempfile::tempdir().unwrap();
+    let want = read(&csv_with(dir.path(), "plain.csv", &format!("{HEADER}{}", good_rows(30_000)))).unwrap();
+    let crlf = format!("{HEADER}{}", good_rows(30_000)).replace('\n', "\r\n");
+    assert_eq!(read(&csv_with(dir.path(), "crlf.csv", &crlf)).unwrap(), want.clone_named("crlf"));
+    let mut blank = format!("{HEADER}\n{}", good_rows(30_000)).replace("\n0.0007,", "\n\n\n0.0007,");
+    blank.pop(); // no final newline
+    blank.push_str("\n\n");
+    assert_eq!(read(&csv_with(dir.path(), "blank.csv", &blank)).unwrap(), want.clone_named("blank"));
+    let spaced = format!("{HEADER}{}", good_rows(30_000)).replace(",0.5,", ", 0.5 ,");
+    assert_eq!(read(&csv_with(dir.path(), "spaced.csv", &spaced)).unwrap(), want.clone_named("spaced"));
+    let mut last = format!("{HEADER}{}", good_rows(30_000));
+    last.pop();
+    assert_eq!(read(&csv_with(dir.path(), "last.csv", &last)).unwrap(), want.clone_named("last"));
+}
+
+trait Named {
+    fn clone_named(&self, name: &str) -> Recording;
+}
+
+impl Named for Recording {
+    fn clone_named(&self, name: &str) -> Recording {
+        Recording { name: name.into(), ..self.clone() }
+    }
+}

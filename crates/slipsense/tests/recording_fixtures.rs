@@ -153,3 +153,14 @@ fn labview_style_chunks_and_incremental_metadata() {
         close(got, &col(&want, name), 0.0, name);
     }
 }
+
+#[test]
+fn pandas_parquet_reads_as_its_csv() {
+    // pd_tchan.parquet: pandas (pyarrow) wrote np_tchan.csv as Parquet with OPTIONAL DOUBLE
+    // columns, dictionary pages, snappy, nulls where the rig had no sample: bit-equal values.
+    let map = ChannelMap::default();
+    let pq = recording::read(&data("pd_tchan.parquet"), &map).unwrap();
+    let csv = recording::read(&data("np_tchan.csv"), &map).unwrap();
+    same_recording(&pq, &csv, 0.0);
+    assert_eq!(pq.reference.fx_n.as_ref().unwrap().t_s.len(), 200);
+}

@@ -36,13 +36,6 @@ enum ErrKind {
     NonFinite { slot: usize },
 }
 
-/// One chunk's parsed columns.
-struct ChunkOut {
-    cols: Vec<Vec<f64>>,
-    lines: usize,
-    rows: usize,
-}
-
 /// The header: which slot each file column fills.
 struct Layout {
     /// Per file column: the canonical slot it fills, if any.
@@ -185,29 +178,50 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
         start = end;
     }
     let chunks: Vec<&[u8]> = bounds.windows(2).map(|w| data.get(w[0]..w[1]).unwrap_or_default()).collect();
-    let ncols = layout.present.len();
-    let outs: Vec<Result<ChunkOut, ChunkError>> = chunks
+    // Each chunk has at most as many rows as lines: size the columns once and let every chunk
+    // write its rows in place (no per-chunk vectors, no copy to join them).
+    let caps: Vec<usize> = chunks
         .par_iter()
-        .map(|chunk| parse_chunk(&layout, chunk))
+        .map(|c| memchr::memchr_iter(b'\n', c).count() + usize::from(c.last().is_some_and(|&b| b != b'\n')))
         .collect();
-
-    let mut table_cols: Vec<Vec<f64>> = (0..ncols).map(|_| Vec::new()).collect();
-    let total_rows: usize = outs.iter().map(|o| o.as_ref().map(|o| o.rows).unwrap_or(0)).sum();
-    for c in &mut table_cols {
-        c.reserve_exact(total_rows);
+    let total: usize = caps.iter().sum();
+    let ncols = layout.present.len();
+    let mut table_cols: Vec<Vec<f64>> = (0..ncols).map(|_| vec![0.0; total]).collect();
+    let mut per_chunk: Vec<Vec<&mut [f64]>> = caps.iter().map(|_| Vec::with_capacity(ncols)).collect();
+    for col in table_cols.iter_mut() {
+        let mut rest: &mut [f64] = col;
+        for (k, &cap) in caps.iter().enumerate() {
+            let (head, tail) = rest.split_at_mut(cap.min(rest.len()));
+            if let Some(v) = per_chunk.get_mut(k) {
+                v.push(head);
+            }
+            rest = tail;
+        }
     }
-    let (mut line0, mut row0) = (2usize, 0usize);
-    for out in outs {
+    let outs: Vec<Result<(usize, usize), ChunkError>> = chunks
+        .par_iter()
+        .zip(per_chunk.into_par_iter())
+        .map(|(chunk, mut out)| parse_chunk(&layout, chunk, &mut out))
+        .collect();
+    let (mut line0, mut row0, mut cap0) = (2usize, 0usize, 0usize);
+    for (out, &cap) in outs.into_iter().zip(&caps) {
         match out {
-            Ok(o) => {
-                for (dst, src) in table_cols.iter_mut().zip(o.cols) {
-                    dst.extend_from_slice(&src);
+            Ok((lines, rows)) => {
+                if row0 != cap0 {
+                    // Blank lines before: move this chunk's rows down.
+                    for col in table_cols.iter_mut() {
+                        col.copy_within(cap0..cap0 + rows, row0);
+                    }
                 }
-                line0 += o.lines;
-                row0 += o.rows;
+                line0 += lines;
+                row0 += rows;
+                cap0 += cap;
             }
             Err(e) => return Err(chunk_error(e, line0, row0, path)),
         }
+    }
+    for col in table_cols.iter_mut() {
+        col.truncate(row0);
     }
     Ok(to_table(&layout, table_cols))
 }
@@ -215,9 +229,8 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
 /// Parse one line-aligned chunk in a single pass: each wanted field is parsed in place by
 /// `fast_float2::parse_partial` (correctly rounded), which also finds its end; anything unusual
 /// (spaces, an empty cell, a bad number) takes the slow path through [`Layout::record`]'s rules.
-fn parse_chunk(layout: &Layout, chunk: &[u8]) -> Result<ChunkOut, ChunkError> {
-    let est = memchr::memchr_iter(b'\n', chunk).count() + 1;
-    let mut cols: Vec<Vec<f64>> = (0..layout.present.len()).map(|_| Vec::with_capacity(est)).collect();
+/// Rows go to `cols[k][row]`; returns (lines, rows).
+fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result<(usize, usize), ChunkError> {
     let nfields = layout.slots.len();
     let (mut lines, mut rows, mut pos) = (0usize, 0usize, 0usize);
     let err = |lines: usize, rows: usize, kind: ErrKind| ChunkError { line: lines, row: rows, kind };
@@ -241,10 +254,15 @@ fn parse_chunk(layout: &Layout, chunk: &[u8]) -> Result<ChunkOut, ChunkError> {
             let rest = chunk.get(pos..).unwrap_or_default();
             let slot = layout.slots.get(j).copied().flatten();
             if let Some(slot) = slot {
-                let fast = match fast_float2::parse_partial::<f64, _>(rest) {
-                    Ok((v, used)) if matches!(rest.get(used), None | Some(b',' | b'\n' | b'\r')) => Some((v, used, false)),
+                let fast = match rest.first() {
+                    // An empty cell (a reference channel between rig samples): no parse.
+                    None | Some(b',' | b'\n' | b'\r') if nullable(slot) => Some((f64::NAN, 0, true)),
                     _ => None,
                 };
+                let fast = fast.or_else(|| match fast_float2::parse_partial::<f64, _>(rest) {
+                    Ok((v, used)) if matches!(rest.get(used), None | Some(b',' | b'\n' | b'\r')) => Some((v, used, false)),
+                    _ => None,
+                });
                 let (v, used, null) = match fast {
                     Some(x) => x,
                     None => {
@@ -278,8 +296,8 @@ fn parse_chunk(layout: &Layout, chunk: &[u8]) -> Result<ChunkOut, ChunkError> {
                     return Err(err(lines, rows, ErrKind::NonFinite { slot }));
                 }
                 if let Some(Some(k)) = layout.pos.get(slot) {
-                    if let Some(c) = cols.get_mut(*k) {
-                        c.push(v);
+                    if let Some(c) = cols.get_mut(*k).and_then(|c| c.get_mut(rows)) {
+                        *c = v;
                     }
                 }
                 pos += used;
@@ -311,7 +329,7 @@ fn parse_chunk(layout: &Layout, chunk: &[u8]) -> Result<ChunkOut, ChunkError> {
         lines += 1;
         rows += 1;
     }
-    Ok(ChunkOut { cols, lines, rows })
+    Ok((lines, rows))
 }
 
 fn to_table(layout: &Layout, cols: Vec<Vec<f64>>) -> Table {
