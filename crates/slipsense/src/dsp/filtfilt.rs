@@ -1,0 +1,168 @@
+//! Zero-phase filtering with second-order sections, with scipy 1.17 `signal.sosfiltfilt`
+//! semantics (METHOD.md §3.1).
+//!
+//! Each section `[b0, b1, b2, 1, a1, a2]` runs in direct form II transposed, as scipy's `sosfilt`:
+//!
+//! ```text
+//! y[n]  = b0*x[n] + z0
+//! z0   <- b1*x[n] - a1*y[n] + z1
+//! z1   <- b2*x[n] - a2*y[n]
+//! ```
+//!
+//! `sosfiltfilt(sos, x)`:
+//! 1. `padlen = 3*(2*n_sections + 1 - min(#{b2 == 0}, #{a2 == 0}))`; `x.len()` must exceed it;
+//! 2. odd extension by `padlen` at each end: `2*x[0] - x[padlen..1]`, `x`, `2*x[N-1] - x[N-2..]`;
+//! 3. forward pass from the steady state `zi * e[0]` (`zi` of [`sosfilt_zi`], `e` the extended
+//!    signal), then a backward pass over the reversed output from `zi * y_last`;
+//! 4. the `padlen` samples at each end are dropped.
+//!
+//! `sosfilt_zi`: per section, scipy's `lfilter_zi` (the state of a unit step's steady state),
+//! `z0 = (B0 + B1)/(1 + a1 + a2)`, `z1 = B1 - a2*z0` with `B0 = b1 - a1*b0`, `B1 = b2 - a2*b0`,
+//! scaled by the DC gain `prod sum(b)/sum(a)` of the sections before it.
+//!
+//! The passes run all sections in one sweep per sample and allocate only `2*padlen` samples of
+//! scratch, so [`sosfiltfilt_into`] costs about one multiply-add chain per coefficient per
+//! sample. NaN or infinite input propagates to the output, as in scipy.
+
+use super::DspError;
+
+/// The number of samples scipy's `sosfiltfilt` pads each end with (odd extension):
+/// `3*(2*n_sections + 1 - min(#{b2 == 0}, #{a2 == 0}))`.
+pub fn padlen(sos: &[[f64; 6]]) -> usize {
+    let zb = sos.iter().filter(|s| s[2] == 0.0).count();
+    let za = sos.iter().filter(|s| s[5] == 0.0).count();
+    3 * (2 * sos.len() + 1 - zb.min(za))
+}
+
+fn validate(sos: &[[f64; 6]]) -> Result<(), DspError> {
+    if sos.is_empty() {
+        return Err(DspError::EmptySos);
+    }
+    for (i, s) in sos.iter().enumerate() {
+        if s.iter().any(|c| !c.is_finite()) {
+            return Err(DspError::InvalidSos { section: i, what: "non-finite coefficient" });
+        }
+        if s[3] != 1.0 {
+            return Err(DspError::InvalidSos { section: i, what: "a0 is not 1" });
+        }
+    }
+    Ok(())
+}
+
+/// Initial states `[z0, z1]` per section for the steady state of a unit step (scipy
+/// `sosfilt_zi`). Sections must have `a0 = 1` (not checked here; [`sosfiltfilt`] checks).
+pub fn sosfilt_zi(sos: &[[f64; 6]]) -> Vec<[f64; 2]> {
+    let mut scale = 1.0;
+    sos.iter()
+        .map(|s| {
+            let [b0, b1, b2, _, a1, a2] = *s;
+            let c0 = b1 - a1 * b0;
+            let c1 = b2 - a2 * b0;
+            let z0 = (c0 + c1) / (1.0 + a1 + a2);
+            let z1 = c1 - a2 * z0;
+            let zi = [scale * z0, scale * z1];
+            scale *= (b0 + b1 + b2) / (1.0 + a1 + a2);
+            zi
+        })
+        .collect()
+}
+
+/// One sample through the cascade: returns the last section's output and updates `state`.
+#[inline(always)]
+fn step(sos: &[[f64; 6]], state: &mut [[f64; 2]], x: f64) -> f64 {
+    let mut v = x;
+    for (s, z) in sos.iter().zip(state.iter_mut()) {
+        let y = s[0] * v + z[0];
+        z[0] = s[1] * v - s[4] * y + z[1];
+        z[1] = s[2] * v - s[5] * y;
+        v = y;
+    }
+    v
+}
+
+fn init(state: &mut [[f64; 2]], zi: &[[f64; 2]], v: f64) {
+    for (z, i) in state.iter_mut().zip(zi.iter()) {
+        *z = [i[0] * v, i[1] * v];
+    }
+}
+
+/// Causal filtering of `x` in place through the sections from the given state (scipy `sosfilt`
+/// with `zi`); `state` holds the final state afterwards.
+pub fn sosfilt_in_place(sos: &[[f64; 6]], state: &mut [[f64; 2]], x: &mut [f64]) {
+    run(sos, state, x.iter_mut());
+}
+
+/// The cascade over the samples `it` yields, in that order, in place.
+#[inline(always)]
+fn run<'a>(sos: &[[f64; 6]], state: &mut [[f64; 2]], it: impl Iterator<Item = &'a mut f64>) {
+    match (sos, state) {
+        // The paper's order-4 filter: two sections, unrolled, state in registers.
+        ([s0, s1], [z0, z1]) => {
+            let (mut u0, mut u1, mut w0, mut w1) = (z0[0], z0[1], z1[0], z1[1]);
+            for v in it {
+                let x0 = *v;
+                let y0 = s0[0] * x0 + u0;
+                u0 = s0[1] * x0 - s0[4] * y0 + u1;
+                u1 = s0[2] * x0 - s0[5] * y0;
+                let y1 = s1[0] * y0 + w0;
+                w0 = s1[1] * y0 - s1[4] * y1 + w1;
+                w1 = s1[2] * y0 - s1[5] * y1;
+                *v = y1;
+            }
+            *z0 = [u0, u1];
+            *z1 = [w0, w1];
+        }
+        (sos, state) => {
+            for v in it {
+                *v = step(sos, state, *v);
+            }
+        }
+    }
+}
+
+/// Zero-phase filtering (scipy `sosfiltfilt(sos, x)`, odd padding, default `padlen`), returned as
+/// a new vector. Errors: no sections, a section with `a0 != 1` or a non-finite coefficient, or
+/// `x.len() <= padlen` (scipy raises there too).
+pub fn sosfiltfilt(sos: &[[f64; 6]], x: &[f64]) -> Result<Vec<f64>, DspError> {
+    let mut out = vec![0.0; x.len()];
+    sosfiltfilt_into(sos, x, &mut out)?;
+    Ok(out)
+}
+
+/// [`sosfiltfilt`] writing into `out` (same length as `x`), without allocating the padded signal.
+pub fn sosfiltfilt_into(sos: &[[f64; 6]], x: &[f64], out: &mut [f64]) -> Result<(), DspError> {
+    validate(sos)?;
+    let n = x.len();
+    if out.len() != n {
+        return Err(DspError::LengthMismatch { input: n, output: out.len() });
+    }
+    let pl = padlen(sos);
+    if n <= pl {
+        return Err(DspError::TooShort { len: n, padlen: pl });
+    }
+    let (Some(&first), Some(&last)) = (x.first(), x.last()) else {
+        return Err(DspError::TooShort { len: n, padlen: pl });
+    };
+    let zi = sosfilt_zi(sos);
+    let mut state = vec![[0.0; 2]; sos.len()];
+
+    // Odd extensions: left[j] = 2*x[0] - x[pl - j], right[j] = 2*x[n-1] - x[n-2-j].
+    let mut left: Vec<f64> = x[1..=pl].iter().rev().map(|&v| 2.0 * first - v).collect();
+    let mut right: Vec<f64> = x[n - 1 - pl..n - 1].iter().rev().map(|&v| 2.0 * last - v).collect();
+    out.copy_from_slice(x);
+
+    // Forward.
+    let e0 = left.first().copied().unwrap_or(first);
+    init(&mut state, &zi, e0);
+    sosfilt_in_place(sos, &mut state, &mut left);
+    sosfilt_in_place(sos, &mut state, out);
+    sosfilt_in_place(sos, &mut state, &mut right);
+
+    // Backward over the reversed forward output, starting from its first value (the last one
+    // computed). The left extension's backward output is discarded, so it is not computed.
+    let y0 = right.last().copied().unwrap_or(last);
+    init(&mut state, &zi, y0);
+    run(sos, &mut state, right.iter_mut().rev());
+    run(sos, &mut state, out.iter_mut().rev());
+    Ok(())
+}

@@ -1,0 +1,114 @@
+//! Zero-phase filtering against scipy.signal 1.17 `sosfiltfilt` (fixture copied from
+//! /work/shared/reference/sosfiltfilt_order4_400hz_fs10k.csv: x and scipy's y for
+//! `butter(4, 400, output='sos', fs=10000)`), and its properties.
+
+use slipsense::dsp::{butter_lowpass_sos, padlen, sosfilt_zi, sosfiltfilt, sosfiltfilt_into, DspError};
+
+fn fixture() -> (Vec<f64>, Vec<f64>) {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/sosfiltfilt_order4_400hz_fs10k.csv")).unwrap();
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    for l in text.lines().skip(1) {
+        let (a, b) = l.split_once(',').unwrap();
+        x.push(a.parse().unwrap());
+        y.push(b.parse().unwrap());
+    }
+    (x, y)
+}
+
+#[test]
+fn matches_scipy_sosfiltfilt() {
+    // scipy.signal 1.17 sosfiltfilt(butter(4, 400, output='sos', fs=10000), x).
+    let (x, want) = fixture();
+    assert_eq!(x.len(), 3000);
+    let sos = butter_lowpass_sos(4, 400.0, 10_000.0).unwrap();
+    let got = sosfiltfilt(&sos, &x).unwrap();
+    let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let d = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    eprintln!("sosfiltfilt: max |diff| {d:e} (signal max |y| {scale})");
+    // The signal is O(100) g; 1e-12 absolute is about 50 ulp at that scale.
+    assert!(d < 1e-12, "max |diff| {d:e}");
+}
+
+#[test]
+fn padlen_follows_scipy() {
+    // scipy: 3 * (2*n_sections + 1 - min(#b2==0, #a2==0)).
+    let s4 = butter_lowpass_sos(4, 400.0, 10_000.0).unwrap();
+    assert_eq!(padlen(&s4), 15);
+    let s3 = butter_lowpass_sos(3, 400.0, 10_000.0).unwrap();
+    assert_eq!(padlen(&s3), 12);
+    let s1 = butter_lowpass_sos(1, 400.0, 10_000.0).unwrap();
+    assert_eq!(padlen(&s1), 6);
+}
+
+#[test]
+fn zi_is_the_step_steady_state() {
+    // Filtering a constant 1 from zi must give exactly the constant DC response from sample 0.
+    let sos = butter_lowpass_sos(5, 300.0, 10_000.0).unwrap();
+    let mut state = sosfilt_zi(&sos);
+    let mut x = vec![1.0; 200];
+    slipsense::dsp::sosfilt_in_place(&sos, &mut state, &mut x);
+    for v in x {
+        assert!((v - 1.0).abs() < 1e-12, "{v}");
+    }
+}
+
+#[test]
+fn dc_passes_with_unit_gain() {
+    let sos = butter_lowpass_sos(4, 400.0, 10_000.0).unwrap();
+    let y = sosfiltfilt(&sos, &[85.25; 100]).unwrap();
+    for v in y {
+        assert!((v - 85.25).abs() < 1e-11, "{v}");
+    }
+}
+
+#[test]
+fn a_reversed_signal_filters_to_the_reversed_output() {
+    // Away from the ends, forward-backward filtering commutes with time reversal. Near the ends
+    // the two runs start from different initial states (scipy's sosfiltfilt behaves the same: its
+    // own difference is 1.05 at the first sample and 1.0e-12 beyond 300 samples on this signal),
+    // so the property is checked on the interior.
+    let (x, _) = fixture();
+    let sos = butter_lowpass_sos(4, 400.0, 10_000.0).unwrap();
+    let y = sosfiltfilt(&sos, &x).unwrap();
+    let xr: Vec<f64> = x.iter().rev().copied().collect();
+    let yr: Vec<f64> = sosfiltfilt(&sos, &xr).unwrap().into_iter().rev().collect();
+    let n = y.len();
+    let d = y[300..n - 300].iter().zip(&yr[300..n - 300]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(d < 1e-11, "max |diff| {d:e}");
+    // ...and the ends do differ, so the test would see a reversed-input bug (e.g. a missing pass).
+    assert!((y[0] - yr[0]).abs() > 1e-3);
+}
+
+#[test]
+fn a_line_passes_unchanged_in_the_interior() {
+    // Unit DC gain and zero phase: a ramp comes out as the same ramp once the start-up transient
+    // of the steady-state-of-a-constant initial condition has decayed (scipy: 3.0e-11 beyond 200
+    // samples, 6.8e-3 at the ends).
+    let sos = butter_lowpass_sos(4, 400.0, 10_000.0).unwrap();
+    let x: Vec<f64> = (0..1000).map(|i| 3.0 + 0.01 * i as f64).collect();
+    let y = sosfiltfilt(&sos, &x).unwrap();
+    let d = x[200..800].iter().zip(&y[200..800]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(d < 1e-10, "max |diff| {d:e}");
+}
+
+#[test]
+fn too_short_input_is_an_error_naming_the_lengths() {
+    let sos = butter_lowpass_sos(4, 400.0, 10_000.0).unwrap();
+    assert_eq!(sosfiltfilt(&sos, &[1.0; 15]), Err(DspError::TooShort { len: 15, padlen: 15 }));
+    assert!(sosfiltfilt(&sos, &[1.0; 16]).is_ok(), "padlen + 1 is just enough");
+    assert_eq!(sosfiltfilt(&sos, &[]), Err(DspError::TooShort { len: 0, padlen: 15 }));
+    let msg = sosfiltfilt(&sos, &[1.0; 10]).unwrap_err().to_string();
+    assert!(msg.contains("10") && msg.contains("15"), "{msg}");
+}
+
+#[test]
+fn bad_sections_and_lengths_are_errors() {
+    assert_eq!(sosfiltfilt(&[], &[1.0; 100]), Err(DspError::EmptySos));
+    let bad = [[1.0, 0.0, 0.0, 2.0, 0.0, 0.0]];
+    assert!(matches!(sosfiltfilt(&bad, &[1.0; 100]), Err(DspError::InvalidSos { section: 0, .. })));
+    let sos = butter_lowpass_sos(2, 400.0, 10_000.0).unwrap();
+    let mut out = vec![0.0; 5];
+    assert!(matches!(sosfiltfilt_into(&sos, &[1.0; 100], &mut out), Err(DspError::LengthMismatch { .. })));
+}
