@@ -1,5 +1,1314 @@
-//! (revolution: to be written)
+//! Recording -> samples: the paper's pre-processing (section IV.A, "Extracting the contact
+//! patch"), made exact by METHOD.md §3.
+//!
+//! For one [`Recording`], [`preprocess`] does:
+//!
+//! 1. **Time base.** The sample interval is the median `dt`; a step `dt > gap_factor * median`
+//!    is a gap, and a non-finite acceleration (or encoder) sample breaks the data too. The
+//!    recording is cut into contiguous segments there; nothing assumes 10 kHz.
+//! 2. **Low-pass.** Butterworth of `filter_order`, `cutoff_hz` at `fs = 1/median dt`, zero phase
+//!    with scipy `sosfiltfilt` semantics ([`crate::dsp`]), on each axis of each segment.
+//! 3. **Patch passages.** `az` reads about `Omega^2 r` away from the patch and about 0 inside it.
+//!    With `M` the median of the filtered `az`, a passage is a stretch that enters below
+//!    `0.25 M` and ends above `0.35 M` (hysteresis); its midpoint is the coarse centre `c`.
+//!    Passages closer than half a revolution to a deeper one are dropped as spurious.
+//! 4. **Revolutions.** One per passage. With an encoder the angle is unwrapped (wrapped 0..360 or
+//!    already unwrapped input both work; a decreasing encoder is handled by rolling direction),
+//!    so the patch may sit anywhere relative to the encoder zero. Consecutive passages that lie
+//!    `n > 1` revolutions apart (by encoder angle, or by time over the local period without
+//!    one) mean `n - 1` revolutions were lost: as `no_patch` inside a segment, as `gap` (or
+//!    `nan`) across a break. The revolution index counts these, so it follows encoder turns.
+//! 5. **Contact patch** (points B and D). Over the revolution's span, one revolution centred on
+//!    `c` (±180 deg of encoder angle, or ±half the local period), the filtered `az` is de-meaned
+//!    and integrated (trapezoid) to `v_z(t) = ∫ (az - mean az) dt`. B is the maximum of `v_z` in
+//!    the quarter revolution before `c`, D the minimum in the quarter after; both must be interior
+//!    extremes with `v_z(B) > v_z(D)`. Their times are refined by the vertex of the parabola
+//!    through the three samples around each; the centre time is `t_c = (t_B + t_D)/2`.
+//! 6. **Angle.** With an encoder: the least-squares parabola
+//!    `theta(t) = theta_c + w (t - t_c) + c (t - t_c)^2` of the unwrapped angle over the span, so
+//!    that the encoder's quantisation does not jitter the window and a changing speed does not
+//!    bias the centre.
+//!    Without: the angle is linear in time between successive patch centres,
+//!    `theta(t) = 360 n (t - t_c)/(t_c,next - t_c)` after the centre and likewise before it
+//!    (one side's rate for both when the other neighbour is missing).
+//!    `omega_rad_s = w * pi/180` (the rate at the centre). The patch width `theta(t_D) - theta(t_B)` must lie in
+//!    `patch_min_deg..=patch_max_deg`.
+//! 7. **Window.** The 20 angles `phi_i = -h + (i + 1/2) 2h/20` (`h = window_half_deg`; the
+//!    default 35 deg gives `-33.25, -29.75, ..., 33.25`, [`window_angles_deg`]): each axis's
+//!    filtered value at angle `theta_c + phi_i`, by linear interpolation on angle between the two
+//!    bracketing samples. Negative angles are the leading side (before the centre in time).
+//! 8. **Labels.** `slip` and `fx_n` are the reference channels linearly interpolated at `t_c`
+//!    (none outside a channel's time range); `vx_kmh` and `fz_n` are the run's nominal values
+//!    from [`RunMeta`], else the median of the rig channel, else NaN.
+//! 9. **Features** ([`Features`], section III of the paper) from the filtered `az` samples in the
+//!    ±h window: `z_min` (minimum), `z_lp` / `z_tp` (maximum on the leading / trailing half),
+//!    `z_diff = z_lp - z_tp`, `patch_deg = D - B`; extremes refined by the parabola vertex.
+//!
+//! A revolution is skipped and counted ([`Skipped`]) when its patch cannot be used: no two
+//! extremes (`no_patch`), width outside range (`width`), its span touches a gap (`gap`) or a
+//! non-finite sample (`nan`), or it holds clipped raw values (`saturation`: a run of at least
+//! `clip_run` identical samples at a channel's extreme value, or `|a| >= saturation_g`).
+//! Revolutions at the recording's start and end whose span leaves the data (including a passage
+//! cut by the first or last sample) are counted as `edge`, neither samples nor skips.
+//!
+//! Cost: O(n) with a few passes over the samples; no allocation per revolution.
 
-/// Errors of pre-processing.
+use std::fmt;
+
+use crate::dsp::{self, DspError};
+use crate::recording::{Recording, Series};
+use crate::samples::{Sample, N_ANGLES};
+
+#[cfg(doc)]
+use crate::samples::window_angles_deg;
+
+/// Entry level of a patch passage, as a fraction of the median filtered `az`.
+const PASSAGE_ENTER: f64 = 0.25;
+/// Exit level of a patch passage, as a fraction of the median filtered `az`.
+const PASSAGE_EXIT: f64 = 0.35;
+/// At most this many samples enter the median of `az` (evenly strided).
+const LEVEL_SAMPLES: usize = 1 << 17;
+
+/// Pre-processing settings (METHOD.md §3). Every field has a documented default and valid range,
+/// checked by [`PreprocessConfig::validate`] (which [`preprocess`] calls).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PreprocessConfig {
+    /// Butterworth order. Default 4 (METHOD.md §3.1); valid 1..=12.
+    pub filter_order: usize,
+    /// Low-pass cut-off, Hz. Default 400 (the paper); valid: finite, > 0, and below half the
+    /// recording's sample rate (checked per recording).
+    pub cutoff_hz: f64,
+    /// Half-width of the angle window, deg. Default 35 (the paper); valid 5..=90. The window holds
+    /// [`N_ANGLES`] = 20 angles, the centres of 20 equal intervals.
+    pub window_half_deg: f64,
+    /// Smallest accepted patch width D - B, deg. Default 3; valid: > 0 and < `patch_max_deg`.
+    pub patch_min_deg: f64,
+    /// Largest accepted patch width D - B, deg. Default 40; valid: > `patch_min_deg`, <= 180.
+    pub patch_max_deg: f64,
+    /// A time step larger than this many median steps is a gap. Default 1.5; valid (1, 1000].
+    pub gap_factor: f64,
+    /// Acceleration magnitude, g, at or above which a raw sample counts as saturated. Default
+    /// `None` (only the clip-run test); valid: finite and > 0.
+    pub saturation_g: Option<f64>,
+    /// A run of at least this many identical raw samples at a channel's maximum or minimum is
+    /// clipping. Default 5; valid 2..=100000.
+    pub clip_run: usize,
+}
+
+impl Default for PreprocessConfig {
+    fn default() -> Self {
+        PreprocessConfig {
+            filter_order: 4,
+            cutoff_hz: 400.0,
+            window_half_deg: 35.0,
+            patch_min_deg: 3.0,
+            patch_max_deg: 40.0,
+            gap_factor: 1.5,
+            saturation_g: None,
+            clip_run: 5,
+        }
+    }
+}
+
+impl PreprocessConfig {
+    /// Check every field against its documented range.
+    pub fn validate(&self) -> Result<(), PreprocessError> {
+        let bad = |name: &'static str, value: f64, range: &'static str| Err(PreprocessError::InvalidConfig { name, value, range });
+        if !(1..=12).contains(&self.filter_order) {
+            return bad("filter_order", self.filter_order as f64, "1..=12");
+        }
+        if !(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0) {
+            return bad("cutoff_hz", self.cutoff_hz, "> 0 and < fs/2");
+        }
+        if !(5.0..=90.0).contains(&self.window_half_deg) {
+            return bad("window_half_deg", self.window_half_deg, "5..=90");
+        }
+        if !(self.patch_min_deg > 0.0 && self.patch_min_deg < self.patch_max_deg) {
+            return bad("patch_min_deg", self.patch_min_deg, "> 0 and < patch_max_deg");
+        }
+        if !(self.patch_max_deg <= 180.0) {
+            return bad("patch_max_deg", self.patch_max_deg, "> patch_min_deg and <= 180");
+        }
+        if !(self.gap_factor > 1.0 && self.gap_factor <= 1000.0) {
+            return bad("gap_factor", self.gap_factor, "(1, 1000]");
+        }
+        if let Some(s) = self.saturation_g {
+            if !(s.is_finite() && s > 0.0) {
+                return bad("saturation_g", s, "finite and > 0");
+            }
+        }
+        if !(2..=100_000).contains(&self.clip_run) {
+            return bad("clip_run", self.clip_run as f64, "2..=100000");
+        }
+        Ok(())
+    }
+
+    /// The 20 window angles, deg: `-h + (i + 1/2) * 2h/20`.
+    pub fn window_angles(&self) -> [f64; N_ANGLES] {
+        let h = self.window_half_deg;
+        let step = 2.0 * h / N_ANGLES as f64;
+        std::array::from_fn(|i| -h + (i as f64 + 0.5) * step)
+    }
+}
+
+/// The run's identity and nominal condition (INTERFACES.md "Manifest").
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RunMeta {
+    /// The run name, copied to every sample (the recording's name if empty).
+    pub run: String,
+    /// The paper's data set (1, 2, 3), if known.
+    pub dataset: Option<u8>,
+    /// Nominal belt speed, km/h; `None`: the median of the rig's `vx_kmh` channel.
+    pub vx_kmh: Option<f64>,
+    /// Nominal load, N; `None`: the median of the rig's `fz_n` channel.
+    pub fz_n: Option<f64>,
+}
+
+/// Where one revolution's contact patch was found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Patch {
+    /// The revolution index (same as the sample's).
+    pub revolution: usize,
+    /// Time of the patch centre, s.
+    pub t_s: f64,
+    /// Angle of the centre in the encoder's frame, deg, with the input's wrapping (0..360 when the
+    /// input was wrapped). Without an encoder the angle is measured from the centre: 0.
+    pub centre_deg: f64,
+    /// Angle of B (patch entry), deg, in the frame of `centre_deg` and not wrapped apart from it:
+    /// `centre_deg` minus the rolled angle from B to the centre (for a decreasing encoder, plus).
+    pub b_deg: f64,
+    /// Angle of D (patch exit), deg, as `b_deg`.
+    pub d_deg: f64,
+    /// Scalar features of the window.
+    pub features: Features,
+}
+
+/// Scalar features of a revolution's `az` window (paper section III; METHOD.md §7).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Features {
+    /// Minimum filtered `az` in the window, g.
+    pub z_min: f64,
+    /// Maximum filtered `az` on the leading side (negative angles), g.
+    pub z_lp: f64,
+    /// Maximum filtered `az` on the trailing side (positive angles), g.
+    pub z_tp: f64,
+    /// `z_lp - z_tp`, g.
+    pub z_diff: f64,
+    /// Patch width D - B, deg.
+    pub patch_deg: f64,
+}
+
+/// Revolutions skipped, by reason (METHOD.md §3.6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Skipped {
+    /// `v_z` did not show two interior extremes B > D around the passage, or a whole revolution
+    /// passed without a patch passage.
+    pub no_patch: usize,
+    /// The patch width D - B was outside the configured range.
+    pub width: usize,
+    /// The revolution touches a time gap.
+    pub gap: usize,
+    /// The revolution holds clipped samples.
+    pub saturation: usize,
+    /// The revolution touches a non-finite sample.
+    pub nan: usize,
+}
+
+impl Skipped {
+    /// All skipped revolutions.
+    pub fn total(&self) -> usize {
+        self.no_patch + self.width + self.gap + self.saturation + self.nan
+    }
+
+    /// Add another count to this one.
+    pub fn add(&mut self, o: &Skipped) {
+        self.no_patch += o.no_patch;
+        self.width += o.width;
+        self.gap += o.gap;
+        self.saturation += o.saturation;
+        self.nan += o.nan;
+    }
+
+    fn count(&mut self, r: Reason) {
+        match r {
+            Reason::NoPatch => self.no_patch += 1,
+            Reason::Width => self.width += 1,
+            Reason::Gap => self.gap += 1,
+            Reason::Saturation => self.saturation += 1,
+            Reason::Nan => self.nan += 1,
+        }
+    }
+}
+
+impl fmt::Display for Skipped {
+    /// The non-zero reasons, e.g. `2 no patch, 1 gap`; `none` when nothing was skipped.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let parts = [
+            (self.no_patch, "no patch"),
+            (self.width, "width"),
+            (self.gap, "gap"),
+            (self.saturation, "saturation"),
+            (self.nan, "nan"),
+        ];
+        let mut first = true;
+        for (n, name) in parts {
+            if n > 0 {
+                if !first {
+                    f.write_str(", ")?;
+                }
+                write!(f, "{n} {name}")?;
+                first = false;
+            }
+        }
+        if first {
+            f.write_str("none")?;
+        }
+        Ok(())
+    }
+}
+
+/// What [`preprocess`] extracts from one recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Extraction {
+    /// One sample per usable revolution, in time order.
+    pub samples: Vec<Sample>,
+    /// The patch of each sample, same order.
+    pub patches: Vec<Patch>,
+    /// Revolutions skipped, by reason.
+    pub skipped: Skipped,
+    /// Incomplete revolutions at the recording's start and end (neither samples nor skips).
+    pub edge: usize,
+    /// Raw samples in the recording.
+    pub n_raw: usize,
+}
+
+/// Errors of pre-processing; each names the run.
 #[derive(Debug, thiserror::Error)]
-pub enum PreprocessError {}
+pub enum PreprocessError {
+    /// A setting is outside its documented range.
+    #[error("preprocess setting {name} = {value} is outside its valid range {range}")]
+    InvalidConfig {
+        /// The field.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The valid range.
+        range: &'static str,
+    },
+    /// The recording holds no samples.
+    #[error("{run}: empty recording (no samples)")]
+    Empty {
+        /// The run.
+        run: String,
+    },
+    /// A channel's length differs from the time base's.
+    #[error("{run}: channel {channel} has {len} samples, expected {expected}")]
+    LengthMismatch {
+        /// The run.
+        run: String,
+        /// The channel.
+        channel: &'static str,
+        /// Its length.
+        len: usize,
+        /// The time base's length.
+        expected: usize,
+    },
+    /// A time stamp is NaN or infinite.
+    #[error("{run}: non-finite time {value} at sample {index}")]
+    NonFiniteTime {
+        /// The run.
+        run: String,
+        /// The sample index.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// Time does not strictly increase.
+    #[error("{run}: time not increasing at sample {index} ({prev} s then {next} s)")]
+    TimeNotIncreasing {
+        /// The run.
+        run: String,
+        /// The sample index of `next`.
+        index: usize,
+        /// The earlier time.
+        prev: f64,
+        /// The later, not larger, time.
+        next: f64,
+    },
+    /// The low-pass filter could not be designed for this recording (e.g. the cut-off is not below
+    /// half its sample rate).
+    #[error("{run}: low-pass filter: {source}")]
+    Filter {
+        /// The run.
+        run: String,
+        /// The filter error.
+        source: DspError,
+    },
+    /// The encoder angle never changes.
+    #[error("{run}: the encoder angle does not change over the recording")]
+    EncoderStill {
+        /// The run.
+        run: String,
+    },
+    /// No contact-patch passage was found at all.
+    #[error(
+        "{run}: no contact-patch passage found in {duration_s} s ({n_samples} samples): the recording is too short \
+         for one revolution, or az (median {median_az_g} g) never drops to a quarter of its median"
+    )]
+    NoPassage {
+        /// The run.
+        run: String,
+        /// Samples in the recording.
+        n_samples: usize,
+        /// Its duration, s.
+        duration_s: f64,
+        /// The median of the filtered az, g.
+        median_az_g: f64,
+    },
+    /// Passages were found, but no complete revolution.
+    #[error("{run}: too short for one complete revolution ({duration_s} s, {n_edge} incomplete revolutions at the ends)")]
+    TooShort {
+        /// The run.
+        run: String,
+        /// Its duration, s.
+        duration_s: f64,
+        /// The incomplete revolutions found.
+        n_edge: usize,
+    },
+}
+
+/// Why one revolution was skipped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reason {
+    NoPatch,
+    Width,
+    Gap,
+    Saturation,
+    Nan,
+}
+
+/// What lies beyond a segment's end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Bound {
+    /// The recording's first or last sample.
+    End,
+    /// A time gap.
+    Gap,
+    /// Non-finite samples.
+    Nan,
+}
+
+impl Bound {
+    /// The outcome for a revolution whose span crosses this boundary.
+    fn outcome(self) -> Outcome {
+        match self {
+            Bound::End => Outcome::Edge,
+            Bound::Gap => Outcome::Skip(Reason::Gap),
+            Bound::Nan => Outcome::Skip(Reason::Nan),
+        }
+    }
+}
+
+/// A contiguous stretch of finite samples without gaps: `[a, b)`.
+#[derive(Debug, Clone, Copy)]
+struct Segment {
+    a: usize,
+    b: usize,
+    left: Bound,
+    right: Bound,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Outcome {
+    Pending,
+    Edge,
+    Skip(Reason),
+    /// Pass 1 found B and D.
+    Refined,
+}
+
+/// A patch passage and what became of it.
+#[derive(Debug, Clone, Copy)]
+struct Cand {
+    seg: usize,
+    /// Coarse centre index.
+    c: usize,
+    /// Minimum filtered az in the passage.
+    depth: f64,
+    /// Revolution index.
+    rev: usize,
+    /// Revolutions since the previous candidate of the same segment (0 for the first).
+    step: usize,
+    /// Local period, s.
+    period_s: f64,
+    /// The span: `[lo, hi]` inclusive sample indices.
+    lo: usize,
+    hi: usize,
+    t_b: f64,
+    t_d: f64,
+    t_c: f64,
+    outcome: Outcome,
+}
+
+/// The angle model of one revolution, relative to its centre:
+/// `theta(t) - theta_c = r (t - t_c) + curv (t - t_c)^2`, deg, with `r = before` for `t < t_c`
+/// and `after` otherwise (deg/s, rolled direction). With an encoder `before = after` and `curv`
+/// come from the least-squares parabola; without one `curv = 0`. `theta_c` is the rolled angle of
+/// the centre (0 without an encoder).
+#[derive(Debug, Clone, Copy)]
+struct AngleModel {
+    t_c: f64,
+    theta_c: f64,
+    before: f64,
+    after: f64,
+    curv: f64,
+}
+
+impl AngleModel {
+    /// The angle from the centre at time `t`, deg.
+    #[inline]
+    fn rel(&self, t: f64) -> f64 {
+        let d = t - self.t_c;
+        d * (if d < 0.0 { self.before } else { self.after } + self.curv * d)
+    }
+    /// The time at which the angle from the centre is `rel_deg` (the root of the model nearest
+    /// to the centre).
+    #[inline]
+    fn time_of(&self, rel_deg: f64) -> f64 {
+        let r = if rel_deg < 0.0 { self.before } else { self.after };
+        // r d + c d^2 = phi  ->  d = 2 phi / (r + sqrt(r^2 + 4 c phi)), stable for c -> 0.
+        let disc = r * r + 4.0 * self.curv * rel_deg;
+        self.t_c + 2.0 * rel_deg / (r + disc.max(0.0).sqrt())
+    }
+    /// The angular rate at the centre, deg/s (the mean of both sides without an encoder).
+    fn rate(&self) -> f64 {
+        0.5 * (self.before + self.after)
+    }
+}
+
+/// Pre-process one recording into samples (see the module docs for every step).
+///
+/// Errors: an invalid `cfg`, an empty recording, channels of the wrong length, non-finite or
+/// non-increasing time, a cut-off not below half the sample rate, a still encoder, no patch
+/// passage at all, or no complete revolution.
+pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Result<Extraction, PreprocessError> {
+    cfg.validate()?;
+    let run = if meta.run.is_empty() { rec.name.clone() } else { meta.run.clone() };
+    let t = &rec.t_s;
+    let n = t.len();
+    if n == 0 {
+        return Err(PreprocessError::Empty { run });
+    }
+    let mut channels: Vec<(&'static str, &[f64])> = vec![("ax_g", &rec.ax_g), ("ay_g", &rec.ay_g), ("az_g", &rec.az_g)];
+    if let Some(a) = &rec.angle_deg {
+        channels.push(("angle_deg", a));
+    }
+    for (channel, v) in &channels {
+        if v.len() != n {
+            return Err(PreprocessError::LengthMismatch { run, channel, len: v.len(), expected: n });
+        }
+    }
+    for (i, &v) in t.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(PreprocessError::NonFiniteTime { run, index: i, value: v });
+        }
+    }
+    for (i, w) in t.windows(2).enumerate() {
+        if let [p, q] = *w {
+            if !(q > p) {
+                return Err(PreprocessError::TimeNotIncreasing { run, index: i + 1, prev: p, next: q });
+            }
+        }
+    }
+    let duration_s = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
+    let no_passage = |median_az_g: f64| PreprocessError::NoPassage { run: run.clone(), n_samples: n, duration_s, median_az_g };
+    if n < 3 {
+        return Err(no_passage(f64::NAN));
+    }
+    let dt = median(t.windows(2).map(|w| w[1] - w[0]).collect());
+    let fs = 1.0 / dt;
+    let sos = dsp::butter_lowpass_sos(cfg.filter_order, cfg.cutoff_hz, fs)
+        .map_err(|source| PreprocessError::Filter { run: run.clone(), source })?;
+    let min_len = dsp::padlen(&sos) + 1;
+
+    // 1. Segments.
+    let (ax, ay, az) = (&rec.ax_g[..], &rec.ay_g[..], &rec.az_g[..]);
+    let angle = rec.angle_deg.as_deref();
+    let valid = |i: usize| -> bool {
+        ax[i].is_finite() && ay[i].is_finite() && az[i].is_finite() && angle.map_or(true, |a| a[i].is_finite())
+    };
+    let segments = segments(t, dt * cfg.gap_factor, min_len, valid);
+
+    // 2. Filter.
+    let mut fx = vec![f64::NAN; n];
+    let mut fy = vec![f64::NAN; n];
+    let mut fz = vec![f64::NAN; n];
+    for s in &segments {
+        for (raw, out) in [(ax, &mut fx), (ay, &mut fy), (az, &mut fz)] {
+            dsp::sosfiltfilt_into(&sos, &raw[s.a..s.b], &mut out[s.a..s.b])
+                .map_err(|source| PreprocessError::Filter { run: run.clone(), source })?;
+        }
+    }
+
+    // Encoder: rolled, unwrapped angle per segment.
+    let enc = match angle {
+        Some(a) => Some(unwrap_encoder(a, t, &segments).ok_or_else(|| PreprocessError::EncoderStill { run: run.clone() })?),
+        None => None,
+    };
+
+    // 3. Passages.
+    let level = {
+        let total: usize = segments.iter().map(|s| s.b - s.a).sum();
+        let stride = total.div_ceil(LEVEL_SAMPLES).max(1);
+        let v: Vec<f64> = segments.iter().flat_map(|s| fz[s.a..s.b].iter().step_by(stride).copied()).collect();
+        median(v)
+    };
+    if !(level > 0.0) {
+        return Err(no_passage(level));
+    }
+    let mut edge = 0usize;
+    let mut cands: Vec<Cand> = Vec::new();
+    for (si, s) in segments.iter().enumerate() {
+        find_passages(&fz[s.a..s.b], level, |r0, r1, depth| {
+            let cut_left = r0 == 0;
+            let cut_right = r1 == s.b - s.a;
+            if (cut_left && s.left == Bound::End) || (cut_right && s.right == Bound::End) {
+                edge += 1;
+            } else if !(cut_left || cut_right) {
+                cands.push(Cand {
+                    seg: si,
+                    c: s.a + (r0 + r1 - 1) / 2,
+                    depth,
+                    rev: 0,
+                    step: 0,
+                    period_s: f64::NAN,
+                    lo: 0,
+                    hi: 0,
+                    t_b: f64::NAN,
+                    t_d: f64::NAN,
+                    t_c: f64::NAN,
+                    outcome: Outcome::Pending,
+                });
+            }
+            // A passage cut by an inner break belongs to the revolutions lost to that break.
+        });
+    }
+    if cands.is_empty() {
+        if edge > 0 {
+            return Err(PreprocessError::TooShort { run, duration_s, n_edge: edge });
+        }
+        return Err(no_passage(level));
+    }
+
+    // 4. Revolution spacing and indices.
+    let mut skipped = Skipped::default();
+    let period_ref_s = match &enc {
+        Some(e) => 360.0 / e.mean_rate,
+        None => {
+            let sp: Vec<f64> =
+                cands.windows(2).filter(|w| w[0].seg == w[1].seg).map(|w| t[w[1].c] - t[w[0].c]).collect();
+            if sp.is_empty() {
+                return Err(PreprocessError::TooShort { run, duration_s, n_edge: edge + cands.len() });
+            }
+            median(sp)
+        }
+    };
+    drop_spurious(&mut cands, t, enc.as_ref(), period_ref_s);
+    assign_revolutions(&mut cands, t, enc.as_ref(), period_ref_s, &segments, &mut skipped);
+
+    // 5. Refine each passage: span, saturation, v_z extremes B and D.
+    let clips = saturated_runs(&[ax, ay, az], &segments, cfg);
+    let mut vz: Vec<f64> = Vec::new();
+    for k in 0..cands.len() {
+        let cand = cands[k];
+        let s = segments[cand.seg];
+        let span = match &enc {
+            Some(e) => encoder_span(&e.theta, cand.c, s),
+            None => {
+                let half = (0.5 * cand.period_s / dt).round() as usize;
+                match (cand.c.checked_sub(half), cand.c + half) {
+                    (Some(lo), hi) if lo >= s.a && hi < s.b => Ok((lo, hi)),
+                    (Some(lo), _) if lo >= s.a => Err(s.right),
+                    _ => Err(s.left),
+                }
+            }
+        };
+        let (lo, hi) = match span {
+            Ok(x) => x,
+            Err(bound) => {
+                cands[k].outcome = bound.outcome();
+                continue;
+            }
+        };
+        cands[k].lo = lo;
+        cands[k].hi = hi;
+        if overlaps(&clips, lo, hi) {
+            cands[k].outcome = Outcome::Skip(Reason::Saturation);
+            continue;
+        }
+        match find_b_d(&fz, t, lo, cand.c, hi, &mut vz) {
+            Some((t_b, t_d)) => {
+                cands[k].t_b = t_b;
+                cands[k].t_d = t_d;
+                cands[k].t_c = 0.5 * (t_b + t_d);
+                cands[k].outcome = Outcome::Refined;
+            }
+            None => cands[k].outcome = Outcome::Skip(Reason::NoPatch),
+        }
+    }
+
+    // 6-9. Angle, width, window, labels.
+    let angles = cfg.window_angles();
+    let h = cfg.window_half_deg;
+    let vx_kmh = meta.vx_kmh.or_else(|| rec.reference.vx_kmh.as_ref().and_then(series_median)).unwrap_or(f64::NAN);
+    let fz_n = meta.fz_n.or_else(|| rec.reference.fz_n.as_ref().and_then(series_median)).unwrap_or(f64::NAN);
+    let mut samples = Vec::new();
+    let mut patches = Vec::new();
+    for k in 0..cands.len() {
+        let cand = cands[k];
+        match cand.outcome {
+            Outcome::Edge => {
+                edge += 1;
+                continue;
+            }
+            Outcome::Skip(r) => {
+                skipped.count(r);
+                continue;
+            }
+            Outcome::Pending => {
+                skipped.count(Reason::NoPatch);
+                continue;
+            }
+            Outcome::Refined => {}
+        }
+        let s = segments[cand.seg];
+        let model = match &enc {
+            Some(e) => {
+                let (theta_c, w, curv) = ls_parabola(&e.theta, t, cand.lo, cand.hi, cand.t_c, cand.c);
+                AngleModel { t_c: cand.t_c, theta_c, before: w, after: w, curv }
+            }
+            None => {
+                let rate = |a: &Cand, b: &Cand, steps: usize| -> Option<f64> {
+                    (a.seg == b.seg && a.outcome == Outcome::Refined && b.outcome == Outcome::Refined && steps > 0)
+                        .then(|| 360.0 * steps as f64 / (b.t_c - a.t_c))
+                };
+                let before = k.checked_sub(1).and_then(|j| rate(&cands[j], &cand, cand.step));
+                let after = cands.get(k + 1).and_then(|next| rate(&cand, next, next.step));
+                let fallback = 360.0 / cand.period_s;
+                let (before, after) = match (before, after) {
+                    (Some(b), Some(a)) => (b, a),
+                    (Some(b), None) => (b, b),
+                    (None, Some(a)) => (a, a),
+                    (None, None) => (fallback, fallback),
+                };
+                AngleModel { t_c: cand.t_c, theta_c: 0.0, before, after, curv: 0.0 }
+            }
+        };
+        if !(model.before > 0.0 && model.after > 0.0) {
+            skipped.count(Reason::NoPatch);
+            continue;
+        }
+        let b_rel = model.rel(cand.t_b);
+        let d_rel = model.rel(cand.t_d);
+        let width = d_rel - b_rel;
+        if !(width >= cfg.patch_min_deg && width <= cfg.patch_max_deg) {
+            skipped.count(Reason::Width);
+            continue;
+        }
+        // Window: bracketing sample pairs of each angle, inside the span.
+        let mut ax_w = [0.0; N_ANGLES];
+        let mut ay_w = [0.0; N_ANGLES];
+        let mut az_w = [0.0; N_ANGLES];
+        let mut ok = true;
+        let mut guess = cand.c;
+        for (j, &phi) in angles.iter().enumerate() {
+            let tj = model.time_of(phi);
+            match bracket(t, tj, guess, cand.lo, cand.hi) {
+                Some(i) => {
+                    guess = i;
+                    let (r0, r1) = (model.rel(t[i]), model.rel(t[i + 1]));
+                    let f = (phi - r0) / (r1 - r0);
+                    ax_w[j] = fx[i] + f * (fx[i + 1] - fx[i]);
+                    ay_w[j] = fy[i] + f * (fy[i + 1] - fy[i]);
+                    az_w[j] = fz[i] + f * (fz[i + 1] - fz[i]);
+                }
+                None => {
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        if !ok {
+            // The window leaves the span: the span estimate was too short for this window.
+            let bound = if model.time_of(-h) < t[cand.lo] { s.left } else { s.right };
+            match bound.outcome() {
+                Outcome::Edge => edge += 1,
+                Outcome::Skip(r) => skipped.count(r),
+                _ => skipped.count(Reason::NoPatch),
+            }
+            continue;
+        }
+        let features = window_features(&fz, t, &model, h, cand.lo, cand.hi, width);
+        let omega_rad_s = model.rate().to_radians();
+        let (centre_deg, b_deg, d_deg) = match &enc {
+            Some(e) => {
+                let c_enc = e.dir * model.theta_c;
+                let c_out = if e.wrapped { c_enc.rem_euclid(360.0) } else { c_enc };
+                (c_out, c_out + e.dir * b_rel, c_out + e.dir * d_rel)
+            }
+            None => (0.0, b_rel, d_rel),
+        };
+        let label = |sr: &Option<Series>| {
+            sr.as_ref().and_then(|s| dsp::interp_linear(&s.t_s, &s.values, cand.t_c)).filter(|v| v.is_finite())
+        };
+        samples.push(Sample {
+            run: run.clone(),
+            dataset: meta.dataset,
+            revolution: cand.rev,
+            t_s: cand.t_c,
+            omega_rad_s,
+            vx_kmh,
+            fz_n,
+            slip: label(&rec.reference.slip),
+            fx_n: label(&rec.reference.fx_n),
+            ax: ax_w,
+            ay: ay_w,
+            az: az_w,
+        });
+        patches.push(Patch { revolution: cand.rev, t_s: cand.t_c, centre_deg, b_deg, d_deg, features });
+    }
+    if samples.is_empty() && skipped.total() == 0 {
+        return Err(PreprocessError::TooShort { run, duration_s, n_edge: edge });
+    }
+    Ok(Extraction { samples, patches, skipped, edge, n_raw: n })
+}
+
+/// The median (the mean of the two middle values for an even count); NaN for no values.
+fn median(mut v: Vec<f64>) -> f64 {
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let (_, &mut hi, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
+    if n % 2 == 1 {
+        return hi;
+    }
+    let lo = v[..n / 2].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    0.5 * (lo + hi)
+}
+
+fn series_median(s: &Series) -> Option<f64> {
+    let m = median(s.values.iter().copied().filter(|v| v.is_finite()).collect());
+    m.is_finite().then_some(m)
+}
+
+/// Cut `[0, n)` into segments of valid samples without time gaps, dropping those shorter than
+/// `min_len` (too short to filter) into the breaks around them.
+fn segments(t: &[f64], gap_dt: f64, min_len: usize, valid: impl Fn(usize) -> bool) -> Vec<Segment> {
+    let n = t.len();
+    // Raw runs, each with whether the break before it holds an invalid sample.
+    let mut raw: Vec<(usize, usize)> = Vec::new();
+    let mut start: Option<usize> = None;
+    for i in 0..n {
+        if !valid(i) {
+            if let Some(a) = start.take() {
+                raw.push((a, i));
+            }
+            continue;
+        }
+        match start {
+            None => start = Some(i),
+            Some(a) => {
+                if t[i] - t[i - 1] > gap_dt {
+                    raw.push((a, i));
+                    start = Some(i);
+                }
+            }
+        }
+    }
+    if let Some(a) = start {
+        raw.push((a, n));
+    }
+    let kept: Vec<(usize, usize)> = raw.into_iter().filter(|(a, b)| b - a >= min_len).collect();
+    let has_invalid = |a: usize, b: usize| (a..b).any(|i| !valid(i));
+    let mut out = Vec::with_capacity(kept.len());
+    for (j, &(a, b)) in kept.iter().enumerate() {
+        let left = match j.checked_sub(1).and_then(|p| kept.get(p)) {
+            None => {
+                if has_invalid(0, a) {
+                    Bound::Nan
+                } else {
+                    Bound::End
+                }
+            }
+            Some(&(_, pb)) => {
+                if has_invalid(pb, a) {
+                    Bound::Nan
+                } else {
+                    Bound::Gap
+                }
+            }
+        };
+        let right = match kept.get(j + 1) {
+            None => {
+                if has_invalid(b, n) {
+                    Bound::Nan
+                } else {
+                    Bound::End
+                }
+            }
+            Some(&(na, _)) => {
+                if has_invalid(b, na) {
+                    Bound::Nan
+                } else {
+                    Bound::Gap
+                }
+            }
+        };
+        out.push(Segment { a, b, left, right });
+    }
+    out
+}
+
+/// The encoder's angle, unwrapped within each segment and multiplied by the rolling direction so
+/// that it increases.
+struct Encoder {
+    /// Rolled, unwrapped angle, deg (NaN outside segments).
+    theta: Vec<f64>,
+    /// +1 for an increasing encoder, -1 for a decreasing one.
+    dir: f64,
+    /// The input was wrapped into 0..360.
+    wrapped: bool,
+    /// Mean rolled rate over the segments, deg/s.
+    mean_rate: f64,
+}
+
+fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder> {
+    let mut theta = vec![f64::NAN; a.len()];
+    let mut corrected = false;
+    for s in segments {
+        let mut acc = a[s.a];
+        theta[s.a] = acc;
+        for i in s.a + 1..s.b {
+            let d = a[i] - a[i - 1];
+            let dw = d - 360.0 * (d / 360.0).round();
+            if dw != d {
+                corrected = true;
+            }
+            acc += dw;
+            theta[i] = acc;
+        }
+    }
+    let net: f64 = segments.iter().map(|s| theta[s.b - 1] - theta[s.a]).sum();
+    if !(net.abs() > 0.0) {
+        return None;
+    }
+    let dir = net.signum();
+    if dir < 0.0 {
+        for v in theta.iter_mut() {
+            *v = -*v;
+        }
+    }
+    let in_range = segments.iter().all(|s| a[s.a..s.b].iter().all(|&v| (0.0..=360.0).contains(&v)));
+    let time: f64 = segments.iter().map(|s| t[s.b - 1] - t[s.a]).sum();
+    Some(Encoder { theta, dir, wrapped: corrected && in_range, mean_rate: net.abs() / time })
+}
+
+/// Call `f(r0, r1, depth)` for each patch passage `[r0, r1)` of `z` (indices relative to `z`):
+/// entered below `PASSAGE_ENTER * level`, left above `PASSAGE_EXIT * level`; `r1 == z.len()` if
+/// the passage is still open at the end; `depth` its minimum.
+fn find_passages(z: &[f64], level: f64, mut f: impl FnMut(usize, usize, f64)) {
+    let (enter, exit) = (PASSAGE_ENTER * level, PASSAGE_EXIT * level);
+    let mut open: Option<(usize, f64)> = None;
+    for (i, &v) in z.iter().enumerate() {
+        match open {
+            None => {
+                if v < enter {
+                    open = Some((i, v));
+                }
+            }
+            Some((r0, d)) => {
+                if v > exit {
+                    f(r0, i, d);
+                    open = None;
+                } else if v < d {
+                    open = Some((r0, v));
+                }
+            }
+        }
+    }
+    if let Some((r0, d)) = open {
+        f(r0, z.len(), d);
+    }
+}
+
+/// Revolutions between two candidates of one segment, as a real number.
+fn revs_between(a: &Cand, b: &Cand, t: &[f64], enc: Option<&Encoder>, period_s: f64) -> f64 {
+    match enc {
+        Some(e) => (e.theta[b.c] - e.theta[a.c]) / 360.0,
+        None => (t[b.c] - t[a.c]) / period_s,
+    }
+}
+
+/// Drop passages closer than half a revolution to a deeper neighbour (noise dips).
+fn drop_spurious(cands: &mut Vec<Cand>, t: &[f64], enc: Option<&Encoder>, period_s: f64) {
+    let mut out: Vec<Cand> = Vec::with_capacity(cands.len());
+    for c in cands.drain(..) {
+        if let Some(last) = out.last_mut() {
+            if last.seg == c.seg && revs_between(last, &c, t, enc, period_s) < 0.5 {
+                if c.depth < last.depth {
+                    *last = c;
+                }
+                continue;
+            }
+        }
+        out.push(c);
+    }
+    *cands = out;
+}
+
+/// Local periods, revolution indices and the revolutions lost between passages.
+fn assign_revolutions(
+    cands: &mut [Cand],
+    t: &[f64],
+    enc: Option<&Encoder>,
+    period_ref_s: f64,
+    segments: &[Segment],
+    skipped: &mut Skipped,
+) {
+    // Steps within segments, tracking the last single-revolution spacing as the local period.
+    let mut local = period_ref_s;
+    for k in 0..cands.len() {
+        let prev = k.checked_sub(1).map(|j| cands[j]);
+        let step = match prev {
+            Some(p) if p.seg == cands[k].seg => {
+                let r = revs_between(&p, &cands[k], t, enc, local);
+                let steps = (r.round() as usize).max(1);
+                if steps == 1 {
+                    local = match enc {
+                        Some(_) => (t[cands[k].c] - t[p.c]) / r,
+                        None => t[cands[k].c] - t[p.c],
+                    };
+                }
+                steps
+            }
+            _ => 0,
+        };
+        cands[k].step = step;
+    }
+    // Local period per candidate: the mean of its single-revolution spacings, else the reference.
+    for k in 0..cands.len() {
+        let mut sum = 0.0;
+        let mut m = 0.0;
+        let me = cands[k];
+        if me.step == 1 {
+            if let Some(p) = k.checked_sub(1).map(|j| cands[j]) {
+                sum += t[me.c] - t[p.c];
+                m += 1.0;
+            }
+        }
+        if let Some(nx) = cands.get(k + 1) {
+            if nx.step == 1 {
+                sum += t[nx.c] - t[me.c];
+                m += 1.0;
+            }
+        }
+        cands[k].period_s = match enc {
+            // With an encoder the rate near the passage is measured directly.
+            Some(e) => local_period_encoder(e, t, me.c, segments[me.seg], period_ref_s),
+            None => {
+                if m > 0.0 {
+                    sum / m
+                } else {
+                    period_ref_s
+                }
+            }
+        };
+    }
+    // Revolution indices; lost revolutions inside segments (no passage) and across breaks.
+    let mut rev = 0usize;
+    for k in 0..cands.len() {
+        if k > 0 {
+            let (p, me) = (cands[k - 1], cands[k]);
+            let steps = if p.seg == me.seg {
+                skipped.no_patch += me.step - 1;
+                me.step
+            } else {
+                let period = 0.5 * (p.period_s + me.period_s);
+                let steps = (((t[me.c] - t[p.c]) / period).round() as usize).max(1);
+                // The break between: NaN if any segment boundary in between is NaN.
+                let nan = (p.seg..me.seg).any(|s| segments[s].right == Bound::Nan);
+                if nan {
+                    skipped.nan += steps - 1;
+                } else {
+                    skipped.gap += steps - 1;
+                }
+                steps
+            };
+            rev += steps;
+        }
+        cands[k].rev = rev;
+    }
+}
+
+/// The period near sample `c`, s, from the encoder's mean rate over about half a revolution
+/// around it (within the segment).
+fn local_period_encoder(e: &Encoder, t: &[f64], c: usize, s: Segment, period_ref_s: f64) -> f64 {
+    let dt = (t[s.b - 1] - t[s.a]) / (s.b - s.a - 1) as f64;
+    let q = ((0.25 * period_ref_s / dt) as usize).max(1);
+    let lo = c.saturating_sub(q).max(s.a);
+    let hi = (c + q).min(s.b - 1);
+    let rate = (e.theta[hi] - e.theta[lo]) / (t[hi] - t[lo]);
+    if rate > 0.0 && rate.is_finite() {
+        360.0 / rate
+    } else {
+        period_ref_s
+    }
+}
+
+/// The span of one revolution around `c`: the samples within 180 deg of rolled angle either
+/// side; `Err(bound)` when the segment ends first.
+fn encoder_span(theta: &[f64], c: usize, s: Segment) -> Result<(usize, usize), Bound> {
+    let tc = theta[c];
+    let mut lo = c;
+    while tc - theta[lo] < 180.0 {
+        if lo == s.a {
+            return Err(s.left);
+        }
+        lo -= 1;
+    }
+    let mut hi = c;
+    while theta[hi] - tc < 180.0 {
+        if hi + 1 >= s.b {
+            return Err(s.right);
+        }
+        hi += 1;
+    }
+    Ok((lo, hi))
+}
+
+/// Sorted, merged `[start, end]` (inclusive) runs of saturated raw samples over all axes.
+fn saturated_runs(axes: &[&[f64]], segments: &[Segment], cfg: &PreprocessConfig) -> Vec<(usize, usize)> {
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for x in axes {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for s in segments {
+            for &v in &x[s.a..s.b] {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+        let clip_possible = hi > lo;
+        for s in segments {
+            let mut i = s.a;
+            while i < s.b {
+                let v = x[i];
+                let mut j = i + 1;
+                while j < s.b && x[j] == v {
+                    j += 1;
+                }
+                if clip_possible && (v == hi || v == lo) && j - i >= cfg.clip_run {
+                    runs.push((i, j - 1));
+                }
+                i = j;
+            }
+            if let Some(level) = cfg.saturation_g {
+                let mut i = s.a;
+                while i < s.b {
+                    if x[i].abs() >= level {
+                        let mut j = i + 1;
+                        while j < s.b && x[j].abs() >= level {
+                            j += 1;
+                        }
+                        runs.push((i, j - 1));
+                        i = j;
+                    } else {
+                        i += 1;
+                    }
+                }
+            }
+        }
+    }
+    runs.sort_unstable();
+    let mut merged: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
+    for r in runs {
+        match merged.last_mut() {
+            Some(last) if r.0 <= last.1 + 1 => last.1 = last.1.max(r.1),
+            _ => merged.push(r),
+        }
+    }
+    merged
+}
+
+/// Whether any run overlaps `[lo, hi]`.
+fn overlaps(runs: &[(usize, usize)], lo: usize, hi: usize) -> bool {
+    let i = runs.partition_point(|r| r.1 < lo);
+    runs.get(i).is_some_and(|r| r.0 <= hi)
+}
+
+/// Points B and D of `v_z` over the span `[lo, hi]` around the coarse centre `c`: their refined
+/// times, or `None` when either is not an interior extreme or `v_z(B) <= v_z(D)`.
+fn find_b_d(fz: &[f64], t: &[f64], lo: usize, c: usize, hi: usize, vz: &mut Vec<f64>) -> Option<(f64, f64)> {
+    let z = &fz[lo..=hi];
+    let ts = &t[lo..=hi];
+    let mean = z.iter().sum::<f64>() / z.len() as f64;
+    vz.clear();
+    vz.reserve(z.len());
+    let mut acc = 0.0;
+    vz.push(0.0);
+    for i in 1..z.len() {
+        acc += (ts[i] - ts[i - 1]) * ((z[i] - mean) + (z[i - 1] - mean)) * 0.5;
+        vz.push(acc);
+    }
+    let cc = c - lo;
+    let b_from = cc - (cc / 2);
+    let d_to = cc + (z.len() - 1 - cc) / 2;
+    let ib = b_from + dsp::argmax(&vz[b_from..=cc])?;
+    let id = cc + dsp::argmin(&vz[cc..=d_to])?;
+    if ib <= b_from || ib >= cc || id <= cc || id >= d_to || !(vz[ib] > vz[id]) {
+        return None;
+    }
+    let t_b = refine_time(ts, vz, ib)?;
+    let t_d = refine_time(ts, vz, id)?;
+    Some((t_b, t_d))
+}
+
+/// Sub-sample time of the extreme of `v` at `i`: the parabola vertex through `i-1, i, i+1` (times
+/// relative to `t[i]`), kept inside `[t[i-1], t[i+1]]`.
+fn refine_time(ts: &[f64], v: &[f64], i: usize) -> Option<f64> {
+    let t0 = ts[i];
+    let p = |j: usize| (ts[j] - t0, v[j]);
+    match dsp::parabola_vertex(p(i - 1), p(i), p(i + 1)) {
+        Some((x, _)) => Some(t0 + x.clamp(ts[i - 1] - t0, ts[i + 1] - t0)),
+        None => Some(t0),
+    }
+}
+
+/// The least-squares parabola `theta = c0 + c1 d + c2 d^2`, `d = t - t_c`, over `[lo, hi]`:
+/// returns `(c0, c1, c2)` (angle at `t_c`, rate there deg/s, curvature deg/s^2). A parabola
+/// rather than a line, because a line fitted over a whole revolution is biased at its middle by
+/// `c2 T^2/12` when the wheel accelerates (0.3 deg for 2 % speed change per second at 30 km/h).
+/// Times are relative to `t_c`, scaled by the span's half-length, and angles relative to
+/// `theta[c]`, for conditioning; the 3x3 normal equations are solved by Cramer's rule.
+fn ls_parabola(theta: &[f64], t: &[f64], lo: usize, hi: usize, t_c: f64, c: usize) -> (f64, f64, f64) {
+    let base = theta[c];
+    let scale = 0.5 * (t[hi] - t[lo]);
+    let mut m = [0.0f64; 5]; // sum of x^k, k = 0..4
+    let mut v = [0.0f64; 3]; // sum of x^k y, k = 0..2
+    for i in lo..=hi {
+        let x = (t[i] - t_c) / scale;
+        let y = theta[i] - base;
+        let x2 = x * x;
+        m[0] += 1.0;
+        m[1] += x;
+        m[2] += x2;
+        m[3] += x2 * x;
+        m[4] += x2 * x2;
+        v[0] += y;
+        v[1] += x * y;
+        v[2] += x2 * y;
+    }
+    let det3 = |a: [[f64; 3]; 3]| {
+        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    };
+    let a = [[m[0], m[1], m[2]], [m[1], m[2], m[3]], [m[2], m[3], m[4]]];
+    let d = det3(a);
+    let col = |j: usize| {
+        let mut b = a;
+        for (row, vi) in b.iter_mut().zip(v) {
+            row[j] = vi;
+        }
+        det3(b) / d
+    };
+    let (c0, c1, c2) = (col(0), col(1), col(2));
+    (base + c0, c1 / scale, c2 / (scale * scale))
+}
+
+/// The index `i` in `[lo, hi)` with `t[i] <= x < t[i+1]` (or `x == t[hi]` at `hi - 1`), searched
+/// from `guess`; `None` when `x` lies outside `[t[lo], t[hi]]`.
+fn bracket(t: &[f64], x: f64, guess: usize, lo: usize, hi: usize) -> Option<usize> {
+    if !(x >= t[lo] && x <= t[hi]) || hi <= lo {
+        return None;
+    }
+    let mut i = guess.clamp(lo, hi - 1);
+    while t[i] > x {
+        i -= 1;
+    }
+    while i + 1 < hi && t[i + 1] <= x {
+        i += 1;
+    }
+    Some(i)
+}
+
+/// `z_min`, `z_lp`, `z_tp` of the filtered az samples within ±h deg of the centre.
+fn window_features(fz: &[f64], t: &[f64], m: &AngleModel, h: f64, lo: usize, hi: usize, width: f64) -> Features {
+    let (t0, t1) = (m.time_of(-h), m.time_of(h));
+    let first = lo + t[lo..=hi].partition_point(|&v| v < t0);
+    let last = lo + t[lo..=hi].partition_point(|&v| v <= t1);
+    let mid = lo + t[lo..=hi].partition_point(|&v| v < m.t_c);
+    let ext = |a: usize, b: usize, max: bool| -> f64 {
+        let r = &fz[a..b];
+        let found = if max { dsp::argmax(r) } else { dsp::argmin(r) };
+        match found {
+            // Refine only interior extremes of the range.
+            Some(i) if i > 0 && i + 1 < r.len() => dsp::refine_extreme(r, i).map_or(r[i], |(_, v)| v),
+            Some(i) => r[i],
+            None => f64::NAN,
+        }
+    };
+    let z_min = ext(first, last, false);
+    let z_lp = ext(first, mid, true);
+    let z_tp = ext(mid, last, true);
+    Features { z_min, z_lp, z_tp, z_diff: z_lp - z_tp, patch_deg: width }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn skipped_display_lists_nonzero_reasons() {
+        let s = Skipped { no_patch: 2, gap: 1, ..Default::default() };
+        assert_eq!(s.to_string(), "2 no patch, 1 gap");
+        assert_eq!(Skipped::default().to_string(), "none");
+        let all = Skipped { no_patch: 1, width: 2, gap: 3, saturation: 4, nan: 5 };
+        assert_eq!(all.to_string(), "1 no patch, 2 width, 3 gap, 4 saturation, 5 nan");
+        assert_eq!(all.total(), 15);
+        let mut a = s;
+        a.add(&all);
+        assert_eq!(a, Skipped { no_patch: 3, width: 2, gap: 4, saturation: 4, nan: 5 });
+    }
+
+    #[test]
+    fn default_window_angles_are_the_papers() {
+        assert_eq!(PreprocessConfig::default().window_angles(), crate::samples::window_angles_deg());
+    }
+
+    #[test]
+    fn median_odd_even_empty() {
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert!(median(vec![]).is_nan());
+    }
+
+    #[test]
+    fn passages_with_hysteresis() {
+        // Level 10: enter below 2.5, leave above 3.5; chatter between 2.5 and 3.5 stays inside.
+        let z = [10.0, 2.0, 3.0, 2.0, 3.4, 9.0, 10.0, 1.0, 0.5];
+        let mut got = Vec::new();
+        find_passages(&z, 10.0, |a, b, d| got.push((a, b, d)));
+        assert_eq!(got, vec![(1, 5, 2.0), (7, 9, 0.5)]);
+    }
+
+    #[test]
+    fn overlap_query() {
+        let runs = [(5, 7), (20, 20)];
+        assert!(!overlaps(&runs, 0, 4));
+        assert!(overlaps(&runs, 0, 5));
+        assert!(overlaps(&runs, 7, 10));
+        assert!(!overlaps(&runs, 8, 19));
+        assert!(overlaps(&runs, 8, 20));
+        assert!(!overlaps(&runs, 21, 30));
+    }
+}
