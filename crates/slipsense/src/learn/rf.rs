@@ -1,1 +1,273 @@
-//! (rf: to be written)
+//! Random forest regression after R `randomForest` 4.7 (`regTree.c`), METHOD.md §5.
+//!
+//! ```text
+//! for t in 1..=trees:
+//!     draw a bootstrap sample of n rows with replacement
+//!     grow a tree on it (nodes split in creation order, as regTree does):
+//!         a node is split on the best of mtry inputs drawn without replacement, the cut the
+//!         midpoint with the largest squared-error reduction
+//!             gain = wL*wR*(ybarL - ybarR)^2/(wL + wR)   (= sum_L^2/nL + sum_R^2/nR - sum^2/n)
+//!         a child with <= nodesize rows (bootstrap duplicates counted) is terminal,
+//!         a node whose drawn inputs give no split of gain > 0 is terminal,
+//!         at most 2*floor(n / max(1, nodesize - 4)) + 1 nodes (randomForest's default maxnodes)
+//!     leaf value = mean target of its bootstrap rows
+//! prediction = mean over the trees of the leaf values
+//! ```
+//!
+//! A row goes left when `x <= cut` (`predictRegTree`). The `mtry` inputs of a node are drawn as
+//! in `findBestSplit` (pick `j` uniform in `0..=last`, swap it to the end, `last -= 1`); an
+//! input constant within the node uses up its draw and yields no cut. Exact ties of gain keep
+//! the first (R breaks them at random; with continuous inputs they do not occur). Random numbers
+//! come from ChaCha8 (`rand_chacha`): tree `t` uses the generator seeded with the fit's `seed`
+//! on stream `t`, so a fit is reproducible from its seed and independent of the thread count
+//! (trees are grown in parallel with rayon). R's own stream cannot be reproduced, so the
+//! forest equals R's in distribution, not tree by tree. Inputs are used raw (no scaling).
+//!
+//! # Hyperparameters ([`RfParams`])
+//! | name (`--set`) | default | unit | valid | R `randomForest` name |
+//! |---|---|---|---|---|
+//! | `trees` | 50 | trees | 1 ..= 100 000 | `ntree` (the paper's 50) |
+//! | `mtry` | `auto` = max(floor(p/3), 1) | inputs per node | `auto` or 1 ..= p | `mtry` |
+//! | `nodesize` | 5 | rows | 1 ..= 1 000 000 | `nodesize` |
+//!
+//! The report's criterion is the out-of-bag mean squared error (randomForest's final `mse`),
+//! over the rows that were out of bag at least once.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::gbm::{check_inputs, MALFORMED};
+use super::tree::{self, Presorted, Tree, Workspace};
+use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Stop};
+
+const KEYS: &str = "trees, mtry, nodesize";
+const TREES_VALID: &str = "an integer in 1..=100000";
+const MTRY_VALID: &str = "auto or an integer in 1..=number of inputs";
+const NODESIZE_VALID: &str = "an integer in 1..=1000000";
+
+/// Random forest hyperparameters (unchecked); [`RfParams::check`] validates them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RfParams {
+    /// Number of trees (`ntree`). Default 50; valid 1 ..= 100 000.
+    pub trees: usize,
+    /// Inputs drawn per node (`mtry`); `None` is randomForest's regression default
+    /// `max(floor(p/3), 1)`. Valid `None` or 1 ..= p (checked at fit, where p is known).
+    pub mtry: Option<usize>,
+    /// A node with `<= nodesize` rows is terminal (`nodesize`). Default 5; valid 1 ..= 1 000 000.
+    pub nodesize: usize,
+}
+
+impl Default for RfParams {
+    /// The paper's settings (METHOD.md §5), randomForest's regression defaults otherwise.
+    fn default() -> RfParams {
+        RfParams { trees: 50, mtry: None, nodesize: 5 }
+    }
+}
+
+fn bad(name: &'static str, value: impl ToString, valid: &'static str) -> LearnError {
+    LearnError::InvalidParameter { name, value: value.to_string(), valid }
+}
+
+impl RfParams {
+    /// Validate into [`ValidRfParams`] (`mtry <= p` is checked at fit).
+    pub fn check(&self) -> Result<ValidRfParams, LearnError> {
+        if !(1..=100_000).contains(&self.trees) {
+            return Err(bad("trees", self.trees, TREES_VALID));
+        }
+        if self.mtry == Some(0) {
+            return Err(bad("mtry", 0, MTRY_VALID));
+        }
+        if !(1..=1_000_000).contains(&self.nodesize) {
+            return Err(bad("nodesize", self.nodesize, NODESIZE_VALID));
+        }
+        Ok(ValidRfParams(self.clone()))
+    }
+
+    /// Set one hyperparameter from `train --set key=value`. Keys: `trees`, `mtry` (`auto` or
+    /// an integer), `nodesize`.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
+        let mut next = self.clone();
+        let v = value.trim();
+        match key {
+            "trees" => next.trees = v.parse().map_err(|_| bad("trees", value, TREES_VALID))?,
+            "mtry" => {
+                next.mtry = if v.eq_ignore_ascii_case("auto") {
+                    None
+                } else {
+                    Some(v.parse().map_err(|_| bad("mtry", value, MTRY_VALID))?)
+                }
+            }
+            "nodesize" => next.nodesize = v.parse().map_err(|_| bad("nodesize", value, NODESIZE_VALID))?,
+            _ => return Err(LearnError::UnknownKey { regressor: "rf", key: key.to_string(), valid: KEYS.to_string() }),
+        }
+        next.check()?;
+        *self = next;
+        Ok(())
+    }
+}
+
+/// Validated random forest hyperparameters; the only type that can [`Fit`] an [`RfModel`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ValidRfParams(RfParams);
+
+impl ValidRfParams {
+    /// The hyperparameters.
+    pub fn params(&self) -> &RfParams {
+        &self.0
+    }
+
+    /// The `mtry` used for `p` inputs.
+    pub fn mtry_for(&self, p: usize) -> usize {
+        self.0.mtry.unwrap_or((p / 3).max(1))
+    }
+}
+
+/// A fitted random forest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RfModel {
+    params: RfParams,
+    mtry: usize,
+    n_features: usize,
+    trees: Vec<Tree>,
+    report: FitReport,
+}
+
+impl RfModel {
+    /// The hyperparameters it was fitted with.
+    pub fn params(&self) -> &RfParams {
+        &self.params
+    }
+
+    /// The `mtry` used.
+    pub fn mtry(&self) -> usize {
+        self.mtry
+    }
+
+    /// Number of inputs.
+    pub fn n_features(&self) -> usize {
+        self.n_features
+    }
+
+    /// The trees.
+    pub fn trees(&self) -> &[Tree] {
+        &self.trees
+    }
+
+    /// An error unless every tree is well formed for this model's inputs (for loaded models).
+    pub fn validate(&self) -> Result<(), LearnError> {
+        self.trees.iter().try_for_each(|t| t.validate(self.n_features))
+    }
+}
+
+impl Predict for RfModel {
+    /// The mean of the trees' predictions.
+    fn predict(&self, x: &Matrix) -> Result<Vec<f64>, LearnError> {
+        check_inputs(x, self.n_features)?;
+        let k = self.trees.len() as f64;
+        (0..x.n_rows())
+            .map(|i| {
+                let row = x.row(i);
+                let mut s = 0.0;
+                for t in &self.trees {
+                    s += t.predict_row(row).ok_or(MALFORMED)?;
+                }
+                Ok(s / k)
+            })
+            .collect()
+    }
+
+    fn report(&self) -> &FitReport {
+        &self.report
+    }
+}
+
+impl Fit for ValidRfParams {
+    type Model = RfModel;
+
+    fn fit(&self, x: &Matrix, y: &[f64], seed: u64) -> Result<RfModel, LearnError> {
+        check_training(x, y)?;
+        let (n, p) = (x.n_rows(), x.n_cols());
+        let mtry = self.mtry_for(p);
+        if mtry > p {
+            return Err(bad("mtry", mtry, MTRY_VALID));
+        }
+        let nodesize = self.0.nodesize;
+        // randomForest.default: maxnodes = 2 * trunc(sampsize / max(1, nodesize - 4)) + 1.
+        let max_nodes = 2 * (n / nodesize.saturating_sub(4).max(1)) + 1;
+        let pre = Presorted::new(x)?;
+        let grown: Vec<(Tree, Vec<u32>)> = (0..self.0.trees)
+            .into_par_iter()
+            .map_init(
+                || Workspace::new(&pre),
+                |ws, t| {
+                    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                    rng.set_stream(t as u64);
+                    let mut mult = vec![0u32; n];
+                    for _ in 0..n {
+                        mult[rng.gen_range(0..n)] += 1;
+                    }
+                    ws.set_weighted(y, &mult);
+                    let tree = tree::grow_fifo(&pre, ws, mtry, nodesize, max_nodes, &mut rng);
+                    (tree, mult)
+                },
+            )
+            .collect();
+        // Out-of-bag MSE, accumulated in tree order.
+        let mut oob_sum = vec![0.0; n];
+        let mut oob_k = vec![0usize; n];
+        for (t, mult) in &grown {
+            for i in 0..n {
+                if mult[i] == 0 {
+                    oob_sum[i] += t.predict_row(x.row(i)).ok_or(MALFORMED)?;
+                    oob_k[i] += 1;
+                }
+            }
+        }
+        let (mut se, mut m) = (0.0, 0usize);
+        for i in 0..n {
+            if oob_k[i] > 0 {
+                let d = y[i] - oob_sum[i] / oob_k[i] as f64;
+                se += d * d;
+                m += 1;
+            }
+        }
+        let criterion = (m > 0).then(|| se / m as f64);
+        Ok(RfModel {
+            params: self.0.clone(),
+            mtry,
+            n_features: p,
+            trees: grown.into_iter().map(|(t, _)| t).collect(),
+            report: FitReport { stop: Stop::Completed, steps: self.0.trees, criterion },
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::tree::testdata;
+
+    fn nrms(pred: &[f64], y: &[f64]) -> f64 {
+        let rmse = (pred.iter().zip(y).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / y.len() as f64).sqrt();
+        let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        100.0 * rmse / (hi - lo)
+    }
+
+    /// R randomForest 4.7-1.1, randomForest(x, y, ntree = 50), seeds 1..5: test NRMS
+    /// 9.815, 9.973, 9.904, 10.364, 9.876 % (r_anchor.json), mean 9.9864 %.
+    #[test]
+    fn test_nrms_matches_r_randomforest() {
+        let (x, y) = testdata::load("regression_train.csv");
+        let (xt, yt) = testdata::load("regression_test.csv");
+        let v = RfParams::default().check().unwrap();
+        let runs: Vec<f64> = (1..=10u64)
+            .map(|s| nrms(&v.fit(&x, &y, s).unwrap().predict(&xt).unwrap(), &yt))
+            .collect();
+        let mean = runs.iter().sum::<f64>() / runs.len() as f64;
+        let r_mean = (9.815 + 9.973 + 9.904 + 10.364 + 9.876) / 5.0;
+        eprintln!("rf test NRMS over seeds 1..10: {runs:.3?}, mean {mean:.4} % (R {r_mean:.4} %)");
+        assert!(((mean - r_mean) / r_mean).abs() < 0.025, "mean {mean} vs R {r_mean}");
+    }
+}

@@ -517,10 +517,10 @@ fn partition(pre: &Presorted, ws: &mut Workspace, a: usize, b: usize, split: &Sp
         }
     };
     if parallel {
-        ws.seg.par_chunks_mut(n_in).enumerate().for_each_init(|| Vec::with_capacity(b - a), in_place);
+        ws.seg[..pre.n_features * n_in].par_chunks_mut(n_in).enumerate().for_each_init(|| Vec::with_capacity(b - a), in_place);
     } else {
         let mut scratch = std::mem::take(&mut ws.scratch);
-        ws.seg.chunks_mut(n_in).enumerate().for_each(|x| in_place(&mut scratch, x));
+        ws.seg[..pre.n_features * n_in].chunks_mut(n_in).enumerate().for_each(|x| in_place(&mut scratch, x));
         ws.scratch = scratch;
     }
 }
