@@ -173,6 +173,8 @@ pub(crate) struct Presorted {
     sorted: Vec<Entry>,
     /// Distinct sorted values per input.
     uniq: Vec<Vec<f64>>,
+    /// `inv[k] = 1/k` for `k` in `1..=n_rows` (`inv[0] = 0`).
+    inv: Vec<f64>,
 }
 
 /// A row in an input's sorted order, with the rank of its value.
@@ -219,7 +221,8 @@ impl Presorted {
             }
             uniq.push(u);
         }
-        Ok(Presorted { n_rows: n, n_features: p, sorted, uniq })
+        let inv = (0..=n).map(|k| if k == 0 { 0.0 } else { 1.0 / k as f64 }).collect();
+        Ok(Presorted { n_rows: n, n_features: p, sorted, uniq, inv })
     }
 }
 
@@ -243,21 +246,30 @@ struct Sums {
     n: usize,
 }
 
-/// Per-tree working state: each input's sample rows in sorted order, segmented by node.
+/// Where a node's rows live: positions `[a, b)` of every input's array in buffer `buf`
+/// (0 or 1: the workspace's two buffers; 2: the presorted order itself, for the root of a
+/// full unit-weight sample).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Seg {
+    a: usize,
+    b: usize,
+    buf: u8,
+}
+
+/// Per-tree working state: each input's sample rows in sorted order, segmented by node, in two
+/// buffers (a split moves a node's rows from its buffer to the other, so partitioning needs no
+/// scratch copy; the range a node leaves behind is dead, so this never overwrites a live node).
 pub(crate) struct Workspace {
-    /// `n_features * n_in` entries; input `f` at `f * n_in ..`.
-    seg: Vec<Entry>,
-    scratch: Vec<Entry>,
+    /// Two buffers of `n_features * n_in` entries; input `f` at `f * n_in ..`.
+    bufs: [Vec<Entry>; 2],
     n_in: usize,
     goes_left: Vec<u8>,
     /// `w_i z_i` per row.
     wz: Vec<f64>,
     /// `w_i` per row (0 = not in this tree's sample).
     w: Vec<f64>,
-    /// Whether `seg` was filled from the presorted order for the current sample.
-    filled: bool,
-    /// All weights are 0 or 1 and the sample is every row (gbm without bagging): the root search
-    /// can read the presorted order directly.
+    /// Every row in the sample with weight 1 (gbm without bagging): the root is read straight
+    /// from the presorted order.
     full_unit: bool,
 }
 
@@ -265,27 +277,25 @@ impl Workspace {
     pub(crate) fn new(pre: &Presorted) -> Workspace {
         let n = pre.n_rows;
         Workspace {
-            seg: vec![Entry::default(); n * pre.n_features],
-            scratch: vec![Entry::default(); n],
+            bufs: [vec![Entry::default(); n * pre.n_features], vec![Entry::default(); n * pre.n_features]],
             n_in: 0,
             goes_left: vec![0; n],
             wz: vec![0.0; n],
             w: vec![0.0; n],
-            filled: false,
             full_unit: false,
         }
     }
 
-    /// Response `z` and weights for the next tree: all rows with weight 1.
+    /// Response `z` for the next tree: all rows, weight 1.
     pub(crate) fn set_full(&mut self, z: &[f64]) {
         self.wz.copy_from_slice(z);
         self.w.iter_mut().for_each(|w| *w = 1.0);
         self.n_in = self.w.len();
         self.full_unit = true;
-        self.filled = false;
     }
 
-    /// Response `z` and integer weights (row multiplicities; 0 = out of the sample).
+    /// Response `z` and integer weights (row multiplicities; 0 = out of the sample) for the
+    /// next tree.
     pub(crate) fn set_weighted(&mut self, z: &[f64], mult: &[u32]) {
         let mut n_in = 0;
         for i in 0..z.len() {
@@ -296,15 +306,18 @@ impl Workspace {
         }
         self.n_in = n_in;
         self.full_unit = false;
-        self.filled = false;
     }
 
-    fn fill(&mut self, pre: &Presorted) {
+    /// The root segment, filling buffer 0 from the presorted order unless the sample is full.
+    fn root(&mut self, pre: &Presorted) -> Seg {
+        if self.full_unit {
+            return Seg { a: 0, b: pre.n_rows, buf: 2 };
+        }
         let (n, n_in) = (pre.n_rows, self.n_in);
         let w = &self.w;
         for f in 0..pre.n_features {
             let src = &pre.sorted[f * n..(f + 1) * n];
-            let dst = &mut self.seg[f * n_in..(f + 1) * n_in];
+            let dst = &mut self.bufs[0][f * n_in..(f + 1) * n_in];
             let mut k = 0;
             for e in src {
                 if w[e.row as usize] > 0.0 {
@@ -313,60 +326,60 @@ impl Workspace {
                 }
             }
         }
-        self.filled = true;
+        Seg { a: 0, b: n_in, buf: 0 }
     }
 
-    /// Input `f`'s entries of the node segment `[a, b)`.
-    fn entries<'a>(&'a self, pre: &'a Presorted, f: usize, a: usize, b: usize) -> &'a [Entry] {
-        if self.filled {
-            &self.seg[f * self.n_in + a..f * self.n_in + b]
-        } else {
-            // Only the root, before the first partition, of a full unit-weight sample.
-            &pre.sorted[f * pre.n_rows + a..f * pre.n_rows + b]
+    /// Input `f`'s entries of segment `s`.
+    fn entries<'a>(&'a self, pre: &'a Presorted, f: usize, s: Seg) -> &'a [Entry] {
+        match s.buf {
+            2 => &pre.sorted[f * pre.n_rows + s.a..f * pre.n_rows + s.b],
+            k => &self.bufs[usize::from(k != 0)][f * self.n_in + s.a..f * self.n_in + s.b],
         }
-    }
-
-    /// The rows of segment `[a, b)` (in input 0's order).
-    fn rows<'a>(&'a self, pre: &'a Presorted, a: usize, b: usize) -> impl Iterator<Item = usize> + 'a {
-        let s: &[Entry] = if self.filled { &self.seg[a..b] } else { &pre.sorted[a..b] };
-        s.iter().map(|e| e.row as usize)
     }
 }
 
-/// Search of one input's segment, four inputs in lockstep. Returns the best split of each lane.
+/// The split proxy `q = sL^2/wL + sR^2/wR` (= gain + (sL + sR)^2/(wL + wR)), with reciprocals
+/// from a table: no division.
 #[inline(always)]
-fn scan_lanes<const L: usize, const UNIT: bool>(
+fn proxy<const UNIT: bool>(sl: f64, sr: f64, wl: f64, wr: f64, j: usize, len: usize, inv: &[f64]) -> f64 {
+    let (il, ir) = if UNIT { (inv[j], inv[len - j]) } else { (inv[wl as usize], inv[wr as usize]) };
+    sl * sl * il + sr * sr * ir
+}
+
+/// Fast pass: for each of `L` inputs scanned in lockstep, the largest proxy over its valid cuts
+/// (`-inf` if none). The running sums are exactly gbm's (`sL` by addition, `sR` by subtraction
+/// from the node total, in sorted order).
+#[inline(always)]
+fn pass_proxy<const L: usize, const UNIT: bool>(
     lanes: [&[Entry]; L],
     wz: &[f64],
     w: &[f64],
+    inv: &[f64],
     total: Sums,
-    min_child: usize,
-) -> [Option<(f64, usize, Sums, Sums)>; L] {
+    lo: usize,
+) -> [f64; L] {
     let len = total.n;
-    let mut best: [Option<(f64, usize, Sums, Sums)>; L] = [None; L];
-    if len < 2 * min_child.max(1) {
-        return best;
-    }
-    let mut best_gain = [0.0f64; L];
+    let hi = len - lo; // the last cut leaves rows 0..hi on the left
+    let lanes: [&[Entry]; L] = lanes.map(|s| &s[..len]);
+    let mut best = [f64::NEG_INFINITY; L];
     let mut sl = [0.0f64; L];
     let mut sr = [total.s; L];
     let mut wl = [0.0f64; L];
     let mut wr = [total.w; L];
     let mut prev = [u32::MAX; L];
-    let lo = min_child.max(1);
-    let hi = len - lo; // last position where a cut may fall (left = 0..hi)
-    // Warm-up: rows that must go left.
-    for j in 0..lo {
+    for j in 0..=hi {
         for l in 0..L {
             let e = lanes[l][j];
+            if j >= lo {
+                let q = proxy::<UNIT>(sl[l], sr[l], wl[l], wr[l], j, len, inv);
+                let ok = e.rank != prev[l] && q > best[l];
+                best[l] = if ok { q } else { best[l] };
+            }
             let r = e.row as usize;
             let v = wz[r];
             sl[l] += v;
             sr[l] -= v;
-            if UNIT {
-                wl[l] += 1.0;
-                wr[l] -= 1.0;
-            } else {
+            if !UNIT {
                 let ww = w[r];
                 wl[l] += ww;
                 wr[l] -= ww;
@@ -374,93 +387,127 @@ fn scan_lanes<const L: usize, const UNIT: bool>(
             prev[l] = e.rank;
         }
     }
-    for j in lo..=hi {
-        for l in 0..L {
-            let e = lanes[l][j];
-            if e.rank != prev[l] {
+    best
+}
+
+/// A candidate split of one input: gain, position, left and right sums.
+type Cand = (f64, usize, Sums, Sums);
+
+/// Exact pass over one input: gbm's gain `wL*wR*(sL/wL - sR/wR)^2/(wL+wR)` at every valid cut
+/// whose proxy is at least `qmin`; the first cut with gain `> floor` that no later cut beats.
+fn pass_exact<const UNIT: bool>(
+    es: &[Entry],
+    wz: &[f64],
+    w: &[f64],
+    inv: &[f64],
+    total: Sums,
+    lo: usize,
+    qmin: f64,
+    mut floor: f64,
+) -> Option<Cand> {
+    let len = total.n;
+    let hi = len - lo;
+    let (mut sl, mut sr, mut wl, mut wr) = (0.0f64, total.s, 0.0f64, total.w);
+    let mut prev = u32::MAX;
+    let mut best = None;
+    for (j, e) in es[..=hi].iter().enumerate() {
+        if j >= lo && e.rank != prev {
+            let (fl, fr) = if UNIT { (j as f64, (len - j) as f64) } else { (wl, wr) };
+            if proxy::<UNIT>(sl, sr, fl, fr, j, len, inv) >= qmin {
                 // gbm CNode::Improvement with no missing values.
-                let d = sl[l] / wl[l] - sr[l] / wr[l];
-                let gain = wl[l] * wr[l] * d * d / (wl[l] + wr[l]);
-                if gain > best_gain[l] {
-                    best_gain[l] = gain;
-                    best[l] = Some((
-                        gain,
-                        j,
-                        Sums { s: sl[l], w: wl[l], n: j },
-                        Sums { s: sr[l], w: wr[l], n: len - j },
-                    ));
+                let d = sl / fl - sr / fr;
+                let gain = fl * fr * d * d / (fl + fr);
+                if gain > floor {
+                    floor = gain;
+                    best = Some((gain, j, Sums { s: sl, w: fl, n: j }, Sums { s: sr, w: fr, n: len - j }));
                 }
-            }
-            if j < hi {
-                let r = e.row as usize;
-                let v = wz[r];
-                sl[l] += v;
-                sr[l] -= v;
-                if UNIT {
-                    wl[l] += 1.0;
-                    wr[l] -= 1.0;
-                } else {
-                    let ww = w[r];
-                    wl[l] += ww;
-                    wr[l] -= ww;
-                }
-                prev[l] = e.rank;
             }
         }
+        let r = e.row as usize;
+        let v = wz[r];
+        sl += v;
+        sr -= v;
+        if !UNIT {
+            wl += w[r];
+            wr -= w[r];
+        }
+        prev = e.rank;
     }
     best
 }
 
-/// The best split of the node segment `[a, b)` over `features` (searched in that order).
+/// The best split of segment `seg` over `features` (searched in that order), exactly as gbm's
+/// `CNodeSearch` chooses it: the largest gain `> 0`, ties to the first input, then the first cut.
+///
+/// A division-free proxy pass over all inputs finds the largest proxy `Q`; the proxy and gbm's
+/// gain differ by `(sL + sR)^2/n`, constant up to rounding, so only cuts with proxy
+/// `>= Q - tol` can be gbm's choice, where `tol = 64 eps (Q + |S| A + n eps A^2)`, `A = sum|wz|`,
+/// bounds the rounding of both formulas and of the running sums. Those cuts (usually of one
+/// input) are then re-scanned with gbm's formula.
 fn best_split(
     pre: &Presorted,
     ws: &Workspace,
     features: &[usize],
-    a: usize,
-    b: usize,
+    seg: Seg,
     total: Sums,
     min_child: usize,
     parallel: bool,
 ) -> Option<Split> {
+    let lo = min_child.max(1);
+    let len = seg.b - seg.a;
+    if features.is_empty() || len < 2 * lo {
+        return None;
+    }
     let unit = ws.full_unit;
-    let search_block = |fs: &[usize]| -> [Option<(f64, usize, Sums, Sums)>; 4] {
-        let e = |k: usize| ws.entries(pre, fs[k], a, b);
-        let (wz, w) = (&ws.wz[..], &ws.w[..]);
-        let mut out = [None; 4];
+    let (wz, w, inv) = (&ws.wz[..], &ws.w[..], &pre.inv[..]);
+    let block = |fs: &[usize]| -> [f64; 4] {
+        let e = |k: usize| ws.entries(pre, fs[k], seg);
+        let mut out = [f64::NEG_INFINITY; 4];
         match (fs.len(), unit) {
-            (4, true) => out = scan_lanes::<4, true>([e(0), e(1), e(2), e(3)], wz, w, total, min_child),
-            (4, false) => out = scan_lanes::<4, false>([e(0), e(1), e(2), e(3)], wz, w, total, min_child),
-            (3, true) => out[..3].copy_from_slice(&scan_lanes::<3, true>([e(0), e(1), e(2)], wz, w, total, min_child)),
-            (3, false) => out[..3].copy_from_slice(&scan_lanes::<3, false>([e(0), e(1), e(2)], wz, w, total, min_child)),
-            (2, true) => out[..2].copy_from_slice(&scan_lanes::<2, true>([e(0), e(1)], wz, w, total, min_child)),
-            (2, false) => out[..2].copy_from_slice(&scan_lanes::<2, false>([e(0), e(1)], wz, w, total, min_child)),
-            (1, true) => out[..1].copy_from_slice(&scan_lanes::<1, true>([e(0)], wz, w, total, min_child)),
-            (1, false) => out[..1].copy_from_slice(&scan_lanes::<1, false>([e(0)], wz, w, total, min_child)),
+            (4, true) => out = pass_proxy::<4, true>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo),
+            (4, false) => out = pass_proxy::<4, false>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo),
+            (3, true) => out[..3].copy_from_slice(&pass_proxy::<3, true>([e(0), e(1), e(2)], wz, w, inv, total, lo)),
+            (3, false) => out[..3].copy_from_slice(&pass_proxy::<3, false>([e(0), e(1), e(2)], wz, w, inv, total, lo)),
+            (2, true) => out[..2].copy_from_slice(&pass_proxy::<2, true>([e(0), e(1)], wz, w, inv, total, lo)),
+            (2, false) => out[..2].copy_from_slice(&pass_proxy::<2, false>([e(0), e(1)], wz, w, inv, total, lo)),
+            (1, true) => out[..1].copy_from_slice(&pass_proxy::<1, true>([e(0)], wz, w, inv, total, lo)),
+            (1, false) => out[..1].copy_from_slice(&pass_proxy::<1, false>([e(0)], wz, w, inv, total, lo)),
             _ => {}
         }
         out
     };
-    let blocks: Vec<[Option<(f64, usize, Sums, Sums)>; 4]> = if parallel {
-        features.par_chunks(4).map(search_block).collect()
-    } else {
-        features.chunks(4).map(search_block).collect()
-    };
-    // Reduce in search order: strictly larger gain wins, so ties keep the first.
-    let mut best: Option<Split> = None;
-    for (bi, block) in blocks.iter().enumerate() {
-        for (l, cand) in block.iter().enumerate() {
-            if let Some((gain, pos, left, right)) = *cand {
-                if best.map_or(true, |s| gain > s.gain) {
-                    let f = features[bi * 4 + l];
-                    let es = ws.entries(pre, f, a, b);
-                    let lo = pre.uniq[f][es[pos - 1].rank as usize];
-                    let hi = pre.uniq[f][es[pos].rank as usize];
-                    best = Some(Split { gain, feature: f, pos, threshold: 0.5 * (lo + hi), left, right });
-                }
+    let qs: Vec<[f64; 4]> =
+        if parallel { features.par_chunks(4).map(block).collect() } else { features.chunks(4).map(block).collect() };
+    let q_of = |k: usize| qs[k / 4][k % 4];
+    let big_q = (0..features.len()).map(q_of).fold(f64::NEG_INFINITY, f64::max);
+    if big_q == f64::NEG_INFINITY {
+        return None;
+    }
+    let abs_sum: f64 = ws.entries(pre, features[0], seg).iter().map(|e| wz[e.row as usize].abs()).sum();
+    let eps = f64::EPSILON;
+    let tol = 64.0 * eps * (big_q.abs() + total.s.abs() * abs_sum + len as f64 * eps * abs_sum * abs_sum);
+    let qmin = big_q - tol;
+    let mut floor = 0.0;
+    let mut best: Option<(usize, Cand)> = None;
+    for (k, &f) in features.iter().enumerate() {
+        if q_of(k) >= qmin {
+            let es = ws.entries(pre, f, seg);
+            let c = if unit {
+                pass_exact::<true>(es, wz, w, inv, total, lo, qmin, floor)
+            } else {
+                pass_exact::<false>(es, wz, w, inv, total, lo, qmin, floor)
+            };
+            if let Some(c) = c {
+                floor = c.0;
+                best = Some((f, c));
             }
         }
     }
-    best
+    let (f, (gain, pos, left, right)) = best?;
+    let es = ws.entries(pre, f, seg);
+    let lo_v = pre.uniq[f][es[pos - 1].rank as usize];
+    let hi_v = pre.uniq[f][es[pos].rank as usize];
+    Some(Split { gain, feature: f, pos, threshold: 0.5 * (lo_v + hi_v), left, right })
 }
 
 /// Stable partition of `src` into `dst`: rows marked in `goes_left` first (there are `n_left`).
@@ -477,60 +524,49 @@ fn part_into(src: &[Entry], dst: &mut [Entry], goes_left: &[u8], n_left: usize) 
     }
 }
 
-/// Partition segment `[a, b)` of every input into `[a, a + split.pos)` (left) and the rest.
-fn partition(pre: &Presorted, ws: &mut Workspace, a: usize, b: usize, split: &Split, parallel: bool) {
+/// Split segment `seg` at `split`: every input's rows move, stably partitioned, to the other
+/// buffer. Returns the children's segments.
+fn partition(pre: &Presorted, ws: &mut Workspace, seg: Seg, split: &Split, parallel: bool) -> (Seg, Seg) {
     let f_split = split.feature;
     let mut marks = std::mem::take(&mut ws.goes_left);
-    for (k, e) in ws.entries(pre, f_split, a, b).iter().enumerate() {
+    for (k, e) in ws.entries(pre, f_split, seg).iter().enumerate() {
         marks[e.row as usize] = u8::from(k < split.pos);
     }
     ws.goes_left = marks;
-    let n_left = split.pos;
+    let (p, n_in) = (pre.n_features, ws.n_in);
+    let dst_buf: u8 = if seg.buf == 0 { 1 } else { 0 };
+    let [b0, b1] = &mut ws.bufs;
+    let (src, stride, dst): (&[Entry], usize, &mut Vec<Entry>) = match seg.buf {
+        2 => (&pre.sorted, pre.n_rows, b0),
+        0 => (&b0[..], n_in, b1),
+        _ => (&b1[..], n_in, b0),
+    };
     let goes_left = &ws.goes_left;
-    if !ws.filled {
-        // First split of a full unit-weight sample: partition straight from the presorted order.
-        let n = pre.n_rows;
-        let from_pre = |(f, dst): (usize, &mut [Entry])| {
-            let src = &pre.sorted[f * n..(f + 1) * n];
-            if f == f_split {
-                dst.copy_from_slice(src);
-            } else {
-                part_into(src, dst, goes_left, n_left);
-            }
-        };
-        if parallel {
-            ws.seg.par_chunks_mut(n).enumerate().for_each(from_pre);
+    let (a, b, n_left) = (seg.a, seg.b, split.pos);
+    let one = |(f, d): (usize, &mut [Entry])| {
+        let s = &src[f * stride + a..f * stride + b];
+        let d = &mut d[a..b];
+        if f == f_split {
+            d.copy_from_slice(s);
         } else {
-            ws.seg.chunks_mut(n).enumerate().for_each(from_pre);
-        }
-        ws.n_in = n;
-        ws.filled = true;
-        return;
-    }
-    let n_in = ws.n_in;
-    let in_place = |scratch: &mut Vec<Entry>, (f, seg): (usize, &mut [Entry])| {
-        if f != f_split {
-            let s = &mut seg[a..b];
-            scratch.clear();
-            scratch.extend_from_slice(s);
-            part_into(scratch, s, goes_left, n_left);
+            part_into(s, d, goes_left, n_left);
         }
     };
     if parallel {
-        ws.seg[..pre.n_features * n_in].par_chunks_mut(n_in).enumerate().for_each_init(|| Vec::with_capacity(b - a), in_place);
+        dst[..p * n_in].par_chunks_mut(n_in).enumerate().for_each(one);
     } else {
-        let mut scratch = std::mem::take(&mut ws.scratch);
-        ws.seg[..pre.n_features * n_in].chunks_mut(n_in).enumerate().for_each(|x| in_place(&mut scratch, x));
-        ws.scratch = scratch;
+        dst[..p * n_in].chunks_mut(n_in).enumerate().for_each(one);
     }
+    let mid = a + n_left;
+    (Seg { a, b: mid, buf: dst_buf }, Seg { a: mid, b, buf: dst_buf })
 }
 
 /// Whether a node of `len` rows over `n_features` inputs is worth spreading over threads.
 fn worth_parallel(len: usize, n_features: usize) -> bool {
-    rayon::current_num_threads() > 1 && len * n_features >= 16_384 && n_features >= 8
+    n_features >= 8 && len * n_features >= 20_000 && rayon::current_num_threads() > 1
 }
 
-/// Sums over the whole sample of the workspace.
+/// Sums over the whole sample of the workspace, in row order (gbm's `dSumZ`, `dTotalW`).
 fn root_sums(ws: &Workspace) -> Sums {
     let mut s = Sums::default();
     for i in 0..ws.w.len() {
@@ -543,11 +579,10 @@ fn root_sums(ws: &Workspace) -> Sums {
     s
 }
 
-/// A leaf of a grown tree: its node index and its rows' segment.
-pub(crate) struct LeafRows {
+/// A leaf of a tree grown by [`grow_best_first`]: its node index and its rows.
+pub(crate) struct Leaf {
     pub(crate) node: usize,
-    a: usize,
-    b: usize,
+    seg: Seg,
 }
 
 /// gbm's `CCARTTree::grow`: best-first growth with at most `splits` splits and `>= min_child`
@@ -559,68 +594,53 @@ pub(crate) fn grow_best_first(
     splits: usize,
     min_child: usize,
     scale: f64,
-) -> (Tree, Vec<LeafRows>) {
-    if !ws.full_unit && !ws.filled {
-        ws.fill(pre);
-    }
-    let features: Vec<usize> = (0..pre.n_features).collect();
+) -> (Tree, Vec<Leaf>) {
+    let p = pre.n_features;
+    let features: Vec<usize> = (0..p).collect();
+    let root = ws.root(pre);
     let total = root_sums(ws);
     let mut nodes = vec![Node::leaf(scale * (total.s / total.w))];
-    // gbm's terminal-node slots, in slot order: (node index, segment, sums, cached best split).
-    struct Slot {
-        node: usize,
-        a: usize,
-        b: usize,
-        best: Option<Split>,
-    }
-    let par = worth_parallel(total.n, pre.n_features);
-    let root_best = best_split(pre, ws, &features, 0, total.n, total, min_child, par);
-    let mut slots = vec![Slot { node: 0, a: 0, b: total.n, best: root_best }];
+    // gbm's terminal-node slots, in slot order: (node index, rows, cached best split).
+    let root_best = best_split(pre, ws, &features, root, total, min_child, worth_parallel(total.n, p));
+    let mut slots: Vec<(usize, Seg, Option<Split>)> = vec![(0, root, root_best)];
     for depth in 0..splits {
         // Strictly larger gain wins: ties keep the lowest slot.
-        let mut pick: Option<(usize, f64)> = None;
+        let mut pick: Option<(usize, Split)> = None;
         for (i, s) in slots.iter().enumerate() {
-            if let Some(sp) = s.best {
-                if sp.gain > pick.map_or(0.0, |p| p.1) {
-                    pick = Some((i, sp.gain));
+            if let Some(sp) = s.2 {
+                if sp.gain > pick.map_or(0.0, |p| p.1.gain) {
+                    pick = Some((i, sp));
                 }
             }
         }
-        let Some((i, _)) = pick else { break };
-        let (node, a, b) = (slots[i].node, slots[i].a, slots[i].b);
-        let Some(sp) = slots[i].best else { break };
-        partition(pre, ws, a, b, &sp, worth_parallel(b - a, pre.n_features));
+        let Some((i, sp)) = pick else { break };
+        let (node, seg) = (slots[i].0, slots[i].1);
+        let (ls, rs) = partition(pre, ws, seg, &sp, worth_parallel(seg.b - seg.a, p));
         let li = nodes.len();
         nodes.push(Node::leaf(scale * (sp.left.s / sp.left.w)));
         nodes.push(Node::leaf(scale * (sp.right.s / sp.right.w)));
-        nodes[node] = Node {
-            feature: sp.feature as u32,
-            threshold: sp.threshold,
-            left: li as u32,
-            right: (li + 1) as u32,
-            value: nodes[node].value,
-        };
-        let mid = a + sp.pos;
+        nodes[node] =
+            Node { feature: sp.feature as u32, threshold: sp.threshold, left: li as u32, right: (li + 1) as u32, value: nodes[node].value };
         let more = depth + 1 < splits;
-        let search = |ws: &Workspace, a: usize, b: usize, t: Sums| {
+        let search = |ws: &Workspace, s: Seg, t: Sums| {
             if more {
-                best_split(pre, ws, &features, a, b, t, min_child, worth_parallel(b - a, pre.n_features))
+                best_split(pre, ws, &features, s, t, min_child, worth_parallel(s.b - s.a, p))
             } else {
                 None
             }
         };
-        let lb = search(ws, a, mid, sp.left);
-        let rb = search(ws, mid, b, sp.right);
-        slots[i] = Slot { node: li, a, b: mid, best: lb };
-        slots.push(Slot { node: li + 1, a: mid, b, best: rb });
+        let lb = search(ws, ls, sp.left);
+        let rb = search(ws, rs, sp.right);
+        slots[i] = (li, ls, lb);
+        slots.push((li + 1, rs, rb));
     }
-    let leaves = slots.iter().map(|s| LeafRows { node: s.node, a: s.a, b: s.b }).collect();
+    let leaves = slots.iter().map(|s| Leaf { node: s.0, seg: s.1 }).collect();
     (Tree { rule: CutRule::Less, nodes }, leaves)
 }
 
-/// The rows of a leaf returned by [`grow_best_first`].
-pub(crate) fn leaf_rows<'a>(pre: &'a Presorted, ws: &'a Workspace, leaf: &LeafRows) -> impl Iterator<Item = usize> + 'a {
-    ws.rows(pre, leaf.a, leaf.b)
+/// The rows (in the sample) of a leaf returned by [`grow_best_first`].
+pub(crate) fn leaf_rows<'a>(pre: &'a Presorted, ws: &'a Workspace, leaf: &Leaf) -> impl Iterator<Item = usize> + 'a {
+    ws.entries(pre, 0, leaf.seg).iter().map(|e| e.row as usize)
 }
 
 /// randomForest's `regTree`: nodes split in creation order, each on the best of `mtry` inputs
@@ -635,45 +655,42 @@ pub(crate) fn grow_fifo<R: Rng>(
     rng: &mut R,
 ) -> Tree {
     let p = pre.n_features;
-    if !ws.filled {
-        ws.fill(pre);
-    }
+    let root = ws.root(pre);
     let total = root_sums(ws);
     let mut nodes = vec![Node::leaf(total.s / total.w)];
-    // (segment, sums, to split) per node, in creation order.
-    let mut info: Vec<(usize, usize, Sums, bool)> = vec![(0, total.n, total, true)];
+    // (rows, sums, to split) per node, in creation order.
+    let mut info: Vec<(Seg, Sums, bool)> = vec![(root, total, true)];
     let mut var_idx: Vec<usize> = (0..p).collect();
     let mut chosen: Vec<usize> = Vec::with_capacity(mtry);
     let mut k = 0;
     while k < info.len() {
-        if nodes.len() + 2 > max_nodes {
+        // regTree: stop once the last node created is at index numNodes - 2.
+        if nodes.len() + 1 >= max_nodes {
             break;
         }
-        let (a, b, t, to_split) = info[k];
-        if !to_split {
-            k += 1;
-            continue;
-        }
-        for (i, v) in var_idx.iter_mut().enumerate() {
-            *v = i;
-        }
-        chosen.clear();
-        let mut last = p - 1;
-        for _ in 0..mtry.min(p) {
-            let j = rng.gen_range(0..=last);
-            chosen.push(var_idx[j]);
-            var_idx.swap(j, last);
-            last = last.saturating_sub(1);
-        }
-        if let Some(sp) = best_split(pre, ws, &chosen, a, b, t, 1, false) {
-            partition(pre, ws, a, b, &sp, false);
-            let li = nodes.len();
-            nodes.push(Node::leaf(sp.left.s / sp.left.w));
-            nodes.push(Node::leaf(sp.right.s / sp.right.w));
-            nodes[k] = Node { feature: sp.feature as u32, threshold: sp.threshold, left: li as u32, right: (li + 1) as u32, value: nodes[k].value };
-            let mid = a + sp.pos;
-            info.push((a, mid, sp.left, sp.left.w > nodesize as f64));
-            info.push((mid, b, sp.right, sp.right.w > nodesize as f64));
+        let (seg, t, to_split) = info[k];
+        if to_split {
+            for (i, v) in var_idx.iter_mut().enumerate() {
+                *v = i;
+            }
+            chosen.clear();
+            let mut last = p - 1;
+            for _ in 0..mtry.min(p) {
+                let j = rng.gen_range(0..=last);
+                chosen.push(var_idx[j]);
+                var_idx.swap(j, last);
+                last = last.saturating_sub(1);
+            }
+            if let Some(sp) = best_split(pre, ws, &chosen, seg, t, 1, false) {
+                let (ls, rs) = partition(pre, ws, seg, &sp, false);
+                let li = nodes.len();
+                nodes.push(Node::leaf(sp.left.s / sp.left.w));
+                nodes.push(Node::leaf(sp.right.s / sp.right.w));
+                nodes[k] =
+                    Node { feature: sp.feature as u32, threshold: sp.threshold, left: li as u32, right: (li + 1) as u32, value: nodes[k].value };
+                info.push((ls, sp.left, sp.left.w > nodesize as f64));
+                info.push((rs, sp.right, sp.right.w > nodesize as f64));
+            }
         }
         k += 1;
     }
