@@ -1,0 +1,777 @@
+//! The simulation plan: which runs to simulate and with which tire, sensor and rig (SIMULATOR.md,
+//! "What it models" and "The default campaign"). Read from TOML ([`Plan::from_toml`]); unknown keys
+//! are errors and every value is checked against its documented range ([`Plan::validate`]).
+//! The format, with every key, its default, unit and range, is the paper plan in the
+//! [module documentation](super).
+
+use serde::{Deserialize, Serialize};
+
+use super::magic_formula::MagicFormula;
+use super::SimError;
+
+/// The paper's campaign as TOML, with every key and its default (see the module docs).
+pub const PAPER_PLAN_TOML: &str = include_str!("paper.toml");
+
+/// A simulation plan: rates, models and the data sets to simulate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plan {
+    /// DAQ (accelerometer and encoder) sample rate, Hz. Default 10000, range [1000, 1e6].
+    #[serde(default = "default_daq_hz")]
+    pub daq_hz: f64,
+    /// Rig reference-channel rate, Hz. Default 1000; must divide `daq_hz` (ratio an integer >= 1).
+    #[serde(default = "default_rig_hz")]
+    pub rig_hz: f64,
+    /// Tire and liner-shape model.
+    #[serde(default)]
+    pub tire: TireParams,
+    /// Magic Formula force model.
+    #[serde(default)]
+    pub force: ForceParams,
+    /// Accelerometer and encoder imperfections.
+    #[serde(default)]
+    pub sensor: SensorParams,
+    /// Rig controller and measurement noise.
+    #[serde(default)]
+    pub rig: RigParams,
+    /// Optional faults (off by default).
+    #[serde(default)]
+    pub faults: FaultParams,
+    /// The data sets, in order (TOML `[[dataset]]`).
+    pub dataset: Vec<DatasetPlan>,
+}
+
+fn default_daq_hz() -> f64 {
+    10_000.0
+}
+fn default_rig_hz() -> f64 {
+    1_000.0
+}
+fn default_mu() -> f64 {
+    1.0
+}
+
+/// Tire geometry and the inner liner's deformation law (see [`super::tire`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TireParams {
+    /// Unloaded radius R0, m. Default 0.334, range [0.2, 0.6].
+    pub unloaded_radius_m: f64,
+    /// Inner-liner radius r_l, m. Default 0.32, range [0.15, 0.6] and below R0.
+    pub liner_radius_m: f64,
+    /// Vertical stiffness kz, N/m (`delta = Fz/kz`). Default 230000, range [5e4, 2e6].
+    pub vertical_stiffness_n_per_m: f64,
+    /// MF 6.x contact-length coefficient q1. Default 0.67, range [0.1, 2].
+    pub patch_q1: f64,
+    /// MF 6.x contact-length coefficient q2. Default 0.73, range [0, 3].
+    pub patch_q2: f64,
+    /// Liner depth at the patch centre as a fraction of `delta`. Default 0.6, range [0.1, 1.5].
+    pub liner_deflection_ratio: f64,
+    /// Width of the bending zone inside each patch edge, deg. Default 6, range [0.5, 20].
+    pub inner_transition_deg: f64,
+    /// Width of the bending zone outside each patch edge, deg. Default 20, range [2, 60].
+    pub outer_transition_deg: f64,
+    /// Reverse (buckling) curvature of the liner at the patch centre, 1/m. Default 0.35, range [0, 5].
+    pub buckle_curvature_per_m: f64,
+    /// Relative growth of the buckle per unit `Fx/Fz`. Default 0.3, range [0, 1].
+    pub buckle_force_gain: f64,
+    /// Leading/trailing inner-zone sharpness asymmetry per unit `Fx/Fz`. Default 0.12, range [0, 0.5].
+    pub asymmetry_gain: f64,
+    /// Sharpening of both inner zones per unit `|Fx|/Fz`. Default 0.25, range [0, 1].
+    pub sharpening_gain: f64,
+    /// Pressure-centre shift towards the trailing edge per kN of Fx, m/kN. Default 0.0015, range [0, 0.01].
+    pub centre_shift_m_per_kn: f64,
+    /// Lateral liner displacement per unit radial deflection. Default 0.1, range [0, 1].
+    pub lateral_ratio: f64,
+}
+
+impl Default for TireParams {
+    fn default() -> Self {
+        TireParams {
+            unloaded_radius_m: 0.334,
+            liner_radius_m: 0.32,
+            vertical_stiffness_n_per_m: 230_000.0,
+            patch_q1: 0.67,
+            patch_q2: 0.73,
+            liner_deflection_ratio: 0.6,
+            inner_transition_deg: 6.0,
+            outer_transition_deg: 20.0,
+            buckle_curvature_per_m: 0.35,
+            buckle_force_gain: 0.3,
+            asymmetry_gain: 0.12,
+            sharpening_gain: 0.25,
+            centre_shift_m_per_kn: 0.0015,
+            lateral_ratio: 0.1,
+        }
+    }
+}
+
+/// Magic Formula parameters (see [`super::magic_formula`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ForceParams {
+    /// Shape factor C. Default 1.58, range [1, 2).
+    pub shape_c: f64,
+    /// Peak friction coefficient at the nominal load (dry). Default 1.035, range (0, 3].
+    pub peak_mu: f64,
+    /// Relative change of the peak friction per unit `dfz`. Default -0.035, range [-0.5, 0.5].
+    pub peak_mu_load_slope: f64,
+    /// Slip stiffness over load, Kx/Fz, at the nominal load. Default 21.5, range [5, 60].
+    pub stiffness_per_load: f64,
+    /// Change of Kx/Fz per unit `dfz`. Default -1.5, range [-20, 20].
+    pub stiffness_load_slope: f64,
+    /// Nominal load Fz0, N. Default 4020, range [100, 1e5].
+    pub nominal_load_n: f64,
+    /// Slip of the force peak when driving. Default 0.12, range [0.02, 0.5].
+    pub peak_slip_driving: f64,
+    /// Slip magnitude of the force peak when braking. Default 0.13, range [0.02, 0.5].
+    pub peak_slip_braking: f64,
+}
+
+impl Default for ForceParams {
+    fn default() -> Self {
+        ForceParams {
+            shape_c: 1.58,
+            peak_mu: 1.035,
+            peak_mu_load_slope: -0.035,
+            stiffness_per_load: 21.5,
+            stiffness_load_slope: -1.5,
+            nominal_load_n: 4020.0,
+            peak_slip_driving: 0.12,
+            peak_slip_braking: 0.13,
+        }
+    }
+}
+
+/// Accelerometer and encoder imperfections.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorParams {
+    /// White noise per axis, g rms. Default 1.5, range [0, 50].
+    pub noise_g: f64,
+    /// Tread-block impact burst amplitude at 60 km/h, g (scales with `(Vx/60)^2`). Default 8, range [0, 200].
+    pub ringing_g: f64,
+    /// Lowest burst frequency, Hz. Default 1000, range [500, 0.45 daq_hz] and <= `ringing_max_hz`.
+    pub ringing_min_hz: f64,
+    /// Highest burst frequency, Hz. Default 3000, range [500, 0.45 daq_hz].
+    pub ringing_max_hz: f64,
+    /// Burst decay time constant, s. Default 0.0005, range [1e-5, 0.01].
+    pub ringing_decay_s: f64,
+    /// Revolution-to-revolution amplitude scatter, relative rms. Default 0.01, range [0, 0.2].
+    pub scatter: f64,
+    /// Sensor rotation about its x, y, z axes, deg. Default [0.8, 1.2, 0.6], each in [-10, 10].
+    pub misalignment_deg: [f64; 3],
+    /// Encoder counts per revolution. Default 3600, range [1, 1e7].
+    pub encoder_counts: u32,
+}
+
+impl Default for SensorParams {
+    fn default() -> Self {
+        SensorParams {
+            noise_g: 1.5,
+            ringing_g: 8.0,
+            ringing_min_hz: 1000.0,
+            ringing_max_hz: 3000.0,
+            ringing_decay_s: 0.0005,
+            scatter: 0.01,
+            misalignment_deg: [0.8, 1.2, 0.6],
+            encoder_counts: 3600,
+        }
+    }
+}
+
+/// The rig's slip controller and its measurement noise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RigParams {
+    /// First-order slip-controller time constant, s. Default 0.15, range (0, 10].
+    pub controller_tau_s: f64,
+    /// Slip channel noise, ratio rms. Default 0.0005, range [0, 0.05].
+    pub slip_noise: f64,
+    /// Fx channel noise, N rms. Default 15, range [0, 1000].
+    pub fx_noise_n: f64,
+    /// Fz channel noise, N rms. Default 10, range [0, 1000].
+    pub fz_noise_n: f64,
+    /// Belt-speed channel noise, km/h rms. Default 0.05, range [0, 10].
+    pub vx_noise_kmh: f64,
+}
+
+impl Default for RigParams {
+    fn default() -> Self {
+        RigParams { controller_tau_s: 0.15, slip_noise: 0.0005, fx_noise_n: 15.0, fz_noise_n: 10.0, vx_noise_kmh: 0.05 }
+    }
+}
+
+/// Faults for robustness tests (off by default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FaultParams {
+    /// Number of gaps per run (DAQ samples removed; the time channel jumps). Default 0, range [0, 1000].
+    pub dropouts: u32,
+    /// Length of each gap, s. Default 0.02, range (0, 10].
+    pub dropout_s: f64,
+    /// Saturation level of every axis, g (absent: no clipping). Range (0, 1e4].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clip_g: Option<f64>,
+}
+
+impl Default for FaultParams {
+    fn default() -> Self {
+        FaultParams { dropouts: 0, dropout_s: 0.02, clip_g: None }
+    }
+}
+
+/// One data set: a slip programme run at every speed x load.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetPlan {
+    /// Data set number written to the manifest: 1..=255 except 4 (the paper's union).
+    pub id: u8,
+    /// Belt speeds, km/h, each in (0, 400].
+    pub speeds_kmh: Vec<f64>,
+    /// Vertical loads, N, each in (0, 20000].
+    pub loads_n: Vec<f64>,
+    /// Friction level (dry 1.0, wet about 0.6). Default 1.0, range (0, 3].
+    #[serde(default = "default_mu")]
+    pub mu: f64,
+    /// Complete revolutions over all runs of the data set, split as evenly as possible.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub revolutions: Option<usize>,
+    /// Complete revolutions per run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub revolutions_per_run: Option<usize>,
+    /// Duration of each run, s, in (0, 3600].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration_s: Option<f64>,
+    /// The slip programme.
+    pub programme: Programme,
+}
+
+/// A rig slip programme: the commanded slip ratio over time, which the rig's first-order
+/// controller follows (see [`super::rig`]). Slip values are ratios in [-0.5, 0.5].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Programme {
+    /// A constant slip.
+    Constant {
+        /// The slip ratio.
+        slip: f64,
+    },
+    /// Slip held at each level in turn.
+    Steps {
+        /// The levels, in order (at least one).
+        levels: Vec<f64>,
+        /// How long each level is held, s (absent: an equal share of the run).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        hold_s: Option<f64>,
+    },
+    /// A triangular wave `0 -> +amplitude -> 0 -> -amplitude -> 0` per period.
+    Triangle {
+        /// Amplitude, a ratio in (0, 0.5].
+        amplitude: f64,
+        /// Periods per run (absent and no `period_s`: 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        periods: Option<f64>,
+        /// Period, s (exclusive with `periods`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        period_s: Option<f64>,
+    },
+}
+
+/// How long a run lasts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunLength {
+    /// Exactly this many complete revolutions (truth rows).
+    Revolutions(usize),
+    /// About this many seconds (cut back to at least 90 deg from any patch centre).
+    Duration(f64),
+}
+
+/// One run of a plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// Run name, e.g. `ds1_60kmh_4020n`.
+    pub name: String,
+    /// Data set number.
+    pub dataset: u8,
+    /// Nominal belt speed, km/h.
+    pub vx_kmh: f64,
+    /// Nominal vertical load, N.
+    pub fz_n: f64,
+    /// Friction level.
+    pub mu: f64,
+    /// The slip programme.
+    pub programme: Programme,
+    /// The run's length.
+    pub length: RunLength,
+}
+
+fn bad(key: impl Into<String>, value: impl ToString, expected: impl Into<String>) -> SimError {
+    SimError::BadValue { key: key.into(), value: value.to_string(), expected: expected.into() }
+}
+
+/// `v` in `[lo, hi]` (`open_lo`: `(lo, hi]`).
+fn range(key: &str, v: f64, lo: f64, hi: f64, open_lo: bool) -> Result<(), SimError> {
+    let ok = v.is_finite() && if open_lo { v > lo } else { v >= lo } && v <= hi;
+    if ok {
+        Ok(())
+    } else {
+        let l = if open_lo { "(" } else { "[" };
+        Err(bad(key, v, format!("a number in {l}{lo}, {hi}]")))
+    }
+}
+
+fn slip(key: &str, v: f64) -> Result<(), SimError> {
+    range(key, v, -0.5, 0.5, false)
+}
+
+fn fmt_name_num(v: f64) -> String {
+    format!("{v}").replace('.', "p").replace('-', "m")
+}
+
+impl Plan {
+    /// The paper's campaign (Table I): Data Sets 1-3, speeds 30 and 60 km/h, loads 2680, 4020 and
+    /// 5360 N, 1082 / 666 / 470 complete revolutions, every model parameter at its default.
+    /// Equal to `Plan::from_toml(PAPER_PLAN_TOML)`.
+    pub fn paper() -> Plan {
+        let ds = |id: u8, revolutions: usize, programme: Programme| DatasetPlan {
+            id,
+            speeds_kmh: vec![30.0, 60.0],
+            loads_n: vec![2680.0, 4020.0, 5360.0],
+            mu: 1.0,
+            revolutions: Some(revolutions),
+            revolutions_per_run: None,
+            duration_s: None,
+            programme,
+        };
+        Plan {
+            daq_hz: default_daq_hz(),
+            rig_hz: default_rig_hz(),
+            tire: TireParams::default(),
+            force: ForceParams::default(),
+            sensor: SensorParams::default(),
+            rig: RigParams::default(),
+            faults: FaultParams::default(),
+            dataset: vec![
+                ds(
+                    1,
+                    1082,
+                    Programme::Steps { levels: vec![-0.04, -0.03, -0.02, -0.01, 0.01, 0.02, 0.03, 0.04], hold_s: None },
+                ),
+                ds(2, 666, Programme::Triangle { amplitude: 0.03, periods: Some(2.0), period_s: None }),
+                ds(3, 470, Programme::Triangle { amplitude: 0.30, periods: Some(1.0), period_s: None }),
+            ],
+        }
+    }
+
+    /// Parse and validate a plan. Unknown keys, wrong types and out-of-range values are errors
+    /// that name the key and the value.
+    pub fn from_toml(text: &str) -> Result<Plan, SimError> {
+        let plan: Plan = toml::from_str(text).map_err(|e| SimError::Parse { message: e.to_string() })?;
+        plan.validate()?;
+        Ok(plan)
+    }
+
+    /// Check every value against its documented range, and the plan's consistency (rates,
+    /// unique run names, one length per data set, a valid Magic Formula at every load).
+    pub fn validate(&self) -> Result<(), SimError> {
+        range("daq_hz", self.daq_hz, 1000.0, 1e6, false)?;
+        range("rig_hz", self.rig_hz, 0.0, self.daq_hz, true)?;
+        let ratio = self.daq_hz / self.rig_hz;
+        if (ratio - ratio.round()).abs() > 1e-9 * ratio || (ratio.round() * self.rig_hz) != self.daq_hz {
+            return Err(bad("rig_hz", self.rig_hz, format!("a rate that divides daq_hz = {}", self.daq_hz)));
+        }
+        let t = &self.tire;
+        range("tire.unloaded_radius_m", t.unloaded_radius_m, 0.2, 0.6, false)?;
+        range("tire.liner_radius_m", t.liner_radius_m, 0.15, 0.6, false)?;
+        if t.liner_radius_m >= t.unloaded_radius_m {
+            return Err(bad(
+                "tire.liner_radius_m",
+                t.liner_radius_m,
+                format!("less than tire.unloaded_radius_m = {}", t.unloaded_radius_m),
+            ));
+        }
+        range("tire.vertical_stiffness_n_per_m", t.vertical_stiffness_n_per_m, 5e4, 2e6, false)?;
+        range("tire.patch_q1", t.patch_q1, 0.1, 2.0, false)?;
+        range("tire.patch_q2", t.patch_q2, 0.0, 3.0, false)?;
+        range("tire.liner_deflection_ratio", t.liner_deflection_ratio, 0.1, 1.5, false)?;
+        range("tire.inner_transition_deg", t.inner_transition_deg, 0.5, 20.0, false)?;
+        range("tire.outer_transition_deg", t.outer_transition_deg, 2.0, 60.0, false)?;
+        range("tire.buckle_curvature_per_m", t.buckle_curvature_per_m, 0.0, 5.0, false)?;
+        range("tire.buckle_force_gain", t.buckle_force_gain, 0.0, 1.0, false)?;
+        range("tire.asymmetry_gain", t.asymmetry_gain, 0.0, 0.5, false)?;
+        range("tire.sharpening_gain", t.sharpening_gain, 0.0, 1.0, false)?;
+        range("tire.centre_shift_m_per_kn", t.centre_shift_m_per_kn, 0.0, 0.01, false)?;
+        range("tire.lateral_ratio", t.lateral_ratio, 0.0, 1.0, false)?;
+        let f = &self.force;
+        range("force.shape_c", f.shape_c, 1.0, 2.0, false)?;
+        if f.shape_c >= 2.0 {
+            return Err(bad("force.shape_c", f.shape_c, "a number in [1, 2)"));
+        }
+        range("force.peak_mu", f.peak_mu, 0.0, 3.0, true)?;
+        range("force.peak_mu_load_slope", f.peak_mu_load_slope, -0.5, 0.5, false)?;
+        range("force.stiffness_per_load", f.stiffness_per_load, 5.0, 60.0, false)?;
+        range("force.stiffness_load_slope", f.stiffness_load_slope, -20.0, 20.0, false)?;
+        range("force.nominal_load_n", f.nominal_load_n, 100.0, 1e5, false)?;
+        range("force.peak_slip_driving", f.peak_slip_driving, 0.02, 0.5, false)?;
+        range("force.peak_slip_braking", f.peak_slip_braking, 0.02, 0.5, false)?;
+        let s = &self.sensor;
+        range("sensor.noise_g", s.noise_g, 0.0, 50.0, false)?;
+        range("sensor.ringing_g", s.ringing_g, 0.0, 200.0, false)?;
+        // the burst band matters (and must lie below 0.45 daq_hz) only when there are bursts
+        let nyq = if s.ringing_g > 0.0 { 0.45 * self.daq_hz } else { f64::MAX };
+        range("sensor.ringing_min_hz", s.ringing_min_hz, 500.0, nyq, false)?;
+        range("sensor.ringing_max_hz", s.ringing_max_hz, 500.0, nyq, false)?;
+        if s.ringing_min_hz > s.ringing_max_hz {
+            return Err(bad(
+                "sensor.ringing_min_hz",
+                s.ringing_min_hz,
+                format!("at most sensor.ringing_max_hz = {}", s.ringing_max_hz),
+            ));
+        }
+        range("sensor.ringing_decay_s", s.ringing_decay_s, 1e-5, 0.01, false)?;
+        range("sensor.scatter", s.scatter, 0.0, 0.2, false)?;
+        for (i, m) in s.misalignment_deg.iter().enumerate() {
+            range(&format!("sensor.misalignment_deg[{i}]"), *m, -10.0, 10.0, false)?;
+        }
+        if !(1..=10_000_000).contains(&s.encoder_counts) {
+            return Err(bad("sensor.encoder_counts", s.encoder_counts, "an integer in [1, 10000000]"));
+        }
+        let r = &self.rig;
+        range("rig.controller_tau_s", r.controller_tau_s, 0.0, 10.0, true)?;
+        range("rig.slip_noise", r.slip_noise, 0.0, 0.05, false)?;
+        range("rig.fx_noise_n", r.fx_noise_n, 0.0, 1000.0, false)?;
+        range("rig.fz_noise_n", r.fz_noise_n, 0.0, 1000.0, false)?;
+        range("rig.vx_noise_kmh", r.vx_noise_kmh, 0.0, 10.0, false)?;
+        let fa = &self.faults;
+        if fa.dropouts > 1000 {
+            return Err(bad("faults.dropouts", fa.dropouts, "an integer in [0, 1000]"));
+        }
+        range("faults.dropout_s", fa.dropout_s, 0.0, 10.0, true)?;
+        if let Some(c) = fa.clip_g {
+            range("faults.clip_g", c, 0.0, 1e4, true)?;
+        }
+        if self.dataset.is_empty() {
+            return Err(bad("dataset", "[]", "at least one [[dataset]]"));
+        }
+        for (i, d) in self.dataset.iter().enumerate() {
+            self.validate_dataset(i, d)?;
+        }
+        let runs = self.runs();
+        for (i, a) in runs.iter().enumerate() {
+            if runs[..i].iter().any(|b| b.name == a.name) {
+                return Err(bad("dataset", &a.name, "unique run names (a data set id, speed and load used twice)"));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_dataset(&self, i: usize, d: &DatasetPlan) -> Result<(), SimError> {
+        let k = |name: &str| format!("dataset[{i}].{name}");
+        if d.id == 0 || d.id == 4 {
+            return Err(bad(k("id"), d.id, "1..=255 except 4 (Data Set 4 is the union of 1-3)"));
+        }
+        if d.speeds_kmh.is_empty() {
+            return Err(bad(k("speeds_kmh"), "[]", "at least one speed"));
+        }
+        if d.loads_n.is_empty() {
+            return Err(bad(k("loads_n"), "[]", "at least one load"));
+        }
+        for v in &d.speeds_kmh {
+            range(&k("speeds_kmh"), *v, 0.0, 400.0, true)?;
+        }
+        range(&k("mu"), d.mu, 0.0, 3.0, true)?;
+        for fz in &d.loads_n {
+            range(&k("loads_n"), *fz, 0.0, 20_000.0, true)?;
+            let delta = fz / self.tire.vertical_stiffness_n_per_m;
+            if delta > 0.25 * self.tire.unloaded_radius_m {
+                return Err(bad(
+                    k("loads_n"),
+                    fz,
+                    format!("a load whose deflection Fz/kz = {delta} m is below a quarter of the tire radius"),
+                ));
+            }
+            MagicFormula::new(&self.force, *fz, d.mu)?;
+        }
+        let n_runs = d.speeds_kmh.len() * d.loads_n.len();
+        let given = [d.revolutions.is_some(), d.revolutions_per_run.is_some(), d.duration_s.is_some()];
+        if given.iter().filter(|g| **g).count() != 1 {
+            return Err(bad(
+                k("revolutions"),
+                format!("{:?} / {:?} / {:?}", d.revolutions, d.revolutions_per_run, d.duration_s),
+                "exactly one of revolutions, revolutions_per_run, duration_s",
+            ));
+        }
+        if let Some(n) = d.revolutions {
+            if n < n_runs || n > 10_000_000 {
+                return Err(bad(k("revolutions"), n, format!("an integer in [{n_runs} (one per run), 1e7]")));
+            }
+        }
+        if let Some(n) = d.revolutions_per_run {
+            if !(1..=1_000_000).contains(&n) {
+                return Err(bad(k("revolutions_per_run"), n, "an integer in [1, 1e6]"));
+            }
+        }
+        if let Some(s) = d.duration_s {
+            range(&k("duration_s"), s, 0.0, 3600.0, true)?;
+        }
+        match &d.programme {
+            Programme::Constant { slip: s } => slip(&k("programme.slip"), *s)?,
+            Programme::Steps { levels, hold_s } => {
+                if levels.is_empty() {
+                    return Err(bad(k("programme.levels"), "[]", "at least one level"));
+                }
+                for l in levels {
+                    slip(&k("programme.levels"), *l)?;
+                }
+                if let Some(h) = hold_s {
+                    range(&k("programme.hold_s"), *h, 0.0, 3600.0, true)?;
+                }
+            }
+            Programme::Triangle { amplitude, periods, period_s } => {
+                range(&k("programme.amplitude"), *amplitude, 0.0, 0.5, true)?;
+                if periods.is_some() && period_s.is_some() {
+                    return Err(bad(k("programme.periods"), format!("{periods:?}"), "not both periods and period_s"));
+                }
+                if let Some(p) = periods {
+                    range(&k("programme.periods"), *p, 0.0, 1e5, true)?;
+                }
+                if let Some(p) = period_s {
+                    range(&k("programme.period_s"), *p, 0.0, 3600.0, true)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The runs, in order: data sets in plan order; within one, speeds (outer) by loads (inner).
+    /// A data set's `revolutions` total is split as evenly as possible, the first
+    /// `total % runs` runs taking one more.
+    pub fn runs(&self) -> Vec<RunSpec> {
+        let mut out = Vec::new();
+        for d in &self.dataset {
+            let n_runs = d.speeds_kmh.len() * d.loads_n.len();
+            let mut j = 0;
+            for &vx in &d.speeds_kmh {
+                for &fz in &d.loads_n {
+                    let length = match (d.revolutions, d.revolutions_per_run, d.duration_s) {
+                        (Some(total), _, _) => {
+                            let base = total / n_runs.max(1);
+                            let extra = usize::from(j < total % n_runs.max(1));
+                            RunLength::Revolutions(base + extra)
+                        }
+                        (None, Some(n), _) => RunLength::Revolutions(n),
+                        (None, None, Some(s)) => RunLength::Duration(s),
+                        (None, None, None) => RunLength::Revolutions(0),
+                    };
+                    out.push(RunSpec {
+                        name: format!("ds{}_{}kmh_{}n", d.id, fmt_name_num(vx), fmt_name_num(fz)),
+                        dataset: d.id,
+                        vx_kmh: vx,
+                        fz_n: fz,
+                        mu: d.mu,
+                        programme: d.programme.clone(),
+                        length,
+                    });
+                    j += 1;
+                }
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_plan_equals_its_documented_toml() {
+        let parsed = Plan::from_toml(PAPER_PLAN_TOML).unwrap();
+        assert_eq!(parsed, Plan::paper());
+    }
+
+    #[test]
+    fn paper_runs_names_and_revolution_split() {
+        let runs = Plan::paper().runs();
+        assert_eq!(runs.len(), 18);
+        assert_eq!(runs[0].name, "ds1_30kmh_2680n");
+        assert_eq!(runs[4].name, "ds1_60kmh_4020n");
+        assert_eq!(runs[17].name, "ds3_60kmh_5360n");
+        let total = |ds: u8| -> usize {
+            runs.iter()
+                .filter(|r| r.dataset == ds)
+                .map(|r| match r.length {
+                    RunLength::Revolutions(n) => n,
+                    RunLength::Duration(_) => 0,
+                })
+                .sum()
+        };
+        assert_eq!((total(1), total(2), total(3)), (1082, 666, 470));
+        assert_eq!(runs[0].length, RunLength::Revolutions(181));
+        assert_eq!(runs[2].length, RunLength::Revolutions(180));
+        assert_eq!(runs[12].length, RunLength::Revolutions(79));
+        assert_eq!(runs[14].length, RunLength::Revolutions(78));
+    }
+
+    #[test]
+    fn minimal_plan_uses_defaults() {
+        let p = Plan::from_toml(
+            "[[dataset]]\nid = 5\nspeeds_kmh = [45.0]\nloads_n = [3000.0]\nmu = 0.6\nduration_s = 3.0\n\
+             programme = { kind = \"constant\", slip = 0.02 }\n",
+        )
+        .unwrap();
+        assert_eq!(p.tire, TireParams::default());
+        assert_eq!(p.daq_hz, 10_000.0);
+        let r = p.runs();
+        assert_eq!(r[0].name, "ds5_45kmh_3000n");
+        assert_eq!(r[0].length, RunLength::Duration(3.0));
+    }
+
+    /// The paper plan with `key = value` set in `[section]` (the top level for ""): the key's
+    /// line (or its commented-out line) is replaced, or the line is added under the header.
+    fn with(section: &str, key: &str, value: &str) -> String {
+        let mut out = Vec::new();
+        let mut current = String::new();
+        let mut done = false;
+        for line in PAPER_PLAN_TOML.lines() {
+            let t = line.trim_start();
+            if t.starts_with('[') {
+                if !done && current == section && !section.is_empty() {
+                    out.push(format!("{key} = {value}"));
+                    done = true;
+                }
+                current = t.trim_start_matches('[').split(']').next().unwrap_or("").to_string();
+            }
+            let is_key = t.starts_with(&format!("{key} =")) || t.starts_with(&format!("# {key} ="));
+            if !done && current == section && is_key {
+                out.push(format!("{key} = {value}"));
+                done = true;
+            } else {
+                out.push(line.to_string());
+            }
+        }
+        assert!(done, "{section}.{key} not found");
+        out.join("\n")
+    }
+
+    #[test]
+    fn unknown_keys_are_errors_naming_the_key() {
+        for (section, key) in [("", "daq_rate"), ("tire", "radius"), ("sensor", "noise")] {
+            let text = if section.is_empty() {
+                format!("{key} = 5.0\n{PAPER_PLAN_TOML}")
+            } else {
+                PAPER_PLAN_TOML.replacen(&format!("[{section}]"), &format!("[{section}]\n{key} = 5.0\n#"), 1)
+            };
+            let e = Plan::from_toml(&text).unwrap_err();
+            assert!(matches!(e, SimError::Parse { .. }), "{e}");
+            assert!(e.to_string().contains(key), "{e}");
+        }
+        let e = Plan::from_toml(&PAPER_PLAN_TOML.replace("periods = 2.0", "periods = 2.0, phase = 1.0")).unwrap_err();
+        assert!(e.to_string().contains("phase"), "{e}");
+        let e = Plan::from_toml(&PAPER_PLAN_TOML.replace("kind = \"steps\"", "kind = \"ramp\"")).unwrap_err();
+        assert!(e.to_string().contains("ramp"), "{e}");
+    }
+
+    /// Every documented range: a value just inside parses, one just outside is an error naming the key.
+    #[test]
+    fn documented_ranges_inside_and_outside() {
+        // (section, key, inside, outside)
+        let cases: &[(&str, &str, &str, &str)] = &[
+            ("", "daq_hz", "7000.0", "999.0"),
+            ("", "rig_hz", "10000.0", "3000.0"),
+            ("tire", "unloaded_radius_m", "0.6", "0.61"),
+            ("tire", "liner_radius_m", "0.333", "0.334"),
+            ("tire", "vertical_stiffness_n_per_m", "2e6", "2.1e6"),
+            ("tire", "patch_q1", "0.1", "0.09"),
+            ("tire", "patch_q2", "0.0", "-0.01"),
+            ("tire", "liner_deflection_ratio", "1.5", "1.51"),
+            ("tire", "inner_transition_deg", "0.5", "0.49"),
+            ("tire", "outer_transition_deg", "60.0", "60.1"),
+            ("tire", "buckle_curvature_per_m", "5.0", "5.1"),
+            ("tire", "buckle_force_gain", "1.0", "1.01"),
+            ("tire", "asymmetry_gain", "0.5", "0.51"),
+            ("tire", "sharpening_gain", "0.0", "-0.01"),
+            ("tire", "centre_shift_m_per_kn", "0.01", "0.011"),
+            ("tire", "lateral_ratio", "1.0", "1.1"),
+            ("force", "shape_c", "1.99", "2.0"),
+            ("force", "peak_mu", "3.0", "0.0"),
+            ("force", "peak_mu_load_slope", "-0.5", "-0.51"),
+            ("force", "stiffness_per_load", "60.0", "60.1"),
+            ("force", "stiffness_load_slope", "20.0", "20.1"),
+            ("force", "nominal_load_n", "1000.0", "99.0"),
+            ("force", "peak_slip_driving", "0.02", "0.019"),
+            ("force", "peak_slip_braking", "0.3", "0.51"),
+            ("sensor", "noise_g", "50.0", "50.1"),
+            ("sensor", "ringing_g", "200.0", "-1.0"),
+            ("sensor", "ringing_min_hz", "500.0", "499.0"),
+            ("sensor", "ringing_max_hz", "4500.0", "4501.0"),
+            ("sensor", "ringing_decay_s", "0.01", "0.011"),
+            ("sensor", "scatter", "0.2", "0.21"),
+            ("sensor", "misalignment_deg", "[10.0, 0.0, -10.0]", "[0.0, 10.1, 0.0]"),
+            ("sensor", "encoder_counts", "1", "0"),
+            ("rig", "controller_tau_s", "10.0", "0.0"),
+            ("rig", "slip_noise", "0.05", "0.051"),
+            ("rig", "fx_noise_n", "1000.0", "1001.0"),
+            ("rig", "fz_noise_n", "0.0", "-1.0"),
+            ("rig", "vx_noise_kmh", "10.0", "10.1"),
+            ("faults", "dropouts", "1000", "1001"),
+            ("faults", "dropout_s", "10.0", "0.0"),
+            ("faults", "clip_g", "1e4", "0.0"),
+        ];
+        // the lowest DAQ rate, with the ringing (whose band must lie below 0.45 daq_hz) off
+        let low = with("", "daq_hz", "1000.0").replace("ringing_g = 8.0", "ringing_g = 0.0");
+        Plan::from_toml(&low).unwrap();
+        for (section, key, inside, outside) in cases {
+            let ok = with(section, key, inside);
+            Plan::from_toml(&ok).unwrap_or_else(|e| panic!("{section}.{key} = {inside}: {e}"));
+            let ko = with(section, key, outside);
+            let e = Plan::from_toml(&ko).expect_err(&format!("{section}.{key} = {outside} accepted"));
+            assert!(matches!(e, SimError::BadValue { .. }), "{key}: {e}");
+            assert!(e.to_string().contains(key), "{key}: {e}");
+        }
+    }
+
+    #[test]
+    fn dataset_values_inside_and_outside() {
+        let base = |ds: &str| {
+            format!("[[dataset]]\nid = 1\nspeeds_kmh = [60.0]\nloads_n = [4020.0]\nrevolutions = 10\n{ds}\n")
+        };
+        let steps = "programme = { kind = \"steps\", levels = [0.5, -0.5] }";
+        Plan::from_toml(&base(steps)).unwrap();
+        let e = Plan::from_toml(&base("programme = { kind = \"steps\", levels = [0.51] }")).unwrap_err();
+        assert!(e.to_string().contains("0.51"), "{e}");
+        let tri = "programme = { kind = \"triangle\", amplitude = 0.5, period_s = 2.0 }";
+        Plan::from_toml(&base(tri)).unwrap();
+        let e = Plan::from_toml(&base("programme = { kind = \"triangle\", amplitude = 0.0 }")).unwrap_err();
+        assert!(e.to_string().contains("amplitude"), "{e}");
+        let both = "programme = { kind = \"triangle\", amplitude = 0.1, periods = 1.0, period_s = 2.0 }";
+        assert!(Plan::from_toml(&base(both)).is_err());
+        // id 4 is the union, never a run's label
+        let e = Plan::from_toml(&base(steps).replace("id = 1", "id = 4")).unwrap_err();
+        assert!(e.to_string().contains("id"), "{e}");
+        // two lengths
+        let e = Plan::from_toml(&base(steps).replace("revolutions = 10", "revolutions = 10\nduration_s = 2.0"));
+        assert!(e.is_err());
+        // speeds and loads
+        assert!(Plan::from_toml(&base(steps).replace("[60.0]", "[400.0]")).is_ok());
+        assert!(Plan::from_toml(&base(steps).replace("[60.0]", "[0.0]")).is_err());
+        // loads: (0, 20000] N, and a deflection Fz/kz of at most R0/4 (19205 N at the defaults)
+        assert!(Plan::from_toml(&base(steps).replace("[4020.0]", "[19000.0]")).is_ok());
+        let e = Plan::from_toml(&base(steps).replace("[4020.0]", "[19300.0]")).unwrap_err();
+        assert!(e.to_string().contains("deflection"), "{e}");
+        let stiff = format!("[tire]\nvertical_stiffness_n_per_m = 300000.0\n{}", base(steps));
+        assert!(Plan::from_toml(&stiff.replace("[4020.0]", "[20000.0]")).is_ok());
+        assert!(Plan::from_toml(&stiff.replace("[4020.0]", "[20001.0]")).is_err());
+        // revolutions: at least one per run
+        assert!(Plan::from_toml(&base(steps).replace("revolutions = 10", "revolutions = 1")).is_ok());
+        assert!(Plan::from_toml(&base(steps).replace("revolutions = 10", "revolutions = 0")).is_err());
+        // friction level, and a wet level whose peak slip the formula still reaches
+        assert!(Plan::from_toml(&format!("{}mu = 0.6\n", base(steps))).is_ok());
+        assert!(Plan::from_toml(&format!("{}mu = 0.0\n", base(steps))).is_err());
+        // duplicate run names
+        let two = format!("{}{}", base(steps), base(steps));
+        let e = Plan::from_toml(&two).unwrap_err();
+        assert!(e.to_string().contains("ds1_60kmh_4020n"), "{e}");
+    }
+}
