@@ -1,0 +1,725 @@
+//! Drawing a [`Figure`] with `plotters` onto its SVG and bitmap backends.
+//!
+//! Every chart kind is drawn by one generic function over the backend, so the SVG and the PNG of
+//! a figure come from the same code. Text uses the embedded DejaVu Sans, registered with
+//! `plotters::style::register_font` under the family name [`FONT_FAMILY`]; in the SVG that name
+//! becomes the `font-family` attribute, a CSS list whose first entry the HTML report defines with
+//! an embedded `@font-face`, so the browser lays out text with the very font that measured it.
+
+use std::sync::OnceLock;
+
+use plotters::coord::ranged1d::{KeyPointHint, NoDefaultFormatting, Ranged, ValueFormatter};
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use super::color::{palette, Colormap, Rgb};
+use super::plot::{
+    auto_range, box_stats, finite_min_max, widen, Axis, BarChart, BoxChart, Chart, ColorBar, ColorLinesChart,
+    ColorScatterChart, Figure, LegendPosition, MarkerShape, XyChart,
+};
+use super::ReportError;
+
+/// The embedded font: DejaVu Sans 2.37 (Bitstream Vera licence, `assets/fonts/LICENSE-DejaVu.txt`).
+pub(crate) static FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// The family name the embedded font is registered under; also the SVG `font-family` value.
+pub const FONT_FAMILY: &str = "DejaVu Sans, sans-serif";
+
+/// Figure title size (plotters font size; the SVG `font-size` is this / 1.24).
+const TITLE_SIZE: f64 = 30.0;
+/// Panel title size.
+const PANEL_TITLE_SIZE: f64 = 25.0;
+/// Axis description size.
+const DESC_SIZE: f64 = 22.0;
+/// Tick label size.
+const TICK_SIZE: f64 = 19.0;
+/// Legend and annotation size.
+const LEGEND_SIZE: f64 = 19.0;
+/// Height of the x label area (tick labels + axis description), px.
+const X_AREA: u32 = 62;
+/// Width of the y label area, px.
+const Y_AREA: u32 = 88;
+/// Width of a colour bar strip including its labels, px.
+const BAR_STRIP: u32 = 130;
+
+type Res = Result<(), String>;
+
+fn de<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+fn ensure_font() -> Result<(), ReportError> {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font(FONT_FAMILY, FontStyle::Normal, FONT_BYTES).is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(ReportError::Font)
+    }
+}
+
+fn font(size: f64) -> TextStyle<'static> {
+    TextStyle::from((FONT_FAMILY, size).into_font())
+}
+
+fn rgb(c: Rgb) -> RGBColor {
+    RGBColor(c.0, c.1, c.2)
+}
+
+/// Render to an SVG document.
+pub(crate) fn svg(fig: &Figure) -> Result<String, ReportError> {
+    fig.validate()?;
+    ensure_font()?;
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (fig.width, fig.height)).into_drawing_area();
+        draw_figure(&root, fig)
+            .and_then(|()| root.present().map_err(de))
+            .map_err(|message| ReportError::Draw { figure: fig.name(), backend: "svg", message })?;
+    }
+    Ok(out)
+}
+
+/// Render to RGB pixels, then encode as PNG in memory.
+pub(crate) fn png(fig: &Figure) -> Result<Vec<u8>, ReportError> {
+    fig.validate()?;
+    ensure_font()?;
+    let (w, h) = (fig.width, fig.height);
+    let mut pixels = vec![255u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
+        draw_figure(&root, fig)
+            .and_then(|()| root.present().map_err(de))
+            .map_err(|message| ReportError::Draw { figure: fig.name(), backend: "bitmap", message })?;
+    }
+    encode_png(&pixels, w, h).map_err(|source| ReportError::PngEncode { figure: fig.name(), source })
+}
+
+/// Encode 8-bit RGB rows as a PNG.
+pub(crate) fn encode_png(rgb_pixels: &[u8], w: u32, h: u32) -> Result<Vec<u8>, png::EncodingError> {
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Default);
+        let mut writer = enc.write_header()?;
+        writer.write_image_data(rgb_pixels)?;
+        writer.finish()?;
+    }
+    Ok(out)
+}
+
+fn draw_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure) -> Res {
+    root.fill(&WHITE).map_err(de)?;
+    let body = match &fig.title {
+        Some(t) if !t.is_empty() => root.titled(t, font(TITLE_SIZE)).map_err(de)?,
+        _ => root.clone(),
+    };
+    let cols = fig.columns.max(1);
+    let cells = body.split_evenly((fig.rows(), cols));
+    for (panel, cell) in fig.panels.iter().zip(cells.iter()) {
+        let area = match &panel.title {
+            Some(t) if !t.is_empty() => cell.titled(t, font(PANEL_TITLE_SIZE)).map_err(de)?,
+            _ => cell.clone(),
+        };
+        match &panel.chart {
+            Chart::Xy(c) => draw_xy(&area, c)?,
+            Chart::ColorLines(c) => draw_color_lines(&area, c)?,
+            Chart::ColorScatter(c) => draw_color_scatter(&area, c)?,
+            Chart::Bars(c) => draw_bars(&area, c)?,
+            Chart::Boxes(c) => draw_boxes(&area, c)?,
+        }
+    }
+    Ok(())
+}
+
+/// The axis's fixed range (widened when degenerate) or the automatic one.
+fn range_of(axis: &Axis, data: impl IntoIterator<Item = f64>) -> (f64, f64) {
+    match axis.range {
+        Some((lo, hi)) => widen(lo, hi),
+        None => auto_range(data),
+    }
+}
+
+/// Label counts so that tick labels do not crowd: one per ~110 px across, ~55 px up.
+fn label_counts<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>) -> (usize, usize) {
+    let (w, h) = area.dim_in_pixel();
+    let pw = w.saturating_sub(Y_AREA + 30) as usize;
+    let ph = h.saturating_sub(X_AREA + 30) as usize;
+    ((pw / 110).clamp(2, 10), (ph / 55).clamp(2, 10))
+}
+
+type XyCtx<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+fn xy_context<'a, DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    x: &Axis,
+    y: &Axis,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<XyCtx<'a, DB>, String> {
+    let (nx, ny) = label_counts(area);
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .margin_right(24)
+        .x_label_area_size(X_AREA)
+        .y_label_area_size(Y_AREA)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(de)?;
+    chart
+        .configure_mesh()
+        .x_desc(x.label.clone())
+        .y_desc(y.label.clone())
+        .label_style(font(TICK_SIZE))
+        .axis_desc_style(font(DESC_SIZE))
+        .x_labels(nx)
+        .y_labels(ny)
+        .max_light_lines(1)
+        .light_line_style(RGBColor(240, 240, 240))
+        .bold_line_style(RGBColor(222, 222, 222))
+        .axis_style(RGBColor(60, 60, 60))
+        .draw()
+        .map_err(de)?;
+    Ok(chart)
+}
+
+/// Maximal runs of consecutive finite points.
+fn finite_runs(x: &[f64], y: &[f64]) -> Vec<Vec<(f64, f64)>> {
+    let mut runs = Vec::new();
+    let mut cur = Vec::new();
+    for (&a, &b) in x.iter().zip(y) {
+        if a.is_finite() && b.is_finite() {
+            cur.push((a, b));
+        } else if !cur.is_empty() {
+            runs.push(std::mem::take(&mut cur));
+        }
+    }
+    if !cur.is_empty() {
+        runs.push(cur);
+    }
+    runs
+}
+
+fn finite_points<'a>(x: &'a [f64], y: &'a [f64]) -> impl Iterator<Item = (f64, f64)> + Clone + 'a {
+    x.iter().zip(y).map(|(&a, &b)| (a, b)).filter(|(a, b)| a.is_finite() && b.is_finite())
+}
+
+fn legend_position(p: LegendPosition) -> Option<SeriesLabelPosition> {
+    match p {
+        LegendPosition::UpperLeft => Some(SeriesLabelPosition::UpperLeft),
+        LegendPosition::UpperRight => Some(SeriesLabelPosition::UpperRight),
+        LegendPosition::LowerLeft => Some(SeriesLabelPosition::LowerLeft),
+        LegendPosition::LowerRight => Some(SeriesLabelPosition::LowerRight),
+        LegendPosition::Hidden => None,
+    }
+}
+
+fn draw_legend<'a, DB: DrawingBackend + 'a, X: Ranged, Y: Ranged>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    pos: LegendPosition,
+    any: bool,
+) -> Res {
+    if let (Some(p), true) = (legend_position(pos), any) {
+        chart
+            .configure_series_labels()
+            .position(p)
+            .margin(12)
+            .legend_area_size(34)
+            .label_font(font(LEGEND_SIZE))
+            .background_style(WHITE.mix(0.88))
+            .border_style(RGBColor(150, 150, 150))
+            .draw()
+            .map_err(de)?;
+    }
+    Ok(())
+}
+
+/// Draw markers of one shape at the given points.
+fn draw_markers<DB: DrawingBackend>(
+    chart: &mut XyCtx<'_, DB>,
+    pts: impl Iterator<Item = (f64, f64)> + Clone,
+    shape: MarkerShape,
+    size: u32,
+    color: RGBColor,
+) -> Res {
+    let s = size.max(1) as i32;
+    match shape {
+        MarkerShape::Circle => {
+            chart.draw_series(pts.map(|p| Circle::new(p, s, color.filled()))).map_err(de)?;
+        }
+        MarkerShape::Ring => {
+            chart.draw_series(pts.map(|p| Circle::new(p, s, color.stroke_width(1)))).map_err(de)?;
+        }
+        MarkerShape::Cross => {
+            chart.draw_series(pts.map(|p| Cross::new(p, s, color.stroke_width(2)))).map_err(de)?;
+        }
+        MarkerShape::Square => {
+            chart
+                .draw_series(pts.map(|p| EmptyElement::at(p) + Rectangle::new([(-s, -s), (s, s)], color.filled())))
+                .map_err(de)?;
+        }
+        MarkerShape::Triangle => {
+            chart.draw_series(pts.map(|p| TriangleMarker::new(p, s + 1, color.filled()))).map_err(de)?;
+        }
+    }
+    Ok(())
+}
+
+/// An empty series that only carries a legend entry: a line sample and/or a marker.
+fn legend_entry<'a, DB: DrawingBackend + 'a>(
+    chart: &mut XyCtx<'a, DB>,
+    name: &str,
+    line: Option<ShapeStyle>,
+    marker: Option<MarkerShape>,
+    color: RGBColor,
+) -> Res {
+    let line_style = line.unwrap_or(ShapeStyle { color: TRANSPARENT, filled: false, stroke_width: 1 });
+    let empty = std::iter::empty::<(f64, f64)>();
+    let ann = chart.draw_series(LineSeries::new(empty, line_style)).map_err(de)?;
+    ann.label(name.to_string());
+    let seg = move |(x, y): (i32, i32)| EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (24, 0)], line_style);
+    match marker {
+        None => {
+            ann.legend(seg);
+        }
+        Some(MarkerShape::Circle) => {
+            ann.legend(move |p| seg(p) + Circle::new((12, 0), 4, color.filled()));
+        }
+        Some(MarkerShape::Ring) => {
+            ann.legend(move |p| seg(p) + Circle::new((12, 0), 4, color.stroke_width(1)));
+        }
+        Some(MarkerShape::Cross) => {
+            ann.legend(move |p| seg(p) + Cross::new((12, 0), 4, color.stroke_width(2)));
+        }
+        Some(MarkerShape::Square) => {
+            ann.legend(move |p| seg(p) + Rectangle::new([(8, -4), (16, 4)], color.filled()));
+        }
+        Some(MarkerShape::Triangle) => {
+            ann.legend(move |p| seg(p) + TriangleMarker::new((12, 0), 5, color.filled()));
+        }
+    }
+    Ok(())
+}
+
+fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Res {
+    let xs = c
+        .series
+        .iter()
+        .flat_map(|s| s.x.iter().copied())
+        .chain(c.vlines.iter().map(|v| v.x))
+        .chain(c.spans.iter().flat_map(|s| [s.from, s.to]))
+        .chain(c.points.iter().map(|p| p.x));
+    let ys = c.series.iter().flat_map(|s| s.y.iter().copied()).chain(c.points.iter().map(|p| p.y));
+    let (x0, x1) = range_of(&c.x, xs);
+    let (y0, y1) = range_of(&c.y, ys);
+    let mut chart = xy_context(area, &c.x, &c.y, (x0, x1), (y0, y1))?;
+    let annotation = RGBColor(70, 70, 70);
+
+    for s in &c.spans {
+        if s.from.is_finite() && s.to.is_finite() {
+            let (a, b) = (s.from.max(x0), s.to.min(x1));
+            chart
+                .draw_series(std::iter::once(Rectangle::new([(a, y0), (b, y1)], RGBColor(255, 200, 90).mix(0.22).filled())))
+                .map_err(de)?;
+            if let Some(label) = &s.label {
+                chart
+                    .draw_series(std::iter::once(
+                        EmptyElement::at((a, y1)) + Text::new(label.clone(), (5, 5), font(LEGEND_SIZE).color(&annotation)),
+                    ))
+                    .map_err(de)?;
+            }
+        }
+    }
+
+    let mut any_label = false;
+    if c.identity_line {
+        let (lo, hi) = (x0.max(y0), x1.min(y1));
+        let style = RGBColor(90, 90, 90).stroke_width(2);
+        if lo < hi {
+            chart.draw_series(DashedLineSeries::new([(lo, lo), (hi, hi)], 8, 6, style)).map_err(de)?;
+        }
+        legend_entry(&mut chart, "y = x", Some(style), None, RGBColor(90, 90, 90))?;
+        any_label = true;
+    }
+
+    for v in &c.vlines {
+        if !v.x.is_finite() {
+            continue;
+        }
+        let color = v.color.map(rgb).unwrap_or(annotation);
+        let style = color.stroke_width(2);
+        let pts = [(v.x, y0), (v.x, y1)];
+        if v.dashed {
+            chart.draw_series(DashedLineSeries::new(pts, 7, 5, style)).map_err(de)?;
+        } else {
+            chart.draw_series(LineSeries::new(pts, style)).map_err(de)?;
+        }
+        if let Some(label) = &v.label {
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at((v.x, y1)) + Text::new(label.clone(), (5, 26), font(LEGEND_SIZE).color(&color)),
+                ))
+                .map_err(de)?;
+        }
+    }
+
+    let mut auto_color = 0usize;
+    for s in &c.series {
+        let color = match s.color {
+            Some(col) => rgb(col),
+            None => {
+                auto_color += 1;
+                rgb(palette(auto_color - 1))
+            }
+        };
+        let line_style = color.stroke_width(s.line_width.max(1));
+        if s.line {
+            for run in finite_runs(&s.x, &s.y) {
+                chart.draw_series(LineSeries::new(run, line_style)).map_err(de)?;
+            }
+        }
+        if let Some(shape) = s.marker {
+            draw_markers(&mut chart, finite_points(&s.x, &s.y), shape, s.marker_size, color)?;
+        }
+        if !s.name.is_empty() && (s.line || s.marker.is_some()) {
+            legend_entry(&mut chart, &s.name, s.line.then_some(line_style), s.marker, color)?;
+            any_label = true;
+        }
+    }
+
+    for p in &c.points {
+        if p.x.is_finite() && p.y.is_finite() {
+            let color = p.color.map(rgb).unwrap_or(BLACK);
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at((p.x, p.y))
+                        + Circle::new((0, 0), 6, color.filled())
+                        + Circle::new((0, 0), 6, WHITE.stroke_width(1))
+                        + Text::new(p.label.clone(), (9, -24), font(LEGEND_SIZE + 2.0).color(&color)),
+                ))
+                .map_err(de)?;
+        }
+    }
+    draw_legend(&mut chart, c.legend, any_label)
+}
+
+/// The colour scale of a colour-mapped chart: the fixed range or the finite values' exact span.
+fn color_scale(bar: &ColorBar, values: impl IntoIterator<Item = f64>) -> (f64, f64) {
+    match bar.range {
+        Some((lo, hi)) => widen(lo, hi),
+        None => match finite_min_max(values) {
+            Some((lo, hi)) => widen(lo, hi),
+            None => (0.0, 1.0),
+        },
+    }
+}
+
+/// Split off the colour bar strip on the right and draw the bar; returns the main area.
+fn with_color_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    bar: &ColorBar,
+    (lo, hi): (f64, f64),
+) -> Result<DrawingArea<DB, Shift>, String> {
+    let (w, _) = area.dim_in_pixel();
+    let strip = BAR_STRIP.min(w / 3);
+    let (main, side) = area.split_horizontally(w.saturating_sub(strip));
+    let (_, h) = side.dim_in_pixel();
+    let ny = (h.saturating_sub(X_AREA + 30) as usize / 55).clamp(2, 10);
+    let mut cb = ChartBuilder::on(&side)
+        .margin(12)
+        .margin_left(4)
+        .margin_right(4)
+        .x_label_area_size(X_AREA)
+        .right_y_label_area_size(strip.saturating_sub(40))
+        .build_cartesian_2d(0f64..1f64, lo..hi)
+        .map_err(de)?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .x_labels(0)
+        .y_labels(ny)
+        .y_desc(bar.label.clone())
+        .label_style(font(TICK_SIZE))
+        .axis_desc_style(font(DESC_SIZE))
+        .axis_style(RGBColor(60, 60, 60))
+        .draw()
+        .map_err(de)?;
+    let n = 128;
+    let map: Colormap = bar.colormap;
+    cb.draw_series((0..n).map(|i| {
+        let a = lo + (hi - lo) * i as f64 / n as f64;
+        let b = lo + (hi - lo) * (i + 1) as f64 / n as f64;
+        let col = rgb(map.at((i as f64 + 0.5) / n as f64));
+        Rectangle::new([(0.0, a), (1.0, b)], col.filled())
+    }))
+    .map_err(de)?;
+    Ok(main)
+}
+
+fn draw_color_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &ColorLinesChart) -> Res {
+    let scale = color_scale(&c.color_bar, c.curves.iter().map(|k| k.value));
+    let main = with_color_bar(area, &c.color_bar, scale)?;
+    let drawn = || c.curves.iter().filter(|k| k.value.is_finite());
+    let (x0, x1) = range_of(&c.x, drawn().flat_map(|k| k.x.iter().copied()));
+    let (y0, y1) = range_of(&c.y, drawn().flat_map(|k| k.y.iter().copied()));
+    let mut chart = xy_context(&main, &c.x, &c.y, (x0, x1), (y0, y1))?;
+    let width = c.line_width.max(1);
+    for k in drawn() {
+        let col = rgb(c.color_bar.colormap.map(k.value, scale.0, scale.1));
+        for run in finite_runs(&k.x, &k.y) {
+            chart.draw_series(LineSeries::new(run, col.stroke_width(width))).map_err(de)?;
+        }
+    }
+    Ok(())
+}
+
+fn draw_color_scatter<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &ColorScatterChart) -> Res {
+    let pts: Vec<(f64, f64, f64)> = c
+        .x_values
+        .iter()
+        .zip(&c.y_values)
+        .zip(&c.values)
+        .map(|((&x, &y), &v)| (x, y, v))
+        .filter(|(x, y, v)| x.is_finite() && y.is_finite() && v.is_finite())
+        .collect();
+    let scale = color_scale(&c.color_bar, pts.iter().map(|p| p.2));
+    let main = with_color_bar(area, &c.color_bar, scale)?;
+    let (x0, x1) = range_of(&c.x, pts.iter().map(|p| p.0));
+    let (y0, y1) = range_of(&c.y, pts.iter().map(|p| p.1));
+    let mut chart = xy_context(&main, &c.x, &c.y, (x0, x1), (y0, y1))?;
+    let r = if c.marker_size == 0 { 2 } else { c.marker_size as i32 };
+    let map = c.color_bar.colormap;
+    chart
+        .draw_series(pts.iter().map(|&(x, y, v)| Circle::new((x, y), r, rgb(map.map(v, scale.0, scale.1)).filled())))
+        .map_err(de)?;
+    Ok(())
+}
+
+/// A category x axis: categories at 0, 1, ..., n - 1 over `[-0.5, n - 0.5]`, one tick and
+/// label (the category's name) per category.
+#[derive(Debug, Clone)]
+struct CategoryAxis {
+    names: Vec<String>,
+}
+
+impl CategoryAxis {
+    fn span(&self) -> (f64, f64) {
+        (-0.5, self.names.len().max(1) as f64 - 0.5)
+    }
+}
+
+impl Ranged for CategoryAxis {
+    type FormatOption = NoDefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        let (lo, hi) = self.span();
+        let t = (value - lo) / (hi - lo);
+        limit.0 + (t * f64::from(limit.1 - limit.0)).round() as i32
+    }
+
+    fn key_points<Hint: KeyPointHint>(&self, _hint: Hint) -> Vec<f64> {
+        (0..self.names.len()).map(|i| i as f64).collect()
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        let (lo, hi) = self.span();
+        lo..hi
+    }
+}
+
+impl ValueFormatter<f64> for CategoryAxis {
+    fn format_ext(&self, value: &f64) -> String {
+        let i = value.round();
+        if (value - i).abs() < 1e-6 && i >= 0.0 {
+            self.names.get(i as usize).cloned().unwrap_or_default()
+        } else {
+            String::new()
+        }
+    }
+}
+
+type CatCtx<'a, DB> = ChartContext<'a, DB, Cartesian2d<CategoryAxis, RangedCoordf64>>;
+
+/// A chart whose x axis has one labelled tick per category at 0, 1, ..., n - 1.
+fn category_context<'a, DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    x_label: &str,
+    y: &Axis,
+    names: &[String],
+    (y0, y1): (f64, f64),
+) -> Result<CatCtx<'a, DB>, String> {
+    let (_, ny) = label_counts(area);
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .margin_right(24)
+        .x_label_area_size(X_AREA)
+        .y_label_area_size(Y_AREA)
+        .build_cartesian_2d(CategoryAxis { names: names.to_vec() }, y0..y1)
+        .map_err(de)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_desc(x_label.to_string())
+        .y_desc(y.label.clone())
+        .label_style(font(TICK_SIZE))
+        .axis_desc_style(font(DESC_SIZE))
+        .y_labels(ny)
+        .max_light_lines(1)
+        .light_line_style(RGBColor(240, 240, 240))
+        .bold_line_style(RGBColor(222, 222, 222))
+        .axis_style(RGBColor(60, 60, 60))
+        .draw()
+        .map_err(de)?;
+    Ok(chart)
+}
+
+fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &BarChart) -> Res {
+    let mut data: Vec<f64> = vec![0.0];
+    for s in &c.series {
+        for (i, &v) in s.values.iter().enumerate() {
+            let e = s.errors.as_ref().and_then(|e| e.get(i)).copied().filter(|e| e.is_finite()).unwrap_or(0.0);
+            data.push(v + e.abs());
+            data.push(v - e.abs());
+        }
+        data.extend(s.reference.iter().flatten().copied());
+    }
+    let (y0, y1) = match c.y.range {
+        Some((lo, hi)) => widen(lo, hi),
+        None => {
+            let (lo, hi) = finite_min_max(data).unwrap_or((0.0, 1.0));
+            let (lo, hi) = widen(lo, hi);
+            // Room above (and below, for negative bars) for the legend; 0 stays the base.
+            let pad = 0.3 * (hi - lo);
+            (if lo < 0.0 { lo - 0.08 * (hi - lo) } else { lo }, hi + if hi > 0.0 { pad } else { 0.05 * (hi - lo) })
+        }
+    };
+    let mut chart = category_context(area, &c.x_label, &c.y, &c.groups, (y0, y1))?;
+    let ns = c.series.len().max(1) as f64;
+    let w = 0.8 / ns;
+    let diamond = |(x, y): (i32, i32)| Polygon::new(vec![(x, y - 7), (x + 6, y), (x, y + 7), (x - 6, y)], BLACK.filled());
+    let mut auto_color = 0usize;
+    let mut any_ref = false;
+    for (j, s) in c.series.iter().enumerate() {
+        let color = match s.color {
+            Some(col) => rgb(col),
+            None => {
+                auto_color += 1;
+                rgb(palette(auto_color - 1))
+            }
+        };
+        let left = |g: usize| g as f64 - 0.4 + j as f64 * w;
+        let bars = s.values.iter().enumerate().filter(|(_, v)| v.is_finite()).map(|(g, &v)| {
+            let l = left(g);
+            Rectangle::new([(l + 0.06 * w, 0f64.max(y0)), (l + 0.94 * w, v)], color.filled())
+        });
+        chart
+            .draw_series(bars)
+            .map_err(de)?
+            .label(s.name.clone())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 7), (x + 20, y + 7)], color.filled()));
+        if let Some(errs) = &s.errors {
+            for (g, (&v, &e)) in s.values.iter().zip(errs).enumerate() {
+                if !(v.is_finite() && e.is_finite()) {
+                    continue;
+                }
+                let cx = left(g) + 0.5 * w;
+                let st = RGBColor(30, 30, 30).stroke_width(2);
+                chart
+                    .draw_series(std::iter::once(PathElement::new(vec![(cx, v - e.abs()), (cx, v + e.abs())], st)))
+                    .map_err(de)?;
+                for end in [v - e.abs(), v + e.abs()] {
+                    chart
+                        .draw_series(std::iter::once(
+                            EmptyElement::at((cx, end)) + PathElement::new(vec![(-5, 0), (5, 0)], st),
+                        ))
+                        .map_err(de)?;
+                }
+            }
+        }
+        if let Some(refs) = &s.reference {
+            any_ref = true;
+            let pts = refs
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| r.is_finite())
+                .map(|(g, &r)| EmptyElement::at((left(g) + 0.5 * w, r)) + diamond((0, 0)) + Circle::new((0, 0), 2, WHITE.filled()));
+            chart.draw_series(pts).map_err(de)?;
+        }
+    }
+    if any_ref {
+        let label = c.reference_label.clone().unwrap_or_else(|| "reference".to_string());
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+            .map_err(de)?
+            .label(label)
+            .legend(move |(x, y)| EmptyElement::at((x + 10, y)) + diamond((0, 0)) + Circle::new((0, 0), 2, WHITE.filled()));
+    }
+    draw_legend(&mut chart, c.legend, !c.series.is_empty())
+}
+
+fn draw_boxes<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &BoxChart) -> Res {
+    let names: Vec<String> = c.boxes.iter().map(|b| b.label.clone()).collect();
+    let (y0, y1) = range_of(&c.y, c.boxes.iter().flat_map(|b| b.values.iter().copied()));
+    let mut chart = category_context(area, &c.x_label, &c.y, &names, (y0, y1))?;
+    for (i, b) in c.boxes.iter().enumerate() {
+        let Some(st) = box_stats(&b.values) else { continue };
+        let color = rgb(b.color.unwrap_or_else(|| palette(i)));
+        let fill = rgb(b.color.unwrap_or_else(|| palette(i)).lighten(0.6));
+        let x = i as f64;
+        let (hw, cap) = (0.3, 0.15);
+        let edge = color.stroke_width(2);
+        chart
+            .draw_series([
+                Rectangle::new([(x - hw, st.q1), (x + hw, st.q3)], fill.filled()),
+                Rectangle::new([(x - hw, st.q1), (x + hw, st.q3)], edge),
+            ])
+            .map_err(de)?;
+        let lines = vec![
+            vec![(x, st.q3), (x, st.whisker_hi)],
+            vec![(x, st.q1), (x, st.whisker_lo)],
+            vec![(x - cap, st.whisker_hi), (x + cap, st.whisker_hi)],
+            vec![(x - cap, st.whisker_lo), (x + cap, st.whisker_lo)],
+        ];
+        chart.draw_series(lines.into_iter().map(|l| PathElement::new(l, edge))).map_err(de)?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(x - hw, st.median), (x + hw, st.median)],
+                RGBColor(20, 20, 20).stroke_width(3),
+            )))
+            .map_err(de)?;
+        chart
+            .draw_series(st.outliers.iter().map(|&o| Circle::new((x, o), 4, color.stroke_width(2))))
+            .map_err(de)?;
+        if c.show_mean {
+            chart
+                .draw_series(std::iter::once(Cross::new((x, st.mean), 5, RGBColor(20, 20, 20).stroke_width(2))))
+                .map_err(de)?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finite_runs_break_at_non_finite_points() {
+        let x = [0.0, 1.0, f64::NAN, 3.0, 4.0, 5.0, f64::INFINITY];
+        let y = [0.0, 1.0, 2.0, 3.0, f64::NAN, 5.0, 6.0];
+        let runs = finite_runs(&x, &y);
+        assert_eq!(runs, vec![vec![(0.0, 0.0), (1.0, 1.0)], vec![(3.0, 3.0)], vec![(5.0, 5.0)]]);
+        assert!(finite_runs(&[], &[]).is_empty());
+    }
+
+    #[test]
+    fn the_embedded_font_registers() {
+        assert!(ensure_font().is_ok());
+        assert!(FONT_BYTES.len() > 100_000);
+    }
+}
