@@ -93,8 +93,8 @@ fn main() -> Result<(), Box<dyn Error>> {
     f10 = f10.series(Series::line("κ = 3 %", angles.clone(), zc.clone()));
     let imin = zc.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).map(|p| p.0).unwrap_or(0);
     f10 = f10.point(angles[imin], zc[imin], "z_min");
-    let ilp = (0..angles.len() / 2).max_by(|&a, &b| zc[a].total_cmp(&zc[b])).unwrap_or(0);
-    let itp = (angles.len() / 2..angles.len()).max_by(|&a, &b| zc[a].total_cmp(&zc[b])).unwrap_or(0);
+    let ilp = (30..angles.len() / 2).max_by(|&a, &b| zc[a].total_cmp(&zc[b])).unwrap_or(0);
+    let itp = (angles.len() / 2..angles.len() - 30).max_by(|&a, &b| zc[a].total_cmp(&zc[b])).unwrap_or(0);
     f10 = f10.point(angles[ilp], zc[ilp], "z_lp").point(angles[itp], zc[itp], "z_tp");
     let f10 = Figure::grid(
         "Vertical acceleration (Data Set 1, 60 km/h, 2680 N)",
@@ -148,7 +148,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             groups: (1..=4).map(|d| format!("DS {d}")).collect(),
             series,
             reference_label: Some("paper (Table II)".into()),
-            legend: LegendPosition::UpperLeft,
+            legend: LegendPosition::Above,
         }));
     }
     figs.push(("fig19", Figure::grid("NRMS errors per data set", 2, panels), "Grouped bars with the paper's values as diamonds, 2x2 grid."));
@@ -199,6 +199,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             .collect(),
         reference_label: None,
         legend: LegendPosition::UpperRight,
+
     };
     figs.push(("fig25", Figure::single("Mean and standard deviation of the CV NRMS", f25), "Bars with error bars."));
 

@@ -12,12 +12,13 @@ use plotters::coord::ranged1d::{KeyPointHint, NoDefaultFormatting, Ranged, Value
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::FontStyle;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::{FontStyle, FontTransform};
 
 use super::color::{palette, Colormap, Rgb};
 use super::plot::{
-    auto_range, box_stats, finite_min_max, widen, Axis, BarChart, BoxChart, Chart, ColorBar, ColorLinesChart,
-    ColorScatterChart, Figure, LegendPosition, MarkerShape, XyChart,
+    auto_range, box_stats, finite_min_max, tick_label, widen, Axis, BarChart, BoxChart, Chart, ColorBar, ColorLinesChart,
+    ColorScatterChart, Figure, LegendPosition, MarkerShape, Series, XyChart,
 };
 use super::ReportError;
 
@@ -42,7 +43,11 @@ const X_AREA: u32 = 62;
 /// Width of the y label area, px.
 const Y_AREA: u32 = 88;
 /// Width of a colour bar strip including its labels, px.
-const BAR_STRIP: u32 = 130;
+const BAR_STRIP: u32 = 150;
+/// Outer margin of every chart, px (the right one is wider so the last tick label fits).
+const MARGIN: u32 = 12;
+/// Right margin, px.
+const MARGIN_RIGHT: u32 = 34;
 
 type Res = Result<(), String>;
 
@@ -165,16 +170,20 @@ fn xy_context<'a, DB: DrawingBackend>(
 ) -> Result<XyCtx<'a, DB>, String> {
     let (nx, ny) = label_counts(area);
     let mut chart = ChartBuilder::on(area)
-        .margin(12)
-        .margin_right(24)
+        .margin(MARGIN)
+        .margin_right(MARGIN_RIGHT)
         .x_label_area_size(X_AREA)
         .y_label_area_size(Y_AREA)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(de)?;
+    let fx = move |v: &f64| tick_label(*v, x1 - x0);
+    let fy = move |v: &f64| tick_label(*v, y1 - y0);
     chart
         .configure_mesh()
         .x_desc(x.label.clone())
         .y_desc(y.label.clone())
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
         .label_style(font(TICK_SIZE))
         .axis_desc_style(font(DESC_SIZE))
         .x_labels(nx)
@@ -205,6 +214,76 @@ fn finite_runs(x: &[f64], y: &[f64]) -> Vec<Vec<(f64, f64)>> {
     runs
 }
 
+/// Liang-Barsky: the part of segment `p`-`q` inside the box `[x0, x1] x [y0, y1]`, if any.
+fn clip_segment(p: (f64, f64), q: (f64, f64), (x0, x1, y0, y1): (f64, f64, f64, f64)) -> Option<((f64, f64), (f64, f64))> {
+    let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (pk, qk) in [(-dx, p.0 - x0), (dx, x1 - p.0), (-dy, p.1 - y0), (dy, y1 - p.1)] {
+        if pk == 0.0 {
+            if qk < 0.0 {
+                return None;
+            }
+        } else {
+            let r = qk / pk;
+            if pk < 0.0 {
+                if r > t1 {
+                    return None;
+                }
+                t0 = t0.max(r);
+            } else {
+                if r < t0 {
+                    return None;
+                }
+                t1 = t1.min(r);
+            }
+        }
+    }
+    let at = |t: f64| if t == 0.0 { p } else if t == 1.0 { q } else { (p.0 + t * dx, p.1 + t * dy) };
+    Some((at(t0), at(t1)))
+}
+
+/// Clip polylines to the box: pieces outside are cut at the edge (plotters would otherwise clamp
+/// them onto the frame), so a fixed axis range shows only what lies inside it.
+fn clip_runs(runs: Vec<Vec<(f64, f64)>>, bx: (f64, f64, f64, f64)) -> Vec<Vec<(f64, f64)>> {
+    let inside = |p: &(f64, f64)| p.0 >= bx.0 && p.0 <= bx.1 && p.1 >= bx.2 && p.1 <= bx.3;
+    let mut out = Vec::new();
+    for run in runs {
+        if run.len() == 1 {
+            if run.iter().all(inside) {
+                out.push(run);
+            }
+            continue;
+        }
+        let mut cur: Vec<(f64, f64)> = Vec::new();
+        for w in run.windows(2) {
+            let (p, q) = (w[0], w[1]);
+            match clip_segment(p, q, bx) {
+                Some((a, b)) => {
+                    if a != p && !cur.is_empty() {
+                        out.push(std::mem::take(&mut cur));
+                    }
+                    if cur.is_empty() {
+                        cur.push(a);
+                    }
+                    cur.push(b);
+                    if b != q {
+                        out.push(std::mem::take(&mut cur));
+                    }
+                }
+                None => {
+                    if !cur.is_empty() {
+                        out.push(std::mem::take(&mut cur));
+                    }
+                }
+            }
+        }
+        if !cur.is_empty() {
+            out.push(cur);
+        }
+    }
+    out
+}
+
 fn finite_points<'a>(x: &'a [f64], y: &'a [f64]) -> impl Iterator<Item = (f64, f64)> + Clone + 'a {
     x.iter().zip(y).map(|(&a, &b)| (a, b)).filter(|(a, b)| a.is_finite() && b.is_finite())
 }
@@ -215,7 +294,7 @@ fn legend_position(p: LegendPosition) -> Option<SeriesLabelPosition> {
         LegendPosition::UpperRight => Some(SeriesLabelPosition::UpperRight),
         LegendPosition::LowerLeft => Some(SeriesLabelPosition::LowerLeft),
         LegendPosition::LowerRight => Some(SeriesLabelPosition::LowerRight),
-        LegendPosition::Hidden => None,
+        LegendPosition::Hidden | LegendPosition::Above => None,
     }
 }
 
@@ -306,7 +385,145 @@ fn legend_entry<'a, DB: DrawingBackend + 'a>(
     Ok(())
 }
 
+/// One entry of a legend drawn by [`legend_strip`].
+#[derive(Debug, Clone)]
+struct LegendItem {
+    label: String,
+    glyph: Glyph,
+}
+
+/// A legend sample.
+#[derive(Debug, Clone, Copy)]
+enum Glyph {
+    /// A line sample (solid or dashed, or none) with an optional marker.
+    Line { color: RGBColor, width: u32, line: bool, dashed: bool, marker: Option<MarkerShape> },
+    /// A filled box (bars).
+    Block(RGBColor),
+    /// The reference diamond of bar charts.
+    Diamond,
+}
+
+fn draw_glyph<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, (x, y): (i32, i32), g: Glyph) -> Res {
+    match g {
+        Glyph::Line { color, width, line, dashed, marker } => {
+            if line && dashed {
+                for k in 0..3 {
+                    let x0 = x + k * 9;
+                    area.draw(&PathElement::new(vec![(x0, y), (x0 + 6, y)], color.stroke_width(width))).map_err(de)?;
+                }
+            } else if line {
+                area.draw(&PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(width))).map_err(de)?;
+            }
+            let c = (x + 12, y);
+            match marker {
+                None => Ok(()),
+                Some(MarkerShape::Circle) => area.draw(&Circle::new(c, 4, color.filled())).map_err(de),
+                Some(MarkerShape::Ring) => area.draw(&Circle::new(c, 4, color.stroke_width(1))).map_err(de),
+                Some(MarkerShape::Cross) => area.draw(&Cross::new(c, 4, color.stroke_width(2))).map_err(de),
+                Some(MarkerShape::Square) => {
+                    area.draw(&Rectangle::new([(x + 8, y - 4), (x + 16, y + 4)], color.filled())).map_err(de)
+                }
+                Some(MarkerShape::Triangle) => area.draw(&TriangleMarker::new(c, 5, color.filled())).map_err(de),
+            }
+        }
+        Glyph::Block(color) => area.draw(&Rectangle::new([(x + 2, y - 7), (x + 22, y + 7)], color.filled())).map_err(de),
+        Glyph::Diamond => {
+            area.draw(&diamond((x + 12, y))).map_err(de)?;
+            area.draw(&Circle::new((x + 12, y), 2, WHITE.filled())).map_err(de)
+        }
+    }
+}
+
+fn diamond(c: (i32, i32)) -> Polygon<(i32, i32)> {
+    let (x, y) = c;
+    Polygon::new(vec![(x, y - 7), (x + 6, y), (x, y + 7), (x - 6, y)], BLACK.filled())
+}
+
+/// Draw `items` as centred rows above the plotting area, wrapping as needed, and return the
+/// area left below for the chart. No items: nothing drawn, the whole area returned.
+fn legend_strip<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    items: &[LegendItem],
+) -> Result<DrawingArea<DB, Shift>, String> {
+    if items.is_empty() {
+        return Ok(area.clone());
+    }
+    let style = font(LEGEND_SIZE);
+    let (w, _) = area.dim_in_pixel();
+    let left = (MARGIN + Y_AREA) as i32;
+    let avail = (w as i32 - left - MARGIN_RIGHT as i32).max(1);
+    let gap = 22;
+    let mut widths = Vec::with_capacity(items.len());
+    for it in items {
+        let (tw, _) = area.estimate_text_size(&it.label, &style).map_err(de)?;
+        widths.push(30 + tw as i32 + gap);
+    }
+    let mut rows: Vec<Vec<usize>> = Vec::new();
+    let mut cur: Vec<usize> = Vec::new();
+    let mut used = 0;
+    for (i, &wi) in widths.iter().enumerate() {
+        if used + wi - gap > avail && !cur.is_empty() {
+            rows.push(std::mem::take(&mut cur));
+            used = 0;
+        }
+        cur.push(i);
+        used += wi;
+    }
+    rows.push(cur);
+    let row_h = 28;
+    let (top, rest) = area.split_vertically(rows.len() as i32 * row_h + 8);
+    let text = style.pos(Pos::new(HPos::Left, VPos::Center));
+    for (r, row) in rows.iter().enumerate() {
+        let total: i32 = row.iter().filter_map(|&i| widths.get(i)).sum::<i32>() - gap;
+        let mut x = left + (avail - total).max(0) / 2;
+        let y = 6 + r as i32 * row_h + row_h / 2;
+        for &i in row {
+            let (Some(it), Some(wi)) = (items.get(i), widths.get(i)) else { continue };
+            draw_glyph(&top, (x, y), it.glyph)?;
+            top.draw_text(&it.label, &text, (x + 30, y)).map_err(de)?;
+            x += wi;
+        }
+    }
+    Ok(rest)
+}
+
+/// Each series' colour: its own, or the next palette colour.
+fn series_colors(series: &[Series]) -> Vec<RGBColor> {
+    let mut auto = 0usize;
+    series
+        .iter()
+        .map(|s| match s.color {
+            Some(c) => rgb(c),
+            None => {
+                auto += 1;
+                rgb(palette(auto - 1))
+            }
+        })
+        .collect()
+}
+
+const IDENTITY_COLOR: RGBColor = RGBColor(90, 90, 90);
+
+fn xy_legend_items(c: &XyChart, colors: &[RGBColor]) -> Vec<LegendItem> {
+    let mut items = Vec::new();
+    if c.identity_line {
+        let glyph = Glyph::Line { color: IDENTITY_COLOR, width: 2, line: true, dashed: true, marker: None };
+        items.push(LegendItem { label: "y = x".into(), glyph });
+    }
+    for (s, &color) in c.series.iter().zip(colors) {
+        if !s.name.is_empty() && (s.line || s.marker.is_some()) {
+            let glyph = Glyph::Line { color, width: s.line_width.max(1), line: s.line, dashed: false, marker: s.marker };
+            items.push(LegendItem { label: s.name.clone(), glyph });
+        }
+    }
+    items
+}
+
 fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Res {
+    let colors = series_colors(&c.series);
+    let items = xy_legend_items(c, &colors);
+    let area = if c.legend == LegendPosition::Above { legend_strip(area, &items)? } else { area.clone() };
+    let inside = c.legend != LegendPosition::Above;
     let xs = c
         .series
         .iter()
@@ -317,12 +534,13 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Re
     let ys = c.series.iter().flat_map(|s| s.y.iter().copied()).chain(c.points.iter().map(|p| p.y));
     let (x0, x1) = range_of(&c.x, xs);
     let (y0, y1) = range_of(&c.y, ys);
-    let mut chart = xy_context(area, &c.x, &c.y, (x0, x1), (y0, y1))?;
+    let mut chart = xy_context(&area, &c.x, &c.y, (x0, x1), (y0, y1))?;
+    let bx = (x0, x1, y0, y1);
     let annotation = RGBColor(70, 70, 70);
 
     for s in &c.spans {
         if s.from.is_finite() && s.to.is_finite() {
-            let (a, b) = (s.from.max(x0), s.to.min(x1));
+            let (a, b) = (s.from.min(s.to).max(x0), s.to.max(s.from).min(x1));
             chart
                 .draw_series(std::iter::once(Rectangle::new([(a, y0), (b, y1)], RGBColor(255, 200, 90).mix(0.22).filled())))
                 .map_err(de)?;
@@ -336,15 +554,12 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Re
         }
     }
 
-    let mut any_label = false;
     if c.identity_line {
         let (lo, hi) = (x0.max(y0), x1.min(y1));
-        let style = RGBColor(90, 90, 90).stroke_width(2);
+        let style = IDENTITY_COLOR.stroke_width(2);
         if lo < hi {
             chart.draw_series(DashedLineSeries::new([(lo, lo), (hi, hi)], 8, 6, style)).map_err(de)?;
         }
-        legend_entry(&mut chart, "y = x", Some(style), None, RGBColor(90, 90, 90))?;
-        any_label = true;
     }
 
     for v in &c.vlines {
@@ -368,27 +583,16 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Re
         }
     }
 
-    let mut auto_color = 0usize;
-    for s in &c.series {
-        let color = match s.color {
-            Some(col) => rgb(col),
-            None => {
-                auto_color += 1;
-                rgb(palette(auto_color - 1))
-            }
-        };
+    for (s, &color) in c.series.iter().zip(&colors) {
         let line_style = color.stroke_width(s.line_width.max(1));
         if s.line {
-            for run in finite_runs(&s.x, &s.y) {
+            for run in clip_runs(finite_runs(&s.x, &s.y), bx) {
                 chart.draw_series(LineSeries::new(run, line_style)).map_err(de)?;
             }
         }
         if let Some(shape) = s.marker {
-            draw_markers(&mut chart, finite_points(&s.x, &s.y), shape, s.marker_size, color)?;
-        }
-        if !s.name.is_empty() && (s.line || s.marker.is_some()) {
-            legend_entry(&mut chart, &s.name, s.line.then_some(line_style), s.marker, color)?;
-            any_label = true;
+            let pts = finite_points(&s.x, &s.y).filter(move |p| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1);
+            draw_markers(&mut chart, pts, shape, s.marker_size, color)?;
         }
     }
 
@@ -400,12 +604,26 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Re
                     EmptyElement::at((p.x, p.y))
                         + Circle::new((0, 0), 6, color.filled())
                         + Circle::new((0, 0), 6, WHITE.stroke_width(1))
-                        + Text::new(p.label.clone(), (9, -24), font(LEGEND_SIZE + 2.0).color(&color)),
+                        + if (p.x - x0) / (x1 - x0) > 0.85 {
+                            // Near the right edge the label goes to the left of the point.
+                            let st = font(LEGEND_SIZE + 2.0).color(&color).pos(Pos::new(HPos::Right, VPos::Top));
+                            Text::new(p.label.clone(), (-9, -24), st)
+                        } else {
+                            Text::new(p.label.clone(), (9, -24), font(LEGEND_SIZE + 2.0).color(&color))
+                        },
                 ))
                 .map_err(de)?;
         }
     }
-    draw_legend(&mut chart, c.legend, any_label)
+    if inside {
+        for it in &items {
+            if let Glyph::Line { color, width, line, dashed: _, marker } = it.glyph {
+                let style = if line { color.stroke_width(width) } else { ShapeStyle { color: TRANSPARENT, filled: false, stroke_width: 1 } };
+                legend_entry(&mut chart, &it.label, Some(style), marker, color)?;
+            }
+        }
+    }
+    draw_legend(&mut chart, c.legend, inside && !items.is_empty())
 }
 
 /// The colour scale of a colour-mapped chart: the fixed range or the finite values' exact span.
@@ -431,28 +649,35 @@ fn with_color_bar<DB: DrawingBackend>(
     let (_, h) = side.dim_in_pixel();
     let ny = (h.saturating_sub(X_AREA + 30) as usize / 55).clamp(2, 10);
     let mut cb = ChartBuilder::on(&side)
-        .margin(12)
+        .margin(MARGIN)
         .margin_left(4)
-        .margin_right(4)
+        .margin_right(24)
         .x_label_area_size(X_AREA)
         .right_y_label_area_size(strip.saturating_sub(40))
         .build_cartesian_2d(0f64..1f64, lo..hi)
         .map_err(de)?;
+    let fy = move |v: &f64| tick_label(*v, hi - lo);
     cb.configure_mesh()
         .disable_mesh()
         .x_labels(0)
         .y_labels(ny)
-        .y_desc(bar.label.clone())
+        .y_label_formatter(&fy)
+        .set_tick_mark_size(LabelAreaPosition::Right, 6)
         .label_style(font(TICK_SIZE))
-        .axis_desc_style(font(DESC_SIZE))
         .axis_style(RGBColor(60, 60, 60))
         .draw()
         .map_err(de)?;
+    // The label reads bottom to top along the strip's right edge, centred on the bar.
+    let (sw, _) = side.dim_in_pixel();
+    let cy = (MARGIN + h.saturating_sub(MARGIN + X_AREA)) as i32 / 2;
+    let style = font(DESC_SIZE).transform(FontTransform::Rotate270).pos(Pos::new(HPos::Center, VPos::Top));
+    side.draw_text(&bar.label, &style, (sw as i32 - 54, cy)).map_err(de)?;
     let n = 128;
     let map: Colormap = bar.colormap;
     cb.draw_series((0..n).map(|i| {
         let a = lo + (hi - lo) * i as f64 / n as f64;
-        let b = lo + (hi - lo) * (i + 1) as f64 / n as f64;
+        // Each band overlaps the next by half a band so anti-aliasing leaves no seams.
+        let b = (lo + (hi - lo) * (i as f64 + 1.5) / n as f64).min(hi);
         let col = rgb(map.at((i as f64 + 0.5) / n as f64));
         Rectangle::new([(0.0, a), (1.0, b)], col.filled())
     }))
@@ -470,7 +695,7 @@ fn draw_color_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Color
     let width = c.line_width.max(1);
     for k in drawn() {
         let col = rgb(c.color_bar.colormap.map(k.value, scale.0, scale.1));
-        for run in finite_runs(&k.x, &k.y) {
+        for run in clip_runs(finite_runs(&k.x, &k.y), (x0, x1, y0, y1)) {
             chart.draw_series(LineSeries::new(run, col.stroke_width(width))).map_err(de)?;
         }
     }
@@ -494,7 +719,11 @@ fn draw_color_scatter<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Col
     let r = if c.marker_size == 0 { 2 } else { c.marker_size as i32 };
     let map = c.color_bar.colormap;
     chart
-        .draw_series(pts.iter().map(|&(x, y, v)| Circle::new((x, y), r, rgb(map.map(v, scale.0, scale.1)).filled())))
+        .draw_series(
+            pts.iter()
+                .filter(|p| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1)
+                .map(|&(x, y, v)| Circle::new((x, y), r, rgb(map.map(v, scale.0, scale.1)).filled())),
+        )
         .map_err(de)?;
     Ok(())
 }
@@ -555,17 +784,19 @@ fn category_context<'a, DB: DrawingBackend>(
 ) -> Result<CatCtx<'a, DB>, String> {
     let (_, ny) = label_counts(area);
     let mut chart = ChartBuilder::on(area)
-        .margin(12)
-        .margin_right(24)
+        .margin(MARGIN)
+        .margin_right(MARGIN_RIGHT)
         .x_label_area_size(X_AREA)
         .y_label_area_size(Y_AREA)
         .build_cartesian_2d(CategoryAxis { names: names.to_vec() }, y0..y1)
         .map_err(de)?;
+    let fy = move |v: &f64| tick_label(*v, y1 - y0);
     chart
         .configure_mesh()
         .disable_x_mesh()
         .x_desc(x_label.to_string())
         .y_desc(y.label.clone())
+        .y_label_formatter(&fy)
         .label_style(font(TICK_SIZE))
         .axis_desc_style(font(DESC_SIZE))
         .y_labels(ny)
@@ -579,6 +810,29 @@ fn category_context<'a, DB: DrawingBackend>(
 }
 
 fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &BarChart) -> Res {
+    let colors: Vec<RGBColor> = {
+        let mut auto = 0usize;
+        c.series
+            .iter()
+            .map(|s| match s.color {
+                Some(col) => rgb(col),
+                None => {
+                    auto += 1;
+                    rgb(palette(auto - 1))
+                }
+            })
+            .collect()
+    };
+    let any_ref = c.series.iter().any(|s| s.reference.is_some());
+    let ref_label = c.reference_label.clone().unwrap_or_else(|| "reference".to_string());
+    let mut items: Vec<LegendItem> =
+        c.series.iter().zip(&colors).map(|(s, &col)| LegendItem { label: s.name.clone(), glyph: Glyph::Block(col) }).collect();
+    if any_ref {
+        items.push(LegendItem { label: ref_label.clone(), glyph: Glyph::Diamond });
+    }
+    let above = c.legend == LegendPosition::Above;
+    let area = if above { legend_strip(area, &items)? } else { area.clone() };
+
     let mut data: Vec<f64> = vec![0.0];
     for s in &c.series {
         for (i, &v) in s.values.iter().enumerate() {
@@ -593,56 +847,41 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &BarChart) ->
         None => {
             let (lo, hi) = finite_min_max(data).unwrap_or((0.0, 1.0));
             let (lo, hi) = widen(lo, hi);
-            // Room above (and below, for negative bars) for the legend; 0 stays the base.
-            let pad = 0.3 * (hi - lo);
-            (if lo < 0.0 { lo - 0.08 * (hi - lo) } else { lo }, hi + if hi > 0.0 { pad } else { 0.05 * (hi - lo) })
+            // 0 stays the base; room above the tallest bar (more when the legend is inside).
+            let top = if above { 0.08 } else { 0.3 };
+            (if lo < 0.0 { lo - 0.08 * (hi - lo) } else { lo }, if hi > 0.0 { hi + top * (hi - lo) } else { hi })
         }
     };
-    let mut chart = category_context(area, &c.x_label, &c.y, &c.groups, (y0, y1))?;
+    let mut chart = category_context(&area, &c.x_label, &c.y, &c.groups, (y0, y1))?;
     let ns = c.series.len().max(1) as f64;
     let w = 0.8 / ns;
-    let diamond = |(x, y): (i32, i32)| Polygon::new(vec![(x, y - 7), (x + 6, y), (x, y + 7), (x - 6, y)], BLACK.filled());
-    let mut auto_color = 0usize;
-    let mut any_ref = false;
-    for (j, s) in c.series.iter().enumerate() {
-        let color = match s.color {
-            Some(col) => rgb(col),
-            None => {
-                auto_color += 1;
-                rgb(palette(auto_color - 1))
-            }
-        };
+    for (j, (s, &color)) in c.series.iter().zip(&colors).enumerate() {
         let left = |g: usize| g as f64 - 0.4 + j as f64 * w;
+        let base = 0f64.clamp(y0, y1);
         let bars = s.values.iter().enumerate().filter(|(_, v)| v.is_finite()).map(|(g, &v)| {
             let l = left(g);
-            Rectangle::new([(l + 0.06 * w, 0f64.max(y0)), (l + 0.94 * w, v)], color.filled())
+            Rectangle::new([(l + 0.06 * w, base), (l + 0.94 * w, v)], color.filled())
         });
-        chart
-            .draw_series(bars)
-            .map_err(de)?
-            .label(s.name.clone())
-            .legend(move |(x, y)| Rectangle::new([(x, y - 7), (x + 20, y + 7)], color.filled()));
+        let ann = chart.draw_series(bars).map_err(de)?;
+        if !above {
+            ann.label(s.name.clone())
+                .legend(move |(x, y)| Rectangle::new([(x, y - 7), (x + 20, y + 7)], color.filled()));
+        }
         if let Some(errs) = &s.errors {
+            let st = RGBColor(30, 30, 30).stroke_width(2);
             for (g, (&v, &e)) in s.values.iter().zip(errs).enumerate() {
                 if !(v.is_finite() && e.is_finite()) {
                     continue;
                 }
                 let cx = left(g) + 0.5 * w;
-                let st = RGBColor(30, 30, 30).stroke_width(2);
+                let (lo, hi) = (v - e.abs(), v + e.abs());
+                chart.draw_series(std::iter::once(PathElement::new(vec![(cx, lo), (cx, hi)], st))).map_err(de)?;
                 chart
-                    .draw_series(std::iter::once(PathElement::new(vec![(cx, v - e.abs()), (cx, v + e.abs())], st)))
+                    .draw_series([lo, hi].map(|end| EmptyElement::at((cx, end)) + PathElement::new(vec![(-5, 0), (5, 0)], st)))
                     .map_err(de)?;
-                for end in [v - e.abs(), v + e.abs()] {
-                    chart
-                        .draw_series(std::iter::once(
-                            EmptyElement::at((cx, end)) + PathElement::new(vec![(-5, 0), (5, 0)], st),
-                        ))
-                        .map_err(de)?;
-                }
             }
         }
         if let Some(refs) = &s.reference {
-            any_ref = true;
             let pts = refs
                 .iter()
                 .enumerate()
@@ -651,15 +890,14 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &BarChart) ->
             chart.draw_series(pts).map_err(de)?;
         }
     }
-    if any_ref {
-        let label = c.reference_label.clone().unwrap_or_else(|| "reference".to_string());
+    if any_ref && !above {
         chart
             .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
             .map_err(de)?
-            .label(label)
+            .label(ref_label)
             .legend(move |(x, y)| EmptyElement::at((x + 10, y)) + diamond((0, 0)) + Circle::new((0, 0), 2, WHITE.filled()));
     }
-    draw_legend(&mut chart, c.legend, !c.series.is_empty())
+    draw_legend(&mut chart, c.legend, !above && !c.series.is_empty())
 }
 
 fn draw_boxes<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &BoxChart) -> Res {
@@ -715,6 +953,19 @@ mod tests {
         let runs = finite_runs(&x, &y);
         assert_eq!(runs, vec![vec![(0.0, 0.0), (1.0, 1.0)], vec![(3.0, 3.0)], vec![(5.0, 5.0)]]);
         assert!(finite_runs(&[], &[]).is_empty());
+    }
+
+    #[test]
+    fn clipping_cuts_lines_at_the_box_edge() {
+        let bx = (0.0, 10.0, 0.0, 10.0);
+        // A line from x = -10 to 20 at y = 5 is cut to [0, 10].
+        assert_eq!(clip_runs(vec![vec![(-10.0, 5.0), (20.0, 5.0)]], bx), vec![vec![(0.0, 5.0), (10.0, 5.0)]]);
+        // Leaving and re-entering gives two runs; (5, 15)-(6, 5) re-enters at t = 0.5, x = 5.5.
+        let run = vec![(5.0, 5.0), (5.0, 15.0), (6.0, 5.0)];
+        assert_eq!(clip_runs(vec![run], bx), vec![vec![(5.0, 5.0), (5.0, 10.0)], vec![(5.5, 10.0), (6.0, 5.0)]]);
+        // Wholly outside: nothing; a single inside point stays.
+        assert!(clip_runs(vec![vec![(20.0, 20.0), (30.0, 30.0)]], bx).is_empty());
+        assert_eq!(clip_runs(vec![vec![(1.0, 1.0)]], bx), vec![vec![(1.0, 1.0)]]);
     }
 
     #[test]

@@ -241,6 +241,9 @@ pub enum LegendPosition {
     LowerLeft,
     /// Bottom right corner.
     LowerRight,
+    /// A horizontal strip above the plotting area, wrapping to more rows when needed; never
+    /// covers data (default of [`BarChart`]).
+    Above,
     /// No legend.
     Hidden,
 }
@@ -533,7 +536,7 @@ impl BarSeries {
 }
 
 /// Grouped bars: `groups` along x, one bar per series in each group.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct BarChart {
     /// Label under the groups (e.g. "data set").
     pub x_label: String,
@@ -545,8 +548,21 @@ pub struct BarChart {
     pub series: Vec<BarSeries>,
     /// Legend entry of the reference markers, e.g. `"paper (Table II)"`. Default `"reference"`.
     pub reference_label: Option<String>,
-    /// Legend position. Default upper right.
+    /// Legend position. Default [`LegendPosition::Above`].
     pub legend: LegendPosition,
+}
+
+impl Default for BarChart {
+    fn default() -> Self {
+        BarChart {
+            x_label: String::new(),
+            y: Axis::default(),
+            groups: Vec::new(),
+            series: Vec::new(),
+            reference_label: None,
+            legend: LegendPosition::Above,
+        }
+    }
 }
 
 /// One box of a [`BoxChart`].
@@ -677,6 +693,20 @@ pub fn finite_min_max(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64
         })
 }
 
+/// A tick label for `v` on an axis spanning `span`: `3 - floor(log10(span))` decimals (0 to 12),
+/// trailing zeros and a trailing point removed, `-0` written `0`. E.g. span 60: `20`, `2.5`;
+/// span 0.06: `0.02`.
+pub fn tick_label(v: f64, span: f64) -> String {
+    let d = if span.is_finite() && span > 0.0 { (3.0 - span.log10().floor()).clamp(0.0, 12.0) as usize } else { 3 };
+    let s = format!("{v:.d$}");
+    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+    if s == "-0" {
+        "0".to_string()
+    } else {
+        s
+    }
+}
+
 /// Render a figure to an SVG document (standalone: it carries the SVG namespace).
 pub fn render_svg(fig: &Figure) -> Result<String, ReportError> {
     super::draw::svg(fig)
@@ -740,12 +770,25 @@ mod tests {
     #[test]
     fn ranges_pad_and_widen() {
         assert_eq!(auto_range([0.0, 10.0]), (-0.5, 10.5));
-        assert_eq!(auto_range([f64::NAN, 2.0, f64::INFINITY]), (1.8, 2.2));
+        let (lo, hi) = auto_range([f64::NAN, 2.0, f64::INFINITY]);
+        assert!((lo - 1.8).abs() < 1e-15 && (hi - 2.2).abs() < 1e-15, "{lo} {hi}");
         assert_eq!(auto_range([0.0, 0.0]), (-1.0, 1.0));
         assert_eq!(auto_range(std::iter::empty()), (0.0, 1.0));
-        assert_eq!(widen(3.0, 1.0), (1.8, 2.2));
+        let (lo, hi) = widen(3.0, 1.0);
+        assert!((lo - 1.8).abs() < 1e-15 && (hi - 2.2).abs() < 1e-15, "{lo} {hi}");
         assert_eq!(widen(1.0, 3.0), (1.0, 3.0));
         assert_eq!(widen(f64::NAN, f64::NAN), (-1.0, 1.0));
+    }
+
+    #[test]
+    fn tick_labels_drop_needless_decimals() {
+        assert_eq!(tick_label(20.0, 60.0), "20");
+        assert_eq!(tick_label(2.5, 60.0), "2.5");
+        assert_eq!(tick_label(0.30000000000000004, 1.0), "0.3");
+        assert_eq!(tick_label(0.02, 0.06), "0.02");
+        assert_eq!(tick_label(-0.0000001, 10.0), "0");
+        assert_eq!(tick_label(4020.0, 2000.0), "4020");
+        assert_eq!(tick_label(1.5, f64::NAN), "1.5");
     }
 
     #[test]
