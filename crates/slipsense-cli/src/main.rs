@@ -1,1 +1,84 @@
-fn main() {}
+//! The `slipsense` command: argument parsing, progress bars, summaries and exit codes over the
+//! `slipsense` library (which never prints or exits). Every command prints a one-line summary on
+//! stdout; errors are one line on stderr and exit status 1.
+
+mod commands;
+mod progress;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Slip ratio from an in-tire accelerometer (Xu et al.), from raw recordings to estimators.
+#[derive(Parser)]
+#[command(name = "slipsense", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate a flat-belt test campaign: recordings, truth files and manifest.toml.
+    Simulate(commands::SimulateArgs),
+    /// Pre-process recordings into one sample row per revolution.
+    Preprocess(commands::PreprocessArgs),
+    /// Train one regressor on samples and write a model file.
+    Train(commands::TrainArgs),
+    /// Apply a model file to samples.
+    Predict(commands::PredictArgs),
+    /// Run an evaluation protocol (Table II 70/30 or 10-fold CV).
+    Evaluate(commands::EvaluateArgs),
+    /// The paper end to end on the built-in simulated campaign.
+    Reproduce(commands::ReproduceArgs),
+}
+
+fn main() -> ExitCode {
+    // A panic is a bug, but the user still gets one line and status 1, not a trace.
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown".to_string());
+        let at = info.location().map(|l| format!(" at {}:{}", l.file(), l.line())).unwrap_or_default();
+        eprintln!("slipsense: internal error (a bug, please report it): {msg}{at}");
+    }));
+    let cli = Cli::parse();
+    let result = std::panic::catch_unwind(|| match cli.command {
+        Command::Simulate(a) => commands::simulate(a),
+        Command::Preprocess(a) => commands::preprocess(a),
+        Command::Train(a) => commands::train(a),
+        Command::Predict(a) => commands::predict(a),
+        Command::Evaluate(a) => commands::evaluate(a),
+        Command::Reproduce(a) => commands::reproduce(a),
+    });
+    match result {
+        Ok(Ok(summary)) => {
+            println!("{summary}");
+            ExitCode::SUCCESS
+        }
+        Ok(Err(e)) => {
+            let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            eprintln!("slipsense: error: {}", one_line(&chain));
+            ExitCode::FAILURE
+        }
+        Err(_) => ExitCode::FAILURE,
+    }
+}
+
+/// Join an error chain into one line, dropping causes already quoted by their parent.
+fn one_line(chain: &[String]) -> String {
+    let mut out = String::new();
+    for c in chain {
+        if out.contains(c.as_str()) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(c);
+    }
+    out.replace('\n', " ")
+}

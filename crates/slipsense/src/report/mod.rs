@@ -18,9 +18,12 @@
 //! same font that plotters used to measure it.
 
 pub mod color;
+pub mod evaluation;
 mod draw;
 pub mod html;
+pub mod paper;
 pub mod plot;
+pub mod results;
 pub mod table;
 
 pub use draw::FONT_FAMILY;

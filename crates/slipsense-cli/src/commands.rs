@@ -1,0 +1,341 @@
+//! One function per subcommand: parse what the library needs, run it, report progress, and
+//! return the one-line summary.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use rayon::prelude::*;
+
+use slipsense::campaign::{self, Input};
+use slipsense::eval::protocol::{self, JobResult, Protocol};
+use slipsense::learn::model::{Estimator, Hyperparameters, RegressorKind};
+use slipsense::learn::Stop;
+use slipsense::recording::{self, ChannelMap, Format, Manifest, RunInfo};
+use slipsense::report;
+use slipsense::report::evaluation::ReproduceInputs;
+use slipsense::revolution::PreprocessConfig;
+use slipsense::samples::{InputSet, SampleSet};
+use slipsense::sim::{self, Plan};
+
+use crate::progress::bar;
+
+/// The default seed of every command (printed, and stored with every result).
+pub const DEFAULT_SEED: u64 = 20_221_024;
+
+#[derive(Args)]
+pub struct SimulateArgs {
+    /// `paper` (the paper's Table I campaign) or a plan TOML file.
+    #[arg(long, default_value = "paper")]
+    plan: String,
+    /// Seed of every random choice (noise, encoder zero, scatter).
+    #[arg(long, default_value_t = DEFAULT_SEED)]
+    seed: u64,
+    /// Recording format.
+    #[arg(long, default_value = "csv", value_parser = parse_format)]
+    format: Format,
+    /// Output directory (created if absent).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn parse_format(s: &str) -> Result<Format, String> {
+    match s {
+        "csv" => Ok(Format::Csv),
+        "tdms" => Ok(Format::Tdms),
+        "parquet" => Ok(Format::Parquet),
+        _ => Err(format!("unknown format {s}; valid: csv, tdms, parquet")),
+    }
+}
+
+fn load_plan(plan: &str) -> Result<Plan> {
+    if plan == "paper" {
+        return Ok(Plan::paper());
+    }
+    let text = std::fs::read_to_string(plan).with_context(|| format!("reading plan {plan}"))?;
+    Plan::from_toml(&text).with_context(|| format!("plan {plan}"))
+}
+
+pub fn simulate(a: SimulateArgs) -> Result<String> {
+    let plan = load_plan(&a.plan)?;
+    eprintln!("seed {}", a.seed);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let specs = plan.runs();
+    let pb = bar(specs.len() as u64, "simulate");
+    let infos: Vec<(RunInfo, usize)> = specs
+        .par_iter()
+        .enumerate()
+        .map(|(i, spec)| -> Result<(RunInfo, usize)> {
+            let run = sim::simulate_run(&plan, spec, i, a.seed)?;
+            let file = format!("{}.{}", spec.name, a.format.extension());
+            recording::write(&a.out.join(&file), &run.recording, a.format)?;
+            recording::write_truth(&a.out.join(format!("{}.truth.csv", spec.name)), &run.truth)?;
+            pb.inc(1);
+            let info = RunInfo { file, dataset: spec.dataset, vx_kmh: spec.vx_kmh, fz_n: spec.fz_n };
+            Ok((info, run.recording.t_s.len()))
+        })
+        .collect::<Result<_>>()?;
+    pb.finish_and_clear();
+    let samples: usize = infos.iter().map(|(_, n)| n).sum();
+    let manifest = Manifest { runs: infos.into_iter().map(|(i, _)| i).collect() };
+    manifest.write(&a.out.join("manifest.toml"))?;
+    Ok(format!(
+        "{} recordings, {} samples, seed {}, written to {}",
+        manifest.runs.len(),
+        samples,
+        a.seed,
+        a.out.display()
+    ))
+}
+
+#[derive(Args)]
+pub struct PreprocessArgs {
+    /// A campaign directory (with manifest.toml, or every recording in it), or recording files.
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// A channel map (TOML) for recordings whose channels have other names.
+    #[arg(long)]
+    channels: Option<PathBuf>,
+    /// Also write the scalar features z_min, z_lp, z_tp, z_diff and patch_deg as columns.
+    #[arg(long)]
+    features: bool,
+    /// Samples file to write (.csv or .parquet).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn preprocess(a: PreprocessArgs) -> Result<String> {
+    let map = match &a.channels {
+        Some(p) => ChannelMap::load(p)?,
+        None => ChannelMap::default(),
+    };
+    let inputs = campaign::resolve_inputs(&a.inputs)?;
+    let cfg = PreprocessConfig::default();
+    let pb = bar(inputs.len() as u64, "preprocess");
+    let results: Vec<campaign::Processed> = inputs
+        .par_iter()
+        .map(|input: &Input| -> Result<campaign::Processed> {
+            let rec = recording::read(&input.path, &map)?;
+            let p = campaign::process(&rec, &input.meta, &cfg).with_context(|| input.path.display().to_string())?;
+            pb.inc(1);
+            Ok(p)
+        })
+        .collect::<Result<_>>()?;
+    pb.finish_and_clear();
+    let (set, features, summary) = campaign::combine(results);
+    if set.rows.is_empty() {
+        bail!("no complete revolution in {} recording(s): {}", summary.recordings, summary);
+    }
+    campaign::write_samples(&a.out, &set, a.features.then_some(&features))?;
+    Ok(summary.to_string())
+}
+
+#[derive(Args)]
+pub struct TrainArgs {
+    /// Samples file (.csv or .parquet).
+    #[arg(long)]
+    samples: PathBuf,
+    /// Regressor: ann, gbm, rf or svr.
+    #[arg(long, value_parser = parse_regressor)]
+    model: RegressorKind,
+    /// Input set: az, ax,az, ay,az or ax,ay,az.
+    #[arg(long, default_value = "az", value_parser = parse_inputs)]
+    inputs: InputSet,
+    /// Seed of every random choice of the fit.
+    #[arg(long, default_value_t = DEFAULT_SEED)]
+    seed: u64,
+    /// Override a hyperparameter, e.g. `--set trees=300` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Model file to write (JSON).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn parse_regressor(s: &str) -> Result<RegressorKind, String> {
+    RegressorKind::parse(s).ok_or_else(|| format!("unknown regressor {s}; valid: ann, gbm, rf, svr"))
+}
+
+fn parse_inputs(s: &str) -> Result<InputSet, String> {
+    InputSet::parse(s).ok_or_else(|| format!("unknown input set {s}; valid: az, ax,az, ay,az, ax,ay,az"))
+}
+
+fn hyperparameters(kind: RegressorKind, sets: &[String]) -> Result<Hyperparameters> {
+    let mut h = Hyperparameters::paper(kind);
+    for kv in sets {
+        let Some((k, v)) = kv.split_once('=') else {
+            bail!("--set {kv}: expected KEY=VALUE");
+        };
+        h.set(k.trim(), v.trim())?;
+    }
+    Ok(h)
+}
+
+pub fn train(a: TrainArgs) -> Result<String> {
+    let hyper = hyperparameters(a.model, &a.set)?;
+    let set = SampleSet::read(&a.samples)?;
+    eprintln!("seed {}", a.seed);
+    let rows: Vec<usize> = (0..set.rows.len()).collect();
+    let start = Instant::now();
+    let est = Estimator::fit(&set, &rows, &hyper, a.inputs, a.seed)?;
+    if est.report.stop == Stop::MaxSteps {
+        eprintln!(
+            "slipsense: warning: {} did not converge in {} steps (criterion {:?}); its weights are kept",
+            a.model.name(),
+            est.report.steps,
+            est.report.criterion
+        );
+    }
+    est.save(&a.out)?;
+    Ok(format!(
+        "{} on {} ({} rows), {:?} after {} steps in {:.1} s, seed {}, written to {}",
+        a.model.name(),
+        a.inputs.name(),
+        rows.len(),
+        est.report.stop,
+        est.report.steps,
+        start.elapsed().as_secs_f64(),
+        a.seed,
+        a.out.display()
+    ))
+}
+
+#[derive(Args)]
+pub struct PredictArgs {
+    /// Model file (JSON) from `slipsense train`.
+    #[arg(long)]
+    model: PathBuf,
+    /// Samples file (.csv or .parquet).
+    #[arg(long)]
+    samples: PathBuf,
+    /// Predictions file to write (CSV).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn predict(a: PredictArgs) -> Result<String> {
+    let est = Estimator::load(&a.model)?;
+    let set = SampleSet::read(&a.samples)?;
+    let pred = est.predict(&set).with_context(|| format!("{} on {}", a.model.display(), a.samples.display()))?;
+    campaign::write_predictions(&a.out, &set, &pred)?;
+    let n_ref = set.rows.iter().filter(|s| s.slip.is_some()).count();
+    let extra = if n_ref == set.rows.len() && n_ref >= 2 {
+        let y: Vec<f64> = set.rows.iter().filter_map(|s| s.slip).collect();
+        match slipsense::eval::Metrics::compute(&y, &pred) {
+            Ok(m) => format!(", NRMS {:.2} %, RMSE {:.3} pp", m.nrms_pct, m.rmse_pp),
+            Err(_) => String::new(),
+        }
+    } else {
+        String::new()
+    };
+    Ok(format!("{} predictions{extra}, written to {}", pred.len(), a.out.display()))
+}
+
+#[derive(Args)]
+pub struct EvaluateArgs {
+    /// Samples file (.csv or .parquet) with data sets 1-3.
+    #[arg(long)]
+    samples: PathBuf,
+    /// table2 (70/30 per data set) or cv10 (10-fold CV on Data Set 4).
+    #[arg(long, default_value = "table2")]
+    protocol: String,
+    /// Seed of the splits and fits.
+    #[arg(long, default_value_t = DEFAULT_SEED)]
+    seed: u64,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Run jobs in parallel with a progress bar; results in job order.
+pub fn run_jobs(set: &SampleSet, jobs: &[protocol::Job], what: &str) -> Result<Vec<JobResult>> {
+    let pb = bar(jobs.len() as u64, what);
+    let out = jobs
+        .par_iter()
+        .map(|job| {
+            let hyper = Hyperparameters::paper(job.regressor);
+            let r = protocol::run_job(set, job, &hyper)?;
+            pb.set_message(job.label());
+            pb.inc(1);
+            Ok(r)
+        })
+        .collect::<Result<Vec<_>>>();
+    pb.finish_and_clear();
+    out
+}
+
+pub fn evaluate(a: EvaluateArgs) -> Result<String> {
+    let protocol = Protocol::parse(&a.protocol)?;
+    let set = SampleSet::read(&a.samples)?;
+    eprintln!("seed {}", a.seed);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let jobs = match protocol {
+        Protocol::Table2 => protocol::table2_jobs(&set, a.seed)?,
+        Protocol::Cv10 => protocol::cv10_jobs(&set, a.seed)?,
+    };
+    let results = run_jobs(&set, &jobs, protocol.name())?;
+    let written = report::results::write_protocol(&a.out, protocol, &results, a.seed)?;
+    Ok(format!("{} {} fits, seed {}, {}", results.len(), protocol.name(), a.seed, written))
+}
+
+#[derive(Args)]
+pub struct ReproduceArgs {
+    /// Output directory.
+    #[arg(long, default_value = "out/reproduce")]
+    out: PathBuf,
+    /// Seed of the simulation, splits and fits.
+    #[arg(long, default_value_t = DEFAULT_SEED)]
+    seed: u64,
+}
+
+pub fn reproduce(a: ReproduceArgs) -> Result<String> {
+    eprintln!("seed {}", a.seed);
+    let t0 = Instant::now();
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let plan = Plan::paper();
+    let specs = plan.runs();
+    let cfg = PreprocessConfig::default();
+    let pb = bar(specs.len() as u64, "simulate");
+    let processed: Vec<campaign::Processed> = specs
+        .par_iter()
+        .enumerate()
+        .map(|(i, spec)| -> Result<campaign::Processed> {
+            let run = sim::simulate_run(&plan, spec, i, a.seed)?;
+            let meta = campaign::meta_for_spec(spec);
+            let p = campaign::process(&run.recording, &meta, &cfg)?;
+            pb.inc(1);
+            Ok(p)
+        })
+        .collect::<Result<_>>()?;
+    pb.finish_and_clear();
+    let (set, _features, summary) = campaign::combine(processed);
+    let t_pre = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let table2 = run_jobs(&set, &protocol::table2_jobs(&set, a.seed)?, "table2")?;
+    let t_table2 = t1.elapsed().as_secs_f64();
+    let t2 = Instant::now();
+    let cv10 = run_jobs(&set, &protocol::cv10_jobs(&set, a.seed)?, "cv10")?;
+    let t_cv10 = t2.elapsed().as_secs_f64();
+    let timings = vec![
+        ("simulate + preprocess".to_string(), t_pre),
+        ("table2 (64 fits)".to_string(), t_table2),
+        ("cv10 (160 fits)".to_string(), t_cv10),
+    ];
+    let inputs = ReproduceInputs {
+        samples: &set,
+        summary: &summary,
+        table2: &table2,
+        cv10: &cv10,
+        seed: a.seed,
+        plan: slipsense::sim::PAPER_PLAN_TOML,
+        stages: &timings,
+    };
+    report::evaluation::write_reproduce(&a.out, &inputs, &[])?;
+    Ok(format!(
+        "{summary}; 64 table2 + 160 cv10 fits in {:.1} s, seed {}, report {}",
+        t0.elapsed().as_secs_f64(),
+        a.seed,
+        a.out.join("index.html").display()
+    ))
+}

@@ -1,0 +1,345 @@
+//! The figures and report of the paper's evaluation (section V): Fig. 19 (NRMS bars per data
+//! set, ours beside the paper's Table II), Figs. 20-23 (estimated vs measured slip per data set,
+//! for the `ax,az` and `az` inputs the paper picks), Fig. 24 (10-fold CV boxplots per input set)
+//! and Fig. 25 (CV mean and variance), and [`write_reproduce`], which writes every file of
+//! `slipsense reproduce`.
+
+use std::path::Path;
+
+use super::html::Report;
+use super::paper;
+use super::plot::{
+    Axis, BarChart, BarSeries, BoxChart, BoxItem, Figure, LegendPosition, MarkerShape, Panel, Series, XyChart,
+};
+use super::results::{self, cell, cv_summary, CvSummary};
+use super::table::{Cell, Table};
+use super::{write_figure, ReportError};
+use crate::campaign::Summary;
+use crate::eval::protocol::JobResult;
+use crate::learn::model::RegressorKind;
+use crate::samples::{InputSet, SampleSet};
+
+const PANEL_LETTERS: [&str; 4] = ["(a)", "(b)", "(c)", "(d)"];
+
+fn upper(r: RegressorKind) -> String {
+    r.name().to_uppercase()
+}
+
+/// Fig. 19: per data set, the test NRMS of each regressor for each input set, with the paper's.
+pub fn fig19_nrms_bars(table2: &[JobResult]) -> Figure {
+    let panels = (1..=4u8)
+        .map(|d| {
+            let series = RegressorKind::ALL
+                .iter()
+                .map(|&r| {
+                    let ours = InputSet::ALL.iter().map(|&i| cell(table2, d, r, i).unwrap_or(f64::NAN)).collect();
+                    let theirs = InputSet::ALL.iter().map(|&i| paper::table2(d, r, i).unwrap_or(f64::NAN)).collect();
+                    BarSeries::new(upper(r), ours).with_reference(theirs)
+                })
+                .collect();
+            Panel::new(
+                format!("{} Data Set {d}", PANEL_LETTERS[usize::from(d - 1)]),
+                BarChart {
+                    x_label: "input set".into(),
+                    y: Axis::new("test NRMS (%)"),
+                    groups: InputSet::ALL.iter().map(|i| i.name().to_string()).collect(),
+                    series,
+                    reference_label: Some("paper (Table II)".into()),
+                    legend: LegendPosition::Above,
+                },
+            )
+        })
+        .collect();
+    Figure::grid("NRMS errors per data set (Fig. 19): ours as bars, the paper's Table II as diamonds", 2, panels)
+}
+
+/// Figs. 20-23: estimated vs measured slip (%) on data set `d`'s test rows, one panel per
+/// regressor, for the `ax,az` and `az` inputs.
+pub fn fig_estimated_vs_measured(table2: &[JobResult], d: u8) -> Figure {
+    let panels = RegressorKind::ALL
+        .iter()
+        .map(|&r| {
+            let mut chart = XyChart::new("measured slip ratio κ (%)", "estimated slip ratio κ (%)")
+                .identity_line()
+                .legend(LegendPosition::UpperLeft);
+            for (inputs, shape) in [(InputSet::AxAz, MarkerShape::Triangle), (InputSet::Az, MarkerShape::Circle)] {
+                if let Some(res) = table2.iter().find(|x| x.job.dataset == d && x.job.regressor == r && x.job.inputs == inputs) {
+                    let x = res.y_test.iter().map(|v| 100.0 * v).collect();
+                    let y = res.y_pred.iter().map(|v| 100.0 * v).collect();
+                    let name = format!("{} (NRMS {:.2} %)", inputs.name(), res.metrics.nrms_pct);
+                    chart = chart.series(Series::markers(name, x, y, shape).with_marker(shape, 3));
+                }
+            }
+            Panel::new(upper(r), chart)
+        })
+        .collect();
+    Figure::grid(format!("Estimated vs measured slip ratio, Data Set {d} test rows (Fig. {})", 19 + d), 2, panels)
+}
+
+/// Fig. 24: the 10 per-fold NRMS values of each regressor, one panel per input set.
+pub fn fig24_cv_boxplots(cv: &[CvSummary]) -> Figure {
+    let panels = InputSet::ALL
+        .iter()
+        .enumerate()
+        .map(|(k, &inputs)| {
+            let boxes = RegressorKind::ALL
+                .iter()
+                .filter_map(|&r| cv.iter().find(|c| c.inputs == inputs && c.regressor == r))
+                .map(|c| BoxItem { label: upper(c.regressor), values: c.folds.clone(), color: None })
+                .collect();
+            Panel::new(
+                format!("{} {} as input", PANEL_LETTERS[k], inputs.name()),
+                BoxChart { x_label: "regressor".into(), y: Axis::new("fold NRMS (%)"), boxes, show_mean: true },
+            )
+        })
+        .collect();
+    Figure::grid("Boxplot of 10-fold CV results on Data Set 4 (Fig. 24)", 2, panels)
+}
+
+/// Fig. 25: the CV mean and variance of each regressor for each input set.
+pub fn fig25_cv_mean_variance(cv: &[CvSummary]) -> Figure {
+    let bars = |title: &str, y: &str, f: fn(&CvSummary) -> f64| {
+        let series = RegressorKind::ALL
+            .iter()
+            .map(|&r| {
+                let v = InputSet::ALL
+                    .iter()
+                    .map(|&i| cv.iter().find(|c| c.inputs == i && c.regressor == r).map(f).unwrap_or(f64::NAN))
+                    .collect();
+                BarSeries::new(upper(r), v)
+            })
+            .collect();
+        Panel::new(
+            title,
+            BarChart {
+                x_label: "input set".into(),
+                y: Axis::new(y),
+                groups: InputSet::ALL.iter().map(|i| i.name().to_string()).collect(),
+                series,
+                reference_label: None,
+                legend: LegendPosition::Above,
+            },
+        )
+    };
+    Figure::grid(
+        "Mean and variance of the 10-fold CV NRMS on Data Set 4 (Fig. 25)",
+        2,
+        vec![bars("(a) mean", "mean NRMS (%)", |c| c.mean), bars("(b) variance", "NRMS variance (%²)", |c| c.variance)],
+    )
+    .with_size(1400, 560)
+}
+
+/// Table II for the HTML report: each cell ours (paper).
+pub fn table2_table(table2: &[JobResult]) -> Table {
+    let mut header = vec!["data set".to_string(), "regressor".to_string()];
+    header.extend(InputSet::ALL.iter().map(|i| i.name().to_string()));
+    let mut t = Table::new("Table II: test NRMS (%), 70/30 split. Ours (paper)", header).with_note(
+        "Ours: the simulated campaign. In parentheses: the published values of Xu et al., Table II, \
+         measured on the real MTS Flat-Trac campaign, for comparison only.",
+    );
+    for d in 1..=4u8 {
+        for r in RegressorKind::ALL {
+            let mut row = vec![Cell::text(d.to_string()), Cell::text(upper(r))];
+            for i in InputSet::ALL {
+                row.push(match (cell(table2, d, r, i), paper::table2(d, r, i)) {
+                    (Some(o), Some(p)) => Cell::compare_numbers(o, p, 2),
+                    (Some(o), None) => Cell::number(o, 2),
+                    _ => Cell::text("–"),
+                });
+            }
+            t = t.row(row);
+        }
+    }
+    t
+}
+
+/// The CV table: mean ± variance per regressor and input set.
+pub fn cv_table(cv: &[CvSummary]) -> Table {
+    let mut header = vec!["regressor".to_string()];
+    header.extend(InputSet::ALL.iter().map(|i| format!("{} mean (var)", i.name())));
+    let (best_r, best_i, best_v) = paper::CV10_BEST_MEAN;
+    let mut t = Table::new("10-fold CV on Data Set 4: NRMS (%) mean (variance)", header).with_note(format!(
+        "The paper gives only its best CV mean: {} with the {} input, {best_v:.2} % (section V.B).",
+        upper(best_r),
+        best_i.name()
+    ));
+    for r in RegressorKind::ALL {
+        let mut row = vec![Cell::text(upper(r))];
+        for i in InputSet::ALL {
+            row.push(match cv.iter().find(|c| c.inputs == i && c.regressor == r) {
+                Some(c) => Cell::text(format!("{:.2} ({:.2})", c.mean, c.variance)),
+                None => Cell::text("–"),
+            });
+        }
+        t = t.row(row);
+    }
+    t
+}
+
+/// Fit time and work per regressor over a protocol's jobs.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RegressorTiming {
+    /// The regressor.
+    pub regressor: RegressorKind,
+    /// Fits.
+    pub fits: usize,
+    /// Summed fit + predict seconds (CPU-parallel fits overlap in wall time).
+    pub seconds: f64,
+    /// Mean steps per fit (Rprop steps, trees, solver iterations).
+    pub mean_steps: f64,
+    /// Largest steps of one fit.
+    pub max_steps: usize,
+    /// Fits that stopped at their step limit.
+    pub not_converged: usize,
+}
+
+/// Per-regressor timing over `results`.
+pub fn timings(results: &[JobResult]) -> Vec<RegressorTiming> {
+    RegressorKind::ALL
+        .iter()
+        .map(|&r| {
+            let rs: Vec<&JobResult> = results.iter().filter(|x| x.job.regressor == r).collect();
+            let n = rs.len().max(1) as f64;
+            RegressorTiming {
+                regressor: r,
+                fits: rs.len(),
+                seconds: rs.iter().map(|x| x.seconds).sum(),
+                mean_steps: rs.iter().map(|x| x.report.steps as f64).sum::<f64>() / n,
+                max_steps: rs.iter().map(|x| x.report.steps).max().unwrap_or(0),
+                not_converged: rs.iter().filter(|x| x.report.stop == crate::learn::Stop::MaxSteps).count(),
+            }
+        })
+        .collect()
+}
+
+/// Everything `reproduce` writes besides the analysis figures.
+pub struct ReproduceInputs<'a> {
+    /// The campaign's samples.
+    pub samples: &'a SampleSet,
+    /// The pre-processing summary.
+    pub summary: &'a Summary,
+    /// Table II results (64).
+    pub table2: &'a [JobResult],
+    /// CV results (160).
+    pub cv10: &'a [JobResult],
+    /// The seed.
+    pub seed: u64,
+    /// The plan, as TOML text.
+    pub plan: &'a str,
+    /// Wall times of the stages, s.
+    pub stages: &'a [(String, f64)],
+}
+
+/// Write `table2.csv`, `table2.md`, `cv10.csv`, `summary.json`, the figures (SVG + PNG) and
+/// `index.html` into `dir`. `analysis` are extra figures (file stem, figure, caption) shown
+/// first in the report, e.g. the data-analysis figures of the paper's section III.
+pub fn write_reproduce(
+    dir: &Path,
+    r: &ReproduceInputs<'_>,
+    analysis: &[(String, Figure, String)],
+) -> Result<Vec<String>, ReportError> {
+    let mut written = Vec::new();
+    results::write_table2_csv(&dir.join("table2.csv"), r.table2)?;
+    results::write_table2_md(&dir.join("table2.md"), r.table2)?;
+    results::write_cv10_csv(&dir.join("cv10.csv"), r.cv10)?;
+    written.extend(["table2.csv", "table2.md", "cv10.csv"].map(String::from));
+    let cv = cv_summary(r.cv10);
+    let t_table2 = timings(r.table2);
+    let t_cv10 = timings(r.cv10);
+
+    let summary = serde_json::json!({
+        "seed": r.seed,
+        "preprocess": {
+            "recordings": r.summary.recordings,
+            "revolutions": r.summary.revolutions,
+            "skipped": r.summary.skipped.total(),
+            "skipped_detail": r.summary.skipped.to_string(),
+            "edge": r.summary.edge,
+            "raw_samples": r.summary.raw_samples,
+        },
+        "samples": r.samples.rows.len(),
+        "stages_s": r.stages.iter().map(|(k, v)| (k.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
+        "table2": r.table2.iter().map(|x| serde_json::json!({
+            "dataset": x.job.dataset, "inputs": x.job.inputs.name(), "regressor": x.job.regressor.name(),
+            "metrics": x.metrics, "paper_nrms_pct": paper::table2(x.job.dataset, x.job.regressor, x.job.inputs),
+            "stop": x.report.stop, "steps": x.report.steps, "seconds": x.seconds,
+        })).collect::<Vec<_>>(),
+        "cv10": cv,
+        "paper_cv10_best_mean": {"regressor": paper::CV10_BEST_MEAN.0.name(), "inputs": paper::CV10_BEST_MEAN.1.name(), "nrms_pct": paper::CV10_BEST_MEAN.2},
+        "timing_table2": t_table2,
+        "timing_cv10": t_cv10,
+    });
+    let json = serde_json::to_vec_pretty(&summary).map_err(|e| ReportError::Io {
+        path: dir.join("summary.json"),
+        source: std::io::Error::other(e),
+    })?;
+    let p = dir.join("summary.json");
+    crate::util::write_bytes_atomic(&p, &json).map_err(|source| ReportError::Io { path: p, source })?;
+    written.push("summary.json".into());
+
+    let mut figs: Vec<(String, Figure, String)> = analysis.to_vec();
+    figs.push((
+        "fig19_nrms".into(),
+        fig19_nrms_bars(r.table2),
+        "Test NRMS per data set: our four regressors for each input set (bars) beside the paper's Table II (diamonds).".into(),
+    ));
+    for d in 1..=4u8 {
+        figs.push((
+            format!("fig{}_estimated_ds{d}", 19 + d),
+            fig_estimated_vs_measured(r.table2, d),
+            format!("Estimated against measured slip on the Data Set {d} test rows, ax,az and az inputs; the dashed line is y = x."),
+        ));
+    }
+    figs.push(("fig24_cv_boxplots".into(), fig24_cv_boxplots(&cv), "Per-fold NRMS of the 10-fold CV on Data Set 4 (x: mean).".into()));
+    figs.push(("fig25_cv_mean_variance".into(), fig25_cv_mean_variance(&cv), "Mean and variance of the per-fold NRMS.".into()));
+    for (stem, fig, _) in &figs {
+        write_figure(dir, stem, fig)?;
+        written.push(format!("{stem}.svg"));
+        written.push(format!("{stem}.png"));
+    }
+
+    let mut html = Report::new("slipsense: slip ratio from an intelligent tire, the paper reproduced");
+    html.paragraph(
+        "Xu, Tang, Askari, Zhou, Khajepour, \u{201c}A Direct Slip Ratio Estimation Method based on an Intelligent Tire \
+         and Machine Learning\u{201d}, reproduced end to end on slipsense's simulated flat-belt campaign. Our numbers \
+         come from the simulator; the paper's published numbers are shown beside them, labelled as the paper's.",
+    );
+    let mut kv = vec![
+        ("seed".to_string(), r.seed.to_string()),
+        ("pre-processing".to_string(), r.summary.to_string()),
+        ("samples".to_string(), r.samples.rows.len().to_string()),
+    ];
+    for (k, v) in r.stages {
+        kv.push((format!("time: {k}"), format!("{v:.1} s")));
+    }
+    for t in t_table2.iter().chain(&t_cv10) {
+        kv.push((
+            format!("fits: {}", upper(t.regressor)),
+            format!(
+                "{} fits, {:.1} s summed, mean {:.0} steps (max {}), {} at the step limit",
+                t.fits, t.seconds, t.mean_steps, t.max_steps, t.not_converged
+            ),
+        ));
+    }
+    html.key_values("Run", kv);
+    let n_analysis = analysis.len();
+    if n_analysis > 0 {
+        html.heading(2, "Data analysis (paper section III)");
+    }
+    for (i, (_, fig, caption)) in figs.iter().enumerate() {
+        if i == n_analysis {
+            html.heading(2, "Table II: 70/30 split per data set");
+            html.table(table2_table(r.table2));
+        }
+        if i == n_analysis + 5 {
+            html.heading(2, "10-fold cross-validation on Data Set 4");
+            html.table(cv_table(&cv));
+        }
+        html.figure(fig, caption.clone())?;
+    }
+    html.heading(2, "Plan");
+    html.preformatted(r.plan);
+    html.write(&dir.join("index.html"))?;
+    written.push("index.html".into());
+    Ok(written)
+}

@@ -1,0 +1,164 @@
+//! Result tables of the evaluation protocols: `table2.csv`, `table2.md`, `cv10.csv` and the
+//! numbers of `summary.json`.
+//!
+//! Every CSV row carries all the metrics of METHOD.md §6 (NRMS by range, the headline; RMSE in
+//! slip percentage points; NRMS by sd and by RMS), the fit's seed and how it stopped. In
+//! `table2.md` each of our values stands beside the paper's (Table II), labelled as the paper's.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::paper;
+use super::ReportError;
+use crate::eval::metrics::mean_var;
+use crate::eval::protocol::JobResult;
+use crate::learn::model::RegressorKind;
+use crate::samples::InputSet;
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
+    move |source| ReportError::Io { path: path.to_path_buf(), source }
+}
+
+const METRIC_HEADER: &str = "n_train,n_test,nrms_pct,rmse_pp,nrms_sd_pct,nrms_rms_pct,stop,steps,seed,seconds";
+
+fn metric_cells(r: &JobResult) -> String {
+    let m = &r.metrics;
+    format!(
+        "{},{},{},{},{},{},{:?},{},{},{:.3}",
+        r.job.train.len(),
+        r.job.test.len(),
+        m.nrms_pct,
+        m.rmse_pp,
+        m.nrms_sd_pct,
+        m.nrms_rms_pct,
+        r.report.stop,
+        r.report.steps,
+        r.job.seed,
+        r.seconds
+    )
+    .to_lowercase()
+}
+
+/// Write `table2.csv`: one row per (data set, input set, regressor), with the paper's value.
+pub fn write_table2_csv(path: &Path, results: &[JobResult]) -> Result<(), ReportError> {
+    crate::util::write_atomic(path, |w| {
+        writeln!(w, "dataset,inputs,regressor,{METRIC_HEADER},paper_nrms_pct")?;
+        for r in results {
+            let paper = paper::table2(r.job.dataset, r.job.regressor, r.job.inputs).map(|v| v.to_string()).unwrap_or_default();
+            writeln!(w, "{},\"{}\",{},{},{}", r.job.dataset, r.job.inputs.name(), r.job.regressor.name(), metric_cells(r), paper)?;
+        }
+        Ok(())
+    })
+    .map_err(io_err(path))
+}
+
+/// Write `cv10.csv`: one row per (fold, input set, regressor).
+pub fn write_cv10_csv(path: &Path, results: &[JobResult]) -> Result<(), ReportError> {
+    crate::util::write_atomic(path, |w| {
+        writeln!(w, "fold,inputs,regressor,{METRIC_HEADER}")?;
+        for r in results {
+            let fold = r.job.fold.map(|f| f + 1).unwrap_or(0);
+            writeln!(w, "{},\"{}\",{},{}", fold, r.job.inputs.name(), r.job.regressor.name(), metric_cells(r))?;
+        }
+        Ok(())
+    })
+    .map_err(io_err(path))
+}
+
+/// Our NRMS for one Table II cell.
+pub fn cell(results: &[JobResult], dataset: u8, regressor: RegressorKind, inputs: InputSet) -> Option<f64> {
+    results
+        .iter()
+        .find(|r| r.job.dataset == dataset && r.job.regressor == regressor && r.job.inputs == inputs)
+        .map(|r| r.metrics.nrms_pct)
+}
+
+/// Table II as markdown: data set and regressor by input set, each cell "ours (paper)".
+pub fn table2_markdown(results: &[JobResult]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Table II: test NRMS (%), 70/30 split\n");
+    let _ = writeln!(
+        s,
+        "Each cell: **ours** on the simulated campaign, then *(paper)*: the published value of Xu et al., Table II, \
+         measured on the real MTS Flat-Trac campaign. The paper's values are shown for comparison only.\n"
+    );
+    let _ = write!(s, "| data set | regressor |");
+    for i in InputSet::ALL {
+        let _ = write!(s, " {} |", i.name());
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "|---|---|{}", "---|".repeat(InputSet::ALL.len()));
+    for d in 1..=4u8 {
+        for r in RegressorKind::ALL {
+            let _ = write!(s, "| {d} | {} |", r.name().to_uppercase());
+            for i in InputSet::ALL {
+                let ours = cell(results, d, r, i).map(|v| format!("**{v:.2}**")).unwrap_or_else(|| "–".into());
+                let theirs = paper::table2(d, r, i).map(|v| format!(" *({v:.2})*")).unwrap_or_default();
+                let _ = write!(s, " {ours}{theirs} |");
+            }
+            let _ = writeln!(s);
+        }
+    }
+    s
+}
+
+/// Write `table2.md`.
+pub fn write_table2_md(path: &Path, results: &[JobResult]) -> Result<(), ReportError> {
+    crate::util::write_bytes_atomic(path, table2_markdown(results).as_bytes()).map_err(io_err(path))
+}
+
+/// Per (input set, regressor): the per-fold NRMS, their mean and variance (n - 1).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CvSummary {
+    /// The input set.
+    pub inputs: InputSet,
+    /// The regressor.
+    pub regressor: RegressorKind,
+    /// NRMS (%) per fold, in fold order.
+    pub folds: Vec<f64>,
+    /// Their mean, %.
+    pub mean: f64,
+    /// Their variance, %².
+    pub variance: f64,
+}
+
+/// Summarise CV results per input set and regressor (input sets in Table II order).
+pub fn cv_summary(results: &[JobResult]) -> Vec<CvSummary> {
+    let mut out = Vec::new();
+    for inputs in InputSet::ALL {
+        for regressor in RegressorKind::ALL {
+            let mut rs: Vec<&JobResult> =
+                results.iter().filter(|r| r.job.inputs == inputs && r.job.regressor == regressor).collect();
+            if rs.is_empty() {
+                continue;
+            }
+            rs.sort_by_key(|r| r.job.fold);
+            let folds: Vec<f64> = rs.iter().map(|r| r.metrics.nrms_pct).collect();
+            let (mean, variance) = mean_var(&folds);
+            out.push(CvSummary { inputs, regressor, folds, mean, variance });
+        }
+    }
+    out
+}
+
+/// Write the files of one `evaluate` run into `dir`; returns a short list of what was written.
+pub fn write_protocol(
+    dir: &Path,
+    protocol: crate::eval::protocol::Protocol,
+    results: &[JobResult],
+    seed: u64,
+) -> Result<String, ReportError> {
+    use crate::eval::protocol::Protocol;
+    let _ = seed;
+    match protocol {
+        Protocol::Table2 => {
+            write_table2_csv(&dir.join("table2.csv"), results)?;
+            write_table2_md(&dir.join("table2.md"), results)?;
+            Ok(format!("wrote table2.csv, table2.md to {}", dir.display()))
+        }
+        Protocol::Cv10 => {
+            write_cv10_csv(&dir.join("cv10.csv"), results)?;
+            Ok(format!("wrote cv10.csv to {}", dir.display()))
+        }
+    }
+}
