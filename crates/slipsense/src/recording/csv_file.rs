@@ -77,7 +77,12 @@ impl Layout {
         for (k, &s) in present.iter().enumerate() {
             pos[s] = Some(k);
         }
-        Ok(Layout { slots, names: header, present, pos })
+        Ok(Layout {
+            slots,
+            names: header,
+            present,
+            pos,
+        })
     }
 
     /// Parse one record's fields into `cols`.
@@ -90,14 +95,18 @@ impl Layout {
         let mut n = 0;
         for (j, field) in fields.enumerate() {
             n = j + 1;
-            let Some(Some(slot)) = self.slots.get(j) else { continue };
+            let Some(Some(slot)) = self.slots.get(j) else {
+                continue;
+            };
             let slot = *slot;
             let field = trim(field);
             let v = if field.is_empty() {
                 if nullable(slot) {
                     f64::NAN
                 } else {
-                    return Err(ErrKind::EmptyCell { column: self.col_name(j) });
+                    return Err(ErrKind::EmptyCell {
+                        column: self.col_name(j),
+                    });
                 }
             } else {
                 match parse_f64(field) {
@@ -118,7 +127,10 @@ impl Layout {
             }
         }
         if n != self.slots.len() {
-            return Err(ErrKind::Fields { found: n, expected: self.slots.len() });
+            return Err(ErrKind::Fields {
+                found: n,
+                expected: self.slots.len(),
+            });
         }
         Ok(())
     }
@@ -141,7 +153,10 @@ fn trim(mut s: &[u8]) -> &[u8] {
 
 /// Read a CSV recording.
 pub(crate) fn read(path: &Path, map: &ChannelMap) -> Result<Table, RecordingError> {
-    let bytes = std::fs::read(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| RecordingError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     parse(&bytes, map, path)
 }
 
@@ -149,15 +164,19 @@ pub(crate) fn read(path: &Path, map: &ChannelMap) -> Result<Table, RecordingErro
 pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table, RecordingError> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
-        return Err(RecordingError::Empty { path: path.to_path_buf() });
+        return Err(RecordingError::Empty {
+            path: path.to_path_buf(),
+        });
     }
     if memchr::memchr(b'"', bytes).is_some() {
         return parse_quoted(bytes, map, path);
     }
     let header_end = memchr::memchr(b'\n', bytes).unwrap_or(bytes.len());
     let header_line = bytes.get(..header_end).unwrap_or_default();
-    let header: Vec<String> =
-        header_line.split(|&b| b == b',').map(|f| String::from_utf8_lossy(trim(f)).into_owned()).collect();
+    let header: Vec<String> = header_line
+        .split(|&b| b == b',')
+        .map(|f| String::from_utf8_lossy(trim(f)).into_owned())
+        .collect();
     let layout = Layout::new(header, map, path)?;
     let data = bytes.get(header_end + 1..).unwrap_or_default();
 
@@ -177,17 +196,24 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
         bounds.push(end);
         start = end;
     }
-    let chunks: Vec<&[u8]> = bounds.windows(2).map(|w| data.get(w[0]..w[1]).unwrap_or_default()).collect();
+    let chunks: Vec<&[u8]> = bounds
+        .windows(2)
+        .map(|w| data.get(w[0]..w[1]).unwrap_or_default())
+        .collect();
     // Each chunk has at most as many rows as lines: size the columns once and let every chunk
     // write its rows in place (no per-chunk vectors, no copy to join them).
     let caps: Vec<usize> = chunks
         .par_iter()
-        .map(|c| memchr::memchr_iter(b'\n', c).count() + usize::from(c.last().is_some_and(|&b| b != b'\n')))
+        .map(|c| {
+            memchr::memchr_iter(b'\n', c).count()
+                + usize::from(c.last().is_some_and(|&b| b != b'\n'))
+        })
         .collect();
     let total: usize = caps.iter().sum();
     let ncols = layout.present.len();
     let mut table_cols: Vec<Vec<f64>> = (0..ncols).map(|_| vec![0.0; total]).collect();
-    let mut per_chunk: Vec<Vec<&mut [f64]>> = caps.iter().map(|_| Vec::with_capacity(ncols)).collect();
+    let mut per_chunk: Vec<Vec<&mut [f64]>> =
+        caps.iter().map(|_| Vec::with_capacity(ncols)).collect();
     for col in table_cols.iter_mut() {
         let mut rest: &mut [f64] = col;
         for (k, &cap) in caps.iter().enumerate() {
@@ -230,10 +256,18 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
 /// `fast_float2::parse_partial` (correctly rounded), which also finds its end; anything unusual
 /// (spaces, an empty cell, a bad number) takes the slow path through [`Layout::record`]'s rules.
 /// Rows go to `cols[k][row]`; returns (lines, rows).
-fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result<(usize, usize), ChunkError> {
+fn parse_chunk(
+    layout: &Layout,
+    chunk: &[u8],
+    cols: &mut [&mut [f64]],
+) -> Result<(usize, usize), ChunkError> {
     let nfields = layout.slots.len();
     let (mut lines, mut rows, mut pos) = (0usize, 0usize, 0usize);
-    let err = |lines: usize, rows: usize, kind: ErrKind| ChunkError { line: lines, row: rows, kind };
+    let err = |lines: usize, rows: usize, kind: ErrKind| ChunkError {
+        line: lines,
+        row: rows,
+        kind,
+    };
     while pos < chunk.len() {
         // Blank lines are skipped (but counted).
         match chunk.get(pos..) {
@@ -256,11 +290,17 @@ fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result
             if let Some(slot) = slot {
                 let fast = match rest.first() {
                     // An empty cell (a reference channel between rig samples): no parse.
-                    None | Some(b',' | b'\n' | b'\r') if nullable(slot) => Some((f64::NAN, 0, true)),
+                    None | Some(b',' | b'\n' | b'\r') if nullable(slot) => {
+                        Some((f64::NAN, 0, true))
+                    }
                     _ => None,
                 };
                 let fast = fast.or_else(|| match fast_float2::parse_partial::<f64, _>(rest) {
-                    Ok((v, used)) if matches!(rest.get(used), None | Some(b',' | b'\n' | b'\r')) => Some((v, used, false)),
+                    Ok((v, used))
+                        if matches!(rest.get(used), None | Some(b',' | b'\n' | b'\r')) =>
+                    {
+                        Some((v, used, false))
+                    }
                     _ => None,
                 });
                 let (v, used, null) = match fast {
@@ -272,7 +312,13 @@ fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result
                             if nullable(slot) {
                                 f64::NAN
                             } else {
-                                return Err(err(lines, rows, ErrKind::EmptyCell { column: layout.col_name(j) }));
+                                return Err(err(
+                                    lines,
+                                    rows,
+                                    ErrKind::EmptyCell {
+                                        column: layout.col_name(j),
+                                    },
+                                ));
                             }
                         } else {
                             match parse_f64(field) {
@@ -283,7 +329,10 @@ fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result
                                         rows,
                                         ErrKind::Number {
                                             column: layout.col_name(j),
-                                            text: String::from_utf8_lossy(field).chars().take(40).collect(),
+                                            text: String::from_utf8_lossy(field)
+                                                .chars()
+                                                .take(40)
+                                                .collect(),
                                         },
                                     ))
                                 }
@@ -318,13 +367,30 @@ fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result
                 Some(_) => {
                     // A stray '\r' inside a field: take the field as text and report it.
                     let end = memchr::memchr2(b',', b'\n', rest).unwrap_or(rest.len());
-                    let text = String::from_utf8_lossy(rest.get(..end).unwrap_or_default()).chars().take(40).collect();
-                    return Err(err(lines, rows, ErrKind::Number { column: layout.col_name(j - 1), text }));
+                    let text = String::from_utf8_lossy(rest.get(..end).unwrap_or_default())
+                        .chars()
+                        .take(40)
+                        .collect();
+                    return Err(err(
+                        lines,
+                        rows,
+                        ErrKind::Number {
+                            column: layout.col_name(j - 1),
+                            text,
+                        },
+                    ));
                 }
             }
         }
         if j != nfields {
-            return Err(err(lines, rows, ErrKind::Fields { found: j, expected: nfields }));
+            return Err(err(
+                lines,
+                rows,
+                ErrKind::Fields {
+                    found: j,
+                    expected: nfields,
+                },
+            ));
         }
         lines += 1;
         rows += 1;
@@ -348,26 +414,38 @@ fn chunk_error(e: ChunkError, line0: usize, row0: usize, path: &Path) -> Recordi
     match e.kind {
         ErrKind::Fields { found, expected } => RecordingError::Malformed {
             path,
-            what: format!("line {line}: {found} fields, expected {expected} (truncated or garbled row)"),
+            what: format!(
+                "line {line}: {found} fields, expected {expected} (truncated or garbled row)"
+            ),
         },
-        ErrKind::Number { column, text } => {
-            RecordingError::Malformed { path, what: format!("line {line}, column {column}: \"{text}\" is not a number") }
-        }
-        ErrKind::EmptyCell { column } => {
-            RecordingError::Malformed { path, what: format!("line {line}, column {column}: empty cell") }
-        }
-        ErrKind::NonFinite { slot } => {
-            RecordingError::NonFinite { path, channel: slot_name(slot).to_string(), index: row0 + e.row }
-        }
+        ErrKind::Number { column, text } => RecordingError::Malformed {
+            path,
+            what: format!("line {line}, column {column}: \"{text}\" is not a number"),
+        },
+        ErrKind::EmptyCell { column } => RecordingError::Malformed {
+            path,
+            what: format!("line {line}, column {column}: empty cell"),
+        },
+        ErrKind::NonFinite { slot } => RecordingError::NonFinite {
+            path,
+            channel: slot_name(slot).to_string(),
+            index: row0 + e.row,
+        },
     }
 }
 
 /// The slow path for files with quoted fields: the `csv` crate, one thread.
 fn parse_quoted(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table, RecordingError> {
-    let mut rdr = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(bytes);
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .from_reader(bytes);
     let header = rdr
         .byte_headers()
-        .map_err(|e| RecordingError::Malformed { path: path.to_path_buf(), what: format!("line 1: {e}") })?
+        .map_err(|e| RecordingError::Malformed {
+            path: path.to_path_buf(),
+            what: format!("line 1: {e}"),
+        })?
         .iter()
         .map(|f| String::from_utf8_lossy(trim(f)).into_owned())
         .collect();
@@ -379,7 +457,12 @@ fn parse_quoted(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table, Re
         match rdr.read_byte_record(&mut rec) {
             Ok(false) => break,
             Ok(true) => {}
-            Err(e) => return Err(RecordingError::Malformed { path: path.to_path_buf(), what: e.to_string() }),
+            Err(e) => {
+                return Err(RecordingError::Malformed {
+                    path: path.to_path_buf(),
+                    what: e.to_string(),
+                })
+            }
         }
         let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
         if rec.len() == 1 && rec.get(0).is_some_and(|f| trim(f).is_empty()) {
@@ -398,7 +481,12 @@ pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> 
     let table = Table::from_recording(rec, path)?;
     let cols = table.present();
     let n = rec.t_s.len();
-    let mut header: Vec<u8> = cols.iter().map(|&(s, _)| slot_name(s)).collect::<Vec<_>>().join(",").into_bytes();
+    let mut header: Vec<u8> = cols
+        .iter()
+        .map(|&(s, _)| slot_name(s))
+        .collect::<Vec<_>>()
+        .join(",")
+        .into_bytes();
     header.push(b'\n');
     let starts: Vec<usize> = (0..n).step_by(WRITE_CHUNK_ROWS).collect();
     let bodies: Vec<Vec<u8>> = starts
@@ -429,5 +517,8 @@ pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> 
         }
         Ok(())
     })
-    .map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })
+    .map_err(|source| RecordingError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }

@@ -14,8 +14,8 @@
 
 /// Exact powers of ten, `10^0 .. 10^22` (all exactly representable).
 const POW10: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17,
-    1e18, 1e19, 1e20, 1e21, 1e22,
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
 
 /// Parse a decimal number exactly (correctly rounded). `None` if the text is not a number.
@@ -134,9 +134,29 @@ mod tests {
     fn fast_path_agrees_with_std_bit_for_bit() {
         // Reference: core::str::parse::<f64> (correctly rounded).
         let cases = [
-            "0", "-0", "0.0", "-0.0", "1", "1.5", "123456789012345", "0.1", "0.3", "84.91234567890123",
-            "9007199254740993", "1e22", "1e23", "1.7976931348623157e308", "5e-324", "2.2250738585072014e-308",
-            "-4.0e-2", "3.5E+2", "12345678901234567890", ".5", "5.", "1e-22", "123.456e-5",
+            "0",
+            "-0",
+            "0.0",
+            "-0.0",
+            "1",
+            "1.5",
+            "123456789012345",
+            "0.1",
+            "0.3",
+            "84.91234567890123",
+            "9007199254740993",
+            "1e22",
+            "1e23",
+            "1.7976931348623157e308",
+            "5e-324",
+            "2.2250738585072014e-308",
+            "-4.0e-2",
+            "3.5E+2",
+            "12345678901234567890",
+            ".5",
+            "5.",
+            "1e-22",
+            "123.456e-5",
         ];
         for c in cases {
             let want: f64 = c.parse().unwrap();
@@ -161,7 +181,11 @@ mod tests {
             if !v.is_finite() {
                 continue;
             }
-            for v in [v, (x % 100_000) as f64 / 1000.0, v.rem_euclid(200.0) - 100.0] {
+            for v in [
+                v,
+                (x % 100_000) as f64 / 1000.0,
+                v.rem_euclid(200.0) - 100.0,
+            ] {
                 let mut out = Vec::new();
                 push_f64(&mut out, &mut buf, v);
                 assert_eq!(parse_f64(&out).unwrap().to_bits(), v.to_bits());
@@ -171,7 +195,11 @@ mod tests {
                 // 17 significant digits that are not the shortest form: compare with std.
                 let long = format!("{v:.16e}");
                 let want: f64 = long.parse().unwrap();
-                assert_eq!(fast_float2::parse::<f64, _>(&long).unwrap().to_bits(), want.to_bits(), "{long}");
+                assert_eq!(
+                    fast_float2::parse::<f64, _>(&long).unwrap().to_bits(),
+                    want.to_bits(),
+                    "{long}"
+                );
             }
         }
     }
