@@ -52,7 +52,11 @@ fn read_speed() {
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|_| tmp.path().to_path_buf());
     std::fs::create_dir_all(&dir).unwrap();
+    let only = std::env::var("SLIPSENSE_SPEED_FORMAT").ok();
     for format in [Format::Csv, Format::Tdms, Format::Parquet] {
+        if only.as_deref().is_some_and(|f| f != format.extension()) {
+            continue;
+        }
         let p = dir.join(format!("speed.{}", format.extension()));
         let t0 = Instant::now();
         if std::env::var("SLIPSENSE_SPEED_READ_ONLY").is_err() {
@@ -60,7 +64,7 @@ fn read_speed() {
         }
         let tw = t0.elapsed().as_secs_f64();
         let mut best = f64::INFINITY;
-        for _ in 0..5 {
+        for _ in 0..20 {
             let t0 = Instant::now();
             let back = recording::read(&p, &ChannelMap::default()).unwrap();
             best = best.min(t0.elapsed().as_secs_f64());
@@ -68,7 +72,7 @@ fn read_speed() {
         }
         let size = std::fs::metadata(&p).unwrap().len();
         println!(
-            "{:8} {:>10} bytes  write {:.3} s  read (best of 5) {:.4} s",
+            "{:8} {:>10} bytes  write {:.3} s  read (best of 20) {:.4} s",
             format.extension(),
             size,
             tw,

@@ -254,20 +254,27 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
 
 /// Parse one line-aligned chunk in a single pass: each wanted field is parsed in place by
 /// `fast_float2::parse_partial` (correctly rounded), which also finds its end; anything unusual
-/// (spaces, an empty cell, a bad number) takes the slow path through [`Layout::record`]'s rules.
-/// Rows go to `cols[k][row]`; returns (lines, rows).
+/// (spaces, an empty cell, a bad number) takes the slow path with the same rules as
+/// [`Layout::record`]. Rows go to `cols[k][row]`; returns (lines, rows).
 fn parse_chunk(
     layout: &Layout,
     chunk: &[u8],
     cols: &mut [&mut [f64]],
 ) -> Result<(usize, usize), ChunkError> {
-    let nfields = layout.slots.len();
+    // Per file column: (output column, slot) when the column is wanted.
+    let targets: Vec<Option<(usize, usize)>> = layout
+        .slots
+        .iter()
+        .map(|s| s.and_then(|slot| layout.pos.get(slot).copied().flatten().map(|k| (k, slot))))
+        .collect();
+    let nfields = targets.len();
     let (mut lines, mut rows, mut pos) = (0usize, 0usize, 0usize);
     let err = |lines: usize, rows: usize, kind: ErrKind| ChunkError {
         line: lines,
         row: rows,
         kind,
     };
+    let field_end = |rest: &[u8]| memchr::memchr2(b',', b'\n', rest).unwrap_or(rest.len());
     while pos < chunk.len() {
         // Blank lines are skipped (but counted).
         match chunk.get(pos..) {
@@ -283,114 +290,93 @@ fn parse_chunk(
             }
             _ => {}
         }
-        let mut j = 0;
-        loop {
+        for (j, target) in targets.iter().enumerate() {
             let rest = chunk.get(pos..).unwrap_or_default();
-            let slot = layout.slots.get(j).copied().flatten();
-            if let Some(slot) = slot {
-                let fast = match rest.first() {
+            if let Some(&(k, slot)) = target.as_ref() {
+                let quick = match rest.first() {
                     // An empty cell (a reference channel between rig samples): no parse.
-                    None | Some(b',' | b'\n' | b'\r') if nullable(slot) => {
-                        Some((f64::NAN, 0, true))
-                    }
-                    _ => None,
+                    None | Some(b',' | b'\n' | b'\r') => None,
+                    _ => match fast_float2::parse_partial::<f64, _>(rest) {
+                        Ok((v, used))
+                            if matches!(rest.get(used), None | Some(b',' | b'\n' | b'\r'))
+                                && v.is_finite() =>
+                        {
+                            Some((v, used))
+                        }
+                        _ => None,
+                    },
                 };
-                let fast = fast.or_else(|| match fast_float2::parse_partial::<f64, _>(rest) {
-                    Ok((v, used))
-                        if matches!(rest.get(used), None | Some(b',' | b'\n' | b'\r')) =>
-                    {
-                        Some((v, used, false))
-                    }
-                    _ => None,
-                });
-                let (v, used, null) = match fast {
+                let (v, used) = match quick {
                     Some(x) => x,
                     None => {
-                        let end = memchr::memchr2(b',', b'\n', rest).unwrap_or(rest.len());
+                        let end = field_end(rest);
                         let field = trim(rest.get(..end).unwrap_or_default());
                         let v = if field.is_empty() {
                             if nullable(slot) {
                                 f64::NAN
                             } else {
-                                return Err(err(
-                                    lines,
-                                    rows,
-                                    ErrKind::EmptyCell {
-                                        column: layout.col_name(j),
-                                    },
-                                ));
+                                let column = layout.col_name(j);
+                                return Err(err(lines, rows, ErrKind::EmptyCell { column }));
                             }
                         } else {
                             match parse_f64(field) {
-                                Some(v) => v,
+                                Some(v) if v.is_finite() => v,
+                                Some(_) => {
+                                    return Err(err(lines, rows, ErrKind::NonFinite { slot }))
+                                }
                                 None => {
-                                    return Err(err(
-                                        lines,
-                                        rows,
-                                        ErrKind::Number {
-                                            column: layout.col_name(j),
-                                            text: String::from_utf8_lossy(field)
-                                                .chars()
-                                                .take(40)
-                                                .collect(),
-                                        },
-                                    ))
+                                    let column = layout.col_name(j);
+                                    let text =
+                                        String::from_utf8_lossy(field).chars().take(40).collect();
+                                    return Err(err(lines, rows, ErrKind::Number { column, text }));
                                 }
                             }
                         };
-                        (v, end, field.is_empty())
+                        (v, end)
                     }
                 };
-                if !null && !v.is_finite() {
-                    return Err(err(lines, rows, ErrKind::NonFinite { slot }));
-                }
-                if let Some(Some(k)) = layout.pos.get(slot) {
-                    if let Some(c) = cols.get_mut(*k).and_then(|c| c.get_mut(rows)) {
-                        *c = v;
-                    }
+                if let Some(c) = cols.get_mut(k).and_then(|c| c.get_mut(rows)) {
+                    *c = v;
                 }
                 pos += used;
             } else {
-                pos += memchr::memchr2(b',', b'\n', rest).unwrap_or(rest.len());
+                pos += field_end(rest);
             }
-            j += 1;
-            match chunk.get(pos) {
-                Some(b',') => pos += 1,
-                Some(b'\r') if matches!(chunk.get(pos + 1), None | Some(b'\n')) => {
-                    pos += 2;
-                    break;
+            // The delimiter: a comma between fields, the end of the line after the last.
+            let last = j + 1 == nfields;
+            match (chunk.get(pos), last) {
+                (Some(b','), false) => pos += 1,
+                (Some(b'\n') | None, true) => pos += 1,
+                (Some(b'\r'), true) if matches!(chunk.get(pos + 1), None | Some(b'\n')) => pos += 2,
+                (Some(b'\r'), _) => {
+                    let column = layout.col_name(j);
+                    let text =
+                        String::from_utf8_lossy(rest.get(..field_end(rest)).unwrap_or_default())
+                            .chars()
+                            .take(40)
+                            .collect();
+                    return Err(err(lines, rows, ErrKind::Number { column, text }));
                 }
-                Some(b'\n') | None => {
-                    pos += 1;
-                    break;
-                }
-                Some(_) => {
-                    // A stray '\r' inside a field: take the field as text and report it.
-                    let end = memchr::memchr2(b',', b'\n', rest).unwrap_or(rest.len());
-                    let text = String::from_utf8_lossy(rest.get(..end).unwrap_or_default())
-                        .chars()
-                        .take(40)
-                        .collect();
+                (_, _) => {
+                    // Too few fields (end of line early) or too many (a comma after the last).
+                    let line_end =
+                        memchr::memchr(b'\n', chunk.get(pos..).unwrap_or_default()).unwrap_or(0);
+                    let extra = chunk.get(pos..pos + line_end).unwrap_or_default();
+                    let found = if last {
+                        nfields + memchr::memchr_iter(b',', extra).count()
+                    } else {
+                        j + 1
+                    };
                     return Err(err(
                         lines,
                         rows,
-                        ErrKind::Number {
-                            column: layout.col_name(j - 1),
-                            text,
+                        ErrKind::Fields {
+                            found,
+                            expected: nfields,
                         },
                     ));
                 }
             }
-        }
-        if j != nfields {
-            return Err(err(
-                lines,
-                rows,
-                ErrKind::Fields {
-                    found: j,
-                    expected: nfields,
-                },
-            ));
         }
         lines += 1;
         rows += 1;
