@@ -314,3 +314,14 @@ impl Named for Recording {
         }
     }
 }
+
+#[test]
+fn quoted_fields_in_the_data_only() {
+    // The header has no quote; a quoted text column with a comma inside makes the fast path fail
+    // and the reader falls back to the csv crate.
+    let dir = tempfile::tempdir().unwrap();
+    let body = "t_s,ax_g,ay_g,az_g,note\n0,1,2,3,\"a, b\"\n0.5,1,2,\"4\",c\n";
+    let r = read(&csv_with(dir.path(), "q3.csv", body)).unwrap();
+    assert_eq!(r.t_s, vec![0.0, 0.5]);
+    assert_eq!(r.az_g, vec![3.0, 4.0]);
+}

@@ -5,7 +5,8 @@
 //! [`super::num`], and the chunks are joined in order. Columns are found by name through the
 //! [`ChannelMap`]; other columns are ignored; an empty reference cell means the rig had no sample
 //! on that row. A file with a `"` anywhere goes through the `csv` crate instead (quoted fields),
-//! with the same rules. Errors name the line (1-based, the header is line 1) and the column.
+//! with the same rules (the quote scan runs only when the header has a quote or the fast path
+//! fails). Errors name the line (1-based, the header is line 1) and the column.
 //!
 //! Writing: rows are formatted in parallel chunks with `ryu` (shortest round-trip), so a value
 //! read back is bit-equal to the value written; the file is written atomically.
@@ -168,10 +169,12 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
             path: path.to_path_buf(),
         });
     }
-    if memchr::memchr(b'"', bytes).is_some() {
+    let header_end = memchr::memchr(b'\n', bytes).unwrap_or(bytes.len());
+    // Quotes: in the header, go to the csv crate at once; in the data, only when the fast path
+    // fails (a quoted field breaks its field count or number), so clean files skip the scan.
+    if memchr::memchr(b'"', bytes.get(..header_end).unwrap_or_default()).is_some() {
         return parse_quoted(bytes, map, path);
     }
-    let header_end = memchr::memchr(b'\n', bytes).unwrap_or(bytes.len());
     let header_line = bytes.get(..header_end).unwrap_or_default();
     let header: Vec<String> = header_line
         .split(|&b| b == b',')
@@ -243,7 +246,12 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
                 row0 += rows;
                 cap0 += cap;
             }
-            Err(e) => return Err(chunk_error(e, line0, row0, path)),
+            Err(e) => {
+                if memchr::memchr(b'"', data).is_some() {
+                    return parse_quoted(bytes, map, path);
+                }
+                return Err(chunk_error(e, line0, row0, path));
+            }
         }
     }
     for col in table_cols.iter_mut() {
