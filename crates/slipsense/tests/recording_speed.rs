@@ -80,3 +80,31 @@ fn read_speed() {
         );
     }
 }
+
+#[test]
+#[ignore]
+fn write_samples_for_pandas() {
+    // Writes $SLIPSENSE_SPEED_DIR/samples.{csv,parquet} so pandas can be checked to read them.
+    use slipsense::samples::{Sample, SampleSet};
+    let dir = std::path::PathBuf::from(std::env::var("SLIPSENSE_SPEED_DIR").unwrap());
+    let rows = (0..10)
+        .map(|i| Sample {
+            run: format!("r{i}"),
+            dataset: (i % 2 == 0).then_some(2),
+            revolution: i,
+            t_s: i as f64 / 9.0,
+            omega_rad_s: 52.0,
+            vx_kmh: 60.0,
+            fz_n: 4020.0,
+            slip: (i % 3 != 0).then_some(0.01 * i as f64),
+            fx_n: None,
+            ax: [0.5; 20],
+            ay: [-0.25; 20],
+            az: std::array::from_fn(|k| k as f64 / 3.0),
+        })
+        .collect();
+    let s = SampleSet { rows };
+    let extra = [("z_min", (0..10).map(|i| i as f64 * 0.1).collect::<Vec<_>>())];
+    s.write_with(&dir.join("samples.csv"), &extra).unwrap();
+    s.write_with(&dir.join("samples.parquet"), &extra).unwrap();
+}

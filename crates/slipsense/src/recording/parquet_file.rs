@@ -150,11 +150,11 @@ fn read_columns_inner(
             )));
         }
         let kind = match col.physical_type() {
-            PhysicalType::BYTE_ARRAY => PqColumn::Text(Vec::with_capacity(n_rows)),
+            PhysicalType::BYTE_ARRAY => PqColumn::Text(Vec::with_capacity(prealloc(n_rows))),
             PhysicalType::DOUBLE
             | PhysicalType::FLOAT
             | PhysicalType::INT32
-            | PhysicalType::INT64 => PqColumn::Num(Vec::with_capacity(n_rows)),
+            | PhysicalType::INT64 => PqColumn::Num(Vec::with_capacity(prealloc(n_rows))),
             t => {
                 return Err(PqError::Malformed(format!(
                     "column {name}: physical type {t} is not a number"
@@ -216,14 +216,20 @@ fn read_columns_inner(
     ))
 }
 
+/// A capacity to reserve for `n` rows that a file's metadata claims: capped, so that a corrupt
+/// row count cannot ask for an impossible allocation (the vectors still grow as values decode).
+fn prealloc(n: usize) -> usize {
+    n.min(1 << 24)
+}
+
 /// Read `n` records of one column chunk: (non-null values, definition levels).
 fn read_raw<T: DataType>(
     r: &mut ColumnReaderImpl<T>,
     n: usize,
     max_def: i16,
 ) -> Result<(Vec<T::T>, Vec<i16>), String> {
-    let mut vals = Vec::with_capacity(n);
-    let mut defs = Vec::with_capacity(if max_def > 0 { n } else { 0 });
+    let mut vals = Vec::with_capacity(prealloc(n));
+    let mut defs = Vec::with_capacity(if max_def > 0 { prealloc(n) } else { 0 });
     let mut got = 0;
     while got < n {
         let (recs, _, _) = r

@@ -439,7 +439,11 @@ fn index(path: &Path, file: &mut File) -> Result<FileIndex, RecordingError> {
         }
         let data_start = body + raw_off;
         if toc & TOC_RAW != 0 {
-            let chunk: u64 = active.iter().filter_map(|(_, m)| m.map(|m| m.bytes)).sum();
+            let chunk = active
+                .iter()
+                .filter_map(|(_, m)| m.map(|m| m.bytes))
+                .try_fold(0u64, u64::checked_add)
+                .ok_or_else(|| malformed(path, format!("byte {pos}: chunk size overflows")))?;
             let raw_len = seg_end - data_start;
             if let Some(n_chunks) = raw_len.checked_div(chunk) {
                 if n_chunks * chunk != raw_len {
