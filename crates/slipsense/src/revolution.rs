@@ -113,7 +113,9 @@ impl Default for PreprocessConfig {
 impl PreprocessConfig {
     /// Check every field against its documented range.
     pub fn validate(&self) -> Result<(), PreprocessError> {
-        let bad = |name: &'static str, value: f64, range: &'static str| Err(PreprocessError::InvalidConfig { name, value, range });
+        let bad = |name: &'static str, value: f64, range: &'static str| {
+            Err(PreprocessError::InvalidConfig { name, value, range })
+        };
         if !(1..=12).contains(&self.filter_order) {
             return bad("filter_order", self.filter_order as f64, "1..=12");
         }
@@ -126,7 +128,7 @@ impl PreprocessConfig {
         if !(self.patch_min_deg > 0.0 && self.patch_min_deg < self.patch_max_deg) {
             return bad("patch_min_deg", self.patch_min_deg, "> 0 and < patch_max_deg");
         }
-        if !(self.patch_max_deg <= 180.0) {
+        if self.patch_max_deg.is_nan() || self.patch_max_deg > 180.0 {
             return bad("patch_max_deg", self.patch_max_deg, "> patch_min_deg and <= 180");
         }
         if !(self.gap_factor > 1.0 && self.gap_factor <= 1000.0) {
@@ -366,7 +368,9 @@ pub enum PreprocessError {
         median_az_g: f64,
     },
     /// Passages were found, but no complete revolution.
-    #[error("{run}: too short for one complete revolution ({duration_s} s, {n_edge} incomplete revolutions at the ends)")]
+    #[error(
+        "{run}: too short for one complete revolution ({duration_s} s, {n_edge} incomplete revolutions at the ends)"
+    )]
     TooShort {
         /// The run.
         run: String,
@@ -515,17 +519,18 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     }
     for (i, w) in t.windows(2).enumerate() {
         if let [p, q] = *w {
-            if !(q > p) {
+            if q <= p {
                 return Err(PreprocessError::TimeNotIncreasing { run, index: i + 1, prev: p, next: q });
             }
         }
     }
     let duration_s = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
-    let no_passage = |median_az_g: f64| PreprocessError::NoPassage { run: run.clone(), n_samples: n, duration_s, median_az_g };
+    let no_passage =
+        |median_az_g: f64| PreprocessError::NoPassage { run: run.clone(), n_samples: n, duration_s, median_az_g };
     if n < 3 {
         return Err(no_passage(f64::NAN));
     }
-    let dt = median(t.windows(2).map(|w| w[1] - w[0]).collect());
+    let dt = median_step(t);
     let fs = 1.0 / dt;
     let sos = dsp::butter_lowpass_sos(cfg.filter_order, cfg.cutoff_hz, fs)
         .map_err(|source| PreprocessError::Filter { run: run.clone(), source })?;
@@ -534,25 +539,29 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     // 1. Segments.
     let (ax, ay, az) = (&rec.ax_g[..], &rec.ay_g[..], &rec.az_g[..]);
     let angle = rec.angle_deg.as_deref();
-    let valid = |i: usize| -> bool {
-        ax[i].is_finite() && ay[i].is_finite() && az[i].is_finite() && angle.map_or(true, |a| a[i].is_finite())
-    };
-    let segments = segments(t, dt * cfg.gap_factor, min_len, valid);
+    let scan = scan(t, [ax, ay, az], angle, dt * cfg.gap_factor, cfg);
+    let segments = segments(&scan.raw, &scan.break_has_nan, min_len);
 
     // 2. Filter.
-    let mut fx = vec![f64::NAN; n];
-    let mut fy = vec![f64::NAN; n];
-    let mut fz = vec![f64::NAN; n];
+    // Samples outside the segments are never read; zero-filled allocations are the cheapest.
+    let mut fx = vec![0.0; n];
+    let mut fy = vec![0.0; n];
+    let mut fz = vec![0.0; n];
     for s in &segments {
-        for (raw, out) in [(ax, &mut fx), (ay, &mut fy), (az, &mut fz)] {
-            dsp::sosfiltfilt_into(&sos, &raw[s.a..s.b], &mut out[s.a..s.b])
-                .map_err(|source| PreprocessError::Filter { run: run.clone(), source })?;
-        }
+        let r = s.a..s.b;
+        dsp::sosfiltfilt_into3(
+            &sos,
+            [&ax[r.clone()], &ay[r.clone()], &az[r.clone()]],
+            [&mut fx[r.clone()], &mut fy[r.clone()], &mut fz[r]],
+        )
+        .map_err(|source| PreprocessError::Filter { run: run.clone(), source })?;
     }
 
     // Encoder: rolled, unwrapped angle per segment.
     let enc = match angle {
-        Some(a) => Some(unwrap_encoder(a, t, &segments).ok_or_else(|| PreprocessError::EncoderStill { run: run.clone() })?),
+        Some(a) => {
+            Some(unwrap_encoder(a, t, &segments).ok_or_else(|| PreprocessError::EncoderStill { run: run.clone() })?)
+        }
         None => None,
     };
 
@@ -563,7 +572,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         let v: Vec<f64> = segments.iter().flat_map(|s| fz[s.a..s.b].iter().step_by(stride).copied()).collect();
         median(v)
     };
-    if !(level > 0.0) {
+    if level.is_nan() || level <= 0.0 {
         return Err(no_passage(level));
     }
     let mut edge = 0usize;
@@ -617,10 +626,9 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     assign_revolutions(&mut cands, t, enc.as_ref(), period_ref_s, &segments, &mut skipped);
 
     // 5. Refine each passage: span, saturation, v_z extremes B and D.
-    let clips = saturated_runs(&[ax, ay, az], &segments, cfg);
+    let clips = scan.clips;
     let mut vz: Vec<f64> = Vec::new();
-    for k in 0..cands.len() {
-        let cand = cands[k];
+    for cand in cands.iter_mut() {
         let s = segments[cand.seg];
         let span = match &enc {
             Some(e) => encoder_span(&e.theta, cand.c, s),
@@ -636,24 +644,24 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         let (lo, hi) = match span {
             Ok(x) => x,
             Err(bound) => {
-                cands[k].outcome = bound.outcome();
+                cand.outcome = bound.outcome();
                 continue;
             }
         };
-        cands[k].lo = lo;
-        cands[k].hi = hi;
+        cand.lo = lo;
+        cand.hi = hi;
         if overlaps(&clips, lo, hi) {
-            cands[k].outcome = Outcome::Skip(Reason::Saturation);
+            cand.outcome = Outcome::Skip(Reason::Saturation);
             continue;
         }
         match find_b_d(&fz, t, lo, cand.c, hi, &mut vz) {
             Some((t_b, t_d)) => {
-                cands[k].t_b = t_b;
-                cands[k].t_d = t_d;
-                cands[k].t_c = 0.5 * (t_b + t_d);
-                cands[k].outcome = Outcome::Refined;
+                cand.t_b = t_b;
+                cand.t_d = t_d;
+                cand.t_c = 0.5 * (t_b + t_d);
+                cand.outcome = Outcome::Refined;
             }
-            None => cands[k].outcome = Outcome::Skip(Reason::NoPatch),
+            None => cand.outcome = Outcome::Skip(Reason::NoPatch),
         }
     }
 
@@ -797,75 +805,170 @@ fn median(mut v: Vec<f64>) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// The median time step: over all steps up to `LEVEL_SAMPLES` of them, else over that many
+/// evenly strided steps (exact for a uniform clock, and within the jitter otherwise).
+fn median_step(t: &[f64]) -> f64 {
+    let steps = t.len().saturating_sub(1);
+    let stride = steps.div_ceil(LEVEL_SAMPLES).max(1);
+    median((0..steps).step_by(stride).map(|i| t[i + 1] - t[i]).collect())
+}
+
 fn series_median(s: &Series) -> Option<f64> {
     let m = median(s.values.iter().copied().filter(|v| v.is_finite()).collect());
     m.is_finite().then_some(m)
 }
 
-/// Cut `[0, n)` into segments of valid samples without time gaps, dropping those shorter than
-/// `min_len` (too short to filter) into the breaks around them.
-fn segments(t: &[f64], gap_dt: f64, min_len: usize, valid: impl Fn(usize) -> bool) -> Vec<Segment> {
+/// What one pass over the raw samples finds.
+struct Scan {
+    /// Maximal runs `[a, b)` of valid samples without a time gap, in order.
+    raw: Vec<(usize, usize)>,
+    /// `break_has_nan[j]`: an invalid sample lies just before raw run `j` (index `raw.len()`: after
+    /// the last run).
+    break_has_nan: Vec<bool>,
+    /// Sorted, merged `[start, end]` (inclusive) runs of saturated raw samples over all axes.
+    clips: Vec<(usize, usize)>,
+}
+
+/// One pass over the samples: validity (every channel finite), time gaps (`dt > gap_dt`), each
+/// axis's extremes, runs of identical values and stretches over the saturation level.
+fn scan(t: &[f64], axes: [&[f64]; 3], angle: Option<&[f64]>, gap_dt: f64, cfg: &PreprocessConfig) -> Scan {
     let n = t.len();
-    // Raw runs, each with whether the break before it holds an invalid sample.
+    let level = cfg.saturation_g.unwrap_or(f64::INFINITY);
     let mut raw: Vec<(usize, usize)> = Vec::new();
+    let mut break_has_nan: Vec<bool> = Vec::new();
+    let mut nan_pending = false;
     let mut start: Option<usize> = None;
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    // Current run of identical values per axis: (start, value).
+    let mut same: [(usize, f64); 3] = [(0, f64::NAN); 3];
+    let mut equal_runs: Vec<(usize, usize, usize, f64)> = Vec::new(); // (axis, start, end incl., value)
+    let mut over_runs: Vec<(usize, usize)> = Vec::new();
+    let mut over_start: Option<usize> = None;
+    let clip_run = cfg.clip_run;
+    let close = |i: usize, same: &mut [(usize, f64); 3], runs: &mut Vec<(usize, usize, usize, f64)>| {
+        for (k, r) in same.iter_mut().enumerate() {
+            if i - r.0 >= clip_run && !r.1.is_nan() {
+                runs.push((k, r.0, i - 1, r.1));
+            }
+            r.1 = f64::NAN;
+        }
+    };
     for i in 0..n {
-        if !valid(i) {
+        let (x, y, z) = (axes[0][i], axes[1][i], axes[2][i]);
+        let ok = x.is_finite() & y.is_finite() & z.is_finite() & angle.is_none_or(|a| a[i].is_finite());
+        if !ok {
             if let Some(a) = start.take() {
                 raw.push((a, i));
+                close(i, &mut same, &mut equal_runs);
             }
+            if let Some(o) = over_start.take() {
+                over_runs.push((o, i - 1));
+            }
+            nan_pending = true;
             continue;
         }
-        match start {
-            None => start = Some(i),
+        let new_segment = match start {
+            None => true,
             Some(a) => {
                 if t[i] - t[i - 1] > gap_dt {
                     raw.push((a, i));
-                    start = Some(i);
+                    close(i, &mut same, &mut equal_runs);
+                    true
+                } else {
+                    false
                 }
             }
+        };
+        if new_segment {
+            start = Some(i);
+            break_has_nan.push(nan_pending);
+            nan_pending = false;
+            if let Some(o) = over_start.take() {
+                over_runs.push((o, i - 1));
+            }
+        }
+        let mut over = false;
+        for (k, v) in [x, y, z].into_iter().enumerate() {
+            lo[k] = if v < lo[k] { v } else { lo[k] };
+            hi[k] = if v > hi[k] { v } else { hi[k] };
+            let r = &mut same[k];
+            if v != r.1 {
+                if i - r.0 >= clip_run && !r.1.is_nan() {
+                    equal_runs.push((k, r.0, i - 1, r.1));
+                }
+                *r = (i, v);
+            }
+            over |= v.abs() >= level;
+        }
+        match (over, over_start) {
+            (true, None) => over_start = Some(i),
+            (false, Some(o)) => {
+                over_runs.push((o, i - 1));
+                over_start = None;
+            }
+            _ => {}
         }
     }
     if let Some(a) = start {
         raw.push((a, n));
+        close(n, &mut same, &mut equal_runs);
     }
-    let kept: Vec<(usize, usize)> = raw.into_iter().filter(|(a, b)| b - a >= min_len).collect();
-    let has_invalid = |a: usize, b: usize| (a..b).any(|i| !valid(i));
-    let mut out = Vec::with_capacity(kept.len());
-    for (j, &(a, b)) in kept.iter().enumerate() {
-        let left = match j.checked_sub(1).and_then(|p| kept.get(p)) {
-            None => {
-                if has_invalid(0, a) {
-                    Bound::Nan
-                } else {
-                    Bound::End
-                }
-            }
-            Some(&(_, pb)) => {
-                if has_invalid(pb, a) {
-                    Bound::Nan
-                } else {
-                    Bound::Gap
-                }
-            }
+    if let Some(o) = over_start {
+        over_runs.push((o, n - 1));
+    }
+    break_has_nan.push(nan_pending);
+    // Identical runs count as clipping only at the channel's extreme, and only if the channel is
+    // not constant (e.g. an absent axis written as zeros).
+    let mut runs: Vec<(usize, usize)> = equal_runs
+        .into_iter()
+        .filter(|&(k, _, _, v)| hi[k] > lo[k] && (v == hi[k] || v == lo[k]))
+        .map(|(_, a, b, _)| (a, b))
+        .chain(over_runs)
+        .collect();
+    runs.sort_unstable();
+    let mut clips: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
+    for r in runs {
+        match clips.last_mut() {
+            Some(last) if r.0 <= last.1 + 1 => last.1 = last.1.max(r.1),
+            _ => clips.push(r),
+        }
+    }
+    Scan { raw, break_has_nan, clips }
+}
+
+/// The segments: the raw runs long enough to filter (`min_len`), each with what lies beyond its
+/// ends. A dropped short run becomes part of the break around it.
+fn segments(raw: &[(usize, usize)], break_has_nan: &[bool], min_len: usize) -> Vec<Segment> {
+    // For each kept run: whether any break between it and the previous kept run (or the start)
+    // holds an invalid sample.
+    let mut out: Vec<Segment> = Vec::with_capacity(raw.len());
+    let mut nan_since_last = false;
+    for (j, &(a, b)) in raw.iter().enumerate() {
+        nan_since_last |= break_has_nan.get(j).copied().unwrap_or(false);
+        if b - a < min_len {
+            continue;
+        }
+        let left = match out.last() {
+            None if !nan_since_last => Bound::End,
+            _ if nan_since_last => Bound::Nan,
+            _ => Bound::Gap,
         };
-        let right = match kept.get(j + 1) {
-            None => {
-                if has_invalid(b, n) {
-                    Bound::Nan
-                } else {
-                    Bound::End
-                }
-            }
-            Some(&(na, _)) => {
-                if has_invalid(b, na) {
-                    Bound::Nan
-                } else {
-                    Bound::Gap
-                }
-            }
-        };
-        out.push(Segment { a, b, left, right });
+        if let Some(prev) = out.last_mut() {
+            prev.right = left;
+        }
+        out.push(Segment { a, b, left, right: Bound::End });
+        nan_since_last = false;
+    }
+    // After the last kept run: NaN if an invalid sample follows it.
+    let tail_nan = raw
+        .iter()
+        .enumerate()
+        .skip_while(|(_, r)| out.last().is_none_or(|s| r.0 < s.b))
+        .any(|(j, _)| break_has_nan.get(j).copied().unwrap_or(false))
+        || break_has_nan.last().copied().unwrap_or(false);
+    if let Some(last) = out.last_mut() {
+        last.right = if tail_nan { Bound::Nan } else { Bound::End };
     }
     out
 }
@@ -873,7 +976,7 @@ fn segments(t: &[f64], gap_dt: f64, min_len: usize, valid: impl Fn(usize) -> boo
 /// The encoder's angle, unwrapped within each segment and multiplied by the rolling direction so
 /// that it increases.
 struct Encoder {
-    /// Rolled, unwrapped angle, deg (NaN outside segments).
+    /// Rolled, unwrapped angle, deg (0 outside segments, never read there).
     theta: Vec<f64>,
     /// +1 for an increasing encoder, -1 for a decreasing one.
     dir: f64,
@@ -884,23 +987,23 @@ struct Encoder {
 }
 
 fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder> {
-    let mut theta = vec![f64::NAN; a.len()];
+    let mut theta = vec![0.0; a.len()];
     let mut corrected = false;
     for s in segments {
         let mut acc = a[s.a];
         theta[s.a] = acc;
         for i in s.a + 1..s.b {
-            let d = a[i] - a[i - 1];
-            let dw = d - 360.0 * (d / 360.0).round();
-            if dw != d {
+            let mut d = a[i] - a[i - 1];
+            if !(-180.0..=180.0).contains(&d) {
+                d -= 360.0 * (d / 360.0).round();
                 corrected = true;
             }
-            acc += dw;
+            acc += d;
             theta[i] = acc;
         }
     }
     let net: f64 = segments.iter().map(|s| theta[s.b - 1] - theta[s.a]).sum();
-    if !(net.abs() > 0.0) {
+    if net.is_nan() || net == 0.0 {
         return None;
     }
     let dir = net.signum();
@@ -1087,59 +1190,6 @@ fn encoder_span(theta: &[f64], c: usize, s: Segment) -> Result<(usize, usize), B
     Ok((lo, hi))
 }
 
-/// Sorted, merged `[start, end]` (inclusive) runs of saturated raw samples over all axes.
-fn saturated_runs(axes: &[&[f64]], segments: &[Segment], cfg: &PreprocessConfig) -> Vec<(usize, usize)> {
-    let mut runs: Vec<(usize, usize)> = Vec::new();
-    for x in axes {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for s in segments {
-            for &v in &x[s.a..s.b] {
-                lo = lo.min(v);
-                hi = hi.max(v);
-            }
-        }
-        let clip_possible = hi > lo;
-        for s in segments {
-            let mut i = s.a;
-            while i < s.b {
-                let v = x[i];
-                let mut j = i + 1;
-                while j < s.b && x[j] == v {
-                    j += 1;
-                }
-                if clip_possible && (v == hi || v == lo) && j - i >= cfg.clip_run {
-                    runs.push((i, j - 1));
-                }
-                i = j;
-            }
-            if let Some(level) = cfg.saturation_g {
-                let mut i = s.a;
-                while i < s.b {
-                    if x[i].abs() >= level {
-                        let mut j = i + 1;
-                        while j < s.b && x[j].abs() >= level {
-                            j += 1;
-                        }
-                        runs.push((i, j - 1));
-                        i = j;
-                    } else {
-                        i += 1;
-                    }
-                }
-            }
-        }
-    }
-    runs.sort_unstable();
-    let mut merged: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
-    for r in runs {
-        match merged.last_mut() {
-            Some(last) if r.0 <= last.1 + 1 => last.1 = last.1.max(r.1),
-            _ => merged.push(r),
-        }
-    }
-    merged
-}
-
 /// Whether any run overlaps `[lo, hi]`.
 fn overlaps(runs: &[(usize, usize)], lo: usize, hi: usize) -> bool {
     let i = runs.partition_point(|r| r.1 < lo);
@@ -1165,7 +1215,7 @@ fn find_b_d(fz: &[f64], t: &[f64], lo: usize, c: usize, hi: usize, vz: &mut Vec<
     let d_to = cc + (z.len() - 1 - cc) / 2;
     let ib = b_from + dsp::argmax(&vz[b_from..=cc])?;
     let id = cc + dsp::argmin(&vz[cc..=d_to])?;
-    if ib <= b_from || ib >= cc || id <= cc || id >= d_to || !(vz[ib] > vz[id]) {
+    if ib <= b_from || ib >= cc || id <= cc || id >= d_to || vz[ib] <= vz[id] {
         return None;
     }
     let t_b = refine_time(ts, vz, ib)?;

@@ -62,7 +62,8 @@ fn all_fixture_designs_match_scipy() {
 fn order4_400hz_matches_the_csv_fixture() {
     // scipy.signal 1.17 butter(4, 400, output='sos', fs=10000), csv with 17 significant digits.
     let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/butter_sos_order4_400hz_fs10k.csv")).unwrap();
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/butter_sos_order4_400hz_fs10k.csv"))
+            .unwrap();
     let want: Vec<[f64; 6]> = text
         .lines()
         .skip(1)
@@ -127,4 +128,3 @@ fn invalid_designs_are_errors() {
     let msg = butter_lowpass_sos(4, 6000.0, 10_000.0).unwrap_err().to_string();
     assert!(msg.contains("6000") && msg.contains("5000"), "{msg}");
 }
-

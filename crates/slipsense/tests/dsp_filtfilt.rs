@@ -6,7 +6,8 @@ use slipsense::dsp::{butter_lowpass_sos, padlen, sosfilt_zi, sosfiltfilt, sosfil
 
 fn fixture() -> (Vec<f64>, Vec<f64>) {
     let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/sosfiltfilt_order4_400hz_fs10k.csv")).unwrap();
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/sosfiltfilt_order4_400hz_fs10k.csv"))
+            .unwrap();
     let mut x = Vec::new();
     let mut y = Vec::new();
     for l in text.lines().skip(1) {
@@ -111,4 +112,66 @@ fn bad_sections_and_lengths_are_errors() {
     let sos = butter_lowpass_sos(2, 400.0, 10_000.0).unwrap();
     let mut out = vec![0.0; 5];
     assert!(matches!(sosfiltfilt_into(&sos, &[1.0; 100], &mut out), Err(DspError::LengthMismatch { .. })));
+}
+
+/// This thread's CPU time, s (Linux `/proc/thread-self/schedstat`; wall time elsewhere), so
+/// that the figure does not depend on how many other jobs share the machine.
+fn cpu_s() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse::<f64>().ok()))
+        .map(|ns| ns * 1e-9)
+        .unwrap_or_else(|| std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64())
+}
+
+#[test]
+#[ignore]
+fn sosfiltfilt_throughput() {
+    // Run with --ignored --nocapture: M samples/s of the order-4 filter, best of 5, CPU time.
+    let sos = butter_lowpass_sos(4, 400.0, 10_000.0).unwrap();
+    let x: Vec<f64> = (0..4_000_000).map(|i| ((i as f64) * 0.001).sin() * 80.0).collect();
+    let mut y = vec![0.0; x.len()];
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let t0 = cpu_s();
+        sosfiltfilt_into(&sos, &x, &mut y).unwrap();
+        best = best.min(cpu_s() - t0);
+    }
+    eprintln!("sosfiltfilt order 4: {:.1} M samples/s ({:.1} ms CPU for 4 M)", 4.0 / best, best * 1e3);
+    let (mut a, mut b, mut c) = (vec![0.0; x.len()], vec![0.0; x.len()], vec![0.0; x.len()]);
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let t0 = cpu_s();
+        slipsense::dsp::sosfiltfilt_into3(&sos, [&x, &x, &x], [&mut a, &mut b, &mut c]).unwrap();
+        best = best.min(cpu_s() - t0);
+    }
+    eprintln!(
+        "sosfiltfilt_into3 order 4: {:.1} M samples/s per channel ({:.1} ms CPU for 3 x 4 M)",
+        12.0 / best,
+        best * 1e3
+    );
+}
+
+#[test]
+fn three_channels_at_once_equal_one_at_a_time() {
+    // Same arithmetic in the same order per channel: bit-identical results, for the unrolled
+    // two-section path (order 4) and the general one (order 5).
+    let (x, _) = fixture();
+    let y: Vec<f64> = x.iter().map(|v| 0.5 * v - 3.0).rev().collect();
+    let z: Vec<f64> = x.iter().map(|v| v.sin()).collect();
+    for order in [4, 5] {
+        let sos = butter_lowpass_sos(order, 400.0, 10_000.0).unwrap();
+        let (mut a, mut b, mut c) = (vec![0.0; x.len()], vec![0.0; x.len()], vec![0.0; x.len()]);
+        slipsense::dsp::sosfiltfilt_into3(&sos, [&x, &y, &z], [&mut a, &mut b, &mut c]).unwrap();
+        assert_eq!(a, sosfiltfilt(&sos, &x).unwrap());
+        assert_eq!(b, sosfiltfilt(&sos, &y).unwrap());
+        assert_eq!(c, sosfiltfilt(&sos, &z).unwrap());
+    }
+    let sos = butter_lowpass_sos(4, 400.0, 10_000.0).unwrap();
+    let (mut a, mut b, mut c) = (vec![0.0; 10], vec![0.0; 10], vec![0.0; 9]);
+    let r = slipsense::dsp::sosfiltfilt_into3(&sos, [&x[..10], &x[..10], &x[..10]], [&mut a, &mut b, &mut c]);
+    assert!(matches!(r, Err(DspError::LengthMismatch { .. })));
+    let mut c = vec![0.0; 10];
+    let r = slipsense::dsp::sosfiltfilt_into3(&sos, [&x[..10], &x[..10], &x[..10]], [&mut a, &mut b, &mut c]);
+    assert_eq!(r, Err(DspError::TooShort { len: 10, padlen: 15 }));
 }

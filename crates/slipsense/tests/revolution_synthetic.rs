@@ -118,7 +118,13 @@ impl Synth {
         let n = (self.duration_s * self.fs).round() as usize;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
         let noise = Normal::new(0.0, self.noise_g.max(1e-300)).unwrap();
-        let mut nz = |sd: f64| if sd > 0.0 { noise.sample(&mut rng) } else { 0.0 };
+        let mut nz = |sd: f64| {
+            if sd > 0.0 {
+                noise.sample(&mut rng)
+            } else {
+                0.0
+            }
+        };
         let mut rec = Recording { name: "synth".into(), ..Default::default() };
         let mut angle = Vec::with_capacity(n);
         for i in 0..n {
@@ -165,11 +171,7 @@ fn centre_errors(s: &Synth, patch_t: &[f64]) -> Vec<(i64, f64)> {
     patch_t
         .iter()
         .map(|&tc| {
-            let (k, tk) = truth
-                .iter()
-                .copied()
-                .min_by(|a, b| (a.1 - tc).abs().total_cmp(&(b.1 - tc).abs()))
-                .unwrap();
+            let (k, tk) = truth.iter().copied().min_by(|a, b| (a.1 - tc).abs().total_cmp(&(b.1 - tc).abs())).unwrap();
             (k, (tc - tk) * s.omega_deg(tk))
         })
         .collect()
@@ -241,15 +243,20 @@ fn centre_within_0_2_deg_with_and_without_encoder_at_two_rates_and_speeds() {
                 for smp in &ex.samples {
                     let true_w = s.omega_deg(smp.t_s).to_radians();
                     if with_encoder {
-                        assert!((smp.omega_rad_s - true_w).abs() / true_w < 1e-3, "omega {} vs {true_w}", smp.omega_rad_s);
+                        assert!(
+                            (smp.omega_rad_s - true_w).abs() / true_w < 1e-3,
+                            "omega {} vs {true_w}",
+                            smp.omega_rad_s
+                        );
                     } else {
                         // A mean over at most one revolution either side: inside the range of the
                         // true rate over that time.
                         let rev = 360.0 / s.omega_deg(smp.t_s);
-                        let (lo, hi) = (0..=100).map(|i| smp.t_s - rev + 2.0 * rev * i as f64 / 100.0).fold(
-                            (f64::MAX, f64::MIN),
-                            |(l, h), t| (l.min(s.omega_deg(t).to_radians()), h.max(s.omega_deg(t).to_radians())),
-                        );
+                        let (lo, hi) = (0..=100)
+                            .map(|i| smp.t_s - rev + 2.0 * rev * i as f64 / 100.0)
+                            .fold((f64::MAX, f64::MIN), |(l, h), t| {
+                                (l.min(s.omega_deg(t).to_radians()), h.max(s.omega_deg(t).to_radians()))
+                            });
                         assert!(smp.omega_rad_s > lo * (1.0 - 1e-4) && smp.omega_rad_s < hi * (1.0 + 1e-4));
                     }
                 }
@@ -332,7 +339,10 @@ fn labels_meta_and_features() {
         // sharp (6 deg) entry and noise: a few g around 0, far below the 86 g level.
         assert!(f.z_min.abs() < 0.06 * s.level(smp.t_s), "z_min {}", f.z_min);
         // B and D sit where az crosses its mean, inside the transitions alpha -+ tau/2.
-        assert!(f.patch_deg > 2.0 * (s.half_deg - s.trans_deg / 2.0) && f.patch_deg < 2.0 * (s.half_deg + s.trans_deg / 2.0));
+        assert!(
+            f.patch_deg > 2.0 * (s.half_deg - s.trans_deg / 2.0)
+                && f.patch_deg < 2.0 * (s.half_deg + s.trans_deg / 2.0)
+        );
         assert!((p.d_deg - p.b_deg - f.patch_deg).abs() < 1e-9);
         assert!(p.b_deg < p.centre_deg && p.centre_deg < p.d_deg);
     }
@@ -404,7 +414,8 @@ fn a_gap_loses_only_the_revolutions_that_touch_it() {
         let tend = rec.t_s.last().copied().unwrap();
         let sp = spans(&s);
         let touching: Vec<i64> = sp.iter().filter(|r| r.2 < g1 && r.3 > g0).map(|r| r.0).collect();
-        let inside: Vec<i64> = sp.iter().filter(|r| r.2 > 0.0 && r.3 < tend && !(r.2 < g1 && r.3 > g0)).map(|r| r.0).collect();
+        let inside: Vec<i64> =
+            sp.iter().filter(|r| r.2 > 0.0 && r.3 < tend && !(r.2 < g1 && r.3 > g0)).map(|r| r.0).collect();
         assert_eq!(ex.skipped.gap, touching.len(), "encoder {with_encoder}: skipped {}", ex.skipped);
         assert_eq!(ex.skipped.total(), ex.skipped.gap);
         assert_eq!(ex.samples.len(), inside.len(), "encoder {with_encoder}");
@@ -413,15 +424,30 @@ fn a_gap_loses_only_the_revolutions_that_touch_it() {
         let errs = centre_errors(&s, &ts);
         let ks: Vec<i64> = errs.iter().map(|e| e.0).collect();
         assert_eq!(ks, inside);
+        // Far from the gap the windows are those of the gap-free recording: the filter's start-up
+        // transient at the segment boundary has decayed below 1e-12 g by the window (>= 490
+        // samples away). Without an encoder, the revolution next to the gap takes its period and
+        // angle rate from one side only (its other neighbour is lost), which with the 2 % speed
+        // modulation moves its window by a fraction of a degree, and the next one uses that
+        // neighbour's centre for its own rate: revolutions within two of the gap are only
+        // compared loosely there.
         let mut worst: f64 = 0.0;
+        let revs: Vec<usize> = ex.samples.iter().map(|s| s.revolution).collect();
         for smp in &ex.samples {
             let twin = full.samples.iter().find(|f| (f.t_s - smp.t_s).abs() < 1e-4).unwrap();
             assert_eq!(twin.revolution, smp.revolution, "revolution index continues across the gap");
+            let r = smp.revolution;
+            let near_gap = [r + 1, r + 2, r.wrapping_sub(1), r.wrapping_sub(2)].iter().any(|x| !revs.contains(x));
+            let tol = if with_encoder || !near_gap { 1e-9 } else { 1.0 };
             for j in 0..20 {
-                worst = worst.max((twin.az[j] - smp.az[j]).abs());
+                let d = (twin.az[j] - smp.az[j]).abs();
+                assert!(d < tol, "revolution {}: window moved by {d} g", smp.revolution);
+                if tol < 1.0 {
+                    worst = worst.max(d);
+                }
             }
         }
-        eprintln!("gap: max window change vs the gap-free recording {worst:e} g");
+        eprintln!("gap, encoder {with_encoder}: max window change vs the gap-free recording {worst:e} g");
     }
 }
 
@@ -578,15 +604,29 @@ fn config_ranges_just_inside_and_outside() {
     assert!(!ok(PreprocessConfig { filter_order: 0, ..d() }) && !ok(PreprocessConfig { filter_order: 13, ..d() }));
     assert!(ok(PreprocessConfig { cutoff_hz: 1e-6, ..d() }));
     assert!(!ok(PreprocessConfig { cutoff_hz: 0.0, ..d() }) && !ok(PreprocessConfig { cutoff_hz: f64::NAN, ..d() }));
-    assert!(ok(PreprocessConfig { window_half_deg: 5.0, ..d() }) && ok(PreprocessConfig { window_half_deg: 90.0, ..d() }));
-    assert!(!ok(PreprocessConfig { window_half_deg: 4.99, ..d() }) && !ok(PreprocessConfig { window_half_deg: 90.01, ..d() }));
-    assert!(ok(PreprocessConfig { patch_min_deg: 1e-9, ..d() }) && ok(PreprocessConfig { patch_min_deg: 39.99, ..d() }));
-    assert!(!ok(PreprocessConfig { patch_min_deg: 0.0, ..d() }) && !ok(PreprocessConfig { patch_min_deg: 40.0, ..d() }));
-    assert!(ok(PreprocessConfig { patch_max_deg: 180.0, ..d() }) && !ok(PreprocessConfig { patch_max_deg: 180.01, ..d() }));
+    assert!(
+        ok(PreprocessConfig { window_half_deg: 5.0, ..d() }) && ok(PreprocessConfig { window_half_deg: 90.0, ..d() })
+    );
+    assert!(
+        !ok(PreprocessConfig { window_half_deg: 4.99, ..d() })
+            && !ok(PreprocessConfig { window_half_deg: 90.01, ..d() })
+    );
+    assert!(
+        ok(PreprocessConfig { patch_min_deg: 1e-9, ..d() }) && ok(PreprocessConfig { patch_min_deg: 39.99, ..d() })
+    );
+    assert!(
+        !ok(PreprocessConfig { patch_min_deg: 0.0, ..d() }) && !ok(PreprocessConfig { patch_min_deg: 40.0, ..d() })
+    );
+    assert!(
+        ok(PreprocessConfig { patch_max_deg: 180.0, ..d() }) && !ok(PreprocessConfig { patch_max_deg: 180.01, ..d() })
+    );
     assert!(ok(PreprocessConfig { gap_factor: 1.0001, ..d() }) && ok(PreprocessConfig { gap_factor: 1000.0, ..d() }));
     assert!(!ok(PreprocessConfig { gap_factor: 1.0, ..d() }) && !ok(PreprocessConfig { gap_factor: 1000.1, ..d() }));
     assert!(ok(PreprocessConfig { saturation_g: Some(1e-9), ..d() }));
-    assert!(!ok(PreprocessConfig { saturation_g: Some(0.0), ..d() }) && !ok(PreprocessConfig { saturation_g: Some(f64::INFINITY), ..d() }));
+    assert!(
+        !ok(PreprocessConfig { saturation_g: Some(0.0), ..d() })
+            && !ok(PreprocessConfig { saturation_g: Some(f64::INFINITY), ..d() })
+    );
     assert!(ok(PreprocessConfig { clip_run: 2, ..d() }) && ok(PreprocessConfig { clip_run: 100_000, ..d() }));
     assert!(!ok(PreprocessConfig { clip_run: 1, ..d() }) && !ok(PreprocessConfig { clip_run: 100_001, ..d() }));
     let e = PreprocessConfig { gap_factor: 0.5, ..d() }.validate().unwrap_err().to_string();
@@ -615,7 +655,11 @@ fn centre_error_distribution_report() {
                 let e: Vec<f64> = centre_errors(&s, &ts).iter().map(|x| x.1).collect();
                 let (max, rms) = stats(&e);
                 let over = e.iter().filter(|x| x.abs() > 0.2).count();
-                eprintln!("noise {noise} fs {fs} v {v}: n {} max {max:.3} rms {rms:.3} >0.2: {over} skipped {}", e.len(), ex.skipped);
+                eprintln!(
+                    "noise {noise} fs {fs} v {v}: n {} max {max:.3} rms {rms:.3} >0.2: {over} skipped {}",
+                    e.len(),
+                    ex.skipped
+                );
             }
         }
     }

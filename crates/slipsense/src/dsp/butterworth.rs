@@ -185,11 +185,8 @@ fn cplxreal(v: &[C]) -> Vec<C> {
         }
     }
     // Average each pair (exact for the exactly conjugate poles of a Butterworth design).
-    let mut out: Vec<C> = pos
-        .iter()
-        .zip(neg.iter())
-        .map(|(a, b)| C::new((a.re + b.re) / 2.0, (a.im - b.im) / 2.0))
-        .collect();
+    let mut out: Vec<C> =
+        pos.iter().zip(neg.iter()).map(|(a, b)| C::new((a.re + b.re) / 2.0, (a.im - b.im) / 2.0)).collect();
     out.extend(reals);
     out
 }
@@ -202,7 +199,7 @@ fn idx_worst(p: &[C], keep: impl Fn(&C) -> bool) -> Option<usize> {
             continue;
         }
         let d = (1.0 - q.abs()).abs();
-        if best.map_or(true, |(_, b)| d < b) {
+        if best.is_none_or(|(_, b)| d < b) {
             best = Some((i, d));
         }
     }
@@ -223,7 +220,7 @@ fn nearest(fro: &[C], to: C, which: Which) -> Option<usize> {
             continue;
         }
         let d = q.sub(to).abs();
-        if best.map_or(true, |(_, b)| d < b) {
+        if best.is_none_or(|(_, b)| d < b) {
             best = Some((i, d));
         }
     }

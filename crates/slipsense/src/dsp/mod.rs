@@ -19,7 +19,7 @@ mod interp;
 mod peaks;
 
 pub use butterworth::{butter_lowpass_sos, MAX_ORDER};
-pub use filtfilt::{padlen, sosfilt_in_place, sosfilt_zi, sosfiltfilt, sosfiltfilt_into};
+pub use filtfilt::{padlen, sosfilt_in_place, sosfilt_zi, sosfiltfilt, sosfiltfilt_into, sosfiltfilt_into3};
 pub use integrate::{cumulative_trapezoid, cumulative_trapezoid_into};
 pub use interp::{interp_linear, lerp};
 pub use peaks::{argmax, argmin, parabola_vertex, refine_extreme};

@@ -48,7 +48,7 @@ pub fn refine_extreme(y: &[f64], i: usize) -> Option<(f64, f64)> {
 pub fn argmax(y: &[f64]) -> Option<usize> {
     let mut best: Option<(usize, f64)> = None;
     for (i, &v) in y.iter().enumerate() {
-        if !v.is_nan() && best.map_or(true, |(_, b)| v > b) {
+        if !v.is_nan() && best.is_none_or(|(_, b)| v > b) {
             best = Some((i, v));
         }
     }
@@ -59,7 +59,7 @@ pub fn argmax(y: &[f64]) -> Option<usize> {
 pub fn argmin(y: &[f64]) -> Option<usize> {
     let mut best: Option<(usize, f64)> = None;
     for (i, &v) in y.iter().enumerate() {
-        if !v.is_nan() && best.map_or(true, |(_, b)| v < b) {
+        if !v.is_nan() && best.is_none_or(|(_, b)| v < b) {
             best = Some((i, v));
         }
     }
