@@ -664,3 +664,22 @@ fn centre_error_distribution_report() {
         }
     }
 }
+
+#[test]
+fn a_patch_at_the_encoder_wrap_is_found_whole() {
+    // The encoder's zero sits at the patch centre: every patch straddles the 360 -> 0 wrap.
+    for zero in [359.97, 0.02] {
+        let mut s = Synth::new(10_000.0, 60.0);
+        s.encoder = Some((3600, zero, true, false));
+        let ex = preprocess(&s.recording(), &meta(), &PreprocessConfig::default()).unwrap();
+        assert_eq!(ex.skipped.total(), 0, "{}", ex.skipped);
+        assert!(ex.samples.len() >= 13);
+        for p in &ex.patches {
+            assert!((0.0..360.0).contains(&p.centre_deg));
+            let d = (p.centre_deg - zero + 180.0).rem_euclid(360.0) - 180.0;
+            assert!(d.abs() < 0.3, "centre {} vs zero {zero}", p.centre_deg);
+            assert!(p.b_deg < p.centre_deg && p.d_deg > p.centre_deg, "B and D stay on either side, unwrapped");
+            assert!((p.d_deg - p.b_deg - p.features.patch_deg).abs() < 1e-9);
+        }
+    }
+}

@@ -17,8 +17,9 @@
 //! 4. the `padlen` samples at each end are dropped.
 //!
 //! `sosfilt_zi`: per section, scipy's `lfilter_zi` (the state of a unit step's steady state),
-//! `z0 = (B0 + B1)/(1 + a1 + a2)`, `z1 = B1 - a2*z0` with `B0 = b1 - a1*b0`, `B1 = b2 - a2*b0`,
-//! scaled by the DC gain `prod sum(b)/sum(a)` of the sections before it.
+//! the solution of `[[1 + a1, -1], [a2, 1]] zi = [b1 - a1*b0, b2 - a2*b0]` (mathematically
+//! `z0 = (B0 + B1)/(1 + a1 + a2)`, `z1 = B1 - a2*z0`; solved as LAPACK does, to match scipy's
+//! rounding), scaled by the DC gain `prod sum(b)/sum(a)` of the sections before it.
 //!
 //! The passes run all sections in one sweep per sample and allocate only `2*padlen` samples of
 //! scratch, so [`sosfiltfilt_into`] costs about one multiply-add chain per coefficient per
@@ -56,15 +57,32 @@ pub fn sosfilt_zi(sos: &[[f64; 6]]) -> Vec<[f64; 2]> {
     sos.iter()
         .map(|s| {
             let [b0, b1, b2, _, a1, a2] = *s;
-            let c0 = b1 - a1 * b0;
-            let c1 = b2 - a2 * b0;
-            let z0 = (c0 + c1) / (1.0 + a1 + a2);
-            let z1 = c1 - a2 * z0;
+            let [z0, z1] = lfilter_zi2(b0, b1, b2, a1, a2);
             let zi = [scale * z0, scale * z1];
             scale *= (b0 + b1 + b2) / (1.0 + a1 + a2);
             zi
         })
         .collect()
+}
+
+/// scipy `lfilter_zi` for one section: the solution of `(I - A^T) zi = B` with
+/// `I - A^T = [[1 + a1, -1], [a2, 1]]` and `B = [b1 - a1*b0, b2 - a2*b0]`, computed as LAPACK
+/// `dgesv` (OpenBLAS) does for a 2x2 system, so that the result matches scipy to the last bit:
+/// partial pivoting on the first column, `l = m10 * (1/m00)`, `y1 = fma(-l, y0, rhs1)`, then back
+/// substitution by division.
+fn lfilter_zi2(b0: f64, b1: f64, b2: f64, a1: f64, a2: f64) -> [f64; 2] {
+    let mut m = [[1.0 + a1, -1.0], [a2, 1.0]];
+    let mut rhs = [b1 - a1 * b0, b2 - a2 * b0];
+    if m[1][0].abs() > m[0][0].abs() {
+        m.swap(0, 1);
+        rhs.swap(0, 1);
+    }
+    let l = m[1][0] * (1.0 / m[0][0]);
+    let u11 = m[1][1] - l * m[0][1];
+    let y1 = (-l).mul_add(rhs[0], rhs[1]);
+    let x1 = y1 / u11;
+    let x0 = (rhs[0] - m[0][1] * x1) / m[0][0];
+    [x0, x1]
 }
 
 /// One sample through the cascade: returns the last section's output and updates `state`.
