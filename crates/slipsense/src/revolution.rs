@@ -3,13 +3,14 @@
 //!
 //! For one [`Recording`], [`preprocess`] does:
 //!
-//! 1. **Time base.** The sample interval is the median `dt`; a step `dt > gap_factor * median`
+//! 1. **Time base.** The sample interval is the median `dt` (of at most 131 072 evenly spread
+//!    steps, exact for a uniform clock); a step `dt > gap_factor * median`
 //!    is a gap, and a non-finite acceleration (or encoder) sample breaks the data too. The
 //!    recording is cut into contiguous segments there; nothing assumes 10 kHz.
 //! 2. **Low-pass.** Butterworth of `filter_order`, `cutoff_hz` at `fs = 1/median dt`, zero phase
 //!    with scipy `sosfiltfilt` semantics ([`crate::dsp`]), on each axis of each segment.
 //! 3. **Patch passages.** `az` reads about `Omega^2 r` away from the patch and about 0 inside it.
-//!    With `M` the median of the filtered `az`, a passage is a stretch that enters below
+//!    With `M` the median of the filtered `az` (of at most 131 072 evenly strided samples), a passage is a stretch that enters below
 //!    `0.25 M` and ends above `0.35 M` (hysteresis); its midpoint is the coarse centre `c`.
 //!    Passages closer than half a revolution to a deeper one are dropped as spurious.
 //! 4. **Revolutions.** One per passage. With an encoder the angle is unwrapped (wrapped 0..360 or
