@@ -177,12 +177,25 @@ pub(crate) struct Presorted {
     inv: Vec<f64>,
 }
 
-/// A row in an input's sorted order, with the rank of its value.
+/// A row in an input's sorted order with the rank of its value, packed in one word (row in the
+/// low 32 bits, rank in the high 32) so that a scan or a partition moves it with one load/store.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-#[repr(C)]
-struct Entry {
-    row: u32,
-    rank: u32,
+struct Entry(u64);
+
+impl Entry {
+    fn new(row: u32, rank: u32) -> Entry {
+        Entry(u64::from(row) | (u64::from(rank) << 32))
+    }
+
+    #[inline(always)]
+    fn row(self) -> usize {
+        (self.0 as u32) as usize
+    }
+
+    #[inline(always)]
+    fn rank(self) -> u32 {
+        (self.0 >> 32) as u32
+    }
 }
 
 impl Presorted {
@@ -217,7 +230,7 @@ impl Presorted {
                 if u.last() != Some(&v) {
                     u.push(v);
                 }
-                sorted.push(Entry { row: r, rank: (u.len() - 1) as u32 });
+                sorted.push(Entry::new(r, (u.len() - 1) as u32));
             }
             uniq.push(u);
         }
@@ -262,6 +275,7 @@ pub(crate) struct Seg {
 pub(crate) struct Workspace {
     /// Two buffers of `n_features * n_in` entries; input `f` at `f * n_in ..`.
     bufs: [Vec<Entry>; 2],
+    scratch: Vec<Entry>,
     n_in: usize,
     goes_left: Vec<u8>,
     /// `w_i z_i` per row.
@@ -278,6 +292,7 @@ impl Workspace {
         let n = pre.n_rows;
         Workspace {
             bufs: [vec![Entry::default(); n * pre.n_features], vec![Entry::default(); n * pre.n_features]],
+            scratch: Vec::new(),
             n_in: 0,
             goes_left: vec![0; n],
             wz: vec![0.0; n],
@@ -320,7 +335,7 @@ impl Workspace {
             let dst = &mut self.bufs[0][f * n_in..(f + 1) * n_in];
             let mut k = 0;
             for e in src {
-                if w[e.row as usize] > 0.0 {
+                if w[e.row()] > 0.0 {
                     dst[k] = *e;
                     k += 1;
                 }
@@ -346,9 +361,11 @@ fn proxy<const UNIT: bool>(sl: f64, sr: f64, wl: f64, wr: f64, j: usize, len: us
     sl * sl * il + sr * sr * ir
 }
 
-/// Fast pass: for each of `L` inputs scanned in lockstep, the largest proxy over its valid cuts
-/// (`-inf` if none). The running sums are exactly gbm's (`sL` by addition, `sR` by subtraction
-/// from the node total, in sorted order).
+/// Fast pass: for each of `L` inputs scanned in lockstep, the largest proxy over its cuts,
+/// where a position that is not a cut (equal values on both sides) counts as proxy 0 (so the
+/// result is `max(0, largest proxy)`, which is all the window of [`best_split`] needs). The
+/// running sums are exactly gbm's (`sL` by addition, `sR` by subtraction from the node total,
+/// in sorted order). Branch-free.
 #[inline(always)]
 fn pass_proxy<const L: usize, const UNIT: bool>(
     lanes: [&[Entry]; L],
@@ -361,30 +378,44 @@ fn pass_proxy<const L: usize, const UNIT: bool>(
     let len = total.n;
     let hi = len - lo; // the last cut leaves rows 0..hi on the left
     let lanes: [&[Entry]; L] = lanes.map(|s| &s[..len]);
-    let mut best = [f64::NEG_INFINITY; L];
+    let inv = &inv[..=len];
+    let mut best = [0.0f64; L];
     let mut sl = [0.0f64; L];
     let mut sr = [total.s; L];
     let mut wl = [0.0f64; L];
     let mut wr = [total.w; L];
-    let mut prev = [u32::MAX; L];
-    for j in 0..=hi {
+    for j in 0..lo {
         for l in 0..L {
-            let e = lanes[l][j];
-            if j >= lo {
-                let q = proxy::<UNIT>(sl[l], sr[l], wl[l], wr[l], j, len, inv);
-                let ok = e.rank != prev[l] && q > best[l];
-                best[l] = if ok { q } else { best[l] };
-            }
-            let r = e.row as usize;
+            let r = lanes[l][j].row();
             let v = wz[r];
             sl[l] += v;
             sr[l] -= v;
             if !UNIT {
-                let ww = w[r];
-                wl[l] += ww;
-                wr[l] -= ww;
+                wl[l] += w[r];
+                wr[l] -= w[r];
             }
-            prev[l] = e.rank;
+        }
+    }
+    for j in lo..=hi {
+        let (il, ir) = (inv[j], inv[len - j]);
+        for l in 0..L {
+            let e = lanes[l][j];
+            let cut = e.rank() != lanes[l][j - 1].rank();
+            let q = if UNIT {
+                sl[l] * sl[l] * il + sr[l] * sr[l] * ir
+            } else {
+                proxy::<false>(sl[l], sr[l], wl[l], wr[l], j, len, inv)
+            };
+            let q = if cut { q } else { 0.0 };
+            best[l] = if best[l] > q { best[l] } else { q };
+            let r = e.row();
+            let v = wz[r];
+            sl[l] += v;
+            sr[l] -= v;
+            if !UNIT {
+                wl[l] += w[r];
+                wr[l] -= w[r];
+            }
         }
     }
     best
@@ -411,7 +442,7 @@ fn pass_exact<const UNIT: bool>(
     let mut prev = u32::MAX;
     let mut best = None;
     for (j, e) in es[..=hi].iter().enumerate() {
-        if j >= lo && e.rank != prev {
+        if j >= lo && e.rank() != prev {
             let (fl, fr) = if UNIT { (j as f64, (len - j) as f64) } else { (wl, wr) };
             if proxy::<UNIT>(sl, sr, fl, fr, j, len, inv) >= qmin {
                 // gbm CNode::Improvement with no missing values.
@@ -423,7 +454,7 @@ fn pass_exact<const UNIT: bool>(
                 }
             }
         }
-        let r = e.row as usize;
+        let r = e.row();
         let v = wz[r];
         sl += v;
         sr -= v;
@@ -431,7 +462,7 @@ fn pass_exact<const UNIT: bool>(
             wl += w[r];
             wr -= w[r];
         }
-        prev = e.rank;
+        prev = e.rank();
     }
     best
 }
@@ -462,7 +493,7 @@ fn best_split(
     let (wz, w, inv) = (&ws.wz[..], &ws.w[..], &pre.inv[..]);
     let block = |fs: &[usize]| -> [f64; 4] {
         let e = |k: usize| ws.entries(pre, fs[k], seg);
-        let mut out = [f64::NEG_INFINITY; 4];
+        let mut out = [0.0; 4];
         match (fs.len(), unit) {
             (4, true) => out = pass_proxy::<4, true>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo),
             (4, false) => out = pass_proxy::<4, false>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo),
@@ -479,11 +510,8 @@ fn best_split(
     let qs: Vec<[f64; 4]> =
         if parallel { features.par_chunks(4).map(block).collect() } else { features.chunks(4).map(block).collect() };
     let q_of = |k: usize| qs[k / 4][k % 4];
-    let big_q = (0..features.len()).map(q_of).fold(f64::NEG_INFINITY, f64::max);
-    if big_q == f64::NEG_INFINITY {
-        return None;
-    }
-    let abs_sum: f64 = ws.entries(pre, features[0], seg).iter().map(|e| wz[e.row as usize].abs()).sum();
+    let big_q = (0..features.len()).map(q_of).fold(0.0, f64::max);
+    let abs_sum: f64 = ws.entries(pre, features[0], seg).iter().map(|e| wz[e.row()].abs()).sum();
     let eps = f64::EPSILON;
     let tol = 64.0 * eps * (big_q.abs() + total.s.abs() * abs_sum + len as f64 * eps * abs_sum * abs_sum);
     let qmin = big_q - tol;
@@ -505,23 +533,30 @@ fn best_split(
     }
     let (f, (gain, pos, left, right)) = best?;
     let es = ws.entries(pre, f, seg);
-    let lo_v = pre.uniq[f][es[pos - 1].rank as usize];
-    let hi_v = pre.uniq[f][es[pos].rank as usize];
+    let lo_v = pre.uniq[f][es[pos - 1].rank() as usize];
+    let hi_v = pre.uniq[f][es[pos].rank() as usize];
     Some(Split { gain, feature: f, pos, threshold: 0.5 * (lo_v + hi_v), left, right })
 }
 
 /// Stable partition of `src` into `dst`: rows marked in `goes_left` first (there are `n_left`).
+/// Branch-free: every entry is written to both the next left slot of `dst` and the next right
+/// slot of `scratch` (one write is wasted and later overwritten); the right part is copied
+/// after. `scratch` needs `src.len() + 1` entries.
 #[inline]
-fn part_into(src: &[Entry], dst: &mut [Entry], goes_left: &[u8], n_left: usize) {
+fn part_into(src: &[Entry], dst: &mut [Entry], scratch: &mut [Entry], goes_left: &[u8], n_left: usize) {
+    let n = src.len();
+    let dst = &mut dst[..n];
+    let scratch = &mut scratch[..=n];
     let mut l = 0usize;
-    let mut r = n_left;
+    let mut r = 0usize;
     for &e in src {
-        let g = goes_left[e.row as usize] != 0;
-        let at = if g { l } else { r };
-        dst[at] = e;
-        l += usize::from(g);
-        r += usize::from(!g);
+        let g = usize::from(goes_left[e.row()] != 0);
+        dst[l.min(n - 1)] = e;
+        scratch[r.min(n)] = e;
+        l += g;
+        r += 1 - g;
     }
+    dst[n_left..].copy_from_slice(&scratch[..n - n_left]);
 }
 
 /// Split segment `seg` at `split`: every input's rows move, stably partitioned, to the other
@@ -530,7 +565,7 @@ fn partition(pre: &Presorted, ws: &mut Workspace, seg: Seg, split: &Split, paral
     let f_split = split.feature;
     let mut marks = std::mem::take(&mut ws.goes_left);
     for (k, e) in ws.entries(pre, f_split, seg).iter().enumerate() {
-        marks[e.row as usize] = u8::from(k < split.pos);
+        marks[e.row()] = u8::from(k < split.pos);
     }
     ws.goes_left = marks;
     let (p, n_in) = (pre.n_features, ws.n_in);
@@ -543,19 +578,22 @@ fn partition(pre: &Presorted, ws: &mut Workspace, seg: Seg, split: &Split, paral
     };
     let goes_left = &ws.goes_left;
     let (a, b, n_left) = (seg.a, seg.b, split.pos);
-    let one = |(f, d): (usize, &mut [Entry])| {
+    let one = |scratch: &mut Vec<Entry>, (f, d): (usize, &mut [Entry])| {
         let s = &src[f * stride + a..f * stride + b];
         let d = &mut d[a..b];
         if f == f_split {
             d.copy_from_slice(s);
         } else {
-            part_into(s, d, goes_left, n_left);
+            scratch.resize(s.len() + 1, Entry::default());
+            part_into(s, d, scratch, goes_left, n_left);
         }
     };
     if parallel {
-        dst[..p * n_in].par_chunks_mut(n_in).enumerate().for_each(one);
+        dst[..p * n_in].par_chunks_mut(n_in).enumerate().for_each_init(Vec::new, one);
     } else {
-        dst[..p * n_in].chunks_mut(n_in).enumerate().for_each(one);
+        let mut scratch = std::mem::take(&mut ws.scratch);
+        dst[..p * n_in].chunks_mut(n_in).enumerate().for_each(|x| one(&mut scratch, x));
+        ws.scratch = scratch;
     }
     let mid = a + n_left;
     (Seg { a, b: mid, buf: dst_buf }, Seg { a: mid, b, buf: dst_buf })
@@ -583,6 +621,9 @@ fn root_sums(ws: &Workspace) -> Sums {
 pub(crate) struct Leaf {
     pub(crate) node: usize,
     seg: Seg,
+    /// The input whose array of `seg` holds exactly the leaf's rows (after the tree's last
+    /// split only the split input's array is partitioned).
+    feature: usize,
 }
 
 /// gbm's `CCARTTree::grow`: best-first growth with at most `splits` splits and `>= min_child`
@@ -600,9 +641,10 @@ pub(crate) fn grow_best_first(
     let root = ws.root(pre);
     let total = root_sums(ws);
     let mut nodes = vec![Node::leaf(scale * (total.s / total.w))];
-    // gbm's terminal-node slots, in slot order: (node index, rows, cached best split).
+    // gbm's terminal-node slots, in slot order: (node index, rows, cached best split, the input
+    // whose array lists the rows).
     let root_best = best_split(pre, ws, &features, root, total, min_child, worth_parallel(total.n, p));
-    let mut slots: Vec<(usize, Seg, Option<Split>)> = vec![(0, root, root_best)];
+    let mut slots: Vec<(usize, Seg, Option<Split>, usize)> = vec![(0, root, root_best, 0)];
     for depth in 0..splits {
         // Strictly larger gain wins: ties keep the lowest slot.
         let mut pick: Option<(usize, Split)> = None;
@@ -615,13 +657,21 @@ pub(crate) fn grow_best_first(
         }
         let Some((i, sp)) = pick else { break };
         let (node, seg) = (slots[i].0, slots[i].1);
-        let (ls, rs) = partition(pre, ws, seg, &sp, worth_parallel(seg.b - seg.a, p));
+        let more = depth + 1 < splits;
+        let (ls, rs) = if more {
+            partition(pre, ws, seg, &sp, worth_parallel(seg.b - seg.a, p))
+        } else {
+            // The last split: no child is searched, so only the leaves' rows are needed, and
+            // the split input's array already lists them (left part first).
+            let mid = seg.a + sp.pos;
+            (Seg { a: seg.a, b: mid, buf: seg.buf }, Seg { a: mid, b: seg.b, buf: seg.buf })
+        };
+        let row_feature = if more { 0 } else { sp.feature };
         let li = nodes.len();
         nodes.push(Node::leaf(scale * (sp.left.s / sp.left.w)));
         nodes.push(Node::leaf(scale * (sp.right.s / sp.right.w)));
         nodes[node] =
             Node { feature: sp.feature as u32, threshold: sp.threshold, left: li as u32, right: (li + 1) as u32, value: nodes[node].value };
-        let more = depth + 1 < splits;
         let search = |ws: &Workspace, s: Seg, t: Sums| {
             if more {
                 best_split(pre, ws, &features, s, t, min_child, worth_parallel(s.b - s.a, p))
@@ -631,16 +681,16 @@ pub(crate) fn grow_best_first(
         };
         let lb = search(ws, ls, sp.left);
         let rb = search(ws, rs, sp.right);
-        slots[i] = (li, ls, lb);
-        slots.push((li + 1, rs, rb));
+        slots[i] = (li, ls, lb, row_feature);
+        slots.push((li + 1, rs, rb, row_feature));
     }
-    let leaves = slots.iter().map(|s| Leaf { node: s.0, seg: s.1 }).collect();
+    let leaves = slots.iter().map(|s| Leaf { node: s.0, seg: s.1, feature: s.3 }).collect();
     (Tree { rule: CutRule::Less, nodes }, leaves)
 }
 
 /// The rows (in the sample) of a leaf returned by [`grow_best_first`].
 pub(crate) fn leaf_rows<'a>(pre: &'a Presorted, ws: &'a Workspace, leaf: &Leaf) -> impl Iterator<Item = usize> + 'a {
-    ws.entries(pre, 0, leaf.seg).iter().map(|e| e.row as usize)
+    ws.entries(pre, leaf.feature, leaf.seg).iter().map(|e| e.row())
 }
 
 /// randomForest's `regTree`: nodes split in creation order, each on the best of `mtry` inputs
