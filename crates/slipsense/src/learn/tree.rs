@@ -378,7 +378,8 @@ fn pass_proxy<const L: usize, const UNIT: bool>(
     let len = total.n;
     let hi = len - lo; // the last cut leaves rows 0..hi on the left
     let lanes: [&[Entry]; L] = lanes.map(|s| &s[..len]);
-    let inv = &inv[..=len];
+    // Unit weights index the table by row count, others by total weight (<= n_rows).
+    let inv = if UNIT { &inv[..=len] } else { inv };
     let mut best = [0.0f64; L];
     let mut sl = [0.0f64; L];
     let mut sr = [total.s; L];
