@@ -783,3 +783,149 @@ pub(crate) mod testdata {
         v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// A plain transcription of gbm 2.1.8's tree growth (tree.cpp, node_search.cpp): per node
+    /// and input, sort the node's rows by value (stable), then scan with gbm's running sums and
+    /// `CNode::Improvement`, keeping strictly larger gains. Returns the tree (values unscaled).
+    fn naive_gbm_tree(x: &Matrix, z: &[f64], splits: usize, min_obs: usize) -> Vec<(usize, f64)> {
+        struct N {
+            best: Option<(f64, usize, f64, Vec<usize>, Vec<usize>, f64, f64)>,
+        }
+        let search = |rows: &[usize], init: f64| {
+            let mut best: Option<(f64, usize, f64, Vec<usize>, Vec<usize>, f64, f64)> = None;
+            let mut best_gain = 0.0;
+            for f in 0..x.n_cols() {
+                let mut o = rows.to_vec();
+                o.sort_by(|&a, &b| x.get(a, f).partial_cmp(&x.get(b, f)).unwrap());
+                let (mut sl, mut sr, n) = (0.0, init, o.len());
+                for j in 0..n {
+                    if j >= min_obs && n - j >= min_obs && x.get(o[j - 1], f) != x.get(o[j], f) {
+                        let (wl, wr) = (j as f64, (n - j) as f64);
+                        let d = sl / wl - sr / wr;
+                        let g = wl * wr * d * d / (wl + wr);
+                        if g > best_gain {
+                            best_gain = g;
+                            let cut = 0.5 * (x.get(o[j - 1], f) + x.get(o[j], f));
+                            best = Some((g, f, cut, o[..j].to_vec(), o[j..].to_vec(), sl, sr));
+                        }
+                    }
+                    sl += z[o[j]];
+                    sr -= z[o[j]];
+                }
+            }
+            best
+        };
+        let all: Vec<usize> = (0..x.n_rows()).collect();
+        let s: f64 = z.iter().sum();
+        let mut slots = vec![N { best: search(&all, s) }];
+        let mut splits_done = Vec::new();
+        for _ in 0..splits {
+            let mut pick = None;
+            let mut g0 = 0.0;
+            for (i, n) in slots.iter().enumerate() {
+                if let Some(b) = &n.best {
+                    if b.0 > g0 {
+                        g0 = b.0;
+                        pick = Some(i);
+                    }
+                }
+            }
+            let Some(i) = pick else { break };
+            let (_, f, cut, l, r, sl, sr) = slots[i].best.take().unwrap();
+            splits_done.push((f, cut));
+            slots[i] = N { best: search(&l, sl) };
+            slots.push(N { best: search(&r, sr) });
+        }
+        splits_done
+    }
+
+    fn data_with_ties(n: usize, p: usize, levels: u32, seed: u64) -> (Matrix, Vec<f64>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut d = Vec::with_capacity(n * p);
+        let mut y = Vec::with_capacity(n);
+        for _ in 0..n {
+            let row: Vec<f64> = (0..p).map(|_| f64::from(rng.gen_range(0..levels)) / f64::from(levels)).collect();
+            y.push((3.0 * row[0]).sin() + row[1] * row[2] + 0.1 * rng.gen::<f64>());
+            d.extend(row);
+        }
+        // Column 3 duplicates column 1: their gains tie exactly, and gbm keeps column 1.
+        for i in 0..n {
+            d[i * p + 3] = d[i * p + 1];
+        }
+        (Matrix::new(d, n, p).unwrap(), y)
+    }
+
+    /// The fast search (proxy pass, window, exact re-scan, partitions) chooses exactly the splits
+    /// of the plain gbm transcription, on inputs with many tied values and a duplicated column.
+    #[test]
+    fn best_first_equals_plain_gbm_search() {
+        for (seed, levels, min_obs) in [(1u64, 7u32, 10usize), (2, 30, 5), (3, 1000, 1), (4, 3, 20)] {
+            let (x, y) = data_with_ties(300, 9, levels, seed);
+            let pre = Presorted::new(&x).unwrap();
+            let mut ws = Workspace::new(&pre);
+            let mean = y.iter().sum::<f64>() / y.len() as f64;
+            let z: Vec<f64> = y.iter().map(|v| v - mean).collect();
+            ws.set_full(&z);
+            let (tree, leaves) = grow_best_first(&pre, &mut ws, 5, min_obs, 1.0);
+            let want = naive_gbm_tree(&x, &z, 5, min_obs);
+            let got: Vec<(usize, f64)> =
+                tree.nodes.iter().filter(|n| !n.is_leaf()).map(|n| (n.feature as usize, n.threshold)).collect();
+            let mut got_sorted = got.clone();
+            let mut want_sorted = want.clone();
+            got_sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            want_sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            // Same splits (the node array is in node-creation order, not split order).
+            assert_eq!(got_sorted, want_sorted, "seed {seed}");
+            assert!(!got.iter().any(|s| s.0 == 3), "the duplicate column never wins a tie");
+            // Leaves hold every row once, each at least min_obs rows.
+            let mut seen = vec![0; x.n_rows()];
+            for l in &leaves {
+                let rows: Vec<usize> = leaf_rows(&pre, &ws, l).collect();
+                assert!(rows.len() >= min_obs);
+                for r in rows {
+                    seen[r] += 1;
+                    assert_eq!(tree.predict_row(x.row(r)), Some(tree.nodes[l.node].value));
+                }
+            }
+            assert!(seen.iter().all(|&k| k == 1));
+        }
+    }
+
+    #[test]
+    fn serde_is_a_flat_array_and_round_trips() {
+        let t = Tree {
+            rule: CutRule::Less,
+            nodes: vec![
+                Node { feature: 2, threshold: 0.5, left: 1, right: 2, value: 0.1 },
+                Node::leaf(-1.0),
+                Node::leaf(1.0),
+            ],
+        };
+        let s = serde_json::to_string(&t).unwrap();
+        assert_eq!(s, r#"{"rule":"less","nodes":[[2,0.5,1,2,0.1],[0,0.0,0,0,-1.0],[0,0.0,0,0,1.0]]}"#);
+        assert_eq!(serde_json::from_str::<Tree>(&s).unwrap(), t);
+        assert_eq!(t.predict_row(&[0.0, 0.0, 0.4]), Some(-1.0));
+        assert_eq!(t.predict_row(&[0.0, 0.0, 0.5]), Some(1.0), "gbm: x == cut goes right");
+        let t2 = Tree { rule: CutRule::LessOrEqual, ..t.clone() };
+        assert_eq!(t2.predict_row(&[0.0, 0.0, 0.5]), Some(-1.0), "randomForest: x == cut goes left");
+        assert_eq!(t.predict_row(&[0.0]), None, "row too short");
+        assert!(t.validate(3).is_ok());
+        assert!(t.validate(2).is_err());
+    }
+
+    #[test]
+    fn malformed_tree_is_an_error_not_a_loop() {
+        let t = Tree { rule: CutRule::Less, nodes: vec![Node { feature: 0, threshold: 0.5, left: 0, right: 7, value: 0.0 }] };
+        assert!(t.validate(1).is_err());
+        assert_eq!(t.predict_row(&[0.9]), None);
+        let cyc = Tree { rule: CutRule::Less, nodes: vec![Node { feature: 0, threshold: 0.5, left: 1, right: 1, value: 0.0 }, Node { feature: 0, threshold: 0.5, left: 0, right: 1, value: 0.0 }] };
+        assert!(cyc.validate(1).is_err());
+        assert_eq!(cyc.predict_row(&[0.9]), None);
+    }
+}
