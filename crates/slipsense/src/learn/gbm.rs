@@ -215,6 +215,19 @@ impl Predict for GbmModel {
     }
 }
 
+/// R gbm's bag (`CGBM::iterate`): row `i` is taken when `u * (n - i) < n_bag - taken`, which
+/// takes exactly `n_bag` rows without replacement, each subset equally likely.
+fn draw_bag(rng: &mut ChaCha8Rng, n_bag: usize, in_bag: &mut [u32]) {
+    let n = in_bag.len();
+    let mut taken = 0usize;
+    for (i, b) in in_bag.iter_mut().enumerate() {
+        let u: f64 = rng.gen();
+        let take = u * ((n - i) as f64) < (n_bag - taken) as f64;
+        *b = u32::from(take);
+        taken += usize::from(take);
+    }
+}
+
 impl Fit for ValidGbmParams {
     type Model = GbmModel;
 
@@ -249,13 +262,7 @@ impl Fit for ValidGbmParams {
                 z[i] = y[i] - f[i];
             }
             if bagging {
-                let mut taken = 0usize;
-                for (i, b) in in_bag.iter_mut().enumerate() {
-                    let u: f64 = rng.gen();
-                    let take = u * ((n - i) as f64) < (n_bag - taken) as f64;
-                    *b = u32::from(take);
-                    taken += usize::from(take);
-                }
+                draw_bag(&mut rng, n_bag, &mut in_bag);
                 ws.set_weighted(&z, &in_bag);
             } else {
                 ws.set_full(&z);
@@ -316,4 +323,118 @@ mod tests {
         assert!(dtest < 1e-9, "test {dtest}");
         assert!(model.trees().iter().all(|t| t.n_leaves() == 4));
     }
+
+    fn small(n: usize, p: usize, seed: u64) -> (Matrix, Vec<f64>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let d: Vec<f64> = (0..n * p).map(|_| rng.gen()).collect();
+        let y = (0..n).map(|i| (4.0 * d[i * p]).sin() + d[i * p + 1] * d[i * p + 2]).collect();
+        (Matrix::new(d, n, p).unwrap(), y)
+    }
+
+    #[test]
+    fn ranges_just_inside_and_outside() {
+        let ok = |f: fn(&mut GbmParams)| {
+            let mut p = GbmParams::default();
+            f(&mut p);
+            p.check().is_ok()
+        };
+        assert!(ok(|p| p.trees = 1) && ok(|p| p.trees = 1_000_000));
+        assert!(!ok(|p| p.trees = 0) && !ok(|p| p.trees = 1_000_001));
+        assert!(ok(|p| p.splits = 1) && ok(|p| p.splits = 49));
+        assert!(!ok(|p| p.splits = 0) && !ok(|p| p.splits = 50));
+        assert!(ok(|p| p.shrinkage = 1e-12) && ok(|p| p.shrinkage = 1.0));
+        assert!(!ok(|p| p.shrinkage = 0.0) && !ok(|p| p.shrinkage = 1.0 + 1e-12) && !ok(|p| p.shrinkage = f64::NAN));
+        assert!(ok(|p| p.min_obs = 1) && ok(|p| p.min_obs = 1_000_000));
+        assert!(!ok(|p| p.min_obs = 0) && !ok(|p| p.min_obs = 1_000_001));
+        assert!(ok(|p| p.bag_fraction = 1e-12) && ok(|p| p.bag_fraction = 1.0));
+        assert!(!ok(|p| p.bag_fraction = 0.0) && !ok(|p| p.bag_fraction = 1.0 + 1e-12));
+        match (GbmParams { splits: 50, ..GbmParams::default() }).check() {
+            Err(LearnError::InvalidParameter { name: "splits", value, .. }) => assert_eq!(value, "50"),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn set_parses_keys_and_rejects_bad_ones() {
+        let mut p = GbmParams::default();
+        p.set("trees", "300").unwrap();
+        p.set("splits", "2").unwrap();
+        p.set("shrinkage", "0.05").unwrap();
+        p.set("min_obs", "5").unwrap();
+        p.set("bag_fraction", "0.5").unwrap();
+        assert_eq!(p, GbmParams { trees: 300, splits: 2, shrinkage: 0.05, min_obs: 5, bag_fraction: 0.5 });
+        match p.set("depth", "3") {
+            Err(LearnError::UnknownKey { key, valid, .. }) => {
+                assert_eq!(key, "depth");
+                assert_eq!(valid, "trees, splits, shrinkage, min_obs, bag_fraction");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(p.set("trees", "many"), Err(LearnError::InvalidParameter { name: "trees", .. })));
+        assert!(matches!(p.set("shrinkage", "2"), Err(LearnError::InvalidParameter { name: "shrinkage", .. })));
+        assert_eq!(p.trees, 300, "a rejected value leaves the parameters unchanged");
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let v = GbmParams { trees: 5, ..GbmParams::default() }.check().unwrap();
+        let (x, mut y) = small(50, 3, 1);
+        assert!(matches!(v.fit(&Matrix::new(vec![], 0, 3).unwrap(), &[], 0), Err(LearnError::Empty)));
+        y[7] = f64::NAN;
+        assert!(matches!(v.fit(&x, &y, 0), Err(LearnError::NonFinite { what: "target", row: 7, .. })));
+        let mut d = x.as_slice().to_vec();
+        d[4] = f64::INFINITY;
+        let bad = Matrix::new(d, 50, 3).unwrap();
+        assert!(matches!(v.fit(&bad, &y, 0), Err(LearnError::NonFinite { what: "input", row: 1, col: 1 })));
+        // R gbm.fit: n * bag_fraction must exceed 2 * min_obs + 1 = 21.
+        let (x, y) = small(21, 3, 2);
+        assert!(matches!(v.fit(&x, &y, 0), Err(LearnError::TooFewRows { .. })));
+        let (x, y) = small(22, 3, 2);
+        let m = v.fit(&x, &y, 0).unwrap();
+        assert!(matches!(m.predict(&Matrix::new(vec![0.0; 4], 1, 4).unwrap()), Err(LearnError::Shape { .. })));
+        assert!(matches!(m.predict(&Matrix::new(vec![0.0, f64::NAN, 0.0], 1, 3).unwrap()), Err(LearnError::NonFinite { .. })));
+    }
+
+    /// Threads change nothing: the split search reduces in input order.
+    #[test]
+    fn thread_count_does_not_change_the_fit() {
+        let (x, y) = small(700, 40, 3);
+        let v = GbmParams { trees: 20, ..GbmParams::default() }.check().unwrap();
+        let fit_in = |t: usize| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap().install(|| v.fit(&x, &y, 0).unwrap());
+        assert_eq!(fit_in(1), fit_in(2));
+    }
+
+    #[test]
+    fn bagging_is_seeded_and_takes_floor_fraction() {
+        let (x, y) = small(200, 5, 4);
+        let v = GbmParams { trees: 30, bag_fraction: 0.5, ..GbmParams::default() }.check().unwrap();
+        let a = v.fit(&x, &y, 1).unwrap();
+        assert_eq!(a, v.fit(&x, &y, 1).unwrap());
+        assert_ne!(a, v.fit(&x, &y, 2).unwrap());
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut bag = vec![0u32; 200];
+        for _ in 0..50 {
+            draw_bag(&mut rng, 100, &mut bag);
+            assert_eq!(bag.iter().sum::<u32>(), 100, "floor(0.5 * 200) rows, none twice");
+        }
+        let full = GbmParams { trees: 30, ..GbmParams::default() }.check().unwrap();
+        assert_eq!(full.fit(&x, &y, 1).unwrap(), full.fit(&x, &y, 2).unwrap(), "no bagging: seed unused");
+        // Still fits: training error well below the target's variance.
+        let mean = y.iter().sum::<f64>() / 200.0;
+        let var = y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 200.0;
+        assert!(a.report().criterion.unwrap() < 0.2 * var);
+    }
+
+    #[test]
+    fn model_serde_round_trip_predicts_the_same() {
+        let (x, y) = small(100, 4, 5);
+        let m = GbmParams { trees: 10, ..GbmParams::default() }.check().unwrap().fit(&x, &y, 0).unwrap();
+        let back: GbmModel = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+        back.validate().unwrap();
+        assert_eq!(back.predict(&x).unwrap(), m.predict(&x).unwrap());
+        assert_eq!(m.report().steps, 10);
+        assert_eq!(m.report().stop, Stop::Completed);
+        assert_eq!(m.predict_trees(&x, 0).unwrap(), vec![m.init(); 100]);
+    }
 }
+

@@ -248,6 +248,8 @@ impl Fit for ValidRfParams {
 mod tests {
     use super::*;
     use crate::learn::tree::testdata;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
 
     fn nrms(pred: &[f64], y: &[f64]) -> f64 {
         let rmse = (pred.iter().zip(y).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / y.len() as f64).sqrt();
@@ -270,4 +272,84 @@ mod tests {
         eprintln!("rf test NRMS over seeds 1..10: {runs:.3?}, mean {mean:.4} % (R {r_mean:.4} %)");
         assert!(((mean - r_mean) / r_mean).abs() < 0.025, "mean {mean} vs R {r_mean}");
     }
+
+    fn small(n: usize, p: usize, seed: u64) -> (Matrix, Vec<f64>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let d: Vec<f64> = (0..n * p).map(|_| rng.gen()).collect();
+        let y = (0..n).map(|i| (4.0 * d[i * p]).sin() + d[i * p + 1] * d[i * p + 2]).collect();
+        (Matrix::new(d, n, p).unwrap(), y)
+    }
+
+    #[test]
+    fn ranges_just_inside_and_outside() {
+        let ok = |p: RfParams| p.check().is_ok();
+        let d = RfParams::default();
+        assert!(ok(RfParams { trees: 1, ..d.clone() }) && ok(RfParams { trees: 100_000, ..d.clone() }));
+        assert!(!ok(RfParams { trees: 0, ..d.clone() }) && !ok(RfParams { trees: 100_001, ..d.clone() }));
+        assert!(ok(RfParams { nodesize: 1, ..d.clone() }) && ok(RfParams { nodesize: 1_000_000, ..d.clone() }));
+        assert!(!ok(RfParams { nodesize: 0, ..d.clone() }) && !ok(RfParams { nodesize: 1_000_001, ..d.clone() }));
+        assert!(ok(RfParams { mtry: Some(1), ..d.clone() }) && !ok(RfParams { mtry: Some(0), ..d.clone() }));
+        // mtry <= p is checked at fit.
+        let (x, y) = small(40, 3, 1);
+        assert!(RfParams { mtry: Some(3), trees: 2, ..d.clone() }.check().unwrap().fit(&x, &y, 0).is_ok());
+        assert!(matches!(
+            RfParams { mtry: Some(4), trees: 2, ..d }.check().unwrap().fit(&x, &y, 0),
+            Err(LearnError::InvalidParameter { name: "mtry", .. })
+        ));
+        assert_eq!(RfParams::default().check().unwrap().mtry_for(20), 6);
+        assert_eq!(RfParams::default().check().unwrap().mtry_for(2), 1);
+    }
+
+    #[test]
+    fn set_parses_keys_and_rejects_bad_ones() {
+        let mut p = RfParams::default();
+        p.set("trees", "10").unwrap();
+        p.set("mtry", "4").unwrap();
+        p.set("nodesize", "3").unwrap();
+        assert_eq!(p, RfParams { trees: 10, mtry: Some(4), nodesize: 3 });
+        p.set("mtry", "auto").unwrap();
+        assert_eq!(p.mtry, None);
+        assert!(matches!(p.set("ntree", "3"), Err(LearnError::UnknownKey { .. })));
+        assert!(matches!(p.set("mtry", "0"), Err(LearnError::InvalidParameter { name: "mtry", .. })));
+        assert!(matches!(p.set("nodesize", "-1"), Err(LearnError::InvalidParameter { name: "nodesize", .. })));
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let v = RfParams { trees: 3, ..RfParams::default() }.check().unwrap();
+        assert!(matches!(v.fit(&Matrix::new(vec![], 0, 3).unwrap(), &[], 0), Err(LearnError::Empty)));
+        let (x, mut y) = small(30, 3, 2);
+        y[0] = f64::NAN;
+        assert!(matches!(v.fit(&x, &y, 0), Err(LearnError::NonFinite { what: "target", row: 0, .. })));
+        assert!(matches!(v.fit(&x, &y[..29], 0), Err(LearnError::Shape { .. })));
+    }
+
+    /// regTree: the root is always split; a child with <= nodesize rows is terminal. With
+    /// nodesize = n every tree is the root and two leaves.
+    #[test]
+    fn nodesize_terminal_rule() {
+        let (x, y) = small(60, 3, 3);
+        let m = RfParams { trees: 5, nodesize: 60, mtry: Some(3) }.check().unwrap().fit(&x, &y, 9).unwrap();
+        assert!(m.trees().iter().all(|t| t.nodes.len() == 3));
+        // nodesize 1: grown until pure or single (bootstrap) rows; leaves then hold one value.
+        let m = RfParams { trees: 2, nodesize: 1, mtry: Some(3) }.check().unwrap().fit(&x, &y, 9).unwrap();
+        let train = m.trees()[0].nodes.iter().filter(|n| n.is_leaf()).count();
+        assert!(train > 20, "{train} leaves");
+    }
+
+    #[test]
+    fn seeded_and_independent_of_threads() {
+        let (x, y) = small(150, 6, 4);
+        let v = RfParams { trees: 8, ..RfParams::default() }.check().unwrap();
+        let fit_in = |t: usize, s: u64| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap().install(|| v.fit(&x, &y, s).unwrap());
+        let a = fit_in(1, 7);
+        assert_eq!(a, fit_in(2, 7));
+        assert_ne!(a, fit_in(2, 8));
+        let back: RfModel = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
+        back.validate().unwrap();
+        assert_eq!(back.predict(&x).unwrap(), a.predict(&x).unwrap());
+        assert!(a.report().criterion.unwrap() > 0.0);
+        assert_eq!(a.mtry(), 2);
+    }
 }
+
