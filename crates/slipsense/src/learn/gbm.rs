@@ -14,7 +14,7 @@
 //!
 //! Cuts are midpoints between consecutive distinct values among a node's rows; a row goes left
 //! when `x < cut`; ties keep the first (lowest input, lowest cut, lowest gbm node slot). The
-//! search is exact (see [`tree`](super::tree)); it equals scikit-learn
+//! search is exact (see [`tree`]); it is the model of scikit-learn
 //! `GradientBoostingRegressor(max_leaf_nodes = splits + 1, max_depth = None,
 //! min_samples_leaf = min_obs, subsample = 1)`.
 //!

@@ -18,12 +18,20 @@
 //! Once per fit every input is presorted (stable, so equal values keep row order as R's
 //! `order()` does) and each value replaced by its rank among the input's distinct values. A tree
 //! keeps, for every input, the node's rows in that sorted order as one contiguous segment (all
-//! inputs share the same segment bounds); a split partitions each input's segment stably into
-//! the left and right child. A node's search is then one pass per input over its segment,
-//! accumulating prefix sums `sL, wL` in sorted order and `sR = S - ...` by running subtraction,
-//! exactly in the order gbm's `CNodeSearch::IncorporateObs` does, so the sums, gains and
-//! therefore the chosen splits agree with gbm bit for bit. Four inputs are scanned in lockstep
-//! (independent add chains), and inputs are spread over rayon's pool when the node is large.
+//! inputs share the same segment bounds); a split moves each input's segment, stably
+//! partitioned, into the other of two buffers. A node's search is one pass per input over its
+//! segment, accumulating `sL, wL` by addition and `sR, wR` by subtraction from the node's
+//! totals, in sorted order: exactly the running sums of gbm's `CNodeSearch::IncorporateObs`.
+//!
+//! That pass evaluates the division-free proxy `q = sL^2/wL + sR^2/wR` (reciprocals from a
+//! table), four inputs in lockstep, branch-free. Since `gain = q - (sL + sR)^2/(wL + wR)` and
+//! `sL + sR` is the node total up to rounding, only cuts whose proxy is within
+//! `tol = 64 eps (Q + |S| A + n eps A^2)` of the largest proxy `Q` (`S`, `A`: sum and sum of
+//! absolute values of `w z` in the node) can carry gbm's largest gain; those cuts (nearly always
+//! of a single input) are re-scanned with gbm's own formula and tie rule. The chosen split is
+//! therefore gbm's, with gbm's rounding. Inputs are spread over rayon's pool for large nodes;
+//! the reduction runs in input order, so the thread count never changes a fit. After a tree's
+//! last split nothing is searched any more, so only the split input's array is partitioned.
 //!
 //! # Tie rules
 //! Within an input the lowest cut wins a tie, across inputs the first searched (gbm: lowest input
@@ -33,9 +41,9 @@
 //! probability zero, and we keep the first instead (deterministic).
 //!
 //! # Growth
-//! - [`grow_best_first`]: gbm's `CCARTTree::grow`: up to `splits` splits, each time splitting the
+//! - `grow_best_first`: gbm's `CCARTTree::grow`: up to `splits` splits, each time splitting the
 //!   terminal node with the largest gain; every child must keep `>= min_child` rows.
-//! - [`grow_fifo`]: randomForest's `regTree`: nodes are split in creation order, each on the best
+//! - `grow_fifo`: randomForest's `regTree`: nodes are split in creation order, each on the best
 //!   of `mtry` inputs drawn without replacement; a child with `<= nodesize` rows is terminal; a
 //!   node with no split of positive gain is terminal.
 //!
