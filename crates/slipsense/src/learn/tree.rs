@@ -629,7 +629,17 @@ fn best_split(
         out
     };
     let qs: Vec<[f64; 4]> = if parallel {
-        features.par_chunks(4).map(block).collect()
+        // One contiguous group of whole 4-blocks per thread: few, large tasks.
+        let group = features
+            .len()
+            .div_ceil(4 * rayon::current_num_threads())
+            .max(1)
+            * 4;
+        let parts: Vec<Vec<[f64; 4]>> = features
+            .par_chunks(group)
+            .map(|g| g.chunks(4).map(block).collect())
+            .collect();
+        parts.into_iter().flatten().collect()
     } else {
         features.chunks(4).map(block).collect()
     };
@@ -737,10 +747,17 @@ fn partition(
         }
     };
     if parallel {
+        // One contiguous group of inputs per thread.
+        let group = p.div_ceil(rayon::current_num_threads()).max(1);
         dst[..p * n_in]
-            .par_chunks_mut(n_in)
+            .par_chunks_mut(group * n_in)
             .enumerate()
-            .for_each_init(Vec::new, one);
+            .for_each(|(gi, chunk)| {
+                let mut scratch = Vec::new();
+                for (k, d) in chunk.chunks_mut(n_in).enumerate() {
+                    one(&mut scratch, (gi * group + k, d));
+                }
+            });
     } else {
         let mut scratch = std::mem::take(&mut ws.scratch);
         dst[..p * n_in]
