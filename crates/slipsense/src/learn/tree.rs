@@ -18,12 +18,20 @@
 //! Once per fit every input is presorted (stable, so equal values keep row order as R's
 //! `order()` does) and each value replaced by its rank among the input's distinct values. A tree
 //! keeps, for every input, the node's rows in that sorted order as one contiguous segment (all
-//! inputs share the same segment bounds); a split partitions each input's segment stably into
-//! the left and right child. A node's search is then one pass per input over its segment,
-//! accumulating prefix sums `sL, wL` in sorted order and `sR = S - ...` by running subtraction,
-//! exactly in the order gbm's `CNodeSearch::IncorporateObs` does, so the sums, gains and
-//! therefore the chosen splits agree with gbm bit for bit. Four inputs are scanned in lockstep
-//! (independent add chains), and inputs are spread over rayon's pool when the node is large.
+//! inputs share the same segment bounds); a split moves each input's segment, stably
+//! partitioned, into the other of two buffers. A node's search is one pass per input over its
+//! segment, accumulating `sL, wL` by addition and `sR, wR` by subtraction from the node's
+//! totals, in sorted order: exactly the running sums of gbm's `CNodeSearch::IncorporateObs`.
+//!
+//! That pass evaluates the division-free proxy `q = sL^2/wL + sR^2/wR` (reciprocals from a
+//! table), four inputs in lockstep, branch-free. Since `gain = q - (sL + sR)^2/(wL + wR)` and
+//! `sL + sR` is the node total up to rounding, only cuts whose proxy is within
+//! `tol = 64 eps (Q + |S| A + n eps A^2)` of the largest proxy `Q` (`S`, `A`: sum and sum of
+//! absolute values of `w z` in the node) can carry gbm's largest gain; those cuts (nearly always
+//! of a single input) are re-scanned with gbm's own formula and tie rule. The chosen split is
+//! therefore gbm's, with gbm's rounding. Inputs are spread over rayon's pool for large nodes;
+//! the reduction runs in input order, so the thread count never changes a fit. After a tree's
+//! last split nothing is searched any more, so only the split input's array is partitioned.
 //!
 //! # Tie rules
 //! Within an input the lowest cut wins a tie, across inputs the first searched (gbm: lowest input
@@ -33,9 +41,9 @@
 //! probability zero, and we keep the first instead (deterministic).
 //!
 //! # Growth
-//! - [`grow_best_first`]: gbm's `CCARTTree::grow`: up to `splits` splits, each time splitting the
+//! - `grow_best_first`: gbm's `CCARTTree::grow`: up to `splits` splits, each time splitting the
 //!   terminal node with the largest gain; every child must keep `>= min_child` rows.
-//! - [`grow_fifo`]: randomForest's `regTree`: nodes are split in creation order, each on the best
+//! - `grow_fifo`: randomForest's `regTree`: nodes are split in creation order, each on the best
 //!   of `mtry` inputs drawn without replacement; a child with `<= nodesize` rows is terminal; a
 //!   node with no split of positive gain is terminal.
 //!
@@ -72,7 +80,13 @@ type NodeTuple = (u32, f64, u32, u32, f64);
 
 impl From<NodeTuple> for Node {
     fn from(t: NodeTuple) -> Node {
-        Node { feature: t.0, threshold: t.1, left: t.2, right: t.3, value: t.4 }
+        Node {
+            feature: t.0,
+            threshold: t.1,
+            left: t.2,
+            right: t.3,
+            value: t.4,
+        }
     }
 }
 
@@ -89,7 +103,13 @@ impl Node {
     }
 
     fn leaf(value: f64) -> Node {
-        Node { feature: 0, threshold: 0.0, left: 0, right: 0, value }
+        Node {
+            feature: 0,
+            threshold: 0.0,
+            left: 0,
+            right: 0,
+            value,
+        }
     }
 }
 
@@ -144,7 +164,11 @@ impl Tree {
     /// split input is below `n_features`.
     pub fn validate(&self, n_features: usize) -> Result<(), LearnError> {
         if self.nodes.is_empty() {
-            return Err(LearnError::Shape { what: "tree nodes", expected: 1, got: 0 });
+            return Err(LearnError::Shape {
+                what: "tree nodes",
+                expected: 1,
+                got: 0,
+            });
         }
         for (i, n) in self.nodes.iter().enumerate() {
             if n.is_leaf() {
@@ -152,11 +176,19 @@ impl Tree {
             }
             for c in [n.left as usize, n.right as usize] {
                 if c <= i || c >= self.nodes.len() {
-                    return Err(LearnError::Shape { what: "tree child index", expected: self.nodes.len(), got: c });
+                    return Err(LearnError::Shape {
+                        what: "tree child index",
+                        expected: self.nodes.len(),
+                        got: c,
+                    });
                 }
             }
             if n.feature as usize >= n_features {
-                return Err(LearnError::Shape { what: "tree split input", expected: n_features, got: n.feature as usize });
+                return Err(LearnError::Shape {
+                    what: "tree split input",
+                    expected: n_features,
+                    got: n.feature as usize,
+                });
             }
         }
         Ok(())
@@ -177,12 +209,25 @@ pub(crate) struct Presorted {
     inv: Vec<f64>,
 }
 
-/// A row in an input's sorted order, with the rank of its value.
+/// A row in an input's sorted order with the rank of its value, packed in one word (row in the
+/// low 32 bits, rank in the high 32) so that a scan or a partition moves it with one load/store.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-#[repr(C)]
-struct Entry {
-    row: u32,
-    rank: u32,
+struct Entry(u64);
+
+impl Entry {
+    fn new(row: u32, rank: u32) -> Entry {
+        Entry(u64::from(row) | (u64::from(rank) << 32))
+    }
+
+    #[inline(always)]
+    fn row(self) -> usize {
+        (self.0 as u32) as usize
+    }
+
+    #[inline(always)]
+    fn rank(self) -> u32 {
+        (self.0 >> 32) as u32
+    }
 }
 
 impl Presorted {
@@ -193,7 +238,9 @@ impl Presorted {
             return Err(LearnError::Empty);
         }
         if n > u32::MAX as usize / 2 {
-            return Err(LearnError::TooFewRows { what: format!("{n} rows is more than the tree core's limit of 2^31") });
+            return Err(LearnError::TooFewRows {
+                what: format!("{n} rows is more than the tree core's limit of 2^31"),
+            });
         }
         let data = x.as_slice();
         let mut cols = vec![0.0; n * p];
@@ -210,19 +257,31 @@ impl Presorted {
             idx.clear();
             idx.extend(0..n as u32);
             // Stable: equal values keep row order, as R's order() does.
-            idx.sort_by(|&a, &b| col[a as usize].partial_cmp(&col[b as usize]).unwrap_or(std::cmp::Ordering::Equal));
+            idx.sort_by(|&a, &b| {
+                col[a as usize]
+                    .partial_cmp(&col[b as usize])
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            });
             let mut u: Vec<f64> = Vec::new();
             for &r in &idx {
                 let v = col[r as usize];
                 if u.last() != Some(&v) {
                     u.push(v);
                 }
-                sorted.push(Entry { row: r, rank: (u.len() - 1) as u32 });
+                sorted.push(Entry::new(r, (u.len() - 1) as u32));
             }
             uniq.push(u);
         }
-        let inv = (0..=n).map(|k| if k == 0 { 0.0 } else { 1.0 / k as f64 }).collect();
-        Ok(Presorted { n_rows: n, n_features: p, sorted, uniq, inv })
+        let inv = (0..=n)
+            .map(|k| if k == 0 { 0.0 } else { 1.0 / k as f64 })
+            .collect();
+        Ok(Presorted {
+            n_rows: n,
+            n_features: p,
+            sorted,
+            uniq,
+            inv,
+        })
     }
 }
 
@@ -262,6 +321,7 @@ pub(crate) struct Seg {
 pub(crate) struct Workspace {
     /// Two buffers of `n_features * n_in` entries; input `f` at `f * n_in ..`.
     bufs: [Vec<Entry>; 2],
+    scratch: Vec<Entry>,
     n_in: usize,
     goes_left: Vec<u8>,
     /// `w_i z_i` per row.
@@ -277,7 +337,11 @@ impl Workspace {
     pub(crate) fn new(pre: &Presorted) -> Workspace {
         let n = pre.n_rows;
         Workspace {
-            bufs: [vec![Entry::default(); n * pre.n_features], vec![Entry::default(); n * pre.n_features]],
+            bufs: [
+                vec![Entry::default(); n * pre.n_features],
+                vec![Entry::default(); n * pre.n_features],
+            ],
+            scratch: Vec::new(),
             n_in: 0,
             goes_left: vec![0; n],
             wz: vec![0.0; n],
@@ -311,7 +375,11 @@ impl Workspace {
     /// The root segment, filling buffer 0 from the presorted order unless the sample is full.
     fn root(&mut self, pre: &Presorted) -> Seg {
         if self.full_unit {
-            return Seg { a: 0, b: pre.n_rows, buf: 2 };
+            return Seg {
+                a: 0,
+                b: pre.n_rows,
+                buf: 2,
+            };
         }
         let (n, n_in) = (pre.n_rows, self.n_in);
         let w = &self.w;
@@ -320,13 +388,17 @@ impl Workspace {
             let dst = &mut self.bufs[0][f * n_in..(f + 1) * n_in];
             let mut k = 0;
             for e in src {
-                if w[e.row as usize] > 0.0 {
+                if w[e.row()] > 0.0 {
                     dst[k] = *e;
                     k += 1;
                 }
             }
         }
-        Seg { a: 0, b: n_in, buf: 0 }
+        Seg {
+            a: 0,
+            b: n_in,
+            buf: 0,
+        }
     }
 
     /// Input `f`'s entries of segment `s`.
@@ -341,15 +413,30 @@ impl Workspace {
 /// The split proxy `q = sL^2/wL + sR^2/wR` (= gain + (sL + sR)^2/(wL + wR)), with reciprocals
 /// from a table: no division.
 #[inline(always)]
-fn proxy<const UNIT: bool>(sl: f64, sr: f64, wl: f64, wr: f64, j: usize, len: usize, inv: &[f64]) -> f64 {
-    let (il, ir) = if UNIT { (inv[j], inv[len - j]) } else { (inv[wl as usize], inv[wr as usize]) };
+fn proxy<const UNIT: bool>(
+    sl: f64,
+    sr: f64,
+    wl: f64,
+    wr: f64,
+    j: usize,
+    len: usize,
+    inv: &[f64],
+) -> f64 {
+    let (il, ir) = if UNIT {
+        (inv[j], inv[len - j])
+    } else {
+        (inv[wl as usize], inv[wr as usize])
+    };
     sl * sl * il + sr * sr * ir
 }
 
-/// Fast pass: for each of `L` inputs scanned in lockstep, the largest proxy over its valid cuts
-/// (`-inf` if none). The running sums are exactly gbm's (`sL` by addition, `sR` by subtraction
-/// from the node total, in sorted order).
+/// Fast pass: for each of `L` inputs scanned in lockstep, the largest proxy over its cuts,
+/// where a position that is not a cut (equal values on both sides) counts as proxy 0 (so the
+/// result is `max(0, largest proxy)`, which is all the window of [`best_split`] needs). The
+/// running sums are exactly gbm's (`sL` by addition, `sR` by subtraction from the node total,
+/// in sorted order). Branch-free.
 #[inline(always)]
+#[allow(clippy::needless_range_loop)] // lockstep lanes share the index
 fn pass_proxy<const L: usize, const UNIT: bool>(
     lanes: [&[Entry]; L],
     wz: &[f64],
@@ -361,30 +448,45 @@ fn pass_proxy<const L: usize, const UNIT: bool>(
     let len = total.n;
     let hi = len - lo; // the last cut leaves rows 0..hi on the left
     let lanes: [&[Entry]; L] = lanes.map(|s| &s[..len]);
-    let mut best = [f64::NEG_INFINITY; L];
+    // Unit weights index the table by row count, others by total weight (<= n_rows).
+    let inv = if UNIT { &inv[..=len] } else { inv };
+    let mut best = [0.0f64; L];
     let mut sl = [0.0f64; L];
     let mut sr = [total.s; L];
     let mut wl = [0.0f64; L];
     let mut wr = [total.w; L];
-    let mut prev = [u32::MAX; L];
-    for j in 0..=hi {
+    for j in 0..lo {
         for l in 0..L {
-            let e = lanes[l][j];
-            if j >= lo {
-                let q = proxy::<UNIT>(sl[l], sr[l], wl[l], wr[l], j, len, inv);
-                let ok = e.rank != prev[l] && q > best[l];
-                best[l] = if ok { q } else { best[l] };
-            }
-            let r = e.row as usize;
+            let r = lanes[l][j].row();
             let v = wz[r];
             sl[l] += v;
             sr[l] -= v;
             if !UNIT {
-                let ww = w[r];
-                wl[l] += ww;
-                wr[l] -= ww;
+                wl[l] += w[r];
+                wr[l] -= w[r];
             }
-            prev[l] = e.rank;
+        }
+    }
+    for j in lo..=hi {
+        let (il, ir) = (inv[j], inv[len - j]);
+        for l in 0..L {
+            let e = lanes[l][j];
+            let cut = e.rank() != lanes[l][j - 1].rank();
+            let q = if UNIT {
+                sl[l] * sl[l] * il + sr[l] * sr[l] * ir
+            } else {
+                proxy::<false>(sl[l], sr[l], wl[l], wr[l], j, len, inv)
+            };
+            let q = if cut { q } else { 0.0 };
+            best[l] = if best[l] > q { best[l] } else { q };
+            let r = e.row();
+            let v = wz[r];
+            sl[l] += v;
+            sr[l] -= v;
+            if !UNIT {
+                wl[l] += w[r];
+                wr[l] -= w[r];
+            }
         }
     }
     best
@@ -395,6 +497,7 @@ type Cand = (f64, usize, Sums, Sums);
 
 /// Exact pass over one input: gbm's gain `wL*wR*(sL/wL - sR/wR)^2/(wL+wR)` at every valid cut
 /// whose proxy is at least `qmin`; the first cut with gain `> floor` that no later cut beats.
+#[allow(clippy::too_many_arguments)]
 fn pass_exact<const UNIT: bool>(
     es: &[Entry],
     wz: &[f64],
@@ -411,19 +514,32 @@ fn pass_exact<const UNIT: bool>(
     let mut prev = u32::MAX;
     let mut best = None;
     for (j, e) in es[..=hi].iter().enumerate() {
-        if j >= lo && e.rank != prev {
-            let (fl, fr) = if UNIT { (j as f64, (len - j) as f64) } else { (wl, wr) };
+        if j >= lo && e.rank() != prev {
+            let (fl, fr) = if UNIT {
+                (j as f64, (len - j) as f64)
+            } else {
+                (wl, wr)
+            };
             if proxy::<UNIT>(sl, sr, fl, fr, j, len, inv) >= qmin {
                 // gbm CNode::Improvement with no missing values.
                 let d = sl / fl - sr / fr;
                 let gain = fl * fr * d * d / (fl + fr);
                 if gain > floor {
                     floor = gain;
-                    best = Some((gain, j, Sums { s: sl, w: fl, n: j }, Sums { s: sr, w: fr, n: len - j }));
+                    best = Some((
+                        gain,
+                        j,
+                        Sums { s: sl, w: fl, n: j },
+                        Sums {
+                            s: sr,
+                            w: fr,
+                            n: len - j,
+                        },
+                    ));
                 }
             }
         }
-        let r = e.row as usize;
+        let r = e.row();
         let v = wz[r];
         sl += v;
         sr -= v;
@@ -431,7 +547,7 @@ fn pass_exact<const UNIT: bool>(
             wl += w[r];
             wr -= w[r];
         }
-        prev = e.rank;
+        prev = e.rank();
     }
     best
 }
@@ -462,30 +578,81 @@ fn best_split(
     let (wz, w, inv) = (&ws.wz[..], &ws.w[..], &pre.inv[..]);
     let block = |fs: &[usize]| -> [f64; 4] {
         let e = |k: usize| ws.entries(pre, fs[k], seg);
-        let mut out = [f64::NEG_INFINITY; 4];
+        let mut out = [0.0; 4];
         match (fs.len(), unit) {
-            (4, true) => out = pass_proxy::<4, true>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo),
-            (4, false) => out = pass_proxy::<4, false>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo),
-            (3, true) => out[..3].copy_from_slice(&pass_proxy::<3, true>([e(0), e(1), e(2)], wz, w, inv, total, lo)),
-            (3, false) => out[..3].copy_from_slice(&pass_proxy::<3, false>([e(0), e(1), e(2)], wz, w, inv, total, lo)),
-            (2, true) => out[..2].copy_from_slice(&pass_proxy::<2, true>([e(0), e(1)], wz, w, inv, total, lo)),
-            (2, false) => out[..2].copy_from_slice(&pass_proxy::<2, false>([e(0), e(1)], wz, w, inv, total, lo)),
-            (1, true) => out[..1].copy_from_slice(&pass_proxy::<1, true>([e(0)], wz, w, inv, total, lo)),
-            (1, false) => out[..1].copy_from_slice(&pass_proxy::<1, false>([e(0)], wz, w, inv, total, lo)),
+            (4, true) => {
+                out = pass_proxy::<4, true>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo)
+            }
+            (4, false) => {
+                out = pass_proxy::<4, false>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo)
+            }
+            (3, true) => out[..3].copy_from_slice(&pass_proxy::<3, true>(
+                [e(0), e(1), e(2)],
+                wz,
+                w,
+                inv,
+                total,
+                lo,
+            )),
+            (3, false) => out[..3].copy_from_slice(&pass_proxy::<3, false>(
+                [e(0), e(1), e(2)],
+                wz,
+                w,
+                inv,
+                total,
+                lo,
+            )),
+            (2, true) => out[..2].copy_from_slice(&pass_proxy::<2, true>(
+                [e(0), e(1)],
+                wz,
+                w,
+                inv,
+                total,
+                lo,
+            )),
+            (2, false) => out[..2].copy_from_slice(&pass_proxy::<2, false>(
+                [e(0), e(1)],
+                wz,
+                w,
+                inv,
+                total,
+                lo,
+            )),
+            (1, true) => {
+                out[..1].copy_from_slice(&pass_proxy::<1, true>([e(0)], wz, w, inv, total, lo))
+            }
+            (1, false) => {
+                out[..1].copy_from_slice(&pass_proxy::<1, false>([e(0)], wz, w, inv, total, lo))
+            }
             _ => {}
         }
         out
     };
-    let qs: Vec<[f64; 4]> =
-        if parallel { features.par_chunks(4).map(block).collect() } else { features.chunks(4).map(block).collect() };
+    let qs: Vec<[f64; 4]> = if parallel {
+        // One contiguous group of whole 4-blocks per thread: few, large tasks.
+        let group = features
+            .len()
+            .div_ceil(4 * rayon::current_num_threads())
+            .max(1)
+            * 4;
+        let parts: Vec<Vec<[f64; 4]>> = features
+            .par_chunks(group)
+            .map(|g| g.chunks(4).map(block).collect())
+            .collect();
+        parts.into_iter().flatten().collect()
+    } else {
+        features.chunks(4).map(block).collect()
+    };
     let q_of = |k: usize| qs[k / 4][k % 4];
-    let big_q = (0..features.len()).map(q_of).fold(f64::NEG_INFINITY, f64::max);
-    if big_q == f64::NEG_INFINITY {
-        return None;
-    }
-    let abs_sum: f64 = ws.entries(pre, features[0], seg).iter().map(|e| wz[e.row as usize].abs()).sum();
+    let big_q = (0..features.len()).map(q_of).fold(0.0, f64::max);
+    let abs_sum: f64 = ws
+        .entries(pre, features[0], seg)
+        .iter()
+        .map(|e| wz[e.row()].abs())
+        .sum();
     let eps = f64::EPSILON;
-    let tol = 64.0 * eps * (big_q.abs() + total.s.abs() * abs_sum + len as f64 * eps * abs_sum * abs_sum);
+    let tol =
+        64.0 * eps * (big_q.abs() + total.s.abs() * abs_sum + len as f64 * eps * abs_sum * abs_sum);
     let qmin = big_q - tol;
     let mut floor = 0.0;
     let mut best: Option<(usize, Cand)> = None;
@@ -505,32 +672,58 @@ fn best_split(
     }
     let (f, (gain, pos, left, right)) = best?;
     let es = ws.entries(pre, f, seg);
-    let lo_v = pre.uniq[f][es[pos - 1].rank as usize];
-    let hi_v = pre.uniq[f][es[pos].rank as usize];
-    Some(Split { gain, feature: f, pos, threshold: 0.5 * (lo_v + hi_v), left, right })
+    let lo_v = pre.uniq[f][es[pos - 1].rank() as usize];
+    let hi_v = pre.uniq[f][es[pos].rank() as usize];
+    Some(Split {
+        gain,
+        feature: f,
+        pos,
+        threshold: 0.5 * (lo_v + hi_v),
+        left,
+        right,
+    })
 }
 
 /// Stable partition of `src` into `dst`: rows marked in `goes_left` first (there are `n_left`).
+/// Branch-free: every entry is written to both the next left slot of `dst` and the next right
+/// slot of `scratch` (one write is wasted and later overwritten); the right part is copied
+/// after. `scratch` needs `src.len() + 1` entries.
 #[inline]
-fn part_into(src: &[Entry], dst: &mut [Entry], goes_left: &[u8], n_left: usize) {
+fn part_into(
+    src: &[Entry],
+    dst: &mut [Entry],
+    scratch: &mut [Entry],
+    goes_left: &[u8],
+    n_left: usize,
+) {
+    let n = src.len();
+    let dst = &mut dst[..n];
+    let scratch = &mut scratch[..=n];
     let mut l = 0usize;
-    let mut r = n_left;
+    let mut r = 0usize;
     for &e in src {
-        let g = goes_left[e.row as usize] != 0;
-        let at = if g { l } else { r };
-        dst[at] = e;
-        l += usize::from(g);
-        r += usize::from(!g);
+        let g = usize::from(goes_left[e.row()] != 0);
+        dst[l.min(n - 1)] = e;
+        scratch[r.min(n)] = e;
+        l += g;
+        r += 1 - g;
     }
+    dst[n_left..].copy_from_slice(&scratch[..n - n_left]);
 }
 
 /// Split segment `seg` at `split`: every input's rows move, stably partitioned, to the other
 /// buffer. Returns the children's segments.
-fn partition(pre: &Presorted, ws: &mut Workspace, seg: Seg, split: &Split, parallel: bool) -> (Seg, Seg) {
+fn partition(
+    pre: &Presorted,
+    ws: &mut Workspace,
+    seg: Seg,
+    split: &Split,
+    parallel: bool,
+) -> (Seg, Seg) {
     let f_split = split.feature;
     let mut marks = std::mem::take(&mut ws.goes_left);
     for (k, e) in ws.entries(pre, f_split, seg).iter().enumerate() {
-        marks[e.row as usize] = u8::from(k < split.pos);
+        marks[e.row()] = u8::from(k < split.pos);
     }
     ws.goes_left = marks;
     let (p, n_in) = (pre.n_features, ws.n_in);
@@ -543,22 +736,49 @@ fn partition(pre: &Presorted, ws: &mut Workspace, seg: Seg, split: &Split, paral
     };
     let goes_left = &ws.goes_left;
     let (a, b, n_left) = (seg.a, seg.b, split.pos);
-    let one = |(f, d): (usize, &mut [Entry])| {
+    let one = |scratch: &mut Vec<Entry>, (f, d): (usize, &mut [Entry])| {
         let s = &src[f * stride + a..f * stride + b];
         let d = &mut d[a..b];
         if f == f_split {
             d.copy_from_slice(s);
         } else {
-            part_into(s, d, goes_left, n_left);
+            scratch.resize(s.len() + 1, Entry::default());
+            part_into(s, d, scratch, goes_left, n_left);
         }
     };
     if parallel {
-        dst[..p * n_in].par_chunks_mut(n_in).enumerate().for_each(one);
+        // One contiguous group of inputs per thread.
+        let group = p.div_ceil(rayon::current_num_threads()).max(1);
+        dst[..p * n_in]
+            .par_chunks_mut(group * n_in)
+            .enumerate()
+            .for_each(|(gi, chunk)| {
+                let mut scratch = Vec::new();
+                for (k, d) in chunk.chunks_mut(n_in).enumerate() {
+                    one(&mut scratch, (gi * group + k, d));
+                }
+            });
     } else {
-        dst[..p * n_in].chunks_mut(n_in).enumerate().for_each(one);
+        let mut scratch = std::mem::take(&mut ws.scratch);
+        dst[..p * n_in]
+            .chunks_mut(n_in)
+            .enumerate()
+            .for_each(|x| one(&mut scratch, x));
+        ws.scratch = scratch;
     }
     let mid = a + n_left;
-    (Seg { a, b: mid, buf: dst_buf }, Seg { a: mid, b, buf: dst_buf })
+    (
+        Seg {
+            a,
+            b: mid,
+            buf: dst_buf,
+        },
+        Seg {
+            a: mid,
+            b,
+            buf: dst_buf,
+        },
+    )
 }
 
 /// Whether a node of `len` rows over `n_features` inputs is worth spreading over threads.
@@ -583,6 +803,9 @@ fn root_sums(ws: &Workspace) -> Sums {
 pub(crate) struct Leaf {
     pub(crate) node: usize,
     seg: Seg,
+    /// The input whose array of `seg` holds exactly the leaf's rows (after the tree's last
+    /// split only the split input's array is partitioned).
+    feature: usize,
 }
 
 /// gbm's `CCARTTree::grow`: best-first growth with at most `splits` splits and `>= min_child`
@@ -600,9 +823,18 @@ pub(crate) fn grow_best_first(
     let root = ws.root(pre);
     let total = root_sums(ws);
     let mut nodes = vec![Node::leaf(scale * (total.s / total.w))];
-    // gbm's terminal-node slots, in slot order: (node index, rows, cached best split).
-    let root_best = best_split(pre, ws, &features, root, total, min_child, worth_parallel(total.n, p));
-    let mut slots: Vec<(usize, Seg, Option<Split>)> = vec![(0, root, root_best)];
+    // gbm's terminal-node slots, in slot order: (node index, rows, cached best split, the input
+    // whose array lists the rows).
+    let root_best = best_split(
+        pre,
+        ws,
+        &features,
+        root,
+        total,
+        min_child,
+        worth_parallel(total.n, p),
+    );
+    let mut slots: Vec<(usize, Seg, Option<Split>, usize)> = vec![(0, root, root_best, 0)];
     for depth in 0..splits {
         // Strictly larger gain wins: ties keep the lowest slot.
         let mut pick: Option<(usize, Split)> = None;
@@ -615,32 +847,83 @@ pub(crate) fn grow_best_first(
         }
         let Some((i, sp)) = pick else { break };
         let (node, seg) = (slots[i].0, slots[i].1);
-        let (ls, rs) = partition(pre, ws, seg, &sp, worth_parallel(seg.b - seg.a, p));
+        let more = depth + 1 < splits;
+        let (ls, rs) = if more {
+            partition(pre, ws, seg, &sp, worth_parallel(seg.b - seg.a, p))
+        } else {
+            // The last split: no child is searched, so only the leaves' rows are needed, and
+            // the split input's array already lists them (left part first).
+            let mid = seg.a + sp.pos;
+            (
+                Seg {
+                    a: seg.a,
+                    b: mid,
+                    buf: seg.buf,
+                },
+                Seg {
+                    a: mid,
+                    b: seg.b,
+                    buf: seg.buf,
+                },
+            )
+        };
+        let row_feature = if more { 0 } else { sp.feature };
         let li = nodes.len();
         nodes.push(Node::leaf(scale * (sp.left.s / sp.left.w)));
         nodes.push(Node::leaf(scale * (sp.right.s / sp.right.w)));
-        nodes[node] =
-            Node { feature: sp.feature as u32, threshold: sp.threshold, left: li as u32, right: (li + 1) as u32, value: nodes[node].value };
-        let more = depth + 1 < splits;
+        nodes[node] = Node {
+            feature: sp.feature as u32,
+            threshold: sp.threshold,
+            left: li as u32,
+            right: (li + 1) as u32,
+            value: nodes[node].value,
+        };
         let search = |ws: &Workspace, s: Seg, t: Sums| {
             if more {
-                best_split(pre, ws, &features, s, t, min_child, worth_parallel(s.b - s.a, p))
+                best_split(
+                    pre,
+                    ws,
+                    &features,
+                    s,
+                    t,
+                    min_child,
+                    worth_parallel(s.b - s.a, p),
+                )
             } else {
                 None
             }
         };
         let lb = search(ws, ls, sp.left);
         let rb = search(ws, rs, sp.right);
-        slots[i] = (li, ls, lb);
-        slots.push((li + 1, rs, rb));
+        slots[i] = (li, ls, lb, row_feature);
+        slots.push((li + 1, rs, rb, row_feature));
     }
-    let leaves = slots.iter().map(|s| Leaf { node: s.0, seg: s.1 }).collect();
-    (Tree { rule: CutRule::Less, nodes }, leaves)
+    let leaves = slots
+        .iter()
+        .map(|s| Leaf {
+            node: s.0,
+            seg: s.1,
+            feature: s.3,
+        })
+        .collect();
+    (
+        Tree {
+            rule: CutRule::Less,
+            nodes,
+        },
+        leaves,
+    )
 }
 
 /// The rows (in the sample) of a leaf returned by [`grow_best_first`].
-pub(crate) fn leaf_rows<'a>(pre: &'a Presorted, ws: &'a Workspace, leaf: &Leaf) -> impl Iterator<Item = usize> + 'a {
-    ws.entries(pre, 0, leaf.seg).iter().map(|e| e.row as usize)
+pub(crate) fn leaf_rows<'a>(
+    pre: &'a Presorted,
+    ws: &'a Workspace,
+    leaf: &Leaf,
+) -> impl Iterator<Item = usize> + 'a {
+    ws.entries(pre, leaf.feature, leaf.seg)
+        .iter()
+        .map(|e| e.row())
 }
 
 /// randomForest's `regTree`: nodes split in creation order, each on the best of `mtry` inputs
@@ -686,15 +969,23 @@ pub(crate) fn grow_fifo<R: Rng>(
                 let li = nodes.len();
                 nodes.push(Node::leaf(sp.left.s / sp.left.w));
                 nodes.push(Node::leaf(sp.right.s / sp.right.w));
-                nodes[k] =
-                    Node { feature: sp.feature as u32, threshold: sp.threshold, left: li as u32, right: (li + 1) as u32, value: nodes[k].value };
+                nodes[k] = Node {
+                    feature: sp.feature as u32,
+                    threshold: sp.threshold,
+                    left: li as u32,
+                    right: (li + 1) as u32,
+                    value: nodes[k].value,
+                };
                 info.push((ls, sp.left, sp.left.w > nodesize as f64));
                 info.push((rs, sp.right, sp.right.w > nodesize as f64));
             }
         }
         k += 1;
     }
-    Tree { rule: CutRule::LessOrEqual, nodes }
+    Tree {
+        rule: CutRule::LessOrEqual,
+        nodes,
+    }
 }
 
 #[cfg(test)]
@@ -704,7 +995,9 @@ pub(crate) mod testdata {
 
     /// `tests/data/<name>`: inputs `x00..` and target `y`.
     pub(crate) fn load(name: &str) -> (Matrix, Vec<f64>) {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name);
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data")
+            .join(name);
         let mut rd = csv::Reader::from_path(&path).unwrap();
         let header = rd.headers().unwrap().clone();
         let p = header.len() - 1;
@@ -723,12 +1016,229 @@ pub(crate) mod testdata {
 
     /// `model_references.json`.
     pub(crate) fn references() -> serde_json::Value {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/model_references.json");
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/model_references.json");
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
     }
 
     /// A JSON array of numbers.
     pub(crate) fn floats(v: &serde_json::Value) -> Vec<f64> {
-        v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// A plain transcription of gbm 2.1.8's tree growth (tree.cpp, node_search.cpp): per node
+    /// and input, sort the node's rows by value (stable), then scan with gbm's running sums and
+    /// `CNode::Improvement`, keeping strictly larger gains. Returns the tree (values unscaled).
+    /// (gain, input, cut, left rows, right rows, left sum, right sum).
+    type Found = (f64, usize, f64, Vec<usize>, Vec<usize>, f64, f64);
+
+    fn naive_gbm_tree(x: &Matrix, z: &[f64], splits: usize, min_obs: usize) -> Vec<(usize, f64)> {
+        struct N {
+            best: Option<Found>,
+        }
+        let search = |rows: &[usize], init: f64| {
+            let mut best: Option<Found> = None;
+            let mut best_gain = 0.0;
+            for f in 0..x.n_cols() {
+                let mut o = rows.to_vec();
+                o.sort_by(|&a, &b| x.get(a, f).partial_cmp(&x.get(b, f)).unwrap());
+                let (mut sl, mut sr, n) = (0.0, init, o.len());
+                for j in 0..n {
+                    if j >= min_obs && n - j >= min_obs && x.get(o[j - 1], f) != x.get(o[j], f) {
+                        let (wl, wr) = (j as f64, (n - j) as f64);
+                        let d = sl / wl - sr / wr;
+                        let g = wl * wr * d * d / (wl + wr);
+                        if g > best_gain {
+                            best_gain = g;
+                            let cut = 0.5 * (x.get(o[j - 1], f) + x.get(o[j], f));
+                            best = Some((g, f, cut, o[..j].to_vec(), o[j..].to_vec(), sl, sr));
+                        }
+                    }
+                    sl += z[o[j]];
+                    sr -= z[o[j]];
+                }
+            }
+            best
+        };
+        let all: Vec<usize> = (0..x.n_rows()).collect();
+        let s: f64 = z.iter().sum();
+        let mut slots = vec![N {
+            best: search(&all, s),
+        }];
+        let mut splits_done = Vec::new();
+        for _ in 0..splits {
+            let mut pick = None;
+            let mut g0 = 0.0;
+            for (i, n) in slots.iter().enumerate() {
+                if let Some(b) = &n.best {
+                    if b.0 > g0 {
+                        g0 = b.0;
+                        pick = Some(i);
+                    }
+                }
+            }
+            let Some(i) = pick else { break };
+            let (_, f, cut, l, r, sl, sr) = slots[i].best.take().unwrap();
+            splits_done.push((f, cut));
+            slots[i] = N {
+                best: search(&l, sl),
+            };
+            slots.push(N {
+                best: search(&r, sr),
+            });
+        }
+        splits_done
+    }
+
+    fn data_with_ties(n: usize, p: usize, levels: u32, seed: u64) -> (Matrix, Vec<f64>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut d = Vec::with_capacity(n * p);
+        let mut y = Vec::with_capacity(n);
+        for _ in 0..n {
+            let row: Vec<f64> = (0..p)
+                .map(|_| f64::from(rng.gen_range(0..levels)) / f64::from(levels))
+                .collect();
+            y.push((3.0 * row[0]).sin() + row[1] * row[2] + 0.1 * rng.gen::<f64>());
+            d.extend(row);
+        }
+        // Column 3 duplicates column 1: their gains tie exactly, and gbm keeps column 1.
+        for i in 0..n {
+            d[i * p + 3] = d[i * p + 1];
+        }
+        (Matrix::new(d, n, p).unwrap(), y)
+    }
+
+    /// The fast search (proxy pass, window, exact re-scan, partitions) chooses exactly the splits
+    /// of the plain gbm transcription, on inputs with many tied values and a duplicated column.
+    #[test]
+    fn best_first_equals_plain_gbm_search() {
+        for (seed, levels, min_obs) in [(1u64, 7u32, 10usize), (2, 30, 5), (3, 1000, 1), (4, 3, 20)]
+        {
+            let (x, y) = data_with_ties(300, 9, levels, seed);
+            let pre = Presorted::new(&x).unwrap();
+            let mut ws = Workspace::new(&pre);
+            let mean = y.iter().sum::<f64>() / y.len() as f64;
+            let z: Vec<f64> = y.iter().map(|v| v - mean).collect();
+            ws.set_full(&z);
+            let (tree, leaves) = grow_best_first(&pre, &mut ws, 5, min_obs, 1.0);
+            let want = naive_gbm_tree(&x, &z, 5, min_obs);
+            let got: Vec<(usize, f64)> = tree
+                .nodes
+                .iter()
+                .filter(|n| !n.is_leaf())
+                .map(|n| (n.feature as usize, n.threshold))
+                .collect();
+            let mut got_sorted = got.clone();
+            let mut want_sorted = want.clone();
+            got_sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            want_sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            // Same splits (the node array is in node-creation order, not split order).
+            assert_eq!(got_sorted, want_sorted, "seed {seed}");
+            assert!(
+                !got.iter().any(|s| s.0 == 3),
+                "the duplicate column never wins a tie"
+            );
+            // Leaves hold every row once, each at least min_obs rows.
+            let mut seen = vec![0; x.n_rows()];
+            for l in &leaves {
+                let rows: Vec<usize> = leaf_rows(&pre, &ws, l).collect();
+                assert!(rows.len() >= min_obs);
+                for r in rows {
+                    seen[r] += 1;
+                    assert_eq!(tree.predict_row(x.row(r)), Some(tree.nodes[l.node].value));
+                }
+            }
+            assert!(seen.iter().all(|&k| k == 1));
+        }
+    }
+
+    #[test]
+    fn serde_is_a_flat_array_and_round_trips() {
+        let t = Tree {
+            rule: CutRule::Less,
+            nodes: vec![
+                Node {
+                    feature: 2,
+                    threshold: 0.5,
+                    left: 1,
+                    right: 2,
+                    value: 0.1,
+                },
+                Node::leaf(-1.0),
+                Node::leaf(1.0),
+            ],
+        };
+        let s = serde_json::to_string(&t).unwrap();
+        assert_eq!(
+            s,
+            r#"{"rule":"less","nodes":[[2,0.5,1,2,0.1],[0,0.0,0,0,-1.0],[0,0.0,0,0,1.0]]}"#
+        );
+        assert_eq!(serde_json::from_str::<Tree>(&s).unwrap(), t);
+        assert_eq!(t.predict_row(&[0.0, 0.0, 0.4]), Some(-1.0));
+        assert_eq!(
+            t.predict_row(&[0.0, 0.0, 0.5]),
+            Some(1.0),
+            "gbm: x == cut goes right"
+        );
+        let t2 = Tree {
+            rule: CutRule::LessOrEqual,
+            ..t.clone()
+        };
+        assert_eq!(
+            t2.predict_row(&[0.0, 0.0, 0.5]),
+            Some(-1.0),
+            "randomForest: x == cut goes left"
+        );
+        assert_eq!(t.predict_row(&[0.0]), None, "row too short");
+        assert!(t.validate(3).is_ok());
+        assert!(t.validate(2).is_err());
+    }
+
+    #[test]
+    fn malformed_tree_is_an_error_not_a_loop() {
+        let t = Tree {
+            rule: CutRule::Less,
+            nodes: vec![Node {
+                feature: 0,
+                threshold: 0.5,
+                left: 0,
+                right: 7,
+                value: 0.0,
+            }],
+        };
+        assert!(t.validate(1).is_err());
+        assert_eq!(t.predict_row(&[0.9]), None);
+        let cyc = Tree {
+            rule: CutRule::Less,
+            nodes: vec![
+                Node {
+                    feature: 0,
+                    threshold: 0.5,
+                    left: 1,
+                    right: 1,
+                    value: 0.0,
+                },
+                Node {
+                    feature: 0,
+                    threshold: 0.5,
+                    left: 0,
+                    right: 1,
+                    value: 0.0,
+                },
+            ],
+        };
+        assert!(cyc.validate(1).is_err());
+        assert_eq!(cyc.predict_row(&[0.9]), None);
     }
 }
