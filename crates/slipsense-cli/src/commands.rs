@@ -19,7 +19,9 @@ use slipsense::revolution::PreprocessConfig;
 use slipsense::samples::{InputSet, SampleSet};
 use slipsense::sim::{self, Plan};
 
-use crate::progress::bar;
+use indicatif::MultiProgress;
+
+use crate::progress::{bar, fit_bar};
 
 /// The default seed of every command (printed, and stored with every result).
 pub const DEFAULT_SEED: u64 = 20_221_024;
@@ -178,7 +180,13 @@ pub fn train(a: TrainArgs) -> Result<String> {
     eprintln!("seed {}", a.seed);
     let rows: Vec<usize> = (0..set.rows.len()).collect();
     let start = Instant::now();
-    let est = Estimator::fit(&set, &rows, &hyper, a.inputs, a.seed)?;
+    let pb = fit_bar(&format!("{} {}", a.model.name(), a.inputs.name()));
+    let progress = |done: u64, total: u64| {
+        pb.set_length(total);
+        pb.set_position(done);
+    };
+    let est = Estimator::fit_with_progress(&set, &rows, &hyper, a.inputs, a.seed, &progress)?;
+    pb.finish_and_clear();
     if est.report.stop == Stop::MaxSteps {
         eprintln!(
             "slipsense: warning: {} did not converge in {} steps (criterion {:?}); its weights are kept",
@@ -248,15 +256,23 @@ pub struct EvaluateArgs {
     out: PathBuf,
 }
 
-/// Run jobs in parallel with a progress bar; results in job order.
+/// Run jobs in parallel (rayon), with an overall bar and one bar per running fit; results in
+/// job order.
 pub fn run_jobs(set: &SampleSet, jobs: &[protocol::Job], what: &str) -> Result<Vec<JobResult>> {
-    let pb = bar(jobs.len() as u64, what);
+    let multi = MultiProgress::new();
+    let pb = multi.add(bar(jobs.len() as u64, what));
     let out = jobs
         .par_iter()
         .map(|job| {
             let hyper = Hyperparameters::paper(job.regressor);
-            let r = protocol::run_job(set, job, &hyper)?;
-            pb.set_message(job.label());
+            let fit_bar = multi.add(fit_bar(&job.label()));
+            let progress = |done: u64, total: u64| {
+                fit_bar.set_length(total);
+                fit_bar.set_position(done);
+            };
+            let r = protocol::run_job_with_progress(set, job, &hyper, &progress)?;
+            fit_bar.finish_and_clear();
+            multi.remove(&fit_bar);
             pb.inc(1);
             Ok(r)
         })

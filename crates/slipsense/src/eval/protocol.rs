@@ -16,7 +16,7 @@ use super::metrics::Metrics;
 use super::split::{complement, kfold, train_test_split};
 use super::EvalError;
 use crate::learn::model::{Estimator, Hyperparameters, RegressorKind};
-use crate::learn::FitReport;
+use crate::learn::{FitReport, NoProgress, Progress};
 use crate::samples::{InputSet, SampleSet};
 
 /// The paper's training fraction for Table II.
@@ -203,6 +203,16 @@ pub fn cv10_jobs(samples: &SampleSet, seed: u64) -> Result<Vec<Job>, EvalError> 
 
 /// Fit and score one job with `hyper` (the hyperparameters of the job's regressor).
 pub fn run_job(samples: &SampleSet, job: &Job, hyper: &Hyperparameters) -> Result<JobResult, EvalError> {
+    run_job_with_progress(samples, job, hyper, &NoProgress)
+}
+
+/// [`run_job`], reporting the fit's progress.
+pub fn run_job_with_progress(
+    samples: &SampleSet,
+    job: &Job,
+    hyper: &Hyperparameters,
+    progress: &dyn Progress,
+) -> Result<JobResult, EvalError> {
     let start = std::time::Instant::now();
     let fit_err = |source| EvalError::Fit {
         regressor: job.regressor.name(),
@@ -210,7 +220,8 @@ pub fn run_job(samples: &SampleSet, job: &Job, hyper: &Hyperparameters) -> Resul
         split: job.label(),
         source,
     };
-    let est = Estimator::fit(samples, &job.train, hyper, job.inputs, job.seed).map_err(fit_err)?;
+    let est = Estimator::fit_with_progress(samples, &job.train, hyper, job.inputs, job.seed, progress)
+        .map_err(fit_err)?;
     let y_pred = est.predict_rows(samples, &job.test).map_err(fit_err)?;
     let y_test: Vec<f64> = job.test.iter().filter_map(|&i| samples.rows.get(i).and_then(|s| s.slip)).collect();
     let metrics = Metrics::compute(&y_test, &y_pred)?;

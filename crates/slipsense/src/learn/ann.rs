@@ -84,7 +84,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Stop};
+use super::{check_training, Fit, FitReport, LearnError, Matrix, NoProgress, Predict, Progress, Stop};
 
 /// The valid `--set` keys of the ANN.
 const KEYS: &str = "hidden, algorithm, threshold, stepmax";
@@ -312,30 +312,28 @@ impl ValidAnnParams {
     ///
     /// Errors: empty or non-finite data, a target length other than the row count, start weights
     /// of the wrong length or non-finite, [`LearnError::Diverged`] if the gradient overflows.
-    pub fn fit_from(
+    pub fn fit_from(&self, x: &Matrix, y: &[f64], start_weights: &[f64]) -> Result<AnnModel, LearnError> {
+        self.fit_from_with_progress(x, y, start_weights, &NoProgress)
+    }
+
+    /// [`ValidAnnParams::fit_from`], reporting Rprop steps (of at most `stepmax`) as it goes.
+    pub fn fit_from_with_progress(
         &self,
         x: &Matrix,
         y: &[f64],
         start_weights: &[f64],
+        progress: &dyn Progress,
     ) -> Result<AnnModel, LearnError> {
         check_training(x, y)?;
         let layers = self.layers(x.n_cols());
         let n_w = n_weights(&layers);
         if start_weights.len() != n_w {
-            return Err(LearnError::Shape {
-                what: "ANN start weights",
-                expected: n_w,
-                got: start_weights.len(),
-            });
+            return Err(LearnError::Shape { what: "ANN start weights", expected: n_w, got: start_weights.len() });
         }
         if let Some(k) = start_weights.iter().position(|v| !v.is_finite()) {
-            return Err(LearnError::NonFinite {
-                what: "start weight",
-                row: k,
-                col: 0,
-            });
+            return Err(LearnError::NonFinite { what: "start weight", row: k, col: 0 });
         }
-        train(&self.0, layers, x, y, start_weights.to_vec())
+        train(&self.0, layers, x, y, start_weights.to_vec(), progress)
     }
 }
 
@@ -343,9 +341,15 @@ impl Fit for ValidAnnParams {
     type Model = AnnModel;
 
     /// Fit from N(0, 1) start weights drawn from `seed` ([`ValidAnnParams::start_weights`]).
-    fn fit(&self, x: &Matrix, y: &[f64], seed: u64) -> Result<AnnModel, LearnError> {
+    fn fit_with_progress(
+        &self,
+        x: &Matrix,
+        y: &[f64],
+        seed: u64,
+        progress: &dyn Progress,
+    ) -> Result<AnnModel, LearnError> {
         let w0 = self.start_weights(x.n_cols(), seed);
-        self.fit_from(x, y, &w0)
+        self.fit_from_with_progress(x, y, &w0, progress)
     }
 }
 
@@ -561,6 +565,7 @@ fn train(
     x: &Matrix,
     y: &[f64],
     mut w: Vec<f64>,
+    progress: &dyn Progress,
 ) -> Result<AnnModel, LearnError> {
     let n_w = w.len();
     let mut ws = Workspace::new(layers.clone());
@@ -631,6 +636,9 @@ fn train(
         ws.store_gradient(&mut g);
         crit = max_abs(&g);
         updates += 1;
+        if updates % 256 == 0 {
+            progress.update(updates as u64, p.stepmax as u64);
+        }
         if !(crit.is_finite() && err.is_finite()) {
             return Err(LearnError::Diverged {
                 what: "ANN gradient",

@@ -41,7 +41,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::tree::{self, Presorted, Tree, Workspace};
-use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Stop};
+use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Progress, Stop};
 
 const KEYS: &str = "trees, splits, shrinkage, min_obs, bag_fraction";
 
@@ -269,7 +269,13 @@ impl Fit for ValidGbmParams {
 
     /// Fit by R gbm's algorithm (module docs). `seed` only matters when `bag_fraction < 1`.
     /// The report's criterion is the final training mean squared error (gbm's `train.error`).
-    fn fit(&self, x: &Matrix, y: &[f64], seed: u64) -> Result<GbmModel, LearnError> {
+    fn fit_with_progress(
+        &self,
+        x: &Matrix,
+        y: &[f64],
+        seed: u64,
+        progress: &dyn Progress,
+    ) -> Result<GbmModel, LearnError> {
         check_training(x, y)?;
         let p = &self.0;
         let n = x.n_rows();
@@ -319,6 +325,9 @@ impl Fit for ValidGbmParams {
                 }
             }
             trees.push(t);
+            if trees.len() % 64 == 0 || trees.len() == p.trees {
+                progress.update(trees.len() as u64, p.trees as u64);
+            }
         }
         let mse = y
             .iter()

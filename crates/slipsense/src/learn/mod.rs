@@ -95,13 +95,44 @@ pub fn check_training(x: &Matrix, y: &[f64]) -> Result<(), LearnError> {
     }
 }
 
+/// Receives a fit's progress, from the fitting thread(s): `done` of at most `total` steps
+/// (trees for GBM and RF, Rprop steps up to `stepmax` for the ANN). The library never draws
+/// anything itself; the CLI turns this into a progress bar.
+pub trait Progress: Sync {
+    /// `done` of at most `total` steps are finished.
+    fn update(&self, done: u64, total: u64);
+}
+
+impl<F: Fn(u64, u64) + Sync> Progress for F {
+    fn update(&self, done: u64, total: u64) {
+        self(done, total)
+    }
+}
+
+/// A [`Progress`] that ignores every update.
+pub struct NoProgress;
+
+impl Progress for NoProgress {
+    fn update(&self, _done: u64, _total: u64) {}
+}
+
 /// Validated hyperparameters that can be fitted.
 pub trait Fit {
     /// The fitted model.
     type Model: Predict;
     /// Fit on rows `x` with targets `y`. `seed` drives every random choice of the fit
     /// (start weights, bootstrap, feature draws); deterministic fits ignore it.
-    fn fit(&self, x: &Matrix, y: &[f64], seed: u64) -> Result<Self::Model, LearnError>;
+    fn fit(&self, x: &Matrix, y: &[f64], seed: u64) -> Result<Self::Model, LearnError> {
+        self.fit_with_progress(x, y, seed, &NoProgress)
+    }
+    /// [`Fit::fit`], reporting progress as it goes (the same result, bit for bit).
+    fn fit_with_progress(
+        &self,
+        x: &Matrix,
+        y: &[f64],
+        seed: u64,
+        progress: &dyn Progress,
+    ) -> Result<Self::Model, LearnError>;
 }
 
 /// A fitted model.

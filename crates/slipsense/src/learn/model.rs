@@ -15,7 +15,7 @@ use super::gbm::{GbmModel, GbmParams};
 use super::rf::{RfModel, RfParams};
 use super::scale::MinMaxScaler;
 use super::svr::{SvrModel, SvrParams};
-use super::{Fit, FitReport, LearnError, Matrix, Predict};
+use super::{Fit, FitReport, LearnError, Matrix, NoProgress, Predict, Progress};
 use crate::samples::{InputSet, SampleSet};
 
 /// The model file format this build reads and writes.
@@ -106,12 +106,12 @@ impl Hyperparameters {
     }
 
     /// Validate and fit on (already scaled, where the regressor scales) inputs.
-    pub fn fit(&self, x: &Matrix, y: &[f64], seed: u64) -> Result<Fitted, LearnError> {
+    pub fn fit(&self, x: &Matrix, y: &[f64], seed: u64, progress: &dyn Progress) -> Result<Fitted, LearnError> {
         Ok(match self {
-            Hyperparameters::Ann(p) => Fitted::Ann(p.check()?.fit(x, y, seed)?),
-            Hyperparameters::Gbm(p) => Fitted::Gbm(p.check()?.fit(x, y, seed)?),
-            Hyperparameters::Rf(p) => Fitted::Rf(p.check()?.fit(x, y, seed)?),
-            Hyperparameters::Svr(p) => Fitted::Svr(p.check()?.fit(x, y, seed)?),
+            Hyperparameters::Ann(p) => Fitted::Ann(p.check()?.fit_with_progress(x, y, seed, progress)?),
+            Hyperparameters::Gbm(p) => Fitted::Gbm(p.check()?.fit_with_progress(x, y, seed, progress)?),
+            Hyperparameters::Rf(p) => Fitted::Rf(p.check()?.fit_with_progress(x, y, seed, progress)?),
+            Hyperparameters::Svr(p) => Fitted::Svr(p.check()?.fit_with_progress(x, y, seed, progress)?),
         })
     }
 }
@@ -223,6 +223,18 @@ impl Estimator {
         inputs: InputSet,
         seed: u64,
     ) -> Result<Estimator, LearnError> {
+        Estimator::fit_with_progress(samples, rows, hyperparameters, inputs, seed, &NoProgress)
+    }
+
+    /// [`Estimator::fit`], reporting the fit's progress.
+    pub fn fit_with_progress(
+        samples: &SampleSet,
+        rows: &[usize],
+        hyperparameters: &Hyperparameters,
+        inputs: InputSet,
+        seed: u64,
+        progress: &dyn Progress,
+    ) -> Result<Estimator, LearnError> {
         if rows.is_empty() {
             return Err(LearnError::Empty);
         }
@@ -235,7 +247,7 @@ impl Estimator {
         } else {
             (None, raw)
         };
-        let fitted = hyperparameters.fit(&x, &y, seed)?;
+        let fitted = hyperparameters.fit(&x, &y, seed, progress)?;
         let n = y.len() as f64;
         let mut runs: Vec<String> = rows.iter().filter_map(|&i| samples.rows.get(i).map(|s| s.run.clone())).collect();
         runs.sort();

@@ -40,7 +40,7 @@ use serde::{Deserialize, Serialize};
 
 use super::gbm::{check_inputs, MALFORMED};
 use super::tree::{self, Presorted, Tree, Workspace};
-use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Stop};
+use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Progress, Stop};
 
 const KEYS: &str = "trees, mtry, nodesize";
 const TREES_VALID: &str = "an integer in 1..=100000";
@@ -206,7 +206,13 @@ impl Predict for RfModel {
 impl Fit for ValidRfParams {
     type Model = RfModel;
 
-    fn fit(&self, x: &Matrix, y: &[f64], seed: u64) -> Result<RfModel, LearnError> {
+    fn fit_with_progress(
+        &self,
+        x: &Matrix,
+        y: &[f64],
+        seed: u64,
+        progress: &dyn Progress,
+    ) -> Result<RfModel, LearnError> {
         check_training(x, y)?;
         let (n, p) = (x.n_rows(), x.n_cols());
         let mtry = self.mtry_for(p);
@@ -217,6 +223,7 @@ impl Fit for ValidRfParams {
         // randomForest.default: maxnodes = 2 * trunc(sampsize / max(1, nodesize - 4)) + 1.
         let max_nodes = 2 * (n / nodesize.saturating_sub(4).max(1)) + 1;
         let pre = Presorted::new(x)?;
+        let grown_count = std::sync::atomic::AtomicU64::new(0);
         let grown: Vec<(Tree, Vec<u32>)> = (0..self.0.trees)
             .into_par_iter()
             .map_init(
@@ -230,6 +237,8 @@ impl Fit for ValidRfParams {
                     }
                     ws.set_weighted(y, &mult);
                     let tree = tree::grow_fifo(&pre, ws, mtry, nodesize, max_nodes, &mut rng);
+                    let done = grown_count.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    progress.update(done, self.0.trees as u64);
                     (tree, mult)
                 },
             )

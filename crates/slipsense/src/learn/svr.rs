@@ -56,7 +56,7 @@ use linfa::traits::Fit as _;
 use linfa::Dataset;
 use ndarray::{Array1, Array2};
 
-use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Stop};
+use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Progress, Stop};
 
 /// The valid `--set` keys of the SVR.
 const KEYS: &str = "gamma, cost, epsilon, tolerance";
@@ -211,7 +211,22 @@ impl Fit for ValidSvrParams {
     ///
     /// Errors: empty or non-finite data, fewer than 2 rows (the sample sd needs `n - 1 > 0`),
     /// a target length that differs from the row count.
-    fn fit(&self, x: &Matrix, y: &[f64], _seed: u64) -> Result<SvrModel, LearnError> {
+    /// libsvm's solver reports no progress; `progress` hears only the end (1 of 1).
+    fn fit_with_progress(
+        &self,
+        x: &Matrix,
+        y: &[f64],
+        _seed: u64,
+        progress: &dyn Progress,
+    ) -> Result<SvrModel, LearnError> {
+        let model = self.fit_quietly(x, y)?;
+        progress.update(1, 1);
+        Ok(model)
+    }
+}
+
+impl ValidSvrParams {
+    fn fit_quietly(&self, x: &Matrix, y: &[f64]) -> Result<SvrModel, LearnError> {
         check_training(x, y)?;
         let (n, d) = (x.n_rows(), x.n_cols());
         if n < 2 {
