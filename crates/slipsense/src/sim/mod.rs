@@ -199,7 +199,7 @@ fn check_spec(spec: &RunSpec) -> Result<(), SimError> {
         return Err(bad_run(spec, "programme", format!("{slips:?}"), "slips in [-0.5, 0.5]"));
     }
     match spec.length {
-        RunLength::Revolutions(n) if n >= 1 && n <= 10_000_000 => Ok(()),
+        RunLength::Revolutions(n) if (1..=10_000_000).contains(&n) => Ok(()),
         RunLength::Duration(s) if ok(s, 0.0, 3600.0) => Ok(()),
         l => Err(bad_run(spec, "length", format!("{l:?}"), "1..=1e7 revolutions or (0, 3600] s")),
     }
