@@ -31,6 +31,7 @@
 //! channel, row or value at fault, and the `slipsense` binary turns it into a one-line message.
 #![deny(missing_docs)]
 
+pub mod analysis;
 pub mod campaign;
 pub mod dsp;
 pub mod error;
