@@ -309,7 +309,7 @@ pub fn reproduce(a: ReproduceArgs) -> Result<String> {
         })
         .collect::<Result<_>>()?;
     pb.finish_and_clear();
-    let (set, _features, summary) = campaign::combine(processed);
+    let (set, features, summary) = campaign::combine(processed);
     let t_pre = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let table2 = run_jobs(&set, &protocol::table2_jobs(&set, a.seed)?, "table2")?;
@@ -331,7 +331,8 @@ pub fn reproduce(a: ReproduceArgs) -> Result<String> {
         plan: slipsense::sim::PAPER_PLAN_TOML,
         stages: &timings,
     };
-    report::evaluation::write_reproduce(&a.out, &inputs, &[])?;
+    let analysis = crate::analyze::reproduce_figures(&a.out, &plan, a.seed, &set, &features, &cfg)?;
+    report::evaluation::write_reproduce(&a.out, &inputs, &analysis)?;
     Ok(format!(
         "{summary}; 64 table2 + 160 cv10 fits in {:.1} s, seed {}, report {}",
         t0.elapsed().as_secs_f64(),

@@ -2,6 +2,7 @@
 //! `slipsense` library (which never prints or exits). Every command prints a one-line summary on
 //! stdout; errors are one line on stderr and exit status 1.
 
+mod analyze;
 mod commands;
 mod progress;
 
@@ -31,6 +32,8 @@ enum Command {
     Evaluate(commands::EvaluateArgs),
     /// The paper end to end on the built-in simulated campaign.
     Reproduce(commands::ReproduceArgs),
+    /// The data-analysis figures of the paper's section III (Figs. 6-13, 15, 17).
+    Analyze(analyze::AnalyzeArgs),
 }
 
 fn main() -> ExitCode {
@@ -53,6 +56,7 @@ fn main() -> ExitCode {
         Command::Predict(a) => commands::predict(a),
         Command::Evaluate(a) => commands::evaluate(a),
         Command::Reproduce(a) => commands::reproduce(a),
+        Command::Analyze(a) => analyze::analyze(a),
     });
     match result {
         Ok(Ok(summary)) => {

@@ -17,6 +17,7 @@
 //! so no system font is needed to render a PNG, and the HTML report shows the SVG text in the
 //! same font that plotters used to measure it.
 
+pub mod analysis;
 pub mod color;
 pub mod evaluation;
 mod draw;
