@@ -135,7 +135,12 @@ pub fn analyze(a: AnalyzeArgs) -> Result<String> {
             bail!("{}: no samples", path.display());
         }
         let (features, from_window) = samples_features(&set, &extra);
-        let data = AnalysisData { samples: set, features, features_from_window: from_window, curves: RecordingCurves::default() };
+        let data = AnalysisData {
+            samples: set,
+            features,
+            features_from_window: from_window,
+            curves: RecordingCurves::default(),
+        };
         let figs = build(&data);
         write_all(&a.out, &figs, &format!("the samples file {}", path.display()))?;
         return Ok(summary_line(&figs, &a.out));

@@ -28,7 +28,9 @@
 //!   absorbs, to second order in `phi`, the gravity term `g cos(theta)`, whose double integral
 //!   `-g cos(theta) / Omega^2` (4 mm at 60 km/h, 16 mm at 30 km/h) would otherwise swamp the
 //!   deformation. The inward displacement of the liner obeys `d'' = az - Omega^2 r - g cos theta`,
-//!   so `d` is zero on the round arcs and peaks inside the patch.
+//!   so `d` is zero on the round arcs and peaks inside the patch. Neglected: the change
+//!   `-Omega^2 d` of the centripetal term at the deformed point, a symmetric error of about
+//!   `d s^2` (`s` the dip's angular width in rad; ~3-5 %) that does not move the peak.
 //! - The feature positions ([`FeatureMarks`]): `z_min` (minimum), `z_lp` / `z_tp` (maxima on the
 //!   leading / trailing half) of the filtered `az` samples within the window `±h`
 //!   (`h = window_half_deg`, 35 deg), refined by the parabola vertex, as the pipeline computes the
@@ -120,7 +122,9 @@ impl Default for CurveConfig {
 impl CurveConfig {
     /// Check every field against its documented range.
     pub fn validate(&self) -> Result<(), AnalysisError> {
-        let bad = |name: &'static str, value: f64, range: &'static str| Err(AnalysisError::InvalidConfig { name, value, range });
+        let bad = |name: &'static str, value: f64, range: &'static str| {
+            Err(AnalysisError::InvalidConfig { name, value, range })
+        };
         if !(35.0..=180.0).contains(&self.half_span_deg) {
             return bad("half_span_deg", self.half_span_deg, "35..=180");
         }
@@ -130,7 +134,9 @@ impl CurveConfig {
         if !(30.0..=150.0).contains(&self.deformation_half_deg) {
             return bad("deformation_half_deg", self.deformation_half_deg, "30..=150");
         }
-        if !(15.0..=140.0).contains(&self.reference_inner_deg) || self.reference_inner_deg > self.deformation_half_deg - 10.0 {
+        if !(15.0..=140.0).contains(&self.reference_inner_deg)
+            || self.reference_inner_deg > self.deformation_half_deg - 10.0
+        {
             return bad("reference_inner_deg", self.reference_inner_deg, "15..=140 and <= deformation_half_deg - 10");
         }
         Ok(())
@@ -258,8 +264,8 @@ impl<'a> CurveMaker<'a> {
         else {
             return Ok(None);
         };
-        let clean = ts.windows(2).all(|w| w[1] - w[0] <= 1.5 * self.dt)
-            && ax.iter().chain(ay).chain(az).all(|v| v.is_finite());
+        let clean =
+            ts.windows(2).all(|w| w[1] - w[0] <= 1.5 * self.dt) && ax.iter().chain(ay).chain(az).all(|v| v.is_finite());
         if !clean || ts.len() <= dsp::padlen(&self.sos) + 1 {
             return Ok(None);
         }
@@ -288,7 +294,9 @@ impl<'a> CurveMaker<'a> {
         let w = self.cfg.deformation_half_deg;
         let (q0, q1) = range_within(&rel, w);
         let (rel_d, def) = match (rel.get(q0..q1), fz.get(q0..q1), ts.get(q0..q1)) {
-            (Some(r), Some(z), Some(tt)) if z.len() > 8 => (r, deformation(r, z, tt, t_c, self.cfg.reference_inner_deg)),
+            (Some(r), Some(z), Some(tt)) if z.len() > 8 => {
+                (r, deformation(r, z, tt, t_c, self.cfg.reference_inner_deg))
+            }
             _ => return Ok(None),
         };
         let Some(def) = def else { return Ok(None) };
@@ -346,7 +354,11 @@ pub fn revolution_curves(
     mut select: impl FnMut(&Sample) -> bool,
 ) -> Result<Vec<RevolutionCurve>, AnalysisError> {
     if ex.samples.len() != ex.patches.len() {
-        return Err(AnalysisError::Mismatch { run: rec.name.clone(), samples: ex.samples.len(), patches: ex.patches.len() });
+        return Err(AnalysisError::Mismatch {
+            run: rec.name.clone(),
+            samples: ex.samples.len(),
+            patches: ex.patches.len(),
+        });
     }
     let maker = CurveMaker::new(rec, pre, cfg)?;
     let mut out = Vec::new();
@@ -414,17 +426,22 @@ fn deformation(rel: &[f64], z: &[f64], tt: &[f64], t_c: f64, inner: f64) -> Opti
     let pts: Vec<(f64, f64)> =
         rel.iter().zip(tt).zip(&s).filter(|((r, _), _)| outer(**r)).map(|((_, &t), &y)| (t - t_c, y)).collect();
     let (c0, c1, c2) = lsq_parabola(&pts)?;
-    Some(tt.iter().zip(&s).map(|(&t, &y)| {
-        let d = t - t_c;
-        y - (c0 + c1 * d + c2 * d * d)
-    }).collect())
+    Some(
+        tt.iter()
+            .zip(&s)
+            .map(|(&t, &y)| {
+                let d = t - t_c;
+                y - (c0 + c1 * d + c2 * d * d)
+            })
+            .collect(),
+    )
 }
 
 /// The least-squares parabola `y = c0 + c1 x + c2 x^2` through `pts` (x scaled by its largest
 /// magnitude for conditioning; Cramer's rule on the 3x3 normal equations).
 fn lsq_parabola(pts: &[(f64, f64)]) -> Option<(f64, f64, f64)> {
     let scale = pts.iter().map(|p| p.0.abs()).fold(0.0, f64::max);
-    if !(scale > 0.0) || pts.len() < 3 {
+    if scale.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || pts.len() < 3 {
         return None;
     }
     let mut m = [0.0f64; 5];
@@ -447,7 +464,7 @@ fn lsq_parabola(pts: &[(f64, f64)]) -> Option<(f64, f64, f64)> {
     };
     let a = [[m[0], m[1], m[2]], [m[1], m[2], m[3]], [m[2], m[3], m[4]]];
     let d = det3(a);
-    if !(d.abs() > 0.0) {
+    if d.abs().partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let col = |j: usize| {
@@ -469,7 +486,9 @@ fn resample(x: &[f64], y: &[f64], grid: &[f64]) -> Vec<f64> {
             i += 1;
         }
         let val = match (x.get(i), x.get(i + 1), y.get(i), y.get(i + 1)) {
-            (Some(&x0), Some(&x1), Some(&y0), Some(&y1)) if g >= x0 && g <= x1 && x1 > x0 => dsp::lerp(x0, y0, x1, y1, g),
+            (Some(&x0), Some(&x1), Some(&y0), Some(&y1)) if g >= x0 && g <= x1 && x1 > x0 => {
+                dsp::lerp(x0, y0, x1, y1, g)
+            }
             _ => f64::NAN,
         };
         out.push(val);
@@ -530,11 +549,8 @@ pub fn axle_offsets(samples: &[Sample], patches: &[Patch]) -> Option<Vec<f64>> {
     });
     let c = sy.atan2(sx).to_degrees();
     let e: Vec<f64> = patches.iter().map(|p| wrap180(dir * (p.centre_deg - c))).collect();
-    let (xs, ys): (Vec<f64>, Vec<f64>) = samples
-        .iter()
-        .zip(&e)
-        .filter_map(|(s, &ek)| s.slip.filter(|k| k.abs() <= 0.05).map(|k| (k, ek)))
-        .unzip();
+    let (xs, ys): (Vec<f64>, Vec<f64>) =
+        samples.iter().zip(&e).filter_map(|(s, &ek)| s.slip.filter(|k| k.abs() <= 0.05).map(|k| (k, ek))).unzip();
     let has_both = xs.iter().any(|&k| k >= 0.0) && xs.iter().any(|&k| k <= 0.0);
     if xs.len() < 3 || !has_both {
         return None;
@@ -561,7 +577,8 @@ pub struct LineFit {
 /// The least-squares line through the finite pairs; `None` for fewer than 2 points or no spread
 /// in x.
 pub fn line_fit(x: &[f64], y: &[f64]) -> Option<LineFit> {
-    let pts: Vec<(f64, f64)> = x.iter().zip(y).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(&a, &b)| (a, b)).collect();
+    let pts: Vec<(f64, f64)> =
+        x.iter().zip(y).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(&a, &b)| (a, b)).collect();
     let n = pts.len();
     if n < 2 {
         return None;
@@ -572,7 +589,7 @@ pub fn line_fit(x: &[f64], y: &[f64]) -> Option<LineFit> {
     let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
     let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     let syy: f64 = pts.iter().map(|p| (p.1 - my).powi(2)).sum();
-    if !(sxx > 0.0) {
+    if sxx.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let slope = sxy / sxx;
@@ -595,7 +612,10 @@ pub struct Condition {
 pub fn conditions(set: &SampleSet) -> Vec<Condition> {
     let mut out: Vec<Condition> = Vec::new();
     for s in &set.rows {
-        if s.vx_kmh.is_finite() && s.fz_n.is_finite() && !out.iter().any(|c| same(c.vx_kmh, s.vx_kmh) && same(c.fz_n, s.fz_n)) {
+        if s.vx_kmh.is_finite()
+            && s.fz_n.is_finite()
+            && !out.iter().any(|c| same(c.vx_kmh, s.vx_kmh) && same(c.fz_n, s.fz_n))
+        {
             out.push(Condition { vx_kmh: s.vx_kmh, fz_n: s.fz_n });
         }
     }
@@ -638,7 +658,13 @@ pub fn condition_fits(set: &SampleSet, values: &[f64], lo_pct: f64, hi_pct: f64)
 }
 
 /// `(slip %, value)` of the rows passing `keep` with slip in `[lo, hi]` % and a finite value.
-pub fn slip_pairs(set: &SampleSet, values: &[f64], keep: impl Fn(&Sample) -> bool, lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+pub fn slip_pairs(
+    set: &SampleSet,
+    values: &[f64],
+    keep: impl Fn(&Sample) -> bool,
+    lo: f64,
+    hi: f64,
+) -> (Vec<f64>, Vec<f64>) {
     set.rows
         .iter()
         .zip(values)
@@ -679,7 +705,14 @@ impl SignAgreement {
 /// The sign of `values` (e.g. `z_diff = z_lp - z_tp`) on driving (`slip >= min_abs`) and braking
 /// (`slip <= -min_abs`) rows of `set` passing `keep`.
 pub fn sign_agreement(set: &SampleSet, values: &[f64], min_abs: f64, keep: impl Fn(&Sample) -> bool) -> SignAgreement {
-    let mut a = SignAgreement { driving: 0, driving_positive: 0, braking: 0, braking_negative: 0, driving_mean: 0.0, braking_mean: 0.0 };
+    let mut a = SignAgreement {
+        driving: 0,
+        driving_positive: 0,
+        braking: 0,
+        braking_negative: 0,
+        driving_mean: 0.0,
+        braking_mean: 0.0,
+    };
     for (s, &v) in set.rows.iter().zip(values) {
         let (Some(k), true) = (s.slip, v.is_finite() && keep(s)) else { continue };
         if k >= min_abs {
@@ -729,7 +762,14 @@ pub fn saturation(set: &SampleSet, values: &[f64]) -> Vec<Saturation> {
                 let (_, y) = slip_pairs(set, values, k, lo, hi);
                 mean(&y)
             };
-            Some(Saturation { condition: c, linear, beyond, ratio: beyond.slope / linear.slope, at_plus_4: m(3.0, 5.0), at_minus_4: m(-5.0, -3.0) })
+            Some(Saturation {
+                condition: c,
+                linear,
+                beyond,
+                ratio: beyond.slope / linear.slope,
+                at_plus_4: m(3.0, 5.0),
+                at_minus_4: m(-5.0, -3.0),
+            })
         })
         .collect()
 }
@@ -757,7 +797,12 @@ pub fn az_shape(c: &RevolutionCurve) -> AzShape {
         .filter(|(a, v)| (60.0..=120.0).contains(&a.abs()) && v.is_finite())
         .map(|(_, &v)| v)
         .collect();
-    AzShape { centre_g: c.marks.z_min.value, lead_peak_g: c.marks.z_lp.value, trail_peak_g: c.marks.z_tp.value, away_g: mean(&away) }
+    AzShape {
+        centre_g: c.marks.z_min.value,
+        lead_peak_g: c.marks.z_lp.value,
+        trail_peak_g: c.marks.z_tp.value,
+        away_g: mean(&away),
+    }
 }
 
 /// The mean deformation of a group of revolutions, on a common angle axis.
@@ -822,7 +867,8 @@ pub fn deformation_comparison(curves: &[RevolutionCurve], offsets: Option<&[f64]
     let offsets = offsets.filter(|o| o.len() == curves.len());
     let grid = first.angle_deg.clone();
     let group = |pick: &dyn Fn(f64) -> bool| -> Option<DeformationGroup> {
-        let idx: Vec<usize> = (0..curves.len()).filter(|&i| curves.get(i).and_then(|c| c.slip).is_some_and(pick)).collect();
+        let idx: Vec<usize> =
+            (0..curves.len()).filter(|&i| curves.get(i).and_then(|c| c.slip).is_some_and(pick)).collect();
         if idx.is_empty() {
             return None;
         }
@@ -846,7 +892,8 @@ pub fn deformation_comparison(curves: &[RevolutionCurve], offsets: Option<&[f64]
             off += o;
         }
         let n = idx.len() as f64;
-        let mm: Vec<f64> = sum.iter().zip(&cnt).map(|(s, &k)| if k == idx.len() { s / k as f64 } else { f64::NAN }).collect();
+        let mm: Vec<f64> =
+            sum.iter().zip(&cnt).map(|(s, &k)| if k == idx.len() { s / k as f64 } else { f64::NAN }).collect();
         let (g0, g1) = range_within(&grid, 35.0);
         let peak = extreme(&grid, &mm, g0, g1, true);
         Some(DeformationGroup {
@@ -862,7 +909,13 @@ pub fn deformation_comparison(curves: &[RevolutionCurve], offsets: Option<&[f64]
     };
     let driving = group(&|k| k >= 0.875 * hi)?;
     let braking = group(&|k| k <= 0.875 * lo)?;
-    Some(DeformationComparison { run: first.run.clone(), from_free_rolling_centre: offsets.is_some(), angle_deg: grid, driving, braking })
+    Some(DeformationComparison {
+        run: first.run.clone(),
+        from_free_rolling_centre: offsets.is_some(),
+        angle_deg: grid,
+        driving,
+        braking,
+    })
 }
 
 /// The az features of a window alone (for a samples file without the feature columns):
@@ -879,10 +932,13 @@ pub fn window_features(az: &[f64; N_ANGLES]) -> Features {
     Features { z_min, z_lp, z_tp, z_diff: z_lp - z_tp, patch_deg: f64::NAN }
 }
 
+/// A run's name, data set, speed, load and slip range.
+type RunSummary<'a> = (&'a str, Option<u8>, f64, f64, f64, f64);
+
 /// The run (name) of `set` closest to the condition: data set first, then speed, then load,
 /// ties broken by the widest slip range; `None` for an empty set.
 pub fn pick_run(set: &SampleSet, dataset: Option<u8>, vx_kmh: f64, fz_n: f64) -> Option<String> {
-    let mut runs: Vec<(&str, Option<u8>, f64, f64, f64, f64)> = Vec::new();
+    let mut runs: Vec<RunSummary<'_>> = Vec::new();
     for s in &set.rows {
         let k = s.slip.unwrap_or(f64::NAN);
         match runs.iter_mut().find(|r| r.0 == s.run) {
@@ -893,12 +949,17 @@ pub fn pick_run(set: &SampleSet, dataset: Option<u8>, vx_kmh: f64, fz_n: f64) ->
             None => runs.push((&s.run, s.dataset, s.vx_kmh, s.fz_n, k, k)),
         }
     }
-    let score = |r: &(&str, Option<u8>, f64, f64, f64, f64)| {
+    let score = |r: &RunSummary<'_>| {
         let ds: f64 = if dataset.is_some() && r.1 == dataset { 0.0 } else { 1.0 };
         let dv = (r.2 - vx_kmh).abs();
         let df = (r.3 - fz_n).abs();
         let range = r.5 - r.4;
-        (ds, if dv.is_finite() { dv } else { f64::MAX }, if df.is_finite() { df } else { f64::MAX }, if range.is_finite() { -range } else { 0.0 })
+        (
+            ds,
+            if dv.is_finite() { dv } else { f64::MAX },
+            if df.is_finite() { df } else { f64::MAX },
+            if range.is_finite() { -range } else { 0.0 },
+        )
     };
     runs.iter()
         .min_by(|a, b| {
@@ -937,8 +998,105 @@ pub fn pick_levels(set: &SampleSet, run: &str, max: usize) -> Vec<usize> {
         }
     }
     // Keep the most populated levels (held steps), then order by slip.
-    levels.sort_by(|a, b| b.1.len().cmp(&a.1.len()));
+    levels.sort_by_key(|l| std::cmp::Reverse(l.1.len()));
     levels.truncate(max);
     levels.sort_by_key(|l| l.0);
     levels.into_iter().filter_map(|(_, revs)| revs.get(revs.len() / 2).copied()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn config_ranges_just_inside_and_outside() {
+        let ok = |f: &dyn Fn(&mut CurveConfig)| {
+            let mut c = CurveConfig::default();
+            f(&mut c);
+            c.validate().is_ok()
+        };
+        assert!(ok(&|_| {}));
+        assert!(ok(&|c| c.half_span_deg = 35.0) && ok(&|c| c.half_span_deg = 180.0));
+        assert!(!ok(&|c| c.half_span_deg = 34.99) && !ok(&|c| c.half_span_deg = 180.01));
+        assert!(ok(&|c| c.step_deg = 0.01) && ok(&|c| c.step_deg = 5.0));
+        assert!(!ok(&|c| c.step_deg = 0.0099) && !ok(&|c| c.step_deg = 5.01));
+        assert!(ok(&|c| c.deformation_half_deg = 150.0) && !ok(&|c| c.deformation_half_deg = 150.1));
+        // W >= 30 and W_in <= W - 10: W = 30 needs W_in <= 20.
+        assert!(ok(&|c| {
+            c.deformation_half_deg = 30.0;
+            c.reference_inner_deg = 20.0
+        }));
+        assert!(!ok(&|c| c.deformation_half_deg = 29.9));
+        assert!(ok(&|c| c.reference_inner_deg = 15.0) && !ok(&|c| c.reference_inner_deg = 14.9));
+        assert!(ok(&|c| c.reference_inner_deg = 60.0) && !ok(&|c| c.reference_inner_deg = 60.1));
+        let g = CurveConfig::default().grid();
+        assert_eq!((g.len(), g[0], g[g.len() - 1]), (1441, -180.0, 180.0));
+    }
+
+    #[test]
+    fn line_fit_recovers_a_line_exactly() {
+        let x = [0.0, 1.0, 2.0, 5.0];
+        let y: Vec<f64> = x.iter().map(|v| 3.0 - 0.5 * v).collect();
+        let f = line_fit(&x, &y).unwrap();
+        assert!((f.slope + 0.5).abs() < 1e-14 && (f.intercept - 3.0).abs() < 1e-14 && f.rms < 1e-14);
+        assert_eq!(f.r2, 1.0);
+        assert!(line_fit(&[1.0, 1.0], &[0.0, 2.0]).is_none());
+        assert!(line_fit(&[1.0], &[0.0]).is_none());
+    }
+
+    // A liner point pushed in by D(phi) = A exp(-(phi/s)^2) while the wheel turns at Omega reads
+    // az = (r_l - D) Omega^2 + d2D/dt2 (+ g cos phi): `full` adds the -D Omega^2 term and
+    // gravity, which the method neglects or removes only to second order.
+    fn synthetic(full: bool) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let (omega, fs, amp, sig) = (50.0f64, 10_000.0, 0.0105, 10.0f64.to_radians());
+        let rate = omega.to_degrees();
+        let n = (2.0 * 70.0 / rate * fs) as usize;
+        let t: Vec<f64> = (0..=n).map(|i| i as f64 / fs).collect();
+        let t_c = t[n / 2];
+        let rel: Vec<f64> = t.iter().map(|v| rate * (v - t_c)).collect();
+        let d = |p: f64| amp * (-(p / sig).powi(2)).exp();
+        let d2 = |p: f64| amp * (-(p / sig).powi(2)).exp() * (4.0 * p * p / sig.powi(4) - 2.0 / sig.powi(2));
+        let az: Vec<f64> = rel
+            .iter()
+            .map(|r| {
+                let p = r.to_radians();
+                let extra = if full { G * p.cos() - d(p) * omega * omega } else { 0.0 };
+                (omega * omega * 0.32 + extra + d2(p) * omega * omega) / G
+            })
+            .collect();
+        let truth = rel.iter().map(|r| d(r.to_radians())).collect();
+        let _ = t_c;
+        (t, az, truth)
+    }
+
+    #[test]
+    fn double_integration_recovers_the_deformation() {
+        let omega_deg = 50.0f64.to_degrees();
+        for (full, tol) in [(false, 1e-5), (true, 6e-4)] {
+            let (t, az, truth) = synthetic(full);
+            let t_c = t[t.len() / 2];
+            let rel: Vec<f64> = t.iter().map(|v| omega_deg * (v - t_c)).collect();
+            let got = deformation(&rel, &az, &t, t_c, 40.0).unwrap();
+            let worst = got.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            // Exact model: the error is the trapezoid rule's O(dt^2), which grows as the dip
+            // narrows (measured 2.0e-6 m at s = 12 deg, 2.9e-6 m at 10 deg): below 0.1 % of A. Full model: neglecting D Omega^2 errs by about A s^2 (s the
+            // dip's width in rad: 0.32 mm here, 3 %), and the parabola leaves the quartic part
+            // of gravity's g cos(phi) / Omega^2 (~0.1 mm at 60 km/h).
+            println!("full {full}: worst {worst} m");
+            assert!(worst < tol, "full {full}: worst {worst} m");
+            let peak = extreme(&rel, &got, 0, rel.len(), true);
+            assert!(peak.angle_deg.abs() < 0.05, "{peak:?}");
+        }
+    }
+
+    #[test]
+    fn window_features_of_a_symmetric_dip() {
+        let az: [f64; N_ANGLES] = std::array::from_fn(|i| {
+            let a = -33.25 + 3.5 * i as f64;
+            80.0 - 80.0 * (-(a / 8.0f64).powi(2)).exp() + 40.0 * (-((a.abs() - 18.0) / 6.0f64).powi(2)).exp()
+        });
+        let f = window_features(&az);
+        assert!(f.z_diff.abs() < 1e-9, "{f:?}");
+        assert!(f.z_min < 5.0 && f.z_lp > 100.0 && f.patch_deg.is_nan(), "{f:?}");
+    }
 }

@@ -19,8 +19,8 @@
 
 use super::color::{palette, Colormap, Rgb};
 use super::plot::{
-    Axis, ColorBar, ColorLinesChart, ColorScatterChart, Curve, Figure, LabelledPoint, LegendPosition, MarkerShape, Panel,
-    Series, XyChart,
+    Axis, ColorBar, ColorLinesChart, ColorScatterChart, Curve, Figure, LabelledPoint, LegendPosition, MarkerShape,
+    Panel, Series, XyChart,
 };
 use crate::analysis::{
     self, az_shape, condition_fits, conditions, in_condition, saturation, sign_agreement, DeformationComparison,
@@ -89,11 +89,7 @@ impl Picks {
             let revs = analysis::pick_levels(set, &r, 8);
             (r, revs)
         });
-        Picks {
-            fig06: analysis::pick_free_rolling(set),
-            fig10,
-            fig15: analysis::pick_run(set, Some(1), 60.0, 4020.0),
-        }
+        Picks { fig06: analysis::pick_free_rolling(set), fig10, fig15: analysis::pick_run(set, Some(1), 60.0, 4020.0) }
     }
 
     /// The runs whose recordings are needed, without repeats.
@@ -139,12 +135,15 @@ impl RecordingCurves {
             let aligned = offsets.map(|o| {
                 curves
                     .iter()
-                    .filter_map(|c| ex.samples.iter().position(|s| s.revolution == c.revolution).and_then(|i| o.get(i).copied()))
+                    .filter_map(|c| {
+                        ex.samples.iter().position(|s| s.revolution == c.revolution).and_then(|i| o.get(i).copied())
+                    })
                     .collect::<Vec<f64>>()
             });
             self.fig15 = analysis::deformation_comparison(&curves, aligned.as_deref());
             if self.fig15.is_none() {
-                self.notes.push(("fig15_deformation".into(), format!("run {run} has no driving and braking revolutions")));
+                self.notes
+                    .push(("fig15_deformation".into(), format!("run {run} has no driving and braking revolutions")));
             }
         }
         Ok(())
@@ -196,13 +195,15 @@ fn per_condition_figure(set: &SampleSet, values: &[f64], y_label: &str, title: &
             let mut chart = XyChart::new(SLIP, y_label).legend(LegendPosition::UpperLeft);
             for (i, &fz) in ls.iter().enumerate() {
                 let c = analysis::Condition { vx_kmh: v, fz_n: fz };
-                let (x, y) = analysis::slip_pairs(set, values, |s| in_condition(s, &c), f64::NEG_INFINITY, f64::INFINITY);
+                let (x, y) =
+                    analysis::slip_pairs(set, values, |s| in_condition(s, &c), f64::NEG_INFINITY, f64::INFINITY);
                 if x.is_empty() {
                     continue;
                 }
                 let shape = [MarkerShape::Circle, MarkerShape::Triangle, MarkerShape::Square][i % 3];
-                chart = chart
-                    .series(Series::markers(format!("{fz:.0} N"), x, y, shape).with_marker(shape, 2).with_color(palette(i)));
+                chart = chart.series(
+                    Series::markers(format!("{fz:.0} N"), x, y, shape).with_marker(shape, 2).with_color(palette(i)),
+                );
             }
             chart = chart.vline(0.0, None, true);
             Panel::new(format!("({}) {v:.0} km/h", ['a', 'b', 'c', 'd'][p % 4]), chart)
@@ -271,7 +272,10 @@ fn fig07_09(set: &SampleSet, run: &str, axis: SensorAxis, fig: u8) -> Figure {
     Figure::grid(
         format!("{name} in the ±35° window, {run}, {} revolutions (Fig. {fig})", rows.len()),
         2,
-        vec![Panel::new("(a) window against angle, coloured by slip", left), Panel::new("(b) window values against slip, coloured by angle", right)],
+        vec![
+            Panel::new("(a) window against angle, coloured by slip", left),
+            Panel::new("(b) window values against slip, coloured by angle", right),
+        ],
     )
     .with_size(1500, 560)
 }
@@ -282,13 +286,17 @@ fn fig10(curves: &[RevolutionCurve]) -> Figure {
         .filter_map(|c| c.slip)
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), k| (a.min(100.0 * k), b.max(100.0 * k)));
     let panel = |driving: bool| {
-        let mut chart = XyChart::new(ANGLE, "a_z (g)").x_range(-35.0, 35.0).legend(LegendPosition::LowerRight).vline(0.0, None, true);
+        let mut chart = XyChart::new(ANGLE, "a_z (g)")
+            .x_range(-35.0, 35.0)
+            .legend(LegendPosition::LowerRight)
+            .vline(0.0, None, true);
         let mine: Vec<&RevolutionCurve> =
             curves.iter().filter(|c| c.slip.is_some_and(|k| if driving { k > 0.0 } else { k < 0.0 })).collect();
         for c in &mine {
             let k = pct(c.slip);
             let col = Colormap::Viridis.map(k, lo, hi);
-            chart = chart.series(Series::line(format!("κ = {k:+.1} %"), c.angle_deg.clone(), c.az.clone()).with_color(col));
+            chart =
+                chart.series(Series::line(format!("κ = {k:+.1} %"), c.angle_deg.clone(), c.az.clone()).with_color(col));
         }
         let extreme = mine.iter().max_by(|a, b| pct(a.slip).abs().total_cmp(&pct(b.slip).abs()));
         if let Some(c) = extreme {
@@ -306,8 +314,12 @@ fn fig10(curves: &[RevolutionCurve]) -> Figure {
         Panel::new(title, chart)
     };
     let run = curves.first().map(|c| c.run.clone()).unwrap_or_default();
-    Figure::grid(format!("a_z at the held slip levels, {run}, with z_min, z_lp, z_tp (Fig. 10)"), 2, vec![panel(true), panel(false)])
-        .with_size(1500, 620)
+    Figure::grid(
+        format!("a_z at the held slip levels, {run}, with z_min, z_lp, z_tp (Fig. 10)"),
+        2,
+        vec![panel(true), panel(false)],
+    )
+    .with_size(1500, 620)
 }
 
 fn fig15(d: &DeformationComparison) -> Figure {
@@ -318,7 +330,8 @@ fn fig15(d: &DeformationComparison) -> Figure {
     };
     let groups = [("driving", &d.driving, palette(3)), ("braking", &d.braking, palette(0))];
     let panel = |zoom: bool| {
-        let mut chart = XyChart::new(frame, "vertical deformation (mm, towards the axle)").legend(LegendPosition::LowerRight);
+        let mut chart =
+            XyChart::new(frame, "vertical deformation (mm, towards the axle)").legend(LegendPosition::LowerRight);
         for (name, g, col) in groups {
             let label = format!("{name}, κ = {:+.1} % ({} rev.), peak at {:+.2}°", 100.0 * g.slip, g.n, g.peak_deg);
             chart = chart.series(Series::line(label, d.angle_deg.clone(), g.mm.clone()).with_color(col));
@@ -333,8 +346,12 @@ fn fig15(d: &DeformationComparison) -> Figure {
             Panel::new("(a) over the patch", chart.x_range(-45.0, 45.0))
         }
     };
-    Figure::grid(format!("Vertical deformation from double integration of a_z, {} (Fig. 15)", d.run), 2, vec![panel(false), panel(true)])
-        .with_size(1500, 600)
+    Figure::grid(
+        format!("Vertical deformation from double integration of a_z, {} (Fig. 15)", d.run),
+        2,
+        vec![panel(false), panel(true)],
+    )
+    .with_size(1500, 600)
 }
 
 fn fig17(c: &RevolutionCurve) -> Figure {
@@ -422,9 +439,13 @@ pub fn build(d: &AnalysisData) -> AnalysisFigures {
         Some(run) => {
             for (k, axis) in [SensorAxis::X, SensorAxis::Y, SensorAxis::Z].into_iter().enumerate() {
                 let cap = match axis {
-                    SensorAxis::X => "The a_x window: two peaks of opposite sign at entry and exit whose magnitudes follow slip.",
+                    SensorAxis::X => {
+                        "The a_x window: two peaks of opposite sign at entry and exit whose magnitudes follow slip."
+                    }
                     SensorAxis::Y => "The a_y window: no ordering by slip.",
-                    SensorAxis::Z => "The a_z window: the leading-trailing peak difference and the centre minimum change with slip.",
+                    SensorAxis::Z => {
+                        "The a_z window: the leading-trailing peak difference and the centre minimum change with slip."
+                    }
                 };
                 figures.push((FIGURE_STEMS[1 + k].into(), fig07_09(set, &run, axis, 7 + k as u8), cap.to_string()));
             }
@@ -515,7 +536,12 @@ pub fn build(d: &AnalysisData) -> AnalysisFigures {
     } else {
         figures.push((
             FIGURE_STEMS[7].into(),
-            per_condition_figure(set, &fx_kn, "longitudinal force Fx (kN)", "Longitudinal force against slip (Fig. 13)"),
+            per_condition_figure(
+                set,
+                &fx_kn,
+                "longitudinal force Fx (kN)",
+                "Longitudinal force against slip (Fig. 13)",
+            ),
             "The rig's Fx at the patch-centre time against slip: linear for small slip, saturating beyond about 10 %."
                 .to_string(),
         ));
