@@ -331,7 +331,7 @@ fn fig15(d: &DeformationComparison) -> Figure {
     let groups = [("driving", &d.driving, palette(3)), ("braking", &d.braking, palette(0))];
     let panel = |zoom: bool| {
         let mut chart =
-            XyChart::new(frame, "vertical deformation (mm, towards the axle)").legend(LegendPosition::LowerRight);
+            XyChart::new(frame, "vertical deformation (mm, towards the axle)").legend(LegendPosition::Above);
         for (name, g, col) in groups {
             let label = format!("{name}, κ = {:+.1} % ({} rev.), peak at {:+.2}°", 100.0 * g.slip, g.n, g.peak_deg);
             chart = chart.series(Series::line(label, d.angle_deg.clone(), g.mm.clone()).with_color(col));
