@@ -636,7 +636,7 @@ fn train(
         ws.store_gradient(&mut g);
         crit = max_abs(&g);
         updates += 1;
-        if updates % 256 == 0 {
+        if updates.is_multiple_of(256) {
             progress.update(updates as u64, p.stepmax as u64);
         }
         if !(crit.is_finite() && err.is_finite()) {

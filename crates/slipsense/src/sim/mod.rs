@@ -412,7 +412,7 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
         az.push(m[2]);
         let enc = ((theta.to_degrees() + encoder_zero_deg) * counts / 360.0).floor().rem_euclid(counts);
         angle.push(enc * 360.0 / counts);
-        if i % ratio == 0 {
+        if i.is_multiple_of(ratio) {
             let n = |r: &mut ChaCha8Rng| -> f64 { r.sample(StandardNormal) };
             rig_t.push(t);
             r_slip.push(kappa + plan.rig.slip_noise * n(&mut rng_rig));
