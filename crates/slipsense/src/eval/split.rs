@@ -97,7 +97,8 @@ mod tests {
     fn bad_split_arguments_are_errors() {
         assert!(train_test_split(100, 1.0, 0).is_err());
         assert!(train_test_split(100, 0.0, 0).is_err());
-        assert!(train_test_split(100, 0.99, 0).is_ok());
+        assert!(train_test_split(100, 0.98, 0).is_ok());
+        assert!(train_test_split(100, 0.99, 0).is_err(), "one test row is too few");
         assert!(train_test_split(3, 0.7, 0).is_err());
         assert!(kfold(100, 1, 0).is_err());
         assert!(kfold(19, 10, 0).is_err());
