@@ -22,7 +22,8 @@
 //! - **Imperfections**: white noise per axis; tread-block impact ringing at entry and exit
 //!   (`A e^(-t/tau) sin(2 pi f t)`, `f` drawn in 1-3 kHz, `A = ringing_g (Vx / 60 km/h)^2`,
 //!   on az, -0.6 A on ax, 0.25 A on ay); a
-//!   revolution-to-revolution gain `1 + scatter N(0,1)` on the kinematic part, blended across the
+//!   revolution-to-revolution gain `1 + scatter z`, `z` standard normal truncated to +-2.5, on the
+//!   kinematic part, blended across the
 //!   top of the wheel (smoothstep), so it is constant over each patch; a fixed sensor rotation
 //!   `Rz Ry Rx` (misalignment) mixing the axes; a quantised encoder (`encoder_counts` per
 //!   revolution) with a zero drawn from the seed; optional dropouts (samples removed, the time
@@ -199,7 +200,7 @@ fn check_spec(spec: &RunSpec) -> Result<(), SimError> {
         return Err(bad_run(spec, "programme", format!("{slips:?}"), "slips in [-0.5, 0.5]"));
     }
     match spec.length {
-        RunLength::Revolutions(n) if n >= 1 && n <= 10_000_000 => Ok(()),
+        RunLength::Revolutions(n) if (1..=10_000_000).contains(&n) => Ok(()),
         RunLength::Duration(s) if ok(s, 0.0, 3600.0) => Ok(()),
         l => Err(bad_run(spec, "length", format!("{l:?}"), "1..=1e7 revolutions or (0, 3600] s")),
     }
@@ -295,16 +296,18 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     let mut gain = |j: usize, rng: &mut ChaCha8Rng| -> f64 {
         while gains.len() <= j {
             let z: f64 = rng.sample(StandardNormal);
-            gains.push(1.0 + scatter * z);
+            gains.push(1.0 + scatter * z.clamp(-2.5, 2.5));
         }
         gains.get(j).copied().unwrap_or(1.0)
     };
     let smooth = |s: f64| s * s * (3.0 - 2.0 * s);
 
     let mut prev: Option<(f64, f64, f64, f64, f64)> = None; // (t, u, theta, kappa, fx)
+    let mut cached = (kappa0, fx0, Liner::new(tire, &geom, fx0, fz));
     let mut next_centre: usize = 0;
     let mut last_clear = 0usize; // last sample at least 90 deg from any patch centre
     let mut i = 0usize;
+    let mut rig_phase = 0usize; // i mod ratio
     while i < max_samples {
         let t = i as f64 / fs;
         if i > 0 {
@@ -315,8 +318,13 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
         }
         let kappa = ctrl.kappa;
         let omega_dot = vx * ctrl.kappa_dot / re;
-        let fx = mf.fx(kappa);
-        let liner = Liner::new(tire, &geom, fx, fz);
+        // the force and the liner's shape, recomputed when the slip has moved by more than 1e-9
+        // (an Fx change below 1e-4 N): a settled step costs no Magic Formula or shape per sample
+        if (kappa - cached.0).abs() > 1e-9 || i == 0 {
+            let fx = mf.fx(kappa);
+            cached = (kappa, fx, Liner::new(tire, &geom, fx, fz));
+        }
+        let (fx, liner) = (cached.1, cached.2);
         let u = theta - liner.shift_rad; // unwrapped angle from the first patch centre
         if u >= u_end {
             break;
@@ -412,7 +420,7 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
         az.push(m[2]);
         let enc = ((theta.to_degrees() + encoder_zero_deg) * counts / 360.0).floor().rem_euclid(counts);
         angle.push(enc * 360.0 / counts);
-        if i % ratio == 0 {
+        if rig_phase == 0 {
             let n = |r: &mut ChaCha8Rng| -> f64 { r.sample(StandardNormal) };
             rig_t.push(t);
             r_slip.push(kappa + plan.rig.slip_noise * n(&mut rng_rig));
@@ -420,6 +428,7 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
             r_fz.push(fz + plan.rig.fz_noise_n * n(&mut rng_rig));
             r_vx.push(spec.vx_kmh + plan.rig.vx_noise_kmh * n(&mut rng_rig));
         }
+        rig_phase = if rig_phase + 1 == ratio { 0 } else { rig_phase + 1 };
         i += 1;
     }
     if let RunLength::Duration(_) = spec.length {

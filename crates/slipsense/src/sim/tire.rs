@@ -100,8 +100,9 @@ impl Side {
     fn new(rl: f64, h: f64, a: f64, w_in: f64, w_out: f64) -> Side {
         let x0 = a - w_in;
         let len = w_in + w_out;
-        let (c, t) = (x0.cos(), x0.tan());
+        let (sn, c) = x0.sin_cos();
         let sec = 1.0 / c;
+        let t = sn * sec;
         Side { x0, len, d0: rl - h * sec, d1: -h * sec * t * len, d2: -h * sec * (t * t + sec * sec) * len * len }
     }
 
