@@ -521,6 +521,23 @@ fn paper_plan_revolution_counts() {
         }
     }
     assert_eq!(totals, [1082, 666, 470]);
+    // SIMULATOR.md: "detected patch centre within 1 deg of the truth file's centre in at least
+    // 99 % of revolutions, in every run of all three data sets"; measured half-angle 5-14 deg.
+    for r in &runs {
+        let (revs, _) = revolutions(r);
+        let bd: Vec<(f64, f64)> = revs.iter().map(b_and_d).collect();
+        let within = bd.iter().filter(|(b, d)| (0.5 * (b + d)).abs() <= 1.0).count() as f64 / bd.len() as f64;
+        let worst = bd.iter().fold(0.0f64, |m, (b, d)| m.max((0.5 * (b + d)).abs()));
+        let (hmin, hmax) =
+            bd.iter().fold((f64::MAX, f64::MIN), |(lo, hi), (b, d)| (lo.min(0.5 * (d - b)), hi.max(0.5 * (d - b))));
+        eprintln!(
+            "{}: centre within 1 deg {:.1} % (worst {worst:.2} deg), (B-D)/2 {hmin:.2}..{hmax:.2} deg",
+            r.spec.name,
+            100.0 * within
+        );
+        assert!(within >= 0.99, "{}: {within}", r.spec.name);
+        assert!(hmin >= 5.0 && hmax <= 14.0, "{}: {hmin} {hmax}", r.spec.name);
+    }
     assert!((3_500_000..5_000_000).contains(&samples), "{samples}");
 }
 

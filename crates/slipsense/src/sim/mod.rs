@@ -10,7 +10,7 @@
 //! - **Rig** ([`rig`]): commanded slip from the programme, followed by a first-order controller;
 //!   `Omega = Vx (1 + kappa) / Re`, and the wheel angle `theta` is integrated from Omega
 //!   (trapezoidal rule at the DAQ rate), so the samples per revolution follow speed and slip
-//!   (`2 pi fs / Omega`: about 1233 at 60 km/h and 2467 at 30 km/h, 4020 N).
+//!   (`2 pi fs / Omega`: 1237 at 60 km/h and 2474 at 30 km/h, 4020 N, free rolling).
 //! - **Force** ([`magic_formula`]): `Fx = MF(kappa, Fz, mu)`, peak at slip 0.12 (driving) and
 //!   0.13 (braking).
 //! - **Tire** ([`tire`]): the liner's radius `r(phi)` (flat over the contact patch, half-angle
