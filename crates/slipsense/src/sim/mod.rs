@@ -10,7 +10,7 @@
 //! - **Rig** ([`rig`]): commanded slip from the programme, followed by a first-order controller;
 //!   `Omega = Vx (1 + kappa) / Re`, and the wheel angle `theta` is integrated from Omega
 //!   (trapezoidal rule at the DAQ rate), so the samples per revolution follow speed and slip
-//!   (`2 pi fs / Omega`: about 1233 at 60 km/h and 2467 at 30 km/h, 4020 N).
+//!   (`2 pi fs / Omega`: 1237 at 60 km/h and 2474 at 30 km/h, 4020 N, free rolling).
 //! - **Force** ([`magic_formula`]): `Fx = MF(kappa, Fz, mu)`, peak at slip 0.12 (driving) and
 //!   0.13 (braking).
 //! - **Tire** ([`tire`]): the liner's radius `r(phi)` (flat over the contact patch, half-angle
@@ -22,7 +22,8 @@
 //! - **Imperfections**: white noise per axis; tread-block impact ringing at entry and exit
 //!   (`A e^(-t/tau) sin(2 pi f t)`, `f` drawn in 1-3 kHz, `A = ringing_g (Vx / 60 km/h)^2`,
 //!   on az, -0.6 A on ax, 0.25 A on ay); a
-//!   revolution-to-revolution gain `1 + scatter N(0,1)` on the kinematic part, blended across the
+//!   revolution-to-revolution gain `1 + scatter z`, `z` standard normal truncated to +-2.5, on the
+//!   kinematic part, blended across the
 //!   top of the wheel (smoothstep), so it is constant over each patch; a fixed sensor rotation
 //!   `Rz Ry Rx` (misalignment) mixing the axes; a quantised encoder (`encoder_counts` per
 //!   revolution) with a zero drawn from the seed; optional dropouts (samples removed, the time
@@ -295,16 +296,18 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     let mut gain = |j: usize, rng: &mut ChaCha8Rng| -> f64 {
         while gains.len() <= j {
             let z: f64 = rng.sample(StandardNormal);
-            gains.push(1.0 + scatter * z);
+            gains.push(1.0 + scatter * z.clamp(-2.5, 2.5));
         }
         gains.get(j).copied().unwrap_or(1.0)
     };
     let smooth = |s: f64| s * s * (3.0 - 2.0 * s);
 
     let mut prev: Option<(f64, f64, f64, f64, f64)> = None; // (t, u, theta, kappa, fx)
+    let mut cached = (kappa0, fx0, Liner::new(tire, &geom, fx0, fz));
     let mut next_centre: usize = 0;
     let mut last_clear = 0usize; // last sample at least 90 deg from any patch centre
     let mut i = 0usize;
+    let mut rig_phase = 0usize; // i mod ratio
     while i < max_samples {
         let t = i as f64 / fs;
         if i > 0 {
@@ -315,8 +318,13 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
         }
         let kappa = ctrl.kappa;
         let omega_dot = vx * ctrl.kappa_dot / re;
-        let fx = mf.fx(kappa);
-        let liner = Liner::new(tire, &geom, fx, fz);
+        // the force and the liner's shape, recomputed when the slip has moved by more than 1e-9
+        // (an Fx change below 1e-4 N): a settled step costs no Magic Formula or shape per sample
+        if (kappa - cached.0).abs() > 1e-9 || i == 0 {
+            let fx = mf.fx(kappa);
+            cached = (kappa, fx, Liner::new(tire, &geom, fx, fz));
+        }
+        let (fx, liner) = (cached.1, cached.2);
         let u = theta - liner.shift_rad; // unwrapped angle from the first patch centre
         if u >= u_end {
             break;
@@ -412,7 +420,7 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
         az.push(m[2]);
         let enc = ((theta.to_degrees() + encoder_zero_deg) * counts / 360.0).floor().rem_euclid(counts);
         angle.push(enc * 360.0 / counts);
-        if i.is_multiple_of(ratio) {
+        if rig_phase == 0 {
             let n = |r: &mut ChaCha8Rng| -> f64 { r.sample(StandardNormal) };
             rig_t.push(t);
             r_slip.push(kappa + plan.rig.slip_noise * n(&mut rng_rig));
@@ -420,6 +428,7 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
             r_fz.push(fz + plan.rig.fz_noise_n * n(&mut rng_rig));
             r_vx.push(spec.vx_kmh + plan.rig.vx_noise_kmh * n(&mut rng_rig));
         }
+        rig_phase = if rig_phase + 1 == ratio { 0 } else { rig_phase + 1 };
         i += 1;
     }
     if let RunLength::Duration(_) = spec.length {
