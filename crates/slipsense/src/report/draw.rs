@@ -1,4 +1,5 @@
-//! Drawing a [`Figure`] with `plotters` onto its SVG and bitmap backends.
+//! Drawing a [`Figure`] (the paper's Figs. 6-25, see [`super::plot`]) with `plotters` onto its
+//! SVG and bitmap backends.
 //!
 //! Every chart kind is drawn by one generic function over the backend, so the SVG and the PNG of
 //! a figure come from the same code. Text uses the embedded DejaVu Sans, registered with

@@ -21,6 +21,20 @@
 //! Box statistics ([`box_stats`]) follow R's `boxplot.stats(x, coef = 1.5)`: the hinges are
 //! Tukey's (`fivenum`), the whiskers reach the most extreme data within `1.5·IQR` of the hinges,
 //! and data beyond are outliers.
+//!
+//! ```
+//! use slipsense::report::plot::{render_png, render_svg, Figure, MarkerShape, Series, XyChart};
+//! let measured = vec![-2.0, 0.0, 1.5, 3.0];
+//! let estimated = vec![-1.8, 0.1, 1.4, 3.2];
+//! let chart = XyChart::new("measured κ (%)", "estimated κ (%)")
+//!     .series(Series::markers("ANN, a_z", measured, estimated, MarkerShape::Circle))
+//!     .identity_line();
+//! let fig = Figure::single("Fig. 20: Data Set 1", chart);
+//! let svg = render_svg(&fig)?;
+//! let png = render_png(&fig)?;
+//! assert!(svg.starts_with("<svg") && png.starts_with(b"\x89PNG"));
+//! # Ok::<(), slipsense::report::ReportError>(())
+//! ```
 
 use std::path::Path;
 
