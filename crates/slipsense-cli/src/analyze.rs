@@ -19,18 +19,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use rayon::prelude::*;
 
 use slipsense::analysis;
-use slipsense::campaign::{self, Input};
-use slipsense::recording::{self, ChannelMap};
+use slipsense::campaign;
+use slipsense::recording;
 use slipsense::report::analysis::{build, AnalysisData, AnalysisFigures, Picks, RecordingCurves};
 use slipsense::report::{write_figure, Figure, Report};
 use slipsense::revolution::{Features, PreprocessConfig};
 use slipsense::samples::SampleSet;
 use slipsense::sim::{self, Plan};
 
-use crate::progress::bar;
 
 #[derive(Args)]
 pub struct AnalyzeArgs {
@@ -146,23 +144,8 @@ pub fn analyze(a: AnalyzeArgs) -> Result<String> {
         return Ok(summary_line(&figs, &a.out));
     }
 
-    let map = match &a.channels {
-        Some(p) => ChannelMap::load(p)?,
-        None => ChannelMap::default(),
-    };
-    let inputs = campaign::resolve_inputs(&a.inputs)?;
-    let cfg = PreprocessConfig::default();
-    let pb = bar(inputs.len() as u64, "preprocess");
-    let items: Vec<campaign::Processed> = inputs
-        .par_iter()
-        .map(|input: &Input| -> Result<campaign::Processed> {
-            let rec = recording::read(&input.path, &map)?;
-            let p = campaign::process(&rec, &input.meta, &cfg).with_context(|| input.path.display().to_string())?;
-            pb.inc(1);
-            Ok(p)
-        })
-        .collect::<Result<_>>()?;
-    pb.finish_and_clear();
+    let crate::commands::Loaded { inputs, map, cfg, processed: items } =
+        crate::commands::read_and_process(&a.inputs, a.channels.as_ref())?;
     let extractions: Vec<(String, slipsense::revolution::Extraction)> =
         items.iter().map(|p| (p.run.clone(), p.extraction.clone())).collect();
     let (set, features, summary) = campaign::combine(items);

@@ -107,15 +107,29 @@ pub struct PreprocessArgs {
     out: PathBuf,
 }
 
-pub fn preprocess(a: PreprocessArgs) -> Result<String> {
-    let map = match &a.channels {
+/// Recordings read and pre-processed, with what was needed to read them.
+pub struct Loaded {
+    /// The recordings resolved from the command line, with their run metadata.
+    pub inputs: Vec<Input>,
+    /// The channel map they were read with.
+    pub map: ChannelMap,
+    /// The pre-processing configuration.
+    pub cfg: PreprocessConfig,
+    /// One result per input, in input order.
+    pub processed: Vec<campaign::Processed>,
+}
+
+/// Read and pre-process every recording of `inputs` (directories or files) in parallel, with a
+/// progress bar.
+pub fn read_and_process(inputs: &[PathBuf], channels: Option<&PathBuf>) -> Result<Loaded> {
+    let map = match channels {
         Some(p) => ChannelMap::load(p)?,
         None => ChannelMap::default(),
     };
-    let inputs = campaign::resolve_inputs(&a.inputs)?;
+    let inputs = campaign::resolve_inputs(inputs)?;
     let cfg = PreprocessConfig::default();
     let pb = bar(inputs.len() as u64, "preprocess");
-    let results: Vec<campaign::Processed> = inputs
+    let results = inputs
         .par_iter()
         .map(|input: &Input| -> Result<campaign::Processed> {
             let rec = recording::read(&input.path, &map)?;
@@ -123,8 +137,13 @@ pub fn preprocess(a: PreprocessArgs) -> Result<String> {
             pb.inc(1);
             Ok(p)
         })
-        .collect::<Result<_>>()?;
+        .collect::<Result<_>>();
     pb.finish_and_clear();
+    Ok(Loaded { processed: results?, inputs, map, cfg })
+}
+
+pub fn preprocess(a: PreprocessArgs) -> Result<String> {
+    let results = read_and_process(&a.inputs, a.channels.as_ref())?.processed;
     let (set, features, summary) = campaign::combine(results);
     if set.rows.is_empty() {
         bail!("no complete revolution in {} recording(s): {}", summary.recordings, summary);
