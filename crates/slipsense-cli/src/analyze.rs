@@ -29,7 +29,6 @@ use slipsense::revolution::{Features, PreprocessConfig};
 use slipsense::samples::SampleSet;
 use slipsense::sim::{self, Plan};
 
-
 #[derive(Args)]
 pub struct AnalyzeArgs {
     /// A campaign directory, recording files, or one samples file (.csv/.parquet).

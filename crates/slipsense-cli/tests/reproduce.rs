@@ -41,7 +41,9 @@ fn reproduce_writes_every_table_figure_and_the_report() {
     let t2 = std::fs::read_to_string(out.join("table2.csv")).unwrap();
     let mut lines = t2.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    for col in ["dataset", "inputs", "regressor", "nrms_pct", "rmse_pp", "nrms_sd_pct", "nrms_rms_pct", "paper_nrms_pct"] {
+    for col in
+        ["dataset", "inputs", "regressor", "nrms_pct", "rmse_pp", "nrms_sd_pct", "nrms_rms_pct", "paper_nrms_pct"]
+    {
         assert!(header.contains(&col), "table2.csv lacks {col}");
     }
     let rows: Vec<&str> = lines.filter(|l| !l.is_empty()).collect();

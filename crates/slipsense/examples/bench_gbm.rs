@@ -72,12 +72,7 @@ fn write_csv(path: &str, x: &Matrix, y: &[f64]) -> Result<(), Box<dyn Error>> {
 
 fn main() -> Result<(), Box<dyn Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let get = |k: &str| {
-        args.iter()
-            .position(|a| a == k)
-            .and_then(|i| args.get(i + 1))
-            .cloned()
-    };
+    let get = |k: &str| args.iter().position(|a| a == k).and_then(|i| args.get(i + 1)).cloned();
     let (x, y) = match get("--csv") {
         Some(p) => read_csv(&p)?,
         None => synthetic(1553, 60),
@@ -87,16 +82,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     }
     let trees: usize = get("--trees").map_or(Ok(4295), |s| s.parse())?;
     let repeat: usize = get("--repeat").map_or(Ok(3), |s| s.parse())?;
-    let threads: Vec<usize> = get("--threads")
-        .unwrap_or_else(|| "1,2".into())
-        .split(',')
-        .map(|s| s.parse())
-        .collect::<Result<_, _>>()?;
-    let params = GbmParams {
-        trees,
-        ..GbmParams::default()
-    }
-    .check()?;
+    let threads: Vec<usize> =
+        get("--threads").unwrap_or_else(|| "1,2".into()).split(',').map(|s| s.parse()).collect::<Result<_, _>>()?;
+    let params = GbmParams { trees, ..GbmParams::default() }.check()?;
     let mut last_pred = Vec::new();
     for &t in &threads {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
@@ -108,13 +96,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             best = best.min(secs);
             last_pred = model.predict(&x)?;
         }
-        let rmse = (last_pred
-            .iter()
-            .zip(&y)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>()
-            / y.len() as f64)
-            .sqrt();
+        let rmse = (last_pred.iter().zip(&y).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / y.len() as f64).sqrt();
         println!(
             "{{\"impl\": \"slipsense\", \"threads\": {t}, \"seconds\": {best:.4}, \"rows\": {}, \"inputs\": {}, \"trees\": {trees}, \"train_rmse\": {rmse:.6e}}}",
             x.n_rows(),

@@ -65,36 +65,20 @@ pub struct GbmParams {
 impl Default for GbmParams {
     /// The paper's settings (METHOD.md §5).
     fn default() -> GbmParams {
-        GbmParams {
-            trees: 4295,
-            splits: 3,
-            shrinkage: 0.1,
-            min_obs: 10,
-            bag_fraction: 1.0,
-        }
+        GbmParams { trees: 4295, splits: 3, shrinkage: 0.1, min_obs: 10, bag_fraction: 1.0 }
     }
 }
 
 fn bad(name: &'static str, value: impl ToString, valid: &'static str) -> LearnError {
-    LearnError::InvalidParameter {
-        name,
-        value: value.to_string(),
-        valid,
-    }
+    LearnError::InvalidParameter { name, value: value.to_string(), valid }
 }
 
 fn parse_usize(name: &'static str, value: &str, valid: &'static str) -> Result<usize, LearnError> {
-    value
-        .trim()
-        .parse::<usize>()
-        .map_err(|_| bad(name, value, valid))
+    value.trim().parse::<usize>().map_err(|_| bad(name, value, valid))
 }
 
 fn parse_f64(name: &'static str, value: &str, valid: &'static str) -> Result<f64, LearnError> {
-    value
-        .trim()
-        .parse::<f64>()
-        .map_err(|_| bad(name, value, valid))
+    value.trim().parse::<f64>().map_err(|_| bad(name, value, valid))
 }
 
 const TREES_VALID: &str = "an integer in 1..=1000000";
@@ -136,11 +120,7 @@ impl GbmParams {
             "min_obs" => next.min_obs = parse_usize("min_obs", value, MINOBS_VALID)?,
             "bag_fraction" => next.bag_fraction = parse_f64("bag_fraction", value, BAG_VALID)?,
             _ => {
-                return Err(LearnError::UnknownKey {
-                    regressor: "gbm",
-                    key: key.to_string(),
-                    valid: KEYS.to_string(),
-                })
+                return Err(LearnError::UnknownKey { regressor: "gbm", key: key.to_string(), valid: KEYS.to_string() })
             }
         }
         next.check()?;
@@ -193,9 +173,7 @@ impl GbmModel {
 
     /// An error unless every tree is well formed for this model's inputs (for loaded models).
     pub fn validate(&self) -> Result<(), LearnError> {
-        self.trees
-            .iter()
-            .try_for_each(|t| t.validate(self.n_features))
+        self.trees.iter().try_for_each(|t| t.validate(self.n_features))
     }
 
     /// Predictions using only the first `n_trees` trees (R `predict.gbm(n.trees = ...)`).
@@ -216,27 +194,16 @@ impl GbmModel {
 }
 
 /// The error for a tree that [`Tree::predict_row`] cannot walk (only a hand-edited model file).
-pub(crate) const MALFORMED: LearnError = LearnError::Shape {
-    what: "tree node links (malformed model)",
-    expected: 0,
-    got: 0,
-};
+pub(crate) const MALFORMED: LearnError =
+    LearnError::Shape { what: "tree node links (malformed model)", expected: 0, got: 0 };
 
 /// Column count and finiteness of inputs to predict.
 pub(crate) fn check_inputs(x: &Matrix, n_features: usize) -> Result<(), LearnError> {
     if x.n_cols() != n_features {
-        return Err(LearnError::Shape {
-            what: "input columns",
-            expected: n_features,
-            got: x.n_cols(),
-        });
+        return Err(LearnError::Shape { what: "input columns", expected: n_features, got: x.n_cols() });
     }
     match x.as_slice().iter().position(|v| !v.is_finite()) {
-        Some(k) => Err(LearnError::NonFinite {
-            what: "input",
-            row: k / n_features,
-            col: k % n_features,
-        }),
+        Some(k) => Err(LearnError::NonFinite { what: "input", row: k / n_features, col: k % n_features }),
         None => Ok(()),
     }
 }
@@ -309,8 +276,7 @@ impl Fit for ValidGbmParams {
             } else {
                 ws.set_full(&z);
             }
-            let (t, leaves) =
-                tree::grow_best_first(&pre, &mut ws, p.splits, p.min_obs, p.shrinkage);
+            let (t, leaves) = tree::grow_best_first(&pre, &mut ws, p.splits, p.min_obs, p.shrinkage);
             for leaf in &leaves {
                 let v = t.nodes[leaf.node].value;
                 for r in tree::leaf_rows(&pre, &ws, leaf) {
@@ -329,22 +295,13 @@ impl Fit for ValidGbmParams {
                 progress.update(trees.len() as u64, p.trees as u64);
             }
         }
-        let mse = y
-            .iter()
-            .zip(&f)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>()
-            / n as f64;
+        let mse = y.iter().zip(&f).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / n as f64;
         Ok(GbmModel {
             params: p.clone(),
             n_features: x.n_cols(),
             init,
             trees,
-            report: FitReport {
-                stop: Stop::Completed,
-                steps: p.trees,
-                criterion: Some(mse),
-            },
+            report: FitReport { stop: Stop::Completed, steps: p.trees, criterion: Some(mse) },
         })
     }
 }
@@ -356,10 +313,7 @@ mod tests {
 
     fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         assert_eq!(a.len(), b.len());
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max)
+        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
     }
 
     /// R gbm 2.1.8.1 (gaussian, n.trees = 300, interaction.depth = 3, shrinkage = 0.1,
@@ -370,10 +324,7 @@ mod tests {
         let (x, y) = testdata::load("regression_train.csv");
         let (xt, _) = testdata::load("regression_test.csv");
         let r = testdata::references();
-        let params = GbmParams {
-            trees: 300,
-            ..GbmParams::default()
-        };
+        let params = GbmParams { trees: 300, ..GbmParams::default() };
         let model = params.check().unwrap().fit(&x, &y, 0).unwrap();
         let train = model.predict(&x).unwrap();
         let test = model.predict(&xt).unwrap();
@@ -388,9 +339,7 @@ mod tests {
     fn small(n: usize, p: usize, seed: u64) -> (Matrix, Vec<f64>) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let d: Vec<f64> = (0..n * p).map(|_| rng.gen()).collect();
-        let y = (0..n)
-            .map(|i| (4.0 * d[i * p]).sin() + d[i * p + 1] * d[i * p + 2])
-            .collect();
+        let y = (0..n).map(|i| (4.0 * d[i * p]).sin() + d[i * p + 1] * d[i * p + 2]).collect();
         (Matrix::new(d, n, p).unwrap(), y)
     }
 
@@ -406,26 +355,13 @@ mod tests {
         assert!(ok(|p| p.splits = 1) && ok(|p| p.splits = 49));
         assert!(!ok(|p| p.splits = 0) && !ok(|p| p.splits = 50));
         assert!(ok(|p| p.shrinkage = 1e-12) && ok(|p| p.shrinkage = 1.0));
-        assert!(
-            !ok(|p| p.shrinkage = 0.0)
-                && !ok(|p| p.shrinkage = 1.0 + 1e-12)
-                && !ok(|p| p.shrinkage = f64::NAN)
-        );
+        assert!(!ok(|p| p.shrinkage = 0.0) && !ok(|p| p.shrinkage = 1.0 + 1e-12) && !ok(|p| p.shrinkage = f64::NAN));
         assert!(ok(|p| p.min_obs = 1) && ok(|p| p.min_obs = 1_000_000));
         assert!(!ok(|p| p.min_obs = 0) && !ok(|p| p.min_obs = 1_000_001));
         assert!(ok(|p| p.bag_fraction = 1e-12) && ok(|p| p.bag_fraction = 1.0));
         assert!(!ok(|p| p.bag_fraction = 0.0) && !ok(|p| p.bag_fraction = 1.0 + 1e-12));
-        match (GbmParams {
-            splits: 50,
-            ..GbmParams::default()
-        })
-        .check()
-        {
-            Err(LearnError::InvalidParameter {
-                name: "splits",
-                value,
-                ..
-            }) => assert_eq!(value, "50"),
+        match (GbmParams { splits: 50, ..GbmParams::default() }).check() {
+            Err(LearnError::InvalidParameter { name: "splits", value, .. }) => assert_eq!(value, "50"),
             other => panic!("{other:?}"),
         }
     }
@@ -438,16 +374,7 @@ mod tests {
         p.set("shrinkage", "0.05").unwrap();
         p.set("min_obs", "5").unwrap();
         p.set("bag_fraction", "0.5").unwrap();
-        assert_eq!(
-            p,
-            GbmParams {
-                trees: 300,
-                splits: 2,
-                shrinkage: 0.05,
-                min_obs: 5,
-                bag_fraction: 0.5
-            }
-        );
+        assert_eq!(p, GbmParams { trees: 300, splits: 2, shrinkage: 0.05, min_obs: 5, bag_fraction: 0.5 });
         match p.set("depth", "3") {
             Err(LearnError::UnknownKey { key, valid, .. }) => {
                 assert_eq!(key, "depth");
@@ -455,68 +382,28 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
-        assert!(matches!(
-            p.set("trees", "many"),
-            Err(LearnError::InvalidParameter { name: "trees", .. })
-        ));
-        assert!(matches!(
-            p.set("shrinkage", "2"),
-            Err(LearnError::InvalidParameter {
-                name: "shrinkage",
-                ..
-            })
-        ));
-        assert_eq!(
-            p.trees, 300,
-            "a rejected value leaves the parameters unchanged"
-        );
+        assert!(matches!(p.set("trees", "many"), Err(LearnError::InvalidParameter { name: "trees", .. })));
+        assert!(matches!(p.set("shrinkage", "2"), Err(LearnError::InvalidParameter { name: "shrinkage", .. })));
+        assert_eq!(p.trees, 300, "a rejected value leaves the parameters unchanged");
     }
 
     #[test]
     fn bad_input_is_an_error() {
-        let v = GbmParams {
-            trees: 5,
-            ..GbmParams::default()
-        }
-        .check()
-        .unwrap();
+        let v = GbmParams { trees: 5, ..GbmParams::default() }.check().unwrap();
         let (x, mut y) = small(50, 3, 1);
-        assert!(matches!(
-            v.fit(&Matrix::new(vec![], 0, 3).unwrap(), &[], 0),
-            Err(LearnError::Empty)
-        ));
+        assert!(matches!(v.fit(&Matrix::new(vec![], 0, 3).unwrap(), &[], 0), Err(LearnError::Empty)));
         y[7] = f64::NAN;
-        assert!(matches!(
-            v.fit(&x, &y, 0),
-            Err(LearnError::NonFinite {
-                what: "target",
-                row: 7,
-                ..
-            })
-        ));
+        assert!(matches!(v.fit(&x, &y, 0), Err(LearnError::NonFinite { what: "target", row: 7, .. })));
         let mut d = x.as_slice().to_vec();
         d[4] = f64::INFINITY;
         let bad = Matrix::new(d, 50, 3).unwrap();
-        assert!(matches!(
-            v.fit(&bad, &y, 0),
-            Err(LearnError::NonFinite {
-                what: "input",
-                row: 1,
-                col: 1
-            })
-        ));
+        assert!(matches!(v.fit(&bad, &y, 0), Err(LearnError::NonFinite { what: "input", row: 1, col: 1 })));
         // R gbm.fit: n * bag_fraction must exceed 2 * min_obs + 1 = 21.
         let (x, y) = small(21, 3, 2);
-        assert!(matches!(
-            v.fit(&x, &y, 0),
-            Err(LearnError::TooFewRows { .. })
-        ));
+        assert!(matches!(v.fit(&x, &y, 0), Err(LearnError::TooFewRows { .. })));
         let (x, y) = small(22, 3, 2);
         let m = v.fit(&x, &y, 0).unwrap();
-        assert!(matches!(
-            m.predict(&Matrix::new(vec![0.0; 4], 1, 4).unwrap()),
-            Err(LearnError::Shape { .. })
-        ));
+        assert!(matches!(m.predict(&Matrix::new(vec![0.0; 4], 1, 4).unwrap()), Err(LearnError::Shape { .. })));
         assert!(matches!(
             m.predict(&Matrix::new(vec![0.0, f64::NAN, 0.0], 1, 3).unwrap()),
             Err(LearnError::NonFinite { .. })
@@ -527,18 +414,9 @@ mod tests {
     #[test]
     fn thread_count_does_not_change_the_fit() {
         let (x, y) = small(700, 40, 3);
-        let v = GbmParams {
-            trees: 20,
-            ..GbmParams::default()
-        }
-        .check()
-        .unwrap();
+        let v = GbmParams { trees: 20, ..GbmParams::default() }.check().unwrap();
         let fit_in = |t: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .unwrap()
-                .install(|| v.fit(&x, &y, 0).unwrap())
+            rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap().install(|| v.fit(&x, &y, 0).unwrap())
         };
         assert_eq!(fit_in(1), fit_in(2));
     }
@@ -546,13 +424,7 @@ mod tests {
     #[test]
     fn bagging_is_seeded_and_takes_floor_fraction() {
         let (x, y) = small(200, 5, 4);
-        let v = GbmParams {
-            trees: 30,
-            bag_fraction: 0.5,
-            ..GbmParams::default()
-        }
-        .check()
-        .unwrap();
+        let v = GbmParams { trees: 30, bag_fraction: 0.5, ..GbmParams::default() }.check().unwrap();
         let a = v.fit(&x, &y, 1).unwrap();
         assert_eq!(a, v.fit(&x, &y, 1).unwrap());
         assert_ne!(a, v.fit(&x, &y, 2).unwrap());
@@ -560,23 +432,10 @@ mod tests {
         let mut bag = vec![0u32; 200];
         for _ in 0..50 {
             draw_bag(&mut rng, 100, &mut bag);
-            assert_eq!(
-                bag.iter().sum::<u32>(),
-                100,
-                "floor(0.5 * 200) rows, none twice"
-            );
+            assert_eq!(bag.iter().sum::<u32>(), 100, "floor(0.5 * 200) rows, none twice");
         }
-        let full = GbmParams {
-            trees: 30,
-            ..GbmParams::default()
-        }
-        .check()
-        .unwrap();
-        assert_eq!(
-            full.fit(&x, &y, 1).unwrap(),
-            full.fit(&x, &y, 2).unwrap(),
-            "no bagging: seed unused"
-        );
+        let full = GbmParams { trees: 30, ..GbmParams::default() }.check().unwrap();
+        assert_eq!(full.fit(&x, &y, 1).unwrap(), full.fit(&x, &y, 2).unwrap(), "no bagging: seed unused");
         // Still fits: training error well below the target's variance.
         let mean = y.iter().sum::<f64>() / 200.0;
         let var = y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 200.0;
@@ -586,14 +445,7 @@ mod tests {
     #[test]
     fn model_serde_round_trip_predicts_the_same() {
         let (x, y) = small(100, 4, 5);
-        let m = GbmParams {
-            trees: 10,
-            ..GbmParams::default()
-        }
-        .check()
-        .unwrap()
-        .fit(&x, &y, 0)
-        .unwrap();
+        let m = GbmParams { trees: 10, ..GbmParams::default() }.check().unwrap().fit(&x, &y, 0).unwrap();
         let back: GbmModel = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
         back.validate().unwrap();
         assert_eq!(back.predict(&x).unwrap(), m.predict(&x).unwrap());

@@ -62,20 +62,12 @@ pub struct RfParams {
 impl Default for RfParams {
     /// The paper's settings (METHOD.md §5), randomForest's regression defaults otherwise.
     fn default() -> RfParams {
-        RfParams {
-            trees: 50,
-            mtry: None,
-            nodesize: 5,
-        }
+        RfParams { trees: 50, mtry: None, nodesize: 5 }
     }
 }
 
 fn bad(name: &'static str, value: impl ToString, valid: &'static str) -> LearnError {
-    LearnError::InvalidParameter {
-        name,
-        value: value.to_string(),
-        valid,
-    }
+    LearnError::InvalidParameter { name, value: value.to_string(), valid }
 }
 
 impl RfParams {
@@ -107,18 +99,8 @@ impl RfParams {
                     Some(v.parse().map_err(|_| bad("mtry", value, MTRY_VALID))?)
                 }
             }
-            "nodesize" => {
-                next.nodesize = v
-                    .parse()
-                    .map_err(|_| bad("nodesize", value, NODESIZE_VALID))?
-            }
-            _ => {
-                return Err(LearnError::UnknownKey {
-                    regressor: "rf",
-                    key: key.to_string(),
-                    valid: KEYS.to_string(),
-                })
-            }
+            "nodesize" => next.nodesize = v.parse().map_err(|_| bad("nodesize", value, NODESIZE_VALID))?,
+            _ => return Err(LearnError::UnknownKey { regressor: "rf", key: key.to_string(), valid: KEYS.to_string() }),
         }
         next.check()?;
         *self = next;
@@ -175,9 +157,7 @@ impl RfModel {
 
     /// An error unless every tree is well formed for this model's inputs (for loaded models).
     pub fn validate(&self) -> Result<(), LearnError> {
-        self.trees
-            .iter()
-            .try_for_each(|t| t.validate(self.n_features))
+        self.trees.iter().try_for_each(|t| t.validate(self.n_features))
     }
 }
 
@@ -268,11 +248,7 @@ impl Fit for ValidRfParams {
             mtry,
             n_features: p,
             trees: grown.into_iter().map(|(t, _)| t).collect(),
-            report: FitReport {
-                stop: Stop::Completed,
-                steps: self.0.trees,
-                criterion,
-            },
+            report: FitReport { stop: Stop::Completed, steps: self.0.trees, criterion },
         })
     }
 }
@@ -285,18 +261,8 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     fn nrms(pred: &[f64], y: &[f64]) -> f64 {
-        let rmse = (pred
-            .iter()
-            .zip(y)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>()
-            / y.len() as f64)
-            .sqrt();
-        let (lo, hi) = y
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
-                (l.min(v), h.max(v))
-            });
+        let rmse = (pred.iter().zip(y).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / y.len() as f64).sqrt();
+        let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
         100.0 * rmse / (hi - lo)
     }
 
@@ -307,24 +273,17 @@ mod tests {
         let (x, y) = testdata::load("regression_train.csv");
         let (xt, yt) = testdata::load("regression_test.csv");
         let v = RfParams::default().check().unwrap();
-        let runs: Vec<f64> = (1..=10u64)
-            .map(|s| nrms(&v.fit(&x, &y, s).unwrap().predict(&xt).unwrap(), &yt))
-            .collect();
+        let runs: Vec<f64> = (1..=10u64).map(|s| nrms(&v.fit(&x, &y, s).unwrap().predict(&xt).unwrap(), &yt)).collect();
         let mean = runs.iter().sum::<f64>() / runs.len() as f64;
         let r_mean = (9.815 + 9.973 + 9.904 + 10.364 + 9.876) / 5.0;
         eprintln!("rf test NRMS over seeds 1..10: {runs:.3?}, mean {mean:.4} % (R {r_mean:.4} %)");
-        assert!(
-            ((mean - r_mean) / r_mean).abs() < 0.025,
-            "mean {mean} vs R {r_mean}"
-        );
+        assert!(((mean - r_mean) / r_mean).abs() < 0.025, "mean {mean} vs R {r_mean}");
     }
 
     fn small(n: usize, p: usize, seed: u64) -> (Matrix, Vec<f64>) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let d: Vec<f64> = (0..n * p).map(|_| rng.gen()).collect();
-        let y = (0..n)
-            .map(|i| (4.0 * d[i * p]).sin() + d[i * p + 1] * d[i * p + 2])
-            .collect();
+        let y = (0..n).map(|i| (4.0 * d[i * p]).sin() + d[i * p + 1] * d[i * p + 2]).collect();
         (Matrix::new(d, n, p).unwrap(), y)
     }
 
@@ -332,71 +291,16 @@ mod tests {
     fn ranges_just_inside_and_outside() {
         let ok = |p: RfParams| p.check().is_ok();
         let d = RfParams::default();
-        assert!(
-            ok(RfParams {
-                trees: 1,
-                ..d.clone()
-            }) && ok(RfParams {
-                trees: 100_000,
-                ..d.clone()
-            })
-        );
-        assert!(
-            !ok(RfParams {
-                trees: 0,
-                ..d.clone()
-            }) && !ok(RfParams {
-                trees: 100_001,
-                ..d.clone()
-            })
-        );
-        assert!(
-            ok(RfParams {
-                nodesize: 1,
-                ..d.clone()
-            }) && ok(RfParams {
-                nodesize: 1_000_000,
-                ..d.clone()
-            })
-        );
-        assert!(
-            !ok(RfParams {
-                nodesize: 0,
-                ..d.clone()
-            }) && !ok(RfParams {
-                nodesize: 1_000_001,
-                ..d.clone()
-            })
-        );
-        assert!(
-            ok(RfParams {
-                mtry: Some(1),
-                ..d.clone()
-            }) && !ok(RfParams {
-                mtry: Some(0),
-                ..d.clone()
-            })
-        );
+        assert!(ok(RfParams { trees: 1, ..d.clone() }) && ok(RfParams { trees: 100_000, ..d.clone() }));
+        assert!(!ok(RfParams { trees: 0, ..d.clone() }) && !ok(RfParams { trees: 100_001, ..d.clone() }));
+        assert!(ok(RfParams { nodesize: 1, ..d.clone() }) && ok(RfParams { nodesize: 1_000_000, ..d.clone() }));
+        assert!(!ok(RfParams { nodesize: 0, ..d.clone() }) && !ok(RfParams { nodesize: 1_000_001, ..d.clone() }));
+        assert!(ok(RfParams { mtry: Some(1), ..d.clone() }) && !ok(RfParams { mtry: Some(0), ..d.clone() }));
         // mtry <= p is checked at fit.
         let (x, y) = small(40, 3, 1);
-        assert!(RfParams {
-            mtry: Some(3),
-            trees: 2,
-            ..d.clone()
-        }
-        .check()
-        .unwrap()
-        .fit(&x, &y, 0)
-        .is_ok());
+        assert!(RfParams { mtry: Some(3), trees: 2, ..d.clone() }.check().unwrap().fit(&x, &y, 0).is_ok());
         assert!(matches!(
-            RfParams {
-                mtry: Some(4),
-                trees: 2,
-                ..d
-            }
-            .check()
-            .unwrap()
-            .fit(&x, &y, 0),
+            RfParams { mtry: Some(4), trees: 2, ..d }.check().unwrap().fit(&x, &y, 0),
             Err(LearnError::InvalidParameter { name: "mtry", .. })
         ));
         assert_eq!(RfParams::default().check().unwrap().mtry_for(20), 6);
@@ -409,59 +313,22 @@ mod tests {
         p.set("trees", "10").unwrap();
         p.set("mtry", "4").unwrap();
         p.set("nodesize", "3").unwrap();
-        assert_eq!(
-            p,
-            RfParams {
-                trees: 10,
-                mtry: Some(4),
-                nodesize: 3
-            }
-        );
+        assert_eq!(p, RfParams { trees: 10, mtry: Some(4), nodesize: 3 });
         p.set("mtry", "auto").unwrap();
         assert_eq!(p.mtry, None);
-        assert!(matches!(
-            p.set("ntree", "3"),
-            Err(LearnError::UnknownKey { .. })
-        ));
-        assert!(matches!(
-            p.set("mtry", "0"),
-            Err(LearnError::InvalidParameter { name: "mtry", .. })
-        ));
-        assert!(matches!(
-            p.set("nodesize", "-1"),
-            Err(LearnError::InvalidParameter {
-                name: "nodesize",
-                ..
-            })
-        ));
+        assert!(matches!(p.set("ntree", "3"), Err(LearnError::UnknownKey { .. })));
+        assert!(matches!(p.set("mtry", "0"), Err(LearnError::InvalidParameter { name: "mtry", .. })));
+        assert!(matches!(p.set("nodesize", "-1"), Err(LearnError::InvalidParameter { name: "nodesize", .. })));
     }
 
     #[test]
     fn bad_input_is_an_error() {
-        let v = RfParams {
-            trees: 3,
-            ..RfParams::default()
-        }
-        .check()
-        .unwrap();
-        assert!(matches!(
-            v.fit(&Matrix::new(vec![], 0, 3).unwrap(), &[], 0),
-            Err(LearnError::Empty)
-        ));
+        let v = RfParams { trees: 3, ..RfParams::default() }.check().unwrap();
+        assert!(matches!(v.fit(&Matrix::new(vec![], 0, 3).unwrap(), &[], 0), Err(LearnError::Empty)));
         let (x, mut y) = small(30, 3, 2);
         y[0] = f64::NAN;
-        assert!(matches!(
-            v.fit(&x, &y, 0),
-            Err(LearnError::NonFinite {
-                what: "target",
-                row: 0,
-                ..
-            })
-        ));
-        assert!(matches!(
-            v.fit(&x, &y[..29], 0),
-            Err(LearnError::Shape { .. })
-        ));
+        assert!(matches!(v.fit(&x, &y, 0), Err(LearnError::NonFinite { what: "target", row: 0, .. })));
+        assert!(matches!(v.fit(&x, &y[..29], 0), Err(LearnError::Shape { .. })));
     }
 
     /// regTree: the root is always split; a child with <= nodesize rows is terminal. With
@@ -469,26 +336,10 @@ mod tests {
     #[test]
     fn nodesize_terminal_rule() {
         let (x, y) = small(60, 3, 3);
-        let m = RfParams {
-            trees: 5,
-            nodesize: 60,
-            mtry: Some(3),
-        }
-        .check()
-        .unwrap()
-        .fit(&x, &y, 9)
-        .unwrap();
+        let m = RfParams { trees: 5, nodesize: 60, mtry: Some(3) }.check().unwrap().fit(&x, &y, 9).unwrap();
         assert!(m.trees().iter().all(|t| t.nodes.len() == 3));
         // nodesize 1: grown until pure or single (bootstrap) rows; leaves then hold one value.
-        let m = RfParams {
-            trees: 2,
-            nodesize: 1,
-            mtry: Some(3),
-        }
-        .check()
-        .unwrap()
-        .fit(&x, &y, 9)
-        .unwrap();
+        let m = RfParams { trees: 2, nodesize: 1, mtry: Some(3) }.check().unwrap().fit(&x, &y, 9).unwrap();
         let train = m.trees()[0].nodes.iter().filter(|n| n.is_leaf()).count();
         assert!(train > 20, "{train} leaves");
     }
@@ -496,18 +347,9 @@ mod tests {
     #[test]
     fn seeded_and_independent_of_threads() {
         let (x, y) = small(150, 6, 4);
-        let v = RfParams {
-            trees: 8,
-            ..RfParams::default()
-        }
-        .check()
-        .unwrap();
+        let v = RfParams { trees: 8, ..RfParams::default() }.check().unwrap();
         let fit_in = |t: usize, s: u64| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .unwrap()
-                .install(|| v.fit(&x, &y, s).unwrap())
+            rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap().install(|| v.fit(&x, &y, s).unwrap())
         };
         let a = fit_in(1, 7);
         assert_eq!(a, fit_in(2, 7));

@@ -80,13 +80,7 @@ type NodeTuple = (u32, f64, u32, u32, f64);
 
 impl From<NodeTuple> for Node {
     fn from(t: NodeTuple) -> Node {
-        Node {
-            feature: t.0,
-            threshold: t.1,
-            left: t.2,
-            right: t.3,
-            value: t.4,
-        }
+        Node { feature: t.0, threshold: t.1, left: t.2, right: t.3, value: t.4 }
     }
 }
 
@@ -103,13 +97,7 @@ impl Node {
     }
 
     fn leaf(value: f64) -> Node {
-        Node {
-            feature: 0,
-            threshold: 0.0,
-            left: 0,
-            right: 0,
-            value,
-        }
+        Node { feature: 0, threshold: 0.0, left: 0, right: 0, value }
     }
 }
 
@@ -164,11 +152,7 @@ impl Tree {
     /// split input is below `n_features`.
     pub fn validate(&self, n_features: usize) -> Result<(), LearnError> {
         if self.nodes.is_empty() {
-            return Err(LearnError::Shape {
-                what: "tree nodes",
-                expected: 1,
-                got: 0,
-            });
+            return Err(LearnError::Shape { what: "tree nodes", expected: 1, got: 0 });
         }
         for (i, n) in self.nodes.iter().enumerate() {
             if n.is_leaf() {
@@ -176,11 +160,7 @@ impl Tree {
             }
             for c in [n.left as usize, n.right as usize] {
                 if c <= i || c >= self.nodes.len() {
-                    return Err(LearnError::Shape {
-                        what: "tree child index",
-                        expected: self.nodes.len(),
-                        got: c,
-                    });
+                    return Err(LearnError::Shape { what: "tree child index", expected: self.nodes.len(), got: c });
                 }
             }
             if n.feature as usize >= n_features {
@@ -257,11 +237,7 @@ impl Presorted {
             idx.clear();
             idx.extend(0..n as u32);
             // Stable: equal values keep row order, as R's order() does.
-            idx.sort_by(|&a, &b| {
-                col[a as usize]
-                    .partial_cmp(&col[b as usize])
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            });
+            idx.sort_by(|&a, &b| col[a as usize].partial_cmp(&col[b as usize]).unwrap_or(std::cmp::Ordering::Equal));
             let mut u: Vec<f64> = Vec::new();
             for &r in &idx {
                 let v = col[r as usize];
@@ -272,16 +248,8 @@ impl Presorted {
             }
             uniq.push(u);
         }
-        let inv = (0..=n)
-            .map(|k| if k == 0 { 0.0 } else { 1.0 / k as f64 })
-            .collect();
-        Ok(Presorted {
-            n_rows: n,
-            n_features: p,
-            sorted,
-            uniq,
-            inv,
-        })
+        let inv = (0..=n).map(|k| if k == 0 { 0.0 } else { 1.0 / k as f64 }).collect();
+        Ok(Presorted { n_rows: n, n_features: p, sorted, uniq, inv })
     }
 }
 
@@ -337,10 +305,7 @@ impl Workspace {
     pub(crate) fn new(pre: &Presorted) -> Workspace {
         let n = pre.n_rows;
         Workspace {
-            bufs: [
-                vec![Entry::default(); n * pre.n_features],
-                vec![Entry::default(); n * pre.n_features],
-            ],
+            bufs: [vec![Entry::default(); n * pre.n_features], vec![Entry::default(); n * pre.n_features]],
             scratch: Vec::new(),
             n_in: 0,
             goes_left: vec![0; n],
@@ -375,11 +340,7 @@ impl Workspace {
     /// The root segment, filling buffer 0 from the presorted order unless the sample is full.
     fn root(&mut self, pre: &Presorted) -> Seg {
         if self.full_unit {
-            return Seg {
-                a: 0,
-                b: pre.n_rows,
-                buf: 2,
-            };
+            return Seg { a: 0, b: pre.n_rows, buf: 2 };
         }
         let (n, n_in) = (pre.n_rows, self.n_in);
         let w = &self.w;
@@ -394,11 +355,7 @@ impl Workspace {
                 }
             }
         }
-        Seg {
-            a: 0,
-            b: n_in,
-            buf: 0,
-        }
+        Seg { a: 0, b: n_in, buf: 0 }
     }
 
     /// Input `f`'s entries of segment `s`.
@@ -413,20 +370,8 @@ impl Workspace {
 /// The split proxy `q = sL^2/wL + sR^2/wR` (= gain + (sL + sR)^2/(wL + wR)), with reciprocals
 /// from a table: no division.
 #[inline(always)]
-fn proxy<const UNIT: bool>(
-    sl: f64,
-    sr: f64,
-    wl: f64,
-    wr: f64,
-    j: usize,
-    len: usize,
-    inv: &[f64],
-) -> f64 {
-    let (il, ir) = if UNIT {
-        (inv[j], inv[len - j])
-    } else {
-        (inv[wl as usize], inv[wr as usize])
-    };
+fn proxy<const UNIT: bool>(sl: f64, sr: f64, wl: f64, wr: f64, j: usize, len: usize, inv: &[f64]) -> f64 {
+    let (il, ir) = if UNIT { (inv[j], inv[len - j]) } else { (inv[wl as usize], inv[wr as usize]) };
     sl * sl * il + sr * sr * ir
 }
 
@@ -515,27 +460,14 @@ fn pass_exact<const UNIT: bool>(
     let mut best = None;
     for (j, e) in es[..=hi].iter().enumerate() {
         if j >= lo && e.rank() != prev {
-            let (fl, fr) = if UNIT {
-                (j as f64, (len - j) as f64)
-            } else {
-                (wl, wr)
-            };
+            let (fl, fr) = if UNIT { (j as f64, (len - j) as f64) } else { (wl, wr) };
             if proxy::<UNIT>(sl, sr, fl, fr, j, len, inv) >= qmin {
                 // gbm CNode::Improvement with no missing values.
                 let d = sl / fl - sr / fr;
                 let gain = fl * fr * d * d / (fl + fr);
                 if gain > floor {
                     floor = gain;
-                    best = Some((
-                        gain,
-                        j,
-                        Sums { s: sl, w: fl, n: j },
-                        Sums {
-                            s: sr,
-                            w: fr,
-                            n: len - j,
-                        },
-                    ));
+                    best = Some((gain, j, Sums { s: sl, w: fl, n: j }, Sums { s: sr, w: fr, n: len - j }));
                 }
             }
         }
@@ -580,79 +512,31 @@ fn best_split(
         let e = |k: usize| ws.entries(pre, fs[k], seg);
         let mut out = [0.0; 4];
         match (fs.len(), unit) {
-            (4, true) => {
-                out = pass_proxy::<4, true>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo)
-            }
-            (4, false) => {
-                out = pass_proxy::<4, false>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo)
-            }
-            (3, true) => out[..3].copy_from_slice(&pass_proxy::<3, true>(
-                [e(0), e(1), e(2)],
-                wz,
-                w,
-                inv,
-                total,
-                lo,
-            )),
-            (3, false) => out[..3].copy_from_slice(&pass_proxy::<3, false>(
-                [e(0), e(1), e(2)],
-                wz,
-                w,
-                inv,
-                total,
-                lo,
-            )),
-            (2, true) => out[..2].copy_from_slice(&pass_proxy::<2, true>(
-                [e(0), e(1)],
-                wz,
-                w,
-                inv,
-                total,
-                lo,
-            )),
-            (2, false) => out[..2].copy_from_slice(&pass_proxy::<2, false>(
-                [e(0), e(1)],
-                wz,
-                w,
-                inv,
-                total,
-                lo,
-            )),
-            (1, true) => {
-                out[..1].copy_from_slice(&pass_proxy::<1, true>([e(0)], wz, w, inv, total, lo))
-            }
-            (1, false) => {
-                out[..1].copy_from_slice(&pass_proxy::<1, false>([e(0)], wz, w, inv, total, lo))
-            }
+            (4, true) => out = pass_proxy::<4, true>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo),
+            (4, false) => out = pass_proxy::<4, false>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo),
+            (3, true) => out[..3].copy_from_slice(&pass_proxy::<3, true>([e(0), e(1), e(2)], wz, w, inv, total, lo)),
+            (3, false) => out[..3].copy_from_slice(&pass_proxy::<3, false>([e(0), e(1), e(2)], wz, w, inv, total, lo)),
+            (2, true) => out[..2].copy_from_slice(&pass_proxy::<2, true>([e(0), e(1)], wz, w, inv, total, lo)),
+            (2, false) => out[..2].copy_from_slice(&pass_proxy::<2, false>([e(0), e(1)], wz, w, inv, total, lo)),
+            (1, true) => out[..1].copy_from_slice(&pass_proxy::<1, true>([e(0)], wz, w, inv, total, lo)),
+            (1, false) => out[..1].copy_from_slice(&pass_proxy::<1, false>([e(0)], wz, w, inv, total, lo)),
             _ => {}
         }
         out
     };
     let qs: Vec<[f64; 4]> = if parallel {
         // One contiguous group of whole 4-blocks per thread: few, large tasks.
-        let group = features
-            .len()
-            .div_ceil(4 * rayon::current_num_threads())
-            .max(1)
-            * 4;
-        let parts: Vec<Vec<[f64; 4]>> = features
-            .par_chunks(group)
-            .map(|g| g.chunks(4).map(block).collect())
-            .collect();
+        let group = features.len().div_ceil(4 * rayon::current_num_threads()).max(1) * 4;
+        let parts: Vec<Vec<[f64; 4]>> = features.par_chunks(group).map(|g| g.chunks(4).map(block).collect()).collect();
         parts.into_iter().flatten().collect()
     } else {
         features.chunks(4).map(block).collect()
     };
     let q_of = |k: usize| qs[k / 4][k % 4];
     let big_q = (0..features.len()).map(q_of).fold(0.0, f64::max);
-    let abs_sum: f64 = ws
-        .entries(pre, features[0], seg)
-        .iter()
-        .map(|e| wz[e.row()].abs())
-        .sum();
+    let abs_sum: f64 = ws.entries(pre, features[0], seg).iter().map(|e| wz[e.row()].abs()).sum();
     let eps = f64::EPSILON;
-    let tol =
-        64.0 * eps * (big_q.abs() + total.s.abs() * abs_sum + len as f64 * eps * abs_sum * abs_sum);
+    let tol = 64.0 * eps * (big_q.abs() + total.s.abs() * abs_sum + len as f64 * eps * abs_sum * abs_sum);
     let qmin = big_q - tol;
     let mut floor = 0.0;
     let mut best: Option<(usize, Cand)> = None;
@@ -674,14 +558,7 @@ fn best_split(
     let es = ws.entries(pre, f, seg);
     let lo_v = pre.uniq[f][es[pos - 1].rank() as usize];
     let hi_v = pre.uniq[f][es[pos].rank() as usize];
-    Some(Split {
-        gain,
-        feature: f,
-        pos,
-        threshold: 0.5 * (lo_v + hi_v),
-        left,
-        right,
-    })
+    Some(Split { gain, feature: f, pos, threshold: 0.5 * (lo_v + hi_v), left, right })
 }
 
 /// Stable partition of `src` into `dst`: rows marked in `goes_left` first (there are `n_left`).
@@ -689,13 +566,7 @@ fn best_split(
 /// slot of `scratch` (one write is wasted and later overwritten); the right part is copied
 /// after. `scratch` needs `src.len() + 1` entries.
 #[inline]
-fn part_into(
-    src: &[Entry],
-    dst: &mut [Entry],
-    scratch: &mut [Entry],
-    goes_left: &[u8],
-    n_left: usize,
-) {
+fn part_into(src: &[Entry], dst: &mut [Entry], scratch: &mut [Entry], goes_left: &[u8], n_left: usize) {
     let n = src.len();
     let dst = &mut dst[..n];
     let scratch = &mut scratch[..=n];
@@ -713,13 +584,7 @@ fn part_into(
 
 /// Split segment `seg` at `split`: every input's rows move, stably partitioned, to the other
 /// buffer. Returns the children's segments.
-fn partition(
-    pre: &Presorted,
-    ws: &mut Workspace,
-    seg: Seg,
-    split: &Split,
-    parallel: bool,
-) -> (Seg, Seg) {
+fn partition(pre: &Presorted, ws: &mut Workspace, seg: Seg, split: &Split, parallel: bool) -> (Seg, Seg) {
     let f_split = split.feature;
     let mut marks = std::mem::take(&mut ws.goes_left);
     for (k, e) in ws.entries(pre, f_split, seg).iter().enumerate() {
@@ -749,36 +614,19 @@ fn partition(
     if parallel {
         // One contiguous group of inputs per thread.
         let group = p.div_ceil(rayon::current_num_threads()).max(1);
-        dst[..p * n_in]
-            .par_chunks_mut(group * n_in)
-            .enumerate()
-            .for_each(|(gi, chunk)| {
-                let mut scratch = Vec::new();
-                for (k, d) in chunk.chunks_mut(n_in).enumerate() {
-                    one(&mut scratch, (gi * group + k, d));
-                }
-            });
+        dst[..p * n_in].par_chunks_mut(group * n_in).enumerate().for_each(|(gi, chunk)| {
+            let mut scratch = Vec::new();
+            for (k, d) in chunk.chunks_mut(n_in).enumerate() {
+                one(&mut scratch, (gi * group + k, d));
+            }
+        });
     } else {
         let mut scratch = std::mem::take(&mut ws.scratch);
-        dst[..p * n_in]
-            .chunks_mut(n_in)
-            .enumerate()
-            .for_each(|x| one(&mut scratch, x));
+        dst[..p * n_in].chunks_mut(n_in).enumerate().for_each(|x| one(&mut scratch, x));
         ws.scratch = scratch;
     }
     let mid = a + n_left;
-    (
-        Seg {
-            a,
-            b: mid,
-            buf: dst_buf,
-        },
-        Seg {
-            a: mid,
-            b,
-            buf: dst_buf,
-        },
-    )
+    (Seg { a, b: mid, buf: dst_buf }, Seg { a: mid, b, buf: dst_buf })
 }
 
 /// Whether a node of `len` rows over `n_features` inputs is worth spreading over threads.
@@ -825,15 +673,7 @@ pub(crate) fn grow_best_first(
     let mut nodes = vec![Node::leaf(scale * (total.s / total.w))];
     // gbm's terminal-node slots, in slot order: (node index, rows, cached best split, the input
     // whose array lists the rows).
-    let root_best = best_split(
-        pre,
-        ws,
-        &features,
-        root,
-        total,
-        min_child,
-        worth_parallel(total.n, p),
-    );
+    let root_best = best_split(pre, ws, &features, root, total, min_child, worth_parallel(total.n, p));
     let mut slots: Vec<(usize, Seg, Option<Split>, usize)> = vec![(0, root, root_best, 0)];
     for depth in 0..splits {
         // Strictly larger gain wins: ties keep the lowest slot.
@@ -854,18 +694,7 @@ pub(crate) fn grow_best_first(
             // The last split: no child is searched, so only the leaves' rows are needed, and
             // the split input's array already lists them (left part first).
             let mid = seg.a + sp.pos;
-            (
-                Seg {
-                    a: seg.a,
-                    b: mid,
-                    buf: seg.buf,
-                },
-                Seg {
-                    a: mid,
-                    b: seg.b,
-                    buf: seg.buf,
-                },
-            )
+            (Seg { a: seg.a, b: mid, buf: seg.buf }, Seg { a: mid, b: seg.b, buf: seg.buf })
         };
         let row_feature = if more { 0 } else { sp.feature };
         let li = nodes.len();
@@ -880,15 +709,7 @@ pub(crate) fn grow_best_first(
         };
         let search = |ws: &Workspace, s: Seg, t: Sums| {
             if more {
-                best_split(
-                    pre,
-                    ws,
-                    &features,
-                    s,
-                    t,
-                    min_child,
-                    worth_parallel(s.b - s.a, p),
-                )
+                best_split(pre, ws, &features, s, t, min_child, worth_parallel(s.b - s.a, p))
             } else {
                 None
             }
@@ -898,32 +719,13 @@ pub(crate) fn grow_best_first(
         slots[i] = (li, ls, lb, row_feature);
         slots.push((li + 1, rs, rb, row_feature));
     }
-    let leaves = slots
-        .iter()
-        .map(|s| Leaf {
-            node: s.0,
-            seg: s.1,
-            feature: s.3,
-        })
-        .collect();
-    (
-        Tree {
-            rule: CutRule::Less,
-            nodes,
-        },
-        leaves,
-    )
+    let leaves = slots.iter().map(|s| Leaf { node: s.0, seg: s.1, feature: s.3 }).collect();
+    (Tree { rule: CutRule::Less, nodes }, leaves)
 }
 
 /// The rows (in the sample) of a leaf returned by [`grow_best_first`].
-pub(crate) fn leaf_rows<'a>(
-    pre: &'a Presorted,
-    ws: &'a Workspace,
-    leaf: &Leaf,
-) -> impl Iterator<Item = usize> + 'a {
-    ws.entries(pre, leaf.feature, leaf.seg)
-        .iter()
-        .map(|e| e.row())
+pub(crate) fn leaf_rows<'a>(pre: &'a Presorted, ws: &'a Workspace, leaf: &Leaf) -> impl Iterator<Item = usize> + 'a {
+    ws.entries(pre, leaf.feature, leaf.seg).iter().map(|e| e.row())
 }
 
 /// randomForest's `regTree`: nodes split in creation order, each on the best of `mtry` inputs
@@ -982,10 +784,7 @@ pub(crate) fn grow_fifo<R: Rng>(
         }
         k += 1;
     }
-    Tree {
-        rule: CutRule::LessOrEqual,
-        nodes,
-    }
+    Tree { rule: CutRule::LessOrEqual, nodes }
 }
 
 #[cfg(test)]
@@ -995,9 +794,7 @@ pub(crate) mod testdata {
 
     /// `tests/data/<name>`: inputs `x00..` and target `y`.
     pub(crate) fn load(name: &str) -> (Matrix, Vec<f64>) {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data")
-            .join(name);
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name);
         let mut rd = csv::Reader::from_path(&path).unwrap();
         let header = rd.headers().unwrap().clone();
         let p = header.len() - 1;
@@ -1016,18 +813,13 @@ pub(crate) mod testdata {
 
     /// `model_references.json`.
     pub(crate) fn references() -> serde_json::Value {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data/model_references.json");
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/model_references.json");
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
     }
 
     /// A JSON array of numbers.
     pub(crate) fn floats(v: &serde_json::Value) -> Vec<f64> {
-        v.as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect()
+        v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
     }
 }
 
@@ -1073,9 +865,7 @@ mod tests {
         };
         let all: Vec<usize> = (0..x.n_rows()).collect();
         let s: f64 = z.iter().sum();
-        let mut slots = vec![N {
-            best: search(&all, s),
-        }];
+        let mut slots = vec![N { best: search(&all, s) }];
         let mut splits_done = Vec::new();
         for _ in 0..splits {
             let mut pick = None;
@@ -1091,12 +881,8 @@ mod tests {
             let Some(i) = pick else { break };
             let (_, f, cut, l, r, sl, sr) = slots[i].best.take().unwrap();
             splits_done.push((f, cut));
-            slots[i] = N {
-                best: search(&l, sl),
-            };
-            slots.push(N {
-                best: search(&r, sr),
-            });
+            slots[i] = N { best: search(&l, sl) };
+            slots.push(N { best: search(&r, sr) });
         }
         splits_done
     }
@@ -1106,9 +892,7 @@ mod tests {
         let mut d = Vec::with_capacity(n * p);
         let mut y = Vec::with_capacity(n);
         for _ in 0..n {
-            let row: Vec<f64> = (0..p)
-                .map(|_| f64::from(rng.gen_range(0..levels)) / f64::from(levels))
-                .collect();
+            let row: Vec<f64> = (0..p).map(|_| f64::from(rng.gen_range(0..levels)) / f64::from(levels)).collect();
             y.push((3.0 * row[0]).sin() + row[1] * row[2] + 0.1 * rng.gen::<f64>());
             d.extend(row);
         }
@@ -1123,8 +907,7 @@ mod tests {
     /// of the plain gbm transcription, on inputs with many tied values and a duplicated column.
     #[test]
     fn best_first_equals_plain_gbm_search() {
-        for (seed, levels, min_obs) in [(1u64, 7u32, 10usize), (2, 30, 5), (3, 1000, 1), (4, 3, 20)]
-        {
+        for (seed, levels, min_obs) in [(1u64, 7u32, 10usize), (2, 30, 5), (3, 1000, 1), (4, 3, 20)] {
             let (x, y) = data_with_ties(300, 9, levels, seed);
             let pre = Presorted::new(&x).unwrap();
             let mut ws = Workspace::new(&pre);
@@ -1133,22 +916,15 @@ mod tests {
             ws.set_full(&z);
             let (tree, leaves) = grow_best_first(&pre, &mut ws, 5, min_obs, 1.0);
             let want = naive_gbm_tree(&x, &z, 5, min_obs);
-            let got: Vec<(usize, f64)> = tree
-                .nodes
-                .iter()
-                .filter(|n| !n.is_leaf())
-                .map(|n| (n.feature as usize, n.threshold))
-                .collect();
+            let got: Vec<(usize, f64)> =
+                tree.nodes.iter().filter(|n| !n.is_leaf()).map(|n| (n.feature as usize, n.threshold)).collect();
             let mut got_sorted = got.clone();
             let mut want_sorted = want.clone();
             got_sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
             want_sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
             // Same splits (the node array is in node-creation order, not split order).
             assert_eq!(got_sorted, want_sorted, "seed {seed}");
-            assert!(
-                !got.iter().any(|s| s.0 == 3),
-                "the duplicate column never wins a tie"
-            );
+            assert!(!got.iter().any(|s| s.0 == 3), "the duplicate column never wins a tie");
             // Leaves hold every row once, each at least min_obs rows.
             let mut seen = vec![0; x.n_rows()];
             for l in &leaves {
@@ -1168,38 +944,18 @@ mod tests {
         let t = Tree {
             rule: CutRule::Less,
             nodes: vec![
-                Node {
-                    feature: 2,
-                    threshold: 0.5,
-                    left: 1,
-                    right: 2,
-                    value: 0.1,
-                },
+                Node { feature: 2, threshold: 0.5, left: 1, right: 2, value: 0.1 },
                 Node::leaf(-1.0),
                 Node::leaf(1.0),
             ],
         };
         let s = serde_json::to_string(&t).unwrap();
-        assert_eq!(
-            s,
-            r#"{"rule":"less","nodes":[[2,0.5,1,2,0.1],[0,0.0,0,0,-1.0],[0,0.0,0,0,1.0]]}"#
-        );
+        assert_eq!(s, r#"{"rule":"less","nodes":[[2,0.5,1,2,0.1],[0,0.0,0,0,-1.0],[0,0.0,0,0,1.0]]}"#);
         assert_eq!(serde_json::from_str::<Tree>(&s).unwrap(), t);
         assert_eq!(t.predict_row(&[0.0, 0.0, 0.4]), Some(-1.0));
-        assert_eq!(
-            t.predict_row(&[0.0, 0.0, 0.5]),
-            Some(1.0),
-            "gbm: x == cut goes right"
-        );
-        let t2 = Tree {
-            rule: CutRule::LessOrEqual,
-            ..t.clone()
-        };
-        assert_eq!(
-            t2.predict_row(&[0.0, 0.0, 0.5]),
-            Some(-1.0),
-            "randomForest: x == cut goes left"
-        );
+        assert_eq!(t.predict_row(&[0.0, 0.0, 0.5]), Some(1.0), "gbm: x == cut goes right");
+        let t2 = Tree { rule: CutRule::LessOrEqual, ..t.clone() };
+        assert_eq!(t2.predict_row(&[0.0, 0.0, 0.5]), Some(-1.0), "randomForest: x == cut goes left");
         assert_eq!(t.predict_row(&[0.0]), None, "row too short");
         assert!(t.validate(3).is_ok());
         assert!(t.validate(2).is_err());
@@ -1209,33 +965,15 @@ mod tests {
     fn malformed_tree_is_an_error_not_a_loop() {
         let t = Tree {
             rule: CutRule::Less,
-            nodes: vec![Node {
-                feature: 0,
-                threshold: 0.5,
-                left: 0,
-                right: 7,
-                value: 0.0,
-            }],
+            nodes: vec![Node { feature: 0, threshold: 0.5, left: 0, right: 7, value: 0.0 }],
         };
         assert!(t.validate(1).is_err());
         assert_eq!(t.predict_row(&[0.9]), None);
         let cyc = Tree {
             rule: CutRule::Less,
             nodes: vec![
-                Node {
-                    feature: 0,
-                    threshold: 0.5,
-                    left: 1,
-                    right: 1,
-                    value: 0.0,
-                },
-                Node {
-                    feature: 0,
-                    threshold: 0.5,
-                    left: 0,
-                    right: 1,
-                    value: 0.0,
-                },
+                Node { feature: 0, threshold: 0.5, left: 1, right: 1, value: 0.0 },
+                Node { feature: 0, threshold: 0.5, left: 0, right: 1, value: 0.0 },
             ],
         };
         assert!(cyc.validate(1).is_err());

@@ -19,8 +19,8 @@
 
 pub mod analysis;
 pub mod color;
-pub mod evaluation;
 mod draw;
+pub mod evaluation;
 pub mod html;
 pub mod paper;
 pub mod plot;
