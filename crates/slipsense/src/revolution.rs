@@ -20,10 +20,13 @@
 //!    one) mean `n - 1` revolutions were lost: as `no_patch` inside a segment, as `gap` (or
 //!    `nan`) across a break. The revolution index counts these, so it follows encoder turns.
 //! 5. **Contact patch** (points B and D). Over the revolution's span, one revolution centred on
-//!    `c` (±180 deg of encoder angle, or ±half the local period), the filtered `az` is de-meaned
+//!    `c` (±180 deg of encoder angle, or ±half the local period; where the recording's first or
+//!    last sample cuts that, the first or last full revolution of the recording instead, which
+//!    still gives a one-revolution mean), the filtered `az` is de-meaned
 //!    and integrated (trapezoid) to `v_z(t) = ∫ (az - mean az) dt`. B is the maximum of `v_z` in
 //!    the quarter revolution before `c`, D the minimum in the quarter after; both must be interior
-//!    extremes with `v_z(B) > v_z(D)`. Their times are refined by the vertex of the parabola
+//!    extremes with `v_z(B) > v_z(D)` (a quarter cut by the recording's end whose extreme sits on
+//!    that end makes the revolution `edge`). Their times are refined by the vertex of the parabola
 //!    through the three samples around each; the centre time is `t_c = (t_B + t_D)/2`.
 //! 6. **Angle.** With an encoder: the least-squares parabola
 //!    `theta(t) = theta_c + w (t - t_c) + c (t - t_c)^2` of the unwrapped angle over the span, so
@@ -49,8 +52,11 @@
 //! extremes (`no_patch`), width outside range (`width`), its span touches a gap (`gap`) or a
 //! non-finite sample (`nan`), or it holds clipped raw values (`saturation`: a run of at least
 //! `clip_run` identical samples at a channel's extreme value, or `|a| >= saturation_g`).
-//! Revolutions at the recording's start and end whose span leaves the data (including a passage
-//! cut by the first or last sample) are counted as `edge`, neither samples nor skips.
+//! Revolutions at the recording's start and end whose ±h window, or whose B or D, leaves the data
+//! (including a passage cut by the first or last sample) are counted as `edge`, neither samples
+//! nor skips (METHOD.md §3.6). A span cut by a gap or a non-finite sample is not shifted: that
+//! revolution is skipped (`gap`, `nan`), so a dropout loses exactly the revolutions whose centred
+//! one-revolution span touches it.
 //!
 //! Cost: O(n) with a few passes over the samples; no allocation per revolution.
 
@@ -633,36 +639,30 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         let s = segments[cand.seg];
         let span = match &enc {
             Some(e) => encoder_span(&e.theta, cand.c, s),
-            None => {
-                let half = (0.5 * cand.period_s / dt).round() as usize;
-                match (cand.c.checked_sub(half), cand.c + half) {
-                    (Some(lo), hi) if lo >= s.a && hi < s.b => Ok((lo, hi)),
-                    (Some(lo), _) if lo >= s.a => Err(s.right),
-                    _ => Err(s.left),
-                }
-            }
+            None => period_span(cand.c, (0.5 * cand.period_s / dt).round() as usize, s),
         };
-        let (lo, hi) = match span {
+        let sp = match span {
             Ok(x) => x,
             Err(bound) => {
                 cand.outcome = bound.outcome();
                 continue;
             }
         };
-        cand.lo = lo;
-        cand.hi = hi;
-        if overlaps(&clips, lo, hi) {
+        cand.lo = sp.lo;
+        cand.hi = sp.hi;
+        if overlaps(&clips, sp.lo, sp.hi) {
             cand.outcome = Outcome::Skip(Reason::Saturation);
             continue;
         }
-        match find_b_d(&fz, t, lo, cand.c, hi, &mut vz) {
-            Some((t_b, t_d)) => {
+        match find_b_d(&fz, t, &sp, cand.c, &mut vz) {
+            Ok((t_b, t_d)) => {
                 cand.t_b = t_b;
                 cand.t_d = t_d;
                 cand.t_c = 0.5 * (t_b + t_d);
                 cand.outcome = Outcome::Refined;
             }
-            None => cand.outcome = Outcome::Skip(Reason::NoPatch),
+            Err(Some(_)) => cand.outcome = Outcome::Edge,
+            Err(None) => cand.outcome = Outcome::Skip(Reason::NoPatch),
         }
     }
 
@@ -1170,25 +1170,103 @@ fn local_period_encoder(e: &Encoder, t: &[f64], c: usize, s: Segment, period_ref
     }
 }
 
-/// The span of one revolution around `c`: the samples within 180 deg of rolled angle either
-/// side; `Err(bound)` when the segment ends first.
-fn encoder_span(theta: &[f64], c: usize, s: Segment) -> Result<(usize, usize), Bound> {
+/// One revolution's span `[lo, hi]` (inclusive) and the search ranges of B (`[b_from, c]`) and
+/// D (`[c, d_to]`), a quarter revolution either side of the coarse centre `c`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Span {
+    lo: usize,
+    hi: usize,
+    b_from: usize,
+    d_to: usize,
+    /// The B range was cut by the recording's start (`b_from` is the first sample).
+    b_cut: bool,
+    /// The D range was cut by the recording's end (`d_to` is the last sample).
+    d_cut: bool,
+}
+
+/// The span of one revolution around `c`, given the centred half-spans: `left` is `Some(i)` when
+/// the samples reach one half revolution before `c` at `i`, `None` when the segment starts
+/// first, and likewise `right`. A half cut by the recording's first or last sample (not by a gap
+/// or a non-finite sample) is replaced by the one-revolution span shifted to lie inside
+/// (`shifted(end_side_is_left)` finds it): its mean is still a one-revolution mean. The B and D
+/// ranges keep a quarter revolution from `c` (the other half's length when one half is cut),
+/// clipped to the span. `Err(bound)`: no one-revolution span.
+fn make_span(
+    c: usize,
+    s: Segment,
+    left: Option<usize>,
+    right: Option<usize>,
+    shifted: impl FnOnce(bool) -> Option<usize>,
+) -> Result<Span, Bound> {
+    match (left, right) {
+        (Some(lo), Some(hi)) => {
+            Ok(Span { lo, hi, b_from: c - (c - lo) / 2, d_to: c + (hi - c) / 2, b_cut: false, d_cut: false })
+        }
+        (None, Some(hi_c)) if s.left == Bound::End => {
+            let hi = shifted(true).ok_or(s.right)?;
+            let q = (hi_c - c) / 2;
+            let b_cut = c - s.a < q;
+            Ok(Span { lo: s.a, hi, b_from: if b_cut { s.a } else { c - q }, d_to: c + q, b_cut, d_cut: false })
+        }
+        (Some(lo_c), None) if s.right == Bound::End => {
+            let lo = shifted(false).ok_or(s.left)?;
+            let q = (c - lo_c) / 2;
+            let last = s.b - 1;
+            let d_cut = last - c < q;
+            Ok(Span { lo, hi: last, b_from: c - q, d_to: if d_cut { last } else { c + q }, b_cut: false, d_cut })
+        }
+        (None, _) => Err(s.left),
+        (_, None) => Err(s.right),
+    }
+}
+
+/// The span of one revolution around `c` from the encoder: the samples within 180 deg of rolled
+/// angle either side, or (at the recording's ends) the first or last 360 deg ([`make_span`]).
+fn encoder_span(theta: &[f64], c: usize, s: Segment) -> Result<Span, Bound> {
     let tc = theta[c];
     let mut lo = c;
-    while tc - theta[lo] < 180.0 {
+    let left = loop {
+        if tc - theta[lo] >= 180.0 {
+            break Some(lo);
+        }
         if lo == s.a {
-            return Err(s.left);
+            break None;
         }
         lo -= 1;
-    }
+    };
     let mut hi = c;
-    while theta[hi] - tc < 180.0 {
+    let right = loop {
+        if theta[hi] - tc >= 180.0 {
+            break Some(hi);
+        }
         if hi + 1 >= s.b {
-            return Err(s.right);
+            break None;
         }
         hi += 1;
-    }
-    Ok((lo, hi))
+    };
+    make_span(c, s, left, right, |from_start| {
+        if from_start {
+            let t0 = theta[s.a];
+            (s.a..s.b).find(|&i| theta[i] - t0 >= 360.0)
+        } else {
+            let t1 = theta[s.b - 1];
+            (s.a..s.b).rev().find(|&i| t1 - theta[i] >= 360.0)
+        }
+    })
+}
+
+/// The span of one revolution around `c` without an encoder: `half` samples either side, or (at
+/// the recording's ends) the first or last `2 half + 1` samples ([`make_span`]).
+fn period_span(c: usize, half: usize, s: Segment) -> Result<Span, Bound> {
+    let left = c.checked_sub(half).filter(|&lo| lo >= s.a);
+    let right = Some(c + half).filter(|&hi| hi < s.b);
+    make_span(c, s, left, right, |from_start| {
+        if from_start {
+            Some(s.a + 2 * half).filter(|&hi| hi < s.b)
+        } else {
+            (s.b - 1).checked_sub(2 * half).filter(|&lo| lo >= s.a)
+        }
+    })
 }
 
 /// Whether any run overlaps `[lo, hi]`.
@@ -1197,11 +1275,14 @@ fn overlaps(runs: &[(usize, usize)], lo: usize, hi: usize) -> bool {
     runs.get(i).is_some_and(|r| r.0 <= hi)
 }
 
-/// Points B and D of `v_z` over the span `[lo, hi]` around the coarse centre `c`: their refined
-/// times, or `None` when either is not an interior extreme or `v_z(B) <= v_z(D)`.
-fn find_b_d(fz: &[f64], t: &[f64], lo: usize, c: usize, hi: usize, vz: &mut Vec<f64>) -> Option<(f64, f64)> {
-    let z = &fz[lo..=hi];
-    let ts = &t[lo..=hi];
+/// Points B and D of `v_z` over the span around the coarse centre `c`: their refined times.
+/// `Err(None)` when either is not an interior extreme of its range or `v_z(B) <= v_z(D)`;
+/// `Err(Some(left))` when an extreme lies on a range end cut by the recording's start
+/// (`left = true`) or end: the extreme may lie outside the recording.
+fn find_b_d(fz: &[f64], t: &[f64], sp: &Span, c: usize, vz: &mut Vec<f64>) -> Result<(f64, f64), Option<bool>> {
+    let lo = sp.lo;
+    let z = &fz[lo..=sp.hi];
+    let ts = &t[lo..=sp.hi];
     let mean = z.iter().sum::<f64>() / z.len() as f64;
     vz.clear();
     vz.reserve(z.len());
@@ -1212,16 +1293,22 @@ fn find_b_d(fz: &[f64], t: &[f64], lo: usize, c: usize, hi: usize, vz: &mut Vec<
         vz.push(acc);
     }
     let cc = c - lo;
-    let b_from = cc - (cc / 2);
-    let d_to = cc + (z.len() - 1 - cc) / 2;
-    let ib = b_from + dsp::argmax(&vz[b_from..=cc])?;
-    let id = cc + dsp::argmin(&vz[cc..=d_to])?;
-    if ib <= b_from || ib >= cc || id <= cc || id >= d_to || vz[ib] <= vz[id] {
-        return None;
+    let b_from = sp.b_from - lo;
+    let d_to = sp.d_to - lo;
+    let ib = b_from + dsp::argmax(&vz[b_from..=cc]).ok_or(None)?;
+    let id = cc + dsp::argmin(&vz[cc..=d_to]).ok_or(None)?;
+    if ib <= b_from && sp.b_cut {
+        return Err(Some(true));
     }
-    let t_b = refine_time(ts, vz, ib)?;
-    let t_d = refine_time(ts, vz, id)?;
-    Some((t_b, t_d))
+    if id >= d_to && sp.d_cut {
+        return Err(Some(false));
+    }
+    if ib <= b_from || ib >= cc || id <= cc || id >= d_to || vz[ib] <= vz[id] {
+        return Err(None);
+    }
+    let t_b = refine_time(ts, vz, ib).ok_or(None)?;
+    let t_d = refine_time(ts, vz, id).ok_or(None)?;
+    Ok((t_b, t_d))
 }
 
 /// Sub-sample time of the extreme of `v` at `i`: the parabola vertex through `i-1, i, i+1` (times

@@ -199,18 +199,23 @@ fn centre_within_0_2_deg_with_and_without_encoder_at_two_rates_and_speeds() {
                 let rec = s.recording();
                 let ex = preprocess(&rec, &meta(), &cfg).unwrap();
                 let truth = s.centres();
-                // Every revolution whose full span lies inside the recording is found.
-                let complete = truth
-                    .iter()
-                    .filter(|(_, t)| {
-                        let half = 180.0 / s.omega_deg(*t);
-                        *t - half > 0.0 && *t + half < s.duration_s - 1.0 / fs
-                    })
-                    .count();
+                // METHOD.md §3.6: a revolution is `edge` only when its ±35 deg window (or its v_z
+                // extremes, inside the window) leaves the recording. Every revolution whose window
+                // lies inside with 5 deg to spare is a sample; none whose window leaves is.
+                let inside = |margin_deg: f64| {
+                    truth
+                        .iter()
+                        .filter(|(_, t)| {
+                            let half = (cfg.window_half_deg + margin_deg) / s.omega_deg(*t);
+                            *t - half > 0.0 && *t + half < s.duration_s - 1.0 / fs
+                        })
+                        .count()
+                };
+                let (must, may) = (inside(5.0), inside(0.0));
                 assert_eq!(ex.skipped.total(), 0, "{fs} Hz {v} km/h enc {with_encoder}: skipped {}", ex.skipped);
                 assert!(
-                    ex.samples.len() >= complete.saturating_sub(1) && ex.samples.len() <= complete,
-                    "{fs} Hz {v} km/h enc {with_encoder}: {} samples, {complete} complete revolutions",
+                    ex.samples.len() >= must && ex.samples.len() <= may,
+                    "{fs} Hz {v} km/h enc {with_encoder}: {} samples, {must}..={may} windows inside",
                     ex.samples.len()
                 );
                 assert_eq!(ex.samples.len() + ex.edge, truth.len(), "every passage is a sample or an edge");
@@ -466,8 +471,35 @@ fn nan_samples_skip_the_revolutions_that_touch_them() {
 
 #[test]
 fn edge_revolutions_are_counted_apart() {
-    // Start 60 deg before a centre (its span starts 120 deg before the recording) and end 40 deg
-    // after one: one edge revolution at each end.
+    // METHOD.md §3.6: edge = "whose ±35 deg window or v_z extremes fall outside the recording".
+    // Start 30 deg before a centre and end 30 deg after one: both windows leave the recording, so
+    // one edge revolution at each end. (This test used to start 60 deg before and end 40 deg
+    // after a centre and expect 2 edges: it asserted the old rule "a full ±180 deg span must lie
+    // inside", which counted revolutions with a complete window as edge.)
+    for with_encoder in [true, false] {
+        let mut s = Synth::new(10_000.0, 60.0);
+        s.phase0_deg = -30.0;
+        s.speed_mod = 0.0;
+        let rev_s = 360.0 / s.omega0_deg();
+        s.duration_s = 10.0 * rev_s + (30.0 + 30.0) / s.omega0_deg();
+        if !with_encoder {
+            s.encoder = None;
+        }
+        let ex = preprocess(&s.recording(), &meta(), &PreprocessConfig::default()).unwrap();
+        assert_eq!(s.centres().len(), 11);
+        assert_eq!(ex.edge, 2, "encoder {with_encoder}");
+        assert_eq!(ex.samples.len(), 9);
+        assert_eq!(ex.skipped.total(), 0);
+        assert_eq!(ex.samples.first().unwrap().revolution, 1, "the edge revolution keeps index 0");
+    }
+}
+
+#[test]
+fn end_revolutions_with_their_window_inside_are_samples() {
+    // Start 60 deg before a centre (its ±180 deg span starts 120 deg before the recording) and
+    // end 40 deg after one: both windows (±35 deg) and both patches lie inside, so all 11
+    // revolutions are samples, found as well as the middle ones (the one-revolution span for
+    // de-meaning az and the angle fit is shifted to lie inside the recording).
     for with_encoder in [true, false] {
         let mut s = Synth::new(10_000.0, 60.0);
         s.phase0_deg = -60.0;
@@ -479,10 +511,17 @@ fn edge_revolutions_are_counted_apart() {
         }
         let ex = preprocess(&s.recording(), &meta(), &PreprocessConfig::default()).unwrap();
         assert_eq!(s.centres().len(), 11);
-        assert_eq!(ex.edge, 2, "encoder {with_encoder}");
-        assert_eq!(ex.samples.len(), 9);
+        assert_eq!(ex.edge, 0, "encoder {with_encoder}");
         assert_eq!(ex.skipped.total(), 0);
-        assert_eq!(ex.samples.first().unwrap().revolution, 1, "the edge revolution keeps index 0");
+        assert_eq!(ex.samples.len(), 11);
+        assert_eq!(ex.samples.first().unwrap().revolution, 0);
+        let ts: Vec<f64> = ex.patches.iter().map(|p| p.t_s).collect();
+        let errs: Vec<f64> = centre_errors(&s, &ts).iter().map(|e| e.1).collect();
+        let (max_mid, _) = stats(&errs[1..10]);
+        let (first, last) = (errs[0].abs(), errs[10].abs());
+        eprintln!("encoder {with_encoder}: centre error first {first:.4} last {last:.4} middle max {max_mid:.4} deg");
+        // The same bound as the middle revolutions' (centre test above: 0.2 deg).
+        assert!(first < 0.2 && last < 0.2, "first {first} last {last} deg");
     }
 }
 

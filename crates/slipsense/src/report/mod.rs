@@ -18,8 +18,8 @@
 //! same font that plotters used to measure it.
 
 pub mod color;
-pub mod evaluation;
 mod draw;
+pub mod evaluation;
 pub mod html;
 pub mod paper;
 pub mod plot;
