@@ -11,7 +11,9 @@
 //!    with scipy `sosfiltfilt` semantics ([`crate::dsp`]), on each axis of each segment.
 //! 3. **Patch passages.** `az` reads about `Omega^2 r` away from the patch and about 0 inside it.
 //!    With `M` the median of the filtered `az` (of at most 131 072 evenly strided samples), a passage is a stretch that enters below
-//!    `0.25 M` and ends above `0.35 M` (hysteresis); its midpoint is the coarse centre `c`.
+//!    `0.25 M` and ends above `0.35 M` (hysteresis); the sample of its minimum is the coarse
+//!    centre `c` (the minimum, unlike the passage's midpoint, does not move with `M`, so a
+//!    revolution's result does not depend on samples far from it).
 //!    Passages closer than half a revolution to a deeper one are dropped as spurious.
 //! 4. **Revolutions.** One per passage. With an encoder the angle is unwrapped (wrapped 0..360 or
 //!    already unwrapped input both work; a decreasing encoder is handled by rolling direction),
@@ -75,6 +77,11 @@ const PASSAGE_ENTER: f64 = 0.25;
 const PASSAGE_EXIT: f64 = 0.35;
 /// At most this many samples enter the median of `az` (evenly strided).
 const LEVEL_SAMPLES: usize = 1 << 17;
+/// Angle comparisons of the span (180 and 360 deg of unwrapped encoder angle) allow this much,
+/// deg: a quantised encoder steps exactly 180 deg apart in many sample pairs, and whether their
+/// rounded difference lands just below or above 180 would otherwise depend on the unwrapped
+/// angle's magnitude (the turns counted since the segment began).
+const ANGLE_EPS_DEG: f64 = 1e-9;
 
 /// Pre-processing settings (METHOD.md §3). Every field has a documented default and valid range,
 /// checked by [`PreprocessConfig::validate`] (which [`preprocess`] calls).
@@ -442,7 +449,7 @@ enum Outcome {
 #[derive(Debug, Clone, Copy)]
 struct Cand {
     seg: usize,
-    /// Coarse centre index.
+    /// Coarse centre index: the sample of the passage's minimum.
     c: usize,
     /// Minimum filtered az in the passage.
     depth: f64,
@@ -585,7 +592,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     let mut edge = 0usize;
     let mut cands: Vec<Cand> = Vec::new();
     for (si, s) in segments.iter().enumerate() {
-        find_passages(&fz[s.a..s.b], level, |r0, r1, depth| {
+        find_passages(&fz[s.a..s.b], level, |r0, r1, depth, at| {
             let cut_left = r0 == 0;
             let cut_right = r1 == s.b - s.a;
             if (cut_left && s.left == Bound::End) || (cut_right && s.right == Bound::End) {
@@ -593,7 +600,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             } else if !(cut_left || cut_right) {
                 cands.push(Cand {
                     seg: si,
-                    c: s.a + (r0 + r1 - 1) / 2,
+                    c: s.a + at,
                     depth,
                     rev: 0,
                     step: 0,
@@ -991,16 +998,17 @@ fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder>
     let mut theta = vec![0.0; a.len()];
     let mut corrected = false;
     for s in segments {
-        let mut acc = a[s.a];
-        theta[s.a] = acc;
+        // theta = a + whole turns: each value exact to its own rounding (a running sum of the
+        // steps would accumulate one rounding per sample).
+        let mut turns = 0.0;
+        theta[s.a] = a[s.a];
         for i in s.a + 1..s.b {
-            let mut d = a[i] - a[i - 1];
+            let d = a[i] - a[i - 1];
             if !(-180.0..=180.0).contains(&d) {
-                d -= 360.0 * (d / 360.0).round();
+                turns -= 360.0 * (d / 360.0).round();
                 corrected = true;
             }
-            acc += d;
-            theta[i] = acc;
+            theta[i] = a[i] + turns;
         }
     }
     let net: f64 = segments.iter().map(|s| theta[s.b - 1] - theta[s.a]).sum();
@@ -1018,31 +1026,31 @@ fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder>
     Some(Encoder { theta, dir, wrapped: corrected && in_range, mean_rate: net.abs() / time })
 }
 
-/// Call `f(r0, r1, depth)` for each patch passage `[r0, r1)` of `z` (indices relative to `z`):
-/// entered below `PASSAGE_ENTER * level`, left above `PASSAGE_EXIT * level`; `r1 == z.len()` if
-/// the passage is still open at the end; `depth` its minimum.
-fn find_passages(z: &[f64], level: f64, mut f: impl FnMut(usize, usize, f64)) {
+/// Call `f(r0, r1, depth, at)` for each patch passage `[r0, r1)` of `z` (indices relative to
+/// `z`): entered below `PASSAGE_ENTER * level`, left above `PASSAGE_EXIT * level`; `r1 == z.len()`
+/// if the passage is still open at the end; `depth` its minimum, at index `at` (the first one).
+fn find_passages(z: &[f64], level: f64, mut f: impl FnMut(usize, usize, f64, usize)) {
     let (enter, exit) = (PASSAGE_ENTER * level, PASSAGE_EXIT * level);
-    let mut open: Option<(usize, f64)> = None;
+    let mut open: Option<(usize, f64, usize)> = None;
     for (i, &v) in z.iter().enumerate() {
         match open {
             None => {
                 if v < enter {
-                    open = Some((i, v));
+                    open = Some((i, v, i));
                 }
             }
-            Some((r0, d)) => {
+            Some((r0, d, at)) => {
                 if v > exit {
-                    f(r0, i, d);
+                    f(r0, i, d, at);
                     open = None;
                 } else if v < d {
-                    open = Some((r0, v));
+                    open = Some((r0, v, i));
                 }
             }
         }
     }
-    if let Some((r0, d)) = open {
-        f(r0, z.len(), d);
+    if let Some((r0, d, at)) = open {
+        f(r0, z.len(), d, at);
     }
 }
 
@@ -1226,7 +1234,7 @@ fn encoder_span(theta: &[f64], c: usize, s: Segment) -> Result<Span, Bound> {
     let tc = theta[c];
     let mut lo = c;
     let left = loop {
-        if tc - theta[lo] >= 180.0 {
+        if tc - theta[lo] >= 180.0 - ANGLE_EPS_DEG {
             break Some(lo);
         }
         if lo == s.a {
@@ -1236,7 +1244,7 @@ fn encoder_span(theta: &[f64], c: usize, s: Segment) -> Result<Span, Bound> {
     };
     let mut hi = c;
     let right = loop {
-        if theta[hi] - tc >= 180.0 {
+        if theta[hi] - tc >= 180.0 - ANGLE_EPS_DEG {
             break Some(hi);
         }
         if hi + 1 >= s.b {
@@ -1247,10 +1255,10 @@ fn encoder_span(theta: &[f64], c: usize, s: Segment) -> Result<Span, Bound> {
     make_span(c, s, left, right, |from_start| {
         if from_start {
             let t0 = theta[s.a];
-            (s.a..s.b).find(|&i| theta[i] - t0 >= 360.0)
+            (s.a..s.b).find(|&i| theta[i] - t0 >= 360.0 - ANGLE_EPS_DEG)
         } else {
             let t1 = theta[s.b - 1];
-            (s.a..s.b).rev().find(|&i| t1 - theta[i] >= 360.0)
+            (s.a..s.b).rev().find(|&i| t1 - theta[i] >= 360.0 - ANGLE_EPS_DEG)
         }
     })
 }
@@ -1435,8 +1443,8 @@ mod tests {
         // Level 10: enter below 2.5, leave above 3.5; chatter between 2.5 and 3.5 stays inside.
         let z = [10.0, 2.0, 3.0, 2.0, 3.4, 9.0, 10.0, 1.0, 0.5];
         let mut got = Vec::new();
-        find_passages(&z, 10.0, |a, b, d| got.push((a, b, d)));
-        assert_eq!(got, vec![(1, 5, 2.0), (7, 9, 0.5)]);
+        find_passages(&z, 10.0, |a, b, d, at| got.push((a, b, d, at)));
+        assert_eq!(got, vec![(1, 5, 2.0, 1), (7, 9, 0.5, 8)]);
     }
 
     #[test]
