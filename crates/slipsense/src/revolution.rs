@@ -526,15 +526,18 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             return Err(PreprocessError::LengthMismatch { run, channel, len: v.len(), expected: n });
         }
     }
-    for (i, &v) in t.iter().enumerate() {
-        if !v.is_finite() {
-            return Err(PreprocessError::NonFiniteTime { run, index: i, value: v });
+    // Branch-free passes find whether anything is wrong; only then the loops that say what.
+    if any_non_finite(t) || max_step(t, |p, q| p - q) >= 0.0 {
+        for (i, &v) in t.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(PreprocessError::NonFiniteTime { run, index: i, value: v });
+            }
         }
-    }
-    for (i, w) in t.windows(2).enumerate() {
-        if let [p, q] = *w {
-            if q <= p {
-                return Err(PreprocessError::TimeNotIncreasing { run, index: i + 1, prev: p, next: q });
+        for (i, w) in t.windows(2).enumerate() {
+            if let [p, q] = *w {
+                if q <= p {
+                    return Err(PreprocessError::TimeNotIncreasing { run, index: i + 1, prev: p, next: q });
+                }
             }
         }
     }
@@ -826,7 +829,75 @@ fn series_median(s: &Series) -> Option<f64> {
     m.is_finite().then_some(m)
 }
 
+/// Samples per block of the branch-free passes.
+const CHUNK: usize = 4096;
+
+/// Whether any value is NaN or infinite (all exponent bits set), without a branch per value.
+fn any_non_finite(v: &[f64]) -> bool {
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    v.chunks(CHUNK).any(|c| c.iter().fold(0u8, |acc, x| acc | u8::from(x.to_bits() & EXP == EXP)) != 0)
+}
+
+/// The largest `f(t[i-1], t[i])` over the steps (NEG_INFINITY for fewer than two values), in
+/// eight lanes so that it vectorises; `f` must not produce NaN from finite input.
+fn max_step(t: &[f64], f: impl Fn(f64, f64) -> f64) -> f64 {
+    let n = t.len();
+    if n < 2 {
+        return f64::NEG_INFINITY;
+    }
+    let (a, b) = (&t[..n - 1], &t[1..]);
+    let mut m = [f64::NEG_INFINITY; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for j in 0..8 {
+            let d = f(x[j], y[j]);
+            m[j] = if d > m[j] { d } else { m[j] };
+        }
+    }
+    let mut best = m.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    for (&x, &y) in ra.iter().zip(rb) {
+        best = best.max(f(x, y));
+    }
+    best
+}
+
+/// The smallest and largest value (of finite values), in eight lanes so that it vectorises.
+fn min_max(v: &[f64]) -> (f64, f64) {
+    let mut lo = [f64::INFINITY; 8];
+    let mut hi = [f64::NEG_INFINITY; 8];
+    let c = v.chunks_exact(8);
+    let rest = c.remainder();
+    for x in c {
+        for j in 0..8 {
+            lo[j] = if x[j] < lo[j] { x[j] } else { lo[j] };
+            hi[j] = if x[j] > hi[j] { x[j] } else { hi[j] };
+        }
+    }
+    let mut l = lo.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut h = hi.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    for &x in rest {
+        l = if x < l { x } else { l };
+        h = if x > h { x } else { h };
+    }
+    (l, h)
+}
+
+/// Sort and merge overlapping or touching inclusive runs.
+fn merge_runs(mut runs: Vec<(usize, usize)>) -> Vec<(usize, usize)> {
+    runs.sort_unstable();
+    let mut clips: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
+    for r in runs {
+        match clips.last_mut() {
+            Some(last) if r.0 <= last.1 + 1 => last.1 = last.1.max(r.1),
+            _ => clips.push(r),
+        }
+    }
+    clips
+}
+
 /// What one pass over the raw samples finds.
+#[derive(Debug, PartialEq)]
 struct Scan {
     /// Maximal runs `[a, b)` of valid samples without a time gap, in order.
     raw: Vec<(usize, usize)>,
@@ -837,9 +908,56 @@ struct Scan {
     clips: Vec<(usize, usize)>,
 }
 
-/// One pass over the samples: validity (every channel finite), time gaps (`dt > gap_dt`), each
-/// axis's extremes, runs of identical values and stretches over the saturation level.
+/// The scan of the samples: validity (every channel finite), time gaps (`dt > gap_dt`), each
+/// axis's extremes, runs of identical values at an extreme and stretches over the saturation
+/// level. A recording with every sample finite, no gap and no saturation level (the usual case)
+/// takes branch-free passes ([`scan_clean`]); any other the general one-pass loop
+/// ([`scan_general`]). Both give the same result.
 fn scan(t: &[f64], axes: [&[f64]; 3], angle: Option<&[f64]>, gap_dt: f64, cfg: &PreprocessConfig) -> Scan {
+    if cfg.saturation_g.is_none() && max_step(t, |p, q| q - p) <= gap_dt {
+        if let Some(s) = scan_clean(axes, angle) {
+            return s;
+        }
+    }
+    scan_general(t, axes, angle, gap_dt, cfg)
+}
+
+/// [`scan`] of a recording without gaps or a saturation level, in one branch-free pass: when
+/// every sample is finite and no axis holds two equal consecutive values (so no run of identical
+/// values, `clip_run >= 2`), the recording is one segment without clipping. `None` otherwise
+/// (then the general pass decides).
+fn scan_clean(axes: [&[f64]; 3], angle: Option<&[f64]>) -> Option<Scan> {
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    let nf = |v: f64| u8::from(v.to_bits() & EXP == EXP);
+    let n = axes[0].len();
+    let [x, y, z] = axes;
+    if y.len() != n || z.len() != n || angle.is_some_and(|a| a.len() != n) {
+        return None;
+    }
+    let mut bad = 0u8;
+    let mut eq = 0u8;
+    for c in (1..n).step_by(CHUNK) {
+        let e = (c + CHUNK).min(n);
+        let (x0, x1) = (&x[c - 1..e - 1], &x[c..e]);
+        let (y0, y1) = (&y[c - 1..e - 1], &y[c..e]);
+        let (z0, z1) = (&z[c - 1..e - 1], &z[c..e]);
+        for i in 0..x1.len() {
+            bad |= nf(x1[i]) | nf(y1[i]) | nf(z1[i]);
+            eq |= u8::from(x1[i] == x0[i]) | u8::from(y1[i] == y0[i]) | u8::from(z1[i] == z0[i]);
+        }
+        if bad | eq != 0 {
+            return None;
+        }
+    }
+    let first = x.first().map_or(0, |&v| nf(v)) | y.first().map_or(0, |&v| nf(v)) | z.first().map_or(0, |&v| nf(v));
+    if first != 0 || angle.is_some_and(any_non_finite) {
+        return None;
+    }
+    Some(Scan { raw: vec![(0, n)], break_has_nan: vec![false, false], clips: Vec::new() })
+}
+
+/// [`scan`] in one general pass over the samples.
+fn scan_general(t: &[f64], axes: [&[f64]; 3], angle: Option<&[f64]>, gap_dt: f64, cfg: &PreprocessConfig) -> Scan {
     let n = t.len();
     let level = cfg.saturation_g.unwrap_or(f64::INFINITY);
     let mut raw: Vec<(usize, usize)> = Vec::new();
@@ -928,21 +1046,13 @@ fn scan(t: &[f64], axes: [&[f64]; 3], angle: Option<&[f64]>, gap_dt: f64, cfg: &
     break_has_nan.push(nan_pending);
     // Identical runs count as clipping only at the channel's extreme, and only if the channel is
     // not constant (e.g. an absent axis written as zeros).
-    let mut runs: Vec<(usize, usize)> = equal_runs
+    let runs: Vec<(usize, usize)> = equal_runs
         .into_iter()
         .filter(|&(k, _, _, v)| hi[k] > lo[k] && (v == hi[k] || v == lo[k]))
         .map(|(_, a, b, _)| (a, b))
         .chain(over_runs)
         .collect();
-    runs.sort_unstable();
-    let mut clips: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
-    for r in runs {
-        match clips.last_mut() {
-            Some(last) if r.0 <= last.1 + 1 => last.1 = last.1.max(r.1),
-            _ => clips.push(r),
-        }
-    }
-    Scan { raw, break_has_nan, clips }
+    Scan { raw, break_has_nan, clips: merge_runs(runs) }
 }
 
 /// The segments: the raw runs long enough to filter (`min_len`), each with what lies beyond its
@@ -1000,15 +1110,28 @@ fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder>
     for s in segments {
         // theta = a + whole turns: each value exact to its own rounding (a running sum of the
         // steps would accumulate one rounding per sample).
+        // Blocks without a wrap-around (every step within ±180 deg) take a branch-free loop.
+        const BLOCK: usize = 256;
         let mut turns = 0.0;
         theta[s.a] = a[s.a];
-        for i in s.a + 1..s.b {
-            let d = a[i] - a[i - 1];
-            if !(-180.0..=180.0).contains(&d) {
-                turns -= 360.0 * (d / 360.0).round();
-                corrected = true;
+        let mut lo = s.a + 1;
+        while lo < s.b {
+            let hi = (lo + BLOCK).min(s.b);
+            if max_step(&a[lo - 1..hi], |p, q| (q - p).abs()) <= 180.0 {
+                for (th, &v) in theta[lo..hi].iter_mut().zip(&a[lo..hi]) {
+                    *th = v + turns;
+                }
+            } else {
+                for i in lo..hi {
+                    let d = a[i] - a[i - 1];
+                    if !(-180.0..=180.0).contains(&d) {
+                        turns -= 360.0 * (d / 360.0).round();
+                        corrected = true;
+                    }
+                    theta[i] = a[i] + turns;
+                }
             }
-            theta[i] = a[i] + turns;
+            lo = hi;
         }
     }
     let net: f64 = segments.iter().map(|s| theta[s.b - 1] - theta[s.a]).sum();
@@ -1021,7 +1144,10 @@ fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder>
             *v = -*v;
         }
     }
-    let in_range = segments.iter().all(|s| a[s.a..s.b].iter().all(|&v| (0.0..=360.0).contains(&v)));
+    let in_range = segments.iter().all(|s| {
+        let (lo, hi) = min_max(&a[s.a..s.b]);
+        lo >= 0.0 && hi <= 360.0
+    });
     let time: f64 = segments.iter().map(|s| t[s.b - 1] - t[s.a]).sum();
     Some(Encoder { theta, dir, wrapped: corrected && in_range, mean_rate: net.abs() / time })
 }
@@ -1445,6 +1571,77 @@ mod tests {
         let mut got = Vec::new();
         find_passages(&z, 10.0, |a, b, d, at| got.push((a, b, d, at)));
         assert_eq!(got, vec![(1, 5, 2.0, 1), (7, 9, 0.5, 8)]);
+    }
+
+    #[test]
+    fn clean_scan_equals_the_general_scan() {
+        // Axes with clipped runs at the maximum and minimum, identical runs elsewhere (not
+        // clipping), a constant axis, runs just shorter than clip_run.
+        let n = 5000;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-4).collect();
+        let mut x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 10.0).collect();
+        let mut y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 3.0).collect();
+        let z = vec![1.5; n];
+        for v in &mut x[100..108] {
+            *v = 12.0; // clipped at the maximum, 8 samples
+        }
+        for v in &mut x[2000..2004] {
+            *v = 12.0; // 4 samples: shorter than clip_run 5
+        }
+        for v in &mut x[3000..3010] {
+            *v = 2.0; // identical but not at an extreme
+        }
+        for v in &mut y[4000..4005] {
+            *v = -4.0; // clipped at the minimum, exactly clip_run
+        }
+        for v in &mut y[4995..] {
+            *v = -4.0; // at the end
+        }
+        let angle: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3) % 360.0).collect();
+        let cfg = PreprocessConfig::default();
+        let general = scan_general(&t, [&x, &y, &z], Some(&angle), 1.5e-4, &cfg);
+        assert_eq!(general.clips, vec![(100, 107), (4000, 4004), (4995, 4999)]);
+        assert_eq!(scan(&t, [&x, &y, &z], Some(&angle), 1.5e-4, &cfg), general);
+        // Equal consecutive values (here the constant axis) leave the branch-free pass.
+        assert_eq!(scan_clean([&x, &y, &z], Some(&angle)), None);
+        // Without them it finds one clean segment, as the general pass does.
+        let w: Vec<f64> = (0..n).map(|i| (i as f64 * 0.23).sin()).collect();
+        let g = scan_general(&t, [&w, &w, &w], Some(&angle), 1.5e-4, &cfg);
+        assert_eq!(g.clips, vec![]);
+        assert_eq!(scan_clean([&w, &w, &w], Some(&angle)), Some(g));
+        let mut an = angle.clone();
+        an[77] = f64::INFINITY;
+        assert_eq!(scan_clean([&w, &w, &w], Some(&an)), None);
+        assert_eq!(
+            scan(&t, [&w, &w, &w], Some(&an), 1.5e-4, &cfg),
+            scan_general(&t, [&w, &w, &w], Some(&an), 1.5e-4, &cfg)
+        );
+        // A gap or a NaN leaves the clean path, with the general result.
+        let mut tg = t.clone();
+        for v in &mut tg[2500..] {
+            *v += 0.01;
+        }
+        assert_eq!(scan(&tg, [&x, &y, &z], None, 1.5e-4, &cfg), scan_general(&tg, [&x, &y, &z], None, 1.5e-4, &cfg));
+        assert_eq!(scan(&tg, [&x, &y, &z], None, 1.5e-4, &cfg).raw, vec![(0, 2500), (2500, n)]);
+        let mut xn = x.clone();
+        xn[10] = f64::NAN;
+        let g = scan_general(&t, [&xn, &y, &z], None, 1.5e-4, &cfg);
+        assert_eq!(scan(&t, [&xn, &y, &z], None, 1.5e-4, &cfg), g);
+        assert_eq!(g.raw, vec![(0, 10), (11, n)]);
+    }
+
+    #[test]
+    fn branch_free_helpers() {
+        assert!(!any_non_finite(&[1.0, -2.0, 0.0, f64::MAX]));
+        assert!(any_non_finite(&[1.0, f64::NAN]));
+        assert!(any_non_finite(&[f64::NEG_INFINITY]));
+        let t: Vec<f64> = (0..20).map(|i| (i * i) as f64).collect();
+        assert_eq!(max_step(&t, |p, q| q - p), 37.0);
+        assert_eq!(max_step(&t[..1], |p, q| q - p), f64::NEG_INFINITY);
+        let v: Vec<f64> = (0..21).map(|i| ((i * 7) % 13) as f64 - 6.0).collect();
+        assert_eq!(min_max(&v), (-6.0, 6.0));
+        assert_eq!(min_max(&[]), (f64::INFINITY, f64::NEG_INFINITY));
+        assert_eq!(merge_runs(vec![(5, 7), (0, 2), (3, 4), (10, 11)]), vec![(0, 7), (10, 11)]);
     }
 
     #[test]
