@@ -132,7 +132,9 @@ fn tdms_with_time_from_wf_increment_agrees_to_1e_9() {
 /// `wf_start_offset = 0` (the simulator's clocks start at 0).
 fn write_tdms_waveforms(path: &Path, rec: &Recording, daq_dt: f64, rig_dt: f64) {
     let rf = &rec.reference;
-    let groups: Vec<(&str, f64, Vec<(&str, &[f64])>)> = vec![
+    /// (group, wf_increment, channels)
+    type Group<'a> = (&'a str, f64, Vec<(&'a str, &'a [f64])>);
+    let groups: Vec<Group> = vec![
         (
             "daq",
             daq_dt,
