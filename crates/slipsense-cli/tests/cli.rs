@@ -35,13 +35,7 @@ fn synthetic_csv(rows: usize) -> String {
         let t = i as f64 / fs;
         let ang = (omega * t).to_degrees() % 360.0;
         let rel = ((ang - 180.0 + 540.0) % 360.0) - 180.0; // patch centred at encoder 180 deg
-        let dip = if rel.abs() < 10.0 {
-            1.0
-        } else if rel.abs() < 14.0 {
-            1.0 - (rel.abs() - 10.0) / 4.0
-        } else {
-            0.0
-        };
+        let dip = if rel.abs() < 10.0 { 1.0 } else if rel.abs() < 14.0 { 1.0 - (rel.abs() - 10.0) / 4.0 } else { 0.0 };
         let az = 85.0 * (1.0 - dip);
         let ax = 5.0 * rel.to_radians().sin() * dip;
         s.push_str(&format!("{t},{ax},0.1,{az},{ang},0.01\n"));
@@ -168,17 +162,7 @@ fn unknown_set_key_lists_the_valid_ones() {
     let d = tmp();
     let samples = write(d.path(), "s.csv", b"run\n");
     let model = d.path().join("m.json");
-    let o = run(&[
-        "train",
-        "--samples",
-        samples.to_str().unwrap(),
-        "--model",
-        "gbm",
-        "--set",
-        "depth=3",
-        "--out",
-        model.to_str().unwrap(),
-    ]);
+    let o = run(&["train", "--samples", samples.to_str().unwrap(), "--model", "gbm", "--set", "depth=3", "--out", model.to_str().unwrap()]);
     assert_fails_with(&o, "trees");
     assert!(!model.exists());
 }
@@ -189,15 +173,7 @@ fn model_file_of_another_version_is_refused() {
     let model = write(d.path(), "m.json", br#"{"format_version": 999, "regressor": "gbm"}"#);
     let samples = write(d.path(), "s.csv", b"run\n");
     let out = d.path().join("p.csv");
-    let o = run(&[
-        "predict",
-        "--model",
-        model.to_str().unwrap(),
-        "--samples",
-        samples.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run(&["predict", "--model", model.to_str().unwrap(), "--samples", samples.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_fails_with(&o, "version 999");
     assert!(!out.exists());
 }

@@ -9,8 +9,8 @@ use std::path::PathBuf;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use slipsense::report::plot::{
-    Axis, BarChart, BarSeries, BoxChart, BoxItem, ColorBar, ColorLinesChart, ColorScatterChart, Curve, Figure,
-    LegendPosition, MarkerShape, Panel, Series, XyChart,
+    Axis, BarChart, BarSeries, BoxChart, BoxItem, ColorBar, ColorLinesChart, ColorScatterChart,
+    Curve, Figure, LegendPosition, MarkerShape, Panel, Series, XyChart,
 };
 use slipsense::report::{write_figure, Cell, Report, Table};
 
@@ -26,11 +26,16 @@ fn a_z(angle: f64, k: f64) -> f64 {
 
 fn a_x(angle: f64, k: f64) -> f64 {
     let s = 1.0 + 0.06 * k.clamp(-8.0, 8.0);
-    s * 30.0 * (-((angle + 9.0) / 4.0).powi(2) / 2.0).exp() - s * 30.0 * (-((angle - 9.0) / 4.0).powi(2) / 2.0).exp()
+    s * 30.0 * (-((angle + 9.0) / 4.0).powi(2) / 2.0).exp()
+        - s * 30.0 * (-((angle - 9.0) / 4.0).powi(2) / 2.0).exp()
 }
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "target/report_demo".into()));
+    let out = PathBuf::from(
+        std::env::args()
+            .nth(1)
+            .unwrap_or_else(|| "target/report_demo".into()),
+    );
     std::fs::create_dir_all(&out)?;
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let angles: Vec<f64> = (0..=140).map(|i| -35.0 + 0.5 * i as f64).collect();
@@ -57,7 +62,11 @@ fn main() -> Result<(), Box<dyn Error>> {
     let slips: Vec<f64> = (0..120).map(|i| -30.0 + 60.0 * i as f64 / 119.0).collect();
     let curves: Vec<Curve> = slips
         .iter()
-        .map(|&k| Curve { x: angles.clone(), y: angles.iter().map(|&a| a_x(a, k)).collect(), value: k })
+        .map(|&k| Curve {
+            x: angles.clone(),
+            y: angles.iter().map(|&a| a_x(a, k)).collect(),
+            value: k,
+        })
         .collect();
     let (mut sx, mut sy, mut sv) = (Vec::new(), Vec::new(), Vec::new());
     for &k in &slips {
@@ -88,22 +97,41 @@ fn main() -> Result<(), Box<dyn Error>> {
         vec![Panel::new("(a)", fa), Panel::new("(b)", fb)],
     )
     .with_size(1400, 560);
-    figs.push(("fig07", f7, "Colour-mapped lines (a) and colour-mapped scatter (b), side by side."));
+    figs.push((
+        "fig07",
+        f7,
+        "Colour-mapped lines (a) and colour-mapped scatter (b), side by side.",
+    ));
 
     // Fig. 10: a_z windows at small slip with z_min, z_lp, z_tp marked.
     let small: Vec<f64> = (0..40).map(|i| -3.0 + 6.0 * i as f64 / 39.0).collect();
     let curves: Vec<Curve> = small
         .iter()
-        .map(|&k| Curve { x: angles.clone(), y: angles.iter().map(|&a| a_z(a, k)).collect(), value: k })
+        .map(|&k| Curve {
+            x: angles.clone(),
+            y: angles.iter().map(|&a| a_z(a, k)).collect(),
+            value: k,
+        })
         .collect();
     let mut f10 = XyChart::new("wheel angle (deg)", "a_z (g)");
     let zc: Vec<f64> = angles.iter().map(|&a| a_z(a, 3.0)).collect();
     f10 = f10.series(Series::line("κ = 3 %", angles.clone(), zc.clone()));
-    let imin = zc.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).map(|p| p.0).unwrap_or(0);
+    let imin = zc
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .map(|p| p.0)
+        .unwrap_or(0);
     f10 = f10.point(angles[imin], zc[imin], "z_min");
-    let ilp = (30..angles.len() / 2).max_by(|&a, &b| zc[a].total_cmp(&zc[b])).unwrap_or(0);
-    let itp = (angles.len() / 2..angles.len() - 30).max_by(|&a, &b| zc[a].total_cmp(&zc[b])).unwrap_or(0);
-    f10 = f10.point(angles[ilp], zc[ilp], "z_lp").point(angles[itp], zc[itp], "z_tp");
+    let ilp = (30..angles.len() / 2)
+        .max_by(|&a, &b| zc[a].total_cmp(&zc[b]))
+        .unwrap_or(0);
+    let itp = (angles.len() / 2..angles.len() - 30)
+        .max_by(|&a, &b| zc[a].total_cmp(&zc[b]))
+        .unwrap_or(0);
+    f10 = f10
+        .point(angles[ilp], zc[ilp], "z_lp")
+        .point(angles[itp], zc[itp], "z_tp");
     let f10 = Figure::grid(
         "Vertical acceleration (Data Set 1, 60 km/h, 2680 N)",
         2,
@@ -122,7 +150,11 @@ fn main() -> Result<(), Box<dyn Error>> {
         ],
     )
     .with_size(1400, 560);
-    figs.push(("fig10", f10, "Labelled points on an XY chart, next to colour-mapped lines."));
+    figs.push((
+        "fig10",
+        f10,
+        "Labelled points on an XY chart, next to colour-mapped lines.",
+    ));
 
     // Fig. 17: v_z with points B and D and the ±35° window.
     let vz: Vec<f64> = rev
@@ -149,16 +181,31 @@ fn main() -> Result<(), Box<dyn Error>> {
 
     // Fig. 19: NRMS per data set and regressor, with the paper's values as markers.
     let methods = ["ANN", "GBM", "RF", "SVM"];
-    let paper =
-        [[2.62, 2.63, 2.22, 2.35], [3.05, 5.62, 6.17, 3.71], [3.36, 4.19, 4.03, 4.28], [3.13, 3.60, 3.50, 3.80]];
+    let paper = [
+        [2.62, 2.63, 2.22, 2.35],
+        [3.05, 5.62, 6.17, 3.71],
+        [3.36, 4.19, 4.03, 4.28],
+        [3.13, 3.60, 3.50, 3.80],
+    ];
     let mut panels = Vec::new();
-    for (p, name) in ["(a) a_x, a_y, a_z", "(b) a_x, a_z", "(c) a_y, a_z", "(d) a_z"].iter().enumerate() {
+    for (p, name) in [
+        "(a) a_x, a_y, a_z",
+        "(b) a_x, a_z",
+        "(c) a_y, a_z",
+        "(d) a_z",
+    ]
+    .iter()
+    .enumerate()
+    {
         let series = methods
             .iter()
             .enumerate()
             .map(|(m, meth)| {
                 let theirs: Vec<f64> = (0..4).map(|d| paper[d][m] + 0.1 * p as f64).collect();
-                let ours: Vec<f64> = theirs.iter().map(|v| v * rng.gen_range(0.85..1.15)).collect();
+                let ours: Vec<f64> = theirs
+                    .iter()
+                    .map(|v| v * rng.gen_range(0.85..1.15))
+                    .collect();
                 BarSeries::new(*meth, ours).with_reference(theirs)
             })
             .collect();
@@ -186,12 +233,17 @@ fn main() -> Result<(), Box<dyn Error>> {
         let meas: Vec<f64> = (0..300).map(|_| rng.gen_range(-30.0..30.0)).collect();
         let est: Vec<f64> = meas
             .iter()
-            .map(|&k| k + rng.gen_range(-1.0..1.0) * (1.0 + 0.5 * m as f64) * (1.0 + k.abs() / 15.0))
+            .map(|&k| {
+                k + rng.gen_range(-1.0..1.0) * (1.0 + 0.5 * m as f64) * (1.0 + k.abs() / 15.0)
+            })
             .collect();
         panels.push(Panel::new(
             *meth,
             XyChart::new("measured κ (%)", "estimated κ (%)")
-                .series(Series::markers("a_z", meas, est, MarkerShape::Circle).with_marker(MarkerShape::Circle, 2))
+                .series(
+                    Series::markers("a_z", meas, est, MarkerShape::Circle)
+                        .with_marker(MarkerShape::Circle, 2),
+                )
                 .identity_line()
                 .legend(LegendPosition::UpperLeft),
         ));
@@ -204,7 +256,12 @@ fn main() -> Result<(), Box<dyn Error>> {
 
     // Fig. 24: 10-fold CV box plots.
     let mut panels = Vec::new();
-    for name in ["(a) a_x, a_y, a_z", "(b) a_x, a_z", "(c) a_y, a_z", "(d) a_z"] {
+    for name in [
+        "(a) a_x, a_y, a_z",
+        "(b) a_x, a_z",
+        "(c) a_y, a_z",
+        "(d) a_z",
+    ] {
         let boxes = methods
             .iter()
             .map(|meth| {
@@ -212,12 +269,21 @@ fn main() -> Result<(), Box<dyn Error>> {
                 if rng.gen_bool(0.4) {
                     v.push(9.5);
                 }
-                BoxItem { label: meth.to_string(), values: v, color: None }
+                BoxItem {
+                    label: meth.to_string(),
+                    values: v,
+                    color: None,
+                }
             })
             .collect();
         panels.push(Panel::new(
             name,
-            BoxChart { x_label: "regressor".into(), y: Axis::new("NRMS (%)"), boxes, show_mean: true },
+            BoxChart {
+                x_label: "regressor".into(),
+                y: Axis::new("NRMS (%)"),
+                boxes,
+                show_mean: true,
+            },
         ));
     }
     figs.push((
@@ -242,15 +308,34 @@ fn main() -> Result<(), Box<dyn Error>> {
         reference_label: None,
         legend: LegendPosition::UpperRight,
     };
-    figs.push(("fig25", Figure::single("Mean and standard deviation of the CV NRMS", f25), "Bars with error bars."));
+    figs.push((
+        "fig25",
+        Figure::single("Mean and standard deviation of the CV NRMS", f25),
+        "Bars with error bars.",
+    ));
 
     // Degenerate data: empty, NaN-riddled, constant.
-    let nan_series: Vec<f64> = (0..50).map(|i| if i % 7 == 3 { f64::NAN } else { (i as f64 / 5.0).sin() }).collect();
+    let nan_series: Vec<f64> = (0..50)
+        .map(|i| {
+            if i % 7 == 3 {
+                f64::NAN
+            } else {
+                (i as f64 / 5.0).sin()
+            }
+        })
+        .collect();
     let f_deg = Figure::grid(
         "Degenerate data",
         3,
         vec![
-            Panel::new("empty", XyChart::new("x (unit)", "y (unit)").series(Series::line("nothing", vec![], vec![]))),
+            Panel::new(
+                "empty",
+                XyChart::new("x (unit)", "y (unit)").series(Series::line(
+                    "nothing",
+                    vec![],
+                    vec![],
+                )),
+            ),
             Panel::new(
                 "NaN gaps",
                 XyChart::new("x (unit)", "y (unit)").series(Series::line(
@@ -261,13 +346,19 @@ fn main() -> Result<(), Box<dyn Error>> {
             ),
             Panel::new(
                 "constant",
-                XyChart::new("x (unit)", "y (unit)")
-                    .series(Series::line("3", vec![1.0; 5], vec![3.0; 5]).with_marker(MarkerShape::Square, 4)),
+                XyChart::new("x (unit)", "y (unit)").series(
+                    Series::line("3", vec![1.0; 5], vec![3.0; 5])
+                        .with_marker(MarkerShape::Square, 4),
+                ),
             ),
         ],
     )
     .with_size(1500, 480);
-    figs.push(("degenerate", f_deg, "Empty, NaN and constant data do not panic."));
+    figs.push((
+        "degenerate",
+        f_deg,
+        "Empty, NaN and constant data do not panic.",
+    ));
 
     let mut report = Report::new("slipsense report demo (synthetic data)");
     report.heading(2, "Run").key_values(
@@ -278,12 +369,15 @@ fn main() -> Result<(), Box<dyn Error>> {
             ("timings".into(), "render < 1 s".into()),
         ],
     );
-    report.paragraph(
-        "All numbers below are synthetic; they only exercise the figure kinds. Text <escaping> & \"quotes\" work.",
-    );
+    report.paragraph("All numbers below are synthetic; they only exercise the figure kinds. Text <escaping> & \"quotes\" work.");
     let mut t = Table::new(
         "Table II: NRMS (%) — ours (paper)",
-        vec!["data set".into(), "method".into(), "a_x, a_y, a_z".into(), "a_z".into()],
+        vec![
+            "data set".into(),
+            "method".into(),
+            "a_x, a_y, a_z".into(),
+            "a_z".into(),
+        ],
     );
     for (d, row) in paper.iter().enumerate() {
         for (m, meth) in methods.iter().enumerate() {

@@ -94,7 +94,10 @@ impl InputSet {
 
     /// The input column names, e.g. `ax_00 .. ax_19, az_00 .. az_19`.
     pub fn columns(self) -> Vec<String> {
-        self.axes().iter().flat_map(|a| (0..N_ANGLES).map(move |i| format!("{}_{i:02}", a.name()))).collect()
+        self.axes()
+            .iter()
+            .flat_map(|a| (0..N_ANGLES).map(move |i| format!("{}_{i:02}", a.name())))
+            .collect()
     }
 }
 
@@ -222,8 +225,17 @@ use crate::recording::parquet_file::{self, PqColumn, PqError, PqOut};
 pub type ExtraColumns = Vec<(String, Vec<f64>)>;
 
 /// The key and label columns, in file order, before the window columns.
-pub const KEY_COLUMNS: [&str; 9] =
-    ["run", "dataset", "revolution", "t_s", "omega_rad_s", "vx_kmh", "fz_n", "slip", "fx_n"];
+pub const KEY_COLUMNS: [&str; 9] = [
+    "run",
+    "dataset",
+    "revolution",
+    "t_s",
+    "omega_rad_s",
+    "vx_kmh",
+    "fz_n",
+    "slip",
+    "fx_n",
+];
 
 /// Every standard column name of a samples file, in order (the 9 key columns, then 60 window
 /// columns).
@@ -235,7 +247,12 @@ pub fn sample_columns() -> Vec<String> {
 
 /// The samples file formats, by extension.
 fn samples_format(path: &Path) -> Result<bool, SampleError> {
-    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
         Some("csv") => Ok(false),
         Some("parquet") | Some("pq") => Ok(true),
         _ => Err(SampleError::Malformed {
@@ -246,18 +263,30 @@ fn samples_format(path: &Path) -> Result<bool, SampleError> {
 }
 
 fn bad(path: &Path, row: usize, column: &str, what: impl Into<String>) -> SampleError {
-    SampleError::BadValue { path: path.to_path_buf(), row, column: column.to_string(), what: what.into() }
+    SampleError::BadValue {
+        path: path.to_path_buf(),
+        row,
+        column: column.to_string(),
+        what: what.into(),
+    }
 }
 
 /// One row's f64 cells in the standard order after `revolution`: t_s, omega, vx, fz, then the
 /// 60 window values (slip and fx_n are handled apart).
 fn required_values(s: &Sample) -> impl Iterator<Item = f64> + '_ {
-    [s.t_s, s.omega_rad_s, s.vx_kmh, s.fz_n].into_iter().chain(s.ax).chain(s.ay).chain(s.az)
+    [s.t_s, s.omega_rad_s, s.vx_kmh, s.fz_n]
+        .into_iter()
+        .chain(s.ax)
+        .chain(s.ay)
+        .chain(s.az)
 }
 
 /// Column names of [`required_values`].
 fn required_names() -> Vec<String> {
-    let mut v: Vec<String> = ["t_s", "omega_rad_s", "vx_kmh", "fz_n"].iter().map(|s| s.to_string()).collect();
+    let mut v: Vec<String> = ["t_s", "omega_rad_s", "vx_kmh", "fz_n"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     v.extend(InputSet::AxAyAz.columns());
     v
 }
@@ -282,15 +311,24 @@ impl SampleSet {
         for (k, (name, col)) in extra.iter().enumerate() {
             let what = if name.trim().is_empty() || name.contains([',', '"', '\n', '\r']) {
                 Some(format!("extra column {name:?}: not a plain column name"))
-            } else if standard.iter().any(|c| c == name) || extra.iter().take(k).any(|(n, _)| n == name) {
+            } else if standard.iter().any(|c| c == name)
+                || extra.iter().take(k).any(|(n, _)| n == name)
+            {
                 Some(format!("extra column {name} is already a column"))
             } else if col.len() != self.rows.len() {
-                Some(format!("extra column {name} has {} values for {} rows", col.len(), self.rows.len()))
+                Some(format!(
+                    "extra column {name} has {} values for {} rows",
+                    col.len(),
+                    self.rows.len()
+                ))
             } else {
                 None
             };
             if let Some(what) = what {
-                return Err(SampleError::Malformed { path: path.to_path_buf(), what });
+                return Err(SampleError::Malformed {
+                    path: path.to_path_buf(),
+                    what,
+                });
             }
         }
         Ok(())
@@ -303,10 +341,18 @@ impl SampleSet {
 
     /// Write the samples as CSV with extra named f64 columns after the standard ones (one value
     /// per row; NaN is written as an empty cell).
-    pub fn write_csv_with(&self, path: &Path, extra: &[(&str, Vec<f64>)]) -> Result<(), SampleError> {
+    pub fn write_csv_with(
+        &self,
+        path: &Path,
+        extra: &[(&str, Vec<f64>)],
+    ) -> Result<(), SampleError> {
         self.check_for_write(path, extra)?;
-        let io = |e: std::io::Error| SampleError::Io { path: path.to_path_buf(), source: e };
-        let mut w = csv::WriterBuilder::new().from_writer(Vec::with_capacity(self.rows.len() * 1400 + 4096));
+        let io = |e: std::io::Error| SampleError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        };
+        let mut w = csv::WriterBuilder::new()
+            .from_writer(Vec::with_capacity(self.rows.len() * 1400 + 4096));
         let mut header = sample_columns();
         header.extend(extra.iter().map(|(n, _)| n.to_string()));
         w.write_record(&header).map_err(|e| io(e.into()))?;
@@ -315,7 +361,11 @@ impl SampleSet {
         for (r, s) in self.rows.iter().enumerate() {
             cells.clear();
             cells.push(s.run.as_bytes().to_vec());
-            cells.push(s.dataset.map(|d| d.to_string().into_bytes()).unwrap_or_default());
+            cells.push(
+                s.dataset
+                    .map(|d| d.to_string().into_bytes())
+                    .unwrap_or_default(),
+            );
             cells.push(s.revolution.to_string().into_bytes());
             let num = |v: f64, buf: &mut ryu::Buffer| {
                 let mut out = Vec::new();
@@ -361,12 +411,21 @@ impl SampleSet {
     /// Write the samples as Parquet with extra named f64 columns (`OPTIONAL DOUBLE`, NaN as null).
     /// Schema: `run` UTF-8, `dataset` and `revolution` INT64 (`dataset` optional), the floats
     /// DOUBLE (`slip`, `fx_n` optional).
-    pub fn write_parquet_with(&self, path: &Path, extra: &[(&str, Vec<f64>)]) -> Result<(), SampleError> {
+    pub fn write_parquet_with(
+        &self,
+        path: &Path,
+        extra: &[(&str, Vec<f64>)],
+    ) -> Result<(), SampleError> {
         self.check_for_write(path, extra)?;
         let names = required_names();
         let n = self.rows.len();
         let req: Vec<Vec<f64>> = (0..names.len())
-            .map(|k| self.rows.iter().map(|s| required_values(s).nth(k).unwrap_or(f64::NAN)).collect())
+            .map(|k| {
+                self.rows
+                    .iter()
+                    .map(|s| required_values(s).nth(k).unwrap_or(f64::NAN))
+                    .collect()
+            })
             .collect();
         let opt = |f: fn(&Sample) -> Option<f64>| -> Vec<f64> {
             self.rows.iter().map(|s| f(s).unwrap_or(f64::NAN)).collect()
@@ -374,20 +433,53 @@ impl SampleSet {
         let slip = opt(|s| s.slip);
         let fx = opt(|s| s.fx_n);
         let mut cols = vec![
-            PqOut::Text { name: "run", values: self.rows.iter().map(|s| s.run.as_str()).collect() },
-            PqOut::Int { name: "dataset", values: self.rows.iter().map(|s| s.dataset.map(i64::from)).collect() },
-            PqOut::Int { name: "revolution", values: self.rows.iter().map(|s| Some(s.revolution as i64)).collect() },
+            PqOut::Text {
+                name: "run",
+                values: self.rows.iter().map(|s| s.run.as_str()).collect(),
+            },
+            PqOut::Int {
+                name: "dataset",
+                values: self.rows.iter().map(|s| s.dataset.map(i64::from)).collect(),
+            },
+            PqOut::Int {
+                name: "revolution",
+                values: self
+                    .rows
+                    .iter()
+                    .map(|s| Some(s.revolution as i64))
+                    .collect(),
+            },
         ];
         for (k, name) in names.iter().enumerate().take(4) {
-            cols.push(PqOut::Num { name, values: &req[k], nullable: false });
+            cols.push(PqOut::Num {
+                name,
+                values: &req[k],
+                nullable: false,
+            });
         }
-        cols.push(PqOut::Num { name: "slip", values: &slip, nullable: true });
-        cols.push(PqOut::Num { name: "fx_n", values: &fx, nullable: true });
+        cols.push(PqOut::Num {
+            name: "slip",
+            values: &slip,
+            nullable: true,
+        });
+        cols.push(PqOut::Num {
+            name: "fx_n",
+            values: &fx,
+            nullable: true,
+        });
         for (k, name) in names.iter().enumerate().skip(4) {
-            cols.push(PqOut::Num { name, values: &req[k], nullable: false });
+            cols.push(PqOut::Num {
+                name,
+                values: &req[k],
+                nullable: false,
+            });
         }
         for (name, col) in extra {
-            cols.push(PqOut::Num { name, values: col, nullable: true });
+            cols.push(PqOut::Num {
+                name,
+                values: col,
+                nullable: true,
+            });
         }
         parquet_file::write_columns(path, n, &cols).map_err(|e| pq_err(path, e))
     }
@@ -433,8 +525,14 @@ impl SampleSet {
 
 fn pq_err(path: &Path, e: PqError) -> SampleError {
     match e {
-        PqError::Io(source) => SampleError::Io { path: path.to_path_buf(), source },
-        PqError::Malformed(what) => SampleError::Malformed { path: path.to_path_buf(), what },
+        PqError::Io(source) => SampleError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        PqError::Malformed(what) => SampleError::Malformed {
+            path: path.to_path_buf(),
+            what,
+        },
         PqError::NonFinite { column, row } => bad(path, row + 1, &column, "not finite"),
     }
 }
@@ -447,14 +545,24 @@ struct RawColumns {
     extra_order: Vec<String>,
 }
 
-fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSet, ExtraColumns), SampleError> {
-    let missing = |c: &str| SampleError::MissingColumn { path: path.to_path_buf(), column: c.to_string() };
+fn build(
+    path: &Path,
+    mut raw: RawColumns,
+    with_extra: bool,
+) -> Result<(SampleSet, ExtraColumns), SampleError> {
+    let missing = |c: &str| SampleError::MissingColumn {
+        path: path.to_path_buf(),
+        column: c.to_string(),
+    };
     let names = required_names();
     let mut req = Vec::with_capacity(names.len());
     for name in &names {
         req.push(raw.num.remove(name.as_str()).ok_or_else(|| missing(name))?);
     }
-    let revolution = raw.num.remove("revolution").ok_or_else(|| missing("revolution"))?;
+    let revolution = raw
+        .num
+        .remove("revolution")
+        .ok_or_else(|| missing("revolution"))?;
     let dataset = raw.num.remove("dataset");
     let slip = raw.num.remove("slip");
     let fx = raw.num.remove("fx_n");
@@ -473,20 +581,36 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
         }
         let rev = get(&revolution, "revolution")?;
         if rev < 0.0 || rev.fract() != 0.0 || rev > 9.007_199_254_740_992e15 {
-            return Err(bad(path, r + 1, "revolution", format!("{rev} is not a revolution index")));
+            return Err(bad(
+                path,
+                r + 1,
+                "revolution",
+                format!("{rev} is not a revolution index"),
+            ));
         }
         let ds = match dataset.as_ref().and_then(|c| c.get(r).copied().flatten()) {
             None => None,
             Some(d) if d.fract() == 0.0 && (0.0..=255.0).contains(&d) => Some(d as u8),
-            Some(d) => return Err(bad(path, r + 1, "dataset", format!("{d} is not a data set number"))),
-        };
-        let opt = |col: &Option<Vec<Option<f64>>>, name: &str| -> Result<Option<f64>, SampleError> {
-            match col.as_ref().and_then(|c| c.get(r).copied().flatten()) {
-                Some(v) if !v.is_finite() => Err(bad(path, r + 1, name, format!("{v} is not finite"))),
-                v => Ok(v),
+            Some(d) => {
+                return Err(bad(
+                    path,
+                    r + 1,
+                    "dataset",
+                    format!("{d} is not a data set number"),
+                ))
             }
         };
-        let win = |a: usize| -> [f64; N_ANGLES] { std::array::from_fn(|i| vals[4 + a * N_ANGLES + i]) };
+        let opt =
+            |col: &Option<Vec<Option<f64>>>, name: &str| -> Result<Option<f64>, SampleError> {
+                match col.as_ref().and_then(|c| c.get(r).copied().flatten()) {
+                    Some(v) if !v.is_finite() => {
+                        Err(bad(path, r + 1, name, format!("{v} is not finite")))
+                    }
+                    v => Ok(v),
+                }
+            };
+        let win =
+            |a: usize| -> [f64; N_ANGLES] { std::array::from_fn(|i| vals[4 + a * N_ANGLES + i]) };
         rows.push(Sample {
             run: raw.run.get(r).cloned().unwrap_or_default(),
             dataset: ds,
@@ -506,7 +630,10 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
     if with_extra {
         for name in raw.extra_order {
             if let Some(col) = raw.num.remove(&name) {
-                extra.push((name, col.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect()));
+                extra.push((
+                    name,
+                    col.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
+                ));
             }
         }
     }
@@ -514,19 +641,37 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
 }
 
 fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColumns), SampleError> {
-    let bytes = std::fs::read(path).map_err(|source| SampleError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| SampleError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
-        return Err(SampleError::Empty { path: path.to_path_buf() });
+        return Err(SampleError::Empty {
+            path: path.to_path_buf(),
+        });
     }
-    let malformed = |what: String| SampleError::Malformed { path: path.to_path_buf(), what };
-    let mut rdr = csv::ReaderBuilder::new().has_headers(true).from_reader(bytes.as_slice());
-    let header: Vec<String> =
-        rdr.headers().map_err(|e| malformed(format!("line 1: {e}")))?.iter().map(|h| h.trim().to_string()).collect();
-    let standard = sample_columns();
-    let run_col = header
+    let malformed = |what: String| SampleError::Malformed {
+        path: path.to_path_buf(),
+        what,
+    };
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(bytes.as_slice());
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| malformed(format!("line 1: {e}")))?
         .iter()
-        .position(|h| h == "run")
-        .ok_or_else(|| SampleError::MissingColumn { path: path.to_path_buf(), column: "run".into() })?;
+        .map(|h| h.trim().to_string())
+        .collect();
+    let standard = sample_columns();
+    let run_col =
+        header
+            .iter()
+            .position(|h| h == "run")
+            .ok_or_else(|| SampleError::MissingColumn {
+                path: path.to_path_buf(),
+                column: "run".into(),
+            })?;
     // (file column, name, is extra)
     let mut cols: Vec<(usize, String, bool)> = Vec::new();
     for (j, h) in header.iter().enumerate() {
@@ -544,7 +689,10 @@ fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColum
     let mut raw = RawColumns {
         n: 0,
         run: Vec::new(),
-        num: cols.iter().map(|(_, n, _)| (n.clone(), Vec::new())).collect(),
+        num: cols
+            .iter()
+            .map(|(_, n, _)| (n.clone(), Vec::new()))
+            .collect(),
         extra_order: cols.iter().filter(|c| c.2).map(|c| c.1.clone()).collect(),
     };
     let mut rec = csv::ByteRecord::new();
@@ -555,18 +703,19 @@ fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColum
             Err(e) => return Err(malformed(e.to_string())),
         }
         let row = raw.n + 1;
-        raw.run.push(String::from_utf8_lossy(rec.get(run_col).unwrap_or_default()).into_owned());
+        raw.run
+            .push(String::from_utf8_lossy(rec.get(run_col).unwrap_or_default()).into_owned());
         for (j, name, _) in &cols {
             let cell = rec.get(*j).unwrap_or_default();
             let cell = std::str::from_utf8(cell).unwrap_or("\u{fffd}").trim();
-            let v = if cell.is_empty() {
-                None
-            } else {
-                Some(
-                    parse_f64(cell.as_bytes())
-                        .ok_or_else(|| bad(path, row, name, format!("\"{cell}\" is not a number")))?,
-                )
-            };
+            let v =
+                if cell.is_empty() {
+                    None
+                } else {
+                    Some(parse_f64(cell.as_bytes()).ok_or_else(|| {
+                        bad(path, row, name, format!("\"{cell}\" is not a number"))
+                    })?)
+                };
             if let Some(c) = raw.num.get_mut(name) {
                 c.push(v);
             }
@@ -574,19 +723,31 @@ fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColum
         raw.n += 1;
     }
     if raw.n == 0 {
-        return Err(SampleError::Empty { path: path.to_path_buf() });
+        return Err(SampleError::Empty {
+            path: path.to_path_buf(),
+        });
     }
     build(path, raw, with_extra)
 }
 
-fn read_parquet_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColumns), SampleError> {
+fn read_parquet_impl(
+    path: &Path,
+    with_extra: bool,
+) -> Result<(SampleSet, ExtraColumns), SampleError> {
     let standard = sample_columns();
     let want = |name: &str| with_extra || standard.iter().any(|c| c == name);
     let (n, cols) = parquet_file::read_columns(path, &want).map_err(|e| pq_err(path, e))?;
     if n == 0 {
-        return Err(SampleError::Empty { path: path.to_path_buf() });
+        return Err(SampleError::Empty {
+            path: path.to_path_buf(),
+        });
     }
-    let mut raw = RawColumns { n, run: Vec::new(), num: Default::default(), extra_order: Vec::new() };
+    let mut raw = RawColumns {
+        n,
+        run: Vec::new(),
+        num: Default::default(),
+        extra_order: Vec::new(),
+    };
     let mut have_run = false;
     for (name, col) in cols {
         match (name.as_str(), col) {
@@ -598,7 +759,10 @@ fn read_parquet_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraC
                 if !standard.contains(&name) {
                     raw.extra_order.push(name.clone());
                 }
-                raw.num.insert(name, v.into_iter().map(|x| (!x.is_nan()).then_some(x)).collect());
+                raw.num.insert(
+                    name,
+                    v.into_iter().map(|x| (!x.is_nan()).then_some(x)).collect(),
+                );
             }
             (_, PqColumn::Text(_)) => {
                 if standard.contains(&name) {
@@ -611,7 +775,10 @@ fn read_parquet_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraC
         }
     }
     if !have_run {
-        return Err(SampleError::MissingColumn { path: path.to_path_buf(), column: "run".into() });
+        return Err(SampleError::MissingColumn {
+            path: path.to_path_buf(),
+            column: "run".into(),
+        });
     }
     build(path, raw, with_extra)
 }

@@ -5,7 +5,9 @@ use std::path::Path;
 use slipsense::recording::{self, ChannelMap, Format, Recording, RecordingError};
 
 fn data(name: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 fn read(p: &Path) -> Result<Recording, RecordingError> {
@@ -23,7 +25,13 @@ fn csv_with(dir: &Path, name: &str, body: &str) -> std::path::PathBuf {
 fn good_rows(n: usize) -> String {
     (0..n)
         .map(|i| {
-            format!("{},{},0.5,{},{}\n", i as f64 * 1e-4, i, 80.0 + i as f64, if i % 10 == 0 { "0.01" } else { "" })
+            format!(
+                "{},{},0.5,{},{}\n",
+                i as f64 * 1e-4,
+                i,
+                80.0 + i as f64,
+                if i % 10 == 0 { "0.01" } else { "" }
+            )
         })
         .collect()
 }
@@ -36,12 +44,18 @@ fn csv_errors() {
     let full = format!("{HEADER}{}", good_rows(100));
     let cut = &full[..full.len() - 12];
     let e = read(&csv_with(d, "cut.csv", cut)).unwrap_err();
-    assert!(matches!(&e, RecordingError::Malformed { what, .. } if what.contains("line 101")), "{e}");
+    assert!(
+        matches!(&e, RecordingError::Malformed { what, .. } if what.contains("line 101")),
+        "{e}"
+    );
     // NaN cell: channel and sample index.
     let rows = good_rows(50);
     let body = format!("{HEADER}{rows}").replace("\n0.0007,7,0.5,87,\n", "\n0.0007,7,0.5,NaN,\n");
     let e = read(&csv_with(d, "nan.csv", &body)).unwrap_err();
-    assert!(matches!(&e, RecordingError::NonFinite { channel, index: 7, .. } if channel == "az_g"), "{e}");
+    assert!(
+        matches!(&e, RecordingError::NonFinite { channel, index: 7, .. } if channel == "az_g"),
+        "{e}"
+    );
     // Garbage number: line and column.
     let body = format!("{HEADER}{}", good_rows(20)).replace("\n0.0005,5,", "\n0.0005,five,");
     let e = read(&csv_with(d, "bad.csv", &body)).unwrap_err();
@@ -49,12 +63,21 @@ fn csv_errors() {
     // Empty cell in a DAQ column.
     let body = format!("{HEADER}{}", good_rows(20)).replace("\n0.0005,5,0.5,", "\n0.0005,5,,");
     let e = read(&csv_with(d, "empty_cell.csv", &body)).unwrap_err();
-    assert!(e.to_string().contains("line 7, column ay_g: empty cell"), "{e}");
+    assert!(
+        e.to_string().contains("line 7, column ay_g: empty cell"),
+        "{e}"
+    );
     // Missing az (and then ax).
     let e = read(&csv_with(d, "noaz.csv", "t_s,ax_g,ay_g\n0,1,2\n")).unwrap_err();
-    assert!(matches!(&e, RecordingError::MissingChannel { channel, .. } if channel == "az_g"), "{e}");
+    assert!(
+        matches!(&e, RecordingError::MissingChannel { channel, .. } if channel == "az_g"),
+        "{e}"
+    );
     let e = read(&csv_with(d, "noax.csv", "t_s,ay_g,az_g\n0,1,2\n")).unwrap_err();
-    assert!(matches!(&e, RecordingError::MissingChannel { channel, .. } if channel == "ax_g"), "{e}");
+    assert!(
+        matches!(&e, RecordingError::MissingChannel { channel, .. } if channel == "ax_g"),
+        "{e}"
+    );
     // Time not increasing: index and values.
     let body = format!("{HEADER}0,1,1,1,\n0.1,1,1,1,\n0.1,1,1,1,\n");
     let e = read(&csv_with(d, "time.csv", &body)).unwrap_err();
@@ -64,17 +87,29 @@ fn csv_errors() {
     );
     // A dropout (gap) is fine.
     let body = format!("{HEADER}0,1,1,1,\n0.1,1,1,1,\n5.0,1,1,1,\n");
-    assert_eq!(read(&csv_with(d, "gap.csv", &body)).unwrap().t_s, vec![0.0, 0.1, 5.0]);
+    assert_eq!(
+        read(&csv_with(d, "gap.csv", &body)).unwrap().t_s,
+        vec![0.0, 0.1, 5.0]
+    );
     // Empty file, header only.
-    assert!(matches!(read(&csv_with(d, "empty.csv", "")), Err(RecordingError::Empty { .. })));
-    assert!(matches!(read(&csv_with(d, "header.csv", HEADER)), Err(RecordingError::Empty { .. })));
+    assert!(matches!(
+        read(&csv_with(d, "empty.csv", "")),
+        Err(RecordingError::Empty { .. })
+    ));
+    assert!(matches!(
+        read(&csv_with(d, "header.csv", HEADER)),
+        Err(RecordingError::Empty { .. })
+    ));
     // Binary garbage.
     let g = std::fs::read(data("garbage.tdms")).unwrap();
     let p = d.join("garbage.csv");
     std::fs::write(&p, &g).unwrap();
     assert!(read(&p).is_err());
     // Unknown extension.
-    assert!(matches!(read(&csv_with(d, "x.txt", HEADER)), Err(RecordingError::UnknownFormat { .. })));
+    assert!(matches!(
+        read(&csv_with(d, "x.txt", HEADER)),
+        Err(RecordingError::UnknownFormat { .. })
+    ));
 }
 
 #[test]
@@ -88,10 +123,16 @@ fn csv_errors_are_found_in_any_parallel_chunk() {
     body.replace_range(at + needle.len()..at + needle.len() + 1, "in"); // "8" -> "in": 150080 -> in50080
     let e = read(&csv_with(dir.path(), "big.csv", &body)).unwrap_err();
     assert!(e.to_string().contains("line 150002, column az_g"), "{e}");
-    let body =
-        format!("{HEADER}{}", good_rows(200_000)).replacen(&needle, &format!("\n{},inf,0.5,", 150_000f64 * 1e-4), 1);
+    let body = format!("{HEADER}{}", good_rows(200_000)).replacen(
+        &needle,
+        &format!("\n{},inf,0.5,", 150_000f64 * 1e-4),
+        1,
+    );
     let e = read(&csv_with(dir.path(), "big2.csv", &body)).unwrap_err();
-    assert!(matches!(&e, RecordingError::NonFinite { channel, index: 150_000, .. } if channel == "ax_g"), "{e}");
+    assert!(
+        matches!(&e, RecordingError::NonFinite { channel, index: 150_000, .. } if channel == "ax_g"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -102,7 +143,10 @@ fn quoted_csv_goes_through_the_csv_crate_with_the_same_rules() {
     assert_eq!(r.t_s, vec![0.0, 0.5]);
     let body = "\"t_s\",ax_g,ay_g,az_g,note\n0,1,2,3,\"a, b\"\n0.5,1,nan,3,\"c\"\n";
     let e = read(&csv_with(dir.path(), "q2.csv", body)).unwrap_err();
-    assert!(matches!(&e, RecordingError::NonFinite { channel, index: 1, .. } if channel == "ay_g"), "{e}");
+    assert!(
+        matches!(&e, RecordingError::NonFinite { channel, index: 1, .. } if channel == "ay_g"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -111,7 +155,10 @@ fn tdms_errors() {
     let d = dir.path();
     // Random bytes.
     let e = read(&data("garbage.tdms")).unwrap_err();
-    assert!(matches!(&e, RecordingError::Malformed { what, .. } if what.contains("byte 0: not a TDMS file")), "{e}");
+    assert!(
+        matches!(&e, RecordingError::Malformed { what, .. } if what.contains("byte 0: not a TDMS file")),
+        "{e}"
+    );
     // Empty file.
     let p = d.join("empty.tdms");
     std::fs::write(&p, b"").unwrap();
@@ -119,10 +166,23 @@ fn tdms_errors() {
     // A valid npTDMS file cut at many points: always an error, never a panic.
     let full = std::fs::read(data("np_tchan.tdms")).unwrap();
     let p = d.join("cut.tdms");
-    for cut in [3, 27, 28, 40, 200, 500, 1000, full.len() / 2, full.len() - 1] {
+    for cut in [
+        3,
+        27,
+        28,
+        40,
+        200,
+        500,
+        1000,
+        full.len() / 2,
+        full.len() - 1,
+    ] {
         std::fs::write(&p, &full[..cut]).unwrap();
         let e = read(&p).unwrap_err();
-        assert!(matches!(e, RecordingError::Malformed { .. }), "cut at {cut}: {e}");
+        assert!(
+            matches!(e, RecordingError::Malformed { .. }),
+            "cut at {cut}: {e}"
+        );
     }
     // A lead-in followed by garbage with huge lengths: an error, not a huge allocation.
     let mut bad = b"TDSm".to_vec();
@@ -155,7 +215,10 @@ fn tdms_errors() {
     recording::write(&p, &rec, Format::Tdms).unwrap();
     let map = ChannelMap::default().with_channel("az_g", "AccZ").unwrap();
     let e = recording::read(&p, &map).unwrap_err();
-    assert!(matches!(&e, RecordingError::MissingChannel { channel, .. } if channel == "az_g"), "{e}");
+    assert!(
+        matches!(&e, RecordingError::MissingChannel { channel, .. } if channel == "az_g"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -175,10 +238,21 @@ fn parquet_errors() {
     recording::write(&p, &rec, Format::Parquet).unwrap();
     let full = std::fs::read(&p).unwrap();
     let q = d.join("cut.parquet");
-    for cut in [0, 3, 11, 100, full.len() / 2, full.len() - 9, full.len() - 1] {
+    for cut in [
+        0,
+        3,
+        11,
+        100,
+        full.len() / 2,
+        full.len() - 9,
+        full.len() - 1,
+    ] {
         std::fs::write(&q, &full[..cut]).unwrap();
         let e = read(&q).unwrap_err();
-        assert!(matches!(e, RecordingError::Malformed { .. }), "cut at {cut}: {e}");
+        assert!(
+            matches!(e, RecordingError::Malformed { .. }),
+            "cut at {cut}: {e}"
+        );
     }
     // Corrupt bytes inside the data pages (footer intact): an error or a valid read, never a panic.
     for i in (4..full.len() - 8).step_by(97) {
@@ -196,18 +270,36 @@ fn parquet_errors() {
 #[test]
 fn csv_tolerates_crlf_blank_lines_spaces_and_no_final_newline() {
     let dir = tempfile::tempdir().unwrap();
-    let want = read(&csv_with(dir.path(), "plain.csv", &format!("{HEADER}{}", good_rows(30_000)))).unwrap();
+    let want = read(&csv_with(
+        dir.path(),
+        "plain.csv",
+        &format!("{HEADER}{}", good_rows(30_000)),
+    ))
+    .unwrap();
     let crlf = format!("{HEADER}{}", good_rows(30_000)).replace('\n', "\r\n");
-    assert_eq!(read(&csv_with(dir.path(), "crlf.csv", &crlf)).unwrap(), want.clone_named("crlf"));
-    let mut blank = format!("{HEADER}\n{}", good_rows(30_000)).replace("\n0.0007,", "\n\n\n0.0007,");
+    assert_eq!(
+        read(&csv_with(dir.path(), "crlf.csv", &crlf)).unwrap(),
+        want.clone_named("crlf")
+    );
+    let mut blank =
+        format!("{HEADER}\n{}", good_rows(30_000)).replace("\n0.0007,", "\n\n\n0.0007,");
     blank.pop(); // no final newline
     blank.push_str("\n\n");
-    assert_eq!(read(&csv_with(dir.path(), "blank.csv", &blank)).unwrap(), want.clone_named("blank"));
+    assert_eq!(
+        read(&csv_with(dir.path(), "blank.csv", &blank)).unwrap(),
+        want.clone_named("blank")
+    );
     let spaced = format!("{HEADER}{}", good_rows(30_000)).replace(",0.5,", ", 0.5 ,");
-    assert_eq!(read(&csv_with(dir.path(), "spaced.csv", &spaced)).unwrap(), want.clone_named("spaced"));
+    assert_eq!(
+        read(&csv_with(dir.path(), "spaced.csv", &spaced)).unwrap(),
+        want.clone_named("spaced")
+    );
     let mut last = format!("{HEADER}{}", good_rows(30_000));
     last.pop();
-    assert_eq!(read(&csv_with(dir.path(), "last.csv", &last)).unwrap(), want.clone_named("last"));
+    assert_eq!(
+        read(&csv_with(dir.path(), "last.csv", &last)).unwrap(),
+        want.clone_named("last")
+    );
 }
 
 trait Named {
@@ -216,7 +308,10 @@ trait Named {
 
 impl Named for Recording {
     fn clone_named(&self, name: &str) -> Recording {
-        Recording { name: name.into(), ..self.clone() }
+        Recording {
+            name: name.into(),
+            ..self.clone()
+        }
     }
 }
 

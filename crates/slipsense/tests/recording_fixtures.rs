@@ -6,31 +6,47 @@ use std::path::PathBuf;
 use slipsense::recording::{self, ChannelMap, Recording};
 
 fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 /// Columns of a plain CSV file by name (the test's own parser: the csv crate + str::parse).
 fn csv_columns(name: &str) -> Vec<(String, Vec<Option<f64>>)> {
     let mut rdr = csv::Reader::from_path(data(name)).unwrap();
     let header: Vec<String> = rdr.headers().unwrap().iter().map(String::from).collect();
-    let mut cols: Vec<(String, Vec<Option<f64>>)> = header.into_iter().map(|h| (h, Vec::new())).collect();
+    let mut cols: Vec<(String, Vec<Option<f64>>)> =
+        header.into_iter().map(|h| (h, Vec::new())).collect();
     for rec in rdr.records() {
         let rec = rec.unwrap();
         for (c, cell) in cols.iter_mut().zip(rec.iter()) {
-            c.1.push(if cell.is_empty() { None } else { Some(cell.parse().unwrap()) });
+            c.1.push(if cell.is_empty() {
+                None
+            } else {
+                Some(cell.parse().unwrap())
+            });
         }
     }
     cols
 }
 
 fn col(cols: &[(String, Vec<Option<f64>>)], name: &str) -> Vec<f64> {
-    cols.iter().find(|c| c.0 == name).unwrap().1.iter().map(|v| v.unwrap()).collect()
+    cols.iter()
+        .find(|c| c.0 == name)
+        .unwrap()
+        .1
+        .iter()
+        .map(|v| v.unwrap())
+        .collect()
 }
 
 fn close(a: &[f64], b: &[f64], tol: f64, what: &str) {
     assert_eq!(a.len(), b.len(), "{what}: lengths");
     for (i, (x, y)) in a.iter().zip(b).enumerate() {
-        assert!((x - y).abs() <= tol * y.abs().max(1.0), "{what}[{i}]: {x} vs {y}");
+        assert!(
+            (x - y).abs() <= tol * y.abs().max(1.0),
+            "{what}[{i}]: {x} vs {y}"
+        );
     }
 }
 
@@ -39,7 +55,12 @@ fn same_recording(a: &Recording, b: &Recording, tol: f64) {
     close(&a.ax_g, &b.ax_g, tol, "ax_g");
     close(&a.ay_g, &b.ay_g, tol, "ay_g");
     close(&a.az_g, &b.az_g, tol, "az_g");
-    close(a.angle_deg.as_ref().unwrap(), b.angle_deg.as_ref().unwrap(), tol, "angle_deg");
+    close(
+        a.angle_deg.as_ref().unwrap(),
+        b.angle_deg.as_ref().unwrap(),
+        tol,
+        "angle_deg",
+    );
     for (x, y, n) in [
         (&a.reference.slip, &b.reference.slip, "slip"),
         (&a.reference.fx_n, &b.reference.fx_n, "fx_n"),
@@ -84,7 +105,12 @@ fn waveform_time_and_a_slower_rig_clock() {
         assert!((a - b).abs() <= 1e-9, "{a} vs {b}");
     }
     close(&rec.az_g, &col(&daq, "az_g"), 1e-12, "az_g");
-    close(&rec.angle_deg.clone().unwrap(), &col(&daq, "angle_deg"), 1e-12, "angle_deg");
+    close(
+        &rec.angle_deg.clone().unwrap(),
+        &col(&daq, "angle_deg"),
+        1e-12,
+        "angle_deg",
+    );
     let slip = rec.reference.slip.as_ref().unwrap();
     assert_eq!(slip.t_s.len(), 200);
     for (a, b) in slip.t_s.iter().zip(col(&rig, "t_s")) {
@@ -115,7 +141,12 @@ fn channel_map_renames_and_scales() {
     close(&mapped.ax_g, &want.ax_g, 1e-15, "ax_g");
     close(&mapped.ay_g, &want.ay_g, 1e-15, "ay_g");
     let s = mapped.reference.slip.as_ref().unwrap();
-    close(&s.values, &want.reference.slip.as_ref().unwrap().values, 1e-15, "slip");
+    close(
+        &s.values,
+        &want.reference.slip.as_ref().unwrap().values,
+        1e-15,
+        "slip",
+    );
     assert!(mapped.reference.fx_n.is_none());
     // Without the map the file has no az_g.
     let e = recording::read(&data("np_mapped.tdms"), &ChannelMap::default()).unwrap_err();
@@ -127,7 +158,11 @@ fn channel_map_on_csv_ignores_the_renamed_away_column() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("m.csv");
     // Columns: Time, AccX, AccY, AccZ (m/s^2), and a stale az_g column the map hides.
-    std::fs::write(&p, "Time,AccX,AccY,AccZ,az_g,note\n0,9.80665,0,19.6133,99,a\n0.001,0,0,9.80665,99,b\n").unwrap();
+    std::fs::write(
+        &p,
+        "Time,AccX,AccY,AccZ,az_g,note\n0,9.80665,0,19.6133,99,a\n0.001,0,0,9.80665,99,b\n",
+    )
+    .unwrap();
     let map = ChannelMap::from_toml(
         "[channels]\nt_s = \"Time\"\nax_g = \"AccX\"\nay_g = \"AccY\"\naz_g = \"AccZ\"\n[scale]\nax_g = 0.10197162129779283\naz_g = 0.10197162129779283\n",
     )

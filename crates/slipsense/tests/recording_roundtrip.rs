@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use slipsense::recording::{
-    self, read_truth, write_truth, ChannelMap, Format, Manifest, Recording, RecordingError, Reference, RunInfo, Series,
-    TruthRow,
+    self, read_truth, write_truth, ChannelMap, Format, Manifest, Recording, RecordingError,
+    Reference, RunInfo, Series, TruthRow,
 };
 
 /// A recording with awkward values: full-precision doubles, negative zero, tiny and huge
@@ -27,8 +27,10 @@ fn sample_recording() -> Recording {
     let az: Vec<f64> = (0..n).map(|i| f(i, 2.9)).collect();
     let angle: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3241) % 360.0).collect();
     let rt: Vec<f64> = t.iter().copied().step_by(10).collect();
-    let series =
-        |k: f64| Series { t_s: rt.clone(), values: rt.iter().map(|&x| (x * k).cos() * 1000.0 / 7.0).collect() };
+    let series = |k: f64| Series {
+        t_s: rt.clone(),
+        values: rt.iter().map(|&x| (x * k).cos() * 1000.0 / 7.0).collect(),
+    };
     Recording {
         name: "rt".into(),
         t_s: t,
@@ -54,15 +56,24 @@ fn assert_bit_equal(a: &Recording, b: &Recording) {
     assert_eq!(bits(&a.ax_g), bits(&b.ax_g));
     assert_eq!(bits(&a.ay_g), bits(&b.ay_g));
     assert_eq!(bits(&a.az_g), bits(&b.az_g));
-    assert_eq!(a.angle_deg.as_deref().map(bits), b.angle_deg.as_deref().map(bits));
+    assert_eq!(
+        a.angle_deg.as_deref().map(bits),
+        b.angle_deg.as_deref().map(bits)
+    );
     for (x, y) in [
         (&a.reference.slip, &b.reference.slip),
         (&a.reference.fx_n, &b.reference.fx_n),
         (&a.reference.fz_n, &b.reference.fz_n),
         (&a.reference.vx_kmh, &b.reference.vx_kmh),
     ] {
-        assert_eq!(x.as_ref().map(|s| bits(&s.t_s)), y.as_ref().map(|s| bits(&s.t_s)));
-        assert_eq!(x.as_ref().map(|s| bits(&s.values)), y.as_ref().map(|s| bits(&s.values)));
+        assert_eq!(
+            x.as_ref().map(|s| bits(&s.t_s)),
+            y.as_ref().map(|s| bits(&s.t_s))
+        );
+        assert_eq!(
+            x.as_ref().map(|s| bits(&s.values)),
+            y.as_ref().map(|s| bits(&s.values))
+        );
     }
 }
 
@@ -93,7 +104,11 @@ fn reference_off_the_daq_clock_needs_tdms() {
         assert!(e.to_string().contains("not on the DAQ clock"), "{e}");
         assert!(!p.exists());
     }
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "a failed write leaves nothing");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "a failed write leaves nothing"
+    );
     let p = dir.path().join("off.tdms");
     recording::write(&p, &rec, Format::Tdms).unwrap();
     let back = recording::read(&p, &ChannelMap::default()).unwrap();
@@ -103,9 +118,16 @@ fn reference_off_the_daq_clock_needs_tdms() {
 #[test]
 fn reference_interpolates_onto_the_daq_base() {
     // Linear interpolation of a linear function is exact up to rounding: v = 2 + 3 t.
-    let s = Series { t_s: vec![0.0, 0.01, 0.02, 0.04], values: vec![2.0, 2.03, 2.06, 2.12] };
+    let s = Series {
+        t_s: vec![0.0, 0.01, 0.02, 0.04],
+        values: vec![2.0, 2.03, 2.06, 2.12],
+    };
     let t: Vec<f64> = (-5..50).map(|i| i as f64 * 1e-3).collect();
-    let r = Reference { slip: Some(s.clone()), ..Default::default() }.on(&t);
+    let r = Reference {
+        slip: Some(s.clone()),
+        ..Default::default()
+    }
+    .on(&t);
     let slip = r.slip.unwrap();
     assert!(r.fx_n.is_none());
     for (&ti, &v) in t.iter().zip(&slip) {
@@ -129,8 +151,15 @@ fn reference_interpolates_onto_the_daq_base() {
 #[test]
 fn sample_rate_is_the_median_step() {
     let rec = sample_recording(); // 1e-4 s steps with one 0.05 s dropout
-    assert!((rec.sample_rate_hz() - 1e4).abs() < 1e-6, "{}", rec.sample_rate_hz());
-    let one = Recording { t_s: vec![0.0], ..Default::default() };
+    assert!(
+        (rec.sample_rate_hz() - 1e4).abs() < 1e-6,
+        "{}",
+        rec.sample_rate_hz()
+    );
+    let one = Recording {
+        t_s: vec![0.0],
+        ..Default::default()
+    };
     assert!(one.sample_rate_hz().is_nan());
 }
 
@@ -139,10 +168,14 @@ fn validate_names_what_is_wrong() {
     let good = sample_recording();
     let mut r = good.clone();
     r.az_g.clear();
-    assert!(matches!(r.validate(), Err(RecordingError::MissingChannel { channel, .. }) if channel == "az_g"));
+    assert!(
+        matches!(r.validate(), Err(RecordingError::MissingChannel { channel, .. }) if channel == "az_g")
+    );
     let mut r = good.clone();
     r.ay_g.clear();
-    assert!(matches!(r.validate(), Err(RecordingError::MissingChannel { channel, .. }) if channel == "ay_g"));
+    assert!(
+        matches!(r.validate(), Err(RecordingError::MissingChannel { channel, .. }) if channel == "ay_g")
+    );
     let mut r = good.clone();
     r.ax_g.pop();
     assert!(
@@ -150,14 +183,24 @@ fn validate_names_what_is_wrong() {
     );
     let mut r = good.clone();
     r.ay_g[123] = f64::INFINITY;
-    assert!(matches!(r.validate(), Err(RecordingError::NonFinite { channel, index: 123, .. }) if channel == "ay_g"));
+    assert!(
+        matches!(r.validate(), Err(RecordingError::NonFinite { channel, index: 123, .. }) if channel == "ay_g")
+    );
     let mut r = good.clone();
     r.t_s[42] = r.t_s[41];
-    assert!(matches!(r.validate(), Err(RecordingError::TimeNotIncreasing { index: 42, .. })));
+    assert!(matches!(
+        r.validate(),
+        Err(RecordingError::TimeNotIncreasing { index: 42, .. })
+    ));
     let mut r = good.clone();
     r.reference.fx_n.as_mut().unwrap().values[3] = f64::NAN;
-    assert!(matches!(r.validate(), Err(RecordingError::NonFinite { channel, index: 3, .. }) if channel == "fx_n"));
-    assert!(matches!(Recording::default().validate(), Err(RecordingError::Empty { .. })));
+    assert!(
+        matches!(r.validate(), Err(RecordingError::NonFinite { channel, index: 3, .. }) if channel == "fx_n")
+    );
+    assert!(matches!(
+        Recording::default().validate(),
+        Err(RecordingError::Empty { .. })
+    ));
 }
 
 #[test]
@@ -167,7 +210,10 @@ fn failed_write_leaves_no_file() {
     rec.az_g[5] = f64::NAN;
     for format in [Format::Csv, Format::Tdms, Format::Parquet] {
         let p = dir.path().join(format!("bad.{}", format.extension()));
-        assert!(matches!(recording::write(&p, &rec, format), Err(RecordingError::NonFinite { index: 5, .. })));
+        assert!(matches!(
+            recording::write(&p, &rec, format),
+            Err(RecordingError::NonFinite { index: 5, .. })
+        ));
     }
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
@@ -178,8 +224,18 @@ fn manifest_round_trips_and_checks_ranges() {
     let p = dir.path().join("manifest.toml");
     let m = Manifest {
         runs: vec![
-            RunInfo { file: "ds1_60kmh_4020n.csv".into(), dataset: 1, vx_kmh: 60.0, fz_n: 4020.0 },
-            RunInfo { file: "ds3_30kmh_2680n.tdms".into(), dataset: 3, vx_kmh: 30.000000000000004, fz_n: 2680.5 },
+            RunInfo {
+                file: "ds1_60kmh_4020n.csv".into(),
+                dataset: 1,
+                vx_kmh: 60.0,
+                fz_n: 4020.0,
+            },
+            RunInfo {
+                file: "ds3_30kmh_2680n.tdms".into(),
+                dataset: 3,
+                vx_kmh: 30.000000000000004,
+                fz_n: 2680.5,
+            },
         ],
     };
     m.write(&p).unwrap();
@@ -189,7 +245,10 @@ fn manifest_round_trips_and_checks_ranges() {
     assert_eq!(m.run("ds1_60kmh_4020n.csv").unwrap().dataset, 1);
     // The INTERFACES.md example parses.
     let ex = "[[run]]\nfile = \"ds1_60kmh_4020n.csv\"\ndataset = 1          # paper data set\nvx_kmh = 60.0\nfz_n = 4020.0\n";
-    assert_eq!(Manifest::from_toml(ex, Path::new("m")).unwrap().runs.len(), 1);
+    assert_eq!(
+        Manifest::from_toml(ex, Path::new("m")).unwrap().runs.len(),
+        1
+    );
     // Ranges: dataset 1..=3 (3 in, 4 and 0 out); speed and load > 0.
     for (ds, vx, fz, ok) in [
         (3, 60.0, 4020.0, true),
@@ -200,7 +259,14 @@ fn manifest_round_trips_and_checks_ranges() {
         (1, 60.0, -1.0, false),
         (1, f64::NAN, 1.0, false),
     ] {
-        let m = Manifest { runs: vec![RunInfo { file: "a.csv".into(), dataset: ds, vx_kmh: vx, fz_n: fz }] };
+        let m = Manifest {
+            runs: vec![RunInfo {
+                file: "a.csv".into(),
+                dataset: ds,
+                vx_kmh: vx,
+                fz_n: fz,
+            }],
+        };
         assert_eq!(m.check(Path::new("m")).is_ok(), ok, "{ds} {vx} {fz}");
         if !ok {
             let q = dir.path().join("bad.toml");
@@ -209,7 +275,10 @@ fn manifest_round_trips_and_checks_ranges() {
         }
     }
     let dup = "[[run]]\nfile = \"a.csv\"\ndataset = 1\nvx_kmh = 60.0\nfz_n = 1.0\n".repeat(2);
-    assert!(Manifest::from_toml(&dup, Path::new("m")).unwrap_err().to_string().contains("twice"));
+    assert!(Manifest::from_toml(&dup, Path::new("m"))
+        .unwrap_err()
+        .to_string()
+        .contains("twice"));
 }
 
 #[test]
@@ -243,7 +312,11 @@ fn truth_round_trips_bit_for_bit() {
             assert_eq!(x.to_bits(), y.to_bits());
         }
     }
-    std::fs::write(&p, "revolution,t_s,entry_deg,exit_deg,centre_deg,slip,fx_n\n0,0.1,1,2,1.5,x,3\n").unwrap();
+    std::fs::write(
+        &p,
+        "revolution,t_s,entry_deg,exit_deg,centre_deg,slip,fx_n\n0,0.1,1,2,1.5,x,3\n",
+    )
+    .unwrap();
     let e = read_truth(&p).unwrap_err().to_string();
     assert!(e.contains("line 2") && e.contains("slip"), "{e}");
 }

@@ -8,15 +8,31 @@ fn set() -> SampleSet {
         .map(|i| {
             let f = i as f64;
             Sample {
-                run: if i < 20 { "ds1_60kmh_4020n".into() } else { "run, \"quoted\"".into() },
-                dataset: if i % 7 == 3 { None } else { Some((i % 3 + 1) as u8) },
+                run: if i < 20 {
+                    "ds1_60kmh_4020n".into()
+                } else {
+                    "run, \"quoted\"".into()
+                },
+                dataset: if i % 7 == 3 {
+                    None
+                } else {
+                    Some((i % 3 + 1) as u8)
+                },
                 revolution: i * 3,
                 t_s: 0.1 * f + 1.0 / 3.0,
                 omega_rad_s: 52.1 + f * 1e-9,
                 vx_kmh: 60.0,
                 fz_n: 4020.0,
-                slip: if i % 5 == 0 { None } else { Some(-0.04 + f * 1e-3) },
-                fx_n: if i % 4 == 0 { None } else { Some(1234.567890123 * f) },
+                slip: if i % 5 == 0 {
+                    None
+                } else {
+                    Some(-0.04 + f * 1e-3)
+                },
+                fx_n: if i % 4 == 0 {
+                    None
+                } else {
+                    Some(1234.567890123 * f)
+                },
                 ax: std::array::from_fn(|k| (f + k as f64).sin()),
                 ay: std::array::from_fn(|k| -0.0 + (k as f64) * 1e-300),
                 az: std::array::from_fn(|k| 85.0 - (k as f64 - 9.5).powi(2) / 7.0),
@@ -32,7 +48,12 @@ fn assert_bit_equal(a: &SampleSet, b: &SampleSet) {
         assert_eq!(x.run, y.run);
         assert_eq!(x.dataset, y.dataset);
         assert_eq!(x.revolution, y.revolution);
-        for (p, q) in [(x.t_s, y.t_s), (x.omega_rad_s, y.omega_rad_s), (x.vx_kmh, y.vx_kmh), (x.fz_n, y.fz_n)] {
+        for (p, q) in [
+            (x.t_s, y.t_s),
+            (x.omega_rad_s, y.omega_rad_s),
+            (x.vx_kmh, y.vx_kmh),
+            (x.fz_n, y.fz_n),
+        ] {
             assert_eq!(p.to_bits(), q.to_bits());
         }
         assert_eq!(x.slip.map(f64::to_bits), y.slip.map(f64::to_bits));
@@ -54,7 +75,10 @@ fn csv_and_parquet_round_trip_bit_for_bit_with_none_cells() {
         s.write(&p).unwrap();
         let back = SampleSet::read(&p).unwrap();
         assert_bit_equal(&s, &back);
-        assert!(back.rows.iter().any(|r| r.slip.is_none()) && back.rows.iter().any(|r| r.dataset.is_none()));
+        assert!(
+            back.rows.iter().any(|r| r.slip.is_none())
+                && back.rows.iter().any(|r| r.dataset.is_none())
+        );
     }
     let text = std::fs::read_to_string(dir.path().join("s.csv")).unwrap();
     assert!(text.starts_with(&sample_columns().join(",")));
@@ -65,15 +89,21 @@ fn csv_and_parquet_round_trip_bit_for_bit_with_none_cells() {
 fn extra_columns_are_written_and_ignored_or_returned() {
     let dir = tempfile::tempdir().unwrap();
     let s = set();
-    let z_min: Vec<f64> = (0..40).map(|i| if i == 5 { f64::NAN } else { 0.1 * i as f64 }).collect();
+    let z_min: Vec<f64> = (0..40)
+        .map(|i| if i == 5 { f64::NAN } else { 0.1 * i as f64 })
+        .collect();
     let z_diff: Vec<f64> = (0..40).map(|i| -(i as f64) / 3.0).collect();
     for ext in ["csv", "parquet"] {
         let p = dir.path().join(format!("x.{ext}"));
-        s.write_with(&p, &[("z_min", z_min.clone()), ("z_diff", z_diff.clone())]).unwrap();
+        s.write_with(&p, &[("z_min", z_min.clone()), ("z_diff", z_diff.clone())])
+            .unwrap();
         assert_bit_equal(&s, &SampleSet::read(&p).unwrap());
         let (back, extra) = SampleSet::read_with(&p).unwrap();
         assert_bit_equal(&s, &back);
-        assert_eq!(extra.iter().map(|e| e.0.as_str()).collect::<Vec<_>>(), ["z_min", "z_diff"]);
+        assert_eq!(
+            extra.iter().map(|e| e.0.as_str()).collect::<Vec<_>>(),
+            ["z_min", "z_diff"]
+        );
         assert!(extra[0].1[5].is_nan());
         assert_eq!(extra[0].1[7].to_bits(), z_min[7].to_bits());
         assert_eq!(
@@ -82,8 +112,14 @@ fn extra_columns_are_written_and_ignored_or_returned() {
         );
         // A wrong length or a clash with a standard column is refused, and leaves no file.
         let q = dir.path().join(format!("bad.{ext}"));
-        assert!(matches!(s.write_with(&q, &[("z_min", vec![1.0])]), Err(SampleError::Malformed { .. })));
-        assert!(matches!(s.write_with(&q, &[("az_00", z_min.clone())]), Err(SampleError::Malformed { .. })));
+        assert!(matches!(
+            s.write_with(&q, &[("z_min", vec![1.0])]),
+            Err(SampleError::Malformed { .. })
+        ));
+        assert!(matches!(
+            s.write_with(&q, &[("az_00", z_min.clone())]),
+            Err(SampleError::Malformed { .. })
+        ));
         assert!(!q.exists());
     }
     // A reader ignores unknown columns, whatever they hold.
@@ -95,7 +131,9 @@ fn extra_columns_are_written_and_ignored_or_returned() {
     }
     std::fs::write(&p, lines.join("\n") + "\n").unwrap();
     assert_bit_equal(&s, &SampleSet::read_csv(&p).unwrap());
-    assert!(matches!(SampleSet::read_csv_with(&p), Err(SampleError::BadValue { column, .. }) if column == "comment"));
+    assert!(
+        matches!(SampleSet::read_csv_with(&p), Err(SampleError::BadValue { column, .. }) if column == "comment")
+    );
 }
 
 #[test]
@@ -106,9 +144,14 @@ fn bad_samples_files() {
     s.write_csv(&p).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
     // Missing column.
-    let cut: Vec<String> = text.lines().map(|l| l.rsplit_once(',').unwrap().0.to_string()).collect();
+    let cut: Vec<String> = text
+        .lines()
+        .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+        .collect();
     std::fs::write(&p, cut.join("\n")).unwrap();
-    assert!(matches!(SampleSet::read_csv(&p), Err(SampleError::MissingColumn { column, .. }) if column == "az_19"));
+    assert!(
+        matches!(SampleSet::read_csv(&p), Err(SampleError::MissingColumn { column, .. }) if column == "az_19")
+    );
     // Empty required cell: row (1-based) and column.
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
     let mut cells: Vec<&str> = lines[3].split(',').collect();
@@ -120,20 +163,34 @@ fn bad_samples_files() {
     );
     // Header only, empty file.
     std::fs::write(&p, sample_columns().join(",") + "\n").unwrap();
-    assert!(matches!(SampleSet::read_csv(&p), Err(SampleError::Empty { .. })));
+    assert!(matches!(
+        SampleSet::read_csv(&p),
+        Err(SampleError::Empty { .. })
+    ));
     std::fs::write(&p, "").unwrap();
-    assert!(matches!(SampleSet::read_csv(&p), Err(SampleError::Empty { .. })));
+    assert!(matches!(
+        SampleSet::read_csv(&p),
+        Err(SampleError::Empty { .. })
+    ));
     // Non-finite values are refused when writing.
     let mut bad = s.clone();
     bad.rows[2].az[4] = f64::NAN;
     let q = dir.path().join("nan.parquet");
-    assert!(matches!(bad.write(&q), Err(SampleError::BadValue { row: 3, column, .. }) if column == "az_04"));
+    assert!(
+        matches!(bad.write(&q), Err(SampleError::BadValue { row: 3, column, .. }) if column == "az_04")
+    );
     assert!(!q.exists());
     // Truncated Parquet.
     let q = dir.path().join("t.parquet");
     s.write_parquet(&q).unwrap();
     let b = std::fs::read(&q).unwrap();
     std::fs::write(&q, &b[..b.len() / 2]).unwrap();
-    assert!(matches!(SampleSet::read_parquet(&q), Err(SampleError::Malformed { .. })));
-    assert!(matches!(SampleSet::read(&dir.path().join("s.json")), Err(SampleError::Malformed { .. })));
+    assert!(matches!(
+        SampleSet::read_parquet(&q),
+        Err(SampleError::Malformed { .. })
+    ));
+    assert!(matches!(
+        SampleSet::read(&dir.path().join("s.json")),
+        Err(SampleError::Malformed { .. })
+    ));
 }

@@ -20,20 +20,37 @@ fn read_speed() {
         ay_g: t.iter().map(|&x| 0.5 * (w * x).cos()).collect(),
         az_g: t
             .iter()
-            .map(|&x| 85.0 - 80.0 * (-(((w * x) % std::f64::consts::TAU) - std::f64::consts::PI).powi(2) / 0.02).exp())
+            .map(|&x| {
+                85.0 - 80.0
+                    * (-(((w * x) % std::f64::consts::TAU) - std::f64::consts::PI).powi(2) / 0.02)
+                        .exp()
+            })
             .collect(),
         angle_deg: Some(t.iter().map(|&x| (w * x).to_degrees() % 360.0).collect()),
         reference: Reference {
-            slip: Some(Series { t_s: rt.clone(), values: rt.iter().map(|&x| 0.01 + 0.2 * x).collect() }),
-            fx_n: Some(Series { t_s: rt.clone(), values: rt.iter().map(|&x| 1500.0 * (3.0 * x).sin()).collect() }),
-            fz_n: Some(Series { t_s: rt.clone(), values: rt.iter().map(|&x| 4020.0 + 5.0 * x).collect() }),
-            vx_kmh: Some(Series { t_s: rt.clone(), values: vec![60.0; rt.len()] }),
+            slip: Some(Series {
+                t_s: rt.clone(),
+                values: rt.iter().map(|&x| 0.01 + 0.2 * x).collect(),
+            }),
+            fx_n: Some(Series {
+                t_s: rt.clone(),
+                values: rt.iter().map(|&x| 1500.0 * (3.0 * x).sin()).collect(),
+            }),
+            fz_n: Some(Series {
+                t_s: rt.clone(),
+                values: rt.iter().map(|&x| 4020.0 + 5.0 * x).collect(),
+            }),
+            vx_kmh: Some(Series {
+                t_s: rt.clone(),
+                values: vec![60.0; rt.len()],
+            }),
         },
         t_s: t,
     };
     let tmp = tempfile::tempdir().unwrap();
-    let dir =
-        std::env::var("SLIPSENSE_SPEED_DIR").map(std::path::PathBuf::from).unwrap_or_else(|_| tmp.path().to_path_buf());
+    let dir = std::env::var("SLIPSENSE_SPEED_DIR")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|_| tmp.path().to_path_buf());
     std::fs::create_dir_all(&dir).unwrap();
     let only = std::env::var("SLIPSENSE_SPEED_FORMAT").ok();
     for format in [Format::Csv, Format::Tdms, Format::Parquet] {
@@ -54,7 +71,13 @@ fn read_speed() {
             assert_eq!(back.az_g.len(), n);
         }
         let size = std::fs::metadata(&p).unwrap().len();
-        println!("{:8} {:>10} bytes  write {:.3} s  read (best of 20) {:.4} s", format.extension(), size, tw, best);
+        println!(
+            "{:8} {:>10} bytes  write {:.3} s  read (best of 20) {:.4} s",
+            format.extension(),
+            size,
+            tw,
+            best
+        );
     }
 }
 

@@ -8,7 +8,12 @@ use slipsense::report::{Cell, Report, Table};
 fn figure(title: &str) -> Figure {
     let x: Vec<f64> = (0..50).map(f64::from).collect();
     let c = XyChart::new("measured κ (%)", "estimated κ (%) <&>")
-        .series(Series::markers("ANN", x.clone(), x.iter().map(|v| v * 1.02).collect(), MarkerShape::Circle))
+        .series(Series::markers(
+            "ANN",
+            x.clone(),
+            x.iter().map(|v| v * 1.02).collect(),
+            MarkerShape::Circle,
+        ))
         .identity_line();
     Figure::single(title, c)
 }
@@ -32,14 +37,19 @@ fn report() -> Report {
             .with_note("paper values in parentheses"),
     );
     r.heading(2, "Figures");
-    r.figure(&figure("Fig. 20 <ANN>"), "Estimated vs measured, \"Data Set 1\" & more").unwrap();
+    r.figure(
+        &figure("Fig. 20 <ANN>"),
+        "Estimated vs measured, \"Data Set 1\" & more",
+    )
+    .unwrap();
     let bars = BarChart {
         groups: vec!["DS 1".into()],
         series: vec![BarSeries::new("GBM", vec![5.62]).with_reference(vec![5.62])],
         ..Default::default()
     };
     r.figure(&Figure::single("Fig. 19", bars), "bars").unwrap();
-    r.figure_png(&figure("Fig. 20 PNG"), "the same as PNG").unwrap();
+    r.figure_png(&figure("Fig. 20 PNG"), "the same as PNG")
+        .unwrap();
     r
 }
 
@@ -54,12 +64,24 @@ fn all_followed_by(hay: &str, needle: &str, allowed: &[&str]) -> bool {
 #[test]
 fn the_page_references_nothing_outside_itself() {
     let html = report().render();
-    assert!(!html.contains("http://") && !html.contains("https://"), "a URL leaked into the page");
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "a URL leaked into the page"
+    );
     assert!(!html.contains("file:") && !html.contains("//cdn"));
-    assert!(all_followed_by(&html, "src=\"", &["data:image/png;base64,"]), "an src that is not a data URI");
+    assert!(
+        all_followed_by(&html, "src=\"", &["data:image/png;base64,"]),
+        "an src that is not a data URI"
+    );
     assert!(all_followed_by(&html, "src=", &["\"data:"]));
-    assert!(all_followed_by(&html, "url(", &["data:font/ttf;base64,"]), "a url() that is not a data URI");
-    assert!(all_followed_by(&html, "href=\"", &["#"]), "a link that leaves the page");
+    assert!(
+        all_followed_by(&html, "url(", &["data:font/ttf;base64,"]),
+        "a url() that is not a data URI"
+    );
+    assert!(
+        all_followed_by(&html, "href=\"", &["#"]),
+        "a link that leaves the page"
+    );
     assert!(!html.contains("<link") && !html.contains("<script") && !html.contains("@import"));
     assert!(!html.to_lowercase().contains("xlink:href"));
 }
@@ -72,7 +94,11 @@ fn the_font_is_embedded_as_a_data_uri_and_can_be_left_out() {
     let b64 = &html[start..end];
     // TrueType files begin with the sfnt version 0x00010000, base64 "AAEAAA".
     assert!(b64.starts_with("AAEAAA"));
-    let font = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/fonts/DejaVuSans.ttf")).unwrap();
+    let font = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/fonts/DejaVuSans.ttf"
+    ))
+    .unwrap();
     assert_eq!(decode_base64(b64), font);
     assert!(html.contains("font-family: \"DejaVu Sans\""));
     let mut r = report();
@@ -87,16 +113,23 @@ fn text_is_escaped_everywhere() {
     assert!(html.contains("<title>slipsense &lt;reproduce&gt; &amp; &quot;check&quot;</title>"));
     assert!(html.contains("<h1>slipsense &lt;reproduce&gt; &amp; &quot;check&quot;</h1>"));
     assert!(html.contains("<h2 id=\"sec-1\">Run &amp; plan</h2>"));
-    assert!(html.contains("<p>Text with &lt;script&gt;alert(&#39;x&#39;)&lt;/script&gt; &amp; an ampersand.</p>"));
+    assert!(html.contains(
+        "<p>Text with &lt;script&gt;alert(&#39;x&#39;)&lt;/script&gt; &amp; an ampersand.</p>"
+    ));
     assert!(html.contains("<dt>plan &lt;file&gt;</dt><dd>a&amp;b.toml</dd>"));
     assert!(html.contains("<div class=\"kv-title\">Run &lt;1&gt;</div>"));
     assert!(html.contains("<pre>slipsense reproduce --seed 42 &gt; out.txt</pre>"));
     assert!(html.contains("<caption>Table II &lt;NRMS&gt;</caption>"));
     assert!(html.contains("<td>&lt;b&gt;RF&lt;/b&gt;</td><td>–</td>"));
     assert!(html.contains("<span class=\"ours\">2.20</span> <span class=\"paper\""));
-    assert!(html.contains("<b>Figure 1.</b> Estimated vs measured, &quot;Data Set 1&quot; &amp; more</figcaption>"));
+    assert!(html.contains(
+        "<b>Figure 1.</b> Estimated vs measured, &quot;Data Set 1&quot; &amp; more</figcaption>"
+    ));
     // SVG text inside the page is escaped too (by plotters' SVG backend).
-    assert!(html.contains("\nFig. 20 &lt;ANN&gt;\n") && html.contains("\nestimated κ (%) &lt;&amp;&gt;\n"));
+    assert!(
+        html.contains("\nFig. 20 &lt;ANN&gt;\n")
+            && html.contains("\nestimated κ (%) &lt;&amp;&gt;\n")
+    );
     assert!(!html.contains("<script>") && !html.contains("<b>RF"));
     assert_eq!(escape("<&>\"'"), "&lt;&amp;&gt;&quot;&#39;");
 }
@@ -116,7 +149,10 @@ fn figures_are_inline_svg_and_png_data_uris_that_decode() {
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
     assert_eq!((info.width, info.height), (900, 600));
-    let inked = buf[..info.buffer_size()].chunks_exact(3).filter(|p| p != &[255, 255, 255]).count();
+    let inked = buf[..info.buffer_size()]
+        .chunks_exact(3)
+        .filter(|p| p != &[255, 255, 255])
+        .count();
     assert!(inked > 900 * 600 / 100, "blank PNG: {inked}");
 }
 
@@ -127,7 +163,11 @@ fn write_is_atomic_and_matches_render() {
     let r = report();
     r.write(&path).unwrap();
     assert_eq!(std::fs::read_to_string(&path).unwrap(), r.render());
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "a temporary file was left behind");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "a temporary file was left behind"
+    );
     let err = r.write(&dir.path().join("missing/index.html")).unwrap_err();
     assert!(err.to_string().contains("missing/index.html"), "{err}");
 }
@@ -155,7 +195,11 @@ fn decode_base64(s: &str) -> Vec<u8> {
     let mut out = Vec::new();
     for q in bytes.chunks(4) {
         let pad = q.iter().filter(|&&c| c == b'=').count();
-        let n = q.iter().take(4 - pad).fold(0u32, |acc, &c| (acc << 6) | u32::from(val(c))) << (6 * pad);
+        let n = q
+            .iter()
+            .take(4 - pad)
+            .fold(0u32, |acc, &c| (acc << 6) | u32::from(val(c)))
+            << (6 * pad);
         let b = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
         out.extend_from_slice(&b[..3 - pad]);
     }

@@ -78,12 +78,8 @@ impl Job {
     /// A short label, e.g. `table2 ds1 gbm az` or `cv10 fold 3 ann ax,az`.
     pub fn label(&self) -> String {
         match self.fold {
-            Some(f) => {
-                format!("{} fold {} {} {}", self.protocol.name(), f + 1, self.regressor.name(), self.inputs.name())
-            }
-            None => {
-                format!("{} ds{} {} {}", self.protocol.name(), self.dataset, self.regressor.name(), self.inputs.name())
-            }
+            Some(f) => format!("{} fold {} {} {}", self.protocol.name(), f + 1, self.regressor.name(), self.inputs.name()),
+            None => format!("{} ds{} {} {}", self.protocol.name(), self.dataset, self.regressor.name(), self.inputs.name()),
         }
     }
 }
@@ -140,14 +136,7 @@ fn check_reference(samples: &SampleSet) -> Result<(), EvalError> {
     Ok(())
 }
 
-fn fit_seed(
-    seed: u64,
-    protocol: Protocol,
-    dataset: u8,
-    fold: usize,
-    inputs: InputSet,
-    regressor: RegressorKind,
-) -> u64 {
+fn fit_seed(seed: u64, protocol: Protocol, dataset: u8, fold: usize, inputs: InputSet, regressor: RegressorKind) -> u64 {
     let key = format!("{}/{}/{}/{}/{}", protocol.name(), dataset, fold, inputs.name(), regressor.name());
     derive_seed(seed, &key, 0)
 }
@@ -225,12 +214,5 @@ pub fn run_job(samples: &SampleSet, job: &Job, hyper: &Hyperparameters) -> Resul
     let y_pred = est.predict_rows(samples, &job.test).map_err(fit_err)?;
     let y_test: Vec<f64> = job.test.iter().filter_map(|&i| samples.rows.get(i).and_then(|s| s.slip)).collect();
     let metrics = Metrics::compute(&y_test, &y_pred)?;
-    Ok(JobResult {
-        job: job.clone(),
-        metrics,
-        y_test,
-        y_pred,
-        report: est.report,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+    Ok(JobResult { job: job.clone(), metrics, y_test, y_pred, report: est.report, seconds: start.elapsed().as_secs_f64() })
 }

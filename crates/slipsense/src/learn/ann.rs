@@ -88,7 +88,8 @@ use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Stop};
 
 /// The valid `--set` keys of the ANN.
 const KEYS: &str = "hidden, algorithm, threshold, stepmax";
-const HIDDEN_VALID: &str = "a comma-separated list of 1 to 16 unit counts, each 1 to 10000 (e.g. 10,5)";
+const HIDDEN_VALID: &str =
+    "a comma-separated list of 1 to 16 unit counts, each 1 to 10000 (e.g. 10,5)";
 const MAX_LAYERS: usize = 16;
 const MAX_UNITS: usize = 10_000;
 const MAX_STEPMAX: usize = 1_000_000_000;
@@ -144,12 +145,23 @@ impl Default for AnnParams {
 }
 
 fn invalid(name: &'static str, value: impl ToString, valid: &'static str) -> LearnError {
-    LearnError::InvalidParameter { name, value: value.to_string(), valid }
+    LearnError::InvalidParameter {
+        name,
+        value: value.to_string(),
+        valid,
+    }
 }
 
 fn check_hidden(hidden: &[usize]) -> Result<(), LearnError> {
-    if hidden.is_empty() || hidden.len() > MAX_LAYERS || hidden.iter().any(|&h| h == 0 || h > MAX_UNITS) {
-        let text = hidden.iter().map(|h| h.to_string()).collect::<Vec<_>>().join(",");
+    if hidden.is_empty()
+        || hidden.len() > MAX_LAYERS
+        || hidden.iter().any(|&h| h == 0 || h > MAX_UNITS)
+    {
+        let text = hidden
+            .iter()
+            .map(|h| h.to_string())
+            .collect::<Vec<_>>()
+            .join(",");
         return Err(invalid("hidden", text, HIDDEN_VALID));
     }
     Ok(())
@@ -187,10 +199,18 @@ impl AnnParams {
             return Err(invalid("eta_minus", self.eta_minus, "a number in (0, 1)"));
         }
         if !(self.step_max.is_finite() && self.step_max > 0.0) {
-            return Err(invalid("step_max", self.step_max, "a finite number > 0, >= step_min"));
+            return Err(invalid(
+                "step_max",
+                self.step_max,
+                "a finite number > 0, >= step_min",
+            ));
         }
         if !(self.step_min > 0.0 && self.step_min <= self.step_max) {
-            return Err(invalid("step_min", self.step_min, "a number > 0 and <= step_max"));
+            return Err(invalid(
+                "step_min",
+                self.step_min,
+                "a number > 0 and <= step_max",
+            ));
         }
         Ok(ValidAnnParams(self.clone()))
     }
@@ -200,7 +220,10 @@ impl AnnParams {
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
         match key {
             "hidden" => {
-                let parsed: Result<Vec<usize>, _> = value.split(',').map(|s| s.trim().parse::<usize>()).collect();
+                let parsed: Result<Vec<usize>, _> = value
+                    .split(',')
+                    .map(|s| s.trim().parse::<usize>())
+                    .collect();
                 let hidden = parsed.map_err(|_| invalid("hidden", value, HIDDEN_VALID))?;
                 check_hidden(&hidden).map_err(|_| invalid("hidden", value, HIDDEN_VALID))?;
                 self.hidden = hidden;
@@ -213,7 +236,10 @@ impl AnnParams {
                 };
             }
             "threshold" => {
-                let v = value.trim().parse::<f64>().map_err(|_| invalid("threshold", value, "a finite number > 0"))?;
+                let v = value
+                    .trim()
+                    .parse::<f64>()
+                    .map_err(|_| invalid("threshold", value, "a finite number > 0"))?;
                 check_threshold(v)?;
                 self.threshold = v;
             }
@@ -223,15 +249,27 @@ impl AnnParams {
                 let v = match text.parse::<usize>() {
                     Ok(v) => v,
                     Err(_) => match text.parse::<f64>() {
-                        Ok(f) if f.fract() == 0.0 && f >= 0.0 && f <= MAX_STEPMAX as f64 => f as usize,
-                        _ => return Err(invalid("stepmax", value, "an integer from 1 to 1000000000")),
+                        Ok(f) if f.fract() == 0.0 && f >= 0.0 && f <= MAX_STEPMAX as f64 => {
+                            f as usize
+                        }
+                        _ => {
+                            return Err(invalid(
+                                "stepmax",
+                                value,
+                                "an integer from 1 to 1000000000",
+                            ))
+                        }
                     },
                 };
                 check_stepmax(v)?;
                 self.stepmax = v;
             }
             _ => {
-                return Err(LearnError::UnknownKey { regressor: "ann", key: key.to_string(), valid: KEYS.to_string() })
+                return Err(LearnError::UnknownKey {
+                    regressor: "ann",
+                    key: key.to_string(),
+                    valid: KEYS.to_string(),
+                })
             }
         }
         Ok(())
@@ -265,22 +303,37 @@ impl ValidAnnParams {
     /// The N(0, 1) start weights for `seed`, in the layout order (see the module doc).
     pub fn start_weights(&self, n_inputs: usize, seed: u64) -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        (0..self.n_weights(n_inputs)).map(|_| StandardNormal.sample(&mut rng)).collect()
+        (0..self.n_weights(n_inputs))
+            .map(|_| StandardNormal.sample(&mut rng))
+            .collect()
     }
 
     /// Fit from explicit start weights (layout in the module doc), e.g. to reproduce an R run.
     ///
     /// Errors: empty or non-finite data, a target length other than the row count, start weights
     /// of the wrong length or non-finite, [`LearnError::Diverged`] if the gradient overflows.
-    pub fn fit_from(&self, x: &Matrix, y: &[f64], start_weights: &[f64]) -> Result<AnnModel, LearnError> {
+    pub fn fit_from(
+        &self,
+        x: &Matrix,
+        y: &[f64],
+        start_weights: &[f64],
+    ) -> Result<AnnModel, LearnError> {
         check_training(x, y)?;
         let layers = self.layers(x.n_cols());
         let n_w = n_weights(&layers);
         if start_weights.len() != n_w {
-            return Err(LearnError::Shape { what: "ANN start weights", expected: n_w, got: start_weights.len() });
+            return Err(LearnError::Shape {
+                what: "ANN start weights",
+                expected: n_w,
+                got: start_weights.len(),
+            });
         }
         if let Some(k) = start_weights.iter().position(|v| !v.is_finite()) {
-            return Err(LearnError::NonFinite { what: "start weight", row: k, col: 0 });
+            return Err(LearnError::NonFinite {
+                what: "start weight",
+                row: k,
+                col: 0,
+            });
         }
         train(&self.0, layers, x, y, start_weights.to_vec())
     }
@@ -387,7 +440,11 @@ impl Workspace {
             let w = &self.wt[self.offsets[l]..self.offsets[l] + (fan_in + 1) * fo];
             let (before, after) = self.acts.split_at_mut(self.unit_offsets[l]);
             let out = &mut after[..fo];
-            let input: &[f64] = if l == 0 { x } else { &before[self.unit_offsets[l - 1]..] };
+            let input: &[f64] = if l == 0 {
+                x
+            } else {
+                &before[self.unit_offsets[l - 1]..]
+            };
             affine(w, input, out);
             if l + 1 < n_layers {
                 for o in out.iter_mut() {
@@ -417,7 +474,11 @@ impl Workspace {
                 let uo = self.unit_offsets[l];
                 let (d_before, d_after) = self.deltas.split_at_mut(uo);
                 let delta = &d_after[..fo];
-                let input: &[f64] = if l == 0 { xr } else { &self.acts[self.unit_offsets[l - 1]..uo] };
+                let input: &[f64] = if l == 0 {
+                    xr
+                } else {
+                    &self.acts[self.unit_offsets[l - 1]..uo]
+                };
                 let g = &mut self.g[off..off + size];
                 for (gj, &dj) in g.chunks_exact_mut(fan_in + 1).zip(delta) {
                     if let Some((g0, gk)) = gj.split_first_mut() {
@@ -484,11 +545,23 @@ fn affine_fixed<const FO: usize>(w: &[f64], input: &[f64], out: &mut [f64]) {
 }
 
 fn max_abs(g: &[f64]) -> f64 {
-    g.iter().fold(0.0, |m, v| if v.abs() > m || v.is_nan() { v.abs() } else { m })
+    g.iter().fold(0.0, |m, v| {
+        if v.abs() > m || v.is_nan() {
+            v.abs()
+        } else {
+            m
+        }
+    })
 }
 
 /// The Rprop loop of neuralnet's `rprop`, see the module doc.
-fn train(p: &AnnParams, layers: Vec<usize>, x: &Matrix, y: &[f64], mut w: Vec<f64>) -> Result<AnnModel, LearnError> {
+fn train(
+    p: &AnnParams,
+    layers: Vec<usize>,
+    x: &Matrix,
+    y: &[f64],
+    mut w: Vec<f64>,
+) -> Result<AnnModel, LearnError> {
     let n_w = w.len();
     let mut ws = Workspace::new(layers.clone());
     let mut g = vec![0.0; n_w];
@@ -503,7 +576,10 @@ fn train(p: &AnnParams, layers: Vec<usize>, x: &Matrix, y: &[f64], mut w: Vec<f6
     let mut prev_err = f64::INFINITY;
     let mut updates = 0usize;
     if !(crit.is_finite() && err.is_finite()) {
-        return Err(LearnError::Diverged { what: "ANN gradient", step: 0 });
+        return Err(LearnError::Diverged {
+            what: "ANN gradient",
+            step: 0,
+        });
     }
     while updates + 1 < p.stepmax && crit > p.threshold {
         match p.algorithm {
@@ -556,15 +632,26 @@ fn train(p: &AnnParams, layers: Vec<usize>, x: &Matrix, y: &[f64], mut w: Vec<f6
         crit = max_abs(&g);
         updates += 1;
         if !(crit.is_finite() && err.is_finite()) {
-            return Err(LearnError::Diverged { what: "ANN gradient", step: updates });
+            return Err(LearnError::Diverged {
+                what: "ANN gradient",
+                step: updates,
+            });
         }
     }
-    let stop = if crit <= p.threshold { Stop::Converged } else { Stop::MaxSteps };
+    let stop = if crit <= p.threshold {
+        Stop::Converged
+    } else {
+        Stop::MaxSteps
+    };
     Ok(AnnModel {
         layers,
         weights: w,
         train_error: err,
-        report: FitReport { stop, steps: updates, criterion: Some(crit) },
+        report: FitReport {
+            stop,
+            steps: updates,
+            criterion: Some(crit),
+        },
     })
 }
 
@@ -597,21 +684,40 @@ impl AnnModel {
 impl Predict for AnnModel {
     fn predict(&self, x: &Matrix) -> Result<Vec<f64>, LearnError> {
         let (Some(&n_in), true) = (self.layers.first(), self.layers.len() >= 2) else {
-            return Err(LearnError::Shape { what: "ANN model layers", expected: 2, got: self.layers.len() });
+            return Err(LearnError::Shape {
+                what: "ANN model layers",
+                expected: 2,
+                got: self.layers.len(),
+            });
         };
         if x.n_cols() != n_in {
-            return Err(LearnError::Shape { what: "ANN input columns", expected: n_in, got: x.n_cols() });
+            return Err(LearnError::Shape {
+                what: "ANN input columns",
+                expected: n_in,
+                got: x.n_cols(),
+            });
         }
         let n_w = n_weights(&self.layers);
         if self.weights.len() != n_w || self.layers.last() != Some(&1) || n_in == 0 {
-            return Err(LearnError::Shape { what: "ANN model weights", expected: n_w, got: self.weights.len() });
+            return Err(LearnError::Shape {
+                what: "ANN model weights",
+                expected: n_w,
+                got: self.weights.len(),
+            });
         }
         if let Some(k) = x.as_slice().iter().position(|v| !v.is_finite()) {
-            return Err(LearnError::NonFinite { what: "input", row: k / n_in, col: k % n_in });
+            return Err(LearnError::NonFinite {
+                what: "input",
+                row: k / n_in,
+                col: k % n_in,
+            });
         }
         let mut ws = Workspace::new(self.layers.clone());
         ws.load_weights(&self.weights);
-        Ok(x.as_slice().chunks_exact(n_in).map(|r| ws.forward(r)).collect())
+        Ok(x.as_slice()
+            .chunks_exact(n_in)
+            .map(|r| ws.forward(r))
+            .collect())
     }
 
     fn report(&self) -> &FitReport {
@@ -626,11 +732,19 @@ mod tests {
 
     fn max_diff(a: &[f64], b: &[f64]) -> f64 {
         assert_eq!(a.len(), b.len());
-        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
     }
 
     fn rprop_with_stepmax(stepmax: usize) -> ValidAnnParams {
-        AnnParams { stepmax, ..AnnParams::default() }.check().unwrap()
+        AnnParams {
+            stepmax,
+            ..AnnParams::default()
+        }
+        .check()
+        .unwrap()
     }
 
     #[test]
@@ -647,7 +761,10 @@ mod tests {
 
         let m20 = rprop_with_stepmax(21).fit_from(&x, &y, &w0).unwrap();
         assert_eq!(m20.report().steps, 20);
-        let d20 = max_diff(m20.weights(), &fixture::floats(&r["weights_after_20_updates"]));
+        let d20 = max_diff(
+            m20.weights(),
+            &fixture::floats(&r["weights_after_20_updates"]),
+        );
 
         let m = rprop_with_stepmax(200).fit_from(&x, &y, &w0).unwrap();
         assert_eq!(m.report().steps, 199);
@@ -660,7 +777,11 @@ mod tests {
         assert!(d20 <= 1e-12, "after 20 updates: {d20:e}");
         assert!(d199 <= 1e-12, "after 199 updates: {d199:e}");
         assert!(dpred <= 1e-12, "test predictions: {dpred:e}");
-        assert!(dsse <= 1e-9 * want_sse.max(1.0), "train sse/2: {} vs {want_sse}", m.train_error());
+        assert!(
+            dsse <= 1e-9 * want_sse.max(1.0),
+            "train sse/2: {} vs {want_sse}",
+            m.train_error()
+        );
     }
 
     /// Finite-difference check of the backpropagated gradient (central differences).
@@ -669,7 +790,12 @@ mod tests {
         let (x, y) = fixture::regression("regression_test.csv");
         let x = x.select_rows(&(0..30).collect::<Vec<_>>());
         let y = &y[..30];
-        let p = AnnParams { hidden: vec![4, 3], ..AnnParams::default() }.check().unwrap();
+        let p = AnnParams {
+            hidden: vec![4, 3],
+            ..AnnParams::default()
+        }
+        .check()
+        .unwrap();
         let layers = p.layers(20);
         let w = p.start_weights(20, 7);
         let mut ws = Workspace::new(layers);
@@ -687,7 +813,11 @@ mod tests {
             ws.load_weights(&wp);
             let em = ws.gradient(&x, y);
             let fd = (ep - em) / (2.0 * h);
-            assert!((fd - g[i]).abs() <= 1e-6 * (1.0 + g[i].abs()), "weight {i}: {fd} vs {}", g[i]);
+            assert!(
+                (fd - g[i]).abs() <= 1e-6 * (1.0 + g[i].abs()),
+                "weight {i}: {fd} vs {}",
+                g[i]
+            );
         }
     }
 
@@ -697,7 +827,9 @@ mod tests {
         // generic path (17)
         let input = [0.3, -1.2, 2.5, 0.7];
         for fo in [3usize, 17] {
-            let w: Vec<f64> = (0..(input.len() + 1) * fo).map(|i| (i as f64 * 0.37).sin()).collect();
+            let w: Vec<f64> = (0..(input.len() + 1) * fo)
+                .map(|i| (i as f64 * 0.37).sin())
+                .collect();
             let mut out = vec![0.0; fo];
             affine(&w, &input, &mut out);
             for (j, o) in out.iter().enumerate() {
@@ -714,11 +846,18 @@ mod tests {
     fn converges_on_an_easy_problem_and_reports_it() {
         // y = 0.3 + 0.5 x0: a 2-2-1 network fits it; both algorithms must get below threshold
         let n = 40;
-        let xs: Vec<f64> = (0..n).flat_map(|i| [i as f64 / n as f64, ((i * 7) % n) as f64 / n as f64]).collect();
+        let xs: Vec<f64> = (0..n)
+            .flat_map(|i| [i as f64 / n as f64, ((i * 7) % n) as f64 / n as f64])
+            .collect();
         let x = Matrix::new(xs, n, 2).unwrap();
         let y: Vec<f64> = (0..n).map(|i| 0.3 + 0.5 * x.get(i, 0)).collect();
         for algorithm in [RpropAlgorithm::RpropPlus, RpropAlgorithm::IrpropPlus] {
-            let p = AnnParams { hidden: vec![2], algorithm, threshold: 1e-3, ..AnnParams::default() };
+            let p = AnnParams {
+                hidden: vec![2],
+                algorithm,
+                threshold: 1e-3,
+                ..AnnParams::default()
+            };
             let m = p.check().unwrap().fit(&x, &y, 3).unwrap();
             let r = m.report();
             assert_eq!(r.stop, Stop::Converged, "{algorithm:?}: {r:?}");
@@ -737,12 +876,21 @@ mod tests {
         let r = fixture::references();
         let w0 = fixture::floats(&r["ann_rprop_plus"]["start_weights"]);
         let plus = rprop_with_stepmax(200).fit_from(&x, &y, &w0).unwrap();
-        let ip = AnnParams { stepmax: 200, algorithm: RpropAlgorithm::IrpropPlus, ..AnnParams::default() };
+        let ip = AnnParams {
+            stepmax: 200,
+            algorithm: RpropAlgorithm::IrpropPlus,
+            ..AnnParams::default()
+        };
         let ip = ip.check().unwrap().fit_from(&x, &y, &w0).unwrap();
         assert_ne!(plus.weights(), ip.weights());
         // Igel & Hüsken 2000 report iRprop+ at least as fast as Rprop+; on this fixture it is
         // lower after 199 updates (a behaviour check, not a reference value)
-        assert!(ip.train_error() <= plus.train_error(), "{} vs {}", ip.train_error(), plus.train_error());
+        assert!(
+            ip.train_error() <= plus.train_error(),
+            "{} vs {}",
+            ip.train_error(),
+            plus.train_error()
+        );
     }
 
     #[test]
@@ -755,25 +903,46 @@ mod tests {
         assert_eq!(a.report().stop, Stop::MaxSteps);
         let p = rprop_with_stepmax(30);
         assert_eq!(p.fit(&x, &y, 5).unwrap(), p.fit(&x, &y, 5).unwrap());
-        assert_ne!(p.fit(&x, &y, 5).unwrap().weights(), p.fit(&x, &y, 6).unwrap().weights());
+        assert_ne!(
+            p.fit(&x, &y, 5).unwrap().weights(),
+            p.fit(&x, &y, 6).unwrap().weights()
+        );
         assert_eq!(p.n_weights(20), 21 * 10 + 11 * 5 + 6);
     }
 
     #[test]
     fn guards_instead_of_panics() {
         let p = rprop_with_stepmax(5);
-        assert!(matches!(p.fit(&Matrix::new(vec![], 0, 3).unwrap(), &[], 0), Err(LearnError::Empty)));
+        assert!(matches!(
+            p.fit(&Matrix::new(vec![], 0, 3).unwrap(), &[], 0),
+            Err(LearnError::Empty)
+        ));
         let x = Matrix::new(vec![0.1, 0.2, 0.3, f64::NAN], 2, 2).unwrap();
-        assert!(matches!(p.fit(&x, &[1.0, 2.0], 0), Err(LearnError::NonFinite { row: 1, col: 1, .. })));
+        assert!(matches!(
+            p.fit(&x, &[1.0, 2.0], 0),
+            Err(LearnError::NonFinite { row: 1, col: 1, .. })
+        ));
         let x = Matrix::new(vec![0.1, 0.2], 1, 2).unwrap();
         let m = p.fit(&x, &[0.4], 0).unwrap(); // one row is enough
-        assert!(matches!(m.predict(&Matrix::new(vec![0.1], 1, 1).unwrap()), Err(LearnError::Shape { .. })));
-        assert!(matches!(p.fit_from(&x, &[0.4], &[0.0; 3]), Err(LearnError::Shape { .. })));
+        assert!(matches!(
+            m.predict(&Matrix::new(vec![0.1], 1, 1).unwrap()),
+            Err(LearnError::Shape { .. })
+        ));
+        assert!(matches!(
+            p.fit_from(&x, &[0.4], &[0.0; 3]),
+            Err(LearnError::Shape { .. })
+        ));
         let mut w = vec![0.0; p.n_weights(2)];
         w[4] = f64::INFINITY;
-        assert!(matches!(p.fit_from(&x, &[0.4], &w), Err(LearnError::NonFinite { row: 4, .. })));
+        assert!(matches!(
+            p.fit_from(&x, &[0.4], &w),
+            Err(LearnError::NonFinite { row: 4, .. })
+        ));
         // a target whose squared error overflows is an error, not NaN weights
-        assert!(matches!(p.fit(&x, &[1e300], 0), Err(LearnError::Diverged { step: 0, .. })));
+        assert!(matches!(
+            p.fit(&x, &[1e300], 0),
+            Err(LearnError::Diverged { step: 0, .. })
+        ));
     }
 
     #[test]
@@ -782,7 +951,8 @@ mod tests {
         let m = rprop_with_stepmax(10).fit(&x, &y, 1).unwrap();
         let back: AnnModel = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
         assert_eq!(back, m);
-        let p: AnnParams = serde_json::from_str(&serde_json::to_string(&AnnParams::default()).unwrap()).unwrap();
+        let p: AnnParams =
+            serde_json::from_str(&serde_json::to_string(&AnnParams::default()).unwrap()).unwrap();
         assert_eq!(p, AnnParams::default());
         assert!(serde_json::to_string(&p).unwrap().contains("\"rprop+\""));
     }
@@ -830,26 +1000,93 @@ mod tests {
         // struct fields without a --set key, each side of the range
         let d = AnnParams::default;
         let ok = [
-            AnnParams { init_step: 1e-300, ..d() },
-            AnnParams { eta_plus: 1.0 + 1e-15, ..d() },
-            AnnParams { eta_minus: 1e-300, ..d() },
-            AnnParams { eta_minus: 1.0 - 1e-16, ..d() },
-            AnnParams { step_min: 0.1, ..d() },
-            AnnParams { step_min: 1e-300, ..d() },
+            AnnParams {
+                init_step: 1e-300,
+                ..d()
+            },
+            AnnParams {
+                eta_plus: 1.0 + 1e-15,
+                ..d()
+            },
+            AnnParams {
+                eta_minus: 1e-300,
+                ..d()
+            },
+            AnnParams {
+                eta_minus: 1.0 - 1e-16,
+                ..d()
+            },
+            AnnParams {
+                step_min: 0.1,
+                ..d()
+            },
+            AnnParams {
+                step_min: 1e-300,
+                ..d()
+            },
         ];
         for p in ok {
             assert!(p.check().is_ok(), "{p:?}");
         }
         let bad = [
-            (AnnParams { init_step: 0.0, ..d() }, "init_step"),
-            (AnnParams { eta_plus: 1.0, ..d() }, "eta_plus"),
-            (AnnParams { eta_minus: 0.0, ..d() }, "eta_minus"),
-            (AnnParams { eta_minus: 1.0, ..d() }, "eta_minus"),
-            (AnnParams { step_min: f64::from_bits(0.1f64.to_bits() + 1), step_max: 0.1, ..d() }, "step_min"),
-            (AnnParams { step_min: 0.0, ..d() }, "step_min"),
-            (AnnParams { step_max: f64::INFINITY, ..d() }, "step_max"),
+            (
+                AnnParams {
+                    init_step: 0.0,
+                    ..d()
+                },
+                "init_step",
+            ),
+            (
+                AnnParams {
+                    eta_plus: 1.0,
+                    ..d()
+                },
+                "eta_plus",
+            ),
+            (
+                AnnParams {
+                    eta_minus: 0.0,
+                    ..d()
+                },
+                "eta_minus",
+            ),
+            (
+                AnnParams {
+                    eta_minus: 1.0,
+                    ..d()
+                },
+                "eta_minus",
+            ),
+            (
+                AnnParams {
+                    step_min: f64::from_bits(0.1f64.to_bits() + 1),
+                    step_max: 0.1,
+                    ..d()
+                },
+                "step_min",
+            ),
+            (
+                AnnParams {
+                    step_min: 0.0,
+                    ..d()
+                },
+                "step_min",
+            ),
+            (
+                AnnParams {
+                    step_max: f64::INFINITY,
+                    ..d()
+                },
+                "step_max",
+            ),
             (AnnParams { stepmax: 0, ..d() }, "stepmax"),
-            (AnnParams { hidden: vec![], ..d() }, "hidden"),
+            (
+                AnnParams {
+                    hidden: vec![],
+                    ..d()
+                },
+                "hidden",
+            ),
         ];
         for (p, key) in bad {
             match p.check() {
@@ -868,8 +1105,16 @@ mod tests {
         let (n, d) = (1500, 60);
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let x = Matrix::new((0..n * d).map(|_| rng.gen::<f64>()).collect(), n, d).unwrap();
-        let y: Vec<f64> = (0..n).map(|i| x.row(i).iter().take(5).sum::<f64>() / 5.0).collect();
-        let p = AnnParams { stepmax: 2001, threshold: 1e-300, ..AnnParams::default() }.check().unwrap();
+        let y: Vec<f64> = (0..n)
+            .map(|i| x.row(i).iter().take(5).sum::<f64>() / 5.0)
+            .collect();
+        let p = AnnParams {
+            stepmax: 2001,
+            threshold: 1e-300,
+            ..AnnParams::default()
+        }
+        .check()
+        .unwrap();
         let t = std::time::Instant::now();
         let m = p.fit(&x, &y, 1).unwrap();
         let s = t.elapsed().as_secs_f64();

@@ -119,9 +119,7 @@ impl GbmParams {
             "shrinkage" => next.shrinkage = parse_f64("shrinkage", value, SHRINK_VALID)?,
             "min_obs" => next.min_obs = parse_usize("min_obs", value, MINOBS_VALID)?,
             "bag_fraction" => next.bag_fraction = parse_f64("bag_fraction", value, BAG_VALID)?,
-            _ => {
-                return Err(LearnError::UnknownKey { regressor: "gbm", key: key.to_string(), valid: KEYS.to_string() })
-            }
+            _ => return Err(LearnError::UnknownKey { regressor: "gbm", key: key.to_string(), valid: KEYS.to_string() }),
         }
         next.check()?;
         *self = next;
@@ -194,8 +192,7 @@ impl GbmModel {
 }
 
 /// The error for a tree that [`Tree::predict_row`] cannot walk (only a hand-edited model file).
-pub(crate) const MALFORMED: LearnError =
-    LearnError::Shape { what: "tree node links (malformed model)", expected: 0, got: 0 };
+pub(crate) const MALFORMED: LearnError = LearnError::Shape { what: "tree node links (malformed model)", expected: 0, got: 0 };
 
 /// Column count and finiteness of inputs to predict.
 pub(crate) fn check_inputs(x: &Matrix, n_features: usize) -> Result<(), LearnError> {

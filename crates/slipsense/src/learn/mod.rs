@@ -14,11 +14,11 @@
 
 pub mod ann;
 pub mod gbm;
-pub mod model;
 pub mod rf;
 pub mod scale;
 pub mod svr;
 pub mod tree;
+pub mod model;
 
 /// A dense row-major matrix of inputs: `n_rows` revolutions by `n_cols` window values.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -193,11 +193,7 @@ pub struct Estimator {
 pub fn slip_targets(samples: &SampleSet, rows: &[usize]) -> Result<Vec<f64>, LearnError> {
     rows.iter()
         .map(|&i| {
-            samples
-                .rows
-                .get(i)
-                .and_then(|s| s.slip)
-                .ok_or(LearnError::MissingInput { column: format!("slip (row {i})") })
+            samples.rows.get(i).and_then(|s| s.slip).ok_or(LearnError::MissingInput { column: format!("slip (row {i})") })
         })
         .collect()
 }
@@ -208,8 +204,7 @@ pub fn input_matrix(samples: &SampleSet, rows: &[usize], inputs: InputSet) -> Re
     let p = inputs.n_inputs();
     let mut data = Vec::with_capacity(rows.len() * p);
     for &i in rows {
-        let s =
-            samples.rows.get(i).ok_or(LearnError::Shape { what: "row index", expected: samples.rows.len(), got: i })?;
+        let s = samples.rows.get(i).ok_or(LearnError::Shape { what: "row index", expected: samples.rows.len(), got: i })?;
         let at = data.len();
         s.push_inputs(inputs, &mut data);
         if let Some(j) = data[at..].iter().position(|v| v.is_nan()) {
@@ -289,8 +284,7 @@ impl Estimator {
     pub fn save(&self, path: &Path) -> Result<(), LearnError> {
         let json = serde_json::to_vec(self)
             .map_err(|e| LearnError::BadModelFile { path: path.to_path_buf(), what: e.to_string() })?;
-        crate::util::write_bytes_atomic(path, &json)
-            .map_err(|source| LearnError::Io { path: path.to_path_buf(), source })
+        crate::util::write_bytes_atomic(path, &json).map_err(|source| LearnError::Io { path: path.to_path_buf(), source })
     }
 
     /// Load a model file, checking its format version before anything else.

@@ -262,7 +262,9 @@ mod tests {
         let (x, y) = testdata::load("regression_train.csv");
         let (xt, yt) = testdata::load("regression_test.csv");
         let v = RfParams::default().check().unwrap();
-        let runs: Vec<f64> = (1..=10u64).map(|s| nrms(&v.fit(&x, &y, s).unwrap().predict(&xt).unwrap(), &yt)).collect();
+        let runs: Vec<f64> = (1..=10u64)
+            .map(|s| nrms(&v.fit(&x, &y, s).unwrap().predict(&xt).unwrap(), &yt))
+            .collect();
         let mean = runs.iter().sum::<f64>() / runs.len() as f64;
         let r_mean = (9.815 + 9.973 + 9.904 + 10.364 + 9.876) / 5.0;
         eprintln!("rf test NRMS over seeds 1..10: {runs:.3?}, mean {mean:.4} % (R {r_mean:.4} %)");

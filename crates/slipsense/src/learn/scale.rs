@@ -66,10 +66,18 @@ impl MinMaxScaler {
     pub fn transform(&self, x: &Matrix) -> Result<Matrix, LearnError> {
         let n_cols = self.n_cols();
         if x.n_cols() != n_cols || self.max.len() != n_cols {
-            return Err(LearnError::Shape { what: "min-max scaler input columns", expected: n_cols, got: x.n_cols() });
+            return Err(LearnError::Shape {
+                what: "min-max scaler input columns",
+                expected: n_cols,
+                got: x.n_cols(),
+            });
         }
         if let Some(k) = x.as_slice().iter().position(|v| !v.is_finite()) {
-            return Err(LearnError::NonFinite { what: "input", row: k / n_cols.max(1), col: k % n_cols.max(1) });
+            return Err(LearnError::NonFinite {
+                what: "input",
+                row: k / n_cols.max(1),
+                col: k % n_cols.max(1),
+            });
         }
         let mut data = Vec::with_capacity(x.as_slice().len());
         if n_cols > 0 {
@@ -90,7 +98,12 @@ mod tests {
 
     fn m(rows: &[&[f64]]) -> Matrix {
         let n_cols = rows.first().map_or(0, |r| r.len());
-        Matrix::new(rows.iter().flat_map(|r| r.iter().copied()).collect(), rows.len(), n_cols).unwrap()
+        Matrix::new(
+            rows.iter().flat_map(|r| r.iter().copied()).collect(),
+            rows.len(),
+            n_cols,
+        )
+        .unwrap()
     }
 
     #[test]
@@ -144,11 +157,26 @@ mod tests {
 
     #[test]
     fn empty_and_wrong_columns_rejected() {
-        assert!(matches!(MinMaxScaler::fit(&Matrix::new(vec![], 0, 3).unwrap()), Err(LearnError::Empty)));
+        assert!(matches!(
+            MinMaxScaler::fit(&Matrix::new(vec![], 0, 3).unwrap()),
+            Err(LearnError::Empty)
+        ));
         let s = MinMaxScaler::fit(&m(&[&[0.0, 1.0], &[1.0, 2.0]])).unwrap();
-        assert!(matches!(s.transform(&m(&[&[0.0, 1.0, 2.0]])), Err(LearnError::Shape { expected: 2, got: 3, .. })));
+        assert!(matches!(
+            s.transform(&m(&[&[0.0, 1.0, 2.0]])),
+            Err(LearnError::Shape {
+                expected: 2,
+                got: 3,
+                ..
+            })
+        ));
         // zero rows of the right width are fine
-        assert_eq!(s.transform(&Matrix::new(vec![], 0, 2).unwrap()).unwrap().n_rows(), 0);
+        assert_eq!(
+            s.transform(&Matrix::new(vec![], 0, 2).unwrap())
+                .unwrap()
+                .n_rows(),
+            0
+        );
     }
 
     #[test]

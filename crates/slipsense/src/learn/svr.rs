@@ -78,7 +78,12 @@ pub struct SvrParams {
 
 impl Default for SvrParams {
     fn default() -> Self {
-        SvrParams { gamma: 0.0312, cost: 32.0, epsilon: 0.1, tolerance: 0.001 }
+        SvrParams {
+            gamma: 0.0312,
+            cost: 32.0,
+            epsilon: 0.1,
+            tolerance: 0.001,
+        }
     }
 }
 
@@ -86,7 +91,11 @@ fn check_positive(name: &'static str, v: f64) -> Result<(), LearnError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(LearnError::InvalidParameter { name, value: v.to_string(), valid: "a finite number > 0" })
+        Err(LearnError::InvalidParameter {
+            name,
+            value: v.to_string(),
+            valid: "a finite number > 0",
+        })
     }
 }
 
@@ -94,12 +103,23 @@ fn check_non_negative(name: &'static str, v: f64) -> Result<(), LearnError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(LearnError::InvalidParameter { name, value: v.to_string(), valid: "a finite number >= 0" })
+        Err(LearnError::InvalidParameter {
+            name,
+            value: v.to_string(),
+            valid: "a finite number >= 0",
+        })
     }
 }
 
 fn parse_f64(name: &'static str, value: &str, valid: &'static str) -> Result<f64, LearnError> {
-    value.trim().parse::<f64>().map_err(|_| LearnError::InvalidParameter { name, value: value.to_string(), valid })
+    value
+        .trim()
+        .parse::<f64>()
+        .map_err(|_| LearnError::InvalidParameter {
+            name,
+            value: value.to_string(),
+            valid,
+        })
 }
 
 impl SvrParams {
@@ -137,7 +157,11 @@ impl SvrParams {
                 self.tolerance = v;
             }
             _ => {
-                return Err(LearnError::UnknownKey { regressor: "svr", key: key.to_string(), valid: KEYS.to_string() })
+                return Err(LearnError::UnknownKey {
+                    regressor: "svr",
+                    key: key.to_string(),
+                    valid: KEYS.to_string(),
+                })
             }
         }
         Ok(())
@@ -173,7 +197,11 @@ fn solver_summary(text: &str) -> Option<(usize, Stop)> {
     } else {
         return None;
     };
-    rest.split_whitespace().next()?.parse().ok().map(|n| (n, stop))
+    rest.split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+        .map(|n| (n, stop))
 }
 
 impl Fit for ValidSvrParams {
@@ -188,7 +216,9 @@ impl Fit for ValidSvrParams {
         let (n, d) = (x.n_rows(), x.n_cols());
         if n < 2 {
             return Err(LearnError::TooFewRows {
-                what: format!("SVR z-scoring needs at least 2 training rows (sd with n - 1), got {n}"),
+                what: format!(
+                    "SVR z-scoring needs at least 2 training rows (sd with n - 1), got {n}"
+                ),
             });
         }
         let p = &self.0;
@@ -207,22 +237,39 @@ impl Fit for ValidSvrParams {
             }
         }
         let (y_mean, y_sd) = mean_sd(y.iter().copied(), n);
-        let y_scale = if y_sd > 0.0 && y_sd.is_finite() { y_sd } else { 1.0 };
+        let y_scale = if y_sd > 0.0 && y_sd.is_finite() {
+            y_sd
+        } else {
+            1.0
+        };
         let y_center = if y_mean.is_finite() { y_mean } else { 0.0 };
 
         let z: Vec<f64> = data
             .chunks_exact(d)
-            .flat_map(|row| row.iter().zip(x_center.iter().zip(&x_scale)).map(|(v, (c, s))| (v - c) / s))
+            .flat_map(|row| {
+                row.iter()
+                    .zip(x_center.iter().zip(&x_scale))
+                    .map(|(v, (c, s))| (v - c) / s)
+            })
             .collect();
         let t: Vec<f64> = y.iter().map(|v| (v - y_center) / y_scale).collect();
         if let Some(k) = z.iter().position(|v| !v.is_finite()) {
-            return Err(LearnError::NonFinite { what: "z-scored input", row: k / d, col: k % d });
+            return Err(LearnError::NonFinite {
+                what: "z-scored input",
+                row: k / d,
+                col: k % d,
+            });
         }
         if let Some(row) = t.iter().position(|v| !v.is_finite()) {
-            return Err(LearnError::NonFinite { what: "z-scored target", row, col: 0 });
+            return Err(LearnError::NonFinite {
+                what: "z-scored target",
+                row,
+                col: 0,
+            });
         }
 
-        let records = Array2::from_shape_vec((n, d), z.clone()).map_err(|e| LearnError::Solver(e.to_string()))?;
+        let records = Array2::from_shape_vec((n, d), z.clone())
+            .map_err(|e| LearnError::Solver(e.to_string()))?;
         let targets = Array1::from_vec(t);
         let dataset = Dataset::new(records, targets);
         let svm = linfa_svm::Svm::<f64, f64>::params()
@@ -262,7 +309,11 @@ impl Fit for ValidSvrParams {
             support_vectors,
             coef,
             rho: svm.rho,
-            report: FitReport { stop, steps, criterion: None },
+            report: FitReport {
+                stop,
+                steps,
+                criterion: None,
+            },
         })
     }
 }
@@ -326,7 +377,11 @@ impl Predict for SvrModel {
     fn predict(&self, x: &Matrix) -> Result<Vec<f64>, LearnError> {
         let d = self.n_cols();
         if x.n_cols() != d {
-            return Err(LearnError::Shape { what: "SVR input columns", expected: d, got: x.n_cols() });
+            return Err(LearnError::Shape {
+                what: "SVR input columns",
+                expected: d,
+                got: x.n_cols(),
+            });
         }
         if d == 0 || self.x_scale.len() != d || self.support_vectors.len() != self.coef.len() * d {
             return Err(LearnError::Shape {
@@ -336,12 +391,20 @@ impl Predict for SvrModel {
             });
         }
         if let Some(k) = x.as_slice().iter().position(|v| !v.is_finite()) {
-            return Err(LearnError::NonFinite { what: "input", row: k / d, col: k % d });
+            return Err(LearnError::NonFinite {
+                what: "input",
+                row: k / d,
+                col: k % d,
+            });
         }
         let mut z = vec![0.0; d];
         let mut out = Vec::with_capacity(x.n_rows());
         for row in x.as_slice().chunks_exact(d) {
-            for ((zj, v), (c, s)) in z.iter_mut().zip(row).zip(self.x_center.iter().zip(&self.x_scale)) {
+            for ((zj, v), (c, s)) in z
+                .iter_mut()
+                .zip(row)
+                .zip(self.x_center.iter().zip(&self.x_scale))
+            {
                 *zj = (v - c) / s;
             }
             out.push(self.y_scale * self.decision(&z) + self.y_center);
@@ -380,13 +443,20 @@ pub(crate) mod fixture {
 
     /// `tests/data/model_references.json`.
     pub fn references() -> serde_json::Value {
-        let path = format!("{}/tests/data/model_references.json", env!("CARGO_MANIFEST_DIR"));
+        let path = format!(
+            "{}/tests/data/model_references.json",
+            env!("CARGO_MANIFEST_DIR")
+        );
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
     }
 
     /// A JSON array of numbers.
     pub fn floats(v: &serde_json::Value) -> Vec<f64> {
-        v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
     }
 }
 
@@ -410,10 +480,20 @@ mod tests {
         let model = fit_default(&x, &y).unwrap();
         let got = model.predict(&xt).unwrap();
         assert_eq!(got.len(), want.len());
-        let max_diff = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        eprintln!("svr: max |pred - libsvm| = {max_diff:e}, {} SMO iterations", model.report().steps);
+        let max_diff = got
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "svr: max |pred - libsvm| = {max_diff:e}, {} SMO iterations",
+            model.report().steps
+        );
         assert!(max_diff <= 1e-5, "max |pred - libsvm| = {max_diff:e}");
-        assert_eq!(model.n_support() as u64, refs["svr"]["n_support"].as_u64().unwrap());
+        assert_eq!(
+            model.n_support() as u64,
+            refs["svr"]["n_support"].as_u64().unwrap()
+        );
         let r = model.report();
         assert_eq!(r.stop, Stop::Converged);
         assert!(r.steps > 0, "solver iterations parsed from linfa's summary");
@@ -428,10 +508,20 @@ mod tests {
         let z: Vec<f64> = x
             .as_slice()
             .chunks_exact(20)
-            .flat_map(|r| r.iter().zip(model.x_center.iter().zip(&model.x_scale)).map(|(v, (c, s))| (v - c) / s))
+            .flat_map(|r| {
+                r.iter()
+                    .zip(model.x_center.iter().zip(&model.x_scale))
+                    .map(|(v, (c, s))| (v - c) / s)
+            })
             .collect();
-        let t: Vec<f64> = y.iter().map(|v| (v - model.y_center) / model.y_scale).collect();
-        let ds = Dataset::new(Array2::from_shape_vec((x.n_rows(), 20), z).unwrap(), Array1::from_vec(t));
+        let t: Vec<f64> = y
+            .iter()
+            .map(|v| (v - model.y_center) / model.y_scale)
+            .collect();
+        let ds = Dataset::new(
+            Array2::from_shape_vec((x.n_rows(), 20), z).unwrap(),
+            Array1::from_vec(t),
+        );
         let svm = linfa_svm::Svm::<f64, f64>::params()
             .gaussian_kernel(1.0 / 0.0312)
             .c_svr(32.0, Some(0.1))
@@ -444,7 +534,11 @@ mod tests {
         let zt: Vec<f64> = xt
             .as_slice()
             .chunks_exact(20)
-            .flat_map(|r| r.iter().zip(model.x_center.iter().zip(&model.x_scale)).map(|(v, (c, s))| (v - c) / s))
+            .flat_map(|r| {
+                r.iter()
+                    .zip(model.x_center.iter().zip(&model.x_scale))
+                    .map(|(v, (c, s))| (v - c) / s)
+            })
             .collect();
         let zt = Array2::from_shape_vec((xt.n_rows(), 20), zt).unwrap();
         let linfa_pred: Array1<f64> = svm.predict(&zt);
@@ -476,19 +570,37 @@ mod tests {
     #[test]
     fn guards_instead_of_panics() {
         let p = SvrParams::default().check().unwrap();
-        assert!(matches!(p.fit(&Matrix::new(vec![], 0, 2).unwrap(), &[], 0), Err(LearnError::Empty)));
+        assert!(matches!(
+            p.fit(&Matrix::new(vec![], 0, 2).unwrap(), &[], 0),
+            Err(LearnError::Empty)
+        ));
         let one = Matrix::new(vec![0.1, 0.2], 1, 2).unwrap();
-        assert!(matches!(p.fit(&one, &[0.5], 0), Err(LearnError::TooFewRows { .. })));
+        assert!(matches!(
+            p.fit(&one, &[0.5], 0),
+            Err(LearnError::TooFewRows { .. })
+        ));
         let nan = Matrix::new(vec![0.1, f64::NAN, 0.3, 0.4], 2, 2).unwrap();
-        assert!(matches!(p.fit(&nan, &[0.5, 0.6], 0), Err(LearnError::NonFinite { row: 0, col: 1, .. })));
+        assert!(matches!(
+            p.fit(&nan, &[0.5, 0.6], 0),
+            Err(LearnError::NonFinite { row: 0, col: 1, .. })
+        ));
         let two = Matrix::new(vec![0.1, 0.2, 0.3, 0.4], 2, 2).unwrap();
-        assert!(matches!(p.fit(&two, &[0.5, f64::NAN], 0), Err(LearnError::NonFinite { what: "target", .. })));
-        assert!(matches!(p.fit(&two, &[0.5], 0), Err(LearnError::Shape { .. })));
+        assert!(matches!(
+            p.fit(&two, &[0.5, f64::NAN], 0),
+            Err(LearnError::NonFinite { what: "target", .. })
+        ));
+        assert!(matches!(
+            p.fit(&two, &[0.5], 0),
+            Err(LearnError::Shape { .. })
+        ));
         // two rows fit and predict their own targets within the tube
         let m = p.fit(&two, &[0.5, 0.7], 0).unwrap();
         assert!(m.predict(&two).unwrap().iter().all(|v| v.is_finite()));
         assert!(matches!(m.predict(&one).unwrap().len(), 1));
-        assert!(matches!(m.predict(&Matrix::new(vec![0.1], 1, 1).unwrap()), Err(LearnError::Shape { .. })));
+        assert!(matches!(
+            m.predict(&Matrix::new(vec![0.1], 1, 1).unwrap()),
+            Err(LearnError::Shape { .. })
+        ));
     }
 
     #[test]
@@ -496,36 +608,72 @@ mod tests {
         // column 1 constant: left unscaled, so the fit equals the fit without that column
         let (x, y) = fixture::regression("regression_test.csv");
         let n = x.n_rows();
-        let first3: Vec<f64> = x.as_slice().chunks_exact(20).flat_map(|r| r[..3].to_vec()).collect();
-        let with_const: Vec<f64> = x.as_slice().chunks_exact(20).flat_map(|r| vec![r[0], 0.25, r[1], r[2]]).collect();
+        let first3: Vec<f64> = x
+            .as_slice()
+            .chunks_exact(20)
+            .flat_map(|r| r[..3].to_vec())
+            .collect();
+        let with_const: Vec<f64> = x
+            .as_slice()
+            .chunks_exact(20)
+            .flat_map(|r| vec![r[0], 0.25, r[1], r[2]])
+            .collect();
         let p = SvrParams::default().check().unwrap();
         let a = p.fit(&Matrix::new(first3, n, 3).unwrap(), &y, 0).unwrap();
-        let b = p.fit(&Matrix::new(with_const, n, 4).unwrap(), &y, 0).unwrap();
+        let b = p
+            .fit(&Matrix::new(with_const, n, 4).unwrap(), &y, 0)
+            .unwrap();
         assert_eq!(a.n_support(), b.n_support());
         assert!((a.rho() - b.rho()).abs() <= 1e-12);
         // constant target: everything inside the tube, prediction is the constant
         let c = p.fit(&x, &vec![0.05; n], 0).unwrap();
         assert_eq!(c.n_support(), 0);
-        assert!(c.predict(&x).unwrap().iter().all(|v| (v - 0.05).abs() <= 1e-15));
+        assert!(c
+            .predict(&x)
+            .unwrap()
+            .iter()
+            .all(|v| (v - 0.05).abs() <= 1e-15));
     }
 
     #[test]
     fn hyperparameter_ranges() {
         let mut p = SvrParams::default();
         // just inside
-        for (k, v) in [("gamma", "1e-300"), ("cost", "1e-300"), ("epsilon", "0"), ("tolerance", "1e-300")] {
+        for (k, v) in [
+            ("gamma", "1e-300"),
+            ("cost", "1e-300"),
+            ("epsilon", "0"),
+            ("tolerance", "1e-300"),
+        ] {
             p.set(k, v).unwrap();
         }
         assert!(p.check().is_ok());
-        assert_eq!(p, SvrParams { gamma: 1e-300, cost: 1e-300, epsilon: 0.0, tolerance: 1e-300 });
+        assert_eq!(
+            p,
+            SvrParams {
+                gamma: 1e-300,
+                cost: 1e-300,
+                epsilon: 0.0,
+                tolerance: 1e-300
+            }
+        );
         // just outside
-        for (k, v) in [("gamma", "0"), ("cost", "0"), ("epsilon", "-1e-300"), ("tolerance", "0"), ("gamma", "inf")] {
+        for (k, v) in [
+            ("gamma", "0"),
+            ("cost", "0"),
+            ("epsilon", "-1e-300"),
+            ("tolerance", "0"),
+            ("gamma", "inf"),
+        ] {
             match p.set(k, v) {
                 Err(LearnError::InvalidParameter { name, .. }) => assert_eq!(name, k),
                 other => panic!("{k}={v}: {other:?}"),
             }
         }
-        assert!(matches!(p.set("cost", "lots"), Err(LearnError::InvalidParameter { name: "cost", .. })));
+        assert!(matches!(
+            p.set("cost", "lots"),
+            Err(LearnError::InvalidParameter { name: "cost", .. })
+        ));
         match p.set("C", "1") {
             Err(LearnError::UnknownKey { key, valid, .. }) => {
                 assert_eq!(key, "C");
@@ -534,10 +682,25 @@ mod tests {
             other => panic!("{other:?}"),
         }
         // check() catches struct-literal values too
-        let bad = SvrParams { cost: -1.0, ..SvrParams::default() };
-        assert!(matches!(bad.check(), Err(LearnError::InvalidParameter { name: "cost", .. })));
-        let bad = SvrParams { epsilon: f64::NAN, ..SvrParams::default() };
-        assert!(matches!(bad.check(), Err(LearnError::InvalidParameter { name: "epsilon", .. })));
+        let bad = SvrParams {
+            cost: -1.0,
+            ..SvrParams::default()
+        };
+        assert!(matches!(
+            bad.check(),
+            Err(LearnError::InvalidParameter { name: "cost", .. })
+        ));
+        let bad = SvrParams {
+            epsilon: f64::NAN,
+            ..SvrParams::default()
+        };
+        assert!(matches!(
+            bad.check(),
+            Err(LearnError::InvalidParameter {
+                name: "epsilon",
+                ..
+            })
+        ));
     }
 
     #[test]
@@ -547,7 +710,9 @@ mod tests {
             Some((812, Stop::Converged))
         );
         assert_eq!(
-            solver_summary("Reached maximal iterations 10000000 with obj = -3.5 and 3 support vectors"),
+            solver_summary(
+                "Reached maximal iterations 10000000 with obj = -3.5 and 3 support vectors"
+            ),
             Some((10_000_000, Stop::MaxSteps))
         );
         assert_eq!(solver_summary("something else"), None);

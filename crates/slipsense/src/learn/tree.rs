@@ -156,11 +156,7 @@ impl Tree {
                 }
             }
             if n.feature as usize >= n_features {
-                return Err(LearnError::Shape {
-                    what: "tree split input",
-                    expected: n_features,
-                    got: n.feature as usize,
-                });
+                return Err(LearnError::Shape { what: "tree split input", expected: n_features, got: n.feature as usize });
             }
         }
         Ok(())
@@ -197,9 +193,7 @@ impl Presorted {
             return Err(LearnError::Empty);
         }
         if n > u32::MAX as usize / 2 {
-            return Err(LearnError::TooFewRows {
-                what: format!("{n} rows is more than the tree core's limit of 2^31"),
-            });
+            return Err(LearnError::TooFewRows { what: format!("{n} rows is more than the tree core's limit of 2^31") });
         }
         let data = x.as_slice();
         let mut cols = vec![0.0; n * p];
@@ -625,13 +619,8 @@ pub(crate) fn grow_best_first(
         let li = nodes.len();
         nodes.push(Node::leaf(scale * (sp.left.s / sp.left.w)));
         nodes.push(Node::leaf(scale * (sp.right.s / sp.right.w)));
-        nodes[node] = Node {
-            feature: sp.feature as u32,
-            threshold: sp.threshold,
-            left: li as u32,
-            right: (li + 1) as u32,
-            value: nodes[node].value,
-        };
+        nodes[node] =
+            Node { feature: sp.feature as u32, threshold: sp.threshold, left: li as u32, right: (li + 1) as u32, value: nodes[node].value };
         let more = depth + 1 < splits;
         let search = |ws: &Workspace, s: Seg, t: Sums| {
             if more {
@@ -697,13 +686,8 @@ pub(crate) fn grow_fifo<R: Rng>(
                 let li = nodes.len();
                 nodes.push(Node::leaf(sp.left.s / sp.left.w));
                 nodes.push(Node::leaf(sp.right.s / sp.right.w));
-                nodes[k] = Node {
-                    feature: sp.feature as u32,
-                    threshold: sp.threshold,
-                    left: li as u32,
-                    right: (li + 1) as u32,
-                    value: nodes[k].value,
-                };
+                nodes[k] =
+                    Node { feature: sp.feature as u32, threshold: sp.threshold, left: li as u32, right: (li + 1) as u32, value: nodes[k].value };
                 info.push((ls, sp.left, sp.left.w > nodesize as f64));
                 info.push((rs, sp.right, sp.right.w > nodesize as f64));
             }

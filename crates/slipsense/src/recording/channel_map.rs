@@ -28,8 +28,17 @@ use std::path::{Path, PathBuf};
 use super::{names, RecordingError};
 
 /// Every canonical channel name, in file order.
-pub const CANONICAL: [&str; 9] =
-    [names::T, names::AX, names::AY, names::AZ, names::ANGLE, names::SLIP, names::FX, names::FZ, names::VX];
+pub const CANONICAL: [&str; 9] = [
+    names::T,
+    names::AX,
+    names::AY,
+    names::AZ,
+    names::ANGLE,
+    names::SLIP,
+    names::FX,
+    names::FZ,
+    names::VX,
+];
 
 /// How a file names and scales the canonical channels. [`Default`] is the identity: every
 /// channel under its canonical name, with factor 1.
@@ -51,7 +60,10 @@ struct MapFile {
 }
 
 fn map_err(path: &Path, what: String) -> RecordingError {
-    RecordingError::Malformed { path: path.to_path_buf(), what }
+    RecordingError::Malformed {
+        path: path.to_path_buf(),
+        what,
+    }
 }
 
 impl ChannelMap {
@@ -63,13 +75,16 @@ impl ChannelMap {
 
     /// Read and parse a map file.
     pub fn load(path: &Path) -> Result<ChannelMap, RecordingError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| RecordingError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Self::parse(&text, path)
     }
 
     fn parse(text: &str, path: &Path) -> Result<ChannelMap, RecordingError> {
-        let file: MapFile = toml::from_str(text).map_err(|e| map_err(path, format!("channel map: {e}")))?;
+        let file: MapFile =
+            toml::from_str(text).map_err(|e| map_err(path, format!("channel map: {e}")))?;
         let mut map = ChannelMap::default();
         let mut taken: BTreeMap<&str, &str> = BTreeMap::new();
         for (canonical, in_file) in &file.channels {
@@ -79,14 +94,20 @@ impl ChannelMap {
                 return Err(map_err(path, format!("[channels] {key}: empty file name")));
             }
             if let Some(other) = taken.insert(in_file, key) {
-                return Err(map_err(path, format!("[channels] {other} and {key} both name \"{in_file}\"")));
+                return Err(map_err(
+                    path,
+                    format!("[channels] {other} and {key} both name \"{in_file}\""),
+                ));
             }
             map.channels.insert(key.to_string(), in_file.to_string());
         }
         for (canonical, &factor) in &file.scale {
             let key = canonical_key(path, "scale", canonical)?;
             if !factor.is_finite() || factor == 0.0 {
-                return Err(map_err(path, format!("[scale] {key} = {factor}: a factor must be finite and non-zero")));
+                return Err(map_err(
+                    path,
+                    format!("[scale] {key} = {factor}: a factor must be finite and non-zero"),
+                ));
             }
             map.scale.insert(key.to_string(), factor);
         }
@@ -94,14 +115,22 @@ impl ChannelMap {
     }
 
     /// Rename `canonical` to `in_file` (builder form of a `[channels]` entry).
-    pub fn with_channel(mut self, canonical: &str, in_file: &str) -> Result<ChannelMap, RecordingError> {
+    pub fn with_channel(
+        mut self,
+        canonical: &str,
+        in_file: &str,
+    ) -> Result<ChannelMap, RecordingError> {
         let key = canonical_key(Path::new("channel map"), "channels", canonical)?;
         self.channels.insert(key.to_string(), in_file.to_string());
         Ok(self)
     }
 
     /// Scale `canonical` by `factor` (builder form of a `[scale]` entry; finite, non-zero).
-    pub fn with_scale(mut self, canonical: &str, factor: f64) -> Result<ChannelMap, RecordingError> {
+    pub fn with_scale(
+        mut self,
+        canonical: &str,
+        factor: f64,
+    ) -> Result<ChannelMap, RecordingError> {
         let key = canonical_key(Path::new("channel map"), "scale", canonical)?;
         if !factor.is_finite() || factor == 0.0 {
             return Err(map_err(
@@ -115,7 +144,10 @@ impl ChannelMap {
 
     /// The name the file uses for `canonical`.
     pub fn file_name<'a>(&'a self, canonical: &'a str) -> &'a str {
-        self.channels.get(canonical).map(String::as_str).unwrap_or(canonical)
+        self.channels
+            .get(canonical)
+            .map(String::as_str)
+            .unwrap_or(canonical)
     }
 
     /// The factor applied to `canonical`'s values (1 unless the map scales it).
@@ -130,7 +162,10 @@ impl ChannelMap {
             return CANONICAL.iter().copied().find(|k| k == c);
         }
         // The file's own canonical name counts unless the map renamed that channel away.
-        CANONICAL.iter().copied().find(|&k| k == in_file && !self.channels.contains_key(k))
+        CANONICAL
+            .iter()
+            .copied()
+            .find(|&k| k == in_file && !self.channels.contains_key(k))
     }
 
     /// The canonical channel index (into [`CANONICAL`]) of the file's channel `in_file`.
@@ -141,10 +176,17 @@ impl ChannelMap {
 }
 
 fn canonical_key(path: &Path, table: &str, key: &str) -> Result<&'static str, RecordingError> {
-    CANONICAL.iter().copied().find(|&k| k == key).ok_or_else(|| RecordingError::Malformed {
-        path: PathBuf::from(path),
-        what: format!("[{table}] {key}: not a channel name (expected one of {})", CANONICAL.join(", ")),
-    })
+    CANONICAL
+        .iter()
+        .copied()
+        .find(|&k| k == key)
+        .ok_or_else(|| RecordingError::Malformed {
+            path: PathBuf::from(path),
+            what: format!(
+                "[{table}] {key}: not a channel name (expected one of {})",
+                CANONICAL.join(", ")
+            ),
+        })
 }
 
 #[cfg(test)]
@@ -161,7 +203,8 @@ mod tests {
 
     #[test]
     fn renamed_channel_hides_the_files_own_name() {
-        let m = ChannelMap::from_toml("[channels]\naz_g = \"AccZ\"\n[scale]\naz_g = 0.5\n").unwrap();
+        let m =
+            ChannelMap::from_toml("[channels]\naz_g = \"AccZ\"\n[scale]\naz_g = 0.5\n").unwrap();
         assert_eq!(m.canonical("AccZ"), Some("az_g"));
         assert_eq!(m.canonical("az_g"), None);
         assert_eq!(m.file_name("az_g"), "AccZ");

@@ -78,12 +78,21 @@ impl Layout {
         for (k, &s) in present.iter().enumerate() {
             pos[s] = Some(k);
         }
-        Ok(Layout { slots, names: header, present, pos })
+        Ok(Layout {
+            slots,
+            names: header,
+            present,
+            pos,
+        })
     }
 
     /// Parse one record's fields into `cols`.
     #[inline]
-    fn record<'a>(&self, fields: impl Iterator<Item = &'a [u8]>, cols: &mut [Vec<f64>]) -> Result<(), ErrKind> {
+    fn record<'a>(
+        &self,
+        fields: impl Iterator<Item = &'a [u8]>,
+        cols: &mut [Vec<f64>],
+    ) -> Result<(), ErrKind> {
         let mut n = 0;
         for (j, field) in fields.enumerate() {
             n = j + 1;
@@ -96,7 +105,9 @@ impl Layout {
                 if nullable(slot) {
                     f64::NAN
                 } else {
-                    return Err(ErrKind::EmptyCell { column: self.col_name(j) });
+                    return Err(ErrKind::EmptyCell {
+                        column: self.col_name(j),
+                    });
                 }
             } else {
                 match parse_f64(field) {
@@ -117,7 +128,10 @@ impl Layout {
             }
         }
         if n != self.slots.len() {
-            return Err(ErrKind::Fields { found: n, expected: self.slots.len() });
+            return Err(ErrKind::Fields {
+                found: n,
+                expected: self.slots.len(),
+            });
         }
         Ok(())
     }
@@ -140,7 +154,10 @@ fn trim(mut s: &[u8]) -> &[u8] {
 
 /// Read a CSV recording.
 pub(crate) fn read(path: &Path, map: &ChannelMap) -> Result<Table, RecordingError> {
-    let bytes = std::fs::read(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| RecordingError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     parse(&bytes, map, path)
 }
 
@@ -148,7 +165,9 @@ pub(crate) fn read(path: &Path, map: &ChannelMap) -> Result<Table, RecordingErro
 pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table, RecordingError> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
-        return Err(RecordingError::Empty { path: path.to_path_buf() });
+        return Err(RecordingError::Empty {
+            path: path.to_path_buf(),
+        });
     }
     let header_end = memchr::memchr(b'\n', bytes).unwrap_or(bytes.len());
     // Quotes: in the header, go to the csv crate at once; in the data, only when the fast path
@@ -157,8 +176,10 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
         return parse_quoted(bytes, map, path);
     }
     let header_line = bytes.get(..header_end).unwrap_or_default();
-    let header: Vec<String> =
-        header_line.split(|&b| b == b',').map(|f| String::from_utf8_lossy(trim(f)).into_owned()).collect();
+    let header: Vec<String> = header_line
+        .split(|&b| b == b',')
+        .map(|f| String::from_utf8_lossy(trim(f)).into_owned())
+        .collect();
     let layout = Layout::new(header, map, path)?;
     let data = bytes.get(header_end + 1..).unwrap_or_default();
 
@@ -178,17 +199,24 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
         bounds.push(end);
         start = end;
     }
-    let chunks: Vec<&[u8]> = bounds.windows(2).map(|w| data.get(w[0]..w[1]).unwrap_or_default()).collect();
+    let chunks: Vec<&[u8]> = bounds
+        .windows(2)
+        .map(|w| data.get(w[0]..w[1]).unwrap_or_default())
+        .collect();
     // Each chunk has at most as many rows as lines: size the columns once and let every chunk
     // write its rows in place (no per-chunk vectors, no copy to join them).
     let caps: Vec<usize> = chunks
         .par_iter()
-        .map(|c| memchr::memchr_iter(b'\n', c).count() + usize::from(c.last().is_some_and(|&b| b != b'\n')))
+        .map(|c| {
+            memchr::memchr_iter(b'\n', c).count()
+                + usize::from(c.last().is_some_and(|&b| b != b'\n'))
+        })
         .collect();
     let total: usize = caps.iter().sum();
     let ncols = layout.present.len();
     let mut table_cols: Vec<Vec<f64>> = (0..ncols).map(|_| vec![0.0; total]).collect();
-    let mut per_chunk: Vec<Vec<&mut [f64]>> = caps.iter().map(|_| Vec::with_capacity(ncols)).collect();
+    let mut per_chunk: Vec<Vec<&mut [f64]>> =
+        caps.iter().map(|_| Vec::with_capacity(ncols)).collect();
     for col in table_cols.iter_mut() {
         let mut rest: &mut [f64] = col;
         for (k, &cap) in caps.iter().enumerate() {
@@ -236,7 +264,11 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
 /// `fast_float2::parse_partial` (correctly rounded), which also finds its end; anything unusual
 /// (spaces, an empty cell, a bad number) takes the slow path with the same rules as
 /// [`Layout::record`]. Rows go to `cols[k][row]`; returns (lines, rows).
-fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result<(usize, usize), ChunkError> {
+fn parse_chunk(
+    layout: &Layout,
+    chunk: &[u8],
+    cols: &mut [&mut [f64]],
+) -> Result<(usize, usize), ChunkError> {
     // Per file column: (output column, slot) when the column is wanted.
     let targets: Vec<Option<(usize, usize)>> = layout
         .slots
@@ -245,7 +277,11 @@ fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result
         .collect();
     let nfields = targets.len();
     let (mut lines, mut rows, mut pos) = (0usize, 0usize, 0usize);
-    let err = |lines: usize, rows: usize, kind: ErrKind| ChunkError { line: lines, row: rows, kind };
+    let err = |lines: usize, rows: usize, kind: ErrKind| ChunkError {
+        line: lines,
+        row: rows,
+        kind,
+    };
     let field_end = |rest: &[u8]| memchr::memchr2(b',', b'\n', rest).unwrap_or(rest.len());
     while pos < chunk.len() {
         // Blank lines are skipped (but counted).
@@ -270,7 +306,8 @@ fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result
                     None | Some(b',' | b'\n' | b'\r') => None,
                     _ => match fast_float2::parse_partial::<f64, _>(rest) {
                         Ok((v, used))
-                            if matches!(rest.get(used), None | Some(b',' | b'\n' | b'\r')) && v.is_finite() =>
+                            if matches!(rest.get(used), None | Some(b',' | b'\n' | b'\r'))
+                                && v.is_finite() =>
                         {
                             Some((v, used))
                         }
@@ -292,10 +329,13 @@ fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result
                         } else {
                             match parse_f64(field) {
                                 Some(v) if v.is_finite() => v,
-                                Some(_) => return Err(err(lines, rows, ErrKind::NonFinite { slot })),
+                                Some(_) => {
+                                    return Err(err(lines, rows, ErrKind::NonFinite { slot }))
+                                }
                                 None => {
                                     let column = layout.col_name(j);
-                                    let text = String::from_utf8_lossy(field).chars().take(40).collect();
+                                    let text =
+                                        String::from_utf8_lossy(field).chars().take(40).collect();
                                     return Err(err(lines, rows, ErrKind::Number { column, text }));
                                 }
                             }
@@ -318,18 +358,31 @@ fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result
                 (Some(b'\r'), true) if matches!(chunk.get(pos + 1), None | Some(b'\n')) => pos += 2,
                 (Some(b'\r'), _) => {
                     let column = layout.col_name(j);
-                    let text = String::from_utf8_lossy(rest.get(..field_end(rest)).unwrap_or_default())
-                        .chars()
-                        .take(40)
-                        .collect();
+                    let text =
+                        String::from_utf8_lossy(rest.get(..field_end(rest)).unwrap_or_default())
+                            .chars()
+                            .take(40)
+                            .collect();
                     return Err(err(lines, rows, ErrKind::Number { column, text }));
                 }
                 (_, _) => {
                     // Too few fields (end of line early) or too many (a comma after the last).
-                    let line_end = memchr::memchr(b'\n', chunk.get(pos..).unwrap_or_default()).unwrap_or(0);
+                    let line_end =
+                        memchr::memchr(b'\n', chunk.get(pos..).unwrap_or_default()).unwrap_or(0);
                     let extra = chunk.get(pos..pos + line_end).unwrap_or_default();
-                    let found = if last { nfields + memchr::memchr_iter(b',', extra).count() } else { j + 1 };
-                    return Err(err(lines, rows, ErrKind::Fields { found, expected: nfields }));
+                    let found = if last {
+                        nfields + memchr::memchr_iter(b',', extra).count()
+                    } else {
+                        j + 1
+                    };
+                    return Err(err(
+                        lines,
+                        rows,
+                        ErrKind::Fields {
+                            found,
+                            expected: nfields,
+                        },
+                    ));
                 }
             }
         }
@@ -355,27 +408,38 @@ fn chunk_error(e: ChunkError, line0: usize, row0: usize, path: &Path) -> Recordi
     match e.kind {
         ErrKind::Fields { found, expected } => RecordingError::Malformed {
             path,
-            what: format!("line {line}: {found} fields, expected {expected} (truncated or garbled row)"),
+            what: format!(
+                "line {line}: {found} fields, expected {expected} (truncated or garbled row)"
+            ),
         },
         ErrKind::Number { column, text } => RecordingError::Malformed {
             path,
             what: format!("line {line}, column {column}: \"{text}\" is not a number"),
         },
-        ErrKind::EmptyCell { column } => {
-            RecordingError::Malformed { path, what: format!("line {line}, column {column}: empty cell") }
-        }
-        ErrKind::NonFinite { slot } => {
-            RecordingError::NonFinite { path, channel: slot_name(slot).to_string(), index: row0 + e.row }
-        }
+        ErrKind::EmptyCell { column } => RecordingError::Malformed {
+            path,
+            what: format!("line {line}, column {column}: empty cell"),
+        },
+        ErrKind::NonFinite { slot } => RecordingError::NonFinite {
+            path,
+            channel: slot_name(slot).to_string(),
+            index: row0 + e.row,
+        },
     }
 }
 
 /// The slow path for files with quoted fields: the `csv` crate, one thread.
 fn parse_quoted(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table, RecordingError> {
-    let mut rdr = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(bytes);
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .from_reader(bytes);
     let header = rdr
         .byte_headers()
-        .map_err(|e| RecordingError::Malformed { path: path.to_path_buf(), what: format!("line 1: {e}") })?
+        .map_err(|e| RecordingError::Malformed {
+            path: path.to_path_buf(),
+            what: format!("line 1: {e}"),
+        })?
         .iter()
         .map(|f| String::from_utf8_lossy(trim(f)).into_owned())
         .collect();
@@ -387,7 +451,12 @@ fn parse_quoted(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table, Re
         match rdr.read_byte_record(&mut rec) {
             Ok(false) => break,
             Ok(true) => {}
-            Err(e) => return Err(RecordingError::Malformed { path: path.to_path_buf(), what: e.to_string() }),
+            Err(e) => {
+                return Err(RecordingError::Malformed {
+                    path: path.to_path_buf(),
+                    what: e.to_string(),
+                })
+            }
         }
         let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
         if rec.len() == 1 && rec.get(0).is_some_and(|f| trim(f).is_empty()) {
@@ -406,7 +475,12 @@ pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> 
     let table = Table::from_recording(rec, path)?;
     let cols = table.present();
     let n = rec.t_s.len();
-    let mut header: Vec<u8> = cols.iter().map(|&(s, _)| slot_name(s)).collect::<Vec<_>>().join(",").into_bytes();
+    let mut header: Vec<u8> = cols
+        .iter()
+        .map(|&(s, _)| slot_name(s))
+        .collect::<Vec<_>>()
+        .join(",")
+        .into_bytes();
     header.push(b'\n');
     let starts: Vec<usize> = (0..n).step_by(WRITE_CHUNK_ROWS).collect();
     let bodies: Vec<Vec<u8>> = starts
@@ -437,5 +511,8 @@ pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> 
         }
         Ok(())
     })
-    .map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })
+    .map_err(|source| RecordingError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }

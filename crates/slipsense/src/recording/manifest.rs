@@ -43,26 +43,36 @@ pub struct Manifest {
 impl Manifest {
     /// Parse manifest TOML; errors carry `path`.
     pub fn from_toml(text: &str, path: &Path) -> Result<Manifest, RecordingError> {
-        let m: Manifest = toml::from_str(text)
-            .map_err(|e| RecordingError::Malformed { path: path.to_path_buf(), what: format!("manifest: {e}") })?;
+        let m: Manifest = toml::from_str(text).map_err(|e| RecordingError::Malformed {
+            path: path.to_path_buf(),
+            what: format!("manifest: {e}"),
+        })?;
         m.check(path)?;
         Ok(m)
     }
 
     /// Read and check a manifest file.
     pub fn load(path: &Path) -> Result<Manifest, RecordingError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| RecordingError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Manifest::from_toml(&text, path)
     }
 
     /// Check and write the manifest atomically.
     pub fn write(&self, path: &Path) -> Result<(), RecordingError> {
         self.check(path)?;
-        let text = toml::to_string(self)
-            .map_err(|e| RecordingError::Malformed { path: path.to_path_buf(), what: format!("manifest: {e}") })?;
-        crate::util::write_bytes_atomic(path, text.as_bytes())
-            .map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })
+        let text = toml::to_string(self).map_err(|e| RecordingError::Malformed {
+            path: path.to_path_buf(),
+            what: format!("manifest: {e}"),
+        })?;
+        crate::util::write_bytes_atomic(path, text.as_bytes()).map_err(|source| {
+            RecordingError::Io {
+                path: path.to_path_buf(),
+                source,
+            }
+        })
     }
 
     /// The run whose `file` is `file` (compared as written in the manifest).
@@ -81,13 +91,22 @@ impl Manifest {
                 return Err(bad(i, "empty file name".into()));
             }
             if !(1..=3).contains(&r.dataset) {
-                return Err(bad(i, format!("{}: dataset {} (expected 1, 2 or 3)", r.file, r.dataset)));
+                return Err(bad(
+                    i,
+                    format!("{}: dataset {} (expected 1, 2 or 3)", r.file, r.dataset),
+                ));
             }
             if !(r.vx_kmh.is_finite() && r.vx_kmh > 0.0) {
-                return Err(bad(i, format!("{}: vx_kmh {} (expected > 0)", r.file, r.vx_kmh)));
+                return Err(bad(
+                    i,
+                    format!("{}: vx_kmh {} (expected > 0)", r.file, r.vx_kmh),
+                ));
             }
             if !(r.fz_n.is_finite() && r.fz_n > 0.0) {
-                return Err(bad(i, format!("{}: fz_n {} (expected > 0)", r.file, r.fz_n)));
+                return Err(bad(
+                    i,
+                    format!("{}: fz_n {} (expected > 0)", r.file, r.fz_n),
+                ));
             }
             if self.runs.iter().take(i).any(|o| o.file == r.file) {
                 return Err(bad(i, format!("{}: listed twice", r.file)));

@@ -226,12 +226,17 @@ pub struct TruthRow {
 impl Format {
     /// The format a file's extension names (`.csv`, `.tdms`, `.parquet`, any case).
     pub fn from_path(path: &Path) -> Result<Format, RecordingError> {
-        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
         match ext.as_deref() {
             Some("csv") => Ok(Format::Csv),
             Some("tdms") => Ok(Format::Tdms),
             Some("parquet") | Some("pq") => Ok(Format::Parquet),
-            _ => Err(RecordingError::UnknownFormat { path: path.to_path_buf() }),
+            _ => Err(RecordingError::UnknownFormat {
+                path: path.to_path_buf(),
+            }),
         }
     }
 }
@@ -241,10 +246,15 @@ impl Format {
 /// recording's name is the file stem.
 pub fn read(path: &Path, map: &ChannelMap) -> Result<Recording, RecordingError> {
     let format = Format::from_path(path)?;
-    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let rec = match format {
         Format::Csv => scaled(csv_file::read(path, map)?, map).into_recording(name, path)?,
-        Format::Parquet => scaled(parquet_file::read(path, map)?, map).into_recording(name, path)?,
+        Format::Parquet => {
+            scaled(parquet_file::read(path, map)?, map).into_recording(name, path)?
+        }
         Format::Tdms => tdms_file::read(path, map, name)?,
     };
     rec.validate_as(path)?;
@@ -352,7 +362,12 @@ impl Reference {
     /// holding end values outside each channel's span ([`Series::interp`]).
     pub fn on(&self, t_s: &[f64]) -> ResampledReference {
         let f = |s: &Option<Series>| s.as_ref().map(|s| s.interp_many(t_s));
-        ResampledReference { slip: f(&self.slip), fx_n: f(&self.fx_n), fz_n: f(&self.fz_n), vx_kmh: f(&self.vx_kmh) }
+        ResampledReference {
+            slip: f(&self.slip),
+            fx_n: f(&self.fx_n),
+            fz_n: f(&self.fz_n),
+            vx_kmh: f(&self.vx_kmh),
+        }
     }
 
     /// Whether no reference channel is present.

@@ -14,8 +14,8 @@
 
 /// Exact powers of ten, `10^0 .. 10^22` (all exactly representable).
 const POW10: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
-    1e21, 1e22,
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
 
 /// Parse a decimal number exactly (correctly rounded). `None` if the text is not a number.
@@ -112,7 +112,11 @@ fn fast_path(s: &[u8]) -> Option<f64> {
         return None;
     }
     let v = m as f64;
-    let v = if exp >= 0 { *POW10.get(exp as usize)? * v } else { v / *POW10.get((-exp) as usize)? };
+    let v = if exp >= 0 {
+        *POW10.get(exp as usize)? * v
+    } else {
+        v / *POW10.get((-exp) as usize)?
+    };
     Some(if neg { -v } else { v })
 }
 
@@ -177,7 +181,11 @@ mod tests {
             if !v.is_finite() {
                 continue;
             }
-            for v in [v, (x % 100_000) as f64 / 1000.0, v.rem_euclid(200.0) - 100.0] {
+            for v in [
+                v,
+                (x % 100_000) as f64 / 1000.0,
+                v.rem_euclid(200.0) - 100.0,
+            ] {
                 let mut out = Vec::new();
                 push_f64(&mut out, &mut buf, v);
                 assert_eq!(parse_f64(&out).unwrap().to_bits(), v.to_bits());
@@ -187,7 +195,11 @@ mod tests {
                 // 17 significant digits that are not the shortest form: compare with std.
                 let long = format!("{v:.16e}");
                 let want: f64 = long.parse().unwrap();
-                assert_eq!(fast_float2::parse::<f64, _>(&long).unwrap().to_bits(), want.to_bits(), "{long}");
+                assert_eq!(
+                    fast_float2::parse::<f64, _>(&long).unwrap().to_bits(),
+                    want.to_bits(),
+                    "{long}"
+                );
             }
         }
     }

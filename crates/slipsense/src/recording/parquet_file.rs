@@ -49,9 +49,16 @@ pub(crate) enum PqError {
 /// A column to write.
 pub(crate) enum PqOut<'a> {
     /// f64 values; when `nullable`, NaN is written as a null, else every value is written.
-    Num { name: &'a str, values: &'a [f64], nullable: bool },
+    Num {
+        name: &'a str,
+        values: &'a [f64],
+        nullable: bool,
+    },
     /// Integers, `None` a null.
-    Int { name: &'a str, values: Vec<Option<i64>> },
+    Int {
+        name: &'a str,
+        values: Vec<Option<i64>>,
+    },
     /// UTF-8 text, required.
     Text { name: &'a str, values: Vec<&'a str> },
 }
@@ -74,7 +81,9 @@ fn check_frame(path: &Path) -> Result<(), PqError> {
     let mut f = std::fs::File::open(path).map_err(PqError::Io)?;
     let len = f.metadata().map_err(PqError::Io)?.len();
     if len < 12 {
-        return Err(PqError::Malformed(format!("{len} bytes: too short for a Parquet file (truncated?)")));
+        return Err(PqError::Malformed(format!(
+            "{len} bytes: too short for a Parquet file (truncated?)"
+        )));
     }
     let mut head = [0u8; 4];
     f.read_exact(&mut head).map_err(PqError::Io)?;
@@ -82,10 +91,15 @@ fn check_frame(path: &Path) -> Result<(), PqError> {
     f.seek(SeekFrom::Start(len - 8)).map_err(PqError::Io)?;
     f.read_exact(&mut tail).map_err(PqError::Io)?;
     if &head != b"PAR1" {
-        return Err(PqError::Malformed("byte 0: not a Parquet file (no PAR1 magic)".into()));
+        return Err(PqError::Malformed(
+            "byte 0: not a Parquet file (no PAR1 magic)".into(),
+        ));
     }
     if &tail[4..] != b"PAR1" {
-        return Err(PqError::Malformed(format!("byte {}: no PAR1 footer magic (truncated?)", len - 4)));
+        return Err(PqError::Malformed(format!(
+            "byte {}: no PAR1 footer magic (truncated?)",
+            len - 4
+        )));
     }
     let footer = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]) as u64;
     if footer + 12 > len {
@@ -107,11 +121,16 @@ pub(crate) fn read_columns(
     let run = std::panic::AssertUnwindSafe(|| read_columns_inner(path, want));
     match std::panic::catch_unwind(run) {
         Ok(r) => r,
-        Err(_) => Err(PqError::Malformed("the Parquet decoder failed on this file (corrupt data)".into())),
+        Err(_) => Err(PqError::Malformed(
+            "the Parquet decoder failed on this file (corrupt data)".into(),
+        )),
     }
 }
 
-fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<(usize, Vec<(String, PqColumn)>), PqError> {
+fn read_columns_inner(
+    path: &Path,
+    want: &dyn Fn(&str) -> bool,
+) -> Result<(usize, Vec<(String, PqColumn)>), PqError> {
     let file = std::fs::File::open(path).map_err(PqError::Io)?;
     let reader = SerializedFileReader::new(file).map_err(pq)?;
     let meta = reader.metadata();
@@ -126,25 +145,33 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<(usize
             continue;
         }
         if col.max_rep_level() > 0 {
-            return Err(PqError::Malformed(format!("column {name} is repeated (a list), expected one value per row")));
+            return Err(PqError::Malformed(format!(
+                "column {name} is repeated (a list), expected one value per row"
+            )));
         }
         let kind = match col.physical_type() {
             PhysicalType::BYTE_ARRAY => PqColumn::Text(Vec::with_capacity(prealloc(n_rows))),
-            PhysicalType::DOUBLE | PhysicalType::FLOAT | PhysicalType::INT32 | PhysicalType::INT64 => {
-                PqColumn::Num(Vec::with_capacity(prealloc(n_rows)))
+            PhysicalType::DOUBLE
+            | PhysicalType::FLOAT
+            | PhysicalType::INT32
+            | PhysicalType::INT64 => PqColumn::Num(Vec::with_capacity(prealloc(n_rows))),
+            t => {
+                return Err(PqError::Malformed(format!(
+                    "column {name}: physical type {t} is not a number"
+                )))
             }
-            t => return Err(PqError::Malformed(format!("column {name}: physical type {t} is not a number"))),
         };
         picked.push((j, name.clone(), col.max_def_level(), kind));
     }
     let mut row0 = 0usize;
     for g in 0..reader.num_row_groups() {
         let rg = reader.get_row_group(g).map_err(pq)?;
-        let n =
-            usize::try_from(rg.metadata().num_rows()).map_err(|_| PqError::Malformed("negative row count".into()))?;
+        let n = usize::try_from(rg.metadata().num_rows())
+            .map_err(|_| PqError::Malformed("negative row count".into()))?;
         for (j, name, max_def, out) in &mut picked {
             let cr = rg.get_column_reader(*j).map_err(pq)?;
-            let bad = |what: &str| PqError::Malformed(format!("column {name}, row group {g}: {what}"));
+            let bad =
+                |what: &str| PqError::Malformed(format!("column {name}, row group {g}: {what}"));
             match (cr, out) {
                 (ColumnReader::DoubleColumnReader(mut r), PqColumn::Num(v)) => {
                     read_num(&mut r, n, *max_def, v, |x| x, name, row0)?
@@ -159,13 +186,16 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<(usize
                     read_num(&mut r, n, *max_def, v, |x| x as f64, name, row0)?
                 }
                 (ColumnReader::ByteArrayColumnReader(mut r), PqColumn::Text(v)) => {
-                    let (vals, defs) = read_raw::<ByteArrayType>(&mut r, n, *max_def).map_err(|e| bad(&e))?;
+                    let (vals, defs) =
+                        read_raw::<ByteArrayType>(&mut r, n, *max_def).map_err(|e| bad(&e))?;
                     let mut it = vals.into_iter();
                     for k in 0..n {
                         let present = *max_def == 0 || defs.get(k) == Some(max_def);
                         if present {
                             let b = it.next().ok_or_else(|| bad("fewer values than rows"))?;
-                            let s = b.as_utf8().map_err(|_| bad(&format!("row {}: not UTF-8", row0 + k)))?;
+                            let s = b
+                                .as_utf8()
+                                .map_err(|_| bad(&format!("row {}: not UTF-8", row0 + k)))?;
                             v.push(Some(s.to_string()));
                         } else {
                             v.push(None);
@@ -177,7 +207,13 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<(usize
         }
         row0 += n;
     }
-    Ok((row0, picked.into_iter().map(|(_, name, _, c)| (name, c)).collect()))
+    Ok((
+        row0,
+        picked
+            .into_iter()
+            .map(|(_, name, _, c)| (name, c))
+            .collect(),
+    ))
 }
 
 /// A capacity to reserve for `n` rows that a file's metadata claims: capped, so that a corrupt
@@ -187,12 +223,18 @@ fn prealloc(n: usize) -> usize {
 }
 
 /// Read `n` records of one column chunk: (non-null values, definition levels).
-fn read_raw<T: DataType>(r: &mut ColumnReaderImpl<T>, n: usize, max_def: i16) -> Result<(Vec<T::T>, Vec<i16>), String> {
+fn read_raw<T: DataType>(
+    r: &mut ColumnReaderImpl<T>,
+    n: usize,
+    max_def: i16,
+) -> Result<(Vec<T::T>, Vec<i16>), String> {
     let mut vals = Vec::with_capacity(prealloc(n));
     let mut defs = Vec::with_capacity(if max_def > 0 { prealloc(n) } else { 0 });
     let mut got = 0;
     while got < n {
-        let (recs, _, _) = r.read_records(n - got, Some(&mut defs), None, &mut vals).map_err(|e| e.to_string())?;
+        let (recs, _, _) = r
+            .read_records(n - got, Some(&mut defs), None, &mut vals)
+            .map_err(|e| e.to_string())?;
         if recs == 0 {
             break;
         }
@@ -214,7 +256,8 @@ fn read_num<T: DataType>(
     name: &str,
     row0: usize,
 ) -> Result<(), PqError> {
-    let (vals, defs) = read_raw(r, n, max_def).map_err(|e| PqError::Malformed(format!("column {name}: {e}")))?;
+    let (vals, defs) =
+        read_raw(r, n, max_def).map_err(|e| PqError::Malformed(format!("column {name}: {e}")))?;
     let start = out.len();
     if max_def == 0 {
         out.extend(vals.into_iter().map(&conv));
@@ -222,8 +265,9 @@ fn read_num<T: DataType>(
         let mut it = vals.into_iter();
         for k in 0..n {
             if defs.get(k) == Some(&max_def) {
-                let v =
-                    it.next().ok_or_else(|| PqError::Malformed(format!("column {name}: fewer values than rows")))?;
+                let v = it.next().ok_or_else(|| {
+                    PqError::Malformed(format!("column {name}: fewer values than rows"))
+                })?;
                 out.push(conv(v));
             } else {
                 out.push(f64::NAN);
@@ -233,8 +277,15 @@ fn read_num<T: DataType>(
     // A real non-finite value (not a null) is an error here, where the two can be told apart.
     let nulls = if max_def == 0 { None } else { Some(&defs) };
     for (k, v) in out.iter().enumerate().skip(start) {
-        if !v.is_finite() && nulls.map(|d| d.get(k - start) == Some(&max_def)).unwrap_or(true) {
-            return Err(PqError::NonFinite { column: name.to_string(), row: row0 + k - start });
+        if !v.is_finite()
+            && nulls
+                .map(|d| d.get(k - start) == Some(&max_def))
+                .unwrap_or(true)
+        {
+            return Err(PqError::NonFinite {
+                column: name.to_string(),
+                row: row0 + k - start,
+            });
         }
     }
     Ok(())
@@ -245,18 +296,31 @@ pub(crate) fn write_columns(path: &Path, n_rows: usize, cols: &[PqOut]) -> Resul
     let mut fields = Vec::with_capacity(cols.len());
     for c in cols {
         let t = match c {
-            PqOut::Num { name, nullable, .. } => Type::primitive_type_builder(name, PhysicalType::DOUBLE)
-                .with_repetition(if *nullable { Repetition::OPTIONAL } else { Repetition::REQUIRED }),
-            PqOut::Int { name, .. } => {
-                Type::primitive_type_builder(name, PhysicalType::INT64).with_repetition(Repetition::OPTIONAL)
+            PqOut::Num { name, nullable, .. } => {
+                Type::primitive_type_builder(name, PhysicalType::DOUBLE).with_repetition(
+                    if *nullable {
+                        Repetition::OPTIONAL
+                    } else {
+                        Repetition::REQUIRED
+                    },
+                )
             }
-            PqOut::Text { name, .. } => Type::primitive_type_builder(name, PhysicalType::BYTE_ARRAY)
-                .with_repetition(Repetition::REQUIRED)
-                .with_logical_type(Some(LogicalType::String)),
+            PqOut::Int { name, .. } => Type::primitive_type_builder(name, PhysicalType::INT64)
+                .with_repetition(Repetition::OPTIONAL),
+            PqOut::Text { name, .. } => {
+                Type::primitive_type_builder(name, PhysicalType::BYTE_ARRAY)
+                    .with_repetition(Repetition::REQUIRED)
+                    .with_logical_type(Some(LogicalType::String))
+            }
         };
         fields.push(Arc::new(t.build().map_err(pq)?));
     }
-    let schema = Arc::new(Type::group_type_builder("schema").with_fields(fields).build().map_err(pq)?);
+    let schema = Arc::new(
+        Type::group_type_builder("schema")
+            .with_fields(fields)
+            .build()
+            .map_err(pq)?,
+    );
     let props = Arc::new(
         WriterProperties::builder()
             .set_compression(Compression::SNAPPY)
@@ -270,32 +334,42 @@ pub(crate) fn write_columns(path: &Path, n_rows: usize, cols: &[PqOut]) -> Resul
         let r1 = (r0 + ROW_GROUP).min(n_rows);
         let mut rg = w.next_row_group().map_err(pq)?;
         for c in cols {
-            let mut cw = rg
-                .next_column()
-                .map_err(pq)?
-                .ok_or_else(|| PqError::Malformed(format!("column {}: no column writer", c.name())))?;
-            let short = || PqError::Malformed(format!("column {}: fewer than {n_rows} values", c.name()));
+            let mut cw = rg.next_column().map_err(pq)?.ok_or_else(|| {
+                PqError::Malformed(format!("column {}: no column writer", c.name()))
+            })?;
+            let short =
+                || PqError::Malformed(format!("column {}: fewer than {n_rows} values", c.name()));
             match c {
-                PqOut::Num { values, nullable, .. } => {
+                PqOut::Num {
+                    values, nullable, ..
+                } => {
                     let v = values.get(r0..r1).ok_or_else(short)?;
                     if *nullable {
                         let defs: Vec<i16> = v.iter().map(|x| i16::from(!x.is_nan())).collect();
                         let vals: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
-                        cw.typed::<DoubleType>().write_batch(&vals, Some(&defs), None).map_err(pq)?;
+                        cw.typed::<DoubleType>()
+                            .write_batch(&vals, Some(&defs), None)
+                            .map_err(pq)?;
                     } else {
-                        cw.typed::<DoubleType>().write_batch(v, None, None).map_err(pq)?;
+                        cw.typed::<DoubleType>()
+                            .write_batch(v, None, None)
+                            .map_err(pq)?;
                     }
                 }
                 PqOut::Int { values, .. } => {
                     let v = values.get(r0..r1).ok_or_else(short)?;
                     let defs: Vec<i16> = v.iter().map(|x| i16::from(x.is_some())).collect();
                     let vals: Vec<i64> = v.iter().flatten().copied().collect();
-                    cw.typed::<Int64Type>().write_batch(&vals, Some(&defs), None).map_err(pq)?;
+                    cw.typed::<Int64Type>()
+                        .write_batch(&vals, Some(&defs), None)
+                        .map_err(pq)?;
                 }
                 PqOut::Text { values, .. } => {
                     let v = values.get(r0..r1).ok_or_else(short)?;
                     let vals: Vec<ByteArray> = v.iter().map(|s| ByteArray::from(*s)).collect();
-                    cw.typed::<ByteArrayType>().write_batch(&vals, None, None).map_err(pq)?;
+                    cw.typed::<ByteArrayType>()
+                        .write_batch(&vals, None, None)
+                        .map_err(pq)?;
                 }
             }
             cw.close().map_err(pq)?;
@@ -312,11 +386,19 @@ pub(crate) fn write_columns(path: &Path, n_rows: usize, cols: &[PqOut]) -> Resul
 
 fn rec_err(path: &Path, e: PqError) -> RecordingError {
     match e {
-        PqError::Io(source) => RecordingError::Io { path: path.to_path_buf(), source },
-        PqError::Malformed(what) => RecordingError::Malformed { path: path.to_path_buf(), what },
-        PqError::NonFinite { column, row } => {
-            RecordingError::NonFinite { path: path.to_path_buf(), channel: column, index: row }
-        }
+        PqError::Io(source) => RecordingError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        PqError::Malformed(what) => RecordingError::Malformed {
+            path: path.to_path_buf(),
+            what,
+        },
+        PqError::NonFinite { column, row } => RecordingError::NonFinite {
+            path: path.to_path_buf(),
+            channel: column,
+            index: row,
+        },
     }
 }
 
@@ -362,7 +444,11 @@ pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> 
     let cols: Vec<PqOut> = table
         .present()
         .into_iter()
-        .map(|(slot, values)| PqOut::Num { name: slot_name(slot), values, nullable: nullable(slot) })
+        .map(|(slot, values)| PqOut::Num {
+            name: slot_name(slot),
+            values,
+            nullable: nullable(slot),
+        })
         .collect();
     write_columns(path, rec.t_s.len(), &cols).map_err(|e| rec_err(path, e))
 }

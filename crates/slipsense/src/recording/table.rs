@@ -49,13 +49,24 @@ impl Table {
 
     /// The present columns in file order, as (name, values).
     pub fn present(&self) -> Vec<(usize, &[f64])> {
-        self.cols.iter().enumerate().filter_map(|(i, c)| c.as_deref().map(|c| (i, c))).collect()
+        self.cols
+            .iter()
+            .enumerate()
+            .filter_map(|(i, c)| c.as_deref().map(|c| (i, c)))
+            .collect()
     }
 
     /// Turn a table read from a file into a recording: the reference columns become series on the
     /// rows where they have a value (an all-empty column is no channel).
-    pub fn into_recording(mut self, name: String, path: &Path) -> Result<Recording, RecordingError> {
-        let missing = |c: &str| RecordingError::MissingChannel { path: path.to_path_buf(), channel: c.to_string() };
+    pub fn into_recording(
+        mut self,
+        name: String,
+        path: &Path,
+    ) -> Result<Recording, RecordingError> {
+        let missing = |c: &str| RecordingError::MissingChannel {
+            path: path.to_path_buf(),
+            channel: c.to_string(),
+        };
         let t_s = self.cols[T].take().ok_or_else(|| missing(names::T))?;
         let az_g = self.cols[AZ].take().ok_or_else(|| missing(names::AZ))?;
         let ax_g = self.cols[AX].take().ok_or_else(|| missing(names::AX))?;
@@ -77,13 +88,31 @@ impl Table {
             }
         }
         let [slip, fx_n, fz_n, vx_kmh] = series;
-        Ok(Recording { name, t_s, ax_g, ay_g, az_g, angle_deg, reference: Reference { slip, fx_n, fz_n, vx_kmh } })
+        Ok(Recording {
+            name,
+            t_s,
+            ax_g,
+            ay_g,
+            az_g,
+            angle_deg,
+            reference: Reference {
+                slip,
+                fx_n,
+                fz_n,
+                vx_kmh,
+            },
+        })
     }
 }
 
 /// The reference series in [`names::REFERENCE`] order.
 pub(crate) fn ref_series(r: &Reference) -> [Option<&Series>; 4] {
-    [r.slip.as_ref(), r.fx_n.as_ref(), r.fz_n.as_ref(), r.vx_kmh.as_ref()]
+    [
+        r.slip.as_ref(),
+        r.fx_n.as_ref(),
+        r.fz_n.as_ref(),
+        r.vx_kmh.as_ref(),
+    ]
 }
 
 /// Put `s` on the rows of `t_s` (NaN where it has no sample), by a merge walk of the two

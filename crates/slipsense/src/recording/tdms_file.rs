@@ -148,7 +148,8 @@ impl<'a> Cursor<'a> {
         let n = self.u32(path, what)? as usize;
         let at = self.base + self.pos as u64;
         let b = self.take(n, path, what)?;
-        String::from_utf8(b.to_vec()).map_err(|_| malformed(path, format!("byte {at}: {what} is not UTF-8")))
+        String::from_utf8(b.to_vec())
+            .map_err(|_| malformed(path, format!("byte {at}: {what} is not UTF-8")))
     }
     fn offset(&self) -> u64 {
         self.base + self.pos as u64
@@ -156,11 +157,17 @@ impl<'a> Cursor<'a> {
 }
 
 fn malformed(path: &Path, what: String) -> RecordingError {
-    RecordingError::Malformed { path: path.to_path_buf(), what }
+    RecordingError::Malformed {
+        path: path.to_path_buf(),
+        what,
+    }
 }
 
 fn io_err(path: &Path, source: std::io::Error) -> RecordingError {
-    RecordingError::Io { path: path.to_path_buf(), source }
+    RecordingError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 /// Split an object path `/'group'/'channel'` into its components (`''` is an escaped quote).
@@ -214,15 +221,29 @@ fn index(path: &Path, file: &mut File) -> Result<FileIndex, RecordingError> {
         if file_len - pos < LEAD_IN {
             return Err(malformed(
                 path,
-                format!("byte {pos}: truncated segment lead-in ({} of 28 bytes)", file_len - pos),
+                format!(
+                    "byte {pos}: truncated segment lead-in ({} of 28 bytes)",
+                    file_len - pos
+                ),
             ));
         }
         let mut lead = [0u8; 28];
-        file.seek(SeekFrom::Start(pos)).map_err(|e| io_err(path, e))?;
+        file.seek(SeekFrom::Start(pos))
+            .map_err(|e| io_err(path, e))?;
         file.read_exact(&mut lead).map_err(|e| io_err(path, e))?;
         if &lead[0..4] != b"TDSm" {
-            let what = if segments == 0 { "not a TDMS file" } else { "no segment here" };
-            return Err(malformed(path, format!("byte {pos}: {what} (lead-in {:?}, expected \"TDSm\")", &lead[0..4])));
+            let what = if segments == 0 {
+                "not a TDMS file"
+            } else {
+                "no segment here"
+            };
+            return Err(malformed(
+                path,
+                format!(
+                    "byte {pos}: {what} (lead-in {:?}, expected \"TDSm\")",
+                    &lead[0..4]
+                ),
+            ));
         }
         let le32 = |k: usize| u32::from_le_bytes([lead[k], lead[k + 1], lead[k + 2], lead[k + 3]]);
         let le64 = |k: usize| {
@@ -235,19 +256,25 @@ fn index(path: &Path, file: &mut File) -> Result<FileIndex, RecordingError> {
         let next = le64(12);
         let raw_off = le64(20);
         if toc & TOC_BIG_ENDIAN != 0 {
-            return Err(malformed(path, format!("byte {pos}: big-endian TDMS segments are not supported")));
-        }
-        if toc & TOC_DAQMX != 0 {
             return Err(malformed(
                 path,
-                format!("byte {pos}: DAQmx raw data is not supported (convert the file with NI or npTDMS)"),
+                format!("byte {pos}: big-endian TDMS segments are not supported"),
             ));
         }
+        if toc & TOC_DAQMX != 0 {
+            return Err(malformed(path, format!("byte {pos}: DAQmx raw data is not supported (convert the file with NI or npTDMS)")));
+        }
         if toc & TOC_INTERLEAVED != 0 && toc & TOC_RAW != 0 {
-            return Err(malformed(path, format!("byte {pos}: interleaved TDMS data is not supported")));
+            return Err(malformed(
+                path,
+                format!("byte {pos}: interleaved TDMS data is not supported"),
+            ));
         }
         if version != 4712 && version != 4713 {
-            return Err(malformed(path, format!("byte {pos}: unknown TDMS version {version}")));
+            return Err(malformed(
+                path,
+                format!("byte {pos}: unknown TDMS version {version}"),
+            ));
         }
         let body = pos + LEAD_IN;
         let seg_end = if next == u64::MAX {
@@ -264,7 +291,10 @@ fn index(path: &Path, file: &mut File) -> Result<FileIndex, RecordingError> {
             }
         };
         if raw_off > seg_end - body {
-            return Err(malformed(path, format!("byte {pos}: raw data offset {raw_off} is past the segment's end")));
+            return Err(malformed(
+                path,
+                format!("byte {pos}: raw data offset {raw_off} is past the segment's end"),
+            ));
         }
         if toc & TOC_NEW_OBJ_LIST != 0 {
             active.clear();
@@ -275,21 +305,32 @@ fn index(path: &Path, file: &mut File) -> Result<FileIndex, RecordingError> {
             }
             let mut meta = vec![0u8; raw_off as usize];
             file.read_exact(&mut meta).map_err(|e| io_err(path, e))?;
-            let mut c = Cursor { buf: &meta, pos: 0, base: body };
+            let mut c = Cursor {
+                buf: &meta,
+                pos: 0,
+                base: body,
+            };
             let n_obj = c.u32(path, "the object count")?;
             for _ in 0..n_obj {
                 let at = c.offset();
                 let obj_path = c.string(path, "an object path")?;
-                let parts = split_path(&obj_path)
-                    .ok_or_else(|| malformed(path, format!("byte {at}: bad object path {obj_path:?}")))?;
+                let parts = split_path(&obj_path).ok_or_else(|| {
+                    malformed(path, format!("byte {at}: bad object path {obj_path:?}"))
+                })?;
                 let rdi = c.u32(path, "a raw data index")?;
                 let raw = match rdi {
                     0xFFFF_FFFF => None,
                     0 => Some(*last_meta.get(&obj_path).ok_or_else(|| {
-                        malformed(path, format!("byte {at}: {obj_path} reuses a raw data index it never had"))
+                        malformed(
+                            path,
+                            format!("byte {at}: {obj_path} reuses a raw data index it never had"),
+                        )
                     })?),
                     0x6912_0000 | 0x6913_0000 => {
-                        return Err(malformed(path, format!("byte {at}: DAQmx raw data is not supported")))
+                        return Err(malformed(
+                            path,
+                            format!("byte {at}: DAQmx raw data is not supported"),
+                        ))
                     }
                     _ => {
                         let dtype = c.u32(path, "a data type")?;
@@ -312,16 +353,26 @@ fn index(path: &Path, file: &mut File) -> Result<FileIndex, RecordingError> {
                             c.u64(path, "a string data size")?
                         } else {
                             let size = itemsize(dtype).ok_or_else(|| {
-                                malformed(path, format!("byte {at}: {obj_path}: unsupported data {}", type_name(dtype)))
+                                malformed(
+                                    path,
+                                    format!(
+                                        "byte {at}: {obj_path}: unsupported data {}",
+                                        type_name(dtype)
+                                    ),
+                                )
                             })?;
                             if dtype == 0x19 || dtype == 0x1A {
                                 simple = false;
                             }
-                            count
-                                .checked_mul(size)
-                                .ok_or_else(|| malformed(path, format!("byte {at}: value count {count} overflows")))?
+                            count.checked_mul(size).ok_or_else(|| {
+                                malformed(path, format!("byte {at}: value count {count} overflows"))
+                            })?
                         };
-                        let m = RawMeta { dtype, count, bytes };
+                        let m = RawMeta {
+                            dtype,
+                            count,
+                            bytes,
+                        };
                         last_meta.insert(obj_path.clone(), m);
                         Some(m)
                     }
@@ -350,7 +401,13 @@ fn index(path: &Path, file: &mut File) -> Result<FileIndex, RecordingError> {
                         }
                         t => {
                             let n = itemsize(t).ok_or_else(|| {
-                                malformed(path, format!("byte {pat}: property {name}: unsupported {}", type_name(t)))
+                                malformed(
+                                    path,
+                                    format!(
+                                        "byte {pat}: property {name}: unsupported {}",
+                                        type_name(t)
+                                    ),
+                                )
                             })?;
                             c.take(n as usize, path, "a property value")?;
                             None
@@ -373,7 +430,10 @@ fn index(path: &Path, file: &mut File) -> Result<FileIndex, RecordingError> {
                         ch.props.extend(props);
                     }
                 } else if parts.len() > 2 {
-                    return Err(malformed(path, format!("byte {at}: object path {obj_path:?} is nested too deep")));
+                    return Err(malformed(
+                        path,
+                        format!("byte {at}: object path {obj_path:?} is nested too deep"),
+                    ));
                 }
             }
         }
@@ -405,7 +465,10 @@ fn index(path: &Path, file: &mut File) -> Result<FileIndex, RecordingError> {
                                     if ch.dtype.is_some_and(|d| d != m.dtype) {
                                         return Err(malformed(
                                             path,
-                                            format!("byte {pos}: channel {} changes data type", ch.name),
+                                            format!(
+                                                "byte {pos}: channel {} changes data type",
+                                                ch.name
+                                            ),
                                         ));
                                     }
                                     ch.dtype = Some(m.dtype);
@@ -418,7 +481,8 @@ fn index(path: &Path, file: &mut File) -> Result<FileIndex, RecordingError> {
                     }
                 }
             }
-        } else if active.iter().any(|(_, m)| m.is_some_and(|m| m.count > 0)) && toc & TOC_META != 0 {
+        } else if active.iter().any(|(_, m)| m.is_some_and(|m| m.count > 0)) && toc & TOC_META != 0
+        {
             // tdms-rs would place data that this segment does not have.
             simple = false;
         }
@@ -426,22 +490,39 @@ fn index(path: &Path, file: &mut File) -> Result<FileIndex, RecordingError> {
         pos = seg_end;
     }
     if segments == 0 {
-        return Err(RecordingError::Empty { path: path.to_path_buf() });
+        return Err(RecordingError::Empty {
+            path: path.to_path_buf(),
+        });
     }
     Ok(FileIndex { channels, simple })
 }
 
 /// Read one channel's values as f64 from the index (the general path).
-fn read_indexed(path: &Path, file: &mut File, ch: &ChannelIndex) -> Result<Vec<f64>, RecordingError> {
+fn read_indexed(
+    path: &Path,
+    file: &mut File,
+    ch: &ChannelIndex,
+) -> Result<Vec<f64>, RecordingError> {
     let dtype = ch.dtype.unwrap_or(DT_DOUBLE);
-    let size = itemsize(dtype).filter(|_| !matches!(dtype, 0x21 | 0x44)).ok_or_else(|| {
-        malformed(path, format!("channel {}/{}: {} data is not a number", ch.group, ch.name, type_name(dtype)))
-    })?;
+    let size = itemsize(dtype)
+        .filter(|_| !matches!(dtype, 0x21 | 0x44))
+        .ok_or_else(|| {
+            malformed(
+                path,
+                format!(
+                    "channel {}/{}: {} data is not a number",
+                    ch.group,
+                    ch.name,
+                    type_name(dtype)
+                ),
+            )
+        })?;
     let mut out = Vec::with_capacity(ch.len as usize);
     let mut buf = Vec::new();
     for &(off, count) in &ch.blocks {
         buf.resize((count * size) as usize, 0);
-        file.seek(SeekFrom::Start(off)).map_err(|e| io_err(path, e))?;
+        file.seek(SeekFrom::Start(off))
+            .map_err(|e| io_err(path, e))?;
         file.read_exact(&mut buf).map_err(|e| io_err(path, e))?;
         decode(&buf, dtype, &mut out);
     }
@@ -505,7 +586,11 @@ fn read_with_tdms_rs(path: &Path, wanted: &[&ChannelIndex]) -> Option<Vec<Vec<f6
 }
 
 /// Read a TDMS recording.
-pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<Recording, RecordingError> {
+pub(crate) fn read(
+    path: &Path,
+    map: &ChannelMap,
+    name: String,
+) -> Result<Recording, RecordingError> {
     let mut file = File::open(path).map_err(|e| io_err(path, e))?;
     let idx = index(path, &mut file)?;
 
@@ -555,53 +640,68 @@ pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<Record
     let refs: Vec<&ChannelIndex> = wanted.iter().map(|&k| &idx.channels[k]).collect();
     let data = match idx.simple.then(|| read_with_tdms_rs(path, &refs)).flatten() {
         Some(d) => d,
-        None => refs.iter().map(|ch| read_indexed(path, &mut file, ch)).collect::<Result<_, _>>()?,
+        None => refs
+            .iter()
+            .map(|ch| read_indexed(path, &mut file, ch))
+            .collect::<Result<_, _>>()?,
     };
     let mut values: HashMap<usize, Vec<f64>> = wanted.iter().copied().zip(data).collect();
 
     // Time of a channel: its group's t_s channel, else its waveform properties.
-    let time_of = |k: usize, values: &HashMap<usize, Vec<f64>>| -> Result<Vec<f64>, RecordingError> {
-        let ch = &idx.channels[k];
-        if let Some(&t) = group_time.get(ch.group.as_str()) {
-            let tv = values.get(&t).cloned().unwrap_or_default();
-            if tv.len() as u64 != ch.len {
-                return Err(RecordingError::LengthMismatch {
-                    path: path.to_path_buf(),
-                    channel: format!("{}/{}", ch.group, ch.name),
-                    len: ch.len as usize,
-                    expected: tv.len(),
+    let time_of =
+        |k: usize, values: &HashMap<usize, Vec<f64>>| -> Result<Vec<f64>, RecordingError> {
+            let ch = &idx.channels[k];
+            if let Some(&t) = group_time.get(ch.group.as_str()) {
+                let tv = values.get(&t).cloned().unwrap_or_default();
+                if tv.len() as u64 != ch.len {
+                    return Err(RecordingError::LengthMismatch {
+                        path: path.to_path_buf(),
+                        channel: format!("{}/{}", ch.group, ch.name),
+                        len: ch.len as usize,
+                        expected: tv.len(),
+                    });
+                }
+                let f = map.scale(names::T);
+                return Ok(if f == 1.0 {
+                    tv
+                } else {
+                    tv.into_iter().map(|t| t * f).collect()
                 });
             }
-            let f = map.scale(names::T);
-            return Ok(if f == 1.0 { tv } else { tv.into_iter().map(|t| t * f).collect() });
-        }
-        let inc = ch.props.get("wf_increment").copied();
-        let start = ch.props.get("wf_start_offset").copied().unwrap_or(0.0);
-        match inc {
-            Some(inc) if inc.is_finite() && inc > 0.0 && start.is_finite() => {
-                Ok((0..ch.len).map(|i| start + i as f64 * inc).collect())
+            let inc = ch.props.get("wf_increment").copied();
+            let start = ch.props.get("wf_start_offset").copied().unwrap_or(0.0);
+            match inc {
+                Some(inc) if inc.is_finite() && inc > 0.0 && start.is_finite() => {
+                    Ok((0..ch.len).map(|i| start + i as f64 * inc).collect())
+                }
+                Some(inc) => Err(malformed(
+                    path,
+                    format!(
+                        "channel {}/{}: wf_increment {inc} is not a positive time step",
+                        ch.group, ch.name
+                    ),
+                )),
+                None => Err(RecordingError::MissingChannel {
+                    path: path.to_path_buf(),
+                    channel: format!(
+                        "{} (group {} has no {} channel and {} has no wf_increment)",
+                        names::T,
+                        ch.group,
+                        map.file_name(names::T),
+                        ch.name
+                    ),
+                }),
             }
-            Some(inc) => Err(malformed(
-                path,
-                format!("channel {}/{}: wf_increment {inc} is not a positive time step", ch.group, ch.name),
-            )),
-            None => Err(RecordingError::MissingChannel {
-                path: path.to_path_buf(),
-                channel: format!(
-                    "{} (group {} has no {} channel and {} has no wf_increment)",
-                    names::T,
-                    ch.group,
-                    map.file_name(names::T),
-                    ch.name
-                ),
-            }),
-        }
-    };
+        };
     let take = |slot: usize, values: &mut HashMap<usize, Vec<f64>>| -> Option<Vec<f64>> {
         let k = found[slot]?;
         let v = values.remove(&k).unwrap_or_default();
         let f = map.scale(slot_name(slot));
-        Some(if f == 1.0 { v } else { v.into_iter().map(|x| x * f).collect() })
+        Some(if f == 1.0 {
+            v
+        } else {
+            v.into_iter().map(|x| x * f).collect()
+        })
     };
 
     let az_k = found[AZ].unwrap_or_default();
@@ -611,10 +711,19 @@ pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<Record
         let Some(k) = found[slot] else { continue };
         if idx.channels[k].group != idx.channels[az_k].group {
             let t = time_of(k, &values)?;
-            let same =
-                t.len() == t_s.len() && t.iter().zip(&t_s).all(|(a, b)| (a - b).abs() <= 1e-9 * b.abs().max(1.0));
+            let same = t.len() == t_s.len()
+                && t.iter()
+                    .zip(&t_s)
+                    .all(|(a, b)| (a - b).abs() <= 1e-9 * b.abs().max(1.0));
             if !same {
-                return Err(malformed(path, format!("channel {} is not on {}'s clock", slot_name(slot), names::AZ)));
+                return Err(malformed(
+                    path,
+                    format!(
+                        "channel {} is not on {}'s clock",
+                        slot_name(slot),
+                        names::AZ
+                    ),
+                ));
             }
         }
     }
@@ -633,7 +742,20 @@ pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<Record
     let ay_g = take(2, &mut values).unwrap_or_default();
     let angle_deg = take(4, &mut values);
     let [slip, fx_n, fz_n, vx_kmh] = ref_series;
-    Ok(Recording { name, t_s, ax_g, ay_g, az_g, angle_deg, reference: Reference { slip, fx_n, fz_n, vx_kmh } })
+    Ok(Recording {
+        name,
+        t_s,
+        ax_g,
+        ay_g,
+        az_g,
+        angle_deg,
+        reference: Reference {
+            slip,
+            fx_n,
+            fz_n,
+            vx_kmh,
+        },
+    })
 }
 
 /// Write a recording as one TDMS segment (layout in the module docs), atomically.
@@ -663,7 +785,11 @@ pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> 
         }
     }
     for (g, (clock, js)) in clocks.iter().zip(&members).enumerate() {
-        let group = if g == 0 { "rig".to_string() } else { format!("rig_{}", g + 1) };
+        let group = if g == 0 {
+            "rig".to_string()
+        } else {
+            format!("rig_{}", g + 1)
+        };
         chans.push((group.clone(), names::T, clock, clock));
         for &j in js {
             if let Some(s) = series[j] {
@@ -692,7 +818,10 @@ pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> 
         meta.extend_from_slice(&0xFFFF_FFFFu32.to_le_bytes());
         meta.extend_from_slice(&0u32.to_le_bytes());
         for (cg, cn, clock, values) in chans.iter().filter(|c| c.0 == *g) {
-            put_str(&mut meta, &format!("/'{}'/'{}'", cg.replace('\'', "''"), cn));
+            put_str(
+                &mut meta,
+                &format!("/'{}'/'{}'", cg.replace('\'', "''"), cn),
+            );
             meta.extend_from_slice(&20u32.to_le_bytes());
             meta.extend_from_slice(&DT_DOUBLE.to_le_bytes());
             meta.extend_from_slice(&1u32.to_le_bytes());
@@ -733,7 +862,9 @@ mod tests {
     use super::*;
 
     fn fixture(name: &str) -> std::path::PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data")
+            .join(name)
     }
 
     fn index_of(name: &str) -> FileIndex {
@@ -770,7 +901,10 @@ mod tests {
 
     #[test]
     fn object_paths_split_with_escaped_quotes() {
-        assert_eq!(split_path("/'a'/'b''c'"), Some(vec!["a".to_string(), "b'c".to_string()]));
+        assert_eq!(
+            split_path("/'a'/'b''c'"),
+            Some(vec!["a".to_string(), "b'c".to_string()])
+        );
         assert_eq!(split_path("/"), Some(vec![]));
         assert_eq!(split_path("/'a"), None);
         assert_eq!(split_path("a"), None);

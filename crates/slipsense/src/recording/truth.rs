@@ -8,7 +8,15 @@ use super::num::{parse_f64, push_f64};
 use super::{RecordingError, TruthRow};
 
 /// The truth file's header columns, in order.
-pub const TRUTH_COLUMNS: [&str; 7] = ["revolution", "t_s", "entry_deg", "exit_deg", "centre_deg", "slip", "fx_n"];
+pub const TRUTH_COLUMNS: [&str; 7] = [
+    "revolution",
+    "t_s",
+    "entry_deg",
+    "exit_deg",
+    "centre_deg",
+    "slip",
+    "fx_n",
+];
 
 /// Write truth rows atomically.
 pub fn write_truth(path: &Path, rows: &[TruthRow]) -> Result<(), RecordingError> {
@@ -24,21 +32,35 @@ pub fn write_truth(path: &Path, rows: &[TruthRow]) -> Result<(), RecordingError>
         }
         out.push(b'\n');
     }
-    crate::util::write_bytes_atomic(path, &out)
-        .map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })
+    crate::util::write_bytes_atomic(path, &out).map_err(|source| RecordingError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Read a truth file. Columns are found by name (others ignored); errors name the line.
 pub fn read_truth(path: &Path) -> Result<Vec<TruthRow>, RecordingError> {
-    let bad = |what: String| RecordingError::Malformed { path: path.to_path_buf(), what };
-    let mut rdr = csv::ReaderBuilder::new().has_headers(true).from_path(path).map_err(|e| bad(e.to_string()))?;
-    let header = rdr.byte_headers().map_err(|e| bad(format!("line 1: {e}")))?.clone();
+    let bad = |what: String| RecordingError::Malformed {
+        path: path.to_path_buf(),
+        what,
+    };
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_path(path)
+        .map_err(|e| bad(e.to_string()))?;
+    let header = rdr
+        .byte_headers()
+        .map_err(|e| bad(format!("line 1: {e}")))?
+        .clone();
     let mut idx = [0usize; 7];
     for (k, name) in TRUTH_COLUMNS.iter().enumerate() {
         idx[k] = header
             .iter()
             .position(|h| h == name.as_bytes())
-            .ok_or_else(|| RecordingError::MissingChannel { path: path.to_path_buf(), channel: name.to_string() })?;
+            .ok_or_else(|| RecordingError::MissingChannel {
+                path: path.to_path_buf(),
+                channel: name.to_string(),
+            })?;
     }
     let mut rows = Vec::new();
     let mut rec = csv::ByteRecord::new();
@@ -55,14 +77,22 @@ pub fn read_truth(path: &Path) -> Result<Vec<TruthRow>, RecordingError> {
                 "line {line}, column {}: \"{}\" is not a {}",
                 TRUTH_COLUMNS[k],
                 String::from_utf8_lossy(cell(k)),
-                if k == 0 { "revolution index" } else { "finite number" }
+                if k == 0 {
+                    "revolution index"
+                } else {
+                    "finite number"
+                }
             ))
         };
-        let revolution =
-            std::str::from_utf8(cell(0)).ok().and_then(|s| s.trim().parse::<usize>().ok()).ok_or_else(|| fail(0))?;
+        let revolution = std::str::from_utf8(cell(0))
+            .ok()
+            .and_then(|s| s.trim().parse::<usize>().ok())
+            .ok_or_else(|| fail(0))?;
         let mut v = [0f64; 7];
         for (k, slot) in v.iter_mut().enumerate().skip(1) {
-            *slot = parse_f64(cell(k)).filter(|x| x.is_finite()).ok_or_else(|| fail(k))?;
+            *slot = parse_f64(cell(k))
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| fail(k))?;
         }
         rows.push(TruthRow {
             revolution,

@@ -24,13 +24,23 @@ impl Recording {
         if n == 0 {
             return Err(RecordingError::Empty { path: p() });
         }
-        for (name, ch) in [(names::AZ, &self.az_g), (names::AX, &self.ax_g), (names::AY, &self.ay_g)] {
+        for (name, ch) in [
+            (names::AZ, &self.az_g),
+            (names::AX, &self.ax_g),
+            (names::AY, &self.ay_g),
+        ] {
             if ch.is_empty() {
-                return Err(RecordingError::MissingChannel { path: p(), channel: name.to_string() });
+                return Err(RecordingError::MissingChannel {
+                    path: p(),
+                    channel: name.to_string(),
+                });
             }
         }
-        let mut daq: Vec<(&str, &[f64])> =
-            vec![(names::AX, &self.ax_g), (names::AY, &self.ay_g), (names::AZ, &self.az_g)];
+        let mut daq: Vec<(&str, &[f64])> = vec![
+            (names::AX, &self.ax_g),
+            (names::AY, &self.ay_g),
+            (names::AZ, &self.az_g),
+        ];
         if let Some(a) = &self.angle_deg {
             daq.push((names::ANGLE, a));
         }
@@ -59,7 +69,11 @@ impl Recording {
 
 fn check_finite(path: &Path, channel: &str, v: &[f64]) -> Result<(), RecordingError> {
     match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(RecordingError::NonFinite { path: path.to_path_buf(), channel: channel.to_string(), index }),
+        Some(index) => Err(RecordingError::NonFinite {
+            path: path.to_path_buf(),
+            channel: channel.to_string(),
+            index,
+        }),
         None => Ok(()),
     }
 }

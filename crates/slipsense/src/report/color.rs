@@ -29,7 +29,11 @@ impl Rgb {
 
     /// Mix with white: `fraction = 0` keeps the colour, `1` gives white (clamped to `[0, 1]`).
     pub fn lighten(self, fraction: f64) -> Self {
-        let f = if fraction.is_finite() { fraction.clamp(0.0, 1.0) } else { 0.0 };
+        let f = if fraction.is_finite() {
+            fraction.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let m = |c: u8| (f64::from(c) + (255.0 - f64::from(c)) * f).round() as u8;
         Rgb(m(self.0), m(self.1), m(self.2))
     }
@@ -82,14 +86,19 @@ pub enum Colormap {
 impl Colormap {
     /// The colour at `t`; `t` is clamped to `[0, 1]`, and a non-finite `t` gives the middle.
     pub fn at(self, t: f64) -> Rgb {
-        let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.5 };
+        let t = if t.is_finite() {
+            t.clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
         match self {
             Colormap::Viridis => {
                 let pos = t * 10.0;
                 let k = (pos.floor() as usize).min(9);
                 let f = pos - k as f64;
                 let (a, b) = (VIRIDIS[k], VIRIDIS[k + 1]);
-                let lerp = |x: u8, y: u8| (f64::from(x) + f * (f64::from(y) - f64::from(x))).round() as u8;
+                let lerp =
+                    |x: u8, y: u8| (f64::from(x) + f * (f64::from(y) - f64::from(x))).round() as u8;
                 Rgb(lerp(a.0, b.0), lerp(a.1, b.1), lerp(a.2, b.2))
             }
             Colormap::Greys => {
@@ -130,8 +139,14 @@ mod tests {
 
     #[test]
     fn map_scales_and_survives_a_degenerate_scale() {
-        assert_eq!(Colormap::Viridis.map(5.0, 0.0, 10.0), Colormap::Viridis.at(0.5));
-        assert_eq!(Colormap::Viridis.map(5.0, 3.0, 3.0), Colormap::Viridis.at(0.5));
+        assert_eq!(
+            Colormap::Viridis.map(5.0, 0.0, 10.0),
+            Colormap::Viridis.at(0.5)
+        );
+        assert_eq!(
+            Colormap::Viridis.map(5.0, 3.0, 3.0),
+            Colormap::Viridis.at(0.5)
+        );
         assert_eq!(Colormap::Greys.map(10.0, 0.0, 10.0), Rgb(0, 0, 0));
     }
 

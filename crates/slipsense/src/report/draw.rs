@@ -17,8 +17,9 @@ use plotters::style::{FontStyle, FontTransform};
 
 use super::color::{palette, Colormap, Rgb};
 use super::plot::{
-    auto_range, box_stats, finite_min_max, tick_label, widen, Axis, BarChart, BoxChart, Chart, ColorBar,
-    ColorLinesChart, ColorScatterChart, Figure, LegendPosition, MarkerShape, Series, XyChart,
+    auto_range, box_stats, finite_min_max, tick_label, widen, Axis, BarChart, BoxChart, Chart,
+    ColorBar, ColorLinesChart, ColorScatterChart, Figure, LegendPosition, MarkerShape, Series,
+    XyChart,
 };
 use super::ReportError;
 
@@ -57,8 +58,9 @@ fn de<E: std::fmt::Display>(e: E) -> String {
 
 fn ensure_font() -> Result<(), ReportError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok =
-        *REGISTERED.get_or_init(|| plotters::style::register_font(FONT_FAMILY, FontStyle::Normal, FONT_BYTES).is_ok());
+    let ok = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font(FONT_FAMILY, FontStyle::Normal, FONT_BYTES).is_ok()
+    });
     if ok {
         Ok(())
     } else {
@@ -81,11 +83,13 @@ pub(crate) fn svg(fig: &Figure) -> Result<String, ReportError> {
     let mut out = String::new();
     {
         let root = SVGBackend::with_string(&mut out, (fig.width, fig.height)).into_drawing_area();
-        draw_figure(&root, fig).and_then(|()| root.present().map_err(de)).map_err(|message| ReportError::Draw {
-            figure: fig.name(),
-            backend: "svg",
-            message,
-        })?;
+        draw_figure(&root, fig)
+            .and_then(|()| root.present().map_err(de))
+            .map_err(|message| ReportError::Draw {
+                figure: fig.name(),
+                backend: "svg",
+                message,
+            })?;
     }
     Ok(out)
 }
@@ -98,13 +102,18 @@ pub(crate) fn png(fig: &Figure) -> Result<Vec<u8>, ReportError> {
     let mut pixels = vec![255u8; w as usize * h as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
-        draw_figure(&root, fig).and_then(|()| root.present().map_err(de)).map_err(|message| ReportError::Draw {
-            figure: fig.name(),
-            backend: "bitmap",
-            message,
-        })?;
+        draw_figure(&root, fig)
+            .and_then(|()| root.present().map_err(de))
+            .map_err(|message| ReportError::Draw {
+                figure: fig.name(),
+                backend: "bitmap",
+                message,
+            })?;
     }
-    encode_png(&pixels, w, h).map_err(|source| ReportError::PngEncode { figure: fig.name(), source })
+    encode_png(&pixels, w, h).map_err(|source| ReportError::PngEncode {
+        figure: fig.name(),
+        source,
+    })
 }
 
 /// Encode 8-bit RGB rows as a PNG.
@@ -225,7 +234,12 @@ fn clip_segment(
 ) -> Option<((f64, f64), (f64, f64))> {
     let (dx, dy) = (q.0 - p.0, q.1 - p.1);
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (pk, qk) in [(-dx, p.0 - x0), (dx, x1 - p.0), (-dy, p.1 - y0), (dy, y1 - p.1)] {
+    for (pk, qk) in [
+        (-dx, p.0 - x0),
+        (dx, x1 - p.0),
+        (-dy, p.1 - y0),
+        (dy, y1 - p.1),
+    ] {
         if pk == 0.0 {
             if qk < 0.0 {
                 return None;
@@ -300,7 +314,10 @@ fn clip_runs(runs: Vec<Vec<(f64, f64)>>, bx: (f64, f64, f64, f64)) -> Vec<Vec<(f
 }
 
 fn finite_points<'a>(x: &'a [f64], y: &'a [f64]) -> impl Iterator<Item = (f64, f64)> + Clone + 'a {
-    x.iter().zip(y).map(|(&a, &b)| (a, b)).filter(|(a, b)| a.is_finite() && b.is_finite())
+    x.iter()
+        .zip(y)
+        .map(|(&a, &b)| (a, b))
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
 }
 
 fn legend_position(p: LegendPosition) -> Option<SeriesLabelPosition> {
@@ -344,21 +361,31 @@ fn draw_markers<DB: DrawingBackend>(
     let s = size.max(1) as i32;
     match shape {
         MarkerShape::Circle => {
-            chart.draw_series(pts.map(|p| Circle::new(p, s, color.filled()))).map_err(de)?;
+            chart
+                .draw_series(pts.map(|p| Circle::new(p, s, color.filled())))
+                .map_err(de)?;
         }
         MarkerShape::Ring => {
-            chart.draw_series(pts.map(|p| Circle::new(p, s, color.stroke_width(1)))).map_err(de)?;
+            chart
+                .draw_series(pts.map(|p| Circle::new(p, s, color.stroke_width(1))))
+                .map_err(de)?;
         }
         MarkerShape::Cross => {
-            chart.draw_series(pts.map(|p| Cross::new(p, s, color.stroke_width(2)))).map_err(de)?;
+            chart
+                .draw_series(pts.map(|p| Cross::new(p, s, color.stroke_width(2))))
+                .map_err(de)?;
         }
         MarkerShape::Square => {
             chart
-                .draw_series(pts.map(|p| EmptyElement::at(p) + Rectangle::new([(-s, -s), (s, s)], color.filled())))
+                .draw_series(pts.map(|p| {
+                    EmptyElement::at(p) + Rectangle::new([(-s, -s), (s, s)], color.filled())
+                }))
                 .map_err(de)?;
         }
         MarkerShape::Triangle => {
-            chart.draw_series(pts.map(|p| TriangleMarker::new(p, s + 1, color.filled()))).map_err(de)?;
+            chart
+                .draw_series(pts.map(|p| TriangleMarker::new(p, s + 1, color.filled())))
+                .map_err(de)?;
         }
     }
     Ok(())
@@ -372,11 +399,19 @@ fn legend_entry<'a, DB: DrawingBackend + 'a>(
     marker: Option<MarkerShape>,
     color: RGBColor,
 ) -> Res {
-    let line_style = line.unwrap_or(ShapeStyle { color: TRANSPARENT, filled: false, stroke_width: 1 });
+    let line_style = line.unwrap_or(ShapeStyle {
+        color: TRANSPARENT,
+        filled: false,
+        stroke_width: 1,
+    });
     let empty = std::iter::empty::<(f64, f64)>();
-    let ann = chart.draw_series(LineSeries::new(empty, line_style)).map_err(de)?;
+    let ann = chart
+        .draw_series(LineSeries::new(empty, line_style))
+        .map_err(de)?;
     ann.label(name.to_string());
-    let seg = move |(x, y): (i32, i32)| EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (24, 0)], line_style);
+    let seg = move |(x, y): (i32, i32)| {
+        EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (24, 0)], line_style)
+    };
     match marker {
         None => {
             ann.legend(seg);
@@ -411,49 +446,91 @@ struct LegendItem {
 #[derive(Debug, Clone, Copy)]
 enum Glyph {
     /// A line sample (solid or dashed, or none) with an optional marker.
-    Line { color: RGBColor, width: u32, line: bool, dashed: bool, marker: Option<MarkerShape> },
+    Line {
+        color: RGBColor,
+        width: u32,
+        line: bool,
+        dashed: bool,
+        marker: Option<MarkerShape>,
+    },
     /// A filled box (bars).
     Block(RGBColor),
     /// The reference diamond of bar charts.
     Diamond,
 }
 
-fn draw_glyph<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, (x, y): (i32, i32), g: Glyph) -> Res {
+fn draw_glyph<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    (x, y): (i32, i32),
+    g: Glyph,
+) -> Res {
     match g {
-        Glyph::Line { color, width, line, dashed, marker } => {
+        Glyph::Line {
+            color,
+            width,
+            line,
+            dashed,
+            marker,
+        } => {
             if line && dashed {
                 for k in 0..3 {
                     let x0 = x + k * 9;
-                    area.draw(&PathElement::new(vec![(x0, y), (x0 + 6, y)], color.stroke_width(width))).map_err(de)?;
+                    area.draw(&PathElement::new(
+                        vec![(x0, y), (x0 + 6, y)],
+                        color.stroke_width(width),
+                    ))
+                    .map_err(de)?;
                 }
             } else if line {
-                area.draw(&PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(width))).map_err(de)?;
+                area.draw(&PathElement::new(
+                    vec![(x, y), (x + 24, y)],
+                    color.stroke_width(width),
+                ))
+                .map_err(de)?;
             }
             let c = (x + 12, y);
             match marker {
                 None => Ok(()),
-                Some(MarkerShape::Circle) => area.draw(&Circle::new(c, 4, color.filled())).map_err(de),
-                Some(MarkerShape::Ring) => area.draw(&Circle::new(c, 4, color.stroke_width(1))).map_err(de),
-                Some(MarkerShape::Cross) => area.draw(&Cross::new(c, 4, color.stroke_width(2))).map_err(de),
-                Some(MarkerShape::Square) => {
-                    area.draw(&Rectangle::new([(x + 8, y - 4), (x + 16, y + 4)], color.filled())).map_err(de)
+                Some(MarkerShape::Circle) => {
+                    area.draw(&Circle::new(c, 4, color.filled())).map_err(de)
                 }
-                Some(MarkerShape::Triangle) => area.draw(&TriangleMarker::new(c, 5, color.filled())).map_err(de),
+                Some(MarkerShape::Ring) => area
+                    .draw(&Circle::new(c, 4, color.stroke_width(1)))
+                    .map_err(de),
+                Some(MarkerShape::Cross) => area
+                    .draw(&Cross::new(c, 4, color.stroke_width(2)))
+                    .map_err(de),
+                Some(MarkerShape::Square) => area
+                    .draw(&Rectangle::new(
+                        [(x + 8, y - 4), (x + 16, y + 4)],
+                        color.filled(),
+                    ))
+                    .map_err(de),
+                Some(MarkerShape::Triangle) => area
+                    .draw(&TriangleMarker::new(c, 5, color.filled()))
+                    .map_err(de),
             }
         }
-        Glyph::Block(color) => {
-            area.draw(&Rectangle::new([(x + 2, y - 7), (x + 22, y + 7)], color.filled())).map_err(de)
-        }
+        Glyph::Block(color) => area
+            .draw(&Rectangle::new(
+                [(x + 2, y - 7), (x + 22, y + 7)],
+                color.filled(),
+            ))
+            .map_err(de),
         Glyph::Diamond => {
             area.draw(&diamond((x + 12, y))).map_err(de)?;
-            area.draw(&Circle::new((x + 12, y), 2, WHITE.filled())).map_err(de)
+            area.draw(&Circle::new((x + 12, y), 2, WHITE.filled()))
+                .map_err(de)
         }
     }
 }
 
 fn diamond(c: (i32, i32)) -> Polygon<(i32, i32)> {
     let (x, y) = c;
-    Polygon::new(vec![(x, y - 7), (x + 6, y), (x, y + 7), (x - 6, y)], BLACK.filled())
+    Polygon::new(
+        vec![(x, y - 7), (x + 6, y), (x, y + 7), (x - 6, y)],
+        BLACK.filled(),
+    )
 }
 
 /// Draw `items` as centred rows above the plotting area, wrapping as needed, and return the
@@ -526,14 +603,31 @@ const IDENTITY_COLOR: RGBColor = RGBColor(90, 90, 90);
 fn xy_legend_items(c: &XyChart, colors: &[RGBColor]) -> Vec<LegendItem> {
     let mut items = Vec::new();
     if c.identity_line {
-        let glyph = Glyph::Line { color: IDENTITY_COLOR, width: 2, line: true, dashed: true, marker: None };
-        items.push(LegendItem { label: "y = x".into(), glyph });
+        let glyph = Glyph::Line {
+            color: IDENTITY_COLOR,
+            width: 2,
+            line: true,
+            dashed: true,
+            marker: None,
+        };
+        items.push(LegendItem {
+            label: "y = x".into(),
+            glyph,
+        });
     }
     for (s, &color) in c.series.iter().zip(colors) {
         if !s.name.is_empty() && (s.line || s.marker.is_some()) {
-            let glyph =
-                Glyph::Line { color, width: s.line_width.max(1), line: s.line, dashed: false, marker: s.marker };
-            items.push(LegendItem { label: s.name.clone(), glyph });
+            let glyph = Glyph::Line {
+                color,
+                width: s.line_width.max(1),
+                line: s.line,
+                dashed: false,
+                marker: s.marker,
+            };
+            items.push(LegendItem {
+                label: s.name.clone(),
+                glyph,
+            });
         }
     }
     items
@@ -542,7 +636,11 @@ fn xy_legend_items(c: &XyChart, colors: &[RGBColor]) -> Vec<LegendItem> {
 fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Res {
     let colors = series_colors(&c.series);
     let items = xy_legend_items(c, &colors);
-    let area = if c.legend == LegendPosition::Above { legend_strip(area, &items)? } else { area.clone() };
+    let area = if c.legend == LegendPosition::Above {
+        legend_strip(area, &items)?
+    } else {
+        area.clone()
+    };
     let inside = c.legend != LegendPosition::Above;
     let xs = c
         .series
@@ -557,7 +655,12 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Re
     let ys = c
         .series
         .iter()
-        .flat_map(|s| s.x.iter().zip(&s.y).filter(move |(x, _)| in_x(**x)).map(|(_, y)| *y))
+        .flat_map(|s| {
+            s.x.iter()
+                .zip(&s.y)
+                .filter(move |(x, _)| in_x(**x))
+                .map(|(_, y)| *y)
+        })
         .chain(c.points.iter().filter(move |p| in_x(p.x)).map(|p| p.y));
     let (y0, y1) = range_of(&c.y, ys);
     let mut chart = xy_context(&area, &c.x, &c.y, (x0, x1), (y0, y1))?;
@@ -577,7 +680,11 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Re
                 chart
                     .draw_series(std::iter::once(
                         EmptyElement::at((a, y1))
-                            + Text::new(label.clone(), (5, 5), font(LEGEND_SIZE).color(&annotation)),
+                            + Text::new(
+                                label.clone(),
+                                (5, 5),
+                                font(LEGEND_SIZE).color(&annotation),
+                            ),
                     ))
                     .map_err(de)?;
             }
@@ -588,7 +695,9 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Re
         let (lo, hi) = (x0.max(y0), x1.min(y1));
         let style = IDENTITY_COLOR.stroke_width(2);
         if lo < hi {
-            chart.draw_series(DashedLineSeries::new([(lo, lo), (hi, hi)], 8, 6, style)).map_err(de)?;
+            chart
+                .draw_series(DashedLineSeries::new([(lo, lo), (hi, hi)], 8, 6, style))
+                .map_err(de)?;
         }
     }
 
@@ -600,14 +709,17 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Re
         let style = color.stroke_width(2);
         let pts = [(v.x, y0), (v.x, y1)];
         if v.dashed {
-            chart.draw_series(DashedLineSeries::new(pts, 7, 5, style)).map_err(de)?;
+            chart
+                .draw_series(DashedLineSeries::new(pts, 7, 5, style))
+                .map_err(de)?;
         } else {
             chart.draw_series(LineSeries::new(pts, style)).map_err(de)?;
         }
         if let Some(label) = &v.label {
             chart
                 .draw_series(std::iter::once(
-                    EmptyElement::at((v.x, y1)) + Text::new(label.clone(), (5, 26), font(LEGEND_SIZE).color(&color)),
+                    EmptyElement::at((v.x, y1))
+                        + Text::new(label.clone(), (5, 26), font(LEGEND_SIZE).color(&color)),
                 ))
                 .map_err(de)?;
         }
@@ -617,11 +729,14 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Re
         let line_style = color.stroke_width(s.line_width.max(1));
         if s.line {
             for run in clip_runs(finite_runs(&s.x, &s.y), bx) {
-                chart.draw_series(LineSeries::new(run, line_style)).map_err(de)?;
+                chart
+                    .draw_series(LineSeries::new(run, line_style))
+                    .map_err(de)?;
             }
         }
         if let Some(shape) = s.marker {
-            let pts = finite_points(&s.x, &s.y).filter(move |p| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1);
+            let pts = finite_points(&s.x, &s.y)
+                .filter(move |p| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1);
             draw_markers(&mut chart, pts, shape, s.marker_size, color)?;
         }
     }
@@ -636,10 +751,16 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Re
                         + Circle::new((0, 0), 6, WHITE.stroke_width(1))
                         + if (p.x - x0) / (x1 - x0) > 0.85 {
                             // Near the right edge the label goes to the left of the point.
-                            let st = font(LEGEND_SIZE + 2.0).color(&color).pos(Pos::new(HPos::Right, VPos::Top));
+                            let st = font(LEGEND_SIZE + 2.0)
+                                .color(&color)
+                                .pos(Pos::new(HPos::Right, VPos::Top));
                             Text::new(p.label.clone(), (-9, -24), st)
                         } else {
-                            Text::new(p.label.clone(), (9, -24), font(LEGEND_SIZE + 2.0).color(&color))
+                            Text::new(
+                                p.label.clone(),
+                                (9, -24),
+                                font(LEGEND_SIZE + 2.0).color(&color),
+                            )
                         },
                 ))
                 .map_err(de)?;
@@ -647,11 +768,22 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &XyChart) -> Re
     }
     if inside {
         for it in &items {
-            if let Glyph::Line { color, width, line, dashed: _, marker } = it.glyph {
+            if let Glyph::Line {
+                color,
+                width,
+                line,
+                dashed: _,
+                marker,
+            } = it.glyph
+            {
                 let style = if line {
                     color.stroke_width(width)
                 } else {
-                    ShapeStyle { color: TRANSPARENT, filled: false, stroke_width: 1 }
+                    ShapeStyle {
+                        color: TRANSPARENT,
+                        filled: false,
+                        stroke_width: 1,
+                    }
                 };
                 legend_entry(&mut chart, &it.label, Some(style), marker, color)?;
             }
@@ -704,8 +836,11 @@ fn with_color_bar<DB: DrawingBackend>(
     // The label reads bottom to top along the strip's right edge, centred on the bar.
     let (sw, _) = side.dim_in_pixel();
     let cy = (MARGIN + h.saturating_sub(MARGIN + X_AREA)) as i32 / 2;
-    let style = font(DESC_SIZE).transform(FontTransform::Rotate270).pos(Pos::new(HPos::Center, VPos::Top));
-    side.draw_text(&bar.label, &style, (sw as i32 - 32, cy)).map_err(de)?;
+    let style = font(DESC_SIZE)
+        .transform(FontTransform::Rotate270)
+        .pos(Pos::new(HPos::Center, VPos::Top));
+    side.draw_text(&bar.label, &style, (sw as i32 - 32, cy))
+        .map_err(de)?;
     let n = 128;
     let map: Colormap = bar.colormap;
     cb.draw_series((0..n).map(|i| {
@@ -725,20 +860,32 @@ fn draw_color_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Color
     let drawn = || c.curves.iter().filter(|k| k.value.is_finite());
     let (x0, x1) = range_of(&c.x, drawn().flat_map(|k| k.x.iter().copied()));
     let in_x = move |x: f64| x >= x0 && x <= x1;
-    let (y0, y1) =
-        range_of(&c.y, drawn().flat_map(|k| k.x.iter().zip(&k.y).filter(move |(x, _)| in_x(**x)).map(|(_, y)| *y)));
+    let (y0, y1) = range_of(
+        &c.y,
+        drawn().flat_map(|k| {
+            k.x.iter()
+                .zip(&k.y)
+                .filter(move |(x, _)| in_x(**x))
+                .map(|(_, y)| *y)
+        }),
+    );
     let mut chart = xy_context(&main, &c.x, &c.y, (x0, x1), (y0, y1))?;
     let width = c.line_width.max(1);
     for k in drawn() {
         let col = rgb(c.color_bar.colormap.map(k.value, scale.0, scale.1));
         for run in clip_runs(finite_runs(&k.x, &k.y), (x0, x1, y0, y1)) {
-            chart.draw_series(LineSeries::new(run, col.stroke_width(width))).map_err(de)?;
+            chart
+                .draw_series(LineSeries::new(run, col.stroke_width(width)))
+                .map_err(de)?;
         }
     }
     Ok(())
 }
 
-fn draw_color_scatter<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &ColorScatterChart) -> Res {
+fn draw_color_scatter<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    c: &ColorScatterChart,
+) -> Res {
     let pts: Vec<(f64, f64, f64)> = c
         .x_values
         .iter()
@@ -750,15 +897,24 @@ fn draw_color_scatter<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Col
     let scale = color_scale(&c.color_bar, pts.iter().map(|p| p.2));
     let main = with_color_bar(area, &c.color_bar, scale)?;
     let (x0, x1) = range_of(&c.x, pts.iter().map(|p| p.0));
-    let (y0, y1) = range_of(&c.y, pts.iter().filter(|p| p.0 >= x0 && p.0 <= x1).map(|p| p.1));
+    let (y0, y1) = range_of(
+        &c.y,
+        pts.iter().filter(|p| p.0 >= x0 && p.0 <= x1).map(|p| p.1),
+    );
     let mut chart = xy_context(&main, &c.x, &c.y, (x0, x1), (y0, y1))?;
-    let r = if c.marker_size == 0 { 2 } else { c.marker_size as i32 };
+    let r = if c.marker_size == 0 {
+        2
+    } else {
+        c.marker_size as i32
+    };
     let map = c.color_bar.colormap;
     chart
         .draw_series(
             pts.iter()
                 .filter(|p| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1)
-                .map(|&(x, y, v)| Circle::new((x, y), r, rgb(map.map(v, scale.0, scale.1)).filled())),
+                .map(|&(x, y, v)| {
+                    Circle::new((x, y), r, rgb(map.map(v, scale.0, scale.1)).filled())
+                }),
         )
         .map_err(de)?;
     Ok(())
@@ -824,7 +980,12 @@ fn category_context<'a, DB: DrawingBackend>(
         .margin_right(MARGIN_RIGHT)
         .x_label_area_size(X_AREA)
         .y_label_area_size(Y_AREA)
-        .build_cartesian_2d(CategoryAxis { names: names.to_vec() }, y0..y1)
+        .build_cartesian_2d(
+            CategoryAxis {
+                names: names.to_vec(),
+            },
+            y0..y1,
+        )
         .map_err(de)?;
     let fy = move |v: &f64| tick_label(*v, y1 - y0);
     chart
@@ -860,23 +1021,42 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &BarChart) ->
             .collect()
     };
     let any_ref = c.series.iter().any(|s| s.reference.is_some());
-    let ref_label = c.reference_label.clone().unwrap_or_else(|| "reference".to_string());
+    let ref_label = c
+        .reference_label
+        .clone()
+        .unwrap_or_else(|| "reference".to_string());
     let mut items: Vec<LegendItem> = c
         .series
         .iter()
         .zip(&colors)
-        .map(|(s, &col)| LegendItem { label: s.name.clone(), glyph: Glyph::Block(col) })
+        .map(|(s, &col)| LegendItem {
+            label: s.name.clone(),
+            glyph: Glyph::Block(col),
+        })
         .collect();
     if any_ref {
-        items.push(LegendItem { label: ref_label.clone(), glyph: Glyph::Diamond });
+        items.push(LegendItem {
+            label: ref_label.clone(),
+            glyph: Glyph::Diamond,
+        });
     }
     let above = c.legend == LegendPosition::Above;
-    let area = if above { legend_strip(area, &items)? } else { area.clone() };
+    let area = if above {
+        legend_strip(area, &items)?
+    } else {
+        area.clone()
+    };
 
     let mut data: Vec<f64> = vec![0.0];
     for s in &c.series {
         for (i, &v) in s.values.iter().enumerate() {
-            let e = s.errors.as_ref().and_then(|e| e.get(i)).copied().filter(|e| e.is_finite()).unwrap_or(0.0);
+            let e = s
+                .errors
+                .as_ref()
+                .and_then(|e| e.get(i))
+                .copied()
+                .filter(|e| e.is_finite())
+                .unwrap_or(0.0);
             data.push(v + e.abs());
             data.push(v - e.abs());
         }
@@ -889,7 +1069,10 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &BarChart) ->
             let (lo, hi) = widen(lo, hi);
             // 0 stays the base; room above the tallest bar (more when the legend is inside).
             let top = if above { 0.08 } else { 0.3 };
-            (if lo < 0.0 { lo - 0.08 * (hi - lo) } else { lo }, if hi > 0.0 { hi + top * (hi - lo) } else { hi })
+            (
+                if lo < 0.0 { lo - 0.08 * (hi - lo) } else { lo },
+                if hi > 0.0 { hi + top * (hi - lo) } else { hi },
+            )
         }
     };
     let mut chart = category_context(&area, &c.x_label, &c.y, &c.groups, (y0, y1))?;
@@ -898,14 +1081,20 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &BarChart) ->
     for (j, (s, &color)) in c.series.iter().zip(&colors).enumerate() {
         let left = |g: usize| g as f64 - 0.4 + j as f64 * w;
         let base = 0f64.clamp(y0, y1);
-        let bars = s.values.iter().enumerate().filter(|(_, v)| v.is_finite()).map(|(g, &v)| {
-            let l = left(g);
-            Rectangle::new([(l + 0.06 * w, base), (l + 0.94 * w, v)], color.filled())
-        });
+        let bars = s
+            .values
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_finite())
+            .map(|(g, &v)| {
+                let l = left(g);
+                Rectangle::new([(l + 0.06 * w, base), (l + 0.94 * w, v)], color.filled())
+            });
         let ann = chart.draw_series(bars).map_err(de)?;
         if !above {
-            ann.label(s.name.clone())
-                .legend(move |(x, y)| Rectangle::new([(x, y - 7), (x + 20, y + 7)], color.filled()));
+            ann.label(s.name.clone()).legend(move |(x, y)| {
+                Rectangle::new([(x, y - 7), (x + 20, y + 7)], color.filled())
+            });
         }
         if let Some(errs) = &s.errors {
             let st = RGBColor(30, 30, 30).stroke_width(2);
@@ -915,25 +1104,42 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &BarChart) ->
                 }
                 let cx = left(g) + 0.5 * w;
                 let (lo, hi) = (v - e.abs(), v + e.abs());
-                chart.draw_series(std::iter::once(PathElement::new(vec![(cx, lo), (cx, hi)], st))).map_err(de)?;
                 chart
-                    .draw_series(
-                        [lo, hi].map(|end| EmptyElement::at((cx, end)) + PathElement::new(vec![(-5, 0), (5, 0)], st)),
-                    )
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(cx, lo), (cx, hi)],
+                        st,
+                    )))
+                    .map_err(de)?;
+                chart
+                    .draw_series([lo, hi].map(|end| {
+                        EmptyElement::at((cx, end)) + PathElement::new(vec![(-5, 0), (5, 0)], st)
+                    }))
                     .map_err(de)?;
             }
         }
         if let Some(refs) = &s.reference {
-            let pts = refs.iter().enumerate().filter(|(_, r)| r.is_finite()).map(|(g, &r)| {
-                EmptyElement::at((left(g) + 0.5 * w, r)) + diamond((0, 0)) + Circle::new((0, 0), 2, WHITE.filled())
-            });
+            let pts = refs
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| r.is_finite())
+                .map(|(g, &r)| {
+                    EmptyElement::at((left(g) + 0.5 * w, r))
+                        + diamond((0, 0))
+                        + Circle::new((0, 0), 2, WHITE.filled())
+                });
             chart.draw_series(pts).map_err(de)?;
         }
     }
     if any_ref && !above {
-        chart.draw_series(std::iter::empty::<Circle<(f64, f64), i32>>()).map_err(de)?.label(ref_label).legend(
-            move |(x, y)| EmptyElement::at((x + 10, y)) + diamond((0, 0)) + Circle::new((0, 0), 2, WHITE.filled()),
-        );
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+            .map_err(de)?
+            .label(ref_label)
+            .legend(move |(x, y)| {
+                EmptyElement::at((x + 10, y))
+                    + diamond((0, 0))
+                    + Circle::new((0, 0), 2, WHITE.filled())
+            });
     }
     draw_legend(&mut chart, c.legend, !above && !c.series.is_empty())
 }
@@ -963,17 +1169,29 @@ fn draw_boxes<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &BoxChart) -
             vec![(x - cap, st.whisker_hi), (x + cap, st.whisker_hi)],
             vec![(x - cap, st.whisker_lo), (x + cap, st.whisker_lo)],
         ];
-        chart.draw_series(lines.into_iter().map(|l| PathElement::new(l, edge))).map_err(de)?;
+        chart
+            .draw_series(lines.into_iter().map(|l| PathElement::new(l, edge)))
+            .map_err(de)?;
         chart
             .draw_series(std::iter::once(PathElement::new(
                 vec![(x - hw, st.median), (x + hw, st.median)],
                 RGBColor(20, 20, 20).stroke_width(3),
             )))
             .map_err(de)?;
-        chart.draw_series(st.outliers.iter().map(|&o| Circle::new((x, o), 4, color.stroke_width(2)))).map_err(de)?;
+        chart
+            .draw_series(
+                st.outliers
+                    .iter()
+                    .map(|&o| Circle::new((x, o), 4, color.stroke_width(2))),
+            )
+            .map_err(de)?;
         if c.show_mean {
             chart
-                .draw_series(std::iter::once(Cross::new((x, st.mean), 5, RGBColor(20, 20, 20).stroke_width(2))))
+                .draw_series(std::iter::once(Cross::new(
+                    (x, st.mean),
+                    5,
+                    RGBColor(20, 20, 20).stroke_width(2),
+                )))
                 .map_err(de)?;
         }
     }
@@ -989,7 +1207,14 @@ mod tests {
         let x = [0.0, 1.0, f64::NAN, 3.0, 4.0, 5.0, f64::INFINITY];
         let y = [0.0, 1.0, 2.0, 3.0, f64::NAN, 5.0, 6.0];
         let runs = finite_runs(&x, &y);
-        assert_eq!(runs, vec![vec![(0.0, 0.0), (1.0, 1.0)], vec![(3.0, 3.0)], vec![(5.0, 5.0)]]);
+        assert_eq!(
+            runs,
+            vec![
+                vec![(0.0, 0.0), (1.0, 1.0)],
+                vec![(3.0, 3.0)],
+                vec![(5.0, 5.0)]
+            ]
+        );
         assert!(finite_runs(&[], &[]).is_empty());
     }
 
@@ -997,13 +1222,22 @@ mod tests {
     fn clipping_cuts_lines_at_the_box_edge() {
         let bx = (0.0, 10.0, 0.0, 10.0);
         // A line from x = -10 to 20 at y = 5 is cut to [0, 10].
-        assert_eq!(clip_runs(vec![vec![(-10.0, 5.0), (20.0, 5.0)]], bx), vec![vec![(0.0, 5.0), (10.0, 5.0)]]);
+        assert_eq!(
+            clip_runs(vec![vec![(-10.0, 5.0), (20.0, 5.0)]], bx),
+            vec![vec![(0.0, 5.0), (10.0, 5.0)]]
+        );
         // Leaving and re-entering gives two runs; (5, 15)-(6, 5) re-enters at t = 0.5, x = 5.5.
         let run = vec![(5.0, 5.0), (5.0, 15.0), (6.0, 5.0)];
-        assert_eq!(clip_runs(vec![run], bx), vec![vec![(5.0, 5.0), (5.0, 10.0)], vec![(5.5, 10.0), (6.0, 5.0)]]);
+        assert_eq!(
+            clip_runs(vec![run], bx),
+            vec![vec![(5.0, 5.0), (5.0, 10.0)], vec![(5.5, 10.0), (6.0, 5.0)]]
+        );
         // Wholly outside: nothing; a single inside point stays.
         assert!(clip_runs(vec![vec![(20.0, 20.0), (30.0, 30.0)]], bx).is_empty());
-        assert_eq!(clip_runs(vec![vec![(1.0, 1.0)]], bx), vec![vec![(1.0, 1.0)]]);
+        assert_eq!(
+            clip_runs(vec![vec![(1.0, 1.0)]], bx),
+            vec![vec![(1.0, 1.0)]]
+        );
     }
 
     #[test]

@@ -63,9 +63,7 @@ pub fn fig_estimated_vs_measured(table2: &[JobResult], d: u8) -> Figure {
                 .identity_line()
                 .legend(LegendPosition::UpperLeft);
             for (inputs, shape) in [(InputSet::AxAz, MarkerShape::Triangle), (InputSet::Az, MarkerShape::Circle)] {
-                if let Some(res) =
-                    table2.iter().find(|x| x.job.dataset == d && x.job.regressor == r && x.job.inputs == inputs)
-                {
+                if let Some(res) = table2.iter().find(|x| x.job.dataset == d && x.job.regressor == r && x.job.inputs == inputs) {
                     let x = res.y_test.iter().map(|v| 100.0 * v).collect();
                     let y = res.y_pred.iter().map(|v| 100.0 * v).collect();
                     let name = format!("{} (NRMS {:.2} %)", inputs.name(), res.metrics.nrms_pct);
@@ -271,8 +269,10 @@ pub fn write_reproduce(
         "timing_table2": t_table2,
         "timing_cv10": t_cv10,
     });
-    let json = serde_json::to_vec_pretty(&summary)
-        .map_err(|e| ReportError::Io { path: dir.join("summary.json"), source: std::io::Error::other(e) })?;
+    let json = serde_json::to_vec_pretty(&summary).map_err(|e| ReportError::Io {
+        path: dir.join("summary.json"),
+        source: std::io::Error::other(e),
+    })?;
     let p = dir.join("summary.json");
     crate::util::write_bytes_atomic(&p, &json).map_err(|source| ReportError::Io { path: p, source })?;
     written.push("summary.json".into());
@@ -281,8 +281,7 @@ pub fn write_reproduce(
     figs.push((
         "fig19_nrms".into(),
         fig19_nrms_bars(r.table2),
-        "Test NRMS per data set: our four regressors for each input set (bars) beside the paper's Table II (diamonds)."
-            .into(),
+        "Test NRMS per data set: our four regressors for each input set (bars) beside the paper's Table II (diamonds).".into(),
     ));
     for d in 1..=4u8 {
         figs.push((
@@ -291,16 +290,8 @@ pub fn write_reproduce(
             format!("Estimated against measured slip on the Data Set {d} test rows, ax,az and az inputs; the dashed line is y = x."),
         ));
     }
-    figs.push((
-        "fig24_cv_boxplots".into(),
-        fig24_cv_boxplots(&cv),
-        "Per-fold NRMS of the 10-fold CV on Data Set 4 (x: mean).".into(),
-    ));
-    figs.push((
-        "fig25_cv_mean_variance".into(),
-        fig25_cv_mean_variance(&cv),
-        "Mean and variance of the per-fold NRMS.".into(),
-    ));
+    figs.push(("fig24_cv_boxplots".into(), fig24_cv_boxplots(&cv), "Per-fold NRMS of the 10-fold CV on Data Set 4 (x: mean).".into()));
+    figs.push(("fig25_cv_mean_variance".into(), fig25_cv_mean_variance(&cv), "Mean and variance of the per-fold NRMS.".into()));
     for (stem, fig, _) in &figs {
         write_figure(dir, stem, fig)?;
         written.push(format!("{stem}.svg"));

@@ -56,17 +56,32 @@ pub fn base64(bytes: &[u8]) -> String {
 /// CSS scale it to the page width.
 pub fn inline_svg(svg: &str) -> String {
     let s = svg.replacen(" xmlns=\"http://www.w3.org/2000/svg\"", "", 1);
-    s.replacen("<svg ", "<svg role=\"img\" preserveAspectRatio=\"xMidYMid meet\" ", 1)
+    s.replacen(
+        "<svg ",
+        "<svg role=\"img\" preserveAspectRatio=\"xMidYMid meet\" ",
+        1,
+    )
 }
 
 #[derive(Debug, Clone)]
 enum Block {
-    Heading { level: u8, text: String, id: String },
+    Heading {
+        level: u8,
+        text: String,
+        id: String,
+    },
     Paragraph(String),
     Preformatted(String),
-    KeyValues { title: String, pairs: Vec<(String, String)> },
+    KeyValues {
+        title: String,
+        pairs: Vec<(String, String)>,
+    },
     Table(Table),
-    Figure { body: String, caption: String, number: usize },
+    Figure {
+        body: String,
+        caption: String,
+        number: usize,
+    },
 }
 
 /// The report builder. Methods append blocks in order; [`Report::render`] gives the page.
@@ -92,7 +107,13 @@ pub struct Report {
 impl Report {
     /// An empty report with a page title (also the `<h1>`). The font is embedded by default.
     pub fn new(title: impl Into<String>) -> Self {
-        Report { title: title.into(), blocks: Vec::new(), embed_font: true, figures: 0, sections: 0 }
+        Report {
+            title: title.into(),
+            blocks: Vec::new(),
+            embed_font: true,
+            figures: 0,
+            sections: 0,
+        }
     }
 
     /// Embed the DejaVu Sans `@font-face` (default `true`, about 1 MB of base64). Without it the
@@ -107,7 +128,11 @@ impl Report {
     pub fn heading(&mut self, level: u8, text: impl Into<String>) -> &mut Self {
         self.sections += 1;
         let id = format!("sec-{}", self.sections);
-        self.blocks.push(Block::Heading { level: level.clamp(2, 4), text: text.into(), id });
+        self.blocks.push(Block::Heading {
+            level: level.clamp(2, 4),
+            text: text.into(),
+            id,
+        });
         self
     }
 
@@ -124,8 +149,15 @@ impl Report {
     }
 
     /// A titled block of key-value pairs (seed, plan, timings, versions).
-    pub fn key_values(&mut self, title: impl Into<String>, pairs: Vec<(String, String)>) -> &mut Self {
-        self.blocks.push(Block::KeyValues { title: title.into(), pairs });
+    pub fn key_values(
+        &mut self,
+        title: impl Into<String>,
+        pairs: Vec<(String, String)>,
+    ) -> &mut Self {
+        self.blocks.push(Block::KeyValues {
+            title: title.into(),
+            pairs,
+        });
         self
     }
 
@@ -136,14 +168,22 @@ impl Report {
     }
 
     /// A figure rendered now as inline SVG, numbered "Figure n." before its caption.
-    pub fn figure(&mut self, fig: &Figure, caption: impl Into<String>) -> Result<&mut Self, ReportError> {
+    pub fn figure(
+        &mut self,
+        fig: &Figure,
+        caption: impl Into<String>,
+    ) -> Result<&mut Self, ReportError> {
         let body = inline_svg(&render_svg(fig)?);
         Ok(self.push_figure(body, caption.into()))
     }
 
     /// A figure rendered now as PNG and embedded as a `data:` URI (smaller than SVG for figures
     /// with very many points), numbered like [`Report::figure`].
-    pub fn figure_png(&mut self, fig: &Figure, caption: impl Into<String>) -> Result<&mut Self, ReportError> {
+    pub fn figure_png(
+        &mut self,
+        fig: &Figure,
+        caption: impl Into<String>,
+    ) -> Result<&mut Self, ReportError> {
         let png = render_png(fig)?;
         let alt = escape(&fig.name());
         let body = format!(
@@ -157,7 +197,11 @@ impl Report {
 
     fn push_figure(&mut self, body: String, caption: String) -> &mut Self {
         self.figures += 1;
-        self.blocks.push(Block::Figure { body, caption, number: self.figures });
+        self.blocks.push(Block::Figure {
+            body,
+            caption,
+            number: self.figures,
+        });
         self
     }
 
@@ -166,7 +210,10 @@ impl Report {
         let mut h = String::with_capacity(1 << 16);
         h.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
         h.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n");
-        h.push_str(&format!("<title>{}</title>\n<style>\n", escape(&self.title)));
+        h.push_str(&format!(
+            "<title>{}</title>\n<style>\n",
+            escape(&self.title)
+        ));
         if self.embed_font {
             h.push_str("@font-face { font-family: \"DejaVu Sans\"; font-style: normal; font-weight: normal; src: url(data:font/ttf;base64,");
             h.push_str(&base64(FONT_BYTES));
@@ -186,21 +233,30 @@ impl Report {
         if toc.len() > 1 {
             h.push_str("<nav><ol>\n");
             for (id, text) in toc {
-                h.push_str(&format!("<li><a href=\"#{id}\">{}</a></li>\n", escape(text)));
+                h.push_str(&format!(
+                    "<li><a href=\"#{id}\">{}</a></li>\n",
+                    escape(text)
+                ));
             }
             h.push_str("</ol></nav>\n");
         }
         for b in &self.blocks {
             match b {
                 Block::Heading { level, text, id } => {
-                    h.push_str(&format!("<h{level} id=\"{id}\">{}</h{level}>\n", escape(text)));
+                    h.push_str(&format!(
+                        "<h{level} id=\"{id}\">{}</h{level}>\n",
+                        escape(text)
+                    ));
                 }
                 Block::Paragraph(t) => h.push_str(&format!("<p>{}</p>\n", escape(t))),
                 Block::Preformatted(t) => h.push_str(&format!("<pre>{}</pre>\n", escape(t))),
                 Block::KeyValues { title, pairs } => {
                     h.push_str("<dl class=\"kv\">\n");
                     if !title.is_empty() {
-                        h.push_str(&format!("<div class=\"kv-title\">{}</div>\n", escape(title)));
+                        h.push_str(&format!(
+                            "<div class=\"kv-title\">{}</div>\n",
+                            escape(title)
+                        ));
                     }
                     for (k, v) in pairs {
                         h.push_str(&format!("<dt>{}</dt><dd>{}</dd>\n", escape(k), escape(v)));
@@ -212,7 +268,11 @@ impl Report {
                     h.push_str(&t.to_html());
                     h.push_str("</div>\n");
                 }
-                Block::Figure { body, caption, number } => {
+                Block::Figure {
+                    body,
+                    caption,
+                    number,
+                } => {
                     h.push_str(&format!("<figure id=\"fig-{number}\">\n"));
                     h.push_str(body);
                     h.push_str(&format!(
@@ -228,8 +288,12 @@ impl Report {
 
     /// Render and write the page to `path` atomically ([`crate::util::write_atomic`]).
     pub fn write(&self, path: &Path) -> Result<(), ReportError> {
-        crate::util::write_bytes_atomic(path, self.render().as_bytes())
-            .map_err(|source| ReportError::Io { path: path.to_path_buf(), source })
+        crate::util::write_bytes_atomic(path, self.render().as_bytes()).map_err(|source| {
+            ReportError::Io {
+                path: path.to_path_buf(),
+                source,
+            }
+        })
     }
 }
 
@@ -284,15 +348,16 @@ mod tests {
 
     #[test]
     fn escape_covers_the_five_characters() {
-        assert_eq!(escape(r#"<a href="x">'&'</a>"#), "&lt;a href=&quot;x&quot;&gt;&#39;&amp;&#39;&lt;/a&gt;");
+        assert_eq!(
+            escape(r#"<a href="x">'&'</a>"#),
+            "&lt;a href=&quot;x&quot;&gt;&#39;&amp;&#39;&lt;/a&gt;"
+        );
         assert_eq!(escape("κ ± 35°"), "κ ± 35°");
     }
 
     #[test]
     fn inline_svg_drops_the_namespace() {
-        let s = inline_svg(
-            "<svg width=\"1\" height=\"1\" viewBox=\"0 0 1 1\" xmlns=\"http://www.w3.org/2000/svg\">\n</svg>",
-        );
+        let s = inline_svg("<svg width=\"1\" height=\"1\" viewBox=\"0 0 1 1\" xmlns=\"http://www.w3.org/2000/svg\">\n</svg>");
         assert!(!s.contains("http"));
         assert!(s.starts_with("<svg role=\"img\""));
     }

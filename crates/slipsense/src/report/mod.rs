@@ -18,8 +18,8 @@
 //! same font that plotters used to measure it.
 
 pub mod color;
-mod draw;
 pub mod evaluation;
+mod draw;
 pub mod html;
 pub mod paper;
 pub mod plot;

@@ -69,7 +69,13 @@ impl Figure {
         let rows = panels.len().div_ceil(columns).max(1);
         let width = (640 * columns as u32).clamp(MIN_SIZE_PX, MAX_SIZE_PX);
         let height = (480 * rows as u32 + 50).clamp(MIN_SIZE_PX, MAX_SIZE_PX);
-        Figure { title: Some(title.into()), width, height, columns, panels }
+        Figure {
+            title: Some(title.into()),
+            width,
+            height,
+            columns,
+            panels,
+        }
     }
 
     /// Set the size in pixels.
@@ -104,12 +110,21 @@ impl Figure {
             }
         }
         if self.columns == 0 {
-            return Err(ReportError::InvalidFigure { figure, reason: "columns is 0".into() });
+            return Err(ReportError::InvalidFigure {
+                figure,
+                reason: "columns is 0".into(),
+            });
         }
         for (i, p) in self.panels.iter().enumerate() {
-            let panel = p.title.clone().unwrap_or_else(|| format!("panel {}", i + 1));
+            let panel = p
+                .title
+                .clone()
+                .unwrap_or_else(|| format!("panel {}", i + 1));
             if let Err(reason) = p.chart.check() {
-                return Err(ReportError::InvalidFigure { figure, reason: format!("{panel}: {reason}") });
+                return Err(ReportError::InvalidFigure {
+                    figure,
+                    reason: format!("{panel}: {reason}"),
+                });
             }
         }
         Ok(())
@@ -128,7 +143,10 @@ pub struct Panel {
 impl Panel {
     /// A titled panel.
     pub fn new(title: impl Into<String>, chart: impl Into<Chart>) -> Self {
-        Panel { title: Some(title.into()), chart: chart.into() }
+        Panel {
+            title: Some(title.into()),
+            chart: chart.into(),
+        }
     }
 }
 
@@ -163,8 +181,20 @@ impl Chart {
                 Ok(())
             }
             Chart::ColorScatter(c) => {
-                same_len("points", "x_values", c.x_values.len(), "y_values", c.y_values.len())?;
-                same_len("points", "x_values", c.x_values.len(), "values", c.values.len())
+                same_len(
+                    "points",
+                    "x_values",
+                    c.x_values.len(),
+                    "y_values",
+                    c.y_values.len(),
+                )?;
+                same_len(
+                    "points",
+                    "x_values",
+                    c.x_values.len(),
+                    "values",
+                    c.values.len(),
+                )
             }
             Chart::Bars(c) => {
                 let n = c.groups.len();
@@ -219,7 +249,10 @@ pub struct Axis {
 impl Axis {
     /// An axis with a label and an automatic range.
     pub fn new(label: impl Into<String>) -> Self {
-        Axis { label: label.into(), range: None }
+        Axis {
+            label: label.into(),
+            range: None,
+        }
     }
 
     /// Fix the range.
@@ -288,12 +321,30 @@ pub struct Series {
 impl Series {
     /// A line without markers.
     pub fn line(name: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
-        Series { name: name.into(), x, y, line: true, marker: None, marker_size: 3, line_width: 2, color: None }
+        Series {
+            name: name.into(),
+            x,
+            y,
+            line: true,
+            marker: None,
+            marker_size: 3,
+            line_width: 2,
+            color: None,
+        }
     }
 
     /// Markers without a line.
     pub fn markers(name: impl Into<String>, x: Vec<f64>, y: Vec<f64>, shape: MarkerShape) -> Self {
-        Series { name: name.into(), x, y, line: false, marker: Some(shape), marker_size: 3, line_width: 2, color: None }
+        Series {
+            name: name.into(),
+            x,
+            y,
+            line: false,
+            marker: Some(shape),
+            marker_size: 3,
+            line_width: 2,
+            color: None,
+        }
     }
 
     /// Set the colour.
@@ -377,7 +428,11 @@ pub struct XyChart {
 impl XyChart {
     /// Empty chart with axis labels.
     pub fn new(x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
-        XyChart { x: Axis::new(x_label), y: Axis::new(y_label), ..Default::default() }
+        XyChart {
+            x: Axis::new(x_label),
+            y: Axis::new(y_label),
+            ..Default::default()
+        }
     }
 
     /// Add a series.
@@ -394,19 +449,33 @@ impl XyChart {
 
     /// Add a vertical line.
     pub fn vline(mut self, x: f64, label: Option<&str>, dashed: bool) -> Self {
-        self.vlines.push(VLine { x, label: label.map(str::to_string), dashed, color: None });
+        self.vlines.push(VLine {
+            x,
+            label: label.map(str::to_string),
+            dashed,
+            color: None,
+        });
         self
     }
 
     /// Add a shaded band.
     pub fn span(mut self, from: f64, to: f64, label: Option<&str>) -> Self {
-        self.spans.push(VSpan { from, to, label: label.map(str::to_string) });
+        self.spans.push(VSpan {
+            from,
+            to,
+            label: label.map(str::to_string),
+        });
         self
     }
 
     /// Add a labelled point.
     pub fn point(mut self, x: f64, y: f64, label: impl Into<String>) -> Self {
-        self.points.push(LabelledPoint { x, y, label: label.into(), color: None });
+        self.points.push(LabelledPoint {
+            x,
+            y,
+            label: label.into(),
+            color: None,
+        });
         self
     }
 
@@ -443,7 +512,11 @@ pub struct ColorBar {
 impl ColorBar {
     /// A viridis colour bar with an automatic range.
     pub fn new(label: impl Into<String>) -> Self {
-        ColorBar { label: label.into(), range: None, colormap: Colormap::Viridis }
+        ColorBar {
+            label: label.into(),
+            range: None,
+            colormap: Colormap::Viridis,
+        }
     }
 }
 
@@ -504,7 +577,15 @@ impl ColorScatterChart {
         values: Vec<f64>,
         color_bar: ColorBar,
     ) -> Self {
-        ColorScatterChart { x, y, x_values, y_values, values, color_bar, marker_size: 2 }
+        ColorScatterChart {
+            x,
+            y,
+            x_values,
+            y_values,
+            values,
+            color_bar,
+            marker_size: 2,
+        }
     }
 }
 
@@ -526,7 +607,13 @@ pub struct BarSeries {
 impl BarSeries {
     /// A bar series without errors or reference.
     pub fn new(name: impl Into<String>, values: Vec<f64>) -> Self {
-        BarSeries { name: name.into(), values, errors: None, reference: None, color: None }
+        BarSeries {
+            name: name.into(),
+            values,
+            errors: None,
+            reference: None,
+            color: None,
+        }
     }
 
     /// Add reference values.
@@ -633,7 +720,13 @@ pub fn fivenum(sorted: &[f64]) -> Option<[f64; 5]> {
         let hi = sorted.get((d.ceil() as usize).checked_sub(1)?)?;
         Some(0.5 * (lo + hi))
     };
-    Some([at(depths[0])?, at(depths[1])?, at(depths[2])?, at(depths[3])?, at(depths[4])?])
+    Some([
+        at(depths[0])?,
+        at(depths[1])?,
+        at(depths[2])?,
+        at(depths[3])?,
+        at(depths[4])?,
+    ])
 }
 
 /// R `boxplot.stats(x, coef = 1.5)` of the finite values of `values`; `None` when none are
@@ -645,12 +738,28 @@ pub fn box_stats(values: &[f64]) -> Option<BoxStats> {
     let [_, q1, median, q3, _] = fivenum(&v)?;
     let iqr = q3 - q1;
     let (lo_fence, hi_fence) = (q1 - 1.5 * iqr, q3 + 1.5 * iqr);
-    let inside = v.iter().copied().filter(|&x| x >= lo_fence && x <= hi_fence);
+    let inside = v
+        .iter()
+        .copied()
+        .filter(|&x| x >= lo_fence && x <= hi_fence);
     let whisker_lo = inside.clone().fold(f64::INFINITY, f64::min);
     let whisker_hi = inside.fold(f64::NEG_INFINITY, f64::max);
-    let outliers = v.iter().copied().filter(|&x| x < lo_fence || x > hi_fence).collect();
+    let outliers = v
+        .iter()
+        .copied()
+        .filter(|&x| x < lo_fence || x > hi_fence)
+        .collect();
     let mean = v.iter().sum::<f64>() / v.len() as f64;
-    Some(BoxStats { whisker_lo, q1, median, q3, whisker_hi, outliers, mean, n: v.len() })
+    Some(BoxStats {
+        whisker_lo,
+        q1,
+        median,
+        q3,
+        whisker_hi,
+        outliers,
+        mean,
+        n: v.len(),
+    })
 }
 
 /// Widen a degenerate range: `lo >= hi` (or non-finite) becomes `v ± max(0.1·|v|, 1e-9)`, with
@@ -691,19 +800,30 @@ pub fn auto_range(values: impl IntoIterator<Item = f64>) -> (f64, f64) {
 
 /// The finite values' `(min, max)`; `None` when none is finite.
 pub fn finite_min_max(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
-    values.into_iter().filter(|v| v.is_finite()).fold(None, |acc, v| match acc {
-        None => Some((v, v)),
-        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
-    })
+    values
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .fold(None, |acc, v| match acc {
+            None => Some((v, v)),
+            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+        })
 }
 
 /// A tick label for `v` on an axis spanning `span`: `3 - floor(log10(span))` decimals (0 to 12),
 /// trailing zeros and a trailing point removed, `-0` written `0`. E.g. span 60: `20`, `2.5`;
 /// span 0.06: `0.02`.
 pub fn tick_label(v: f64, span: f64) -> String {
-    let d = if span.is_finite() && span > 0.0 { (3.0 - span.log10().floor()).clamp(0.0, 12.0) as usize } else { 3 };
+    let d = if span.is_finite() && span > 0.0 {
+        (3.0 - span.log10().floor()).clamp(0.0, 12.0) as usize
+    } else {
+        3
+    };
     let s = format!("{v:.d$}");
-    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
     if s == "-0" {
         "0".to_string()
     } else {
@@ -728,7 +848,8 @@ pub fn write_figure(dir: &Path, stem: &str, fig: &Figure) -> Result<(), ReportEr
     let png = render_png(fig)?;
     for (ext, bytes) in [("svg", svg.as_bytes()), ("png", png.as_slice())] {
         let path = dir.join(format!("{stem}.{ext}"));
-        crate::util::write_bytes_atomic(&path, bytes).map_err(|source| ReportError::Io { path, source })?;
+        crate::util::write_bytes_atomic(&path, bytes)
+            .map_err(|source| ReportError::Io { path, source })?;
     }
     Ok(())
 }
@@ -756,7 +877,10 @@ mod tests {
         v.push(30.0);
         v.push(f64::NAN);
         let s = box_stats(&v).unwrap();
-        assert_eq!((s.whisker_lo, s.q1, s.median, s.q3, s.whisker_hi), (1.0, 3.5, 6.0, 8.5, 10.0));
+        assert_eq!(
+            (s.whisker_lo, s.q1, s.median, s.q3, s.whisker_hi),
+            (1.0, 3.5, 6.0, 8.5, 10.0)
+        );
         assert_eq!(s.outliers, vec![30.0]);
         assert_eq!(s.n, 11);
         assert!((s.mean - 85.0 / 11.0).abs() < 1e-12);
@@ -775,11 +899,17 @@ mod tests {
     fn ranges_pad_and_widen() {
         assert_eq!(auto_range([0.0, 10.0]), (-0.5, 10.5));
         let (lo, hi) = auto_range([f64::NAN, 2.0, f64::INFINITY]);
-        assert!((lo - 1.8).abs() < 1e-15 && (hi - 2.2).abs() < 1e-15, "{lo} {hi}");
+        assert!(
+            (lo - 1.8).abs() < 1e-15 && (hi - 2.2).abs() < 1e-15,
+            "{lo} {hi}"
+        );
         assert_eq!(auto_range([0.0, 0.0]), (-1.0, 1.0));
         assert_eq!(auto_range(std::iter::empty()), (0.0, 1.0));
         let (lo, hi) = widen(3.0, 1.0);
-        assert!((lo - 1.8).abs() < 1e-15 && (hi - 2.2).abs() < 1e-15, "{lo} {hi}");
+        assert!(
+            (lo - 1.8).abs() < 1e-15 && (hi - 2.2).abs() < 1e-15,
+            "{lo} {hi}"
+        );
         assert_eq!(widen(1.0, 3.0), (1.0, 3.0));
         assert_eq!(widen(f64::NAN, f64::NAN), (-1.0, 1.0));
     }
@@ -798,7 +928,12 @@ mod tests {
     #[test]
     fn size_range_is_checked_at_both_ends() {
         let chart = XyChart::new("x", "y");
-        let ok = |w, h| Figure::single("t", chart.clone()).with_size(w, h).validate().is_ok();
+        let ok = |w, h| {
+            Figure::single("t", chart.clone())
+                .with_size(w, h)
+                .validate()
+                .is_ok()
+        };
         assert!(ok(MIN_SIZE_PX, MAX_SIZE_PX));
         assert!(!ok(MIN_SIZE_PX - 1, 600));
         assert!(!ok(900, MAX_SIZE_PX + 1));
@@ -807,7 +942,10 @@ mod tests {
     #[test]
     fn mismatched_lengths_are_an_error_naming_the_series() {
         let chart = XyChart::new("x", "y").series(Series::line("ANN", vec![1.0, 2.0], vec![1.0]));
-        let err = Figure::single("Fig. 20", chart).validate().unwrap_err().to_string();
+        let err = Figure::single("Fig. 20", chart)
+            .validate()
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("ANN") && err.contains("Fig. 20"), "{err}");
     }
 }

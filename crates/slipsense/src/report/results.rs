@@ -44,17 +44,8 @@ pub fn write_table2_csv(path: &Path, results: &[JobResult]) -> Result<(), Report
     crate::util::write_atomic(path, |w| {
         writeln!(w, "dataset,inputs,regressor,{METRIC_HEADER},paper_nrms_pct")?;
         for r in results {
-            let paper =
-                paper::table2(r.job.dataset, r.job.regressor, r.job.inputs).map(|v| v.to_string()).unwrap_or_default();
-            writeln!(
-                w,
-                "{},\"{}\",{},{},{}",
-                r.job.dataset,
-                r.job.inputs.name(),
-                r.job.regressor.name(),
-                metric_cells(r),
-                paper
-            )?;
+            let paper = paper::table2(r.job.dataset, r.job.regressor, r.job.inputs).map(|v| v.to_string()).unwrap_or_default();
+            writeln!(w, "{},\"{}\",{},{},{}", r.job.dataset, r.job.inputs.name(), r.job.regressor.name(), metric_cells(r), paper)?;
         }
         Ok(())
     })

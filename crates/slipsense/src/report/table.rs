@@ -29,7 +29,10 @@ impl Cell {
 
     /// Our value with the paper's.
     pub fn compare(ours: impl Into<String>, paper: impl Into<String>) -> Self {
-        Cell::Compare { ours: ours.into(), paper: paper.into() }
+        Cell::Compare {
+            ours: ours.into(),
+            paper: paper.into(),
+        }
     }
 
     /// A number with `decimals` decimals; non-finite values read `–`.
@@ -39,7 +42,10 @@ impl Cell {
 
     /// Our number with the paper's, both with `decimals` decimals.
     pub fn compare_numbers(ours: f64, paper: f64, decimals: usize) -> Self {
-        Cell::Compare { ours: fmt_number(ours, decimals), paper: fmt_number(paper, decimals) }
+        Cell::Compare {
+            ours: fmt_number(ours, decimals),
+            paper: fmt_number(paper, decimals),
+        }
     }
 
     /// The cell as plain text: `ours (paper: theirs)` for a comparison.
@@ -99,7 +105,12 @@ pub struct Table {
 impl Table {
     /// A table with a caption and headings.
     pub fn new(caption: impl Into<String>, header: Vec<String>) -> Self {
-        Table { caption: caption.into(), header, rows: Vec::new(), note: None }
+        Table {
+            caption: caption.into(),
+            header,
+            rows: Vec::new(),
+            note: None,
+        }
     }
 
     /// Append a row.
@@ -115,7 +126,12 @@ impl Table {
     }
 
     fn width(&self) -> usize {
-        self.rows.iter().map(Vec::len).chain(std::iter::once(self.header.len())).max().unwrap_or(0)
+        self.rows
+            .iter()
+            .map(Vec::len)
+            .chain(std::iter::once(self.header.len()))
+            .max()
+            .unwrap_or(0)
     }
 
     /// The table as an HTML `<table>` (with `<caption>`), all text escaped.
@@ -157,11 +173,15 @@ impl Table {
         if !self.caption.is_empty() {
             s.push_str(&format!("**{}**\n\n", md(&self.caption)));
         }
-        let header: Vec<String> = (0..n).map(|i| md(self.header.get(i).map(String::as_str).unwrap_or(""))).collect();
+        let header: Vec<String> = (0..n)
+            .map(|i| md(self.header.get(i).map(String::as_str).unwrap_or("")))
+            .collect();
         s.push_str(&format!("| {} |\n", header.join(" | ")));
         s.push_str(&format!("|{}\n", "---|".repeat(n)));
         for row in &self.rows {
-            let cells: Vec<String> = (0..n).map(|i| md(&row.get(i).map(Cell::plain).unwrap_or_default())).collect();
+            let cells: Vec<String> = (0..n)
+                .map(|i| md(&row.get(i).map(Cell::plain).unwrap_or_default()))
+                .collect();
             s.push_str(&format!("| {} |\n", cells.join(" | ")));
         }
         if let Some(note) = &self.note {
@@ -177,14 +197,20 @@ mod tests {
 
     fn table() -> Table {
         Table::new("Table II <NRMS>", vec!["method".into(), "a_z".into()])
-            .row(vec![Cell::text("ANN & co"), Cell::compare_numbers(2.1749, 2.17, 2)])
+            .row(vec![
+                Cell::text("ANN & co"),
+                Cell::compare_numbers(2.1749, 2.17, 2),
+            ])
             .row(vec![Cell::text("RF|x")])
     }
 
     #[test]
     fn html_escapes_and_pads_short_rows() {
         let h = table().to_html();
-        assert!(h.contains("<caption>Table II &lt;NRMS&gt;</caption>"), "{h}");
+        assert!(
+            h.contains("<caption>Table II &lt;NRMS&gt;</caption>"),
+            "{h}"
+        );
         assert!(h.contains("<td>ANN &amp; co</td>"));
         assert!(h.contains("<span class=\"ours\">2.17</span> <span class=\"paper\""));
         assert!(h.contains("<tr><td>RF|x</td><td></td></tr>"));
