@@ -11,7 +11,9 @@
 //!    with scipy `sosfiltfilt` semantics ([`crate::dsp`]), on each axis of each segment.
 //! 3. **Patch passages.** `az` reads about `Omega^2 r` away from the patch and about 0 inside it.
 //!    With `M` the median of the filtered `az` (of at most 131 072 evenly strided samples), a passage is a stretch that enters below
-//!    `0.25 M` and ends above `0.35 M` (hysteresis); its midpoint is the coarse centre `c`.
+//!    `0.25 M` and ends above `0.35 M` (hysteresis); the sample of its minimum is the coarse
+//!    centre `c` (the minimum, unlike the passage's midpoint, does not move with `M`, so a
+//!    revolution's result does not depend on samples far from it).
 //!    Passages closer than half a revolution to a deeper one are dropped as spurious.
 //! 4. **Revolutions.** One per passage. With an encoder the angle is unwrapped (wrapped 0..360 or
 //!    already unwrapped input both work; a decreasing encoder is handled by rolling direction),
@@ -20,10 +22,13 @@
 //!    one) mean `n - 1` revolutions were lost: as `no_patch` inside a segment, as `gap` (or
 //!    `nan`) across a break. The revolution index counts these, so it follows encoder turns.
 //! 5. **Contact patch** (points B and D). Over the revolution's span, one revolution centred on
-//!    `c` (±180 deg of encoder angle, or ±half the local period), the filtered `az` is de-meaned
+//!    `c` (±180 deg of encoder angle, or ±half the local period; where the recording's first or
+//!    last sample cuts that, the first or last full revolution of the recording instead, which
+//!    still gives a one-revolution mean), the filtered `az` is de-meaned
 //!    and integrated (trapezoid) to `v_z(t) = ∫ (az - mean az) dt`. B is the maximum of `v_z` in
 //!    the quarter revolution before `c`, D the minimum in the quarter after; both must be interior
-//!    extremes with `v_z(B) > v_z(D)`. Their times are refined by the vertex of the parabola
+//!    extremes with `v_z(B) > v_z(D)` (a quarter cut by the recording's end whose extreme sits on
+//!    that end makes the revolution `edge`). Their times are refined by the vertex of the parabola
 //!    through the three samples around each; the centre time is `t_c = (t_B + t_D)/2`.
 //! 6. **Angle.** With an encoder: the least-squares parabola
 //!    `theta(t) = theta_c + w (t - t_c) + c (t - t_c)^2` of the unwrapped angle over the span, so
@@ -49,8 +54,11 @@
 //! extremes (`no_patch`), width outside range (`width`), its span touches a gap (`gap`) or a
 //! non-finite sample (`nan`), or it holds clipped raw values (`saturation`: a run of at least
 //! `clip_run` identical samples at a channel's extreme value, or `|a| >= saturation_g`).
-//! Revolutions at the recording's start and end whose span leaves the data (including a passage
-//! cut by the first or last sample) are counted as `edge`, neither samples nor skips.
+//! Revolutions at the recording's start and end whose ±h window, or whose B or D, leaves the data
+//! (including a passage cut by the first or last sample) are counted as `edge`, neither samples
+//! nor skips (METHOD.md §3.6). A span cut by a gap or a non-finite sample is not shifted: that
+//! revolution is skipped (`gap`, `nan`), so a dropout loses exactly the revolutions whose centred
+//! one-revolution span touches it.
 //!
 //! Cost: O(n) with a few passes over the samples; no allocation per revolution.
 
@@ -69,6 +77,11 @@ const PASSAGE_ENTER: f64 = 0.25;
 const PASSAGE_EXIT: f64 = 0.35;
 /// At most this many samples enter the median of `az` (evenly strided).
 const LEVEL_SAMPLES: usize = 1 << 17;
+/// Angle comparisons of the span (180 and 360 deg of unwrapped encoder angle) allow this much,
+/// deg: a quantised encoder steps exactly 180 deg apart in many sample pairs, and whether their
+/// rounded difference lands just below or above 180 would otherwise depend on the unwrapped
+/// angle's magnitude (the turns counted since the segment began).
+const ANGLE_EPS_DEG: f64 = 1e-9;
 
 /// Pre-processing settings (METHOD.md §3). Every field has a documented default and valid range,
 /// checked by [`PreprocessConfig::validate`] (which [`preprocess`] calls).
@@ -436,7 +449,7 @@ enum Outcome {
 #[derive(Debug, Clone, Copy)]
 struct Cand {
     seg: usize,
-    /// Coarse centre index.
+    /// Coarse centre index: the sample of the passage's minimum.
     c: usize,
     /// Minimum filtered az in the passage.
     depth: f64,
@@ -513,15 +526,18 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             return Err(PreprocessError::LengthMismatch { run, channel, len: v.len(), expected: n });
         }
     }
-    for (i, &v) in t.iter().enumerate() {
-        if !v.is_finite() {
-            return Err(PreprocessError::NonFiniteTime { run, index: i, value: v });
+    // Branch-free passes find whether anything is wrong; only then the loops that say what.
+    if any_non_finite(t) || max_step(t, |p, q| p - q) >= 0.0 {
+        for (i, &v) in t.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(PreprocessError::NonFiniteTime { run, index: i, value: v });
+            }
         }
-    }
-    for (i, w) in t.windows(2).enumerate() {
-        if let [p, q] = *w {
-            if q <= p {
-                return Err(PreprocessError::TimeNotIncreasing { run, index: i + 1, prev: p, next: q });
+        for (i, w) in t.windows(2).enumerate() {
+            if let [p, q] = *w {
+                if q <= p {
+                    return Err(PreprocessError::TimeNotIncreasing { run, index: i + 1, prev: p, next: q });
+                }
             }
         }
     }
@@ -579,7 +595,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     let mut edge = 0usize;
     let mut cands: Vec<Cand> = Vec::new();
     for (si, s) in segments.iter().enumerate() {
-        find_passages(&fz[s.a..s.b], level, |r0, r1, depth| {
+        find_passages(&fz[s.a..s.b], level, |r0, r1, depth, at| {
             let cut_left = r0 == 0;
             let cut_right = r1 == s.b - s.a;
             if (cut_left && s.left == Bound::End) || (cut_right && s.right == Bound::End) {
@@ -587,7 +603,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             } else if !(cut_left || cut_right) {
                 cands.push(Cand {
                     seg: si,
-                    c: s.a + (r0 + r1 - 1) / 2,
+                    c: s.a + at,
                     depth,
                     rev: 0,
                     step: 0,
@@ -633,36 +649,30 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         let s = segments[cand.seg];
         let span = match &enc {
             Some(e) => encoder_span(&e.theta, cand.c, s),
-            None => {
-                let half = (0.5 * cand.period_s / dt).round() as usize;
-                match (cand.c.checked_sub(half), cand.c + half) {
-                    (Some(lo), hi) if lo >= s.a && hi < s.b => Ok((lo, hi)),
-                    (Some(lo), _) if lo >= s.a => Err(s.right),
-                    _ => Err(s.left),
-                }
-            }
+            None => period_span(cand.c, (0.5 * cand.period_s / dt).round() as usize, s),
         };
-        let (lo, hi) = match span {
+        let sp = match span {
             Ok(x) => x,
             Err(bound) => {
                 cand.outcome = bound.outcome();
                 continue;
             }
         };
-        cand.lo = lo;
-        cand.hi = hi;
-        if overlaps(&clips, lo, hi) {
+        cand.lo = sp.lo;
+        cand.hi = sp.hi;
+        if overlaps(&clips, sp.lo, sp.hi) {
             cand.outcome = Outcome::Skip(Reason::Saturation);
             continue;
         }
-        match find_b_d(&fz, t, lo, cand.c, hi, &mut vz) {
-            Some((t_b, t_d)) => {
+        match find_b_d(&fz, t, &sp, cand.c, &mut vz) {
+            Ok((t_b, t_d)) => {
                 cand.t_b = t_b;
                 cand.t_d = t_d;
                 cand.t_c = 0.5 * (t_b + t_d);
                 cand.outcome = Outcome::Refined;
             }
-            None => cand.outcome = Outcome::Skip(Reason::NoPatch),
+            Err(Some(_)) => cand.outcome = Outcome::Edge,
+            Err(None) => cand.outcome = Outcome::Skip(Reason::NoPatch),
         }
     }
 
@@ -819,7 +829,75 @@ fn series_median(s: &Series) -> Option<f64> {
     m.is_finite().then_some(m)
 }
 
+/// Samples per block of the branch-free passes.
+const CHUNK: usize = 4096;
+
+/// Whether any value is NaN or infinite (all exponent bits set), without a branch per value.
+fn any_non_finite(v: &[f64]) -> bool {
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    v.chunks(CHUNK).any(|c| c.iter().fold(0u8, |acc, x| acc | u8::from(x.to_bits() & EXP == EXP)) != 0)
+}
+
+/// The largest `f(t[i-1], t[i])` over the steps (NEG_INFINITY for fewer than two values), in
+/// eight lanes so that it vectorises; `f` must not produce NaN from finite input.
+fn max_step(t: &[f64], f: impl Fn(f64, f64) -> f64) -> f64 {
+    let n = t.len();
+    if n < 2 {
+        return f64::NEG_INFINITY;
+    }
+    let (a, b) = (&t[..n - 1], &t[1..]);
+    let mut m = [f64::NEG_INFINITY; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for j in 0..8 {
+            let d = f(x[j], y[j]);
+            m[j] = if d > m[j] { d } else { m[j] };
+        }
+    }
+    let mut best = m.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    for (&x, &y) in ra.iter().zip(rb) {
+        best = best.max(f(x, y));
+    }
+    best
+}
+
+/// The smallest and largest value (of finite values), in eight lanes so that it vectorises.
+fn min_max(v: &[f64]) -> (f64, f64) {
+    let mut lo = [f64::INFINITY; 8];
+    let mut hi = [f64::NEG_INFINITY; 8];
+    let c = v.chunks_exact(8);
+    let rest = c.remainder();
+    for x in c {
+        for j in 0..8 {
+            lo[j] = if x[j] < lo[j] { x[j] } else { lo[j] };
+            hi[j] = if x[j] > hi[j] { x[j] } else { hi[j] };
+        }
+    }
+    let mut l = lo.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut h = hi.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    for &x in rest {
+        l = if x < l { x } else { l };
+        h = if x > h { x } else { h };
+    }
+    (l, h)
+}
+
+/// Sort and merge overlapping or touching inclusive runs.
+fn merge_runs(mut runs: Vec<(usize, usize)>) -> Vec<(usize, usize)> {
+    runs.sort_unstable();
+    let mut clips: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
+    for r in runs {
+        match clips.last_mut() {
+            Some(last) if r.0 <= last.1 + 1 => last.1 = last.1.max(r.1),
+            _ => clips.push(r),
+        }
+    }
+    clips
+}
+
 /// What one pass over the raw samples finds.
+#[derive(Debug, PartialEq)]
 struct Scan {
     /// Maximal runs `[a, b)` of valid samples without a time gap, in order.
     raw: Vec<(usize, usize)>,
@@ -830,9 +908,56 @@ struct Scan {
     clips: Vec<(usize, usize)>,
 }
 
-/// One pass over the samples: validity (every channel finite), time gaps (`dt > gap_dt`), each
-/// axis's extremes, runs of identical values and stretches over the saturation level.
+/// The scan of the samples: validity (every channel finite), time gaps (`dt > gap_dt`), each
+/// axis's extremes, runs of identical values at an extreme and stretches over the saturation
+/// level. A recording with every sample finite, no gap and no saturation level (the usual case)
+/// takes branch-free passes ([`scan_clean`]); any other the general one-pass loop
+/// ([`scan_general`]). Both give the same result.
 fn scan(t: &[f64], axes: [&[f64]; 3], angle: Option<&[f64]>, gap_dt: f64, cfg: &PreprocessConfig) -> Scan {
+    if cfg.saturation_g.is_none() && max_step(t, |p, q| q - p) <= gap_dt {
+        if let Some(s) = scan_clean(axes, angle) {
+            return s;
+        }
+    }
+    scan_general(t, axes, angle, gap_dt, cfg)
+}
+
+/// [`scan`] of a recording without gaps or a saturation level, in one branch-free pass: when
+/// every sample is finite and no axis holds two equal consecutive values (so no run of identical
+/// values, `clip_run >= 2`), the recording is one segment without clipping. `None` otherwise
+/// (then the general pass decides).
+fn scan_clean(axes: [&[f64]; 3], angle: Option<&[f64]>) -> Option<Scan> {
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    let nf = |v: f64| u8::from(v.to_bits() & EXP == EXP);
+    let n = axes[0].len();
+    let [x, y, z] = axes;
+    if y.len() != n || z.len() != n || angle.is_some_and(|a| a.len() != n) {
+        return None;
+    }
+    let mut bad = 0u8;
+    let mut eq = 0u8;
+    for c in (1..n).step_by(CHUNK) {
+        let e = (c + CHUNK).min(n);
+        let (x0, x1) = (&x[c - 1..e - 1], &x[c..e]);
+        let (y0, y1) = (&y[c - 1..e - 1], &y[c..e]);
+        let (z0, z1) = (&z[c - 1..e - 1], &z[c..e]);
+        for i in 0..x1.len() {
+            bad |= nf(x1[i]) | nf(y1[i]) | nf(z1[i]);
+            eq |= u8::from(x1[i] == x0[i]) | u8::from(y1[i] == y0[i]) | u8::from(z1[i] == z0[i]);
+        }
+        if bad | eq != 0 {
+            return None;
+        }
+    }
+    let first = x.first().map_or(0, |&v| nf(v)) | y.first().map_or(0, |&v| nf(v)) | z.first().map_or(0, |&v| nf(v));
+    if first != 0 || angle.is_some_and(any_non_finite) {
+        return None;
+    }
+    Some(Scan { raw: vec![(0, n)], break_has_nan: vec![false, false], clips: Vec::new() })
+}
+
+/// [`scan`] in one general pass over the samples.
+fn scan_general(t: &[f64], axes: [&[f64]; 3], angle: Option<&[f64]>, gap_dt: f64, cfg: &PreprocessConfig) -> Scan {
     let n = t.len();
     let level = cfg.saturation_g.unwrap_or(f64::INFINITY);
     let mut raw: Vec<(usize, usize)> = Vec::new();
@@ -921,21 +1046,13 @@ fn scan(t: &[f64], axes: [&[f64]; 3], angle: Option<&[f64]>, gap_dt: f64, cfg: &
     break_has_nan.push(nan_pending);
     // Identical runs count as clipping only at the channel's extreme, and only if the channel is
     // not constant (e.g. an absent axis written as zeros).
-    let mut runs: Vec<(usize, usize)> = equal_runs
+    let runs: Vec<(usize, usize)> = equal_runs
         .into_iter()
         .filter(|&(k, _, _, v)| hi[k] > lo[k] && (v == hi[k] || v == lo[k]))
         .map(|(_, a, b, _)| (a, b))
         .chain(over_runs)
         .collect();
-    runs.sort_unstable();
-    let mut clips: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
-    for r in runs {
-        match clips.last_mut() {
-            Some(last) if r.0 <= last.1 + 1 => last.1 = last.1.max(r.1),
-            _ => clips.push(r),
-        }
-    }
-    Scan { raw, break_has_nan, clips }
+    Scan { raw, break_has_nan, clips: merge_runs(runs) }
 }
 
 /// The segments: the raw runs long enough to filter (`min_len`), each with what lies beyond its
@@ -991,16 +1108,30 @@ fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder>
     let mut theta = vec![0.0; a.len()];
     let mut corrected = false;
     for s in segments {
-        let mut acc = a[s.a];
-        theta[s.a] = acc;
-        for i in s.a + 1..s.b {
-            let mut d = a[i] - a[i - 1];
-            if !(-180.0..=180.0).contains(&d) {
-                d -= 360.0 * (d / 360.0).round();
-                corrected = true;
+        // theta = a + whole turns: each value exact to its own rounding (a running sum of the
+        // steps would accumulate one rounding per sample).
+        // Blocks without a wrap-around (every step within ±180 deg) take a branch-free loop.
+        const BLOCK: usize = 256;
+        let mut turns = 0.0;
+        theta[s.a] = a[s.a];
+        let mut lo = s.a + 1;
+        while lo < s.b {
+            let hi = (lo + BLOCK).min(s.b);
+            if max_step(&a[lo - 1..hi], |p, q| (q - p).abs()) <= 180.0 {
+                for (th, &v) in theta[lo..hi].iter_mut().zip(&a[lo..hi]) {
+                    *th = v + turns;
+                }
+            } else {
+                for i in lo..hi {
+                    let d = a[i] - a[i - 1];
+                    if !(-180.0..=180.0).contains(&d) {
+                        turns -= 360.0 * (d / 360.0).round();
+                        corrected = true;
+                    }
+                    theta[i] = a[i] + turns;
+                }
             }
-            acc += d;
-            theta[i] = acc;
+            lo = hi;
         }
     }
     let net: f64 = segments.iter().map(|s| theta[s.b - 1] - theta[s.a]).sum();
@@ -1013,36 +1144,39 @@ fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder>
             *v = -*v;
         }
     }
-    let in_range = segments.iter().all(|s| a[s.a..s.b].iter().all(|&v| (0.0..=360.0).contains(&v)));
+    let in_range = segments.iter().all(|s| {
+        let (lo, hi) = min_max(&a[s.a..s.b]);
+        lo >= 0.0 && hi <= 360.0
+    });
     let time: f64 = segments.iter().map(|s| t[s.b - 1] - t[s.a]).sum();
     Some(Encoder { theta, dir, wrapped: corrected && in_range, mean_rate: net.abs() / time })
 }
 
-/// Call `f(r0, r1, depth)` for each patch passage `[r0, r1)` of `z` (indices relative to `z`):
-/// entered below `PASSAGE_ENTER * level`, left above `PASSAGE_EXIT * level`; `r1 == z.len()` if
-/// the passage is still open at the end; `depth` its minimum.
-fn find_passages(z: &[f64], level: f64, mut f: impl FnMut(usize, usize, f64)) {
+/// Call `f(r0, r1, depth, at)` for each patch passage `[r0, r1)` of `z` (indices relative to
+/// `z`): entered below `PASSAGE_ENTER * level`, left above `PASSAGE_EXIT * level`; `r1 == z.len()`
+/// if the passage is still open at the end; `depth` its minimum, at index `at` (the first one).
+fn find_passages(z: &[f64], level: f64, mut f: impl FnMut(usize, usize, f64, usize)) {
     let (enter, exit) = (PASSAGE_ENTER * level, PASSAGE_EXIT * level);
-    let mut open: Option<(usize, f64)> = None;
+    let mut open: Option<(usize, f64, usize)> = None;
     for (i, &v) in z.iter().enumerate() {
         match open {
             None => {
                 if v < enter {
-                    open = Some((i, v));
+                    open = Some((i, v, i));
                 }
             }
-            Some((r0, d)) => {
+            Some((r0, d, at)) => {
                 if v > exit {
-                    f(r0, i, d);
+                    f(r0, i, d, at);
                     open = None;
                 } else if v < d {
-                    open = Some((r0, v));
+                    open = Some((r0, v, i));
                 }
             }
         }
     }
-    if let Some((r0, d)) = open {
-        f(r0, z.len(), d);
+    if let Some((r0, d, at)) = open {
+        f(r0, z.len(), d, at);
     }
 }
 
@@ -1170,25 +1304,103 @@ fn local_period_encoder(e: &Encoder, t: &[f64], c: usize, s: Segment, period_ref
     }
 }
 
-/// The span of one revolution around `c`: the samples within 180 deg of rolled angle either
-/// side; `Err(bound)` when the segment ends first.
-fn encoder_span(theta: &[f64], c: usize, s: Segment) -> Result<(usize, usize), Bound> {
+/// One revolution's span `[lo, hi]` (inclusive) and the search ranges of B (`[b_from, c]`) and
+/// D (`[c, d_to]`), a quarter revolution either side of the coarse centre `c`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Span {
+    lo: usize,
+    hi: usize,
+    b_from: usize,
+    d_to: usize,
+    /// The B range was cut by the recording's start (`b_from` is the first sample).
+    b_cut: bool,
+    /// The D range was cut by the recording's end (`d_to` is the last sample).
+    d_cut: bool,
+}
+
+/// The span of one revolution around `c`, given the centred half-spans: `left` is `Some(i)` when
+/// the samples reach one half revolution before `c` at `i`, `None` when the segment starts
+/// first, and likewise `right`. A half cut by the recording's first or last sample (not by a gap
+/// or a non-finite sample) is replaced by the one-revolution span shifted to lie inside
+/// (`shifted(end_side_is_left)` finds it): its mean is still a one-revolution mean. The B and D
+/// ranges keep a quarter revolution from `c` (the other half's length when one half is cut),
+/// clipped to the span. `Err(bound)`: no one-revolution span.
+fn make_span(
+    c: usize,
+    s: Segment,
+    left: Option<usize>,
+    right: Option<usize>,
+    shifted: impl FnOnce(bool) -> Option<usize>,
+) -> Result<Span, Bound> {
+    match (left, right) {
+        (Some(lo), Some(hi)) => {
+            Ok(Span { lo, hi, b_from: c - (c - lo) / 2, d_to: c + (hi - c) / 2, b_cut: false, d_cut: false })
+        }
+        (None, Some(hi_c)) if s.left == Bound::End => {
+            let hi = shifted(true).ok_or(s.right)?;
+            let q = (hi_c - c) / 2;
+            let b_cut = c - s.a < q;
+            Ok(Span { lo: s.a, hi, b_from: if b_cut { s.a } else { c - q }, d_to: c + q, b_cut, d_cut: false })
+        }
+        (Some(lo_c), None) if s.right == Bound::End => {
+            let lo = shifted(false).ok_or(s.left)?;
+            let q = (c - lo_c) / 2;
+            let last = s.b - 1;
+            let d_cut = last - c < q;
+            Ok(Span { lo, hi: last, b_from: c - q, d_to: if d_cut { last } else { c + q }, b_cut: false, d_cut })
+        }
+        (None, _) => Err(s.left),
+        (_, None) => Err(s.right),
+    }
+}
+
+/// The span of one revolution around `c` from the encoder: the samples within 180 deg of rolled
+/// angle either side, or (at the recording's ends) the first or last 360 deg ([`make_span`]).
+fn encoder_span(theta: &[f64], c: usize, s: Segment) -> Result<Span, Bound> {
     let tc = theta[c];
     let mut lo = c;
-    while tc - theta[lo] < 180.0 {
+    let left = loop {
+        if tc - theta[lo] >= 180.0 - ANGLE_EPS_DEG {
+            break Some(lo);
+        }
         if lo == s.a {
-            return Err(s.left);
+            break None;
         }
         lo -= 1;
-    }
+    };
     let mut hi = c;
-    while theta[hi] - tc < 180.0 {
+    let right = loop {
+        if theta[hi] - tc >= 180.0 - ANGLE_EPS_DEG {
+            break Some(hi);
+        }
         if hi + 1 >= s.b {
-            return Err(s.right);
+            break None;
         }
         hi += 1;
-    }
-    Ok((lo, hi))
+    };
+    make_span(c, s, left, right, |from_start| {
+        if from_start {
+            let t0 = theta[s.a];
+            (s.a..s.b).find(|&i| theta[i] - t0 >= 360.0 - ANGLE_EPS_DEG)
+        } else {
+            let t1 = theta[s.b - 1];
+            (s.a..s.b).rev().find(|&i| t1 - theta[i] >= 360.0 - ANGLE_EPS_DEG)
+        }
+    })
+}
+
+/// The span of one revolution around `c` without an encoder: `half` samples either side, or (at
+/// the recording's ends) the first or last `2 half + 1` samples ([`make_span`]).
+fn period_span(c: usize, half: usize, s: Segment) -> Result<Span, Bound> {
+    let left = c.checked_sub(half).filter(|&lo| lo >= s.a);
+    let right = Some(c + half).filter(|&hi| hi < s.b);
+    make_span(c, s, left, right, |from_start| {
+        if from_start {
+            Some(s.a + 2 * half).filter(|&hi| hi < s.b)
+        } else {
+            (s.b - 1).checked_sub(2 * half).filter(|&lo| lo >= s.a)
+        }
+    })
 }
 
 /// Whether any run overlaps `[lo, hi]`.
@@ -1197,11 +1409,14 @@ fn overlaps(runs: &[(usize, usize)], lo: usize, hi: usize) -> bool {
     runs.get(i).is_some_and(|r| r.0 <= hi)
 }
 
-/// Points B and D of `v_z` over the span `[lo, hi]` around the coarse centre `c`: their refined
-/// times, or `None` when either is not an interior extreme or `v_z(B) <= v_z(D)`.
-fn find_b_d(fz: &[f64], t: &[f64], lo: usize, c: usize, hi: usize, vz: &mut Vec<f64>) -> Option<(f64, f64)> {
-    let z = &fz[lo..=hi];
-    let ts = &t[lo..=hi];
+/// Points B and D of `v_z` over the span around the coarse centre `c`: their refined times.
+/// `Err(None)` when either is not an interior extreme of its range or `v_z(B) <= v_z(D)`;
+/// `Err(Some(left))` when an extreme lies on a range end cut by the recording's start
+/// (`left = true`) or end: the extreme may lie outside the recording.
+fn find_b_d(fz: &[f64], t: &[f64], sp: &Span, c: usize, vz: &mut Vec<f64>) -> Result<(f64, f64), Option<bool>> {
+    let lo = sp.lo;
+    let z = &fz[lo..=sp.hi];
+    let ts = &t[lo..=sp.hi];
     let mean = z.iter().sum::<f64>() / z.len() as f64;
     vz.clear();
     vz.reserve(z.len());
@@ -1212,16 +1427,22 @@ fn find_b_d(fz: &[f64], t: &[f64], lo: usize, c: usize, hi: usize, vz: &mut Vec<
         vz.push(acc);
     }
     let cc = c - lo;
-    let b_from = cc - (cc / 2);
-    let d_to = cc + (z.len() - 1 - cc) / 2;
-    let ib = b_from + dsp::argmax(&vz[b_from..=cc])?;
-    let id = cc + dsp::argmin(&vz[cc..=d_to])?;
-    if ib <= b_from || ib >= cc || id <= cc || id >= d_to || vz[ib] <= vz[id] {
-        return None;
+    let b_from = sp.b_from - lo;
+    let d_to = sp.d_to - lo;
+    let ib = b_from + dsp::argmax(&vz[b_from..=cc]).ok_or(None)?;
+    let id = cc + dsp::argmin(&vz[cc..=d_to]).ok_or(None)?;
+    if ib <= b_from && sp.b_cut {
+        return Err(Some(true));
     }
-    let t_b = refine_time(ts, vz, ib)?;
-    let t_d = refine_time(ts, vz, id)?;
-    Some((t_b, t_d))
+    if id >= d_to && sp.d_cut {
+        return Err(Some(false));
+    }
+    if ib <= b_from || ib >= cc || id <= cc || id >= d_to || vz[ib] <= vz[id] {
+        return Err(None);
+    }
+    let t_b = refine_time(ts, vz, ib).ok_or(None)?;
+    let t_d = refine_time(ts, vz, id).ok_or(None)?;
+    Ok((t_b, t_d))
 }
 
 /// Sub-sample time of the extreme of `v` at `i`: the parabola vertex through `i-1, i, i+1` (times
@@ -1348,8 +1569,79 @@ mod tests {
         // Level 10: enter below 2.5, leave above 3.5; chatter between 2.5 and 3.5 stays inside.
         let z = [10.0, 2.0, 3.0, 2.0, 3.4, 9.0, 10.0, 1.0, 0.5];
         let mut got = Vec::new();
-        find_passages(&z, 10.0, |a, b, d| got.push((a, b, d)));
-        assert_eq!(got, vec![(1, 5, 2.0), (7, 9, 0.5)]);
+        find_passages(&z, 10.0, |a, b, d, at| got.push((a, b, d, at)));
+        assert_eq!(got, vec![(1, 5, 2.0, 1), (7, 9, 0.5, 8)]);
+    }
+
+    #[test]
+    fn clean_scan_equals_the_general_scan() {
+        // Axes with clipped runs at the maximum and minimum, identical runs elsewhere (not
+        // clipping), a constant axis, runs just shorter than clip_run.
+        let n = 5000;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-4).collect();
+        let mut x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 10.0).collect();
+        let mut y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 3.0).collect();
+        let z = vec![1.5; n];
+        for v in &mut x[100..108] {
+            *v = 12.0; // clipped at the maximum, 8 samples
+        }
+        for v in &mut x[2000..2004] {
+            *v = 12.0; // 4 samples: shorter than clip_run 5
+        }
+        for v in &mut x[3000..3010] {
+            *v = 2.0; // identical but not at an extreme
+        }
+        for v in &mut y[4000..4005] {
+            *v = -4.0; // clipped at the minimum, exactly clip_run
+        }
+        for v in &mut y[4995..] {
+            *v = -4.0; // at the end
+        }
+        let angle: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3) % 360.0).collect();
+        let cfg = PreprocessConfig::default();
+        let general = scan_general(&t, [&x, &y, &z], Some(&angle), 1.5e-4, &cfg);
+        assert_eq!(general.clips, vec![(100, 107), (4000, 4004), (4995, 4999)]);
+        assert_eq!(scan(&t, [&x, &y, &z], Some(&angle), 1.5e-4, &cfg), general);
+        // Equal consecutive values (here the constant axis) leave the branch-free pass.
+        assert_eq!(scan_clean([&x, &y, &z], Some(&angle)), None);
+        // Without them it finds one clean segment, as the general pass does.
+        let w: Vec<f64> = (0..n).map(|i| (i as f64 * 0.23).sin()).collect();
+        let g = scan_general(&t, [&w, &w, &w], Some(&angle), 1.5e-4, &cfg);
+        assert_eq!(g.clips, vec![]);
+        assert_eq!(scan_clean([&w, &w, &w], Some(&angle)), Some(g));
+        let mut an = angle.clone();
+        an[77] = f64::INFINITY;
+        assert_eq!(scan_clean([&w, &w, &w], Some(&an)), None);
+        assert_eq!(
+            scan(&t, [&w, &w, &w], Some(&an), 1.5e-4, &cfg),
+            scan_general(&t, [&w, &w, &w], Some(&an), 1.5e-4, &cfg)
+        );
+        // A gap or a NaN leaves the clean path, with the general result.
+        let mut tg = t.clone();
+        for v in &mut tg[2500..] {
+            *v += 0.01;
+        }
+        assert_eq!(scan(&tg, [&x, &y, &z], None, 1.5e-4, &cfg), scan_general(&tg, [&x, &y, &z], None, 1.5e-4, &cfg));
+        assert_eq!(scan(&tg, [&x, &y, &z], None, 1.5e-4, &cfg).raw, vec![(0, 2500), (2500, n)]);
+        let mut xn = x.clone();
+        xn[10] = f64::NAN;
+        let g = scan_general(&t, [&xn, &y, &z], None, 1.5e-4, &cfg);
+        assert_eq!(scan(&t, [&xn, &y, &z], None, 1.5e-4, &cfg), g);
+        assert_eq!(g.raw, vec![(0, 10), (11, n)]);
+    }
+
+    #[test]
+    fn branch_free_helpers() {
+        assert!(!any_non_finite(&[1.0, -2.0, 0.0, f64::MAX]));
+        assert!(any_non_finite(&[1.0, f64::NAN]));
+        assert!(any_non_finite(&[f64::NEG_INFINITY]));
+        let t: Vec<f64> = (0..20).map(|i| (i * i) as f64).collect();
+        assert_eq!(max_step(&t, |p, q| q - p), 37.0);
+        assert_eq!(max_step(&t[..1], |p, q| q - p), f64::NEG_INFINITY);
+        let v: Vec<f64> = (0..21).map(|i| ((i * 7) % 13) as f64 - 6.0).collect();
+        assert_eq!(min_max(&v), (-6.0, 6.0));
+        assert_eq!(min_max(&[]), (f64::INFINITY, f64::NEG_INFINITY));
+        assert_eq!(merge_runs(vec![(5, 7), (0, 2), (3, 4), (10, 11)]), vec![(0, 7), (10, 11)]);
     }
 
     #[test]
