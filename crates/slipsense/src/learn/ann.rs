@@ -376,11 +376,12 @@ fn sign(v: f64) -> f64 {
 
 /// Preallocated buffers for full-batch gradients, reused by every step.
 ///
-/// The forward pass reads a *transposed* copy of the weights: layer `l` as a
-/// `(fan_in + 1) x fan_out` row-major block (`wt[k * fan_out + j] = W_l[k, j]`), so its loop runs
-/// over output units contiguously; the gradient `g` is accumulated in the natural layout, where
-/// each unit's `fan_in + 1` weights are contiguous (an axpy per unit and row). Both keep R's
-/// summation order: bias then inputs in order, rows in order.
+/// The one-row forward pass (prediction) reads a *transposed* copy of the weights: layer `l` as
+/// a `(fan_in + 1) x fan_out` row-major block (`wt[k * fan_out + j] = W_l[k, j]`), so its loop
+/// runs over output units contiguously. The batched gradient (training, see
+/// [`Workspace::gradient_batch`]) runs its forward pass from the natural layout `wn`, where each
+/// unit's `fan_in + 1` weights are contiguous, its deltas from `wt`, and accumulates `g` in the
+/// natural layout. All keep R's summation order: bias then inputs in order, rows in order.
 struct Workspace {
     layers: Vec<usize>,
     /// Start of each layer's block in the (transposed or not) weight vector.
@@ -388,10 +389,19 @@ struct Workspace {
     /// Start of each layer's units in `acts` / `deltas` (index `l` = output of layer `l`).
     unit_offsets: Vec<usize>,
     wt: Vec<f64>,
+    /// The weights in the natural layout (the batched forward pass reads these).
+    wn: Vec<f64>,
     /// The gradient, natural layout.
     g: Vec<f64>,
     acts: Vec<f64>,
+    #[cfg(test)]
     deltas: Vec<f64>,
+    /// Every layer's outputs for one block of rows, `[unit][row]` ([`BLOCK`] lanes per unit).
+    block_acts: Vec<f64>,
+    /// Every layer's deltas for one block, as `block_acts`.
+    block_deltas: Vec<f64>,
+    /// One hidden layer's inputs for a block, row-major with a leading 1.
+    block_rows: Vec<f64>,
 }
 
 impl Workspace {
@@ -402,6 +412,7 @@ impl Workspace {
             offsets.push(off);
             off += (p[0] + 1) * p[1];
         }
+        let widest = layers.iter().skip(1).copied().max().unwrap_or(0);
         let mut unit_offsets = Vec::with_capacity(layers.len());
         let mut u = 0;
         for &n in layers.iter().skip(1) {
@@ -413,13 +424,19 @@ impl Workspace {
             offsets,
             unit_offsets,
             wt: vec![0.0; off],
+            wn: vec![0.0; off],
             g: vec![0.0; off],
             acts: vec![0.0; u],
+            #[cfg(test)]
             deltas: vec![0.0; u],
+            block_acts: vec![0.0; u * BLOCK],
+            block_deltas: vec![0.0; u * BLOCK],
+            block_rows: vec![0.0; BLOCK * (widest + 1)],
         }
     }
 
     fn load_weights(&mut self, w: &[f64]) {
+        self.wn.copy_from_slice(w);
         for (l, p) in self.layers.windows(2).enumerate() {
             let (fi, fo) = (p[0] + 1, p[1]);
             let off = self.offsets[l];
@@ -459,8 +476,256 @@ impl Workspace {
         self.acts.last().copied().unwrap_or(0.0)
     }
 
-    /// Full-batch error `1/2 sum (y - yhat)^2`; the gradient is left in `self.g`.
+    /// Full-batch error `1/2 sum (y - yhat)^2` of `x`, `y`; the gradient is left in `self.g`.
+    #[cfg(test)]
     fn gradient(&mut self, x: &Matrix, y: &[f64]) -> f64 {
+        self.gradient_batch(&Batch::new(x, y))
+    }
+
+    /// Full-batch error `1/2 sum (y - yhat)^2`; the gradient is left in `self.g`.
+    ///
+    /// Rows are taken [`BLOCK`] at a time: the forward pass and the deltas run across the
+    /// block's rows (one vector lane per row), and each gradient weight accumulates the block's
+    /// rows in a register before it is stored. Every value is still computed with the same
+    /// operations in the same order as one row after another would (bias then inputs in order,
+    /// rows in order), so the result is bit-identical to the row-at-a-time gradient. On an
+    /// x86-64 CPU with AVX2 the same source compiled for AVX2 runs (chosen at run time; same bits).
+    fn gradient_batch(&mut self, b: &Batch) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above), the only feature `avx2::gradient`
+            // and the kernels it calls are compiled for.
+            return unsafe { avx2::gradient(self, b) };
+        }
+        portable::gradient(self, b)
+    }
+}
+
+/// Rows per block of the batched gradient (the lanes of its loops).
+const BLOCK: usize = 16;
+
+/// The training rows laid out once per fit for [`Workspace::gradient_batch`].
+struct Batch {
+    n: usize,
+    d: usize,
+    /// Per block of [`BLOCK`] rows, the inputs transposed: `xt[blk][k][r]`, zero padded.
+    xt: Vec<f64>,
+    /// Per row `[1, x_0, ..., x_{d-1}]` (the bias input first), row-major.
+    x1: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl Batch {
+    fn new(x: &Matrix, y: &[f64]) -> Batch {
+        let (n, d) = (x.n_rows(), x.n_cols());
+        let n_blocks = n.div_ceil(BLOCK);
+        let mut xt = vec![0.0; n_blocks * d * BLOCK];
+        let mut x1 = Vec::with_capacity(n * (d + 1));
+        for (i, row) in x.as_slice().chunks_exact(d).enumerate() {
+            let (blk, r) = (i / BLOCK, i % BLOCK);
+            for (k, &v) in row.iter().enumerate() {
+                xt[(blk * d + k) * BLOCK + r] = v;
+            }
+            x1.push(1.0);
+            x1.extend_from_slice(row);
+        }
+        Batch { n, d, xt, x1, y: y.to_vec() }
+    }
+}
+
+/// The batched gradient and its kernels, compiled once per instruction set by
+/// `batched_gradient!(attributes)`: the same source, so the same operations in the same order
+/// (Rust never fuses a multiply and an add), hence the same bits whatever the vector width.
+macro_rules! batched_gradient {
+    ($(#[$attr:meta])*) => {
+        /// Full-batch error and gradient (see [`Workspace::gradient_batch`]), the gradient left in `ws.g`.
+        $(#[$attr])*
+        pub(super) fn gradient(ws: &mut Workspace, b: &Batch) -> f64 {
+            ws.g.fill(0.0);
+            let n_layers = ws.layers.len() - 1;
+            let Workspace { layers, offsets, unit_offsets, wt, wn, g, block_acts, block_deltas, block_rows, .. } = ws;
+            let d = b.d;
+            let mut sse = 0.0;
+            for (blk, start) in (0..b.n).step_by(BLOCK).enumerate() {
+                let len = BLOCK.min(b.n - start);
+                // forward, one lane per row
+                for l in 0..n_layers {
+                    let (fan_in, fo) = (layers[l], layers[l + 1]);
+                    let w = &wn[offsets[l]..offsets[l] + (fan_in + 1) * fo];
+                    let uo = unit_offsets[l];
+                    let (before, after) = block_acts.split_at_mut(uo * BLOCK);
+                    let out = &mut after[..fo * BLOCK];
+                    let input: &[f64] = if l == 0 {
+                        &b.xt[blk * d * BLOCK..(blk + 1) * d * BLOCK]
+                    } else {
+                        &before[unit_offsets[l - 1] * BLOCK..]
+                    };
+                    affine_block(w, fan_in, input, out);
+                    if l + 1 < n_layers {
+                        for o in out.iter_mut() {
+                            *o = logistic(*o);
+                        }
+                    }
+                }
+                // output deltas yhat - y; padding lanes get 0 and are never accumulated
+                let last = unit_offsets[n_layers - 1] * BLOCK;
+                for r in 0..BLOCK {
+                    block_deltas[last + r] = if r < len {
+                        let e = block_acts[last + r] - b.y[start + r];
+                        sse += e * e;
+                        e
+                    } else {
+                        0.0
+                    };
+                }
+                // backward
+                for l in (0..n_layers).rev() {
+                    let (fan_in, fo) = (layers[l], layers[l + 1]);
+                    let off = offsets[l];
+                    let size = (fan_in + 1) * fo;
+                    let uo = unit_offsets[l];
+                    let (d_before, d_after) = block_deltas.split_at_mut(uo * BLOCK);
+                    let delta = &d_after[..fo * BLOCK];
+                    // the layer's inputs, row-major with a leading 1 for the bias
+                    let rows: &[f64] = if l == 0 {
+                        &b.x1[start * (d + 1)..(start + len) * (d + 1)]
+                    } else {
+                        let a = &block_acts[unit_offsets[l - 1] * BLOCK..uo * BLOCK];
+                        let rm = &mut block_rows[..len * (fan_in + 1)];
+                        for (r, row) in rm.chunks_exact_mut(fan_in + 1).enumerate() {
+                            row[0] = 1.0;
+                            for (k, v) in row[1..].iter_mut().enumerate() {
+                                *v = a[k * BLOCK + r];
+                            }
+                        }
+                        rm
+                    };
+                    accumulate_block(&mut g[off..off + size], fan_in + 1, delta, rows, len);
+                    if l > 0 {
+                        let w = &wt[off..off + size];
+                        let pu = unit_offsets[l - 1];
+                        let a = &block_acts[pu * BLOCK..uo * BLOCK];
+                        let prev = &mut d_before[pu * BLOCK..];
+                        back_block(w, fan_in, fo, delta, a, prev);
+                    }
+                }
+            }
+            0.5 * sse
+        }
+
+        /// One layer's affine map for a block: `out[j][r] = w[j][0] + sum_k input[k][r] * w[j][k + 1]`
+        /// (`w`: the layer's weights in the natural layout, unit `j`'s `fan_in + 1` weights contiguous;
+        /// `input`: `fan_in x BLOCK`; `out`: `fo x BLOCK`), summed in the order of `k` as [`affine`].
+        /// Two units at a time share each input load.
+        $(#[$attr])*
+        #[inline(never)]
+        pub(super) fn affine_block(w: &[f64], fan_in: usize, input: &[f64], out: &mut [f64]) {
+            let fi1 = fan_in + 1;
+            let input = &input[..fan_in * BLOCK];
+            let mut units = w.chunks_exact(fi1).zip(out.chunks_exact_mut(BLOCK));
+            while let Some((w0, o0)) = units.next() {
+                let Some((w1, o1)) = units.next() else {
+                    let mut a0 = [w0[0]; BLOCK];
+                    for (u, &v0) in input.chunks_exact(BLOCK).zip(&w0[1..]) {
+                        for r in 0..BLOCK {
+                            a0[r] += u[r] * v0;
+                        }
+                    }
+                    o0.copy_from_slice(&a0);
+                    break;
+                };
+                let mut a0 = [w0[0]; BLOCK];
+                let mut a1 = [w1[0]; BLOCK];
+                for ((u, &v0), &v1) in input.chunks_exact(BLOCK).zip(&w0[1..]).zip(&w1[1..]) {
+                    for r in 0..BLOCK {
+                        a0[r] += u[r] * v0;
+                        a1[r] += u[r] * v1;
+                    }
+                }
+                o0.copy_from_slice(&a0);
+                o1.copy_from_slice(&a1);
+            }
+        }
+
+        /// `g[j][c] += sum_r rows[r][c] * delta[j][r]` over the block's first `len` rows, in row order
+        /// (`g`: `fo x fi1`, natural layout; `rows`: `len x fi1`; `delta`: `fo x BLOCK`), a full block
+        /// by [`accumulate_rows`].
+        $(#[$attr])*
+        #[inline(never)]
+        pub(super) fn accumulate_block(g: &mut [f64], fi1: usize, delta: &[f64], rows: &[f64], len: usize) {
+            for (gj, dj) in g.chunks_exact_mut(fi1).zip(delta.chunks_exact(BLOCK)) {
+                match <&[f64; BLOCK]>::try_from(dj) {
+                    Ok(dj) if len == BLOCK => accumulate_rows(gj, dj, rows, fi1),
+                    _ => {
+                        // the last, partial block: one row after another
+                        for (row, &dr) in rows.chunks_exact(fi1).zip(dj).take(len) {
+                            for (gq, u) in gj.iter_mut().zip(row) {
+                                *gq += u * dr;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+
+        /// Deltas of the layer below for a block: `prev[k][r] = a (1 - a) * sum_j w[(k + 1) * fo + j] * delta[j][r]`
+        /// with `a = acts[k][r]`, the sum in the order of `j` from 0.
+        $(#[$attr])*
+        #[inline(never)]
+        pub(super) fn back_block(w: &[f64], fan_in: usize, fo: usize, delta: &[f64], acts: &[f64], prev: &mut [f64]) {
+            for k in 0..fan_in {
+                let mut s = [0.0; BLOCK];
+                let wk = &w[(k + 1) * fo..(k + 2) * fo];
+                for (&wkj, dj) in wk.iter().zip(delta.chunks_exact(BLOCK)) {
+                    for r in 0..BLOCK {
+                        s[r] += wkj * dj[r];
+                    }
+                }
+                let a = &acts[k * BLOCK..(k + 1) * BLOCK];
+                let p = &mut prev[k * BLOCK..(k + 1) * BLOCK];
+                for r in 0..BLOCK {
+                    p[r] = a[r] * (1.0 - a[r]) * s[r];
+                }
+            }
+        }
+    };
+}
+
+/// The batched gradient for any CPU (x86-64: SSE2).
+mod portable {
+    use super::{accumulate_rows, logistic, Batch, Workspace, BLOCK};
+    batched_gradient!();
+}
+
+/// The batched gradient compiled for AVX2, chosen at run time when the CPU has it.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{accumulate_rows, logistic, Batch, Workspace, BLOCK};
+    batched_gradient!(#[target_feature(enable = "avx2")]);
+}
+
+/// `g[q] += sum_r rows[r][q] * dj[r]` over a full block, in row order: the loop over `q` is the
+/// vectorised one, each `g[q]` taking the block's rows in turn in a register.
+#[inline(always)]
+fn accumulate_rows(g: &mut [f64], dj: &[f64; BLOCK], rows: &[f64], fi1: usize) {
+    let (Some(g), Some(rows)) = (g.get_mut(..fi1), rows.get(..BLOCK * fi1)) else {
+        return;
+    };
+    let rws: [&[f64]; BLOCK] = std::array::from_fn(|r| &rows[r * fi1..(r + 1) * fi1]);
+    for (q, gq) in g.iter_mut().enumerate() {
+        let mut a = *gq;
+        for r in 0..BLOCK {
+            a += rws[r][q] * dj[r];
+        }
+        *gq = a;
+    }
+}
+
+#[cfg(test)]
+impl Workspace {
+    /// The row-at-a-time gradient the batched one replaced, kept as the tests' reference: the
+    /// batched gradient must equal it bit for bit.
+    fn gradient_rowwise(&mut self, x: &Matrix, y: &[f64]) -> f64 {
         self.g.fill(0.0);
         let n_layers = self.layers.len() - 1;
         let d = x.n_cols();
@@ -574,8 +839,9 @@ fn train(
     let mut o = vec![0.0; n_w];
     let mut dw = vec![0.0; n_w];
 
+    let batch = Batch::new(x, y);
     ws.load_weights(&w);
-    let mut err = ws.gradient(x, y);
+    let mut err = ws.gradient_batch(&batch);
     ws.store_gradient(&mut g);
     let mut crit = max_abs(&g);
     let mut prev_err = f64::INFINITY;
@@ -632,11 +898,11 @@ fn train(
         }
         prev_err = err;
         ws.load_weights(&w);
-        err = ws.gradient(x, y);
+        err = ws.gradient_batch(&batch);
         ws.store_gradient(&mut g);
         crit = max_abs(&g);
         updates += 1;
-        if updates % 256 == 0 {
+        if updates.is_multiple_of(256) {
             progress.update(updates as u64, p.stepmax as u64);
         }
         if !(crit.is_finite() && err.is_finite()) {
@@ -826,6 +1092,46 @@ mod tests {
                 "weight {i}: {fd} vs {}",
                 g[i]
             );
+        }
+    }
+
+    #[test]
+    fn batched_gradient_is_bit_identical_to_row_at_a_time() {
+        // The batched gradient must reproduce the row-at-a-time one (R neuralnet's order) exactly:
+        // odd row counts (partial blocks), input counts around the chunk sizes, several depths.
+        use rand::Rng;
+        let mut rng = ChaCha8Rng::seed_from_u64(42);
+        for (n, d, hidden) in [
+            (1, 1, vec![1]),
+            (7, 3, vec![10, 5]),
+            (8, 9, vec![3]),
+            (9, 20, vec![7, 2, 4]),
+            (33, 60, vec![10, 5]),
+            (100, 13, vec![11, 6]),
+            (17, 4, vec![2, 2, 2, 2]),
+        ] {
+            let x = Matrix::new((0..n * d).map(|_| rng.gen::<f64>()).collect(), n, d).unwrap();
+            let y: Vec<f64> = (0..n).map(|_| rng.gen::<f64>()).collect();
+            let p = AnnParams { hidden: hidden.clone(), ..AnnParams::default() }.check().unwrap();
+            let layers = p.layers(d);
+            let w = p.start_weights(d, n as u64);
+            let mut ws = Workspace::new(layers);
+            ws.load_weights(&w);
+            let e_row = ws.gradient_rowwise(&x, &y);
+            let g_row = ws.g.clone();
+            let batch = Batch::new(&x, &y);
+            // the dispatched gradient (AVX2 where the CPU has it), then the portable one
+            for path in ["dispatched", "portable"] {
+                let e_blk = if path == "portable" {
+                    portable::gradient(&mut ws, &batch)
+                } else {
+                    ws.gradient_batch(&batch)
+                };
+                assert_eq!(e_row.to_bits(), e_blk.to_bits(), "{path} error, n {n} d {d} {hidden:?}");
+                for (k, (a, b)) in g_row.iter().zip(&ws.g).enumerate() {
+                    assert_eq!(a.to_bits(), b.to_bits(), "{path} weight {k}, n {n} d {d} {hidden:?}: {a} vs {b}");
+                }
+            }
         }
     }
 
