@@ -321,7 +321,6 @@ pub(crate) struct Seg {
 pub(crate) struct Workspace {
     /// Two buffers of `n_features * n_in` entries; input `f` at `f * n_in ..`.
     bufs: [Vec<Entry>; 2],
-    scratch: Vec<Entry>,
     n_in: usize,
     goes_left: Vec<u8>,
     /// `w_i z_i` per row.
@@ -341,7 +340,6 @@ impl Workspace {
                 vec![Entry::default(); n * pre.n_features],
                 vec![Entry::default(); n * pre.n_features],
             ],
-            scratch: Vec::new(),
             n_in: 0,
             goes_left: vec![0; n],
             wz: vec![0.0; n],
@@ -685,30 +683,21 @@ fn best_split(
 }
 
 /// Stable partition of `src` into `dst`: rows marked in `goes_left` first (there are `n_left`).
-/// Branch-free: every entry is written to both the next left slot of `dst` and the next right
-/// slot of `scratch` (one write is wasted and later overwritten); the right part is copied
-/// after. `scratch` needs `src.len() + 1` entries.
+/// Branch-free, one write per entry: a left row goes to the next slot from the front, a right
+/// row to the next slot from `n_left` on.
 #[inline]
-fn part_into(
-    src: &[Entry],
-    dst: &mut [Entry],
-    scratch: &mut [Entry],
-    goes_left: &[u8],
-    n_left: usize,
-) {
+fn part_into(src: &[Entry], dst: &mut [Entry], goes_left: &[u8], n_left: usize) {
     let n = src.len();
     let dst = &mut dst[..n];
-    let scratch = &mut scratch[..=n];
     let mut l = 0usize;
-    let mut r = 0usize;
+    let mut r = n_left;
     for &e in src {
-        let g = usize::from(goes_left[e.row()] != 0);
-        dst[l.min(n - 1)] = e;
-        scratch[r.min(n)] = e;
-        l += g;
-        r += 1 - g;
+        let g = goes_left[e.row()] != 0;
+        let at = if g { l } else { r };
+        dst[at.min(n - 1)] = e;
+        l += usize::from(g);
+        r += usize::from(!g);
     }
-    dst[n_left..].copy_from_slice(&scratch[..n - n_left]);
 }
 
 /// Split segment `seg` at `split`: every input's rows move, stably partitioned, to the other
@@ -736,14 +725,13 @@ fn partition(
     };
     let goes_left = &ws.goes_left;
     let (a, b, n_left) = (seg.a, seg.b, split.pos);
-    let one = |scratch: &mut Vec<Entry>, (f, d): (usize, &mut [Entry])| {
+    let one = |(f, d): (usize, &mut [Entry])| {
         let s = &src[f * stride + a..f * stride + b];
         let d = &mut d[a..b];
         if f == f_split {
             d.copy_from_slice(s);
         } else {
-            scratch.resize(s.len() + 1, Entry::default());
-            part_into(s, d, scratch, goes_left, n_left);
+            part_into(s, d, goes_left, n_left);
         }
     };
     if parallel {
@@ -753,18 +741,12 @@ fn partition(
             .par_chunks_mut(group * n_in)
             .enumerate()
             .for_each(|(gi, chunk)| {
-                let mut scratch = Vec::new();
                 for (k, d) in chunk.chunks_mut(n_in).enumerate() {
-                    one(&mut scratch, (gi * group + k, d));
+                    one((gi * group + k, d));
                 }
             });
     } else {
-        let mut scratch = std::mem::take(&mut ws.scratch);
-        dst[..p * n_in]
-            .chunks_mut(n_in)
-            .enumerate()
-            .for_each(|x| one(&mut scratch, x));
-        ws.scratch = scratch;
+        dst[..p * n_in].chunks_mut(n_in).enumerate().for_each(one);
     }
     let mid = a + n_left;
     (
