@@ -1011,11 +1011,8 @@ mod tests {
             let batch = Batch::new(&x, &y);
             // the dispatched gradient (AVX2 where the CPU has it), then the portable one
             for path in ["dispatched", "portable"] {
-                let e_blk = if path == "portable" {
-                    portable::gradient(&mut ws, &batch)
-                } else {
-                    ws.gradient_batch(&batch)
-                };
+                let e_blk =
+                    if path == "portable" { portable::gradient(&mut ws, &batch) } else { ws.gradient_batch(&batch) };
                 assert_eq!(e_row.to_bits(), e_blk.to_bits(), "{path} error, n {n} d {d} {hidden:?}");
                 for (k, (a, b)) in g_row.iter().zip(&ws.g).enumerate() {
                     assert_eq!(a.to_bits(), b.to_bits(), "{path} weight {k}, n {n} d {d} {hidden:?}: {a} vs {b}");

@@ -304,10 +304,7 @@ impl Workspace {
     pub(crate) fn new(pre: &Presorted) -> Workspace {
         let n = pre.n_rows;
         Workspace {
-            bufs: [
-                vec![Entry::default(); n * pre.n_features],
-                vec![Entry::default(); n * pre.n_features],
-            ],
+            bufs: [vec![Entry::default(); n * pre.n_features], vec![Entry::default(); n * pre.n_features]],
             n_in: 0,
             goes_left: vec![0; n],
             wz: vec![0.0; n],
@@ -611,14 +608,11 @@ fn partition(pre: &Presorted, ws: &mut Workspace, seg: Seg, split: &Split, paral
     if parallel {
         // One contiguous group of inputs per thread.
         let group = p.div_ceil(rayon::current_num_threads()).max(1);
-        dst[..p * n_in]
-            .par_chunks_mut(group * n_in)
-            .enumerate()
-            .for_each(|(gi, chunk)| {
-                for (k, d) in chunk.chunks_mut(n_in).enumerate() {
-                    one((gi * group + k, d));
-                }
-            });
+        dst[..p * n_in].par_chunks_mut(group * n_in).enumerate().for_each(|(gi, chunk)| {
+            for (k, d) in chunk.chunks_mut(n_in).enumerate() {
+                one((gi * group + k, d));
+            }
+        });
     } else {
         dst[..p * n_in].chunks_mut(n_in).enumerate().for_each(one);
     }
