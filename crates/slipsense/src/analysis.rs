@@ -444,37 +444,15 @@ fn lsq_parabola(pts: &[(f64, f64)]) -> Option<(f64, f64, f64)> {
     if scale.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || pts.len() < 3 {
         return None;
     }
-    let mut m = [0.0f64; 5];
-    let mut v = [0.0f64; 3];
+    let mut fit = dsp::ParabolaFit::default();
     for &(x, y) in pts {
-        let x = x / scale;
-        let x2 = x * x;
-        m[0] += 1.0;
-        m[1] += x;
-        m[2] += x2;
-        m[3] += x2 * x;
-        m[4] += x2 * x2;
-        v[0] += y;
-        v[1] += x * y;
-        v[2] += x2 * y;
+        fit.add(x / scale, y);
     }
-    let det3 = |a: [[f64; 3]; 3]| {
-        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
-    };
-    let a = [[m[0], m[1], m[2]], [m[1], m[2], m[3]], [m[2], m[3], m[4]]];
-    let d = det3(a);
-    if d.abs().partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+    if fit.determinant().abs().partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
-    let col = |j: usize| {
-        let mut b = a;
-        for (row, vi) in b.iter_mut().zip(v) {
-            row[j] = vi;
-        }
-        det3(b) / d
-    };
-    Some((col(0), col(1) / scale, col(2) / (scale * scale)))
+    let (c0, c1, c2) = fit.solve();
+    Some((c0, c1 / scale, c2 / (scale * scale)))
 }
 
 /// `y(x)` linearly interpolated at each grid point (NaN outside `x`'s range).

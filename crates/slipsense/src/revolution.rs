@@ -1465,35 +1465,11 @@ fn refine_time(ts: &[f64], v: &[f64], i: usize) -> Option<f64> {
 fn ls_parabola(theta: &[f64], t: &[f64], lo: usize, hi: usize, t_c: f64, c: usize) -> (f64, f64, f64) {
     let base = theta[c];
     let scale = 0.5 * (t[hi] - t[lo]);
-    let mut m = [0.0f64; 5]; // sum of x^k, k = 0..4
-    let mut v = [0.0f64; 3]; // sum of x^k y, k = 0..2
+    let mut fit = dsp::ParabolaFit::default();
     for i in lo..=hi {
-        let x = (t[i] - t_c) / scale;
-        let y = theta[i] - base;
-        let x2 = x * x;
-        m[0] += 1.0;
-        m[1] += x;
-        m[2] += x2;
-        m[3] += x2 * x;
-        m[4] += x2 * x2;
-        v[0] += y;
-        v[1] += x * y;
-        v[2] += x2 * y;
+        fit.add((t[i] - t_c) / scale, theta[i] - base);
     }
-    let det3 = |a: [[f64; 3]; 3]| {
-        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
-    };
-    let a = [[m[0], m[1], m[2]], [m[1], m[2], m[3]], [m[2], m[3], m[4]]];
-    let d = det3(a);
-    let col = |j: usize| {
-        let mut b = a;
-        for (row, vi) in b.iter_mut().zip(v) {
-            row[j] = vi;
-        }
-        det3(b) / d
-    };
-    let (c0, c1, c2) = (col(0), col(1), col(2));
+    let (c0, c1, c2) = fit.solve();
     (base + c0, c1 / scale, c2 / (scale * scale))
 }
 

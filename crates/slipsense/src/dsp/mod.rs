@@ -16,12 +16,14 @@ mod butterworth;
 mod filtfilt;
 mod integrate;
 mod interp;
+mod lsq;
 mod peaks;
 
 pub use butterworth::{butter_lowpass_sos, MAX_ORDER};
 pub use filtfilt::{padlen, sosfilt_in_place, sosfilt_zi, sosfiltfilt, sosfiltfilt_into, sosfiltfilt_into3};
 pub use integrate::{cumulative_trapezoid, cumulative_trapezoid_into};
 pub use interp::{interp_linear, lerp};
+pub use lsq::ParabolaFit;
 pub use peaks::{argmax, argmin, parabola_vertex, refine_extreme};
 
 /// Errors of filter design and filtering.
