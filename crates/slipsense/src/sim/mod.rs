@@ -81,8 +81,8 @@ pub mod rig;
 pub mod tire;
 
 pub use plan::{
-    DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RunLength, RunSpec, SensorParams, TireParams,
-    PAPER_PLAN_TOML,
+    DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RunLength, RunSpec, SensorParams, SpeedProgramme,
+    TireParams, PAPER_PLAN_TOML, SPEED_CHANGES_PLAN_TOML,
 };
 
 use rand::{Rng, SeedableRng};
@@ -92,7 +92,7 @@ use rand_distr::StandardNormal;
 use crate::recording::{Recording, Reference, Series, TruthRow};
 use crate::G;
 use magic_formula::MagicFormula;
-use rig::Controller;
+use rig::{Controller, SpeedProfile};
 use tire::{Liner, PatchGeometry};
 
 use std::f64::consts::{PI, TAU};
@@ -180,7 +180,7 @@ fn bad_run(spec: &RunSpec, key: &str, value: impl ToString, expected: &str) -> S
     SimError::BadRun { run: spec.name.clone(), key: key.into(), value: value.to_string(), expected: expected.into() }
 }
 
-fn check_spec(spec: &RunSpec) -> Result<(), SimError> {
+fn check_spec(plan: &Plan, spec: &RunSpec) -> Result<(), SimError> {
     let ok = |v: f64, lo: f64, hi: f64| v.is_finite() && v > lo && v <= hi;
     if !ok(spec.vx_kmh, 0.0, 400.0) {
         return Err(bad_run(spec, "vx_kmh", spec.vx_kmh, "a speed in (0, 400] km/h"));
@@ -200,16 +200,23 @@ fn check_spec(spec: &RunSpec) -> Result<(), SimError> {
         return Err(bad_run(spec, "programme", format!("{slips:?}"), "slips in [-0.5, 0.5]"));
     }
     match spec.length {
-        RunLength::Revolutions(n) if (1..=10_000_000).contains(&n) => Ok(()),
-        RunLength::Duration(s) if ok(s, 0.0, 3600.0) => Ok(()),
-        l => Err(bad_run(spec, "length", format!("{l:?}"), "1..=1e7 revolutions or (0, 3600] s")),
+        RunLength::Revolutions(n) if (1..=10_000_000).contains(&n) => {}
+        RunLength::Duration(s) if ok(s, 0.0, 3600.0) => {}
+        l => return Err(bad_run(spec, "length", format!("{l:?}"), "1..=1e7 revolutions or (0, 3600] s")),
     }
+    if let Some(p) = &spec.speed_programme {
+        let re = PatchGeometry::new(&plan.tire, spec.fz_n).effective_radius_m;
+        let run_s = rig::nominal_run_s(Some(p), spec.vx_kmh, spec.length, re);
+        plan::check_speed(p, Some(run_s))
+            .map_err(|(key, value, expected)| bad_run(spec, &format!("speed_programme.{key}"), value, &expected))?;
+    }
+    Ok(())
 }
 
 /// Simulate one run. Deterministic for `(plan, spec, index, seed)`; runs are independent.
 pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Result<SimRun, SimError> {
     plan.validate()?;
-    check_spec(spec)?;
+    check_spec(plan, spec)?;
     let tire = &plan.tire;
     let sensor = &plan.sensor;
     let fs = plan.daq_hz;
@@ -221,10 +228,14 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     let vx = spec.vx_kmh / 3.6;
     let re = geom.effective_radius_m;
     let rev_s = TAU * re / vx;
-    let run_s = match spec.length {
-        RunLength::Revolutions(n) => (n as f64 + 1.0) * rev_s,
-        RunLength::Duration(s) => s,
+    let run_s = match (&spec.speed_programme, spec.length) {
+        (None, RunLength::Revolutions(n)) => (n as f64 + 1.0) * rev_s,
+        (Some(p), length) => rig::nominal_run_s(Some(p), spec.vx_kmh, length, re),
+        (None, RunLength::Duration(s)) => s,
     };
+    // the belt speed Vx(t) and its rate (m/s, m/s²); `None`: constant at `vx`
+    let belt = spec.speed_programme.as_ref().map(|p| SpeedProfile::new(p, run_s));
+    let belt_at = |t: f64| belt.as_ref().map_or((vx, 0.0), |b| b.at(t));
 
     let base = seed ^ splitmix64(index as u64);
     let stream = |k: u64| {
@@ -257,11 +268,11 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     let tau = plan.rig.controller_tau_s;
     let kappa0 = rig::command(&spec.programme, 0.0, run_s);
     let mut ctrl = Controller::new(kappa0, tau, dt);
-    let omega_of = |k: f64| vx * (1.0 + k) / re;
+    let omega_of = |v: f64, k: f64| v * (1.0 + k) / re;
     let fx0 = mf.fx(kappa0);
     let shift0 = Liner::new(tire, &geom, fx0, fz).shift_rad;
     let mut theta = shift0 - margin_start; // sensor polar angle from the downward vertical
-    let mut omega = omega_of(kappa0);
+    let mut omega = omega_of(belt_at(0.0).0, kappa0);
 
     let (n_revs, max_samples) = match spec.length {
         RunLength::Revolutions(n) => (n, ((3.0 * run_s + 10.0) * fs) as usize),
@@ -288,7 +299,7 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     let mut truth = Vec::new();
 
     let counts = f64::from(sensor.encoder_counts);
-    let ring_amp = sensor.ringing_g * (spec.vx_kmh / 60.0).powi(2);
+    let ring_amp = sensor.ringing_g * (spec.vx_kmh / 60.0).powi(2); // at the constant speed
     let ring_tau = sensor.ringing_decay_s;
     let mut bursts: [Option<Burst>; 2] = [None, None];
     let mut gains: Vec<f64> = Vec::with_capacity(n_revs.min(1 << 20) + 4);
@@ -310,14 +321,20 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     let mut rig_phase = 0usize; // i mod ratio
     while i < max_samples {
         let t = i as f64 / fs;
+        let (vx_t, vx_dot) = belt_at(t);
         if i > 0 {
             ctrl.step(rig::command(&spec.programme, t, run_s));
-            let w = omega_of(ctrl.kappa);
+            let w = omega_of(vx_t, ctrl.kappa);
             theta += 0.5 * (omega + w) * dt;
             omega = w;
         }
         let kappa = ctrl.kappa;
-        let omega_dot = vx * ctrl.kappa_dot / re;
+        // d/dt of Vx (1 + kappa) / Re; the constant-speed form kept as it was (same bits)
+        let omega_dot = if belt.is_some() {
+            (vx_dot * (1.0 + kappa) + vx_t * ctrl.kappa_dot) / re
+        } else {
+            vx * ctrl.kappa_dot / re
+        };
         // the force and the liner's shape, recomputed when the slip has moved by more than 1e-9
         // (an Fx change below 1e-4 N): a settled step costs no Magic Formula or shape per sample
         if (kappa - cached.0).abs() > 1e-9 || i == 0 {
@@ -361,7 +378,9 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
                 if phi_p < edge && phi >= edge && ring_amp > 0.0 {
                     let s = (edge - phi_p) / (phi - phi_p);
                     let f_hz = rng_ring.gen_range(sensor.ringing_min_hz..=sensor.ringing_max_hz);
-                    let amp = ring_amp * rng_ring.gen_range(0.7..1.3);
+                    // the impact grows with the belt speed at the moment
+                    let ring = if belt.is_some() { sensor.ringing_g * (vx_t * 3.6 / 60.0).powi(2) } else { ring_amp };
+                    let amp = ring * rng_ring.gen_range(0.7..1.3);
                     let burst = Burst { t0: tp + s * dt, amp, omega: TAU * f_hz };
                     // a free slot, else replace the older burst
                     let slot = match (bursts[0], bursts[1]) {
@@ -426,7 +445,8 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
             r_slip.push(kappa + plan.rig.slip_noise * n(&mut rng_rig));
             r_fx.push(fx + plan.rig.fx_noise_n * n(&mut rng_rig));
             r_fz.push(fz + plan.rig.fz_noise_n * n(&mut rng_rig));
-            r_vx.push(spec.vx_kmh + plan.rig.vx_noise_kmh * n(&mut rng_rig));
+            let vx_kmh = if belt.is_some() { vx_t * 3.6 } else { spec.vx_kmh };
+            r_vx.push(vx_kmh + plan.rig.vx_noise_kmh * n(&mut rng_rig));
         }
         rig_phase = if rig_phase + 1 == ratio { 0 } else { rig_phase + 1 };
         i += 1;

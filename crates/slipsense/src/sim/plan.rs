@@ -7,10 +7,16 @@
 use serde::{Deserialize, Serialize};
 
 use super::magic_formula::MagicFormula;
+use super::rig;
+use super::tire::PatchGeometry;
 use super::SimError;
 
 /// The paper's campaign as TOML, with every key and its default (see the module docs).
 pub const PAPER_PLAN_TOML: &str = include_str!("paper.toml");
+
+/// A short campaign with belt-speed changes (a ramp, and steps) and gaps, for tests of speed
+/// changes; about 32 s of recording in all (see the file's comments).
+pub const SPEED_CHANGES_PLAN_TOML: &str = include_str!("speed_changes.toml");
 
 /// A simulation plan: rates, models and the data sets to simulate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -227,7 +233,9 @@ impl Default for FaultParams {
 pub struct DatasetPlan {
     /// Data set number written to the manifest: 1..=255 except 4 (the paper's union).
     pub id: u8,
-    /// Belt speeds, km/h, each in (0, 400].
+    /// Belt speeds, km/h, each in (0, 400]: one run per speed and load, each at a constant speed.
+    /// Exclusive with `speed_programme` (absent or empty when that is given).
+    #[serde(default)]
     pub speeds_kmh: Vec<f64>,
     /// Vertical loads, N, each in (0, 20000].
     pub loads_n: Vec<f64>,
@@ -245,6 +253,46 @@ pub struct DatasetPlan {
     pub duration_s: Option<f64>,
     /// The slip programme.
     pub programme: Programme,
+    /// A belt-speed programme (absent: each run at one constant speed of `speeds_kmh`). With it,
+    /// the data set has one run per load, whose belt speed follows the programme.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_programme: Option<SpeedProgramme>,
+}
+
+/// Default belt acceleration between the levels of a [`SpeedProgramme::Steps`], m/s².
+pub const DEFAULT_BELT_ACCEL_MPS2: f64 = 2.0;
+
+/// A rig belt-speed programme: the belt speed `Vx(t)` over the run, piecewise linear in time
+/// (see [`super::rig::SpeedProfile`]). Speeds are in km/h, each in (0, 400].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum SpeedProgramme {
+    /// `from_kmh` until `start_s`, then linear to `to_kmh` over `ramp_s`, then `to_kmh`.
+    Ramp {
+        /// Speed at the start, km/h.
+        from_kmh: f64,
+        /// Speed at the end of the ramp, km/h.
+        to_kmh: f64,
+        /// When the ramp starts, s. Default 0, range [0, 3600].
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        start_s: Option<f64>,
+        /// How long the ramp lasts, s, in (0, 3600]. Absent: until the run's nominal end.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        ramp_s: Option<f64>,
+    },
+    /// Each level held in turn; the belt moves from one level to the next at `accel_mps2`,
+    /// starting at the level's start time (so the transition is part of the new level's hold).
+    Steps {
+        /// The levels, km/h, in order (at least one).
+        levels_kmh: Vec<f64>,
+        /// How long each level lasts, s, in (0, 3600] (absent: an equal share of the run).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        hold_s: Option<f64>,
+        /// Belt acceleration between levels, m/s². Default 2, range (0, 50]; each transition
+        /// must fit in its hold.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        accel_mps2: Option<f64>,
+    },
 }
 
 /// A rig slip programme: the commanded slip ratio over time, which the rig's first-order
@@ -294,7 +342,8 @@ pub struct RunSpec {
     pub name: String,
     /// Data set number.
     pub dataset: u8,
-    /// Nominal belt speed, km/h.
+    /// Nominal belt speed, km/h: the constant speed, or with a `speed_programme` its time mean
+    /// over the run's nominal length ([`super::rig::SpeedProfile::mean_kmh`]).
     pub vx_kmh: f64,
     /// Nominal vertical load, N.
     pub fz_n: f64,
@@ -302,6 +351,8 @@ pub struct RunSpec {
     pub mu: f64,
     /// The slip programme.
     pub programme: Programme,
+    /// The belt-speed programme (`None`: constant at `vx_kmh`).
+    pub speed_programme: Option<SpeedProgramme>,
     /// The run's length.
     pub length: RunLength,
 }
@@ -325,8 +376,84 @@ fn slip(key: &str, v: f64) -> Result<(), SimError> {
     range(key, v, -0.5, 0.5, false)
 }
 
+/// A belt-speed programme's values against their documented ranges and, given the run's nominal
+/// length `run_s`, whether it fits the run: a ramp without `ramp_s` must start before the run's
+/// end, and each step's transition must fit in its hold. The error is `(field, value, expected)`.
+pub(super) fn check_speed(p: &SpeedProgramme, run_s: Option<f64>) -> Result<(), (String, String, String)> {
+    let within = |field: &str, v: f64, lo: f64, hi: f64, open_lo: bool| {
+        range(field, v, lo, hi, open_lo).map_err(|e| match e {
+            SimError::BadValue { key, value, expected } => (key, value, expected),
+            e => (field.to_string(), v.to_string(), e.to_string()),
+        })
+    };
+    match p {
+        SpeedProgramme::Ramp { from_kmh, to_kmh, start_s, ramp_s } => {
+            within("from_kmh", *from_kmh, 0.0, 400.0, true)?;
+            within("to_kmh", *to_kmh, 0.0, 400.0, true)?;
+            if let Some(s) = start_s {
+                within("start_s", *s, 0.0, 3600.0, false)?;
+            }
+            match (ramp_s, run_s) {
+                (Some(d), _) => within("ramp_s", *d, 0.0, 3600.0, true)?,
+                (None, Some(run_s)) if start_s.unwrap_or(0.0) >= run_s => {
+                    return Err((
+                        "start_s".into(),
+                        start_s.unwrap_or(0.0).to_string(),
+                        format!("a start before the run's nominal end ({run_s:.3} s), or a ramp_s"),
+                    ))
+                }
+                _ => {}
+            }
+        }
+        SpeedProgramme::Steps { levels_kmh, hold_s, accel_mps2 } => {
+            if levels_kmh.is_empty() {
+                return Err(("levels_kmh".into(), "[]".into(), "at least one level".into()));
+            }
+            for l in levels_kmh {
+                within("levels_kmh", *l, 0.0, 400.0, true)?;
+            }
+            if let Some(h) = hold_s {
+                within("hold_s", *h, 0.0, 3600.0, true)?;
+            }
+            if let Some(a) = accel_mps2 {
+                within("accel_mps2", *a, 0.0, 50.0, true)?;
+            }
+            let Some(run_s) = run_s else { return Ok(()) };
+            let hold = hold_s.unwrap_or(run_s / levels_kmh.len() as f64);
+            let accel = accel_mps2.unwrap_or(DEFAULT_BELT_ACCEL_MPS2);
+            for w in levels_kmh.windows(2) {
+                if let [a, b] = *w {
+                    if (b - a).abs() / 3.6 / accel > hold {
+                        return Err((
+                            "accel_mps2".into(),
+                            accel.to_string(),
+                            format!("an acceleration that takes {a} to {b} km/h within the hold of {hold:.3} s"),
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 fn fmt_name_num(v: f64) -> String {
     format!("{v}").replace('.', "p").replace('-', "m")
+}
+
+/// The speed part of a programmed run's name: `ramp30to60kmh`, or `steps40to70kmh` (lowest to
+/// highest level).
+fn speed_tag(p: &SpeedProgramme) -> String {
+    match p {
+        SpeedProgramme::Ramp { from_kmh, to_kmh, .. } => {
+            format!("ramp{}to{}kmh", fmt_name_num(*from_kmh), fmt_name_num(*to_kmh))
+        }
+        SpeedProgramme::Steps { levels_kmh, .. } => {
+            let lo = levels_kmh.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = levels_kmh.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            format!("steps{}to{}kmh", fmt_name_num(lo), fmt_name_num(hi))
+        }
+    }
 }
 
 impl Plan {
@@ -343,6 +470,7 @@ impl Plan {
             revolutions_per_run: None,
             duration_s: None,
             programme,
+            speed_programme: None,
         };
         Plan {
             daq_hz: default_daq_hz(),
@@ -458,6 +586,15 @@ impl Plan {
             self.validate_dataset(i, d)?;
         }
         let runs = self.runs();
+        for a in &runs {
+            if let Some(p) = &a.speed_programme {
+                let i = self.dataset.iter().position(|d| d.id == a.dataset).unwrap_or(0);
+                let re = PatchGeometry::new(&self.tire, a.fz_n).effective_radius_m;
+                let run_s = rig::nominal_run_s(Some(p), a.vx_kmh, a.length, re);
+                check_speed(p, Some(run_s))
+                    .map_err(|(key, value, expected)| bad(format!("dataset[{i}].speed_programme.{key}"), value, expected))?;
+            }
+        }
         for (i, a) in runs.iter().enumerate() {
             if runs[..i].iter().any(|b| b.name == a.name) {
                 return Err(bad("dataset", &a.name, "unique run names (a data set id, speed and load used twice)"));
@@ -471,14 +608,26 @@ impl Plan {
         if d.id == 0 || d.id == 4 {
             return Err(bad(k("id"), d.id, "1..=255 except 4 (Data Set 4 is the union of 1-3)"));
         }
-        if d.speeds_kmh.is_empty() {
-            return Err(bad(k("speeds_kmh"), "[]", "at least one speed"));
-        }
         if d.loads_n.is_empty() {
             return Err(bad(k("loads_n"), "[]", "at least one load"));
         }
+        match (&d.speed_programme, d.speeds_kmh.is_empty()) {
+            (None, true) => return Err(bad(k("speeds_kmh"), "[]", "at least one speed, or a speed_programme")),
+            (Some(_), false) => {
+                return Err(bad(
+                    k("speeds_kmh"),
+                    format!("{:?}", d.speeds_kmh),
+                    "no speeds_kmh beside a speed_programme (its runs follow the programme)",
+                ))
+            }
+            _ => {}
+        }
         for v in &d.speeds_kmh {
             range(&k("speeds_kmh"), *v, 0.0, 400.0, true)?;
+        }
+        if let Some(p) = &d.speed_programme {
+            check_speed(p, None)
+                .map_err(|(key, value, expected)| bad(k(&format!("speed_programme.{key}")), value, expected))?;
         }
         range(&k("mu"), d.mu, 0.0, 3.0, true)?;
         for fz in &d.loads_n {
@@ -550,9 +699,12 @@ impl Plan {
     pub fn runs(&self) -> Vec<RunSpec> {
         let mut out = Vec::new();
         for d in &self.dataset {
-            let n_runs = d.speeds_kmh.len() * d.loads_n.len();
+            // a speed programme gives one run per load; its nominal speed is the programme's mean
+            let programmed = [f64::NAN];
+            let speeds: &[f64] = if d.speed_programme.is_some() { &programmed } else { &d.speeds_kmh };
+            let n_runs = speeds.len() * d.loads_n.len();
             let mut j = 0;
-            for &vx in &d.speeds_kmh {
+            for &vx in speeds {
                 for &fz in &d.loads_n {
                     let length = match (d.revolutions, d.revolutions_per_run, d.duration_s) {
                         (Some(total), _, _) => {
@@ -564,13 +716,22 @@ impl Plan {
                         (None, None, Some(s)) => RunLength::Duration(s),
                         (None, None, None) => RunLength::Revolutions(0),
                     };
+                    let (tag, vx) = match &d.speed_programme {
+                        None => (format!("{}kmh", fmt_name_num(vx)), vx),
+                        Some(p) => {
+                            let re = PatchGeometry::new(&self.tire, fz).effective_radius_m;
+                            let run_s = rig::nominal_run_s(Some(p), vx, length, re);
+                            (speed_tag(p), rig::SpeedProfile::new(p, run_s).mean_kmh(run_s))
+                        }
+                    };
                     out.push(RunSpec {
-                        name: format!("ds{}_{}kmh_{}n", d.id, fmt_name_num(vx), fmt_name_num(fz)),
+                        name: format!("ds{}_{}_{}n", d.id, tag, fmt_name_num(fz)),
                         dataset: d.id,
                         vx_kmh: vx,
                         fz_n: fz,
                         mu: d.mu,
                         programme: d.programme.clone(),
+                        speed_programme: d.speed_programme.clone(),
                         length,
                     });
                     j += 1;

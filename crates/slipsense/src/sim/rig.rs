@@ -13,8 +13,23 @@
 //! - `triangle`: `A tri(t / P)` with `tri(p) = 4p` on `[0, 1/4)`, `2 - 4p` on `[1/4, 3/4)`,
 //!   `4p - 4` on `[3/4, 1)` (periodic), `P = period_s` or `run_s / periods`;
 //! - `constant`: the slip.
+//!
+//! ## Belt speed
+//! A run without a belt-speed programme rolls at its constant `vx_kmh`. With one
+//! ([`SpeedProgramme`]) the belt speed `Vx(t)` is the piecewise-linear [`SpeedProfile`]:
+//!
+//! - `ramp`: `from` until `start_s` (default 0), then linear to `to` over `ramp_s` (default: the
+//!   rest of the run's nominal length), then `to`;
+//! - `steps`: level `j` from `j hold` on (`hold = hold_s` or `run_s / levels`), reached from
+//!   level `j - 1` at a constant acceleration `accel_mps2` (a real belt drive cannot jump), so the
+//!   transition `|dVx| / accel` is the first part of the new level's hold and must fit in it.
+//!
+//! The run's nominal length `run_s` (over which "the rest of the run" and equal shares are
+//! measured) is the given `duration_s`, or for `n` revolutions the time in which the belt travels
+//! `(n + 1) 2 pi Re` (free rolling) under the programme itself ([`nominal_run_s`], solved by
+//! bisection, since the programme's shape depends on `run_s`).
 
-use super::plan::Programme;
+use super::plan::{Programme, RunLength, SpeedProgramme, DEFAULT_BELT_ACCEL_MPS2};
 
 /// The commanded slip of `programme` at time `t_s`, for a run of nominal length `run_s` seconds.
 pub fn command(programme: &Programme, t_s: f64, run_s: f64) -> f64 {
@@ -42,6 +57,130 @@ pub fn command(programme: &Programme, t_s: f64, run_s: f64) -> f64 {
             amplitude * tri
         }
     }
+}
+
+/// The belt speed over a run: knots `(t_s, Vx m/s)` in time order, linear between them, the first
+/// speed before the first knot and the last speed after the last.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedProfile {
+    knots: Vec<(f64, f64)>,
+}
+
+impl SpeedProfile {
+    /// The profile of `programme` for a run of nominal length `run_s` seconds.
+    pub fn new(programme: &SpeedProgramme, run_s: f64) -> SpeedProfile {
+        let mut knots = Vec::new();
+        match programme {
+            SpeedProgramme::Ramp { from_kmh, to_kmh, start_s, ramp_s } => {
+                let t0 = start_s.unwrap_or(0.0);
+                let d = ramp_s.unwrap_or(run_s - t0);
+                knots.push((t0, from_kmh / 3.6));
+                // a ramp of no length (starting at or after the run's end) is a step at `t0`
+                knots.push((t0 + d.max(0.0), to_kmh / 3.6));
+            }
+            SpeedProgramme::Steps { levels_kmh, hold_s, accel_mps2 } => {
+                let hold = hold_s.unwrap_or(run_s / levels_kmh.len().max(1) as f64);
+                let accel = accel_mps2.unwrap_or(DEFAULT_BELT_ACCEL_MPS2);
+                let mut prev: Option<f64> = None;
+                for (j, l) in levels_kmh.iter().enumerate() {
+                    let v = l / 3.6;
+                    let t = j as f64 * hold;
+                    match prev {
+                        None => knots.push((t, v)),
+                        Some(p) => {
+                            knots.push((t, p));
+                            knots.push((t + (v - p).abs() / accel, v));
+                        }
+                    }
+                    prev = Some(v);
+                }
+            }
+        }
+        SpeedProfile { knots }
+    }
+
+    /// A constant speed, m/s.
+    pub fn constant(v_mps: f64) -> SpeedProfile {
+        SpeedProfile { knots: vec![(0.0, v_mps)] }
+    }
+
+    /// `(Vx, dVx/dt)` at time `t_s`, in m/s and m/s² (at a knot, the slope after it).
+    #[inline]
+    pub fn at(&self, t_s: f64) -> (f64, f64) {
+        let k = self.knots.partition_point(|(t, _)| *t <= t_s);
+        match (k.checked_sub(1).and_then(|i| self.knots.get(i)), self.knots.get(k)) {
+            (Some(&(t0, v0)), Some(&(t1, v1))) => {
+                let slope = (v1 - v0) / (t1 - t0);
+                (v0 + slope * (t_s - t0), slope)
+            }
+            (Some(&(_, v)), None) | (None, Some(&(_, v))) => (v, 0.0),
+            (None, None) => (0.0, 0.0),
+        }
+    }
+
+    /// The distance the belt travels over `[0, t_s]`, m.
+    pub fn distance_m(&self, t_s: f64) -> f64 {
+        let Some(&(t_first, v_first)) = self.knots.first() else { return 0.0 };
+        let mut d = v_first * t_first.min(t_s).max(0.0);
+        for w in self.knots.windows(2) {
+            if let [(t0, v0), (t1, v1)] = *w {
+                if t_s <= t0 {
+                    break;
+                }
+                let te = t1.min(t_s);
+                let ve = if t1 > t0 { v0 + (v1 - v0) * (te - t0) / (t1 - t0) } else { v1 };
+                d += 0.5 * (v0 + ve) * (te - t0);
+            }
+        }
+        if let Some(&(t_last, v_last)) = self.knots.last() {
+            if t_s > t_last {
+                d += v_last * (t_s - t_last);
+            }
+        }
+        d
+    }
+
+    /// The time mean of the speed over `[0, run_s]`, km/h.
+    pub fn mean_kmh(&self, run_s: f64) -> f64 {
+        3.6 * self.distance_m(run_s) / run_s
+    }
+
+    /// The lowest and highest speeds, m/s.
+    pub fn range_mps(&self) -> (f64, f64) {
+        self.knots.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, v)| (lo.min(*v), hi.max(*v)))
+    }
+}
+
+/// The nominal length of a run, s: `duration_s`, or for `n` revolutions the time in which the
+/// belt travels `(n + 1) 2 pi Re` at free rolling (`re_m` = Re), at the constant `vx_kmh` or
+/// under `speed` (whose shape itself depends on the run's length: solved by bisection).
+pub fn nominal_run_s(speed: Option<&SpeedProgramme>, vx_kmh: f64, length: RunLength, re_m: f64) -> f64 {
+    let n = match length {
+        RunLength::Duration(s) => return s,
+        RunLength::Revolutions(n) => n as f64 + 1.0,
+    };
+    let Some(p) = speed else {
+        return n * (std::f64::consts::TAU * re_m / (vx_kmh / 3.6));
+    };
+    let dist = n * std::f64::consts::TAU * re_m;
+    // the speed never falls below the lowest level, so the run is at most dist / v_min long
+    let v_min = SpeedProfile::new(p, 1.0).range_mps().0;
+    if v_min.is_nan() || v_min <= 0.0 {
+        return f64::NAN;
+    }
+    let (mut lo, mut hi) = (0.0, dist / v_min * (1.0 + 1e-9));
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if SpeedProfile::new(p, mid).distance_m(mid) < dist {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo <= 1e-12 * hi {
+            break;
+        }
+    }
+    hi
 }
 
 /// The rig's first-order slip controller.
