@@ -27,7 +27,7 @@
 //!   top of the wheel (smoothstep), so it is constant over each patch; a fixed sensor rotation
 //!   `Rz Ry Rx` (misalignment) mixing the axes; a quantised encoder (`encoder_counts` per
 //!   revolution) with a zero drawn from the seed; optional dropouts (samples removed, the time
-//!   channel jumps) and clipping.
+//!   channel jumps, the rig's samples in the gap removed with them) and clipping.
 //! - **Rig channels** on their own clock (`rig_hz`, whose sample times are DAQ sample times:
 //!   `t = (k * daq_hz/rig_hz) / daq_hz`), with white noise.
 //!
@@ -211,6 +211,16 @@ fn check_spec(plan: &Plan, spec: &RunSpec) -> Result<(), SimError> {
             .map_err(|(key, value, expected)| bad_run(spec, &format!("speed_programme.{key}"), value, &expected))?;
     }
     Ok(())
+}
+
+/// Keep the entries `k` of `v` whose `keep[k * stride]` is true (or beyond `keep`).
+fn retain_kept(v: &mut Vec<f64>, keep: &[bool], stride: usize) {
+    let mut idx = 0;
+    v.retain(|_| {
+        let k = keep.get(idx * stride).copied().unwrap_or(true);
+        idx += 1;
+        k
+    });
 }
 
 /// Simulate one run. Deterministic for `(plan, spec, index, seed)`; runs are independent.
@@ -483,12 +493,12 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
             }
         }
         for v in [&mut t_s, &mut ax, &mut ay, &mut az, &mut angle] {
-            let mut idx = 0;
-            v.retain(|_| {
-                let k = keep.get(idx).copied().unwrap_or(true);
-                idx += 1;
-                k
-            });
+            retain_kept(v, &keep, 1);
+        }
+        // the rig's samples in a gap go too (rig sample k is DAQ sample k * ratio), so that every
+        // rig sample still has its DAQ row and the recording can be written as one table (CSV)
+        for v in [&mut rig_t, &mut r_slip, &mut r_fx, &mut r_fz, &mut r_vx] {
+            retain_kept(v, &keep, ratio);
         }
     }
 
