@@ -336,11 +336,15 @@ fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> [f64; 3] {
 }
 
 /// `ax` carries the tangential term `r dOmega/dt` on the belt's ramps (the steps run's
-/// transitions at 3 m/s², constant slip 1 %): per revolution (truth centre to centre), the mean of
-/// `ax` less gravity's `g sin(theta)` (which does not average out when the wheel accelerates) is
-/// fitted as `c + k mean(az) + b r_l dOmega/dt / g`, with `dOmega/dt = Vx'(t) (1 + kappa) / Re`
-/// from the programme, and `k` the sensor misalignment's leak of `az` (set by the holds at 40,
-/// 70 and 55 km/h). `b` is 1 within 5 % (the liner point sits below `r_l` over the patch).
+/// transitions at 3 m/s², constant slip 1 %). The mean tangential acceleration over a window is
+/// the change of the point's speed along the liner, `n Omega`, over it; so over a revolution taken
+/// between the tops of the wheel (midway between patch centres, where the liner is round, `n = r_l`)
+/// the kinematic `ax` averages to `r_l dOmega/dt` whatever the patch's shape (from centre to
+/// centre it would be `h dOmega/dt`, `h` the liner's depth at the patch centre, 3 % less).
+/// Per revolution, the mean of `ax` less gravity's `g sin(theta)` (which does not average out when
+/// the wheel accelerates) is fitted as `c + k mean(az) + b r_l dOmega/dt / g`, with
+/// `dOmega/dt = Vx'(t) (1 + kappa) / Re` from the programme, and `k` the sensor misalignment's
+/// leak of `az` (set by the holds at 40, 70 and 55 km/h). `b` is 1 within 3 %.
 #[test]
 fn ax_mean_over_a_revolution_shows_r_domega_dt() {
     let run = steps_run();
@@ -353,20 +357,21 @@ fn ax_mean_over_a_revolution_shows_r_domega_dt() {
     let (mut ata, mut atb) = ([[0.0; 3]; 3], [0.0; 3]);
     let (mut n_moving, mut n) = (0, 0);
     let mut tangential_max = 0.0f64;
-    for w in run.truth.windows(2) {
-        let (a, b) = (&w[0], &w[1]);
-        if has_gap(rec, a.t_s, b.t_s) {
+    for w in run.truth.windows(3) {
+        let (a, b, c) = (&w[0], &w[1], &w[2]);
+        let (t0, t1) = (0.5 * (a.t_s + b.t_s), 0.5 * (b.t_s + c.t_s));
+        if has_gap(rec, t0, t1) {
             continue;
         }
-        let i0 = rec.t_s.partition_point(|t| *t < a.t_s);
-        let i1 = rec.t_s.partition_point(|t| *t < b.t_s);
+        let i0 = rec.t_s.partition_point(|t| *t < t0);
+        let i1 = rec.t_s.partition_point(|t| *t < t1);
         let m = (i1 - i0) as f64;
         let mut sums = [0.0; 3]; // ax - g sin(theta) in g, az in g, r_l dOmega/dt in g
         for i in i0..i1 {
-            let theta = (ang[i] - a.centre_deg).to_radians();
+            let theta = (ang[i] - b.centre_deg).to_radians();
             sums[0] += rec.ax_g[i] - theta.sin();
             sums[1] += rec.az_g[i];
-            sums[2] += RL_M * accel(rec.t_s[i]) * (1.0 + a.slip) / re_m() / G;
+            sums[2] += RL_M * accel(rec.t_s[i]) * (1.0 + b.slip) / re_m() / G;
         }
         let [y, az, tang] = sums.map(|v| v / m);
         let x = [1.0, az, tang];
@@ -388,7 +393,8 @@ fn ax_mean_over_a_revolution_shows_r_domega_dt() {
          offset {c:.4} g, az leak {k:.5}, tangential gain {b:.4}"
     );
     assert!(n_moving >= 30, "{n_moving}");
-    assert!((b - 1.0).abs() < 0.05, "{b}");
+    assert!((b - 1.0).abs() < 0.03, "{b}");
     // the leak is the misalignment's: about sin(1.2 deg) of az
     assert!((0.01..0.03).contains(&k), "{k}");
 }
+

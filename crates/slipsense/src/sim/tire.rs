@@ -303,3 +303,4 @@ mod tests {
         assert!((f.kinematic[0] + f.gravity[0] - G * 2.0f64.sin()).abs() < 1e-9);
     }
 }
+
