@@ -158,21 +158,28 @@ fn rig_channel_and_truth_follow_the_programme() {
 
 /// `omega_rad_s` from `preprocess` (the encoder's angle model at the patch centre) is
 /// `Vx(t_c) (1 + kappa) / Re`, with `kappa` the truth row's slip, over the ramp and through the
-/// steps' transitions: within 5e-4 where the slip is steady, 2e-3 next to the ramp run's slip
-/// steps (at 3, 6 and 9 s), where the angle model (a parabola over one revolution) cannot follow
-/// the controller's exponential (4 % in 0.15 s).
+/// steps' transitions: within 1e-4 where the slip and the belt's acceleration are steady over the
+/// revolution, 3e-3 next to a slip step (the ramp run's, at 3, 6 and 9 s) or a kink of the belt
+/// speed (where a ramp or transition starts or ends), where the angle model, one parabola over a
+/// revolution, cannot follow the controller's exponential (4 % in 0.15 s) or a jump of `dOmega/dt`.
 #[test]
 fn preprocess_omega_follows_the_belt_speed() {
+    let t_move = 30.0 / 3.6 / 3.0;
     for (run, vx_of) in [(ramp_run(), ramp_kmh as fn(f64) -> f64), (steps_run(), steps_kmh)] {
-        let slip_steps: &[f64] = if run.spec.name.contains("ramp") { &[3.0, 6.0, 9.0] } else { &[] };
+        let ramp = run.spec.name.contains("ramp");
+        let slip_steps: &[f64] = if ramp { &[3.0, 6.0, 9.0] } else { &[] };
+        let kinks: &[f64] =
+            if ramp { &[2.0, 8.0] } else { &[5.0, 5.0 + t_move, 10.0, 10.0 + t_move, 15.0, 15.0 + t_move / 2.0] };
         let ex = extraction(run);
-        let (mut worst_steady, mut worst_step, mut lo, mut hi, mut n_steady) = (0.0f64, 0.0f64, f64::MAX, 0.0f64, 0);
+        let (mut worst_steady, mut worst_event, mut lo, mut hi, mut n_steady) = (0.0f64, 0.0f64, f64::MAX, 0.0f64, 0);
         for s in &ex.samples {
             let tr = run.truth.iter().min_by(|a, b| (a.t_s - s.t_s).abs().total_cmp(&(b.t_s - s.t_s).abs())).unwrap();
             let want = vx_of(tr.t_s) / 3.6 * (1.0 + tr.slip) / re_m();
             let e = (s.omega_rad_s / want - 1.0).abs();
-            if slip_steps.iter().any(|t| (s.t_s - 0.4..=s.t_s + 0.2).contains(t)) {
-                worst_step = worst_step.max(e);
+            let near = slip_steps.iter().any(|t| (s.t_s - 0.45..=s.t_s + 0.2).contains(t))
+                || kinks.iter().any(|t| (s.t_s - t).abs() < 0.25);
+            if near {
+                worst_event = worst_event.max(e);
             } else {
                 worst_steady = worst_steady.max(e);
                 n_steady += 1;
@@ -180,14 +187,15 @@ fn preprocess_omega_follows_the_belt_speed() {
             (lo, hi) = (lo.min(want), hi.max(want));
         }
         eprintln!(
-            "{}: {} revolutions, Omega {lo:.2}..{hi:.2} rad/s, worst relative error {worst_steady:.2e} at steady slip \
-             ({n_steady}), {worst_step:.2e} next to a slip step",
+            "{}: {} revolutions, Omega {lo:.2}..{hi:.2} rad/s, worst relative error {worst_steady:.2e} where steady \
+             ({n_steady}), {worst_event:.2e} next to a slip step or speed kink",
             run.spec.name,
             ex.samples.len()
         );
         assert!(hi / lo > 1.7, "the speed changes by 70/40");
-        assert!(worst_steady < 5e-4, "{worst_steady:e}");
-        assert!(worst_step < 2e-3, "{worst_step:e}");
+        assert!(n_steady > ex.samples.len() / 2);
+        assert!(worst_steady < 1e-4, "{worst_steady:e}");
+        assert!(worst_event < 3e-3, "{worst_event:e}");
     }
 }
 
