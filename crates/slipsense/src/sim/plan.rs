@@ -935,4 +935,92 @@ mod tests {
         let e = Plan::from_toml(&two).unwrap_err();
         assert!(e.to_string().contains("ds1_60kmh_4020n"), "{e}");
     }
+
+    #[test]
+    fn speed_changes_plan_parses() {
+        let p = Plan::from_toml(SPEED_CHANGES_PLAN_TOML).unwrap();
+        let names: Vec<String> = p.runs().into_iter().map(|r| r.name).collect();
+        assert_eq!(names, ["ds1_ramp40to70kmh_4020n", "ds2_steps40to70kmh_4020n"]);
+    }
+
+    /// A one-run plan with `speed_programme = {prog}` and the given length line.
+    fn speed_plan(prog: &str, length: &str) -> String {
+        format!(
+            "[[dataset]]\nid = 7\nloads_n = [4020.0]\n{length}\nspeed_programme = {{ {prog} }}\n\
+             programme = {{ kind = \"constant\", slip = 0.0 }}\n"
+        )
+    }
+
+    /// The belt-speed programme's keys: each documented range inside and outside, one-line errors
+    /// naming the key; `speeds_kmh` and `speed_programme` exclusive; transitions must fit.
+    #[test]
+    fn speed_programme_values_inside_and_outside() {
+        let d = "duration_s = 10.0";
+        let ramp = |extra: &str| speed_plan(&format!("kind = \"ramp\", from_kmh = 30.0, to_kmh = 60.0{extra}"), d);
+        let steps = |extra: &str| speed_plan(&format!("kind = \"steps\", levels_kmh = [30.0, 60.0]{extra}"), d);
+        // (plan inside, plan outside, key)
+        let cases = [
+            (ramp(""), ramp(", start_s = -1.0"), "start_s"),
+            (ramp(", start_s = 3600.0, ramp_s = 1.0"), ramp(", start_s = 3600.5"), "start_s"),
+            (ramp(", ramp_s = 3600.0"), ramp(", ramp_s = 0.0"), "ramp_s"),
+            (
+                speed_plan("kind = \"ramp\", from_kmh = 400.0, to_kmh = 1.0", d),
+                speed_plan("kind = \"ramp\", from_kmh = 401.0, to_kmh = 60.0", d),
+                "from_kmh",
+            ),
+            (ramp(""), speed_plan("kind = \"ramp\", from_kmh = 30.0, to_kmh = 0.0", d), "to_kmh"),
+            (steps(", hold_s = 3600.0"), steps(", hold_s = 0.0"), "hold_s"),
+            (steps(", accel_mps2 = 50.0"), steps(", accel_mps2 = 50.1"), "accel_mps2"),
+            (steps(""), speed_plan("kind = \"steps\", levels_kmh = [30.0, 400.5]", d), "levels_kmh"),
+            (steps(""), speed_plan("kind = \"steps\", levels_kmh = []", d), "levels_kmh"),
+            // a transition of 30 km/h takes 8.33 s at 1 m/s²: it fits a 5 s hold at 2 m/s² only
+            (steps(", hold_s = 5.0, accel_mps2 = 2.0"), steps(", hold_s = 5.0, accel_mps2 = 1.0"), "accel_mps2"),
+            // equal shares of a 10 s run: 5 s each
+            (steps(", accel_mps2 = 1.7"), steps(", accel_mps2 = 1.6"), "accel_mps2"),
+            // a ramp over the rest of the run must start before its end
+            (ramp(", start_s = 9.9"), ramp(", start_s = 10.0"), "start_s"),
+        ];
+        for (ok, ko, key) in &cases {
+            Plan::from_toml(ok).unwrap_or_else(|e| panic!("{key}: {e}\n{ok}"));
+            let e = Plan::from_toml(ko).expect_err(&format!("{key} accepted: {ko}"));
+            let msg = e.to_string();
+            assert!(msg.contains(&format!("dataset[0].speed_programme.{key}")), "{key}: {msg}");
+            assert!(!msg.contains('\n'), "{msg}");
+        }
+        let e = Plan::from_toml(&ramp(", phase = 1.0")).unwrap_err();
+        assert!(e.to_string().contains("phase"), "{e}");
+        let e = Plan::from_toml(&speed_plan("kind = \"sine\", from_kmh = 30.0", d)).unwrap_err();
+        assert!(e.to_string().contains("sine"), "{e}");
+        // speeds_kmh and a speed programme are exclusive, and one of them is needed
+        let both = ramp("").replace("loads_n", "speeds_kmh = [30.0]\nloads_n");
+        let e = Plan::from_toml(&both).unwrap_err();
+        assert!(e.to_string().contains("speeds_kmh"), "{e}");
+        let neither = "[[dataset]]\nid = 7\nloads_n = [4020.0]\nduration_s = 1.0\n\
+                       programme = { kind = \"constant\", slip = 0.0 }\n";
+        let e = Plan::from_toml(neither).unwrap_err();
+        assert!(e.to_string().contains("speeds_kmh"), "{e}");
+        // a revolutions run: the ramp spans the run's nominal length
+        Plan::from_toml(&speed_plan("kind = \"ramp\", from_kmh = 30.0, to_kmh = 60.0", "revolutions = 20")).unwrap();
+    }
+
+    /// The nominal speed of a programmed run is the programme's time mean over the run's nominal
+    /// length; for revolutions, the length in which the belt rolls n + 1 revolutions.
+    #[test]
+    fn programmed_runs_nominal_speed_and_length() {
+        let p = Plan::from_toml(&speed_plan("kind = \"ramp\", from_kmh = 30.0, to_kmh = 60.0", "duration_s = 8.0"))
+            .unwrap();
+        let r = &p.runs()[0];
+        assert_eq!(r.name, "ds7_ramp30to60kmh_4020n");
+        assert!((r.vx_kmh - 45.0).abs() < 1e-12, "{}", r.vx_kmh);
+        // 20 revolutions on a ramp 30 -> 60 km/h over the whole run: mean 45 km/h, so the run
+        // lasts 21 revolutions at 45 km/h
+        let p = Plan::from_toml(&speed_plan("kind = \"ramp\", from_kmh = 30.0, to_kmh = 60.0", "revolutions = 20"))
+            .unwrap();
+        let r = &p.runs()[0];
+        assert!((r.vx_kmh - 45.0).abs() < 1e-9, "{}", r.vx_kmh);
+        let re = PatchGeometry::new(&p.tire, 4020.0).effective_radius_m;
+        let run_s = rig::nominal_run_s(r.speed_programme.as_ref(), r.vx_kmh, r.length, re);
+        let want = 21.0 * std::f64::consts::TAU * re / (45.0 / 3.6);
+        assert!((run_s / want - 1.0).abs() < 1e-9, "{run_s} vs {want}");
+    }
 }

@@ -247,4 +247,46 @@ mod tests {
         assert!((c.kappa - want).abs() < 1e-12, "{} vs {want}", c.kappa);
         assert!((c.kappa_dot - (0.04 - c.kappa) / 0.15).abs() < 1e-15);
     }
+
+    #[test]
+    fn ramp_profile_speed_rate_and_distance() {
+        let p = SpeedProgramme::Ramp { from_kmh: 36.0, to_kmh: 72.0, start_s: Some(1.0), ramp_s: None };
+        let b = SpeedProfile::new(&p, 6.0); // 10 m/s until 1 s, +2 m/s² to 20 m/s at 6 s
+        assert_eq!(b.at(0.5), (10.0, 0.0));
+        let (v, a) = b.at(3.5);
+        assert!((v - 15.0).abs() < 1e-12 && (a - 2.0).abs() < 1e-12, "{v} {a}");
+        assert_eq!(b.at(7.0), (20.0, 0.0));
+        // 10 + 5 * 15 + 20 * 2
+        assert!((b.distance_m(8.0) - 125.0).abs() < 1e-9);
+        assert!((b.mean_kmh(8.0) - 3.6 * 125.0 / 8.0).abs() < 1e-9);
+        assert_eq!(b.range_mps(), (10.0, 20.0));
+    }
+
+    #[test]
+    fn steps_profile_moves_at_the_acceleration() {
+        let p = SpeedProgramme::Steps { levels_kmh: vec![36.0, 72.0, 72.0, 36.0], hold_s: Some(10.0), accel_mps2: None };
+        let b = SpeedProfile::new(&p, 1.0);
+        assert_eq!(b.at(9.99), (10.0, 0.0));
+        let (v, a) = b.at(12.0); // 2 s into the transition at the default 2 m/s²
+        assert!((v - 14.0).abs() < 1e-12 && (a - DEFAULT_BELT_ACCEL_MPS2).abs() < 1e-12, "{v} {a}");
+        assert_eq!(b.at(15.0), (20.0, 0.0));
+        assert_eq!(b.at(25.0), (20.0, 0.0)); // an equal level: no transition
+        let (v, a) = b.at(31.0);
+        assert!((v - 18.0).abs() < 1e-12 && (a + 2.0).abs() < 1e-12, "{v} {a}");
+        assert_eq!(b.at(100.0), (10.0, 0.0));
+        // 10 s at 10, 5 s ramp (mean 15), 15 s at 20, 5 s ramp (mean 15), then 10
+        assert!((b.distance_m(45.0) - (100.0 + 75.0 + 300.0 + 75.0 + 100.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn nominal_run_length_rolls_n_plus_one_revolutions() {
+        let re = 0.33;
+        let c = nominal_run_s(None, 36.0, RunLength::Revolutions(9), re);
+        assert!((c - 10.0 * std::f64::consts::TAU * re / 10.0).abs() < 1e-12);
+        let p = SpeedProgramme::Steps { levels_kmh: vec![36.0, 72.0], hold_s: Some(1.0), accel_mps2: Some(10.0) };
+        let t = nominal_run_s(Some(&p), f64::NAN, RunLength::Revolutions(99), re);
+        let dist = 100.0 * std::f64::consts::TAU * re;
+        assert!((SpeedProfile::new(&p, t).distance_m(t) / dist - 1.0).abs() < 1e-9);
+        assert_eq!(nominal_run_s(Some(&p), f64::NAN, RunLength::Duration(3.0), re), 3.0);
+    }
 }
