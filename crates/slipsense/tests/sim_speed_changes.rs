@@ -103,7 +103,11 @@ fn example_plan_is_the_documented_one() {
     );
     assert_eq!(
         specs[1].speed_programme,
-        Some(SpeedProgramme::Steps { levels_kmh: vec![40.0, 70.0, 40.0, 55.0], hold_s: Some(5.0), accel_mps2: Some(3.0) })
+        Some(SpeedProgramme::Steps {
+            levels_kmh: vec![40.0, 70.0, 40.0, 55.0],
+            hold_s: Some(5.0),
+            accel_mps2: Some(3.0)
+        })
     );
     assert!(specs.iter().all(|s| s.fz_n == FZ_N));
     assert_eq!(plan.faults.dropouts, 2);
@@ -123,7 +127,12 @@ fn example_plan_is_the_documented_one() {
     for r in runs {
         let t_end = *r.recording.t_s.last().unwrap();
         let gaps = r.recording.t_s.windows(2).filter(|w| w[1] - w[0] > 1.5 * DT_S).count();
-        eprintln!("{}: {} samples, {t_end:.3} s, {} truth rows, {gaps} gaps", r.spec.name, r.recording.t_s.len(), r.truth.len());
+        eprintln!(
+            "{}: {} samples, {t_end:.3} s, {} truth rows, {gaps} gaps",
+            r.spec.name,
+            r.recording.t_s.len(),
+            r.truth.len()
+        );
         assert!((1..=2).contains(&gaps), "{gaps}");
     }
 }
@@ -289,7 +298,8 @@ fn preprocess_finds_the_truth_revolutions() {
             matched[k] = true;
             ks.push(k);
         }
-        let missed: Vec<usize> = run.truth.iter().zip(&matched).filter(|(_, m)| !**m).map(|(t, _)| t.revolution).collect();
+        let missed: Vec<usize> =
+            run.truth.iter().zip(&matched).filter(|(_, m)| !**m).map(|(t, _)| t.revolution).collect();
         eprintln!(
             "{}: truth {} revolutions, preprocess {} samples, skipped {}, edge {}; lost to gaps {:?}; centre time within {worst_deg:.3} deg",
             run.spec.name,
@@ -405,4 +415,3 @@ fn ax_mean_over_a_revolution_shows_r_domega_dt() {
     // the leak is the misalignment's: about sin(1.2 deg) of az
     assert!((0.01..0.03).contains(&k), "{k}");
 }
-

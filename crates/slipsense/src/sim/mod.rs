@@ -8,9 +8,14 @@
 //!
 //! ## Model (each item a plan parameter, see [`plan`])
 //! - **Rig** ([`rig`]): commanded slip from the programme, followed by a first-order controller;
+//!   the belt speed `Vx(t)` constant, or following a belt-speed programme (a ramp, or steps
+//!   reached at a set acceleration; [`rig::SpeedProfile`]);
 //!   `Omega = Vx (1 + kappa) / Re`, and the wheel angle `theta` is integrated from Omega
 //!   (trapezoidal rule at the DAQ rate), so the samples per revolution follow speed and slip
-//!   (`2 pi fs / Omega`: 1237 at 60 km/h and 2474 at 30 km/h, 4020 N, free rolling).
+//!   (`2 pi fs / Omega`: 1237 at 60 km/h and 2474 at 30 km/h, 4020 N, free rolling). The
+//!   accelerations take `dOmega/dt = (Vx' (1 + kappa) + Vx kappa') / Re`: the centripetal
+//!   `Omega^2 r` follows the speed, and the circumferential axis gains the tangential `r dOmega/dt`
+//!   (over a revolution between the tops of the wheel, `ax` averages to `r_l dOmega/dt`).
 //! - **Force** ([`magic_formula`]): `Fx = MF(kappa, Fz, mu)`, peak at slip 0.12 (driving) and
 //!   0.13 (braking).
 //! - **Tire** ([`tire`]): the liner's radius `r(phi)` (flat over the contact patch, half-angle
@@ -20,7 +25,8 @@
 //!   projected on the sensor glued to the liner. Slip reaches the signals only through Omega and
 //!   Fx.
 //! - **Imperfections**: white noise per axis; tread-block impact ringing at entry and exit
-//!   (`A e^(-t/tau) sin(2 pi f t)`, `f` drawn in 1-3 kHz, `A = ringing_g (Vx / 60 km/h)^2`,
+//!   (`A e^(-t/tau) sin(2 pi f t)`, `f` drawn in 1-3 kHz, `A = ringing_g (Vx / 60 km/h)^2` at the
+//!   impact's belt speed,
 //!   on az, -0.6 A on ax, 0.25 A on ay); a
 //!   revolution-to-revolution gain `1 + scatter z`, `z` standard normal truncated to +-2.5, on the
 //!   kinematic part, blended across the
@@ -70,6 +76,18 @@
 //! hold_s = 2.0 }` (`hold_s` optional), `{ kind = "triangle", amplitude = 0.03, periods = 2.0 }`
 //! or `period_s = 5.0`. Slips are ratios in [-0.5, 0.5].
 //!
+//! Belt-speed programmes (`speed_programme`, instead of `speeds_kmh`; the data set then has one run
+//! per load, named `ds<id>_ramp<from>to<to>kmh_<fz>n` or `ds<id>_steps<lowest>to<highest>kmh_<fz>n`):
+//! `{ kind = "ramp", from_kmh = 40.0, to_kmh = 70.0, start_s = 2.0, ramp_s = 6.0 }` (`start_s`
+//! default 0, `ramp_s` default the rest of the run), `{ kind = "steps", levels_kmh = [40.0, 70.0],
+//! hold_s = 5.0, accel_mps2 = 2.0 }` (`hold_s` default an equal share of the run, `accel_mps2`
+//! default 2, in (0, 50], each transition within its hold). Speeds in (0, 400] km/h. The run's
+//! nominal `vx_kmh` (the manifest's and the samples') is the programme's time mean over the run's
+//! nominal length ([`rig::nominal_run_s`]); the rig's `vx_kmh` channel records `Vx(t)`.
+//! [`SPEED_CHANGES_PLAN_TOML`] is a short example (a ramp and steps, with gaps):
+//!
+#![doc = concat!("```toml\n", include_str!("speed_changes.toml"), "```\n")]
+//!
 //! ## Determinism
 //! Each run draws from its own `ChaCha8Rng::seed_from_u64(seed ^ splitmix64(index))` (one stream
 //! per purpose), so the same `(plan, spec, index, seed)` gives the same recording bit for bit on
@@ -81,8 +99,8 @@ pub mod rig;
 pub mod tire;
 
 pub use plan::{
-    DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RunLength, RunSpec, SensorParams, SpeedProgramme,
-    TireParams, PAPER_PLAN_TOML, SPEED_CHANGES_PLAN_TOML,
+    DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RunLength, RunSpec, SensorParams,
+    SpeedProgramme, TireParams, PAPER_PLAN_TOML, SPEED_CHANGES_PLAN_TOML,
 };
 
 use rand::{Rng, SeedableRng};

@@ -591,8 +591,9 @@ impl Plan {
                 let i = self.dataset.iter().position(|d| d.id == a.dataset).unwrap_or(0);
                 let re = PatchGeometry::new(&self.tire, a.fz_n).effective_radius_m;
                 let run_s = rig::nominal_run_s(Some(p), a.vx_kmh, a.length, re);
-                check_speed(p, Some(run_s))
-                    .map_err(|(key, value, expected)| bad(format!("dataset[{i}].speed_programme.{key}"), value, expected))?;
+                check_speed(p, Some(run_s)).map_err(|(key, value, expected)| {
+                    bad(format!("dataset[{i}].speed_programme.{key}"), value, expected)
+                })?;
             }
         }
         for (i, a) in runs.iter().enumerate() {

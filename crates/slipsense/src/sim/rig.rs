@@ -264,7 +264,8 @@ mod tests {
 
     #[test]
     fn steps_profile_moves_at_the_acceleration() {
-        let p = SpeedProgramme::Steps { levels_kmh: vec![36.0, 72.0, 72.0, 36.0], hold_s: Some(10.0), accel_mps2: None };
+        let p =
+            SpeedProgramme::Steps { levels_kmh: vec![36.0, 72.0, 72.0, 36.0], hold_s: Some(10.0), accel_mps2: None };
         let b = SpeedProfile::new(&p, 1.0);
         assert_eq!(b.at(9.99), (10.0, 0.0));
         let (v, a) = b.at(12.0); // 2 s into the transition at the default 2 m/s²

@@ -303,4 +303,3 @@ mod tests {
         assert!((f.kinematic[0] + f.gravity[0] - G * 2.0f64.sin()).abs() < 1e-9);
     }
 }
-
