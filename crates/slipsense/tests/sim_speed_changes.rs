@@ -230,8 +230,8 @@ fn az_away_from_patch_follows_omega_squared() {
             let mut arcs = [(0.0f64, 0.0f64, 0usize); 24];
             let i0 = rec.t_s.partition_point(|t| *t < a.t_s);
             let i1 = rec.t_s.partition_point(|t| *t < b.t_s);
-            for i in i0..i1 {
-                let theta = (ang[i] - a.centre_deg).rem_euclid(360.0);
+            for (i, a_deg) in ang.iter().enumerate().take(i1).skip(i0) {
+                let theta = (a_deg - a.centre_deg).rem_euclid(360.0);
                 if !(60.0..300.0).contains(&theta) {
                     continue;
                 }
@@ -339,8 +339,9 @@ fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> [f64; 3] {
         b.swap(c, p);
         for r in c + 1..3 {
             let f = a[r][c] / a[c][c];
-            for k in c..3 {
-                a[r][k] -= f * a[c][k];
+            let pivot = a[c];
+            for (x, p) in a[r].iter_mut().zip(pivot).skip(c) {
+                *x -= f * p;
             }
             b[r] -= f * b[c];
         }
@@ -385,8 +386,8 @@ fn ax_mean_over_a_revolution_shows_r_domega_dt() {
         let i1 = rec.t_s.partition_point(|t| *t < t1);
         let m = (i1 - i0) as f64;
         let mut sums = [0.0; 3]; // ax - g sin(theta) in g, az in g, r_l dOmega/dt in g
-        for i in i0..i1 {
-            let theta = (ang[i] - b.centre_deg).to_radians();
+        for (i, a_deg) in ang.iter().enumerate().take(i1).skip(i0) {
+            let theta = (a_deg - b.centre_deg).to_radians();
             sums[0] += rec.ax_g[i] - theta.sin();
             sums[1] += rec.az_g[i];
             sums[2] += RL_M * accel(rec.t_s[i]) * (1.0 + b.slip) / re_m() / G;
