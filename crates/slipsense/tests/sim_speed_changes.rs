@@ -416,3 +416,16 @@ fn ax_mean_over_a_revolution_shows_r_domega_dt() {
     // the leak is the misalignment's: about sin(1.2 deg) of az
     assert!((0.01..0.03).contains(&k), "{k}");
 }
+
+/// A run spec built by hand is checked too: a transition that cannot fit its hold is a one-line
+/// error naming the run and the key, not a recording.
+#[test]
+fn hand_made_spec_with_an_impossible_transition_is_an_error() {
+    let (plan, _) = runs();
+    let mut spec = plan.runs().remove(1);
+    spec.speed_programme =
+        Some(SpeedProgramme::Steps { levels_kmh: vec![40.0, 70.0], hold_s: Some(1.0), accel_mps2: Some(3.0) });
+    let e = slipsense::sim::simulate_run(plan, &spec, 1, SEED).unwrap_err().to_string();
+    assert!(e.contains("ds2_steps40to70kmh_4020n") && e.contains("speed_programme.accel_mps2"), "{e}");
+    assert!(!e.contains('\n'), "{e}");
+}
