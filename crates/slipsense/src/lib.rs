@@ -33,6 +33,7 @@
 
 pub mod analysis;
 pub mod campaign;
+pub mod config;
 pub mod dsp;
 pub mod error;
 pub mod eval;

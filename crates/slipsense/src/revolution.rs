@@ -85,7 +85,11 @@ const ANGLE_EPS_DEG: f64 = 1e-9;
 
 /// Pre-processing settings (METHOD.md §3). Every field has a documented default and valid range,
 /// checked by [`PreprocessConfig::validate`] (which [`preprocess`] calls).
-#[derive(Debug, Clone, PartialEq)]
+///
+/// It travels with the samples it made and the models trained on them, as JSON
+/// ([`crate::config`]): a missing field takes its default, an unknown field is refused.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PreprocessConfig {
     /// Butterworth order. Default 4 (METHOD.md §3.1); valid 1..=12.
     pub filter_order: usize,
