@@ -147,7 +147,7 @@ pub fn analyze(a: AnalyzeArgs) -> Result<String> {
         crate::commands::read_and_process(&a.inputs, a.channels.as_ref())?;
     let extractions: Vec<(String, slipsense::revolution::Extraction)> =
         items.iter().map(|p| (p.run.clone(), p.extraction.clone())).collect();
-    let (set, features, summary) = campaign::combine(items);
+    let (set, features, summary) = campaign::combine(items, &cfg);
     if set.rows.is_empty() {
         bail!("no complete revolution in {} recording(s): {}", summary.recordings, summary);
     }

@@ -143,8 +143,8 @@ pub fn read_and_process(inputs: &[PathBuf], channels: Option<&PathBuf>) -> Resul
 }
 
 pub fn preprocess(a: PreprocessArgs) -> Result<String> {
-    let results = read_and_process(&a.inputs, a.channels.as_ref())?.processed;
-    let (set, features, summary) = campaign::combine(results);
+    let loaded = read_and_process(&a.inputs, a.channels.as_ref())?;
+    let (set, features, summary) = campaign::combine(loaded.processed, &loaded.cfg);
     if set.rows.is_empty() {
         bail!("no complete revolution in {} recording(s): {}", summary.recordings, summary);
     }
@@ -344,7 +344,7 @@ pub fn reproduce(a: ReproduceArgs) -> Result<String> {
         })
         .collect::<Result<_>>()?;
     pb.finish_and_clear();
-    let (set, features, summary) = campaign::combine(processed);
+    let (set, features, summary) = campaign::combine(processed, &cfg);
     let t_pre = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let table2 = run_jobs(&set, &protocol::table2_jobs(&set, a.seed)?, "table2")?;

@@ -128,10 +128,10 @@ impl fmt::Display for Summary {
     }
 }
 
-/// The union of pre-processed recordings: their samples in input order, the scalar features of
-/// each sample, and the summary.
-pub fn combine(items: Vec<Processed>) -> (SampleSet, Vec<Features>, Summary) {
-    let mut set = SampleSet::default();
+/// The union of recordings pre-processed with `cfg`: their samples in input order (recording
+/// `cfg`), the scalar features of each sample, and the summary.
+pub fn combine(items: Vec<Processed>, cfg: &PreprocessConfig) -> (SampleSet, Vec<Features>, Summary) {
+    let mut set = SampleSet::new(Vec::new(), cfg.clone());
     let mut features = Vec::new();
     let mut summary = Summary { recordings: items.len(), ..Summary::default() };
     for p in items {

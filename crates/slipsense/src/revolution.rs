@@ -40,7 +40,7 @@
 //!    `omega_rad_s = w * pi/180` (the rate at the centre). The patch width `theta(t_D) - theta(t_B)` must lie in
 //!    `patch_min_deg..=patch_max_deg`.
 //! 7. **Window.** The 20 angles `phi_i = -h + (i + 1/2) 2h/20` (`h = window_half_deg`; the
-//!    default 35 deg gives `-33.25, -29.75, ..., 33.25`, [`window_angles_deg`]): each axis's
+//!    default 35 deg gives `-33.25, -29.75, ..., 33.25`, [`PreprocessConfig::window_angles`]): each axis's
 //!    filtered value at angle `theta_c + phi_i`, by linear interpolation on angle between the two
 //!    bracketing samples. Negative angles are the leading side (before the centre in time).
 //! 8. **Labels.** `slip` and `fx_n` are the reference channels linearly interpolated at `t_c`
@@ -67,9 +67,6 @@ use std::fmt;
 use crate::dsp::{self, DspError};
 use crate::recording::{Recording, Series};
 use crate::samples::{Sample, N_ANGLES};
-
-#[cfg(doc)]
-use crate::samples::window_angles_deg;
 
 /// Entry level of a patch passage, as a fraction of the median filtered `az`.
 const PASSAGE_ENTER: f64 = 0.25;
@@ -1534,7 +1531,8 @@ mod tests {
 
     #[test]
     fn default_window_angles_are_the_papers() {
-        assert_eq!(PreprocessConfig::default().window_angles(), crate::samples::window_angles_deg());
+        let paper: [f64; N_ANGLES] = std::array::from_fn(|i| -33.25 + 3.5 * i as f64);
+        assert_eq!(PreprocessConfig::default().window_angles(), paper);
     }
 
     #[test]

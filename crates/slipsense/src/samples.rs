@@ -1,16 +1,19 @@
 //! Samples: one row per revolution (INTERFACES.md, "Samples"; METHOD.md §3.4-3.5).
 //!
-//! Each [`Sample`] holds the filtered accelerations at the 20 window angles
-//! `-33.25, -29.75, ..., +33.25` deg around the contact-patch centre, per axis, and the labels
-//! interpolated at the patch-centre time. An [`InputSet`] picks the axes a regressor sees.
+//! Each [`Sample`] holds the filtered accelerations at the 20 window angles around the
+//! contact-patch centre, per axis (by default `-33.25, -29.75, ..., +33.25` deg; the angles are
+//! those of the [`PreprocessConfig`] that made the samples, [`SampleSet::window_angles_deg`]), and
+//! the labels interpolated at the patch-centre time. An [`InputSet`] picks the axes a regressor
+//! sees.
+//!
+//! A [`SampleSet`] records the config that made it ([`SampleSet::preprocess`]): a CSV file carries
+//! it in the sidecar `SAMPLES.csv.json`, a Parquet file in its key-value metadata
+//! ([`crate::config`]).
+
+use crate::revolution::PreprocessConfig;
 
 /// The number of window angles per axis (METHOD.md §3.4).
 pub const N_ANGLES: usize = 20;
-
-/// The 20 centred window angles, deg: `-33.25 + 3.5 i`.
-pub fn window_angles_deg() -> [f64; N_ANGLES] {
-    std::array::from_fn(|i| -33.25 + 3.5 * i as f64)
-}
 
 /// One revolution's sample.
 #[derive(Debug, Clone, PartialEq)]
@@ -143,9 +146,31 @@ impl Sample {
 pub struct SampleSet {
     /// The rows, in run then revolution order.
     pub rows: Vec<Sample>,
+    /// The pre-processing config that made the rows. `None` for a samples file written before
+    /// samples recorded it (a CSV without a sidecar, a Parquet file without the metadata key),
+    /// which means the defaults ([`SampleSet::preprocess_config`]).
+    pub preprocess: Option<PreprocessConfig>,
 }
 
 impl SampleSet {
+    /// Samples made with `cfg`.
+    pub fn new(rows: Vec<Sample>, cfg: PreprocessConfig) -> SampleSet {
+        SampleSet { rows, preprocess: Some(cfg) }
+    }
+
+    /// The config that made the rows: the recorded one, else the defaults.
+    pub fn preprocess_config(&self) -> PreprocessConfig {
+        self.preprocess.clone().unwrap_or_default()
+    }
+
+    /// The 20 window angles of the rows, deg, from the config that made them.
+    pub fn window_angles_deg(&self) -> [f64; N_ANGLES] {
+        match &self.preprocess {
+            Some(c) => c.window_angles(),
+            None => PreprocessConfig::default().window_angles(),
+        }
+    }
+
     /// The feature matrix for `inputs`, row-major, `rows.len() x inputs.n_inputs()`.
     pub fn matrix(&self, inputs: InputSet) -> Vec<f64> {
         let mut out = Vec::with_capacity(self.rows.len() * inputs.n_inputs());
@@ -296,7 +321,8 @@ impl SampleSet {
         Ok(())
     }
 
-    /// Write the samples as CSV (atomically).
+    /// Write the samples as CSV (atomically), and the config that made them as the sidecar
+    /// `SAMPLES.csv.json` beside it.
     pub fn write_csv(&self, path: &Path) -> Result<(), SampleError> {
         self.write_csv_with(path, &[])
     }
@@ -339,10 +365,25 @@ impl SampleSet {
             w.write_record(&cells).map_err(|e| io(e.into()))?;
         }
         let bytes = w.into_inner().map_err(|e| io(e.into_error()))?;
-        crate::util::write_bytes_atomic(path, &bytes).map_err(io)
+        crate::util::write_bytes_atomic(path, &bytes).map_err(io)?;
+        self.write_sidecar(path)
     }
 
-    /// Read a samples CSV (unknown columns ignored).
+    /// Write the sidecar `SAMPLES.csv.json` of the CSV `path` (atomically), or remove a stale
+    /// one when the set records no config (so that it is read back as the defaults).
+    fn write_sidecar(&self, path: &Path) -> Result<(), SampleError> {
+        let side = crate::config::sidecar_path(path);
+        let io = |source| SampleError::Io { path: side.clone(), source };
+        match &self.preprocess {
+            Some(cfg) => crate::util::write_bytes_atomic(&side, cfg.to_document().as_bytes()).map_err(io),
+            None => match std::fs::remove_file(&side) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io(e)),
+                _ => Ok(()),
+            },
+        }
+    }
+
+    /// Read a samples CSV (unknown columns ignored), and its sidecar if there is one.
     pub fn read_csv(path: &Path) -> Result<SampleSet, SampleError> {
         Ok(read_csv_impl(path, false)?.0)
     }
@@ -353,7 +394,8 @@ impl SampleSet {
         read_csv_impl(path, true)
     }
 
-    /// Write the samples as Parquet (atomically).
+    /// Write the samples as Parquet (atomically), with the config that made them as key-value
+    /// metadata ([`crate::config::PARQUET_KEY`]).
     pub fn write_parquet(&self, path: &Path) -> Result<(), SampleError> {
         self.write_parquet_with(path, &[])
     }
@@ -389,7 +431,9 @@ impl SampleSet {
         for (name, col) in extra {
             cols.push(PqOut::Num { name, values: col, nullable: true });
         }
-        parquet_file::write_columns(path, n, &cols).map_err(|e| pq_err(path, e))
+        let meta: Vec<(&str, String)> =
+            self.preprocess.iter().map(|c| (crate::config::PARQUET_KEY, c.to_document())).collect();
+        parquet_file::write_columns(path, n, &cols, &meta).map_err(|e| pq_err(path, e))
     }
 
     /// Read a samples Parquet file (unknown columns ignored).
@@ -510,7 +554,7 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
             }
         }
     }
-    Ok((SampleSet { rows }, extra))
+    Ok((SampleSet { rows, preprocess: None }, extra))
 }
 
 fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColumns), SampleError> {
@@ -576,13 +620,35 @@ fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColum
     if raw.n == 0 {
         return Err(SampleError::Empty { path: path.to_path_buf() });
     }
-    build(path, raw, with_extra)
+    let (mut set, extra) = build(path, raw, with_extra)?;
+    set.preprocess = read_sidecar(path)?;
+    Ok((set, extra))
+}
+
+/// The config in the sidecar of the CSV `path`; `None` when there is no sidecar.
+fn read_sidecar(path: &Path) -> Result<Option<PreprocessConfig>, SampleError> {
+    let side = crate::config::sidecar_path(path);
+    let text = match std::fs::read_to_string(&side) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(source) => return Err(SampleError::Io { path: side, source }),
+    };
+    PreprocessConfig::from_document(&text)
+        .map(Some)
+        .map_err(|e| SampleError::Malformed { path: side, what: e.to_string() })
 }
 
 fn read_parquet_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColumns), SampleError> {
     let standard = sample_columns();
     let want = |name: &str| with_extra || standard.iter().any(|c| c == name);
-    let (n, cols) = parquet_file::read_columns(path, &want).map_err(|e| pq_err(path, e))?;
+    let (n, cols, meta) = parquet_file::read_columns_with_metadata(path, &want).map_err(|e| pq_err(path, e))?;
+    let preprocess = match meta.iter().find(|(k, _)| k == crate::config::PARQUET_KEY) {
+        None => None,
+        Some((k, v)) => Some(PreprocessConfig::from_document(v).map_err(|e| SampleError::Malformed {
+            path: path.to_path_buf(),
+            what: format!("metadata {k}: {e}"),
+        })?),
+    };
     if n == 0 {
         return Err(SampleError::Empty { path: path.to_path_buf() });
     }
@@ -613,5 +679,7 @@ fn read_parquet_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraC
     if !have_run {
         return Err(SampleError::MissingColumn { path: path.to_path_buf(), column: "run".into() });
     }
-    build(path, raw, with_extra)
+    let (mut set, extra) = build(path, raw, with_extra)?;
+    set.preprocess = preprocess;
+    Ok((set, extra))
 }

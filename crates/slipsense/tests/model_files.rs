@@ -7,6 +7,7 @@ use std::path::Path;
 use slipsense::eval::protocol::{run_job, table2_jobs};
 use slipsense::learn::model::{Estimator, Hyperparameters, RegressorKind};
 use slipsense::learn::LearnError;
+use slipsense::revolution::PreprocessConfig;
 use slipsense::samples::{InputSet, Sample, SampleSet, N_ANGLES};
 
 /// The reference regression fixture (20 inputs in [0, 1], target y) as samples whose az window
@@ -38,7 +39,7 @@ fn fixture_samples(file: &str, dataset: u8) -> SampleSet {
             }
         })
         .collect();
-    SampleSet { rows }
+    SampleSet { rows, preprocess: None }
 }
 
 fn quick(kind: RegressorKind) -> Hyperparameters {
@@ -85,10 +86,66 @@ fn model_file_of_another_version_is_refused_before_parsing_the_rest() {
     let rows: Vec<usize> = (0..train.rows.len()).collect();
     let est = Estimator::fit(&train, &rows, &quick(RegressorKind::Rf), InputSet::Az, 1).unwrap();
     let mut json: serde_json::Value = serde_json::to_value(&est).unwrap();
-    json["format_version"] = serde_json::json!(2);
-    let err = Estimator::from_json(json.to_string().as_bytes(), Path::new("m.json")).unwrap_err();
-    assert!(matches!(err, LearnError::Version { found: 2, expected: 1, .. }), "{err}");
-    assert!(err.to_string().contains("version 2"));
+    for v in [0, 3] {
+        json["format_version"] = serde_json::json!(v);
+        let err = Estimator::from_json(json.to_string().as_bytes(), Path::new("m.json")).unwrap_err();
+        assert!(matches!(err, LearnError::Version { found, expected: 2, .. } if found == v), "{err}");
+        assert!(err.to_string().contains(&format!("version {v}")));
+    }
+}
+
+#[test]
+fn version_1_model_file_loads_as_trained_with_the_default_config() {
+    let train = fixture_samples("regression_train.csv", 1);
+    let rows: Vec<usize> = (0..train.rows.len()).collect();
+    let mut made = train.clone();
+    made.preprocess = Some(PreprocessConfig { cutoff_hz: 300.0, ..Default::default() });
+    let est = Estimator::fit(&made, &rows, &quick(RegressorKind::Rf), InputSet::Az, 1).unwrap();
+    assert_eq!(est.format_version, 2);
+    assert_eq!(est.preprocess.cutoff_hz, 300.0, "the model records its training samples' config");
+    // A version-1 file: the same model as written before models recorded their config.
+    let mut json: serde_json::Value = serde_json::to_value(&est).unwrap();
+    json["format_version"] = serde_json::json!(1);
+    json.as_object_mut().unwrap().remove("preprocess");
+    let v1 = Estimator::from_json(json.to_string().as_bytes(), Path::new("v1.json")).unwrap();
+    assert_eq!(v1.preprocess, PreprocessConfig::default());
+    assert_eq!(v1.format_version, 2, "upgraded on load, so it saves as version 2");
+    // Samples without a recorded config (None) are the defaults, so the v1 model takes them...
+    let test = fixture_samples("regression_test.csv", 1);
+    assert_eq!(v1.predict(&test).unwrap(), est.predict_raw(&input_matrix_of(&test)).unwrap());
+    // ...and refuses samples made with another config.
+    let e = v1.predict(&made).unwrap_err().to_string();
+    assert_eq!(e, "samples were made with cutoff_hz = 300, the model with cutoff_hz = 400");
+}
+
+#[test]
+fn predict_refuses_samples_made_with_another_config_naming_the_setting() {
+    let mut train = fixture_samples("regression_train.csv", 1);
+    train.preprocess = Some(PreprocessConfig { window_half_deg: 30.0, ..Default::default() });
+    let rows: Vec<usize> = (0..train.rows.len()).collect();
+    let est = Estimator::fit(&train, &rows, &quick(RegressorKind::Rf), InputSet::Az, 1).unwrap();
+    let mut test = fixture_samples("regression_test.csv", 1);
+    test.preprocess = train.preprocess.clone();
+    assert!(est.predict(&test).is_ok());
+    for (other, needle) in [
+        (None, "samples were made with window_half_deg = 35, the model with window_half_deg = 30"),
+        (
+            Some(PreprocessConfig { window_half_deg: 30.0, filter_order: 2, ..Default::default() }),
+            "samples were made with filter_order = 2, the model with filter_order = 4",
+        ),
+    ] {
+        test.preprocess = other;
+        let err = est.predict(&test).unwrap_err();
+        assert!(matches!(err, LearnError::Preprocess(_)), "{err}");
+        assert_eq!(err.to_string(), needle);
+        assert!(est.predict_rows(&test, &[0, 1]).is_err());
+    }
+}
+
+/// The az matrix of every row (what an RF model on `az` reads).
+fn input_matrix_of(set: &SampleSet) -> slipsense::learn::Matrix {
+    let rows: Vec<usize> = (0..set.rows.len()).collect();
+    slipsense::learn::model::input_matrix(set, &rows, InputSet::Az).unwrap()
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! Samples files (INTERFACES.md, "Samples"): CSV and Parquet round trips, None cells, extra
 //! columns, and bad input.
 
+use slipsense::revolution::PreprocessConfig;
 use slipsense::samples::{sample_columns, Sample, SampleError, SampleSet, N_ANGLES};
 
 fn set() -> SampleSet {
@@ -23,7 +24,7 @@ fn set() -> SampleSet {
             }
         })
         .collect();
-    SampleSet { rows }
+    SampleSet { rows, preprocess: None }
 }
 
 fn assert_bit_equal(a: &SampleSet, b: &SampleSet) {
@@ -136,4 +137,50 @@ fn bad_samples_files() {
     std::fs::write(&q, &b[..b.len() / 2]).unwrap();
     assert!(matches!(SampleSet::read_parquet(&q), Err(SampleError::Malformed { .. })));
     assert!(matches!(SampleSet::read(&dir.path().join("s.json")), Err(SampleError::Malformed { .. })));
+}
+
+#[test]
+fn the_preprocess_config_travels_with_csv_sidecar_and_parquet_metadata() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = PreprocessConfig { cutoff_hz: 0.1 + 299.9, saturation_g: Some(48.25), clip_run: 7, ..Default::default() };
+    let mut s = set();
+    s.preprocess = Some(cfg.clone());
+    for ext in ["csv", "parquet"] {
+        let p = dir.path().join(format!("c.{ext}"));
+        s.write(&p).unwrap();
+        let back = SampleSet::read(&p).unwrap();
+        assert_bit_equal(&s, &back);
+        assert_eq!(back.preprocess.as_ref(), Some(&cfg), "{ext}");
+        assert_eq!(back.preprocess_config().cutoff_hz.to_bits(), cfg.cutoff_hz.to_bits());
+        assert_eq!(back.window_angles_deg(), cfg.window_angles());
+    }
+    // CSV: the sidecar SAMPLES.csv.json holds the config with its format version; Parquet holds
+    // no sidecar (the config is in the file's metadata).
+    let side = dir.path().join("c.csv.json");
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&side).unwrap()).unwrap();
+    assert_eq!(doc["format_version"], 1);
+    assert_eq!(doc["preprocess"]["clip_run"], 7);
+    assert!(!dir.path().join("c.parquet.json").exists());
+    // A set that records no config (an old file) writes no sidecar and removes a stale one.
+    let old = set();
+    let p = dir.path().join("c.csv");
+    old.write(&p).unwrap();
+    assert!(!side.exists());
+    assert_eq!(SampleSet::read(&p).unwrap().preprocess, None);
+    let q = dir.path().join("c.parquet");
+    old.write(&q).unwrap();
+    assert_eq!(SampleSet::read(&q).unwrap().preprocess, None);
+    // A corrupt sidecar is a one-line error naming it.
+    s.write(&p).unwrap();
+    for bad in ["{\"format_version\": 1, \"preprocess\": {\"cutof_hz\": 3", "{\"format_version\": 9, \"preprocess\": {}}"] {
+        std::fs::write(&side, bad).unwrap();
+        let e = SampleSet::read(&p).unwrap_err();
+        assert!(matches!(&e, SampleError::Malformed { path, .. } if path == &side), "{e}");
+        let msg = e.to_string();
+        assert!(msg.contains("c.csv.json") && !msg.contains('\n'), "{msg}");
+    }
+    // A sidecar with a setting outside its range is refused too, naming the setting.
+    std::fs::write(&side, r#"{"format_version": 1, "preprocess": {"filter_order": 40}}"#).unwrap();
+    let msg = SampleSet::read(&p).unwrap_err().to_string();
+    assert!(msg.contains("c.csv.json") && msg.contains("filter_order"), "{msg}");
 }

@@ -80,7 +80,7 @@ fn write_samples_for_pandas() {
             az: std::array::from_fn(|k| k as f64 / 3.0),
         })
         .collect();
-    let s = SampleSet { rows };
+    let s = SampleSet { rows, preprocess: None };
     let extra = [("z_min", (0..10).map(|i| i as f64 * 0.1).collect::<Vec<_>>())];
     s.write_with(&dir.join("samples.csv"), &extra).unwrap();
     s.write_with(&dir.join("samples.parquet"), &extra).unwrap();

@@ -14,7 +14,6 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use slipsense::recording::{Recording, Reference, Series};
 use slipsense::revolution::{preprocess, PreprocessConfig, PreprocessError, RunMeta};
-use slipsense::samples::window_angles_deg;
 
 const R_LINER: f64 = 0.32;
 const R_ROLL: f64 = 0.31;
@@ -301,7 +300,7 @@ fn window_values_equal_the_analytic_signal_noise_free() {
             let a = s.level(0.0);
             let mut worst: f64 = 0.0;
             for smp in &ex.samples {
-                for (j, phi) in window_angles_deg().iter().enumerate() {
+                for (j, phi) in PreprocessConfig::default().window_angles().iter().enumerate() {
                     let want = s.az_clean(*phi, a);
                     worst = worst.max((smp.az[j] - want).abs());
                 }

@@ -230,7 +230,7 @@ pub enum LearnError {
         step: usize,
     },
     /// A model file of another format version.
-    #[error("{path}: model file format version {found}, this slipsense reads version {expected}")]
+    #[error("{path}: model file format version {found}, this slipsense reads versions 1 to {expected}")]
     Version {
         /// The file.
         path: std::path::PathBuf,
@@ -253,6 +253,9 @@ pub enum LearnError {
         /// The missing column (e.g. `ax_00`).
         column: String,
     },
+    /// Samples made with another pre-processing config than the model's training samples.
+    #[error(transparent)]
+    Preprocess(#[from] crate::config::ConfigError),
     /// The model file could not be read or written.
     #[error("{path}: {source}")]
     Io {

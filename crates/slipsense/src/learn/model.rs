@@ -4,9 +4,13 @@
 //! An [`Estimator`] is one regressor fitted on samples: its [`Hyperparameters`] (which name the
 //! regressor), the [`InputSet`] it reads, the min-max [`MinMaxScaler`] fitted on the training
 //! rows (none for RF, which reads raw values, METHOD.md §4), the seed, a summary of the training
-//! rows, how the fit stopped, and the fitted parameters. It is saved as one JSON file whose
-//! `format_version` is checked on load; floats are written in round-trip form, so a model saved
-//! and loaded predicts bit-identically.
+//! rows, how the fit stopped, the fitted parameters, and the [`PreprocessConfig`] that made the
+//! training samples. It is saved as one JSON file whose `format_version` is checked on load;
+//! floats are written in round-trip form, so a model saved and loaded predicts bit-identically.
+//!
+//! Format versions: 2 (this build) adds `preprocess`; a version-1 file (written before models
+//! recorded it) reads as trained on samples made with the default config. [`Estimator::predict`]
+//! refuses samples made with another config than the model's ([`crate::config::check_same`]).
 
 use std::path::Path;
 
@@ -16,10 +20,14 @@ use super::rf::{RfModel, RfParams};
 use super::scale::MinMaxScaler;
 use super::svr::{SvrModel, SvrParams};
 use super::{Fit, FitReport, LearnError, Matrix, NoProgress, Predict, Progress};
+use crate::revolution::PreprocessConfig;
 use crate::samples::{InputSet, SampleSet};
 
-/// The model file format this build reads and writes.
-pub const FORMAT_VERSION: u32 = 1;
+/// The model file format this build writes.
+pub const FORMAT_VERSION: u32 = 2;
+/// The oldest model file format this build reads (version 1: no `preprocess`, read as the
+/// defaults).
+pub const OLDEST_FORMAT_VERSION: u32 = 1;
 
 /// The four regressors of the paper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
@@ -168,7 +176,7 @@ pub struct TrainingSummary {
 /// A fitted estimator: what a model file holds.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Estimator {
-    /// [`FORMAT_VERSION`] of the file.
+    /// [`FORMAT_VERSION`] (an older file is upgraded on load).
     pub format_version: u32,
     /// The slipsense version that wrote it.
     pub slipsense_version: String,
@@ -187,6 +195,10 @@ pub struct Estimator {
     pub report: FitReport,
     /// The fitted parameters.
     pub fitted: Fitted,
+    /// The pre-processing config of the training samples (the defaults for a version-1 file);
+    /// samples given to [`Estimator::predict`] must have been made with the same one.
+    #[serde(default)]
+    pub preprocess: PreprocessConfig,
 }
 
 /// The target of every fit: each row's rig slip, or an error naming the first row without one.
@@ -274,16 +286,25 @@ impl Estimator {
             training,
             report: fitted.report().clone(),
             fitted,
+            preprocess: samples.preprocess_config(),
         })
     }
 
-    /// Predict the slip of `rows` of `samples`.
+    /// An error unless `samples` were made with the model's pre-processing config, naming each
+    /// setting that differs.
+    pub fn check_samples(&self, samples: &SampleSet) -> Result<(), LearnError> {
+        Ok(crate::config::check_same(&samples.preprocess_config(), &self.preprocess)?)
+    }
+
+    /// Predict the slip of `rows` of `samples` (which must have been made with the model's
+    /// pre-processing config, [`Estimator::check_samples`]).
     pub fn predict_rows(&self, samples: &SampleSet, rows: &[usize]) -> Result<Vec<f64>, LearnError> {
+        self.check_samples(samples)?;
         let raw = input_matrix(samples, rows, self.inputs)?;
         self.predict_raw(&raw)
     }
 
-    /// Predict the slip of every row of `samples`.
+    /// Predict the slip of every row of `samples` (made with the model's pre-processing config).
     pub fn predict(&self, samples: &SampleSet) -> Result<Vec<f64>, LearnError> {
         let rows: Vec<usize> = (0..samples.rows.len()).collect();
         self.predict_rows(samples, &rows)
@@ -319,13 +340,17 @@ impl Estimator {
             .get("format_version")
             .and_then(serde_json::Value::as_u64)
             .ok_or_else(|| bad("no format_version".to_string()))?;
-        if found != u64::from(FORMAT_VERSION) {
+        if !(u64::from(OLDEST_FORMAT_VERSION)..=u64::from(FORMAT_VERSION)).contains(&found) {
             return Err(LearnError::Version {
                 path: path.to_path_buf(),
                 found: u32::try_from(found).unwrap_or(u32::MAX),
                 expected: FORMAT_VERSION,
             });
         }
-        serde_json::from_value(value).map_err(|e| bad(e.to_string()))
+        let mut est: Estimator = serde_json::from_value(value).map_err(|e| bad(e.to_string()))?;
+        // Read into this version's struct (a version-1 file got the default config), it is now
+        // this version's model, and saves as such.
+        est.format_version = FORMAT_VERSION;
+        Ok(est)
     }
 }

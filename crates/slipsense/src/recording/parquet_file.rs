@@ -17,6 +17,7 @@ use std::sync::Arc;
 use parquet::basic::{Compression, LogicalType, Repetition, Type as PhysicalType};
 use parquet::column::reader::{ColumnReader, ColumnReaderImpl};
 use parquet::data_type::{ByteArray, ByteArrayType, DataType, DoubleType, Int64Type};
+use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::file::writer::SerializedFileWriter;
@@ -103,6 +104,17 @@ pub(crate) fn read_columns(
     path: &Path,
     want: &dyn Fn(&str) -> bool,
 ) -> Result<(usize, Vec<(String, PqColumn)>), PqError> {
+    read_columns_with_metadata(path, want).map(|(n, cols, _)| (n, cols))
+}
+
+/// The file's key-value metadata: (key, value) pairs, a missing value as empty.
+pub(crate) type KeyValues = Vec<(String, String)>;
+
+/// [`read_columns`], and the file's key-value metadata.
+pub(crate) fn read_columns_with_metadata(
+    path: &Path,
+    want: &dyn Fn(&str) -> bool,
+) -> Result<(usize, Vec<(String, PqColumn)>, KeyValues), PqError> {
     check_frame(path)?;
     let run = std::panic::AssertUnwindSafe(|| read_columns_inner(path, want));
     match std::panic::catch_unwind(run) {
@@ -111,10 +123,18 @@ pub(crate) fn read_columns(
     }
 }
 
-fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<(usize, Vec<(String, PqColumn)>), PqError> {
+fn read_columns_inner(
+    path: &Path,
+    want: &dyn Fn(&str) -> bool,
+) -> Result<(usize, Vec<(String, PqColumn)>, KeyValues), PqError> {
     let file = std::fs::File::open(path).map_err(PqError::Io)?;
     let reader = SerializedFileReader::new(file).map_err(pq)?;
     let meta = reader.metadata();
+    let key_values: KeyValues = meta
+        .file_metadata()
+        .key_value_metadata()
+        .map(|kv| kv.iter().map(|e| (e.key.clone(), e.value.clone().unwrap_or_default())).collect())
+        .unwrap_or_default();
     let schema = meta.file_metadata().schema_descr();
     let n_rows = usize::try_from(meta.file_metadata().num_rows())
         .map_err(|_| PqError::Malformed("negative row count".into()))?;
@@ -177,7 +197,7 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<(usize
         }
         row0 += n;
     }
-    Ok((row0, picked.into_iter().map(|(_, name, _, c)| (name, c)).collect()))
+    Ok((row0, picked.into_iter().map(|(_, name, _, c)| (name, c)).collect(), key_values))
 }
 
 /// A capacity to reserve for `n` rows that a file's metadata claims: capped, so that a corrupt
@@ -240,8 +260,8 @@ fn read_num<T: DataType>(
     Ok(())
 }
 
-/// Write columns as one Parquet table (atomically).
-pub(crate) fn write_columns(path: &Path, n_rows: usize, cols: &[PqOut]) -> Result<(), PqError> {
+/// Write columns as one Parquet table (atomically), with key-value metadata `meta`.
+pub(crate) fn write_columns(path: &Path, n_rows: usize, cols: &[PqOut], meta: &[(&str, String)]) -> Result<(), PqError> {
     let mut fields = Vec::with_capacity(cols.len());
     for c in cols {
         let t = match c {
@@ -262,6 +282,10 @@ pub(crate) fn write_columns(path: &Path, n_rows: usize, cols: &[PqOut]) -> Resul
             .set_compression(Compression::SNAPPY)
             .set_dictionary_enabled(false)
             .set_created_by("slipsense".into())
+            .set_key_value_metadata(
+                (!meta.is_empty())
+                    .then(|| meta.iter().map(|(k, v)| KeyValue::new(k.to_string(), v.clone())).collect()),
+            )
             .build(),
     );
     let mut w = SerializedFileWriter::new(Vec::new(), schema, props).map_err(pq)?;
@@ -364,5 +388,5 @@ pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> 
         .into_iter()
         .map(|(slot, values)| PqOut::Num { name: slot_name(slot), values, nullable: nullable(slot) })
         .collect();
-    write_columns(path, rec.t_s.len(), &cols).map_err(|e| rec_err(path, e))
+    write_columns(path, rec.t_s.len(), &cols, &[]).map_err(|e| rec_err(path, e))
 }

@@ -27,7 +27,7 @@ use crate::analysis::{
     RevolutionCurve,
 };
 use crate::revolution::Features;
-use crate::samples::{window_angles_deg, Axis as SensorAxis, SampleSet};
+use crate::samples::{Axis as SensorAxis, SampleSet};
 
 /// The stems of every analysis figure, in report order.
 pub const FIGURE_STEMS: [&str; 10] = [
@@ -213,7 +213,8 @@ fn per_condition_figure(set: &SampleSet, values: &[f64], y_label: &str, title: &
     Figure::grid(title, 1, panels).with_size(1000, (430 * n as u32 + 60).min(4000))
 }
 
-fn fig06(c: &RevolutionCurve) -> Figure {
+/// Fig. 6; `h` is the window half-width, deg, of the samples' config.
+fn fig06(c: &RevolutionCurve, h: f64) -> Figure {
     let axes: [(&str, &Vec<f64>, Rgb); 3] =
         [("a_x", &c.ax, palette(0)), ("a_y", &c.ay, palette(2)), ("a_z", &c.az, palette(3))];
     let panels = axes
@@ -223,7 +224,7 @@ fn fig06(c: &RevolutionCurve) -> Figure {
             let chart = XyChart::new(ANGLE, format!("{name} (g)"))
                 .series(Series::line(*name, c.angle_deg.clone(), (*y).clone()).with_color(*col))
                 .x_range(-90.0, 90.0)
-                .span(-35.0, 35.0, Some("±35° window"))
+                .span(-h, h, Some(&format!("±{h}° window")))
                 .legend(LegendPosition::Hidden);
             Panel::new(format!("({}) {name}", ['a', 'b', 'c'][i]), chart)
         })
@@ -238,7 +239,8 @@ fn fig06(c: &RevolutionCurve) -> Figure {
 
 fn fig07_09(set: &SampleSet, run: &str, axis: SensorAxis, fig: u8) -> Figure {
     let rows: Vec<_> = set.rows.iter().filter(|s| s.run == run).collect();
-    let angles = window_angles_deg();
+    let angles = set.window_angles_deg();
+    let h = set.preprocess_config().window_half_deg;
     let name = match axis {
         SensorAxis::X => "a_x",
         SensorAxis::Y => "a_y",
@@ -270,7 +272,7 @@ fn fig07_09(set: &SampleSet, run: &str, axis: SensorAxis, fig: u8) -> Figure {
         ColorBar { colormap: Colormap::Viridis, ..ColorBar::new("window angle (deg)") },
     );
     Figure::grid(
-        format!("{name} in the ±35° window, {run}, {} revolutions (Fig. {fig})", rows.len()),
+        format!("{name} in the ±{h}° window, {run}, {} revolutions (Fig. {fig})", rows.len()),
         2,
         vec![
             Panel::new("(a) window against angle, coloured by slip", left),
@@ -280,14 +282,14 @@ fn fig07_09(set: &SampleSet, run: &str, axis: SensorAxis, fig: u8) -> Figure {
     .with_size(1500, 560)
 }
 
-fn fig10(curves: &[RevolutionCurve]) -> Figure {
+fn fig10(curves: &[RevolutionCurve], h: f64) -> Figure {
     let (lo, hi) = curves
         .iter()
         .filter_map(|c| c.slip)
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), k| (a.min(100.0 * k), b.max(100.0 * k)));
     let panel = |driving: bool| {
         let mut chart = XyChart::new(ANGLE, "a_z (g)")
-            .x_range(-35.0, 35.0)
+            .x_range(-h, h)
             .legend(LegendPosition::LowerRight)
             .vline(0.0, None, true);
         let mine: Vec<&RevolutionCurve> =
@@ -354,19 +356,19 @@ fn fig15(d: &DeformationComparison) -> Figure {
     .with_size(1500, 600)
 }
 
-fn fig17(c: &RevolutionCurve) -> Figure {
+fn fig17(c: &RevolutionCurve, h: f64) -> Figure {
     let mut chart = XyChart::new(ANGLE, "vertical velocity v_z (m/s)")
         .series(Series::line("v_z", c.angle_deg.clone(), c.vz_m_s.clone()).with_color(palette(0)))
         .x_range(-60.0, 60.0)
-        .span(-35.0, 35.0, Some("window ±35°"))
+        .span(-h, h, Some(&format!("window ±{h}°")))
         .legend(LegendPosition::Hidden)
         .vline(0.0, Some("centre"), true);
-    for (label, a) in [("A", -35.0), ("B", c.b_deg), ("D", c.d_deg), ("E", 35.0)] {
+    for (label, a) in [("A", -h), ("B", c.b_deg), ("D", c.d_deg), ("E", h)] {
         let text = if label == "B" || label == "D" { format!("{label} ({a:+.1}°)") } else { label.to_string() };
         chart.points.push(LabelledPoint { x: a, y: c.vz_at(a), label: text, color: Some(Rgb(0xd6, 0x27, 0x28)) });
     }
     Figure::single(
-        format!("v_z with points B, D and the ±35° window, {} rev. {} (Fig. 17)", c.run, c.revolution),
+        format!("v_z with points B, D and the ±{h}° window, {} rev. {} (Fig. 17)", c.run, c.revolution),
         chart,
     )
     .with_size(1000, 600)
@@ -393,6 +395,8 @@ fn fmt_fits(fits: &[analysis::ConditionFit], unit: &str) -> String {
 /// Build every figure the data allow, with captions that state the measured numbers.
 pub fn build(d: &AnalysisData) -> AnalysisFigures {
     let set = &d.samples;
+    // The window of the config that made the samples (the recording curves use the same one).
+    let h = set.preprocess_config().window_half_deg;
     let mut figures: Vec<(String, Figure, String)> = Vec::new();
     let mut skipped: Vec<(String, String)> = d.curves.notes.clone();
     let mut checks = serde_json::Map::new();
@@ -422,7 +426,7 @@ pub fn build(d: &AnalysisData) -> AnalysisFigures {
             checks.insert("fig06_az_shape".into(), serde_json::json!(s));
             figures.push((
                 FIGURE_STEMS[0].into(),
-                fig06(c),
+                fig06(c, h),
                 format!(
                     "Filtered accelerations over the patch at free rolling. a_z has a low centre (z_min {:.1} g) and high \
                      sides (leading peak {:.1} g, trailing peak {:.1} g, against {:.1} g away from the patch); a_x has two \
@@ -465,7 +469,7 @@ pub fn build(d: &AnalysisData) -> AnalysisFigures {
             d.curves.fig10.iter().map(|c| format!("{:+.0} %: {:+.2} g", pct(c.slip), c.features.z_diff)).collect();
         figures.push((
             FIGURE_STEMS[4].into(),
-            fig10(&d.curves.fig10),
+            fig10(&d.curves.fig10, h),
             format!(
                 "a_z in the window at each held slip level (one revolution each). z_lp > z_tp when driving and z_lp < z_tp \
                  when braking; z_diff = z_lp - z_tp per level: {}.",
@@ -592,10 +596,10 @@ pub fn build(d: &AnalysisData) -> AnalysisFigures {
     match &d.curves.fig06 {
         Some(c) => figures.push((
             FIGURE_STEMS[9].into(),
-            fig17(c),
+            fig17(c, h),
             format!(
                 "v_z (de-meaned a_z integrated over the revolution) has its extremes B ({:+.1}°) and D ({:+.1}°) at patch \
-                 entry and exit; their midpoint is the centre, and the 20 samples per axis are taken in the ±35° window \
+                 entry and exit; their midpoint is the centre, and the 20 samples per axis are taken in the ±{h}° window \
                  (A to E).",
                 c.b_deg, c.d_deg
             ),
