@@ -1,27 +1,23 @@
-//! One function per subcommand: parse what the library needs, run it, report progress, and
-//! return the one-line summary.
+//! One function per subcommand: parse what the library needs, set up progress, call the
+//! library ([`slipsense::pipeline`] for the multi-recording and multi-fit work), and return the
+//! one-line summary.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use rayon::prelude::*;
 
-use slipsense::campaign::{self, Input};
-use slipsense::eval::protocol::{self, JobResult, Protocol};
+use slipsense::campaign;
+use slipsense::eval::protocol::Protocol;
 use slipsense::learn::model::{Estimator, Hyperparameters, RegressorKind};
 use slipsense::learn::Stop;
-use slipsense::recording::{self, ChannelMap, Format, Manifest, RunInfo};
-use slipsense::report;
-use slipsense::report::evaluation::ReproduceInputs;
+use slipsense::pipeline;
+use slipsense::recording::Format;
 use slipsense::revolution::PreprocessConfig;
 use slipsense::samples::{InputSet, SampleSet};
-use slipsense::sim::{self, Plan};
 
-use indicatif::MultiProgress;
-
-use crate::progress::{bar, fit_bar};
+use crate::progress::{fit_bar, Bars};
 
 /// The default seed of every command (printed, and stored with every result).
 pub const DEFAULT_SEED: u64 = 20_221_024;
@@ -51,41 +47,14 @@ fn parse_format(s: &str) -> Result<Format, String> {
     }
 }
 
-fn load_plan(plan: &str) -> Result<Plan> {
-    if plan == "paper" {
-        return Ok(Plan::paper());
-    }
-    let text = std::fs::read_to_string(plan).with_context(|| format!("reading plan {plan}"))?;
-    Plan::from_toml(&text).with_context(|| format!("plan {plan}"))
-}
-
 pub fn simulate(a: SimulateArgs) -> Result<String> {
-    let plan = load_plan(&a.plan)?;
+    let plan = pipeline::load_plan(&a.plan)?;
     eprintln!("seed {}", a.seed);
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let specs = plan.runs();
-    let pb = bar(specs.len() as u64, "simulate");
-    let infos: Vec<(RunInfo, usize)> = specs
-        .par_iter()
-        .enumerate()
-        .map(|(i, spec)| -> Result<(RunInfo, usize)> {
-            let run = sim::simulate_run(&plan, spec, i, a.seed)?;
-            let file = format!("{}.{}", spec.name, a.format.extension());
-            recording::write(&a.out.join(&file), &run.recording, a.format)?;
-            recording::write_truth(&a.out.join(format!("{}.truth.csv", spec.name)), &run.truth)?;
-            pb.inc(1);
-            let info = RunInfo { file, dataset: spec.dataset, vx_kmh: spec.vx_kmh, fz_n: spec.fz_n };
-            Ok((info, run.recording.t_s.len()))
-        })
-        .collect::<Result<_>>()?;
-    pb.finish_and_clear();
-    let samples: usize = infos.iter().map(|(_, n)| n).sum();
-    let manifest = Manifest { runs: infos.into_iter().map(|(i, _)| i).collect() };
-    manifest.write(&a.out.join("manifest.toml"))?;
+    let done = pipeline::simulate(&plan, a.seed, a.format, &a.out, &Bars::new())?;
     Ok(format!(
         "{} recordings, {} samples, seed {}, written to {}",
-        manifest.runs.len(),
-        samples,
+        done.manifest.runs.len(),
+        done.samples,
         a.seed,
         a.out.display()
     ))
@@ -102,53 +71,30 @@ pub struct PreprocessArgs {
     /// Also write the scalar features z_min, z_lp, z_tp, z_diff and patch_deg as columns.
     #[arg(long)]
     features: bool,
+    /// Override a pre-processing setting, e.g. `--set cutoff_hz=300` (repeatable; the samples
+    /// record the config, and `predict` refuses them for a model trained with another).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
     /// Samples file to write (.csv or .parquet).
     #[arg(long)]
     out: PathBuf,
 }
 
-/// Recordings read and pre-processed, with what was needed to read them.
-pub struct Loaded {
-    /// The recordings resolved from the command line, with their run metadata.
-    pub inputs: Vec<Input>,
-    /// The channel map they were read with.
-    pub map: ChannelMap,
-    /// The pre-processing configuration.
-    pub cfg: PreprocessConfig,
-    /// One result per input, in input order.
-    pub processed: Vec<campaign::Processed>,
-}
-
-/// Read and pre-process every recording of `inputs` (directories or files) in parallel, with a
-/// progress bar.
-pub fn read_and_process(inputs: &[PathBuf], channels: Option<&PathBuf>) -> Result<Loaded> {
-    let map = match channels {
-        Some(p) => ChannelMap::load(p)?,
-        None => ChannelMap::default(),
-    };
-    let inputs = campaign::resolve_inputs(inputs)?;
-    let cfg = PreprocessConfig::default();
-    let pb = bar(inputs.len() as u64, "preprocess");
-    let results = inputs
-        .par_iter()
-        .map(|input: &Input| -> Result<campaign::Processed> {
-            let rec = recording::read(&input.path, &map)?;
-            let p = campaign::process(&rec, &input.meta, &cfg).with_context(|| input.path.display().to_string())?;
-            pb.inc(1);
-            Ok(p)
-        })
-        .collect::<Result<_>>();
-    pb.finish_and_clear();
-    Ok(Loaded { processed: results?, inputs, map, cfg })
+/// The pre-processing config: the defaults with each `--set KEY=VALUE` applied in order.
+pub fn preprocess_config(sets: &[String]) -> Result<PreprocessConfig> {
+    let mut cfg = PreprocessConfig::default();
+    for kv in sets {
+        let Some((k, v)) = kv.split_once('=') else {
+            bail!("--set {kv}: expected KEY=VALUE");
+        };
+        cfg.set(k.trim(), v.trim())?;
+    }
+    Ok(cfg)
 }
 
 pub fn preprocess(a: PreprocessArgs) -> Result<String> {
-    let loaded = read_and_process(&a.inputs, a.channels.as_ref())?;
-    let (set, features, summary) = campaign::combine(loaded.processed, &loaded.cfg);
-    if set.rows.is_empty() {
-        bail!("no complete revolution in {} recording(s): {}", summary.recordings, summary);
-    }
-    campaign::write_samples(&a.out, &set, a.features.then_some(&features))?;
+    let cfg = preprocess_config(&a.set)?;
+    let summary = pipeline::preprocess(&a.inputs, a.channels.as_deref(), &cfg, &a.out, a.features, &Bars::new())?;
     Ok(summary.to_string())
 }
 
@@ -275,43 +221,11 @@ pub struct EvaluateArgs {
     out: PathBuf,
 }
 
-/// Run jobs in parallel (rayon), with an overall bar and one bar per running fit; results in
-/// job order.
-pub fn run_jobs(set: &SampleSet, jobs: &[protocol::Job], what: &str) -> Result<Vec<JobResult>> {
-    let multi = MultiProgress::new();
-    let pb = multi.add(bar(jobs.len() as u64, what));
-    let out = jobs
-        .par_iter()
-        .map(|job| {
-            let hyper = Hyperparameters::paper(job.regressor);
-            let fit_bar = multi.add(fit_bar(&job.label()));
-            let progress = |done: u64, total: u64| {
-                fit_bar.set_length(total);
-                fit_bar.set_position(done);
-            };
-            let r = protocol::run_job_with_progress(set, job, &hyper, &progress)?;
-            fit_bar.finish_and_clear();
-            multi.remove(&fit_bar);
-            pb.inc(1);
-            Ok(r)
-        })
-        .collect::<Result<Vec<_>>>();
-    pb.finish_and_clear();
-    out
-}
-
 pub fn evaluate(a: EvaluateArgs) -> Result<String> {
     let protocol = Protocol::parse(&a.protocol)?;
-    let set = SampleSet::read(&a.samples)?;
     eprintln!("seed {}", a.seed);
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let jobs = match protocol {
-        Protocol::Table2 => protocol::table2_jobs(&set, a.seed)?,
-        Protocol::Cv10 => protocol::cv10_jobs(&set, a.seed)?,
-    };
-    let results = run_jobs(&set, &jobs, protocol.name())?;
-    let written = report::results::write_protocol(&a.out, protocol, &results, a.seed)?;
-    Ok(format!("{} {} fits, seed {}, {}", results.len(), protocol.name(), a.seed, written))
+    let done = pipeline::evaluate(&a.samples, protocol, a.seed, &a.out, &Bars::new())?;
+    Ok(format!("{} {} fits, seed {}, {}", done.fits, done.protocol.name(), a.seed, done.written))
 }
 
 #[derive(Args)]
@@ -326,52 +240,12 @@ pub struct ReproduceArgs {
 
 pub fn reproduce(a: ReproduceArgs) -> Result<String> {
     eprintln!("seed {}", a.seed);
-    let t0 = Instant::now();
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let plan = Plan::paper();
-    let specs = plan.runs();
-    let cfg = PreprocessConfig::default();
-    let pb = bar(specs.len() as u64, "simulate");
-    let processed: Vec<campaign::Processed> = specs
-        .par_iter()
-        .enumerate()
-        .map(|(i, spec)| -> Result<campaign::Processed> {
-            let run = sim::simulate_run(&plan, spec, i, a.seed)?;
-            let meta = campaign::meta_for_spec(spec);
-            let p = campaign::process(&run.recording, &meta, &cfg)?;
-            pb.inc(1);
-            Ok(p)
-        })
-        .collect::<Result<_>>()?;
-    pb.finish_and_clear();
-    let (set, features, summary) = campaign::combine(processed, &cfg);
-    let t_pre = t0.elapsed().as_secs_f64();
-    let t1 = Instant::now();
-    let table2 = run_jobs(&set, &protocol::table2_jobs(&set, a.seed)?, "table2")?;
-    let t_table2 = t1.elapsed().as_secs_f64();
-    let t2 = Instant::now();
-    let cv10 = run_jobs(&set, &protocol::cv10_jobs(&set, a.seed)?, "cv10")?;
-    let t_cv10 = t2.elapsed().as_secs_f64();
-    let timings = vec![
-        ("simulate + preprocess".to_string(), t_pre),
-        ("table2 (64 fits)".to_string(), t_table2),
-        ("cv10 (160 fits)".to_string(), t_cv10),
-    ];
-    let inputs = ReproduceInputs {
-        samples: &set,
-        summary: &summary,
-        table2: &table2,
-        cv10: &cv10,
-        seed: a.seed,
-        plan: slipsense::sim::PAPER_PLAN_TOML,
-        stages: &timings,
-    };
-    let analysis = crate::analyze::reproduce_figures(&a.out, &plan, a.seed, &set, &features, &cfg)?;
-    report::evaluation::write_reproduce(&a.out, &inputs, &analysis)?;
+    let done = pipeline::reproduce(&a.out, a.seed, &Bars::new())?;
     Ok(format!(
-        "{summary}; 64 table2 + 160 cv10 fits in {:.1} s, seed {}, report {}",
-        t0.elapsed().as_secs_f64(),
+        "{}; 64 table2 + 160 cv10 fits in {:.1} s, seed {}, report {}",
+        done.summary,
+        done.seconds,
         a.seed,
-        a.out.join("index.html").display()
+        done.report.display()
     ))
 }

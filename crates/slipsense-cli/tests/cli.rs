@@ -201,3 +201,99 @@ fn model_file_of_another_version_is_refused() {
     assert_fails_with(&o, "version 999");
     assert!(!out.exists());
 }
+
+fn ok(o: &Output) -> String {
+    assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(o));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// [`synthetic_csv`] with a small deterministic wobble on every axis, so that no channel holds
+/// runs of identical values at its extremes (which pre-processing counts as clipping).
+fn wobbly_csv(rows: usize) -> String {
+    let text = synthetic_csv(rows);
+    let mut out = String::with_capacity(text.len() + rows * 16);
+    for (i, line) in text.lines().enumerate() {
+        let mut f: Vec<String> = line.split(',').map(String::from).collect();
+        if i > 0 {
+            for (k, cell) in f.iter_mut().enumerate().skip(1).take(3) {
+                let w = 1e-3 * ((i * 7919 + k * 104_729) % 97) as f64;
+                *cell = (cell.parse::<f64>().unwrap() + w).to_string();
+            }
+        }
+        out.push_str(&f.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+// preprocess -> train -> predict end to end; the samples record the config that made them
+// (CSV sidecar, Parquet metadata), the model records its training samples' config, and predict
+// refuses samples made with another, naming the setting.
+#[test]
+fn samples_and_models_carry_the_preprocess_config_and_predict_refuses_another() {
+    let d = tmp();
+    let rec = write(d.path(), "rec.csv", wobbly_csv(40_000).as_bytes());
+    // The nominal condition from a manifest (a samples file needs vx_kmh and fz_n).
+    let manifest = "[[run]]\nfile = \"rec.csv\"\ndataset = 1\nvx_kmh = 60.0\nfz_n = 4020.0\n";
+    write(d.path(), "manifest.toml", manifest.as_bytes());
+    let (csv, other) = (d.path().join("s.csv"), d.path().join("s300.parquet"));
+    let line = ok(&run(&["preprocess", s(&rec), "--out", s(&csv)]));
+    assert!(line.contains("1 recordings"), "{line}");
+    let side: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.path().join("s.csv.json")).unwrap()).unwrap();
+    assert_eq!(side["format_version"], 1);
+    assert_eq!(side["preprocess"]["cutoff_hz"], 400.0);
+    ok(&run(&["preprocess", s(&rec), "--set", "cutoff_hz=300", "--out", s(&other)]));
+    assert!(!d.path().join("s300.parquet.json").exists(), "Parquet carries the config inside");
+
+    let model = d.path().join("m.json");
+    ok(&run(&["train", "--samples", s(&csv), "--model", "rf", "--set", "trees=5", "--out", s(&model)]));
+    let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&model).unwrap()).unwrap();
+    assert_eq!(m["format_version"], 2);
+    assert_eq!(m["preprocess"]["cutoff_hz"], 400.0);
+
+    let pred = d.path().join("p.csv");
+    let predict = |samples: &Path, model: &Path| {
+        run(&["predict", "--model", s(model), "--samples", s(samples), "--out", s(&pred)])
+    };
+    let line = ok(&predict(&csv, &model));
+    assert!(line.contains("predictions"), "{line}");
+    std::fs::remove_file(&pred).unwrap();
+    let o = predict(&other, &model);
+    assert_fails_with(&o, "samples were made with cutoff_hz = 300, the model with cutoff_hz = 400");
+    assert!(!pred.exists());
+
+    // A version-1 model file (no config) was trained with the defaults.
+    let mut v1 = m.clone();
+    v1["format_version"] = serde_json::json!(1);
+    v1.as_object_mut().unwrap().remove("preprocess");
+    let old = write(d.path(), "v1.json", v1.to_string().as_bytes());
+    ok(&predict(&csv, &old));
+    assert_fails_with(&predict(&other, &old), "cutoff_hz = 300");
+
+    // A corrupt sidecar is a one-line error naming it.
+    std::fs::write(d.path().join("s.csv.json"), b"{\"format_version\": 1, \"preprocess\": {\"cutoff_hz\": ").unwrap();
+    assert_fails_with(&predict(&csv, &model), "s.csv.json");
+}
+
+#[test]
+fn bad_preprocess_settings_are_one_line_errors() {
+    let d = tmp();
+    let rec = write(d.path(), "rec.csv", synthetic_csv(20_000).as_bytes());
+    let out = d.path().join("s.csv");
+    for (set, needle) in [
+        ("cutoff=300", "unknown pre-processing setting cutoff; valid: clip_run, cutoff_hz"),
+        ("cutoff_hz=abc", "cutoff_hz = abc: not a number"),
+        ("filter_order=2.5", "filter_order = 2.5"),
+        ("window_half_deg=120", "window_half_deg = 120 is outside its valid range 5..=90"),
+        ("cutoff_hz", "--set cutoff_hz: expected KEY=VALUE"),
+    ] {
+        let o = run(&["preprocess", s(&rec), "--set", set, "--out", s(&out)]);
+        assert_fails_with(&o, needle);
+        assert!(!out.exists());
+    }
+}

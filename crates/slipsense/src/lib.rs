@@ -38,6 +38,7 @@ pub mod dsp;
 pub mod error;
 pub mod eval;
 pub mod learn;
+pub mod pipeline;
 pub mod recording;
 pub mod report;
 pub mod revolution;

@@ -1,0 +1,549 @@
+//! Orchestration: the commands' work over many recordings and many fits, as library calls, so
+//! that the `slipsense` binary and other callers (e.g. Python bindings) run the same code
+//! (INTERFACES.md, "Commands"; ARCHITECTURE.md: the CLI only parses, dispatches and prints).
+//!
+//! - [`simulate`]: a plan's runs in parallel, written as recordings, truth files and
+//!   `manifest.toml`.
+//! - [`read_and_process`] / [`preprocess`]: recordings read and pre-processed in parallel with one
+//!   [`PreprocessConfig`], into one [`SampleSet`] that records it.
+//! - [`run_jobs`] / [`evaluate`]: protocol fits in parallel, results in job order.
+//! - [`reproduce`]: the paper end to end on the built-in campaign (Table II, 10-fold CV, figures,
+//!   report), with [`reproduce_figures`] for its analysis figures.
+//! - [`analyze`]: the data-analysis figures of the paper's section III.
+//!
+//! Parallel work uses rayon's global pool. Progress goes through a [`Reporter`]: one [`Stage`] per
+//! parallel step (an overall count), and within a stage one [`Progress`] per running fit (its
+//! steps); [`Silent`] ignores it all. The library itself never prints.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::analysis::{self, AnalysisError};
+use crate::campaign::{self, Input, Summary};
+use crate::eval::protocol::{self, Job, JobResult, Protocol};
+use crate::eval::EvalError;
+use crate::learn::model::Hyperparameters;
+use crate::learn::{NoProgress, Progress};
+use crate::recording::{self, ChannelMap, Format, Manifest, RunInfo};
+use crate::report::analysis::{build, AnalysisData, AnalysisFigures, Picks, RecordingCurves};
+use crate::report::evaluation::ReproduceInputs;
+use crate::report::{self, write_figure, Figure, Report};
+use crate::revolution::{Features, PreprocessConfig};
+use crate::samples::SampleSet;
+use crate::sim::{self, Plan, SimError};
+
+/// Receives the progress of a long call (the CLI draws it as progress bars on stderr).
+pub trait Reporter: Sync {
+    /// A stage of `total` steps begins (e.g. `preprocess`: one step per recording); it ends when
+    /// the returned handle is dropped.
+    fn stage(&self, name: &str, total: u64) -> Box<dyn Stage + '_>;
+}
+
+/// One running stage of a [`Reporter`].
+pub trait Stage: Sync {
+    /// One more step of the stage is done.
+    fn inc(&self);
+    /// A fit of this stage begins (labelled e.g. `table2 ds1 gbm az`); the returned [`Progress`]
+    /// receives its steps, and the fit ends when it is dropped.
+    fn fit(&self, label: &str) -> Box<dyn Progress + '_>;
+}
+
+/// A [`Reporter`] that ignores everything.
+pub struct Silent;
+
+impl Reporter for Silent {
+    fn stage(&self, _name: &str, _total: u64) -> Box<dyn Stage + '_> {
+        Box::new(Silent)
+    }
+}
+
+impl Stage for Silent {
+    fn inc(&self) {}
+    fn fit(&self, _label: &str) -> Box<dyn Progress + '_> {
+        Box::new(NoProgress)
+    }
+}
+
+/// Errors of the orchestration calls: an area's error, with the file it concerns where the
+/// area's own message does not name it.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// Any area's error.
+    #[error(transparent)]
+    Area(#[from] crate::Error),
+    /// An error on one input file.
+    #[error("{}: {source}", path.display())]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        source: Box<crate::Error>,
+    },
+    /// The analysis curves of one recording.
+    #[error("{}: {source}", path.display())]
+    Curves {
+        /// The recording.
+        path: PathBuf,
+        /// What went wrong.
+        source: AnalysisError,
+    },
+    /// The analysis curves of a simulated run.
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
+    /// A plan file that cannot be read.
+    #[error("reading plan {plan}: {source}")]
+    PlanRead {
+        /// The plan as given.
+        plan: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A plan file that does not parse or validate.
+    #[error("plan {plan}: {source}")]
+    Plan {
+        /// The plan as given.
+        plan: String,
+        /// What is wrong.
+        source: SimError,
+    },
+    /// An output directory or file that cannot be created or written.
+    #[error("{what} {}: {source}", path.display())]
+    Output {
+        /// `creating` or `writing`.
+        what: &'static str,
+        /// The path.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// No recording gave a complete revolution.
+    #[error("no complete revolution in {} recording(s): {summary}", summary.recordings)]
+    NoRevolution {
+        /// What the pre-processing found.
+        summary: Summary,
+    },
+    /// A samples file without rows.
+    #[error("{}: no samples", path.display())]
+    NoSamples {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+/// `From` each area's error, through [`crate::Error`].
+macro_rules! from_area {
+    ($($t:ty),*) => {$(
+        impl From<$t> for PipelineError {
+            fn from(e: $t) -> Self {
+                PipelineError::Area(e.into())
+            }
+        }
+    )*};
+}
+from_area!(
+    crate::recording::RecordingError,
+    crate::revolution::PreprocessError,
+    crate::samples::SampleError,
+    crate::sim::SimError,
+    crate::eval::EvalError,
+    crate::report::ReportError
+);
+
+fn create_dir(dir: &Path) -> Result<(), PipelineError> {
+    std::fs::create_dir_all(dir).map_err(|source| PipelineError::Output {
+        what: "creating",
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
+/// `paper` (the built-in Table I campaign) or a plan TOML file.
+pub fn load_plan(plan: &str) -> Result<Plan, PipelineError> {
+    if plan == "paper" {
+        return Ok(Plan::paper());
+    }
+    let text =
+        std::fs::read_to_string(plan).map_err(|source| PipelineError::PlanRead { plan: plan.to_string(), source })?;
+    Plan::from_toml(&text).map_err(|source| PipelineError::Plan { plan: plan.to_string(), source })
+}
+
+/// What [`simulate`] wrote.
+#[derive(Debug, Clone)]
+pub struct Simulated {
+    /// The manifest written beside the recordings.
+    pub manifest: Manifest,
+    /// DAQ samples written, over all recordings.
+    pub samples: usize,
+}
+
+/// Simulate every run of `plan` with `seed` (in parallel; stage `simulate`), writing each
+/// recording in `format` and its truth file into `out`, then `manifest.toml`.
+pub fn simulate(
+    plan: &Plan,
+    seed: u64,
+    format: Format,
+    out: &Path,
+    progress: &dyn Reporter,
+) -> Result<Simulated, PipelineError> {
+    create_dir(out)?;
+    let specs = plan.runs();
+    let stage = progress.stage("simulate", specs.len() as u64);
+    let infos: Vec<(RunInfo, usize)> = specs
+        .par_iter()
+        .enumerate()
+        .map(|(i, spec)| -> Result<(RunInfo, usize), PipelineError> {
+            let run = sim::simulate_run(plan, spec, i, seed)?;
+            let file = format!("{}.{}", spec.name, format.extension());
+            recording::write(&out.join(&file), &run.recording, format)?;
+            recording::write_truth(&out.join(format!("{}.truth.csv", spec.name)), &run.truth)?;
+            stage.inc();
+            let info = RunInfo { file, dataset: spec.dataset, vx_kmh: spec.vx_kmh, fz_n: spec.fz_n };
+            Ok((info, run.recording.t_s.len()))
+        })
+        .collect::<Result<_, _>>()?;
+    drop(stage);
+    let samples: usize = infos.iter().map(|(_, n)| n).sum();
+    let manifest = Manifest { runs: infos.into_iter().map(|(i, _)| i).collect() };
+    manifest.write(&out.join("manifest.toml"))?;
+    Ok(Simulated { manifest, samples })
+}
+
+/// Recordings read and pre-processed, with what was needed to read them.
+pub struct Loaded {
+    /// The recordings resolved from the inputs, with their run metadata.
+    pub inputs: Vec<Input>,
+    /// The channel map they were read with.
+    pub map: ChannelMap,
+    /// The pre-processing configuration.
+    pub cfg: PreprocessConfig,
+    /// One result per input, in input order.
+    pub processed: Vec<campaign::Processed>,
+}
+
+/// Read and pre-process with `cfg` every recording of `inputs` (directories or files, as
+/// [`campaign::resolve_inputs`]) in parallel (stage `preprocess`), reading channels through the
+/// channel map `channels` (TOML) if given.
+pub fn read_and_process(
+    inputs: &[PathBuf],
+    channels: Option<&Path>,
+    cfg: &PreprocessConfig,
+    progress: &dyn Reporter,
+) -> Result<Loaded, PipelineError> {
+    let map = match channels {
+        Some(p) => ChannelMap::load(p)?,
+        None => ChannelMap::default(),
+    };
+    let inputs = campaign::resolve_inputs(inputs)?;
+    cfg.validate()?;
+    let stage = progress.stage("preprocess", inputs.len() as u64);
+    let results = inputs
+        .par_iter()
+        .map(|input: &Input| -> Result<campaign::Processed, PipelineError> {
+            let rec = recording::read(&input.path, &map)?;
+            let p = campaign::process(&rec, &input.meta, cfg)
+                .map_err(|e| PipelineError::Input { path: input.path.clone(), source: Box::new(e.into()) })?;
+            stage.inc();
+            Ok(p)
+        })
+        .collect::<Result<_, _>>();
+    drop(stage);
+    Ok(Loaded { processed: results?, inputs, map, cfg: cfg.clone() })
+}
+
+/// [`read_and_process`], then write the samples (which record `cfg`) to `out` (CSV or Parquet by
+/// extension), with the scalar feature columns when `features`. An error if no recording gave a
+/// complete revolution.
+pub fn preprocess(
+    inputs: &[PathBuf],
+    channels: Option<&Path>,
+    cfg: &PreprocessConfig,
+    out: &Path,
+    features: bool,
+    progress: &dyn Reporter,
+) -> Result<Summary, PipelineError> {
+    let loaded = read_and_process(inputs, channels, cfg, progress)?;
+    let (set, feats, summary) = campaign::combine(loaded.processed, &loaded.cfg);
+    if set.rows.is_empty() {
+        return Err(PipelineError::NoRevolution { summary });
+    }
+    campaign::write_samples(out, &set, features.then_some(&feats))?;
+    Ok(summary)
+}
+
+/// Run `jobs` on `set` in parallel with the paper's hyperparameters of each job's regressor
+/// (stage `what`, one fit per job); results in job order.
+pub fn run_jobs(
+    set: &SampleSet,
+    jobs: &[Job],
+    what: &str,
+    progress: &dyn Reporter,
+) -> Result<Vec<JobResult>, EvalError> {
+    let stage = progress.stage(what, jobs.len() as u64);
+    let out = jobs
+        .par_iter()
+        .map(|job| {
+            let hyper = Hyperparameters::paper(job.regressor);
+            let fit = stage.fit(&job.label());
+            let r = protocol::run_job_with_progress(set, job, &hyper, fit.as_ref())?;
+            drop(fit);
+            stage.inc();
+            Ok(r)
+        })
+        .collect::<Result<Vec<_>, _>>();
+    drop(stage);
+    out
+}
+
+/// What [`evaluate`] did.
+#[derive(Debug, Clone)]
+pub struct Evaluated {
+    /// The protocol.
+    pub protocol: Protocol,
+    /// Fits run.
+    pub fits: usize,
+    /// What was written, as [`report::results::write_protocol`] says it.
+    pub written: String,
+}
+
+/// Run `protocol` on the samples file `samples` with `seed`, writing its tables into `out`.
+pub fn evaluate(
+    samples: &Path,
+    protocol: Protocol,
+    seed: u64,
+    out: &Path,
+    progress: &dyn Reporter,
+) -> Result<Evaluated, PipelineError> {
+    let set = SampleSet::read(samples)?;
+    create_dir(out)?;
+    let jobs = match protocol {
+        Protocol::Table2 => protocol::table2_jobs(&set, seed)?,
+        Protocol::Cv10 => protocol::cv10_jobs(&set, seed)?,
+    };
+    let results = run_jobs(&set, &jobs, protocol.name(), progress)?;
+    let written = report::results::write_protocol(out, protocol, &results, seed)?;
+    Ok(Evaluated { protocol, fits: results.len(), written })
+}
+
+/// What [`reproduce`] did.
+#[derive(Debug, Clone)]
+pub struct Reproduced {
+    /// What the pre-processing of the campaign found.
+    pub summary: Summary,
+    /// Wall time of the whole call, s.
+    pub seconds: f64,
+    /// The report written (`index.html` in the output directory).
+    pub report: PathBuf,
+}
+
+/// The paper end to end on the built-in campaign with `seed`, into `out`: the paper plan
+/// simulated and pre-processed in memory with the default config (stage `simulate`), Table II
+/// (stage `table2`, 64 fits) and 10-fold CV (stage `cv10`, 160 fits), the analysis figures and
+/// the report.
+pub fn reproduce(out: &Path, seed: u64, progress: &dyn Reporter) -> Result<Reproduced, PipelineError> {
+    let t0 = Instant::now();
+    create_dir(out)?;
+    let plan = Plan::paper();
+    let specs = plan.runs();
+    let cfg = PreprocessConfig::default();
+    let stage = progress.stage("simulate", specs.len() as u64);
+    let processed: Vec<campaign::Processed> = specs
+        .par_iter()
+        .enumerate()
+        .map(|(i, spec)| -> Result<campaign::Processed, PipelineError> {
+            let run = sim::simulate_run(&plan, spec, i, seed)?;
+            let meta = campaign::meta_for_spec(spec);
+            let p = campaign::process(&run.recording, &meta, &cfg)?;
+            stage.inc();
+            Ok(p)
+        })
+        .collect::<Result<_, _>>()?;
+    drop(stage);
+    let (set, features, summary) = campaign::combine(processed, &cfg);
+    let t_pre = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let table2 = run_jobs(&set, &protocol::table2_jobs(&set, seed)?, "table2", progress)?;
+    let t_table2 = t1.elapsed().as_secs_f64();
+    let t2 = Instant::now();
+    let cv10 = run_jobs(&set, &protocol::cv10_jobs(&set, seed)?, "cv10", progress)?;
+    let t_cv10 = t2.elapsed().as_secs_f64();
+    let timings = vec![
+        ("simulate + preprocess".to_string(), t_pre),
+        ("table2 (64 fits)".to_string(), t_table2),
+        ("cv10 (160 fits)".to_string(), t_cv10),
+    ];
+    let inputs = ReproduceInputs {
+        samples: &set,
+        summary: &summary,
+        table2: &table2,
+        cv10: &cv10,
+        seed,
+        plan: crate::sim::PAPER_PLAN_TOML,
+        stages: &timings,
+    };
+    let analysis = reproduce_figures(out, &plan, seed, &set, &features, &cfg)?;
+    report::evaluation::write_reproduce(out, &inputs, &analysis)?;
+    Ok(Reproduced { summary, seconds: t0.elapsed().as_secs_f64(), report: out.join("index.html") })
+}
+
+/// The analysis figures of `reproduce`: the picked runs of `plan` are simulated again
+/// (deterministic for the seed, so they are the runs whose samples `set` holds) and
+/// pre-processed with `cfg` for their curves; `analysis.json` is written into `out`.
+pub fn reproduce_figures(
+    out: &Path,
+    plan: &Plan,
+    seed: u64,
+    set: &SampleSet,
+    features: &[Features],
+    cfg: &PreprocessConfig,
+) -> Result<Vec<(String, Figure, String)>, PipelineError> {
+    let picks = Picks::choose(set);
+    let specs = plan.runs();
+    let mut curves = RecordingCurves::default();
+    for run in picks.runs() {
+        let Some((i, spec)) = specs.iter().enumerate().find(|(_, s)| s.name == run) else { continue };
+        let sim = sim::simulate_run(plan, spec, i, seed)?;
+        let meta = campaign::meta_for_spec(spec);
+        let p = campaign::process(&sim.recording, &meta, cfg)?;
+        curves.add_run(&picks, &sim.recording, &p.extraction, cfg)?;
+    }
+    let data = AnalysisData { samples: set.clone(), features: features.to_vec(), features_from_window: false, curves };
+    let figs = build(&data);
+    write_analysis_json(out, &figs)?;
+    Ok(figs.figures)
+}
+
+/// Whether `path` is a samples file rather than a recording: a CSV whose header names the window
+/// columns, or a Parquet file that reads as samples.
+pub fn is_samples_file(path: &Path) -> bool {
+    if !path.is_file() {
+        return false;
+    }
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+    match ext.as_str() {
+        "csv" => {
+            use std::io::BufRead;
+            let Ok(f) = std::fs::File::open(path) else { return false };
+            let mut line = String::new();
+            let _ = std::io::BufReader::new(f).read_line(&mut line);
+            line.split(',').any(|c| c.trim().trim_matches('"') == "az_00")
+        }
+        "parquet" | "pq" => SampleSet::read(path).is_ok(),
+        _ => false,
+    }
+}
+
+/// The features of a samples file: its feature columns when present, else from the window
+/// (then the flag is true).
+fn samples_features(set: &SampleSet, extra: &[(String, Vec<f64>)]) -> (Vec<Features>, bool) {
+    let col = |name: &str| extra.iter().find(|(n, _)| n == name).map(|(_, v)| v);
+    match (col("z_min"), col("z_lp"), col("z_tp")) {
+        (Some(zmin), Some(zlp), Some(ztp)) => {
+            let zdiff = col("z_diff");
+            let patch = col("patch_deg");
+            let f = (0..set.rows.len())
+                .map(|i| {
+                    let g = |v: Option<&Vec<f64>>| v.and_then(|v| v.get(i).copied()).unwrap_or(f64::NAN);
+                    let (a, b, c) = (g(Some(zmin)), g(Some(zlp)), g(Some(ztp)));
+                    let d = zdiff.map_or(b - c, |_| g(zdiff));
+                    Features { z_min: a, z_lp: b, z_tp: c, z_diff: d, patch_deg: g(patch) }
+                })
+                .collect();
+            (f, false)
+        }
+        _ => (set.rows.iter().map(|s| analysis::window_features(&s.az)).collect(), true),
+    }
+}
+
+/// `analysis.json`: the figures drawn, the skipped ones with reasons, and the statement checks.
+fn write_analysis_json(out: &Path, figs: &AnalysisFigures) -> Result<(), PipelineError> {
+    let json = serde_json::json!({
+        "figures": figs.figures.iter().map(|f| f.0.clone()).collect::<Vec<_>>(),
+        "skipped": figs.skipped.iter().map(|(s, r)| serde_json::json!({"figure": s, "reason": r})).collect::<Vec<_>>(),
+        "checks": figs.checks,
+    });
+    let p = out.join("analysis.json");
+    let write = |source| PipelineError::Output { what: "writing", path: p.clone(), source };
+    let bytes = serde_json::to_vec_pretty(&json).map_err(|e| write(std::io::Error::other(e)))?;
+    std::fs::write(&p, bytes).map_err(write)
+}
+
+/// Write every figure (SVG + PNG), `analysis.json` and `index.html` into `out`; `what` names the
+/// data in the report.
+fn write_analysis(out: &Path, figs: &AnalysisFigures, what: &str) -> Result<(), PipelineError> {
+    for (stem, fig, _) in &figs.figures {
+        write_figure(out, stem, fig)?;
+    }
+    write_analysis_json(out, figs)?;
+    let mut html = Report::new("slipsense: data analysis (paper section III)");
+    html.paragraph(format!("The data-analysis figures of Xu et al., section III, drawn from {what}."));
+    for (_, fig, caption) in &figs.figures {
+        html.figure(fig, caption.clone())?;
+    }
+    if !figs.skipped.is_empty() {
+        html.key_values("Skipped figures", figs.skipped.clone());
+    }
+    html.write(&out.join("index.html"))?;
+    Ok(())
+}
+
+/// The data-analysis figures of the paper's section III (Figs. 6-13, 15, 17) into `out`: the
+/// figures (`STEM.svg`, `STEM.png`), `analysis.json` and `index.html`.
+///
+/// Input forms:
+/// - one samples file (`.csv` / `.parquet` with the `az_00 ..` window columns,
+///   [`is_samples_file`]): the figures that samples can give (Figs. 7-9, 11, 12, and 13 when
+///   `fx_n` is present). The features are the file's `z_min, z_lp, z_tp, z_diff` columns
+///   (`preprocess --features`) when present, else computed from the 20-point window
+///   ([`analysis::window_features`]).
+/// - a campaign directory or recording files: every figure. All recordings are pre-processed
+///   with `cfg`; the few runs the recording figures use are read again for their per-revolution
+///   curves (so memory stays at one recording at a time).
+pub fn analyze(
+    inputs: &[PathBuf],
+    channels: Option<&Path>,
+    cfg: &PreprocessConfig,
+    out: &Path,
+    progress: &dyn Reporter,
+) -> Result<AnalysisFigures, PipelineError> {
+    create_dir(out)?;
+    if let [path] = inputs {
+        if is_samples_file(path) {
+            let (set, extra) = SampleSet::read_with(path)?;
+            if set.rows.is_empty() {
+                return Err(PipelineError::NoSamples { path: path.clone() });
+            }
+            let (features, from_window) = samples_features(&set, &extra);
+            let data = AnalysisData {
+                samples: set,
+                features,
+                features_from_window: from_window,
+                curves: RecordingCurves::default(),
+            };
+            let figs = build(&data);
+            write_analysis(out, &figs, &format!("the samples file {}", path.display()))?;
+            return Ok(figs);
+        }
+    }
+    let Loaded { inputs, map, cfg, processed: items } = read_and_process(inputs, channels, cfg, progress)?;
+    let extractions: Vec<(String, crate::revolution::Extraction)> =
+        items.iter().map(|p| (p.run.clone(), p.extraction.clone())).collect();
+    let (set, features, summary) = campaign::combine(items, &cfg);
+    if set.rows.is_empty() {
+        return Err(PipelineError::NoRevolution { summary });
+    }
+    let picks = Picks::choose(&set);
+    let mut curves = RecordingCurves::default();
+    for run in picks.runs() {
+        let Some(((_, ex), input)) = extractions.iter().zip(&inputs).find(|((r, _), _)| *r == run) else { continue };
+        let rec = recording::read(&input.path, &map)?;
+        curves
+            .add_run(&picks, &rec, ex, &cfg)
+            .map_err(|source| PipelineError::Curves { path: input.path.clone(), source })?;
+    }
+    let data = AnalysisData { samples: set, features, features_from_window: false, curves };
+    let figs = build(&data);
+    write_analysis(out, &figs, &format!("{} recordings ({summary})", summary.recordings))?;
+    Ok(figs)
+}
