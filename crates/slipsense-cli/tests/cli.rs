@@ -243,8 +243,7 @@ fn samples_and_models_carry_the_preprocess_config_and_predict_refuses_another() 
     let (csv, other) = (d.path().join("s.csv"), d.path().join("s300.parquet"));
     let line = ok(&run(&["preprocess", s(&rec), "--out", s(&csv)]));
     assert!(line.contains("1 recordings"), "{line}");
-    let side: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(d.path().join("s.csv.json")).unwrap()).unwrap();
+    let side: serde_json::Value = serde_json::from_slice(&std::fs::read(d.path().join("s.csv.json")).unwrap()).unwrap();
     assert_eq!(side["format_version"], 1);
     assert_eq!(side["preprocess"]["cutoff_hz"], 400.0);
     ok(&run(&["preprocess", s(&rec), "--set", "cutoff_hz=300", "--out", s(&other)]));

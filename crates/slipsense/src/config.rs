@@ -142,7 +142,8 @@ impl PreprocessConfig {
                 _ => return Err(bad("not a number".to_string())),
             }
         };
-        let next: PreprocessConfig = serde_json::from_value(serde_json::Value::Object(m)).map_err(|e| bad(e.to_string()))?;
+        let next: PreprocessConfig =
+            serde_json::from_value(serde_json::Value::Object(m)).map_err(|e| bad(e.to_string()))?;
         next.validate()?;
         *self = next;
         Ok(())
@@ -221,7 +222,8 @@ mod tests {
 
     #[test]
     fn missing_settings_default_and_unknown_ones_are_refused() {
-        let cfg = PreprocessConfig::from_document(r#"{"format_version": 1, "preprocess": {"cutoff_hz": 300}}"#).unwrap();
+        let cfg =
+            PreprocessConfig::from_document(r#"{"format_version": 1, "preprocess": {"cutoff_hz": 300}}"#).unwrap();
         assert_eq!(cfg, PreprocessConfig { cutoff_hz: 300.0, ..Default::default() });
         let e = PreprocessConfig::from_document(r#"{"format_version": 1, "preprocess": {"cutof_hz": 300}}"#)
             .unwrap_err()

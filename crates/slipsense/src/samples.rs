@@ -644,10 +644,10 @@ fn read_parquet_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraC
     let (n, cols, meta) = parquet_file::read_columns_with_metadata(path, &want).map_err(|e| pq_err(path, e))?;
     let preprocess = match meta.iter().find(|(k, _)| k == crate::config::PARQUET_KEY) {
         None => None,
-        Some((k, v)) => Some(PreprocessConfig::from_document(v).map_err(|e| SampleError::Malformed {
-            path: path.to_path_buf(),
-            what: format!("metadata {k}: {e}"),
-        })?),
+        Some((k, v)) => Some(
+            PreprocessConfig::from_document(v)
+                .map_err(|e| SampleError::Malformed { path: path.to_path_buf(), what: format!("metadata {k}: {e}") })?,
+        ),
     };
     if n == 0 {
         return Err(SampleError::Empty { path: path.to_path_buf() });

@@ -172,7 +172,9 @@ fn the_preprocess_config_travels_with_csv_sidecar_and_parquet_metadata() {
     assert_eq!(SampleSet::read(&q).unwrap().preprocess, None);
     // A corrupt sidecar is a one-line error naming it.
     s.write(&p).unwrap();
-    for bad in ["{\"format_version\": 1, \"preprocess\": {\"cutof_hz\": 3", "{\"format_version\": 9, \"preprocess\": {}}"] {
+    for bad in
+        ["{\"format_version\": 1, \"preprocess\": {\"cutof_hz\": 3", "{\"format_version\": 9, \"preprocess\": {}}"]
+    {
         std::fs::write(&side, bad).unwrap();
         let e = SampleSet::read(&p).unwrap_err();
         assert!(matches!(&e, SampleError::Malformed { path, .. } if path == &side), "{e}");

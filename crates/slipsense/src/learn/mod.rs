@@ -253,9 +253,10 @@ pub enum LearnError {
         /// The missing column (e.g. `ax_00`).
         column: String,
     },
-    /// Samples made with another pre-processing config than the model's training samples.
+    /// Samples made with another pre-processing config than the model's training samples
+    /// (boxed: the config errors are large, and every fit returns this type).
     #[error(transparent)]
-    Preprocess(#[from] crate::config::ConfigError),
+    Preprocess(Box<crate::config::ConfigError>),
     /// The model file could not be read or written.
     #[error("{path}: {source}")]
     Io {
@@ -264,4 +265,10 @@ pub enum LearnError {
         /// The underlying error.
         source: std::io::Error,
     },
+}
+
+impl From<crate::config::ConfigError> for LearnError {
+    fn from(e: crate::config::ConfigError) -> Self {
+        LearnError::Preprocess(Box::new(e))
+    }
 }

@@ -110,11 +110,15 @@ pub(crate) fn read_columns(
 /// The file's key-value metadata: (key, value) pairs, a missing value as empty.
 pub(crate) type KeyValues = Vec<(String, String)>;
 
+/// What [`read_columns_with_metadata`] reads: the row count, the columns in file order, and the
+/// key-value metadata.
+pub(crate) type ColumnsAndMetadata = (usize, Vec<(String, PqColumn)>, KeyValues);
+
 /// [`read_columns`], and the file's key-value metadata.
 pub(crate) fn read_columns_with_metadata(
     path: &Path,
     want: &dyn Fn(&str) -> bool,
-) -> Result<(usize, Vec<(String, PqColumn)>, KeyValues), PqError> {
+) -> Result<ColumnsAndMetadata, PqError> {
     check_frame(path)?;
     let run = std::panic::AssertUnwindSafe(|| read_columns_inner(path, want));
     match std::panic::catch_unwind(run) {
@@ -123,10 +127,7 @@ pub(crate) fn read_columns_with_metadata(
     }
 }
 
-fn read_columns_inner(
-    path: &Path,
-    want: &dyn Fn(&str) -> bool,
-) -> Result<(usize, Vec<(String, PqColumn)>, KeyValues), PqError> {
+fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<ColumnsAndMetadata, PqError> {
     let file = std::fs::File::open(path).map_err(PqError::Io)?;
     let reader = SerializedFileReader::new(file).map_err(pq)?;
     let meta = reader.metadata();
@@ -261,7 +262,12 @@ fn read_num<T: DataType>(
 }
 
 /// Write columns as one Parquet table (atomically), with key-value metadata `meta`.
-pub(crate) fn write_columns(path: &Path, n_rows: usize, cols: &[PqOut], meta: &[(&str, String)]) -> Result<(), PqError> {
+pub(crate) fn write_columns(
+    path: &Path,
+    n_rows: usize,
+    cols: &[PqOut],
+    meta: &[(&str, String)],
+) -> Result<(), PqError> {
     let mut fields = Vec::with_capacity(cols.len());
     for c in cols {
         let t = match c {
@@ -283,8 +289,7 @@ pub(crate) fn write_columns(path: &Path, n_rows: usize, cols: &[PqOut], meta: &[
             .set_dictionary_enabled(false)
             .set_created_by("slipsense".into())
             .set_key_value_metadata(
-                (!meta.is_empty())
-                    .then(|| meta.iter().map(|(k, v)| KeyValue::new(k.to_string(), v.clone())).collect()),
+                (!meta.is_empty()).then(|| meta.iter().map(|(k, v)| KeyValue::new(k.to_string(), v.clone())).collect()),
             )
             .build(),
     );

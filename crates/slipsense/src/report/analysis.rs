@@ -288,10 +288,8 @@ fn fig10(curves: &[RevolutionCurve], h: f64) -> Figure {
         .filter_map(|c| c.slip)
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), k| (a.min(100.0 * k), b.max(100.0 * k)));
     let panel = |driving: bool| {
-        let mut chart = XyChart::new(ANGLE, "a_z (g)")
-            .x_range(-h, h)
-            .legend(LegendPosition::LowerRight)
-            .vline(0.0, None, true);
+        let mut chart =
+            XyChart::new(ANGLE, "a_z (g)").x_range(-h, h).legend(LegendPosition::LowerRight).vline(0.0, None, true);
         let mine: Vec<&RevolutionCurve> =
             curves.iter().filter(|c| c.slip.is_some_and(|k| if driving { k > 0.0 } else { k < 0.0 })).collect();
         for c in &mine {
