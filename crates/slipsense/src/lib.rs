@@ -21,11 +21,16 @@
 //!   `sosfiltfilt` conventions, and the integration and peak refinement used on the contact patch.
 //! - [`revolution`]: split a recording into revolutions, find the contact patch (points B and D
 //!   of `v_z`), sample the ±35° window at 20 angles per axis, and label it.
-//! - [`samples`]: the per-revolution [`samples::SampleSet`] and its CSV/Parquet files.
+//! - [`samples`]: the per-revolution [`samples::SampleSet`] and its CSV/Parquet files, which
+//!   record the [`revolution::PreprocessConfig`] that made them ([`config`]: the config as a
+//!   versioned JSON document, set by key, compared setting by setting).
 //! - [`learn`]: min-max scaling and the four regressors (ANN, GBM, RF, SVR) with the semantics of
 //!   the R packages the paper used.
 //! - [`eval`]: NRMS and the paper's protocols (Table II 70/30 splits, 10-fold CV).
 //! - [`report`]: tables, figures and the HTML report.
+//! - [`pipeline`]: the commands' orchestration over many recordings and fits (simulate,
+//!   pre-process, evaluate, reproduce, analyze), with progress through [`pipeline::Reporter`].
+//! - [`campaign`]: the glue of many recordings into one sample set.
 //!
 //! The library never prints and never exits: every failure is a typed error that names the file,
 //! channel, row or value at fault, and the `slipsense` binary turns it into a one-line message.
