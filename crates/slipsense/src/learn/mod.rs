@@ -14,6 +14,7 @@
 
 pub mod ann;
 pub mod gbm;
+mod libsvm;
 pub mod model;
 pub mod rf;
 pub mod scale;
@@ -218,7 +219,7 @@ pub enum LearnError {
         /// What needs more rows.
         what: String,
     },
-    /// The SVR solver (linfa-svm) failed.
+    /// The SVR solver (libsvm) refused the settings or failed.
     #[error("SVR solver failed: {0}")]
     Solver(String),
     /// An iterative fit produced a non-finite value (ANN: the gradient or error overflowed).

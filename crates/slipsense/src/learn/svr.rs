@@ -1,5 +1,6 @@
 //! eps-support-vector regression with the semantics of R `e1071::svm(type = "eps-regression",
-//! kernel = "radial")` (libsvm), METHOD.md §5; the solver is `linfa-svm`'s SMO.
+//! kernel = "radial")`, METHOD.md §5; the solver is libsvm 3.24 itself (crate `libsvm-sys`, through
+//! the safe wrapper [`super::libsvm`]), the library e1071 wraps.
 //!
 //! ## What is computed
 //!
@@ -15,17 +16,17 @@
 //!    `f(z) = sum_{i in SV} (a_i - a*_i) K(z_i, z) - rho`, mapped back to `y = y_sd * f + y_mean`.
 //!
 //! The fitted [`SvrModel`] holds exactly these pieces (support vectors in z-scored space, their
-//! coefficients `a_i - a*_i`, `rho`, the scaling) and predicts with its own RBF kernel, so it
-//! serialises with serde and needs no linfa type after fitting.
+//! coefficients `a_i - a*_i`, `rho`, the scaling), copied out of libsvm's model, and predicts with
+//! its own RBF kernel in libsvm's order of operations, so it serialises with serde and needs no
+//! libsvm memory after fitting.
 //!
-//! ## linfa-svm settings
+//! ## libsvm settings
 //!
-//! `gaussian_kernel(eps)` in linfa means `exp(-|u - v|^2 / eps)`, so `eps = 1 / gamma`;
-//! `.c_svr(cost, Some(epsilon))`; `.eps(tolerance)` is the SMO stopping tolerance (linfa's default
-//! is 1e-7, libsvm's and e1071's 1e-3, which we set); `.shrinking(false)` because linfa's
-//! shrinking path indexes out of bounds on the project's fixture (shrinking is a speed heuristic
-//! in libsvm and does not change the solution). With shrinking off linfa's `alpha` vector is in
-//! the original row order.
+//! e1071's defaults: `svm_type = EPSILON_SVR`, `kernel_type = RBF`, shrinking on, a 40 MB kernel
+//! cache, and `gamma`, `C = cost`, `p = epsilon`, `eps = tolerance` from [`SvrParams`]. The report's
+//! `steps` is libsvm's `#iter` (captured from its print function, never printed); the stop is
+//! [`Stop::MaxSteps`] when it reaches libsvm's cap `max(1e7, 100 * 2n)` for `n` rows
+//! ([`super::libsvm::max_iter`]), else [`Stop::Converged`].
 //!
 //! ## Deviation from e1071 for constant columns
 //!
@@ -50,13 +51,14 @@
 //!
 //! - D. Meyer et al., `e1071` 1.7-13, `svm.default` and `predict.svm` (R/svm.R).
 //! - C.-C. Chang, C.-J. Lin, *LIBSVM: a library for support vector machines*, ACM TIST 2 (2011).
-//! - `linfa-svm` 0.7 (rust-ml/linfa), `SvmParams`, `Svm`.
+//! - LIBSVM 3.24 `svm.cpp` (`Solver::Solve`, `svm_train`, `svm_predict_values`), as compiled by
+//!   the `libsvm-sys` 3.24 crate.
 
-use linfa::traits::Fit as _;
-use linfa::Dataset;
-use ndarray::{Array1, Array2};
-
+use super::libsvm::{self, EpsSvr};
 use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Progress, Stop};
+
+/// libsvm's kernel cache in MB: e1071's `cachesize` default.
+const CACHE_MB: f64 = 40.0;
 
 /// The valid `--set` keys of the SVR.
 const KEYS: &str = "gamma, cost, epsilon, tolerance";
@@ -163,19 +165,6 @@ fn mean_sd(values: impl Iterator<Item = f64> + Clone, n: usize) -> (f64, f64) {
     (mean, (ss / (nf - 1.0)).sqrt())
 }
 
-/// Read linfa-svm's iteration count and exit reason from its `Display` text, the only place
-/// linfa 0.7 exposes them ("Exited after N iterations ..." / "Reached maximal iterations N ...").
-fn solver_summary(text: &str) -> Option<(usize, Stop)> {
-    let (rest, stop) = if let Some(rest) = text.strip_prefix("Exited after ") {
-        (rest, Stop::Converged)
-    } else if let Some(rest) = text.strip_prefix("Reached maximal iterations ") {
-        (rest, Stop::MaxSteps)
-    } else {
-        return None;
-    };
-    rest.split_whitespace().next()?.parse().ok().map(|n| (n, stop))
-}
-
 impl Fit for ValidSvrParams {
     type Model = SvrModel;
 
@@ -184,6 +173,7 @@ impl Fit for ValidSvrParams {
     /// Errors: empty or non-finite data, fewer than 2 rows (the sample sd needs `n - 1 > 0`),
     /// a target length that differs from the row count.
     /// libsvm's solver reports no progress; `progress` hears only the end (1 of 1).
+    /// Errors from libsvm itself (refused settings, no model) are [`LearnError::Solver`].
     fn fit_with_progress(
         &self,
         x: &Matrix,
@@ -237,37 +227,36 @@ impl ValidSvrParams {
             return Err(LearnError::NonFinite { what: "z-scored target", row, col: 0 });
         }
 
-        let records = Array2::from_shape_vec((n, d), z.clone()).map_err(|e| LearnError::Solver(e.to_string()))?;
-        let targets = Array1::from_vec(t);
-        let dataset = Dataset::new(records, targets);
-        let svm = linfa_svm::Svm::<f64, f64>::params()
-            .gaussian_kernel(1.0 / p.gamma)
-            .c_svr(p.cost, Some(p.epsilon))
-            .eps(p.tolerance)
-            .shrinking(false)
-            .fit(&dataset)
-            .map_err(|e| LearnError::Solver(e.to_string()))?;
-
-        if svm.alpha.len() != n || !svm.rho.is_finite() {
+        let problem = libsvm::Problem::new(&z, d, &t)?;
+        let settings = EpsSvr {
+            gamma: p.gamma,
+            cost: p.cost,
+            epsilon: p.epsilon,
+            tolerance: p.tolerance,
+            cache_mb: CACHE_MB,
+            shrinking: true,
+        };
+        let (svm, steps) = problem.train(&settings)?;
+        let rows = svm.support_rows();
+        let coef = svm.coefficients();
+        let rho = svm.rho();
+        if rows.len() != svm.n_support() || coef.len() != rows.len() || !rho.is_finite() {
             return Err(LearnError::Solver(format!(
-                "linfa-svm returned {} coefficients for {n} rows (rho {})",
-                svm.alpha.len(),
-                svm.rho
+                "libsvm returned {} support rows and {} coefficients for {} support vectors (rho {rho})",
+                rows.len(),
+                coef.len(),
+                svm.n_support()
             )));
         }
-        let mut support_vectors = Vec::new();
-        let mut coef = Vec::new();
-        for (row, &a) in z.chunks_exact(d).zip(&svm.alpha) {
-            if a != 0.0 {
-                if !a.is_finite() {
-                    return Err(LearnError::Solver(format!("non-finite coefficient {a}")));
-                }
-                support_vectors.extend_from_slice(row);
-                coef.push(a);
-            }
+        if let Some(a) = coef.iter().find(|a| !a.is_finite()) {
+            return Err(LearnError::Solver(format!("libsvm returned a non-finite coefficient {a}")));
         }
-        // Without a parsable summary we still have a valid model; steps 0 then says "unknown".
-        let (steps, stop) = solver_summary(&svm.to_string()).unwrap_or((0, Stop::Converged));
+        let mut support_vectors = Vec::with_capacity(rows.len() * d);
+        for &r in &rows {
+            // support_rows() only yields training rows, so the range is in bounds
+            support_vectors.extend_from_slice(z.get(r * d..(r + 1) * d).unwrap_or_default());
+        }
+        let stop = if steps >= libsvm::max_iter(n) { Stop::MaxSteps } else { Stop::Converged };
         Ok(SvrModel {
             params: p.clone(),
             x_center,
@@ -276,7 +265,7 @@ impl ValidSvrParams {
             y_scale,
             support_vectors,
             coef,
-            rho: svm.rho,
+            rho,
             report: FitReport { stop, steps, criterion: None },
         })
     }
@@ -408,7 +397,6 @@ pub(crate) mod fixture {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use linfa::traits::Predict as _;
 
     fn fit_default(x: &Matrix, y: &[f64]) -> Result<SvrModel, LearnError> {
         SvrParams::default().check()?.fit(x, y, 0)
@@ -426,48 +414,53 @@ mod tests {
         let got = model.predict(&xt).unwrap();
         assert_eq!(got.len(), want.len());
         let max_diff = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        eprintln!("svr: max |pred - libsvm| = {max_diff:e}, {} SMO iterations", model.report().steps);
-        assert!(max_diff <= 1e-5, "max |pred - libsvm| = {max_diff:e}");
+        eprintln!("svr: max |pred - libsvm| = {max_diff:e}, {} libsvm iterations", model.report().steps);
+        assert!(max_diff <= 1e-12, "max |pred - libsvm| = {max_diff:e}");
         assert_eq!(model.n_support() as u64, refs["svr"]["n_support"].as_u64().unwrap());
+        assert_eq!(model.n_support(), 341);
         let r = model.report();
         assert_eq!(r.stop, Stop::Converged);
-        assert!(r.steps > 0, "solver iterations parsed from linfa's summary");
+        assert!(r.steps > 0 && r.steps < libsvm::max_iter(x.n_rows()), "libsvm's #iter: {}", r.steps);
+    }
+
+    /// Row-major `x` z-scored with the model's training scaling.
+    fn z_rows(model: &SvrModel, x: &Matrix) -> Vec<f64> {
+        x.as_slice()
+            .chunks_exact(x.n_cols())
+            .flat_map(|r| r.iter().zip(model.x_center.iter().zip(&model.x_scale)).map(|(v, (c, s))| (v - c) / s))
+            .collect()
     }
 
     #[test]
-    fn own_prediction_equals_linfa_prediction() {
-        // our serialisable decision function vs linfa-svm 0.7's own predict on the same fit
+    fn own_prediction_equals_libsvm_predict() {
+        // our serialisable decision function vs libsvm's own svm_predict on the same fit
         let (x, y) = fixture::regression("regression_train.csv");
         let (xt, _) = fixture::regression("regression_test.csv");
         let model = fit_default(&x, &y).unwrap();
-        let z: Vec<f64> = x
-            .as_slice()
-            .chunks_exact(20)
-            .flat_map(|r| r.iter().zip(model.x_center.iter().zip(&model.x_scale)).map(|(v, (c, s))| (v - c) / s))
-            .collect();
         let t: Vec<f64> = y.iter().map(|v| (v - model.y_center) / model.y_scale).collect();
-        let ds = Dataset::new(Array2::from_shape_vec((x.n_rows(), 20), z).unwrap(), Array1::from_vec(t));
-        let svm = linfa_svm::Svm::<f64, f64>::params()
-            .gaussian_kernel(1.0 / 0.0312)
-            .c_svr(32.0, Some(0.1))
-            .eps(1e-3)
-            .shrinking(false)
-            .fit(&ds)
-            .unwrap();
-        assert_eq!(svm.nsupport(), model.n_support());
-        assert_eq!(svm.rho, model.rho());
-        let zt: Vec<f64> = xt
-            .as_slice()
-            .chunks_exact(20)
-            .flat_map(|r| r.iter().zip(model.x_center.iter().zip(&model.x_scale)).map(|(v, (c, s))| (v - c) / s))
-            .collect();
-        let zt = Array2::from_shape_vec((xt.n_rows(), 20), zt).unwrap();
-        let linfa_pred: Array1<f64> = svm.predict(&zt);
+        let problem = libsvm::Problem::new(&z_rows(&model, &x), 20, &t).unwrap();
+        let p = SvrParams::default();
+        let settings = EpsSvr {
+            gamma: p.gamma,
+            cost: p.cost,
+            epsilon: p.epsilon,
+            tolerance: p.tolerance,
+            cache_mb: CACHE_MB,
+            shrinking: true,
+        };
+        let (svm, steps) = problem.train(&settings).unwrap();
+        assert_eq!(steps, model.report().steps);
+        assert_eq!(svm.n_support(), model.n_support());
+        assert_eq!(svm.rho(), model.rho());
+        assert_eq!(svm.coefficients(), model.coefficients());
         let ours = model.predict(&xt).unwrap();
-        for (a, b) in ours.iter().zip(linfa_pred.iter()) {
-            let back = model.y_scale * b + model.y_center;
-            assert!((a - back).abs() <= 1e-12, "{a} vs {back}");
+        let mut max_diff = 0.0_f64;
+        for (a, zt) in ours.iter().zip(z_rows(&model, &xt).chunks_exact(20)) {
+            let theirs = model.y_scale * svm.predict(zt).unwrap() + model.y_center;
+            max_diff = max_diff.max((a - theirs).abs());
         }
+        eprintln!("svr: max |own kernel - svm_predict| = {max_diff:e}");
+        assert!(max_diff <= 1e-12, "max |own kernel - svm_predict| = {max_diff:e}");
     }
 
     #[test]
@@ -553,18 +546,5 @@ mod tests {
         assert!(matches!(bad.check(), Err(LearnError::InvalidParameter { name: "cost", .. })));
         let bad = SvrParams { epsilon: f64::NAN, ..SvrParams::default() };
         assert!(matches!(bad.check(), Err(LearnError::InvalidParameter { name: "epsilon", .. })));
-    }
-
-    #[test]
-    fn parses_linfa_summary() {
-        assert_eq!(
-            solver_summary("Exited after 812 iterations with obj = -3.5 and 341 support vectors"),
-            Some((812, Stop::Converged))
-        );
-        assert_eq!(
-            solver_summary("Reached maximal iterations 10000000 with obj = -3.5 and 3 support vectors"),
-            Some((10_000_000, Stop::MaxSteps))
-        );
-        assert_eq!(solver_summary("something else"), None);
     }
 }
