@@ -464,6 +464,21 @@ mod tests {
     }
 
     #[test]
+    fn hitting_libsvm_cap_is_max_steps() {
+        // A tolerance libsvm cannot reach in float kernel arithmetic: SMO runs to its own cap,
+        // max(1e7, 100 * 2n) = 1e7 iterations for these 6 rows. (libsvm writes one warning line to
+        // stderr there, outside its print function.)
+        let (x, y) = fixture::regression("regression_test.csv");
+        let (n, d) = (6, x.n_cols());
+        let x = Matrix::new(x.as_slice()[..n * d].to_vec(), n, d).unwrap();
+        let p = SvrParams { tolerance: 1e-300, epsilon: 0.0, cost: 1e6, ..SvrParams::default() };
+        let model = p.check().unwrap().fit(&x, &y[..n], 0).unwrap();
+        assert_eq!(model.report().stop, Stop::MaxSteps);
+        assert_eq!(model.report().steps, 10_000_000);
+        assert!(model.predict(&x).unwrap().iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
     fn serde_round_trip_predicts_the_same() {
         let (x, y) = fixture::regression("regression_test.csv");
         let model = fit_default(&x, &y).unwrap();
