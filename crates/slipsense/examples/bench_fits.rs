@@ -4,7 +4,7 @@
 //! ```text
 //! cargo run -p slipsense --example bench_fits -- --samples ds_all_samples.csv
 //!     [--protocol cv10|table2] [--regressor ann,svr] [--inputs az,ax,az] [--fold 1,2]
-//!     [--jobs 0,5,9] [--limit N] [--threads 1] [--set stepmax=200]
+//!     [--jobs 0,5,9] [--limit N] [--threads 1] [--set stepmax=200] [--repeat 1]
 //! ```
 //!
 //! Jobs are those of `slipsense evaluate --protocol ...` with the default seed (20221024), in
@@ -12,7 +12,9 @@
 //! fold (1-based) and index. They run one after another in a rayon pool of `--threads` threads
 //! (the fits' internal parallelism). One JSON line per fit: label, steps, CPU seconds of the
 //! whole process during the fit (all threads, from /proc/self/task/*/schedstat), wall seconds,
-//! test RMSE and an FNV-1a hash of the prediction bits.
+//! test RMSE and an FNV-1a hash of the prediction bits. `--repeat N` runs each fit N times and
+//! reports the least CPU and wall seconds (the least disturbed run on a shared machine), after
+//! checking that every repeat predicted the same bits.
 
 use std::error::Error;
 use std::path::Path;
@@ -51,7 +53,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut samples = "ds_all_samples.csv".to_string();
     let mut proto = "cv10".to_string();
     let (mut regs, mut inputs, mut folds, mut idx) = (vec![], vec![], vec![], vec![]);
-    let (mut limit, mut threads) = (usize::MAX, 1usize);
+    let (mut limit, mut threads, mut repeat) = (usize::MAX, 1usize, 1usize);
     let mut sets: Vec<(String, String)> = vec![];
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut it = args.iter();
@@ -66,6 +68,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             "--jobs" => idx = list(v).iter().map(|s| s.parse::<usize>()).collect::<Result<_, _>>()?,
             "--limit" => limit = v.parse()?,
             "--threads" => threads = v.parse()?,
+            "--repeat" => repeat = v.parse::<usize>()?.max(1),
             "--set" => {
                 let (k, val) = v.split_once('=').ok_or("--set key=value")?;
                 sets.push((k.to_string(), val.to_string()));
@@ -97,10 +100,22 @@ fn main() -> Result<(), Box<dyn Error>> {
         for (k, v) in &sets {
             hyper.set(k, v)?;
         }
-        let (c0, t0) = (cpu_ns(), Instant::now());
-        let r = pool.install(|| protocol::run_job(&set, job, &hyper))?;
-        let (cpu, wall) = ((cpu_ns() - c0) as f64 * 1e-9, t0.elapsed().as_secs_f64());
-        total_cpu += cpu;
+        let (mut cpu, mut wall) = (f64::INFINITY, f64::INFINITY);
+        let mut result: Option<protocol::JobResult> = None;
+        for _ in 0..repeat {
+            let (c0, t0) = (cpu_ns(), Instant::now());
+            let r = pool.install(|| protocol::run_job(&set, job, &hyper))?;
+            let c = (cpu_ns() - c0) as f64 * 1e-9;
+            total_cpu += c;
+            (cpu, wall) = (cpu.min(c), wall.min(t0.elapsed().as_secs_f64()));
+            if let Some(first) = &result {
+                if fnv(&first.y_pred) != fnv(&r.y_pred) {
+                    return Err(format!("job {i}: a repeat predicted other values").into());
+                }
+            }
+            result.get_or_insert(r);
+        }
+        let r = result.ok_or("no run")?;
         let rows = job.train.len();
         let n_in = job.inputs.n_inputs();
         println!(
