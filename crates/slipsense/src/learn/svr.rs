@@ -420,7 +420,9 @@ mod tests {
         assert_eq!(model.n_support(), 341);
         let r = model.report();
         assert_eq!(r.stop, Stop::Converged);
-        assert!(r.steps > 0 && r.steps < libsvm::max_iter(x.n_rows()), "libsvm's #iter: {}", r.steps);
+        // libsvm's #iter, read from its print output: scikit-learn 1.9.1's `SVR.n_iter_` on the
+        // same z-scored rows is 2402 (its libsvm copy, same working-set rule and tolerance)
+        assert_eq!(r.steps, 2402, "libsvm's #iter");
     }
 
     /// Row-major `x` z-scored with the model's training scaling.
