@@ -85,10 +85,13 @@ fn model_file_of_another_version_is_refused_before_parsing_the_rest() {
     let rows: Vec<usize> = (0..train.rows.len()).collect();
     let est = Estimator::fit(&train, &rows, &quick(RegressorKind::Rf), InputSet::Az, 1).unwrap();
     let mut json: serde_json::Value = serde_json::to_value(&est).unwrap();
-    json["format_version"] = serde_json::json!(2);
+    json["format_version"] = serde_json::json!(3);
     let err = Estimator::from_json(json.to_string().as_bytes(), Path::new("m.json")).unwrap_err();
-    assert!(matches!(err, LearnError::Version { found: 2, expected: 1, .. }), "{err}");
-    assert!(err.to_string().contains("version 2"));
+    assert!(matches!(err, LearnError::Version { found: 3, expected: 2, .. }), "{err}");
+    assert!(err.to_string().contains("version 3"));
+    json["format_version"] = serde_json::json!(0);
+    let err = Estimator::from_json(json.to_string().as_bytes(), Path::new("m.json")).unwrap_err();
+    assert!(matches!(err, LearnError::Version { found: 0, .. }), "{err}");
 }
 
 #[test]
@@ -143,4 +146,59 @@ fn an_evaluation_repeats_exactly_for_a_seed_and_differs_for_another() {
     let other = table2_jobs(&set, 43).unwrap();
     assert_ne!(jobs[0].train, other[0].train, "another seed draws another split");
     assert_eq!(jobs[0].train, table2_jobs(&set, 42).unwrap()[0].train);
+}
+
+#[test]
+fn ann_target_is_min_max_scaled_so_the_slip_units_do_not_change_the_fit() {
+    // METHOD.md §4: the ANN fits slip min-max scaled on the training rows and maps predictions
+    // back. Dividing slip by 32 (a power of two, so every scaled value is bit-identical) must then
+    // give the same Rprop+ path and predictions exactly 1/32 of the first: with the ratio target
+    // Rprop+'s absolute stopping rule would see gradients 32x smaller and stop elsewhere.
+    let train = fixture_samples("regression_train.csv", 1);
+    let test = fixture_samples("regression_test.csv", 1);
+    let mut small = train.clone();
+    for s in &mut small.rows {
+        s.slip = s.slip.map(|v| v / 32.0);
+    }
+    let rows: Vec<usize> = (0..train.rows.len()).collect();
+    let hyper = quick(RegressorKind::Ann);
+    let a = Estimator::fit(&train, &rows, &hyper, InputSet::Az, 11).unwrap();
+    let b = Estimator::fit(&small, &rows, &hyper, InputSet::Az, 11).unwrap();
+    let slips: Vec<f64> = train.rows.iter().filter_map(|s| s.slip).collect();
+    let t = a.target_scaler.expect("the ANN scales its target");
+    assert_eq!(t.min(), slips.iter().copied().fold(f64::INFINITY, f64::min));
+    assert_eq!(t.max(), slips.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    assert_eq!(a.report, b.report);
+    let (pa, pb) = (a.predict(&test).unwrap(), b.predict(&test).unwrap());
+    for (x, y) in pa.iter().zip(&pb) {
+        assert_eq!((x / 32.0).to_bits(), y.to_bits(), "{x} / 32 vs {y}");
+    }
+    // predictions are in slip units again, not in [0, 1] of the scaled target
+    let mean = pb.iter().sum::<f64>() / pb.len() as f64;
+    assert!(t.min() / 32.0 < mean && mean < t.max() / 32.0, "{mean}");
+    // the other regressors see the target as it is
+    for kind in [RegressorKind::Gbm, RegressorKind::Rf, RegressorKind::Svr] {
+        let e = Estimator::fit(&train, &rows[..60], &quick(kind), InputSet::Az, 1).unwrap();
+        assert!(e.target_scaler.is_none(), "{}", kind.name());
+    }
+}
+
+#[test]
+fn version_1_ann_file_loads_with_an_identity_target_scaler() {
+    // A version 1 file has no target scaler: its network's outputs are the slip itself.
+    let train = fixture_samples("regression_train.csv", 1);
+    let test = fixture_samples("regression_test.csv", 1);
+    let rows: Vec<usize> = (0..train.rows.len()).collect();
+    let est = Estimator::fit(&train, &rows, &quick(RegressorKind::Ann), InputSet::Az, 3).unwrap();
+    let t = est.target_scaler.unwrap();
+    let mut json: serde_json::Value = serde_json::to_value(&est).unwrap();
+    assert_eq!(json["format_version"], serde_json::json!(2));
+    json.as_object_mut().unwrap().remove("target_scaler");
+    json["format_version"] = serde_json::json!(1);
+    let old = Estimator::from_json(json.to_string().as_bytes(), Path::new("v1.json")).unwrap();
+    assert!(old.target_scaler.is_none());
+    let (p_old, p_new) = (old.predict(&test).unwrap(), est.predict(&test).unwrap());
+    for (o, n) in p_old.iter().zip(&p_new) {
+        assert_eq!((o * (t.max() - t.min()) + t.min()).to_bits(), n.to_bits());
+    }
 }

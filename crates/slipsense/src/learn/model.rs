@@ -3,23 +3,28 @@
 //!
 //! An [`Estimator`] is one regressor fitted on samples: its [`Hyperparameters`] (which name the
 //! regressor), the [`InputSet`] it reads, the min-max [`MinMaxScaler`] fitted on the training
-//! rows (none for RF, which reads raw values, METHOD.md §4), the seed, a summary of the training
-//! rows, how the fit stopped, and the fitted parameters. It is saved as one JSON file whose
-//! `format_version` is checked on load; floats are written in round-trip form, so a model saved
-//! and loaded predicts bit-identically.
+//! rows (none for RF, which reads raw values, METHOD.md §4), for the ANN the target's
+//! [`TargetScaler`] (METHOD.md §4), the seed, a summary of the training rows, how the fit stopped,
+//! and the fitted parameters. It is saved as one JSON file whose `format_version` is checked on
+//! load; floats are written in round-trip form, so a model saved and loaded predicts
+//! bit-identically. A version 1 file (before the target was scaled) loads with no target scaler,
+//! which is the identity.
 
 use std::path::Path;
 
 use super::ann::{AnnModel, AnnParams};
 use super::gbm::{GbmModel, GbmParams};
 use super::rf::{RfModel, RfParams};
-use super::scale::MinMaxScaler;
+use super::scale::{MinMaxScaler, TargetScaler};
 use super::svr::{SvrModel, SvrParams};
 use super::{Fit, FitReport, LearnError, Matrix, NoProgress, Predict, Progress};
 use crate::samples::{InputSet, SampleSet};
 
-/// The model file format this build reads and writes.
-pub const FORMAT_VERSION: u32 = 1;
+/// The model file format this build writes (2: the ANN's target scaler).
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The oldest model file format this build reads (1: no target scaler, read as the identity).
+pub const OLDEST_FORMAT_VERSION: u32 = 1;
 
 /// The four regressors of the paper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
@@ -57,6 +62,12 @@ impl RegressorKind {
     /// Whether the inputs are min-max scaled before the fit (all but RF, METHOD.md §4).
     pub fn scales_inputs(self) -> bool {
         self != RegressorKind::Rf
+    }
+
+    /// Whether the target is min-max scaled before the fit and predictions mapped back (the ANN
+    /// only, METHOD.md §4: R neuralnet's workflow, and its absolute stopping rule depends on it).
+    pub fn scales_target(self) -> bool {
+        self == RegressorKind::Ann
     }
 }
 
@@ -179,6 +190,10 @@ pub struct Estimator {
     pub inputs: InputSet,
     /// The min-max scaler fitted on the training rows (none for RF).
     pub scaler: Option<MinMaxScaler>,
+    /// The target's min-max scaler fitted on the training rows (ANN only; none, the identity, for
+    /// the others and for version 1 files).
+    #[serde(default)]
+    pub target_scaler: Option<TargetScaler>,
     /// The seed of the fit.
     pub seed: u64,
     /// The training rows' summary.
@@ -252,7 +267,11 @@ impl Estimator {
         } else {
             (None, raw)
         };
-        let fitted = hyperparameters.fit(&x, &y, seed, progress)?;
+        let target_scaler = if hyperparameters.kind().scales_target() { Some(TargetScaler::fit(&y)?) } else { None };
+        let fitted = match &target_scaler {
+            Some(t) => hyperparameters.fit(&x, &t.scale(&y), seed, progress)?,
+            None => hyperparameters.fit(&x, &y, seed, progress)?,
+        };
         let n = y.len() as f64;
         let mut runs: Vec<String> = rows.iter().filter_map(|&i| samples.rows.get(i).map(|s| s.run.clone())).collect();
         runs.sort();
@@ -270,6 +289,7 @@ impl Estimator {
             hyperparameters: hyperparameters.clone(),
             inputs,
             scaler,
+            target_scaler,
             seed,
             training,
             report: fitted.report().clone(),
@@ -289,12 +309,16 @@ impl Estimator {
         self.predict_rows(samples, &rows)
     }
 
-    /// Predict from unscaled window values (the scaler, if any, is applied here).
+    /// Predict from unscaled window values (the scalers, if any, are applied here).
     pub fn predict_raw(&self, raw: &Matrix) -> Result<Vec<f64>, LearnError> {
-        match &self.scaler {
-            Some(s) => self.fitted.predict(&s.transform(raw)?),
-            None => self.fitted.predict(raw),
+        let mut pred = match &self.scaler {
+            Some(s) => self.fitted.predict(&s.transform(raw)?)?,
+            None => self.fitted.predict(raw)?,
+        };
+        if let Some(t) = &self.target_scaler {
+            t.unscale(&mut pred);
         }
+        Ok(pred)
     }
 
     /// Save as JSON, atomically.
@@ -319,7 +343,7 @@ impl Estimator {
             .get("format_version")
             .and_then(serde_json::Value::as_u64)
             .ok_or_else(|| bad("no format_version".to_string()))?;
-        if found != u64::from(FORMAT_VERSION) {
+        if !(u64::from(OLDEST_FORMAT_VERSION)..=u64::from(FORMAT_VERSION)).contains(&found) {
             return Err(LearnError::Version {
                 path: path.to_path_buf(),
                 found: u32::try_from(found).unwrap_or(u32::MAX),

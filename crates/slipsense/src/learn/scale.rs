@@ -12,8 +12,13 @@
 //! rows (`max_j == min_j`) has no range to divide by: it maps to `0` for every row, training or
 //! not, so it carries no information into the regressor (as it carried none in training).
 //!
-//! The scaler is used for ANN, GBM and SVR inputs; RF uses raw values (METHOD.md §4). The target
-//! is never min-max scaled.
+//! The scaler is used for ANN, GBM and SVR inputs; RF uses raw values (METHOD.md §4).
+//!
+//! The **target** is min-max scaled for the ANN only ([`TargetScaler`], METHOD.md §4): R
+//! `neuralnet`'s usual workflow scales the whole data frame, slip included, and Rprop+'s stopping
+//! rule (max |gradient| < threshold) is absolute, so the target's units decide when it stops.
+//! Predictions are mapped back by `v * (max - min) + min`. GBM and RF are unchanged by an affine
+//! map of the target, and SVR z-scores it itself (e1071).
 
 use super::{LearnError, Matrix};
 
@@ -81,6 +86,64 @@ impl MinMaxScaler {
             }
         }
         Matrix::new(data, x.n_rows(), n_cols)
+    }
+}
+
+/// The ANN's target scaler: slip min-max mapped to `[0, 1]` on the training rows (METHOD.md §4),
+/// predictions mapped back. A constant training target has no range: it scales to `0` and every
+/// prediction maps back to that constant (`v * 0 + min`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TargetScaler {
+    min: f64,
+    max: f64,
+}
+
+impl TargetScaler {
+    /// The identity map (`min = 0`, `max = 1`: both directions exact), what a model file written
+    /// before the target was scaled means.
+    pub const IDENTITY: TargetScaler = TargetScaler { min: 0.0, max: 1.0 };
+
+    /// Fit on the training targets `y`.
+    ///
+    /// Errors: [`LearnError::Empty`] without values, [`LearnError::NonFinite`] on a NaN or
+    /// infinite one (naming its row), or a range that overflows.
+    pub fn fit(y: &[f64]) -> Result<TargetScaler, LearnError> {
+        if y.is_empty() {
+            return Err(LearnError::Empty);
+        }
+        if let Some(row) = y.iter().position(|v| !v.is_finite()) {
+            return Err(LearnError::NonFinite { what: "target", row, col: 0 });
+        }
+        let min = y.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if !(max - min).is_finite() {
+            return Err(LearnError::NonFinite { what: "target range", row: 0, col: 0 });
+        }
+        Ok(TargetScaler { min, max })
+    }
+
+    /// Smallest training target.
+    pub fn min(&self) -> f64 {
+        self.min
+    }
+
+    /// Largest training target.
+    pub fn max(&self) -> f64 {
+        self.max
+    }
+
+    /// `(y - min) / (max - min)`, `0` for a constant training target.
+    pub fn scale(&self, y: &[f64]) -> Vec<f64> {
+        let range = self.max - self.min;
+        y.iter().map(|v| if range > 0.0 { (v - self.min) / range } else { 0.0 }).collect()
+    }
+
+    /// `v * (max - min) + min`: a prediction on the scaled target back in the target's units.
+    pub fn unscale(&self, v: &mut [f64]) {
+        let range = self.max - self.min;
+        for p in v {
+            *p = *p * range + self.min;
+        }
     }
 }
 
@@ -156,5 +219,42 @@ mod tests {
         let s = MinMaxScaler::fit(&m(&[&[0.1, 1.0], &[0.7, 2.0]])).unwrap();
         let text = serde_json::to_string(&s).unwrap();
         assert_eq!(serde_json::from_str::<MinMaxScaler>(&text).unwrap(), s);
+    }
+
+    #[test]
+    fn target_scaler_known_values_and_inverse() {
+        // slip as a ratio, -0.04 to 0.02: -0.04 -> 0, 0.02 -> 1, -0.01 -> 0.5
+        let y = [-0.04, 0.02, -0.01];
+        let t = TargetScaler::fit(&y).unwrap();
+        assert_eq!((t.min(), t.max()), (-0.04, 0.02));
+        let s = t.scale(&y);
+        for (a, b) in s.iter().zip([0.0, 1.0, 0.5]) {
+            assert!((a - b).abs() <= 1e-15, "{a} vs {b}");
+        }
+        let mut back = s.clone();
+        t.unscale(&mut back);
+        for (a, b) in back.iter().zip(y) {
+            assert!((a - b).abs() <= 1e-17, "{a} vs {b}");
+        }
+        // outside the training range maps outside [0, 1] both ways, no clipping
+        let mut v = vec![1.5, -0.5];
+        t.unscale(&mut v);
+        assert!((v[0] - 0.05).abs() <= 1e-17 && (v[1] + 0.07).abs() <= 1e-17, "{v:?}");
+    }
+
+    #[test]
+    fn target_scaler_identity_constant_and_bad_input() {
+        let mut v = vec![0.123, -7.5, 1e-300];
+        TargetScaler::IDENTITY.unscale(&mut v);
+        assert_eq!(v, [0.123, -7.5, 1e-300]);
+        assert_eq!(TargetScaler::IDENTITY.scale(&v), v);
+        let c = TargetScaler::fit(&[0.03, 0.03]).unwrap();
+        assert_eq!(c.scale(&[0.03, 0.5]), [0.0, 0.0]);
+        let mut p = vec![0.7];
+        c.unscale(&mut p);
+        assert_eq!(p, [0.03]);
+        assert!(matches!(TargetScaler::fit(&[]), Err(LearnError::Empty)));
+        assert!(matches!(TargetScaler::fit(&[0.1, f64::NAN]), Err(LearnError::NonFinite { row: 1, .. })));
+        assert!(matches!(TargetScaler::fit(&[-f64::MAX, f64::MAX]), Err(LearnError::NonFinite { .. })));
     }
 }
