@@ -604,22 +604,29 @@ macro_rules! batched_gradient {
         }
 
         /// `g[j][c] += sum_r rows[r][c] * delta[j][r]` over the block's first `len` rows, in row order
-        /// (`g`: `fo x fi1`, natural layout; `rows`: `len x fi1`; `delta`: `fo x BLOCK`), a full block
-        /// by [`accumulate_rows`].
+        /// (`g`: `fo x fi1`, natural layout; `rows`: `len x fi1`; `delta`: `fo x BLOCK`), by
+        /// [`accumulate_units`] five units at a time (then the rest).
         $(#[$attr])*
         #[inline(never)]
         pub(super) fn accumulate_block(g: &mut [f64], fi1: usize, delta: &[f64], rows: &[f64], len: usize) {
-            for (gj, dj) in g.chunks_exact_mut(fi1).zip(delta.chunks_exact(BLOCK)) {
-                match <&[f64; BLOCK]>::try_from(dj) {
-                    Ok(dj) if len == BLOCK => accumulate_rows(gj, dj, rows, fi1),
-                    _ => {
-                        // the last, partial block: one row after another
-                        for (row, &dr) in rows.chunks_exact(fi1).zip(dj).take(len) {
-                            for (gq, u) in gj.iter_mut().zip(row) {
-                                *gq += u * dr;
-                            }
+            let len = len.min(BLOCK);
+            let mut gs = g.chunks_mut(5 * fi1);
+            let mut ds = delta.chunks(5 * BLOCK);
+            while let (Some(gj), Some(dj)) = (gs.next(), ds.next()) {
+                match gj.len() / fi1.max(1) {
+                    5 => {
+                        // the widest tiles by the module's `tile_5x8` (AVX2: intrinsics)
+                        let mut q0 = 0;
+                        while q0 + 8 <= fi1 {
+                            tile_5x8(gj, fi1, q0, dj, rows, len);
+                            q0 += 8;
                         }
+                        accumulate_units::<5>(gj, fi1, q0, dj, rows, len)
                     }
+                    4 => accumulate_units::<4>(gj, fi1, 0, dj, rows, len),
+                    3 => accumulate_units::<3>(gj, fi1, 0, dj, rows, len),
+                    2 => accumulate_units::<2>(gj, fi1, 0, dj, rows, len),
+                    _ => accumulate_units::<1>(gj, fi1, 0, dj, rows, len),
                 }
             }
         }
@@ -649,31 +656,113 @@ macro_rules! batched_gradient {
 
 /// The batched gradient for any CPU (x86-64: SSE2).
 mod portable {
-    use super::{accumulate_rows, logistic, Batch, Workspace, BLOCK};
+    use super::{accumulate_units, logistic, tile_5x8, Batch, Workspace, BLOCK};
     batched_gradient!();
 }
 
 /// The batched gradient compiled for AVX2, chosen at run time when the CPU has it.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{accumulate_rows, logistic, Batch, Workspace, BLOCK};
+    use super::{accumulate_units, logistic, Batch, Workspace, BLOCK};
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_broadcast_sd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_storeu_pd};
     batched_gradient!(#[target_feature(enable = "avx2")]);
+
+    /// [`super::tile_5x8`] in AVX2 intrinsics: the same multiply then add per value, in the same
+    /// row order (so the same bits), with the 5 x 8 sums in ten registers.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn tile_5x8(g: &mut [f64], fi1: usize, q0: usize, delta: &[f64], rows: &[f64], len: usize) {
+        if q0 + 8 > fi1 || g.len() < 5 * fi1 || delta.len() < 5 * BLOCK || len > BLOCK || rows.len() < len * fi1 {
+            return super::tile_5x8(g, fi1, q0, delta, rows, len);
+        }
+        let (gp, dp, rp) = (g.as_mut_ptr(), delta.as_ptr(), rows.as_ptr());
+        // SAFETY: AVX2 is enabled for this function; every offset is in bounds by the check
+        // above: g[j * fi1 + q0 + 7] with j < 5 and q0 + 8 <= fi1, delta[j * BLOCK + r] with
+        // r < len <= BLOCK, rows[r * fi1 + q0 + 7] with r < len and q0 + 8 <= fi1.
+        unsafe {
+            let mut lo = [_mm256_loadu_pd(gp.add(q0)); 5];
+            let mut hi = [_mm256_loadu_pd(gp.add(q0 + 4)); 5];
+            for j in 1..5 {
+                lo[j] = _mm256_loadu_pd(gp.add(j * fi1 + q0));
+                hi[j] = _mm256_loadu_pd(gp.add(j * fi1 + q0 + 4));
+            }
+            for r in 0..len {
+                let u0 = _mm256_loadu_pd(rp.add(r * fi1 + q0));
+                let u1 = _mm256_loadu_pd(rp.add(r * fi1 + q0 + 4));
+                for j in 0..5 {
+                    let d = _mm256_broadcast_sd(&*dp.add(j * BLOCK + r));
+                    lo[j] = _mm256_add_pd(lo[j], _mm256_mul_pd(u0, d));
+                    hi[j] = _mm256_add_pd(hi[j], _mm256_mul_pd(u1, d));
+                }
+            }
+            for j in 0..5 {
+                _mm256_storeu_pd(gp.add(j * fi1 + q0), lo[j]);
+                _mm256_storeu_pd(gp.add(j * fi1 + q0 + 4), hi[j]);
+            }
+        }
+    }
 }
 
-/// `g[q] += sum_r rows[r][q] * dj[r]` over a full block, in row order: the loop over `q` is the
-/// vectorised one, each `g[q]` taking the block's rows in turn in a register.
+/// `g[j][q] += sum_r rows[r][q] * delta[j][r]` for `J` units (`g`: `J x fi1`; `delta`:
+/// `J x BLOCK`; `rows`: `len x fi1`), each `g[j][q]` taking the rows in order. The columns go in
+/// tiles of 8, then 4, then 1: a tile's `J x 8` sums stay in registers over the block's rows, and
+/// each row's load is shared by the `J` units (Zen 3 / Skylake: two multiplies and two adds a
+/// cycle on four lanes, with fewer loads than multiplies).
 #[inline(always)]
-fn accumulate_rows(g: &mut [f64], dj: &[f64; BLOCK], rows: &[f64], fi1: usize) {
-    let (Some(g), Some(rows)) = (g.get_mut(..fi1), rows.get(..BLOCK * fi1)) else {
+fn accumulate_units<const J: usize>(g: &mut [f64], fi1: usize, from: usize, delta: &[f64], rows: &[f64], len: usize) {
+    let (Some(g), Some(delta), Some(rows)) = (g.get_mut(..J * fi1), delta.get(..J * BLOCK), rows.get(..len * fi1))
+    else {
         return;
     };
-    let rws: [&[f64]; BLOCK] = std::array::from_fn(|r| &rows[r * fi1..(r + 1) * fi1]);
-    for (q, gq) in g.iter_mut().enumerate() {
-        let mut a = *gq;
-        for r in 0..BLOCK {
-            a += rws[r][q] * dj[r];
+    let mut q0 = from;
+    while q0 + 8 <= fi1 {
+        accumulate_tile::<J, 8>(g, fi1, q0, delta, rows);
+        q0 += 8;
+    }
+    if q0 + 4 <= fi1 {
+        accumulate_tile::<J, 4>(g, fi1, q0, delta, rows);
+        q0 += 4;
+    }
+    while q0 < fi1 {
+        accumulate_tile::<J, 1>(g, fi1, q0, delta, rows);
+        q0 += 1;
+    }
+}
+
+/// The 5 x 8 tile of [`accumulate_units`] for any CPU (the AVX2 module has its own).
+#[inline(always)]
+fn tile_5x8(g: &mut [f64], fi1: usize, q0: usize, delta: &[f64], rows: &[f64], len: usize) {
+    if let (Some(g), Some(rows)) = (g.get_mut(..5 * fi1), rows.get(..len.min(BLOCK) * fi1)) {
+        accumulate_tile::<5, 8>(g, fi1, q0, delta, rows);
+    }
+}
+
+/// One `J x Q` tile of [`accumulate_units`]: columns `q0..q0 + Q` of `J` units over every row of
+/// `rows` (`rows.len() / fi1` of them, at most [`BLOCK`]), in row order.
+#[inline(always)]
+fn accumulate_tile<const J: usize, const Q: usize>(g: &mut [f64], fi1: usize, q0: usize, delta: &[f64], rows: &[f64]) {
+    let mut acc = [[0.0; Q]; J];
+    for (j, a) in acc.iter_mut().enumerate() {
+        if let Some(gj) = g.get(j * fi1 + q0..j * fi1 + q0 + Q) {
+            a.copy_from_slice(gj);
         }
-        *gq = a;
+    }
+    let d: [&[f64]; J] = std::array::from_fn(|j| &delta[j * BLOCK..(j + 1) * BLOCK]);
+    for (r, row) in rows.chunks_exact(fi1).enumerate().take(BLOCK) {
+        let Some(u) = row.get(q0..q0 + Q).and_then(|u| <&[f64; Q]>::try_from(u).ok()) else {
+            return;
+        };
+        for j in 0..J {
+            let dj = d[j][r];
+            for c in 0..Q {
+                acc[j][c] += u[c] * dj;
+            }
+        }
+    }
+    for (j, a) in acc.iter().enumerate() {
+        if let Some(gj) = g.get_mut(j * fi1 + q0..j * fi1 + q0 + Q) {
+            gj.copy_from_slice(a);
+        }
     }
 }
 
