@@ -446,6 +446,10 @@ impl Workspace {
     /// operations in the same order as one row after another would (bias then inputs in order,
     /// rows in order), so the result is bit-identical to the row-at-a-time gradient. On an
     /// x86-64 CPU with AVX2 the same source compiled for AVX2 runs (chosen at run time; same bits).
+    ///
+    /// One thing outside this module can still differ between CPUs: the logistic's `exp` is the
+    /// C library's, and glibc picks an FMA-compiled variant of it at run time where the CPU has
+    /// FMA (seen in profiles here), which may round a rare value differently.
     fn gradient_batch(&mut self, b: &Batch) -> f64 {
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") {
@@ -491,7 +495,10 @@ impl Batch {
 
 /// The batched gradient and its kernels, compiled once per instruction set by
 /// `batched_gradient!(attributes)`: the same source, so the same operations in the same order
-/// (Rust never fuses a multiply and an add), hence the same bits whatever the vector width.
+/// (Rust never fuses a multiply and an add, and no path uses a fused multiply-add), hence the same
+/// bits whatever the vector width. The one kernel written per instruction set is `tile_5x8`, the
+/// gradient accumulation's widest tile: the portable one is [`accumulate_tile`], the AVX2 one
+/// intrinsics doing the same multiply then add per value in the same row order.
 macro_rules! batched_gradient {
     ($(#[$attr:meta])*) => {
         /// Full-batch error and gradient (see [`Workspace::gradient_batch`]), the gradient left in `ws.g`.
