@@ -1287,6 +1287,9 @@ mod tests {
 
     /// Speed of full-batch Rprop+ on the paper's size: 1500 rows x 60 inputs, 60-10-5-1.
     /// `cargo test -p slipsense --lib ann::tests::rprop_speed -- --ignored --nocapture`
+    /// The test profile keeps overflow checks and debug assertions (they slow the AVX2 tile's
+    /// pointer arithmetic): for figures use the release example `bench_fits --regressor ann
+    /// --set threshold=1e-300 --set stepmax=2001`.
     #[test]
     #[ignore]
     fn rprop_speed() {
