@@ -74,7 +74,7 @@ fn samples_features(set: &SampleSet, extra: &[(String, Vec<f64>)]) -> (Vec<Featu
                     let g = |v: Option<&Vec<f64>>| v.and_then(|v| v.get(i).copied()).unwrap_or(f64::NAN);
                     let (a, b, c) = (g(Some(zmin)), g(Some(zlp)), g(Some(ztp)));
                     let d = zdiff.map_or(b - c, |_| g(zdiff));
-                    Features { z_min: a, z_lp: b, z_tp: c, z_diff: d, patch_deg: g(patch) }
+                    Features { z_min: a, z_lp: b, z_tp: c, z_diff: d, patch_deg: g(patch), patch_s: g(col("patch_s")) }
                 })
                 .collect();
             (f, false)

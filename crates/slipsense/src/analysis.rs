@@ -907,7 +907,7 @@ pub fn window_features(az: &[f64; N_ANGLES]) -> Features {
     let z_min = extreme(&x, az, 0, N_ANGLES, false).value;
     let z_lp = extreme(&x, az, 0, half, true).value;
     let z_tp = extreme(&x, az, half, N_ANGLES, true).value;
-    Features { z_min, z_lp, z_tp, z_diff: z_lp - z_tp, patch_deg: f64::NAN }
+    Features { z_min, z_lp, z_tp, z_diff: z_lp - z_tp, patch_deg: f64::NAN, patch_s: f64::NAN }
 }
 
 /// A run's name, data set, speed, load and slip range.

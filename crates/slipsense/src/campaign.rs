@@ -146,8 +146,7 @@ pub fn combine(items: Vec<Processed>) -> (SampleSet, Vec<Features>, Summary) {
     (set, features, summary)
 }
 
-/// The names of the optional scalar-feature columns, in file order.
-pub const FEATURE_COLUMNS: [&str; 5] = ["z_min", "z_lp", "z_tp", "z_diff", "patch_deg"];
+pub use crate::samples::FEATURE_COLUMNS;
 
 /// Write samples (CSV or Parquet by extension), with the scalar features as extra columns when
 /// given (one per sample, in order).
@@ -161,6 +160,7 @@ pub fn write_samples(path: &Path, set: &SampleSet, features: Option<&Vec<Feature
                 (FEATURE_COLUMNS[2], fs.iter().map(|f| f.z_tp).collect()),
                 (FEATURE_COLUMNS[3], fs.iter().map(|f| f.z_diff).collect()),
                 (FEATURE_COLUMNS[4], fs.iter().map(|f| f.patch_deg).collect()),
+                (FEATURE_COLUMNS[5], fs.iter().map(|f| f.patch_s).collect()),
             ];
             set.write_with(path, &cols)
         }

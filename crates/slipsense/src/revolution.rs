@@ -212,6 +212,8 @@ pub struct Features {
     pub z_diff: f64,
     /// Patch width D - B, deg.
     pub patch_deg: f64,
+    /// Patch length in time, `t_D - t_B`, s.
+    pub patch_s: f64,
 }
 
 /// Revolutions skipped, by reason (METHOD.md §3.6).
@@ -767,7 +769,8 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             }
             continue;
         }
-        let features = window_features(&fz, t, &model, h, cand.lo, cand.hi, width);
+        let features =
+            Features { patch_s: cand.t_d - cand.t_b, ..window_features(&fz, t, &model, h, cand.lo, cand.hi, width) };
         let omega_rad_s = model.rate().to_radians();
         let (centre_deg, b_deg, d_deg) = match &enc {
             Some(e) => {
@@ -793,6 +796,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             ax: ax_w,
             ay: ay_w,
             az: az_w,
+            features: Some(features),
         });
         patches.push(Patch { revolution: cand.rev, t_s: cand.t_c, centre_deg, b_deg, d_deg, features });
     }
@@ -1508,7 +1512,7 @@ fn window_features(fz: &[f64], t: &[f64], m: &AngleModel, h: f64, lo: usize, hi:
     let z_min = ext(first, last, false);
     let z_lp = ext(first, mid, true);
     let z_tp = ext(mid, last, true);
-    Features { z_min, z_lp, z_tp, z_diff: z_lp - z_tp, patch_deg: width }
+    Features { z_min, z_lp, z_tp, z_diff: z_lp - z_tp, patch_deg: width, patch_s: f64::NAN }
 }
 
 #[cfg(test)]

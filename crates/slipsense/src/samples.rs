@@ -4,6 +4,8 @@
 //! `-33.25, -29.75, ..., +33.25` deg around the contact-patch centre, per axis, and the labels
 //! interpolated at the patch-centre time. An [`InputSet`] picks the axes a regressor sees.
 
+use crate::revolution::Features;
+
 /// The number of window angles per axis (METHOD.md §3.4).
 pub const N_ANGLES: usize = 20;
 
@@ -39,9 +41,19 @@ pub struct Sample {
     pub ay: [f64; N_ANGLES],
     /// Radial acceleration at the window angles, g.
     pub az: [f64; N_ANGLES],
+    /// The scalar features of the window (paper section III), where known: always from
+    /// pre-processing, from a samples file only when it has the `--features` columns.
+    pub features: Option<Features>,
 }
 
-/// Which axes a regressor reads (the paper's four input sets).
+/// What a regressor reads: the paper's four input sets (windows of one or more axes) and the
+/// input sets beyond the paper (METHOD.md §7), named on the command line by [`InputSet::name`].
+///
+/// The sets beyond the paper aim at speed invariance. Away from the patch `az` reads
+/// `Omega^2 r_l`, and in the simulator the deformation accelerations scale with `Omega^2` too,
+/// so a window divided by its away-from-patch level ([`Sample::level_g`]) keeps the patch's shape
+/// and drops the speed. `omega` alone is the leak detector: at a fixed belt speed it gives the
+/// slip through `Omega = Vx (1 + kappa) / Re` without reading the contact patch at all.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 pub enum InputSet {
     /// `az` only: 20 inputs.
@@ -56,45 +68,161 @@ pub enum InputSet {
     /// `ax, ay, az`: 60 inputs.
     #[serde(rename = "ax,ay,az")]
     AxAyAz,
+    /// **[beyond]** `omega_rad_s` alone: 1 input (the leak detector).
+    #[serde(rename = "omega")]
+    Omega,
+    /// **[beyond]** the `az` window divided by its away-from-patch level: 20 inputs.
+    #[serde(rename = "az/level")]
+    AzLevel,
+    /// **[beyond]** the `ax` and `az` windows, each divided by the `az` level: 40 inputs.
+    #[serde(rename = "ax,az/level")]
+    AxAzLevel,
+    /// **[beyond]** `az/level` and `omega_rad_s` as an explicit input: 21 inputs.
+    #[serde(rename = "az/level,omega")]
+    AzLevelOmega,
+    /// **[beyond]** the scalar features `z_diff/level`, `z_min/level`, `patch_deg` and `patch_s`:
+    /// 4 inputs (needs the `--features` columns).
+    #[serde(rename = "features")]
+    Features,
+    /// **[beyond]** `features` and `omega_rad_s`: 5 inputs.
+    #[serde(rename = "features,omega")]
+    FeaturesOmega,
 }
 
+/// One block of a regressor's inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum InputPart {
+    /// The 20 window values of an axis, g.
+    Window(Axis),
+    /// The 20 window values of an axis divided by the `az` away-from-patch level.
+    Leveled(Axis),
+    /// `omega_rad_s`.
+    Omega,
+    /// `z_diff / level`, `z_min / level`, `patch_deg`, `patch_s` (the `--features` columns).
+    Features,
+}
+
+/// The input names of [`InputPart::Features`].
+pub const FEATURE_INPUTS: [&str; 4] = ["z_diff/level", "z_min/level", "patch_deg", "patch_s"];
+
 impl InputSet {
-    /// All four, in the paper's Table II column order.
+    /// The paper's four, in its Table II column order (what `table2` and `cv10` run by default).
     pub const ALL: [InputSet; 4] = [InputSet::AxAyAz, InputSet::AxAz, InputSet::AyAz, InputSet::Az];
 
-    /// The name used on the command line and in files: `az`, `ax,az`, `ay,az`, `ax,ay,az`.
+    /// The input sets beyond the paper, `omega` first.
+    pub const BEYOND: [InputSet; 6] = [
+        InputSet::Omega,
+        InputSet::AzLevel,
+        InputSet::AxAzLevel,
+        InputSet::AzLevelOmega,
+        InputSet::Features,
+        InputSet::FeaturesOmega,
+    ];
+
+    /// Every input set: the paper's four, then those beyond it.
+    pub const EVERY: [InputSet; 10] = [
+        InputSet::AxAyAz,
+        InputSet::AxAz,
+        InputSet::AyAz,
+        InputSet::Az,
+        InputSet::Omega,
+        InputSet::AzLevel,
+        InputSet::AxAzLevel,
+        InputSet::AzLevelOmega,
+        InputSet::Features,
+        InputSet::FeaturesOmega,
+    ];
+
+    /// The name used on the command line and in files: `az`, `ax,az`, `ay,az`, `ax,ay,az`,
+    /// `omega`, `az/level`, `ax,az/level`, `az/level,omega`, `features`, `features,omega`.
     pub fn name(self) -> &'static str {
         match self {
             InputSet::Az => "az",
             InputSet::AxAz => "ax,az",
             InputSet::AyAz => "ay,az",
             InputSet::AxAyAz => "ax,ay,az",
+            InputSet::Omega => "omega",
+            InputSet::AzLevel => "az/level",
+            InputSet::AxAzLevel => "ax,az/level",
+            InputSet::AzLevelOmega => "az/level,omega",
+            InputSet::Features => "features",
+            InputSet::FeaturesOmega => "features,omega",
         }
     }
 
     /// Parse a name as printed by [`InputSet::name`].
     pub fn parse(s: &str) -> Option<InputSet> {
-        InputSet::ALL.into_iter().find(|i| i.name() == s.trim())
+        InputSet::EVERY.into_iter().find(|i| i.name() == s.trim())
     }
 
-    /// The axes, in column order.
-    pub fn axes(self) -> &'static [Axis] {
+    /// Whether this is one of the paper's four.
+    pub fn is_paper(self) -> bool {
+        InputSet::ALL.contains(&self)
+    }
+
+    /// The blocks of inputs, in column order.
+    pub fn parts(self) -> &'static [InputPart] {
+        use InputPart::{Features, Leveled, Omega, Window};
         match self {
-            InputSet::Az => &[Axis::Z],
-            InputSet::AxAz => &[Axis::X, Axis::Z],
-            InputSet::AyAz => &[Axis::Y, Axis::Z],
-            InputSet::AxAyAz => &[Axis::X, Axis::Y, Axis::Z],
+            InputSet::Az => &[Window(Axis::Z)],
+            InputSet::AxAz => &[Window(Axis::X), Window(Axis::Z)],
+            InputSet::AyAz => &[Window(Axis::Y), Window(Axis::Z)],
+            InputSet::AxAyAz => &[Window(Axis::X), Window(Axis::Y), Window(Axis::Z)],
+            InputSet::Omega => &[Omega],
+            InputSet::AzLevel => &[Leveled(Axis::Z)],
+            InputSet::AxAzLevel => &[Leveled(Axis::X), Leveled(Axis::Z)],
+            InputSet::AzLevelOmega => &[Leveled(Axis::Z), Omega],
+            InputSet::Features => &[Features],
+            InputSet::FeaturesOmega => &[Features, Omega],
         }
     }
 
-    /// The number of inputs: 20 per axis.
-    pub fn n_inputs(self) -> usize {
-        self.axes().len() * N_ANGLES
+    /// The window axes read raw (the paper's input sets; empty for the others).
+    pub fn axes(self) -> Vec<Axis> {
+        self.parts()
+            .iter()
+            .filter_map(|p| match p {
+                InputPart::Window(a) => Some(*a),
+                _ => None,
+            })
+            .collect()
     }
 
-    /// The input column names, e.g. `ax_00 .. ax_19, az_00 .. az_19`.
+    /// The number of inputs.
+    pub fn n_inputs(self) -> usize {
+        self.parts()
+            .iter()
+            .map(|p| match p {
+                InputPart::Window(_) | InputPart::Leveled(_) => N_ANGLES,
+                InputPart::Omega => 1,
+                InputPart::Features => FEATURE_INPUTS.len(),
+            })
+            .sum()
+    }
+
+    /// The input column names, e.g. `ax_00 .. ax_19, az_00 .. az_19`; `az_00/level ..` for a
+    /// levelled window, `omega_rad_s`, and [`FEATURE_INPUTS`].
     pub fn columns(self) -> Vec<String> {
-        self.axes().iter().flat_map(|a| (0..N_ANGLES).map(move |i| format!("{}_{i:02}", a.name()))).collect()
+        let mut out = Vec::with_capacity(self.n_inputs());
+        for p in self.parts() {
+            match p {
+                InputPart::Window(a) => out.extend((0..N_ANGLES).map(|i| format!("{}_{i:02}", a.name()))),
+                InputPart::Leveled(a) => out.extend((0..N_ANGLES).map(|i| format!("{}_{i:02}/level", a.name()))),
+                InputPart::Omega => out.push("omega_rad_s".to_string()),
+                InputPart::Features => out.extend(FEATURE_INPUTS.iter().map(|s| s.to_string())),
+            }
+        }
+        out
+    }
+
+    /// The samples-file columns this input set reads beyond the 60 window values, which a samples
+    /// file may lack: the `--features` columns it needs.
+    pub fn needs_features(self) -> &'static [&'static str] {
+        if self.parts().contains(&InputPart::Features) {
+            &["z_min", "z_diff", "patch_deg", "patch_s"]
+        } else {
+            &[]
+        }
     }
 }
 
@@ -130,11 +258,48 @@ impl Sample {
         }
     }
 
-    /// Append this sample's inputs for `inputs` to `out` (row-major feature vector).
+    /// The away-from-patch level of the `az` window, g: the mean of its two outermost values on
+    /// each side (±33.25° and ±29.75°, beyond the patch and most of its bending zone), which
+    /// reads about `Omega^2 r_l / g` (SIMULATOR.md, "Accelerations").
+    pub fn level_g(&self) -> f64 {
+        let n = N_ANGLES;
+        0.25 * (self.az[0] + self.az[1] + self.az[n - 2] + self.az[n - 1])
+    }
+
+    /// Append this sample's inputs for `inputs` to `out` (row-major feature vector). A feature
+    /// the sample lacks is appended as NaN (the caller names the missing column).
     pub fn push_inputs(&self, inputs: InputSet, out: &mut Vec<f64>) {
-        for &a in inputs.axes() {
-            out.extend_from_slice(self.window(a));
+        for p in inputs.parts() {
+            match *p {
+                InputPart::Window(a) => out.extend_from_slice(self.window(a)),
+                InputPart::Leveled(a) => {
+                    let level = self.level_g();
+                    out.extend(self.window(a).iter().map(|v| v / level));
+                }
+                InputPart::Omega => out.push(self.omega_rad_s),
+                InputPart::Features => {
+                    let level = self.level_g();
+                    match &self.features {
+                        Some(f) => out.extend([f.z_diff / level, f.z_min / level, f.patch_deg, f.patch_s]),
+                        None => out.extend([f64::NAN; FEATURE_INPUTS.len()]),
+                    }
+                }
+            }
         }
+    }
+
+    /// The first samples-file column that `inputs` needs and this sample lacks (NaN or absent).
+    pub fn missing_column(&self, inputs: InputSet) -> Option<&'static str> {
+        let f = self.features.as_ref();
+        inputs.needs_features().iter().copied().find(|&c| {
+            let v = match c {
+                "z_min" => f.map(|f| f.z_min),
+                "z_diff" => f.map(|f| f.z_diff),
+                "patch_deg" => f.map(|f| f.patch_deg),
+                _ => f.map(|f| f.patch_s),
+            };
+            !v.is_some_and(f64::is_finite)
+        })
     }
 }
 
@@ -220,6 +385,10 @@ use crate::recording::parquet_file::{self, PqColumn, PqError, PqOut};
 
 /// Extra named f64 columns read beside the samples (NaN for an empty cell), in file order.
 pub type ExtraColumns = Vec<(String, Vec<f64>)>;
+
+/// The optional scalar-feature columns (`preprocess --features`), in file order; a reader fills
+/// [`Sample::features`] from them when the file has any (NaN for those it lacks).
+pub const FEATURE_COLUMNS: [&str; 6] = ["z_min", "z_lp", "z_tp", "z_diff", "patch_deg", "patch_s"];
 
 /// The key and label columns, in file order, before the window columns.
 pub const KEY_COLUMNS: [&str; 9] =
@@ -500,6 +669,7 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
             ax: win(0),
             ay: win(1),
             az: win(2),
+            features: features_of(&raw, r),
         });
     }
     let mut extra = Vec::new();
@@ -511,6 +681,16 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
         }
     }
     Ok((SampleSet { rows }, extra))
+}
+
+/// Row `r`'s features from the `--features` columns, if the file has any of them.
+fn features_of(raw: &RawColumns, r: usize) -> Option<Features> {
+    let cols: Vec<Option<&Vec<Option<f64>>>> = FEATURE_COLUMNS.iter().map(|c| raw.num.get(*c)).collect();
+    if cols.iter().all(Option::is_none) {
+        return None;
+    }
+    let v = |k: usize| cols.get(k).copied().flatten().and_then(|c| c.get(r).copied().flatten()).unwrap_or(f64::NAN);
+    Some(Features { z_min: v(0), z_lp: v(1), z_tp: v(2), z_diff: v(3), patch_deg: v(4), patch_s: v(5) })
 }
 
 fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColumns), SampleError> {
@@ -534,7 +714,7 @@ fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColum
             continue;
         }
         let known = standard.iter().any(|c| c == h);
-        if known || with_extra {
+        if known || with_extra || FEATURE_COLUMNS.contains(&h.as_str()) {
             if cols.iter().any(|(_, n, _)| n == h) {
                 return Err(malformed(format!("line 1: column {h} appears twice")));
             }
@@ -581,7 +761,7 @@ fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColum
 
 fn read_parquet_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColumns), SampleError> {
     let standard = sample_columns();
-    let want = |name: &str| with_extra || standard.iter().any(|c| c == name);
+    let want = |name: &str| with_extra || FEATURE_COLUMNS.contains(&name) || standard.iter().any(|c| c == name);
     let (n, cols) = parquet_file::read_columns(path, &want).map_err(|e| pq_err(path, e))?;
     if n == 0 {
         return Err(SampleError::Empty { path: path.to_path_buf() });

@@ -35,6 +35,7 @@ fn fixture_samples(file: &str, dataset: u8) -> SampleSet {
                 ax: std::array::from_fn(|k| (3.0 * v[k]).sin()),
                 ay: std::array::from_fn(|k| v[(k + 7) % N_ANGLES] * v[k]),
                 az,
+                features: None,
             }
         })
         .collect();
@@ -85,10 +86,10 @@ fn model_file_of_another_version_is_refused_before_parsing_the_rest() {
     let rows: Vec<usize> = (0..train.rows.len()).collect();
     let est = Estimator::fit(&train, &rows, &quick(RegressorKind::Rf), InputSet::Az, 1).unwrap();
     let mut json: serde_json::Value = serde_json::to_value(&est).unwrap();
-    json["format_version"] = serde_json::json!(2);
+    json["format_version"] = serde_json::json!(3);
     let err = Estimator::from_json(json.to_string().as_bytes(), Path::new("m.json")).unwrap_err();
-    assert!(matches!(err, LearnError::Version { found: 2, expected: 1, .. }), "{err}");
-    assert!(err.to_string().contains("version 2"));
+    assert!(matches!(err, LearnError::Version { found: 3, expected: 2, .. }), "{err}");
+    assert!(err.to_string().contains("version 3"));
 }
 
 #[test]

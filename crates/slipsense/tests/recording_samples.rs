@@ -20,6 +20,7 @@ fn set() -> SampleSet {
                 ax: std::array::from_fn(|k| (f + k as f64).sin()),
                 ay: std::array::from_fn(|k| -0.0 + (k as f64) * 1e-300),
                 az: std::array::from_fn(|k| 85.0 - (k as f64 - 9.5).powi(2) / 7.0),
+                features: None,
             }
         })
         .collect();

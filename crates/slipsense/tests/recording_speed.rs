@@ -78,6 +78,7 @@ fn write_samples_for_pandas() {
             ax: [0.5; 20],
             ay: [-0.25; 20],
             az: std::array::from_fn(|k| k as f64 / 3.0),
+            features: None,
         })
         .collect();
     let s = SampleSet { rows };

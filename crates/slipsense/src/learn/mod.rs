@@ -17,6 +17,7 @@ pub mod gbm;
 pub mod model;
 pub mod rf;
 pub mod scale;
+pub mod spread;
 pub mod svr;
 pub mod tree;
 
@@ -253,6 +254,9 @@ pub enum LearnError {
         /// The missing column (e.g. `ax_00`).
         column: String,
     },
+    /// A spread was asked of a model fitted without a spread model.
+    #[error("the model has no spread model (fit it with a spread, e.g. slipsense train)")]
+    NoSpread,
     /// The model file could not be read or written.
     #[error("{path}: {source}")]
     Io {

@@ -7,6 +7,9 @@
 //! rows, how the fit stopped, and the fitted parameters. It is saved as one JSON file whose
 //! `format_version` is checked on load; floats are written in round-trip form, so a model saved
 //! and loaded predicts bit-identically.
+//!
+//! Format version 2 adds, with serde defaults so that version 1 files read as before, the
+//! training [`Domain`] and the optional [`SpreadModel`] (METHOD.md §7, [beyond]).
 
 use std::path::Path;
 
@@ -14,12 +17,16 @@ use super::ann::{AnnModel, AnnParams};
 use super::gbm::{GbmModel, GbmParams};
 use super::rf::{RfModel, RfParams};
 use super::scale::MinMaxScaler;
+use super::spread::{Domain, SpreadModel, SpreadParams};
 use super::svr::{SvrModel, SvrParams};
 use super::{Fit, FitReport, LearnError, Matrix, NoProgress, Predict, Progress};
 use crate::samples::{InputSet, SampleSet};
 
 /// The model file format this build reads and writes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The oldest model file format this build still reads (its missing fields take their defaults).
+pub const OLDEST_FORMAT_VERSION: u32 = 1;
 
 /// The four regressors of the paper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
@@ -187,6 +194,12 @@ pub struct Estimator {
     pub report: FitReport,
     /// The fitted parameters.
     pub fitted: Fitted,
+    /// The training domain (format 2; `None` in version 1 files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub domain: Option<Domain>,
+    /// The spread model (format 2), when the fit was asked for one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spread: Option<SpreadModel>,
 }
 
 /// The target of every fit: each row's rig slip, or an error naming the first row without one.
@@ -210,6 +223,9 @@ pub fn input_matrix(samples: &SampleSet, rows: &[usize], inputs: InputSet) -> Re
     for &i in rows {
         let s =
             samples.rows.get(i).ok_or(LearnError::Shape { what: "row index", expected: samples.rows.len(), got: i })?;
+        if let Some(column) = s.missing_column(inputs) {
+            return Err(LearnError::MissingInput { column: column.to_string() });
+        }
         let at = data.len();
         s.push_inputs(inputs, &mut data);
         if let Some(j) = data[at..].iter().position(|v| v.is_nan()) {
@@ -274,7 +290,53 @@ impl Estimator {
             training,
             report: fitted.report().clone(),
             fitted,
+            domain: Some(Domain::of(rows.iter().filter_map(|&i| samples.rows.get(i)))),
+            spread: None,
         })
+    }
+
+    /// Fit the spread model on the same training `rows` the estimator was fitted on (their
+    /// inputs and slip); its random choices come from the estimator's seed.
+    pub fn fit_spread(&mut self, samples: &SampleSet, rows: &[usize], params: &SpreadParams) -> Result<(), LearnError> {
+        let y = slip_targets(samples, rows)?;
+        let raw = input_matrix(samples, rows, self.inputs)?;
+        let own = match &self.fitted {
+            Fitted::Rf(rf) => Some((rf, self.seed)),
+            _ => None,
+        };
+        let seed = crate::eval::protocol::derive_seed(self.seed, "spread", 0);
+        self.spread = Some(SpreadModel::fit(&raw, &y, own, params, seed)?);
+        Ok(())
+    }
+
+    /// Predict the slip of `rows` of `samples` and the spread of each estimate (slip ratio):
+    /// `|error| <= 2 spread` on the calibrated fraction of rows like the training rows.
+    pub fn predict_rows_with_spread(
+        &self,
+        samples: &SampleSet,
+        rows: &[usize],
+    ) -> Result<(Vec<f64>, Vec<f64>), LearnError> {
+        let model = self.spread.as_ref().ok_or(LearnError::NoSpread)?;
+        let raw = input_matrix(samples, rows, self.inputs)?;
+        let y_hat = self.predict_raw(&raw)?;
+        let own = match &self.fitted {
+            Fitted::Rf(rf) => Some(rf),
+            _ => None,
+        };
+        let spread = model.spread(&raw, &y_hat, own)?;
+        Ok((y_hat, spread))
+    }
+
+    /// Predict the slip of every row of `samples` with the spread of each estimate.
+    pub fn predict_with_spread(&self, samples: &SampleSet) -> Result<(Vec<f64>, Vec<f64>), LearnError> {
+        let rows: Vec<usize> = (0..samples.rows.len()).collect();
+        self.predict_rows_with_spread(samples, &rows)
+    }
+
+    /// Why an estimate of `s` lies outside the training domain (`speed`, `load`, `window
+    /// level`), or `None` (also for a version 1 model file, which stores no domain).
+    pub fn domain_flag(&self, s: &crate::samples::Sample) -> Option<&'static str> {
+        self.domain.as_ref().and_then(|d| d.flag(s))
     }
 
     /// Predict the slip of `rows` of `samples`.
@@ -319,13 +381,15 @@ impl Estimator {
             .get("format_version")
             .and_then(serde_json::Value::as_u64)
             .ok_or_else(|| bad("no format_version".to_string()))?;
-        if found != u64::from(FORMAT_VERSION) {
+        if !(u64::from(OLDEST_FORMAT_VERSION)..=u64::from(FORMAT_VERSION)).contains(&found) {
             return Err(LearnError::Version {
                 path: path.to_path_buf(),
                 found: u32::try_from(found).unwrap_or(u32::MAX),
                 expected: FORMAT_VERSION,
             });
         }
-        serde_json::from_value(value).map_err(|e| bad(e.to_string()))
+        let mut est: Estimator = serde_json::from_value(value).map_err(|e| bad(e.to_string()))?;
+        est.format_version = FORMAT_VERSION;
+        Ok(est)
     }
 }

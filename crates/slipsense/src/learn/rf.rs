@@ -155,10 +155,57 @@ impl RfModel {
         &self.trees
     }
 
+    /// Per row: the mean of the trees' predictions (= [`Predict::predict`]) and their standard
+    /// deviation (n - 1): the forest's own spread.
+    pub fn predict_mean_sd(&self, x: &Matrix) -> Result<(Vec<f64>, Vec<f64>), LearnError> {
+        check_inputs(x, self.n_features)?;
+        let mut mean = Vec::with_capacity(x.n_rows());
+        let mut sd = Vec::with_capacity(x.n_rows());
+        for i in 0..x.n_rows() {
+            let row = x.row(i);
+            let v: Vec<f64> = self.trees.iter().map(|t| t.predict_row(row).ok_or(MALFORMED)).collect::<Result<_, _>>()?;
+            let (m, s) = mean_sd(&v);
+            mean.push(m);
+            sd.push(s);
+        }
+        Ok((mean, sd))
+    }
+
+    /// Per training row: the mean and standard deviation of the trees for which the row was out
+    /// of bag, `None` where fewer than two were. `x` must be the training matrix and `seed` the
+    /// fit's seed: the bootstrap draws are regenerated from it exactly as the fit drew them.
+    pub fn oob_mean_sd(&self, x: &Matrix, seed: u64) -> Result<Vec<Option<(f64, f64)>>, LearnError> {
+        check_inputs(x, self.n_features)?;
+        let n = x.n_rows();
+        let mut per_row: Vec<Vec<f64>> = vec![Vec::new(); n];
+        for (t, tree) in self.trees.iter().enumerate() {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(t as u64);
+            let mut mult = vec![0u32; n];
+            for _ in 0..n {
+                mult[rng.gen_range(0..n)] += 1;
+            }
+            for (i, m) in mult.iter().enumerate() {
+                if *m == 0 {
+                    per_row[i].push(tree.predict_row(x.row(i)).ok_or(MALFORMED)?);
+                }
+            }
+        }
+        Ok(per_row.iter().map(|v| (v.len() >= 2).then(|| mean_sd(v))).collect())
+    }
+
     /// An error unless every tree is well formed for this model's inputs (for loaded models).
     pub fn validate(&self) -> Result<(), LearnError> {
         self.trees.iter().try_for_each(|t| t.validate(self.n_features))
     }
+}
+
+/// Mean and sample standard deviation (n - 1; 0 for one value).
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = if v.len() > 1 { v.iter().map(|a| (a - m) * (a - m)).sum::<f64>() / (n - 1.0) } else { 0.0 };
+    (m, var.sqrt())
 }
 
 impl Predict for RfModel {
