@@ -11,6 +11,7 @@ use rayon::prelude::*;
 use slipsense::campaign::{self, Input};
 use slipsense::eval::protocol::{self, JobResult, Protocol};
 use slipsense::learn::model::{Estimator, Hyperparameters, RegressorKind};
+use slipsense::learn::spread::SpreadParams;
 use slipsense::learn::Stop;
 use slipsense::recording::{self, ChannelMap, Format, Manifest, RunInfo};
 use slipsense::report;
@@ -99,7 +100,8 @@ pub struct PreprocessArgs {
     /// A channel map (TOML) for recordings whose channels have other names.
     #[arg(long)]
     channels: Option<PathBuf>,
-    /// Also write the scalar features z_min, z_lp, z_tp, z_diff and patch_deg as columns.
+    /// Also write the scalar features z_min, z_lp, z_tp, z_diff, patch_deg and patch_s as columns
+    /// (the features input sets read them).
     #[arg(long)]
     features: bool,
     /// Samples file to write (.csv or .parquet).
@@ -160,7 +162,8 @@ pub struct TrainArgs {
     /// Regressor: ann, gbm, rf or svr.
     #[arg(long, value_parser = parse_regressor)]
     model: RegressorKind,
-    /// Input set: az, ax,az, ay,az or ax,ay,az.
+    /// Input set: az, ax,az, ay,az, ax,ay,az, or beyond the paper omega, az/level, ax,az/level,
+    /// az/level,omega, features, features,omega.
     #[arg(long, default_value = "az", value_parser = parse_inputs)]
     inputs: InputSet,
     /// Seed of every random choice of the fit.
@@ -179,7 +182,10 @@ fn parse_regressor(s: &str) -> Result<RegressorKind, String> {
 }
 
 fn parse_inputs(s: &str) -> Result<InputSet, String> {
-    InputSet::parse(s).ok_or_else(|| format!("unknown input set {s}; valid: az, ax,az, ay,az, ax,ay,az"))
+    InputSet::parse(s).ok_or_else(|| {
+        let valid: Vec<&str> = InputSet::EVERY.iter().map(|i| i.name()).collect();
+        format!("unknown input set {s}; valid: {}", valid.join(", "))
+    })
 }
 
 fn hyperparameters(kind: RegressorKind, sets: &[String]) -> Result<Hyperparameters> {
@@ -204,8 +210,9 @@ pub fn train(a: TrainArgs) -> Result<String> {
         pb.set_length(total);
         pb.set_position(done);
     };
-    let est = Estimator::fit_with_progress(&set, &rows, &hyper, a.inputs, a.seed, &progress)?;
+    let mut est = Estimator::fit_with_progress(&set, &rows, &hyper, a.inputs, a.seed, &progress)?;
     pb.finish_and_clear();
+    est.fit_spread(&set, &rows, &SpreadParams::default())?;
     if est.report.stop == Stop::MaxSteps {
         eprintln!(
             "slipsense: warning: {} did not converge in {} steps (criterion {:?}); its weights are kept",
@@ -261,18 +268,103 @@ pub fn predict(a: PredictArgs) -> Result<String> {
 
 #[derive(Args)]
 pub struct EvaluateArgs {
-    /// Samples file (.csv or .parquet) with data sets 1-3.
+    /// Samples file (.csv or .parquet) with data sets 1-3 (the training rows for unseen and
+    /// holdout).
     #[arg(long)]
     samples: PathBuf,
-    /// table2 (70/30 per data set) or cv10 (10-fold CV on Data Set 4).
+    /// table2 (70/30 per data set), cv10 (10-fold CV on Data Set 4), or beyond the paper: loso
+    /// (leave one speed out), lolo (load), loro (run), unseen (simulated unseen conditions),
+    /// holdout (test on --test).
     #[arg(long, default_value = "table2")]
     protocol: String,
-    /// Seed of the splits and fits.
+    /// The test samples of holdout (.csv or .parquet).
+    #[arg(long)]
+    test: Option<PathBuf>,
+    /// Input sets (repeatable): a name (az, ax,az, ay,az, ax,ay,az, omega, az/level, ax,az/level,
+    /// az/level,omega, features, features,omega), or paper, beyond, all. Default: paper for
+    /// table2 and cv10, all for the others.
+    #[arg(long = "inputs")]
+    inputs: Vec<String>,
+    /// Regressors (repeatable): ann, gbm, rf, svr. Default: all four.
+    #[arg(long = "regressor", value_parser = parse_regressor)]
+    regressors: Vec<RegressorKind>,
+    /// Seed of the splits and fits (and of the unseen runs' simulation).
     #[arg(long, default_value_t = DEFAULT_SEED)]
     seed: u64,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
+}
+
+/// The input sets named by `--inputs` (names or paper / beyond / all), or `default`.
+fn input_sets(names: &[String], default: &[InputSet]) -> Result<Vec<InputSet>> {
+    if names.is_empty() {
+        return Ok(default.to_vec());
+    }
+    let mut out: Vec<InputSet> = Vec::new();
+    for n in names {
+        let add: Vec<InputSet> = match n.trim() {
+            "paper" => InputSet::ALL.to_vec(),
+            "beyond" => InputSet::BEYOND.to_vec(),
+            "all" => InputSet::EVERY.to_vec(),
+            other => vec![parse_inputs(other).map_err(anyhow::Error::msg)?],
+        };
+        for i in add {
+            if !out.contains(&i) {
+                out.push(i);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// A transfer protocol's sample set (training rows first), the number of training rows and the
+/// held-out group of each test row.
+fn transfer_set(a: &EvaluateArgs, protocol: Protocol, train: SampleSet) -> Result<(SampleSet, usize, Vec<String>)> {
+    let test = if protocol == Protocol::Unseen {
+        let plan = slipsense::eval::unseen::plan()?;
+        eprintln!("unseen: simulating {} runs", plan.runs().len());
+        slipsense::eval::unseen::simulate(&plan, a.seed, &PreprocessConfig::default())?
+    } else {
+        let Some(path) = &a.test else {
+            bail!("holdout needs --test TEST.(csv|parquet)");
+        };
+        let samples = SampleSet::read(path)?;
+        let held_out = samples.rows.iter().map(|s| s.run.clone()).collect();
+        slipsense::eval::unseen::UnseenSet { samples, held_out }
+    };
+    let n_train = train.rows.len();
+    Ok((slipsense::eval::unseen::concat(&train, &test.samples), n_train, test.held_out))
+}
+
+/// The jobs of `protocol` on `set` (for unseen and holdout, with the test rows appended).
+pub fn protocol_jobs(
+    set: SampleSet,
+    protocol: Protocol,
+    inputs: &[InputSet],
+    seed: u64,
+    transfer: impl FnOnce(SampleSet) -> Result<(SampleSet, usize, Vec<String>)>,
+) -> Result<(SampleSet, Vec<protocol::Job>)> {
+    Ok(match protocol {
+        Protocol::Table2 => {
+            let jobs = protocol::table2_jobs_for(&set, seed, inputs)?;
+            (set, jobs)
+        }
+        Protocol::Cv10 => {
+            let jobs = protocol::cv10_jobs_for(&set, seed, inputs)?;
+            (set, jobs)
+        }
+        Protocol::Loso | Protocol::Lolo | Protocol::Loro => {
+            let group = protocol::group_of(protocol).context("a leave-one-out protocol")?;
+            let jobs = protocol::group_jobs(&set, protocol, group, inputs, seed)?;
+            (set, jobs)
+        }
+        Protocol::Unseen | Protocol::Holdout => {
+            let (all, n_train, held_out) = transfer(set)?;
+            let jobs = protocol::transfer_jobs(&all, protocol, n_train, &held_out, inputs, seed)?;
+            (all, jobs)
+        }
+    })
 }
 
 /// Run jobs in parallel (rayon), with an overall bar and one bar per running fit; results in
@@ -302,13 +394,32 @@ pub fn run_jobs(set: &SampleSet, jobs: &[protocol::Job], what: &str) -> Result<V
 
 pub fn evaluate(a: EvaluateArgs) -> Result<String> {
     let protocol = Protocol::parse(&a.protocol)?;
+    if a.test.is_some() && protocol != Protocol::Holdout {
+        bail!("--test is for --protocol holdout only");
+    }
+    let default: &[InputSet] = if protocol.is_paper() { &InputSet::ALL } else { &InputSet::EVERY };
+    let mut inputs = input_sets(&a.inputs, default)?;
     let set = SampleSet::read(&a.samples)?;
+    // An input set the samples cannot feed: refused when named, left out (with a warning) when
+    // it came with the default.
+    let lacking = |i: InputSet| set.rows.iter().find_map(|s| s.missing_column(i));
+    if a.inputs.is_empty() {
+        inputs.retain(|&i| match lacking(i) {
+            Some(c) => {
+                eprintln!("slipsense: warning: input set {} left out: {} lacks column {c}", i.name(), a.samples.display());
+                false
+            }
+            None => true,
+        });
+    } else if let Some((i, c)) = inputs.iter().find_map(|&i| lacking(i).map(|c| (i, c))) {
+        bail!("input set {} needs column {c}, which {} lacks (preprocess --features writes it)", i.name(), a.samples.display());
+    }
     eprintln!("seed {}", a.seed);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let jobs = match protocol {
-        Protocol::Table2 => protocol::table2_jobs(&set, a.seed)?,
-        Protocol::Cv10 => protocol::cv10_jobs(&set, a.seed)?,
-    };
+    let (set, mut jobs) = protocol_jobs(set, protocol, &inputs, a.seed, |train| transfer_set(&a, protocol, train))?;
+    if !a.regressors.is_empty() {
+        jobs.retain(|j| a.regressors.contains(&j.regressor));
+    }
     let results = run_jobs(&set, &jobs, protocol.name())?;
     let written = report::results::write_protocol(&a.out, protocol, &results, a.seed)?;
     Ok(format!("{} {} fits, seed {}, {}", results.len(), protocol.name(), a.seed, written))

@@ -4,11 +4,14 @@
 //!   by RMS.
 //! - [`split`]: seeded 70/30 splits and k folds.
 //! - [`protocol`]: Table II (Data Sets 1-4 x 4 input sets x 4 regressors, 70/30) and 10-fold CV
-//!   on Data Set 4, as lists of independent fit jobs that a caller may run in parallel.
+//!   on Data Set 4, as lists of independent fit jobs that a caller may run in parallel; and
+//!   beyond the paper (§7) leave-one-speed/load/run-out, unseen conditions and holdout.
+//! - [`unseen`]: **[beyond]** the unseen conditions, simulated and pre-processed in memory.
 
 pub mod metrics;
 pub mod protocol;
 pub mod split;
+pub mod unseen;
 
 pub use metrics::Metrics;
 
@@ -71,6 +74,25 @@ pub enum EvalError {
         /// The data set.
         dataset: u8,
     },
+    /// A leave-one-group-out protocol found fewer than two groups.
+    #[error("{protocol} needs at least two groups to leave out, the samples have {n}")]
+    TooFewGroups {
+        /// The protocol.
+        protocol: &'static str,
+        /// Groups found.
+        n: usize,
+    },
+    /// Simulating the unseen conditions failed.
+    #[error("unseen conditions: {0}")]
+    Sim(#[from] crate::sim::SimError),
+    /// Pre-processing a simulated unseen run failed.
+    #[error("unseen run {run}: {source}")]
+    Preprocess {
+        /// The run.
+        run: String,
+        /// The error.
+        source: crate::revolution::PreprocessError,
+    },
     /// A fit failed.
     #[error("{regressor} on {inputs}, {split}: {source}")]
     Fit {
@@ -84,7 +106,7 @@ pub enum EvalError {
         source: crate::learn::LearnError,
     },
     /// An unknown protocol name.
-    #[error("unknown protocol {name}; valid: table2, cv10")]
+    #[error("unknown protocol {name}; valid: table2, cv10, loso, lolo, loro, unseen, holdout")]
     UnknownProtocol {
         /// The name given.
         name: String,

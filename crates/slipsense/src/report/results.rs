@@ -11,7 +11,7 @@ use std::path::Path;
 use super::paper;
 use super::ReportError;
 use crate::eval::metrics::mean_var;
-use crate::eval::protocol::JobResult;
+use crate::eval::protocol::{protocol_rows, JobResult, Protocol, ProtocolRow, POOLED};
 use crate::learn::model::RegressorKind;
 use crate::samples::InputSet;
 
@@ -153,11 +153,10 @@ pub fn cv_summary(results: &[JobResult]) -> Vec<CvSummary> {
 /// Write the files of one `evaluate` run into `dir`; returns a short list of what was written.
 pub fn write_protocol(
     dir: &Path,
-    protocol: crate::eval::protocol::Protocol,
+    protocol: Protocol,
     results: &[JobResult],
     seed: u64,
 ) -> Result<String, ReportError> {
-    use crate::eval::protocol::Protocol;
     let _ = seed;
     match protocol {
         Protocol::Table2 => {
@@ -169,5 +168,102 @@ pub fn write_protocol(
             write_cv10_csv(&dir.join("cv10.csv"), results)?;
             Ok(format!("wrote cv10.csv to {}", dir.display()))
         }
+        _ => {
+            let rows = protocol_rows(results);
+            let name = protocol.name();
+            write_protocol_csv(&dir.join(format!("{name}.csv")), &rows)?;
+            let md = protocol_markdown(protocol, &rows);
+            let p = dir.join(format!("{name}.md"));
+            crate::util::write_bytes_atomic(&p, md.as_bytes()).map_err(io_err(&p))?;
+            Ok(format!("wrote {name}.csv, {name}.md to {}", dir.display()))
+        }
     }
+}
+
+/// The header of a generalisation protocol's CSV (`loso.csv`, ...).
+pub const PROTOCOL_HEADER: &str =
+    "held_out,inputs,regressor,n_train,n_test,nrms_pct,rmse_pp,nrms_sd_pct,nrms_rms_pct,coverage,flagged,seconds";
+
+/// Write a generalisation protocol's CSV: one row per held-out group and one `pooled` row per
+/// input set and regressor. `coverage`: the fraction of rows with `|error| <= 2 spread`;
+/// `flagged`: the fraction flagged outside the training domain. Undefined metrics are empty.
+pub fn write_protocol_csv(path: &Path, rows: &[ProtocolRow]) -> Result<(), ReportError> {
+    crate::util::write_atomic(path, |w| {
+        writeln!(w, "{PROTOCOL_HEADER}")?;
+        for r in rows {
+            let m = r.metrics.map(|m| format!("{},{},{},{}", m.nrms_pct, m.rmse_pp, m.nrms_sd_pct, m.nrms_rms_pct));
+            writeln!(
+                w,
+                "\"{}\",\"{}\",{},{},{},{},{},{},{:.3}",
+                r.held_out,
+                r.inputs.name(),
+                r.regressor.name(),
+                r.n_train,
+                r.n_test,
+                m.unwrap_or_else(|| ",,,".to_string()),
+                r.coverage,
+                r.flagged,
+                r.seconds
+            )?;
+        }
+        Ok(())
+    })
+    .map_err(io_err(path))
+}
+
+/// Per input set, the best pooled row over the regressors (lowest NRMS), in first-seen order.
+pub fn best_pooled(rows: &[ProtocolRow]) -> Vec<&ProtocolRow> {
+    let mut out: Vec<&ProtocolRow> = Vec::new();
+    for r in rows.iter().filter(|r| r.held_out == POOLED) {
+        let v = r.metrics.map_or(f64::INFINITY, |m| m.nrms_pct);
+        match out.iter_mut().find(|b| b.inputs == r.inputs) {
+            Some(b) => {
+                if v < b.metrics.map_or(f64::INFINITY, |m| m.nrms_pct) {
+                    *b = r;
+                }
+            }
+            None => out.push(r),
+        }
+    }
+    out
+}
+
+/// Whether each input set reads the contact patch in this protocol: its best pooled NRMS beats
+/// the best of `omega` alone (the leak detector). `None` without an `omega` row.
+pub fn reads_patch(rows: &[ProtocolRow]) -> Vec<(InputSet, f64, Option<bool>)> {
+    let best = best_pooled(rows);
+    let nrms = |r: &ProtocolRow| r.metrics.map_or(f64::NAN, |m| m.nrms_pct);
+    let omega = best.iter().find(|r| r.inputs == InputSet::Omega).map(|r| nrms(r));
+    best.iter().map(|r| (r.inputs, nrms(r), omega.map(|o| nrms(r) < o))).collect()
+}
+
+/// A protocol's table as markdown: pooled NRMS and coverage per input set and regressor, and
+/// per input set whether it beats `omega`.
+pub fn protocol_markdown(protocol: Protocol, rows: &[ProtocolRow]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# {}: pooled held-out NRMS (%), coverage of |error| <= 2 spread\n", protocol.name());
+    let _ = writeln!(s, "| inputs | regressor | n_test | NRMS % | RMSE pp | coverage | flagged |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    for r in rows.iter().filter(|r| r.held_out == POOLED) {
+        let (n, e) = r.metrics.map_or((f64::NAN, f64::NAN), |m| (m.nrms_pct, m.rmse_pp));
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {n:.2} | {e:.3} | {:.1} % | {:.1} % |",
+            r.inputs.name(),
+            r.regressor.name(),
+            r.n_test,
+            100.0 * r.coverage,
+            100.0 * r.flagged
+        );
+    }
+    let _ = writeln!(s, "\nAn input set reads the contact patch only where it beats `omega` (wheel speed alone):\n");
+    for (inputs, nrms, beats) in reads_patch(rows) {
+        let verdict = match beats {
+            Some(true) => "beats omega: reads the contact patch",
+            Some(false) => "does not beat omega: no evidence it reads the contact patch",
+            None => "no omega row to compare with",
+        };
+        let _ = writeln!(s, "- {}: best {nrms:.2} %, {verdict}", inputs.name());
+    }
+    s
 }

@@ -1,0 +1,68 @@
+//! **[beyond]** Unseen conditions (METHOD.md §7; issue 7, `unseen`): runs at 45 and 90 km/h,
+//! at 3350 N and on a wet belt (friction 0.6), each with the paper's three slip programmes
+//! (the plan `sim/unseen.toml`, shipped beside `sim/paper.toml`), simulated and pre-processed
+//! in memory.
+//!
+//! The runs are simulated with `derive_seed(seed, "unseen", 0)`, not `seed` itself, so that
+//! their noise is independent of the paper campaign's run of the same index.
+
+use rayon::prelude::*;
+
+use super::protocol::derive_seed;
+use super::EvalError;
+use crate::campaign;
+use crate::revolution::PreprocessConfig;
+use crate::samples::SampleSet;
+use crate::sim::{self, Plan, RunSpec};
+
+/// The unseen-conditions plan, as shipped.
+pub const UNSEEN_PLAN_TOML: &str = include_str!("../sim/unseen.toml");
+
+/// The unseen-conditions plan.
+pub fn plan() -> Result<Plan, EvalError> {
+    Ok(Plan::from_toml(UNSEEN_PLAN_TOML)?)
+}
+
+/// The held-out group of a run: its condition, e.g. `45 km/h, 4020 N, mu 1` (the programmes of
+/// one condition form one group).
+pub fn condition_label(spec: &RunSpec) -> String {
+    format!("{} km/h, {} N, mu {}", spec.vx_kmh, spec.fz_n, spec.mu)
+}
+
+/// The unseen runs' samples and each sample's condition.
+#[derive(Debug, Clone)]
+pub struct UnseenSet {
+    /// The samples, in plan order.
+    pub samples: SampleSet,
+    /// The condition of each sample ([`condition_label`]).
+    pub held_out: Vec<String>,
+}
+
+/// Simulate and pre-process every run of `plan` with `cfg` (in parallel; the result does not
+/// depend on the thread count).
+pub fn simulate(plan: &Plan, seed: u64, cfg: &PreprocessConfig) -> Result<UnseenSet, EvalError> {
+    let run_seed = derive_seed(seed, "unseen", 0);
+    let specs = plan.runs();
+    let parts: Vec<(SampleSet, String)> = specs
+        .par_iter()
+        .enumerate()
+        .map(|(i, spec)| -> Result<(SampleSet, String), EvalError> {
+            let run = sim::simulate_run(plan, spec, i, run_seed)?;
+            let p = campaign::process(&run.recording, &campaign::meta_for_spec(spec), cfg)
+                .map_err(|source| EvalError::Preprocess { run: spec.name.clone(), source })?;
+            Ok((SampleSet { rows: p.extraction.samples }, condition_label(spec)))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut out = UnseenSet { samples: SampleSet::default(), held_out: Vec::new() };
+    for (set, label) in parts {
+        out.held_out.extend(std::iter::repeat(label).take(set.rows.len()));
+        out.samples.rows.extend(set.rows);
+    }
+    Ok(out)
+}
+
+/// `train`'s rows followed by `test`'s: the sample set of a transfer protocol
+/// ([`super::protocol::transfer_jobs`] with `n_train = train.rows.len()`).
+pub fn concat(train: &SampleSet, test: &SampleSet) -> SampleSet {
+    SampleSet { rows: train.rows.iter().chain(&test.rows).cloned().collect() }
+}
