@@ -321,20 +321,16 @@ fn input_sets(names: &[String], default: &[InputSet]) -> Result<Vec<InputSet>> {
 /// A transfer protocol's sample set (training rows first), the number of training rows and the
 /// held-out group of each test row.
 fn transfer_set(a: &EvaluateArgs, protocol: Protocol, train: SampleSet) -> Result<(SampleSet, usize, Vec<String>)> {
-    let test = if protocol == Protocol::Unseen {
-        let plan = slipsense::eval::unseen::plan()?;
-        eprintln!("unseen: simulating {} runs", plan.runs().len());
-        slipsense::eval::unseen::simulate(&plan, a.seed, &PreprocessConfig::default())?
-    } else {
-        let Some(path) = &a.test else {
-            bail!("holdout needs --test TEST.(csv|parquet)");
-        };
-        let samples = SampleSet::read(path)?;
-        let held_out = samples.rows.iter().map(|s| s.run.clone()).collect();
-        slipsense::eval::unseen::UnseenSet { samples, held_out }
+    if protocol == Protocol::Unseen {
+        return Ok(slipsense::eval::unseen::transfer_set(&train, a.seed, &PreprocessConfig::default())?);
+    }
+    let Some(path) = &a.test else {
+        bail!("holdout needs --test TEST.(csv|parquet)");
     };
+    let test = SampleSet::read(path)?;
+    let held_out = test.rows.iter().map(|s| s.run.clone()).collect();
     let n_train = train.rows.len();
-    Ok((slipsense::eval::unseen::concat(&train, &test.samples), n_train, test.held_out))
+    Ok((slipsense::eval::unseen::concat(&train, &test), n_train, held_out))
 }
 
 /// The jobs of `protocol` on `set` (for unseen and holdout, with the test rows appended).
@@ -406,13 +402,21 @@ pub fn evaluate(a: EvaluateArgs) -> Result<String> {
     if a.inputs.is_empty() {
         inputs.retain(|&i| match lacking(i) {
             Some(c) => {
-                eprintln!("slipsense: warning: input set {} left out: {} lacks column {c}", i.name(), a.samples.display());
+                eprintln!(
+                    "slipsense: warning: input set {} left out: {} lacks column {c}",
+                    i.name(),
+                    a.samples.display()
+                );
                 false
             }
             None => true,
         });
     } else if let Some((i, c)) = inputs.iter().find_map(|&i| lacking(i).map(|c| (i, c))) {
-        bail!("input set {} needs column {c}, which {} lacks (preprocess --features writes it)", i.name(), a.samples.display());
+        bail!(
+            "input set {} needs column {c}, which {} lacks (preprocess --features writes it)",
+            i.name(),
+            a.samples.display()
+        );
     }
     eprintln!("seed {}", a.seed);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
@@ -433,6 +437,11 @@ pub struct ReproduceArgs {
     /// Seed of the simulation, splits and fits.
     #[arg(long, default_value_t = DEFAULT_SEED)]
     seed: u64,
+    /// [beyond] Also run the generalisation protocols (loso, lolo, loro, unseen) with every input
+    /// set, and Table II Data Set 4 for the input sets beyond the paper; the report shows them
+    /// beside Table II. Off by default: reproduce is the paper.
+    #[arg(long)]
+    beyond: bool,
 }
 
 pub fn reproduce(a: ReproduceArgs) -> Result<String> {
@@ -463,11 +472,24 @@ pub fn reproduce(a: ReproduceArgs) -> Result<String> {
     let t2 = Instant::now();
     let cv10 = run_jobs(&set, &protocol::cv10_jobs(&set, a.seed)?, "cv10")?;
     let t_cv10 = t2.elapsed().as_secs_f64();
-    let timings = vec![
+    let mut timings = vec![
         ("simulate + preprocess".to_string(), t_pre),
         ("table2 (64 fits)".to_string(), t_table2),
         ("cv10 (160 fits)".to_string(), t_cv10),
     ];
+    let mut beyond = Vec::new();
+    if a.beyond {
+        let t3 = Instant::now();
+        let jobs = protocol::table2_jobs_for(&set, a.seed, &InputSet::BEYOND)?;
+        let jobs: Vec<_> = jobs.into_iter().filter(|j| j.dataset == 4).collect();
+        beyond.push((Protocol::Table2, run_jobs(&set, &jobs, "table2 beyond")?));
+        for p in [Protocol::Loso, Protocol::Lolo, Protocol::Loro, Protocol::Unseen] {
+            let transfer = |train: SampleSet| Ok(slipsense::eval::unseen::transfer_set(&train, a.seed, &cfg)?);
+            let (all, jobs) = protocol_jobs(set.clone(), p, &InputSet::EVERY, a.seed, transfer)?;
+            beyond.push((p, run_jobs(&all, &jobs, p.name())?));
+        }
+        timings.push(("beyond the paper (loso, lolo, loro, unseen)".to_string(), t3.elapsed().as_secs_f64()));
+    }
     let inputs = ReproduceInputs {
         samples: &set,
         summary: &summary,
@@ -476,6 +498,7 @@ pub fn reproduce(a: ReproduceArgs) -> Result<String> {
         seed: a.seed,
         plan: slipsense::sim::PAPER_PLAN_TOML,
         stages: &timings,
+        beyond: &beyond,
     };
     let analysis = crate::analyze::reproduce_figures(&a.out, &plan, a.seed, &set, &features, &cfg)?;
     report::evaluation::write_reproduce(&a.out, &inputs, &analysis)?;

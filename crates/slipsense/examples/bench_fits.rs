@@ -78,6 +78,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let jobs = match Protocol::parse(&proto)? {
         Protocol::Table2 => protocol::table2_jobs(&set, seed)?,
         Protocol::Cv10 => protocol::cv10_jobs(&set, seed)?,
+        p => return Err(format!("bench_fits times table2 and cv10 fits, not {}", p.name()).into()),
     };
     let chosen: Vec<(usize, &protocol::Job)> = jobs
         .iter()

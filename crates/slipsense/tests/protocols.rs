@@ -4,9 +4,7 @@
 
 use std::path::Path;
 
-use slipsense::eval::protocol::{
-    self, coverage, group_jobs, protocol_rows, run_job, transfer_jobs, Protocol, POOLED,
-};
+use slipsense::eval::protocol::{self, coverage, group_jobs, protocol_rows, run_job, transfer_jobs, Protocol, POOLED};
 use slipsense::eval::Metrics;
 use slipsense::learn::model::{input_matrix, Estimator, Hyperparameters, RegressorKind};
 use slipsense::learn::spread::SpreadParams;
@@ -331,7 +329,8 @@ fn unseen_plan_has_four_conditions_each_with_the_three_programmes() {
             .map(|r| format!("{:?}", r.programme))
             .collect();
         assert_eq!(progs.len(), 3, "{l}");
-        let paper: Vec<_> = slipsense::sim::Plan::paper().dataset.iter().map(|d| format!("{:?}", d.programme)).collect();
+        let paper: Vec<_> =
+            slipsense::sim::Plan::paper().dataset.iter().map(|d| format!("{:?}", d.programme)).collect();
         assert_eq!(progs, paper, "{l}: the paper's three programmes");
     }
     // No unseen run shares a name with a paper run.

@@ -83,7 +83,10 @@ impl Protocol {
 
     /// Parse a name as printed by [`Protocol::name`].
     pub fn parse(s: &str) -> Result<Protocol, EvalError> {
-        Protocol::ALL.into_iter().find(|p| p.name() == s.trim()).ok_or(EvalError::UnknownProtocol { name: s.to_string() })
+        Protocol::ALL
+            .into_iter()
+            .find(|p| p.name() == s.trim())
+            .ok_or(EvalError::UnknownProtocol { name: s.to_string() })
     }
 
     /// Whether this is one of the paper's protocols (Table II, 10-fold CV), whose estimates carry
@@ -407,7 +410,11 @@ pub fn transfer_jobs(
     check_reference(samples)?;
     let n = samples.rows.len();
     if n_train == 0 || n_train >= n {
-        return Err(EvalError::TooFewRows { what: "train and test sets", n: n_train.min(n.saturating_sub(n_train)), need: 1 });
+        return Err(EvalError::TooFewRows {
+            what: "train and test sets",
+            n: n_train.min(n.saturating_sub(n_train)),
+            need: 1,
+        });
     }
     if held_out.len() != n - n_train {
         return Err(EvalError::Length { expected: n - n_train, got: held_out.len() });

@@ -55,7 +55,7 @@ pub fn simulate(plan: &Plan, seed: u64, cfg: &PreprocessConfig) -> Result<Unseen
         .collect::<Result<_, _>>()?;
     let mut out = UnseenSet { samples: SampleSet::default(), held_out: Vec::new() };
     for (set, label) in parts {
-        out.held_out.extend(std::iter::repeat(label).take(set.rows.len()));
+        out.held_out.extend(std::iter::repeat_n(label, set.rows.len()));
         out.samples.rows.extend(set.rows);
     }
     Ok(out)
@@ -65,4 +65,16 @@ pub fn simulate(plan: &Plan, seed: u64, cfg: &PreprocessConfig) -> Result<Unseen
 /// ([`super::protocol::transfer_jobs`] with `n_train = train.rows.len()`).
 pub fn concat(train: &SampleSet, test: &SampleSet) -> SampleSet {
     SampleSet { rows: train.rows.iter().chain(&test.rows).cloned().collect() }
+}
+
+/// The sample set of the unseen protocol: `train`'s rows, then the unseen runs' (simulated with
+/// `seed`, pre-processed with `cfg`); with the number of training rows and each test row's
+/// condition, as [`super::protocol::transfer_jobs`] takes them.
+pub fn transfer_set(
+    train: &SampleSet,
+    seed: u64,
+    cfg: &PreprocessConfig,
+) -> Result<(SampleSet, usize, Vec<String>), EvalError> {
+    let unseen = simulate(&plan()?, seed, cfg)?;
+    Ok((concat(train, &unseen.samples), train.rows.len(), unseen.held_out))
 }

@@ -163,7 +163,8 @@ impl RfModel {
         let mut sd = Vec::with_capacity(x.n_rows());
         for i in 0..x.n_rows() {
             let row = x.row(i);
-            let v: Vec<f64> = self.trees.iter().map(|t| t.predict_row(row).ok_or(MALFORMED)).collect::<Result<_, _>>()?;
+            let v: Vec<f64> =
+                self.trees.iter().map(|t| t.predict_row(row).ok_or(MALFORMED)).collect::<Result<_, _>>()?;
             let (m, s) = mean_sd(&v);
             mean.push(m);
             sd.push(s);

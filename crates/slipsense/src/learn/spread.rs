@@ -123,11 +123,8 @@ impl SpreadModel {
                 (Some(rf), oob)
             }
         };
-        let ratios: Vec<f64> = oob
-            .iter()
-            .zip(y)
-            .filter_map(|(o, &yi)| o.map(|(m, s)| (yi - m).abs() / s.max(SD_FLOOR)))
-            .collect();
+        let ratios: Vec<f64> =
+            oob.iter().zip(y).filter_map(|(o, &yi)| o.map(|(m, s)| (yi - m).abs() / s.max(SD_FLOOR))).collect();
         if ratios.is_empty() {
             return Err(LearnError::TooFewRows { what: "spread calibration: no row was out of bag twice".into() });
         }

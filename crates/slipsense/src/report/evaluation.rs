@@ -15,7 +15,7 @@ use super::results::{self, cell, cv_summary, CvSummary};
 use super::table::{Cell, Table};
 use super::{write_figure, ReportError};
 use crate::campaign::Summary;
-use crate::eval::protocol::JobResult;
+use crate::eval::protocol::{protocol_rows, JobResult, Protocol, ProtocolRow};
 use crate::learn::model::RegressorKind;
 use crate::samples::{InputSet, SampleSet};
 
@@ -230,6 +230,69 @@ pub struct ReproduceInputs<'a> {
     pub plan: &'a str,
     /// Wall times of the stages, s.
     pub stages: &'a [(String, f64)],
+    /// **[beyond]** Results of the generalisation protocols (`reproduce --beyond`), each written
+    /// as `PROTOCOL.csv` and shown beside Table II; empty by default. A `table2` entry holds
+    /// Table II Data Set 4 of the input sets beyond the paper.
+    pub beyond: &'a [(Protocol, Vec<JobResult>)],
+}
+
+/// **[beyond]** The protocols beside Table II: per input set, Table II Data Set 4 and each
+/// protocol's pooled held-out NRMS of the best regressor (named), its coverage, and whether the
+/// input set beats `omega` there (reads the contact patch).
+pub fn protocols_table(table2: &[JobResult], beyond: &[(Protocol, Vec<JobResult>)]) -> Table {
+    let protos: Vec<(Protocol, Vec<ProtocolRow>)> =
+        beyond.iter().filter(|(p, _)| !p.is_paper()).map(|(p, r)| (*p, protocol_rows(r))).collect();
+    let extra_t2: Vec<&JobResult> =
+        beyond.iter().filter(|(p, _)| *p == Protocol::Table2).flat_map(|(_, r)| r.iter()).collect();
+    let mut header = vec!["inputs".to_string(), "table2 DS4".to_string()];
+    header.extend(protos.iter().map(|(p, _)| p.name().to_string()));
+    let mut t = Table::new(
+        "Beyond the paper: pooled held-out NRMS (%) of the best regressor per input set; coverage of |error| <= 2 spread",
+        header,
+    )
+    .with_note(
+        "Each cell: the best regressor's NRMS over all held-out rows (pooled), the regressor, the share of those rows \
+         with |error| <= 2 spread, and whether the input set beats omega (wheel speed alone, the leak detector) by \
+         more than 10 %: an input set reads the contact patch only where it beats omega.",
+    );
+    let all_t2: Vec<&JobResult> = table2.iter().chain(extra_t2).filter(|r| r.job.dataset == 4).collect();
+    let mut inputs: Vec<InputSet> = Vec::new();
+    for (_, rows) in &protos {
+        for r in rows {
+            if !inputs.contains(&r.inputs) {
+                inputs.push(r.inputs);
+            }
+        }
+    }
+    for i in inputs {
+        let t2 = all_t2
+            .iter()
+            .filter(|r| r.job.inputs == i)
+            .min_by(|a, b| a.metrics.nrms_pct.total_cmp(&b.metrics.nrms_pct))
+            .map(|r| format!("{:.2} ({})", r.metrics.nrms_pct, upper(r.job.regressor)))
+            .unwrap_or_else(|| "–".into());
+        let mut row = vec![Cell::text(i.name()), Cell::text(t2)];
+        for (_, rows) in &protos {
+            let verdicts = results::reads_patch(rows);
+            let best = results::best_pooled(rows).into_iter().find(|r| r.inputs == i);
+            row.push(match best {
+                Some(b) => {
+                    let nrms = b.metrics.map_or(f64::NAN, |m| m.nrms_pct);
+                    let v = verdicts.iter().find(|v| v.0 == i).and_then(|v| v.2);
+                    let verdict = match (i, v) {
+                        (InputSet::Omega, _) => "the leak detector",
+                        (_, Some(true)) => "reads the patch",
+                        (_, Some(false)) => "does not beat omega",
+                        (_, None) => "",
+                    };
+                    Cell::text(format!("{nrms:.2} ({}), {:.0} %, {verdict}", upper(b.regressor), 100.0 * b.coverage))
+                }
+                None => Cell::text("–"),
+            });
+        }
+        t = t.row(row);
+    }
+    t
 }
 
 /// Write `table2.csv`, `table2.md`, `cv10.csv`, `summary.json`, the figures (SVG + PNG) and
@@ -345,6 +408,20 @@ pub fn write_reproduce(
             html.table(cv_table(&cv));
         }
         html.figure(fig, caption.clone())?;
+    }
+    if !r.beyond.is_empty() {
+        for (p, res) in r.beyond.iter().filter(|(p, _)| !p.is_paper()) {
+            let name = p.name();
+            results::write_protocol(dir, *p, res, r.seed)?;
+            written.extend([format!("{name}.csv"), format!("{name}.md")]);
+        }
+        html.heading(2, "Beyond the paper: generalisation protocols beside Table II");
+        html.paragraph(
+            "loso: leave one belt speed out; lolo: leave one load out; loro: leave one run out (blocked); unseen: \
+             train on this campaign, test on simulated runs at 45 and 90 km/h, at 3350 N and at friction 0.6, each \
+             with the paper's three programmes. Per-fold rows are in PROTOCOL.csv.",
+        );
+        html.table(protocols_table(r.table2, r.beyond));
     }
     html.heading(2, "Plan");
     html.preformatted(r.plan);

@@ -151,12 +151,7 @@ pub fn cv_summary(results: &[JobResult]) -> Vec<CvSummary> {
 }
 
 /// Write the files of one `evaluate` run into `dir`; returns a short list of what was written.
-pub fn write_protocol(
-    dir: &Path,
-    protocol: Protocol,
-    results: &[JobResult],
-    seed: u64,
-) -> Result<String, ReportError> {
+pub fn write_protocol(dir: &Path, protocol: Protocol, results: &[JobResult], seed: u64) -> Result<String, ReportError> {
     let _ = seed;
     match protocol {
         Protocol::Table2 => {
@@ -228,13 +223,18 @@ pub fn best_pooled(rows: &[ProtocolRow]) -> Vec<&ProtocolRow> {
     out
 }
 
-/// Whether each input set reads the contact patch in this protocol: its best pooled NRMS beats
-/// the best of `omega` alone (the leak detector). `None` without an `omega` row.
+/// How much lower than `omega`'s an input set's NRMS must be to count as beating it: 10 %
+/// (a fraction of a point between two fits is noise, not evidence of reading the patch).
+pub const BEATS_OMEGA_MARGIN: f64 = 0.9;
+
+/// Whether each input set reads the contact patch in this protocol: its best pooled NRMS is
+/// below [`BEATS_OMEGA_MARGIN`] times the best of `omega` alone (the leak detector). `None`
+/// without an `omega` row.
 pub fn reads_patch(rows: &[ProtocolRow]) -> Vec<(InputSet, f64, Option<bool>)> {
     let best = best_pooled(rows);
     let nrms = |r: &ProtocolRow| r.metrics.map_or(f64::NAN, |m| m.nrms_pct);
     let omega = best.iter().find(|r| r.inputs == InputSet::Omega).map(|r| nrms(r));
-    best.iter().map(|r| (r.inputs, nrms(r), omega.map(|o| nrms(r) < o))).collect()
+    best.iter().map(|r| (r.inputs, nrms(r), omega.map(|o| nrms(r) < BEATS_OMEGA_MARGIN * o))).collect()
 }
 
 /// A protocol's table as markdown: pooled NRMS and coverage per input set and regressor, and
@@ -256,12 +256,16 @@ pub fn protocol_markdown(protocol: Protocol, rows: &[ProtocolRow]) -> String {
             100.0 * r.flagged
         );
     }
-    let _ = writeln!(s, "\nAn input set reads the contact patch only where it beats `omega` (wheel speed alone):\n");
+    let _ = writeln!(
+        s,
+        "\nAn input set reads the contact patch only where it beats `omega` (wheel speed alone) by more than 10 %:\n"
+    );
     for (inputs, nrms, beats) in reads_patch(rows) {
-        let verdict = match beats {
-            Some(true) => "beats omega: reads the contact patch",
-            Some(false) => "does not beat omega: no evidence it reads the contact patch",
-            None => "no omega row to compare with",
+        let verdict = match (inputs, beats) {
+            (InputSet::Omega, _) => "the leak detector",
+            (_, Some(true)) => "beats omega: reads the contact patch",
+            (_, Some(false)) => "does not beat omega: no evidence it reads the contact patch",
+            (_, None) => "no omega row to compare with",
         };
         let _ = writeln!(s, "- {}: best {nrms:.2} %, {verdict}", inputs.name());
     }
