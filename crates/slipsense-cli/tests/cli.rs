@@ -201,3 +201,81 @@ fn model_file_of_another_version_is_refused() {
     assert_fails_with(&o, "version 999");
     assert!(!out.exists());
 }
+
+/// A tiny campaign (2 speeds, 1 load, 30 revolutions per run) pre-processed with and without
+/// the feature columns.
+fn tiny_campaign(d: &Path) -> (PathBuf, PathBuf) {
+    let plan = write(
+        d,
+        "plan.toml",
+        b"[[dataset]]\nid = 1\nspeeds_kmh = [30.0, 60.0]\nloads_n = [4020.0]\nrevolutions_per_run = 30\n\
+          programme = { kind = \"triangle\", amplitude = 0.03, periods = 1.0 }\n",
+    );
+    let camp = d.join("camp");
+    let o = run(&["simulate", "--plan", plan.to_str().unwrap(), "--out", camp.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (with, without) = (d.join("f.csv"), d.join("s.csv"));
+    let o = run(&["preprocess", camp.to_str().unwrap(), "--features", "--out", with.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&["preprocess", camp.to_str().unwrap(), "--out", without.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    (with, without)
+}
+
+#[test]
+fn evaluate_loso_writes_per_fold_and_pooled_rows_and_refuses_missing_feature_columns() {
+    let d = tmp();
+    let (with, without) = tiny_campaign(d.path());
+    let out = d.path().join("eval");
+    let o = run(&[
+        "evaluate",
+        "--samples",
+        with.to_str().unwrap(),
+        "--protocol",
+        "loso",
+        "--inputs",
+        "omega",
+        "--inputs",
+        "features",
+        "--regressor",
+        "rf",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("loso.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    for c in ["held_out", "inputs", "regressor", "n_train", "n_test", "nrms_pct", "rmse_pp", "coverage"] {
+        assert!(header.split(',').any(|h| h == c), "{c} in {header}");
+    }
+    let rows: Vec<&str> = lines.collect();
+    // Two input sets x (two speeds + pooled).
+    assert_eq!(rows.len(), 6, "{csv}");
+    assert_eq!(rows.iter().filter(|r| r.starts_with("\"pooled\"")).count(), 2);
+    assert!(rows.iter().any(|r| r.starts_with("\"30 km/h\"")) && rows.iter().any(|r| r.starts_with("\"60 km/h\"")));
+    assert!(out.join("loso.md").exists());
+    // Named explicitly, an input set whose columns the samples lack is refused, naming the column.
+    let o = run(&[
+        "evaluate",
+        "--samples",
+        without.to_str().unwrap(),
+        "--protocol",
+        "loso",
+        "--inputs",
+        "features",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_fails_with(&o, "z_min");
+    let o = run(&[
+        "evaluate",
+        "--samples",
+        with.to_str().unwrap(),
+        "--protocol",
+        "holdout",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_fails_with(&o, "--test");
+}
