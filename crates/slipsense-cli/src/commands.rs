@@ -11,6 +11,7 @@ use clap::Args;
 use slipsense::campaign;
 use slipsense::eval::protocol::Protocol;
 use slipsense::learn::model::{Estimator, Hyperparameters, RegressorKind};
+use slipsense::learn::spread::SpreadParams;
 use slipsense::learn::Stop;
 use slipsense::pipeline;
 use slipsense::recording::Format;
@@ -68,7 +69,8 @@ pub struct PreprocessArgs {
     /// A channel map (TOML) for recordings whose channels have other names.
     #[arg(long)]
     channels: Option<PathBuf>,
-    /// Also write the scalar features z_min, z_lp, z_tp, z_diff and patch_deg as columns.
+    /// Also write the scalar features z_min, z_lp, z_tp, z_diff, patch_deg and patch_s as columns
+    /// (the features input sets read them).
     #[arg(long)]
     features: bool,
     /// Override a pre-processing setting, e.g. `--set cutoff_hz=300` (repeatable; the samples
@@ -106,7 +108,8 @@ pub struct TrainArgs {
     /// Regressor: ann, gbm, rf or svr.
     #[arg(long, value_parser = parse_regressor)]
     model: RegressorKind,
-    /// Input set: az, ax,az, ay,az or ax,ay,az.
+    /// Input set: az, ax,az, ay,az, ax,ay,az, or beyond the paper omega, az/level, ax,az/level,
+    /// az/level,omega, features, features,omega.
     #[arg(long, default_value = "az", value_parser = parse_inputs)]
     inputs: InputSet,
     /// Seed of every random choice of the fit.
@@ -125,7 +128,10 @@ fn parse_regressor(s: &str) -> Result<RegressorKind, String> {
 }
 
 fn parse_inputs(s: &str) -> Result<InputSet, String> {
-    InputSet::parse(s).ok_or_else(|| format!("unknown input set {s}; valid: az, ax,az, ay,az, ax,ay,az"))
+    InputSet::parse(s).ok_or_else(|| {
+        let valid: Vec<&str> = InputSet::EVERY.iter().map(|i| i.name()).collect();
+        format!("unknown input set {s}; valid: {}", valid.join(", "))
+    })
 }
 
 fn hyperparameters(kind: RegressorKind, sets: &[String]) -> Result<Hyperparameters> {
@@ -150,8 +156,9 @@ pub fn train(a: TrainArgs) -> Result<String> {
         pb.set_length(total);
         pb.set_position(done);
     };
-    let est = Estimator::fit_with_progress(&set, &rows, &hyper, a.inputs, a.seed, &progress)?;
+    let mut est = Estimator::fit_with_progress(&set, &rows, &hyper, a.inputs, a.seed, &progress)?;
     pb.finish_and_clear();
+    est.fit_spread(&set, &rows, &SpreadParams::default())?;
     if est.report.stop == Stop::MaxSteps {
         eprintln!(
             "slipsense: warning: {} did not converge in {} steps (criterion {:?}); its weights are kept",
@@ -207,13 +214,27 @@ pub fn predict(a: PredictArgs) -> Result<String> {
 
 #[derive(Args)]
 pub struct EvaluateArgs {
-    /// Samples file (.csv or .parquet) with data sets 1-3.
+    /// Samples file (.csv or .parquet) with data sets 1-3 (the training rows for unseen and
+    /// holdout).
     #[arg(long)]
     samples: PathBuf,
-    /// table2 (70/30 per data set) or cv10 (10-fold CV on Data Set 4).
+    /// table2 (70/30 per data set), cv10 (10-fold CV on Data Set 4), or beyond the paper: loso
+    /// (leave one speed out), lolo (load), loro (run), unseen (simulated unseen conditions),
+    /// holdout (test on --test).
     #[arg(long, default_value = "table2")]
     protocol: String,
-    /// Seed of the splits and fits.
+    /// The test samples of holdout (.csv or .parquet).
+    #[arg(long)]
+    test: Option<PathBuf>,
+    /// Input sets (repeatable): a name (az, ax,az, ay,az, ax,ay,az, omega, az/level, ax,az/level,
+    /// az/level,omega, features, features,omega), or paper, beyond, all. Default: paper for
+    /// table2 and cv10, all for the others.
+    #[arg(long = "inputs")]
+    inputs: Vec<String>,
+    /// Regressors (repeatable): ann, gbm, rf, svr. Default: all four.
+    #[arg(long = "regressor", value_parser = parse_regressor)]
+    regressors: Vec<RegressorKind>,
+    /// Seed of the splits and fits (and of the unseen runs' simulation).
     #[arg(long, default_value_t = DEFAULT_SEED)]
     seed: u64,
     /// Output directory.
@@ -222,9 +243,17 @@ pub struct EvaluateArgs {
 }
 
 pub fn evaluate(a: EvaluateArgs) -> Result<String> {
-    let protocol = Protocol::parse(&a.protocol)?;
+    let request = pipeline::EvaluateRequest {
+        protocol: Protocol::parse(&a.protocol)?,
+        inputs: pipeline::input_sets(&a.inputs)?,
+        regressors: a.regressors,
+        test: a.test,
+    };
     eprintln!("seed {}", a.seed);
-    let done = pipeline::evaluate(&a.samples, protocol, a.seed, &a.out, &Bars::new())?;
+    let done = pipeline::evaluate(&a.samples, &request, a.seed, &a.out, &Bars::new())?;
+    for w in &done.warnings {
+        eprintln!("slipsense: warning: {w}");
+    }
     Ok(format!("{} {} fits, seed {}, {}", done.fits, done.protocol.name(), a.seed, done.written))
 }
 
@@ -236,11 +265,16 @@ pub struct ReproduceArgs {
     /// Seed of the simulation, splits and fits.
     #[arg(long, default_value_t = DEFAULT_SEED)]
     seed: u64,
+    /// [beyond] Also run the generalisation protocols (loso, lolo, loro, unseen) with every input
+    /// set, and Table II Data Set 4 for the input sets beyond the paper; the report shows them
+    /// beside Table II. Off by default: reproduce is the paper.
+    #[arg(long)]
+    beyond: bool,
 }
 
 pub fn reproduce(a: ReproduceArgs) -> Result<String> {
     eprintln!("seed {}", a.seed);
-    let done = pipeline::reproduce(&a.out, a.seed, &Bars::new())?;
+    let done = pipeline::reproduce(&a.out, a.seed, a.beyond, &Bars::new())?;
     Ok(format!(
         "{}; 64 table2 + 160 cv10 fits in {:.1} s, seed {}, report {}",
         done.summary,

@@ -24,14 +24,14 @@ use crate::analysis::{self, AnalysisError};
 use crate::campaign::{self, Input, Summary};
 use crate::eval::protocol::{self, Job, JobResult, Protocol};
 use crate::eval::EvalError;
-use crate::learn::model::Hyperparameters;
+use crate::learn::model::{Hyperparameters, RegressorKind};
 use crate::learn::{NoProgress, Progress};
 use crate::recording::{self, ChannelMap, Format, Manifest, RunInfo};
 use crate::report::analysis::{build, AnalysisData, AnalysisFigures, Picks, RecordingCurves};
 use crate::report::evaluation::ReproduceInputs;
 use crate::report::{self, write_figure, Figure, Report};
 use crate::revolution::{Features, PreprocessConfig};
-use crate::samples::SampleSet;
+use crate::samples::{InputSet, SampleSet};
 use crate::sim::{self, Plan, SimError};
 
 /// Receives the progress of a long call (the CLI draws it as progress bars on stderr).
@@ -123,6 +123,12 @@ pub enum PipelineError {
     NoRevolution {
         /// What the pre-processing found.
         summary: Summary,
+    },
+    /// A request that cannot be carried out as given (e.g. holdout without test samples).
+    #[error("{what}")]
+    Usage {
+        /// What is wrong.
+        what: String,
     },
     /// A samples file without rows.
     #[error("{}: no samples", path.display())]
@@ -305,25 +311,142 @@ pub struct Evaluated {
     pub fits: usize,
     /// What was written, as [`report::results::write_protocol`] says it.
     pub written: String,
+    /// Warnings for the caller to show (e.g. an input set left out).
+    pub warnings: Vec<String>,
 }
 
 /// Run `protocol` on the samples file `samples` with `seed`, writing its tables into `out`.
 pub fn evaluate(
     samples: &Path,
-    protocol: Protocol,
+    request: &EvaluateRequest,
     seed: u64,
     out: &Path,
     progress: &dyn Reporter,
 ) -> Result<Evaluated, PipelineError> {
+    let protocol = request.protocol;
+    if request.test.is_some() && protocol != Protocol::Holdout {
+        return Err(PipelineError::Usage { what: "--test is for --protocol holdout only".into() });
+    }
+    let default: &[InputSet] = if protocol.is_paper() { &InputSet::ALL } else { &InputSet::EVERY };
+    let mut inputs = if request.inputs.is_empty() { default.to_vec() } else { request.inputs.clone() };
     let set = SampleSet::read(samples)?;
+    // An input set the samples cannot feed: refused when named, left out (with a warning) when
+    // it came with the default.
+    let lacking = |i: InputSet| set.rows.iter().find_map(|s| s.missing_column(i));
+    let mut warnings = Vec::new();
+    if request.inputs.is_empty() {
+        inputs.retain(|&i| match lacking(i) {
+            Some(c) => {
+                warnings.push(format!("input set {} left out: {} lacks column {c}", i.name(), samples.display()));
+                false
+            }
+            None => true,
+        });
+    } else if let Some((i, c)) = inputs.iter().find_map(|&i| lacking(i).map(|c| (i, c))) {
+        return Err(PipelineError::Usage {
+            what: format!(
+                "input set {} needs column {c}, which {} lacks (preprocess --features writes it)",
+                i.name(),
+                samples.display()
+            ),
+        });
+    }
     create_dir(out)?;
-    let jobs = match protocol {
-        Protocol::Table2 => protocol::table2_jobs(&set, seed)?,
-        Protocol::Cv10 => protocol::cv10_jobs(&set, seed)?,
+    let cfg = set.preprocess_config();
+    let transfer = |train: SampleSet| -> Result<(SampleSet, usize, Vec<String>), PipelineError> {
+        if protocol == Protocol::Unseen {
+            return Ok(crate::eval::unseen::transfer_set(&train, seed, &cfg)?);
+        }
+        let Some(path) = &request.test else {
+            return Err(PipelineError::Usage { what: "holdout needs --test TEST.(csv|parquet)".into() });
+        };
+        let test = SampleSet::read(path)?;
+        crate::config::check_same(&test.preprocess_config(), &train.preprocess_config())
+            .map_err(|e| PipelineError::Usage { what: format!("{}: {e}", path.display()) })?;
+        let held_out = test.rows.iter().map(|s| s.run.clone()).collect();
+        let n_train = train.rows.len();
+        Ok((crate::eval::unseen::concat(&train, &test), n_train, held_out))
     };
+    let (set, mut jobs) = protocol_jobs(set, protocol, &inputs, seed, transfer)?;
+    if !request.regressors.is_empty() {
+        jobs.retain(|j| request.regressors.contains(&j.regressor));
+    }
     let results = run_jobs(&set, &jobs, protocol.name(), progress)?;
     let written = report::results::write_protocol(out, protocol, &results, seed)?;
-    Ok(Evaluated { protocol, fits: results.len(), written })
+    Ok(Evaluated { protocol, fits: results.len(), written, warnings })
+}
+
+/// What `evaluate` runs: the protocol, its input sets and regressors (empty: the protocol's
+/// default, the paper's four input sets for table2 and cv10 and every input set otherwise; all
+/// four regressors), and the test samples of holdout.
+#[derive(Debug, Clone)]
+pub struct EvaluateRequest {
+    /// The protocol.
+    pub protocol: Protocol,
+    /// The input sets (empty: the protocol's default).
+    pub inputs: Vec<InputSet>,
+    /// The regressors (empty: all four).
+    pub regressors: Vec<RegressorKind>,
+    /// The test samples of holdout.
+    pub test: Option<PathBuf>,
+}
+
+/// The input sets named by `names` (an input set's name, or `paper`, `beyond`, `all`), in order
+/// and without repeats; `None` for an unknown name.
+pub fn input_sets(names: &[String]) -> Result<Vec<InputSet>, PipelineError> {
+    let mut out: Vec<InputSet> = Vec::new();
+    for n in names {
+        let add: Vec<InputSet> = match n.trim() {
+            "paper" => InputSet::ALL.to_vec(),
+            "beyond" => InputSet::BEYOND.to_vec(),
+            "all" => InputSet::EVERY.to_vec(),
+            other => vec![InputSet::parse(other).ok_or_else(|| PipelineError::Usage {
+                what: format!(
+                    "unknown input set {other}; valid: {}, paper, beyond, all",
+                    InputSet::EVERY.iter().map(|i| i.name()).collect::<Vec<_>>().join(", ")
+                ),
+            })?],
+        };
+        for i in add {
+            if !out.contains(&i) {
+                out.push(i);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The jobs of `protocol` on `set` (for unseen and holdout, with the test rows that `transfer`
+/// appends to the training rows).
+pub fn protocol_jobs(
+    set: SampleSet,
+    protocol: Protocol,
+    inputs: &[InputSet],
+    seed: u64,
+    transfer: impl FnOnce(SampleSet) -> Result<(SampleSet, usize, Vec<String>), PipelineError>,
+) -> Result<(SampleSet, Vec<Job>), PipelineError> {
+    Ok(match protocol {
+        Protocol::Table2 => {
+            let jobs = protocol::table2_jobs_for(&set, seed, inputs)?;
+            (set, jobs)
+        }
+        Protocol::Cv10 => {
+            let jobs = protocol::cv10_jobs_for(&set, seed, inputs)?;
+            (set, jobs)
+        }
+        Protocol::Loso | Protocol::Lolo | Protocol::Loro => {
+            let group = protocol::group_of(protocol).ok_or_else(|| PipelineError::Usage {
+                what: format!("{} is not a leave-one-out protocol", protocol.name()),
+            })?;
+            let jobs = protocol::group_jobs(&set, protocol, group, inputs, seed)?;
+            (set, jobs)
+        }
+        Protocol::Unseen | Protocol::Holdout => {
+            let (all, n_train, held_out) = transfer(set)?;
+            let jobs = protocol::transfer_jobs(&all, protocol, n_train, &held_out, inputs, seed)?;
+            (all, jobs)
+        }
+    })
 }
 
 /// What [`reproduce`] did.
@@ -341,7 +464,7 @@ pub struct Reproduced {
 /// simulated and pre-processed in memory with the default config (stage `simulate`), Table II
 /// (stage `table2`, 64 fits) and 10-fold CV (stage `cv10`, 160 fits), the analysis figures and
 /// the report.
-pub fn reproduce(out: &Path, seed: u64, progress: &dyn Reporter) -> Result<Reproduced, PipelineError> {
+pub fn reproduce(out: &Path, seed: u64, beyond: bool, progress: &dyn Reporter) -> Result<Reproduced, PipelineError> {
     let t0 = Instant::now();
     create_dir(out)?;
     let plan = Plan::paper();
@@ -368,11 +491,24 @@ pub fn reproduce(out: &Path, seed: u64, progress: &dyn Reporter) -> Result<Repro
     let t2 = Instant::now();
     let cv10 = run_jobs(&set, &protocol::cv10_jobs(&set, seed)?, "cv10", progress)?;
     let t_cv10 = t2.elapsed().as_secs_f64();
-    let timings = vec![
+    let mut timings = vec![
         ("simulate + preprocess".to_string(), t_pre),
         ("table2 (64 fits)".to_string(), t_table2),
         ("cv10 (160 fits)".to_string(), t_cv10),
     ];
+    let mut beyond_results = Vec::new();
+    if beyond {
+        let t3 = Instant::now();
+        let jobs = protocol::table2_jobs_for(&set, seed, &InputSet::BEYOND)?;
+        let jobs: Vec<_> = jobs.into_iter().filter(|j| j.dataset == 4).collect();
+        beyond_results.push((Protocol::Table2, run_jobs(&set, &jobs, "table2 beyond", progress)?));
+        for p in [Protocol::Loso, Protocol::Lolo, Protocol::Loro, Protocol::Unseen] {
+            let transfer = |train: SampleSet| Ok(crate::eval::unseen::transfer_set(&train, seed, &cfg)?);
+            let (all, jobs) = protocol_jobs(set.clone(), p, &InputSet::EVERY, seed, transfer)?;
+            beyond_results.push((p, run_jobs(&all, &jobs, p.name(), progress)?));
+        }
+        timings.push(("beyond the paper (loso, lolo, loro, unseen)".to_string(), t3.elapsed().as_secs_f64()));
+    }
     let inputs = ReproduceInputs {
         samples: &set,
         summary: &summary,
@@ -381,6 +517,7 @@ pub fn reproduce(out: &Path, seed: u64, progress: &dyn Reporter) -> Result<Repro
         seed,
         plan: crate::sim::PAPER_PLAN_TOML,
         stages: &timings,
+        beyond: &beyond_results,
     };
     let analysis = reproduce_figures(out, &plan, seed, &set, &features, &cfg)?;
     report::evaluation::write_reproduce(out, &inputs, &analysis)?;
@@ -447,7 +584,7 @@ fn samples_features(set: &SampleSet, extra: &[(String, Vec<f64>)]) -> (Vec<Featu
                     let g = |v: Option<&Vec<f64>>| v.and_then(|v| v.get(i).copied()).unwrap_or(f64::NAN);
                     let (a, b, c) = (g(Some(zmin)), g(Some(zlp)), g(Some(ztp)));
                     let d = zdiff.map_or(b - c, |_| g(zdiff));
-                    Features { z_min: a, z_lp: b, z_tp: c, z_diff: d, patch_deg: g(patch) }
+                    Features { z_min: a, z_lp: b, z_tp: c, z_diff: d, patch_deg: g(patch), patch_s: g(col("patch_s")) }
                 })
                 .collect();
             (f, false)

@@ -36,6 +36,7 @@ fn fixture_samples(file: &str, dataset: u8) -> SampleSet {
                 ax: std::array::from_fn(|k| (3.0 * v[k]).sin()),
                 ay: std::array::from_fn(|k| v[(k + 7) % N_ANGLES] * v[k]),
                 az,
+                features: None,
             }
         })
         .collect();

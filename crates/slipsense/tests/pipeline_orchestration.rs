@@ -36,6 +36,7 @@ fn samples() -> SampleSet {
                 ax: [0.0; N_ANGLES],
                 ay: [0.0; N_ANGLES],
                 az: std::array::from_fn(|k| v[k]),
+                features: None,
             }
         })
         .collect();

@@ -18,6 +18,7 @@ mod libsvm;
 pub mod model;
 pub mod rf;
 pub mod scale;
+pub mod spread;
 pub mod svr;
 pub mod tree;
 
@@ -258,6 +259,9 @@ pub enum LearnError {
     /// (boxed: the config errors are large, and every fit returns this type).
     #[error(transparent)]
     Preprocess(Box<crate::config::ConfigError>),
+    /// A spread was asked of a model fitted without a spread model.
+    #[error("the model has no spread model (fit it with a spread, e.g. slipsense train)")]
+    NoSpread,
     /// The model file could not be read or written.
     #[error("{path}: {source}")]
     Io {

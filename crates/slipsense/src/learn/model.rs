@@ -13,6 +13,9 @@
 //! file reads as trained on samples made with the default config, with no target scaler (the
 //! identity). [`Estimator::predict`]
 //! refuses samples made with another config than the model's ([`crate::config::check_same`]).
+//!
+//! Format version 2 also adds the training [`Domain`] and the optional [`SpreadModel`]
+//! (METHOD.md §7, [beyond]); a version-1 file has neither.
 
 use std::path::Path;
 
@@ -20,6 +23,7 @@ use super::ann::{AnnModel, AnnParams};
 use super::gbm::{GbmModel, GbmParams};
 use super::rf::{RfModel, RfParams};
 use super::scale::{MinMaxScaler, TargetScaler};
+use super::spread::{Domain, SpreadModel, SpreadParams};
 use super::svr::{SvrModel, SvrParams};
 use super::{Fit, FitReport, LearnError, Matrix, NoProgress, Predict, Progress};
 use crate::revolution::PreprocessConfig;
@@ -211,6 +215,12 @@ pub struct Estimator {
     /// samples given to [`Estimator::predict`] must have been made with the same one.
     #[serde(default)]
     pub preprocess: PreprocessConfig,
+    /// The training domain (format 2; `None` in version 1 files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub domain: Option<Domain>,
+    /// The spread model (format 2), when the fit was asked for one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spread: Option<SpreadModel>,
 }
 
 /// The target of every fit: each row's rig slip, or an error naming the first row without one.
@@ -234,6 +244,9 @@ pub fn input_matrix(samples: &SampleSet, rows: &[usize], inputs: InputSet) -> Re
     for &i in rows {
         let s =
             samples.rows.get(i).ok_or(LearnError::Shape { what: "row index", expected: samples.rows.len(), got: i })?;
+        if let Some(column) = s.missing_column(inputs) {
+            return Err(LearnError::MissingInput { column: column.to_string() });
+        }
         let at = data.len();
         s.push_inputs(inputs, &mut data);
         if let Some(j) = data[at..].iter().position(|v| v.is_nan()) {
@@ -304,6 +317,8 @@ impl Estimator {
             report: fitted.report().clone(),
             fitted,
             preprocess: samples.preprocess_config(),
+            domain: Some(Domain::of(rows.iter().filter_map(|&i| samples.rows.get(i)))),
+            spread: None,
         })
     }
 
@@ -311,6 +326,51 @@ impl Estimator {
     /// setting that differs.
     pub fn check_samples(&self, samples: &SampleSet) -> Result<(), LearnError> {
         Ok(crate::config::check_same(&samples.preprocess_config(), &self.preprocess)?)
+    }
+
+    /// Fit the spread model on the same training `rows` the estimator was fitted on (their
+    /// inputs and slip); its random choices come from the estimator's seed.
+    pub fn fit_spread(&mut self, samples: &SampleSet, rows: &[usize], params: &SpreadParams) -> Result<(), LearnError> {
+        let y = slip_targets(samples, rows)?;
+        let raw = input_matrix(samples, rows, self.inputs)?;
+        let own = match &self.fitted {
+            Fitted::Rf(rf) => Some((rf, self.seed)),
+            _ => None,
+        };
+        let seed = crate::eval::protocol::derive_seed(self.seed, "spread", 0);
+        self.spread = Some(SpreadModel::fit(&raw, &y, own, params, seed)?);
+        Ok(())
+    }
+
+    /// Predict the slip of `rows` of `samples` and the spread of each estimate (slip ratio):
+    /// `|error| <= 2 spread` on the calibrated fraction of rows like the training rows.
+    pub fn predict_rows_with_spread(
+        &self,
+        samples: &SampleSet,
+        rows: &[usize],
+    ) -> Result<(Vec<f64>, Vec<f64>), LearnError> {
+        self.check_samples(samples)?;
+        let model = self.spread.as_ref().ok_or(LearnError::NoSpread)?;
+        let raw = input_matrix(samples, rows, self.inputs)?;
+        let y_hat = self.predict_raw(&raw)?;
+        let own = match &self.fitted {
+            Fitted::Rf(rf) => Some(rf),
+            _ => None,
+        };
+        let spread = model.spread(&raw, &y_hat, own)?;
+        Ok((y_hat, spread))
+    }
+
+    /// Predict the slip of every row of `samples` with the spread of each estimate.
+    pub fn predict_with_spread(&self, samples: &SampleSet) -> Result<(Vec<f64>, Vec<f64>), LearnError> {
+        let rows: Vec<usize> = (0..samples.rows.len()).collect();
+        self.predict_rows_with_spread(samples, &rows)
+    }
+
+    /// Why an estimate of `s` lies outside the training domain (`speed`, `load`, `window
+    /// level`), or `None` (also for a version 1 model file, which stores no domain).
+    pub fn domain_flag(&self, s: &crate::samples::Sample) -> Option<&'static str> {
+        self.domain.as_ref().and_then(|d| d.flag(s))
     }
 
     /// Predict the slip of `rows` of `samples` (which must have been made with the model's
