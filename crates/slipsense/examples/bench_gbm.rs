@@ -1,15 +1,20 @@
 //! GBM fit benchmark (the Rust side of `bench/gbm.sh`).
 //!
 //! ```text
-//! cargo run --release -p slipsense --example bench_gbm -- [--csv data.csv] [--write-synthetic out.csv]
-//!     [--trees 4295] [--threads 1,2] [--repeat 3] [--pred-out pred.csv]
+//! cargo run --release -p slipsense --example bench_gbm -- [--csv data.csv | --dataset4]
+//!     [--write-rows out.csv] [--trees 4295] [--threads 1,2] [--repeat 3] [--pred-out pred.csv]
+//!     [--check ref.csv]
 //! ```
 //!
-//! `--csv` reads a header `x..,y` file (all columns but the last are inputs). Without it a
-//! synthetic set of 1553 rows x 60 inputs in [0, 1] with a smooth nonlinear target is generated
-//! (`--write-synthetic` saves it, so the Python side can fit the very same rows). Each thread
-//! count runs in its own rayon pool; the best of `--repeat` wall times is reported as one JSON
-//! line per thread count.
+//! The rows: `--csv` reads a header `x..,y` file (all columns but the last are inputs);
+//! `--dataset4` simulates the paper campaign (seed 20221024), pre-processes it and takes the
+//! Table II Data Set 4 training rows with inputs `ax,ay,az`, min-max scaled as `Estimator::fit`
+//! scales them (1553 x 60); with neither, a synthetic set of 1553 rows x 60 inputs in [0, 1]
+//! with a smooth nonlinear target is generated. `--write-rows` saves the rows, so the Python
+//! side can fit the very same ones. Each thread count runs in its own rayon pool; the best of
+//! `--repeat` wall times is reported as one JSON line per thread count, with the time per tree.
+//! `--check` compares every thread count's training predictions with a `pred` CSV written
+//! earlier by `--pred-out` (e.g. by the GBM before a change) and reports the max |difference|.
 
 use std::error::Error;
 use std::time::Instant;
@@ -39,6 +44,41 @@ fn synthetic(n: usize, p: usize) -> (Matrix, Vec<f64>) {
         y.push((3.0 * a).sin() + b * b - 0.5 * c * a + 0.05 * (rng.gen::<f64>() - 0.5));
     }
     (Matrix::new(data, n, p).expect("n * p values"), y)
+}
+
+/// Data Set 4's Table II training rows, `ax,ay,az`, min-max scaled (as the GBM sees them).
+fn dataset4() -> Result<(Matrix, Vec<f64>), Box<dyn Error>> {
+    use rayon::prelude::*;
+    use slipsense::eval::protocol;
+    use slipsense::learn::model::{input_matrix, slip_targets, RegressorKind};
+    use slipsense::samples::InputSet;
+    let seed = 20_221_024;
+    let plan = slipsense::sim::Plan::paper();
+    let cfg = slipsense::revolution::PreprocessConfig::default();
+    let items = plan
+        .runs()
+        .par_iter()
+        .enumerate()
+        .map(|(i, spec)| {
+            let run = slipsense::sim::simulate_run(&plan, spec, i, seed)?;
+            Ok(slipsense::campaign::process(&run.recording, &slipsense::campaign::meta_for_spec(spec), &cfg)?)
+        })
+        .collect::<Result<Vec<_>, Box<dyn Error + Send + Sync>>>()
+        .map_err(|e| e.to_string())?;
+    let set = slipsense::campaign::combine(items).0;
+    let jobs = protocol::table2_jobs(&set, seed)?;
+    let job = jobs
+        .iter()
+        .find(|j| j.dataset == 4 && j.inputs == InputSet::AxAyAz && j.regressor == RegressorKind::Gbm)
+        .ok_or("no Data Set 4 GBM job")?;
+    let raw = input_matrix(&set, &job.train, InputSet::AxAyAz)?;
+    let x = slipsense::learn::scale::MinMaxScaler::fit(&raw)?.transform(&raw)?;
+    Ok((x, slip_targets(&set, &job.train)?))
+}
+
+fn read_pred(path: &str) -> Result<Vec<f64>, Box<dyn Error>> {
+    let mut rd = csv::Reader::from_path(path)?;
+    rd.records().map(|r| Ok(r?[0].parse::<f64>()?)).collect()
 }
 
 fn read_csv(path: &str) -> Result<(Matrix, Vec<f64>), Box<dyn Error>> {
@@ -75,9 +115,11 @@ fn main() -> Result<(), Box<dyn Error>> {
     let get = |k: &str| args.iter().position(|a| a == k).and_then(|i| args.get(i + 1)).cloned();
     let (x, y) = match get("--csv") {
         Some(p) => read_csv(&p)?,
+        None if args.iter().any(|a| a == "--dataset4") => dataset4()?,
         None => synthetic(1553, 60),
     };
-    if let Some(p) = get("--write-synthetic") {
+    let reference = get("--check").map(|p| read_pred(&p)).transpose()?;
+    if let Some(p) = get("--write-rows") {
         write_csv(&p, &x, &y)?;
     }
     let trees: usize = get("--trees").map_or(Ok(4295), |s| s.parse())?;
@@ -97,8 +139,17 @@ fn main() -> Result<(), Box<dyn Error>> {
             last_pred = model.predict(&x)?;
         }
         let rmse = (last_pred.iter().zip(&y).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / y.len() as f64).sqrt();
+        let check = match &reference {
+            Some(r) if r.len() == last_pred.len() => {
+                let d = r.iter().zip(&last_pred).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                format!(", \"max_abs_diff_vs_reference\": {d:e}")
+            }
+            Some(r) => return Err(format!("--check has {} rows, the fit {}", r.len(), last_pred.len()).into()),
+            None => String::new(),
+        };
         println!(
-            "{{\"impl\": \"slipsense\", \"threads\": {t}, \"seconds\": {best:.4}, \"rows\": {}, \"inputs\": {}, \"trees\": {trees}, \"train_rmse\": {rmse:.6e}}}",
+            "{{\"impl\": \"slipsense\", \"threads\": {t}, \"seconds\": {best:.4}, \"ms_per_tree\": {:.4}, \"rows\": {}, \"inputs\": {}, \"trees\": {trees}, \"train_rmse\": {rmse:.6e}{check}}}",
+            1e3 * best / trees as f64,
             x.n_rows(),
             x.n_cols()
         );
