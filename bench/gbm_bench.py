@@ -12,9 +12,12 @@ leaf, learning rate 0.1, no subsampling.
   min_samples_leaf=10, learning_rate=0.1, subsample=1): exact (every midpoint a candidate),
   single-threaded whatever the thread count (it has no n_jobs).
 - LightGBM LGBMRegressor(num_leaves=4, min_child_samples=10, learning_rate=0.1,
-  min_child_weight=0, min_split_gain=0, reg_lambda=0, max_bin=n_rows+1, min_data_in_bin=1):
-  histogram-based; with a bin per distinct value it sees the same partitions, but its cut is a
-  bin edge, not a midpoint, so test predictions can differ where a row falls between.
+  min_child_weight=0, min_split_gain=0, reg_lambda=0), histogram-based, in two modes:
+  - "lightgbm" (default bins): max_bin=255, LightGBM's default; inexact (a cut can only sit on
+    one of 254 bin edges per input), the speed to match;
+  - "lightgbm_exact": max_bin=n_rows+1, min_data_in_bin=1, one bin per distinct value: it sees
+    the same partitions, but its cut is a bin edge, not a midpoint, so test predictions can
+    differ where a row falls between.
 
 With --pred (slipsense's training predictions) it also prints each model's max |difference|
 from slipsense's training predictions, as a check that all three fit the same model.
@@ -45,7 +48,8 @@ def main():
     threads = [int(t) for t in a.threads.split(",")]
 
     def report(name, t, secs, pred):
-        rec = {"impl": name, "threads": t, "seconds": round(secs, 4), "rows": x.shape[0],
+        rec = {"impl": name, "threads": t, "seconds": round(secs, 4),
+               "ms_per_tree": round(1e3 * secs / a.trees, 4), "rows": x.shape[0],
                "inputs": x.shape[1], "trees": a.trees,
                "train_rmse": float(np.sqrt(np.mean((pred - y) ** 2)))}
         if ours is not None:
@@ -70,19 +74,22 @@ def main():
             report("sklearn", t, best, pred)
 
     import lightgbm as lgb
-    for t in threads:
-        best, pred = np.inf, None
-        for _ in range(a.repeat):
-            m = lgb.LGBMRegressor(
-                n_estimators=a.trees, num_leaves=4, max_depth=-1, min_child_samples=10,
-                learning_rate=0.1, min_child_weight=0.0, min_split_gain=0.0, reg_lambda=0.0,
-                reg_alpha=0.0, subsample=1.0, colsample_bytree=1.0, max_bin=x.shape[0] + 1,
-                min_data_in_bin=1, n_jobs=t, force_col_wise=True, verbose=-1)
-            t0 = time.perf_counter()
-            m.fit(x, y)
-            best = min(best, time.perf_counter() - t0)
-            pred = m.predict(x)
-        report("lightgbm", t, best, pred)
+    modes = [("lightgbm", dict(max_bin=255)),
+             ("lightgbm_exact", dict(max_bin=x.shape[0] + 1, min_data_in_bin=1))]
+    for name, bins in modes:
+        for t in threads:
+            best, pred = np.inf, None
+            for _ in range(a.repeat):
+                m = lgb.LGBMRegressor(
+                    n_estimators=a.trees, num_leaves=4, max_depth=-1, min_child_samples=10,
+                    learning_rate=0.1, min_child_weight=0.0, min_split_gain=0.0, reg_lambda=0.0,
+                    reg_alpha=0.0, subsample=1.0, colsample_bytree=1.0, n_jobs=t,
+                    force_col_wise=True, verbose=-1, **bins)
+                t0 = time.perf_counter()
+                m.fit(x, y)
+                best = min(best, time.perf_counter() - t0)
+                pred = m.predict(x)
+            report(name, t, best, pred)
 
 
 if __name__ == "__main__":
