@@ -298,6 +298,13 @@ pub(crate) struct Workspace {
     /// Every row in the sample with weight 1 (gbm without bagging): the root is read straight
     /// from the presorted order.
     full_unit: bool,
+    /// `0..n_features`: gbm searches every input.
+    all_features: Vec<usize>,
+    /// Per input, the largest split proxy of the root and of the children of the last
+    /// partition (kept across trees: no allocation per tree).
+    q_root: Vec<f64>,
+    q_left: Vec<f64>,
+    q_right: Vec<f64>,
 }
 
 impl Workspace {
@@ -310,6 +317,10 @@ impl Workspace {
             wz: vec![0.0; n],
             w: vec![0.0; n],
             full_unit: false,
+            all_features: (0..pre.n_features).collect(),
+            q_root: Vec::with_capacity(pre.n_features),
+            q_left: Vec::with_capacity(pre.n_features),
+            q_right: Vec::with_capacity(pre.n_features),
         }
     }
 
@@ -435,6 +446,72 @@ fn pass_proxy<const L: usize, const UNIT: bool>(
     best
 }
 
+/// [`pass_proxy`] for four inputs and unit weights (the hot case: gbm without bagging), two
+/// inputs per SSE2 register (every x86_64 CPU has SSE2). The same IEEE operations in the same
+/// order (no fused multiply-add), so the result is bit-identical to the portable pass.
+#[cfg(target_arch = "x86_64")]
+fn pass_proxy4_unit_sse2(lanes: [&[Entry]; 4], wz: &[f64], inv: &[f64], total: Sums, lo: usize) -> [f64; 4] {
+    use std::arch::x86_64::*;
+    let len = total.n;
+    if lo == 0 || len < 2 * lo {
+        return [0.0; 4];
+    }
+    let hi = len - lo; // the last cut leaves rows 0..hi on the left
+    let [e0, e1, e2, e3] = lanes.map(|s| &s[..len]);
+    let inv = &inv[..=len];
+    // Rows are < wz.len() by construction; clamping (a conditional move, never taken) makes
+    // the unchecked loads below safe whatever the entries hold.
+    let Some(last) = wz.len().checked_sub(1) else { return [0.0; 4] };
+    let mask = |cut: bool| -(i64::from(cut));
+    // SAFETY: SSE2 is part of x86_64; rows are clamped to `last < wz.len()`; every `j` is below
+    // `len` (the loops stop at hi = len - lo, lo >= 1) for the four slices of length `len`, and
+    // `inv` has `len + 1` entries.
+    unsafe {
+        let wz_at = |e: Entry| *wz.get_unchecked(e.row().min(last));
+        let load = |j: usize| {
+            let (a, b, c, d) = (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j));
+            let v01 = _mm_set_pd(wz_at(b), wz_at(a));
+            let v23 = _mm_set_pd(wz_at(d), wz_at(c));
+            (a, b, c, d, v01, v23)
+        };
+        let (mut sl01, mut sl23) = (_mm_setzero_pd(), _mm_setzero_pd());
+        let (mut sr01, mut sr23) = (_mm_set1_pd(total.s), _mm_set1_pd(total.s));
+        let (mut b01, mut b23) = (_mm_setzero_pd(), _mm_setzero_pd());
+        for j in 0..lo {
+            let (_, _, _, _, v01, v23) = load(j);
+            sl01 = _mm_add_pd(sl01, v01);
+            sl23 = _mm_add_pd(sl23, v23);
+            sr01 = _mm_sub_pd(sr01, v01);
+            sr23 = _mm_sub_pd(sr23, v23);
+        }
+        let (mut p0, mut p1, mut p2, mut p3) = {
+            let j = lo - 1;
+            (e0.get_unchecked(j).rank(), e1.get_unchecked(j).rank(), e2.get_unchecked(j).rank(), e3.get_unchecked(j).rank())
+        };
+        for j in lo..=hi {
+            let (il, ir) = (_mm_set1_pd(*inv.get_unchecked(j)), _mm_set1_pd(*inv.get_unchecked(len - j)));
+            let (a, b, c, d, v01, v23) = load(j);
+            let (ra, rb, rc, rd) = (a.rank(), b.rank(), c.rank(), d.rank());
+            let m01 = _mm_castsi128_pd(_mm_set_epi64x(mask(rb != p1), mask(ra != p0)));
+            let m23 = _mm_castsi128_pd(_mm_set_epi64x(mask(rd != p3), mask(rc != p2)));
+            (p0, p1, p2, p3) = (ra, rb, rc, rd);
+            let q01 = _mm_add_pd(_mm_mul_pd(_mm_mul_pd(sl01, sl01), il), _mm_mul_pd(_mm_mul_pd(sr01, sr01), ir));
+            let q23 = _mm_add_pd(_mm_mul_pd(_mm_mul_pd(sl23, sl23), il), _mm_mul_pd(_mm_mul_pd(sr23, sr23), ir));
+            // Not a cut: proxy +0.0, as in the portable pass; max(best, q) = best > q ? best : q.
+            b01 = _mm_max_pd(b01, _mm_and_pd(q01, m01));
+            b23 = _mm_max_pd(b23, _mm_and_pd(q23, m23));
+            sl01 = _mm_add_pd(sl01, v01);
+            sl23 = _mm_add_pd(sl23, v23);
+            sr01 = _mm_sub_pd(sr01, v01);
+            sr23 = _mm_sub_pd(sr23, v23);
+        }
+        let mut out = [0.0f64; 4];
+        _mm_storeu_pd(out.as_mut_ptr(), b01);
+        _mm_storeu_pd(out.as_mut_ptr().add(2), b23);
+        out
+    }
+}
+
 /// A candidate split of one input: gain, position, left and right sums.
 type Cand = (f64, usize, Sums, Sums);
 
@@ -482,14 +559,48 @@ fn pass_exact<const UNIT: bool>(
     best
 }
 
+/// The largest proxies of up to four inputs' entries `lanes[..m]` (each a node's segment), by
+/// [`pass_proxy`]; `m` in `1..=4`, lanes past `m` are ignored and give 0.
+#[allow(clippy::too_many_arguments)]
+fn block_proxy(
+    lanes: [&[Entry]; 4],
+    m: usize,
+    unit: bool,
+    wz: &[f64],
+    w: &[f64],
+    inv: &[f64],
+    total: Sums,
+    lo: usize,
+) -> [f64; 4] {
+    let [e0, e1, e2, e3] = lanes;
+    let mut out = [0.0; 4];
+    match (m, unit) {
+        #[cfg(target_arch = "x86_64")]
+        (4, true) => out = pass_proxy4_unit_sse2([e0, e1, e2, e3], wz, inv, total, lo),
+        #[cfg(not(target_arch = "x86_64"))]
+        (4, true) => out = pass_proxy::<4, true>([e0, e1, e2, e3], wz, w, inv, total, lo),
+        (4, false) => out = pass_proxy::<4, false>([e0, e1, e2, e3], wz, w, inv, total, lo),
+        (3, true) => out[..3].copy_from_slice(&pass_proxy::<3, true>([e0, e1, e2], wz, w, inv, total, lo)),
+        (3, false) => out[..3].copy_from_slice(&pass_proxy::<3, false>([e0, e1, e2], wz, w, inv, total, lo)),
+        (2, true) => out[..2].copy_from_slice(&pass_proxy::<2, true>([e0, e1], wz, w, inv, total, lo)),
+        (2, false) => out[..2].copy_from_slice(&pass_proxy::<2, false>([e0, e1], wz, w, inv, total, lo)),
+        (1, true) => out[..1].copy_from_slice(&pass_proxy::<1, true>([e0], wz, w, inv, total, lo)),
+        (1, false) => out[..1].copy_from_slice(&pass_proxy::<1, false>([e0], wz, w, inv, total, lo)),
+        _ => {}
+    }
+    out
+}
+
+/// Whether a node of `len` rows can be split at all with `>= lo` rows per child.
+fn splittable(len: usize, lo: usize) -> bool {
+    len >= 2 * lo
+}
+
 /// The best split of segment `seg` over `features` (searched in that order), exactly as gbm's
 /// `CNodeSearch` chooses it: the largest gain `> 0`, ties to the first input, then the first cut.
-///
-/// A division-free proxy pass over all inputs finds the largest proxy `Q`; the proxy and gbm's
-/// gain differ by `(sL + sR)^2/n`, constant up to rounding, so only cuts with proxy
-/// `>= Q - tol` can be gbm's choice, where `tol = 64 eps (Q + |S| A + n eps A^2)`, `A = sum|wz|`,
-/// bounds the rounding of both formulas and of the running sums. Those cuts (usually of one
-/// input) are then re-scanned with gbm's formula.
+/// The proxy pass ([`pass_proxy`], four inputs in lockstep) runs here; [`choose_split`] does
+/// the rest.
+#[allow(clippy::too_many_arguments)]
 fn best_split(
     pre: &Presorted,
     ws: &Workspace,
@@ -498,50 +609,61 @@ fn best_split(
     total: Sums,
     min_child: usize,
     parallel: bool,
+    qs: &mut Vec<f64>,
 ) -> Option<Split> {
     let lo = min_child.max(1);
-    let len = seg.b - seg.a;
-    if features.is_empty() || len < 2 * lo {
+    if features.is_empty() || !splittable(seg.b - seg.a, lo) {
         return None;
     }
-    let unit = ws.full_unit;
-    let (wz, w, inv) = (&ws.wz[..], &ws.w[..], &pre.inv[..]);
-    let block = |fs: &[usize]| -> [f64; 4] {
-        let e = |k: usize| ws.entries(pre, fs[k], seg);
-        let mut out = [0.0; 4];
-        match (fs.len(), unit) {
-            (4, true) => out = pass_proxy::<4, true>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo),
-            (4, false) => out = pass_proxy::<4, false>([e(0), e(1), e(2), e(3)], wz, w, inv, total, lo),
-            (3, true) => out[..3].copy_from_slice(&pass_proxy::<3, true>([e(0), e(1), e(2)], wz, w, inv, total, lo)),
-            (3, false) => out[..3].copy_from_slice(&pass_proxy::<3, false>([e(0), e(1), e(2)], wz, w, inv, total, lo)),
-            (2, true) => out[..2].copy_from_slice(&pass_proxy::<2, true>([e(0), e(1)], wz, w, inv, total, lo)),
-            (2, false) => out[..2].copy_from_slice(&pass_proxy::<2, false>([e(0), e(1)], wz, w, inv, total, lo)),
-            (1, true) => out[..1].copy_from_slice(&pass_proxy::<1, true>([e(0)], wz, w, inv, total, lo)),
-            (1, false) => out[..1].copy_from_slice(&pass_proxy::<1, false>([e(0)], wz, w, inv, total, lo)),
-            _ => {}
-        }
-        out
+    let (wz, w, inv, unit) = (&ws.wz[..], &ws.w[..], &pre.inv[..], ws.full_unit);
+    let block = |fs: &[usize], out: &mut [f64]| {
+        let e = |k: usize| fs.get(k).map_or(&[][..], |&f| ws.entries(pre, f, seg));
+        let q = block_proxy([e(0), e(1), e(2), e(3)], fs.len(), unit, wz, w, inv, total, lo);
+        out.copy_from_slice(&q[..fs.len()]);
     };
-    let qs: Vec<[f64; 4]> = if parallel {
+    qs.clear();
+    qs.resize(features.len(), 0.0);
+    if parallel {
         // One contiguous group of whole 4-blocks per thread: few, large tasks.
         let group = features.len().div_ceil(4 * rayon::current_num_threads()).max(1) * 4;
-        let parts: Vec<Vec<[f64; 4]>> = features.par_chunks(group).map(|g| g.chunks(4).map(block).collect()).collect();
-        parts.into_iter().flatten().collect()
+        features.par_chunks(group).zip(qs.par_chunks_mut(group)).for_each(|(g, q)| {
+            g.chunks(4).zip(q.chunks_mut(4)).for_each(|(fs, out)| block(fs, out));
+        });
     } else {
-        features.chunks(4).map(block).collect()
-    };
-    let q_of = |k: usize| qs[k / 4][k % 4];
-    let big_q = (0..features.len()).map(q_of).fold(0.0, f64::max);
-    let abs_sum: f64 = ws.entries(pre, features[0], seg).iter().map(|e| wz[e.row()].abs()).sum();
+        features.chunks(4).zip(qs.chunks_mut(4)).for_each(|(fs, out)| block(fs, out));
+    }
+    choose_split(pre, ws, features, seg, total, lo, qs)
+}
+
+/// gbm's split from the proxy maxima `qs` (one per entry of `features`) of segment `seg`.
+///
+/// The proxy and gbm's gain differ by `(sL + sR)^2/n`, constant up to rounding, so only cuts
+/// with proxy `>= Q - tol` (`Q` the largest proxy) can be gbm's choice, where
+/// `tol = 64 eps (Q + |S| A + n eps A^2)`, `A = sum|wz|`, bounds the rounding of both formulas
+/// and of the running sums. Those cuts (usually of one input) are re-scanned with gbm's
+/// formula and tie rule.
+fn choose_split(
+    pre: &Presorted,
+    ws: &Workspace,
+    features: &[usize],
+    seg: Seg,
+    total: Sums,
+    lo: usize,
+    qs: &[f64],
+) -> Option<Split> {
+    let len = seg.b - seg.a;
+    let (wz, w, inv) = (&ws.wz[..], &ws.w[..], &pre.inv[..]);
+    let big_q = qs.iter().copied().fold(0.0, f64::max);
+    let abs_sum: f64 = ws.entries(pre, *features.first()?, seg).iter().map(|e| wz[e.row()].abs()).sum();
     let eps = f64::EPSILON;
     let tol = 64.0 * eps * (big_q.abs() + total.s.abs() * abs_sum + len as f64 * eps * abs_sum * abs_sum);
     let qmin = big_q - tol;
     let mut floor = 0.0;
     let mut best: Option<(usize, Cand)> = None;
-    for (k, &f) in features.iter().enumerate() {
-        if q_of(k) >= qmin {
+    for (&f, &q) in features.iter().zip(qs) {
+        if q >= qmin {
             let es = ws.entries(pre, f, seg);
-            let c = if unit {
+            let c = if ws.full_unit {
                 pass_exact::<true>(es, wz, w, inv, total, lo, qmin, floor)
             } else {
                 pass_exact::<false>(es, wz, w, inv, total, lo, qmin, floor)
@@ -579,7 +701,20 @@ fn part_into(src: &[Entry], dst: &mut [Entry], goes_left: &[u8], n_left: usize) 
 
 /// Split segment `seg` at `split`: every input's rows move, stably partitioned, to the other
 /// buffer. Returns the children's segments.
-fn partition(pre: &Presorted, ws: &mut Workspace, seg: Seg, split: &Split, parallel: bool) -> (Seg, Seg) {
+///
+/// With `search = Some(min_child)` (every input a candidate, as in gbm) each group of inputs is
+/// searched for both children right after it is partitioned, while its rows are still in cache,
+/// and in the same parallel task: the children's proxy maxima, per input, land in
+/// `ws.q_left` and `ws.q_right` ([`choose_split`] finishes them; a child that cannot be split
+/// gets zeros). So a tree level costs one pass over its rows per input and one fork-join.
+fn partition(
+    pre: &Presorted,
+    ws: &mut Workspace,
+    seg: Seg,
+    split: &Split,
+    search: Option<usize>,
+    parallel: bool,
+) -> (Seg, Seg) {
     let f_split = split.feature;
     let mut marks = std::mem::take(&mut ws.goes_left);
     for (k, e) in ws.entries(pre, f_split, seg).iter().enumerate() {
@@ -588,35 +723,61 @@ fn partition(pre: &Presorted, ws: &mut Workspace, seg: Seg, split: &Split, paral
     ws.goes_left = marks;
     let (p, n_in) = (pre.n_features, ws.n_in);
     let dst_buf: u8 = if seg.buf == 0 { 1 } else { 0 };
-    let [b0, b1] = &mut ws.bufs;
+    let Workspace { bufs: [b0, b1], goes_left, wz, w, full_unit, q_left, q_right, .. } = ws;
     let (src, stride, dst): (&[Entry], usize, &mut Vec<Entry>) = match seg.buf {
         2 => (&pre.sorted, pre.n_rows, b0),
         0 => (&b0[..], n_in, b1),
         _ => (&b1[..], n_in, b0),
     };
-    let goes_left = &ws.goes_left;
+    let (goes_left, wz, w, inv, unit) = (&goes_left[..], &wz[..], &w[..], &pre.inv[..], *full_unit);
     let (a, b, n_left) = (seg.a, seg.b, split.pos);
-    let one = |(f, d): (usize, &mut [Entry])| {
-        let s = &src[f * stride + a..f * stride + b];
-        let d = &mut d[a..b];
-        if f == f_split {
-            d.copy_from_slice(s);
-        } else {
-            part_into(s, d, goes_left, n_left);
+    let mid = a + n_left;
+    q_left.resize(p, 0.0);
+    q_right.resize(p, 0.0);
+    let lo = search.map(|m| m.max(1));
+    let split_l = lo.is_some_and(|lo| splittable(n_left, lo));
+    let split_r = lo.is_some_and(|lo| splittable(b - mid, lo));
+    // Inputs f0.. (one per n_in-long piece of `chunk`), their proxy maxima into `ql`, `qr`;
+    // four inputs at a time, each block searched right after it is partitioned.
+    let group_task = |f0: usize, chunk: &mut [Entry], ql: &mut [f64], qr: &mut [f64]| {
+        let blocks = chunk.chunks_mut(4 * n_in).zip(ql.chunks_mut(4).zip(qr.chunks_mut(4)));
+        for (kb, (block, (ql, qr))) in blocks.enumerate() {
+            for (k, d) in block.chunks_mut(n_in).enumerate() {
+                let f = f0 + 4 * kb + k;
+                let s = &src[f * stride + a..f * stride + b];
+                let d = &mut d[a..b];
+                if f == f_split {
+                    d.copy_from_slice(s);
+                } else {
+                    part_into(s, d, goes_left, n_left);
+                }
+            }
+            let Some(lo) = lo else { continue };
+            let block = &*block;
+            for (out, x, y, t, ok) in [(ql, a, mid, split.left, split_l), (qr, mid, b, split.right, split_r)] {
+                let m = out.len();
+                if !ok {
+                    out.iter_mut().for_each(|q| *q = 0.0);
+                    continue;
+                }
+                let lane = |k: usize| if k < m { &block[k * n_in + x..k * n_in + y] } else { &[][..] };
+                let q = block_proxy([lane(0), lane(1), lane(2), lane(3)], m, unit, wz, w, inv, t, lo);
+                out.copy_from_slice(&q[..m]);
+            }
         }
     };
     if parallel {
-        // One contiguous group of inputs per thread.
-        let group = p.div_ceil(rayon::current_num_threads()).max(1);
-        dst[..p * n_in].par_chunks_mut(group * n_in).enumerate().for_each(|(gi, chunk)| {
-            for (k, d) in chunk.chunks_mut(n_in).enumerate() {
-                one((gi * group + k, d));
-            }
-        });
+        // One contiguous group of whole 4-blocks of inputs per thread: few, large tasks.
+        let group = p.div_ceil(rayon::current_num_threads()).div_ceil(4).max(1) * 4;
+        dst[..p * n_in]
+            .par_chunks_mut(group * n_in)
+            .zip(q_left.par_chunks_mut(group))
+            .zip(q_right.par_chunks_mut(group))
+            .enumerate()
+            .for_each(|(gi, ((chunk, ql), qr))| group_task(gi * group, chunk, ql, qr));
     } else {
-        dst[..p * n_in].chunks_mut(n_in).enumerate().for_each(one);
+        group_task(0, &mut dst[..p * n_in], q_left, q_right);
     }
-    let mid = a + n_left;
     (Seg { a, b: mid, buf: dst_buf }, Seg { a: mid, b, buf: dst_buf })
 }
 
@@ -658,13 +819,15 @@ pub(crate) fn grow_best_first(
     scale: f64,
 ) -> (Tree, Vec<Leaf>) {
     let p = pre.n_features;
-    let features: Vec<usize> = (0..p).collect();
+    let features = std::mem::take(&mut ws.all_features);
+    let mut q_root = std::mem::take(&mut ws.q_root);
+    let lo = min_child.max(1);
     let root = ws.root(pre);
     let total = root_sums(ws);
     let mut nodes = vec![Node::leaf(scale * (total.s / total.w))];
     // gbm's terminal-node slots, in slot order: (node index, rows, cached best split, the input
     // whose array lists the rows).
-    let root_best = best_split(pre, ws, &features, root, total, min_child, worth_parallel(total.n, p));
+    let root_best = best_split(pre, ws, &features, root, total, min_child, worth_parallel(total.n, p), &mut q_root);
     let mut slots: Vec<(usize, Seg, Option<Split>, usize)> = vec![(0, root, root_best, 0)];
     for depth in 0..splits {
         // Strictly larger gain wins: ties keep the lowest slot.
@@ -679,13 +842,21 @@ pub(crate) fn grow_best_first(
         let Some((i, sp)) = pick else { break };
         let (node, seg) = (slots[i].0, slots[i].1);
         let more = depth + 1 < splits;
-        let (ls, rs) = if more {
-            partition(pre, ws, seg, &sp, worth_parallel(seg.b - seg.a, p))
+        let (ls, rs, lb, rb) = if more {
+            let (ls, rs) = partition(pre, ws, seg, &sp, Some(min_child), worth_parallel(seg.b - seg.a, p));
+            let choose = |s: Seg, t: Sums, q: &[f64]| {
+                if splittable(s.b - s.a, lo) {
+                    choose_split(pre, ws, &features, s, t, lo, q)
+                } else {
+                    None
+                }
+            };
+            (ls, rs, choose(ls, sp.left, &ws.q_left), choose(rs, sp.right, &ws.q_right))
         } else {
             // The last split: no child is searched, so only the leaves' rows are needed, and
             // the split input's array already lists them (left part first).
             let mid = seg.a + sp.pos;
-            (Seg { a: seg.a, b: mid, buf: seg.buf }, Seg { a: mid, b: seg.b, buf: seg.buf })
+            (Seg { a: seg.a, b: mid, buf: seg.buf }, Seg { a: mid, b: seg.b, buf: seg.buf }, None, None)
         };
         let row_feature = if more { 0 } else { sp.feature };
         let li = nodes.len();
@@ -698,18 +869,11 @@ pub(crate) fn grow_best_first(
             right: (li + 1) as u32,
             value: nodes[node].value,
         };
-        let search = |ws: &Workspace, s: Seg, t: Sums| {
-            if more {
-                best_split(pre, ws, &features, s, t, min_child, worth_parallel(s.b - s.a, p))
-            } else {
-                None
-            }
-        };
-        let lb = search(ws, ls, sp.left);
-        let rb = search(ws, rs, sp.right);
         slots[i] = (li, ls, lb, row_feature);
         slots.push((li + 1, rs, rb, row_feature));
     }
+    ws.all_features = features;
+    ws.q_root = q_root;
     let leaves = slots.iter().map(|s| Leaf { node: s.0, seg: s.1, feature: s.3 }).collect();
     (Tree { rule: CutRule::Less, nodes }, leaves)
 }
@@ -738,6 +902,7 @@ pub(crate) fn grow_fifo<R: Rng>(
     let mut info: Vec<(Seg, Sums, bool)> = vec![(root, total, true)];
     let mut var_idx: Vec<usize> = (0..p).collect();
     let mut chosen: Vec<usize> = Vec::with_capacity(mtry);
+    let mut qs = Vec::with_capacity(mtry);
     let mut k = 0;
     while k < info.len() {
         // regTree: stop once the last node created is at index numNodes - 2.
@@ -757,8 +922,8 @@ pub(crate) fn grow_fifo<R: Rng>(
                 var_idx.swap(j, last);
                 last = last.saturating_sub(1);
             }
-            if let Some(sp) = best_split(pre, ws, &chosen, seg, t, 1, false) {
-                let (ls, rs) = partition(pre, ws, seg, &sp, false);
+            if let Some(sp) = best_split(pre, ws, &chosen, seg, t, 1, false, &mut qs) {
+                let (ls, rs) = partition(pre, ws, seg, &sp, None, false);
                 let li = nodes.len();
                 nodes.push(Node::leaf(sp.left.s / sp.left.w));
                 nodes.push(Node::leaf(sp.right.s / sp.right.w));
