@@ -85,7 +85,14 @@ fn gbm_on_dataset4_rows_is_unchanged() {
     let xt: Matrix = scaler.transform(&input_matrix(&set, &test, InputSet::AxAyAz).unwrap()).unwrap();
     // The issue says 1552 rows; the campaign of this commit gives 1553.
     assert_eq!((x.n_rows(), x.n_cols()), (1553, 60));
-    let model = GbmParams { trees: TREES, ..GbmParams::default() }.check().unwrap().fit(&x, &y, 0).unwrap();
+    let params = GbmParams { trees: TREES, ..GbmParams::default() }.check().unwrap();
+    let fit_in = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| params.fit(&x, &y, 0).unwrap())
+    };
+    let model = fit_in(1);
+    // The split search spreads inputs over threads on these rows; the fit is bit-identical.
+    assert_eq!(fit_in(2), model, "1 and 2 threads differ");
     let train_pred = model.predict(&x).unwrap();
     let test_pred = model.predict(&xt).unwrap();
     if std::env::var_os("SLIPSENSE_WRITE_GBM_FIXTURE").is_some() {

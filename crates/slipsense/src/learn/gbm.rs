@@ -40,7 +40,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::tree::{self, Presorted, Tree, Workspace};
+use super::tree::{self, Narrow, Packed, Presorted, Tree, Wide, Workspace};
 use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Progress, Stop};
 
 const KEYS: &str = "trees, splits, shrinkage, min_obs, bag_fraction";
@@ -231,6 +231,59 @@ fn draw_bag(rng: &mut ChaCha8Rng, n_bag: usize, in_bag: &mut [u32]) {
     }
 }
 
+/// R gbm's boosting loop (module docs) on entries packed as `E`: the initial value, the trees
+/// and the final in-sample fit `F`.
+fn boost<E: Packed>(
+    p: &GbmParams,
+    x: &Matrix,
+    y: &[f64],
+    seed: u64,
+    n_bag: usize,
+    progress: &dyn Progress,
+) -> Result<(f64, Vec<Tree>, Vec<f64>), LearnError> {
+    let n = x.n_rows();
+    let pre = Presorted::<E>::new(x)?;
+    let mut ws = Workspace::new(&pre);
+    // gbm CGaussian::InitF: the mean, summed in row order.
+    let init = y.iter().sum::<f64>() / n as f64;
+    let mut f = vec![init; n];
+    let mut z = vec![0.0; n];
+    let mut in_bag = vec![0u32; n];
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let bagging = n_bag < n;
+    let mut trees = Vec::with_capacity(p.trees);
+    for _ in 0..p.trees {
+        for i in 0..n {
+            z[i] = y[i] - f[i];
+        }
+        if bagging {
+            draw_bag(&mut rng, n_bag, &mut in_bag);
+            ws.set_weighted(&z, &in_bag);
+        } else {
+            ws.set_full(&z);
+        }
+        let (t, leaves) = tree::grow_best_first(&pre, &mut ws, p.splits, p.min_obs, p.shrinkage);
+        for leaf in &leaves {
+            let v = t.nodes[leaf.node].value;
+            for r in tree::leaf_rows(&pre, &ws, leaf) {
+                f[r] += v;
+            }
+        }
+        if bagging {
+            for (i, fi) in f.iter_mut().enumerate() {
+                if in_bag[i] == 0 {
+                    *fi += t.predict_row(x.row(i)).ok_or(MALFORMED)?;
+                }
+            }
+        }
+        trees.push(t);
+        if trees.len() % 64 == 0 || trees.len() == p.trees {
+            progress.update(trees.len() as u64, p.trees as u64);
+        }
+    }
+    Ok((init, trees, f))
+}
+
 impl Fit for ValidGbmParams {
     type Model = GbmModel;
 
@@ -256,45 +309,13 @@ impl Fit for ValidGbmParams {
                 ),
             });
         }
-        let pre = Presorted::new(x)?;
-        let mut ws = Workspace::new(&pre);
-        // gbm CGaussian::InitF: the mean, summed in row order.
-        let init = y.iter().sum::<f64>() / n as f64;
-        let mut f = vec![init; n];
-        let mut z = vec![0.0; n];
-        let mut in_bag = vec![0u32; n];
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let bagging = n_bag < n;
-        let mut trees = Vec::with_capacity(p.trees);
-        for _ in 0..p.trees {
-            for i in 0..n {
-                z[i] = y[i] - f[i];
-            }
-            if bagging {
-                draw_bag(&mut rng, n_bag, &mut in_bag);
-                ws.set_weighted(&z, &in_bag);
-            } else {
-                ws.set_full(&z);
-            }
-            let (t, leaves) = tree::grow_best_first(&pre, &mut ws, p.splits, p.min_obs, p.shrinkage);
-            for leaf in &leaves {
-                let v = t.nodes[leaf.node].value;
-                for r in tree::leaf_rows(&pre, &ws, leaf) {
-                    f[r] += v;
-                }
-            }
-            if bagging {
-                for (i, fi) in f.iter_mut().enumerate() {
-                    if in_bag[i] == 0 {
-                        *fi += t.predict_row(x.row(i)).ok_or(MALFORMED)?;
-                    }
-                }
-            }
-            trees.push(t);
-            if trees.len() % 64 == 0 || trees.len() == p.trees {
-                progress.update(trees.len() as u64, p.trees as u64);
-            }
-        }
+        // Up to 65536 rows the presorted entries take 4 bytes instead of 8: the same fit with half
+        // the memory traffic.
+        let (init, trees, f) = if n <= Narrow::MAX_ROWS {
+            boost::<Narrow>(p, x, y, seed, n_bag, progress)?
+        } else {
+            boost::<Wide>(p, x, y, seed, n_bag, progress)?
+        };
         let mse = y.iter().zip(&f).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / n as f64;
         Ok(GbmModel {
             params: p.clone(),
@@ -310,6 +331,7 @@ impl Fit for ValidGbmParams {
 mod tests {
     use super::*;
     use crate::learn::tree::testdata;
+    use crate::learn::NoProgress;
 
     fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         assert_eq!(a.len(), b.len());
@@ -410,15 +432,29 @@ mod tests {
         ));
     }
 
-    /// Threads change nothing: the split search reduces in input order.
+    /// Threads change nothing: the split search reduces in input order. 1100 x 40 entries is
+    /// above the size where a node's inputs are spread over threads.
     #[test]
     fn thread_count_does_not_change_the_fit() {
-        let (x, y) = small(700, 40, 3);
+        let (x, y) = small(1100, 40, 3);
         let v = GbmParams { trees: 20, ..GbmParams::default() }.check().unwrap();
         let fit_in = |t: usize| {
             rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap().install(|| v.fit(&x, &y, 0).unwrap())
         };
         assert_eq!(fit_in(1), fit_in(2));
+    }
+
+    /// The narrow (4-byte) and wide (8-byte) packings of the presorted entries fit the same
+    /// model, with and without bagging.
+    #[test]
+    fn entry_packing_does_not_change_the_fit() {
+        let (x, y) = small(300, 9, 6);
+        for bag_fraction in [1.0, 0.6] {
+            let p = GbmParams { trees: 40, bag_fraction, ..GbmParams::default() };
+            let narrow = boost::<Narrow>(&p, &x, &y, 7, (bag_fraction * 300.0) as usize, &NoProgress).unwrap();
+            let wide = boost::<Wide>(&p, &x, &y, 7, (bag_fraction * 300.0) as usize, &NoProgress).unwrap();
+            assert_eq!(narrow, wide, "bag_fraction {bag_fraction}");
+        }
     }
 
     #[test]

@@ -202,7 +202,7 @@ impl Fit for ValidRfParams {
         let nodesize = self.0.nodesize;
         // randomForest.default: maxnodes = 2 * trunc(sampsize / max(1, nodesize - 4)) + 1.
         let max_nodes = 2 * (n / nodesize.saturating_sub(4).max(1)) + 1;
-        let pre = Presorted::new(x)?;
+        let pre: Presorted = Presorted::new(x)?;
         let grown_count = std::sync::atomic::AtomicU64::new(0);
         let grown: Vec<(Tree, Vec<u32>)> = (0..self.0.trees)
             .into_par_iter()

@@ -24,15 +24,30 @@
 //! totals, in sorted order: exactly the running sums of gbm's `CNodeSearch::IncorporateObs`.
 //!
 //! That pass evaluates the division-free proxy `q = sL^2/wL + sR^2/wR` (reciprocals from a
-//! table), four inputs in lockstep, branch-free. Since `gain = q - (sL + sR)^2/(wL + wR)` and
-//! `sL + sR` is the node total up to rounding, only cuts whose proxy is within
-//! `tol = 64 eps (Q + |S| A + n eps A^2)` of the largest proxy `Q` (`S`, `A`: sum and sum of
-//! absolute values of `w z` in the node) can carry gbm's largest gain; those cuts (nearly always
-//! of a single input) are re-scanned with gbm's own formula and tie rule. The chosen split is
-//! therefore gbm's, with gbm's rounding. Inputs are spread over rayon's pool for large nodes;
-//! the reduction runs in input order, so the thread count never changes a fit. After a tree's
-//! last split nothing is searched any more, so only the split input's array is partitioned.
+//! table), four inputs in lockstep, branch-free (on x86_64 two inputs per SSE2 register, the same
+//! IEEE operations in the same order, so bit-identical to the portable pass). Since
+//! `gain = q - (sL + sR)^2/(wL + wR)` and `sL + sR` is the node total up to rounding, only cuts
+//! whose proxy is within `tol = 64 eps (Q + |S| A + n eps A^2)` of the largest proxy `Q` (`S`,
+//! `A`: sum and sum of absolute values of `w z` in the node) can carry gbm's largest gain; those
+//! cuts (nearly always of a single input) are re-scanned with gbm's own formula and tie rule. The
+//! chosen split is therefore gbm's, with gbm's rounding.
 //!
+//! # How the work is laid out
+//! - Entries are packed in 4 bytes (16-bit row and rank, [`Narrow`]) up to 65536 rows, else in 8
+//!   ([`Wide`]): the arrays a tree streams through are half as large.
+//! - The presorted order is the root's segment for every tree without bagging (it is never
+//!   copied); the two buffers are allocated once per fit, as are the per-input proxy arrays.
+//! - Splitting a node and searching its two children is one step, four inputs at a time: a
+//!   block is partitioned and, while its rows are in cache, scanned for both children. A gbm
+//!   tree of 3 splits therefore costs three passes over its rows per input (root search;
+//!   partition + children's search; the chosen child's partition + its children's search),
+//!   and the last split costs nothing (only the split input's array is needed for the leaves).
+//! - Inputs are spread over rayon's pool for large nodes, one contiguous group of 4-blocks per
+//!   thread, so a tree level is one fork-join; below 40 000 entries (node rows x inputs) a
+//!   node runs on one thread, where spreading would cost more than it saves. Every input's proxy
+//!   is computed by the same operations whatever the grouping and the reduction runs in input
+//!   order, so the thread count never changes a fit.
+
 //! # Tie rules
 //! Within an input the lowest cut wins a tie, across inputs the first searched (gbm: lowest input
 //! index; rf: first drawn), across a gbm tree's terminal nodes the lowest gbm node slot (the left
@@ -178,25 +193,40 @@ impl Tree {
 /// Inputs presorted once per fit: for each input the rows in ascending order (stable) with the
 /// rank of each value among the input's distinct values, and those distinct values.
 #[derive(Debug, Clone)]
-pub(crate) struct Presorted {
+pub(crate) struct Presorted<E: Packed = Wide> {
     n_rows: usize,
     n_features: usize,
     /// `n_features * n_rows` entries, input `f` at `f * n_rows ..`.
-    sorted: Vec<Entry>,
+    sorted: Vec<E>,
     /// Distinct sorted values per input.
     uniq: Vec<Vec<f64>>,
     /// `inv[k] = 1/k` for `k` in `1..=n_rows` (`inv[0] = 0`).
     inv: Vec<f64>,
 }
 
-/// A row in an input's sorted order with the rank of its value, packed in one word (row in the
-/// low 32 bits, rank in the high 32) so that a scan or a partition moves it with one load/store.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-struct Entry(u64);
+/// A row in an input's sorted order with the rank of its value, packed in one word so that a
+/// scan or a partition moves it with one load/store: [`Wide`] for any row count, [`Narrow`]
+/// (half the memory traffic) up to 65536 rows.
+pub(crate) trait Packed: Copy + Default + Send + Sync + std::fmt::Debug + 'static {
+    /// The most rows (and so distinct values per input) the packing holds.
+    const MAX_ROWS: usize;
+    /// Pack a row and its rank (both below [`Packed::MAX_ROWS`]).
+    fn new(row: u32, rank: u32) -> Self;
+    /// The row.
+    fn row(self) -> usize;
+    /// The rank of the row's value among the input's distinct values.
+    fn rank(self) -> u32;
+}
 
-impl Entry {
-    fn new(row: u32, rank: u32) -> Entry {
-        Entry(u64::from(row) | (u64::from(rank) << 32))
+/// Row in the low 32 bits, rank in the high 32.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct Wide(u64);
+
+impl Packed for Wide {
+    const MAX_ROWS: usize = u32::MAX as usize / 2;
+
+    fn new(row: u32, rank: u32) -> Wide {
+        Wide(u64::from(row) | (u64::from(rank) << 32))
     }
 
     #[inline(always)]
@@ -210,16 +240,38 @@ impl Entry {
     }
 }
 
-impl Presorted {
+/// Row in the low 16 bits, rank in the high 16.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct Narrow(u32);
+
+impl Packed for Narrow {
+    const MAX_ROWS: usize = 1 << 16;
+
+    fn new(row: u32, rank: u32) -> Narrow {
+        Narrow((row & 0xffff) | (rank << 16))
+    }
+
+    #[inline(always)]
+    fn row(self) -> usize {
+        (self.0 & 0xffff) as usize
+    }
+
+    #[inline(always)]
+    fn rank(self) -> u32 {
+        self.0 >> 16
+    }
+}
+
+impl<E: Packed> Presorted<E> {
     /// Presort the columns of `x` (finite, checked by the caller).
-    pub(crate) fn new(x: &Matrix) -> Result<Presorted, LearnError> {
+    pub(crate) fn new(x: &Matrix) -> Result<Presorted<E>, LearnError> {
         let (n, p) = (x.n_rows(), x.n_cols());
         if n == 0 || p == 0 {
             return Err(LearnError::Empty);
         }
-        if n > u32::MAX as usize / 2 {
+        if n > E::MAX_ROWS {
             return Err(LearnError::TooFewRows {
-                what: format!("{n} rows is more than the tree core's limit of 2^31"),
+                what: format!("{n} rows is more than the tree core's limit of {}", E::MAX_ROWS),
             });
         }
         let data = x.as_slice();
@@ -244,7 +296,7 @@ impl Presorted {
                 if u.last() != Some(&v) {
                     u.push(v);
                 }
-                sorted.push(Entry::new(r, (u.len() - 1) as u32));
+                sorted.push(E::new(r, (u.len() - 1) as u32));
             }
             uniq.push(u);
         }
@@ -286,9 +338,9 @@ pub(crate) struct Seg {
 /// Per-tree working state: each input's sample rows in sorted order, segmented by node, in two
 /// buffers (a split moves a node's rows from its buffer to the other, so partitioning needs no
 /// scratch copy; the range a node leaves behind is dead, so this never overwrites a live node).
-pub(crate) struct Workspace {
+pub(crate) struct Workspace<E: Packed = Wide> {
     /// Two buffers of `n_features * n_in` entries; input `f` at `f * n_in ..`.
-    bufs: [Vec<Entry>; 2],
+    bufs: [Vec<E>; 2],
     n_in: usize,
     goes_left: Vec<u8>,
     /// `w_i z_i` per row.
@@ -307,11 +359,11 @@ pub(crate) struct Workspace {
     q_right: Vec<f64>,
 }
 
-impl Workspace {
-    pub(crate) fn new(pre: &Presorted) -> Workspace {
+impl<E: Packed> Workspace<E> {
+    pub(crate) fn new(pre: &Presorted<E>) -> Workspace<E> {
         let n = pre.n_rows;
         Workspace {
-            bufs: [vec![Entry::default(); n * pre.n_features], vec![Entry::default(); n * pre.n_features]],
+            bufs: [vec![E::default(); n * pre.n_features], vec![E::default(); n * pre.n_features]],
             n_in: 0,
             goes_left: vec![0; n],
             wz: vec![0.0; n],
@@ -347,7 +399,7 @@ impl Workspace {
     }
 
     /// The root segment, filling buffer 0 from the presorted order unless the sample is full.
-    fn root(&mut self, pre: &Presorted) -> Seg {
+    fn root(&mut self, pre: &Presorted<E>) -> Seg {
         if self.full_unit {
             return Seg { a: 0, b: pre.n_rows, buf: 2 };
         }
@@ -368,7 +420,7 @@ impl Workspace {
     }
 
     /// Input `f`'s entries of segment `s`.
-    fn entries<'a>(&'a self, pre: &'a Presorted, f: usize, s: Seg) -> &'a [Entry] {
+    fn entries<'a>(&'a self, pre: &'a Presorted<E>, f: usize, s: Seg) -> &'a [E] {
         match s.buf {
             2 => &pre.sorted[f * pre.n_rows + s.a..f * pre.n_rows + s.b],
             k => &self.bufs[usize::from(k != 0)][f * self.n_in + s.a..f * self.n_in + s.b],
@@ -391,8 +443,8 @@ fn proxy<const UNIT: bool>(sl: f64, sr: f64, wl: f64, wr: f64, j: usize, len: us
 /// in sorted order). Branch-free.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // lockstep lanes share the index
-fn pass_proxy<const L: usize, const UNIT: bool>(
-    lanes: [&[Entry]; L],
+fn pass_proxy<E: Packed, const L: usize, const UNIT: bool>(
+    lanes: [&[E]; L],
     wz: &[f64],
     w: &[f64],
     inv: &[f64],
@@ -401,7 +453,7 @@ fn pass_proxy<const L: usize, const UNIT: bool>(
 ) -> [f64; L] {
     let len = total.n;
     let hi = len - lo; // the last cut leaves rows 0..hi on the left
-    let lanes: [&[Entry]; L] = lanes.map(|s| &s[..len]);
+    let lanes: [&[E]; L] = lanes.map(|s| &s[..len]);
     // Unit weights index the table by row count, others by total weight (<= n_rows).
     let inv = if UNIT { &inv[..=len] } else { inv };
     let mut best = [0.0f64; L];
@@ -450,7 +502,7 @@ fn pass_proxy<const L: usize, const UNIT: bool>(
 /// inputs per SSE2 register (every x86_64 CPU has SSE2). The same IEEE operations in the same
 /// order (no fused multiply-add), so the result is bit-identical to the portable pass.
 #[cfg(target_arch = "x86_64")]
-fn pass_proxy4_unit_sse2(lanes: [&[Entry]; 4], wz: &[f64], inv: &[f64], total: Sums, lo: usize) -> [f64; 4] {
+fn pass_proxy4_unit_sse2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], total: Sums, lo: usize) -> [f64; 4] {
     use std::arch::x86_64::*;
     let len = total.n;
     if lo == 0 || len < 2 * lo {
@@ -467,7 +519,7 @@ fn pass_proxy4_unit_sse2(lanes: [&[Entry]; 4], wz: &[f64], inv: &[f64], total: S
     // `len` (the loops stop at hi = len - lo, lo >= 1) for the four slices of length `len`, and
     // `inv` has `len + 1` entries.
     unsafe {
-        let wz_at = |e: Entry| *wz.get_unchecked(e.row().min(last));
+        let wz_at = |e: E| *wz.get_unchecked(e.row().min(last));
         let load = |j: usize| {
             let (a, b, c, d) = (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j));
             let v01 = _mm_set_pd(wz_at(b), wz_at(a));
@@ -486,9 +538,15 @@ fn pass_proxy4_unit_sse2(lanes: [&[Entry]; 4], wz: &[f64], inv: &[f64], total: S
         }
         let (mut p0, mut p1, mut p2, mut p3) = {
             let j = lo - 1;
-            (e0.get_unchecked(j).rank(), e1.get_unchecked(j).rank(), e2.get_unchecked(j).rank(), e3.get_unchecked(j).rank())
+            (
+                e0.get_unchecked(j).rank(),
+                e1.get_unchecked(j).rank(),
+                e2.get_unchecked(j).rank(),
+                e3.get_unchecked(j).rank(),
+            )
         };
-        for j in lo..=hi {
+        // (`lo..hi + 1`, not `lo..=hi`: the inclusive range costs a flag test per step.)
+        for j in lo..hi + 1 {
             let (il, ir) = (_mm_set1_pd(*inv.get_unchecked(j)), _mm_set1_pd(*inv.get_unchecked(len - j)));
             let (a, b, c, d, v01, v23) = load(j);
             let (ra, rb, rc, rd) = (a.rank(), b.rank(), c.rank(), d.rank());
@@ -518,8 +576,8 @@ type Cand = (f64, usize, Sums, Sums);
 /// Exact pass over one input: gbm's gain `wL*wR*(sL/wL - sR/wR)^2/(wL+wR)` at every valid cut
 /// whose proxy is at least `qmin`; the first cut with gain `> floor` that no later cut beats.
 #[allow(clippy::too_many_arguments)]
-fn pass_exact<const UNIT: bool>(
-    es: &[Entry],
+fn pass_exact<E: Packed, const UNIT: bool>(
+    es: &[E],
     wz: &[f64],
     w: &[f64],
     inv: &[f64],
@@ -562,8 +620,8 @@ fn pass_exact<const UNIT: bool>(
 /// The largest proxies of up to four inputs' entries `lanes[..m]` (each a node's segment), by
 /// [`pass_proxy`]; `m` in `1..=4`, lanes past `m` are ignored and give 0.
 #[allow(clippy::too_many_arguments)]
-fn block_proxy(
-    lanes: [&[Entry]; 4],
+fn block_proxy<E: Packed>(
+    lanes: [&[E]; 4],
     m: usize,
     unit: bool,
     wz: &[f64],
@@ -578,14 +636,14 @@ fn block_proxy(
         #[cfg(target_arch = "x86_64")]
         (4, true) => out = pass_proxy4_unit_sse2([e0, e1, e2, e3], wz, inv, total, lo),
         #[cfg(not(target_arch = "x86_64"))]
-        (4, true) => out = pass_proxy::<4, true>([e0, e1, e2, e3], wz, w, inv, total, lo),
-        (4, false) => out = pass_proxy::<4, false>([e0, e1, e2, e3], wz, w, inv, total, lo),
-        (3, true) => out[..3].copy_from_slice(&pass_proxy::<3, true>([e0, e1, e2], wz, w, inv, total, lo)),
-        (3, false) => out[..3].copy_from_slice(&pass_proxy::<3, false>([e0, e1, e2], wz, w, inv, total, lo)),
-        (2, true) => out[..2].copy_from_slice(&pass_proxy::<2, true>([e0, e1], wz, w, inv, total, lo)),
-        (2, false) => out[..2].copy_from_slice(&pass_proxy::<2, false>([e0, e1], wz, w, inv, total, lo)),
-        (1, true) => out[..1].copy_from_slice(&pass_proxy::<1, true>([e0], wz, w, inv, total, lo)),
-        (1, false) => out[..1].copy_from_slice(&pass_proxy::<1, false>([e0], wz, w, inv, total, lo)),
+        (4, true) => out = pass_proxy::<E, 4, true>([e0, e1, e2, e3], wz, w, inv, total, lo),
+        (4, false) => out = pass_proxy::<E, 4, false>([e0, e1, e2, e3], wz, w, inv, total, lo),
+        (3, true) => out[..3].copy_from_slice(&pass_proxy::<E, 3, true>([e0, e1, e2], wz, w, inv, total, lo)),
+        (3, false) => out[..3].copy_from_slice(&pass_proxy::<E, 3, false>([e0, e1, e2], wz, w, inv, total, lo)),
+        (2, true) => out[..2].copy_from_slice(&pass_proxy::<E, 2, true>([e0, e1], wz, w, inv, total, lo)),
+        (2, false) => out[..2].copy_from_slice(&pass_proxy::<E, 2, false>([e0, e1], wz, w, inv, total, lo)),
+        (1, true) => out[..1].copy_from_slice(&pass_proxy::<E, 1, true>([e0], wz, w, inv, total, lo)),
+        (1, false) => out[..1].copy_from_slice(&pass_proxy::<E, 1, false>([e0], wz, w, inv, total, lo)),
         _ => {}
     }
     out
@@ -601,9 +659,9 @@ fn splittable(len: usize, lo: usize) -> bool {
 /// The proxy pass ([`pass_proxy`], four inputs in lockstep) runs here; [`choose_split`] does
 /// the rest.
 #[allow(clippy::too_many_arguments)]
-fn best_split(
-    pre: &Presorted,
-    ws: &Workspace,
+fn best_split<E: Packed>(
+    pre: &Presorted<E>,
+    ws: &Workspace<E>,
     features: &[usize],
     seg: Seg,
     total: Sums,
@@ -642,9 +700,9 @@ fn best_split(
 /// `tol = 64 eps (Q + |S| A + n eps A^2)`, `A = sum|wz|`, bounds the rounding of both formulas
 /// and of the running sums. Those cuts (usually of one input) are re-scanned with gbm's
 /// formula and tie rule.
-fn choose_split(
-    pre: &Presorted,
-    ws: &Workspace,
+fn choose_split<E: Packed>(
+    pre: &Presorted<E>,
+    ws: &Workspace<E>,
     features: &[usize],
     seg: Seg,
     total: Sums,
@@ -664,9 +722,9 @@ fn choose_split(
         if q >= qmin {
             let es = ws.entries(pre, f, seg);
             let c = if ws.full_unit {
-                pass_exact::<true>(es, wz, w, inv, total, lo, qmin, floor)
+                pass_exact::<E, true>(es, wz, w, inv, total, lo, qmin, floor)
             } else {
-                pass_exact::<false>(es, wz, w, inv, total, lo, qmin, floor)
+                pass_exact::<E, false>(es, wz, w, inv, total, lo, qmin, floor)
             };
             if let Some(c) = c {
                 floor = c.0;
@@ -685,7 +743,7 @@ fn choose_split(
 /// Branch-free, one write per entry: a left row goes to the next slot from the front, a right
 /// row to the next slot from `n_left` on.
 #[inline]
-fn part_into(src: &[Entry], dst: &mut [Entry], goes_left: &[u8], n_left: usize) {
+fn part_into<E: Packed>(src: &[E], dst: &mut [E], goes_left: &[u8], n_left: usize) {
     let n = src.len();
     let dst = &mut dst[..n];
     let mut l = 0usize;
@@ -707,9 +765,9 @@ fn part_into(src: &[Entry], dst: &mut [Entry], goes_left: &[u8], n_left: usize) 
 /// and in the same parallel task: the children's proxy maxima, per input, land in
 /// `ws.q_left` and `ws.q_right` ([`choose_split`] finishes them; a child that cannot be split
 /// gets zeros). So a tree level costs one pass over its rows per input and one fork-join.
-fn partition(
-    pre: &Presorted,
-    ws: &mut Workspace,
+fn partition<E: Packed>(
+    pre: &Presorted<E>,
+    ws: &mut Workspace<E>,
     seg: Seg,
     split: &Split,
     search: Option<usize>,
@@ -724,7 +782,7 @@ fn partition(
     let (p, n_in) = (pre.n_features, ws.n_in);
     let dst_buf: u8 = if seg.buf == 0 { 1 } else { 0 };
     let Workspace { bufs: [b0, b1], goes_left, wz, w, full_unit, q_left, q_right, .. } = ws;
-    let (src, stride, dst): (&[Entry], usize, &mut Vec<Entry>) = match seg.buf {
+    let (src, stride, dst): (&[E], usize, &mut Vec<E>) = match seg.buf {
         2 => (&pre.sorted, pre.n_rows, b0),
         0 => (&b0[..], n_in, b1),
         _ => (&b1[..], n_in, b0),
@@ -739,7 +797,7 @@ fn partition(
     let split_r = lo.is_some_and(|lo| splittable(b - mid, lo));
     // Inputs f0.. (one per n_in-long piece of `chunk`), their proxy maxima into `ql`, `qr`;
     // four inputs at a time, each block searched right after it is partitioned.
-    let group_task = |f0: usize, chunk: &mut [Entry], ql: &mut [f64], qr: &mut [f64]| {
+    let group_task = |f0: usize, chunk: &mut [E], ql: &mut [f64], qr: &mut [f64]| {
         let blocks = chunk.chunks_mut(4 * n_in).zip(ql.chunks_mut(4).zip(qr.chunks_mut(4)));
         for (kb, (block, (ql, qr))) in blocks.enumerate() {
             for (k, d) in block.chunks_mut(n_in).enumerate() {
@@ -781,13 +839,15 @@ fn partition(
     (Seg { a, b: mid, buf: dst_buf }, Seg { a: mid, b, buf: dst_buf })
 }
 
-/// Whether a node of `len` rows over `n_features` inputs is worth spreading over threads.
+/// Whether a node of `len` rows over `n_features` inputs is worth spreading over threads: a
+/// step of 40 000 entries takes about 50 us on one thread, enough to pay for a fork-join and
+/// the second thread's cold cache (the threshold is a judgement, not a tuned optimum).
 fn worth_parallel(len: usize, n_features: usize) -> bool {
-    n_features >= 8 && len * n_features >= 20_000 && rayon::current_num_threads() > 1
+    n_features >= 8 && len * n_features >= 40_000 && rayon::current_num_threads() > 1
 }
 
 /// Sums over the whole sample of the workspace, in row order (gbm's `dSumZ`, `dTotalW`).
-fn root_sums(ws: &Workspace) -> Sums {
+fn root_sums<E: Packed>(ws: &Workspace<E>) -> Sums {
     let mut s = Sums::default();
     for i in 0..ws.w.len() {
         if ws.w[i] > 0.0 {
@@ -811,9 +871,9 @@ pub(crate) struct Leaf {
 /// gbm's `CCARTTree::grow`: best-first growth with at most `splits` splits and `>= min_child`
 /// rows per child, on the response and weights set in `ws`. Node values are the weighted mean
 /// response times `scale`. Returns the tree and its leaves (for the in-sample update).
-pub(crate) fn grow_best_first(
-    pre: &Presorted,
-    ws: &mut Workspace,
+pub(crate) fn grow_best_first<E: Packed>(
+    pre: &Presorted<E>,
+    ws: &mut Workspace<E>,
     splits: usize,
     min_child: usize,
     scale: f64,
@@ -879,16 +939,20 @@ pub(crate) fn grow_best_first(
 }
 
 /// The rows (in the sample) of a leaf returned by [`grow_best_first`].
-pub(crate) fn leaf_rows<'a>(pre: &'a Presorted, ws: &'a Workspace, leaf: &Leaf) -> impl Iterator<Item = usize> + 'a {
+pub(crate) fn leaf_rows<'a, E: Packed>(
+    pre: &'a Presorted<E>,
+    ws: &'a Workspace<E>,
+    leaf: &Leaf,
+) -> impl Iterator<Item = usize> + 'a {
     ws.entries(pre, leaf.feature, leaf.seg).iter().map(|e| e.row())
 }
 
 /// randomForest's `regTree`: nodes split in creation order, each on the best of `mtry` inputs
 /// drawn without replacement (R's swap-to-end draw), a child with `<= nodesize` rows (counted
 /// with multiplicity) terminal, at most `max_nodes` nodes. Node values are weighted means.
-pub(crate) fn grow_fifo<R: Rng>(
-    pre: &Presorted,
-    ws: &mut Workspace,
+pub(crate) fn grow_fifo<E: Packed, R: Rng>(
+    pre: &Presorted<E>,
+    ws: &mut Workspace<E>,
     mtry: usize,
     nodesize: usize,
     max_nodes: usize,
@@ -1065,7 +1129,7 @@ mod tests {
     fn best_first_equals_plain_gbm_search() {
         for (seed, levels, min_obs) in [(1u64, 7u32, 10usize), (2, 30, 5), (3, 1000, 1), (4, 3, 20)] {
             let (x, y) = data_with_ties(300, 9, levels, seed);
-            let pre = Presorted::new(&x).unwrap();
+            let pre: Presorted = Presorted::new(&x).unwrap();
             let mut ws = Workspace::new(&pre);
             let mean = y.iter().sum::<f64>() / y.len() as f64;
             let z: Vec<f64> = y.iter().map(|v| v - mean).collect();
