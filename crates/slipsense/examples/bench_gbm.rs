@@ -65,7 +65,7 @@ fn dataset4() -> Result<(Matrix, Vec<f64>), Box<dyn Error>> {
         })
         .collect::<Result<Vec<_>, Box<dyn Error + Send + Sync>>>()
         .map_err(|e| e.to_string())?;
-    let set = slipsense::campaign::combine(items).0;
+    let set = slipsense::campaign::combine(items, &cfg).0;
     let jobs = protocol::table2_jobs(&set, seed)?;
     let job = jobs
         .iter()

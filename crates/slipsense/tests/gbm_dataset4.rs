@@ -43,7 +43,7 @@ fn paper_samples() -> SampleSet {
             campaign::process(&run.recording, &campaign::meta_for_spec(spec), &cfg).unwrap()
         })
         .collect();
-    campaign::combine(items).0
+    campaign::combine(items, &cfg).0
 }
 
 /// The Table II GBM job on Data Set 4 with `ax,ay,az`: (train rows, test rows).
