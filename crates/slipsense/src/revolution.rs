@@ -397,7 +397,7 @@ pub enum PreprocessError {
 
 /// Why one revolution was skipped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Reason {
+pub(crate) enum Reason {
     NoPatch,
     Width,
     Gap,
@@ -407,7 +407,7 @@ enum Reason {
 
 /// What lies beyond a segment's end.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Bound {
+pub(crate) enum Bound {
     /// The recording's first or last sample.
     End,
     /// A time gap.
@@ -429,15 +429,15 @@ impl Bound {
 
 /// A contiguous stretch of finite samples without gaps: `[a, b)`.
 #[derive(Debug, Clone, Copy)]
-struct Segment {
-    a: usize,
-    b: usize,
-    left: Bound,
-    right: Bound,
+pub(crate) struct Segment {
+    pub(crate) a: usize,
+    pub(crate) b: usize,
+    pub(crate) left: Bound,
+    pub(crate) right: Bound,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Outcome {
+pub(crate) enum Outcome {
     Pending,
     Edge,
     Skip(Reason),
@@ -474,12 +474,12 @@ struct Cand {
 /// come from the least-squares parabola; without one `curv = 0`. `theta_c` is the rolled angle of
 /// the centre (0 without an encoder).
 #[derive(Debug, Clone, Copy)]
-struct AngleModel {
-    t_c: f64,
-    theta_c: f64,
-    before: f64,
-    after: f64,
-    curv: f64,
+pub(crate) struct AngleModel {
+    pub(crate) t_c: f64,
+    pub(crate) theta_c: f64,
+    pub(crate) before: f64,
+    pub(crate) after: f64,
+    pub(crate) curv: f64,
 }
 
 impl AngleModel {
@@ -644,43 +644,31 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
 
     // 5. Refine each passage: span, saturation, v_z extremes B and D.
     let clips = scan.clips;
+    let cal = Calibration { dt, sos, level, period_ref_s, encoder_dir: enc.as_ref().map(|e| e.dir) };
+    let pre = Preprocessor::new(cfg, cal)?;
+    let ch = Channels { t, fx: &fx, fy: &fy, fz: &fz, theta: enc.as_ref().map(|e| &e.theta[..]) };
     let mut vz: Vec<f64> = Vec::new();
     for cand in cands.iter_mut() {
         let s = segments[cand.seg];
-        let span = match &enc {
-            Some(e) => encoder_span(&e.theta, cand.c, s),
-            None => period_span(cand.c, (0.5 * cand.period_s / dt).round() as usize, s),
-        };
-        let sp = match span {
-            Ok(x) => x,
-            Err(bound) => {
-                cand.outcome = bound.outcome();
-                continue;
-            }
-        };
-        cand.lo = sp.lo;
-        cand.hi = sp.hi;
-        if overlaps(&clips, sp.lo, sp.hi) {
-            cand.outcome = Outcome::Skip(Reason::Saturation);
-            continue;
-        }
-        match find_b_d(&fz, t, &sp, cand.c, &mut vz) {
-            Ok((t_b, t_d)) => {
-                cand.t_b = t_b;
-                cand.t_d = t_d;
-                cand.t_c = 0.5 * (t_b + t_d);
+        match pre.refine(&ch, cand.c, s, cand.period_s, |lo, hi| overlaps(&clips, lo, hi), &mut vz) {
+            Ok(r) => {
+                (cand.lo, cand.hi, cand.t_b, cand.t_d, cand.t_c) = (r.lo, r.hi, r.t_b, r.t_d, r.t_c);
                 cand.outcome = Outcome::Refined;
             }
-            Err(Some(_)) => cand.outcome = Outcome::Edge,
-            Err(None) => cand.outcome = Outcome::Skip(Reason::NoPatch),
+            Err(o) => cand.outcome = o,
         }
     }
 
     // 6-9. Angle, width, window, labels.
-    let angles = cfg.window_angles();
-    let h = cfg.window_half_deg;
-    let vx_kmh = meta.vx_kmh.or_else(|| rec.reference.vx_kmh.as_ref().and_then(series_median)).unwrap_or(f64::NAN);
-    let fz_n = meta.fz_n.or_else(|| rec.reference.fz_n.as_ref().and_then(series_median)).unwrap_or(f64::NAN);
+    let labels = Labels {
+        run: &run,
+        dataset: meta.dataset,
+        vx_kmh: meta.vx_kmh.or_else(|| rec.reference.vx_kmh.as_ref().and_then(series_median)).unwrap_or(f64::NAN),
+        fz_n: meta.fz_n.or_else(|| rec.reference.fz_n.as_ref().and_then(series_median)).unwrap_or(f64::NAN),
+        slip: rec.reference.slip.as_ref(),
+        fx_n: rec.reference.fx_n.as_ref(),
+    };
+    let frame = enc.as_ref().map(|e| EncoderFrame { dir: e.dir, wrapped: e.wrapped });
     let mut samples = Vec::new();
     let mut patches = Vec::new();
     for k in 0..cands.len() {
@@ -700,76 +688,255 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             }
             Outcome::Refined => {}
         }
-        let s = segments[cand.seg];
-        let model = match &enc {
-            Some(e) => {
-                let (theta_c, w, curv) = ls_parabola(&e.theta, t, cand.lo, cand.hi, cand.t_c, cand.c);
-                AngleModel { t_c: cand.t_c, theta_c, before: w, after: w, curv }
-            }
+        let rates = match &enc {
+            Some(_) => (None, None),
             None => {
                 let rate = |a: &Cand, b: &Cand, steps: usize| -> Option<f64> {
-                    (a.seg == b.seg && a.outcome == Outcome::Refined && b.outcome == Outcome::Refined && steps > 0)
-                        .then(|| 360.0 * steps as f64 / (b.t_c - a.t_c))
+                    (a.seg == b.seg && a.outcome == Outcome::Refined && b.outcome == Outcome::Refined)
+                        .then(|| side_rate(a.t_c, b.t_c, steps))
+                        .flatten()
                 };
                 let before = k.checked_sub(1).and_then(|j| rate(&cands[j], &cand, cand.step));
                 let after = cands.get(k + 1).and_then(|next| rate(&cand, next, next.step));
-                let fallback = 360.0 / cand.period_s;
-                let (before, after) = match (before, after) {
+                (before, after)
+            }
+        };
+        let refined = Refined { lo: cand.lo, hi: cand.hi, t_b: cand.t_b, t_d: cand.t_d, t_c: cand.t_c };
+        let rv = RevolutionAt { c: cand.c, seg: segments[cand.seg], rev: cand.rev, period_s: cand.period_s, rates };
+        match pre.revolution(&ch, &refined, &rv, &labels, frame) {
+            Ok((sample, patch)) => {
+                samples.push(sample);
+                patches.push(patch);
+            }
+            Err(Outcome::Edge) => edge += 1,
+            Err(Outcome::Skip(r)) => skipped.count(r),
+            Err(_) => skipped.count(Reason::NoPatch),
+        }
+    }
+    if samples.is_empty() && skipped.total() == 0 {
+        return Err(PreprocessError::TooShort { run, duration_s, n_edge: edge });
+    }
+    Ok(Extraction { samples, patches, skipped, edge, n_raw: n })
+}
+
+/// The recording-wide quantities the per-revolution steps read (METHOD.md §3.1-3.4). Batch
+/// [`preprocess`] takes them from the whole recording; the online path keeps running values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibration {
+    /// Sample interval, s (batch: the median step).
+    pub dt: f64,
+    /// The low-pass filter's second-order sections, designed at `1/dt`.
+    pub sos: Vec<[f64; 6]>,
+    /// The az level `M`, g: the median of the filtered az.
+    pub level: f64,
+    /// The reference revolution period, s: 360 deg over the encoder's mean rate, else the median
+    /// spacing of successive patch passages.
+    pub period_ref_s: f64,
+    /// The encoder's direction, +1 (increasing) or -1; `None` without an encoder.
+    pub encoder_dir: Option<f64>,
+}
+
+/// The per-revolution steps of pre-processing (METHOD.md §3.5-3.9), built once from the settings
+/// and the recording's [`Calibration`]: span and B/D ([`Preprocessor::refine`]), then angle model,
+/// width check, window and label ([`Preprocessor::revolution`]). The batch path ([`preprocess`])
+/// and the online path ([`crate::online`]) both call them, on the whole recording or on a buffer.
+#[derive(Debug, Clone)]
+pub struct Preprocessor {
+    cfg: PreprocessConfig,
+    cal: Calibration,
+    angles: [f64; N_ANGLES],
+}
+
+/// The filtered channels and time of a stretch of samples (the whole recording in batch, the
+/// buffer online); the steps' indices are into these slices. `theta` is the rolled, unwrapped
+/// encoder angle, if any.
+pub(crate) struct Channels<'a> {
+    pub t: &'a [f64],
+    pub fx: &'a [f64],
+    pub fy: &'a [f64],
+    pub fz: &'a [f64],
+    pub theta: Option<&'a [f64]>,
+}
+
+/// A revolution's span and its refined B and D: what [`Preprocessor::refine`] finds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Refined {
+    /// The span `[lo, hi]`, inclusive.
+    pub lo: usize,
+    pub hi: usize,
+    pub t_b: f64,
+    pub t_d: f64,
+    /// The patch centre `(t_B + t_D)/2`, s.
+    pub t_c: f64,
+}
+
+/// What the angle, window and label steps need to know of a revolution besides its span.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RevolutionAt {
+    /// Coarse centre (the passage's minimum).
+    pub c: usize,
+    /// Its segment.
+    pub seg: Segment,
+    /// Revolution index.
+    pub rev: usize,
+    /// Local period, s.
+    pub period_s: f64,
+    /// Without an encoder: the angular rates before and after the centre (deg/s) from the
+    /// neighbouring centres, where those are in the same segment and refined ([`side_rate`]).
+    pub rates: (Option<f64>, Option<f64>),
+}
+
+/// The run's identity and labels, copied into every sample.
+pub(crate) struct Labels<'a> {
+    pub run: &'a str,
+    pub dataset: Option<u8>,
+    pub vx_kmh: f64,
+    pub fz_n: f64,
+    /// Reference slip and Fx, interpolated at the centre; `None`: no such channel.
+    pub slip: Option<&'a Series>,
+    pub fx_n: Option<&'a Series>,
+}
+
+/// How the patch angles are written back in the encoder's frame.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EncoderFrame {
+    pub dir: f64,
+    pub wrapped: bool,
+}
+
+/// The rolled rate between two refined centres `steps` revolutions apart, deg/s.
+pub(crate) fn side_rate(t_c_a: f64, t_c_b: f64, steps: usize) -> Option<f64> {
+    (steps > 0).then(|| 360.0 * steps as f64 / (t_c_b - t_c_a))
+}
+
+impl Preprocessor {
+    /// Build the steps from `cfg` (validated here) and the recording's calibration.
+    pub fn new(cfg: &PreprocessConfig, cal: Calibration) -> Result<Preprocessor, PreprocessError> {
+        cfg.validate()?;
+        Ok(Preprocessor { cfg: cfg.clone(), angles: cfg.window_angles(), cal })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &PreprocessConfig {
+        &self.cfg
+    }
+
+    /// The calibration.
+    pub fn calibration(&self) -> &Calibration {
+        &self.cal
+    }
+
+    /// Step 5: the span of the revolution around the coarse centre `c` (by encoder angle, or by
+    /// `period_s`), the saturation check (`clipped(lo, hi)`), and B and D of `v_z` over it.
+    /// `Err`: the outcome (edge, or a skip reason). `vz` is scratch.
+    pub(crate) fn refine(
+        &self,
+        ch: &Channels,
+        c: usize,
+        seg: Segment,
+        period_s: f64,
+        clipped: impl Fn(usize, usize) -> bool,
+        vz: &mut Vec<f64>,
+    ) -> Result<Refined, Outcome> {
+        let span = match ch.theta {
+            Some(theta) => encoder_span(theta, c, seg),
+            None => period_span(c, (0.5 * period_s / self.cal.dt).round() as usize, seg),
+        };
+        let sp = span.map_err(Bound::outcome)?;
+        if clipped(sp.lo, sp.hi) {
+            return Err(Outcome::Skip(Reason::Saturation));
+        }
+        match find_b_d(ch.fz, ch.t, &sp, c, vz) {
+            Ok((t_b, t_d)) => Ok(Refined { lo: sp.lo, hi: sp.hi, t_b, t_d, t_c: 0.5 * (t_b + t_d) }),
+            Err(Some(_)) => Err(Outcome::Edge),
+            Err(None) => Err(Outcome::Skip(Reason::NoPatch)),
+        }
+    }
+
+    /// Step 6: the angle model of a refined revolution: the encoder's least-squares parabola, or
+    /// linear in time between the neighbouring centres (one side's rate for both when the other
+    /// is missing, `360 / period_s` when both are).
+    pub(crate) fn angle_model(&self, ch: &Channels, r: &Refined, rv: &RevolutionAt) -> AngleModel {
+        match ch.theta {
+            Some(theta) => {
+                let (theta_c, w, curv) = ls_parabola(theta, ch.t, r.lo, r.hi, r.t_c, rv.c);
+                AngleModel { t_c: r.t_c, theta_c, before: w, after: w, curv }
+            }
+            None => {
+                let fallback = 360.0 / rv.period_s;
+                let (before, after) = match rv.rates {
                     (Some(b), Some(a)) => (b, a),
                     (Some(b), None) => (b, b),
                     (None, Some(a)) => (a, a),
                     (None, None) => (fallback, fallback),
                 };
-                AngleModel { t_c: cand.t_c, theta_c: 0.0, before, after, curv: 0.0 }
+                AngleModel { t_c: r.t_c, theta_c: 0.0, before, after, curv: 0.0 }
             }
-        };
+        }
+    }
+
+    /// The width check: the angles of B and D from the centre and the width `D - B`, which must
+    /// lie in `patch_min_deg..=patch_max_deg`.
+    pub(crate) fn width(&self, model: &AngleModel, r: &Refined) -> Result<(f64, f64, f64), Reason> {
         if !(model.before > 0.0 && model.after > 0.0) {
-            skipped.count(Reason::NoPatch);
-            continue;
+            return Err(Reason::NoPatch);
         }
-        let b_rel = model.rel(cand.t_b);
-        let d_rel = model.rel(cand.t_d);
+        let b_rel = model.rel(r.t_b);
+        let d_rel = model.rel(r.t_d);
         let width = d_rel - b_rel;
-        if !(width >= cfg.patch_min_deg && width <= cfg.patch_max_deg) {
-            skipped.count(Reason::Width);
-            continue;
+        if !(width >= self.cfg.patch_min_deg && width <= self.cfg.patch_max_deg) {
+            return Err(Reason::Width);
         }
-        // Window: bracketing sample pairs of each angle, inside the span.
-        let mut ax_w = [0.0; N_ANGLES];
-        let mut ay_w = [0.0; N_ANGLES];
-        let mut az_w = [0.0; N_ANGLES];
-        let mut ok = true;
-        let mut guess = cand.c;
-        for (j, &phi) in angles.iter().enumerate() {
+        Ok((b_rel, d_rel, width))
+    }
+
+    /// Step 7: the window of each axis at the 20 angles, by linear interpolation on angle
+    /// between the bracketing samples inside the span. `Err`: the window leaves the span (the
+    /// outcome of the segment end on that side).
+    pub(crate) fn window(
+        &self,
+        ch: &Channels,
+        model: &AngleModel,
+        r: &Refined,
+        rv: &RevolutionAt,
+    ) -> Result<[[f64; N_ANGLES]; 3], Outcome> {
+        let (t, fx, fy, fz) = (ch.t, ch.fx, ch.fy, ch.fz);
+        let mut w = [[0.0; N_ANGLES]; 3];
+        let mut guess = rv.c;
+        for (j, &phi) in self.angles.iter().enumerate() {
             let tj = model.time_of(phi);
-            match bracket(t, tj, guess, cand.lo, cand.hi) {
-                Some(i) => {
-                    guess = i;
-                    let (r0, r1) = (model.rel(t[i]), model.rel(t[i + 1]));
-                    let f = (phi - r0) / (r1 - r0);
-                    ax_w[j] = fx[i] + f * (fx[i + 1] - fx[i]);
-                    ay_w[j] = fy[i] + f * (fy[i + 1] - fy[i]);
-                    az_w[j] = fz[i] + f * (fz[i + 1] - fz[i]);
-                }
-                None => {
-                    ok = false;
-                    break;
-                }
-            }
+            let Some(i) = bracket(t, tj, guess, r.lo, r.hi) else {
+                // The window leaves the span: the span estimate was too short for this window.
+                let h = self.cfg.window_half_deg;
+                let bound = if model.time_of(-h) < t[r.lo] { rv.seg.left } else { rv.seg.right };
+                return Err(bound.outcome());
+            };
+            guess = i;
+            let (r0, r1) = (model.rel(t[i]), model.rel(t[i + 1]));
+            let f = (phi - r0) / (r1 - r0);
+            w[0][j] = fx[i] + f * (fx[i + 1] - fx[i]);
+            w[1][j] = fy[i] + f * (fy[i + 1] - fy[i]);
+            w[2][j] = fz[i] + f * (fz[i + 1] - fz[i]);
         }
-        if !ok {
-            // The window leaves the span: the span estimate was too short for this window.
-            let bound = if model.time_of(-h) < t[cand.lo] { s.left } else { s.right };
-            match bound.outcome() {
-                Outcome::Edge => edge += 1,
-                Outcome::Skip(r) => skipped.count(r),
-                _ => skipped.count(Reason::NoPatch),
-            }
-            continue;
-        }
-        let features = window_features(&fz, t, &model, h, cand.lo, cand.hi, width);
+        Ok(w)
+    }
+
+    /// Steps 8-9: the labelled [`Sample`] and its [`Patch`] (with the window's [`Features`]).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn label(
+        &self,
+        ch: &Channels,
+        model: &AngleModel,
+        r: &Refined,
+        rv: &RevolutionAt,
+        (b_rel, d_rel, width): (f64, f64, f64),
+        [ax, ay, az]: [[f64; N_ANGLES]; 3],
+        labels: &Labels,
+        frame: Option<EncoderFrame>,
+    ) -> (Sample, Patch) {
+        let features = window_features(ch.fz, ch.t, model, self.cfg.window_half_deg, r.lo, r.hi, width);
         let omega_rad_s = model.rate().to_radians();
-        let (centre_deg, b_deg, d_deg) = match &enc {
+        let (centre_deg, b_deg, d_deg) = match frame {
             Some(e) => {
                 let c_enc = e.dir * model.theta_c;
                 let c_out = if e.wrapped { c_enc.rem_euclid(360.0) } else { c_enc };
@@ -777,29 +944,41 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             }
             None => (0.0, b_rel, d_rel),
         };
-        let label = |sr: &Option<Series>| {
-            sr.as_ref().and_then(|s| dsp::interp_linear(&s.t_s, &s.values, cand.t_c)).filter(|v| v.is_finite())
+        let label = |sr: Option<&Series>| {
+            sr.and_then(|s| dsp::interp_linear(&s.t_s, &s.values, r.t_c)).filter(|v| v.is_finite())
         };
-        samples.push(Sample {
-            run: run.clone(),
-            dataset: meta.dataset,
-            revolution: cand.rev,
-            t_s: cand.t_c,
+        let sample = Sample {
+            run: labels.run.to_string(),
+            dataset: labels.dataset,
+            revolution: rv.rev,
+            t_s: r.t_c,
             omega_rad_s,
-            vx_kmh,
-            fz_n,
-            slip: label(&rec.reference.slip),
-            fx_n: label(&rec.reference.fx_n),
-            ax: ax_w,
-            ay: ay_w,
-            az: az_w,
-        });
-        patches.push(Patch { revolution: cand.rev, t_s: cand.t_c, centre_deg, b_deg, d_deg, features });
+            vx_kmh: labels.vx_kmh,
+            fz_n: labels.fz_n,
+            slip: label(labels.slip),
+            fx_n: label(labels.fx_n),
+            ax,
+            ay,
+            az,
+        };
+        (sample, Patch { revolution: rv.rev, t_s: r.t_c, centre_deg, b_deg, d_deg, features })
     }
-    if samples.is_empty() && skipped.total() == 0 {
-        return Err(PreprocessError::TooShort { run, duration_s, n_edge: edge });
+
+    /// Steps 6-9 of one refined revolution: angle model, width, window, label. `Err`: the outcome
+    /// (a skip reason, or edge).
+    pub(crate) fn revolution(
+        &self,
+        ch: &Channels,
+        r: &Refined,
+        rv: &RevolutionAt,
+        labels: &Labels,
+        frame: Option<EncoderFrame>,
+    ) -> Result<(Sample, Patch), Outcome> {
+        let model = self.angle_model(ch, r, rv);
+        let width = self.width(&model, r).map_err(Outcome::Skip)?;
+        let windows = self.window(ch, &model, r, rv)?;
+        Ok(self.label(ch, &model, r, rv, width, windows, labels, frame))
     }
-    Ok(Extraction { samples, patches, skipped, edge, n_raw: n })
 }
 
 /// The median (the mean of the two middle values for an even count); NaN for no values.
@@ -1307,7 +1486,7 @@ fn local_period_encoder(e: &Encoder, t: &[f64], c: usize, s: Segment, period_ref
 /// One revolution's span `[lo, hi]` (inclusive) and the search ranges of B (`[b_from, c]`) and
 /// D (`[c, d_to]`), a quarter revolution either side of the coarse centre `c`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Span {
+pub(crate) struct Span {
     lo: usize,
     hi: usize,
     b_from: usize,
