@@ -37,6 +37,7 @@ pub mod dsp;
 pub mod error;
 pub mod eval;
 pub mod learn;
+pub mod online;
 pub mod recording;
 pub mod report;
 pub mod revolution;

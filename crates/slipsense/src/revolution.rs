@@ -1583,7 +1583,7 @@ fn period_span(c: usize, half: usize, s: Segment) -> Result<Span, Bound> {
 }
 
 /// Whether any run overlaps `[lo, hi]`.
-fn overlaps(runs: &[(usize, usize)], lo: usize, hi: usize) -> bool {
+pub(crate) fn overlaps(runs: &[(usize, usize)], lo: usize, hi: usize) -> bool {
     let i = runs.partition_point(|r| r.1 < lo);
     runs.get(i).is_some_and(|r| r.0 <= hi)
 }

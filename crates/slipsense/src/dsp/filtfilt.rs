@@ -268,3 +268,111 @@ pub fn sosfiltfilt_into3(sos: &[[f64; 6]], x: [&[f64]; 3], out: [&mut [f64]; 3])
     }
     Ok(())
 }
+
+/// The state of the forward (causal) pass after the left odd extension of a signal whose first
+/// `padlen + 1` samples are `head`: the state batch [`sosfiltfilt`] has when it reaches the
+/// signal's first sample. Filtering the signal on from here with [`sosfilt_in_place`] gives
+/// batch's forward output bit for bit (same operations in the same order). Errors: `head`
+/// shorter than `padlen + 1`, or invalid sections.
+pub fn forward_state_at_start(sos: &[[f64; 6]], head: &[f64]) -> Result<Vec<[f64; 2]>, DspError> {
+    validate(sos)?;
+    let pl = padlen(sos);
+    let Some(&first) = head.first().filter(|_| head.len() > pl) else {
+        return Err(DspError::TooShort { len: head.len(), padlen: pl });
+    };
+    let mut left: Vec<f64> = head[1..=pl].iter().rev().map(|&v| 2.0 * first - v).collect();
+    let zi = sosfilt_zi(sos);
+    let mut state = vec![[0.0; 2]; sos.len()];
+    init(&mut state, &zi, left.first().copied().unwrap_or(first));
+    sosfilt_in_place(sos, &mut state, &mut left);
+    Ok(state)
+}
+
+/// How the backward pass of [`sosfilt_backward`] starts.
+#[derive(Debug, Clone, Copy)]
+pub enum BackwardStart<'a> {
+    /// The signal goes on past the slice: start from the steady state of its last forward
+    /// value. The first outputs are off by a transient that decays as `|p_max|^k` after `k`
+    /// samples; callers drop a margin of them ([`margin`]).
+    Cut,
+    /// The slice ends at the signal's end: batch's odd extension. `raw_tail` holds the last
+    /// `padlen + 1` raw input samples and `state` the forward state after the last one.
+    End {
+        /// The last `padlen + 1` raw samples of the signal.
+        raw_tail: &'a [f64],
+        /// The forward pass's state after the last sample.
+        state: &'a [[f64; 2]],
+    },
+}
+
+/// The backward pass of the zero-phase filter, in place, over `fwd` (forward outputs): the
+/// tail of batch [`sosfiltfilt`]'s backward pass when `start` is [`BackwardStart::End`] (bit for
+/// bit), or its approximation after a margin when [`BackwardStart::Cut`]. `zi` is
+/// [`sosfilt_zi`]`(sos)`; `scratch` (the extension) and `state` are reused, so that a stream
+/// allocates nothing per call. Errors: a `raw_tail` shorter than `padlen + 1`, or `zi` of
+/// another length than `sos`.
+pub fn sosfilt_backward(
+    sos: &[[f64; 6]],
+    zi: &[[f64; 2]],
+    fwd: &mut [f64],
+    start: BackwardStart,
+    scratch: &mut Vec<f64>,
+    state: &mut Vec<[f64; 2]>,
+) -> Result<(), DspError> {
+    if zi.len() != sos.len() {
+        return Err(DspError::LengthMismatch { input: sos.len(), output: zi.len() });
+    }
+    state.clear();
+    state.resize(sos.len(), [0.0; 2]);
+    match start {
+        BackwardStart::Cut => {
+            let Some(&last) = fwd.last() else { return Ok(()) };
+            init(state, zi, last);
+        }
+        BackwardStart::End { raw_tail, state: fstate } => {
+            let pl = padlen(sos);
+            let n = raw_tail.len();
+            if n <= pl {
+                return Err(DspError::TooShort { len: n, padlen: pl });
+            }
+            let last = raw_tail[n - 1];
+            scratch.clear();
+            scratch.extend(raw_tail[n - 1 - pl..n - 1].iter().rev().map(|&v| 2.0 * last - v));
+            if fstate.len() != sos.len() {
+                return Err(DspError::LengthMismatch { input: sos.len(), output: fstate.len() });
+            }
+            state.copy_from_slice(fstate);
+            sosfilt_in_place(sos, state, scratch);
+            init(state, zi, scratch.last().copied().unwrap_or(last));
+            run(sos, state, scratch.iter_mut().rev());
+        }
+    }
+    run(sos, state, fwd.iter_mut().rev());
+    Ok(())
+}
+
+/// The largest pole magnitude of the sections: the roots of `z^2 + a1 z + a2`.
+pub fn max_pole_magnitude(sos: &[[f64; 6]]) -> f64 {
+    sos.iter()
+        .map(|s| {
+            let (a1, a2) = (s[4], s[5]);
+            let disc = a1 * a1 - 4.0 * a2;
+            if disc < 0.0 {
+                a2.abs().sqrt() // complex pair: |z|^2 = a2
+            } else {
+                let r = disc.sqrt();
+                ((-a1 + r) / 2.0).abs().max(((-a1 - r) / 2.0).abs())
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The backward pass's margin, samples: `m = ceil(ln 1e-12 / ln |p_max|)`, after which a
+/// transient of the starting state has decayed below 1e-12 of its size.
+pub fn margin(sos: &[[f64; 6]]) -> usize {
+    let p = max_pole_magnitude(sos);
+    if !(p > 0.0 && p < 1.0) {
+        return 0;
+    }
+    (1e-12f64.ln() / p.ln()).ceil() as usize
+}

@@ -1,0 +1,1441 @@
+//! Online estimation: the batch pre-processing ([`crate::revolution`], METHOD.md §3) run on a
+//! stream of samples, one revolution at a time, and a model applied to each revolution as soon
+//! as its window and filter margin are in (issue 7, "Deliver 2").
+//!
+//! [`OnlinePreprocessor`] takes blocks of raw samples ([`Block`]) of any size and yields
+//! [`Event`]s: a [`Sample`] per usable revolution, a skip (with its reason) per skipped or lost
+//! revolution. [`OnlineEstimator`] turns these into [`Estimate`]s with a fitted [`Estimator`].
+//! Both call the same per-revolution steps as the batch path ([`Preprocessor`]: span, B/D, angle
+//! model, width, window, label); what differs is how the recording-wide quantities are had.
+//!
+//! **The zero-phase filter.** The forward pass runs continuously from each segment's first
+//! sample, from batch's state at that sample (its odd extension of the segment's first
+//! `padlen + 1` samples), so its output is batch's bit for bit. The backward pass runs over each
+//! newly complete stretch plus a margin `m = ceil(ln 1e-12 / ln |p_max|)` samples beyond it
+//! (`p_max` the filter's largest pole; about 290 for the paper's filter at 10 kHz), starting from
+//! the steady state of the last forward value; the margin's outputs are dropped and recomputed
+//! with the next stretch. So every zero-phase value agrees with batch's to about 1e-12 of the
+//! signal's scale. At a segment's end (a gap, a non-finite sample, or [`OnlinePreprocessor::finish`])
+//! the backward pass over the rest uses batch's odd extension and is batch's bit for bit.
+//!
+//! **Running calibration** (batch's recording-wide quantities, [`Calibration`]):
+//! - sample interval `dt`: the median of the first 1024 steps (batch: of the whole recording);
+//!   the filter is designed at `1/dt` once these are in. On a uniform clock the two agree to the
+//!   clock's rounding; on a jittered clock the filter differs by the difference of the medians.
+//! - encoder direction: the sign of the first segment's net angle once it has turned 180 deg
+//!   (batch: of the net angle over the recording).
+//! - az level `M`: the median of an evenly strided reservoir (at most 4096 values) of the
+//!   filtered az seen so far, first after 2048 samples, then updated every 8192 samples. A
+//!   passage's coarse centre is its minimum, so `M` only decides whether a dip is a passage;
+//!   batch's single `M` and the running one decide alike unless a dip's depth lies near a
+//!   quarter of either.
+//! - reference period: 360 deg over the encoder's mean rate so far, or the median of the last 64
+//!   passage spacings (batch: over the recording). It enters only the half-revolution test of
+//!   spurious passages, the first revolution steps, and the local period of a revolution without
+//!   single-revolution neighbours (then the span, without an encoder, differs from batch's).
+//! - the encoder's local period near a passage uses `dt` where batch uses the segment's mean
+//!   step; both round to the same revolution counts across breaks.
+//! - clipping: a run of `clip_run` identical raw values counts when it sits at the extreme of
+//!   its channel so far (batch: over the whole recording), so a run at a level exceeded only
+//!   later counts online and not in batch.
+//! - a window that leaves a complete span (a window wider than the span) is `edge` in batch
+//!   when the segment on that side ends at the recording's end, else a skip for the break; online
+//!   the right end of a segment still open counts as the recording's end.
+//!
+//! These settle within the first 2048 samples and the first revolutions; on the simulated
+//! recordings (uniform clock) online and batch agree to 1e-9 on every sample after at most the
+//! first 3 revolutions (tests/online_equality.rs).
+//!
+//! **Labels.** The stream carries no rig channels: `slip` and `fx_n` are `None`, `vx_kmh` and
+//! `fz_n` come from the [`RunMeta`] given (NaN if absent).
+//!
+//! **Latency** (in samples fed after the patch's coarse centre): with an encoder, half a
+//! revolution (the span's end) plus `m`; without, the next patch's span end plus `m`
+//! (about one and a half revolutions plus `m`): the angle model needs the next centre.
+//!
+//! **Memory.** The buffer holds the samples from about one revolution before the oldest
+//! revolution still pending; its vectors are drained in place, so steady state allocates only
+//! per revolution (the sample's run name, the model's input row), never per sample.
+
+use std::collections::VecDeque;
+
+use crate::dsp::{self, BackwardStart, DspError};
+use crate::learn::model::Estimator;
+use crate::learn::{LearnError, Matrix};
+use crate::revolution::{
+    overlaps, side_rate, Bound, Calibration, Channels, Labels, Outcome, Preprocessor, PreprocessConfig, PreprocessError,
+    Reason, Refined, RevolutionAt, RunMeta, Segment,
+};
+use crate::samples::Sample;
+
+/// Steps of the clock that give the sample interval.
+const DT_STEPS: usize = 1024;
+/// Filtered az samples before the first az level.
+const LEVEL_FIRST: usize = 2048;
+/// Filtered az samples between updates of the az level.
+const LEVEL_EVERY: usize = 8192;
+/// Values kept for the az level's median.
+const LEVEL_RESERVOIR: usize = 4096;
+/// Passage spacings kept for the reference period without an encoder.
+const SPACINGS: usize = 64;
+/// As batch's: entry and exit of a passage, fractions of the az level.
+const PASSAGE_ENTER: f64 = 0.25;
+const PASSAGE_EXIT: f64 = 0.35;
+/// As batch's angle tolerance for the span (deg).
+const ANGLE_EPS_DEG: f64 = 1e-9;
+/// The buffer is drained once this many samples before the oldest needed one have piled up.
+const DRAIN_AT: usize = 1 << 15;
+
+/// A block of raw samples, in time order: the channels of a recording (INTERFACES.md), all of
+/// the same length. A block may hold any number of samples, and a stream any number of blocks.
+#[derive(Debug, Clone, Copy)]
+pub struct Block<'a> {
+    /// DAQ times, s, strictly increasing across blocks.
+    pub t_s: &'a [f64],
+    /// Circumferential acceleration, g.
+    pub ax_g: &'a [f64],
+    /// Lateral acceleration, g.
+    pub ay_g: &'a [f64],
+    /// Radial acceleration, g.
+    pub az_g: &'a [f64],
+    /// Encoder angle, deg; `None` without an encoder (then for the whole stream).
+    pub angle_deg: Option<&'a [f64]>,
+}
+
+/// Why a revolution gave no sample (the batch path's skip reasons, [`crate::revolution::Skipped`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SkipReason {
+    /// No usable patch (no B/D, or a revolution without a passage).
+    NoPatch,
+    /// Patch width outside the configured range.
+    Width,
+    /// The revolution touches a time gap.
+    Gap,
+    /// The revolution holds clipped samples.
+    Saturation,
+    /// The revolution touches a non-finite sample.
+    Nan,
+}
+
+impl SkipReason {
+    /// The name used in `flag` (`skip:<name>`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SkipReason::NoPatch => "no_patch",
+            SkipReason::Width => "width",
+            SkipReason::Gap => "gap",
+            SkipReason::Saturation => "saturation",
+            SkipReason::Nan => "nan",
+        }
+    }
+
+    /// The `flag` of an estimate of a revolution skipped for this reason.
+    pub fn flag(self) -> &'static str {
+        match self {
+            SkipReason::NoPatch => "skip:no_patch",
+            SkipReason::Width => "skip:width",
+            SkipReason::Gap => "skip:gap",
+            SkipReason::Saturation => "skip:saturation",
+            SkipReason::Nan => "skip:nan",
+        }
+    }
+
+    fn of(r: Reason) -> SkipReason {
+        match r {
+            Reason::NoPatch => SkipReason::NoPatch,
+            Reason::Width => SkipReason::Width,
+            Reason::Gap => SkipReason::Gap,
+            Reason::Saturation => SkipReason::Saturation,
+            Reason::Nan => SkipReason::Nan,
+        }
+    }
+}
+
+/// What the online pre-processing yields, in revolution order.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// A usable revolution, as batch's sample row.
+    Sample(Sample),
+    /// A revolution without a sample. `t_s` is its passage's coarse centre time, or NaN for a
+    /// revolution lost without a passage (inside a segment or across a break).
+    Skip {
+        /// Revolution index.
+        revolution: usize,
+        /// Time, s, or NaN.
+        t_s: f64,
+        /// Why.
+        reason: SkipReason,
+    },
+}
+
+/// Errors of the online path; each names the sample (counted from the stream's first, 0-based)
+/// or the setting.
+#[derive(Debug, thiserror::Error)]
+pub enum OnlineError {
+    /// A setting is invalid.
+    #[error(transparent)]
+    Config(#[from] PreprocessError),
+    /// A block's channels have different lengths.
+    #[error("block starting at sample {start}: channel {channel} has {len} samples, t_s has {expected}")]
+    BlockLength {
+        /// First sample of the block.
+        start: usize,
+        /// The channel.
+        channel: &'static str,
+        /// Its length.
+        len: usize,
+        /// The time channel's length.
+        expected: usize,
+    },
+    /// The encoder channel appeared or disappeared mid-stream.
+    #[error("block starting at sample {start}: angle_deg present in some blocks and not in others")]
+    EncoderPresence {
+        /// First sample of the block.
+        start: usize,
+    },
+    /// A time is non-finite.
+    #[error("sample {index}: non-finite time {value}")]
+    NonFiniteTime {
+        /// The sample.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// Time does not increase.
+    #[error("sample {index}: time not increasing ({prev} s then {next} s)")]
+    TimeNotIncreasing {
+        /// The sample.
+        index: usize,
+        /// The previous time.
+        prev: f64,
+        /// This one.
+        next: f64,
+    },
+    /// The filter could not be designed at the stream's sample rate.
+    #[error("low-pass filter at the stream's sample rate: {0}")]
+    Filter(#[from] DspError),
+    /// The model could not predict.
+    #[error("model: {0}")]
+    Model(#[from] LearnError),
+}
+
+/// The samples kept: raw channels, the unwrapped and rolled encoder angle, the forward-filtered
+/// and the zero-phase-filtered axes. Index `i` of each vector is stream sample `base + i`.
+#[derive(Debug, Default)]
+struct Buffer {
+    base: usize,
+    t: Vec<f64>,
+    raw: [Vec<f64>; 3],
+    angle: Vec<f64>,
+    unwrapped: Vec<f64>,
+    theta: Vec<f64>,
+    fwd: [Vec<f64>; 3],
+    zp: [Vec<f64>; 3],
+}
+
+impl Buffer {
+
+    /// Forget the samples before `keep_from` (moved in place: no allocation).
+    fn drain_to(&mut self, keep_from: usize) {
+        let k = keep_from.saturating_sub(self.base).min(self.t.len());
+        if k == 0 {
+            return;
+        }
+        let all = [&mut self.t, &mut self.angle, &mut self.unwrapped, &mut self.theta];
+        for v in all {
+            v.drain(..k.min(v.len()));
+        }
+        for v in self.raw.iter_mut().chain(self.fwd.iter_mut()).chain(self.zp.iter_mut()) {
+            v.drain(..k.min(v.len()));
+        }
+        self.base += k;
+    }
+}
+
+/// A segment: a stretch of finite samples without a gap, `[a, b)` in stream indices.
+#[derive(Debug, Clone, Copy)]
+struct OSeg {
+    id: usize,
+    a: usize,
+    /// End, once the segment has closed.
+    b: Option<usize>,
+    left: Bound,
+    /// What lies beyond its end, once known (the next kept segment's left bound, or the end).
+    right: Option<Bound>,
+    /// Unwrapped encoder angle at the segment's first sample.
+    theta_a: f64,
+    /// Time of the segment's first sample, s.
+    t_a: f64,
+    /// A passage was still open at the segment's end (an edge if the recording ends there);
+    /// `Some(true)` until the right bound is known.
+    cut_open: Option<bool>,
+}
+
+/// A patch passage (a revolution candidate) and what has been found of it.
+#[derive(Debug, Clone, Copy)]
+struct OCand {
+    seg: usize,
+    c: usize,
+    t_at_c: f64,
+    theta_at_c: f64,
+    depth: f64,
+    step: usize,
+    period_s: Option<f64>,
+    rev: Option<usize>,
+    /// Refinement, in stream indices.
+    refined: Option<Result<Refined, Outcome>>,
+    /// Index up to which the right half-span has been searched for (encoder), to resume there.
+    searched: usize,
+    /// The spacing to the previous candidate, s, when that is one revolution back.
+    back: Option<f64>,
+}
+
+/// The online pre-processing of one stream (one run): blocks in, [`Event`]s out.
+#[derive(Debug)]
+pub struct OnlinePreprocessor {
+    cfg: PreprocessConfig,
+    meta: RunMeta,
+    run: String,
+    has_encoder: Option<bool>,
+    n_in: usize,
+    last_t: Option<f64>,
+    buf: Buffer,
+    // Calibration.
+    pre: Option<Preprocessor>,
+    zi: Vec<[f64; 2]>,
+    padlen: usize,
+    margin: usize,
+    dir: Option<f64>,
+    level: Option<f64>,
+    reservoir: Vec<f64>,
+    stride: usize,
+    zp_count: usize,
+    level_scratch: Vec<f64>,
+    enc_net: f64,
+    enc_time: f64,
+    spacings: VecDeque<f64>,
+    // Segments.
+    seg: Option<OSeg>,
+    kept: bool,
+    seg_count: usize,
+    any_kept: bool,
+    nan_since_kept: bool,
+    /// The last closed kept segment, until its right bound is known.
+    /// Closed kept segments still referred to (the last one's right bound may be unknown).
+    segs: VecDeque<OSeg>,
+    fstate: [Vec<[f64; 2]>; 3],
+    fwd_done: usize,
+    zp_done: usize,
+    theta_done: usize,
+    turns: f64,
+    // Clipping.
+    lo: [f64; 3],
+    hi: [f64; 3],
+    same: [(usize, f64); 3],
+    over_start: Option<usize>,
+    clips: Vec<(usize, usize)>,
+    // Passages and revolutions.
+    scan_pos: usize,
+    open: Option<(usize, f64, usize)>,
+    tentative: Option<OCand>,
+    queue: VecDeque<OCand>,
+    prev: Option<OCand>,
+    last_accepted: Option<OCand>,
+    local: Option<f64>,
+    edge: usize,
+    events: VecDeque<Event>,
+    finished: bool,
+    vz: Vec<f64>,
+    scratch: Vec<f64>,
+    bstate: Vec<[f64; 2]>,
+    tmp: Vec<f64>,
+}
+
+impl OnlinePreprocessor {
+    /// A new stream pre-processed with `cfg` (validated here); `meta` names the run and gives
+    /// its nominal speed and load for the sample rows.
+    pub fn new(cfg: &PreprocessConfig, meta: RunMeta) -> Result<OnlinePreprocessor, OnlineError> {
+        cfg.validate()?;
+        let run = if meta.run.is_empty() { "stream".to_string() } else { meta.run.clone() };
+        Ok(OnlinePreprocessor {
+            cfg: cfg.clone(),
+            meta,
+            run,
+            has_encoder: None,
+            n_in: 0,
+            last_t: None,
+            buf: Buffer::default(),
+            pre: None,
+            zi: Vec::new(),
+            padlen: 0,
+            margin: 0,
+            dir: None,
+            level: None,
+            reservoir: Vec::with_capacity(LEVEL_RESERVOIR),
+            stride: 1,
+            zp_count: 0,
+            level_scratch: Vec::with_capacity(LEVEL_RESERVOIR),
+            enc_net: 0.0,
+            enc_time: 0.0,
+            spacings: VecDeque::with_capacity(SPACINGS),
+            seg: None,
+            kept: false,
+            seg_count: 0,
+            any_kept: false,
+            nan_since_kept: false,
+            segs: VecDeque::new(),
+            fstate: [Vec::new(), Vec::new(), Vec::new()],
+            fwd_done: 0,
+            zp_done: 0,
+            theta_done: 0,
+            turns: 0.0,
+            lo: [f64::INFINITY; 3],
+            hi: [f64::NEG_INFINITY; 3],
+            same: [(0, f64::NAN); 3],
+            over_start: None,
+            clips: Vec::new(),
+            scan_pos: 0,
+            open: None,
+            tentative: None,
+            queue: VecDeque::new(),
+            prev: None,
+            last_accepted: None,
+            local: None,
+            edge: 0,
+            events: VecDeque::new(),
+            finished: false,
+            vz: Vec::new(),
+            scratch: Vec::new(),
+            bstate: Vec::new(),
+            tmp: Vec::new(),
+        })
+    }
+
+    /// The backward pass's margin, samples (0 until the filter is designed).
+    pub fn margin(&self) -> usize {
+        self.margin
+    }
+
+    /// The calibration in force (`None` before the first 1024 steps are in).
+    pub fn calibration(&self) -> Option<&Calibration> {
+        self.pre.as_ref().map(Preprocessor::calibration)
+    }
+
+    /// Incomplete revolutions at the stream's start (and, after [`OnlinePreprocessor::finish`],
+    /// end): neither samples nor skips, as batch's `edge`.
+    pub fn edge(&self) -> usize {
+        self.edge
+    }
+
+    /// Samples fed so far.
+    pub fn samples_fed(&self) -> usize {
+        self.n_in
+    }
+
+    /// Feed a block; the events it completes can then be taken with
+    /// [`OnlinePreprocessor::next_event`]. Errors name the sample at fault; after an error the
+    /// stream is left as it was before the block's first bad sample (the samples before it are in).
+    pub fn push(&mut self, block: &Block) -> Result<(), OnlineError> {
+        let n = block.t_s.len();
+        let start = self.n_in;
+        for (channel, len) in [("ax_g", block.ax_g.len()), ("ay_g", block.ay_g.len()), ("az_g", block.az_g.len())]
+            .into_iter()
+            .chain(block.angle_deg.map(|a| ("angle_deg", a.len())))
+        {
+            if len != n {
+                return Err(OnlineError::BlockLength { start, channel, len, expected: n });
+            }
+        }
+        if n == 0 {
+            return Ok(());
+        }
+        match self.has_encoder {
+            None => self.has_encoder = Some(block.angle_deg.is_some()),
+            Some(e) if e != block.angle_deg.is_some() => return Err(OnlineError::EncoderPresence { start }),
+            _ => {}
+        }
+        if self.finished {
+            return Ok(());
+        }
+        // Take the samples up to the first bad time, then fail naming it.
+        let mut bad = None;
+        let mut take = n;
+        for (j, &v) in block.t_s.iter().enumerate() {
+            if !v.is_finite() {
+                bad = Some(OnlineError::NonFiniteTime { index: start + j, value: v });
+            } else if let Some(p) = self.last_t.filter(|&p| v <= p) {
+                bad = Some(OnlineError::TimeNotIncreasing { index: start + j, prev: p, next: v });
+            }
+            if bad.is_some() {
+                take = j;
+                break;
+            }
+            self.last_t = Some(v);
+        }
+        self.buf.t.extend_from_slice(&block.t_s[..take]);
+        self.buf.raw[0].extend_from_slice(&block.ax_g[..take]);
+        self.buf.raw[1].extend_from_slice(&block.ay_g[..take]);
+        self.buf.raw[2].extend_from_slice(&block.az_g[..take]);
+        if let Some(a) = block.angle_deg {
+            self.buf.angle.extend_from_slice(&a[..take]);
+        }
+        let from = self.n_in;
+        self.n_in += take;
+        self.advance(from, false)?;
+        match bad {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    /// The end of the stream: close the last segment (batch's odd extension) and yield what
+    /// remains. Further blocks are ignored.
+    pub fn finish(&mut self) -> Result<(), OnlineError> {
+        if self.finished {
+            return Ok(());
+        }
+        self.advance(self.n_in, true)?;
+        self.finished = true;
+        Ok(())
+    }
+
+    /// The next completed event, in revolution order.
+    pub fn next_event(&mut self) -> Option<Event> {
+        self.events.pop_front()
+    }
+
+    /// Design the filter once the first steps are in (or at the end), then run every sample
+    /// from `from` through the steps.
+    fn advance(&mut self, from: usize, end: bool) -> Result<(), OnlineError> {
+        let mut from = from;
+        if self.pre.is_none() {
+            let n = self.buf.t.len();
+            if n < DT_STEPS + 1 && !end {
+                return Ok(());
+            }
+            if n < 3 {
+                return Ok(());
+            }
+            let steps = (n - 1).min(DT_STEPS);
+            self.tmp.clear();
+            self.tmp.extend((0..steps).map(|i| self.buf.t[i + 1] - self.buf.t[i]));
+            let dt = median_of(&mut self.tmp);
+            let sos = dsp::butter_lowpass_sos(self.cfg.filter_order, self.cfg.cutoff_hz, 1.0 / dt)?;
+            self.zi = dsp::sosfilt_zi(&sos);
+            self.padlen = dsp::padlen(&sos);
+            self.margin = dsp::margin(&sos);
+            let cal = Calibration { dt, sos, level: f64::NAN, period_ref_s: f64::NAN, encoder_dir: None };
+            self.pre = Some(Preprocessor::new(&self.cfg, cal)?);
+            from = self.buf.base;
+        }
+        for i in from..self.n_in {
+            self.ingest(i)?;
+        }
+        if end {
+            self.close_segment(self.n_in)?;
+            let tail = if self.nan_since_kept { Bound::Nan } else { Bound::End };
+            self.resolve_right(tail);
+        } else {
+            self.finalise_zero_phase()?;
+        }
+        self.process()?;
+        self.prune();
+        Ok(())
+    }
+
+    fn dt(&self) -> f64 {
+        self.pre.as_ref().map_or(f64::NAN, |p| p.calibration().dt)
+    }
+
+    /// One raw sample through segmentation, clipping, the encoder and the forward pass.
+    fn ingest(&mut self, i: usize) -> Result<(), OnlineError> {
+        let k = i - self.buf.base;
+        let x = [self.buf.raw[0][k], self.buf.raw[1][k], self.buf.raw[2][k]];
+        let ang = self.buf.angle.get(k).copied();
+        let ok = x.iter().all(|v| v.is_finite()) && ang.is_none_or(f64::is_finite);
+        let gap_dt = self.dt() * self.cfg.gap_factor;
+        // Keep every per-sample vector as long as the raw ones.
+        self.buf.unwrapped.push(0.0);
+        self.buf.theta.push(0.0);
+        for c in 0..3 {
+            self.buf.fwd[c].push(0.0);
+            self.buf.zp[c].push(0.0);
+        }
+        if !ok {
+            if self.seg.is_some() {
+                self.close_segment(i)?;
+            }
+            self.close_over(i);
+            self.nan_since_kept = true;
+            return Ok(());
+        }
+        if let Some(s) = self.seg {
+            if k > 0 && self.buf.t[k] - self.buf.t[k - 1] > gap_dt && i > s.a {
+                self.close_segment(i)?;
+                self.close_over(i);
+            }
+        }
+        if self.seg.is_none() {
+            self.seg = Some(OSeg {
+                id: self.seg_count,
+                a: i,
+                b: None,
+                left: Bound::End,
+                right: None,
+                theta_a: 0.0,
+                t_a: self.buf.t[k],
+                cut_open: None,
+            });
+            self.kept = false;
+            self.turns = 0.0;
+        }
+        self.track_clipping(i, x);
+        let Some(s) = self.seg else { return Ok(()) };
+        // Encoder: a + whole turns, as batch.
+        if let Some(a) = ang {
+            if i > s.a {
+                let d = a - self.buf.angle[k - 1];
+                if !(-180.0..=180.0).contains(&d) {
+                    self.turns -= 360.0 * (d / 360.0).round();
+                }
+                self.buf.unwrapped[k] = a + self.turns;
+            } else {
+                self.buf.unwrapped[k] = a;
+            }
+        }
+        let len = i + 1 - s.a;
+        if !self.kept && len == self.padlen + 1 {
+            self.keep_segment()?;
+        } else if self.kept {
+            self.forward(i, i + 1);
+        }
+        Ok(())
+    }
+
+    /// The running segment has reached `padlen + 1` samples: it is kept (batch keeps runs of at
+    /// least that length), its left bound is known, and so is the previous one's right bound.
+    fn keep_segment(&mut self) -> Result<(), OnlineError> {
+        let Some(mut s) = self.seg else { return Ok(()) };
+        let left = if !self.any_kept && !self.nan_since_kept {
+            Bound::End
+        } else if self.nan_since_kept {
+            Bound::Nan
+        } else {
+            Bound::Gap
+        };
+        s.left = left;
+        s.id = self.seg_count;
+        self.seg_count += 1;
+        self.resolve_right(left);
+        self.any_kept = true;
+        self.nan_since_kept = false;
+        self.kept = true;
+        let ka = s.a - self.buf.base;
+        s.theta_a = self.buf.unwrapped[ka];
+        self.seg = Some(s);
+        let head_end = ka + self.padlen + 1;
+        let sos = self.sos().to_vec();
+        for c in 0..3 {
+            self.fstate[c] = dsp::forward_state_at_start(&sos, &self.buf.raw[c][ka..head_end])?;
+        }
+        self.fwd_done = s.a;
+        self.zp_done = s.a;
+        self.theta_done = s.a;
+        self.scan_pos = s.a;
+        self.open = None;
+        self.forward(s.a, s.a + self.padlen + 1);
+        Ok(())
+    }
+
+    fn sos(&self) -> &[[f64; 6]] {
+        self.pre.as_ref().map_or(&[], |p| &p.calibration().sos[..])
+    }
+
+    /// The forward pass over `[from, to)` (stream indices), continuing the segment's state.
+    fn forward(&mut self, from: usize, to: usize) {
+        let (a, b) = (from - self.buf.base, to - self.buf.base);
+        let Some(pre) = self.pre.as_ref() else { return };
+        let sos = &pre.calibration().sos;
+        for c in 0..3 {
+            let (raw, fwd) = (&self.buf.raw[c], &mut self.buf.fwd[c]);
+            fwd[a..b].copy_from_slice(&raw[a..b]);
+            dsp::sosfilt_in_place(sos, &mut self.fstate[c], &mut fwd[a..b]);
+        }
+        self.fwd_done = to;
+    }
+
+    /// The backward pass over the forward outputs not yet final, leaving the last `margin` for
+    /// the next call.
+    fn finalise_zero_phase(&mut self) -> Result<(), OnlineError> {
+        if !self.kept {
+            return Ok(());
+        }
+        let target = self.fwd_done.saturating_sub(self.margin);
+        if target <= self.zp_done {
+            return Ok(());
+        }
+        self.backward(self.zp_done, target, None)?;
+        Ok(())
+    }
+
+    /// Zero-phase values for `[from, to)`: the backward pass over `[from, fwd_done)` from a cut
+    /// (`end = None`), or from the segment's odd extension ending at `end`.
+    fn backward(&mut self, from: usize, to: usize, end: Option<usize>) -> Result<(), OnlineError> {
+        let base = self.buf.base;
+        let Some(pre) = self.pre.as_ref() else { return Ok(()) };
+        let sos = &pre.calibration().sos;
+        let stop = end.unwrap_or(self.fwd_done);
+        let (a, e, z) = (from - base, stop - base, to - base);
+        for c in 0..3 {
+            self.tmp.clear();
+            self.tmp.extend_from_slice(&self.buf.fwd[c][a..e]);
+            let start = match end {
+                None => BackwardStart::Cut,
+                Some(_) => {
+                    let tail = &self.buf.raw[c][e - self.padlen - 1..e];
+                    BackwardStart::End { raw_tail: tail, state: &self.fstate[c] }
+                }
+            };
+            dsp::sosfilt_backward(sos, &self.zi, &mut self.tmp, start, &mut self.scratch, &mut self.bstate)?;
+            self.buf.zp[c][a..z].copy_from_slice(&self.tmp[..z - a]);
+        }
+        // The level reservoir: every `stride`-th zero-phase az value.
+        for i in from..to {
+            if self.zp_count % self.stride == 0 {
+                if self.reservoir.len() == LEVEL_RESERVOIR {
+                    let mut j = 0;
+                    self.reservoir.retain(|_| {
+                        j += 1;
+                        j % 2 == 1
+                    });
+                    self.stride *= 2;
+                }
+                if self.zp_count % self.stride == 0 {
+                    self.reservoir.push(self.buf.zp[2][i - base]);
+                }
+            }
+            self.zp_count += 1;
+            if self.zp_count == LEVEL_FIRST || (self.zp_count > LEVEL_FIRST && self.zp_count % LEVEL_EVERY == 0) {
+                self.level_scratch.clear();
+                self.level_scratch.extend_from_slice(&self.reservoir);
+                let m = median_of(&mut self.level_scratch);
+                self.level = (m > 0.0).then_some(m);
+            }
+        }
+        self.zp_done = to;
+        self.fill_theta()?;
+        self.scan();
+        Ok(())
+    }
+
+    /// The rolled encoder angle up to the zero-phase mark, once the direction is known.
+    fn fill_theta(&mut self) -> Result<(), OnlineError> {
+        let Some(s) = self.seg.filter(|_| self.kept) else { return Ok(()) };
+        if self.has_encoder != Some(true) {
+            return Ok(());
+        }
+        let base = self.buf.base;
+        if self.dir.is_none() {
+            let net = self.buf.unwrapped[self.fwd_done - 1 - base] - s.theta_a;
+            if net.abs() >= 180.0 || (s.b.is_some() && net != 0.0) {
+                self.dir = Some(net.signum());
+            } else {
+                return Ok(());
+            }
+        }
+        let dir = self.dir.unwrap_or(1.0);
+        let to = self.fwd_done;
+        for i in self.theta_done.max(s.a)..to {
+            self.buf.theta[i - base] = dir * self.buf.unwrapped[i - base];
+        }
+        self.theta_done = to;
+        Ok(())
+    }
+
+    /// Passages in the zero-phase az from the scan mark to the zero-phase mark (batch's
+    /// hysteresis), once the az level (and, with an encoder, the direction) is known.
+    fn scan(&mut self) {
+        let Some(level) = self.level else { return };
+        if self.has_encoder == Some(true) && self.dir.is_none() {
+            return;
+        }
+        let Some(s) = self.seg.filter(|_| self.kept) else { return };
+        let (enter, exit) = (PASSAGE_ENTER * level, PASSAGE_EXIT * level);
+        let base = self.buf.base;
+        for i in self.scan_pos.max(s.a)..self.zp_done {
+            let v = self.buf.zp[2][i - base];
+            match self.open {
+                None => {
+                    if v < enter {
+                        self.open = Some((i, v, i));
+                    }
+                }
+                Some((r0, d, at)) => {
+                    if v > exit {
+                        self.open = None;
+                        self.passage(s, r0, false, d, at);
+                    } else if v < d {
+                        self.open = Some((r0, v, i));
+                    }
+                }
+            }
+        }
+        self.scan_pos = self.zp_done;
+    }
+
+    /// A passage `[r0, ..)` of segment `s` with its minimum `depth` at `at`; `cut_right`: still
+    /// open at the segment's end.
+    fn passage(&mut self, s: OSeg, r0: usize, cut_right: bool, depth: f64, at: usize) {
+        let cut_left = r0 == s.a;
+        if (cut_left && s.left == Bound::End) || (cut_right && s.right == Some(Bound::End)) {
+            self.edge += 1;
+            return;
+        }
+        if cut_left || cut_right {
+            // A passage cut by an inner break belongs to the revolutions lost to that break.
+            return;
+        }
+        let k = at - self.buf.base;
+        let cand = OCand {
+            seg: s.id,
+            c: at,
+            t_at_c: self.buf.t[k],
+            theta_at_c: self.buf.theta[k],
+            depth,
+            step: 0,
+            period_s: None,
+            rev: None,
+            refined: None,
+            searched: at,
+            back: None,
+        };
+        let t_c = cand.t_at_c;
+        // Spacing of successive passages (before dropping spurious ones, as batch).
+        if let Some(p) = self.tentative.filter(|p| p.seg == cand.seg) {
+            if self.spacings.len() == SPACINGS {
+                self.spacings.pop_front();
+            }
+            self.spacings.push_back(t_c - p.t_at_c);
+        }
+        // Batch's drop_spurious: within half a revolution of the last one, keep the deeper.
+        match self.tentative {
+            Some(last) if last.seg == cand.seg && self.revs_between(&last, &cand) < 0.5 => {
+                if cand.depth < last.depth {
+                    self.tentative = Some(cand);
+                }
+            }
+            Some(last) => {
+                self.accept(last);
+                self.tentative = Some(cand);
+            }
+            None => self.tentative = Some(cand),
+        }
+    }
+
+    fn period_ref(&self) -> f64 {
+        if self.has_encoder == Some(true) {
+            let (net, time) = self.encoder_totals();
+            360.0 / (net / time)
+        } else {
+            self.tmp_median_spacing()
+        }
+    }
+
+    /// Net rolled angle and time over the kept segments so far.
+    fn encoder_totals(&self) -> (f64, f64) {
+        let mut net = self.enc_net;
+        let mut time = self.enc_time;
+        if let Some(s) = self.seg.filter(|s| self.kept && s.b.is_none()) {
+            let base = self.buf.base;
+            let last = self.fwd_done - 1;
+            net += (self.buf.unwrapped[last - base] - s.theta_a).abs();
+            time += self.buf.t[last - base] - s.t_a;
+        }
+        (net, time)
+    }
+
+    fn tmp_median_spacing(&self) -> f64 {
+        let mut v: Vec<f64> = self.spacings.iter().copied().collect();
+        median_of(&mut v)
+    }
+
+    fn revs_between(&self, a: &OCand, b: &OCand) -> f64 {
+        if self.has_encoder == Some(true) {
+            (b.theta_at_c - a.theta_at_c) / 360.0
+        } else {
+            (b.t_at_c - a.t_at_c) / self.local_or_ref_for_spurious()
+        }
+    }
+
+    fn local_or_ref_for_spurious(&self) -> f64 {
+        let p = self.tmp_median_spacing();
+        if p.is_finite() {
+            p
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// A passage that is not spurious: its revolution step (batch's assign_revolutions, first
+    /// loop), and without an encoder the previous candidate's period (which needs this step).
+    fn accept(&mut self, mut cand: OCand) {
+        if self.local.is_none() {
+            let p = self.period_ref();
+            self.local = p.is_finite().then_some(p);
+        }
+        let enc = self.has_encoder == Some(true);
+        cand.step = match self.last_accepted {
+            Some(p) if p.seg == cand.seg => {
+                let r = if enc {
+                    (cand.theta_at_c - p.theta_at_c) / 360.0
+                } else {
+                    (cand.t_at_c - p.t_at_c) / self.local.unwrap_or(cand.t_at_c - p.t_at_c)
+                };
+                let steps = (r.round() as usize).max(1);
+                if steps == 1 {
+                    self.local = Some(if enc { (cand.t_at_c - p.t_at_c) / r } else { cand.t_at_c - p.t_at_c });
+                }
+                if steps == 1 {
+                    cand.back = Some(cand.t_at_c - p.t_at_c);
+                }
+                steps
+            }
+            _ => 0,
+        };
+        if !enc {
+            let fwd = (cand.step == 1).then_some(cand.t_at_c);
+            self.settle_last_period(fwd);
+        }
+        self.last_accepted = Some(cand);
+        self.queue.push_back(cand);
+    }
+
+    /// Without an encoder: the period of the last queued candidate, from its single-revolution
+    /// spacings, the next one's centre time `next_t` when that is one revolution on.
+    fn settle_last_period(&mut self, next_t: Option<f64>) {
+        let fallback = self.period_ref();
+        let Some(last) = self.queue.back_mut() else { return };
+        if last.period_s.is_some() {
+            return;
+        }
+        let mut sum = 0.0;
+        let mut m = 0.0;
+        if let Some(b) = last.back {
+            sum += b;
+            m += 1.0;
+        }
+        if let Some(t) = next_t {
+            sum += t - last.t_at_c;
+            m += 1.0;
+        }
+        last.period_s = Some(if m > 0.0 { sum / m } else { fallback });
+    }
+
+    /// Close the running segment at `end` (exclusive): batch's odd extension for the rest of its
+    /// zero-phase values, its last passages, its encoder totals.
+    fn close_segment(&mut self, end: usize) -> Result<(), OnlineError> {
+        let Some(mut s) = self.seg else { return Ok(()) };
+        // Runs of identical values end with the segment (batch's `close`).
+        for k in 0..3 {
+            let r = self.same[k];
+            if end - r.0 >= self.cfg.clip_run && !r.1.is_nan() && self.is_extreme(k, r.1) {
+                self.add_clip(r.0, end - 1);
+            }
+            self.same[k].1 = f64::NAN;
+        }
+        if !self.kept {
+            self.seg = None;
+            return Ok(());
+        }
+        let base = self.buf.base;
+        if self.has_encoder == Some(true) {
+            let net = self.buf.unwrapped[end - 1 - base] - s.theta_a;
+            if self.dir.is_none() && net != 0.0 {
+                self.dir = Some(net.signum());
+            }
+            self.enc_net += net;
+            self.enc_time += self.buf.t[end - 1 - base] - s.t_a;
+        }
+        self.fill_theta()?;
+        if end > self.zp_done {
+            self.backward(self.zp_done, end, Some(end))?;
+        }
+        if self.level.is_none() && !self.reservoir.is_empty() {
+            // A short stream: the level from what there is.
+            self.level_scratch.clear();
+            self.level_scratch.extend_from_slice(&self.reservoir);
+            let m = median_of(&mut self.level_scratch);
+            self.level = (m > 0.0).then_some(m);
+            self.scan_pos = s.a;
+            self.open = None;
+            self.scan();
+        }
+        s.b = Some(end);
+        s.cut_open = self.open.take().map(|(r0, _, _)| r0 != s.a || s.left != Bound::End);
+        if s.cut_open.is_none() || s.cut_open == Some(false) {
+            // A passage open at both ends of a segment that starts the recording is an edge.
+            if s.cut_open == Some(false) {
+                self.edge += 1;
+            }
+            s.cut_open = None;
+        }
+        if let Some(t) = self.tentative.take() {
+            self.accept(t);
+        }
+        if self.has_encoder != Some(true) {
+            self.settle_last_period(None);
+        }
+        self.segs.push_back(s);
+        self.seg = None;
+        self.kept = false;
+        Ok(())
+    }
+
+    /// The right bound of the last closed segment is now known.
+    fn resolve_right(&mut self, bound: Bound) {
+        if let Some(s) = self.segs.back_mut().filter(|s| s.right.is_none()) {
+            s.right = Some(bound);
+            // A passage open at its end: edge at the recording's end, else lost to the break.
+            if s.cut_open.take().is_some() && bound == Bound::End {
+                self.edge += 1;
+            }
+        }
+    }
+
+    fn is_extreme(&self, k: usize, v: f64) -> bool {
+        self.hi[k] > self.lo[k] && (v == self.hi[k] || v == self.lo[k])
+    }
+
+    /// Insert the clipped run `[a, b]`, keeping the runs sorted and merged.
+    fn add_clip(&mut self, a: usize, b: usize) {
+        let i = self.clips.partition_point(|r| r.0 < a);
+        self.clips.insert(i, (a, b));
+        let mut merged: Vec<(usize, usize)> = Vec::with_capacity(self.clips.len());
+        for &r in &self.clips {
+            match merged.last_mut() {
+                Some(last) if r.0 <= last.1 + 1 => last.1 = last.1.max(r.1),
+                _ => merged.push(r),
+            }
+        }
+        self.clips = merged;
+    }
+
+    /// Batch's clipping tests on one valid raw sample: runs of identical values at the channel's
+    /// extreme (so far), and stretches at or over the saturation level.
+    fn track_clipping(&mut self, i: usize, x: [f64; 3]) {
+        let level = self.cfg.saturation_g.unwrap_or(f64::INFINITY);
+        let mut over = false;
+        for (k, &v) in x.iter().enumerate() {
+            self.lo[k] = self.lo[k].min(v);
+            self.hi[k] = self.hi[k].max(v);
+            let r = self.same[k];
+            if v != r.1 {
+                if i - r.0 >= self.cfg.clip_run && !r.1.is_nan() && self.is_extreme(k, r.1) {
+                    self.add_clip(r.0, i - 1);
+                }
+                self.same[k] = (i, v);
+            }
+            over |= v.abs() >= level;
+        }
+        match (over, self.over_start) {
+            (true, None) => self.over_start = Some(i),
+            (false, Some(o)) => {
+                self.add_clip(o, i - 1);
+                self.over_start = None;
+            }
+            _ => {}
+        }
+    }
+
+    /// A stretch over the saturation level ends before `i` (a break).
+    fn close_over(&mut self, i: usize) {
+        if let Some(o) = self.over_start.take() {
+            self.add_clip(o, i - 1);
+        }
+    }
+
+    /// The segment `id`, as the steps see it: `open` when it is still running.
+    fn segment(&self, id: usize) -> Option<(OSeg, bool)> {
+        if let Some(s) = self.seg.filter(|s| self.kept && s.id == id) {
+            return Some((s, true));
+        }
+        self.segs.iter().find(|s| s.id == id).map(|s| (*s, false))
+    }
+
+    /// Whether candidate `k` of the queue can be refined now: its period is known and its span
+    /// (and, with an encoder, its local period's half-revolution) is in.
+    fn ready(&mut self, k: usize) -> Option<(OSeg, f64)> {
+        let cand = *self.queue.get(k)?;
+        let (s, open) = self.segment(cand.seg)?;
+        if !open && s.right.is_none() {
+            return None;
+        }
+        let base = self.buf.base;
+        let dt = self.dt();
+        if self.has_encoder == Some(true) {
+            let q = ((0.25 * self.period_ref() / dt) as usize).max(1);
+            if open {
+                if cand.c + q >= self.zp_done {
+                    return None;
+                }
+                let tc = self.buf.theta[cand.c - base];
+                let mut j = cand.searched;
+                while j < self.zp_done && self.buf.theta[j - base] - tc < 180.0 - ANGLE_EPS_DEG {
+                    j += 1;
+                }
+                if let Some(c) = self.queue.get_mut(k) {
+                    c.searched = j;
+                }
+                if j >= self.zp_done {
+                    return None;
+                }
+                if s.left == Bound::End {
+                    // A span cut by the recording's start is the first 360 deg instead.
+                    let lo_reached = (s.a..=cand.c).rev().any(|i| tc - self.buf.theta[i - base] >= 180.0 - ANGLE_EPS_DEG);
+                    if !lo_reached {
+                        let t0 = self.buf.theta[s.a - base];
+                        let found = (s.a..self.zp_done).any(|i| self.buf.theta[i - base] - t0 >= 360.0 - ANGLE_EPS_DEG);
+                        if !found {
+                            return None;
+                        }
+                    }
+                }
+            }
+            // Batch's local_period_encoder, with dt for the segment's mean step.
+            let period_ref = self.period_ref();
+            let seg_end = s.b.unwrap_or(self.zp_done);
+            let lo = cand.c.saturating_sub(q).max(s.a);
+            let hi = (cand.c + q).min(seg_end - 1);
+            let th = |i: usize| self.buf.theta[i - base];
+            let tt = |i: usize| self.buf.t[i - base];
+            let rate = (th(hi) - th(lo)) / (tt(hi) - tt(lo));
+            let period = if rate > 0.0 && rate.is_finite() { 360.0 / rate } else { period_ref };
+            Some((s, period))
+        } else {
+            let period = cand.period_s?;
+            if open {
+                let half = (0.5 * period / dt).round() as usize;
+                if cand.c + half >= self.zp_done {
+                    return None;
+                }
+                if s.left == Bound::End && cand.c < s.a + half && s.a + 2 * half >= self.zp_done {
+                    return None;
+                }
+            }
+            Some((s, period))
+        }
+    }
+
+    /// The local view of segment `s` for the steps (indices into the buffer).
+    fn local_segment(&self, s: &OSeg) -> Segment {
+        let base = self.buf.base;
+        Segment {
+            a: s.a.max(base) - base,
+            b: s.b.unwrap_or(self.zp_done) - base,
+            left: s.left,
+            right: s.right.unwrap_or(Bound::End),
+        }
+    }
+
+    /// Refine what can be refined, then finish the revolutions at the queue's front in order.
+    fn process(&mut self) -> Result<(), OnlineError> {
+        let Some(pre) = self.pre.take() else { return Ok(()) };
+        let out = self.process_with(&pre);
+        self.pre = Some(pre);
+        out
+    }
+
+    fn process_with(&mut self, pre: &Preprocessor) -> Result<(), OnlineError> {
+        // Refine.
+        for k in 0..self.queue.len() {
+            if self.queue[k].refined.is_some() {
+                continue;
+            }
+            let Some((s, period)) = self.ready(k) else { break };
+            let base = self.buf.base;
+            let cand = self.queue[k];
+            let seg = self.local_segment(&s);
+            let mut vz = std::mem::take(&mut self.vz);
+            let ch = self.channels();
+            let clips = &self.clips;
+            let r = pre.refine(&ch, cand.c - base, seg, period, |lo, hi| overlaps(clips, lo + base, hi + base), &mut vz);
+            self.vz = vz;
+            let r = r.map(|r| Refined { lo: r.lo + base, hi: r.hi + base, ..r });
+            let c = &mut self.queue[k];
+            c.period_s = Some(period);
+            c.refined = Some(r);
+        }
+        // Finish in order.
+        while let Some(front) = self.queue.front().copied() {
+            let Some(refined) = front.refined else { break };
+            let enc = self.has_encoder == Some(true);
+            let after = if enc {
+                None
+            } else {
+                match self.queue.get(1) {
+                    Some(next) if next.seg == front.seg => match next.refined {
+                        None => break,
+                        Some(Ok(nr)) => refined.ok().and_then(|fr| side_rate(fr.t_c, nr.t_c, next.step)),
+                        Some(Err(_)) => None,
+                    },
+                    Some(_) => None,
+                    None => {
+                        let more = self.tentative.is_some_and(|t| t.seg == front.seg)
+                            || self.seg.is_some_and(|s| self.kept && s.id == front.seg);
+                        if more {
+                            break;
+                        }
+                        None
+                    }
+                }
+            };
+            let before = match (self.prev, refined) {
+                (Some(p), Ok(fr)) if !enc && p.seg == front.seg => match p.refined {
+                    Some(Ok(pr)) => side_rate(pr.t_c, fr.t_c, front.step),
+                    _ => None,
+                },
+                _ => None,
+            };
+            self.queue.pop_front();
+            let rev = self.assign_revolution(&front);
+            let mut done = front;
+            done.rev = Some(rev);
+            match refined {
+                Ok(r) => {
+                    let base = self.buf.base;
+                    let Some((s, _)) = self.segment(front.seg) else { break };
+                    let local = Refined { lo: r.lo - base, hi: r.hi - base, ..r };
+                    let rv = RevolutionAt {
+                        c: front.c - base,
+                        seg: self.local_segment(&s),
+                        rev,
+                        period_s: front.period_s.unwrap_or(f64::NAN),
+                        rates: (before, after),
+                    };
+                    let labels = Labels {
+                        run: &self.run,
+                        dataset: self.meta.dataset,
+                        vx_kmh: self.meta.vx_kmh.unwrap_or(f64::NAN),
+                        fz_n: self.meta.fz_n.unwrap_or(f64::NAN),
+                        slip: None,
+                        fx_n: None,
+                    };
+                    let ch = self.channels();
+                    let ev = match pre.revolution(&ch, &local, &rv, &labels, None) {
+                        Ok((sample, _)) => Some(Event::Sample(sample)),
+                        Err(o) => self.outcome_event(o, rev, front.t_at_c),
+                    };
+                    if let Some(e) = ev {
+                        self.events.push_back(e);
+                    }
+                }
+                Err(o) => {
+                    if let Some(e) = self.outcome_event(o, rev, front.t_at_c) {
+                        self.events.push_back(e);
+                    }
+                }
+            }
+            self.prev = Some(done);
+        }
+        Ok(())
+    }
+
+    fn outcome_event(&mut self, o: Outcome, revolution: usize, t_s: f64) -> Option<Event> {
+        match o {
+            Outcome::Skip(r) => Some(Event::Skip { revolution, t_s, reason: SkipReason::of(r) }),
+            Outcome::Edge => {
+                self.edge += 1;
+                None
+            }
+            _ => Some(Event::Skip { revolution, t_s, reason: SkipReason::NoPatch }),
+        }
+    }
+
+    /// Batch's revolution index (assign_revolutions, last loop), with a skip event for each
+    /// revolution lost before this one.
+    fn assign_revolution(&mut self, me: &OCand) -> usize {
+        let Some(p) = self.prev else { return 0 };
+        let prev_rev = p.rev.unwrap_or(0);
+        let (steps, reason) = if p.seg == me.seg {
+            (me.step.max(1), SkipReason::NoPatch)
+        } else {
+            let period = 0.5 * (p.period_s.unwrap_or(f64::NAN) + me.period_s.unwrap_or(f64::NAN));
+            let steps = (((me.t_at_c - p.t_at_c) / period).round() as usize).max(1);
+            let nan = self.segs.iter().any(|s| s.id >= p.seg && s.id < me.seg && s.right == Some(Bound::Nan));
+            (steps, if nan { SkipReason::Nan } else { SkipReason::Gap })
+        };
+        for j in 1..steps {
+            self.events.push_back(Event::Skip { revolution: prev_rev + j, t_s: f64::NAN, reason });
+        }
+        prev_rev + steps
+    }
+
+    fn channels(&self) -> Channels<'_> {
+        let b = &self.buf;
+        Channels {
+            t: &b.t,
+            fx: &b.zp[0],
+            fy: &b.zp[1],
+            fz: &b.zp[2],
+            theta: (self.has_encoder == Some(true)).then_some(&b.theta[..]),
+        }
+    }
+
+    /// Forget the samples no pending revolution can reach: those more than 1.5 reference
+    /// periods before the oldest pending passage (a span reaches half a revolution back).
+    fn prune(&mut self) {
+        let Some(pre) = self.pre.as_ref() else { return };
+        let dt = pre.calibration().dt;
+        let p = self.period_ref();
+        if !p.is_finite() {
+            return;
+        }
+        let back = (1.5 * p / dt).ceil() as usize + 4;
+        let mut keep = self.zp_done.min(self.scan_pos);
+        if let Some(s) = self.seg.filter(|_| !self.kept) {
+            keep = keep.min(s.a);
+        }
+        if let Some(f) = self.queue.front() {
+            keep = keep.min(f.c);
+            if let Some(Ok(r)) = f.refined {
+                keep = keep.min(r.lo);
+            }
+        }
+        if let Some(t) = self.tentative {
+            keep = keep.min(t.c);
+        }
+        if let Some((r0, _, _)) = self.open {
+            keep = keep.min(r0);
+        }
+        let keep = keep.saturating_sub(back);
+        if keep >= self.buf.base + DRAIN_AT && keep - self.buf.base >= self.buf.t.len() / 2 {
+            self.buf.drain_to(keep);
+            let drop = self.clips.partition_point(|r| r.1 < keep);
+            self.clips.drain(..drop);
+        }
+        // Closed segments no pending revolution refers to.
+        let oldest = self.prev.map_or(0, |p| p.seg);
+        while self.segs.len() > 1 && self.segs.front().is_some_and(|s| s.id < oldest) {
+            self.segs.pop_front();
+        }
+    }
+}
+
+/// An online estimate of one revolution (issue 7): a row of `slipsense estimate`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// The run.
+    pub run: String,
+    /// Revolution index (batch's).
+    pub revolution: usize,
+    /// Patch-centre time, s (a skipped revolution: its passage's time, or NaN).
+    pub t_s: f64,
+    /// Wheel speed at the centre, rad/s (NaN when skipped).
+    pub omega_rad_s: f64,
+    /// Predicted slip ratio (NaN when skipped).
+    pub slip_pred: f64,
+    /// The regressor's spread (NaN until models carry one).
+    pub spread: f64,
+    /// Empty for a normal estimate; the reason of a skipped revolution (`skip:gap`, ...).
+    pub flag: &'static str,
+}
+
+// MERGE: branch `config` adds `Estimator::preprocess`; branch `protocols` adds
+// `predict_with_spread` and `domain_flag`. Replace this shim with them.
+fn model_config(_model: &Estimator) -> PreprocessConfig {
+    PreprocessConfig::default()
+}
+
+/// The online estimator: [`OnlinePreprocessor`] with the model's pre-processing settings, and
+/// the model applied to each revolution's sample.
+///
+/// It owns its [`Estimator`] (moved in, or cloned by the caller): a stream runs for as long as
+/// the estimator lives, often on its own thread, and a model file is small, so a borrow would
+/// only tie the stream to the caller's scope.
+#[derive(Debug)]
+pub struct OnlineEstimator {
+    model: Estimator,
+    pre: OnlinePreprocessor,
+    out: VecDeque<Estimate>,
+}
+
+impl OnlineEstimator {
+    /// An estimator for one stream, named `stream`.
+    pub fn new(model: Estimator) -> Result<OnlineEstimator, OnlineError> {
+        OnlineEstimator::with_meta(model, RunMeta { run: "stream".to_string(), ..RunMeta::default() })
+    }
+
+    /// An estimator for the run `meta` names.
+    pub fn with_meta(model: Estimator, meta: RunMeta) -> Result<OnlineEstimator, OnlineError> {
+        let cfg = model_config(&model);
+        let pre = OnlinePreprocessor::new(&cfg, meta)?;
+        Ok(OnlineEstimator { model, pre, out: VecDeque::new() })
+    }
+
+    /// The pre-processing underneath (margin, calibration, edge count).
+    pub fn preprocessor(&self) -> &OnlinePreprocessor {
+        &self.pre
+    }
+
+    /// Feed a block; yields the estimates it completes, in revolution order.
+    pub fn push(&mut self, block: &Block) -> Result<impl Iterator<Item = Estimate> + '_, OnlineError> {
+        let pushed = self.pre.push(block);
+        self.collect()?;
+        pushed?;
+        Ok(self.out.drain(..))
+    }
+
+    /// The end of the stream; yields the last estimates.
+    pub fn finish(&mut self) -> Result<impl Iterator<Item = Estimate> + '_, OnlineError> {
+        self.pre.finish()?;
+        self.collect()?;
+        Ok(self.out.drain(..))
+    }
+
+    fn collect(&mut self) -> Result<(), OnlineError> {
+        while let Some(ev) = self.pre.next_event() {
+            let e = match ev {
+                Event::Sample(s) => {
+                    let mut row = Vec::with_capacity(self.model.inputs.n_inputs());
+                    s.push_inputs(self.model.inputs, &mut row);
+                    let x = Matrix::new(row, 1, self.model.inputs.n_inputs())?;
+                    let pred = self.model.predict_raw(&x)?;
+                    Estimate {
+                        run: s.run,
+                        revolution: s.revolution,
+                        t_s: s.t_s,
+                        omega_rad_s: s.omega_rad_s,
+                        slip_pred: pred.first().copied().unwrap_or(f64::NAN),
+                        spread: f64::NAN,
+                        flag: "",
+                    }
+                }
+                Event::Skip { revolution, t_s, reason } => Estimate {
+                    run: self.pre.run.clone(),
+                    revolution,
+                    t_s,
+                    omega_rad_s: f64::NAN,
+                    slip_pred: f64::NAN,
+                    spread: f64::NAN,
+                    flag: reason.flag(),
+                },
+            };
+            self.out.push_back(e);
+        }
+        Ok(())
+    }
+}
+
+/// The median of `v` (reordered), NaN for none.
+fn median_of(v: &mut [f64]) -> f64 {
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let (_, &mut hi, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
+    if n % 2 == 1 {
+        return hi;
+    }
+    let lo = v[..n / 2].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    0.5 * (lo + hi)
+}
