@@ -4,6 +4,7 @@
 
 mod analyze;
 mod commands;
+mod estimate;
 mod progress;
 
 use std::process::ExitCode;
@@ -34,6 +35,8 @@ enum Command {
     Reproduce(commands::ReproduceArgs),
     /// The data-analysis figures of the paper's section III (Figs. 6-13, 15, 17).
     Analyze(analyze::AnalyzeArgs),
+    /// Estimate slip online, one CSV row per revolution, from a recording or from stdin (`-`).
+    Estimate(estimate::EstimateArgs),
 }
 
 fn main() -> ExitCode {
@@ -57,10 +60,14 @@ fn main() -> ExitCode {
         Command::Evaluate(a) => commands::evaluate(a),
         Command::Reproduce(a) => commands::reproduce(a),
         Command::Analyze(a) => analyze::analyze(a),
+        Command::Estimate(a) => estimate::estimate(a),
     });
     match result {
         Ok(Ok(summary)) => {
-            println!("{summary}");
+            // `estimate` writes CSV on stdout and its summary on stderr.
+            if !summary.is_empty() {
+                println!("{summary}");
+            }
             ExitCode::SUCCESS
         }
         Ok(Err(e)) => {

@@ -63,7 +63,7 @@ use crate::dsp::{self, BackwardStart, DspError};
 use crate::learn::model::Estimator;
 use crate::learn::{LearnError, Matrix};
 use crate::revolution::{
-    overlaps, side_rate, Bound, Calibration, Channels, Labels, Outcome, Preprocessor, PreprocessConfig, PreprocessError,
+    half_period_samples, overlaps, side_rate, Bound, Calibration, Channels, Labels, Outcome, Preprocessor, PreprocessConfig, PreprocessError,
     Reason, Refined, RevolutionAt, RunMeta, Segment,
 };
 use crate::samples::Sample;
@@ -1114,7 +1114,7 @@ impl OnlinePreprocessor {
         } else {
             let period = cand.period_s?;
             if open {
-                let half = (0.5 * period / dt).round() as usize;
+                let half = half_period_samples(period, dt);
                 if cand.c + half >= self.zp_done {
                     return None;
                 }

@@ -804,6 +804,15 @@ pub(crate) struct EncoderFrame {
     pub wrapped: bool,
 }
 
+/// Half a period in samples, rounded, with halves rounded up whatever the last bits of `dt`: a
+/// passage spacing of an odd number of samples gives exactly `k + 1/2`, and whether the
+/// quotient lands just below or above it depends on the rounding of the clock's median step
+/// (which differs between a recording and any part of it).
+pub(crate) fn half_period_samples(period_s: f64, dt: f64) -> usize {
+    const HALF_UP: f64 = 1e-6;
+    (0.5 * period_s / dt + HALF_UP).round() as usize
+}
+
 /// The rolled rate between two refined centres `steps` revolutions apart, deg/s.
 pub(crate) fn side_rate(t_c_a: f64, t_c_b: f64, steps: usize) -> Option<f64> {
     (steps > 0).then(|| 360.0 * steps as f64 / (t_c_b - t_c_a))
@@ -840,7 +849,7 @@ impl Preprocessor {
     ) -> Result<Refined, Outcome> {
         let span = match ch.theta {
             Some(theta) => encoder_span(theta, c, seg),
-            None => period_span(c, (0.5 * period_s / self.cal.dt).round() as usize, seg),
+            None => period_span(c, half_period_samples(period_s, self.cal.dt), seg),
         };
         let sp = span.map_err(Bound::outcome)?;
         if clipped(sp.lo, sp.hi) {

@@ -2,9 +2,9 @@
 //! feeding a recording to the online path in blocks of seeded random sizes.
 //!
 //! Until the simulator has a belt-speed programme (branch `sim`), the speed change is made by
-//! joining two runs of the paper plan at 30 and 60 km/h end to end on one clock: the second
-//! run's times and encoder angle continue the first's, so the wheel speed doubles within one
-//! sample, the harshest change there is.
+//! joining two runs of data set 1 of the paper plan (at 4020 N, the two speeds given) end to end
+//! on one clock: the second run's times and encoder angle continue the first's, so the wheel
+//! speed steps within one sample, the harshest change there is.
 #![allow(dead_code)]
 
 use rand::{Rng, SeedableRng};
@@ -30,17 +30,19 @@ fn head(rec: &Recording, n: usize) -> Recording {
     }
 }
 
-/// Two runs of the paper plan (`dropouts` gaps each) joined on one clock: `a` then `b`, each cut
-/// to `n` samples before any gap is removed... (the gaps come from the simulator).
-pub fn joined(names: [&str; 2], n: usize, dropouts: u32) -> Recording {
+/// Two runs of data set 1 at `speeds` km/h and 4020 N, with `dropouts` simulated gaps each,
+/// each cut to its first `n` samples, joined on one clock.
+pub fn joined(speeds: [f64; 2], n: usize, dropouts: u32) -> Recording {
     let mut plan = Plan::paper();
     plan.faults.dropouts = dropouts;
+    plan.dataset[0].speeds_kmh = speeds.to_vec();
+    let names = speeds.map(|v| format!("ds1_{v}kmh_4020n"));
     let specs = plan.runs();
     let run = |name: &str| {
         let i = specs.iter().position(|s| s.name == name).expect("run in the paper plan");
         head(&sim::simulate_run(&plan, &specs[i], i, SEED).expect("simulates").recording, n)
     };
-    let (a, b) = (run(names[0]), run(names[1]));
+    let (a, b) = (run(&names[0]), run(&names[1]));
     let dt = 1.0 / plan.daq_hz;
     let t_off = a.t_s.last().copied().unwrap_or(0.0) + dt - b.t_s[0];
     let mut out = a.clone();
