@@ -103,7 +103,7 @@ pub fn estimate(a: EstimateArgs) -> Result<String> {
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     writeln!(out, "run,revolution,t_s,omega_rad_s,slip_pred,spread,flag")?;
-    let mut n_rows = 0usize;
+    let n_rows;
     let mut n_bad = 0usize;
     let mut n_est = 0usize;
     let mut emit = |it: &mut dyn Iterator<Item = Estimate>, out: &mut std::io::StdoutLock| -> Result<()> {

@@ -63,8 +63,8 @@ use crate::dsp::{self, BackwardStart, DspError};
 use crate::learn::model::Estimator;
 use crate::learn::{LearnError, Matrix};
 use crate::revolution::{
-    half_period_samples, overlaps, side_rate, Bound, Calibration, Channels, Labels, Outcome, Preprocessor, PreprocessConfig, PreprocessError,
-    Reason, Refined, RevolutionAt, RunMeta, Segment,
+    half_period_samples, overlaps, side_rate, Bound, Calibration, Channels, Labels, Outcome, PreprocessConfig,
+    PreprocessError, Preprocessor, Reason, Refined, RevolutionAt, RunMeta, Segment,
 };
 use crate::samples::Sample;
 
@@ -234,7 +234,6 @@ struct Buffer {
 }
 
 impl Buffer {
-
     /// Forget the samples before `keep_from` (moved in place: no allocation).
     fn drain_to(&mut self, keep_from: usize) {
         let k = keep_from.saturating_sub(self.base).min(self.t.len());
@@ -1091,7 +1090,8 @@ impl OnlinePreprocessor {
                 }
                 if s.left == Bound::End {
                     // A span cut by the recording's start is the first 360 deg instead.
-                    let lo_reached = (s.a..=cand.c).rev().any(|i| tc - self.buf.theta[i - base] >= 180.0 - ANGLE_EPS_DEG);
+                    let lo_reached =
+                        (s.a..=cand.c).rev().any(|i| tc - self.buf.theta[i - base] >= 180.0 - ANGLE_EPS_DEG);
                     if !lo_reached {
                         let t0 = self.buf.theta[s.a - base];
                         let found = (s.a..self.zp_done).any(|i| self.buf.theta[i - base] - t0 >= 360.0 - ANGLE_EPS_DEG);
@@ -1158,7 +1158,8 @@ impl OnlinePreprocessor {
             let mut vz = std::mem::take(&mut self.vz);
             let ch = self.channels();
             let clips = &self.clips;
-            let r = pre.refine(&ch, cand.c - base, seg, period, |lo, hi| overlaps(clips, lo + base, hi + base), &mut vz);
+            let r =
+                pre.refine(&ch, cand.c - base, seg, period, |lo, hi| overlaps(clips, lo + base, hi + base), &mut vz);
             self.vz = vz;
             let r = r.map(|r| Refined { lo: r.lo + base, hi: r.hi + base, ..r });
             let c = &mut self.queue[k];

@@ -35,12 +35,22 @@ fn assert_equal(batch: &[Sample], online: &[Sample], what: &str) {
     let mut matched = 0;
     for b in batch {
         let Some(o) = online.iter().find(|o| o.revolution == b.revolution) else {
-            assert!(b.revolution < first + WARM_UP, "{what}: online misses revolution {} after the warm-up", b.revolution);
+            assert!(
+                b.revolution < first + WARM_UP,
+                "{what}: online misses revolution {} after the warm-up",
+                b.revolution
+            );
             continue;
         };
         let close = |x: f64, y: f64| (x - y).abs() <= 1e-9;
         assert!(close(o.t_s, b.t_s), "{what}: rev {} t_s {} vs {}", b.revolution, o.t_s, b.t_s);
-        assert!(close(o.omega_rad_s, b.omega_rad_s), "{what}: rev {} omega {} vs {}", b.revolution, o.omega_rad_s, b.omega_rad_s);
+        assert!(
+            close(o.omega_rad_s, b.omega_rad_s),
+            "{what}: rev {} omega {} vs {}",
+            b.revolution,
+            o.omega_rad_s,
+            b.omega_rad_s
+        );
         for (j, (ow, bw)) in [(&o.ax, &b.ax), (&o.ay, &b.ay), (&o.az, &b.az)].into_iter().enumerate() {
             for i in 0..ow.len() {
                 assert!(close(ow[i], bw[i]), "{what}: rev {} axis {j} angle {i}: {} vs {}", b.revolution, ow[i], bw[i]);
@@ -50,7 +60,11 @@ fn assert_equal(batch: &[Sample], online: &[Sample], what: &str) {
     }
     // Online has no revolution batch lacks.
     for o in online {
-        assert!(batch.iter().any(|b| b.revolution == o.revolution), "{what}: online revolution {} not in batch", o.revolution);
+        assert!(
+            batch.iter().any(|b| b.revolution == o.revolution),
+            "{what}: online revolution {} not in batch",
+            o.revolution
+        );
     }
     assert!(matched + WARM_UP >= batch.len(), "{what}: {matched} of {} matched", batch.len());
 }
@@ -61,7 +75,8 @@ fn online_samples_equal_batch_with_gaps_and_a_speed_change() {
     // 30 -> 60 km/h: the wheel speed doubles.
     let rec = joined([30.0, 60.0], 150_000, 3);
     let (batch, online, events) = both(&rec, SEED);
-    let gaps = events.iter().filter(|e| matches!(e, Event::Skip { reason: slipsense::online::SkipReason::Gap, .. })).count();
+    let gaps =
+        events.iter().filter(|e| matches!(e, Event::Skip { reason: slipsense::online::SkipReason::Gap, .. })).count();
     println!("with encoder: batch {} samples, online {}, {gaps} gap skips", batch.len(), online.len());
     assert!(batch.len() > 80, "{} samples", batch.len());
     assert!(gaps > 0, "the dropouts cost revolutions");
@@ -81,4 +96,3 @@ fn online_samples_equal_batch_without_encoder() {
     assert!(batch.len() > 80, "{} samples", batch.len());
     assert_equal(&batch, &online, "no encoder");
 }
-
