@@ -43,6 +43,7 @@ pub mod dsp;
 pub mod error;
 pub mod eval;
 pub mod learn;
+pub mod online;
 pub mod pipeline;
 pub mod recording;
 pub mod report;
