@@ -249,11 +249,12 @@ pub fn evaluate(a: EvaluateArgs) -> Result<String> {
         regressors: a.regressors,
         test: a.test,
     };
-    eprintln!("seed {}", a.seed);
-    let done = pipeline::evaluate(&a.samples, &request, a.seed, &a.out, &Bars::new())?;
-    for w in &done.warnings {
+    let prepared = pipeline::prepare_evaluate(&a.samples, &request, a.seed)?;
+    for w in &prepared.warnings {
         eprintln!("slipsense: warning: {w}");
     }
+    eprintln!("seed {}", a.seed);
+    let done = pipeline::run_evaluate(prepared, &a.out, &Bars::new())?;
     Ok(format!("{} {} fits, seed {}, {}", done.fits, done.protocol.name(), a.seed, done.written))
 }
 

@@ -323,6 +323,29 @@ pub fn evaluate(
     out: &Path,
     progress: &dyn Reporter,
 ) -> Result<Evaluated, PipelineError> {
+    let prepared = prepare_evaluate(samples, request, seed)?;
+    run_evaluate(prepared, out, progress)
+}
+
+/// An evaluation whose samples are read, input sets checked and jobs made ([`prepare_evaluate`]),
+/// ready to run ([`run_evaluate`]).
+#[derive(Debug)]
+pub struct PreparedEvaluation {
+    protocol: Protocol,
+    seed: u64,
+    set: SampleSet,
+    jobs: Vec<Job>,
+    /// Warnings for the caller to show (e.g. an input set left out).
+    pub warnings: Vec<String>,
+}
+
+/// The checks and jobs of [`evaluate`], before anything is written: a caller can report a bad
+/// request before it announces the run.
+pub fn prepare_evaluate(
+    samples: &Path,
+    request: &EvaluateRequest,
+    seed: u64,
+) -> Result<PreparedEvaluation, PipelineError> {
     let protocol = request.protocol;
     if request.test.is_some() && protocol != Protocol::Holdout {
         return Err(PipelineError::Usage { what: "--test is for --protocol holdout only".into() });
@@ -351,7 +374,6 @@ pub fn evaluate(
             ),
         });
     }
-    create_dir(out)?;
     let cfg = set.preprocess_config();
     let transfer = |train: SampleSet| -> Result<(SampleSet, usize, Vec<String>), PipelineError> {
         if protocol == Protocol::Unseen {
@@ -371,6 +393,17 @@ pub fn evaluate(
     if !request.regressors.is_empty() {
         jobs.retain(|j| request.regressors.contains(&j.regressor));
     }
+    Ok(PreparedEvaluation { protocol, seed, set, jobs, warnings })
+}
+
+/// Run a [`PreparedEvaluation`]'s fits and write its tables into `out`.
+pub fn run_evaluate(
+    prepared: PreparedEvaluation,
+    out: &Path,
+    progress: &dyn Reporter,
+) -> Result<Evaluated, PipelineError> {
+    let PreparedEvaluation { protocol, seed, set, jobs, warnings } = prepared;
+    create_dir(out)?;
     let results = run_jobs(&set, &jobs, protocol.name(), progress)?;
     let written = report::results::write_protocol(out, protocol, &results, seed)?;
     Ok(Evaluated { protocol, fits: results.len(), written, warnings })
