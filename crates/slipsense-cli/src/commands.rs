@@ -390,8 +390,8 @@ pub fn run_jobs(set: &SampleSet, jobs: &[protocol::Job], what: &str) -> Result<V
 
 pub fn evaluate(a: EvaluateArgs) -> Result<String> {
     let protocol = Protocol::parse(&a.protocol)?;
-    if a.test.is_some() && protocol != Protocol::Holdout {
-        bail!("--test is for --protocol holdout only");
+    if a.test.is_some() != (protocol == Protocol::Holdout) {
+        bail!("--test TEST.(csv|parquet) goes with --protocol holdout, and only with it");
     }
     let default: &[InputSet] = if protocol.is_paper() { &InputSet::ALL } else { &InputSet::EVERY };
     let mut inputs = input_sets(&a.inputs, default)?;
