@@ -154,8 +154,8 @@ impl SkipReason {
 /// What the online pre-processing yields, in revolution order.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Event {
-    /// A usable revolution, as batch's sample row.
-    Sample(Sample),
+    /// A usable revolution, as batch's sample row (boxed: a sample is large beside a skip).
+    Sample(Box<Sample>),
     /// A revolution without a sample. `t_s` is its passage's coarse centre time, or NaN for a
     /// revolution lost without a passage (inside a segment or across a break).
     Skip {
@@ -700,7 +700,7 @@ impl OnlinePreprocessor {
         }
         // The level reservoir: every `stride`-th zero-phase az value.
         for i in from..to {
-            if self.zp_count % self.stride == 0 {
+            if self.zp_count.is_multiple_of(self.stride) {
                 if self.reservoir.len() == LEVEL_RESERVOIR {
                     let mut j = 0;
                     self.reservoir.retain(|_| {
@@ -709,12 +709,14 @@ impl OnlinePreprocessor {
                     });
                     self.stride *= 2;
                 }
-                if self.zp_count % self.stride == 0 {
+                if self.zp_count.is_multiple_of(self.stride) {
                     self.reservoir.push(self.buf.zp[2][i - base]);
                 }
             }
             self.zp_count += 1;
-            if self.zp_count == LEVEL_FIRST || (self.zp_count > LEVEL_FIRST && self.zp_count % LEVEL_EVERY == 0) {
+            if self.zp_count == LEVEL_FIRST
+                || (self.zp_count > LEVEL_FIRST && self.zp_count.is_multiple_of(LEVEL_EVERY))
+            {
                 self.level_scratch.clear();
                 self.level_scratch.extend_from_slice(&self.reservoir);
                 let m = median_of(&mut self.level_scratch);
@@ -1223,7 +1225,7 @@ impl OnlinePreprocessor {
                     };
                     let ch = self.channels();
                     let ev = match pre.revolution(&ch, &local, &rv, &labels, None) {
-                        Ok((sample, _)) => Some(Event::Sample(sample)),
+                        Ok((sample, _)) => Some(Event::Sample(Box::new(sample))),
                         Err(o) => self.outcome_event(o, rev, front.t_at_c),
                     };
                     if let Some(e) = ev {
@@ -1397,6 +1399,7 @@ impl OnlineEstimator {
         while let Some(ev) = self.pre.next_event() {
             let e = match ev {
                 Event::Sample(s) => {
+                    let s = *s;
                     let mut row = Vec::with_capacity(self.model.inputs.n_inputs());
                     s.push_inputs(self.model.inputs, &mut row);
                     let x = Matrix::new(row, 1, self.model.inputs.n_inputs())?;

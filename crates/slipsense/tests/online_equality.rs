@@ -23,7 +23,7 @@ fn both(rec: &Recording, seed: u64) -> (Vec<Sample>, Vec<Sample>, Vec<Event>) {
     let online: Vec<Sample> = events
         .iter()
         .filter_map(|e| match e {
-            Event::Sample(s) => Some(s.clone()),
+            Event::Sample(s) => Some((**s).clone()),
             _ => None,
         })
         .collect();
