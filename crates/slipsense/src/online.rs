@@ -154,7 +154,7 @@ impl SkipReason {
 /// What the online pre-processing yields, in revolution order.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Event {
-    /// A usable revolution, as batch's sample row.
+    /// A usable revolution, as batch's sample row (boxed: a sample is large beside a skip).
     Sample(Box<Sample>),
     /// A revolution without a sample. `t_s` is its passage's coarse centre time, or NaN for a
     /// revolution lost without a passage (inside a segment or across a break).
