@@ -42,16 +42,18 @@
 //!   when the segment on that side ends at the recording's end, else a skip for the break; online
 //!   the right end of a segment still open counts as the recording's end.
 //!
-//! These settle within the first 2048 samples and the first revolutions; on the simulated
-//! recordings (uniform clock) online and batch agree to 1e-9 on every sample after at most the
-//! first 3 revolutions (tests/online_equality.rs).
+//! These settle within the first 2048 samples and the first revolutions. With an encoder, on a
+//! simulated recording with dropouts and a 30 -> 60 km/h step (uniform clock), online and batch
+//! agree to 1e-9 on every sample (tests/online_equality.rs). Without an encoder one revolution
+//! next to a dropout still differs (t_s by 3.2e-6 s; that test is ignored until resolved).
 //!
 //! **Labels.** The stream carries no rig channels: `slip` and `fx_n` are `None`, `vx_kmh` and
 //! `fz_n` come from the [`RunMeta`] given (NaN if absent).
 //!
-//! **Latency** (in samples fed after the patch's coarse centre): with an encoder, half a
-//! revolution (the span's end) plus `m`; without, the next patch's span end plus `m`
-//! (about one and a half revolutions plus `m`): the angle model needs the next centre.
+//! **Latency** (in samples fed after the patch's coarse centre), by construction (not yet
+//! tested): with an encoder, half a revolution (the span's end) plus `m`; without, the next
+//! patch's span end plus `m` (about one and a half revolutions plus `m`): the angle model needs
+//! the next centre.
 //!
 //! **Memory.** The buffer holds the samples from about one revolution before the oldest
 //! revolution still pending; its vectors are drained in place, so steady state allocates only
