@@ -65,8 +65,8 @@ use crate::dsp::{self, BackwardStart, DspError};
 use crate::learn::model::Estimator;
 use crate::learn::LearnError;
 use crate::revolution::{
-    half_period_samples, overlaps, side_rate, Bound, Calibration, Channels, Labels, Outcome, PreprocessConfig,
-    PreprocessError, Preprocessor, Reason, Refined, RevolutionAt, RunMeta, Segment,
+    half_period_samples, median_of, overlaps, side_rate, Bound, Calibration, Channels, Labels, Outcome,
+    PreprocessConfig, PreprocessError, Preprocessor, Reason, Refined, RevolutionAt, RunMeta, Segment,
 };
 use crate::samples::{Sample, SampleSet};
 
@@ -1429,18 +1429,4 @@ impl OnlineEstimator {
         }
         Ok(())
     }
-}
-
-/// The median of `v` (reordered), NaN for none.
-fn median_of(v: &mut [f64]) -> f64 {
-    let n = v.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    let (_, &mut hi, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
-    if n % 2 == 1 {
-        return hi;
-    }
-    let lo = v[..n / 2].iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    0.5 * (lo + hi)
 }

@@ -999,6 +999,12 @@ impl Preprocessor {
 
 /// The median (the mean of the two middle values for an even count); NaN for no values.
 fn median(mut v: Vec<f64>) -> f64 {
+    median_of(&mut v)
+}
+
+/// The median of `v` (reordered in place; the mean of the two middle values for an even count),
+/// NaN for none. Shared with the online path, whose running medians must equal batch's.
+pub(crate) fn median_of(v: &mut [f64]) -> f64 {
     let n = v.len();
     if n == 0 {
         return f64::NAN;
