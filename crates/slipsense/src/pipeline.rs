@@ -493,6 +493,32 @@ pub struct Reproduced {
     pub report: PathBuf,
 }
 
+/// Every run of `plan` simulated with `seed` and pre-processed with `cfg` in memory, in
+/// parallel (a `simulate` stage): the samples (recording `cfg`), their features, and the summary.
+/// The result does not depend on the thread count.
+pub fn simulate_and_preprocess(
+    plan: &Plan,
+    seed: u64,
+    cfg: &PreprocessConfig,
+    progress: &dyn Reporter,
+) -> Result<(SampleSet, Vec<Features>, Summary), PipelineError> {
+    let specs = plan.runs();
+    let stage = progress.stage("simulate", specs.len() as u64);
+    let processed: Vec<campaign::Processed> = specs
+        .par_iter()
+        .enumerate()
+        .map(|(i, spec)| -> Result<campaign::Processed, PipelineError> {
+            let run = sim::simulate_run(plan, spec, i, seed)?;
+            let meta = campaign::meta_for_spec(spec);
+            let p = campaign::process(&run.recording, &meta, cfg)?;
+            stage.inc();
+            Ok(p)
+        })
+        .collect::<Result<_, _>>()?;
+    drop(stage);
+    Ok(campaign::combine(processed, cfg))
+}
+
 /// The paper end to end on the built-in campaign with `seed`, into `out`: the paper plan
 /// simulated and pre-processed in memory with the default config (stage `simulate`), Table II
 /// (stage `table2`, 64 fits) and 10-fold CV (stage `cv10`, 160 fits), the analysis figures and
@@ -501,22 +527,8 @@ pub fn reproduce(out: &Path, seed: u64, beyond: bool, progress: &dyn Reporter) -
     let t0 = Instant::now();
     create_dir(out)?;
     let plan = Plan::paper();
-    let specs = plan.runs();
     let cfg = PreprocessConfig::default();
-    let stage = progress.stage("simulate", specs.len() as u64);
-    let processed: Vec<campaign::Processed> = specs
-        .par_iter()
-        .enumerate()
-        .map(|(i, spec)| -> Result<campaign::Processed, PipelineError> {
-            let run = sim::simulate_run(&plan, spec, i, seed)?;
-            let meta = campaign::meta_for_spec(spec);
-            let p = campaign::process(&run.recording, &meta, &cfg)?;
-            stage.inc();
-            Ok(p)
-        })
-        .collect::<Result<_, _>>()?;
-    drop(stage);
-    let (set, features, summary) = campaign::combine(processed, &cfg);
+    let (set, features, summary) = simulate_and_preprocess(&plan, seed, &cfg, progress)?;
     let t_pre = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let table2 = run_jobs(&set, &protocol::table2_jobs(&set, seed)?, "table2", progress)?;

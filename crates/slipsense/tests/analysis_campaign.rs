@@ -23,19 +23,10 @@ struct Campaign {
 fn campaign() -> &'static Campaign {
     static C: OnceLock<Campaign> = OnceLock::new();
     C.get_or_init(|| {
-        use rayon::prelude::*;
         let plan = Plan::paper();
         let cfg = PreprocessConfig::default();
-        let items: Vec<campaign::Processed> = plan
-            .runs()
-            .par_iter()
-            .enumerate()
-            .map(|(i, spec)| {
-                let run = sim::simulate_run(&plan, spec, i, SEED).unwrap();
-                campaign::process(&run.recording, &campaign::meta_for_spec(spec), &cfg).unwrap()
-            })
-            .collect();
-        let (set, features, _) = campaign::combine(items, &cfg);
+        let (set, features, _) =
+            slipsense::pipeline::simulate_and_preprocess(&plan, SEED, &cfg, &slipsense::pipeline::Silent).unwrap();
         Campaign { plan, set, features }
     })
 }

@@ -11,8 +11,6 @@
 //! `SLIPSENSE_WRITE_GBM_FIXTURE=1 cargo test -p slipsense --test gbm_dataset4` rewrites the
 //! fixture (only ever from a GBM known to be right).
 
-use rayon::prelude::*;
-use slipsense::campaign;
 use slipsense::eval::protocol::{self, Protocol};
 use slipsense::learn::gbm::GbmParams;
 use slipsense::learn::model::{input_matrix, slip_targets, RegressorKind};
@@ -20,7 +18,7 @@ use slipsense::learn::scale::MinMaxScaler;
 use slipsense::learn::{Fit, Matrix, Predict};
 use slipsense::revolution::PreprocessConfig;
 use slipsense::samples::{InputSet, SampleSet};
-use slipsense::sim::{self, Plan};
+use slipsense::sim::Plan;
 
 /// The seed of `slipsense simulate` and `evaluate` (their default).
 const SEED: u64 = 20_221_024;
@@ -34,16 +32,7 @@ fn fixture_path() -> std::path::PathBuf {
 fn paper_samples() -> SampleSet {
     let plan = Plan::paper();
     let cfg = PreprocessConfig::default();
-    let items: Vec<campaign::Processed> = plan
-        .runs()
-        .par_iter()
-        .enumerate()
-        .map(|(i, spec)| {
-            let run = sim::simulate_run(&plan, spec, i, SEED).unwrap();
-            campaign::process(&run.recording, &campaign::meta_for_spec(spec), &cfg).unwrap()
-        })
-        .collect();
-    campaign::combine(items, &cfg).0
+    slipsense::pipeline::simulate_and_preprocess(&plan, SEED, &cfg, &slipsense::pipeline::Silent).unwrap().0
 }
 
 /// The Table II GBM job on Data Set 4 with `ax,ay,az`: (train rows, test rows).
