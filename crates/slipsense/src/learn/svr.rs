@@ -105,6 +105,19 @@ fn parse_f64(name: &'static str, value: &str, valid: &'static str) -> Result<f64
 }
 
 impl SvrParams {
+    /// libsvm's settings for these hyperparameters, with e1071's fixed ones (40 MB cache,
+    /// shrinking on).
+    fn libsvm_settings(&self) -> EpsSvr {
+        EpsSvr {
+            gamma: self.gamma,
+            cost: self.cost,
+            epsilon: self.epsilon,
+            tolerance: self.tolerance,
+            cache_mb: CACHE_MB,
+            shrinking: true,
+        }
+    }
+
     /// Validate into parameters that can be fitted.
     pub fn check(&self) -> Result<ValidSvrParams, LearnError> {
         check_positive("gamma", self.gamma)?;
@@ -228,15 +241,7 @@ impl ValidSvrParams {
         }
 
         let problem = libsvm::Problem::new(&z, d, &t)?;
-        let settings = EpsSvr {
-            gamma: p.gamma,
-            cost: p.cost,
-            epsilon: p.epsilon,
-            tolerance: p.tolerance,
-            cache_mb: CACHE_MB,
-            shrinking: true,
-        };
-        let (svm, steps) = problem.train(&settings)?;
+        let (svm, steps) = problem.train(&p.libsvm_settings())?;
         let rows = svm.support_rows();
         let coef = svm.coefficients();
         let rho = svm.rho();
@@ -441,16 +446,7 @@ mod tests {
         let model = fit_default(&x, &y).unwrap();
         let t: Vec<f64> = y.iter().map(|v| (v - model.y_center) / model.y_scale).collect();
         let problem = libsvm::Problem::new(&z_rows(&model, &x), 20, &t).unwrap();
-        let p = SvrParams::default();
-        let settings = EpsSvr {
-            gamma: p.gamma,
-            cost: p.cost,
-            epsilon: p.epsilon,
-            tolerance: p.tolerance,
-            cache_mb: CACHE_MB,
-            shrinking: true,
-        };
-        let (svm, steps) = problem.train(&settings).unwrap();
+        let (svm, steps) = problem.train(&SvrParams::default().libsvm_settings()).unwrap();
         assert_eq!(steps, model.report().steps);
         assert_eq!(svm.n_support(), model.n_support());
         assert_eq!(svm.rho(), model.rho());
