@@ -22,7 +22,7 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use slipsense::learn::gbm::GbmParams;
-use slipsense::learn::{Fit, Matrix, Predict};
+use slipsense::learn::{Fit, Matrix, Params, Predict};
 
 fn synthetic(n: usize, p: usize) -> (Matrix, Vec<f64>) {
     // Rows are smooth "windows": a few latent factors shape a curve over the 60 columns.

@@ -15,7 +15,7 @@ use slipsense::eval::protocol::{self, Protocol};
 use slipsense::learn::gbm::GbmParams;
 use slipsense::learn::model::{input_matrix, slip_targets, RegressorKind};
 use slipsense::learn::scale::MinMaxScaler;
-use slipsense::learn::{Fit, Matrix, Predict};
+use slipsense::learn::{Fit, Matrix, Params, Predict};
 use slipsense::revolution::PreprocessConfig;
 use slipsense::samples::{InputSet, SampleSet};
 use slipsense::sim::Plan;

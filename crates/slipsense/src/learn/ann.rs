@@ -53,14 +53,14 @@
 //! returns its weights, with [`Stop::MaxSteps`] in its [`FitReport`] (whose `steps` counts weight
 //! updates: R's reported `steps` is that plus one).
 //!
-//! ## Hyperparameters ([`AnnParams`]; `--set` keys marked)
+//! ## Hyperparameters ([`AnnParams`]; each name is its `--set` key)
 //!
 //! | name | default (paper / neuralnet) | unit | valid range |
 //! |---|---|---|---|
 //! | `hidden` (`--set hidden=10,5`) | `[10, 5]` | units per hidden layer | 1 to 16 layers, each 1 to 10000 units |
-//! | `algorithm` (`--set algorithm=rprop+`) | `rprop+` | - | `rprop+`, `irprop+` |
-//! | `threshold` (`--set`) | 0.01 | error units per weight | finite, > 0 |
-//! | `stepmax` (`--set`) | 100000 | steps (R counting) | 1 to 10^9 |
+//! | `algorithm` | `rprop+` | - | `rprop+`, `irprop+` |
+//! | `threshold` | 0.01 | error units per weight | finite, > 0 |
+//! | `stepmax` | 100000 (`1e5` is read too) | steps (R counting) | 1 to 10^9 |
 //! | `init_step` | 0.1 | weight units | finite, > 0 |
 //! | `eta_plus` | 1.2 | factor | finite, > 1 |
 //! | `eta_minus` | 0.5 | factor | 0 < eta_minus < 1 |
@@ -84,11 +84,10 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::{check_training, Fit, FitReport, LearnError, Matrix, NoProgress, Predict, Progress, Stop};
+use super::{
+    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, NoProgress, ParamDoc, Params, Predict, Progress, Stop,
+};
 
-/// The valid `--set` keys of the ANN.
-const KEYS: &str = "hidden, algorithm, threshold, stepmax";
-const HIDDEN_VALID: &str = "a comma-separated list of 1 to 16 unit counts, each 1 to 10000 (e.g. 10,5)";
 const MAX_LAYERS: usize = 16;
 const MAX_UNITS: usize = 10_000;
 const MAX_STEPMAX: usize = 1_000_000_000;
@@ -143,96 +142,98 @@ impl Default for AnnParams {
     }
 }
 
-fn invalid(name: &'static str, value: impl ToString, valid: &'static str) -> LearnError {
-    LearnError::InvalidParameter { name, value: value.to_string(), valid }
-}
+const HIDDEN: ParamDoc = ParamDoc {
+    key: "hidden",
+    default: "10,5",
+    valid: "a comma-separated list of 1 to 16 unit counts, each 1 to 10000 (e.g. 10,5)",
+    doc: "units per hidden layer, input side first",
+};
+const ALGORITHM: ParamDoc = ParamDoc {
+    key: "algorithm",
+    default: "rprop+",
+    valid: "rprop+ or irprop+",
+    doc: "Rprop variant: rprop+ (neuralnet, the paper) or irprop+ [beyond]",
+};
+const THRESHOLD: ParamDoc = ParamDoc {
+    key: "threshold",
+    default: "0.01",
+    valid: "a finite number > 0",
+    doc: "stop when max |dE/dw| <= threshold (error units per weight)",
+};
+const STEPMAX: ParamDoc = ParamDoc {
+    key: "stepmax",
+    default: "100000",
+    valid: "an integer from 1 to 1000000000",
+    doc: "R neuralnet's step limit: at most stepmax - 1 weight updates",
+};
+const INIT_STEP: ParamDoc = ParamDoc {
+    key: "init_step",
+    default: "0.1",
+    valid: "a finite number > 0",
+    doc: "initial step of every weight (weight units)",
+};
+const ETA_PLUS: ParamDoc = ParamDoc {
+    key: "eta_plus",
+    default: "1.2",
+    valid: "a finite number > 1",
+    doc: "step growth factor (learningrate.factor$plus)",
+};
+const ETA_MINUS: ParamDoc = ParamDoc {
+    key: "eta_minus",
+    default: "0.5",
+    valid: "a number in (0, 1)",
+    doc: "step shrink factor (learningrate.factor$minus)",
+};
+const STEP_MIN: ParamDoc = ParamDoc {
+    key: "step_min",
+    default: "1e-10",
+    valid: "a number > 0 and <= step_max",
+    doc: "smallest step (learningrate.limit$min, weight units)",
+};
+const STEP_MAX: ParamDoc = ParamDoc {
+    key: "step_max",
+    default: "0.1",
+    valid: "a finite number > 0, >= step_min",
+    doc: "largest step (learningrate.limit$max, weight units)",
+};
 
-fn check_hidden(hidden: &[usize]) -> Result<(), LearnError> {
-    if hidden.is_empty() || hidden.len() > MAX_LAYERS || hidden.iter().any(|&h| h == 0 || h > MAX_UNITS) {
-        let text = hidden.iter().map(|h| h.to_string()).collect::<Vec<_>>().join(",");
-        return Err(invalid("hidden", text, HIDDEN_VALID));
-    }
-    Ok(())
-}
+/// The `algorithm` words, as R neuralnet spells them.
+const ALGORITHMS: [(&str, RpropAlgorithm); 2] =
+    [("rprop+", RpropAlgorithm::RpropPlus), ("irprop+", RpropAlgorithm::IrpropPlus)];
 
-fn check_threshold(v: f64) -> Result<(), LearnError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(invalid("threshold", v, "a finite number > 0"))
-    }
-}
+impl Params for AnnParams {
+    const NAME: &'static str = "ann";
+    const DOCS: &'static [ParamDoc] =
+        &[HIDDEN, ALGORITHM, THRESHOLD, STEPMAX, INIT_STEP, ETA_PLUS, ETA_MINUS, STEP_MIN, STEP_MAX];
+    type Checked = ValidAnnParams;
 
-fn check_stepmax(v: usize) -> Result<(), LearnError> {
-    if (1..=MAX_STEPMAX).contains(&v) {
-        Ok(())
-    } else {
-        Err(invalid("stepmax", v, "an integer from 1 to 1000000000"))
-    }
-}
-
-impl AnnParams {
-    /// Validate into parameters that can be fitted.
-    pub fn check(&self) -> Result<ValidAnnParams, LearnError> {
-        check_hidden(&self.hidden)?;
-        check_threshold(self.threshold)?;
-        check_stepmax(self.stepmax)?;
-        if !(self.init_step.is_finite() && self.init_step > 0.0) {
-            return Err(invalid("init_step", self.init_step, "a finite number > 0"));
+    fn check(&self) -> Result<ValidAnnParams, LearnError> {
+        let h = &self.hidden;
+        if h.is_empty() || h.len() > MAX_LAYERS || h.iter().any(|&u| u == 0 || u > MAX_UNITS) {
+            return Err(HIDDEN.invalid(h.iter().map(|u| u.to_string()).collect::<Vec<_>>().join(",")));
         }
-        if !(self.eta_plus.is_finite() && self.eta_plus > 1.0) {
-            return Err(invalid("eta_plus", self.eta_plus, "a finite number > 1"));
-        }
-        if !(self.eta_minus > 0.0 && self.eta_minus < 1.0) {
-            return Err(invalid("eta_minus", self.eta_minus, "a number in (0, 1)"));
-        }
-        if !(self.step_max.is_finite() && self.step_max > 0.0) {
-            return Err(invalid("step_max", self.step_max, "a finite number > 0, >= step_min"));
-        }
-        if !(self.step_min > 0.0 && self.step_min <= self.step_max) {
-            return Err(invalid("step_min", self.step_min, "a number > 0 and <= step_max"));
-        }
+        THRESHOLD.require(self.threshold.is_finite() && self.threshold > 0.0, self.threshold)?;
+        STEPMAX.require((1..=MAX_STEPMAX).contains(&self.stepmax), self.stepmax)?;
+        INIT_STEP.require(self.init_step.is_finite() && self.init_step > 0.0, self.init_step)?;
+        ETA_PLUS.require(self.eta_plus.is_finite() && self.eta_plus > 1.0, self.eta_plus)?;
+        ETA_MINUS.require(self.eta_minus > 0.0 && self.eta_minus < 1.0, self.eta_minus)?;
+        STEP_MAX.require(self.step_max.is_finite() && self.step_max > 0.0, self.step_max)?;
+        STEP_MIN.require(self.step_min > 0.0 && self.step_min <= self.step_max, self.step_min)?;
         Ok(ValidAnnParams(self.clone()))
     }
 
-    /// Set one hyperparameter from `train --set key=value`: `hidden` (`10,5`), `algorithm`
-    /// (`rprop+` or `irprop+`), `threshold`, `stepmax`. The value is parsed and range-checked.
-    pub fn set(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
+    fn assign(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
         match key {
-            "hidden" => {
-                let parsed: Result<Vec<usize>, _> = value.split(',').map(|s| s.trim().parse::<usize>()).collect();
-                let hidden = parsed.map_err(|_| invalid("hidden", value, HIDDEN_VALID))?;
-                check_hidden(&hidden).map_err(|_| invalid("hidden", value, HIDDEN_VALID))?;
-                self.hidden = hidden;
-            }
-            "algorithm" => {
-                self.algorithm = match value.trim() {
-                    "rprop+" => RpropAlgorithm::RpropPlus,
-                    "irprop+" => RpropAlgorithm::IrpropPlus,
-                    _ => return Err(invalid("algorithm", value, "rprop+ or irprop+")),
-                };
-            }
-            "threshold" => {
-                let v = value.trim().parse::<f64>().map_err(|_| invalid("threshold", value, "a finite number > 0"))?;
-                check_threshold(v)?;
-                self.threshold = v;
-            }
-            "stepmax" => {
-                let text = value.trim();
-                // accept R-style 1e5 as well as 100000, but only whole numbers
-                let v = match text.parse::<usize>() {
-                    Ok(v) => v,
-                    Err(_) => match text.parse::<f64>() {
-                        Ok(f) if f.fract() == 0.0 && f >= 0.0 && f <= MAX_STEPMAX as f64 => f as usize,
-                        _ => return Err(invalid("stepmax", value, "an integer from 1 to 1000000000")),
-                    },
-                };
-                check_stepmax(v)?;
-                self.stepmax = v;
-            }
-            _ => {
-                return Err(LearnError::UnknownKey { regressor: "ann", key: key.to_string(), valid: KEYS.to_string() })
-            }
+            "hidden" => self.hidden = HIDDEN.parse_counts(value)?,
+            "algorithm" => self.algorithm = ALGORITHM.parse_choice(value, &ALGORITHMS)?,
+            "threshold" => self.threshold = THRESHOLD.parse(value)?,
+            "stepmax" => self.stepmax = STEPMAX.parse_count(value)?,
+            "init_step" => self.init_step = INIT_STEP.parse(value)?,
+            "eta_plus" => self.eta_plus = ETA_PLUS.parse(value)?,
+            "eta_minus" => self.eta_minus = ETA_MINUS.parse(value)?,
+            "step_min" => self.step_min = STEP_MIN.parse(value)?,
+            "step_max" => self.step_max = STEP_MAX.parse(value)?,
+            _ => return Err(unknown_key::<Self>(key)),
         }
         Ok(())
     }
@@ -1250,7 +1251,7 @@ mod tests {
         }
         assert!(p.set("hidden", &["2"; 17].join(",")).is_err());
         match p.set("learningrate", "0.1") {
-            Err(LearnError::UnknownKey { valid, .. }) => assert_eq!(valid, KEYS),
+            Err(LearnError::UnknownKey { valid, .. }) => assert_eq!(valid, super::super::keys_of(AnnParams::DOCS)),
             other => panic!("{other:?}"),
         }
         // struct fields without a --set key, each side of the range

@@ -41,11 +41,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::tree::{self, Narrow, Packed, Presorted, Tree, Wide, Workspace};
-use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Progress, Stop};
+use super::{check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop};
 
-const KEYS: &str = "trees, splits, shrinkage, min_obs, bag_fraction";
-
-/// GBM hyperparameters (unchecked); [`GbmParams::check`] validates them. See the module table.
+/// GBM hyperparameters (unchecked); [`Params::check`] validates them. See the module table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GbmParams {
     /// Number of trees (`n.trees`). Default 4295; valid 1 ..= 1 000 000.
@@ -69,62 +67,52 @@ impl Default for GbmParams {
     }
 }
 
-fn bad(name: &'static str, value: impl ToString, valid: &'static str) -> LearnError {
-    LearnError::InvalidParameter { name, value: value.to_string(), valid }
-}
+const TREES: ParamDoc =
+    ParamDoc { key: "trees", default: "4295", valid: "an integer in 1..=1000000", doc: "number of trees (n.trees)" };
+const SPLITS: ParamDoc = ParamDoc {
+    key: "splits",
+    default: "3",
+    valid: "an integer in 1..=49",
+    doc: "splits per tree, grown best-first (interaction.depth)",
+};
+const SHRINKAGE: ParamDoc =
+    ParamDoc { key: "shrinkage", default: "0.1", valid: "a number in (0, 1]", doc: "learning rate of every leaf value" };
+const MIN_OBS: ParamDoc = ParamDoc {
+    key: "min_obs",
+    default: "10",
+    valid: "an integer in 1..=1000000",
+    doc: "minimum rows in each child of a split (n.minobsinnode)",
+};
+const BAG_FRACTION: ParamDoc = ParamDoc {
+    key: "bag_fraction",
+    default: "1",
+    valid: "a number in (0, 1]",
+    doc: "fraction of rows drawn without replacement for each tree (bag.fraction)",
+};
 
-fn parse_usize(name: &'static str, value: &str, valid: &'static str) -> Result<usize, LearnError> {
-    value.trim().parse::<usize>().map_err(|_| bad(name, value, valid))
-}
+impl Params for GbmParams {
+    const NAME: &'static str = "gbm";
+    const DOCS: &'static [ParamDoc] = &[TREES, SPLITS, SHRINKAGE, MIN_OBS, BAG_FRACTION];
+    type Checked = ValidGbmParams;
 
-fn parse_f64(name: &'static str, value: &str, valid: &'static str) -> Result<f64, LearnError> {
-    value.trim().parse::<f64>().map_err(|_| bad(name, value, valid))
-}
-
-const TREES_VALID: &str = "an integer in 1..=1000000";
-const SPLITS_VALID: &str = "an integer in 1..=49";
-const SHRINK_VALID: &str = "a number in (0, 1]";
-const MINOBS_VALID: &str = "an integer in 1..=1000000";
-const BAG_VALID: &str = "a number in (0, 1]";
-
-impl GbmParams {
-    /// Validate into [`ValidGbmParams`]; an [`LearnError::InvalidParameter`] names the first
-    /// value outside its range.
-    pub fn check(&self) -> Result<ValidGbmParams, LearnError> {
-        if !(1..=1_000_000).contains(&self.trees) {
-            return Err(bad("trees", self.trees, TREES_VALID));
-        }
-        if !(1..=49).contains(&self.splits) {
-            return Err(bad("splits", self.splits, SPLITS_VALID));
-        }
-        if !(self.shrinkage > 0.0 && self.shrinkage <= 1.0) {
-            return Err(bad("shrinkage", self.shrinkage, SHRINK_VALID));
-        }
-        if !(1..=1_000_000).contains(&self.min_obs) {
-            return Err(bad("min_obs", self.min_obs, MINOBS_VALID));
-        }
-        if !(self.bag_fraction > 0.0 && self.bag_fraction <= 1.0) {
-            return Err(bad("bag_fraction", self.bag_fraction, BAG_VALID));
-        }
+    fn check(&self) -> Result<ValidGbmParams, LearnError> {
+        TREES.require((1..=1_000_000).contains(&self.trees), self.trees)?;
+        SPLITS.require((1..=49).contains(&self.splits), self.splits)?;
+        SHRINKAGE.require(self.shrinkage > 0.0 && self.shrinkage <= 1.0, self.shrinkage)?;
+        MIN_OBS.require((1..=1_000_000).contains(&self.min_obs), self.min_obs)?;
+        BAG_FRACTION.require(self.bag_fraction > 0.0 && self.bag_fraction <= 1.0, self.bag_fraction)?;
         Ok(ValidGbmParams(self.clone()))
     }
 
-    /// Set one hyperparameter from `train --set key=value`. Keys: `trees`, `splits`,
-    /// `shrinkage`, `min_obs`, `bag_fraction`. The value is range-checked here too.
-    pub fn set(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
-        let mut next = self.clone();
+    fn assign(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
         match key {
-            "trees" => next.trees = parse_usize("trees", value, TREES_VALID)?,
-            "splits" => next.splits = parse_usize("splits", value, SPLITS_VALID)?,
-            "shrinkage" => next.shrinkage = parse_f64("shrinkage", value, SHRINK_VALID)?,
-            "min_obs" => next.min_obs = parse_usize("min_obs", value, MINOBS_VALID)?,
-            "bag_fraction" => next.bag_fraction = parse_f64("bag_fraction", value, BAG_VALID)?,
-            _ => {
-                return Err(LearnError::UnknownKey { regressor: "gbm", key: key.to_string(), valid: KEYS.to_string() })
-            }
+            "trees" => self.trees = TREES.parse_count(value)?,
+            "splits" => self.splits = SPLITS.parse_count(value)?,
+            "shrinkage" => self.shrinkage = SHRINKAGE.parse(value)?,
+            "min_obs" => self.min_obs = MIN_OBS.parse_count(value)?,
+            "bag_fraction" => self.bag_fraction = BAG_FRACTION.parse(value)?,
+            _ => return Err(unknown_key::<Self>(key)),
         }
-        next.check()?;
-        *self = next;
         Ok(())
     }
 }

@@ -11,11 +11,17 @@
 //! | GBM, 4295 trees, 3 splits | `gbm` | [`gbm`] (on [`tree`]) |
 //! | RF, 50 trees | `randomForest` | [`rf`] (on [`tree`]) |
 //! | eps-SVR, RBF | `e1071` (libsvm) | [`svr`] |
+//!
+//! Every hyperparameter struct implements [`Params`] (after linfa's `ParamGuard`): `check` into
+//! the validated type, `set` by `--set` key under one rule, and its documented defaults as a
+//! table of [`ParamDoc`]s. The four regressors are listed once, in the [`registry`]
+//! ([`registry::RegressorKind`]): their names, aliases, parameters, fits and model-file forms.
 
 pub mod ann;
 pub mod gbm;
 mod libsvm;
 pub mod model;
+pub mod registry;
 pub mod rf;
 pub mod scale;
 pub mod spread;
@@ -118,6 +124,129 @@ impl Progress for NoProgress {
     fn update(&self, _done: u64, _total: u64) {}
 }
 
+/// One hyperparameter as `--set` and `--help` know it: its key, its default written as `--set`
+/// takes it, its valid range in words (the same words an [`LearnError::InvalidParameter`]
+/// carries) and what it means. Its methods are the one set of parsers and range errors every
+/// regressor uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ParamDoc {
+    /// The `--set` key (also the field's name in the model file).
+    pub key: &'static str,
+    /// The default (the paper's setting), as `--set key=value` would write it.
+    pub default: &'static str,
+    /// The valid range, in words.
+    pub valid: &'static str,
+    /// What it is, with its unit.
+    pub doc: &'static str,
+}
+
+/// The largest whole number `f64` holds exactly (2^53): above it a count written as `1e16`
+/// would not be the integer the user meant.
+const MAX_EXACT_COUNT: f64 = 9_007_199_254_740_992.0;
+
+impl ParamDoc {
+    /// The error for `value` outside this hyperparameter's range (or not parsing).
+    pub fn invalid(&self, value: impl std::fmt::Display) -> LearnError {
+        LearnError::InvalidParameter { name: self.key, value: value.to_string(), valid: self.valid }
+    }
+
+    /// `Ok` when `ok`, else the range error for `value`.
+    pub fn require(&self, ok: bool, value: impl std::fmt::Display) -> Result<(), LearnError> {
+        if ok {
+            Ok(())
+        } else {
+            Err(self.invalid(value))
+        }
+    }
+
+    /// Parse a number, word or flag (`f64`, `bool`, ...), surrounding blanks ignored.
+    pub fn parse<T: std::str::FromStr>(&self, value: &str) -> Result<T, LearnError> {
+        value.trim().parse::<T>().map_err(|_| self.invalid(value))
+    }
+
+    /// Parse a count: an integer, or a whole number in R's float notation (`1e5`), as R users
+    /// write `stepmax = 1e5`.
+    pub fn parse_count(&self, value: &str) -> Result<usize, LearnError> {
+        let text = value.trim();
+        match text.parse::<usize>() {
+            Ok(v) => Ok(v),
+            Err(_) => match text.parse::<f64>() {
+                // `as` is exact here: a whole number in 0..=2^53
+                Ok(f) if f.fract() == 0.0 && (0.0..=MAX_EXACT_COUNT).contains(&f) => Ok(f as usize),
+                _ => Err(self.invalid(value)),
+            },
+        }
+    }
+
+    /// Parse a comma-separated list of counts (`10,5`).
+    pub fn parse_counts(&self, value: &str) -> Result<Vec<usize>, LearnError> {
+        value.split(',').map(|s| self.parse_count(s).map_err(|_| self.invalid(value))).collect()
+    }
+
+    /// Parse a count or `auto` (`None`).
+    pub fn parse_count_or_auto(&self, value: &str) -> Result<Option<usize>, LearnError> {
+        if value.trim().eq_ignore_ascii_case("auto") {
+            Ok(None)
+        } else {
+            self.parse_count(value).map(Some)
+        }
+    }
+
+    /// Parse one of `choices` (`(word, value)` pairs; the word exactly, blanks ignored).
+    pub fn parse_choice<T: Copy>(&self, value: &str, choices: &[(&str, T)]) -> Result<T, LearnError> {
+        choices.iter().find(|(word, _)| *word == value.trim()).map(|&(_, v)| v).ok_or_else(|| self.invalid(value))
+    }
+}
+
+/// The keys of a [`ParamDoc`] table, comma-separated (the list an [`LearnError::UnknownKey`]
+/// carries).
+pub fn keys_of(docs: &[ParamDoc]) -> String {
+    docs.iter().map(|d| d.key).collect::<Vec<_>>().join(", ")
+}
+
+/// A regressor's hyperparameters, after linfa's `ParamGuard`: a plain struct whose `Default` is
+/// the paper's setting, validated by [`Params::check`] into [`Params::Checked`], the only type
+/// that can [`Fit`].
+///
+/// [`Params::set`] is the one rule for `--set key=value`: an unknown key is refused with the
+/// list of valid ones; otherwise the value is parsed ([`Params::assign`]) into a copy, the
+/// whole copy is checked (so ranges that depend on each other, such as the ANN's
+/// `step_min <= step_max`, hold after every `set`), and only then does it replace `self`. On
+/// any error `self` is unchanged.
+pub trait Params: Default + Clone + PartialEq + std::fmt::Debug {
+    /// The regressor's name (`--model`, the model file's `regressor`).
+    const NAME: &'static str;
+    /// Every hyperparameter: key, default, valid range and meaning, in `--help` order.
+    const DOCS: &'static [ParamDoc];
+    /// The validated hyperparameters, the only type that can fit.
+    type Checked: Fit;
+
+    /// Validate into [`Params::Checked`]; an [`LearnError::InvalidParameter`] names the first
+    /// value outside its range.
+    fn check(&self) -> Result<Self::Checked, LearnError>;
+
+    /// Parse `value` into the field `key` (one of [`Params::DOCS`]) without range checks (those
+    /// are [`Params::check`]'s); an [`LearnError::InvalidParameter`] if it does not parse.
+    fn assign(&mut self, key: &str, value: &str) -> Result<(), LearnError>;
+
+    /// Set one hyperparameter from `--set key=value` (the rule in the trait's docs).
+    fn set(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
+        if !Self::DOCS.iter().any(|d| d.key == key) {
+            return Err(unknown_key::<Self>(key));
+        }
+        let mut next = self.clone();
+        next.assign(key, value)?;
+        next.check()?;
+        *self = next;
+        Ok(())
+    }
+}
+
+/// The error for a `key` that `P` does not have, listing the valid ones.
+pub fn unknown_key<P: Params>(key: &str) -> LearnError {
+    LearnError::UnknownKey { regressor: P::NAME, key: key.to_string(), valid: keys_of(P::DOCS) }
+}
+
 /// Validated hyperparameters that can be fitted.
 pub trait Fit {
     /// The fitted model.
@@ -189,6 +318,14 @@ pub enum LearnError {
         /// The unknown key.
         key: String,
         /// The valid keys, comma-separated.
+        valid: String,
+    },
+    /// A regressor name that is none of the registry's (`--model`, `--regressor`).
+    #[error("unknown regressor {name}; valid: {valid}")]
+    UnknownRegressor {
+        /// The name given.
+        name: String,
+        /// The valid names, comma-separated.
         valid: String,
     },
     /// No rows (or no columns) to fit or predict.
@@ -275,5 +412,96 @@ pub enum LearnError {
 impl From<crate::config::ConfigError> for LearnError {
     fn from(e: crate::config::ConfigError) -> Self {
         LearnError::Preprocess(Box::new(e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ann::AnnParams;
+    use super::gbm::GbmParams;
+    use super::registry::{Hyperparameters, RegressorKind};
+    use super::svr::SvrParams;
+    use super::*;
+
+    #[test]
+    fn set_of_an_unknown_key_lists_the_valid_keys() {
+        for k in RegressorKind::ALL {
+            let mut h = Hyperparameters::paper(k);
+            let e = h.set("no_such_key", "1").unwrap_err();
+            let text = e.to_string();
+            match e {
+                LearnError::UnknownKey { regressor, key, valid } => {
+                    assert_eq!((regressor, key.as_str()), (k.name(), "no_such_key"));
+                    assert_eq!(valid, keys_of(k.params_doc()));
+                }
+                other => panic!("{other:?}"),
+            }
+            for d in k.params_doc() {
+                assert!(text.contains(d.key), "{text}");
+            }
+            assert_eq!(h, Hyperparameters::paper(k));
+        }
+    }
+
+    /// The ANN's `step_min <= step_max` is the one range that depends on another field: a `set`
+    /// of either side that breaks it is refused and changes nothing.
+    #[test]
+    fn set_refuses_an_invalid_combination_and_leaves_the_params_unchanged() {
+        let mut p = AnnParams::default();
+        for (k, v) in [("step_min", "0.2"), ("step_max", "1e-11")] {
+            match p.set(k, v) {
+                Err(LearnError::InvalidParameter { name: "step_min", .. }) => {}
+                other => panic!("{k}={v}: {other:?}"),
+            }
+            assert_eq!(p, AnnParams::default(), "{k}={v}");
+        }
+        // just inside: step_min == step_max
+        p.set("step_min", "0.1").unwrap();
+        assert_eq!(p.step_min, 0.1);
+        assert!(p.set("step_max", "0.099").is_err());
+        assert_eq!(p.step_max, 0.1);
+        p.set("step_max", "0.1").unwrap();
+        // a value that does not parse changes nothing either
+        assert!(matches!(p.set("eta_plus", "fast"), Err(LearnError::InvalidParameter { name: "eta_plus", .. })));
+        assert_eq!(p, AnnParams { step_min: 0.1, ..AnnParams::default() });
+    }
+
+    /// `set` checks the whole struct, not only the field it changes.
+    #[test]
+    fn set_rechecks_every_field() {
+        let mut svr = SvrParams { cost: -1.0, ..SvrParams::default() };
+        assert!(matches!(svr.set("gamma", "0.5"), Err(LearnError::InvalidParameter { name: "cost", .. })));
+        assert_eq!(svr.gamma, SvrParams::default().gamma);
+        let mut gbm = GbmParams { splits: 0, ..GbmParams::default() };
+        assert!(matches!(gbm.set("trees", "10"), Err(LearnError::InvalidParameter { name: "splits", .. })));
+        assert_eq!(gbm.trees, 4295);
+        gbm.splits = 3;
+        gbm.set("trees", "10").unwrap();
+        assert_eq!(gbm.trees, 10);
+    }
+
+    #[test]
+    fn shared_parsers() {
+        let d = ParamDoc { key: "n", default: "1", valid: "a count", doc: "a count" };
+        assert_eq!(d.parse_count(" 100000 ").unwrap(), 100_000);
+        assert_eq!(d.parse_count("1e5").unwrap(), 100_000);
+        assert_eq!(d.parse_count("9007199254740992").unwrap(), 9_007_199_254_740_992);
+        for bad in ["2.5", "-1", "1e16", "nan", "", "ten"] {
+            match d.parse_count(bad) {
+                Err(LearnError::InvalidParameter { name: "n", value, valid: "a count" }) => assert_eq!(value, bad),
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+        assert_eq!(d.parse_counts("10, 5").unwrap(), vec![10, 5]);
+        assert!(matches!(d.parse_counts("10,,5"), Err(LearnError::InvalidParameter { value, .. }) if value == "10,,5"));
+        assert_eq!(d.parse_count_or_auto("AUTO").unwrap(), None);
+        assert_eq!(d.parse_count_or_auto("4").unwrap(), Some(4));
+        assert_eq!(d.parse::<f64>(" 0.25").unwrap(), 0.25);
+        assert!(d.parse::<bool>("true").unwrap());
+        assert!(d.parse::<bool>("yes").is_err());
+        assert_eq!(d.parse_choice("b ", &[("a", 1), ("b", 2)]).unwrap(), 2);
+        assert!(d.parse_choice("c", &[("a", 1), ("b", 2)]).is_err());
+        assert!(d.require(true, 0).is_ok());
+        assert_eq!(d.require(false, 7).unwrap_err().to_string(), "invalid n = 7: must be a count");
     }
 }

@@ -19,156 +19,19 @@
 
 use std::path::Path;
 
-use super::ann::{AnnModel, AnnParams};
-use super::gbm::{GbmModel, GbmParams};
-use super::rf::{RfModel, RfParams};
 use super::scale::{MinMaxScaler, TargetScaler};
 use super::spread::{Domain, SpreadModel, SpreadParams};
-use super::svr::{SvrModel, SvrParams};
-use super::{Fit, FitReport, LearnError, Matrix, NoProgress, Predict, Progress};
+use super::{FitReport, LearnError, Matrix, NoProgress, Predict, Progress};
 use crate::revolution::PreprocessConfig;
 use crate::samples::{InputSet, SampleSet};
+
+pub use super::registry::{Fitted, Hyperparameters, RegressorKind};
 
 /// The model file format this build writes.
 pub const FORMAT_VERSION: u32 = 2;
 /// The oldest model file format this build reads (version 1: no `preprocess`, read as the
 /// defaults).
 pub const OLDEST_FORMAT_VERSION: u32 = 1;
-
-/// The four regressors of the paper.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum RegressorKind {
-    /// Feed-forward network, R neuralnet semantics.
-    Ann,
-    /// Gradient boosting, R gbm semantics.
-    Gbm,
-    /// Random forest, R randomForest semantics.
-    Rf,
-    /// eps-SVR, R e1071 (libsvm) semantics.
-    Svr,
-}
-
-impl RegressorKind {
-    /// All four, in the paper's Table II row order.
-    pub const ALL: [RegressorKind; 4] = [RegressorKind::Ann, RegressorKind::Gbm, RegressorKind::Rf, RegressorKind::Svr];
-
-    /// `ann`, `gbm`, `rf` or `svr`.
-    pub fn name(self) -> &'static str {
-        match self {
-            RegressorKind::Ann => "ann",
-            RegressorKind::Gbm => "gbm",
-            RegressorKind::Rf => "rf",
-            RegressorKind::Svr => "svr",
-        }
-    }
-
-    /// Parse a name as printed by [`RegressorKind::name`].
-    pub fn parse(s: &str) -> Option<RegressorKind> {
-        RegressorKind::ALL.into_iter().find(|k| k.name() == s.trim().to_ascii_lowercase())
-    }
-
-    /// Whether the inputs are min-max scaled before the fit (all but RF, METHOD.md §4).
-    pub fn scales_inputs(self) -> bool {
-        self != RegressorKind::Rf
-    }
-
-    /// Whether the target is min-max scaled before the fit and predictions mapped back (the ANN
-    /// only, METHOD.md §4: R neuralnet's workflow, and its absolute stopping rule depends on it).
-    pub fn scales_target(self) -> bool {
-        self == RegressorKind::Ann
-    }
-}
-
-/// One regressor's hyperparameters (defaults: the paper's settings).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "regressor", content = "hyperparameters", rename_all = "lowercase")]
-pub enum Hyperparameters {
-    /// ANN.
-    Ann(AnnParams),
-    /// GBM.
-    Gbm(GbmParams),
-    /// RF.
-    Rf(RfParams),
-    /// SVR.
-    Svr(SvrParams),
-}
-
-impl Hyperparameters {
-    /// The paper's settings for `kind`.
-    pub fn paper(kind: RegressorKind) -> Hyperparameters {
-        match kind {
-            RegressorKind::Ann => Hyperparameters::Ann(AnnParams::default()),
-            RegressorKind::Gbm => Hyperparameters::Gbm(GbmParams::default()),
-            RegressorKind::Rf => Hyperparameters::Rf(RfParams::default()),
-            RegressorKind::Svr => Hyperparameters::Svr(SvrParams::default()),
-        }
-    }
-
-    /// Which regressor these are for.
-    pub fn kind(&self) -> RegressorKind {
-        match self {
-            Hyperparameters::Ann(_) => RegressorKind::Ann,
-            Hyperparameters::Gbm(_) => RegressorKind::Gbm,
-            Hyperparameters::Rf(_) => RegressorKind::Rf,
-            Hyperparameters::Svr(_) => RegressorKind::Svr,
-        }
-    }
-
-    /// Override one hyperparameter by name (`train --set key=value`).
-    pub fn set(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
-        match self {
-            Hyperparameters::Ann(p) => p.set(key, value),
-            Hyperparameters::Gbm(p) => p.set(key, value),
-            Hyperparameters::Rf(p) => p.set(key, value),
-            Hyperparameters::Svr(p) => p.set(key, value),
-        }
-    }
-
-    /// Validate and fit on (already scaled, where the regressor scales) inputs.
-    pub fn fit(&self, x: &Matrix, y: &[f64], seed: u64, progress: &dyn Progress) -> Result<Fitted, LearnError> {
-        Ok(match self {
-            Hyperparameters::Ann(p) => Fitted::Ann(p.check()?.fit_with_progress(x, y, seed, progress)?),
-            Hyperparameters::Gbm(p) => Fitted::Gbm(p.check()?.fit_with_progress(x, y, seed, progress)?),
-            Hyperparameters::Rf(p) => Fitted::Rf(p.check()?.fit_with_progress(x, y, seed, progress)?),
-            Hyperparameters::Svr(p) => Fitted::Svr(p.check()?.fit_with_progress(x, y, seed, progress)?),
-        })
-    }
-}
-
-/// A fitted regressor of any of the four kinds.
-#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Fitted {
-    /// ANN.
-    Ann(AnnModel),
-    /// GBM.
-    Gbm(GbmModel),
-    /// RF.
-    Rf(RfModel),
-    /// SVR.
-    Svr(SvrModel),
-}
-
-impl Fitted {
-    fn inner(&self) -> &dyn Predict {
-        match self {
-            Fitted::Ann(m) => m,
-            Fitted::Gbm(m) => m,
-            Fitted::Rf(m) => m,
-            Fitted::Svr(m) => m,
-        }
-    }
-}
-
-impl Predict for Fitted {
-    fn predict(&self, x: &Matrix) -> Result<Vec<f64>, LearnError> {
-        self.inner().predict(x)
-    }
-    fn report(&self) -> &FitReport {
-        self.inner().report()
-    }
-}
 
 /// A summary of the rows a model was trained on, stored in the model file.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

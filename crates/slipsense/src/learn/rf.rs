@@ -40,14 +40,9 @@ use serde::{Deserialize, Serialize};
 
 use super::gbm::{check_inputs, MALFORMED};
 use super::tree::{self, Presorted, Tree, Workspace};
-use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Progress, Stop};
+use super::{check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop};
 
-const KEYS: &str = "trees, mtry, nodesize";
-const TREES_VALID: &str = "an integer in 1..=100000";
-const MTRY_VALID: &str = "auto or an integer in 1..=number of inputs";
-const NODESIZE_VALID: &str = "an integer in 1..=1000000";
-
-/// Random forest hyperparameters (unchecked); [`RfParams::check`] validates them.
+/// Random forest hyperparameters (unchecked); [`Params::check`] validates them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RfParams {
     /// Number of trees (`ntree`). Default 50; valid 1 ..= 100 000.
@@ -66,44 +61,41 @@ impl Default for RfParams {
     }
 }
 
-fn bad(name: &'static str, value: impl ToString, valid: &'static str) -> LearnError {
-    LearnError::InvalidParameter { name, value: value.to_string(), valid }
-}
+const TREES: ParamDoc =
+    ParamDoc { key: "trees", default: "50", valid: "an integer in 1..=100000", doc: "number of trees (ntree)" };
+const MTRY: ParamDoc = ParamDoc {
+    key: "mtry",
+    default: "auto",
+    valid: "auto or an integer in 1..=number of inputs",
+    doc: "inputs drawn per node (mtry); auto is max(floor(p/3), 1) for p inputs",
+};
+const NODESIZE: ParamDoc = ParamDoc {
+    key: "nodesize",
+    default: "5",
+    valid: "an integer in 1..=1000000",
+    doc: "a node with at most nodesize rows is terminal (nodesize)",
+};
 
-impl RfParams {
+impl Params for RfParams {
+    const NAME: &'static str = "rf";
+    const DOCS: &'static [ParamDoc] = &[TREES, MTRY, NODESIZE];
+    type Checked = ValidRfParams;
+
     /// Validate into [`ValidRfParams`] (`mtry <= p` is checked at fit).
-    pub fn check(&self) -> Result<ValidRfParams, LearnError> {
-        if !(1..=100_000).contains(&self.trees) {
-            return Err(bad("trees", self.trees, TREES_VALID));
-        }
-        if self.mtry == Some(0) {
-            return Err(bad("mtry", 0, MTRY_VALID));
-        }
-        if !(1..=1_000_000).contains(&self.nodesize) {
-            return Err(bad("nodesize", self.nodesize, NODESIZE_VALID));
-        }
+    fn check(&self) -> Result<ValidRfParams, LearnError> {
+        TREES.require((1..=100_000).contains(&self.trees), self.trees)?;
+        MTRY.require(self.mtry != Some(0), 0)?;
+        NODESIZE.require((1..=1_000_000).contains(&self.nodesize), self.nodesize)?;
         Ok(ValidRfParams(self.clone()))
     }
 
-    /// Set one hyperparameter from `train --set key=value`. Keys: `trees`, `mtry` (`auto` or
-    /// an integer), `nodesize`.
-    pub fn set(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
-        let mut next = self.clone();
-        let v = value.trim();
+    fn assign(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
         match key {
-            "trees" => next.trees = v.parse().map_err(|_| bad("trees", value, TREES_VALID))?,
-            "mtry" => {
-                next.mtry = if v.eq_ignore_ascii_case("auto") {
-                    None
-                } else {
-                    Some(v.parse().map_err(|_| bad("mtry", value, MTRY_VALID))?)
-                }
-            }
-            "nodesize" => next.nodesize = v.parse().map_err(|_| bad("nodesize", value, NODESIZE_VALID))?,
-            _ => return Err(LearnError::UnknownKey { regressor: "rf", key: key.to_string(), valid: KEYS.to_string() }),
+            "trees" => self.trees = TREES.parse_count(value)?,
+            "mtry" => self.mtry = MTRY.parse_count_or_auto(value)?,
+            "nodesize" => self.nodesize = NODESIZE.parse_count(value)?,
+            _ => return Err(unknown_key::<Self>(key)),
         }
-        next.check()?;
-        *self = next;
         Ok(())
     }
 }
@@ -245,7 +237,7 @@ impl Fit for ValidRfParams {
         let (n, p) = (x.n_rows(), x.n_cols());
         let mtry = self.mtry_for(p);
         if mtry > p {
-            return Err(bad("mtry", mtry, MTRY_VALID));
+            return Err(MTRY.invalid(mtry));
         }
         let nodesize = self.0.nodesize;
         // randomForest.default: maxnodes = 2 * trunc(sampsize / max(1, nodesize - 4)) + 1.

@@ -30,7 +30,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::rf::{RfModel, RfParams};
-use super::{Fit, LearnError, Matrix};
+use super::{Fit, LearnError, Matrix, Params};
 use crate::samples::Sample;
 
 const QUANTILE_VALID: &str = "a number in [0.5, 0.999]";

@@ -55,13 +55,10 @@
 //!   the `libsvm-sys` 3.24 crate.
 
 use super::libsvm::{self, EpsSvr};
-use super::{check_training, Fit, FitReport, LearnError, Matrix, Predict, Progress, Stop};
+use super::{check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop};
 
 /// libsvm's kernel cache in MB: e1071's `cachesize` default.
 const CACHE_MB: f64 = 40.0;
-
-/// The valid `--set` keys of the SVR.
-const KEYS: &str = "gamma, cost, epsilon, tolerance";
 
 /// Hyperparameters of the eps-SVR (R `e1071::svm`); `Default` is the paper's setting.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -84,24 +81,50 @@ impl Default for SvrParams {
     }
 }
 
-fn check_positive(name: &'static str, v: f64) -> Result<(), LearnError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(LearnError::InvalidParameter { name, value: v.to_string(), valid: "a finite number > 0" })
-    }
-}
+const GAMMA: ParamDoc = ParamDoc {
+    key: "gamma",
+    default: "0.0312",
+    valid: "a finite number > 0",
+    doc: "RBF width in exp(-gamma |u - v|^2), 1 / (z-score units)^2",
+};
+const COST: ParamDoc =
+    ParamDoc { key: "cost", default: "32", valid: "a finite number > 0", doc: "penalty C per unit of z-scored error" };
+const EPSILON: ParamDoc = ParamDoc {
+    key: "epsilon",
+    default: "0.1",
+    valid: "a finite number >= 0",
+    doc: "half-width of the insensitive tube, z-scored target units",
+};
+const TOLERANCE: ParamDoc = ParamDoc {
+    key: "tolerance",
+    default: "0.001",
+    valid: "a finite number > 0",
+    doc: "SMO stopping tolerance on the KKT violation (libsvm eps)",
+};
 
-fn check_non_negative(name: &'static str, v: f64) -> Result<(), LearnError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(LearnError::InvalidParameter { name, value: v.to_string(), valid: "a finite number >= 0" })
-    }
-}
+impl Params for SvrParams {
+    const NAME: &'static str = "svr";
+    const DOCS: &'static [ParamDoc] = &[GAMMA, COST, EPSILON, TOLERANCE];
+    type Checked = ValidSvrParams;
 
-fn parse_f64(name: &'static str, value: &str, valid: &'static str) -> Result<f64, LearnError> {
-    value.trim().parse::<f64>().map_err(|_| LearnError::InvalidParameter { name, value: value.to_string(), valid })
+    fn check(&self) -> Result<ValidSvrParams, LearnError> {
+        GAMMA.require(self.gamma.is_finite() && self.gamma > 0.0, self.gamma)?;
+        COST.require(self.cost.is_finite() && self.cost > 0.0, self.cost)?;
+        EPSILON.require(self.epsilon.is_finite() && self.epsilon >= 0.0, self.epsilon)?;
+        TOLERANCE.require(self.tolerance.is_finite() && self.tolerance > 0.0, self.tolerance)?;
+        Ok(ValidSvrParams(self.clone()))
+    }
+
+    fn assign(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
+        match key {
+            "gamma" => self.gamma = GAMMA.parse(value)?,
+            "cost" => self.cost = COST.parse(value)?,
+            "epsilon" => self.epsilon = EPSILON.parse(value)?,
+            "tolerance" => self.tolerance = TOLERANCE.parse(value)?,
+            _ => return Err(unknown_key::<Self>(key)),
+        }
+        Ok(())
+    }
 }
 
 impl SvrParams {
@@ -116,46 +139,6 @@ impl SvrParams {
             cache_mb: CACHE_MB,
             shrinking: true,
         }
-    }
-
-    /// Validate into parameters that can be fitted.
-    pub fn check(&self) -> Result<ValidSvrParams, LearnError> {
-        check_positive("gamma", self.gamma)?;
-        check_positive("cost", self.cost)?;
-        check_non_negative("epsilon", self.epsilon)?;
-        check_positive("tolerance", self.tolerance)?;
-        Ok(ValidSvrParams(self.clone()))
-    }
-
-    /// Set one hyperparameter from `train --set key=value`: `gamma`, `cost`, `epsilon` or
-    /// `tolerance`. The value is parsed and range-checked here.
-    pub fn set(&mut self, key: &str, value: &str) -> Result<(), LearnError> {
-        match key {
-            "gamma" => {
-                let v = parse_f64("gamma", value, "a finite number > 0")?;
-                check_positive("gamma", v)?;
-                self.gamma = v;
-            }
-            "cost" => {
-                let v = parse_f64("cost", value, "a finite number > 0")?;
-                check_positive("cost", v)?;
-                self.cost = v;
-            }
-            "epsilon" => {
-                let v = parse_f64("epsilon", value, "a finite number >= 0")?;
-                check_non_negative("epsilon", v)?;
-                self.epsilon = v;
-            }
-            "tolerance" => {
-                let v = parse_f64("tolerance", value, "a finite number > 0")?;
-                check_positive("tolerance", v)?;
-                self.tolerance = v;
-            }
-            _ => {
-                return Err(LearnError::UnknownKey { regressor: "svr", key: key.to_string(), valid: KEYS.to_string() })
-            }
-        }
-        Ok(())
     }
 }
 
@@ -550,7 +533,7 @@ mod tests {
         match p.set("C", "1") {
             Err(LearnError::UnknownKey { key, valid, .. }) => {
                 assert_eq!(key, "C");
-                assert_eq!(valid, KEYS);
+                assert_eq!(valid, super::super::keys_of(SvrParams::DOCS));
             }
             other => panic!("{other:?}"),
         }
