@@ -105,8 +105,8 @@ pub struct TrainArgs {
     /// Samples file (.csv or .parquet).
     #[arg(long)]
     samples: PathBuf,
-    /// Regressor: ann, gbm, rf or svr.
-    #[arg(long, value_parser = parse_regressor)]
+    /// Regressor (the names and aliases are the library's registry).
+    #[arg(long, value_parser = parse_regressor, help = regressor_help(), long_help = regressor_long_help())]
     model: RegressorKind,
     /// Input set: az, ax,az, ay,az, ax,ay,az, or beyond the paper omega, az/level, ax,az/level,
     /// az/level,omega, features, features,omega.
@@ -115,8 +115,8 @@ pub struct TrainArgs {
     /// Seed of every random choice of the fit.
     #[arg(long, default_value_t = DEFAULT_SEED)]
     seed: u64,
-    /// Override a hyperparameter, e.g. `--set trees=300` (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    /// Override a hyperparameter, e.g. `--set trees=300` (repeatable; --help lists every key).
+    #[arg(long = "set", value_name = "KEY=VALUE", long_help = hyperparameter_help())]
     set: Vec<String>,
     /// Model file to write (JSON).
     #[arg(long)]
@@ -124,7 +124,39 @@ pub struct TrainArgs {
 }
 
 fn parse_regressor(s: &str) -> Result<RegressorKind, String> {
-    RegressorKind::parse(s).ok_or_else(|| format!("unknown regressor {s}; valid: ann, gbm, rf, svr"))
+    RegressorKind::from_name(s).map_err(|e| e.to_string())
+}
+
+/// `Regressor: ann, gbm, rf, svr`, from the registry.
+fn regressor_help() -> String {
+    format!("Regressor: {}", RegressorKind::names())
+}
+
+/// Each regressor with its summary and aliases, from the registry.
+fn regressor_long_help() -> String {
+    let mut help = String::from("Regressor, one of:");
+    for k in RegressorKind::ALL {
+        help.push_str(&format!("\n  {}: {}", k.name(), k.summary()));
+        if !k.aliases().is_empty() {
+            help.push_str(&format!(" (also: {})", k.aliases().join(", ")));
+        }
+    }
+    help
+}
+
+/// Every regressor's hyperparameters with their defaults and valid ranges, from the registry.
+fn hyperparameter_help() -> String {
+    let mut help = String::from(
+        "Override a hyperparameter of --model, e.g. `--set trees=300` (repeatable). Each regressor's keys, \
+         shown as KEY=DEFAULT (the paper's settings), with what they mean and their valid range:",
+    );
+    for k in RegressorKind::ALL {
+        help.push_str(&format!("\n\n{}:", k.name()));
+        for d in k.params_doc() {
+            help.push_str(&format!("\n  {}={}: {}; valid: {}", d.key, d.default, d.doc, d.valid));
+        }
+    }
+    help
 }
 
 fn parse_inputs(s: &str) -> Result<InputSet, String> {
@@ -231,8 +263,8 @@ pub struct EvaluateArgs {
     /// table2 and cv10, all for the others.
     #[arg(long = "inputs")]
     inputs: Vec<String>,
-    /// Regressors (repeatable): ann, gbm, rf, svr. Default: all four.
-    #[arg(long = "regressor", value_parser = parse_regressor)]
+    /// Regressors (repeatable; the names of `train --model`). Default: all of them.
+    #[arg(long = "regressor", value_parser = parse_regressor, help = regressors_help())]
     regressors: Vec<RegressorKind>,
     /// Seed of the splits and fits (and of the unseen runs' simulation).
     #[arg(long, default_value_t = DEFAULT_SEED)]
@@ -240,6 +272,11 @@ pub struct EvaluateArgs {
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
+}
+
+/// `Regressors (repeatable): ann, gbm, rf, svr. Default: all of them`, from the registry.
+fn regressors_help() -> String {
+    format!("Regressors (repeatable): {}. Default: all of them", RegressorKind::names())
 }
 
 pub fn evaluate(a: EvaluateArgs) -> Result<String> {

@@ -3,6 +3,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use slipsense::learn::model::RegressorKind;
+
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_slipsense"))
 }
@@ -181,6 +183,39 @@ fn unknown_set_key_lists_the_valid_ones() {
     ]);
     assert_fails_with(&o, "trees");
     assert!(!model.exists());
+}
+
+#[test]
+fn unknown_regressor_lists_the_registry_names() {
+    let d = tmp();
+    let samples = write(d.path(), "s.csv", b"run\n");
+    let model = d.path().join("m.json");
+    let o = run(&["train", "--samples", s(&samples), "--model", "xgboost", "--out", s(&model)]);
+    assert_ne!(o.status.code(), Some(0));
+    let names: Vec<&str> = RegressorKind::ALL.iter().map(|k| k.name()).collect();
+    let want = format!("unknown regressor xgboost; valid: {}", names.join(", "));
+    assert!(stderr(&o).contains(&want), "{}", stderr(&o));
+    assert!(!model.exists());
+    // an alias is a name too
+    for k in RegressorKind::ALL {
+        for alias in k.aliases() {
+            let o = run(&["train", "--samples", s(&samples), "--model", alias, "--set", "no_such_key=1", "--out", s(&model)]);
+            assert_fails_with(&o, &format!("unknown hyperparameter no_such_key for {}", k.name()));
+        }
+    }
+}
+
+#[test]
+fn train_help_lists_every_hyperparameter_with_its_default() {
+    let help = ok(&run(&["train", "--help"]));
+    for k in RegressorKind::ALL {
+        assert!(help.contains(&format!("{}: {}", k.name(), k.summary())), "{help}");
+        for p in k.params_doc() {
+            assert!(help.contains(&format!("{}={}: {}; valid: {}", p.key, p.default, p.doc, p.valid)), "{help}");
+        }
+    }
+    let short = ok(&run(&["evaluate", "--help"]));
+    assert!(short.contains(&RegressorKind::names()), "{short}");
 }
 
 #[test]
