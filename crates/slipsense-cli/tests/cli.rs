@@ -199,7 +199,17 @@ fn unknown_regressor_lists_the_registry_names() {
     // an alias is a name too
     for k in RegressorKind::ALL {
         for alias in k.aliases() {
-            let o = run(&["train", "--samples", s(&samples), "--model", alias, "--set", "no_such_key=1", "--out", s(&model)]);
+            let o = run(&[
+                "train",
+                "--samples",
+                s(&samples),
+                "--model",
+                alias,
+                "--set",
+                "no_such_key=1",
+                "--out",
+                s(&model),
+            ]);
             assert_fails_with(&o, &format!("unknown hyperparameter no_such_key for {}", k.name()));
         }
     }

@@ -85,7 +85,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::{
-    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, NoProgress, ParamDoc, Params, Predict, Progress, Stop,
+    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, NoProgress, ParamDoc, Params, Predict, Progress,
+    Stop,
 };
 
 const MAX_LAYERS: usize = 16;

@@ -41,7 +41,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::tree::{self, Narrow, Packed, Presorted, Tree, Wide, Workspace};
-use super::{check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop};
+use super::{
+    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop,
+};
 
 /// GBM hyperparameters (unchecked); [`Params::check`] validates them. See the module table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -75,8 +77,12 @@ const SPLITS: ParamDoc = ParamDoc {
     valid: "an integer in 1..=49",
     doc: "splits per tree, grown best-first (interaction.depth)",
 };
-const SHRINKAGE: ParamDoc =
-    ParamDoc { key: "shrinkage", default: "0.1", valid: "a number in (0, 1]", doc: "learning rate of every leaf value" };
+const SHRINKAGE: ParamDoc = ParamDoc {
+    key: "shrinkage",
+    default: "0.1",
+    valid: "a number in (0, 1]",
+    doc: "learning rate of every leaf value",
+};
 const MIN_OBS: ParamDoc = ParamDoc {
     key: "min_obs",
     default: "10",

@@ -40,7 +40,9 @@ use serde::{Deserialize, Serialize};
 
 use super::gbm::{check_inputs, MALFORMED};
 use super::tree::{self, Presorted, Tree, Workspace};
-use super::{check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop};
+use super::{
+    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop,
+};
 
 /// Random forest hyperparameters (unchecked); [`Params::check`] validates them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

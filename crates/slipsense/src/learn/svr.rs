@@ -55,7 +55,9 @@
 //!   the `libsvm-sys` 3.24 crate.
 
 use super::libsvm::{self, EpsSvr};
-use super::{check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop};
+use super::{
+    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop,
+};
 
 /// libsvm's kernel cache in MB: e1071's `cachesize` default.
 const CACHE_MB: f64 = 40.0;
