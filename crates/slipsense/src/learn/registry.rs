@@ -52,7 +52,7 @@ macro_rules! regressors {
         $(
             const _: () = assert!(
                 is_lowercase_of(<$params as Params>::NAME, stringify!($variant)),
-                concat!("the registry's ", stringify!($variant), " must be named ", stringify!($variant), " in lowercase")
+                concat!("registry: Params::NAME of ", stringify!($variant), " must be ", stringify!($variant), " in lowercase")
             );
         )+
 
