@@ -237,17 +237,30 @@ pub struct EvaluateArgs {
     /// Seed of the splits and fits (and of the unseen runs' simulation).
     #[arg(long, default_value_t = DEFAULT_SEED)]
     seed: u64,
+    /// Override a hyperparameter of the fits (repeatable): `REGRESSOR.KEY=VALUE` for one
+    /// regressor (`ann.stepmax=1000`), or `KEY=VALUE` for every regressor that has the key
+    /// (`trees=100`: GBM and RF). The tables name every override.
+    #[arg(long = "set", value_name = "[REGRESSOR.]KEY=VALUE")]
+    set: Vec<String>,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
 }
 
 pub fn evaluate(a: EvaluateArgs) -> Result<String> {
+    let mut hyperparameters = pipeline::RegressorSettings::paper();
+    for kv in &a.set {
+        let Some((k, v)) = kv.split_once('=') else {
+            bail!("--set {kv}: expected [REGRESSOR.]KEY=VALUE");
+        };
+        hyperparameters.set(k, v)?;
+    }
     let request = pipeline::EvaluateRequest {
         protocol: Protocol::parse(&a.protocol)?,
         inputs: pipeline::input_sets(&a.inputs)?,
         regressors: a.regressors,
         test: a.test,
+        hyperparameters,
     };
     let prepared = pipeline::prepare_evaluate(&a.samples, &request, a.seed)?;
     for w in &prepared.warnings {

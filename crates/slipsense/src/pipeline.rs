@@ -286,11 +286,22 @@ pub fn run_jobs(
     what: &str,
     progress: &dyn Reporter,
 ) -> Result<Vec<JobResult>, EvalError> {
+    run_jobs_with(set, jobs, &RegressorSettings::paper(), what, progress)
+}
+
+/// [`run_jobs`] with the hyperparameters of `settings` (e.g. `evaluate --set stepmax=10`).
+pub fn run_jobs_with(
+    set: &SampleSet,
+    jobs: &[Job],
+    settings: &RegressorSettings,
+    what: &str,
+    progress: &dyn Reporter,
+) -> Result<Vec<JobResult>, EvalError> {
     let stage = progress.stage(what, jobs.len() as u64);
     let out = jobs
         .par_iter()
         .map(|job| {
-            let hyper = Hyperparameters::paper(job.regressor);
+            let hyper = settings.get(job.regressor);
             let fit = stage.fit(&job.label());
             let r = protocol::run_job_with_progress(set, job, &hyper, fit.as_ref())?;
             drop(fit);
@@ -300,6 +311,74 @@ pub fn run_jobs(
         .collect::<Result<Vec<_>, _>>();
     drop(stage);
     out
+}
+
+/// The hyperparameters of every regressor for a run of fits: the paper's settings, with the
+/// overrides given to [`RegressorSettings::set`] (`evaluate --set [REGRESSOR.]KEY=VALUE`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegressorSettings {
+    hypers: Vec<Hyperparameters>,
+    overrides: Vec<String>,
+}
+
+impl Default for RegressorSettings {
+    fn default() -> Self {
+        RegressorSettings::paper()
+    }
+}
+
+impl RegressorSettings {
+    /// The paper's settings for every regressor (the default).
+    pub fn paper() -> Self {
+        RegressorSettings { hypers: RegressorKind::ALL.map(Hyperparameters::paper).to_vec(), overrides: Vec::new() }
+    }
+
+    /// The hyperparameters of `kind`.
+    pub fn get(&self, kind: RegressorKind) -> Hyperparameters {
+        self.hypers.iter().find(|h| h.kind() == kind).cloned().unwrap_or_else(|| Hyperparameters::paper(kind))
+    }
+
+    /// Override one hyperparameter. `key` is `REGRESSOR.KEY` (e.g. `ann.stepmax`) for one
+    /// regressor, or a bare `KEY` for every regressor that has it (`trees`: GBM and RF). An
+    /// unknown regressor, a key no regressor has, or a value out of range is an error, and then
+    /// nothing is changed.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), PipelineError> {
+        let key = key.trim();
+        let (only, bare) = match key.split_once('.') {
+            Some((r, k)) => {
+                let kind = RegressorKind::parse(r).ok_or_else(|| PipelineError::Usage {
+                    what: format!(
+                        "--set {key}: unknown regressor {r}; valid: {}",
+                        RegressorKind::ALL.map(RegressorKind::name).join(", ")
+                    ),
+                })?;
+                (Some(kind), k.trim())
+            }
+            None => (None, key),
+        };
+        let mut hypers = self.hypers.clone();
+        let mut applied = Vec::new();
+        let mut unknown = Vec::new();
+        for h in hypers.iter_mut().filter(|h| only.is_none_or(|k| h.kind() == k)) {
+            match h.set(bare, value) {
+                Ok(()) => applied.push(h.kind()),
+                // A bare key applies to the regressors that have it; the others are skipped.
+                Err(e @ crate::learn::LearnError::UnknownKey { .. }) => unknown.push(e.to_string()),
+                Err(e) => return Err(PipelineError::Area(e.into())),
+            }
+        }
+        if applied.is_empty() {
+            return Err(PipelineError::Usage { what: format!("--set {key}: {}", unknown.join("; ")) });
+        }
+        self.hypers = hypers;
+        self.overrides.extend(applied.iter().map(|k| format!("{}.{bare}={}", k.name(), value.trim())));
+        Ok(())
+    }
+
+    /// The overrides applied, in order, as `regressor.key=value`; empty for the paper's settings.
+    pub fn overrides(&self) -> &[String] {
+        &self.overrides
+    }
 }
 
 /// What [`evaluate`] did.
@@ -335,6 +414,7 @@ pub struct PreparedEvaluation {
     seed: u64,
     set: SampleSet,
     jobs: Vec<Job>,
+    settings: RegressorSettings,
     /// Warnings for the caller to show (e.g. an input set left out).
     pub warnings: Vec<String>,
 }
@@ -393,7 +473,7 @@ pub fn prepare_evaluate(
     if !request.regressors.is_empty() {
         jobs.retain(|j| request.regressors.contains(&j.regressor));
     }
-    Ok(PreparedEvaluation { protocol, seed, set, jobs, warnings })
+    Ok(PreparedEvaluation { protocol, seed, set, jobs, settings: request.hyperparameters.clone(), warnings })
 }
 
 /// Run a [`PreparedEvaluation`]'s fits and write its tables into `out`.
@@ -402,16 +482,16 @@ pub fn run_evaluate(
     out: &Path,
     progress: &dyn Reporter,
 ) -> Result<Evaluated, PipelineError> {
-    let PreparedEvaluation { protocol, seed, set, jobs, warnings } = prepared;
+    let PreparedEvaluation { protocol, seed, set, jobs, settings, warnings } = prepared;
     create_dir(out)?;
-    let results = run_jobs(&set, &jobs, protocol.name(), progress)?;
-    let written = report::results::write_protocol(out, protocol, &results, seed)?;
+    let results = run_jobs_with(&set, &jobs, &settings, protocol.name(), progress)?;
+    let written = report::results::write_protocol(out, protocol, &results, seed, settings.overrides())?;
     Ok(Evaluated { protocol, fits: results.len(), written, warnings })
 }
 
 /// What `evaluate` runs: the protocol, its input sets and regressors (empty: the protocol's
 /// default, the paper's four input sets for table2 and cv10 and every input set otherwise; all
-/// four regressors), and the test samples of holdout.
+/// four regressors), the test samples of holdout, and the regressors' hyperparameters.
 #[derive(Debug, Clone)]
 pub struct EvaluateRequest {
     /// The protocol.
@@ -422,6 +502,9 @@ pub struct EvaluateRequest {
     pub regressors: Vec<RegressorKind>,
     /// The test samples of holdout.
     pub test: Option<PathBuf>,
+    /// The hyperparameters ([`RegressorSettings::paper`] for the paper's); overrides are named
+    /// in the tables written.
+    pub hyperparameters: RegressorSettings,
 }
 
 /// The input sets named by `names` (an input set's name, or `paper`, `beyond`, `all`), in order

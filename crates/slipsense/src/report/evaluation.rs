@@ -11,6 +11,7 @@ use super::paper;
 use super::plot::{
     Axis, BarChart, BarSeries, BoxChart, BoxItem, Figure, LegendPosition, MarkerShape, Panel, Series, XyChart,
 };
+pub use super::results::table2_table;
 use super::results::{self, cell, cv_summary, CvSummary};
 use super::table::{Cell, Table};
 use super::{write_figure, ReportError};
@@ -131,45 +132,24 @@ pub fn fig25_cv_mean_variance(cv: &[CvSummary]) -> Figure {
     .with_size(1400, 560)
 }
 
-/// Table II for the HTML report: each cell ours (paper).
-pub fn table2_table(table2: &[JobResult]) -> Table {
-    let mut header = vec!["data set".to_string(), "regressor".to_string()];
-    header.extend(InputSet::ALL.iter().map(|i| i.name().to_string()));
-    let mut t = Table::new("Table II: test NRMS (%), 70/30 split. Ours (paper)", header).with_note(
-        "Ours: the simulated campaign. In parentheses: the published values of Xu et al., Table II, \
-         measured on the real MTS Flat-Trac campaign, for comparison only.",
-    );
-    for d in 1..=4u8 {
-        for r in RegressorKind::ALL {
-            let mut row = vec![Cell::text(d.to_string()), Cell::text(upper(r))];
-            for i in InputSet::ALL {
-                row.push(match (cell(table2, d, r, i), paper::table2(d, r, i)) {
-                    (Some(o), Some(p)) => Cell::compare_numbers(o, p, 2),
-                    (Some(o), None) => Cell::number(o, 2),
-                    _ => Cell::text("–"),
-                });
-            }
-            t = t.row(row);
-        }
-    }
-    t
-}
-
-/// The CV table: mean ± variance per regressor and input set.
-pub fn cv_table(cv: &[CvSummary]) -> Table {
+/// The CV table: mean (variance) per regressor and input set, for the ANN the mean steps, and
+/// the folds that stopped at their step limit, marked.
+pub fn cv_table(cv: &[CvSummary], cv10: &[JobResult]) -> Table {
     let mut header = vec!["regressor".to_string()];
     header.extend(InputSet::ALL.iter().map(|i| format!("{} mean (var)", i.name())));
     let (best_r, best_i, best_v) = paper::CV10_BEST_MEAN;
     let mut t = Table::new("10-fold CV on Data Set 4: NRMS (%) mean (variance)", header).with_note(format!(
-        "The paper gives only its best CV mean: {} with the {} input, {best_v:.2} % (section V.B).",
+        "The paper gives only its best CV mean: {} with the {} input, {best_v:.2} % (section V.B). For the ANN: the \
+         mean Rprop+ steps of its 10 fits.\n\n{}",
         upper(best_r),
-        best_i.name()
+        best_i.name(),
+        results::step_limit_note(cv10)
     ));
     for r in RegressorKind::ALL {
         let mut row = vec![Cell::text(upper(r))];
         for i in InputSet::ALL {
             row.push(match cv.iter().find(|c| c.inputs == i && c.regressor == r) {
-                Some(c) => Cell::text(format!("{:.2} ({:.2})", c.mean, c.variance)),
+                Some(c) => c.cell(),
                 None => Cell::text("–"),
             });
         }
@@ -212,6 +192,28 @@ pub fn timings(results: &[JobResult]) -> Vec<RegressorTiming> {
             }
         })
         .collect()
+}
+
+/// The run box's lines for one protocol's fits (`what`: `Table II` or `10-fold CV`): their
+/// count and summed fit-seconds, then one line per regressor.
+pub fn run_box_fits(what: &str, timings: &[RegressorTiming]) -> Vec<(String, String)> {
+    let fits: usize = timings.iter().map(|t| t.fits).sum();
+    let seconds: f64 = timings.iter().map(|t| t.seconds).sum();
+    let limit: usize = timings.iter().map(|t| t.not_converged).sum();
+    let mut kv = vec![(
+        format!("{what} fits"),
+        format!("{fits} fits, {seconds:.1} fit-seconds summed (fits run side by side), {limit} at the step limit"),
+    )];
+    kv.extend(timings.iter().filter(|t| t.fits > 0).map(|t| {
+        (
+            format!("{what} fits: {}", upper(t.regressor)),
+            format!(
+                "{} fits, {:.1} fit-seconds, mean {:.0} steps (max {}), {} at the step limit",
+                t.fits, t.seconds, t.mean_steps, t.max_steps, t.not_converged
+            ),
+        )
+    }));
+    kv
 }
 
 /// Everything `reproduce` writes besides the analysis figures.
@@ -305,7 +307,7 @@ pub fn write_reproduce(
 ) -> Result<Vec<String>, ReportError> {
     let mut written = Vec::new();
     results::write_table2_csv(&dir.join("table2.csv"), r.table2)?;
-    results::write_table2_md(&dir.join("table2.md"), r.table2)?;
+    results::write_table2_md(&dir.join("table2.md"), r.table2, &[])?;
     results::write_cv10_csv(&dir.join("cv10.csv"), r.cv10)?;
     written.extend(["table2.csv", "table2.md", "cv10.csv"].map(String::from));
     let cv = cv_summary(r.cv10);
@@ -384,15 +386,8 @@ pub fn write_reproduce(
     for (k, v) in r.stages {
         kv.push((format!("time: {k}"), format!("{v:.1} s")));
     }
-    for t in t_table2.iter().chain(&t_cv10) {
-        kv.push((
-            format!("fits: {}", upper(t.regressor)),
-            format!(
-                "{} fits, {:.1} s summed, mean {:.0} steps (max {}), {} at the step limit",
-                t.fits, t.seconds, t.mean_steps, t.max_steps, t.not_converged
-            ),
-        ));
-    }
+    kv.extend(run_box_fits("Table II", &t_table2));
+    kv.extend(run_box_fits("10-fold CV", &t_cv10));
     html.key_values("Run", kv);
     let n_analysis = analysis.len();
     if n_analysis > 0 {
@@ -401,18 +396,18 @@ pub fn write_reproduce(
     for (i, (_, fig, caption)) in figs.iter().enumerate() {
         if i == n_analysis {
             html.heading(2, "Table II: 70/30 split per data set");
-            html.table(table2_table(r.table2));
+            html.table(table2_table(r.table2, &[]));
         }
         if i == n_analysis + 5 {
             html.heading(2, "10-fold cross-validation on Data Set 4");
-            html.table(cv_table(&cv));
+            html.table(cv_table(&cv, r.cv10));
         }
         html.figure(fig, caption.clone())?;
     }
     if !r.beyond.is_empty() {
         for (p, res) in r.beyond.iter().filter(|(p, _)| !p.is_paper()) {
             let name = p.name();
-            results::write_protocol(dir, *p, res, r.seed)?;
+            results::write_protocol(dir, *p, res, r.seed, &[])?;
             written.extend([format!("{name}.csv"), format!("{name}.md")]);
         }
         html.heading(2, "Beyond the paper: generalisation protocols beside Table II");

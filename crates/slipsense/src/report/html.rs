@@ -255,6 +255,8 @@ th { background: #f0f3f6; text-align: center; }
 td:first-child, th:first-child { text-align: left; }
 tbody tr:nth-child(even) { background: #fafbfc; }
 span.paper { color: #777; font-size: 0.9em; }
+span.detail { color: #555; font-size: 0.85em; }
+span.limit { color: #b00020; font-weight: bold; }
 p.note { color: #555; font-size: 14px; margin-top: 4px; }
 figure { margin: 20px 0 28px; }
 figure svg, figure img { display: block; max-width: 100%; height: auto; border: 1px solid #eee; }

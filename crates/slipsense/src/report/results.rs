@@ -1,18 +1,35 @@
-//! Result tables of the evaluation protocols: `table2.csv`, `table2.md`, `cv10.csv` and the
-//! numbers of `summary.json`.
+//! Result tables of the evaluation protocols (METHOD.md §6): `table2.csv`, `table2.md`,
+//! `cv10.csv` and the numbers of `summary.json`.
 //!
 //! Every CSV row carries all the metrics of METHOD.md §6 (NRMS by range, the headline; RMSE in
-//! slip percentage points; NRMS by sd and by RMS), the fit's seed and how it stopped. In
-//! `table2.md` each of our values stands beside the paper's (Table II), labelled as the paper's.
+//! slip percentage points; NRMS by sd and by RMS), how the fit stopped, its work, its seed and
+//! time. The columns of `table2.csv`, in order:
+//! `dataset, inputs, regressor, n_train, n_test, nrms_pct, rmse_pp, nrms_sd_pct, nrms_rms_pct,
+//! stop, steps, seed, seconds, paper_nrms_pct`, where
+//! - `stop` is how the fit stopped: `converged` (ANN: max |gradient| < threshold; SVR: libsvm's
+//!   KKT tolerance), `maxsteps` (its step limit came first: ANN `stepmax`, SVR libsvm's
+//!   iteration cap; the model is still used), or `completed` (GBM, RF: all trees grown);
+//! - `steps` is the fit's work: Rprop+ steps (ANN), solver iterations (SVR), trees (GBM, RF);
+//! - `seconds` is the wall time of fit + predict, and `paper_nrms_pct` the paper's Table II value.
+//!
+//! `cv10.csv` has `fold` (1-10) in place of `dataset` and no `paper_nrms_pct`.
+//!
+//! In `table2.md` (and the report's Table II, the same [`table2_table`]) each of our values
+//! stands beside the paper's (Table II), labelled `paper:`; an ANN cell also gives the Rprop+
+//! steps its fit took, and any fit that stopped at its step limit carries
+//! [`STEP_LIMIT_MARK`], explained under the table. Hyperparameters other than the paper's
+//! (`evaluate --set`) are named under the table.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
 use super::paper;
+use super::table::{fmt_number, Cell, Table, STEP_LIMIT_MARK};
 use super::ReportError;
 use crate::eval::metrics::mean_var;
 use crate::eval::protocol::{protocol_rows, JobResult, Protocol, ProtocolRow, POOLED};
 use crate::learn::model::RegressorKind;
+use crate::learn::Stop;
 use crate::samples::InputSet;
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
@@ -82,38 +99,84 @@ pub fn cell(results: &[JobResult], dataset: u8, regressor: RegressorKind, inputs
         .map(|r| r.metrics.nrms_pct)
 }
 
-/// Table II as markdown: data set and regressor by input set, each cell "ours (paper)".
-pub fn table2_markdown(results: &[JobResult]) -> String {
-    let mut s = String::new();
-    let _ = writeln!(s, "# Table II: test NRMS (%), 70/30 split\n");
-    let _ = writeln!(
-        s,
-        "Each cell: **ours** on the simulated campaign, then *(paper)*: the published value of Xu et al., Table II, \
-         measured on the real MTS Flat-Trac campaign. The paper's values are shown for comparison only.\n"
-    );
-    let _ = write!(s, "| data set | regressor |");
-    for i in InputSet::ALL {
-        let _ = write!(s, " {} |", i.name());
-    }
-    let _ = writeln!(s);
-    let _ = writeln!(s, "|---|---|{}", "---|".repeat(InputSet::ALL.len()));
-    for d in 1..=4u8 {
-        for r in RegressorKind::ALL {
-            let _ = write!(s, "| {d} | {} |", r.name().to_uppercase());
-            for i in InputSet::ALL {
-                let ours = cell(results, d, r, i).map(|v| format!("**{v:.2}**")).unwrap_or_else(|| "–".into());
-                let theirs = paper::table2(d, r, i).map(|v| format!(" *({v:.2})*")).unwrap_or_default();
-                let _ = write!(s, " {ours}{theirs} |");
-            }
-            let _ = writeln!(s);
-        }
-    }
-    s
+/// Whether a fit stopped at its step limit (ANN `stepmax`, SVR libsvm's iteration cap).
+fn at_limit(r: &JobResult) -> bool {
+    r.report.stop == Stop::MaxSteps
 }
 
-/// Write `table2.md`.
-pub fn write_table2_md(path: &Path, results: &[JobResult]) -> Result<(), ReportError> {
-    crate::util::write_bytes_atomic(path, table2_markdown(results).as_bytes()).map_err(io_err(path))
+/// The legend of [`STEP_LIMIT_MARK`] for `results`, with how many of them carry it.
+pub fn step_limit_note(results: &[JobResult]) -> String {
+    let n = results.iter().filter(|r| at_limit(r)).count();
+    format!(
+        "{STEP_LIMIT_MARK} marks a fit that stopped at its step limit before its convergence criterion was met \
+         (ANN: stepmax Rprop+ steps before max |gradient| < threshold; SVR: libsvm's iteration cap): its value is \
+         that of an unconverged fit. Here {n} of {} fits.",
+        results.len()
+    )
+}
+
+/// The hyperparameters' line under a table: the paper's, or the overrides named.
+pub fn hyperparameters_note(overrides: &[String]) -> String {
+    if overrides.is_empty() {
+        "Hyperparameters: the paper's.".to_string()
+    } else {
+        format!("Hyperparameters: NOT the paper's: {} (the rest the paper's).", overrides.join(", "))
+    }
+}
+
+/// A Table II cell: our NRMS, the paper's, for the ANN the Rprop+ steps its fit took (for any
+/// regressor when it stopped at its step limit), and [`STEP_LIMIT_MARK`] if it did.
+fn table2_cell(r: Option<&JobResult>, paper: Option<f64>) -> Cell {
+    let Some(r) = r else { return Cell::text("–") };
+    let limit = at_limit(r);
+    let detail = (r.job.regressor == RegressorKind::Ann || limit).then(|| format!("{} steps", r.report.steps));
+    Cell::Fit {
+        ours: fmt_number(r.metrics.nrms_pct, 2),
+        paper: paper.map(|p| fmt_number(p, 2)),
+        detail,
+        at_limit: limit,
+    }
+}
+
+/// Table II (for `table2.md` and the report): data set and regressor by input set, each cell our
+/// NRMS beside the paper's, the ANN's steps and the step-limit mark, with the legend and the
+/// hyperparameters (`overrides`, as [`hyperparameters_note`]) under it.
+pub fn table2_table(results: &[JobResult], overrides: &[String]) -> Table {
+    let mut header = vec!["data set".to_string(), "regressor".to_string()];
+    header.extend(InputSet::ALL.iter().map(|i| i.name().to_string()));
+    let mut t = Table::new("Table II: test NRMS (%), 70/30 split; ours (paper: the published value)", header)
+        .with_note(format!(
+            "Each cell: ours, on the simulated campaign; then (paper: ...), the published value of Xu et al., \
+             Table II, measured on the real MTS Flat-Trac campaign, for comparison only; for the ANN, the Rprop+ \
+             steps its fit took.\n\n{}\n\n{}",
+            step_limit_note(results),
+            hyperparameters_note(overrides)
+        ));
+    for d in 1..=4u8 {
+        for r in RegressorKind::ALL {
+            let mut row = vec![Cell::text(d.to_string()), Cell::text(r.name().to_uppercase())];
+            for i in InputSet::ALL {
+                let res = results.iter().find(|x| x.job.dataset == d && x.job.regressor == r && x.job.inputs == i);
+                row.push(table2_cell(res, paper::table2(d, r, i)));
+            }
+            t = t.row(row);
+        }
+    }
+    t
+}
+
+/// Table II as markdown: a heading, then [`table2_table`] (data set and regressor by input set,
+/// each cell `ours (paper: theirs)`, the ANN's steps, the step-limit mark) and its notes.
+pub fn table2_markdown(results: &[JobResult], overrides: &[String]) -> String {
+    let mut t = table2_table(results, overrides);
+    t.caption.clear();
+    format!("# Table II: test NRMS (%), 70/30 split\n\n{}", t.to_markdown())
+}
+
+/// Write `table2.md` (`overrides`: hyperparameters other than the paper's, as
+/// [`hyperparameters_note`]).
+pub fn write_table2_md(path: &Path, results: &[JobResult], overrides: &[String]) -> Result<(), ReportError> {
+    crate::util::write_bytes_atomic(path, table2_markdown(results, overrides).as_bytes()).map_err(io_err(path))
 }
 
 /// Per (input set, regressor): the per-fold NRMS, their mean and variance (n - 1).
@@ -129,6 +192,26 @@ pub struct CvSummary {
     pub mean: f64,
     /// Their variance, %².
     pub variance: f64,
+    /// The mean steps of the fits (Rprop+ steps, solver iterations, trees).
+    pub mean_steps: f64,
+    /// How many of the fits stopped at their step limit.
+    pub at_limit: usize,
+}
+
+impl CvSummary {
+    /// The CV table's cell: mean (variance), for the ANN the mean steps, and how many folds
+    /// stopped at their step limit, with [`STEP_LIMIT_MARK`] if any did.
+    pub fn cell(&self) -> Cell {
+        let limit = self.at_limit > 0;
+        let detail = (self.regressor == RegressorKind::Ann || limit).then(|| {
+            let mut d = format!("mean {:.0} steps", self.mean_steps);
+            if limit {
+                d.push_str(&format!(", {} of {} at the limit", self.at_limit, self.folds.len()));
+            }
+            d
+        });
+        Cell::Fit { ours: format!("{:.2} ({:.2})", self.mean, self.variance), paper: None, detail, at_limit: limit }
+    }
 }
 
 /// Summarise CV results per input set and regressor (input sets in Table II order).
@@ -144,19 +227,29 @@ pub fn cv_summary(results: &[JobResult]) -> Vec<CvSummary> {
             rs.sort_by_key(|r| r.job.fold);
             let folds: Vec<f64> = rs.iter().map(|r| r.metrics.nrms_pct).collect();
             let (mean, variance) = mean_var(&folds);
-            out.push(CvSummary { inputs, regressor, folds, mean, variance });
+            let mean_steps = rs.iter().map(|r| r.report.steps as f64).sum::<f64>() / rs.len() as f64;
+            let at_limit = rs.iter().filter(|r| at_limit(r)).count();
+            out.push(CvSummary { inputs, regressor, folds, mean, variance, mean_steps, at_limit });
         }
     }
     out
 }
 
 /// Write the files of one `evaluate` run into `dir`; returns a short list of what was written.
-pub fn write_protocol(dir: &Path, protocol: Protocol, results: &[JobResult], seed: u64) -> Result<String, ReportError> {
+/// `overrides`: the hyperparameters other than the paper's (`regressor.key=value`), named in
+/// `table2.md`.
+pub fn write_protocol(
+    dir: &Path,
+    protocol: Protocol,
+    results: &[JobResult],
+    seed: u64,
+    overrides: &[String],
+) -> Result<String, ReportError> {
     let _ = seed;
     match protocol {
         Protocol::Table2 => {
             write_table2_csv(&dir.join("table2.csv"), results)?;
-            write_table2_md(&dir.join("table2.md"), results)?;
+            write_table2_md(&dir.join("table2.md"), results, overrides)?;
             Ok(format!("wrote table2.csv, table2.md to {}", dir.display()))
         }
         Protocol::Cv10 => {
@@ -167,7 +260,7 @@ pub fn write_protocol(dir: &Path, protocol: Protocol, results: &[JobResult], see
             let rows = protocol_rows(results);
             let name = protocol.name();
             write_protocol_csv(&dir.join(format!("{name}.csv")), &rows)?;
-            let md = protocol_markdown(protocol, &rows);
+            let md = format!("{}\n{}\n", protocol_markdown(protocol, &rows), hyperparameters_note(overrides));
             let p = dir.join(format!("{name}.md"));
             crate::util::write_bytes_atomic(&p, md.as_bytes()).map_err(io_err(&p))?;
             Ok(format!("wrote {name}.csv, {name}.md to {}", dir.display()))

@@ -3,7 +3,9 @@
 //!
 //! A [`Table`] is a caption, a header row and body rows of [`Cell`]s. It renders to an HTML
 //! `<table>` ([`Table::to_html`], text escaped) and to a GitHub-flavoured Markdown table
-//! ([`Table::to_markdown`], `|` escaped), where a [`Cell::Compare`] reads `ours (paper: theirs)`.
+//! ([`Table::to_markdown`], `|` escaped), where a [`Cell::Compare`] reads `ours (paper: theirs)`
+//! and a [`Cell::Fit`] also says what the fit did, e.g. `5.42 (paper: 2.17) · 10 steps†`, with
+//! [`STEP_LIMIT_MARK`] on a fit that stopped at its step limit.
 
 use super::html::escape;
 
@@ -19,7 +21,22 @@ pub enum Cell {
         /// The paper's value, formatted.
         paper: String,
     },
+    /// Our value from a fit (or fits), the paper's where it has one, what the fit did (e.g.
+    /// `23389 steps`), and whether it stopped at its step limit (then [`STEP_LIMIT_MARK`] follows).
+    Fit {
+        /// Our value, formatted.
+        ours: String,
+        /// The paper's value, formatted, where the paper gives one.
+        paper: Option<String>,
+        /// What the fit did, e.g. `23389 steps`.
+        detail: Option<String>,
+        /// Whether the fit stopped at its step limit before its convergence criterion.
+        at_limit: bool,
+    },
 }
+
+/// The mark after a [`Cell::Fit`] whose fit stopped at its step limit (ANN `stepmax`).
+pub const STEP_LIMIT_MARK: &str = "†";
 
 impl Cell {
     /// A plain text cell.
@@ -42,22 +59,50 @@ impl Cell {
         Cell::Compare { ours: fmt_number(ours, decimals), paper: fmt_number(paper, decimals) }
     }
 
-    /// The cell as plain text: `ours (paper: theirs)` for a comparison.
+    /// The cell as plain text: `ours (paper: theirs)` for a comparison, then for a fit
+    /// ` · detail` and [`STEP_LIMIT_MARK`] if it stopped at its step limit.
     pub fn plain(&self) -> String {
         match self {
             Cell::Text(s) => s.clone(),
             Cell::Compare { ours, paper } => format!("{ours} (paper: {paper})"),
+            Cell::Fit { ours, paper, detail, at_limit } => {
+                let mut s = ours.clone();
+                if let Some(p) = paper {
+                    s.push_str(&format!(" (paper: {p})"));
+                }
+                if let Some(d) = detail {
+                    s.push_str(&format!(" · {d}"));
+                }
+                if *at_limit {
+                    s.push_str(STEP_LIMIT_MARK);
+                }
+                s
+            }
         }
     }
 
     fn html(&self) -> String {
+        let ours = |o: &str| format!("<span class=\"ours\">{}</span>", escape(o));
+        let paper =
+            |p: &str| format!(" <span class=\"paper\" title=\"the paper's value\">(paper: {})</span>", escape(p));
         match self {
             Cell::Text(s) => escape(s),
-            Cell::Compare { ours, paper } => format!(
-                "<span class=\"ours\">{}</span> <span class=\"paper\" title=\"the paper's value\">({})</span>",
-                escape(ours),
-                escape(paper)
-            ),
+            Cell::Compare { ours: o, paper: p } => ours(o) + &paper(p),
+            Cell::Fit { ours: o, paper: p, detail, at_limit } => {
+                let mut s = ours(o);
+                if let Some(p) = p {
+                    s.push_str(&paper(p));
+                }
+                if let Some(d) = detail {
+                    s.push_str(&format!(" <span class=\"detail\">· {}</span>", escape(d)));
+                }
+                if *at_limit {
+                    s.push_str(&format!(
+                        "<span class=\"limit\" title=\"stopped at its step limit\">{STEP_LIMIT_MARK}</span>"
+                    ));
+                }
+                s
+            }
         }
     }
 }
@@ -92,7 +137,8 @@ pub struct Table {
     pub header: Vec<String>,
     /// Body rows; a row shorter than the header is padded with empty cells.
     pub rows: Vec<Vec<Cell>>,
-    /// A note under the table (e.g. "paper values in parentheses, from Table II").
+    /// A note under the table (e.g. "paper values in parentheses, from Table II"); a blank
+    /// line (`\n\n`) starts a new paragraph.
     pub note: Option<String>,
 }
 
@@ -143,10 +189,14 @@ impl Table {
             s.push_str("</tr>\n");
         }
         s.push_str("</tbody>\n</table>\n");
-        if let Some(note) = &self.note {
-            s.push_str(&format!("<p class=\"note\">{}</p>\n", escape(note)));
+        for para in self.note_paragraphs() {
+            s.push_str(&format!("<p class=\"note\">{}</p>\n", escape(para)));
         }
         s
+    }
+
+    fn note_paragraphs(&self) -> impl Iterator<Item = &str> {
+        self.note.iter().flat_map(|n| n.split("\n\n")).map(str::trim).filter(|p| !p.is_empty())
     }
 
     /// The table as GitHub-flavoured Markdown (caption in bold above, `|` escaped).
@@ -164,8 +214,8 @@ impl Table {
             let cells: Vec<String> = (0..n).map(|i| md(&row.get(i).map(Cell::plain).unwrap_or_default())).collect();
             s.push_str(&format!("| {} |\n", cells.join(" | ")));
         }
-        if let Some(note) = &self.note {
-            s.push_str(&format!("\n{}\n", md(note)));
+        for para in self.note_paragraphs() {
+            s.push_str(&format!("\n{}\n", md(para)));
         }
         s
     }
@@ -196,6 +246,28 @@ mod tests {
         assert!(m.contains("| ANN & co | 2.17 (paper: 2.17) |"), "{m}");
         assert!(m.contains("| RF\\|x |  |"), "{m}");
         assert!(m.contains("|---|---|"));
+    }
+
+    #[test]
+    fn fit_cells_carry_the_paper_the_steps_and_the_step_limit_mark() {
+        let limit = Cell::Fit {
+            ours: "5.42".into(),
+            paper: Some("2.17".into()),
+            detail: Some("10 steps".into()),
+            at_limit: true,
+        };
+        let done = Cell::Fit { ours: "3.10".into(), paper: None, detail: Some("812 steps".into()), at_limit: false };
+        assert_eq!(limit.plain(), "5.42 (paper: 2.17) · 10 steps†");
+        assert_eq!(done.plain(), "3.10 · 812 steps");
+        let t = Table::new("", vec!["a".into(), "b".into()]).row(vec![limit, done]).with_note("one\n\n† two");
+        let h = t.to_html();
+        assert!(h.contains("<span class=\"paper\" title=\"the paper's value\">(paper: 2.17)</span>"), "{h}");
+        assert!(h.contains("· 10 steps</span><span class=\"limit\""), "{h}");
+        assert_eq!(h.matches("class=\"limit\"").count(), 1, "{h}");
+        assert!(h.contains("<p class=\"note\">one</p>\n<p class=\"note\">† two</p>"), "{h}");
+        let m = t.to_markdown();
+        assert!(m.contains("| 5.42 (paper: 2.17) · 10 steps† | 3.10 · 812 steps |"), "{m}");
+        assert!(m.ends_with("\none\n\n† two\n"), "{m}");
     }
 
     #[test]
