@@ -109,8 +109,9 @@ pub fn step_limit_note(results: &[JobResult]) -> String {
     let n = results.iter().filter(|r| at_limit(r)).count();
     format!(
         "{STEP_LIMIT_MARK} marks a fit that stopped at its step limit before its convergence criterion was met \
-         (ANN: stepmax Rprop+ steps before max |gradient| < threshold; SVR: libsvm's iteration cap): its value is \
-         that of an unconverged fit. Here {n} of {} fits.",
+         (ANN: stepmax before max |gradient| < threshold; SVR: libsvm's iteration cap): its value is that of an \
+         unconverged fit. Here {n} of {} fits. Steps count weight updates: an ANN stopped by stepmax = N made \
+         N - 1 (R neuralnet's counting).",
         results.len()
     )
 }
