@@ -644,6 +644,7 @@ pub fn reproduce(out: &Path, seed: u64, beyond: bool, progress: &dyn Reporter) -
         cv10: &cv10,
         seed,
         plan: crate::sim::PAPER_PLAN_TOML,
+        overrides: &[],
         stages: &timings,
         beyond: &beyond_results,
     };

@@ -133,17 +133,19 @@ pub fn fig25_cv_mean_variance(cv: &[CvSummary]) -> Figure {
 }
 
 /// The CV table: mean (variance) per regressor and input set, for the ANN the mean steps, and
-/// the folds that stopped at their step limit, marked.
-pub fn cv_table(cv: &[CvSummary], cv10: &[JobResult]) -> Table {
+/// the folds that stopped at their step limit, marked; `overrides` as
+/// [`results::hyperparameters_note`].
+pub fn cv_table(cv: &[CvSummary], cv10: &[JobResult], overrides: &[String]) -> Table {
     let mut header = vec!["regressor".to_string()];
     header.extend(InputSet::ALL.iter().map(|i| format!("{} mean (var)", i.name())));
     let (best_r, best_i, best_v) = paper::CV10_BEST_MEAN;
     let mut t = Table::new("10-fold CV on Data Set 4: NRMS (%) mean (variance)", header).with_note(format!(
         "The paper gives only its best CV mean: {} with the {} input, {best_v:.2} % (section V.B). For the ANN: the \
-         mean Rprop+ steps of its 10 fits.\n\n{}",
+         mean Rprop+ steps of its 10 fits.\n\n{}\n\n{}",
         upper(best_r),
         best_i.name(),
-        results::step_limit_note(cv10)
+        results::step_limit_note(cv10),
+        results::hyperparameters_note(overrides)
     ));
     for r in RegressorKind::ALL {
         let mut row = vec![Cell::text(upper(r))];
@@ -230,6 +232,9 @@ pub struct ReproduceInputs<'a> {
     pub seed: u64,
     /// The plan, as TOML text.
     pub plan: &'a str,
+    /// Hyperparameters other than the paper's, as `regressor.key=value` (named under the
+    /// tables); empty for `reproduce`, which runs the paper's.
+    pub overrides: &'a [String],
     /// Wall times of the stages, s.
     pub stages: &'a [(String, f64)],
     /// **[beyond]** Results of the generalisation protocols (`reproduce --beyond`), each written
@@ -307,7 +312,7 @@ pub fn write_reproduce(
 ) -> Result<Vec<String>, ReportError> {
     let mut written = Vec::new();
     results::write_table2_csv(&dir.join("table2.csv"), r.table2)?;
-    results::write_table2_md(&dir.join("table2.md"), r.table2, &[])?;
+    results::write_table2_md(&dir.join("table2.md"), r.table2, r.overrides)?;
     results::write_cv10_csv(&dir.join("cv10.csv"), r.cv10)?;
     written.extend(["table2.csv", "table2.md", "cv10.csv"].map(String::from));
     let cv = cv_summary(r.cv10);
@@ -396,18 +401,18 @@ pub fn write_reproduce(
     for (i, (_, fig, caption)) in figs.iter().enumerate() {
         if i == n_analysis {
             html.heading(2, "Table II: 70/30 split per data set");
-            html.table(table2_table(r.table2, &[]));
+            html.table(table2_table(r.table2, r.overrides));
         }
         if i == n_analysis + 5 {
             html.heading(2, "10-fold cross-validation on Data Set 4");
-            html.table(cv_table(&cv, r.cv10));
+            html.table(cv_table(&cv, r.cv10, r.overrides));
         }
         html.figure(fig, caption.clone())?;
     }
     if !r.beyond.is_empty() {
         for (p, res) in r.beyond.iter().filter(|(p, _)| !p.is_paper()) {
             let name = p.name();
-            results::write_protocol(dir, *p, res, r.seed, &[])?;
+            results::write_protocol(dir, *p, res, r.seed, r.overrides)?;
             written.extend([format!("{name}.csv"), format!("{name}.md")]);
         }
         html.heading(2, "Beyond the paper: generalisation protocols beside Table II");

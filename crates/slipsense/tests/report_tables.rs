@@ -1,0 +1,120 @@
+//! The tables of the `reproduce` report as a reader sees them (`report::evaluation::
+//! write_reproduce`): each Table II cell with the paper's value labelled, the ANN's steps and
+//! the step-limit mark on a fit that hit `stepmax`, the CV table's marks, and a run box that says
+//! which fits are Table II's and which the CV's.
+
+use std::path::Path;
+
+use slipsense::campaign::Summary;
+use slipsense::eval::protocol::{cv10_jobs_for, table2_jobs_for, JobResult};
+use slipsense::learn::Stop;
+use slipsense::pipeline::{self, RegressorSettings};
+use slipsense::report::evaluation::{write_reproduce, ReproduceInputs};
+use slipsense::samples::{InputSet, Sample, SampleSet, N_ANGLES};
+
+/// The regression fixture (400 rows) as samples of data sets 1-3 (az holds the 20 inputs).
+fn samples() -> SampleSet {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/regression_train.csv");
+    let text = std::fs::read_to_string(path).unwrap();
+    let rows = text
+        .lines()
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
+        .map(|(i, line)| {
+            let v: Vec<f64> = line.split(',').map(|f| f.parse().unwrap()).collect();
+            Sample {
+                run: format!("run{}", i % 6),
+                dataset: Some(1 + (i % 3) as u8),
+                revolution: i,
+                t_s: i as f64 * 0.1,
+                omega_rad_s: 50.0,
+                vx_kmh: 60.0,
+                fz_n: 4020.0,
+                slip: Some(v[N_ANGLES]),
+                fx_n: None,
+                ax: [0.0; N_ANGLES],
+                ay: [0.0; N_ANGLES],
+                az: std::array::from_fn(|k| v[k]),
+                features: None,
+            }
+        })
+        .collect();
+    SampleSet { rows, preprocess: None }
+}
+
+/// The `<dt>` keys of the report's run box, in order.
+fn run_box_keys(html: &str) -> Vec<String> {
+    html.split("<dt>").skip(1).filter_map(|s| s.split_once("</dt>")).map(|(k, _)| k.to_string()).collect()
+}
+
+#[test]
+fn report_marks_stepmax_fits_and_labels_table2_and_cv_fits() {
+    let set = samples();
+    let seed = 11;
+    let mut settings = RegressorSettings::paper();
+    settings.set("ann.stepmax", "10").unwrap();
+    settings.set("gbm.trees", "20").unwrap();
+    let t2_jobs = table2_jobs_for(&set, seed, &[InputSet::Az]).unwrap();
+    let cv_jobs = cv10_jobs_for(&set, seed, &[InputSet::Az]).unwrap();
+    let table2 = pipeline::run_jobs_with(&set, &t2_jobs, &settings, "table2", &pipeline::Silent).unwrap();
+    let cv10 = pipeline::run_jobs_with(&set, &cv_jobs, &settings, "cv10", &pipeline::Silent).unwrap();
+    let capped = |r: &[JobResult]| r.iter().filter(|x| x.report.stop == Stop::MaxSteps).count();
+    // Nine weight updates cannot meet the ANN's threshold; the other regressors have no such limit
+    // here (GBM and RF grow all their trees, SVR converges on 280 rows).
+    assert_eq!((capped(&table2), capped(&cv10)), (4, 10));
+    let dir = tempfile::tempdir().unwrap();
+    let overrides = settings.overrides().to_vec();
+    let stages = vec![("table2 (16 fits)".to_string(), 1.0), ("cv10 (40 fits)".to_string(), 2.0)];
+    let inputs = ReproduceInputs {
+        samples: &set,
+        summary: &Summary::default(),
+        table2: &table2,
+        cv10: &cv10,
+        seed,
+        plan: "",
+        overrides: &overrides,
+        stages: &stages,
+        beyond: &[],
+    };
+    write_reproduce(dir.path(), &inputs, &[]).unwrap();
+    let html = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
+
+    // The run box: one line per protocol, then one per regressor, each labelled with its protocol.
+    let keys = run_box_keys(&html);
+    for what in ["Table II", "10-fold CV"] {
+        assert_eq!(keys.iter().filter(|k| **k == format!("{what} fits")).count(), 1, "{keys:?}");
+        for r in ["ANN", "GBM", "RF", "SVR"] {
+            assert_eq!(keys.iter().filter(|k| **k == format!("{what} fits: {r}")).count(), 1, "{keys:?}");
+        }
+    }
+    assert!(!keys.iter().any(|k| k.starts_with("fits")), "no unlabelled fits line: {keys:?}");
+    let sum_t2: f64 = table2.iter().map(|r| r.seconds).sum();
+    let want = format!("<dt>Table II fits</dt><dd>16 fits, {sum_t2:.1} fit-seconds summed");
+    assert!(html.contains(&want), "{want}");
+    assert!(html.contains("<dt>10-fold CV fits: ANN</dt><dd>10 fits, "), "CV ANN line");
+    assert!(html.contains("10 at the step limit</dd>"), "CV ANN fits at the limit");
+
+    // Table II: every ANN cell gives the paper's value, labelled, its 9 steps and the mark; no
+    // other regressor is marked. The CV's ANN cell says all 10 folds hit the limit.
+    let cell = |paper: &str| {
+        format!(
+            "(paper: {paper})</span> <span class=\"detail\">· 9 steps</span><span class=\"limit\" \
+             title=\"stopped at its step limit\">†</span>"
+        )
+    };
+    for paper in ["2.17", "3.87", "9.27", "6.01"] {
+        assert!(html.contains(&cell(paper)), "ANN cell with the paper's {paper}");
+    }
+    assert_eq!(html.matches("<span class=\"limit\"").count(), 4 + 1, "4 Table II cells and the CV's ANN cell");
+    assert!(html.contains("mean 9 steps, 10 of 10 at the limit</span><span class=\"limit\""), "the CV's ANN cell");
+    assert!(html.contains("† marks a fit that stopped at its step limit"), "the legend");
+    assert!(html.contains("NOT the paper&#39;s: ann.stepmax=10, gbm.trees=20"), "the overrides named");
+
+    // table2.md: the same cells and notes.
+    let md = std::fs::read_to_string(dir.path().join("table2.md")).unwrap();
+    assert!(md.contains("| 1 | ANN | – | – | – | "), "{md}");
+    assert!(md.lines().filter(|l| l.contains("| ANN |")).all(|l| l.ends_with(" · 9 steps† |")), "{md}");
+    assert!(md.lines().filter(|l| l.contains("| GBM |")).all(|l| !l.contains('†') && l.contains("(paper: ")), "{md}");
+    assert!(md.contains("Here 4 of 16 fits."), "{md}");
+}
