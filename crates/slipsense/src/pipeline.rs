@@ -813,3 +813,42 @@ pub fn analyze(
     write_analysis(out, &figs, &format!("{} recordings ({summary})", summary.recordings))?;
     Ok(figs)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_apply_a_bare_key_to_every_regressor_that_has_it_and_a_qualified_one_to_one() {
+        let mut s = RegressorSettings::paper();
+        assert_eq!(s, RegressorSettings::default());
+        s.set("trees", "30").unwrap();
+        s.set(" ann.stepmax ", "10").unwrap();
+        let mut gbm = Hyperparameters::paper(RegressorKind::Gbm);
+        gbm.set("trees", "30").unwrap();
+        let mut rf = Hyperparameters::paper(RegressorKind::Rf);
+        rf.set("trees", "30").unwrap();
+        let mut ann = Hyperparameters::paper(RegressorKind::Ann);
+        ann.set("stepmax", "10").unwrap();
+        assert_eq!(s.get(RegressorKind::Gbm), gbm);
+        assert_eq!(s.get(RegressorKind::Rf), rf);
+        assert_eq!(s.get(RegressorKind::Ann), ann);
+        assert_eq!(s.get(RegressorKind::Svr), Hyperparameters::paper(RegressorKind::Svr));
+        assert_eq!(s.overrides(), ["gbm.trees=30", "rf.trees=30", "ann.stepmax=10"]);
+    }
+
+    #[test]
+    fn settings_refuse_unknown_keys_regressors_and_values_and_change_nothing() {
+        let mut s = RegressorSettings::paper();
+        for (k, v, needle) in [
+            ("nosuch", "1", "unknown hyperparameter nosuch"),
+            ("svr.trees", "5", "unknown hyperparameter trees for svr"),
+            ("cnn.trees", "5", "unknown regressor cnn; valid: ann, gbm, rf, svr"),
+            ("trees", "0", "invalid trees"),
+        ] {
+            let e = s.set(k, v).unwrap_err().to_string();
+            assert!(e.contains(needle), "{k}={v}: {e}");
+            assert_eq!(s, RegressorSettings::paper(), "{k}={v} changed nothing");
+        }
+    }
+}

@@ -3,45 +3,15 @@
 //! the step-limit mark on a fit that hit `stepmax`, the CV table's marks, and a run box that says
 //! which fits are Table II's and which the CV's.
 
-use std::path::Path;
-
 use slipsense::campaign::Summary;
 use slipsense::eval::protocol::{cv10_jobs_for, table2_jobs_for, JobResult};
 use slipsense::learn::Stop;
 use slipsense::pipeline::{self, RegressorSettings};
 use slipsense::report::evaluation::{write_reproduce, ReproduceInputs};
-use slipsense::samples::{InputSet, Sample, SampleSet, N_ANGLES};
+use slipsense::samples::InputSet;
 
-/// The regression fixture (400 rows) as samples of data sets 1-3 (az holds the 20 inputs).
-fn samples() -> SampleSet {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/regression_train.csv");
-    let text = std::fs::read_to_string(path).unwrap();
-    let rows = text
-        .lines()
-        .skip(1)
-        .filter(|l| !l.trim().is_empty())
-        .enumerate()
-        .map(|(i, line)| {
-            let v: Vec<f64> = line.split(',').map(|f| f.parse().unwrap()).collect();
-            Sample {
-                run: format!("run{}", i % 6),
-                dataset: Some(1 + (i % 3) as u8),
-                revolution: i,
-                t_s: i as f64 * 0.1,
-                omega_rad_s: 50.0,
-                vx_kmh: 60.0,
-                fz_n: 4020.0,
-                slip: Some(v[N_ANGLES]),
-                fx_n: None,
-                ax: [0.0; N_ANGLES],
-                ay: [0.0; N_ANGLES],
-                az: std::array::from_fn(|k| v[k]),
-                features: None,
-            }
-        })
-        .collect();
-    SampleSet { rows, preprocess: None }
-}
+mod fixture_support;
+use fixture_support::samples;
 
 /// The `<dt>` keys of the report's run box, in order.
 fn run_box_keys(html: &str) -> Vec<String> {
