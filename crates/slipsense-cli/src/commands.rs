@@ -268,7 +268,14 @@ pub fn evaluate(a: EvaluateArgs) -> Result<String> {
     }
     eprintln!("seed {}", a.seed);
     let done = pipeline::run_evaluate(prepared, &a.out, &Bars::new())?;
-    Ok(format!("{} {} fits, seed {}, {}", done.fits, done.protocol.name(), a.seed, done.written))
+    Ok(format!(
+        "{} {} fits ({} at their step limit), seed {}, {}",
+        done.fits,
+        done.protocol.name(),
+        done.at_limit,
+        a.seed,
+        done.written
+    ))
 }
 
 #[derive(Args)]

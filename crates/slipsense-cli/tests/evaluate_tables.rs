@@ -102,7 +102,8 @@ fn stepmax_10_is_marked_in_table2_csv_and_md_and_a_converged_fit_is_not() {
         ))
     };
     let capped = d.path().join("capped");
-    evaluate(&capped, "ann.stepmax=10");
+    let summary = evaluate(&capped, "ann.stepmax=10");
+    assert!(summary.starts_with("4 table2 fits (4 at their step limit)"), "{summary}");
     let csv = std::fs::read_to_string(capped.join("table2.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     // The columns of before, in their order, with how the fit stopped and its steps.

@@ -388,6 +388,8 @@ pub struct Evaluated {
     pub protocol: Protocol,
     /// Fits run.
     pub fits: usize,
+    /// Fits that stopped at their step limit (`stop = maxsteps`).
+    pub at_limit: usize,
     /// What was written, as [`report::results::write_protocol`] says it.
     pub written: String,
     /// Warnings for the caller to show (e.g. an input set left out).
@@ -486,7 +488,8 @@ pub fn run_evaluate(
     create_dir(out)?;
     let results = run_jobs_with(&set, &jobs, &settings, protocol.name(), progress)?;
     let written = report::results::write_protocol(out, protocol, &results, seed, settings.overrides())?;
-    Ok(Evaluated { protocol, fits: results.len(), written, warnings })
+    let at_limit = results.iter().filter(|r| r.report.stop == crate::learn::Stop::MaxSteps).count();
+    Ok(Evaluated { protocol, fits: results.len(), at_limit, written, warnings })
 }
 
 /// What `evaluate` runs: the protocol, its input sets and regressors (empty: the protocol's
