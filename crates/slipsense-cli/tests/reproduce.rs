@@ -55,7 +55,14 @@ fn reproduce_writes_every_table_figure_and_the_report() {
 
     // The paper's numbers appear beside ours, labelled, and the report is self-contained.
     let md = std::fs::read_to_string(out.join("table2.md")).unwrap();
-    assert!(md.contains("(paper)") && md.contains("*(2.17)*"), "{md}");
+    assert!(md.contains("(paper: 2.17)") && md.contains("the published value of Xu et al."), "{md}");
+    // Every ANN cell gives its Rprop+ steps; the step-limit mark is explained under the table.
+    let ann: Vec<&str> = md.lines().filter(|l| l.contains("| ANN |")).collect();
+    assert_eq!(ann.len(), 4, "{md}");
+    assert!(ann.iter().all(|l| l.matches(" steps").count() == 4), "{md}");
+    assert!(
+        md.contains("† marks a fit that stopped at its step limit") && md.contains("Hyperparameters: the paper's.")
+    );
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     assert!(!html.contains("http://") && !html.contains("https://"));
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
