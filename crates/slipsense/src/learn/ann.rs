@@ -319,7 +319,8 @@ fn n_weights(layers: &[usize]) -> usize {
 
 #[inline]
 fn logistic(s: f64) -> f64 {
-    1.0 / (1.0 + (-s).exp())
+    // our own exp: the same bits on every CPU, and it vectorises (see `learn::exp`)
+    1.0 / (1.0 + super::exp::exp(-s))
 }
 
 /// R's `sign`: -1, 0 or 1 (0 for a zero gradient).

@@ -13,6 +13,7 @@
 //! | eps-SVR, RBF | `e1071` (libsvm) | [`svr`] |
 
 pub mod ann;
+mod exp;
 pub mod gbm;
 mod libsvm;
 pub mod model;

@@ -570,6 +570,65 @@ fn pass_proxy4_unit_sse2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], t
     }
 }
 
+/// [`pass_proxy4_unit_sse2`] with the four inputs in one AVX2 register, chosen at run time
+/// where the CPU has AVX2: the same IEEE operations per lane in the same order (no fused
+/// multiply-add), so the same bits, with half the arithmetic instructions; the cut test compares
+/// the four ranks in one instruction instead of four.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn pass_proxy4_unit_avx2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], total: Sums, lo: usize) -> [f64; 4] {
+    use std::arch::x86_64::*;
+    let len = total.n;
+    if lo == 0 || len < 2 * lo {
+        return [0.0; 4];
+    }
+    let hi = len - lo; // the last cut leaves rows 0..hi on the left
+    let [e0, e1, e2, e3] = lanes.map(|s| &s[..len]);
+    let inv = &inv[..=len];
+    // Rows are < wz.len() by construction; clamping (a conditional move, never taken) makes
+    // the unchecked loads below safe whatever the entries hold.
+    let Some(last) = wz.len().checked_sub(1) else { return [0.0; 4] };
+    // SAFETY: AVX2 is enabled for this function (the caller checked the CPU has it); rows are
+    // clamped to `last < wz.len()`; every `j` is below `len` (the loops stop at hi = len - lo,
+    // lo >= 1) for the four slices of length `len`, and `inv` has `len + 1` entries.
+    unsafe {
+        let wz_at = |e: E| *wz.get_unchecked(e.row().min(last));
+        let at = |j: usize| (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j));
+        let values = |(a, b, c, d): (E, E, E, E)| _mm256_set_pd(wz_at(d), wz_at(c), wz_at(b), wz_at(a));
+        let ranks = |(a, b, c, d): (E, E, E, E)| {
+            // ranks are below 2^31 (at most MAX_ROWS), so the i32 view keeps them distinct
+            _mm_set_epi32(d.rank() as i32, c.rank() as i32, b.rank() as i32, a.rank() as i32)
+        };
+        let mut sl = _mm256_setzero_pd();
+        let mut sr = _mm256_set1_pd(total.s);
+        let mut best = _mm256_setzero_pd();
+        for j in 0..lo {
+            let v = values(at(j));
+            sl = _mm256_add_pd(sl, v);
+            sr = _mm256_sub_pd(sr, v);
+        }
+        let mut prev = ranks(at(lo - 1));
+        for j in lo..hi + 1 {
+            let il = _mm256_broadcast_sd(inv.get_unchecked(j));
+            let ir = _mm256_broadcast_sd(inv.get_unchecked(len - j));
+            let e = at(j);
+            let v = values(e);
+            let r = ranks(e);
+            // all ones where the rank repeats: not a cut
+            let same = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_cmpeq_epi32(r, prev)));
+            prev = r;
+            let q = _mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(sl, sl), il), _mm256_mul_pd(_mm256_mul_pd(sr, sr), ir));
+            // Not a cut: proxy +0.0, as in the portable pass; max(best, q) = best > q ? best : q.
+            best = _mm256_max_pd(best, _mm256_andnot_pd(same, q));
+            sl = _mm256_add_pd(sl, v);
+            sr = _mm256_sub_pd(sr, v);
+        }
+        let mut out = [0.0f64; 4];
+        _mm256_storeu_pd(out.as_mut_ptr(), best);
+        out
+    }
+}
+
 /// A candidate split of one input: gain, position, left and right sums.
 type Cand = (f64, usize, Sums, Sums);
 
@@ -634,7 +693,14 @@ fn block_proxy<E: Packed>(
     let mut out = [0.0; 4];
     match (m, unit) {
         #[cfg(target_arch = "x86_64")]
-        (4, true) => out = pass_proxy4_unit_sse2([e0, e1, e2, e3], wz, inv, total, lo),
+        (4, true) => {
+            out = if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
+                unsafe { pass_proxy4_unit_avx2([e0, e1, e2, e3], wz, inv, total, lo) }
+            } else {
+                pass_proxy4_unit_sse2([e0, e1, e2, e3], wz, inv, total, lo)
+            }
+        }
         #[cfg(not(target_arch = "x86_64"))]
         (4, true) => out = pass_proxy::<E, 4, true>([e0, e1, e2, e3], wz, w, inv, total, lo),
         (4, false) => out = pass_proxy::<E, 4, false>([e0, e1, e2, e3], wz, w, inv, total, lo),
@@ -1156,6 +1222,33 @@ mod tests {
                 }
             }
             assert!(seen.iter().all(|&k| k == 1));
+        }
+    }
+
+    /// The x86_64 proxy passes (SSE2, AVX2) give the portable pass's bits, with ties (not
+    /// cuts) and at every `lo`.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn proxy_kernels_give_the_portable_bits() {
+        let (x, y) = data_with_ties(257, 4, 9, 5);
+        let pre: Presorted<Narrow> = Presorted::new(&x).unwrap();
+        let mut ws = Workspace::new(&pre);
+        ws.set_full(&y);
+        let n = x.n_rows();
+        let total = Sums { s: ws.wz.iter().sum(), w: n as f64, n };
+        let seg = Seg { a: 0, b: n, buf: 2 };
+        let lanes = [0, 1, 2, 3].map(|f| ws.entries(&pre, f, seg));
+        for lo in [1, 2, 10, 128] {
+            let want = pass_proxy::<Narrow, 4, true>(lanes, &ws.wz, &ws.w, &pre.inv, total, lo);
+            // (at lo = 128 only two positions remain, where the 9-level inputs have no cut)
+            assert!(lo == 128 || want.iter().all(|q| *q > 0.0), "lo {lo}: {want:?}");
+            let sse2 = pass_proxy4_unit_sse2(lanes, &ws.wz, &pre.inv, total, lo);
+            assert_eq!(sse2.map(f64::to_bits), want.map(f64::to_bits), "sse2, lo {lo}");
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2.
+                let avx2 = unsafe { pass_proxy4_unit_avx2(lanes, &ws.wz, &pre.inv, total, lo) };
+                assert_eq!(avx2.map(f64::to_bits), want.map(f64::to_bits), "avx2, lo {lo}");
+            }
         }
     }
 

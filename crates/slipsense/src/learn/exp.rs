@@ -1,0 +1,134 @@
+//! `exp` for the ANN's logistic units, written out so that every CPU and every instruction set
+//! computes the same bits, and so that a loop over a block of units vectorises.
+//!
+//! The C library's `exp` is neither: glibc picks an FMA-compiled variant at run time where the
+//! CPU has FMA (so the ANN's results could differ in the last bit between CPUs), and as an
+//! opaque call it costs about a quarter of an Rprop+ step on 60 inputs (measured with `perf`:
+//! 26 % of a 1996 x 60 fit).
+//!
+//! # Method (Cody and Waite's reduction, then a Taylor polynomial)
+//! ```text
+//! k = round(x / ln 2)            (round half to even, by adding and subtracting 1.5 * 2^52)
+//! r = (x - k ln2_hi) - k ln2_lo  (|r| <= ln 2 / 2; k ln2_hi exact, ln2_hi having 32 bits)
+//! exp(r) = 1 + r (1 + r (1/2! + ... + r / 13!))   (truncation below 2^-60 for |r| <= 0.347)
+//! exp(x) = exp(r) * 2^k1 * 2^k2,  k1 = round(k / 2), k2 = k - k1
+//! ```
+//! Splitting `2^k` in two keeps each factor normal over the whole range, so results that
+//! overflow give `inf`, results below the normal range round once into the subnormals, and
+//! `x` is clamped to [-746, 710] beforehand (beyond it the result is already 0 or inf). Every
+//! operation is a plain IEEE multiply, add or bit move: Rust never fuses a multiply and an add,
+//! so the AVX2 and the portable compilations of a loop give the same bits. NaN stays NaN.
+//! The error is within one unit in the last place of the correctly rounded value (tested
+//! against the C library's `exp`, which is itself within about half a unit).
+//!
+//! # References
+//! - W. J. Cody, W. Waite, *Software Manual for the Elementary Functions*, Prentice-Hall, 1980.
+//! - fdlibm `e_exp.c` (Sun Microsystems, 1993): the split of ln 2 into `ln2_hi` and `ln2_lo`.
+
+/// 1.5 x 2^52: adding and subtracting it rounds a double of magnitude below 2^51 to an integer.
+const SHIFT: f64 = 6_755_399_441_055_744.0;
+/// `SHIFT` plus the exponent bias 1023: the low 12 mantissa bits of `m + BIASED` hold `m + 1023`.
+const BIASED: f64 = 6_755_399_441_056_767.0;
+const LOG2_E: f64 = std::f64::consts::LOG2_E;
+/// ln 2 to 32 bits (fdlibm's `ln2HI`, 0x3fe62e42fee00000), so `k * LN2_HI` is exact for |k| < 2^21.
+const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+/// ln 2 - `LN2_HI` (fdlibm's `ln2LO`).
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+/// 1 / n! for n = 2 ..= 13.
+const INV_FACT: [f64; 12] = [
+    0.5,
+    0.166_666_666_666_666_66,
+    0.041_666_666_666_666_664,
+    0.008_333_333_333_333_333,
+    0.001_388_888_888_888_889,
+    0.000_198_412_698_412_698_4,
+    2.480_158_730_158_73e-5,
+    2.755_731_922_398_589_3e-6,
+    2.755_731_922_398_589e-7,
+    2.505_210_838_544_172e-8,
+    2.087_675_698_786_81e-9,
+    1.605_904_383_682_161_3e-10,
+];
+
+/// `2^m` for an integer-valued `m` in [-1022, 1023].
+#[inline(always)]
+fn pow2(m: f64) -> f64 {
+    f64::from_bits((m + BIASED).to_bits() << 52)
+}
+
+/// e^x, the same bits on every CPU (see the module doc).
+#[inline(always)]
+pub(crate) fn exp(x: f64) -> f64 {
+    // Comparisons with NaN are false, so NaN passes through.
+    let x = if x < -746.0 {
+        -746.0
+    } else if x > 710.0 {
+        710.0
+    } else {
+        x
+    };
+    let k = (x * LOG2_E + SHIFT) - SHIFT;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut p = INV_FACT[11];
+    for c in INV_FACT[..11].iter().rev() {
+        p = p * r + c;
+    }
+    let e_r = 1.0 + r * (1.0 + r * p);
+    let k1 = (k * 0.5 + SHIFT) - SHIFT;
+    let k2 = k - k1;
+    e_r * pow2(k1) * pow2(k2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::exp;
+    use rand::{Rng, SeedableRng};
+
+    /// Distance in units in the last place between two positive finite doubles.
+    fn ulps(a: f64, b: f64) -> u64 {
+        a.to_bits().abs_diff(b.to_bits())
+    }
+
+    #[test]
+    fn within_one_ulp_of_the_c_library_over_the_whole_range() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut worst = 0;
+        for i in 0..2_000_000 {
+            // half the draws where the logistic lives, half over the whole finite range
+            let x: f64 = if i % 2 == 0 { rng.gen_range(-40.0..40.0) } else { rng.gen_range(-745.0..709.7) };
+            let (ours, libm) = (exp(x), x.exp());
+            assert!(ours.is_finite() && ours > 0.0 || libm < f64::MIN_POSITIVE, "exp({x}) = {ours}");
+            if libm >= f64::MIN_POSITIVE {
+                let d = ulps(ours, libm);
+                assert!(d <= 1, "exp({x:e}): {ours:e} vs {libm:e}, {d} ulps");
+                worst = worst.max(d);
+            } else {
+                // subnormal results: one rounding, so within one subnormal step
+                assert!((ours - libm).abs() <= f64::from_bits(1), "exp({x:e}): {ours:e} vs {libm:e}");
+            }
+        }
+        assert!(worst <= 1);
+    }
+
+    #[test]
+    fn exact_points_limits_and_nan() {
+        assert_eq!(exp(0.0), 1.0);
+        assert_eq!(exp(-0.0), 1.0);
+        assert!(ulps(exp(1.0), std::f64::consts::E) <= 1);
+        assert_eq!(exp(std::f64::consts::LN_2), 2.0);
+        assert_eq!(exp(710.0), f64::INFINITY);
+        assert_eq!(exp(1e300), f64::INFINITY);
+        assert_eq!(exp(f64::INFINITY), f64::INFINITY);
+        assert_eq!(exp(-746.0), 0.0);
+        assert_eq!(exp(f64::NEG_INFINITY), 0.0);
+        assert!(exp(f64::NAN).is_nan());
+        // the largest finite result, and the smallest subnormal region
+        assert!(exp(709.78).is_finite());
+        assert!(exp(-745.0) > 0.0 && exp(-745.0) < f64::MIN_POSITIVE);
+        // k ln 2 for integer k reduces to r = 0 up to ln 2's rounding: 2^k within one ulp
+        for k in -1021..=1023 {
+            let x = f64::from(k) * std::f64::consts::LN_2;
+            assert!(ulps(exp(x), x.exp()) <= 1, "2^{k}");
+        }
+    }
+}
