@@ -18,6 +18,7 @@
 //! ([`registry::RegressorKind`]): their names, aliases, parameters, fits and model-file forms.
 
 pub mod ann;
+mod exp;
 pub mod gbm;
 mod libsvm;
 pub mod model;
