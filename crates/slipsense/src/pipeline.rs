@@ -16,6 +16,7 @@
 //! steps); [`Silent`] ignores it all. The library itself never prints.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -298,19 +299,58 @@ pub fn run_jobs_with(
     progress: &dyn Reporter,
 ) -> Result<Vec<JobResult>, EvalError> {
     let stage = progress.stage(what, jobs.len() as u64);
-    let out = jobs
-        .par_iter()
-        .map(|job| {
-            let hyper = settings.get(job.regressor);
-            let fit = stage.fit(&job.label());
-            let r = protocol::run_job_with_progress(set, job, &hyper, fit.as_ref())?;
-            drop(fit);
-            stage.inc();
-            Ok(r)
-        })
-        .collect::<Result<Vec<_>, _>>();
+    // Longest first, each worker taking the next job as it becomes free (greedy list
+    // scheduling): the last jobs to start are the short ones, so the threads finish together.
+    // Every fit is deterministic and independent, so the order changes no result.
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by(|&a, &b| expected_cost(&jobs[b]).total_cmp(&expected_cost(&jobs[a])));
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let (tx, rx) = std::sync::mpsc::channel();
+    rayon::scope(|s| {
+        for _ in 0..rayon::current_num_threads().min(jobs.len()) {
+            let tx = tx.clone();
+            let (order, next, failed, stage) = (&order, &next, &failed, &stage);
+            s.spawn(move |_| {
+                while !failed.load(Ordering::Relaxed) {
+                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                    let job = &jobs[i];
+                    let hyper = settings.get(job.regressor);
+                    let fit = stage.fit(&job.label());
+                    let r = protocol::run_job_with_progress(set, job, &hyper, fit.as_ref());
+                    drop(fit);
+                    stage.inc();
+                    failed.fetch_or(r.is_err(), Ordering::Relaxed);
+                    // the receiver outlives the scope, so a send cannot fail
+                    let _ = tx.send((i, r));
+                }
+            });
+        }
+    });
+    drop(tx);
     drop(stage);
-    out
+    let mut done: Vec<Option<Result<JobResult, EvalError>>> = (0..jobs.len()).map(|_| None).collect();
+    for (i, r) in rx {
+        done[i] = Some(r);
+    }
+    // The first error in job order. A slot stays empty only for a job not started after a
+    // failure, whose error is among the filled slots, so `out` is complete when Ok.
+    let mut out = Vec::with_capacity(jobs.len());
+    for r in done.into_iter().flatten() {
+        out.push(r?);
+    }
+    Ok(out)
+}
+
+/// A fit's expected cost, to schedule the longest first: rows times inputs, weighted by
+/// regressor from the fit-seconds of `reproduce` (per row and input, the ANN's Rprop+ steps and
+/// the GBM's 4295 trees cost about the same; SVR and RF about a tenth). Only the order uses it.
+fn expected_cost(job: &Job) -> f64 {
+    let weight = match job.regressor {
+        RegressorKind::Ann | RegressorKind::Gbm => 1.0,
+        _ => 0.1,
+    };
+    weight * job.train.len() as f64 * (job.inputs.columns().len() + 1) as f64
 }
 
 /// The hyperparameters of every regressor for a run of fits: the paper's settings, with the
@@ -607,8 +647,8 @@ pub fn simulate_and_preprocess(
 
 /// The paper end to end on the built-in campaign with `seed`, into `out`: the paper plan
 /// simulated and pre-processed in memory with the default config (stage `simulate`), Table II
-/// (stage `table2`, 64 fits) and 10-fold CV (stage `cv10`, 160 fits), the analysis figures and
-/// the report.
+/// (64 fits) and 10-fold CV (160 fits) in one stage, longest fits first, the analysis figures
+/// and the report.
 pub fn reproduce(out: &Path, seed: u64, beyond: bool, progress: &dyn Reporter) -> Result<Reproduced, PipelineError> {
     let t0 = Instant::now();
     create_dir(out)?;
@@ -616,17 +656,16 @@ pub fn reproduce(out: &Path, seed: u64, beyond: bool, progress: &dyn Reporter) -
     let cfg = PreprocessConfig::default();
     let (set, features, summary) = simulate_and_preprocess(&plan, seed, &cfg, progress)?;
     let t_pre = t0.elapsed().as_secs_f64();
+    // Table II's and the CV's fits in one pool, longest first: no thread idles at the end of
+    // Table II while its longest fit finishes.
     let t1 = Instant::now();
-    let table2 = run_jobs(&set, &protocol::table2_jobs(&set, seed)?, "table2", progress)?;
-    let t_table2 = t1.elapsed().as_secs_f64();
-    let t2 = Instant::now();
-    let cv10 = run_jobs(&set, &protocol::cv10_jobs(&set, seed)?, "cv10", progress)?;
-    let t_cv10 = t2.elapsed().as_secs_f64();
-    let mut timings = vec![
-        ("simulate + preprocess".to_string(), t_pre),
-        ("table2 (64 fits)".to_string(), t_table2),
-        ("cv10 (160 fits)".to_string(), t_cv10),
-    ];
+    let mut jobs = protocol::table2_jobs(&set, seed)?;
+    let n_table2 = jobs.len();
+    jobs.extend(protocol::cv10_jobs(&set, seed)?);
+    let stage = format!("table2 + cv10 ({n_table2} + {} fits)", jobs.len() - n_table2);
+    let mut table2 = run_jobs(&set, &jobs, &stage, progress)?;
+    let cv10 = table2.split_off(n_table2);
+    let mut timings = vec![("simulate + preprocess".to_string(), t_pre), (stage, t1.elapsed().as_secs_f64())];
     let mut beyond_results = Vec::new();
     if beyond {
         let t3 = Instant::now();
