@@ -916,7 +916,9 @@ impl OnlinePreprocessor {
     /// Without an encoder: the period of the last queued candidate, from its single-revolution
     /// spacings, the next one's centre time `next_t` when that is one revolution on.
     fn settle_last_period(&mut self, next_t: Option<f64>) {
-        let fallback = self.period_ref();
+        // Batch's fallback: the last single-revolution spacing so far (`local`, which the
+        // candidate's own step has already updated).
+        let fallback = self.local.unwrap_or_else(|| self.period_ref());
         let Some(last) = self.queue.back_mut() else { return };
         if last.period_s.is_some() {
             return;

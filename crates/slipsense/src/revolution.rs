@@ -1416,7 +1416,10 @@ fn assign_revolutions(
     skipped: &mut Skipped,
 ) {
     // Steps within segments, tracking the last single-revolution spacing as the local period.
+    // `local_after[k]`: that spacing as of candidate k, the period of a candidate without
+    // single-revolution neighbours (it follows a speed change; the reference does not).
     let mut local = period_ref_s;
+    let mut local_after = vec![period_ref_s; cands.len()];
     for k in 0..cands.len() {
         let prev = k.checked_sub(1).map(|j| cands[j]);
         let step = match prev {
@@ -1434,8 +1437,10 @@ fn assign_revolutions(
             _ => 0,
         };
         cands[k].step = step;
+        local_after[k] = local;
     }
-    // Local period per candidate: the mean of its single-revolution spacings, else the reference.
+    // Local period per candidate: the mean of its single-revolution spacings, else the last
+    // single-revolution spacing before it (the reference until there is one).
     for k in 0..cands.len() {
         let mut sum = 0.0;
         let mut m = 0.0;
@@ -1459,7 +1464,7 @@ fn assign_revolutions(
                 if m > 0.0 {
                     sum / m
                 } else {
-                    period_ref_s
+                    local_after[k]
                 }
             }
         };

@@ -1,25 +1,35 @@
-//! Issue 7, "Must show: Equality": the online path, fed a simulated recording with dropouts
-//! (`[faults] dropouts`) and a belt-speed change in blocks of seeded random sizes 1..10000, gives
-//! batch's sample rows (`t_s`, `omega_rad_s`, all 60 window values) to 1e-9, misses no revolution
-//! batch produces after a warm-up of at most 3 revolutions, and gives the same ANN and SVR
-//! estimates; with and without the encoder.
+//! Issue 7, "Must show: Equality": the online path, fed a simulated run with a belt-speed
+//! programme (40 -> 70 -> 50 km/h, steps joined by 3 m/s^2 ramps) and dropouts
+//! (`[faults] dropouts`) in blocks of seeded random sizes 1..10000, gives batch's sample rows
+//! (`t_s`, `omega_rad_s`, all 60 window values) to 1e-9, misses no revolution batch produces
+//! after a warm-up of at most 3 revolutions, has none batch lacks, and gives the same ANN and
+//! SVR estimates; with and without the encoder.
 
 mod online_support;
 
-use online_support::{feed, joined, without_encoder, SEED};
-use slipsense::online::Event;
+use online_support::{
+    block, block_sizes, cut, feed, meta, nearest, simulate, speed_run, true_centres, without_encoder, SEED, TRAIN_PLAN_TOML,
+};
+use slipsense::learn::ann::AnnParams;
+use slipsense::learn::model::{Estimator, Hyperparameters};
+use slipsense::learn::svr::SvrParams;
+use slipsense::online::{Event, OnlineEstimator, SkipReason};
 use slipsense::recording::Recording;
 use slipsense::revolution::{preprocess, PreprocessConfig, RunMeta};
-use slipsense::samples::Sample;
+use slipsense::samples::{InputSet, Sample, SampleSet};
 
 /// Revolutions at the stream's start the online path may lose (its warm-up).
 const WARM_UP: usize = 3;
+/// Largest block fed.
+const MAX_BLOCK: usize = 10_000;
+/// Agreement required between online and batch.
+const TOL: f64 = 1e-9;
 
-/// Batch's and online's samples of `rec`, and online's skip events.
-fn both(rec: &Recording, seed: u64) -> (Vec<Sample>, Vec<Sample>, Vec<Event>) {
+/// Batch's and online's samples of `rec`, and online's events.
+fn both(rec: &Recording, meta: &RunMeta, seed: u64) -> (Vec<Sample>, Vec<Sample>, Vec<Event>) {
     let cfg = PreprocessConfig::default();
-    let batch = preprocess(rec, &RunMeta::default(), &cfg).unwrap();
-    let (events, _) = feed(rec, &cfg, seed, 10_000);
+    let batch = preprocess(rec, meta, &cfg).unwrap();
+    let (events, _) = feed(rec, meta, &cfg, seed, MAX_BLOCK);
     let online: Vec<Sample> = events
         .iter()
         .filter_map(|e| match e {
@@ -42,7 +52,7 @@ fn assert_equal(batch: &[Sample], online: &[Sample], what: &str) {
             );
             continue;
         };
-        let close = |x: f64, y: f64| (x - y).abs() <= 1e-9;
+        let close = |x: f64, y: f64| (x - y).abs() <= TOL;
         assert!(close(o.t_s, b.t_s), "{what}: rev {} t_s {} vs {}", b.revolution, o.t_s, b.t_s);
         assert!(
             close(o.omega_rad_s, b.omega_rad_s),
@@ -52,8 +62,8 @@ fn assert_equal(batch: &[Sample], online: &[Sample], what: &str) {
             b.omega_rad_s
         );
         for (j, (ow, bw)) in [(&o.ax, &b.ax), (&o.ay, &b.ay), (&o.az, &b.az)].into_iter().enumerate() {
-            for i in 0..ow.len() {
-                assert!(close(ow[i], bw[i]), "{what}: rev {} axis {j} angle {i}: {} vs {}", b.revolution, ow[i], bw[i]);
+            for (i, (ov, bv)) in ow.iter().zip(bw.iter()).enumerate() {
+                assert!(close(*ov, *bv), "{what}: rev {} axis {j} angle {i}: {ov} vs {bv}", b.revolution);
             }
         }
         matched += 1;
@@ -69,30 +79,127 @@ fn assert_equal(batch: &[Sample], online: &[Sample], what: &str) {
     assert!(matched + WARM_UP >= batch.len(), "{what}: {matched} of {} matched", batch.len());
 }
 
+/// The run's wheel speed covers the programme: its slowest and fastest samples differ by
+/// about 70/40 (the belt's 40 and 70 km/h).
+fn assert_speed_change(batch: &[Sample]) {
+    let (lo, hi) = batch
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| (lo.min(s.omega_rad_s), hi.max(s.omega_rad_s)));
+    assert!(hi / lo > 1.6, "wheel speed {lo}..{hi} rad/s: the programme's 40 -> 70 km/h is in the samples");
+}
+
 #[test]
-fn online_samples_equal_batch_with_gaps_and_a_speed_change() {
-    println!("seed {SEED}");
-    // 30 -> 60 km/h: the wheel speed doubles.
-    let rec = joined([30.0, 60.0], 150_000, 3);
-    let (batch, online, events) = both(&rec, SEED);
-    let gaps =
-        events.iter().filter(|e| matches!(e, Event::Skip { reason: slipsense::online::SkipReason::Gap, .. })).count();
+fn online_samples_equal_batch_with_gaps_and_a_speed_programme() {
+    println!("seed {SEED} (simulation and block sizes)");
+    let run = speed_run();
+    let m = meta(&run);
+    let (batch, online, events) = both(&run.recording, &m, SEED);
+    let gaps = events.iter().filter(|e| matches!(e, Event::Skip { reason: SkipReason::Gap, .. })).count();
     println!("with encoder: batch {} samples, online {}, {gaps} gap skips", batch.len(), online.len());
-    assert!(batch.len() > 80, "{} samples", batch.len());
+    assert!(batch.len() > 60, "{} samples", batch.len());
     assert!(gaps > 0, "the dropouts cost revolutions");
+    assert_speed_change(&batch);
     assert_equal(&batch, &online, "encoder");
 }
 
 #[test]
-#[ignore = "known difference: a revolution next to a dropout differs (rev 42, t_s by 3.2e-6 s); not yet resolved"]
 fn online_samples_equal_batch_without_encoder() {
-    // 30 -> 40 km/h. Batch without an encoder cannot follow a doubling (30 -> 60 km/h): its
-    // reference period is the median passage spacing over the recording, which the faster half
-    // dominates, so each slower spacing reads as two revolutions and the rate as twice the true
-    // one. The online path's running median follows the change; it is not compared there.
-    let rec = without_encoder(&joined([30.0, 40.0], 150_000, 3));
-    let (batch, online, _) = both(&rec, SEED + 1);
-    println!("without encoder: batch {} samples, online {}", batch.len(), online.len());
-    assert!(batch.len() > 80, "{} samples", batch.len());
+    println!("seed {SEED} (simulation), {} (block sizes)", SEED + 1);
+    let run = speed_run();
+    let rec = without_encoder(&run.recording);
+    let m = meta(&run);
+    let (batch, online, events) = both(&rec, &m, SEED + 1);
+    let gaps = events.iter().filter(|e| matches!(e, Event::Skip { reason: SkipReason::Gap, .. })).count();
+    println!("without encoder: batch {} samples, online {}, {gaps} gap skips", batch.len(), online.len());
+    assert!(batch.len() > 60, "{} samples", batch.len());
+    assert!(gaps > 0, "the dropouts cost revolutions");
+    assert_speed_change(&batch);
     assert_equal(&batch, &online, "no encoder");
+}
+
+/// A revolution alone in its segment: two short gaps (12 ms) cut the passages before and after
+/// it, so it has no single-revolution neighbour and its local period is the fallback. Batch and
+/// online agree there (the fallback is the last single-revolution spacing before it, which both
+/// know), at the 40 km/h hold and in the 40 -> 70 km/h ramp, with and without the encoder; at
+/// the hold the wheel speed of that revolution is the simulator's `2 pi / period`.
+#[test]
+fn a_revolution_between_two_gaps_equals_batch() {
+    println!("seed {SEED} (simulation), {} (block sizes)", SEED + 6);
+    let run = speed_run();
+    let centres = true_centres(&run);
+    // 2.0 s: the 40 km/h hold, a second from a slip step; 5.5 s: the ramp up.
+    let (hold, ramp) = (nearest(&centres, 2.0), nearest(&centres, 5.5));
+    let cuts = [centres[hold - 1], centres[hold + 1], centres[ramp - 1], centres[ramp + 1]];
+    let rec = cut(&run.recording, &cuts, 0.006);
+    let m = meta(&run);
+    for (rec, what) in [(without_encoder(&rec), "no encoder"), (rec.clone(), "encoder")] {
+        let (batch, online, _) = both(&rec, &m, SEED + 6);
+        for k in [hold, ramp] {
+            let s = batch.iter().find(|s| (s.t_s - centres[k]).abs() < 2e-3);
+            assert!(s.is_some(), "{what}: batch has the revolution at {} s", centres[k]);
+        }
+        assert_equal(&batch, &online, what);
+        let s = batch.iter().find(|s| (s.t_s - centres[hold]).abs() < 2e-3).unwrap();
+        let truth = std::f64::consts::TAU / (centres[hold + 1] - centres[hold]);
+        println!("{what}: isolated revolution at {:.4} s: omega {} rad/s, truth {truth}", s.t_s, s.omega_rad_s);
+        assert!((s.omega_rad_s / truth - 1.0).abs() < 0.01, "{what}: omega {} vs {truth}", s.omega_rad_s);
+    }
+}
+
+/// A model fitted on the batch samples of the training run (another programme, load and seed).
+fn fitted(hyper: Hyperparameters) -> Estimator {
+    let cfg = PreprocessConfig::default();
+    let train = simulate(TRAIN_PLAN_TOML, SEED + 2);
+    let samples = preprocess(&train.recording, &meta(&train), &cfg).unwrap().samples;
+    let set = SampleSet { rows: samples, preprocess: Some(cfg) };
+    let rows: Vec<usize> = (0..set.rows.len()).collect();
+    assert!(rows.len() > 40, "{} training rows", rows.len());
+    Estimator::fit(&set, &rows, &hyper, InputSet::AxAz, SEED + 3).unwrap()
+}
+
+/// The model's estimates online (`OnlineEstimator`, blocks of random sizes) and in batch
+/// (`Estimator::predict` on batch's samples) agree per revolution.
+fn assert_estimates_equal(model: &Estimator, rec: &Recording, m: &RunMeta, seed: u64, what: &str) {
+    let batch = preprocess(rec, m, &model.preprocess).unwrap().samples;
+    let first = batch.first().map_or(0, |s| s.revolution);
+    let set = SampleSet { rows: batch, preprocess: Some(model.preprocess.clone()) };
+    let predicted = model.predict(&set).unwrap();
+    let mut on = OnlineEstimator::with_meta(model.clone(), m.clone()).unwrap();
+    let mut estimates = Vec::new();
+    let mut i = 0;
+    for k in block_sizes(rec.t_s.len(), seed, MAX_BLOCK) {
+        estimates.extend(on.push(&block(rec, i..i + k)).unwrap());
+        i += k;
+    }
+    estimates.extend(on.finish().unwrap());
+    let spread = predicted.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    assert!(spread.1 - spread.0 > 1e-4, "{what}: the model's predictions vary ({spread:?})");
+    let mut matched = 0;
+    for (s, p) in set.rows.iter().zip(&predicted) {
+        let Some(e) = estimates.iter().find(|e| e.revolution == s.revolution) else {
+            assert!(s.revolution < first + WARM_UP, "{what}: no estimate of revolution {}", s.revolution);
+            continue;
+        };
+        assert!(e.flag.is_empty() || !e.flag.starts_with("skip"), "{what}: rev {} flagged {}", s.revolution, e.flag);
+        assert!((e.slip_pred - p).abs() <= TOL, "{what}: rev {} online {} batch {p}", s.revolution, e.slip_pred);
+        matched += 1;
+    }
+    // Every estimate of a sample is one of batch's.
+    let samples = estimates.iter().filter(|e| !e.flag.starts_with("skip")).count();
+    assert_eq!(samples, matched, "{what}: online estimates of revolutions batch lacks");
+    println!("{what}: {matched} of {} revolutions agree to {TOL}", set.rows.len());
+}
+
+#[test]
+fn ann_and_svr_estimates_equal_batch_with_and_without_encoder() {
+    println!("seed {SEED} (test run), {} (training run), {} (fit)", SEED + 2, SEED + 3);
+    let ann = fitted(Hyperparameters::Ann(AnnParams { hidden: vec![6], stepmax: 300, ..AnnParams::default() }));
+    let svr = fitted(Hyperparameters::Svr(SvrParams::default()));
+    let run = speed_run();
+    let m = meta(&run);
+    let bare = without_encoder(&run.recording);
+    for (model, name) in [(&ann, "ann"), (&svr, "svr")] {
+        assert_estimates_equal(model, &run.recording, &m, SEED + 4, &format!("{name}, encoder"));
+        assert_estimates_equal(model, &bare, &m, SEED + 5, &format!("{name}, no encoder"));
+    }
 }

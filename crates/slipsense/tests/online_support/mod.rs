@@ -1,63 +1,61 @@
-//! Shared by the online tests: a simulated recording with dropouts and a belt-speed change, and
-//! feeding a recording to the online path in blocks of seeded random sizes.
-//!
-//! Until the simulator has a belt-speed programme (branch `sim`), the speed change is made by
-//! joining two runs of data set 1 of the paper plan (at 4020 N, the two speeds given) end to end
-//! on one clock: the second run's times and encoder angle continue the first's, so the wheel
-//! speed steps within one sample, the harshest change there is.
+//! Shared by the online tests: simulated runs with a belt-speed programme and dropouts
+//! (`[faults] dropouts`), and feeding a recording to the online path in blocks of seeded random
+//! sizes.
 #![allow(dead_code)]
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use slipsense::campaign::meta_for_spec;
 use slipsense::online::{Block, Event, OnlinePreprocessor};
 use slipsense::recording::Recording;
 use slipsense::revolution::{PreprocessConfig, RunMeta};
-use slipsense::sim::{self, Plan};
+use slipsense::sim::{self, Plan, SimRun};
 
 pub const SEED: u64 = 20_221_024;
 
-/// The first `n` samples of `rec` (rig channels kept whole).
-fn head(rec: &Recording, n: usize) -> Recording {
-    let n = n.min(rec.t_s.len());
-    Recording {
-        name: rec.name.clone(),
-        t_s: rec.t_s[..n].to_vec(),
-        ax_g: rec.ax_g[..n].to_vec(),
-        ay_g: rec.ay_g[..n].to_vec(),
-        az_g: rec.az_g[..n].to_vec(),
-        angle_deg: rec.angle_deg.as_ref().map(|a| a[..n].to_vec()),
-        reference: rec.reference.clone(),
-    }
+/// The test run: belt speed 40 km/h, then up to 70 km/h at 3 m/s^2 (a 2.8 s ramp), held, then
+/// down to 50 km/h (1.9 s), held; slip steps; four 20 ms dropouts. About 123 000 DAQ samples at
+/// 10 kHz, about 80 revolutions.
+pub const SPEED_PLAN_TOML: &str = r#"
+[faults]
+dropouts = 4
+dropout_s = 0.02
+
+[[dataset]]
+id = 1
+loads_n = [4020.0]
+duration_s = 12.3
+speed_programme = { kind = "steps", levels_kmh = [40.0, 70.0, 50.0], hold_s = 4.1, accel_mps2 = 3.0 }
+programme = { kind = "steps", levels = [-0.03, 0.02, -0.01, 0.03] }
+"#;
+
+/// The training run of the model tests: a ramp 45 -> 65 km/h at another load and a slip
+/// triangle, without dropouts (its own seed).
+pub const TRAIN_PLAN_TOML: &str = r#"
+[[dataset]]
+id = 2
+loads_n = [3500.0]
+duration_s = 10.0
+speed_programme = { kind = "ramp", from_kmh = 45.0, to_kmh = 65.0, start_s = 1.0, ramp_s = 8.0 }
+programme = { kind = "triangle", amplitude = 0.04, periods = 2.0 }
+"#;
+
+/// The one run of `toml`, simulated with `seed`.
+pub fn simulate(toml: &str, seed: u64) -> SimRun {
+    let plan = Plan::from_toml(toml).expect("test plan parses");
+    let specs = plan.runs();
+    assert_eq!(specs.len(), 1, "one run");
+    sim::simulate_run(&plan, &specs[0], 0, seed).expect("simulates")
 }
 
-/// Two runs of data set 1 at `speeds` km/h and 4020 N, with `dropouts` simulated gaps each,
-/// each cut to its first `n` samples, joined on one clock.
-pub fn joined(speeds: [f64; 2], n: usize, dropouts: u32) -> Recording {
-    let mut plan = Plan::paper();
-    plan.faults.dropouts = dropouts;
-    plan.dataset[0].speeds_kmh = speeds.to_vec();
-    let names = speeds.map(|v| format!("ds1_{v}kmh_4020n"));
-    let specs = plan.runs();
-    let run = |name: &str| {
-        let i = specs.iter().position(|s| s.name == name).expect("run in the paper plan");
-        head(&sim::simulate_run(&plan, &specs[i], i, SEED).expect("simulates").recording, n)
-    };
-    let (a, b) = (run(&names[0]), run(&names[1]));
-    let dt = 1.0 / plan.daq_hz;
-    let t_off = a.t_s.last().copied().unwrap_or(0.0) + dt - b.t_s[0];
-    let mut out = a.clone();
-    out.name = format!("{}+{}", names[0], names[1]);
-    // One clock: sample k of the DAQ at k dt (both runs start on the grid).
-    out.t_s.extend(b.t_s.iter().map(|t| t + t_off));
-    out.ax_g.extend_from_slice(&b.ax_g);
-    out.ay_g.extend_from_slice(&b.ay_g);
-    out.az_g.extend_from_slice(&b.az_g);
-    if let (Some(oa), Some(ba)) = (out.angle_deg.as_mut(), b.angle_deg.as_ref()) {
-        let last = oa.last().copied().unwrap_or(0.0);
-        let shift = last - ba[0];
-        oa.extend(ba.iter().map(|v| (v + shift).rem_euclid(360.0)));
-    }
-    out
+/// The test run (speed programme and dropouts), with seed [`SEED`].
+pub fn speed_run() -> SimRun {
+    simulate(SPEED_PLAN_TOML, SEED)
+}
+
+/// The run's meta (name, nominal speed and load), as the campaign gives it.
+pub fn meta(run: &SimRun) -> RunMeta {
+    meta_for_spec(&run.spec)
 }
 
 /// The recording without its encoder.
@@ -65,26 +63,46 @@ pub fn without_encoder(rec: &Recording) -> Recording {
     Recording { angle_deg: None, ..rec.clone() }
 }
 
+/// The block of `rec` over `r`.
+pub fn block(rec: &Recording, r: std::ops::Range<usize>) -> Block<'_> {
+    Block {
+        t_s: &rec.t_s[r.clone()],
+        ax_g: &rec.ax_g[r.clone()],
+        ay_g: &rec.ay_g[r.clone()],
+        az_g: &rec.az_g[r.clone()],
+        angle_deg: rec.angle_deg.as_ref().map(|a| &a[r.clone()]),
+    }
+}
+
+/// Block sizes `1..=max_block` drawn from `seed` that cover `n` samples.
+pub fn block_sizes(n: usize, seed: u64, max_block: usize) -> Vec<usize> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut sizes = Vec::new();
+    let mut i = 0;
+    while i < n {
+        let k = rng.gen_range(1..=max_block).min(n - i);
+        sizes.push(k);
+        i += k;
+    }
+    sizes
+}
+
 /// Feed `rec` to a new online pre-processor in blocks of random sizes `1..=max_block` drawn
 /// from `seed`; returns the events and, for each, the samples fed when it came out.
-pub fn feed(rec: &Recording, cfg: &PreprocessConfig, seed: u64, max_block: usize) -> (Vec<Event>, Vec<usize>) {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut on = OnlinePreprocessor::new(cfg, RunMeta { run: rec.name.clone(), ..RunMeta::default() }).unwrap();
+pub fn feed(
+    rec: &Recording,
+    meta: &RunMeta,
+    cfg: &PreprocessConfig,
+    seed: u64,
+    max_block: usize,
+) -> (Vec<Event>, Vec<usize>) {
+    let mut on = OnlinePreprocessor::new(cfg, meta.clone()).unwrap();
     let n = rec.t_s.len();
     let mut events = Vec::new();
     let mut at = Vec::new();
     let mut i = 0;
-    while i < n {
-        let k = rng.gen_range(1..=max_block).min(n - i);
-        let r = i..i + k;
-        let block = Block {
-            t_s: &rec.t_s[r.clone()],
-            ax_g: &rec.ax_g[r.clone()],
-            ay_g: &rec.ay_g[r.clone()],
-            az_g: &rec.az_g[r.clone()],
-            angle_deg: rec.angle_deg.as_ref().map(|a| &a[r.clone()]),
-        };
-        on.push(&block).unwrap();
+    for k in block_sizes(n, seed, max_block) {
+        on.push(&block(rec, i..i + k)).unwrap();
         i += k;
         while let Some(e) = on.next_event() {
             events.push(e);
@@ -97,4 +115,34 @@ pub fn feed(rec: &Recording, cfg: &PreprocessConfig, seed: u64, max_block: usize
         at.push(n);
     }
     (events, at)
+}
+
+/// `rec` without the samples within `half_s` of each time in `cuts` (each removal is a gap).
+pub fn cut(rec: &Recording, cuts: &[f64], half_s: f64) -> Recording {
+    let keep: Vec<usize> = (0..rec.t_s.len()).filter(|&i| cuts.iter().all(|c| (rec.t_s[i] - c).abs() > half_s)).collect();
+    let pick = |v: &[f64]| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+    Recording {
+        name: rec.name.clone(),
+        t_s: pick(&rec.t_s),
+        ax_g: pick(&rec.ax_g),
+        ay_g: pick(&rec.ay_g),
+        az_g: pick(&rec.az_g),
+        angle_deg: rec.angle_deg.as_deref().map(pick),
+        reference: rec.reference.clone(),
+    }
+}
+
+/// The true patch-centre times of `run` (the simulator's truth), s.
+pub fn true_centres(run: &SimRun) -> Vec<f64> {
+    run.truth.iter().map(|r| r.t_s).collect()
+}
+
+/// Index of the true centre nearest `t`.
+pub fn nearest(centres: &[f64], t: f64) -> usize {
+    let k = centres.partition_point(|c| *c < t).min(centres.len() - 1);
+    if k > 0 && (centres[k - 1] - t).abs() < (centres[k] - t).abs() {
+        k - 1
+    } else {
+        k
+    }
 }
