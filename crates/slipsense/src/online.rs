@@ -315,6 +315,8 @@ pub struct OnlinePreprocessor {
     enc_net: f64,
     enc_time: f64,
     spacings: VecDeque<f64>,
+    spacing_scratch: Vec<f64>,
+    median_spacing: f64,
     // Segments.
     seg: Option<OSeg>,
     kept: bool,
@@ -339,6 +341,8 @@ pub struct OnlinePreprocessor {
     scan_pos: usize,
     open: Option<(usize, f64, usize)>,
     tentative: Option<OCand>,
+    /// Segment and centre time of the last passage found (spurious or not).
+    last_passage: Option<(usize, f64)>,
     queue: VecDeque<OCand>,
     prev: Option<OCand>,
     last_accepted: Option<OCand>,
@@ -379,6 +383,8 @@ impl OnlinePreprocessor {
             enc_net: 0.0,
             enc_time: 0.0,
             spacings: VecDeque::with_capacity(SPACINGS),
+            spacing_scratch: Vec::with_capacity(SPACINGS),
+            median_spacing: f64::NAN,
             seg: None,
             kept: false,
             seg_count: 0,
@@ -398,6 +404,7 @@ impl OnlinePreprocessor {
             scan_pos: 0,
             open: None,
             tentative: None,
+            last_passage: None,
             queue: VecDeque::new(),
             prev: None,
             last_accepted: None,
@@ -784,6 +791,30 @@ impl OnlinePreprocessor {
             }
         }
         self.scan_pos = self.zp_done;
+        self.settle_tentative();
+    }
+
+    /// Accept the tentative passage as soon as no later passage can lie within half a
+    /// revolution of it, rather than when the next passage comes (half a revolution sooner).
+    /// Batch's drop_spurious compares each passage with the last one kept only, so the outcome
+    /// is the same. A later passage's minimum lies at or after the open passage's minimum so
+    /// far, else after the last sample scanned; the rolled angle does not decrease.
+    fn settle_tentative(&mut self) {
+        let Some(t) = self.tentative else { return };
+        if self.scan_pos == 0 || self.seg.is_none_or(|s| !self.kept || s.id != t.seg) {
+            return;
+        }
+        let earliest = self.open.map_or(self.scan_pos - 1, |(_, _, at)| at);
+        let k = earliest - self.buf.base;
+        let revs = if self.has_encoder == Some(true) {
+            (self.buf.theta[k] - t.theta_at_c) / 360.0
+        } else {
+            (self.buf.t[k] - t.t_at_c) / self.local_or_ref_for_spurious()
+        };
+        if revs >= 0.5 {
+            self.tentative = None;
+            self.accept(t);
+        }
     }
 
     /// A passage `[r0, ..)` of segment `s` with its minimum `depth` at `at`; `cut_right`: still
@@ -814,12 +845,16 @@ impl OnlinePreprocessor {
         };
         let t_c = cand.t_at_c;
         // Spacing of successive passages (before dropping spurious ones, as batch).
-        if let Some(p) = self.tentative.filter(|p| p.seg == cand.seg) {
+        if let Some((_, t_p)) = self.last_passage.filter(|p| p.0 == cand.seg) {
             if self.spacings.len() == SPACINGS {
                 self.spacings.pop_front();
             }
-            self.spacings.push_back(t_c - p.t_at_c);
+            self.spacings.push_back(t_c - t_p);
+            self.spacing_scratch.clear();
+            self.spacing_scratch.extend(self.spacings.iter().copied());
+            self.median_spacing = median_of(&mut self.spacing_scratch);
         }
+        self.last_passage = Some((cand.seg, t_c));
         // Batch's drop_spurious: within half a revolution of the last one, keep the deeper.
         match self.tentative {
             Some(last) if last.seg == cand.seg && self.revs_between(&last, &cand) < 0.5 => {
@@ -857,9 +892,10 @@ impl OnlinePreprocessor {
         (net, time)
     }
 
+    /// The median of the passage spacings kept (NaN before the first), kept up to date by
+    /// [`OnlinePreprocessor::passage`].
     fn tmp_median_spacing(&self) -> f64 {
-        let mut v: Vec<f64> = self.spacings.iter().copied().collect();
-        median_of(&mut v)
+        self.median_spacing
     }
 
     fn revs_between(&self, a: &OCand, b: &OCand) -> f64 {
@@ -870,8 +906,11 @@ impl OnlinePreprocessor {
         }
     }
 
+    /// The period of the half-revolution test of spurious passages without an encoder: the
+    /// local period (the last single-revolution spacing, which follows a speed change), else the
+    /// median spacing so far (batch: the median spacing over the recording).
     fn local_or_ref_for_spurious(&self) -> f64 {
-        let p = self.tmp_median_spacing();
+        let p = self.local.unwrap_or_else(|| self.tmp_median_spacing());
         if p.is_finite() {
             p
         } else {
