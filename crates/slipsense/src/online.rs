@@ -809,7 +809,7 @@ impl OnlinePreprocessor {
         let revs = if self.has_encoder == Some(true) {
             (self.buf.theta[k] - t.theta_at_c) / 360.0
         } else {
-            (self.buf.t[k] - t.t_at_c) / self.local_or_ref_for_spurious()
+            (self.buf.t[k] - t.t_at_c) / self.spurious_period(&t)
         };
         if revs >= 0.5 {
             self.tentative = None;
@@ -902,16 +902,24 @@ impl OnlinePreprocessor {
         if self.has_encoder == Some(true) {
             (b.theta_at_c - a.theta_at_c) / 360.0
         } else {
-            (b.t_at_c - a.t_at_c) / self.local_or_ref_for_spurious()
+            (b.t_at_c - a.t_at_c) / self.spurious_period(a)
         }
     }
 
-    /// The period of the half-revolution test of spurious passages without an encoder: the
-    /// local period (the last single-revolution spacing, which follows a speed change), else the
-    /// median spacing so far (batch: the median spacing over the recording).
-    fn local_or_ref_for_spurious(&self) -> f64 {
-        let p = self.local.unwrap_or_else(|| self.tmp_median_spacing());
-        if p.is_finite() {
+    /// The period of the half-revolution test of spurious passages after `a` without an encoder
+    /// (batch: the median spacing over the recording): the local period as accepting `a` would
+    /// leave it (its spacing from the last accepted passage when that is one revolution, else
+    /// the last single-revolution spacing), so that it follows a speed change; the median
+    /// spacing so far before there is one.
+    fn spurious_period(&self, a: &OCand) -> f64 {
+        let p = match (self.local, self.last_accepted) {
+            (Some(local), Some(l)) if l.seg == a.seg && ((a.t_at_c - l.t_at_c) / local).round() as usize <= 1 => {
+                a.t_at_c - l.t_at_c
+            }
+            (Some(local), _) => local,
+            (None, _) => self.tmp_median_spacing(),
+        };
+        if p.is_finite() && p > 0.0 {
             p
         } else {
             f64::INFINITY
