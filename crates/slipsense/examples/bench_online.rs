@@ -1,16 +1,26 @@
 //! Throughput of the online path (issue 7, "Benchmark"): one simulated paper run at 10 kHz fed
-//! in blocks of 4096 samples to [`OnlinePreprocessor`] and to [`OnlineEstimator`] (an RF of 50
-//! trees trained on the run's batch samples), against batch `preprocess`, as a multiple of real
-//! time, and the compute time per revolution. Run with `cargo run --release --example
-//! bench_online [RUN]` (default `ds1_60kmh_4020n`).
+//! in blocks of 4096 samples to [`OnlinePreprocessor`] alone and to [`OnlineEstimator`] with an
+//! RF (the paper's 50 trees) and an ANN (the paper's 10-5 hidden units; few Rprop steps, which
+//! do not change its cost per prediction), both trained on the run's batch samples with the
+//! paper's `az` inputs; and batch `preprocess` beside them. Prints, for each, the CPU time of
+//! this thread (best of `--repeat`), the multiple of real time (recording duration / CPU time),
+//! and the CPU time per revolution.
+//!
+//! `--out DIR` also writes the recording as `DIR/recording.csv` and the models as
+//! `DIR/rf.json`, `DIR/ann.json`, for the CLI figures of `bench/estimate.sh`.
+//!
+//! `cargo run --release -p slipsense --example bench_online -- [--run NAME] [--repeat N] [--out DIR]`
+//! (default run `ds1_60kmh_4020n`, 3 repeats).
 
+use std::path::PathBuf;
 use std::time::Instant;
 
 use slipsense::campaign::meta_for_spec;
+use slipsense::learn::ann::AnnParams;
 use slipsense::learn::model::{Estimator, Hyperparameters, RegressorKind};
 use slipsense::online::{Block, OnlineEstimator, OnlinePreprocessor};
-use slipsense::recording::Recording;
-use slipsense::revolution::{preprocess, PreprocessConfig};
+use slipsense::recording::{self, Format, Recording};
+use slipsense::revolution::{preprocess, PreprocessConfig, RunMeta};
 use slipsense::samples::{InputSet, SampleSet};
 use slipsense::sim::{self, Plan};
 
@@ -30,8 +40,62 @@ fn blocks(rec: &Recording) -> impl Iterator<Item = Block<'_>> {
     })
 }
 
+/// CPU time of this thread, s (Linux `schedstat`); wall time where that is unreadable.
+fn cpu_s(wall: Instant) -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse::<f64>().ok()))
+        .map_or_else(|| wall.elapsed().as_secs_f64(), |ns| ns * 1e-9)
+}
+
+/// Best CPU time of `repeat` calls of `f`, s, and what the last call returned.
+fn best<T>(
+    repeat: usize,
+    mut f: impl FnMut() -> Result<T, Box<dyn std::error::Error>>,
+) -> Result<(f64, T), Box<dyn std::error::Error>> {
+    let origin = Instant::now();
+    let mut best = f64::INFINITY;
+    let mut out = None;
+    for _ in 0..repeat.max(1) {
+        let c0 = cpu_s(origin);
+        let v = f()?;
+        best = best.min(cpu_s(origin) - c0);
+        out = Some(v);
+    }
+    Ok((best, out.ok_or("no repeat")?))
+}
+
+fn report(what: &str, cpu: f64, duration: f64, revs: usize) {
+    println!(
+        "{what:40} cpu {cpu:8.4} s  {:8.0}x real time  {:7.1} us per revolution ({revs} revolutions)",
+        duration / cpu,
+        1e6 * cpu / revs.max(1) as f64
+    );
+}
+
+fn estimate(model: &Estimator, rec: &Recording, meta: &RunMeta) -> Result<usize, Box<dyn std::error::Error>> {
+    let mut est = OnlineEstimator::with_meta(model.clone(), meta.clone())?;
+    let mut n = 0usize;
+    for b in blocks(rec) {
+        n += est.push(&b)?.count();
+    }
+    n += est.finish()?.count();
+    Ok(n)
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let name = std::env::args().nth(1).unwrap_or_else(|| "ds1_60kmh_4020n".to_string());
+    let mut name = "ds1_60kmh_4020n".to_string();
+    let mut repeat = 3usize;
+    let mut out: Option<PathBuf> = None;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--run" => name = args.next().ok_or("--run needs a name")?,
+            "--repeat" => repeat = args.next().ok_or("--repeat needs a number")?.parse()?,
+            "--out" => out = Some(args.next().ok_or("--out needs a directory")?.into()),
+            other => return Err(format!("unknown argument {other}").into()),
+        }
+    }
     let plan = Plan::paper();
     let specs = plan.runs();
     let i = specs.iter().position(|s| s.name == name).ok_or("no such run in the paper plan")?;
@@ -40,51 +104,45 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let meta = meta_for_spec(&run.spec);
     let cfg = PreprocessConfig::default();
     let duration = rec.t_s.last().copied().unwrap_or(0.0) - rec.t_s.first().copied().unwrap_or(0.0);
-    println!("run {name}, seed {SEED}, {} samples, {duration:.2} s of recording", rec.t_s.len());
+    println!("run {name}, seed {SEED}, {} samples, {duration:.2} s of recording, best of {repeat}", rec.t_s.len());
 
-    let t0 = Instant::now();
-    let batch = preprocess(rec, &meta, &cfg)?;
-    let wall = t0.elapsed().as_secs_f64();
+    let (cpu, batch) = best(repeat, || Ok(preprocess(rec, &meta, &cfg)?))?;
     let n_rev = batch.samples.len();
-    println!("batch preprocess:     {wall:.4} s, {:.0}x real time, {n_rev} revolutions", duration / wall);
+    report("batch preprocess", cpu, duration, n_rev);
 
-    let t0 = Instant::now();
-    let mut on = OnlinePreprocessor::new(&cfg, meta.clone())?;
-    let mut n = 0usize;
-    for b in blocks(rec) {
-        on.push(&b)?;
+    let (cpu, n) = best(repeat, || {
+        let mut on = OnlinePreprocessor::new(&cfg, meta.clone())?;
+        let mut n = 0usize;
+        for b in blocks(rec) {
+            on.push(&b)?;
+            while on.next_event().is_some() {
+                n += 1;
+            }
+        }
+        on.finish()?;
         while on.next_event().is_some() {
             n += 1;
         }
-    }
-    on.finish()?;
-    while on.next_event().is_some() {
-        n += 1;
-    }
-    let wall = t0.elapsed().as_secs_f64();
-    println!(
-        "online preprocessor:  {wall:.4} s, {:.0}x real time, {n} events, {:.1} us per revolution",
-        duration / wall,
-        1e6 * wall / n.max(1) as f64
-    );
+        Ok(n)
+    })?;
+    report("online preprocessor", cpu, duration, n);
 
-    let set = SampleSet { rows: batch.samples.clone(), preprocess: None };
+    let set = SampleSet { rows: batch.samples.clone(), preprocess: Some(cfg.clone()) };
     let rows: Vec<usize> = (0..set.rows.len()).collect();
-    let mut hp = Hyperparameters::paper(RegressorKind::Rf);
-    hp.set("trees", "50")?;
-    let model = Estimator::fit(&set, &rows, &hp, InputSet::Az, SEED)?;
-    let t0 = Instant::now();
-    let mut est = OnlineEstimator::new(model)?;
-    let mut n = 0usize;
-    for b in blocks(rec) {
-        n += est.push(&b)?.count();
+    let rf = Estimator::fit(&set, &rows, &Hyperparameters::paper(RegressorKind::Rf), InputSet::Az, SEED)?;
+    let ann_hp = Hyperparameters::Ann(AnnParams { stepmax: 2000, ..AnnParams::default() });
+    let ann = Estimator::fit(&set, &rows, &ann_hp, InputSet::Az, SEED)?;
+    for (model, what) in [(&rf, "online estimator, RF 50 trees, az"), (&ann, "online estimator, ANN 10-5, az")] {
+        let (cpu, n) = best(repeat, || estimate(model, rec, &meta))?;
+        report(what, cpu, duration, n);
     }
-    n += est.finish()?.count();
-    let wall = t0.elapsed().as_secs_f64();
-    println!(
-        "online estimator (RF 50 trees, az): {wall:.4} s, {:.0}x real time, {n} estimates, {:.1} us per revolution",
-        duration / wall,
-        1e6 * wall / n.max(1) as f64
-    );
+    if let Some(dir) = out {
+        std::fs::create_dir_all(&dir)?;
+        recording::write(&dir.join("recording.csv"), rec, Format::Csv)?;
+        rf.save(&dir.join("rf.json"))?;
+        ann.save(&dir.join("ann.json"))?;
+        println!("duration_s {duration}");
+        println!("revolutions {n_rev}");
+    }
     Ok(())
 }

@@ -30,9 +30,17 @@
 //!   batch's single `M` and the running one decide alike unless a dip's depth lies near a
 //!   quarter of either.
 //! - reference period: 360 deg over the encoder's mean rate so far, or the median of the last 64
-//!   passage spacings (batch: over the recording). It enters only the half-revolution test of
-//!   spurious passages, the first revolution steps, and the local period of a revolution without
-//!   single-revolution neighbours (then the span, without an encoder, differs from batch's).
+//!   passage spacings (batch: over the recording). It enters the first revolution steps, and
+//!   with an encoder the quarter revolution of the encoder's local period. Without an encoder
+//!   the half-revolution test of spurious passages uses the local period instead (the spacing
+//!   of the passage tested from the last accepted one when that is one revolution, else the last
+//!   single-revolution spacing), which follows a speed change; batch uses its median spacing.
+//!   The two decide alike unless a dip lies near half a revolution from a passage.
+//! - local period of a revolution without single-revolution neighbours (alone in its segment
+//!   between two breaks, or between lost revolutions): in both paths the last single-revolution
+//!   spacing before it (batch used to take its median spacing, which cannot follow a speed
+//!   change: without an encoder the span, the window and `omega_rad_s` of such a revolution
+//!   then differed).
 //! - the encoder's local period near a passage uses `dt` where batch uses the segment's mean
 //!   step; both round to the same revolution counts across breaks.
 //! - clipping: a run of `clip_run` identical raw values counts when it sits at the extreme of
@@ -42,22 +50,32 @@
 //!   when the segment on that side ends at the recording's end, else a skip for the break; online
 //!   the right end of a segment still open counts as the recording's end.
 //!
-//! These settle within the first 2048 samples and the first revolutions. With an encoder, on a
-//! simulated recording with dropouts and a 30 -> 60 km/h step (uniform clock), online and batch
-//! agree to 1e-9 on every sample (tests/online_equality.rs). Without an encoder one revolution
-//! next to a dropout still differs (t_s by 3.2e-6 s; that test is ignored until resolved).
+//! These settle within the first 2048 samples and the first revolutions (the warm-up, at most
+//! 3 revolutions). Tested (tests/online_equality.rs) on a simulated run with a belt-speed
+//! programme (40 -> 70 -> 50 km/h, joined by 3 m/s^2 ramps) and four dropouts, uniform clock,
+//! fed in blocks of seeded random sizes 1..10000, with and without the encoder: every sample
+//! row batch produces after the warm-up comes out online, online has none batch lacks, `t_s`,
+//! `omega_rad_s` and the 60 window values agree to 1e-9, and so do the estimates of an ANN and
+//! an SVR; also with a revolution alone between two gaps, at a constant speed and in the ramp.
+//! Not compared with batch there: a jittered clock, clipping, non-finite samples.
 //!
 //! **Labels.** The stream carries no rig channels: `slip` and `fx_n` are `None`, `vx_kmh` and
 //! `fz_n` come from the [`RunMeta`] given (NaN if absent).
 //!
-//! **Latency** (in samples fed after the patch's coarse centre), by construction (not yet
-//! tested): with an encoder, half a revolution (the span's end) plus `m`; without, the next
-//! patch's span end plus `m` (about one and a half revolutions plus `m`): the angle model needs
-//! the next centre.
+//! **Latency** (in samples fed after the patch centre; tests/online_latency.rs checks it on
+//! every revolution after the warm-up, fed one sample at a time, against the simulator's true
+//! periods): with an encoder, half a revolution (the span's end) plus `m`. Without, the patch
+//! centre two revolutions on plus half a revolution plus `m` (about 2.5 revolutions plus `m`):
+//! the angle model needs the next centre, whose local period needs the passage after it, which
+//! is known not to be spurious only half a revolution later. A passage is accepted as soon as
+//! no later one can lie within half a revolution of it, not when the next one comes.
 //!
 //! **Memory.** The buffer holds the samples from about one revolution before the oldest
 //! revolution still pending; its vectors are drained in place, so steady state allocates only
-//! per revolution (the sample's run name, the model's input row), never per sample.
+//! per revolution (the sample's box and run name; with a model, its input row and prediction),
+//! never per sample or per block: tests/online_alloc.rs counts about 2.5 allocations per
+//! revolution for the pre-processing and about 36 with an ANN, the same for blocks of 1 and of
+//! 1000 samples.
 
 use std::collections::VecDeque;
 

@@ -21,6 +21,10 @@
 //!    `n > 1` revolutions apart (by encoder angle, or by time over the local period without
 //!    one) mean `n - 1` revolutions were lost: as `no_patch` inside a segment, as `gap` (or
 //!    `nan`) across a break. The revolution index counts these, so it follows encoder turns.
+//!    Without an encoder a revolution's local period is the mean of its single-revolution
+//!    spacings to its neighbours; one without such a neighbour (alone between two breaks) takes
+//!    the last single-revolution spacing before it (the median spacing before the first), which
+//!    follows a speed change as the online path can.
 //! 5. **Contact patch** (points B and D). Over the revolution's span, one revolution centred on
 //!    `c` (±180 deg of encoder angle, or ±half the local period; where the recording's first or
 //!    last sample cuts that, the first or last full revolution of the recording instead, which

@@ -113,17 +113,19 @@ fn steady_state_allocates_per_revolution_not_per_sample() {
     let m = meta(&run);
     let train = simulate(TRAIN_PLAN_TOML, SEED + 2);
     let cfg = PreprocessConfig::default();
-    let set = SampleSet {
-        rows: preprocess(&train.recording, &meta(&train), &cfg).unwrap().samples,
-        preprocess: Some(cfg),
-    };
+    let set =
+        SampleSet { rows: preprocess(&train.recording, &meta(&train), &cfg).unwrap().samples, preprocess: Some(cfg) };
     let rows: Vec<usize> = (0..set.rows.len()).collect();
     let hyper = Hyperparameters::Ann(AnnParams { hidden: vec![6], stepmax: 50, ..AnnParams::default() });
     let model = Estimator::fit(&set, &rows, &hyper, InputSet::AxAz, SEED + 3).unwrap();
     for (rec, enc) in [(run.recording.clone(), "encoder"), (without_encoder(&run.recording), "no encoder")] {
-        let one = assert_per_revolution(&format!("pre, {enc}, blocks of 1"), preprocessor_allocs(&rec, &m, 1), PER_REV_PRE);
-        let many =
-            assert_per_revolution(&format!("pre, {enc}, blocks of 1000"), preprocessor_allocs(&rec, &m, 1000), PER_REV_PRE);
+        let one =
+            assert_per_revolution(&format!("pre, {enc}, blocks of 1"), preprocessor_allocs(&rec, &m, 1), PER_REV_PRE);
+        let many = assert_per_revolution(
+            &format!("pre, {enc}, blocks of 1000"),
+            preprocessor_allocs(&rec, &m, 1000),
+            PER_REV_PRE,
+        );
         // Independent of the block size: 1000 times the pushes, at most one more allocation
         // per revolution.
         assert!(one <= many + 1.0, "{enc}: {one} per revolution with blocks of 1, {many} with 1000");

@@ -8,7 +8,8 @@
 mod online_support;
 
 use online_support::{
-    block, block_sizes, cut, feed, meta, nearest, simulate, speed_run, true_centres, without_encoder, SEED, TRAIN_PLAN_TOML,
+    block, block_sizes, cut, feed, meta, nearest, simulate, speed_run, true_centres, without_encoder, SEED,
+    TRAIN_PLAN_TOML,
 };
 use slipsense::learn::ann::AnnParams;
 use slipsense::learn::model::{Estimator, Hyperparameters};

@@ -119,7 +119,8 @@ pub fn feed(
 
 /// `rec` without the samples within `half_s` of each time in `cuts` (each removal is a gap).
 pub fn cut(rec: &Recording, cuts: &[f64], half_s: f64) -> Recording {
-    let keep: Vec<usize> = (0..rec.t_s.len()).filter(|&i| cuts.iter().all(|c| (rec.t_s[i] - c).abs() > half_s)).collect();
+    let keep: Vec<usize> =
+        (0..rec.t_s.len()).filter(|&i| cuts.iter().all(|c| (rec.t_s[i] - c).abs() > half_s)).collect();
     let pick = |v: &[f64]| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
     Recording {
         name: rec.name.clone(),
