@@ -36,7 +36,8 @@ rows="$(($(wc -l < "$tmp/recording.csv") - 1))"
 cpu_best() {
   local best="" c
   for _ in $(seq "$repeat"); do
-    c="$( { /usr/bin/time -f '%U %S' "$@" < "${STDIN_FILE:-/dev/null}" > "$tmp/out.csv" 2> /dev/null; } 2>&1 | tail -1 | awk '{print $1 + $2}')"
+    /usr/bin/time -o "$tmp/time.txt" -f '%U %S' "$@" < "${STDIN_FILE:-/dev/null}" > "$tmp/out.csv" 2> /dev/null
+    c="$(tail -1 "$tmp/time.txt" | awk '{print $1 + $2}')"
     if [ -z "$best" ] || awk -v a="$c" -v b="$best" 'BEGIN {exit !(a < b)}'; then best="$c"; fi
   done
   echo "$best"

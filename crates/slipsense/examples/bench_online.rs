@@ -28,16 +28,7 @@ const SEED: u64 = 20_221_024;
 const BLOCK: usize = 4096;
 
 fn blocks(rec: &Recording) -> impl Iterator<Item = Block<'_>> {
-    (0..rec.t_s.len()).step_by(BLOCK).map(move |a| {
-        let r = a..(a + BLOCK).min(rec.t_s.len());
-        Block {
-            t_s: &rec.t_s[r.clone()],
-            ax_g: &rec.ax_g[r.clone()],
-            ay_g: &rec.ay_g[r.clone()],
-            az_g: &rec.az_g[r.clone()],
-            angle_deg: rec.angle_deg.as_ref().map(|v| &v[r.clone()]),
-        }
-    })
+    (0..rec.t_s.len()).step_by(BLOCK).filter_map(move |a| Block::of(rec, a..(a + BLOCK).min(rec.t_s.len())))
 }
 
 /// CPU time of this thread, s (Linux `schedstat`); wall time where that is unreadable.

@@ -80,8 +80,9 @@
 use std::collections::VecDeque;
 
 use crate::dsp::{self, BackwardStart, DspError};
-use crate::learn::model::Estimator;
+use crate::learn::model::{input_matrix, Estimator};
 use crate::learn::LearnError;
+use crate::recording::Recording;
 use crate::revolution::{
     half_period_samples, median_of, overlaps, side_rate, Bound, Calibration, Channels, Labels, Outcome,
     PreprocessConfig, PreprocessError, Preprocessor, Reason, Refined, RevolutionAt, RunMeta, Segment,
@@ -120,6 +121,23 @@ pub struct Block<'a> {
     pub az_g: &'a [f64],
     /// Encoder angle, deg; `None` without an encoder (then for the whole stream).
     pub angle_deg: Option<&'a [f64]>,
+}
+
+impl<'a> Block<'a> {
+    /// The samples `r` of a recording in memory; `None` when `r` lies outside it.
+    pub fn of(rec: &'a Recording, r: std::ops::Range<usize>) -> Option<Block<'a>> {
+        let angle_deg = match rec.angle_deg.as_deref() {
+            Some(a) => Some(a.get(r.clone())?),
+            None => None,
+        };
+        Some(Block {
+            t_s: rec.t_s.get(r.clone())?,
+            ax_g: rec.ax_g.get(r.clone())?,
+            ay_g: rec.ay_g.get(r.clone())?,
+            az_g: rec.az_g.get(r)?,
+            angle_deg,
+        })
+    }
 }
 
 /// Why a revolution gave no sample (the batch path's skip reasons, [`crate::revolution::Skipped`]).
@@ -1464,14 +1482,11 @@ impl OnlineEstimator {
                 Event::Sample(s) => {
                     let flag = self.model.domain_flag(&s).unwrap_or("");
                     let (run, revolution, t_s, omega_rad_s) = (s.run.clone(), s.revolution, s.t_s, s.omega_rad_s);
-                    // One revolution's row, made with the model's own config.
-                    let one = SampleSet { rows: vec![*s], preprocess: Some(self.model.preprocess.clone()) };
-                    let (pred, spread) = if self.model.spread.is_some() {
-                        let (p, sp) = self.model.predict_with_spread(&one)?;
-                        (p, sp.first().copied().unwrap_or(f64::NAN))
-                    } else {
-                        (self.model.predict(&one)?, f64::NAN)
-                    };
+                    // One revolution's row, made with the model's own config (so not checked).
+                    let one = SampleSet { rows: vec![*s], preprocess: None };
+                    let raw = input_matrix(&one, &[0], self.model.inputs)?;
+                    let (pred, spread) = self.model.predict_raw_with_spread(&raw)?;
+                    let spread = spread.and_then(|v| v.first().copied()).unwrap_or(f64::NAN);
                     Estimate {
                         run,
                         revolution,

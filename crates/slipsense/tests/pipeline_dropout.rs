@@ -16,20 +16,9 @@ use slipsense::sim::{self, Plan};
 
 const SEED: u64 = 20_221_024;
 
-/// The recording without the DAQ samples whose time lies in any of `gaps` (the rig's channels,
-/// on their own clock, are kept whole).
+/// The recording without the DAQ samples whose time lies in any of `gaps`.
 fn with_gaps(rec: &Recording, gaps: &[(f64, f64)]) -> Recording {
-    let keep: Vec<bool> = rec.t_s.iter().map(|t| !gaps.iter().any(|g| *t >= g.0 && *t < g.1)).collect();
-    let pick = |v: &[f64]| -> Vec<f64> { v.iter().zip(&keep).filter(|x| *x.1).map(|x| *x.0).collect() };
-    Recording {
-        name: rec.name.clone(),
-        t_s: pick(&rec.t_s),
-        ax_g: pick(&rec.ax_g),
-        ay_g: pick(&rec.ay_g),
-        az_g: pick(&rec.az_g),
-        angle_deg: rec.angle_deg.as_deref().map(pick),
-        reference: rec.reference.clone(),
-    }
+    rec.without_samples(|t| gaps.iter().any(|g| t >= g.0 && t < g.1))
 }
 
 /// Time at `deg` degrees of wheel angle after patch `k`'s centre, from its rate.

@@ -350,15 +350,25 @@ impl Estimator {
         rows: &[usize],
     ) -> Result<(Vec<f64>, Vec<f64>), LearnError> {
         self.check_samples(samples)?;
-        let model = self.spread.as_ref().ok_or(LearnError::NoSpread)?;
+        self.spread.as_ref().ok_or(LearnError::NoSpread)?;
         let raw = input_matrix(samples, rows, self.inputs)?;
-        let y_hat = self.predict_raw(&raw)?;
+        let (y_hat, spread) = self.predict_raw_with_spread(&raw)?;
+        Ok((y_hat, spread.ok_or(LearnError::NoSpread)?))
+    }
+
+    /// Predictions of raw (unscaled) input rows and, with a spread model, their spreads. The
+    /// caller vouches that the rows were made with the model's pre-processing config (the
+    /// online path makes them with it; checking it per revolution would cost more than the
+    /// prediction).
+    pub fn predict_raw_with_spread(&self, raw: &Matrix) -> Result<(Vec<f64>, Option<Vec<f64>>), LearnError> {
+        let y_hat = self.predict_raw(raw)?;
+        let Some(model) = self.spread.as_ref() else { return Ok((y_hat, None)) };
         let own = match &self.fitted {
             Fitted::Rf(rf) => Some(rf),
             _ => None,
         };
-        let spread = model.spread(&raw, &y_hat, own)?;
-        Ok((y_hat, spread))
+        let spread = model.spread(raw, &y_hat, own)?;
+        Ok((y_hat, Some(spread)))
     }
 
     /// Predict the slip of every row of `samples` with the spread of each estimate.

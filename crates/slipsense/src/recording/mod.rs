@@ -296,6 +296,23 @@ impl Recording {
     pub fn sample_rate_hz(&self) -> f64 {
         median_dt(&self.t_s).map_or(f64::NAN, |dt| 1.0 / dt)
     }
+
+    /// The recording without the DAQ samples whose time `drop` selects: dropouts, as the
+    /// simulator's `faults.dropouts` makes them (the time channel jumps). The reference
+    /// channels, on the rig's own clock, are kept whole.
+    pub fn without_samples(&self, drop: impl Fn(f64) -> bool) -> Recording {
+        let keep: Vec<bool> = self.t_s.iter().map(|&t| !drop(t)).collect();
+        let pick = |v: &[f64]| -> Vec<f64> { v.iter().zip(&keep).filter(|x| *x.1).map(|x| *x.0).collect() };
+        Recording {
+            name: self.name.clone(),
+            t_s: pick(&self.t_s),
+            ax_g: pick(&self.ax_g),
+            ay_g: pick(&self.ay_g),
+            az_g: pick(&self.az_g),
+            angle_deg: self.angle_deg.as_deref().map(pick),
+            reference: self.reference.clone(),
+        }
+    }
 }
 
 impl Series {

@@ -65,13 +65,7 @@ pub fn without_encoder(rec: &Recording) -> Recording {
 
 /// The block of `rec` over `r`.
 pub fn block(rec: &Recording, r: std::ops::Range<usize>) -> Block<'_> {
-    Block {
-        t_s: &rec.t_s[r.clone()],
-        ax_g: &rec.ax_g[r.clone()],
-        ay_g: &rec.ay_g[r.clone()],
-        az_g: &rec.az_g[r.clone()],
-        angle_deg: rec.angle_deg.as_ref().map(|a| &a[r.clone()]),
-    }
+    Block::of(rec, r).expect("a range inside the recording")
 }
 
 /// Block sizes `1..=max_block` drawn from `seed` that cover `n` samples.
@@ -119,18 +113,7 @@ pub fn feed(
 
 /// `rec` without the samples within `half_s` of each time in `cuts` (each removal is a gap).
 pub fn cut(rec: &Recording, cuts: &[f64], half_s: f64) -> Recording {
-    let keep: Vec<usize> =
-        (0..rec.t_s.len()).filter(|&i| cuts.iter().all(|c| (rec.t_s[i] - c).abs() > half_s)).collect();
-    let pick = |v: &[f64]| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
-    Recording {
-        name: rec.name.clone(),
-        t_s: pick(&rec.t_s),
-        ax_g: pick(&rec.ax_g),
-        ay_g: pick(&rec.ay_g),
-        az_g: pick(&rec.az_g),
-        angle_deg: rec.angle_deg.as_deref().map(pick),
-        reference: rec.reference.clone(),
-    }
+    rec.without_samples(|t| cuts.iter().any(|c| (t - c).abs() <= half_s))
 }
 
 /// The true patch-centre times of `run` (the simulator's truth), s.
