@@ -74,7 +74,7 @@
 //! revolution still pending; its vectors are drained in place, so steady state allocates only
 //! per revolution (the sample's box and run name; with a model, its input row and prediction),
 //! never per sample or per block: tests/online_alloc.rs counts about 2.5 allocations per
-//! revolution for the pre-processing and about 36 with an ANN, the same for blocks of 1 and of
+//! revolution for the pre-processing and about 17 with an ANN, the same for blocks of 1 and of
 //! 1000 samples.
 
 use std::collections::VecDeque;

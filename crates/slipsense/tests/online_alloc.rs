@@ -59,7 +59,7 @@ programme = { kind = "steps", levels = [-0.02, 0.02] }
 const WARM_UP_SAMPLES: usize = 30_000;
 /// Allocations allowed per revolution in steady state.
 const PER_REV_PRE: f64 = 8.0;
-const PER_REV_EST: f64 = 60.0;
+const PER_REV_EST: f64 = 40.0;
 
 /// Feed `rec` in blocks of `size` through `push` (which returns the events it completed);
 /// returns the allocations after the warm-up and the events completed after it.
