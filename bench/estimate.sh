@@ -2,11 +2,11 @@
 # Throughput of `estimate`, the online estimator (issue 7, "Benchmark"), as a multiple of real
 # time at 10 kHz, and its compute time per revolution, for an RF and an ANN model:
 #
-#   bench/estimate.sh [REPEAT] [RUN]     (default 3, ds1_60kmh_4020n of the paper plan)
+#   bench/estimate.sh [REPEAT] [RUN]     (default 10, ds1_60kmh_4020n of the paper plan)
 #
 # 1. builds the release binary and examples/bench_online;
 # 2. bench_online: the library, in memory (one simulated run fed in blocks of 4096 samples),
-#    CPU time of its thread, best of REPEAT (aim >= 1000x real time); it also writes the run as
+#    CPU time of the process, best of REPEAT (aim >= 1000x real time); it also writes the run as
 #    CSV and the two models (trained on the run's batch samples, `az` inputs) to a temp dir;
 # 3. the CLI from that CSV file: `slipsense estimate --model M.json recording.csv` and the same
 #    rows through stdin (`estimate --model M.json - < recording.csv`), user + sys CPU time of the
@@ -15,7 +15,7 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/.." && pwd)"
-repeat="${1:-3}"
+repeat="${1:-10}"
 run="${2:-ds1_60kmh_4020n}"
 cd "$root"
 target="${CARGO_TARGET_DIR:-$root/target}"

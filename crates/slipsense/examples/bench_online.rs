@@ -3,7 +3,7 @@
 //! RF (the paper's 50 trees) and an ANN (the paper's 10-5 hidden units; few Rprop steps, which
 //! do not change its cost per prediction), both trained on the run's batch samples with the
 //! paper's `az` inputs; and batch `preprocess` beside them. Prints, for each, the CPU time of
-//! this thread (best of `--repeat`), the multiple of real time (recording duration / CPU time),
+//! the process, all threads (best of `--repeat`), the multiple of real time (recording duration / CPU time),
 //! and the CPU time per revolution.
 //!
 //! `--out DIR` also writes the recording as `DIR/recording.csv` and the models as
@@ -31,12 +31,17 @@ fn blocks(rec: &Recording) -> impl Iterator<Item = Block<'_>> {
     (0..rec.t_s.len()).step_by(BLOCK).filter_map(move |a| Block::of(rec, a..(a + BLOCK).min(rec.t_s.len())))
 }
 
-/// CPU time of this thread, s (Linux `schedstat`); wall time where that is unreadable.
+/// CPU time of this process, s: the sum over its threads of Linux's `schedstat` (batch
+/// `preprocess` filters on rayon's threads); wall time where that is unreadable.
 fn cpu_s(wall: Instant) -> f64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse::<f64>().ok()))
-        .map_or_else(|| wall.elapsed().as_secs_f64(), |ns| ns * 1e-9)
+    let threads = std::fs::read_dir("/proc/self/task").ok().map(|dir| {
+        dir.filter_map(|e| {
+            let s = std::fs::read_to_string(e.ok()?.path().join("schedstat")).ok()?;
+            s.split_whitespace().next()?.parse::<f64>().ok()
+        })
+        .sum::<f64>()
+    });
+    threads.filter(|ns| *ns > 0.0).map_or_else(|| wall.elapsed().as_secs_f64(), |ns| ns * 1e-9)
 }
 
 /// Best CPU time of `repeat` calls of `f`, s, and what the last call returned.

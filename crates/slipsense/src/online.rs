@@ -572,9 +572,17 @@ impl OnlinePreprocessor {
             self.pre = Some(Preprocessor::new(&self.cfg, cal)?);
             from = self.buf.base;
         }
+        // Every per-sample vector as long as the raw ones (filled in by the steps).
+        let n = self.buf.t.len();
+        for v in
+            [&mut self.buf.unwrapped, &mut self.buf.theta].into_iter().chain(&mut self.buf.fwd).chain(&mut self.buf.zp)
+        {
+            v.resize(n, 0.0);
+        }
         for i in from..self.n_in {
             self.ingest(i)?;
         }
+        self.flush_forward(self.n_in);
         if end {
             self.close_segment(self.n_in)?;
             let tail = if self.nan_since_kept { Bound::Nan } else { Bound::End };
@@ -598,13 +606,6 @@ impl OnlinePreprocessor {
         let ang = self.buf.angle.get(k).copied();
         let ok = x.iter().all(|v| v.is_finite()) && ang.is_none_or(f64::is_finite);
         let gap_dt = self.dt() * self.cfg.gap_factor;
-        // Keep every per-sample vector as long as the raw ones.
-        self.buf.unwrapped.push(0.0);
-        self.buf.theta.push(0.0);
-        for c in 0..3 {
-            self.buf.fwd[c].push(0.0);
-            self.buf.zp[c].push(0.0);
-        }
         if !ok {
             if self.seg.is_some() {
                 self.close_segment(i)?;
@@ -650,9 +651,8 @@ impl OnlinePreprocessor {
         let len = i + 1 - s.a;
         if !self.kept && len == self.padlen + 1 {
             self.keep_segment()?;
-        } else if self.kept {
-            self.forward(i, i + 1);
         }
+        // A kept segment's forward pass runs over whole stretches (`flush_forward`).
         Ok(())
     }
 
@@ -693,6 +693,13 @@ impl OnlinePreprocessor {
 
     fn sos(&self) -> &[[f64; 6]] {
         self.pre.as_ref().map_or(&[], |p| &p.calibration().sos[..])
+    }
+
+    /// The forward pass of the running kept segment up to `to` (exclusive).
+    fn flush_forward(&mut self, to: usize) {
+        if self.kept && self.seg.is_some() && self.fwd_done < to {
+            self.forward(self.fwd_done, to);
+        }
     }
 
     /// The forward pass over `[from, to)` (stream indices), continuing the segment's state.
@@ -1035,6 +1042,7 @@ impl OnlinePreprocessor {
             self.seg = None;
             return Ok(());
         }
+        self.flush_forward(end);
         let base = self.buf.base;
         if self.has_encoder == Some(true) {
             let net = self.buf.unwrapped[end - 1 - base] - s.theta_a;
