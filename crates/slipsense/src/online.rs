@@ -30,8 +30,9 @@
 //!   batch's single `M` and the running one decide alike unless a dip's depth lies near a
 //!   quarter of either.
 //! - reference period: 360 deg over the encoder's mean rate so far, or the median of the last 64
-//!   passage spacings (batch: over the recording). It enters the first revolution steps, and
-//!   with an encoder the quarter revolution of the encoder's local period. Without an encoder
+//!   passage spacings (batch: over the recording). It enters the first revolution steps, how
+//!   far back the buffer reaches, and with an encoder the quarter revolution of the encoder's
+//!   local period. Without an encoder
 //!   the half-revolution test of spurious passages uses the local period instead (the spacing
 //!   of the passage tested from the last accepted one when that is one revolution, else the last
 //!   single-revolution spacing), which follows a speed change; batch uses its median spacing.
