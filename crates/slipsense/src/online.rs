@@ -30,9 +30,18 @@
 //!   batch's single `M` and the running one decide alike unless a dip's depth lies near a
 //!   quarter of either.
 //! - reference period: 360 deg over the encoder's mean rate so far, or the median of the last 64
-//!   passage spacings (batch: over the recording). It enters only the half-revolution test of
-//!   spurious passages, the first revolution steps, and the local period of a revolution without
-//!   single-revolution neighbours (then the span, without an encoder, differs from batch's).
+//!   passage spacings (batch: over the recording). It enters the first revolution steps, how
+//!   far back the buffer reaches, and with an encoder the quarter revolution of the encoder's
+//!   local period. Without an encoder
+//!   the half-revolution test of spurious passages uses the local period instead (the spacing
+//!   of the passage tested from the last accepted one when that is one revolution, else the last
+//!   single-revolution spacing), which follows a speed change; batch uses its median spacing.
+//!   The two decide alike unless a dip lies near half a revolution from a passage.
+//! - local period of a revolution without single-revolution neighbours (alone in its segment
+//!   between two breaks, or between lost revolutions): in both paths the last single-revolution
+//!   spacing before it (batch used to take its median spacing, which cannot follow a speed
+//!   change: without an encoder the span, the window and `omega_rad_s` of such a revolution
+//!   then differed).
 //! - the encoder's local period near a passage uses `dt` where batch uses the segment's mean
 //!   step; both round to the same revolution counts across breaks.
 //! - clipping: a run of `clip_run` identical raw values counts when it sits at the extreme of
@@ -42,28 +51,39 @@
 //!   when the segment on that side ends at the recording's end, else a skip for the break; online
 //!   the right end of a segment still open counts as the recording's end.
 //!
-//! These settle within the first 2048 samples and the first revolutions. With an encoder, on a
-//! simulated recording with dropouts and a 30 -> 60 km/h step (uniform clock), online and batch
-//! agree to 1e-9 on every sample (tests/online_equality.rs). Without an encoder one revolution
-//! next to a dropout still differs (t_s by 3.2e-6 s; that test is ignored until resolved).
+//! These settle within the first 2048 samples and the first revolutions (the warm-up, at most
+//! 3 revolutions). Tested (tests/online_equality.rs) on a simulated run with a belt-speed
+//! programme (40 -> 70 -> 50 km/h, joined by 3 m/s^2 ramps) and four dropouts, uniform clock,
+//! fed in blocks of seeded random sizes 1..10000, with and without the encoder: every sample
+//! row batch produces after the warm-up comes out online, online has none batch lacks, `t_s`,
+//! `omega_rad_s` and the 60 window values agree to 1e-9, and so do the estimates of an ANN and
+//! an SVR; also with a revolution alone between two gaps, at a constant speed and in the ramp.
+//! Not compared with batch there: a jittered clock, clipping, non-finite samples.
 //!
 //! **Labels.** The stream carries no rig channels: `slip` and `fx_n` are `None`, `vx_kmh` and
 //! `fz_n` come from the [`RunMeta`] given (NaN if absent).
 //!
-//! **Latency** (in samples fed after the patch's coarse centre), by construction (not yet
-//! tested): with an encoder, half a revolution (the span's end) plus `m`; without, the next
-//! patch's span end plus `m` (about one and a half revolutions plus `m`): the angle model needs
-//! the next centre.
+//! **Latency** (in samples fed after the patch centre; tests/online_latency.rs checks it on
+//! every revolution after the warm-up, fed one sample at a time, against the simulator's true
+//! periods): with an encoder, half a revolution (the span's end) plus `m`. Without, the patch
+//! centre two revolutions on plus half a revolution plus `m` (about 2.5 revolutions plus `m`):
+//! the angle model needs the next centre, whose local period needs the passage after it, which
+//! is known not to be spurious only half a revolution later. A passage is accepted as soon as
+//! no later one can lie within half a revolution of it, not when the next one comes.
 //!
 //! **Memory.** The buffer holds the samples from about one revolution before the oldest
 //! revolution still pending; its vectors are drained in place, so steady state allocates only
-//! per revolution (the sample's run name, the model's input row), never per sample.
+//! per revolution (the sample's box and run name; with a model, its input row and prediction),
+//! never per sample or per block: tests/online_alloc.rs counts about 2.5 allocations per
+//! revolution for the pre-processing and about 17 with an ANN, the same for blocks of 1 and of
+//! 1000 samples.
 
 use std::collections::VecDeque;
 
 use crate::dsp::{self, BackwardStart, DspError};
-use crate::learn::model::Estimator;
+use crate::learn::model::{input_matrix, Estimator};
 use crate::learn::LearnError;
+use crate::recording::Recording;
 use crate::revolution::{
     half_period_samples, median_of, overlaps, side_rate, Bound, Calibration, Channels, Labels, Outcome,
     PreprocessConfig, PreprocessError, Preprocessor, Reason, Refined, RevolutionAt, RunMeta, Segment,
@@ -102,6 +122,23 @@ pub struct Block<'a> {
     pub az_g: &'a [f64],
     /// Encoder angle, deg; `None` without an encoder (then for the whole stream).
     pub angle_deg: Option<&'a [f64]>,
+}
+
+impl<'a> Block<'a> {
+    /// The samples `r` of a recording in memory; `None` when `r` lies outside it.
+    pub fn of(rec: &'a Recording, r: std::ops::Range<usize>) -> Option<Block<'a>> {
+        let angle_deg = match rec.angle_deg.as_deref() {
+            Some(a) => Some(a.get(r.clone())?),
+            None => None,
+        };
+        Some(Block {
+            t_s: rec.t_s.get(r.clone())?,
+            ax_g: rec.ax_g.get(r.clone())?,
+            ay_g: rec.ay_g.get(r.clone())?,
+            az_g: rec.az_g.get(r)?,
+            angle_deg,
+        })
+    }
 }
 
 /// Why a revolution gave no sample (the batch path's skip reasons, [`crate::revolution::Skipped`]).
@@ -315,6 +352,8 @@ pub struct OnlinePreprocessor {
     enc_net: f64,
     enc_time: f64,
     spacings: VecDeque<f64>,
+    spacing_scratch: Vec<f64>,
+    median_spacing: f64,
     // Segments.
     seg: Option<OSeg>,
     kept: bool,
@@ -339,6 +378,8 @@ pub struct OnlinePreprocessor {
     scan_pos: usize,
     open: Option<(usize, f64, usize)>,
     tentative: Option<OCand>,
+    /// Segment and centre time of the last passage found (spurious or not).
+    last_passage: Option<(usize, f64)>,
     queue: VecDeque<OCand>,
     prev: Option<OCand>,
     last_accepted: Option<OCand>,
@@ -379,6 +420,8 @@ impl OnlinePreprocessor {
             enc_net: 0.0,
             enc_time: 0.0,
             spacings: VecDeque::with_capacity(SPACINGS),
+            spacing_scratch: Vec::with_capacity(SPACINGS),
+            median_spacing: f64::NAN,
             seg: None,
             kept: false,
             seg_count: 0,
@@ -398,6 +441,7 @@ impl OnlinePreprocessor {
             scan_pos: 0,
             open: None,
             tentative: None,
+            last_passage: None,
             queue: VecDeque::new(),
             prev: None,
             last_accepted: None,
@@ -529,9 +573,17 @@ impl OnlinePreprocessor {
             self.pre = Some(Preprocessor::new(&self.cfg, cal)?);
             from = self.buf.base;
         }
+        // Every per-sample vector as long as the raw ones (filled in by the steps).
+        let n = self.buf.t.len();
+        for v in
+            [&mut self.buf.unwrapped, &mut self.buf.theta].into_iter().chain(&mut self.buf.fwd).chain(&mut self.buf.zp)
+        {
+            v.resize(n, 0.0);
+        }
         for i in from..self.n_in {
             self.ingest(i)?;
         }
+        self.flush_forward(self.n_in);
         if end {
             self.close_segment(self.n_in)?;
             let tail = if self.nan_since_kept { Bound::Nan } else { Bound::End };
@@ -555,13 +607,6 @@ impl OnlinePreprocessor {
         let ang = self.buf.angle.get(k).copied();
         let ok = x.iter().all(|v| v.is_finite()) && ang.is_none_or(f64::is_finite);
         let gap_dt = self.dt() * self.cfg.gap_factor;
-        // Keep every per-sample vector as long as the raw ones.
-        self.buf.unwrapped.push(0.0);
-        self.buf.theta.push(0.0);
-        for c in 0..3 {
-            self.buf.fwd[c].push(0.0);
-            self.buf.zp[c].push(0.0);
-        }
         if !ok {
             if self.seg.is_some() {
                 self.close_segment(i)?;
@@ -607,9 +652,8 @@ impl OnlinePreprocessor {
         let len = i + 1 - s.a;
         if !self.kept && len == self.padlen + 1 {
             self.keep_segment()?;
-        } else if self.kept {
-            self.forward(i, i + 1);
         }
+        // A kept segment's forward pass runs over whole stretches (`flush_forward`).
         Ok(())
     }
 
@@ -650,6 +694,13 @@ impl OnlinePreprocessor {
 
     fn sos(&self) -> &[[f64; 6]] {
         self.pre.as_ref().map_or(&[], |p| &p.calibration().sos[..])
+    }
+
+    /// The forward pass of the running kept segment up to `to` (exclusive).
+    fn flush_forward(&mut self, to: usize) {
+        if self.kept && self.seg.is_some() && self.fwd_done < to {
+            self.forward(self.fwd_done, to);
+        }
     }
 
     /// The forward pass over `[from, to)` (stream indices), continuing the segment's state.
@@ -784,6 +835,30 @@ impl OnlinePreprocessor {
             }
         }
         self.scan_pos = self.zp_done;
+        self.settle_tentative();
+    }
+
+    /// Accept the tentative passage as soon as no later passage can lie within half a
+    /// revolution of it, rather than when the next passage comes (half a revolution sooner).
+    /// Batch's drop_spurious compares each passage with the last one kept only, so the outcome
+    /// is the same. A later passage's minimum lies at or after the open passage's minimum so
+    /// far, else after the last sample scanned; the rolled angle does not decrease.
+    fn settle_tentative(&mut self) {
+        let Some(t) = self.tentative else { return };
+        if self.scan_pos == 0 || self.seg.is_none_or(|s| !self.kept || s.id != t.seg) {
+            return;
+        }
+        let earliest = self.open.map_or(self.scan_pos - 1, |(_, _, at)| at);
+        let k = earliest - self.buf.base;
+        let revs = if self.has_encoder == Some(true) {
+            (self.buf.theta[k] - t.theta_at_c) / 360.0
+        } else {
+            (self.buf.t[k] - t.t_at_c) / self.spurious_period(&t)
+        };
+        if revs >= 0.5 {
+            self.tentative = None;
+            self.accept(t);
+        }
     }
 
     /// A passage `[r0, ..)` of segment `s` with its minimum `depth` at `at`; `cut_right`: still
@@ -814,12 +889,16 @@ impl OnlinePreprocessor {
         };
         let t_c = cand.t_at_c;
         // Spacing of successive passages (before dropping spurious ones, as batch).
-        if let Some(p) = self.tentative.filter(|p| p.seg == cand.seg) {
+        if let Some((_, t_p)) = self.last_passage.filter(|p| p.0 == cand.seg) {
             if self.spacings.len() == SPACINGS {
                 self.spacings.pop_front();
             }
-            self.spacings.push_back(t_c - p.t_at_c);
+            self.spacings.push_back(t_c - t_p);
+            self.spacing_scratch.clear();
+            self.spacing_scratch.extend(self.spacings.iter().copied());
+            self.median_spacing = median_of(&mut self.spacing_scratch);
         }
+        self.last_passage = Some((cand.seg, t_c));
         // Batch's drop_spurious: within half a revolution of the last one, keep the deeper.
         match self.tentative {
             Some(last) if last.seg == cand.seg && self.revs_between(&last, &cand) < 0.5 => {
@@ -857,22 +936,34 @@ impl OnlinePreprocessor {
         (net, time)
     }
 
+    /// The median of the passage spacings kept (NaN before the first), kept up to date by
+    /// [`OnlinePreprocessor::passage`].
     fn tmp_median_spacing(&self) -> f64 {
-        let mut v: Vec<f64> = self.spacings.iter().copied().collect();
-        median_of(&mut v)
+        self.median_spacing
     }
 
     fn revs_between(&self, a: &OCand, b: &OCand) -> f64 {
         if self.has_encoder == Some(true) {
             (b.theta_at_c - a.theta_at_c) / 360.0
         } else {
-            (b.t_at_c - a.t_at_c) / self.local_or_ref_for_spurious()
+            (b.t_at_c - a.t_at_c) / self.spurious_period(a)
         }
     }
 
-    fn local_or_ref_for_spurious(&self) -> f64 {
-        let p = self.tmp_median_spacing();
-        if p.is_finite() {
+    /// The period of the half-revolution test of spurious passages after `a` without an encoder
+    /// (batch: the median spacing over the recording): the local period as accepting `a` would
+    /// leave it (its spacing from the last accepted passage when that is one revolution, else
+    /// the last single-revolution spacing), so that it follows a speed change; the median
+    /// spacing so far before there is one.
+    fn spurious_period(&self, a: &OCand) -> f64 {
+        let p = match (self.local, self.last_accepted) {
+            (Some(local), Some(l)) if l.seg == a.seg && ((a.t_at_c - l.t_at_c) / local).round() as usize <= 1 => {
+                a.t_at_c - l.t_at_c
+            }
+            (Some(local), _) => local,
+            (None, _) => self.tmp_median_spacing(),
+        };
+        if p.is_finite() && p > 0.0 {
             p
         } else {
             f64::INFINITY
@@ -916,7 +1007,9 @@ impl OnlinePreprocessor {
     /// Without an encoder: the period of the last queued candidate, from its single-revolution
     /// spacings, the next one's centre time `next_t` when that is one revolution on.
     fn settle_last_period(&mut self, next_t: Option<f64>) {
-        let fallback = self.period_ref();
+        // Batch's fallback: the last single-revolution spacing so far (`local`, which the
+        // candidate's own step has already updated).
+        let fallback = self.local.unwrap_or_else(|| self.period_ref());
         let Some(last) = self.queue.back_mut() else { return };
         if last.period_s.is_some() {
             return;
@@ -950,6 +1043,7 @@ impl OnlinePreprocessor {
             self.seg = None;
             return Ok(());
         }
+        self.flush_forward(end);
         let base = self.buf.base;
         if self.has_encoder == Some(true) {
             let net = self.buf.unwrapped[end - 1 - base] - s.theta_a;
@@ -1397,14 +1491,11 @@ impl OnlineEstimator {
                 Event::Sample(s) => {
                     let flag = self.model.domain_flag(&s).unwrap_or("");
                     let (run, revolution, t_s, omega_rad_s) = (s.run.clone(), s.revolution, s.t_s, s.omega_rad_s);
-                    // One revolution's row, made with the model's own config.
-                    let one = SampleSet { rows: vec![*s], preprocess: Some(self.model.preprocess.clone()) };
-                    let (pred, spread) = if self.model.spread.is_some() {
-                        let (p, sp) = self.model.predict_with_spread(&one)?;
-                        (p, sp.first().copied().unwrap_or(f64::NAN))
-                    } else {
-                        (self.model.predict(&one)?, f64::NAN)
-                    };
+                    // One revolution's row, made with the model's own config (so not checked).
+                    let one = SampleSet { rows: vec![*s], preprocess: None };
+                    let raw = input_matrix(&one, &[0], self.model.inputs)?;
+                    let (pred, spread) = self.model.predict_raw_with_spread(&raw)?;
+                    let spread = spread.and_then(|v| v.first().copied()).unwrap_or(f64::NAN);
                     Estimate {
                         run,
                         revolution,

@@ -21,6 +21,10 @@
 //!    `n > 1` revolutions apart (by encoder angle, or by time over the local period without
 //!    one) mean `n - 1` revolutions were lost: as `no_patch` inside a segment, as `gap` (or
 //!    `nan`) across a break. The revolution index counts these, so it follows encoder turns.
+//!    Without an encoder a revolution's local period is the mean of its single-revolution
+//!    spacings to its neighbours; one without such a neighbour (alone between two breaks) takes
+//!    the last single-revolution spacing before it (the median spacing before the first), which
+//!    follows a speed change as the online path can.
 //! 5. **Contact patch** (points B and D). Over the revolution's span, one revolution centred on
 //!    `c` (±180 deg of encoder angle, or ±half the local period; where the recording's first or
 //!    last sample cuts that, the first or last full revolution of the recording instead, which
@@ -1416,7 +1420,10 @@ fn assign_revolutions(
     skipped: &mut Skipped,
 ) {
     // Steps within segments, tracking the last single-revolution spacing as the local period.
+    // `local_after[k]`: that spacing as of candidate k, the period of a candidate without
+    // single-revolution neighbours (it follows a speed change; the reference does not).
     let mut local = period_ref_s;
+    let mut local_after = vec![period_ref_s; cands.len()];
     for k in 0..cands.len() {
         let prev = k.checked_sub(1).map(|j| cands[j]);
         let step = match prev {
@@ -1434,8 +1441,10 @@ fn assign_revolutions(
             _ => 0,
         };
         cands[k].step = step;
+        local_after[k] = local;
     }
-    // Local period per candidate: the mean of its single-revolution spacings, else the reference.
+    // Local period per candidate: the mean of its single-revolution spacings, else the last
+    // single-revolution spacing before it (the reference until there is one).
     for k in 0..cands.len() {
         let mut sum = 0.0;
         let mut m = 0.0;
@@ -1459,7 +1468,7 @@ fn assign_revolutions(
                 if m > 0.0 {
                     sum / m
                 } else {
-                    period_ref_s
+                    local_after[k]
                 }
             }
         };
