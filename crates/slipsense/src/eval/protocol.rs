@@ -469,6 +469,12 @@ pub struct ProtocolRow {
     pub n_test: usize,
     /// Fraction of rows with `|error| <= 2 spread`.
     pub coverage: f64,
+    /// The mean spread of the rows, percentage points of slip.
+    pub mean_spread_pp: f64,
+    /// The mean spread over the RMSE: how wide the spread is for the error it covers (about 0.5
+    /// for a spread that is one standard error of unbiased Gaussian errors, far above 1 for one
+    /// that covers by being huge).
+    pub spread_rmse: f64,
     /// Fraction of rows flagged outside the training domain.
     pub flagged: f64,
     /// Summed fit + predict seconds.
@@ -555,14 +561,18 @@ impl Pool {
 
     fn row(&self, inputs: InputSet, regressor: RegressorKind, held_out: &str, n_train: usize) -> ProtocolRow {
         let n = self.y.len();
+        let metrics = Metrics::compute(&self.y, &self.y_hat).ok();
+        let mean_spread_pp = if n == 0 { f64::NAN } else { 100.0 * self.spread.iter().sum::<f64>() / n as f64 };
         ProtocolRow {
             inputs,
             regressor,
             held_out: held_out.to_string(),
             n_train,
-            metrics: Metrics::compute(&self.y, &self.y_hat).ok(),
+            metrics,
             n_test: n,
             coverage: coverage(&self.y, &self.y_hat, &self.spread),
+            mean_spread_pp,
+            spread_rmse: metrics.map_or(f64::NAN, |m| mean_spread_pp / m.rmse_pp),
             flagged: if n == 0 { f64::NAN } else { self.flagged as f64 / n as f64 },
             seconds: self.seconds,
         }

@@ -337,13 +337,15 @@ impl Estimator {
             Fitted::Rf(rf) => Some((rf, self.seed)),
             _ => None,
         };
+        let conditions: Vec<_> = rows.iter().filter_map(|&i| samples.rows.get(i)).map(|s| (s.vx_kmh, s.fz_n)).collect();
         let seed = crate::eval::protocol::derive_seed(self.seed, "spread", 0);
-        self.spread = Some(SpreadModel::fit(&raw, &y, own, params, seed)?);
+        self.spread = Some(SpreadModel::fit(&raw, &y, &conditions, own, params, seed)?);
         Ok(())
     }
 
     /// Predict the slip of `rows` of `samples` and the spread of each estimate (slip ratio):
-    /// `|error| <= 2 spread` on the calibrated fraction of rows like the training rows.
+    /// `|error| <= 2 spread` on the calibrated fraction of rows, growing with their distance from
+    /// the training speeds and loads ([`crate::learn::spread`]).
     pub fn predict_rows_with_spread(
         &self,
         samples: &SampleSet,
@@ -357,7 +359,15 @@ impl Estimator {
             Fitted::Rf(rf) => Some(rf),
             _ => None,
         };
-        let spread = model.spread(&raw, &y_hat, own)?;
+        // A version-1 file has no domain: no distance terms.
+        let distances: Vec<(f64, f64)> = rows
+            .iter()
+            .map(|&i| match (&self.domain, samples.rows.get(i)) {
+                (Some(d), Some(s)) => d.distance(s),
+                _ => (f64::NAN, f64::NAN),
+            })
+            .collect();
+        let spread = model.spread(&raw, &y_hat, &distances, own)?;
         Ok((y_hat, spread))
     }
 

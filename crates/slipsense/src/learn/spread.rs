@@ -5,20 +5,55 @@
 //! Every regressor's estimate carries a spread from a random forest on the same inputs: the
 //! model's own forest for RF, otherwise a companion forest fitted on the same training rows
 //! (raw inputs, as RF reads them). For one row, with the forest's trees `t_1 .. t_T`, their
-//! mean `m` and standard deviation `s`, and the regressor's estimate `yhat`:
+//! mean `m` and standard deviation `s`, the regressor's estimate `yhat`, and the row's distances
+//! `d_speed`, `d_load` from the training domain ([`Domain::distance`]):
 //! ```text
-//! spread = scale * sqrt(s^2 + (yhat - m)^2)
+//! spread = sqrt((scale * s)^2 + (max(scale, 1/2) * (yhat - m))^2) + g_speed(d_speed) + g_load(d_load)
 //! ```
 //! The trees' spread is where the training rows leave the estimate undetermined; the
 //! disagreement `yhat - m` of two regressor families is what grows when a row lies outside the
 //! training rows and each family extrapolates its own way. `scale` is calibrated on the
 //! training rows themselves, out of bag: the [`SpreadParams::quantile`] quantile of
 //! `|y - m_oob| / s_oob` over the rows with at least two out-of-bag trees, halved, so that
-//! `|error| <= 2 spread` holds on that fraction of out-of-bag rows. A forest was chosen over an
-//! ensemble of refits (k times the cost of every fit) and over quantile boosting (a second
-//! 4295-tree GBM per quantile): the companion forest costs one 50-tree fit, a few % of the GBM's
-//! or ANN's. Spreads are computed only where asked ([`crate::learn::model::Estimator::fit_spread`]),
-//! so Table II and 10-fold CV do not pay for them.
+//! `|error| <= 2 spread` holds on that fraction of out-of-bag rows.
+//!
+//! ## Why the distance terms
+//! Out-of-bag rows are neighbouring revolutions of the same runs, so `scale` only measures the
+//! error at a seen speed and load. At a speed or load the training rows lack, the error is
+//! mostly a bias that every tree shares (on the paper campaign, trained at 30 km/h and tested at
+//! 60 km/h, the trees of an az forest agree on the wrong leaf, 29 pp off, and `s` stays small),
+//! so no multiple of `s` covers it. The terms `g` add what the error grows by with the distance
+//! from the training domain, calibrated on grouped out-of-sample residuals inside the training
+//! rows, never on the rows being estimated:
+//! - For a condition (belt speed, load) with at least two distinct training values, leave each
+//!   value out in turn, fit a forest of [`SpreadParams::fold_trees`] trees on the other rows,
+//!   and estimate the left-out rows. A row at distance `d` from the remaining values, with
+//!   residual `r = |y - m_f|` and tree spread `s_f`, needs a gain of
+//!   `max(0, r / 2 - scale * s_f) / d` to be covered; the gain per unit distance is the
+//!   [`SpreadParams::quantile`] quantile of those needs, and `g(d) = gain * d`
+//!   ([`DistanceTerm`]). The forest's own error stands for the regressor's: the regressor's
+//!   departure from the forest is in `yhat - m` already, weighted at least 1/2, so that
+//!   `2 spread` covers `|yhat - m| + |m - y|`, and so `|yhat - y|`, wherever the distance term
+//!   covers the forest's `|m - y|`.
+//! - For a condition with a single training value, the training rows cannot say how the error
+//!   grows with it (the paper campaign's loso folds train at one speed). Then a row farther
+//!   than [`Domain::TOLERANCE`] from it gets half the training slip range (growing linearly up
+//!   to that distance): `|error| <= 2 spread` then allows any estimate within the range's width
+//!   of the truth. Wide, not sharp, and honest: nothing in the training rows bounds it.
+//!
+//! Distances are in log ratio, `|ln(v / v_nearest)|`, symmetric in up and down (30 -> 60 km/h
+//! and 60 -> 30 km/h are both ln 2), and in the speed it is what the window level, `Omega^2 r`,
+//! reads (its log changes by twice as much). Friction has no term: nothing in the training rows
+//! varies it or in the window measures it, so a wet belt at a seen speed and load is covered only
+//! as well as `scale` covers it.
+//!
+//! A forest was chosen over an ensemble of refits of the regressor (k times the cost of every
+//! fit) and over quantile boosting (a second 4295-tree GBM per quantile): the companion forest
+//! costs one 50-tree fit, and the calibration one [`SpreadParams::fold_trees`]-tree fit per
+//! distinct training speed and load (5 on the paper campaign), a few % of the GBM's or ANN's.
+//! Spreads are computed only where asked ([`crate::learn::model::Estimator::fit_spread`]), so
+//! Table II and 10-fold CV do not pay for them. A model file written before the distance terms
+//! reads with none.
 //!
 //! # Domain
 //! [`Domain`] records the nominal speeds and loads of the training rows and the range of their
@@ -35,6 +70,7 @@ use crate::samples::Sample;
 
 const QUANTILE_VALID: &str = "a number in [0.5, 0.999]";
 const TREES_VALID: &str = "an integer in 2..=10000";
+const FOLD_TREES_VALID: &str = "an integer in 1..=10000";
 
 /// Settings of the spread model (unchecked); [`SpreadParams::check`] validates them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -44,13 +80,23 @@ pub struct SpreadParams {
     pub trees: usize,
     /// The out-of-bag coverage `|error| <= 2 spread` the scale is calibrated to. Default 0.95,
     /// above the 0.9 asked of held-out rows, as out-of-bag rows of neighbouring revolutions are
-    /// easier than held-out runs; valid 0.5 ..= 0.999.
+    /// easier than held-out runs; also the coverage of the grouped residuals the distance
+    /// terms are calibrated to; valid 0.5 ..= 0.999.
     pub quantile: f64,
+    /// Trees of each forest refitted with one training speed or load left out, to calibrate the
+    /// distance terms. Default 20: only their mean is needed, and there are several per fit;
+    /// valid 1 ..= 10 000. (A model file without it reads with the default.)
+    #[serde(default = "default_fold_trees")]
+    pub fold_trees: usize,
+}
+
+fn default_fold_trees() -> usize {
+    20
 }
 
 impl Default for SpreadParams {
     fn default() -> SpreadParams {
-        SpreadParams { trees: 50, quantile: 0.95 }
+        SpreadParams { trees: 50, quantile: 0.95, fold_trees: default_fold_trees() }
     }
 }
 
@@ -71,6 +117,13 @@ impl SpreadParams {
                 valid: QUANTILE_VALID,
             });
         }
+        if !(1..=10_000).contains(&self.fold_trees) {
+            return Err(LearnError::InvalidParameter {
+                name: "spread.fold_trees",
+                value: self.fold_trees.to_string(),
+                valid: FOLD_TREES_VALID,
+            });
+        }
         Ok(())
     }
 }
@@ -84,6 +137,62 @@ pub struct SpreadModel {
     pub scale: f64,
     /// The settings it was fitted with.
     pub params: SpreadParams,
+    /// What the spread grows by with the distance from the training speeds (none in a file
+    /// written before it).
+    #[serde(default)]
+    pub speed: DistanceTerm,
+    /// What the spread grows by with the distance from the training loads (as `speed`).
+    #[serde(default)]
+    pub load: DistanceTerm,
+}
+
+/// The part of the spread that grows with a row's distance `d` from the training values of one
+/// condition: `min(gain * d, cap)` (slip ratio; `d` a log ratio, [`Domain::distance`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct DistanceTerm {
+    /// Slip ratio per unit of distance.
+    pub gain: f64,
+    /// The largest value of the term; `None`: unbounded (a calibrated gain).
+    pub cap: Option<f64>,
+}
+
+impl DistanceTerm {
+    /// The term at distance `d` (0 for a distance that is not finite: a condition not known).
+    pub fn at(&self, d: f64) -> f64 {
+        if !d.is_finite() {
+            return 0.0;
+        }
+        let v = self.gain * d.max(0.0);
+        self.cap.map_or(v, |c| v.min(c))
+    }
+
+    /// The term for a condition with a single training value: half the training slip range
+    /// `half_range` beyond [`Domain::TOLERANCE`] (in log ratio), growing linearly up to it.
+    pub fn unknown(half_range: f64) -> DistanceTerm {
+        let tol = (1.0 + Domain::TOLERANCE).ln();
+        DistanceTerm { gain: half_range / tol, cap: Some(half_range) }
+    }
+}
+
+/// The gain per unit distance that covers the `q` quantile of grouped out-of-sample rows: each
+/// row (`r` its residual `|y - m_f|`, `s` its trees' spread, `d > 0` its distance from the
+/// training values it was estimated from) needs `max(0, r / 2 - scale * s) / d`, so that
+/// `2 (scale * s + gain * d) >= r`. Rows with no finite positive distance are left out; `None`
+/// when no row remains.
+pub fn calibrate_gain(r: &[f64], s: &[f64], d: &[f64], scale: f64, q: f64) -> Option<f64> {
+    let needs: Vec<f64> = r
+        .iter()
+        .zip(s)
+        .zip(d)
+        .filter(|&(_, &d)| d.is_finite() && d > 0.0)
+        .map(|((&r, &s), &d)| (0.5 * r - scale * s).max(0.0) / d)
+        .filter(|v| v.is_finite())
+        .collect();
+    if needs.is_empty() {
+        None
+    } else {
+        Some(quantile(needs, q))
+    }
 }
 
 /// The smallest `s_oob` a calibration ratio is divided by (slip ratio), so that a row on which
@@ -103,17 +212,25 @@ pub fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
     a + (h - lo as f64) * (b - a)
 }
 
+/// One training row's condition: nominal belt speed (km/h) and load (N); NaN where unknown.
+pub type Condition = (f64, f64);
+
 impl SpreadModel {
     /// Fit the spread model. `x_raw`: the raw (unscaled) training inputs; `y`: their slip;
-    /// `own`: the estimator's forest with the seed it was fitted with, when it is one.
+    /// `conditions`: each row's speed and load (for the distance terms); `own`: the estimator's
+    /// forest with the seed it was fitted with, when it is one.
     pub fn fit(
         x_raw: &Matrix,
         y: &[f64],
+        conditions: &[Condition],
         own: Option<(&RfModel, u64)>,
         params: &SpreadParams,
         seed: u64,
     ) -> Result<SpreadModel, LearnError> {
         params.check()?;
+        if conditions.len() != y.len() {
+            return Err(LearnError::Shape { what: "training conditions", expected: y.len(), got: conditions.len() });
+        }
         let (forest, oob) = match own {
             Some((rf, rf_seed)) => (None, rf.oob_mean_sd(x_raw, rf_seed)?),
             None => {
@@ -129,19 +246,96 @@ impl SpreadModel {
             return Err(LearnError::TooFewRows { what: "spread calibration: no row was out of bag twice".into() });
         }
         let scale = 0.5 * quantile(ratios, params.quantile);
-        Ok(SpreadModel { forest, scale, params: params.clone() })
+        let speed_of = |c: &Condition| c.0;
+        let load_of = |c: &Condition| c.1;
+        let speed = distance_term(x_raw, y, conditions, speed_of, scale, params, seed ^ 0x5eed)?;
+        let load = distance_term(x_raw, y, conditions, load_of, scale, params, seed ^ 0x10ad)?;
+        Ok(SpreadModel { forest, scale, params: params.clone(), speed, load })
     }
 
-    /// The spread of each estimate `y_hat` given the raw inputs; `own` is the estimator's forest
+    /// The spread of each estimate `y_hat` given the raw inputs and each row's distances (speed,
+    /// load) from the training domain ([`Domain::distance`]); `own` is the estimator's forest
     /// when it is one.
-    pub fn spread(&self, x_raw: &Matrix, y_hat: &[f64], own: Option<&RfModel>) -> Result<Vec<f64>, LearnError> {
+    pub fn spread(
+        &self,
+        x_raw: &Matrix,
+        y_hat: &[f64],
+        distances: &[(f64, f64)],
+        own: Option<&RfModel>,
+    ) -> Result<Vec<f64>, LearnError> {
         let forest = self.forest.as_ref().or(own).ok_or(LearnError::NoSpread)?;
         let (m, s) = forest.predict_mean_sd(x_raw)?;
         if y_hat.len() != m.len() {
             return Err(LearnError::Shape { what: "estimates for the spread", expected: m.len(), got: y_hat.len() });
         }
-        Ok(y_hat.iter().zip(m.iter().zip(&s)).map(|(&e, (&mi, &si))| self.scale * si.hypot(e - mi)).collect())
+        if distances.len() != m.len() {
+            return Err(LearnError::Shape { what: "distances for the spread", expected: m.len(), got: distances.len() });
+        }
+        let w = self.scale.max(0.5);
+        Ok(y_hat
+            .iter()
+            .zip(m.iter().zip(&s))
+            .zip(distances)
+            .map(|((&e, (&mi, &si)), &(ds, dl))| {
+                (self.scale * si).hypot(w * (e - mi)) + self.speed.at(ds) + self.load.at(dl)
+            })
+            .collect())
     }
+}
+
+/// The distance term of one condition (`value` of each row): calibrated by leaving each of its
+/// distinct training values out in turn when there are two or more, [`DistanceTerm::unknown`]
+/// with one, none when no row knows it.
+fn distance_term(
+    x_raw: &Matrix,
+    y: &[f64],
+    conditions: &[Condition],
+    value: impl Fn(&Condition) -> f64,
+    scale: f64,
+    params: &SpreadParams,
+    seed: u64,
+) -> Result<DistanceTerm, LearnError> {
+    let values: Vec<f64> = conditions.iter().map(&value).collect();
+    let known = distinct(values.iter().copied());
+    if known.len() < 2 {
+        let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        return Ok(if known.is_empty() || !(hi >= lo) { DistanceTerm::default() } else { DistanceTerm::unknown(0.5 * (hi - lo)) });
+    }
+    let group = |v: f64| nearest(&known, v).map(|(k, _)| k);
+    let (mut r, mut s, mut d) = (Vec::new(), Vec::new(), Vec::new());
+    let p = RfParams { trees: params.fold_trees, ..RfParams::default() }.check()?;
+    for (k, _) in known.iter().enumerate() {
+        let (held, train): (Vec<usize>, Vec<usize>) = (0..values.len()).partition(|&i| group(values[i]) == Some(k));
+        let rest: Vec<f64> = known.iter().enumerate().filter(|&(j, _)| j != k).map(|(_, &v)| v).collect();
+        let y_train: Vec<f64> = train.iter().filter_map(|&i| y.get(i).copied()).collect();
+        if held.is_empty() || y_train.len() < 2 {
+            continue;
+        }
+        let rf = p.fit(&x_raw.select_rows(&train), &y_train, seed.wrapping_add(k as u64))?;
+        let (m, sd) = rf.predict_mean_sd(&x_raw.select_rows(&held))?;
+        for ((&i, mi), si) in held.iter().zip(m).zip(sd) {
+            let (Some(&yi), Some(&vi)) = (y.get(i), values.get(i)) else { continue };
+            r.push((yi - mi).abs());
+            s.push(si);
+            d.push(nearest(&rest, vi).map_or(f64::NAN, |(_, dist)| dist));
+        }
+    }
+    Ok(calibrate_gain(&r, &s, &d, scale, params.quantile)
+        .map_or(DistanceTerm::default(), |gain| DistanceTerm { gain, cap: None }))
+}
+
+/// The index of the value of `known` nearest to `v` in log ratio, and that distance
+/// `|ln(v / k)|`; `None` for no known values or a `v` that is not finite and positive.
+fn nearest(known: &[f64], v: f64) -> Option<(usize, f64)> {
+    if !(v.is_finite() && v > 0.0) {
+        return None;
+    }
+    known
+        .iter()
+        .enumerate()
+        .filter(|(_, k)| k.is_finite() && **k > 0.0)
+        .map(|(j, &k)| (j, (v / k).ln().abs()))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
 }
 
 /// The training domain stored in the model file.
@@ -183,6 +377,14 @@ impl Domain {
             loads_n: distinct(rows.map(|s| s.fz_n)),
             level_g,
         }
+    }
+
+    /// The distance of `s` from the training speeds and loads: `|ln(v / v_nearest)|` for each
+    /// (0 at a training value; NaN where the sample or the domain does not know it, which no
+    /// spread term reads).
+    pub fn distance(&self, s: &Sample) -> (f64, f64) {
+        let d = |known: &[f64], v: f64| nearest(known, v).map_or(f64::NAN, |(_, d)| d);
+        (d(&self.speeds_kmh, s.vx_kmh), d(&self.loads_n, s.fz_n))
     }
 
     /// Why `s` lies outside the domain: `speed`, `load` or `window level` (the first that
