@@ -27,19 +27,24 @@
 //! rows, never on the rows being estimated:
 //! - For a condition (belt speed, load) with at least two distinct training values, leave each
 //!   value out in turn, fit a forest of [`SpreadParams::fold_trees`] trees on the other rows,
-//!   and estimate the left-out rows. A row at distance `d` from the remaining values, with
-//!   residual `r = |y - m_f|` and tree spread `s_f`, needs a gain of
-//!   `max(0, r / 2 - scale * s_f) / d` to be covered; the gain per unit distance is the
-//!   [`SpreadParams::quantile`] quantile of those needs, and `g(d) = gain * d`
-//!   ([`DistanceTerm`]). The forest's own error stands for the regressor's: the regressor's
-//!   departure from the forest is in `yhat - m` already, weighted at least 1/2, so that
-//!   `2 spread` covers `|yhat - m| + |m - y|`, and so `|yhat - y|`, wherever the distance term
-//!   covers the forest's `|m - y|`.
+//!   and estimate the left-out rows. A row with residual `r = |y - m_f|` and tree spread `s_f`
+//!   needs `max(0, r / 2 - scale * s_f)` more spread to be covered; the term's level is the
+//!   [`SpreadParams::quantile`] quantile of those needs ([`calibrate_term`]). It applies in full
+//!   from [`Domain::TOLERANCE`] on (rising linearly from 0 at a training value), and grows in
+//!   proportion to the distance beyond the median distance it was calibrated at
+//!   ([`DistanceTerm`]). Not a gain per unit distance from the origin: a model that reads the
+//!   speed through the wheel speed or the window level is off by about the speed's relative
+//!   change (`Omega = Vx (1 + kappa) / Re`), but a tree cannot leave the training slip range,
+//!   so its bias saturates; a slope fitted at the calibration distance (ln 2 for 30 <-> 60 km/h)
+//!   would then undercover nearer speeds (45 km/h), where the bias has not saturated yet.
+//!   The forest's own error stands for the regressor's: the regressor's departure from the
+//!   forest is in `yhat - m` already, weighted at least 1/2, so that `2 spread` covers
+//!   `|yhat - m| + |m - y|`, and so `|yhat - y|`, wherever the term covers the forest's `|m - y|`.
 //! - For a condition with a single training value, the training rows cannot say how the error
 //!   grows with it (the paper campaign's loso folds train at one speed). Then a row farther
-//!   than [`Domain::TOLERANCE`] from it gets half the training slip range (growing linearly up
-//!   to that distance): `|error| <= 2 spread` then allows any estimate within the range's width
-//!   of the truth. Wide, not sharp, and honest: nothing in the training rows bounds it.
+//!   than [`Domain::TOLERANCE`] from it gets half the training slip range: `|error| <= 2
+//!   spread` then allows any estimate within the range's width of the truth. Wide, not sharp,
+//!   and honest: nothing in the training rows bounds the error there.
 //!
 //! Distances are in log ratio, `|ln(v / v_nearest)|`, symmetric in up and down (30 -> 60 km/h
 //! and 60 -> 30 km/h are both ln 2), and in the speed it is what the window level, `Omega^2 r`,
@@ -146,14 +151,17 @@ pub struct SpreadModel {
     pub load: DistanceTerm,
 }
 
-/// The part of the spread that grows with a row's distance `d` from the training values of one
-/// condition: `min(gain * d, cap)` (slip ratio; `d` a log ratio, [`Domain::distance`]).
+/// The part of the spread that comes with a row's distance `d` from the training values of one
+/// condition (slip ratio; `d` a log ratio, [`Domain::distance`]): `level` from
+/// `ln(1 + TOLERANCE)` on (rising linearly from 0 at `d = 0`), and in proportion to `d` beyond
+/// the distance `at_distance` it was calibrated at.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct DistanceTerm {
-    /// Slip ratio per unit of distance.
-    pub gain: f64,
-    /// The largest value of the term; `None`: unbounded (a calibrated gain).
-    pub cap: Option<f64>,
+    /// The term outside the tolerance, up to `at_distance`, slip ratio.
+    pub level: f64,
+    /// The distance `level` was calibrated at, beyond which the term grows in proportion;
+    /// `None`: it does not grow (the half slip range of a condition with one training value).
+    pub at_distance: Option<f64>,
 }
 
 impl DistanceTerm {
@@ -162,37 +170,30 @@ impl DistanceTerm {
         if !d.is_finite() {
             return 0.0;
         }
-        let v = self.gain * d.max(0.0);
-        self.cap.map_or(v, |c| v.min(c))
-    }
-
-    /// The term for a condition with a single training value: half the training slip range
-    /// `half_range` beyond [`Domain::TOLERANCE`] (in log ratio), growing linearly up to it.
-    pub fn unknown(half_range: f64) -> DistanceTerm {
-        let tol = (1.0 + Domain::TOLERANCE).ln();
-        DistanceTerm { gain: half_range / tol, cap: Some(half_range) }
+        let d = d.max(0.0);
+        let ramp = (d / (1.0 + Domain::TOLERANCE).ln()).min(1.0);
+        let grow = self.at_distance.filter(|&c| c > 0.0).map_or(1.0, |c| (d / c).max(1.0));
+        self.level * ramp * grow
     }
 }
 
-/// The gain per unit distance that covers the `q` quantile of grouped out-of-sample rows: each
-/// row (`r` its residual `|y - m_f|`, `s` its trees' spread, `d > 0` its distance from the
-/// training values it was estimated from) needs `max(0, r / 2 - scale * s) / d`, so that
-/// `2 (scale * s + gain * d) >= r`. Rows with no finite positive distance are left out; `None`
-/// when no row remains.
-pub fn calibrate_gain(r: &[f64], s: &[f64], d: &[f64], scale: f64, q: f64) -> Option<f64> {
-    let needs: Vec<f64> = r
+/// The distance term that covers the `q` quantile of grouped out-of-sample rows: each row (`r`
+/// its residual `|y - m_f|`, `s` its trees' spread, `d` its distance from the training values it
+/// was estimated from) needs `max(0, r / 2 - scale * s)`, so that `2 (scale * s + level) >= r`;
+/// `level` is their `q` quantile and `at_distance` the median of `d`. Rows whose distance is not
+/// finite and positive are left out; `None` when no row remains.
+pub fn calibrate_term(r: &[f64], s: &[f64], d: &[f64], scale: f64, q: f64) -> Option<DistanceTerm> {
+    let (needs, dist): (Vec<f64>, Vec<f64>) = r
         .iter()
         .zip(s)
         .zip(d)
-        .filter(|&(_, &d)| d.is_finite() && d > 0.0)
-        .map(|((&r, &s), &d)| (0.5 * r - scale * s).max(0.0) / d)
-        .filter(|v| v.is_finite())
-        .collect();
+        .filter(|&((&r, &s), &d)| d.is_finite() && d > 0.0 && (0.5 * r - scale * s).is_finite())
+        .map(|((&r, &s), &d)| ((0.5 * r - scale * s).max(0.0), d))
+        .unzip();
     if needs.is_empty() {
-        None
-    } else {
-        Some(quantile(needs, q))
+        return None;
     }
+    Some(DistanceTerm { level: quantile(needs, q), at_distance: Some(quantile(dist, 0.5)) })
 }
 
 /// The smallest `s_oob` a calibration ratio is divided by (slip ratio), so that a row on which
@@ -284,8 +285,8 @@ impl SpreadModel {
 }
 
 /// The distance term of one condition (`value` of each row): calibrated by leaving each of its
-/// distinct training values out in turn when there are two or more, [`DistanceTerm::unknown`]
-/// with one, none when no row knows it.
+/// distinct training values out in turn when there are two or more, half the training slip
+/// range with one, none when no row knows it.
 fn distance_term(
     x_raw: &Matrix,
     y: &[f64],
@@ -299,7 +300,11 @@ fn distance_term(
     let known = distinct(values.iter().copied());
     if known.len() < 2 {
         let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-        return Ok(if known.is_empty() || !(hi >= lo) { DistanceTerm::default() } else { DistanceTerm::unknown(0.5 * (hi - lo)) });
+        return Ok(if known.is_empty() || !(hi >= lo) {
+            DistanceTerm::default()
+        } else {
+            DistanceTerm { level: 0.5 * (hi - lo), at_distance: None }
+        });
     }
     let group = |v: f64| nearest(&known, v).map(|(k, _)| k);
     let (mut r, mut s, mut d) = (Vec::new(), Vec::new(), Vec::new());
@@ -320,8 +325,7 @@ fn distance_term(
             d.push(nearest(&rest, vi).map_or(f64::NAN, |(_, dist)| dist));
         }
     }
-    Ok(calibrate_gain(&r, &s, &d, scale, params.quantile)
-        .map_or(DistanceTerm::default(), |gain| DistanceTerm { gain, cap: None }))
+    Ok(calibrate_term(&r, &s, &d, scale, params.quantile).unwrap_or_default())
 }
 
 /// The index of the value of `known` nearest to `v` in log ratio, and that distance
