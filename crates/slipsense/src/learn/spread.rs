@@ -433,10 +433,75 @@ mod tests {
     }
 
     #[test]
+    fn calibrate_term_by_hand() {
+        // needs: max(0, r/2 - scale s): 0.05 - 0.01 = 0.04, 0.1 - 0.02 = 0.08, 0.02 - 0.05 -> 0;
+        // the row at d = 0 and the one at d = NaN are left out.
+        let r = [0.1, 0.2, 0.04, 0.3, 0.3];
+        let s = [0.01, 0.02, 0.05, 0.0, 0.0];
+        let d = [0.5, 1.0, 0.2, 0.0, f64::NAN];
+        let t = calibrate_term(&r, &s, &d, 1.0, 1.0).unwrap();
+        assert!((t.level - 0.08).abs() < 1e-12, "{t:?}");
+        assert_eq!(t.at_distance, Some(0.5));
+        let t = calibrate_term(&r, &s, &d, 1.0, 0.5).unwrap();
+        assert!((t.level - 0.04).abs() < 1e-12, "{t:?}");
+        assert_eq!(calibrate_term(&[0.1], &[0.0], &[0.0], 1.0, 0.9), None);
+    }
+
+    #[test]
+    fn distance_term_rises_to_its_level_and_grows_beyond_its_calibration_distance() {
+        let t = DistanceTerm { level: 0.1, at_distance: Some(2f64.ln()) };
+        let tol = (1.0 + Domain::TOLERANCE).ln();
+        assert_eq!(t.at(0.0), 0.0);
+        assert!((t.at(0.5 * tol) - 0.05).abs() < 1e-12);
+        assert!((t.at(tol) - 0.1).abs() < 1e-12);
+        assert!((t.at(0.5) - 0.1).abs() < 1e-12);
+        assert!((t.at(2.0 * 2f64.ln()) - 0.2).abs() < 1e-12);
+        assert_eq!(t.at(f64::NAN), 0.0);
+        // Without a calibration distance it stays at its level.
+        let u = DistanceTerm { level: 0.1, at_distance: None };
+        assert!((u.at(5.0) - 0.1).abs() < 1e-12);
+        assert_eq!(DistanceTerm::default().at(1.0), 0.0);
+    }
+
+    #[test]
+    fn calibration_measures_the_bias_of_a_left_out_speed_and_knows_a_single_load_says_nothing() {
+        // The slip depends on the speed only, which the inputs do not see: y = c ln(v / 30).
+        // Leaving 30 km/h out, the forest on the 60 km/h rows predicts c ln 2 for every row
+        // (constant targets: every tree agrees, s = 0), so each left-out row is c ln 2 off and
+        // needs c ln 2 / 2; so does every 60 km/h row with 30 km/h left in. One load: the load
+        // term is half the slip range.
+        let c = 0.05;
+        let (mut x, mut y, mut cond) = (Vec::new(), Vec::new(), Vec::new());
+        let mut state = 7u64;
+        for &v in &[30.0f64, 60.0] {
+            for _ in 0..60 {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                x.push((state >> 11) as f64 / (1u64 << 53) as f64);
+                y.push(c * (v / 30.0).ln());
+                cond.push((v, 4020.0));
+            }
+        }
+        let x = Matrix::new(x, y.len(), 1).unwrap();
+        let m = SpreadModel::fit(&x, &y, &cond, None, &SpreadParams::default(), 3).unwrap();
+        let want = 0.5 * c * 2f64.ln();
+        assert!((m.speed.level - want).abs() < 1e-12, "{:?}", m.speed);
+        assert_eq!(m.speed.at_distance, Some(2f64.ln()));
+        assert!((m.load.level - want).abs() < 1e-12, "{:?}", m.load);
+        assert_eq!(m.load.at_distance, None);
+        // 45 km/h is ln(60 / 45) from the nearest training speed, beyond the tolerance: the
+        // full level on top of the trees' part.
+        let (k, ds) = nearest(&[30.0, 60.0], 45.0).unwrap();
+        assert!(k == 1 && (ds - (60.0f64 / 45.0).ln()).abs() < 1e-12);
+        let sp = m.spread(&x.select_rows(&[0]), &[y[0]], &[(ds, 0.0)], None).unwrap();
+        assert!(sp[0] >= want, "{sp:?}");
+    }
+
+    #[test]
     fn settings_out_of_range_are_refused() {
         assert!(SpreadParams::default().check().is_ok());
         assert!(SpreadParams { trees: 1, ..SpreadParams::default() }.check().is_err());
         assert!(SpreadParams { quantile: 0.4, ..SpreadParams::default() }.check().is_err());
         assert!(SpreadParams { quantile: 1.0, ..SpreadParams::default() }.check().is_err());
+        assert!(SpreadParams { fold_trees: 0, ..SpreadParams::default() }.check().is_err());
     }
 }
