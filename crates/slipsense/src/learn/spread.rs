@@ -270,7 +270,11 @@ impl SpreadModel {
             return Err(LearnError::Shape { what: "estimates for the spread", expected: m.len(), got: y_hat.len() });
         }
         if distances.len() != m.len() {
-            return Err(LearnError::Shape { what: "distances for the spread", expected: m.len(), got: distances.len() });
+            return Err(LearnError::Shape {
+                what: "distances for the spread",
+                expected: m.len(),
+                got: distances.len(),
+            });
         }
         let w = self.scale.max(0.5);
         Ok(y_hat

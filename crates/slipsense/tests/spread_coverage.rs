@@ -1,0 +1,107 @@
+//! The spread's calibration on a held-out condition of the simulator (issue 7, "Uncertainty";
+//! `learn::spread`): trained at 30 and 60 km/h, the estimates at 45 km/h, a speed no training
+//! row has, satisfy `|error| <= 2 spread` on at least 90 % of the revolutions, against the
+//! simulator's rig slip (the truth), while the out-of-bag calibration alone (the distance terms
+//! removed) does not.
+
+use std::sync::OnceLock;
+
+use slipsense::eval::protocol::coverage;
+use slipsense::learn::model::{Estimator, Hyperparameters, RegressorKind};
+use slipsense::learn::spread::{DistanceTerm, SpreadParams};
+use slipsense::revolution::PreprocessConfig;
+use slipsense::samples::{InputSet, SampleSet};
+use slipsense::sim::Plan;
+
+const SEED: u64 = 20_221_024;
+
+/// Two of the paper's programmes (small and large slip) at three speeds and two loads.
+const PLAN: &str = r#"
+[[dataset]]
+id = 2
+speeds_kmh = [30.0, 45.0, 60.0]
+loads_n = [2680.0, 5360.0]
+revolutions_per_run = 60
+programme = { kind = "triangle", amplitude = 0.03, periods = 2.0 }
+
+[[dataset]]
+id = 3
+speeds_kmh = [30.0, 45.0, 60.0]
+loads_n = [2680.0, 5360.0]
+revolutions_per_run = 60
+programme = { kind = "triangle", amplitude = 0.30, periods = 1.0 }
+"#;
+
+fn campaign() -> &'static SampleSet {
+    static C: OnceLock<SampleSet> = OnceLock::new();
+    C.get_or_init(|| {
+        let plan = Plan::from_toml(PLAN).unwrap();
+        let cfg = PreprocessConfig::default();
+        slipsense::pipeline::simulate_and_preprocess(&plan, SEED, &cfg, &slipsense::pipeline::Silent).unwrap().0
+    })
+}
+
+fn hyper(kind: RegressorKind) -> Hyperparameters {
+    let mut h = Hyperparameters::paper(kind);
+    match kind {
+        RegressorKind::Rf => h.set("trees", "20").unwrap(),
+        RegressorKind::Gbm => h.set("trees", "200").unwrap(),
+        _ => {}
+    }
+    h
+}
+
+#[test]
+fn spread_covers_a_held_out_speed_and_the_out_of_bag_scale_alone_does_not() {
+    let set = campaign();
+    let (test, train): (Vec<usize>, Vec<usize>) = (0..set.rows.len()).partition(|&i| set.rows[i].vx_kmh == 45.0);
+    assert!(test.len() >= 200 && train.len() >= 400, "{} {}", test.len(), train.len());
+    let y: Vec<f64> = test.iter().map(|&i| set.rows[i].slip.unwrap()).collect();
+    let params = SpreadParams { trees: 20, ..SpreadParams::default() };
+    let mut oob_only_undercovers = false;
+    // RF: the forest's own trees; GBM: a companion forest. az reads the speed through the
+    // window level (the leak), az/level does not.
+    for kind in [RegressorKind::Rf, RegressorKind::Gbm] {
+        for inputs in [InputSet::Az, InputSet::AzLevel] {
+            let mut est = Estimator::fit(set, &train, &hyper(kind), inputs, 5).unwrap();
+            est.fit_spread(set, &train, &params).unwrap();
+            let (p, s) = est.predict_rows_with_spread(set, &test).unwrap();
+            let rmse = (y.iter().zip(&p).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / y.len() as f64).sqrt();
+            let mean_spread = s.iter().sum::<f64>() / s.len() as f64;
+            let c = coverage(&y, &p, &s);
+            let model = est.spread.as_ref().unwrap();
+            println!(
+                "{} {}: RMSE {:.2} pp, coverage {:.3}, mean spread / RMSE {:.2}, speed term {:?}, load term {:?}",
+                kind.name(),
+                inputs.name(),
+                100.0 * rmse,
+                c,
+                mean_spread / rmse,
+                model.speed,
+                model.load
+            );
+            assert!(c >= 0.9, "{} {}: coverage {c} at 45 km/h", kind.name(), inputs.name());
+            // Sharp: not covering by being many times the error.
+            assert!(
+                mean_spread / rmse < 4.0,
+                "{} {}: mean spread / RMSE {}",
+                kind.name(),
+                inputs.name(),
+                mean_spread / rmse
+            );
+            // Two training speeds and loads: both terms are calibrated, not the fallback.
+            assert!(model.speed.at_distance.is_some() && model.load.at_distance.is_some());
+            // The same model without its distance terms: the out-of-bag scale only.
+            let mut oob = est.clone();
+            if let Some(m) = oob.spread.as_mut() {
+                m.speed = DistanceTerm::default();
+                m.load = DistanceTerm::default();
+            }
+            let (_, s0) = oob.predict_rows_with_spread(set, &test).unwrap();
+            let c0 = coverage(&y, &p, &s0);
+            println!("  out of bag only: coverage {c0:.3}");
+            oob_only_undercovers |= c0 < 0.9;
+        }
+    }
+    assert!(oob_only_undercovers, "the held-out speed is not harder than out-of-bag rows: the test proves nothing");
+}
