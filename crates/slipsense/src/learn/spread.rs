@@ -304,10 +304,11 @@ fn distance_term(
     let known = distinct(values.iter().copied());
     if known.len() < 2 {
         let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-        return Ok(if known.is_empty() || !(hi >= lo) {
+        let half_range = 0.5 * (hi - lo);
+        return Ok(if known.is_empty() || !half_range.is_finite() {
             DistanceTerm::default()
         } else {
-            DistanceTerm { level: 0.5 * (hi - lo), at_distance: None }
+            DistanceTerm { level: half_range.max(0.0), at_distance: None }
         });
     }
     let group = |v: f64| nearest(&known, v).map(|(k, _)| k);
