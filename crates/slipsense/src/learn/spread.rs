@@ -502,6 +502,19 @@ mod tests {
     }
 
     #[test]
+    fn a_spread_model_written_before_the_distance_terms_reads_with_none() {
+        // The stored fields of the previous format-2 spread model: forest, scale and params
+        // (trees, quantile).
+        let old = r#"{"forest": null, "scale": 1.5, "params": {"trees": 50, "quantile": 0.95}}"#;
+        let m: SpreadModel = serde_json::from_str(old).unwrap();
+        assert_eq!(m.speed, DistanceTerm::default());
+        assert_eq!(m.load, DistanceTerm::default());
+        assert_eq!(m.params, SpreadParams::default());
+        let back: SpreadModel = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+        assert_eq!((back.scale, back.speed, back.load), (m.scale, m.speed, m.load));
+    }
+
+    #[test]
     fn settings_out_of_range_are_refused() {
         assert!(SpreadParams::default().check().is_ok());
         assert!(SpreadParams { trees: 1, ..SpreadParams::default() }.check().is_err());
