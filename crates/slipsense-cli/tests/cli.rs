@@ -350,6 +350,16 @@ fn evaluate_loso_writes_per_fold_and_pooled_rows_and_refuses_missing_feature_col
     assert_eq!(rows.iter().filter(|r| r.starts_with("\"pooled\"")).count(), 2);
     assert!(rows.iter().any(|r| r.starts_with("\"30 km/h\"")) && rows.iter().any(|r| r.starts_with("\"60 km/h\"")));
     assert!(out.join("loso.md").exists());
+    // The spread table: coverage beside the mean spread and its ratio to the RMSE, per row.
+    let spread = std::fs::read_to_string(out.join("loso_spread.csv")).unwrap();
+    let mut lines = spread.lines();
+    assert_eq!(lines.next().unwrap(), slipsense::pipeline::SPREAD_HEADER);
+    for line in lines.clone() {
+        let v: Vec<f64> = line.rsplit(',').take(4).map(|x| x.parse().unwrap()).collect();
+        let (ratio, mean_spread, coverage) = (v[1], v[2], v[3]);
+        assert!((0.0..=1.0).contains(&coverage) && mean_spread > 0.0 && ratio > 0.0, "{line}");
+    }
+    assert_eq!(lines.count(), 6, "{spread}");
     // Named explicitly, an input set whose columns the samples lack is refused, naming the column.
     let o = run(&[
         "evaluate",
