@@ -52,6 +52,13 @@
 //! varies it or in the window measures it, so a wet belt at a seen speed and load is covered only
 //! as well as `scale` covers it.
 //!
+//! Measured on the paper campaign (`bench/protocols/RESULTS.md`), pooled over each protocol's
+//! held-out rows, 40 cells (input set x regressor) each: coverage >= 90 % in all 40 loso and
+//! lolo cells (out of bag alone: 10 and 37) and 28 unseen cells (4); the 12 short of it
+//! (85.9-88.1 %) are the patch-only input sets on the wet belt, which nothing in the
+//! training rows or the window can see. Mean spread / RMSE: median 0.97 on lolo, 0.66 on
+//! unseen, 1.43 on loso (up to 6 for the patch-only sets, from the half-range fallback).
+//!
 //! A forest was chosen over an ensemble of refits of the regressor (k times the cost of every
 //! fit) and over quantile boosting (a second 4295-tree GBM per quantile): the companion forest
 //! costs one 50-tree fit, and the calibration one [`SpreadParams::fold_trees`]-tree fit per
