@@ -1494,7 +1494,8 @@ impl OnlineEstimator {
                     // One revolution's row, made with the model's own config (so not checked).
                     let one = SampleSet { rows: vec![*s], preprocess: None };
                     let raw = input_matrix(&one, &[0], self.model.inputs)?;
-                    let (pred, spread) = self.model.predict_raw_with_spread(&raw)?;
+                    let distances = self.model.domain_distances(&one.rows);
+                    let (pred, spread) = self.model.predict_raw_with_spread(&raw, &distances)?;
                     let spread = spread.and_then(|v| v.first().copied()).unwrap_or(f64::NAN);
                     Estimate {
                         run,

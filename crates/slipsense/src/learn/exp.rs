@@ -59,14 +59,8 @@ fn pow2(m: f64) -> f64 {
 /// e^x, the same bits on every CPU (see the module doc).
 #[inline(always)]
 pub(crate) fn exp(x: f64) -> f64 {
-    // Comparisons with NaN are false, so NaN passes through.
-    let x = if x < -746.0 {
-        -746.0
-    } else if x > 710.0 {
-        710.0
-    } else {
-        x
-    };
+    // (`clamp` keeps NaN NaN)
+    let x = x.clamp(-746.0, 710.0);
     let k = (x * LOG2_E + SHIFT) - SHIFT;
     let r = (x - k * LN2_HI) - k * LN2_LO;
     let mut p = INV_FACT[11];

@@ -27,7 +27,7 @@ use super::scale::{MinMaxScaler, TargetScaler};
 use super::spread::{Domain, SpreadModel, SpreadParams};
 use super::{FitReport, LearnError, Matrix, NoProgress, Predict, Progress};
 use crate::revolution::PreprocessConfig;
-use crate::samples::{InputSet, SampleSet};
+use crate::samples::{InputSet, Sample, SampleSet};
 
 pub use super::registry::{Fitted, Hyperparameters, RegressorKind};
 
@@ -204,13 +204,15 @@ impl Estimator {
             Fitted::Rf(rf) => Some((rf, self.seed)),
             _ => None,
         };
+        let conditions: Vec<_> = rows.iter().filter_map(|&i| samples.rows.get(i)).map(|s| (s.vx_kmh, s.fz_n)).collect();
         let seed = crate::eval::protocol::derive_seed(self.seed, "spread", 0);
-        self.spread = Some(SpreadModel::fit(&raw, &y, own, params, seed)?);
+        self.spread = Some(SpreadModel::fit(&raw, &y, &conditions, own, params, seed)?);
         Ok(())
     }
 
     /// Predict the slip of `rows` of `samples` and the spread of each estimate (slip ratio):
-    /// `|error| <= 2 spread` on the calibrated fraction of rows like the training rows.
+    /// `|error| <= 2 spread` on the calibrated fraction of rows, growing with their distance from
+    /// the training speeds and loads ([`crate::learn::spread`]).
     pub fn predict_rows_with_spread(
         &self,
         samples: &SampleSet,
@@ -219,7 +221,8 @@ impl Estimator {
         self.check_samples(samples)?;
         self.spread.as_ref().ok_or(LearnError::NoSpread)?;
         let raw = input_matrix(samples, rows, self.inputs)?;
-        let (y_hat, spread) = self.predict_raw_with_spread(&raw)?;
+        let picked: Vec<&Sample> = rows.iter().filter_map(|&i| samples.rows.get(i)).collect();
+        let (y_hat, spread) = self.predict_raw_with_spread(&raw, &self.domain_distances(picked))?;
         Ok((y_hat, spread.ok_or(LearnError::NoSpread)?))
     }
 
@@ -227,15 +230,30 @@ impl Estimator {
     /// caller vouches that the rows were made with the model's pre-processing config (the
     /// online path makes them with it; checking it per revolution would cost more than the
     /// prediction).
-    pub fn predict_raw_with_spread(&self, raw: &Matrix) -> Result<(Vec<f64>, Option<Vec<f64>>), LearnError> {
+    /// `distances` are the rows' distances from the training domain ([`Estimator::domain_distances`]).
+    pub fn predict_raw_with_spread(
+        &self,
+        raw: &Matrix,
+        distances: &[(f64, f64)],
+    ) -> Result<(Vec<f64>, Option<Vec<f64>>), LearnError> {
         let y_hat = self.predict_raw(raw)?;
         let Some(model) = self.spread.as_ref() else { return Ok((y_hat, None)) };
         let own = match &self.fitted {
             Fitted::Rf(rf) => Some(rf),
             _ => None,
         };
-        let spread = model.spread(raw, &y_hat, own)?;
+        let spread = model.spread(raw, &y_hat, distances, own)?;
         Ok((y_hat, Some(spread)))
+    }
+
+    /// Each sample's distances from the training domain in speed and load
+    /// ([`crate::learn::spread::Domain::distance`]); NaN, so no distance term, for a model without
+    /// a domain (a version-1 file).
+    pub fn domain_distances<'a>(&self, samples: impl IntoIterator<Item = &'a Sample>) -> Vec<(f64, f64)> {
+        samples
+            .into_iter()
+            .map(|s| self.domain.as_ref().map_or((f64::NAN, f64::NAN), |d| d.distance(s)))
+            .collect()
     }
 
     /// Predict the slip of every row of `samples` with the spread of each estimate.
@@ -246,7 +264,7 @@ impl Estimator {
 
     /// Why an estimate of `s` lies outside the training domain (`speed`, `load`, `window
     /// level`), or `None` (also for a version 1 model file, which stores no domain).
-    pub fn domain_flag(&self, s: &crate::samples::Sample) -> Option<&'static str> {
+    pub fn domain_flag(&self, s: &Sample) -> Option<&'static str> {
         self.domain.as_ref().and_then(|d| d.flag(s))
     }
 
