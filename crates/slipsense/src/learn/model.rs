@@ -250,10 +250,7 @@ impl Estimator {
     /// ([`crate::learn::spread::Domain::distance`]); NaN, so no distance term, for a model without
     /// a domain (a version-1 file).
     pub fn domain_distances<'a>(&self, samples: impl IntoIterator<Item = &'a Sample>) -> Vec<(f64, f64)> {
-        samples
-            .into_iter()
-            .map(|s| self.domain.as_ref().map_or((f64::NAN, f64::NAN), |d| d.distance(s)))
-            .collect()
+        samples.into_iter().map(|s| self.domain.as_ref().map_or((f64::NAN, f64::NAN), |d| d.distance(s))).collect()
     }
 
     /// Predict the slip of every row of `samples` with the spread of each estimate.
