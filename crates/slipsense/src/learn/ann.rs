@@ -319,6 +319,16 @@ fn n_weights(layers: &[usize]) -> usize {
     layers.windows(2).map(|p| (p[0] + 1) * p[1]).sum()
 }
 
+/// [`logistic`] of a block's lanes: the same bits, its `exp` lanes overlapped.
+#[inline(always)]
+fn logistic_block(v: &mut [f64; BLOCK]) {
+    let mut e: [f64; BLOCK] = std::array::from_fn(|r| -v[r]);
+    super::exp::exp_lanes(&mut e);
+    for r in 0..BLOCK {
+        v[r] = 1.0 / (1.0 + e[r]);
+    }
+}
+
 #[inline]
 fn logistic(s: f64) -> f64 {
     // our own exp: the same bits on every CPU, and it vectorises (see `learn::exp`)
@@ -528,8 +538,10 @@ macro_rules! batched_gradient {
                     };
                     affine_block(w, fan_in, input, out);
                     if l + 1 < n_layers {
-                        for o in out.iter_mut() {
-                            *o = logistic(*o);
+                        for o in out.chunks_exact_mut(BLOCK) {
+                            if let Ok(o) = <&mut [f64; BLOCK]>::try_from(o) {
+                                logistic_block(o);
+                            }
                         }
                     }
                 }
@@ -666,14 +678,14 @@ macro_rules! batched_gradient {
 
 /// The batched gradient for any CPU (x86-64: SSE2).
 mod portable {
-    use super::{accumulate_units, logistic, tile_5x8, Batch, Workspace, BLOCK};
+    use super::{accumulate_units, logistic_block, tile_5x8, Batch, Workspace, BLOCK};
     batched_gradient!();
 }
 
 /// The batched gradient compiled for AVX2, chosen at run time when the CPU has it.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{accumulate_units, logistic, Batch, Workspace, BLOCK};
+    use super::{accumulate_units, logistic_block, Batch, Workspace, BLOCK};
     use std::arch::x86_64::{_mm256_add_pd, _mm256_broadcast_sd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_storeu_pd};
     batched_gradient!(#[target_feature(enable = "avx2")]);
 

@@ -59,18 +59,37 @@ fn pow2(m: f64) -> f64 {
 /// e^x, the same bits on every CPU (see the module doc).
 #[inline(always)]
 pub(crate) fn exp(x: f64) -> f64 {
-    // (`clamp` keeps NaN NaN)
-    let x = x.clamp(-746.0, 710.0);
-    let k = (x * LOG2_E + SHIFT) - SHIFT;
-    let r = (x - k * LN2_HI) - k * LN2_LO;
-    let mut p = INV_FACT[11];
-    for c in INV_FACT[..11].iter().rev() {
-        p = p * r + c;
+    let mut v = [x];
+    exp_lanes(&mut v);
+    v[0]
+}
+
+/// e^x of every lane, in place: [`exp`]'s operations, step by step across the lanes, so that
+/// the lanes' polynomials are independent chains the CPU overlaps (one lane at a time, each
+/// Horner step waits for the last: a vector of four is latency-bound at about 100 cycles).
+/// The same bits as [`exp`] lane by lane.
+#[inline(always)]
+pub(crate) fn exp_lanes<const N: usize>(v: &mut [f64; N]) {
+    let mut k = [0.0; N];
+    let mut r = [0.0; N];
+    for i in 0..N {
+        // (`clamp` keeps NaN NaN)
+        let x = v[i].clamp(-746.0, 710.0);
+        k[i] = (x * LOG2_E + SHIFT) - SHIFT;
+        r[i] = (x - k[i] * LN2_HI) - k[i] * LN2_LO;
     }
-    let e_r = 1.0 + r * (1.0 + r * p);
-    let k1 = (k * 0.5 + SHIFT) - SHIFT;
-    let k2 = k - k1;
-    e_r * pow2(k1) * pow2(k2)
+    let mut p = [INV_FACT[11]; N];
+    for c in INV_FACT[..11].iter().rev() {
+        for i in 0..N {
+            p[i] = p[i] * r[i] + c;
+        }
+    }
+    for i in 0..N {
+        let e_r = 1.0 + r[i] * (1.0 + r[i] * p[i]);
+        let k1 = (k[i] * 0.5 + SHIFT) - SHIFT;
+        let k2 = k[i] - k1;
+        v[i] = e_r * pow2(k1) * pow2(k2);
+    }
 }
 
 #[cfg(test)]
@@ -102,6 +121,19 @@ mod tests {
             }
         }
         assert!(worst <= 1);
+    }
+
+    #[test]
+    fn lanes_give_the_scalar_bits() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        for _ in 0..10_000 {
+            let x: [f64; 16] = std::array::from_fn(|_| rng.gen_range(-800.0..800.0));
+            let mut v = x;
+            super::exp_lanes(&mut v);
+            for (a, b) in x.iter().zip(v) {
+                assert_eq!(exp(*a).to_bits(), b.to_bits(), "exp({a})");
+            }
+        }
     }
 
     #[test]
