@@ -85,8 +85,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::{
-    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, NoProgress, ParamDoc, Params, Predict, Progress,
-    Stop,
+    check_training, check_values, unknown_key, Fit, FitReport, LearnError, Matrix, ModelFault, NoProgress, ParamDoc,
+    Params, Predict, Progress, Stop,
 };
 
 const MAX_LAYERS: usize = 16;
@@ -983,6 +983,42 @@ impl AnnModel {
     /// `1/2 sum (y - yhat)^2` over the training rows at the final weights (neuralnet's `error`).
     pub fn train_error(&self) -> f64 {
         self.train_error
+    }
+
+    /// For a loaded model: an error unless the layers are `[n_inputs, hidden.., 1]` with no empty
+    /// layer, the weight count (computed with checked arithmetic, so that sizes whose products
+    /// wrap around are refused) equals the weights given, and every weight is finite and within
+    /// `bound`. The place is `ann`.
+    pub fn validate(&self, n_inputs: usize, bound: f64) -> Result<(), ModelFault> {
+        let bad = |problem: String| Err(ModelFault::new("ann", problem));
+        if self.layers.len() < 2 {
+            return bad(format!("{} layers, at least 2 (inputs and output) are needed", self.layers.len()));
+        }
+        if let Some(k) = self.layers.iter().position(|&n| n == 0) {
+            return bad(format!("layer {k} has 0 neurons"));
+        }
+        if self.layers.first() != Some(&n_inputs) {
+            return bad(format!("{:?} inputs, the model file's input set has {n_inputs}", self.layers.first()));
+        }
+        if self.layers.last() != Some(&1) {
+            return bad(format!("{:?} outputs, expected 1", self.layers.last()));
+        }
+        let n_w = self.layers.windows(2).try_fold(0usize, |acc, p| match p {
+            [a, b] => a.checked_add(1).and_then(|a1| a1.checked_mul(*b)).and_then(|w| acc.checked_add(w)),
+            _ => Some(acc),
+        });
+        match n_w {
+            None => return bad(format!("layer sizes {:?}: the weight count overflows", self.layers)),
+            Some(n) if n != self.weights.len() => {
+                return bad(format!(
+                    "layer sizes {:?} need {n} weights, the file has {}",
+                    self.layers,
+                    self.weights.len()
+                ))
+            }
+            Some(_) => {}
+        }
+        check_values("ann", "weight", &self.weights, bound)
     }
 }
 

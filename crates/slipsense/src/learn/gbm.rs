@@ -42,7 +42,8 @@ use serde::{Deserialize, Serialize};
 
 use super::tree::{self, Narrow, Packed, Presorted, Tree, Wide, Workspace};
 use super::{
-    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop,
+    check_training, check_value, unknown_key, Fit, FitReport, LearnError, Matrix, ModelFault, ParamDoc, Params,
+    Predict, Progress, Stop,
 };
 
 /// GBM hyperparameters (unchecked); [`Params::check`] validates them. See the module table.
@@ -165,9 +166,24 @@ impl GbmModel {
         &self.trees
     }
 
-    /// An error unless every tree is well formed for this model's inputs (for loaded models).
-    pub fn validate(&self) -> Result<(), LearnError> {
-        self.trees.iter().try_for_each(|t| t.validate(self.n_features))
+    /// For a loaded model: an error unless it reads `n_inputs` inputs, has at least one tree,
+    /// `init` and every tree are sane ([`Tree::validate`], values within `bound`). Places are
+    /// `gbm`, `gbm tree T node I`.
+    pub fn validate(&self, n_inputs: usize, bound: f64) -> Result<(), ModelFault> {
+        if self.n_features != n_inputs {
+            return Err(ModelFault::new(
+                "gbm",
+                format!("{} inputs, the model file's input set has {n_inputs}", self.n_features),
+            ));
+        }
+        if self.trees.is_empty() {
+            return Err(ModelFault::new("gbm", "no trees"));
+        }
+        check_value("gbm", "init", self.init, bound)?;
+        for (k, t) in self.trees.iter().enumerate() {
+            t.validate(self.n_features, bound).map_err(|f| f.within(&format!("gbm tree {k}")))?;
+        }
+        Ok(())
     }
 
     /// Predictions using only the first `n_trees` trees (R `predict.gbm(n.trees = ...)`).
@@ -477,7 +493,7 @@ mod tests {
         let (x, y) = small(100, 4, 5);
         let m = GbmParams { trees: 10, ..GbmParams::default() }.check().unwrap().fit(&x, &y, 0).unwrap();
         let back: GbmModel = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
-        back.validate().unwrap();
+        back.validate(back.n_features(), 1e6).unwrap();
         assert_eq!(back.predict(&x).unwrap(), m.predict(&x).unwrap());
         assert_eq!(m.report().steps, 10);
         assert_eq!(m.report().stop, Stop::Completed);

@@ -387,6 +387,26 @@ pub enum LearnError {
         /// What is wrong.
         what: String,
     },
+    /// A model file that parses but holds an impossible model ([`ModelFault`]: a tree link out of
+    /// range, an empty forest, a layer size, an absurd value, ...).
+    #[error("{path}: {place}: {problem}")]
+    InvalidModel {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Where in the model (`gbm tree 17 node 3`).
+        place: String,
+        /// What is wrong there (`left child 9 out of range`).
+        problem: String,
+    },
+    /// A prediction that is NaN or infinite (a model or an input far out of range); nothing is
+    /// written rather than a non-finite number.
+    #[error("row {row}: the prediction is {value}, not a finite number (model or input out of range)")]
+    NonFinitePrediction {
+        /// The row of the samples.
+        row: usize,
+        /// The value predicted.
+        value: f64,
+    },
     /// The samples lack an input the model needs.
     #[error("the model needs input {column}, which the samples lack")]
     MissingInput {
@@ -408,6 +428,57 @@ pub enum LearnError {
         /// The underlying error.
         source: std::io::Error,
     },
+}
+
+/// What is wrong with a loaded model, and where: checked when a model file is loaded
+/// ([`model::Estimator::from_json`]), so that a hand-edited or corrupt file is refused before it
+/// predicts anything. `place` reads outermost first, e.g. `gbm tree 17 node 3`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ModelFault {
+    /// Where in the model.
+    pub place: String,
+    /// What is wrong there.
+    pub problem: String,
+}
+
+impl std::fmt::Display for ModelFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.place.is_empty() {
+            write!(f, "{}", self.problem)
+        } else {
+            write!(f, "{}: {}", self.place, self.problem)
+        }
+    }
+}
+
+impl ModelFault {
+    /// A fault at `place`.
+    pub fn new(place: impl Into<String>, problem: impl Into<String>) -> ModelFault {
+        ModelFault { place: place.into(), problem: problem.into() }
+    }
+
+    /// The same fault inside `outer` (`tree 17` + `node 3` = `tree 17 node 3`).
+    pub fn within(self, outer: &str) -> ModelFault {
+        let place = if self.place.is_empty() { outer.to_string() } else { format!("{outer} {}", self.place) };
+        ModelFault { place, problem: self.problem }
+    }
+}
+
+/// An error unless `v` is finite and `|v| <= bound` (see [`model::value_bound`]); `what` names
+/// the value in the message.
+pub(crate) fn check_value(place: impl Into<String>, what: &str, v: f64, bound: f64) -> Result<(), ModelFault> {
+    if !v.is_finite() {
+        return Err(ModelFault::new(place, format!("{what} {v} is not finite")));
+    }
+    if v.abs() > bound {
+        return Err(ModelFault::new(place, format!("{what} {v:e} beyond the bound +-{bound:e}")));
+    }
+    Ok(())
+}
+
+/// [`check_value`] on every value of `vs`, naming the first bad one by its index.
+pub(crate) fn check_values(place: &str, what: &str, vs: &[f64], bound: f64) -> Result<(), ModelFault> {
+    vs.iter().enumerate().try_for_each(|(k, &v)| check_value(place, &format!("{what} {k}"), v, bound))
 }
 
 impl From<crate::config::ConfigError> for LearnError {

@@ -25,7 +25,7 @@ use std::path::Path;
 
 use super::scale::{MinMaxScaler, TargetScaler};
 use super::spread::{Domain, SpreadModel, SpreadParams};
-use super::{FitReport, LearnError, Matrix, NoProgress, Predict, Progress};
+use super::{FitReport, LearnError, Matrix, ModelFault, NoProgress, Predict, Progress};
 use crate::revolution::PreprocessConfig;
 use crate::samples::{InputSet, SampleSet};
 
@@ -36,6 +36,20 @@ pub const FORMAT_VERSION: u32 = 2;
 /// The oldest model file format this build reads (version 1: no `preprocess`, read as the
 /// defaults).
 pub const OLDEST_FORMAT_VERSION: u32 = 1;
+
+/// How far beyond the training slip scale a loaded model's values may lie: see [`value_bound`].
+pub const VALUE_BOUND_FACTOR: f64 = 1e6;
+
+/// The bound on the magnitude of a loaded model's leaf values, weights, coefficients and
+/// offsets: [`VALUE_BOUND_FACTOR`] times the training slip scale `max(1, |slip_min|,
+/// |slip_max|)` (slip ratio, so at least 1e6). A fitted model's values stay within the training
+/// target's range (tree leaves, GBM's init, SVR's offsets) or within a few hundred (ANN
+/// weights on min-max scaled inputs and targets); a value like 1e308 is finite but can only come
+/// from a corrupt or hand-edited file, and makes predictions overflow.
+pub fn value_bound(training: &TrainingSummary) -> f64 {
+    let scale = 1f64.max(training.slip_min.abs()).max(training.slip_max.abs());
+    VALUE_BOUND_FACTOR * scale
+}
 
 /// A summary of the rows a model was trained on, stored in the model file.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -245,7 +259,13 @@ impl Estimator {
     pub fn predict_rows(&self, samples: &SampleSet, rows: &[usize]) -> Result<Vec<f64>, LearnError> {
         self.check_samples(samples)?;
         let raw = input_matrix(samples, rows, self.inputs)?;
-        self.predict_raw(&raw)
+        // name the samples' row, not the row of the selection
+        self.predict_raw(&raw).map_err(|e| match e {
+            LearnError::NonFinitePrediction { row, value } => {
+                LearnError::NonFinitePrediction { row: rows.get(row).copied().unwrap_or(row), value }
+            }
+            e => e,
+        })
     }
 
     /// Predict the slip of every row of `samples` (made with the model's pre-processing config).
@@ -254,7 +274,46 @@ impl Estimator {
         self.predict_rows(samples, &rows)
     }
 
-    /// Predict from unscaled window values (the scalers, if any, are applied here).
+    /// For a loaded model: an error naming the place unless every part is sane: the training
+    /// slip range finite with `slip_min <= slip_max`, the scalers ([`MinMaxScaler::validate`],
+    /// [`TargetScaler::validate`]), the fitted model (trees, layers, weights, gamma, ...) and the
+    /// spread model, every value within [`value_bound`].
+    pub fn validate(&self) -> Result<(), ModelFault> {
+        let t = &self.training;
+        if !(t.slip_min.is_finite() && t.slip_max.is_finite() && t.slip_min <= t.slip_max) {
+            return Err(ModelFault::new(
+                "training",
+                format!("slip range {:e} to {:e} is not a finite range", t.slip_min, t.slip_max),
+            ));
+        }
+        let bound = value_bound(t);
+        let n_inputs = self.inputs.n_inputs();
+        if let Some(s) = &self.scaler {
+            s.validate(n_inputs)?;
+        }
+        if let Some(s) = &self.target_scaler {
+            s.validate(bound)?;
+        }
+        match &self.fitted {
+            Fitted::Ann(m) => m.validate(n_inputs, bound)?,
+            Fitted::Gbm(m) => m.validate(n_inputs, bound)?,
+            Fitted::Rf(m) => m.validate("rf", n_inputs, bound)?,
+            Fitted::Svr(m) => m.validate(n_inputs, bound)?,
+        }
+        if let Some(sp) = &self.spread {
+            if !(sp.scale.is_finite() && sp.scale >= 0.0) {
+                return Err(ModelFault::new("spread", format!("scale {} must be finite and >= 0", sp.scale)));
+            }
+            if let Some(f) = &sp.forest {
+                f.validate("spread forest", n_inputs, bound)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Predict from unscaled window values (the scalers, if any, are applied here). The first
+    /// non-finite prediction is an error naming its row of `raw`
+    /// ([`LearnError::NonFinitePrediction`]), so that NaN or inf is never written.
     pub fn predict_raw(&self, raw: &Matrix) -> Result<Vec<f64>, LearnError> {
         let mut pred = match &self.scaler {
             Some(s) => self.fitted.predict(&s.transform(raw)?)?,
@@ -262,6 +321,9 @@ impl Estimator {
         };
         if let Some(t) = &self.target_scaler {
             t.unscale(&mut pred);
+        }
+        if let Some((row, &value)) = pred.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(LearnError::NonFinitePrediction { row, value });
         }
         Ok(pred)
     }
@@ -299,6 +361,11 @@ impl Estimator {
         // Read into this version's struct (a version-1 file got the default config), it is now
         // this version's model, and saves as such.
         est.format_version = FORMAT_VERSION;
+        est.validate().map_err(|f| LearnError::InvalidModel {
+            path: path.to_path_buf(),
+            place: f.place,
+            problem: f.problem,
+        })?;
         Ok(est)
     }
 }

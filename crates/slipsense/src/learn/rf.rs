@@ -41,7 +41,8 @@ use serde::{Deserialize, Serialize};
 use super::gbm::{check_inputs, MALFORMED};
 use super::tree::{self, Presorted, Tree, Workspace};
 use super::{
-    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop,
+    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ModelFault, ParamDoc, Params, Predict, Progress,
+    Stop,
 };
 
 /// Random forest hyperparameters (unchecked); [`Params::check`] validates them.
@@ -189,9 +190,23 @@ impl RfModel {
         Ok(per_row.iter().map(|v| (v.len() >= 2).then(|| mean_sd(v))).collect())
     }
 
-    /// An error unless every tree is well formed for this model's inputs (for loaded models).
-    pub fn validate(&self) -> Result<(), LearnError> {
-        self.trees.iter().try_for_each(|t| t.validate(self.n_features))
+    /// For a loaded model: an error unless it reads `n_inputs` inputs, has at least one tree and
+    /// every tree is sane ([`Tree::validate`], values within `bound`). `name` starts the places
+    /// (`rf tree T node I`; the spread model's forest is `spread forest`).
+    pub fn validate(&self, name: &str, n_inputs: usize, bound: f64) -> Result<(), ModelFault> {
+        if self.n_features != n_inputs {
+            return Err(ModelFault::new(
+                name,
+                format!("{} inputs, the model file's input set has {n_inputs}", self.n_features),
+            ));
+        }
+        if self.trees.is_empty() {
+            return Err(ModelFault::new(name, "no trees"));
+        }
+        for (k, t) in self.trees.iter().enumerate() {
+            t.validate(self.n_features, bound).map_err(|f| f.within(&format!("{name} tree {k}")))?;
+        }
+        Ok(())
     }
 }
 
@@ -397,7 +412,7 @@ mod tests {
         assert_eq!(a, fit_in(2, 7));
         assert_ne!(a, fit_in(2, 8));
         let back: RfModel = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
-        back.validate().unwrap();
+        back.validate("rf", back.n_features(), 1e6).unwrap();
         assert_eq!(back.predict(&x).unwrap(), a.predict(&x).unwrap());
         assert!(a.report().criterion.unwrap() > 0.0);
         assert_eq!(a.mtry(), 2);

@@ -20,7 +20,7 @@
 //! Predictions are mapped back by `v * (max - min) + min`. GBM and RF are unchanged by an affine
 //! map of the target, and SVR z-scores it itself (e1071).
 
-use super::{LearnError, Matrix};
+use super::{check_value, LearnError, Matrix, ModelFault};
 
 /// A per-column min-max scaler fitted on training rows (paper eq. 2).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -61,6 +61,22 @@ impl MinMaxScaler {
     /// Per-column training maxima.
     pub fn max(&self) -> &[f64] {
         &self.max
+    }
+
+    /// For a loaded model: an error unless there are `n_inputs` minima and maxima, each finite,
+    /// `min <= max` (equal for a constant column, which is valid) and the range finite. The
+    /// place is `scaler column J`.
+    pub fn validate(&self, n_inputs: usize) -> Result<(), ModelFault> {
+        if self.min.len() != n_inputs || self.max.len() != n_inputs {
+            return Err(ModelFault::new(
+                "scaler",
+                format!("{} minima and {} maxima for {n_inputs} inputs", self.min.len(), self.max.len()),
+            ));
+        }
+        for (j, (lo, hi)) in self.min.iter().zip(&self.max).enumerate() {
+            check_range(&format!("scaler column {j}"), *lo, *hi, f64::MAX)?;
+        }
+        Ok(())
     }
 
     /// Apply `(x - min) / (max - min)` column by column; a constant training column gives `0`.
@@ -122,6 +138,12 @@ impl TargetScaler {
         Ok(TargetScaler { min, max })
     }
 
+    /// For a loaded model: an error unless `min <= max`, both finite and within `bound`, with a
+    /// finite range. The place is `target scaler`.
+    pub fn validate(&self, bound: f64) -> Result<(), ModelFault> {
+        check_range("target scaler", self.min, self.max, bound)
+    }
+
     /// Smallest training target.
     pub fn min(&self) -> f64 {
         self.min
@@ -145,6 +167,19 @@ impl TargetScaler {
             *p = *p * range + self.min;
         }
     }
+}
+
+/// `lo <= hi`, both finite and within `bound`, and `hi - lo` finite.
+fn check_range(place: &str, lo: f64, hi: f64, bound: f64) -> Result<(), ModelFault> {
+    check_value(place, "min", lo, bound)?;
+    check_value(place, "max", hi, bound)?;
+    if lo > hi {
+        return Err(ModelFault::new(place, format!("min {lo:e} above max {hi:e}")));
+    }
+    if !(hi - lo).is_finite() {
+        return Err(ModelFault::new(place, format!("range {lo:e} to {hi:e} overflows")));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

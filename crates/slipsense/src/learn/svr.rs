@@ -56,7 +56,8 @@
 
 use super::libsvm::{self, EpsSvr};
 use super::{
-    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ParamDoc, Params, Predict, Progress, Stop,
+    check_training, check_value, check_values, unknown_key, Fit, FitReport, LearnError, Matrix, ModelFault, ParamDoc,
+    Params, Predict, Progress, Stop,
 };
 
 /// libsvm's kernel cache in MB: e1071's `cachesize` default.
@@ -301,6 +302,54 @@ impl SvrModel {
     /// Number of input columns.
     pub fn n_cols(&self) -> usize {
         self.x_center.len()
+    }
+
+    /// For a loaded model: an error unless it reads `n_inputs` inputs, `gamma > 0` and finite,
+    /// every scale positive and finite, the support vectors `coef.len() x n_inputs` values
+    /// (checked arithmetic), every coefficient within the cost (libsvm's box `|a_i - a*_i| <=
+    /// C`) and `rho`, `y_center`, `y_scale` and the support-vector values finite and within
+    /// `bound`. The place is `svr`.
+    pub fn validate(&self, n_inputs: usize, bound: f64) -> Result<(), ModelFault> {
+        let bad = |problem: String| Err(ModelFault::new("svr", problem));
+        let d = self.x_center.len();
+        if d != n_inputs || d == 0 {
+            return bad(format!("{d} inputs, the model file's input set has {n_inputs}"));
+        }
+        let gamma = self.params.gamma;
+        if !(gamma.is_finite() && gamma > 0.0) {
+            return bad(format!("gamma {gamma} must be finite and > 0"));
+        }
+        let cost = self.params.cost;
+        if !(cost.is_finite() && cost > 0.0) {
+            return bad(format!("cost {cost} must be finite and > 0"));
+        }
+        if self.x_scale.len() != d {
+            return bad(format!("{} input scales for {d} inputs", self.x_scale.len()));
+        }
+        check_values("svr", "input center", &self.x_center, f64::MAX)?;
+        if let Some(k) = self.x_scale.iter().position(|s| !(s.is_finite() && *s > 0.0)) {
+            return bad(format!("input scale {k} must be finite and > 0"));
+        }
+        match self.coef.len().checked_mul(d) {
+            Some(n) if n == self.support_vectors.len() => {}
+            _ => {
+                return bad(format!(
+                    "{} support-vector values for {} support vectors of {d} inputs",
+                    self.support_vectors.len(),
+                    self.coef.len()
+                ))
+            }
+        }
+        check_values("svr", "support-vector value", &self.support_vectors, bound)?;
+        // libsvm's dual box, with room for rounding
+        check_values("svr", "coefficient", &self.coef, cost * (1.0 + 1e-9))?;
+        check_value("svr", "rho", self.rho, bound)?;
+        check_value("svr", "y_center", self.y_center, bound)?;
+        check_value("svr", "y_scale", self.y_scale, bound)?;
+        if self.y_scale <= 0.0 {
+            return bad(format!("y_scale {} must be > 0", self.y_scale));
+        }
+        Ok(())
     }
 
     /// The decision function `f(z)` for one z-scored row.

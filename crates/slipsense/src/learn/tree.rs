@@ -72,7 +72,7 @@ use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::{LearnError, Matrix};
+use super::{check_value, LearnError, Matrix, ModelFault};
 
 /// One node of a fitted tree. A leaf has `left == right == 0` (no node points back to the root).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -163,27 +163,39 @@ impl Tree {
         self.nodes.iter().filter(|n| n.is_leaf()).count()
     }
 
-    /// An error unless every child index lies after its parent and inside the array and every
-    /// split input is below `n_features`.
-    pub fn validate(&self, n_features: usize) -> Result<(), LearnError> {
+    /// An error unless the tree can be walked and gives sane values, for a loaded model: at
+    /// least one node, every child index inside the array and after its parent (so there is no
+    /// cycle and every walk ends), every split input below `n_features`, every cut finite and
+    /// every node value finite and within `bound` ([`super::model::value_bound`]). The fault's
+    /// place is `node I`.
+    pub fn validate(&self, n_features: usize, bound: f64) -> Result<(), ModelFault> {
         if self.nodes.is_empty() {
-            return Err(LearnError::Shape { what: "tree nodes", expected: 1, got: 0 });
+            return Err(ModelFault::new("", "no nodes"));
         }
+        let len = self.nodes.len();
         for (i, n) in self.nodes.iter().enumerate() {
+            let place = || format!("node {i}");
+            check_value(place(), "value", n.value, bound)?;
             if n.is_leaf() {
                 continue;
             }
-            for c in [n.left as usize, n.right as usize] {
-                if c <= i || c >= self.nodes.len() {
-                    return Err(LearnError::Shape { what: "tree child index", expected: self.nodes.len(), got: c });
+            for (side, c) in [("left", n.left), ("right", n.right)] {
+                let c = c as usize;
+                if c >= len {
+                    return Err(ModelFault::new(place(), format!("{side} child {c} out of range (0..{len})")));
+                }
+                if c <= i {
+                    return Err(ModelFault::new(place(), format!("{side} child {c} not after its parent (a cycle)")));
                 }
             }
             if n.feature as usize >= n_features {
-                return Err(LearnError::Shape {
-                    what: "tree split input",
-                    expected: n_features,
-                    got: n.feature as usize,
-                });
+                return Err(ModelFault::new(
+                    place(),
+                    format!("split input {} out of range ({n_features} inputs)", n.feature),
+                ));
+            }
+            if !n.threshold.is_finite() {
+                return Err(ModelFault::new(place(), format!("cut {} is not finite", n.threshold)));
             }
         }
         Ok(())
@@ -1270,8 +1282,9 @@ mod tests {
         let t2 = Tree { rule: CutRule::LessOrEqual, ..t.clone() };
         assert_eq!(t2.predict_row(&[0.0, 0.0, 0.5]), Some(-1.0), "randomForest: x == cut goes left");
         assert_eq!(t.predict_row(&[0.0]), None, "row too short");
-        assert!(t.validate(3).is_ok());
-        assert!(t.validate(2).is_err());
+        assert!(t.validate(3, 10.0).is_ok());
+        assert_eq!(t.validate(2, 10.0).unwrap_err().to_string(), "node 0: split input 2 out of range (2 inputs)");
+        assert_eq!(t.validate(3, 0.5).unwrap_err().to_string(), "node 1: value -1e0 beyond the bound +-5e-1");
     }
 
     #[test]
@@ -1280,7 +1293,7 @@ mod tests {
             rule: CutRule::Less,
             nodes: vec![Node { feature: 0, threshold: 0.5, left: 0, right: 7, value: 0.0 }],
         };
-        assert!(t.validate(1).is_err());
+        assert_eq!(t.validate(1, 1.0).unwrap_err().to_string(), "node 0: left child 0 not after its parent (a cycle)");
         assert_eq!(t.predict_row(&[0.9]), None);
         let cyc = Tree {
             rule: CutRule::Less,
@@ -1289,7 +1302,16 @@ mod tests {
                 Node { feature: 0, threshold: 0.5, left: 0, right: 1, value: 0.0 },
             ],
         };
-        assert!(cyc.validate(1).is_err());
+        assert_eq!(
+            cyc.validate(1, 1.0).unwrap_err().to_string(),
+            "node 1: left child 0 not after its parent (a cycle)"
+        );
+        let far = Tree {
+            rule: CutRule::Less,
+            nodes: vec![Node { feature: 0, threshold: 0.5, left: 1, right: 9, value: 0.0 }, Node::leaf(0.0)],
+        };
+        assert_eq!(far.validate(1, 1.0).unwrap_err().to_string(), "node 0: right child 9 out of range (0..2)");
+        assert_eq!(Tree { rule: CutRule::Less, nodes: vec![] }.validate(1, 1.0).unwrap_err().to_string(), "no nodes");
         assert_eq!(cyc.predict_row(&[0.9]), None);
     }
 }
