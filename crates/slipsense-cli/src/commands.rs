@@ -18,6 +18,7 @@ use slipsense::recording::Format;
 use slipsense::revolution::PreprocessConfig;
 use slipsense::samples::{InputSet, SampleSet};
 
+use crate::out::eline;
 use crate::progress::{fit_bar, Bars};
 
 /// The default seed of every command (printed, and stored with every result).
@@ -50,7 +51,7 @@ fn parse_format(s: &str) -> Result<Format, String> {
 
 pub fn simulate(a: SimulateArgs) -> Result<String> {
     let plan = pipeline::load_plan(&a.plan)?;
-    eprintln!("seed {}", a.seed);
+    eline!("seed {}", a.seed);
     let done = pipeline::simulate(&plan, a.seed, a.format, &a.out, &Bars::new())?;
     Ok(format!(
         "{} recordings, {} samples, seed {}, written to {}",
@@ -180,7 +181,7 @@ fn hyperparameters(kind: RegressorKind, sets: &[String]) -> Result<Hyperparamete
 pub fn train(a: TrainArgs) -> Result<String> {
     let hyper = hyperparameters(a.model, &a.set)?;
     let set = SampleSet::read(&a.samples)?;
-    eprintln!("seed {}", a.seed);
+    eline!("seed {}", a.seed);
     let rows: Vec<usize> = (0..set.rows.len()).collect();
     let start = Instant::now();
     let pb = fit_bar(&format!("{} {}", a.model.name(), a.inputs.name()));
@@ -192,7 +193,7 @@ pub fn train(a: TrainArgs) -> Result<String> {
     pb.finish_and_clear();
     est.fit_spread(&set, &rows, &SpreadParams::default())?;
     if est.report.stop == Stop::MaxSteps {
-        eprintln!(
+        eline!(
             "slipsense: warning: {} did not converge in {} steps (criterion {:?}); its weights are kept",
             a.model.name(),
             est.report.steps,
@@ -301,9 +302,9 @@ pub fn evaluate(a: EvaluateArgs) -> Result<String> {
     };
     let prepared = pipeline::prepare_evaluate(&a.samples, &request, a.seed)?;
     for w in &prepared.warnings {
-        eprintln!("slipsense: warning: {w}");
+        eline!("slipsense: warning: {w}");
     }
-    eprintln!("seed {}", a.seed);
+    eline!("seed {}", a.seed);
     let done = pipeline::run_evaluate(prepared, &a.out, &Bars::new())?;
     Ok(format!(
         "{} {} fits ({} at their step limit), seed {}, {}",
@@ -331,7 +332,7 @@ pub struct ReproduceArgs {
 }
 
 pub fn reproduce(a: ReproduceArgs) -> Result<String> {
-    eprintln!("seed {}", a.seed);
+    eline!("seed {}", a.seed);
     let done = pipeline::reproduce(&a.out, a.seed, a.beyond, &Bars::new())?;
     Ok(format!(
         "{}; 64 table2 + 160 cv10 fits in {:.1} s, seed {}, report {}",

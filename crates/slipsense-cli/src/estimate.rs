@@ -12,6 +12,8 @@ use slipsense::online::{Block, Estimate, OnlineEstimator};
 use slipsense::recording::{self, ChannelMap};
 use slipsense::revolution::RunMeta;
 
+use crate::out::eline;
+
 /// Rows gathered into one block before they are pushed (a pipe's available rows go at once).
 const BLOCK_ROWS: usize = 4096;
 
@@ -102,16 +104,16 @@ pub fn estimate(a: EstimateArgs) -> Result<String> {
     let mut est = OnlineEstimator::with_meta(model, RunMeta { run, ..RunMeta::default() })?;
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
-    writeln!(out, "run,revolution,t_s,omega_rad_s,slip_pred,spread,flag")?;
+    writeln!(out, "run,revolution,t_s,omega_rad_s,slip_pred,spread,flag").context("writing to stdout")?;
     let n_rows;
     let mut n_bad = 0usize;
     let mut n_est = 0usize;
     let mut emit = |it: &mut dyn Iterator<Item = Estimate>, out: &mut std::io::StdoutLock| -> Result<()> {
         for e in it {
-            write_row(out, &e)?;
+            write_row(out, &e).context("writing to stdout")?;
             n_est += 1;
         }
-        out.flush()?;
+        out.flush().context("writing to stdout")?;
         Ok(())
     };
     if a.input == "-" {
@@ -139,7 +141,7 @@ pub fn estimate(a: EstimateArgs) -> Result<String> {
     let mut it = est.finish()?;
     emit(&mut it, &mut out)?;
     drop(it);
-    eprintln!("{n_rows} rows, {n_bad} bad rows skipped, {n_est} revolutions estimated");
+    eline!("{n_rows} rows, {n_bad} bad rows skipped, {n_est} revolutions estimated");
     Ok(String::new())
 }
 
@@ -194,7 +196,7 @@ fn stream_csv<R: Read>(
                         match on_error {
                             OnError::Stop => bail!("{msg}"),
                             OnError::Skip => {
-                                eprintln!("slipsense: warning: {msg}; row skipped");
+                                eline!("slipsense: warning: {msg}; row skipped");
                                 n_bad += 1;
                             }
                         }

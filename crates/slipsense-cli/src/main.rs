@@ -5,9 +5,18 @@
 mod analyze;
 mod commands;
 mod estimate;
+mod out;
 mod progress;
 
 use std::process::ExitCode;
+use std::sync::Mutex;
+
+use out::eline;
+
+/// The last panic's message, kept by the hook and printed only if the panic reaches `main`: a
+/// panic that the library catches itself (the Parquet decoder's guard) becomes its own one-line
+/// error, not an internal error.
+static LAST_PANIC: Mutex<Option<String>> = Mutex::new(None);
 
 use clap::{Parser, Subcommand};
 
@@ -40,7 +49,8 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    // A panic is a bug, but the user still gets one line and status 1, not a trace.
+    // A panic is a bug, but the user still gets one line and status 1, not a trace. The hook
+    // only keeps the message (it may be caught below `main`); writing there could fail too.
     std::panic::set_hook(Box::new(|info| {
         let msg = info
             .payload()
@@ -49,7 +59,9 @@ fn main() -> ExitCode {
             .or_else(|| info.payload().downcast_ref::<String>().cloned())
             .unwrap_or_else(|| "unknown".to_string());
         let at = info.location().map(|l| format!(" at {}:{}", l.file(), l.line())).unwrap_or_default();
-        eprintln!("slipsense: internal error (a bug, please report it): {msg}{at}");
+        if let Ok(mut last) = LAST_PANIC.lock() {
+            *last = Some(format!("{msg}{at}"));
+        }
     }));
     let cli = Cli::parse();
     let result = std::panic::catch_unwind(|| match cli.command {
@@ -66,16 +78,31 @@ fn main() -> ExitCode {
         Ok(Ok(summary)) => {
             // `estimate` writes CSV on stdout and its summary on stderr.
             if !summary.is_empty() {
-                println!("{summary}");
+                if let Err(e) = out::out_line(&summary) {
+                    if e.kind() != std::io::ErrorKind::BrokenPipe {
+                        eline!("slipsense: error: writing to stdout: {e}");
+                    }
+                    return ExitCode::FAILURE;
+                }
             }
-            ExitCode::SUCCESS
+            if out::stderr_failed() {
+                ExitCode::FAILURE
+            } else {
+                ExitCode::SUCCESS
+            }
         }
         Ok(Err(e)) => {
-            let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
-            eprintln!("slipsense: error: {}", one_line(&chain));
+            if !out::is_broken_pipe(&e) {
+                let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+                eline!("slipsense: error: {}", one_line(&chain));
+            }
             ExitCode::FAILURE
         }
-        Err(_) => ExitCode::FAILURE,
+        Err(_) => {
+            let msg = LAST_PANIC.lock().ok().and_then(|mut m| m.take()).unwrap_or_else(|| "unknown".into());
+            eline!("slipsense: internal error (a bug, please report it): {msg}");
+            ExitCode::FAILURE
+        }
     }
 }
 

@@ -5,9 +5,11 @@
 //!
 //! Reading accepts what pandas/pyarrow write as well: DOUBLE, FLOAT, INT32 or INT64 columns,
 //! dictionary pages, several row groups, extra columns (ignored). Before the `parquet` crate sees
-//! a file, its magic bytes and footer length are checked; the decoding itself runs inside
-//! `catch_unwind`, because the crate asserts on some corrupt pages, so a corrupt file is an error,
-//! never a crash (the panic message still reaches the default panic hook's stderr).
+//! a file, its magic bytes and footer length are checked (a footer above [`MAX_FOOTER_BYTES`] or
+//! a row count above [`MAX_ROWS`] is refused). Since `parquet` 60 a corrupt page is an error, not
+//! a panic; the decoding still runs inside `catch_unwind` as a last guard, so that a panic left in
+//! the crate is a one-line error naming the file, never a crash (a CLI's panic hook still sees it:
+//! the `slipsense` CLI prints the internal-error line only for a panic nobody caught).
 //!
 //! The column helpers here are shared with the samples files ([`crate::samples`]).
 
@@ -29,6 +31,16 @@ use super::{Recording, RecordingError};
 
 /// Rows per row group when writing.
 const ROW_GROUP: usize = 1 << 20;
+
+/// The largest footer (file metadata) read, 64 MiB: a recording's or samples file's footer is a
+/// few KB (one entry per column and row group), so a larger one is corrupt, and refusing it keeps
+/// a forged length from costing its size in memory.
+pub(crate) const MAX_FOOTER_BYTES: u64 = 64 << 20;
+
+/// The most rows a file, and so any column chunk, may claim: 2^32, about five days at 10 kHz
+/// (a samples file has one row per revolution, far fewer). A larger count is refused before any
+/// column is decoded.
+pub(crate) const MAX_ROWS: u64 = 1 << 32;
 
 /// A column read from a Parquet file.
 #[derive(Debug)]
@@ -89,6 +101,12 @@ fn check_frame(path: &Path) -> Result<(), PqError> {
         return Err(PqError::Malformed(format!("byte {}: no PAR1 footer magic (truncated?)", len - 4)));
     }
     let footer = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]) as u64;
+    if footer > MAX_FOOTER_BYTES {
+        return Err(PqError::Malformed(format!(
+            "byte {}: footer of {footer} bytes exceeds the limit of {MAX_FOOTER_BYTES} bytes",
+            len - 8
+        )));
+    }
     if footer + 12 > len {
         return Err(PqError::Malformed(format!(
             "byte {}: footer of {footer} bytes does not fit in the file (truncated?)",
@@ -123,7 +141,15 @@ pub(crate) fn read_columns_with_metadata(
     let run = std::panic::AssertUnwindSafe(|| read_columns_inner(path, want));
     match std::panic::catch_unwind(run) {
         Ok(r) => r,
-        Err(_) => Err(PqError::Malformed("the Parquet decoder failed on this file (corrupt data)".into())),
+        Err(payload) => {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            let msg: String = msg.chars().map(|c| if c.is_control() { ' ' } else { c }).take(200).collect();
+            Err(PqError::Malformed(format!("the Parquet decoder failed on this file (corrupt data): {msg}")))
+        }
     }
 }
 
@@ -137,8 +163,7 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<Column
         .map(|kv| kv.iter().map(|e| (e.key.clone(), e.value.clone().unwrap_or_default())).collect())
         .unwrap_or_default();
     let schema = meta.file_metadata().schema_descr();
-    let n_rows = usize::try_from(meta.file_metadata().num_rows())
-        .map_err(|_| PqError::Malformed("negative row count".into()))?;
+    let n_rows = row_count(meta.file_metadata().num_rows(), "the file")?;
     let mut picked = Vec::new();
     for (j, col) in schema.columns().iter().enumerate() {
         let parts = col.path().parts();
@@ -161,8 +186,7 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<Column
     let mut row0 = 0usize;
     for g in 0..reader.num_row_groups() {
         let rg = reader.get_row_group(g).map_err(pq)?;
-        let n =
-            usize::try_from(rg.metadata().num_rows()).map_err(|_| PqError::Malformed("negative row count".into()))?;
+        let n = row_count(rg.metadata().num_rows(), &format!("row group {g}"))?;
         for (j, name, max_def, out) in &mut picked {
             let cr = rg.get_column_reader(*j).map_err(pq)?;
             let bad = |what: &str| PqError::Malformed(format!("column {name}, row group {g}: {what}"));
@@ -199,6 +223,15 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<Column
         row0 += n;
     }
     Ok((row0, picked.into_iter().map(|(_, name, _, c)| (name, c)).collect(), key_values))
+}
+
+/// A row count from the metadata as `usize`: an error if negative or above [`MAX_ROWS`].
+fn row_count(n: i64, of: &str) -> Result<usize, PqError> {
+    match u64::try_from(n) {
+        Ok(m) if m <= MAX_ROWS => usize::try_from(m).map_err(|_| PqError::Malformed(format!("{of}: {n} rows"))),
+        Ok(_) => Err(PqError::Malformed(format!("{of}: {n} rows exceeds the limit of {MAX_ROWS} rows"))),
+        Err(_) => Err(PqError::Malformed(format!("{of}: negative row count {n}"))),
+    }
 }
 
 /// A capacity to reserve for `n` rows that a file's metadata claims: capped, so that a corrupt
