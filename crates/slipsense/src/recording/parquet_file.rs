@@ -155,8 +155,10 @@ pub(crate) fn read_columns_with_metadata(
 
 fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<ColumnsAndMetadata, PqError> {
     let file = std::fs::File::open(path).map_err(PqError::Io)?;
+    let file_len = file.metadata().map_err(PqError::Io)?.len();
     let reader = SerializedFileReader::new(file).map_err(pq)?;
     let meta = reader.metadata();
+    check_chunks(meta, file_len)?;
     let key_values: KeyValues = meta
         .file_metadata()
         .key_value_metadata()
@@ -223,6 +225,30 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<Column
         row0 += n;
     }
     Ok((row0, picked.into_iter().map(|(_, name, _, c)| (name, c)).collect(), key_values))
+}
+
+/// Every column chunk's byte range inside the file and its row count within [`MAX_ROWS`], checked
+/// from the footer before a chunk is opened (the crate asserts on a negative range).
+fn check_chunks(meta: &parquet::file::metadata::ParquetMetaData, file_len: u64) -> Result<(), PqError> {
+    for (g, rg) in meta.row_groups().iter().enumerate() {
+        row_count(rg.num_rows(), &format!("row group {g}"))?;
+        for c in rg.columns() {
+            let start = c.dictionary_page_offset().unwrap_or_else(|| c.data_page_offset());
+            let len = c.compressed_size();
+            let fits = u64::try_from(start)
+                .ok()
+                .zip(u64::try_from(len).ok())
+                .and_then(|(s, l)| s.checked_add(l))
+                .is_some_and(|end| end <= file_len);
+            if !fits {
+                return Err(PqError::Malformed(format!(
+                    "row group {g}, column {}: bytes {start} + {len} lie outside the file ({file_len} bytes)",
+                    c.column_path()
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A row count from the metadata as `usize`: an error if negative or above [`MAX_ROWS`].
