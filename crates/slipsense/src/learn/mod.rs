@@ -389,14 +389,13 @@ pub enum LearnError {
     },
     /// A model file that parses but holds an impossible model ([`ModelFault`]: a tree link out of
     /// range, an empty forest, a layer size, an absurd value, ...).
-    #[error("{path}: {place}: {problem}")]
+    #[error("{path}: {fault}")]
     InvalidModel {
         /// The file.
         path: std::path::PathBuf,
-        /// Where in the model (`gbm tree 17 node 3`).
-        place: String,
-        /// What is wrong there (`left child 9 out of range`).
-        problem: String,
+        /// Where in the model (`gbm tree 17 node 3`) and what is wrong there (`left child 9 out
+        /// of range`); boxed, to keep the error small.
+        fault: Box<ModelFault>,
     },
     /// A prediction that is NaN or infinite (a model or an input far out of range); nothing is
     /// written rather than a non-finite number.

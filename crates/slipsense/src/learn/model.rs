@@ -361,11 +361,7 @@ impl Estimator {
         // Read into this version's struct (a version-1 file got the default config), it is now
         // this version's model, and saves as such.
         est.format_version = FORMAT_VERSION;
-        est.validate().map_err(|f| LearnError::InvalidModel {
-            path: path.to_path_buf(),
-            place: f.place,
-            problem: f.problem,
-        })?;
+        est.validate().map_err(|f| LearnError::InvalidModel { path: path.to_path_buf(), fault: Box::new(f) })?;
         Ok(est)
     }
 }
