@@ -510,6 +510,28 @@ fn pass_proxy<E: Packed, const L: usize, const UNIT: bool>(
     best
 }
 
+/// What the x86_64 proxy passes index unchecked, checked once: the four lanes cut to the node's
+/// `len` rows, `inv[..=len]`, the last cut `hi = len - lo` (it leaves rows `0..hi` on the left)
+/// and the last row of `wz`; `None` when no cut is allowed. Rows are `< wz.len()` by
+/// construction; the passes clamp them to `last` (a conditional move, never taken), so their
+/// unchecked loads are safe whatever the entries hold.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn proxy4_bounds<'a, E: Packed>(
+    lanes: [&'a [E]; 4],
+    wz: &[f64],
+    inv: &'a [f64],
+    len: usize,
+    lo: usize,
+) -> Option<([&'a [E]; 4], &'a [f64], usize, usize)> {
+    if lo == 0 || len < 2 * lo {
+        return None;
+    }
+    let last = wz.len().checked_sub(1)?;
+    Some((lanes.map(|s| &s[..len]), &inv[..=len], len - lo, last))
+}
+
 /// [`pass_proxy`] for four inputs and unit weights (the hot case: gbm without bagging), two
 /// inputs per SSE2 register (every x86_64 CPU has SSE2). The same IEEE operations in the same
 /// order (no fused multiply-add), so the result is bit-identical to the portable pass.
@@ -517,15 +539,7 @@ fn pass_proxy<E: Packed, const L: usize, const UNIT: bool>(
 fn pass_proxy4_unit_sse2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], total: Sums, lo: usize) -> [f64; 4] {
     use std::arch::x86_64::*;
     let len = total.n;
-    if lo == 0 || len < 2 * lo {
-        return [0.0; 4];
-    }
-    let hi = len - lo; // the last cut leaves rows 0..hi on the left
-    let [e0, e1, e2, e3] = lanes.map(|s| &s[..len]);
-    let inv = &inv[..=len];
-    // Rows are < wz.len() by construction; clamping (a conditional move, never taken) makes
-    // the unchecked loads below safe whatever the entries hold.
-    let Some(last) = wz.len().checked_sub(1) else { return [0.0; 4] };
+    let Some(([e0, e1, e2, e3], inv, hi, last)) = proxy4_bounds(lanes, wz, inv, len, lo) else { return [0.0; 4] };
     let mask = |cut: bool| -(i64::from(cut));
     // SAFETY: SSE2 is part of x86_64; rows are clamped to `last < wz.len()`; every `j` is below
     // `len` (the loops stop at hi = len - lo, lo >= 1) for the four slices of length `len`, and
@@ -591,15 +605,7 @@ fn pass_proxy4_unit_sse2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], t
 fn pass_proxy4_unit_avx2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], total: Sums, lo: usize) -> [f64; 4] {
     use std::arch::x86_64::*;
     let len = total.n;
-    if lo == 0 || len < 2 * lo {
-        return [0.0; 4];
-    }
-    let hi = len - lo; // the last cut leaves rows 0..hi on the left
-    let [e0, e1, e2, e3] = lanes.map(|s| &s[..len]);
-    let inv = &inv[..=len];
-    // Rows are < wz.len() by construction; clamping (a conditional move, never taken) makes
-    // the unchecked loads below safe whatever the entries hold.
-    let Some(last) = wz.len().checked_sub(1) else { return [0.0; 4] };
+    let Some(([e0, e1, e2, e3], inv, hi, last)) = proxy4_bounds(lanes, wz, inv, len, lo) else { return [0.0; 4] };
     // SAFETY: AVX2 is enabled for this function (the caller checked the CPU has it); rows are
     // clamped to `last < wz.len()`; every `j` is below `len` (the loops stop at hi = len - lo,
     // lo >= 1) for the four slices of length `len`, and `inv` has `len + 1` entries.
