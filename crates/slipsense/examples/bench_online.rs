@@ -31,6 +31,9 @@ fn blocks(rec: &Recording) -> impl Iterator<Item = Block<'_>> {
     (0..rec.t_s.len()).step_by(BLOCK).filter_map(move |a| Block::of(rec, a..(a + BLOCK).min(rec.t_s.len())))
 }
 
+/// CPU time a measurement of [`best`] spans at least, s (±2 % at a 10 ms clock tick).
+const MIN_MEASURE_S: f64 = 0.5;
+
 /// CPU time of this process, s: the sum over its threads of Linux's `schedstat` (batch
 /// `preprocess` filters on rayon's threads); wall time where that is unreadable.
 fn cpu_s(wall: Instant) -> f64 {
@@ -44,7 +47,10 @@ fn cpu_s(wall: Instant) -> f64 {
     threads.filter(|ns| *ns > 0.0).map_or_else(|| wall.elapsed().as_secs_f64(), |ns| ns * 1e-9)
 }
 
-/// Best CPU time of `repeat` calls of `f`, s, and what the last call returned.
+/// Best CPU time of one call of `f` over `repeat` measurements, s, and what the last call
+/// returned. Each measurement calls `f` until at least [`MIN_MEASURE_S`] of CPU time has passed
+/// and divides by the calls: the process CPU clock may tick in 10 ms steps (it does on the
+/// machines here), and one call takes about 20 ms.
 fn best<T>(
     repeat: usize,
     mut f: impl FnMut() -> Result<T, Box<dyn std::error::Error>>,
@@ -54,9 +60,14 @@ fn best<T>(
     let mut out = None;
     for _ in 0..repeat.max(1) {
         let c0 = cpu_s(origin);
-        let v = f()?;
-        best = best.min(cpu_s(origin) - c0);
-        out = Some(v);
+        let mut calls = 0u32;
+        let mut spent = 0.0;
+        while calls == 0 || spent < MIN_MEASURE_S {
+            out = Some(f()?);
+            calls += 1;
+            spent = cpu_s(origin) - c0;
+        }
+        best = best.min(spent / f64::from(calls));
     }
     Ok((best, out.ok_or("no repeat")?))
 }
