@@ -88,3 +88,55 @@ fn report_marks_stepmax_fits_and_labels_table2_and_cv_fits() {
     assert!(md.lines().filter(|l| l.contains("| GBM |")).all(|l| !l.contains('†') && l.contains("(paper: ")), "{md}");
     assert!(md.contains("Here 4 of 16 fits."), "{md}");
 }
+
+/// `reproduce --beyond`'s section of the report: the protocols beside Table II, each cell the
+/// best regressor's pooled held-out NRMS, its coverage and the verdict against `omega`, and the
+/// protocol's own CSV and Markdown written beside the report.
+#[test]
+fn report_shows_the_protocols_beside_table2() {
+    let set = samples();
+    let seed = 12;
+    let inputs = [InputSet::Az, InputSet::Omega];
+    let rf = |jobs: Vec<slipsense::eval::protocol::Job>| -> Vec<_> {
+        jobs.into_iter().filter(|j| j.regressor == slipsense::learn::model::RegressorKind::Rf).collect()
+    };
+    let settings = RegressorSettings::paper();
+    let t2_jobs = rf(table2_jobs_for(&set, seed, &inputs).unwrap());
+    let table2 = pipeline::run_jobs_with(&set, &t2_jobs, &settings, "table2", &pipeline::Silent).unwrap();
+    let no_transfer = |_| -> Result<_, pipeline::PipelineError> { unreachable!("loro needs no transfer set") };
+    let (all, jobs) =
+        pipeline::protocol_jobs(set.clone(), slipsense::eval::protocol::Protocol::Loro, &inputs, seed, no_transfer)
+            .unwrap();
+    let jobs = rf(jobs);
+    assert!(jobs.len() >= 4, "{} loro jobs", jobs.len());
+    let loro = pipeline::run_jobs_with(&all, &jobs, &settings, "loro", &pipeline::Silent).unwrap();
+    let beyond = vec![(slipsense::eval::protocol::Protocol::Loro, loro)];
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = ReproduceInputs {
+        samples: &set,
+        summary: &Summary::default(),
+        table2: &table2,
+        cv10: &[],
+        seed,
+        plan: "",
+        overrides: &[],
+        stages: &[],
+        beyond: &beyond,
+    };
+    let written = write_reproduce(dir.path(), &inputs, &[]).unwrap();
+    for f in ["loro.csv", "loro.md", "index.html"] {
+        assert!(written.iter().any(|w| w == f), "{f} in {written:?}");
+        assert!(dir.path().join(f).is_file(), "{f} written");
+    }
+    let html = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
+    assert!(html.contains("Beyond the paper: generalisation protocols beside Table II"));
+    assert!(html.contains("<th>inputs</th><th>table2 DS4</th><th>loro</th>"), "protocol table header");
+    // Each row: the input set, its Table II DS4 value and the loro cell (NRMS, regressor,
+    // coverage, verdict); omega is the leak detector.
+    for (name, verdict) in [("az", ""), ("omega", "the leak detector")] {
+        let row = html.split("<tr>").find(|r| r.starts_with(&format!("<td>{name}</td>"))).unwrap_or_default();
+        assert!(row.contains("(RF)</td><td>"), "{name}: Table II DS4 cell: {row}");
+        assert!(row.contains("(RF), ") && row.contains(" %, "), "{name}: loro cell: {row}");
+        assert!(row.contains(verdict), "{name}: {row}");
+    }
+}
