@@ -93,6 +93,7 @@ fn report_marks_stepmax_fits_and_labels_table2_and_cv_fits() {
 /// best regressor's pooled held-out NRMS, its coverage and the verdict against `omega`, and the
 /// protocol's own CSV and Markdown written beside the report.
 #[test]
+#[allow(clippy::result_large_err)] // the transfer closure's error type is the pipeline's own
 fn report_shows_the_protocols_beside_table2() {
     let set = samples();
     let seed = 12;
@@ -103,7 +104,7 @@ fn report_shows_the_protocols_beside_table2() {
     let settings = RegressorSettings::paper();
     let t2_jobs = rf(table2_jobs_for(&set, seed, &inputs).unwrap());
     let table2 = pipeline::run_jobs_with(&set, &t2_jobs, &settings, "table2", &pipeline::Silent).unwrap();
-    let no_transfer = |_| -> Result<_, pipeline::PipelineError> { unreachable!("loro needs no transfer set") };
+    let no_transfer = |_| Err(pipeline::PipelineError::Usage { what: "loro needs no transfer set".into() });
     let (all, jobs) =
         pipeline::protocol_jobs(set.clone(), slipsense::eval::protocol::Protocol::Loro, &inputs, seed, no_transfer)
             .unwrap();
