@@ -165,7 +165,9 @@ pub struct SensorParams {
     pub ringing_decay_s: f64,
     /// Revolution-to-revolution amplitude scatter, relative rms. Default 0.01, range [0, 0.2].
     pub scatter: f64,
-    /// Sensor rotation about its x, y, z axes, deg. Default [0.8, 1.2, 0.6], each in [-10, 10].
+    /// Sensor rotation about its x, y, z axes, deg. Default [0.8, 1.2, 0.6], each in [-10, 10];
+    /// exactly three values.
+    #[serde(deserialize_with = "three_angles")]
     pub misalignment_deg: [f64; 3],
     /// Encoder counts per revolution. Default 3600, range [1, 1e7].
     pub encoder_counts: u32,
@@ -495,7 +497,7 @@ impl Plan {
     /// Parse and validate a plan. Unknown keys, wrong types and out-of-range values are errors
     /// that name the key and the value.
     pub fn from_toml(text: &str) -> Result<Plan, SimError> {
-        let plan: Plan = toml::from_str(text).map_err(|e| SimError::Parse { message: e.to_string() })?;
+        let plan: Plan = toml::from_str(text).map_err(|e| SimError::Parse { message: parse_message(text, &e) })?;
         plan.validate()?;
         Ok(plan)
     }
@@ -743,9 +745,42 @@ impl Plan {
     }
 }
 
+/// The TOML reader's error in one line: its line number, its message and the line it points
+/// at (at most 80 characters, control characters shown as `?`), where its own rendering spans
+/// several lines.
+fn parse_message(text: &str, e: &toml::de::Error) -> String {
+    let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+    let Some(before) = e.span().and_then(|span| text.get(..span.start)) else { return message };
+    let line_no = before.matches('\n').count() + 1;
+    let line = text.lines().nth(line_no - 1).unwrap_or_default().trim();
+    let shown: String = line.chars().take(80).map(|c| if c.is_control() { '?' } else { c }).collect();
+    format!("line {line_no}: {message}: `{shown}`")
+}
+
+/// Exactly three numbers: serde's fixed-size arrays let the TOML reader drop extra values
+/// silently (a `misalignment_deg` of four values was accepted).
+fn three_angles<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; 3]>::try_from(v.as_slice())
+        .map_err(|_| serde::de::Error::invalid_length(v.len(), &"3 angles, about x, y and z"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn misalignment_needs_exactly_three_angles() {
+        let paper = PAPER_PLAN_TOML;
+        assert!(paper.contains("misalignment_deg = [0.8, 1.2, 0.6]"));
+        for bad in ["[0.8, 1.2, 0.6, 0.1]", "[0.8, 1.2]", "[]"] {
+            let text = paper.replace("misalignment_deg = [0.8, 1.2, 0.6]", &format!("misalignment_deg = {bad}"));
+            let e = Plan::from_toml(&text).expect_err(bad).to_string();
+            assert!(e.contains("misalignment_deg") && e.contains("3 angles"), "{bad}: {e}");
+            assert!(!e.contains('\n'), "one line: {e}");
+        }
+        assert_eq!(Plan::from_toml(paper).unwrap().sensor.misalignment_deg, [0.8, 1.2, 0.6]);
+    }
 
     #[test]
     fn paper_plan_equals_its_documented_toml() {
