@@ -398,7 +398,7 @@ fn evaluate_loso_writes_per_fold_and_pooled_rows_and_refuses_missing_feature_col
     // The spread table: coverage beside the mean spread and its ratio to the RMSE, per row.
     let spread = std::fs::read_to_string(out.join("loso_spread.csv")).unwrap();
     let mut lines = spread.lines();
-    assert_eq!(lines.next().unwrap(), slipsense::pipeline::SPREAD_HEADER);
+    assert_eq!(lines.next().unwrap(), slipsense::report::results::SPREAD_HEADER);
     for line in lines.clone() {
         let v: Vec<f64> = line.rsplit(',').take(4).map(|x| x.parse().unwrap()).collect();
         let (ratio, mean_spread, coverage) = (v[1], v[2], v[3]);

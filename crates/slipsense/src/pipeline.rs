@@ -530,39 +530,11 @@ pub fn run_evaluate(
     let mut written = report::results::write_protocol(out, protocol, &results, seed, settings.overrides())?;
     if !protocol.is_paper() {
         let name = format!("{}_spread.csv", protocol.name());
-        write_spread_csv(&out.join(&name), &crate::eval::protocol::protocol_rows(&results))?;
+        report::results::write_spread_csv(&out.join(&name), &crate::eval::protocol::protocol_rows(&results))?;
         written.push_str(&format!(", {name}"));
     }
     let at_limit = results.iter().filter(|r| r.report.stop == crate::learn::Stop::MaxSteps).count();
     Ok(Evaluated { protocol, fits: results.len(), at_limit, written, warnings })
-}
-
-/// The header of a protocol's spread table (`loso_spread.csv`, ...).
-pub const SPREAD_HEADER: &str = "held_out,inputs,regressor,n_test,rmse_pp,coverage,mean_spread_pp,spread_rmse,flagged";
-
-/// Write a protocol's spread table: per held-out group and pooled, the coverage of
-/// `|error| <= 2 spread` beside the mean spread and its ratio to the RMSE (how sharp it is).
-fn write_spread_csv(path: &Path, rows: &[crate::eval::protocol::ProtocolRow]) -> Result<(), PipelineError> {
-    crate::util::write_atomic(path, |w| {
-        writeln!(w, "{SPREAD_HEADER}")?;
-        for r in rows {
-            let rmse = r.metrics.map_or(String::new(), |m| m.rmse_pp.to_string());
-            writeln!(
-                w,
-                "\"{}\",\"{}\",{},{},{rmse},{},{},{},{}",
-                r.held_out,
-                r.inputs.name(),
-                r.regressor.name(),
-                r.n_test,
-                r.coverage,
-                r.mean_spread_pp,
-                r.spread_rmse,
-                r.flagged
-            )?;
-        }
-        Ok(())
-    })
-    .map_err(|source| PipelineError::Output { what: "writing", path: path.to_path_buf(), source })
 }
 
 /// What `evaluate` runs: the protocol, its input sets and regressors (empty: the protocol's

@@ -273,6 +273,34 @@ pub fn write_protocol(
 pub const PROTOCOL_HEADER: &str =
     "held_out,inputs,regressor,n_train,n_test,nrms_pct,rmse_pp,nrms_sd_pct,nrms_rms_pct,coverage,flagged,seconds";
 
+/// The header of a protocol's spread table (`loso_spread.csv`, ...).
+pub const SPREAD_HEADER: &str = "held_out,inputs,regressor,n_test,rmse_pp,coverage,mean_spread_pp,spread_rmse,flagged";
+
+/// Write a protocol's spread table: per held-out group and pooled, the coverage of
+/// `|error| <= 2 spread` beside the mean spread and its ratio to the RMSE (how sharp it is).
+pub fn write_spread_csv(path: &Path, rows: &[ProtocolRow]) -> Result<(), ReportError> {
+    crate::util::write_atomic(path, |w| {
+        writeln!(w, "{SPREAD_HEADER}")?;
+        for r in rows {
+            let rmse = r.metrics.map_or(String::new(), |m| m.rmse_pp.to_string());
+            writeln!(
+                w,
+                "\"{}\",\"{}\",{},{},{rmse},{},{},{},{}",
+                r.held_out,
+                r.inputs.name(),
+                r.regressor.name(),
+                r.n_test,
+                r.coverage,
+                r.mean_spread_pp,
+                r.spread_rmse,
+                r.flagged
+            )?;
+        }
+        Ok(())
+    })
+    .map_err(io_err(path))
+}
+
 /// Write a generalisation protocol's CSV: one row per held-out group and one `pooled` row per
 /// input set and regressor. `coverage`: the fraction of rows with `|error| <= 2 spread`;
 /// `flagged`: the fraction flagged outside the training domain. Undefined metrics are empty.
