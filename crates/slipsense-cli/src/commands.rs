@@ -2,7 +2,7 @@
 //! library ([`slipsense::pipeline`] for the multi-recording and multi-fit work), and return the
 //! one-line summary.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
@@ -18,7 +18,7 @@ use slipsense::recording::Format;
 use slipsense::revolution::PreprocessConfig;
 use slipsense::samples::{InputSet, SampleSet};
 
-use crate::out::eline;
+use crate::out::{eline, output_path};
 use crate::progress::{fit_bar, Bars};
 
 /// The default seed of every command (printed, and stored with every result).
@@ -97,7 +97,9 @@ pub fn preprocess_config(sets: &[String]) -> Result<PreprocessConfig> {
 
 pub fn preprocess(a: PreprocessArgs) -> Result<String> {
     let cfg = preprocess_config(&a.set)?;
-    let summary = pipeline::preprocess(&a.inputs, a.channels.as_deref(), &cfg, &a.out, a.features, &Bars::new())?;
+    let inputs: Vec<&Path> = a.inputs.iter().map(PathBuf::as_path).chain(a.channels.as_deref()).collect();
+    let out = output_path(&a.out, &inputs)?;
+    let summary = pipeline::preprocess(&a.inputs, a.channels.as_deref(), &cfg, &out, a.features, &Bars::new())?;
     Ok(summary.to_string())
 }
 
@@ -200,7 +202,7 @@ pub fn train(a: TrainArgs) -> Result<String> {
             est.report.criterion
         );
     }
-    est.save(&a.out)?;
+    est.save(&output_path(&a.out, &[&a.samples])?)?;
     Ok(format!(
         "{} on {} ({} rows), {:?} after {} steps in {:.1} s, seed {}, written to {}",
         a.model.name(),
@@ -231,7 +233,7 @@ pub fn predict(a: PredictArgs) -> Result<String> {
     let est = Estimator::load(&a.model)?;
     let set = SampleSet::read(&a.samples)?;
     let pred = est.predict(&set).with_context(|| format!("{} on {}", a.model.display(), a.samples.display()))?;
-    campaign::write_predictions(&a.out, &set, &pred)?;
+    campaign::write_predictions(&output_path(&a.out, &[&a.model, &a.samples])?, &set, &pred)?;
     let n_ref = set.rows.iter().filter(|s| s.slip.is_some()).count();
     let extra = if n_ref == set.rows.len() && n_ref >= 2 {
         let y: Vec<f64> = set.rows.iter().filter_map(|s| s.slip).collect();

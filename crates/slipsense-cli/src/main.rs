@@ -63,6 +63,7 @@ fn main() -> ExitCode {
             *last = Some(format!("{msg}{at}"));
         }
     }));
+    remove_temporaries_on_signals();
     let cli = Cli::parse();
     let result = std::panic::catch_unwind(|| match cli.command {
         Command::Simulate(a) => commands::simulate(a),
@@ -76,8 +77,11 @@ fn main() -> ExitCode {
     });
     match result {
         Ok(Ok(summary)) => {
-            // `estimate` writes CSV on stdout and its summary on stderr.
-            if !summary.is_empty() {
+            // `estimate` writes CSV on stdout and its summary on stderr, as does a command whose
+            // output went to stdout (`--out -`).
+            if !summary.is_empty() && out::stdout_taken() {
+                eline!("{summary}");
+            } else if !summary.is_empty() {
                 if let Err(e) = out::out_line(&summary) {
                     if e.kind() != std::io::ErrorKind::BrokenPipe {
                         eline!("slipsense: error: writing to stdout: {e}");
@@ -104,6 +108,25 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// On SIGINT, SIGTERM or SIGHUP: remove the temporary files and folders of the writes in
+/// progress (a folder being moved into place finishes first), say so in one line, and exit with
+/// 128 + the signal's number, as a shell reports a killed command. The outputs are untouched:
+/// each is either the old one or the complete new one.
+fn remove_temporaries_on_signals() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(sig) = signals.forever().next() {
+            let removed = slipsense::util::remove_temporaries();
+            eline!("slipsense: interrupted by signal {sig}; {} temporary file(s) removed", removed.removed);
+            // `removed` is still held: no write can start a new temporary before the exit.
+            std::process::exit(128 + sig);
+        }
+    });
 }
 
 /// Join an error chain into one line, dropping causes already quoted by their parent.

@@ -34,6 +34,7 @@ use crate::report::{self, write_figure, Figure, Report};
 use crate::revolution::{Features, PreprocessConfig};
 use crate::samples::{InputSet, SampleSet};
 use crate::sim::{self, Plan, SimError};
+use crate::util::FolderOutput;
 
 /// Receives the progress of a long call (the CLI draws it as progress bars on stderr).
 pub trait Reporter: Sync {
@@ -158,12 +159,22 @@ from_area!(
     crate::report::ReportError
 );
 
-fn create_dir(dir: &Path) -> Result<(), PipelineError> {
-    std::fs::create_dir_all(dir).map_err(|source| PipelineError::Output {
+/// Write a folder output through a [`FolderOutput`]: `write` fills a temporary sibling folder,
+/// whose files are moved into `out` only once `write` succeeded, so a failed run leaves `out` as
+/// it was (and creates no folder).
+fn into_folder<T>(out: &Path, write: impl FnOnce(&Path) -> Result<T, PipelineError>) -> Result<T, PipelineError> {
+    let folder = FolderOutput::begin(out).map_err(|source| PipelineError::Output {
         what: "creating",
-        path: dir.to_path_buf(),
+        path: out.to_path_buf(),
         source,
-    })
+    })?;
+    let value = write(folder.dir())?;
+    folder.commit().map_err(|source| PipelineError::Output {
+        what: "moving into place",
+        path: out.to_path_buf(),
+        source,
+    })?;
+    Ok(value)
 }
 
 /// `paper` (the built-in Table I campaign) or a plan TOML file.
@@ -194,7 +205,16 @@ pub fn simulate(
     out: &Path,
     progress: &dyn Reporter,
 ) -> Result<Simulated, PipelineError> {
-    create_dir(out)?;
+    into_folder(out, |out| simulate_into(plan, seed, format, out, progress))
+}
+
+fn simulate_into(
+    plan: &Plan,
+    seed: u64,
+    format: Format,
+    out: &Path,
+    progress: &dyn Reporter,
+) -> Result<Simulated, PipelineError> {
     let specs = plan.runs();
     let stage = progress.stage("simulate", specs.len() as u64);
     let infos: Vec<(RunInfo, usize)> = specs
@@ -525,16 +545,17 @@ pub fn run_evaluate(
     progress: &dyn Reporter,
 ) -> Result<Evaluated, PipelineError> {
     let PreparedEvaluation { protocol, seed, set, jobs, settings, warnings } = prepared;
-    create_dir(out)?;
     let results = run_jobs_with(&set, &jobs, &settings, protocol.name(), progress)?;
-    let mut written = report::results::write_protocol(out, protocol, &results, seed, settings.overrides())?;
-    if !protocol.is_paper() {
-        let name = format!("{}_spread.csv", protocol.name());
-        report::results::write_spread_csv(&out.join(&name), &crate::eval::protocol::protocol_rows(&results))?;
-        written.push_str(&format!(", {name}"));
-    }
-    let at_limit = results.iter().filter(|r| r.report.stop == crate::learn::Stop::MaxSteps).count();
-    Ok(Evaluated { protocol, fits: results.len(), at_limit, written, warnings })
+    into_folder(out, |out| {
+        let mut written = report::results::write_protocol(out, protocol, &results, seed, settings.overrides())?;
+        if !protocol.is_paper() {
+            let name = format!("{}_spread.csv", protocol.name());
+            report::results::write_spread_csv(&out.join(&name), &crate::eval::protocol::protocol_rows(&results))?;
+            written.push_str(&format!(", {name}"));
+        }
+        let at_limit = results.iter().filter(|r| r.report.stop == crate::learn::Stop::MaxSteps).count();
+        Ok(Evaluated { protocol, fits: results.len(), at_limit, written, warnings })
+    })
 }
 
 /// What `evaluate` runs: the protocol, its input sets and regressors (empty: the protocol's
@@ -656,7 +677,17 @@ pub fn simulate_and_preprocess(
 /// and the report.
 pub fn reproduce(out: &Path, seed: u64, beyond: bool, progress: &dyn Reporter) -> Result<Reproduced, PipelineError> {
     let t0 = Instant::now();
-    create_dir(out)?;
+    let summary = into_folder(out, |dir| reproduce_into(dir, seed, beyond, t0, progress))?;
+    Ok(Reproduced { summary, seconds: t0.elapsed().as_secs_f64(), report: out.join("index.html") })
+}
+
+fn reproduce_into(
+    out: &Path,
+    seed: u64,
+    beyond: bool,
+    t0: Instant,
+    progress: &dyn Reporter,
+) -> Result<Summary, PipelineError> {
     let plan = Plan::paper();
     let cfg = PreprocessConfig::default();
     let (set, features, summary) = simulate_and_preprocess(&plan, seed, &cfg, progress)?;
@@ -697,7 +728,7 @@ pub fn reproduce(out: &Path, seed: u64, beyond: bool, progress: &dyn Reporter) -
     };
     let analysis = reproduce_figures(out, &plan, seed, &set, &features, &cfg)?;
     report::evaluation::write_reproduce(out, &inputs, &analysis)?;
-    Ok(Reproduced { summary, seconds: t0.elapsed().as_secs_f64(), report: out.join("index.html") })
+    Ok(summary)
 }
 
 /// The analysis figures of `reproduce`: the picked runs of `plan` are simulated again
@@ -820,7 +851,16 @@ pub fn analyze(
     out: &Path,
     progress: &dyn Reporter,
 ) -> Result<AnalysisFigures, PipelineError> {
-    create_dir(out)?;
+    into_folder(out, |out| analyze_into(inputs, channels, cfg, out, progress))
+}
+
+fn analyze_into(
+    inputs: &[PathBuf],
+    channels: Option<&Path>,
+    cfg: &PreprocessConfig,
+    out: &Path,
+    progress: &dyn Reporter,
+) -> Result<AnalysisFigures, PipelineError> {
     if let [path] = inputs {
         if is_samples_file(path) {
             let (set, extra) = SampleSet::read_with(path)?;

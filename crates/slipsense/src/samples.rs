@@ -427,8 +427,11 @@ pub fn sample_columns() -> Vec<String> {
     c
 }
 
-/// The samples file formats, by extension.
+/// The samples file formats, by extension; a device or FIFO (`--out -`) is CSV.
 fn samples_format(path: &Path) -> Result<bool, SampleError> {
+    if crate::util::is_stream(path) {
+        return Ok(false);
+    }
     match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
         Some("csv") => Ok(false),
         Some("parquet") | Some("pq") => Ok(true),
@@ -541,6 +544,10 @@ impl SampleSet {
     /// Write the sidecar `SAMPLES.csv.json` of the CSV `path` (atomically), or remove a stale
     /// one when the set records no config (so that it is read back as the defaults).
     fn write_sidecar(&self, path: &Path) -> Result<(), SampleError> {
+        if crate::util::is_stream(path) {
+            // a device or FIFO has no "beside": the CSV goes alone
+            return Ok(());
+        }
         let side = crate::config::sidecar_path(path);
         let io = |source| SampleError::Io { path: side.clone(), source };
         match &self.preprocess {

@@ -1,25 +1,123 @@
-//! Small helpers shared by every area: atomic file writes.
+//! Outputs that a failed run cannot damage (issue 10, "Campaign and output safety").
+//!
+//! - [`write_atomic`]: one file, written to a temporary sibling and renamed over its path only
+//!   once complete. A symlink is resolved and its target replaced; a path that exists and is not a
+//!   regular file (`/dev/stdout`, a FIFO) is written directly, since it cannot be renamed over.
+//! - [`FolderOutput`]: a whole folder (`simulate`, `evaluate`, `analyze`, `reproduce`), written
+//!   into a temporary sibling folder and moved into place by [`FolderOutput::commit`]. Into an
+//!   existing folder, the files it replaces are set aside first and put back if the move fails; a
+//!   run that fails before the commit leaves the folder as it was (and creates none).
+//! - Every temporary file and folder is registered while it exists, so that a signal handler (the
+//!   CLI's, on SIGINT and SIGTERM) can remove them with [`remove_temporaries`] before it exits.
 
 use std::fs;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
+
+/// The temporary files and folders that exist right now (see [`remove_temporaries`]).
+static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// The registry, also after a panic elsewhere poisoned it (it holds only paths).
+fn registry() -> MutexGuard<'static, Vec<PathBuf>> {
+    TEMPORARIES.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn register(path: &Path) {
+    registry().push(path.to_path_buf());
+}
+
+fn unregister_in(reg: &mut Vec<PathBuf>, path: &Path) {
+    if let Some(i) = reg.iter().rposition(|p| p == path) {
+        reg.swap_remove(i);
+    }
+}
+
+fn unregister(path: &Path) {
+    unregister_in(&mut registry(), path);
+}
+
+/// What [`remove_temporaries`] did; while it lives, no write can register (and so create) a new
+/// temporary, nor start or finish moving a folder into place.
+pub struct TemporariesRemoved {
+    /// How many temporary files and folders were removed.
+    pub removed: usize,
+    _held: MutexGuard<'static, Vec<PathBuf>>,
+}
+
+/// Remove every temporary file and folder that a write in progress has created, for a signal
+/// handler that is about to exit: keep the result alive until the process exits. A
+/// [`FolderOutput::commit`] in progress finishes first, so a folder is never left half-replaced.
+pub fn remove_temporaries() -> TemporariesRemoved {
+    let mut reg = registry();
+    let mut removed = 0;
+    for p in reg.drain(..) {
+        let ok = match fs::symlink_metadata(&p) {
+            Ok(m) if m.is_dir() => fs::remove_dir_all(&p).is_ok(),
+            Ok(_) => fs::remove_file(&p).is_ok(),
+            Err(_) => false,
+        };
+        removed += usize::from(ok);
+    }
+    TemporariesRemoved { removed, _held: reg }
+}
+
+/// Where a write to `path` goes: `path` itself, or the end of its chain of symlinks (at most 40
+/// links, as Linux's own limit), so that the link stays a link.
+fn resolve_links(path: &Path) -> io::Result<PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..40 {
+        match fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let target = fs::read_link(&p)?;
+                p = match p.parent() {
+                    Some(dir) if target.is_relative() => dir.join(target),
+                    _ => target,
+                };
+            }
+            _ => return Ok(p),
+        }
+    }
+    Err(io::Error::other(format!("{}: too many levels of symbolic links", path.display())))
+}
+
+/// Whether a write to `path` goes to a stream rather than a file: an existing device, FIFO or
+/// socket, or any path under `/dev` or `/proc`. `/dev/stdout` and its kind (`/proc/self/fd/1`)
+/// name an open stream whatever it points to (a pipe, a terminal, or a file the shell opened), so
+/// they are written directly, never renamed over.
+pub fn is_stream(path: &Path) -> bool {
+    path.starts_with("/dev")
+        || path.starts_with("/proc")
+        || fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir())
+}
 
 /// Write a file atomically: the bytes go to a temporary file in the same directory, which is
 /// renamed over `path` only once everything was written and synced. A failed run therefore never
-/// leaves a half-written file, and never replaces a good one.
+/// leaves a half-written file, and never replaces a good one. A symlink's target is replaced (the
+/// link stays); an existing path that is not a regular file (a device, a FIFO), and any path under
+/// `/dev` or `/proc` (`/dev/stdout`), is opened and written directly.
 pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
-    let tmp = temp_path(path);
+    if is_stream(path) {
+        let file = fs::OpenOptions::new().write(true).open(path)?;
+        let mut buf = io::BufWriter::with_capacity(1 << 20, file);
+        write(&mut buf)?;
+        return buf.flush();
+    }
+    let path = resolve_links(path)?;
+    let tmp = temp_path(&path);
+    register(&tmp);
     let result = (|| {
         let file = fs::File::create(&tmp)?;
         let mut buf = io::BufWriter::with_capacity(1 << 20, file);
         write(&mut buf)?;
         let file = buf.into_inner().map_err(|e| e.into_error())?;
         file.sync_all()?;
-        fs::rename(&tmp, path)
+        fs::rename(&tmp, &path)
     })();
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
     }
+    unregister(&tmp);
     result
 }
 
@@ -30,17 +128,156 @@ pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
 
 /// The temporary sibling of `path` used by [`write_atomic`]: `.NAME.PID.tmp`.
 pub fn temp_path(path: &Path) -> PathBuf {
+    sibling(path, "tmp")
+}
+
+/// `.NAME.PID.TAG` beside `path`.
+fn sibling(path: &Path, tag: &str) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = format!(".{name}.{}.tmp", std::process::id());
+    let tmp = format!(".{name}.{}.{tag}", std::process::id());
     match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir.join(tmp),
         _ => PathBuf::from(tmp),
     }
 }
 
+/// A folder output being written (see the module docs): write into [`FolderOutput::dir`], then
+/// [`FolderOutput::commit`]. Dropped without a commit (an error, a panic), it removes what it
+/// wrote and leaves the target as it was.
+#[derive(Debug)]
+pub struct FolderOutput {
+    target: PathBuf,
+    work: PathBuf,
+}
+
+impl FolderOutput {
+    /// Start writing the folder `target` (created on commit if it does not exist). Fails if
+    /// `target` exists and is not a folder, or the temporary sibling cannot be created.
+    pub fn begin(target: &Path) -> io::Result<FolderOutput> {
+        let target = resolve_links(target)?;
+        if let Ok(m) = fs::metadata(&target) {
+            if !m.is_dir() {
+                return Err(io::Error::other(format!("{} exists and is not a folder", target.display())));
+            }
+        }
+        if let Some(parent) = target.parent().filter(|p| !p.as_os_str().is_empty()) {
+            fs::create_dir_all(parent)?;
+        }
+        let work = sibling(&target, "tmp.d");
+        if fs::symlink_metadata(&work).is_ok() {
+            fs::remove_dir_all(&work)?;
+        }
+        fs::create_dir(&work)?;
+        register(&work);
+        Ok(FolderOutput { target, work })
+    }
+
+    /// The folder to write into (a temporary sibling of the target until [`FolderOutput::commit`]).
+    pub fn dir(&self) -> &Path {
+        &self.work
+    }
+
+    /// The folder the output ends up in.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Move what was written into the target. A new target is one rename. Into an existing
+    /// folder, each file is moved in after the file it replaces has been set aside; if a move
+    /// fails, every file moved so far is taken out again and every replaced file is put back, so
+    /// the folder is as it was. Files of the target that the output does not contain are kept.
+    pub fn commit(self) -> io::Result<()> {
+        // Signals wait for the registry, so a signal's clean-up never interrupts the moves.
+        let mut reg = registry();
+        if fs::symlink_metadata(&self.target).is_err() {
+            fs::rename(&self.work, &self.target)?;
+            unregister_in(&mut reg, &self.work);
+            return Ok(());
+        }
+        let backup = sibling(&self.target, "old.d");
+        if fs::symlink_metadata(&backup).is_ok() {
+            fs::remove_dir_all(&backup)?;
+        }
+        fs::create_dir(&backup)?;
+        let mut log = Vec::new();
+        let moved = merge_into(&self.work, &self.target, &backup, &mut log);
+        if moved.is_err() {
+            roll_back(&log);
+        }
+        let _ = fs::remove_dir_all(&backup);
+        moved
+    }
+}
+
+impl Drop for FolderOutput {
+    fn drop(&mut self) {
+        // After a commit the work folder is gone or holds only emptied sub-folders.
+        let _ = fs::remove_dir_all(&self.work);
+        unregister(&self.work);
+    }
+}
+
+/// One step of a commit into an existing folder, undone in reverse order by [`roll_back`].
+enum Step {
+    /// A new folder was created in the target.
+    Created(PathBuf),
+    /// A file was moved into the target at `.0`, after the file there went to `.1` (if any).
+    Moved(PathBuf, Option<PathBuf>),
+}
+
+/// Move the contents of `src` into `dst`, recursing into folders present in both; replaced
+/// files go to the same relative place under `backup`.
+fn merge_into(src: &Path, dst: &Path, backup: &Path, log: &mut Vec<Step>) -> io::Result<()> {
+    let mut entries: Vec<_> = fs::read_dir(src)?.collect::<Result<_, _>>()?;
+    entries.sort_by_key(|e| e.file_name());
+    for e in entries {
+        let (from, to, aside) = (e.path(), dst.join(e.file_name()), backup.join(e.file_name()));
+        let is_dir = e.file_type()?.is_dir();
+        match fs::symlink_metadata(&to) {
+            Ok(m) if is_dir && m.is_dir() => {
+                fs::create_dir(&aside)?;
+                merge_into(&from, &to, &aside, log)?;
+            }
+            Ok(_) => {
+                fs::rename(&to, &aside)?;
+                log.push(Step::Moved(to.clone(), Some(aside)));
+                fs::rename(&from, &to)?;
+            }
+            Err(_) => {
+                fs::rename(&from, &to)?;
+                log.push(if is_dir { Step::Created(to) } else { Step::Moved(to, None) });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Undo a partial commit: remove what was moved in and put back what it replaced.
+fn roll_back(log: &[Step]) {
+    for step in log.iter().rev() {
+        match step {
+            Step::Created(dir) => {
+                let _ = fs::remove_dir_all(dir);
+            }
+            Step::Moved(to, aside) => {
+                // `to` may still be the old file if the move in failed after setting it aside.
+                if let Some(aside) = aside {
+                    if fs::symlink_metadata(aside).is_ok() {
+                        let _ = fs::remove_file(to);
+                        let _ = fs::rename(aside, to);
+                    }
+                } else {
+                    let _ = fs::remove_file(to);
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::os::unix::fs::FileTypeExt;
 
     #[test]
     fn failed_write_leaves_the_old_file_and_no_temp() {
@@ -54,5 +291,108 @@ mod tests {
         assert!(r.is_err());
         assert_eq!(fs::read(&p).unwrap(), b"good");
         assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_symlink_stays_a_link_and_its_target_is_replaced() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("real.csv");
+        fs::write(&target, b"old").unwrap();
+        let link = dir.path().join("link.csv");
+        std::os::unix::fs::symlink("real.csv", &link).unwrap();
+        write_bytes_atomic(&link, b"new").unwrap();
+        assert!(fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert_eq!(fs::read(&target).unwrap(), b"new");
+    }
+
+    #[test]
+    fn a_fifo_is_written_directly() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("pipe");
+        let status = std::process::Command::new("mkfifo").arg(&fifo).status().unwrap();
+        assert!(status.success());
+        let reader = {
+            let fifo = fifo.clone();
+            std::thread::spawn(move || fs::read(fifo).unwrap())
+        };
+        write_bytes_atomic(&fifo, b"through the pipe").unwrap();
+        assert_eq!(reader.join().unwrap(), b"through the pipe");
+        assert!(fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    }
+
+    fn tree(dir: &Path) -> Vec<(String, Vec<u8>)> {
+        let mut out = Vec::new();
+        let mut stack = vec![dir.to_path_buf()];
+        while let Some(d) = stack.pop() {
+            for e in fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    stack.push(p);
+                } else {
+                    out.push((p.strip_prefix(dir).unwrap().display().to_string(), fs::read(&p).unwrap()));
+                }
+            }
+        }
+        out.sort();
+        out
+    }
+
+    #[test]
+    fn folder_output_into_a_new_folder_and_a_failed_one_creates_nothing() {
+        let root = tempfile::tempdir().unwrap();
+        let target = root.path().join("out");
+        let f = FolderOutput::begin(&target).unwrap();
+        fs::write(f.dir().join("a.csv"), b"1").unwrap();
+        drop(f); // failed before the commit
+        assert!(!target.exists());
+        assert_eq!(fs::read_dir(root.path()).unwrap().count(), 0);
+        let f = FolderOutput::begin(&target).unwrap();
+        fs::create_dir(f.dir().join("figures")).unwrap();
+        fs::write(f.dir().join("figures/x.svg"), b"svg").unwrap();
+        fs::write(f.dir().join("a.csv"), b"1").unwrap();
+        f.commit().unwrap();
+        assert_eq!(tree(&target), vec![("a.csv".into(), b"1".to_vec()), ("figures/x.svg".into(), b"svg".to_vec())]);
+        assert_eq!(fs::read_dir(root.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn folder_output_into_an_existing_folder_replaces_merges_and_rolls_back() {
+        let root = tempfile::tempdir().unwrap();
+        let target = root.path().join("camp");
+        fs::create_dir_all(target.join("figures")).unwrap();
+        fs::write(target.join("a.csv"), b"old a").unwrap();
+        fs::write(target.join("keep.txt"), b"mine").unwrap();
+        fs::write(target.join("figures/x.svg"), b"old x").unwrap();
+        let before = tree(&target);
+
+        let mut log = Vec::new();
+        let work = root.path().join("work");
+        let backup = root.path().join("backup");
+        fs::create_dir_all(work.join("figures")).unwrap();
+        fs::create_dir(&backup).unwrap();
+        fs::write(work.join("a.csv"), b"new a").unwrap();
+        fs::write(work.join("figures/y.svg"), b"new y").unwrap();
+        fs::write(work.join("new.csv"), b"n").unwrap();
+        merge_into(&work, &target, &backup, &mut log).unwrap();
+        assert_ne!(tree(&target), before);
+        roll_back(&log);
+        assert_eq!(tree(&target), before);
+
+        let f = FolderOutput::begin(&target).unwrap();
+        fs::write(f.dir().join("a.csv"), b"new a").unwrap();
+        fs::create_dir(f.dir().join("figures")).unwrap();
+        fs::write(f.dir().join("figures/y.svg"), b"new y").unwrap();
+        f.commit().unwrap();
+        assert_eq!(
+            tree(&target),
+            vec![
+                ("a.csv".into(), b"new a".to_vec()),
+                ("figures/x.svg".into(), b"old x".to_vec()),
+                ("figures/y.svg".into(), b"new y".to_vec()),
+                ("keep.txt".into(), b"mine".to_vec()),
+            ]
+        );
+        let names: Vec<_> = fs::read_dir(root.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names.len(), 3, "{names:?}"); // camp, work, backup: no temporaries left
     }
 }
