@@ -206,3 +206,33 @@ fn out_dash_is_stdout_and_out_equal_to_an_input_is_refused() {
     assert_eq!(o.status.code(), Some(1));
     assert_eq!(std::fs::read(&rec).unwrap(), before);
 }
+
+#[test]
+fn a_plan_id_that_the_plan_accepts_the_manifest_accepts_too() {
+    // issue 10, cause 8: data set 255 passed the plan check, then failed at the manifest after
+    // the recordings were written
+    let root = tempfile::tempdir().unwrap();
+    let plan = root.path().join("p.toml");
+    std::fs::write(&plan, SMALL.replace("id = 1", "id = 255")).unwrap();
+    let camp = root.path().join("camp");
+    let o = bin().arg("simulate").arg("--plan").arg(&plan).arg("--out").arg(&camp).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = root.path().join("s.csv");
+    let o = bin().arg("preprocess").arg(&camp).arg("--out").arg(&s).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read_to_string(&s).unwrap().lines().nth(1).unwrap().starts_with("ds255_30kmh_4020n,255,"));
+}
+
+#[test]
+fn a_plan_too_big_for_memory_is_refused_before_anything_is_written() {
+    let root = tempfile::tempdir().unwrap();
+    let plan = root.path().join("p.toml");
+    std::fs::write(&plan, SMALL.replace("speeds_kmh = [30.0, 60.0]", "speeds_kmh = [1e-9]")).unwrap();
+    let camp = root.path().join("camp");
+    let o = bin().arg("simulate").arg("--plan").arg(&plan).arg("--out").arg(&camp).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("of memory") && err.contains("nothing was simulated"), "{err}");
+    assert_eq!(err.lines().filter(|l| l.starts_with("slipsense: error")).count(), 1, "{err}");
+    assert!(!camp.exists());
+}

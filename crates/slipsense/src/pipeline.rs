@@ -138,6 +138,12 @@ pub enum PipelineError {
         /// The file.
         path: PathBuf,
     },
+    /// A plan that would need more memory or disk than there is ([`sim::cost`]).
+    #[error("{what}; nothing was simulated")]
+    TooCostly {
+        /// The estimate and the limit.
+        what: String,
+    },
 }
 
 /// `From` each area's error, through [`crate::Error`].
@@ -197,7 +203,9 @@ pub struct Simulated {
 }
 
 /// Simulate every run of `plan` with `seed` (in parallel; stage `simulate`), writing each
-/// recording in `format` and its truth file into `out`, then `manifest.toml`.
+/// recording in `format` and its truth file into `out`, then `manifest.toml`. A plan whose
+/// memory or disk estimate ([`sim::cost::PlanCost`]) is too large is refused first; the folder
+/// is written as a [`FolderOutput`], so a failure leaves `out` as it was.
 pub fn simulate(
     plan: &Plan,
     seed: u64,
@@ -205,6 +213,9 @@ pub fn simulate(
     out: &Path,
     progress: &dyn Reporter,
 ) -> Result<Simulated, PipelineError> {
+    plan.validate()?;
+    let cost = sim::cost::PlanCost::of(plan, format, rayon::current_num_threads());
+    cost.check(sim::cost::available_bytes(out)).map_err(|what| PipelineError::TooCostly { what })?;
     into_folder(out, |out| simulate_into(plan, seed, format, out, progress))
 }
 

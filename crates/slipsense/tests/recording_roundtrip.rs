@@ -190,9 +190,12 @@ fn manifest_round_trips_and_checks_ranges() {
     // The INTERFACES.md example parses.
     let ex = "[[run]]\nfile = \"ds1_60kmh_4020n.csv\"\ndataset = 1          # paper data set\nvx_kmh = 60.0\nfz_n = 4020.0\n";
     assert_eq!(Manifest::from_toml(ex, Path::new("m")).unwrap().runs.len(), 1);
-    // Ranges: dataset 1..=3 (3 in, 4 and 0 out); speed and load > 0.
+    // Ranges: dataset 1..=255 except 4, as a plan's ids (3, 5 and 255 in, 4 and 0 out); speed
+    // and load > 0.
     for (ds, vx, fz, ok) in [
         (3, 60.0, 4020.0, true),
+        (5, 60.0, 4020.0, true),
+        (255, 60.0, 4020.0, true),
         (4, 60.0, 4020.0, false),
         (0, 60.0, 4020.0, false),
         (1, 0.0, 4020.0, false),

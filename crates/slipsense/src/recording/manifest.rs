@@ -1,6 +1,7 @@
 //! The campaign manifest `manifest.toml` (INTERFACES.md, "Manifest"): one `[[run]]` table per
-//! recording, with its file (relative to the manifest), the paper's data set (METHOD.md §2: 1, 2
-//! or 3; 4 is the union and never a run's label) and the nominal belt speed and load.
+//! recording, with its file (relative to the manifest), its data set (the paper's are 1, 2 and 3,
+//! METHOD.md §2; 4 is their union and never a run's label; a plan's own data sets, such as the
+//! unseen conditions' 5 to 7, take any other id up to 255) and the nominal belt speed and load.
 //!
 //! ```toml
 //! [[run]]
@@ -10,7 +11,7 @@
 //! fz_n = 4020.0
 //! ```
 //!
-//! Valid ranges: `dataset` in 1..=3; `vx_kmh` and `fz_n` finite and > 0; `file` non-empty and
+//! Valid ranges: `dataset` in 1..=255 except 4 (the ids a plan accepts); `vx_kmh` and `fz_n` finite and > 0; `file` non-empty and
 //! unique within the manifest.
 
 use std::path::{Path, PathBuf};
@@ -23,7 +24,7 @@ use super::RecordingError;
 pub struct RunInfo {
     /// The recording's file name, relative to the manifest's directory.
     pub file: String,
-    /// The paper's data set, 1..=3.
+    /// The data set: the paper's 1..=3, or a plan's own id up to 255 (never 4).
     pub dataset: u8,
     /// Nominal belt speed, km/h (> 0).
     pub vx_kmh: f64,
@@ -80,8 +81,11 @@ impl Manifest {
             if r.file.trim().is_empty() {
                 return Err(bad(i, "empty file name".into()));
             }
-            if !(1..=3).contains(&r.dataset) {
-                return Err(bad(i, format!("{}: dataset {} (expected 1, 2 or 3)", r.file, r.dataset)));
+            if r.dataset == 0 || r.dataset == 4 {
+                return Err(bad(
+                    i,
+                    format!("{}: dataset {} (expected 1..=255 except 4, the union of 1-3)", r.file, r.dataset),
+                ));
             }
             if !(r.vx_kmh.is_finite() && r.vx_kmh > 0.0) {
                 return Err(bad(i, format!("{}: vx_kmh {} (expected > 0)", r.file, r.vx_kmh)));

@@ -93,6 +93,7 @@
 //! per purpose), so the same `(plan, spec, index, seed)` gives the same recording bit for bit on
 //! one platform, and runs can be simulated in any order or in parallel ([`simulate_all`]).
 
+pub mod cost;
 pub mod magic_formula;
 pub mod plan;
 pub mod rig;
