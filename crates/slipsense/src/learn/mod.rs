@@ -406,6 +406,13 @@ pub enum LearnError {
         /// The value predicted.
         value: f64,
     },
+    /// Slip labels that no fit should see: below -1 (a wheel turning backwards), or so large
+    /// that their sum or range overflows.
+    #[error("slip labels: {what}; nothing was fitted")]
+    BadLabels {
+        /// What is wrong, naming the row.
+        what: String,
+    },
     /// The samples lack an input the model needs.
     #[error("the model needs input {column}, which the samples lack")]
     MissingInput {

@@ -105,8 +105,13 @@ pub struct Estimator {
 }
 
 /// The target of every fit: each row's rig slip, or an error naming the first row without one.
+///
+/// Refused (issue 10, "values with physical ranges"): a slip below -1, which would need the wheel
+/// to turn backwards while the belt runs forward, and labels whose sum or range overflows (a
+/// finite 1e308 on every row), since every regressor sums or subtracts them.
 pub fn slip_targets(samples: &SampleSet, rows: &[usize]) -> Result<Vec<f64>, LearnError> {
-    rows.iter()
+    let y: Vec<f64> = rows
+        .iter()
         .map(|&i| {
             samples
                 .rows
@@ -114,7 +119,17 @@ pub fn slip_targets(samples: &SampleSet, rows: &[usize]) -> Result<Vec<f64>, Lea
                 .and_then(|s| s.slip)
                 .ok_or(LearnError::MissingInput { column: format!("slip (row {i})") })
         })
-        .collect()
+        .collect::<Result<_, _>>()?;
+    let bad = |what: String| Err(LearnError::BadLabels { what });
+    if let Some(k) = y.iter().position(|v| !v.is_finite() || *v < -1.0) {
+        let row = rows.get(k).copied().unwrap_or(k);
+        return bad(format!("row {row} has slip {:e}, below -1 or not finite", y[k]));
+    }
+    let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    if !(hi - lo).is_finite() || !y.iter().map(|v| v.abs()).sum::<f64>().is_finite() {
+        return bad(format!("they span {lo:e} to {hi:e} on {} rows, and their sum or range overflows", y.len()));
+    }
+    Ok(y)
 }
 
 /// The input matrix of `rows` for `inputs`, or an error naming a window column the samples lack
