@@ -165,6 +165,21 @@ fn label_counts<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>) -> (usize, us
 
 type XyCtx<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
+/// The largest axis bound drawn: plotters' tick search loops for ever on an infinite span (and
+/// 1e308 padded by 5 % is one), so finite values beyond it are refused (issue 10, cause 6).
+const MAX_AXIS: f64 = 1e100;
+
+/// `Err` naming the axis when `(lo, hi)` cannot be drawn: not finite, beyond [`MAX_AXIS`], or a
+/// span below 1e-9 of its magnitude (ticks closer than the floats there).
+fn drawable(label: &str, (lo, hi): (f64, f64)) -> Result<(), String> {
+    let m = lo.abs().max(hi.abs());
+    if lo.is_finite() && hi.is_finite() && hi > lo && m <= MAX_AXIS && hi - lo >= 1e-9 * m {
+        Ok(())
+    } else {
+        Err(format!("axis \"{label}\": values from {lo:e} to {hi:e} cannot be drawn"))
+    }
+}
+
 fn xy_context<'a, DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     x: &Axis,
@@ -172,6 +187,8 @@ fn xy_context<'a, DB: DrawingBackend>(
     (x0, x1): (f64, f64),
     (y0, y1): (f64, f64),
 ) -> Result<XyCtx<'a, DB>, String> {
+    drawable(&x.label, (x0, x1))?;
+    drawable(&y.label, (y0, y1))?;
     let (nx, ny) = label_counts(area);
     let mut chart = ChartBuilder::on(area)
         .margin(MARGIN)
@@ -678,6 +695,7 @@ fn with_color_bar<DB: DrawingBackend>(
     bar: &ColorBar,
     (lo, hi): (f64, f64),
 ) -> Result<DrawingArea<DB, Shift>, String> {
+    drawable(&bar.label, (lo, hi))?;
     let (w, _) = area.dim_in_pixel();
     let strip = BAR_STRIP.min(w / 3);
     let (main, side) = area.split_horizontally(w.saturating_sub(strip));
@@ -819,6 +837,7 @@ fn category_context<'a, DB: DrawingBackend>(
     names: &[String],
     (y0, y1): (f64, f64),
 ) -> Result<CatCtx<'a, DB>, String> {
+    drawable(&y.label, (y0, y1))?;
     let (_, ny) = label_counts(area);
     let mut chart = ChartBuilder::on(area)
         .margin(MARGIN)
