@@ -251,12 +251,12 @@ pub fn read(path: &Path, map: &ChannelMap) -> Result<Recording, RecordingError> 
     Ok(rec)
 }
 
+/// Each column's `value * scale + offset` ([`ChannelMap::apply`]; NaN marks an empty reference
+/// cell and stays NaN).
 fn scaled(mut t: table::Table, map: &ChannelMap) -> table::Table {
     for (slot, col) in t.cols.iter_mut().enumerate() {
-        let f = map.scale(table::slot_name(slot));
-        if let (Some(col), true) = (col, f != 1.0) {
-            // NaN marks an empty reference cell and stays NaN.
-            col.iter_mut().for_each(|x| *x *= f);
+        if let Some(col) = col {
+            map.apply(table::slot_name(slot), col);
         }
     }
     t

@@ -572,8 +572,9 @@ pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<Record
                     expected: tv.len(),
                 });
             }
-            let f = map.scale(names::T);
-            return Ok(if f == 1.0 { tv } else { tv.into_iter().map(|t| t * f).collect() });
+            let mut tv = tv;
+            map.apply(names::T, &mut tv);
+            return Ok(tv);
         }
         let inc = ch.props.get("wf_increment").copied();
         let start = ch.props.get("wf_start_offset").copied().unwrap_or(0.0);
@@ -599,9 +600,9 @@ pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<Record
     };
     let take = |slot: usize, values: &mut HashMap<usize, Vec<f64>>| -> Option<Vec<f64>> {
         let k = found[slot]?;
-        let v = values.remove(&k).unwrap_or_default();
-        let f = map.scale(slot_name(slot));
-        Some(if f == 1.0 { v } else { v.into_iter().map(|x| x * f).collect() })
+        let mut v = values.remove(&k).unwrap_or_default();
+        map.apply(slot_name(slot), &mut v);
+        Some(v)
     };
 
     let az_k = found[AZ].unwrap_or_default();

@@ -497,7 +497,7 @@ impl Plan {
     /// Parse and validate a plan. Unknown keys, wrong types and out-of-range values are errors
     /// that name the key and the value.
     pub fn from_toml(text: &str) -> Result<Plan, SimError> {
-        let plan: Plan = toml::from_str(text).map_err(|e| SimError::Parse { message: parse_message(text, &e) })?;
+        let plan: Plan = toml::from_str(text).map_err(|e| SimError::Parse { message: crate::util::toml_message(text, &e) })?;
         plan.validate()?;
         Ok(plan)
     }
@@ -743,18 +743,6 @@ impl Plan {
         }
         out
     }
-}
-
-/// The TOML reader's error in one line: its line number, its message and the line it points
-/// at (at most 80 characters, control characters shown as `?`), where its own rendering spans
-/// several lines.
-fn parse_message(text: &str, e: &toml::de::Error) -> String {
-    let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
-    let Some(before) = e.span().and_then(|span| text.get(..span.start)) else { return message };
-    let line_no = before.matches('\n').count() + 1;
-    let line = text.lines().nth(line_no - 1).unwrap_or_default().trim();
-    let shown: String = line.chars().take(80).map(|c| if c.is_control() { '?' } else { c }).collect();
-    format!("line {line_no}: {message}: `{shown}`")
 }
 
 /// Exactly three numbers: serde's fixed-size arrays let the TOML reader drop extra values
