@@ -70,6 +70,18 @@ pub struct PreprocessArgs {
     /// A channel map (TOML) for recordings whose channels have other names.
     #[arg(long)]
     channels: Option<PathBuf>,
+    /// The sample rate, Hz, of recordings without a t_s channel (sample i at i / rate; replaces
+    /// the channel map's [time] rate_hz).
+    #[arg(long, value_name = "HZ")]
+    rate: Option<f64>,
+    /// Nominal belt (vehicle) speed, km/h, of every run: written as vx_kmh, before the
+    /// manifest's and the rig channel's median. Without any, vx_kmh is left empty.
+    #[arg(long, value_name = "KMH")]
+    vx: Option<f64>,
+    /// Nominal load, N, of every run: written as fz_n, before the manifest's and the rig
+    /// channel's median. Without any, fz_n is left empty.
+    #[arg(long, value_name = "N")]
+    fz: Option<f64>,
     /// Also write the scalar features z_min, z_lp, z_tp, z_diff, patch_deg and patch_s as columns
     /// (the features input sets read them).
     #[arg(long)]
@@ -97,7 +109,9 @@ pub fn preprocess_config(sets: &[String]) -> Result<PreprocessConfig> {
 
 pub fn preprocess(a: PreprocessArgs) -> Result<String> {
     let cfg = preprocess_config(&a.set)?;
-    let summary = pipeline::preprocess(&a.inputs, a.channels.as_deref(), &cfg, &a.out, a.features, &Bars::new())?;
+    let sources =
+        pipeline::Sources { vx_kmh: a.vx, fz_n: a.fz, ..pipeline::Sources::load(a.channels.as_deref(), a.rate)? };
+    let summary = pipeline::preprocess(&a.inputs, &sources, &cfg, &a.out, a.features, &Bars::new())?;
     Ok(summary.to_string())
 }
 

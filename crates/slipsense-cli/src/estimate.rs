@@ -11,6 +11,7 @@ use slipsense::learn::model::Estimator;
 use slipsense::online::{Block, Estimate, OnlineEstimator};
 use slipsense::recording::{self, ChannelMap};
 use slipsense::revolution::RunMeta;
+use slipsense::samples::{Axis, InputSet};
 
 use crate::out::eline;
 
@@ -40,6 +41,10 @@ pub struct EstimateArgs {
     /// A channel map (TOML) for inputs whose channels have other names.
     #[arg(long)]
     channels: Option<PathBuf>,
+    /// The sample rate, Hz, of an input without a t_s channel (sample i at i / rate; replaces
+    /// the channel map's [time] rate_hz).
+    #[arg(long, value_name = "HZ")]
+    rate: Option<f64>,
 }
 
 /// One output row; NaN is written as an empty field.
@@ -58,12 +63,13 @@ fn write_row(out: &mut impl Write, e: &Estimate) -> std::io::Result<()> {
     )
 }
 
-/// The raw channels of the rows gathered for the next block.
+/// The raw channels of the rows gathered for the next block (`None`: the input has no such
+/// column).
 #[derive(Default)]
 struct Rows {
     t: Vec<f64>,
-    ax: Vec<f64>,
-    ay: Vec<f64>,
+    ax: Option<Vec<f64>>,
+    ay: Option<Vec<f64>>,
     az: Vec<f64>,
     angle: Option<Vec<f64>>,
 }
@@ -75,16 +81,20 @@ impl Rows {
 
     fn clear(&mut self) {
         self.t.clear();
-        self.ax.clear();
-        self.ay.clear();
         self.az.clear();
-        if let Some(a) = self.angle.as_mut() {
-            a.clear();
+        for v in [&mut self.ax, &mut self.ay, &mut self.angle].into_iter().flatten() {
+            v.clear();
         }
     }
 
     fn block(&self) -> Block<'_> {
-        Block { t_s: &self.t, ax_g: &self.ax, ay_g: &self.ay, az_g: &self.az, angle_deg: self.angle.as_deref() }
+        Block {
+            t_s: &self.t,
+            ax_g: self.ax.as_deref(),
+            ay_g: self.ay.as_deref(),
+            az_g: &self.az,
+            angle_deg: self.angle.as_deref(),
+        }
     }
 }
 
@@ -92,10 +102,7 @@ impl Rows {
 /// stderr, so that stdout is the CSV alone).
 pub fn estimate(a: EstimateArgs) -> Result<String> {
     let model = Estimator::load(&a.model).with_context(|| format!("model {}", a.model.display()))?;
-    let map = match &a.channels {
-        Some(p) => ChannelMap::load(p)?,
-        None => ChannelMap::default(),
-    };
+    let map = slipsense::pipeline::Sources::load(a.channels.as_deref(), a.rate)?.map;
     let run = if a.input == "-" {
         "stdin".to_string()
     } else {
@@ -124,16 +131,18 @@ pub fn estimate(a: EstimateArgs) -> Result<String> {
     } else {
         let path = PathBuf::from(&a.input);
         let rec = recording::read(&path, &map)?;
+        // Refused before any row goes out: the model reads an axis the recording lacks.
+        if let Some(channel) = missing_axis(est.model().inputs, rec.ax_g.is_some(), rec.ay_g.is_some()) {
+            bail!(
+                "{}: the model ({} inputs) needs channel {channel}, which the recording lacks",
+                path.display(),
+                est.model().inputs.name()
+            );
+        }
         n_rows = rec.t_s.len();
         for start in (0..n_rows).step_by(1 << 16) {
             let r = start..(start + (1 << 16)).min(n_rows);
-            let block = Block {
-                t_s: &rec.t_s[r.clone()],
-                ax_g: &rec.ax_g[r.clone()],
-                ay_g: &rec.ay_g[r.clone()],
-                az_g: &rec.az_g[r.clone()],
-                angle_deg: rec.angle_deg.as_ref().map(|v| &v[r.clone()]),
-            };
+            let block = Block::of(&rec, r).context("block outside the recording")?;
             let mut it = est.push(&block).with_context(|| format!("{}", path.display()))?;
             emit(&mut it, &mut out)?;
         }
@@ -162,13 +171,30 @@ fn stream_csv<R: Read>(
     }
     let names: Vec<&str> = line.trim_end().split(',').collect();
     let find = |c: &str| names.iter().position(|n| map.canonical(n) == Some(c));
-    let col = |c: &'static str| find(c).with_context(|| format!("stdin: header has no {c} column"));
-    let cols = [col("t_s")?, col("ax_g")?, col("ay_g")?, col("az_g")?];
-    let scale = [1.0, map.scale("ax_g"), map.scale("ay_g"), map.scale("az_g")];
-    let angle_col = find("angle_deg");
-    let angle_scale = map.scale("angle_deg");
+    let missing = |c: &str| anyhow::anyhow!("stdin: header has no {c} column");
+    let t_col = match (find("t_s"), map.rate_hz()) {
+        (Some(c), _) => Some(c),
+        (None, Some(_)) => None,
+        (None, None) => return Err(missing("t_s (and no --rate)")),
+    };
+    let cols = Columns {
+        t: t_col,
+        ax: find("ax_g"),
+        ay: find("ay_g"),
+        az: find("az_g").ok_or_else(|| missing("az_g"))?,
+        angle: find("angle_deg"),
+    };
+    let inputs = est.model().inputs;
+    if let Some(channel) = missing_axis(inputs, cols.ax.is_some(), cols.ay.is_some()) {
+        bail!("stdin: the model ({} inputs) needs channel {channel}, which the header lacks", inputs.name());
+    }
     let n_cols = names.len();
-    let mut rows = Rows { angle: angle_col.map(|_| Vec::new()), ..Rows::default() };
+    let mut rows = Rows {
+        ax: cols.ax.map(|_| Vec::new()),
+        ay: cols.ay.map(|_| Vec::new()),
+        angle: cols.angle.map(|_| Vec::new()),
+        ..Rows::default()
+    };
     let mut last_t = f64::NEG_INFINITY;
     let (mut n_rows, mut n_bad) = (0usize, 0usize);
     let mut row = 1usize; // the header is row 1
@@ -179,15 +205,17 @@ fn stream_csv<R: Read>(
             row += 1;
             let text = line.trim_end_matches(['\n', '\r']);
             if !text.trim().is_empty() {
-                match parse_row(text, n_cols, &cols, &scale, angle_col.map(|c| (c, angle_scale)), last_t) {
-                    Ok((v, angle)) => {
-                        last_t = v[0];
-                        rows.t.push(v[0]);
-                        rows.ax.push(v[1]);
-                        rows.ay.push(v[2]);
-                        rows.az.push(v[3]);
-                        if let (Some(a), Some(x)) = (rows.angle.as_mut(), angle) {
-                            a.push(x);
+                // Without a time column, data row k (counting bad rows too) is at k / rate.
+                let t_rate = map.rate_hz().map(|r| (row - 2) as f64 / r);
+                match parse_row(text, n_cols, &cols, map, t_rate, last_t) {
+                    Ok(v) => {
+                        last_t = v.t;
+                        rows.t.push(v.t);
+                        rows.az.push(v.az);
+                        for (dst, x) in [(&mut rows.ax, v.ax), (&mut rows.ay, v.ay), (&mut rows.angle, v.angle)] {
+                            if let (Some(d), Some(x)) = (dst.as_mut(), x) {
+                                d.push(x);
+                            }
                         }
                         n_rows += 1;
                     }
@@ -217,37 +245,67 @@ fn stream_csv<R: Read>(
     }
 }
 
-/// One data row: `[t, ax, ay, az]` (scaled as the map says) and the angle, or what is wrong.
+/// The input columns of the canonical channels (`None`: absent; `t` absent with a rate).
+struct Columns {
+    t: Option<usize>,
+    ax: Option<usize>,
+    ay: Option<usize>,
+    az: usize,
+    angle: Option<usize>,
+}
+
+/// One data row's values, after the channel map's scale and offset.
+struct RowValues {
+    t: f64,
+    ax: Option<f64>,
+    ay: Option<f64>,
+    az: f64,
+    angle: Option<f64>,
+}
+
+/// One data row (scaled as the map says; `t_rate` is the row's time when the input has no time
+/// column), or what is wrong.
 fn parse_row(
     text: &str,
     n_cols: usize,
-    cols: &[usize; 4],
-    scale: &[f64; 4],
-    angle: Option<(usize, f64)>,
+    cols: &Columns,
+    map: &ChannelMap,
+    t_rate: Option<f64>,
     last_t: f64,
-) -> Result<([f64; 4], Option<f64>), String> {
+) -> Result<RowValues, String> {
     let fields: Vec<&str> = text.split(',').collect();
     if fields.len() != n_cols {
         return Err(format!("{} fields, the header has {n_cols}", fields.len()));
     }
     let num = |i: usize, name: &str| -> Result<f64, String> {
         let f = fields.get(i).map(|s| s.trim()).unwrap_or("");
-        f.parse::<f64>().map_err(|_| format!("{name} {f:?} is not a number"))
+        f.parse::<f64>().map(|v| map.apply_one(name, v)).map_err(|_| format!("{name} {f:?} is not a number"))
     };
-    let names = ["t_s", "ax_g", "ay_g", "az_g"];
-    let mut v = [0.0; 4];
-    for k in 0..4 {
-        v[k] = num(cols[k], names[k])? * scale[k];
-    }
-    if !v[0].is_finite() {
-        return Err(format!("t_s {} is not finite", v[0]));
-    }
-    if v[0] <= last_t {
-        return Err(format!("t_s {} does not increase (previous {last_t})", v[0]));
-    }
-    let a = match angle {
-        Some((c, s)) => Some(num(c, "angle_deg")? * s),
-        None => None,
+    let opt = |c: Option<usize>, name: &str| c.map(|c| num(c, name)).transpose();
+    let t = match cols.t {
+        Some(c) => num(c, "t_s")?,
+        None => t_rate.unwrap_or(f64::NAN),
     };
-    Ok((v, a))
+    let v = RowValues {
+        t,
+        ax: opt(cols.ax, "ax_g")?,
+        ay: opt(cols.ay, "ay_g")?,
+        az: num(cols.az, "az_g")?,
+        angle: opt(cols.angle, "angle_deg")?,
+    };
+    if !v.t.is_finite() {
+        return Err(format!("t_s {} is not finite", v.t));
+    }
+    if v.t <= last_t {
+        return Err(format!("t_s {} does not increase (previous {last_t})", v.t));
+    }
+    Ok(v)
+}
+
+/// The first accelerometer channel that `inputs` reads and the input lacks.
+fn missing_axis(inputs: InputSet, has_ax: bool, has_ay: bool) -> Option<&'static str> {
+    [(Axis::X, has_ax, "ax_g"), (Axis::Y, has_ay, "ay_g")]
+        .into_iter()
+        .find(|&(axis, has, _)| !has && inputs.reads_axis(axis))
+        .map(|(_, _, channel)| channel)
 }

@@ -247,7 +247,8 @@ impl<'a> CurveMaker<'a> {
     }
 
     /// The curve of one revolution, given its sample and patch; `Ok(None)` when its stretch of
-    /// the recording holds a gap or a non-finite value, or is too short to filter.
+    /// the recording holds a gap or a non-finite value, or is too short to filter, or the
+    /// recording lacks `ax_g` or `ay_g`.
     pub fn curve(&self, s: &Sample, p: &Patch) -> Result<Option<RevolutionCurve>, AnalysisError> {
         let rec = self.rec;
         let t = &rec.t_s;
@@ -259,8 +260,9 @@ impl<'a> CurveMaker<'a> {
         let reach = 180.0 / rate + 90.0 / rate;
         let i0 = t.partition_point(|&v| v < t_c - reach);
         let i1 = t.partition_point(|&v| v <= t_c + reach);
+        // The curves show all three axes: a recording without ax_g or ay_g has none.
         let (Some(ts), Some(ax), Some(ay), Some(az)) =
-            (t.get(i0..i1), rec.ax_g.get(i0..i1), rec.ay_g.get(i0..i1), rec.az_g.get(i0..i1))
+            (t.get(i0..i1), rec.ax_g.as_ref().and_then(|v| v.get(i0..i1)), rec.ay_g.as_ref().and_then(|v| v.get(i0..i1)), rec.az_g.get(i0..i1))
         else {
             return Ok(None);
         };

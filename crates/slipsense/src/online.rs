@@ -110,14 +110,15 @@ const DRAIN_AT: usize = 1 << 15;
 
 /// A block of raw samples, in time order: the channels of a recording (INTERFACES.md), all of
 /// the same length. A block may hold any number of samples, and a stream any number of blocks.
+/// `ax_g`, `ay_g` and `angle_deg` are each present in every block of a stream or in none.
 #[derive(Debug, Clone, Copy)]
 pub struct Block<'a> {
     /// DAQ times, s, strictly increasing across blocks.
     pub t_s: &'a [f64],
-    /// Circumferential acceleration, g.
-    pub ax_g: &'a [f64],
-    /// Lateral acceleration, g.
-    pub ay_g: &'a [f64],
+    /// Circumferential acceleration, g; `None` without that axis (its window values are NaN).
+    pub ax_g: Option<&'a [f64]>,
+    /// Lateral acceleration, g; `None` without that axis (its window values are NaN).
+    pub ay_g: Option<&'a [f64]>,
     /// Radial acceleration, g.
     pub az_g: &'a [f64],
     /// Encoder angle, deg; `None` without an encoder (then for the whole stream).
@@ -127,16 +128,18 @@ pub struct Block<'a> {
 impl<'a> Block<'a> {
     /// The samples `r` of a recording in memory; `None` when `r` lies outside it.
     pub fn of(rec: &'a Recording, r: std::ops::Range<usize>) -> Option<Block<'a>> {
-        let angle_deg = match rec.angle_deg.as_deref() {
-            Some(a) => Some(a.get(r.clone())?),
-            None => None,
+        let part = |v: Option<&'a Vec<f64>>| -> Option<Option<&'a [f64]>> {
+            match v {
+                Some(v) => Some(Some(v.get(r.clone())?)),
+                None => Some(None),
+            }
         };
         Some(Block {
             t_s: rec.t_s.get(r.clone())?,
-            ax_g: rec.ax_g.get(r.clone())?,
-            ay_g: rec.ay_g.get(r.clone())?,
+            ax_g: part(rec.ax_g.as_ref())?,
+            ay_g: part(rec.ay_g.as_ref())?,
+            angle_deg: part(rec.angle_deg.as_ref())?,
             az_g: rec.az_g.get(r)?,
-            angle_deg,
         })
     }
 }
@@ -231,6 +234,14 @@ pub enum OnlineError {
     EncoderPresence {
         /// First sample of the block.
         start: usize,
+    },
+    /// An accelerometer axis appeared or disappeared mid-stream.
+    #[error("block starting at sample {start}: {channel} present in some blocks and not in others")]
+    AxisPresence {
+        /// First sample of the block.
+        start: usize,
+        /// The axis.
+        channel: &'static str,
     },
     /// A time is non-finite.
     #[error("sample {index}: non-finite time {value}")]
@@ -335,6 +346,8 @@ pub struct OnlinePreprocessor {
     meta: RunMeta,
     run: String,
     has_encoder: Option<bool>,
+    /// Which of `ax_g`, `ay_g`, `az_g` the stream carries (set by its first block; az always).
+    axes: Option<[bool; 3]>,
     n_in: usize,
     last_t: Option<f64>,
     buf: Buffer,
@@ -404,6 +417,7 @@ impl OnlinePreprocessor {
             meta,
             run,
             has_encoder: None,
+            axes: None,
             n_in: 0,
             last_t: None,
             buf: Buffer::default(),
@@ -483,9 +497,10 @@ impl OnlinePreprocessor {
     pub fn push(&mut self, block: &Block) -> Result<(), OnlineError> {
         let n = block.t_s.len();
         let start = self.n_in;
-        for (channel, len) in [("ax_g", block.ax_g.len()), ("ay_g", block.ay_g.len()), ("az_g", block.az_g.len())]
+        for (channel, len) in [("ax_g", block.ax_g), ("ay_g", block.ay_g), ("az_g", Some(block.az_g))]
             .into_iter()
-            .chain(block.angle_deg.map(|a| ("angle_deg", a.len())))
+            .chain([("angle_deg", block.angle_deg)])
+            .filter_map(|(c, v)| v.map(|v| (c, v.len())))
         {
             if len != n {
                 return Err(OnlineError::BlockLength { start, channel, len, expected: n });
@@ -498,6 +513,15 @@ impl OnlinePreprocessor {
             None => self.has_encoder = Some(block.angle_deg.is_some()),
             Some(e) if e != block.angle_deg.is_some() => return Err(OnlineError::EncoderPresence { start }),
             _ => {}
+        }
+        let axes = [block.ax_g.is_some(), block.ay_g.is_some(), true];
+        match self.axes {
+            None => self.axes = Some(axes),
+            Some(known) => {
+                if let Some(k) = (0..2).find(|&k| known[k] != axes[k]) {
+                    return Err(OnlineError::AxisPresence { start, channel: ["ax_g", "ay_g"][k] });
+                }
+            }
         }
         if self.finished {
             return Ok(());
@@ -518,8 +542,13 @@ impl OnlinePreprocessor {
             self.last_t = Some(v);
         }
         self.buf.t.extend_from_slice(&block.t_s[..take]);
-        self.buf.raw[0].extend_from_slice(&block.ax_g[..take]);
-        self.buf.raw[1].extend_from_slice(&block.ay_g[..take]);
+        // An absent axis keeps an empty raw vector.
+        if let Some(ax) = block.ax_g {
+            self.buf.raw[0].extend_from_slice(&ax[..take]);
+        }
+        if let Some(ay) = block.ay_g {
+            self.buf.raw[1].extend_from_slice(&ay[..take]);
+        }
         self.buf.raw[2].extend_from_slice(&block.az_g[..take]);
         if let Some(a) = block.angle_deg {
             self.buf.angle.extend_from_slice(&a[..take]);
@@ -573,12 +602,17 @@ impl OnlinePreprocessor {
             self.pre = Some(Preprocessor::new(&self.cfg, cal)?);
             from = self.buf.base;
         }
-        // Every per-sample vector as long as the raw ones (filled in by the steps).
+        // Every per-sample vector as long as the raw ones (filled in by the steps); an absent
+        // axis's filtered values stay NaN, so its window values are NaN.
         let n = self.buf.t.len();
-        for v in
-            [&mut self.buf.unwrapped, &mut self.buf.theta].into_iter().chain(&mut self.buf.fwd).chain(&mut self.buf.zp)
-        {
+        for v in [&mut self.buf.unwrapped, &mut self.buf.theta] {
             v.resize(n, 0.0);
+        }
+        let present = self.present();
+        for (c, (f, z)) in self.buf.fwd.iter_mut().zip(self.buf.zp.iter_mut()).enumerate() {
+            let fill = if present[c] { 0.0 } else { f64::NAN };
+            f.resize(n, fill);
+            z.resize(n, fill);
         }
         for i in from..self.n_in {
             self.ingest(i)?;
@@ -596,6 +630,11 @@ impl OnlinePreprocessor {
         Ok(())
     }
 
+    /// Which axes the stream carries (all three until the first block says).
+    fn present(&self) -> [bool; 3] {
+        self.axes.unwrap_or([true; 3])
+    }
+
     fn dt(&self) -> f64 {
         self.pre.as_ref().map_or(f64::NAN, |p| p.calibration().dt)
     }
@@ -603,7 +642,10 @@ impl OnlinePreprocessor {
     /// One raw sample through segmentation, clipping, the encoder and the forward pass.
     fn ingest(&mut self, i: usize) -> Result<(), OnlineError> {
         let k = i - self.buf.base;
-        let x = [self.buf.raw[0][k], self.buf.raw[1][k], self.buf.raw[2][k]];
+        // An absent axis reads as az once more, as in batch: validity and clipping are the
+        // present axes'.
+        let z = self.buf.raw[2][k];
+        let x = [self.buf.raw[0].get(k).copied().unwrap_or(z), self.buf.raw[1].get(k).copied().unwrap_or(z), z];
         let ang = self.buf.angle.get(k).copied();
         let ok = x.iter().all(|v| v.is_finite()) && ang.is_none_or(f64::is_finite);
         let gap_dt = self.dt() * self.cfg.gap_factor;
@@ -680,7 +722,8 @@ impl OnlinePreprocessor {
         self.seg = Some(s);
         let head_end = ka + self.padlen + 1;
         let sos = self.sos().to_vec();
-        for c in 0..3 {
+        let present = self.present();
+        for c in (0..3).filter(|&c| present[c]) {
             self.fstate[c] = dsp::forward_state_at_start(&sos, &self.buf.raw[c][ka..head_end])?;
         }
         self.fwd_done = s.a;
@@ -708,7 +751,8 @@ impl OnlinePreprocessor {
         let (a, b) = (from - self.buf.base, to - self.buf.base);
         let Some(pre) = self.pre.as_ref() else { return };
         let sos = &pre.calibration().sos;
-        for c in 0..3 {
+        let present = self.present();
+        for c in (0..3).filter(|&c| present[c]) {
             let (raw, fwd) = (&self.buf.raw[c], &mut self.buf.fwd[c]);
             fwd[a..b].copy_from_slice(&raw[a..b]);
             dsp::sosfilt_in_place(sos, &mut self.fstate[c], &mut fwd[a..b]);
@@ -738,7 +782,8 @@ impl OnlinePreprocessor {
         let sos = &pre.calibration().sos;
         let stop = end.unwrap_or(self.fwd_done);
         let (a, e, z) = (from - base, stop - base, to - base);
-        for c in 0..3 {
+        let present = self.axes.unwrap_or([true; 3]);
+        for c in (0..3).filter(|&c| present[c]) {
             self.tmp.clear();
             self.tmp.extend_from_slice(&self.buf.fwd[c][a..e]);
             let start = match end {
@@ -1463,6 +1508,11 @@ impl OnlineEstimator {
     pub fn with_meta(model: Estimator, meta: RunMeta) -> Result<OnlineEstimator, OnlineError> {
         let pre = OnlinePreprocessor::new(&model.preprocess, meta)?;
         Ok(OnlineEstimator { model, pre, out: VecDeque::new() })
+    }
+
+    /// The model applied.
+    pub fn model(&self) -> &Estimator {
+        &self.model
     }
 
     /// The pre-processing underneath (margin, calibration, edge count).

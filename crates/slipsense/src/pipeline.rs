@@ -229,20 +229,66 @@ pub struct Loaded {
     pub processed: Vec<campaign::Processed>,
 }
 
+/// How recordings are read (issue 9, "Recordings without a rig"): the channel map, and the
+/// nominal belt speed and load of every run, given on the command line (`--vx`, `--fz`).
+///
+/// A run's nominal speed (and likewise its load) is, in order: the one given here, the
+/// manifest's, the median of the recording's rig channel, or none (an empty `vx_kmh` cell in
+/// the samples; road data).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Sources {
+    /// The channel map (identity by default).
+    pub map: ChannelMap,
+    /// Nominal belt speed, km/h, for every run (finite, > 0); `None`: from the manifest or rig.
+    pub vx_kmh: Option<f64>,
+    /// Nominal load, N, for every run (finite, > 0); `None`: from the manifest or rig.
+    pub fz_n: Option<f64>,
+}
+
+impl Sources {
+    /// The channel map file `channels` (identity if `None`) with the sample rate `rate_hz`, if
+    /// given, replacing the map's ([`ChannelMap::with_rate_hz`]).
+    pub fn load(channels: Option<&Path>, rate_hz: Option<f64>) -> Result<Sources, PipelineError> {
+        let map = match channels {
+            Some(p) => ChannelMap::load(p)?,
+            None => ChannelMap::default(),
+        };
+        let map = match rate_hz {
+            Some(r) => map.with_rate_hz(r).map_err(|_| PipelineError::Usage {
+                what: format!("--rate {r}: a sample rate must be finite and > 0"),
+            })?,
+            None => map,
+        };
+        Ok(Sources { map, vx_kmh: None, fz_n: None })
+    }
+
+    /// Check the nominal values (finite, > 0), naming the option.
+    pub fn check(&self) -> Result<(), PipelineError> {
+        for (name, v) in [("--vx", self.vx_kmh), ("--fz", self.fz_n)] {
+            if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(PipelineError::Usage { what: format!("{name} {v}: expected a finite value > 0") });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Read and pre-process with `cfg` every recording of `inputs` (directories or files, as
-/// [`campaign::resolve_inputs`]) in parallel (stage `preprocess`), reading channels through the
-/// channel map `channels` (TOML) if given.
+/// [`campaign::resolve_inputs`]) in parallel (stage `preprocess`), reading channels through
+/// `sources`' channel map and taking its nominal speed and load ([`Sources`]).
 pub fn read_and_process(
     inputs: &[PathBuf],
-    channels: Option<&Path>,
+    sources: &Sources,
     cfg: &PreprocessConfig,
     progress: &dyn Reporter,
 ) -> Result<Loaded, PipelineError> {
-    let map = match channels {
-        Some(p) => ChannelMap::load(p)?,
-        None => ChannelMap::default(),
-    };
-    let inputs = campaign::resolve_inputs(inputs)?;
+    sources.check()?;
+    let map = sources.map.clone();
+    let mut inputs = campaign::resolve_inputs(inputs)?;
+    for input in &mut inputs {
+        input.meta.vx_kmh = sources.vx_kmh.or(input.meta.vx_kmh);
+        input.meta.fz_n = sources.fz_n.or(input.meta.fz_n);
+    }
     cfg.validate()?;
     let stage = progress.stage("preprocess", inputs.len() as u64);
     let results = inputs
@@ -264,13 +310,13 @@ pub fn read_and_process(
 /// complete revolution.
 pub fn preprocess(
     inputs: &[PathBuf],
-    channels: Option<&Path>,
+    sources: &Sources,
     cfg: &PreprocessConfig,
     out: &Path,
     features: bool,
     progress: &dyn Reporter,
 ) -> Result<Summary, PipelineError> {
-    let loaded = read_and_process(inputs, channels, cfg, progress)?;
+    let loaded = read_and_process(inputs, sources, cfg, progress)?;
     let (set, feats, summary) = campaign::combine(loaded.processed, &loaded.cfg);
     if set.rows.is_empty() {
         return Err(PipelineError::NoRevolution { summary });
@@ -475,6 +521,7 @@ pub fn prepare_evaluate(
     let default: &[InputSet] = if protocol.is_paper() { &InputSet::ALL } else { &InputSet::EVERY };
     let mut inputs = if request.inputs.is_empty() { default.to_vec() } else { request.inputs.clone() };
     let set = SampleSet::read(samples)?;
+    check_labels(&set, samples, protocol)?;
     // An input set the samples cannot feed: refused when named, left out (with a warning) when
     // it came with the default.
     let lacking = |i: InputSet| set.rows.iter().find_map(|s| s.missing_column(i));
@@ -505,6 +552,7 @@ pub fn prepare_evaluate(
             return Err(PipelineError::Usage { what: "holdout needs --test TEST.(csv|parquet)".into() });
         };
         let test = SampleSet::read(path)?;
+        check_labels(&test, path, protocol)?;
         crate::config::check_same(&test.preprocess_config(), &train.preprocess_config())
             .map_err(|e| PipelineError::Usage { what: format!("{}: {e}", path.display()) })?;
         let held_out = test.rows.iter().map(|s| s.run.clone()).collect();
@@ -516,6 +564,34 @@ pub fn prepare_evaluate(
         jobs.retain(|j| request.regressors.contains(&j.regressor));
     }
     Ok(PreparedEvaluation { protocol, seed, set, jobs, settings: request.hyperparameters.clone(), warnings })
+}
+
+/// The labels `protocol` scores against or groups by, on every row: `slip` always (unlabelled
+/// samples, e.g. road data, cannot be evaluated), `vx_kmh` for loso, `fz_n` for lolo. The error
+/// names the column and its first empty row.
+fn check_labels(set: &SampleSet, path: &Path, protocol: Protocol) -> Result<(), PipelineError> {
+    let mut needs: Vec<(&str, fn(&crate::samples::Sample) -> bool)> = vec![("slip", |s| s.slip.is_some())];
+    match protocol {
+        Protocol::Loso => needs.push(("vx_kmh", |s| s.vx_kmh.is_finite())),
+        Protocol::Lolo => needs.push(("fz_n", |s| s.fz_n.is_finite())),
+        _ => {}
+    }
+    for (column, has) in needs {
+        let empty: Vec<usize> = (0..set.rows.len()).filter(|&i| !has(&set.rows[i])).collect();
+        if let Some(first) = empty.first() {
+            return Err(PipelineError::Usage {
+                what: format!(
+                    "{}: evaluate {} needs column {column} on every row; it is empty on {} of {} rows (first: row {})",
+                    path.display(),
+                    protocol.name(),
+                    empty.len(),
+                    set.rows.len(),
+                    first + 1
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Run a [`PreparedEvaluation`]'s fits and write its tables into `out`.
@@ -839,7 +915,7 @@ pub fn analyze(
             return Ok(figs);
         }
     }
-    let Loaded { inputs, map, cfg, processed: items } = read_and_process(inputs, channels, cfg, progress)?;
+    let Loaded { inputs, map, cfg, processed: items } = read_and_process(inputs, &Sources::load(channels, None)?, cfg, progress)?;
     let extractions: Vec<(String, crate::revolution::Extraction)> =
         items.iter().map(|p| (p.run.clone(), p.extraction.clone())).collect();
     let (set, features, summary) = campaign::combine(items, &cfg);

@@ -524,7 +524,11 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     if n == 0 {
         return Err(PreprocessError::Empty { run });
     }
-    let mut channels: Vec<(&'static str, &[f64])> = vec![("ax_g", &rec.ax_g), ("ay_g", &rec.ay_g), ("az_g", &rec.az_g)];
+    let (ax, ay, az) = (rec.ax_g.as_deref(), rec.ay_g.as_deref(), &rec.az_g[..]);
+    let mut channels: Vec<(&'static str, &[f64])> = Vec::with_capacity(4);
+    channels.extend(ax.map(|v| ("ax_g", v)));
+    channels.extend(ay.map(|v| ("ay_g", v)));
+    channels.push(("az_g", az));
     if let Some(a) = &rec.angle_deg {
         channels.push(("angle_deg", a));
     }
@@ -560,25 +564,38 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         .map_err(|source| PreprocessError::Filter { run: run.clone(), source })?;
     let min_len = dsp::padlen(&sos) + 1;
 
-    // 1. Segments.
-    let (ax, ay, az) = (&rec.ax_g[..], &rec.ay_g[..], &rec.az_g[..]);
+    // 1. Segments. An absent axis is scanned as az once more, so that validity and clipping
+    // are az's (and the other axis's) alone.
     let angle = rec.angle_deg.as_deref();
-    let scan = scan(t, [ax, ay, az], angle, dt * cfg.gap_factor, cfg);
+    let scan = scan(t, [ax.unwrap_or(az), ay.unwrap_or(az), az], angle, dt * cfg.gap_factor, cfg);
     let segments = segments(&scan.raw, &scan.break_has_nan, min_len);
 
     // 2. Filter.
-    // Samples outside the segments are never read; zero-filled allocations are the cheapest.
-    let mut fx = vec![0.0; n];
-    let mut fy = vec![0.0; n];
+    // Samples outside the segments are never read; zero-filled allocations are the cheapest. An
+    // absent axis stays NaN, so its window values are NaN (empty cells in the samples).
+    let absent = |v: Option<&[f64]>| if v.is_some() { 0.0 } else { f64::NAN };
+    let mut fx = vec![absent(ax); n];
+    let mut fy = vec![absent(ay); n];
     let mut fz = vec![0.0; n];
+    let filter_err = |source| PreprocessError::Filter { run: run.clone(), source };
     for s in &segments {
         let r = s.a..s.b;
-        dsp::sosfiltfilt_into3(
-            &sos,
-            [&ax[r.clone()], &ay[r.clone()], &az[r.clone()]],
-            [&mut fx[r.clone()], &mut fy[r.clone()], &mut fz[r]],
-        )
-        .map_err(|source| PreprocessError::Filter { run: run.clone(), source })?;
+        match (ax, ay) {
+            (Some(ax), Some(ay)) => dsp::sosfiltfilt_into3(
+                &sos,
+                [&ax[r.clone()], &ay[r.clone()], &az[r.clone()]],
+                [&mut fx[r.clone()], &mut fy[r.clone()], &mut fz[r]],
+            )
+            .map_err(filter_err)?,
+            _ => {
+                // Each channel alone gives the same values as in three (dsp::sosfiltfilt_into3).
+                for (x, f) in [(ax, &mut fx), (ay, &mut fy), (Some(az), &mut fz)] {
+                    if let Some(x) = x {
+                        dsp::sosfiltfilt_into(&sos, &x[r.clone()], &mut f[r.clone()]).map_err(filter_err)?;
+                    }
+                }
+            }
+        }
     }
 
     // Encoder: rolled, unwrapped angle per segment.

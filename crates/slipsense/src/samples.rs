@@ -30,17 +30,18 @@ pub struct Sample {
     pub t_s: f64,
     /// Wheel angular speed over the revolution, rad/s.
     pub omega_rad_s: f64,
-    /// The run's nominal belt speed, km/h.
+    /// The run's nominal belt speed, km/h; NaN when unknown (road data without `--vx`).
     pub vx_kmh: f64,
-    /// The run's nominal load, N.
+    /// The run's nominal load, N; NaN when unknown.
     pub fz_n: f64,
     /// Rig slip ratio at the patch centre, if recorded.
     pub slip: Option<f64>,
     /// Rig longitudinal force at the patch centre, N, if recorded.
     pub fx_n: Option<f64>,
-    /// Circumferential acceleration at the window angles, g (filtered, not normalised).
+    /// Circumferential acceleration at the window angles, g (filtered, not normalised); NaN
+    /// from a recording without `ax_g`.
     pub ax: [f64; N_ANGLES],
-    /// Lateral acceleration at the window angles, g.
+    /// Lateral acceleration at the window angles, g; NaN from a recording without `ay_g`.
     pub ay: [f64; N_ANGLES],
     /// Radial acceleration at the window angles, g.
     pub az: [f64; N_ANGLES],
@@ -189,6 +190,12 @@ impl InputSet {
                 _ => None,
             })
             .collect()
+    }
+
+    /// Whether the inputs read the window of `axis`, raw or levelled (a recording without that
+    /// channel cannot feed them).
+    pub fn reads_axis(self, axis: Axis) -> bool {
+        self.parts().iter().any(|p| matches!(p, InputPart::Window(a) | InputPart::Leveled(a) if *a == axis))
     }
 
     /// The number of inputs.
@@ -398,8 +405,12 @@ pub enum SampleError {
 //
 // Columns: `run, dataset, revolution, t_s, omega_rad_s, vx_kmh, fz_n, slip, fx_n`, then
 // `ax_00 .. ax_19, ay_00 .. ay_19, az_00 .. az_19`, then any extra named f64 columns. An empty
-// cell (CSV) or null (Parquet) is `None` for `dataset`, `slip`, `fx_n`, and NaN for an extra
-// column; in any other column it is an error. Floats are written in shortest round-trip form, so
+// cell (CSV) or null (Parquet) is `None` for `dataset`, `slip`, `fx_n`, and NaN for `vx_kmh`,
+// `fz_n`, `ax_*`, `ay_*` (road data, a single-axis sensor) and an extra column; in `run`,
+// `revolution`, `t_s`, `omega_rad_s` and `az_*` it is an error. NaN is written as an empty cell
+// (null), never as a literal `NaN`; an infinite value is an error. Parquet declares every
+// column but `run`, `revolution`, `t_s`, `omega_rad_s` and `az_*` OPTIONAL, whatever the rows
+// hold, so that the files of a dataset share one schema. Floats are written in shortest round-trip form, so
 // a value read back is bit-equal to the value written. Readers find columns by name and ignore
 // unknown ones (the `_with` readers return them).
 
@@ -444,7 +455,7 @@ fn bad(path: &Path, row: usize, column: &str, what: impl Into<String>) -> Sample
 }
 
 /// One row's f64 cells in the standard order after `revolution`: t_s, omega, vx, fz, then the
-/// 60 window values (slip and fx_n are handled apart).
+/// 60 window values (slip and fx_n are handled apart). Which may be NaN: [`may_be_empty`].
 fn required_values(s: &Sample) -> impl Iterator<Item = f64> + '_ {
     [s.t_s, s.omega_rad_s, s.vx_kmh, s.fz_n].into_iter().chain(s.ax).chain(s.ay).chain(s.az)
 }
@@ -456,13 +467,19 @@ fn required_names() -> Vec<String> {
     v
 }
 
+/// Whether the [`required_names`] column `name` may be empty (NaN in a [`Sample`]): the nominal
+/// condition and the `ax`, `ay` windows.
+fn may_be_empty(name: &str) -> bool {
+    matches!(name, "vx_kmh" | "fz_n") || name.starts_with("ax_") || name.starts_with("ay_")
+}
+
 impl SampleSet {
     /// Check the rows and the extra columns before a write.
     fn check_for_write(&self, path: &Path, extra: &[(&str, Vec<f64>)]) -> Result<(), SampleError> {
         let names = required_names();
         for (r, s) in self.rows.iter().enumerate() {
             for (v, name) in required_values(s).zip(&names) {
-                if !v.is_finite() {
+                if !v.is_finite() && !(v.is_nan() && may_be_empty(name)) {
                     return Err(bad(path, r + 1, name, format!("{v} is not finite")));
                 }
             }
@@ -571,7 +588,7 @@ impl SampleSet {
 
     /// Write the samples as Parquet with extra named f64 columns (`OPTIONAL DOUBLE`, NaN as null).
     /// Schema: `run` UTF-8, `dataset` and `revolution` INT64 (`dataset` optional), the floats
-    /// DOUBLE (`slip`, `fx_n` optional).
+    /// DOUBLE (`vx_kmh`, `fz_n`, `slip`, `fx_n`, `ax_*`, `ay_*` optional, NaN as null).
     pub fn write_parquet_with(&self, path: &Path, extra: &[(&str, Vec<f64>)]) -> Result<(), SampleError> {
         self.check_for_write(path, extra)?;
         let names = required_names();
@@ -590,12 +607,12 @@ impl SampleSet {
             PqOut::Int { name: "revolution", values: self.rows.iter().map(|s| Some(s.revolution as i64)).collect() },
         ];
         for (k, name) in names.iter().enumerate().take(4) {
-            cols.push(PqOut::Num { name, values: &req[k], nullable: false });
+            cols.push(PqOut::Num { name, values: &req[k], nullable: may_be_empty(name) });
         }
         cols.push(PqOut::Num { name: "slip", values: &slip, nullable: true });
         cols.push(PqOut::Num { name: "fx_n", values: &fx, nullable: true });
         for (k, name) in names.iter().enumerate().skip(4) {
-            cols.push(PqOut::Num { name, values: &req[k], nullable: false });
+            cols.push(PqOut::Num { name, values: &req[k], nullable: may_be_empty(name) });
         }
         for (name, col) in extra {
             cols.push(PqOut::Num { name, values: col, nullable: true });
@@ -677,6 +694,7 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
             match col.get(r).copied().flatten() {
                 Some(v) if v.is_finite() => Ok(v),
                 Some(v) => Err(bad(path, r + 1, name, format!("{v} is not finite"))),
+                None if may_be_empty(name) => Ok(f64::NAN),
                 None => Err(bad(path, r + 1, name, "empty")),
             }
         };

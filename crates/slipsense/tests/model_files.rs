@@ -159,7 +159,7 @@ fn samples_lacking_a_needed_axis_are_refused_naming_the_column() {
         s.ax = [f64::NAN; N_ANGLES]; // how a samples file without ax columns reads
     }
     let err = est.predict(&test).unwrap_err();
-    assert!(matches!(&err, LearnError::MissingInput { column } if column == "ax_00"), "{err}");
+    assert!(matches!(&err, LearnError::MissingInput { column, .. } if column == "ax_00"), "{err}");
     // The az-only model does not need ax.
     let az = Estimator::fit(&train, &rows, &quick(RegressorKind::Rf), InputSet::Az, 1).unwrap();
     assert!(az.predict(&test).is_ok());

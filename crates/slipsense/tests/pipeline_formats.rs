@@ -67,8 +67,8 @@ fn assert_same_channels(a: &Recording, b: &Recording, tol: f64, what: &str) {
         assert!(d <= tol, "{what}: {name} differs by {d:e}");
     };
     close(&a.t_s, &b.t_s, "t_s");
-    close(&a.ax_g, &b.ax_g, "ax_g");
-    close(&a.ay_g, &b.ay_g, "ay_g");
+    close(a.ax_g.as_ref().unwrap(), b.ax_g.as_ref().unwrap(), "ax_g");
+    close(a.ay_g.as_ref().unwrap(), b.ay_g.as_ref().unwrap(), "ay_g");
     close(&a.az_g, &b.az_g, "az_g");
     close(a.angle_deg.as_ref().unwrap(), b.angle_deg.as_ref().unwrap(), "angle_deg");
     let (ra, rb) = (&a.reference, &b.reference);
@@ -139,8 +139,8 @@ fn write_tdms_waveforms(path: &Path, rec: &Recording, daq_dt: f64, rig_dt: f64) 
             "daq",
             daq_dt,
             vec![
-                ("ax_g", &rec.ax_g[..]),
-                ("ay_g", &rec.ay_g[..]),
+                ("ax_g", rec.ax_g.as_deref().unwrap()),
+                ("ay_g", rec.ay_g.as_deref().unwrap()),
                 ("az_g", &rec.az_g[..]),
                 ("angle_deg", rec.angle_deg.as_deref().unwrap()),
             ],

@@ -191,7 +191,7 @@ fn input_sets_refuse_columns_the_samples_lack() {
         s.features = None;
     }
     let err = Estimator::fit(&set, &rows, &quick(RegressorKind::Rf), InputSet::Features, 1).unwrap_err();
-    assert!(matches!(&err, LearnError::MissingInput { column } if column == "z_min"), "{err}");
+    assert!(matches!(&err, LearnError::MissingInput { column, .. } if column == "z_min"), "{err}");
     // A samples file with some of the --features columns: the first one missing is named.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("s.csv");
@@ -201,7 +201,7 @@ fn input_sets_refuse_columns_the_samples_lack() {
     full.write_with(&path, &extra).unwrap();
     let back = SampleSet::read(&path).unwrap();
     let err = Estimator::fit(&back, &rows, &quick(RegressorKind::Rf), InputSet::FeaturesOmega, 1).unwrap_err();
-    assert!(matches!(&err, LearnError::MissingInput { column } if column == "patch_s"), "{err}");
+    assert!(matches!(&err, LearnError::MissingInput { column, .. } if column == "patch_s"), "{err}");
     // Sets that need no feature column still fit.
     assert!(Estimator::fit(&back, &rows, &quick(RegressorKind::Rf), InputSet::AzLevel, 1).is_ok());
     // With every column, the features read back bit-equal.

@@ -50,11 +50,18 @@ fn csv_errors() {
     let body = format!("{HEADER}{}", good_rows(20)).replace("\n0.0005,5,0.5,", "\n0.0005,5,,");
     let e = read(&csv_with(d, "empty_cell.csv", &body)).unwrap_err();
     assert!(e.to_string().contains("line 7, column ay_g: empty cell"), "{e}");
-    // Missing az (and then ax).
+    // Missing az; ax and ay are optional (a single-axis radial sensor).
     let e = read(&csv_with(d, "noaz.csv", "t_s,ax_g,ay_g\n0,1,2\n")).unwrap_err();
     assert!(matches!(&e, RecordingError::MissingChannel { channel, .. } if channel == "az_g"), "{e}");
-    let e = read(&csv_with(d, "noax.csv", "t_s,ay_g,az_g\n0,1,2\n")).unwrap_err();
-    assert!(matches!(&e, RecordingError::MissingChannel { channel, .. } if channel == "ax_g"), "{e}");
+    let r = read(&csv_with(d, "noax.csv", "t_s,ay_g,az_g\n0,1,2\n")).unwrap();
+    assert_eq!((r.ax_g, r.ay_g, r.az_g), (None, Some(vec![1.0]), vec![2.0]));
+    // Missing time: named, with the way out; a rate gives t_i = i / rate.
+    let p = csv_with(d, "notime.csv", "az_g\n1\n2\n3\n");
+    let e = read(&p).unwrap_err();
+    assert!(matches!(&e, RecordingError::MissingChannel { channel, .. } if channel.starts_with("t_s")), "{e}");
+    assert!(e.to_string().contains("rate_hz"), "{e}");
+    let r = recording::read(&p, &ChannelMap::default().with_rate_hz(4.0).unwrap()).unwrap();
+    assert_eq!(r.t_s, vec![0.0, 0.25, 0.5]);
     // Time not increasing: index and values.
     let body = format!("{HEADER}0,1,1,1,\n0.1,1,1,1,\n0.1,1,1,1,\n");
     let e = read(&csv_with(d, "time.csv", &body)).unwrap_err();
@@ -146,8 +153,8 @@ fn tdms_errors() {
     let rec = Recording {
         name: "x".into(),
         t_s: vec![0.0, 1.0],
-        ax_g: vec![1.0; 2],
-        ay_g: vec![1.0; 2],
+        ax_g: Some(vec![1.0; 2]),
+        ay_g: Some(vec![1.0; 2]),
         az_g: vec![1.0; 2],
         ..Default::default()
     };
@@ -166,8 +173,8 @@ fn parquet_errors() {
     let rec = Recording {
         name: "p".into(),
         t_s: (0..n).map(|i| i as f64 * 1e-4).collect(),
-        ax_g: (0..n).map(|i| (i as f64).sin()).collect(),
-        ay_g: vec![0.25; n],
+        ax_g: Some((0..n).map(|i| (i as f64).sin()).collect()),
+        ay_g: Some(vec![0.25; n]),
         az_g: (0..n).map(|i| (i as f64).cos() * 80.0).collect(),
         ..Default::default()
     };

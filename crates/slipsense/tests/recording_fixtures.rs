@@ -36,8 +36,8 @@ fn close(a: &[f64], b: &[f64], tol: f64, what: &str) {
 
 fn same_recording(a: &Recording, b: &Recording, tol: f64) {
     close(&a.t_s, &b.t_s, tol, "t_s");
-    close(&a.ax_g, &b.ax_g, tol, "ax_g");
-    close(&a.ay_g, &b.ay_g, tol, "ay_g");
+    close(a.ax_g.as_deref().unwrap(), b.ax_g.as_deref().unwrap(), tol, "ax_g");
+    close(a.ay_g.as_deref().unwrap(), b.ay_g.as_deref().unwrap(), tol, "ay_g");
     close(&a.az_g, &b.az_g, tol, "az_g");
     close(a.angle_deg.as_ref().unwrap(), b.angle_deg.as_ref().unwrap(), tol, "angle_deg");
     for (x, y, n) in [
@@ -112,8 +112,8 @@ fn channel_map_renames_and_scales() {
     let want = recording::read(&data("np_tchan.csv"), &ChannelMap::default()).unwrap();
     close(&mapped.t_s, &want.t_s, 0.0, "t_s");
     close(&mapped.az_g, &want.az_g, 1e-15, "az_g");
-    close(&mapped.ax_g, &want.ax_g, 1e-15, "ax_g");
-    close(&mapped.ay_g, &want.ay_g, 1e-15, "ay_g");
+    close(mapped.ax_g.as_deref().unwrap(), want.ax_g.as_deref().unwrap(), 1e-15, "ax_g");
+    close(mapped.ay_g.as_deref().unwrap(), want.ay_g.as_deref().unwrap(), 1e-15, "ay_g");
     let s = mapped.reference.slip.as_ref().unwrap();
     close(&s.values, &want.reference.slip.as_ref().unwrap().values, 1e-15, "slip");
     assert!(mapped.reference.fx_n.is_none());
@@ -135,7 +135,7 @@ fn channel_map_on_csv_ignores_the_renamed_away_column() {
     let r = recording::read(&p, &map).unwrap();
     assert_eq!(r.t_s, vec![0.0, 0.001]);
     close(&r.az_g, &[2.0, 1.0], 1e-15, "az_g");
-    close(&r.ax_g, &[1.0, 0.0], 1e-15, "ax_g");
+    close(r.ax_g.as_deref().unwrap(), &[1.0, 0.0], 1e-15, "ax_g");
 }
 
 #[test]
@@ -149,8 +149,8 @@ fn labview_style_chunks_and_incremental_metadata() {
     for name in ["t_s", "ax_g", "ay_g", "az_g"] {
         let got = match name {
             "t_s" => &rec.t_s,
-            "ax_g" => &rec.ax_g,
-            "ay_g" => &rec.ay_g,
+            "ax_g" => rec.ax_g.as_ref().unwrap(),
+            "ay_g" => rec.ay_g.as_ref().unwrap(),
             _ => &rec.az_g,
         };
         close(got, &col(&want, name), 0.0, name);

@@ -32,8 +32,8 @@ fn sample_recording() -> Recording {
     Recording {
         name: "rt".into(),
         t_s: t,
-        ax_g: ax,
-        ay_g: ay,
+        ax_g: Some(ax),
+        ay_g: Some(ay),
         az_g: az,
         angle_deg: Some(angle),
         reference: Reference {
@@ -51,8 +51,8 @@ fn bits(v: &[f64]) -> Vec<u64> {
 
 fn assert_bit_equal(a: &Recording, b: &Recording) {
     assert_eq!(bits(&a.t_s), bits(&b.t_s));
-    assert_eq!(bits(&a.ax_g), bits(&b.ax_g));
-    assert_eq!(bits(&a.ay_g), bits(&b.ay_g));
+    assert_eq!(a.ax_g.as_deref().map(bits), b.ax_g.as_deref().map(bits));
+    assert_eq!(a.ay_g.as_deref().map(bits), b.ay_g.as_deref().map(bits));
     assert_eq!(bits(&a.az_g), bits(&b.az_g));
     assert_eq!(a.angle_deg.as_deref().map(bits), b.angle_deg.as_deref().map(bits));
     for (x, y) in [
@@ -140,16 +140,23 @@ fn validate_names_what_is_wrong() {
     let mut r = good.clone();
     r.az_g.clear();
     assert!(matches!(r.validate(), Err(RecordingError::MissingChannel { channel, .. }) if channel == "az_g"));
+    // ax_g and ay_g are optional (a single-axis radial sensor), but present they must be whole.
     let mut r = good.clone();
-    r.ay_g.clear();
-    assert!(matches!(r.validate(), Err(RecordingError::MissingChannel { channel, .. }) if channel == "ay_g"));
+    r.ay_g = None;
+    r.ax_g = None;
+    assert!(r.validate().is_ok());
     let mut r = good.clone();
-    r.ax_g.pop();
+    r.ay_g = Some(Vec::new());
+    assert!(
+        matches!(r.validate(), Err(RecordingError::LengthMismatch { channel, len: 0, expected: 5000, .. }) if channel == "ay_g")
+    );
+    let mut r = good.clone();
+    r.ax_g.as_mut().unwrap().pop();
     assert!(
         matches!(r.validate(), Err(RecordingError::LengthMismatch { channel, len: 4999, expected: 5000, .. }) if channel == "ax_g")
     );
     let mut r = good.clone();
-    r.ay_g[123] = f64::INFINITY;
+    r.ay_g.as_mut().unwrap()[123] = f64::INFINITY;
     assert!(matches!(r.validate(), Err(RecordingError::NonFinite { channel, index: 123, .. }) if channel == "ay_g"));
     let mut r = good.clone();
     r.t_s[42] = r.t_s[41];

@@ -16,8 +16,8 @@ fn read_speed() {
     let rt: Vec<f64> = t.iter().copied().step_by(10).collect();
     let rec = Recording {
         name: "speed".into(),
-        ax_g: t.iter().map(|&x| 3.0 * (w * x).sin()).collect(),
-        ay_g: t.iter().map(|&x| 0.5 * (w * x).cos()).collect(),
+        ax_g: Some(t.iter().map(|&x| 3.0 * (w * x).sin()).collect()),
+        ay_g: Some(t.iter().map(|&x| 0.5 * (w * x).cos()).collect()),
         az_g: t
             .iter()
             .map(|&x| 85.0 - 80.0 * (-(((w * x) % std::f64::consts::TAU) - std::f64::consts::PI).powi(2) / 0.02).exp())

@@ -124,7 +124,7 @@ impl Synth {
                 0.0
             }
         };
-        let mut rec = Recording { name: "synth".into(), ..Default::default() };
+        let mut rec = Recording { name: "synth".into(), ax_g: Some(Vec::new()), ay_g: Some(Vec::new()), ..Default::default() };
         let mut angle = Vec::with_capacity(n);
         for i in 0..n {
             let t = i as f64 / self.fs;
@@ -134,8 +134,8 @@ impl Synth {
             rec.az_g.push(self.az_clean(psi, a) + nz(self.noise_g));
             // ax: antisymmetric pair of peaks; ay: small noise only.
             let th = (psi + 180.0).rem_euclid(360.0) - 180.0;
-            rec.ax_g.push(0.2 * a * (-(th / 8.0).powi(2)).exp() * th / 8.0 + nz(self.noise_g));
-            rec.ay_g.push(nz(self.noise_g));
+            rec.ax_g.get_or_insert_default().push(0.2 * a * (-(th / 8.0).powi(2)).exp() * th / 8.0 + nz(self.noise_g));
+            rec.ay_g.get_or_insert_default().push(nz(self.noise_g));
             if let Some((counts, zero, wrapped, decreasing)) = self.encoder {
                 let step = 360.0 / counts as f64;
                 let raw = if decreasing { zero - psi } else { zero + psi };
@@ -409,8 +409,8 @@ fn a_gap_loses_only_the_revolutions_that_touch_it() {
         let keep: Vec<bool> = rec.t_s.iter().map(|&t| !(t > g0 && t < g1)).collect();
         let filt = |v: &Vec<f64>| v.iter().zip(&keep).filter(|(_, k)| **k).map(|(x, _)| *x).collect::<Vec<f64>>();
         rec.t_s = filt(&rec.t_s);
-        rec.ax_g = filt(&rec.ax_g);
-        rec.ay_g = filt(&rec.ay_g);
+        rec.ax_g = rec.ax_g.as_ref().map(filt);
+        rec.ay_g = rec.ay_g.as_ref().map(filt);
         rec.az_g = filt(&rec.az_g);
         rec.angle_deg = rec.angle_deg.as_ref().map(filt);
         let ex = preprocess(&rec, &meta(), &PreprocessConfig::default()).unwrap();
@@ -460,7 +460,7 @@ fn nan_samples_skip_the_revolutions_that_touch_them() {
     let s = Synth::new(10_000.0, 60.0);
     let mut rec = s.recording();
     let i = (0.9 * s.fs) as usize;
-    rec.ay_g[i] = f64::NAN;
+    rec.ay_g.as_mut().unwrap()[i] = f64::NAN;
     let ex = preprocess(&rec, &meta(), &PreprocessConfig::default()).unwrap();
     let t = rec.t_s[i];
     let touching = spans(&s).iter().filter(|r| r.2 < t && r.3 > t).count();
@@ -620,7 +620,7 @@ fn bad_recordings_are_errors() {
     r.t_s[100] = r.t_s[99];
     assert!(matches!(preprocess(&r, &meta(), &cfg), Err(PreprocessError::TimeNotIncreasing { index: 100, .. })));
     let mut r = s.recording();
-    r.ay_g.pop();
+    r.ay_g.as_mut().unwrap().pop();
     assert!(matches!(preprocess(&r, &meta(), &cfg), Err(PreprocessError::LengthMismatch { channel: "ay_g", .. })));
     let mut r = s.recording();
     r.angle_deg = Some(vec![10.0; r.t_s.len()]);

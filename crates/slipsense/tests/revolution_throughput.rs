@@ -28,8 +28,8 @@ fn synth(seconds: f64) -> Recording {
         let s = 1.0 - (-(th / 10.0).powi(2)).exp();
         rec.t_s.push(t);
         rec.az_g.push(a * s + th.to_radians().cos() + noise());
-        rec.ax_g.push(0.2 * a * (-(th / 8.0).powi(2)).exp() * th / 8.0 + noise());
-        rec.ay_g.push(noise());
+        rec.ax_g.get_or_insert_default().push(0.2 * a * (-(th / 8.0).powi(2)).exp() * th / 8.0 + noise());
+        rec.ay_g.get_or_insert_default().push(noise());
         ang.push(((123.4 + psi) / 0.1).floor().rem_euclid(3600.0) * 0.1);
     }
     rec.angle_deg = Some(ang);
@@ -86,7 +86,7 @@ fn preprocess_throughput() {
                 ",,,".into()
             };
             let a = rec.angle_deg.as_ref().unwrap()[i];
-            out.push_str(&format!("{},{},{},{},{},{}\n", rec.t_s[i], rec.ax_g[i], rec.ay_g[i], rec.az_g[i], a, rig));
+            out.push_str(&format!("{},{},{},{},{},{}\n", rec.t_s[i], rec.ax_g.as_ref().unwrap()[i], rec.ay_g.as_ref().unwrap()[i], rec.az_g[i], a, rig));
         }
         std::fs::write(path, out).unwrap();
     }

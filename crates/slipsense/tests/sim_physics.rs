@@ -137,7 +137,7 @@ struct Rev {
 fn revolutions(run: &SimRun) -> (Vec<Rev>, f64) {
     let rec = &run.recording;
     let azf = lowpass(&rec.az_g);
-    let axf = lowpass(&rec.ax_g);
+    let axf = lowpass(rec.ax_g.as_ref().unwrap());
     let spr = samples_per_rev(rec);
     let half = (spr / 2.0) as usize;
     let mut out = Vec::new();
@@ -555,8 +555,8 @@ fn same_bits(a: &SimRun, b: &SimRun) -> bool {
         })
     };
     bits(&ra.t_s) == bits(&rb.t_s)
-        && bits(&ra.ax_g) == bits(&rb.ax_g)
-        && bits(&ra.ay_g) == bits(&rb.ay_g)
+        && ra.ax_g.as_deref().map(bits) == rb.ax_g.as_deref().map(bits)
+        && ra.ay_g.as_deref().map(bits) == rb.ay_g.as_deref().map(bits)
         && bits(&ra.az_g) == bits(&rb.az_g)
         && bits(ra.angle_deg.as_ref().unwrap()) == bits(rb.angle_deg.as_ref().unwrap())
         && series(ra) == series(rb)
@@ -625,7 +625,7 @@ fn dropouts_and_clipping() {
     assert!((1..=3).contains(&gaps), "{gaps}");
     let removed = ((rec.t_s.last().unwrap() * 1e4).round() as usize + 1) - rec.t_s.len();
     assert!((100..=300).contains(&removed), "{removed}");
-    for c in [&rec.ax_g, &rec.ay_g, &rec.az_g] {
+    for c in [rec.ax_g.as_ref().unwrap(), rec.ay_g.as_ref().unwrap(), &rec.az_g] {
         assert!(c.iter().all(|v| v.abs() <= 120.0));
     }
     assert!(rec.az_g.contains(&120.0), "the leading/trailing peaks saturate");

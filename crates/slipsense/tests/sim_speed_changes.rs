@@ -388,7 +388,7 @@ fn ax_mean_over_a_revolution_shows_r_domega_dt() {
         let mut sums = [0.0; 3]; // ax - g sin(theta) in g, az in g, r_l dOmega/dt in g
         for (i, a_deg) in ang.iter().enumerate().take(i1).skip(i0) {
             let theta = (a_deg - b.centre_deg).to_radians();
-            sums[0] += rec.ax_g[i] - theta.sin();
+            sums[0] += rec.ax_g.as_ref().unwrap()[i] - theta.sin();
             sums[1] += rec.az_g[i];
             sums[2] += RL_M * accel(rec.t_s[i]) * (1.0 + b.slip) / re_m() / G;
         }

@@ -406,11 +406,13 @@ pub enum LearnError {
         /// The value predicted.
         value: f64,
     },
-    /// The samples lack an input the model needs.
-    #[error("the model needs input {column}, which the samples lack")]
+    /// The samples lack an input the model needs (or the label a fit needs).
+    #[error("the model needs column {column}, which the samples lack (row {row} is empty)")]
     MissingInput {
-        /// The missing column (e.g. `ax_00`).
+        /// The missing column (e.g. `ax_00`, `slip`).
         column: String,
+        /// The first row without it (1-based, as a samples file's data rows).
+        row: usize,
     },
     /// Samples made with another pre-processing config than the model's training samples
     /// (boxed: the config errors are large, and every fit returns this type).

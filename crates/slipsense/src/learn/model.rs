@@ -112,7 +112,7 @@ pub fn slip_targets(samples: &SampleSet, rows: &[usize]) -> Result<Vec<f64>, Lea
                 .rows
                 .get(i)
                 .and_then(|s| s.slip)
-                .ok_or(LearnError::MissingInput { column: format!("slip (row {i})") })
+                .ok_or(LearnError::MissingInput { column: "slip".to_string(), row: i + 1 })
         })
         .collect()
 }
@@ -126,12 +126,12 @@ pub fn input_matrix(samples: &SampleSet, rows: &[usize], inputs: InputSet) -> Re
         let s =
             samples.rows.get(i).ok_or(LearnError::Shape { what: "row index", expected: samples.rows.len(), got: i })?;
         if let Some(column) = s.missing_column(inputs) {
-            return Err(LearnError::MissingInput { column: column.to_string() });
+            return Err(LearnError::MissingInput { column: column.to_string(), row: i + 1 });
         }
         let at = data.len();
         s.push_inputs(inputs, &mut data);
         if let Some(j) = data[at..].iter().position(|v| v.is_nan()) {
-            return Err(LearnError::MissingInput { column: inputs.columns().swap_remove(j) });
+            return Err(LearnError::MissingInput { column: inputs.columns().swap_remove(j), row: i + 1 });
         }
     }
     Matrix::new(data, rows.len(), p)

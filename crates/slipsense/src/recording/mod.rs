@@ -1,7 +1,8 @@
 //! Recordings: one run's raw channels, and the files they come in (INTERFACES.md, "Recording").
 //!
-//! A [`Recording`] holds the accelerometer channels `ax_g`, `ay_g`, `az_g` (g, sensor frame of
-//! METHOD.md §1) and the optional encoder `angle_deg` on the DAQ time base `t_s`, and the rig's
+//! A [`Recording`] holds the radial accelerometer channel `az_g`, the optional `ax_g` and `ay_g`
+//! (g, sensor frame of METHOD.md §1; a single-axis radial sensor has neither) and the optional
+//! encoder `angle_deg` on the DAQ time base `t_s`, and the rig's
 //! reference channels (`slip`, `fx_n`, `fz_n`, `vx_kmh`) each as a [`Series`] on its own clock,
 //! which may be slower than the DAQ's. [`Reference::on`] interpolates them onto the
 //! accelerometer's time base.
@@ -91,11 +92,11 @@ pub struct Recording {
     pub name: String,
     /// DAQ sample times, s, strictly increasing (a gap is a dropout, not an error).
     pub t_s: Vec<f64>,
-    /// Circumferential acceleration, g.
-    pub ax_g: Vec<f64>,
-    /// Lateral acceleration, g.
-    pub ay_g: Vec<f64>,
-    /// Radial acceleration, g.
+    /// Circumferential acceleration, g; `None` when the sensor has no such axis.
+    pub ax_g: Option<Vec<f64>>,
+    /// Lateral acceleration, g; `None` when the sensor has no such axis.
+    pub ay_g: Option<Vec<f64>>,
+    /// Radial acceleration, g (every recording has it).
     pub az_g: Vec<f64>,
     /// Encoder wheel angle, deg, if the rig recorded one.
     pub angle_deg: Option<Vec<f64>>,
@@ -238,13 +239,15 @@ impl Format {
 
 /// Read a recording, in the format its extension names (`.csv`, `.tdms`, `.parquet`), with
 /// channels found and scaled through `map`, and validate it ([`Recording::validate`]). The
-/// recording's name is the file stem.
+/// recording's name is the file stem. Required: `az_g`, and `t_s` or the map's rate
+/// ([`ChannelMap::rate_hz`]; CSV and Parquet then take `t_i = i / rate`); every other channel is
+/// optional (a command that needs one says so).
 pub fn read(path: &Path, map: &ChannelMap) -> Result<Recording, RecordingError> {
     let format = Format::from_path(path)?;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let rec = match format {
-        Format::Csv => scaled(csv_file::read(path, map)?, map).into_recording(name, path)?,
-        Format::Parquet => scaled(parquet_file::read(path, map)?, map).into_recording(name, path)?,
+        Format::Csv => scaled(csv_file::read(path, map)?, map).into_recording(name, path, map.rate_hz())?,
+        Format::Parquet => scaled(parquet_file::read(path, map)?, map).into_recording(name, path, map.rate_hz())?,
         Format::Tdms => tdms_file::read(path, map, name)?,
     };
     rec.validate_as(path)?;
@@ -306,8 +309,8 @@ impl Recording {
         Recording {
             name: self.name.clone(),
             t_s: pick(&self.t_s),
-            ax_g: pick(&self.ax_g),
-            ay_g: pick(&self.ay_g),
+            ax_g: self.ax_g.as_deref().map(pick),
+            ay_g: self.ay_g.as_deref().map(pick),
             az_g: pick(&self.az_g),
             angle_deg: self.angle_deg.as_deref().map(pick),
             reference: self.reference.clone(),

@@ -1,6 +1,7 @@
 //! The one-table layout of the CSV and Parquet recordings (INTERFACES.md, "Recording"): one row
-//! per DAQ sample, columns `t_s, ax_g, ay_g, az_g[, angle_deg][, slip, fx_n, fz_n, vx_kmh]`, a
-//! reference cell empty (NaN here, null/empty in the file) on rows where the rig had no sample.
+//! per DAQ sample, columns `t_s[, ax_g][, ay_g], az_g[, angle_deg][, slip, fx_n, fz_n, vx_kmh]`,
+//! a reference cell empty (NaN here, null/empty in the file) on rows where the rig had no sample.
+//! Without a `t_s` column the time is `i / rate` for a rate the channel map gives.
 
 use std::path::Path;
 
@@ -35,8 +36,8 @@ impl Table {
     pub fn from_recording(rec: &Recording, path: &Path) -> Result<Table, RecordingError> {
         let mut t = Table::default();
         t.cols[T] = Some(rec.t_s.clone());
-        t.cols[AX] = Some(rec.ax_g.clone());
-        t.cols[AY] = Some(rec.ay_g.clone());
+        t.cols[AX] = rec.ax_g.clone();
+        t.cols[AY] = rec.ay_g.clone();
         t.cols[AZ] = Some(rec.az_g.clone());
         t.cols[ANGLE] = rec.angle_deg.clone();
         for (k, s) in ref_series(&rec.reference).into_iter().enumerate() {
@@ -53,13 +54,25 @@ impl Table {
     }
 
     /// Turn a table read from a file into a recording: the reference columns become series on the
-    /// rows where they have a value (an all-empty column is no channel).
-    pub fn into_recording(mut self, name: String, path: &Path) -> Result<Recording, RecordingError> {
+    /// rows where they have a value (an all-empty column is no channel). Without a `t_s` column,
+    /// `rate_hz` gives the time `i / rate_hz`; without either, `t_s` is missing.
+    pub fn into_recording(
+        mut self,
+        name: String,
+        path: &Path,
+        rate_hz: Option<f64>,
+    ) -> Result<Recording, RecordingError> {
         let missing = |c: &str| RecordingError::MissingChannel { path: path.to_path_buf(), channel: c.to_string() };
-        let t_s = self.cols[T].take().ok_or_else(|| missing(names::T))?;
         let az_g = self.cols[AZ].take().ok_or_else(|| missing(names::AZ))?;
-        let ax_g = self.cols[AX].take().ok_or_else(|| missing(names::AX))?;
-        let ay_g = self.cols[AY].take().ok_or_else(|| missing(names::AY))?;
+        let t_s = match (self.cols[T].take(), rate_hz) {
+            (Some(t), _) => t,
+            (None, Some(rate)) => (0..az_g.len()).map(|i| i as f64 / rate).collect(),
+            (None, None) => {
+                return Err(missing(&format!("{} (and no sample rate: [time] rate_hz in the map, or --rate)", names::T)))
+            }
+        };
+        let ax_g = self.cols[AX].take();
+        let ay_g = self.cols[AY].take();
         let angle_deg = self.cols[ANGLE].take();
         let mut series: [Option<Series>; 4] = Default::default();
         for (k, s) in series.iter_mut().enumerate() {

@@ -21,7 +21,7 @@
 //! accelerometer channels and `angle_deg` share `az_g`'s clock, which becomes the recording's
 //! time base; each reference channel keeps its group's clock.
 //!
-//! Writing: one segment, group `daq` (`t_s, ax_g, ay_g, az_g[, angle_deg]`) and group `rig`
+//! Writing: one segment, group `daq` (`t_s[, ax_g][, ay_g], az_g[, angle_deg]`) and group `rig`
 //! (`t_s` and the reference channels; reference channels on different clocks get groups `rig_2`,
 //! `rig_3`, ...). Every channel carries `wf_increment` (the group's median sample interval, s) and
 //! `wf_start_offset` (its first time, s).
@@ -534,7 +534,8 @@ pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<Record
         }
         found[slot] = Some(k);
     }
-    for slot in [AZ, 1, 2] {
+    // Only az_g is required (a single-axis radial sensor has no ax_g, ay_g).
+    for slot in [AZ] {
         if found[slot].is_none() {
             return Err(RecordingError::MissingChannel {
                 path: path.to_path_buf(),
@@ -630,8 +631,8 @@ pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<Record
         }
     }
     let az_g = take(AZ, &mut values).unwrap_or_default();
-    let ax_g = take(1, &mut values).unwrap_or_default();
-    let ay_g = take(2, &mut values).unwrap_or_default();
+    let ax_g = take(1, &mut values);
+    let ay_g = take(2, &mut values);
     let angle_deg = take(4, &mut values);
     let [slip, fx_n, fz_n, vx_kmh] = ref_series;
     Ok(Recording { name, t_s, ax_g, ay_g, az_g, angle_deg, reference: Reference { slip, fx_n, fz_n, vx_kmh } })
@@ -643,8 +644,12 @@ pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> 
     let mut chans: Vec<(String, &'static str, &[f64], &[f64])> = Vec::new();
     let daq = "daq".to_string();
     chans.push((daq.clone(), names::T, &rec.t_s, &rec.t_s));
-    chans.push((daq.clone(), names::AX, &rec.t_s, &rec.ax_g));
-    chans.push((daq.clone(), names::AY, &rec.t_s, &rec.ay_g));
+    if let Some(ax) = &rec.ax_g {
+        chans.push((daq.clone(), names::AX, &rec.t_s, ax));
+    }
+    if let Some(ay) = &rec.ay_g {
+        chans.push((daq.clone(), names::AY, &rec.t_s, ay));
+    }
     chans.push((daq.clone(), names::AZ, &rec.t_s, &rec.az_g));
     if let Some(a) = &rec.angle_deg {
         chans.push((daq, names::ANGLE, &rec.t_s, a));

@@ -1,8 +1,8 @@
 //! Recording validation (INTERFACES.md, "Recording"): what every reader checks before it hands a
 //! [`Recording`] on, and what [`Recording::validate`] checks on one built in memory.
 //!
-//! In order: samples exist; `ax_g`, `ay_g`, `az_g` are present (the first missing one is named);
-//! every DAQ channel has the time base's length; time strictly increases (`t[i] > t[i-1]`; a gap
+//! In order: samples exist; `az_g` is present (`ax_g` and `ay_g` are optional: a single-axis
+//! radial sensor has neither); every DAQ channel present has the time base's length; time strictly increases (`t[i] > t[i-1]`; a gap
 //! is a dropout, not an error); every value is finite (channel and sample index named); each
 //! reference series has matching lengths, at least one sample, increasing time and finite values.
 
@@ -24,13 +24,13 @@ impl Recording {
         if n == 0 {
             return Err(RecordingError::Empty { path: p() });
         }
-        for (name, ch) in [(names::AZ, &self.az_g), (names::AX, &self.ax_g), (names::AY, &self.ay_g)] {
-            if ch.is_empty() {
-                return Err(RecordingError::MissingChannel { path: p(), channel: name.to_string() });
-            }
+        if self.az_g.is_empty() {
+            return Err(RecordingError::MissingChannel { path: p(), channel: names::AZ.to_string() });
         }
+        let optional = [(names::AX, &self.ax_g), (names::AY, &self.ay_g)];
         let mut daq: Vec<(&str, &[f64])> =
-            vec![(names::AX, &self.ax_g), (names::AY, &self.ay_g), (names::AZ, &self.az_g)];
+            optional.iter().filter_map(|(name, ch)| ch.as_deref().map(|c| (*name, c))).collect();
+        daq.push((names::AZ, &self.az_g));
         if let Some(a) = &self.angle_deg {
             daq.push((names::ANGLE, a));
         }

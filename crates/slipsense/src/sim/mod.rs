@@ -524,8 +524,8 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     let recording = Recording {
         name: spec.name.clone(),
         t_s,
-        ax_g: ax,
-        ay_g: ay,
+        ax_g: Some(ax),
+        ay_g: Some(ay),
         az_g: az,
         angle_deg: Some(angle),
         reference: Reference {
