@@ -63,6 +63,10 @@
 //! **Labels.** The stream carries no rig channels: `slip` and `fx_n` are `None`, `vx_kmh` and
 //! `fz_n` come from the [`RunMeta`] given (NaN if absent).
 //!
+//! **Axes.** A stream without `ax_g` or `ay_g` (a single-axis radial sensor; [`Block`]) gives
+//! NaN windows for them, as batch does: the absent axis is neither filtered nor stored, and its
+//! validity and clipping tests are az's.
+//!
 //! **Latency** (in samples fed after the patch centre; tests/online_latency.rs checks it on
 //! every revolution after the warm-up, fed one sample at a time, against the simulator's true
 //! periods): with an encoder, half a revolution (the span's end) plus `m`. Without, the patch
