@@ -4,6 +4,7 @@
 
 mod analyze;
 mod commands;
+mod convert;
 mod estimate;
 mod out;
 mod progress;
@@ -46,6 +47,9 @@ enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Estimate slip online, one CSV row per revolution, from a recording or from stdin (`-`).
     Estimate(estimate::EstimateArgs),
+    /// Write recordings back as the canonical channels read from them: CSV, Parquet, or a
+    /// Parquet dataset by run (DIR/).
+    Convert(convert::ConvertArgs),
 }
 
 fn main() -> ExitCode {
@@ -73,6 +77,7 @@ fn main() -> ExitCode {
         Command::Reproduce(a) => commands::reproduce(a),
         Command::Analyze(a) => analyze::analyze(a),
         Command::Estimate(a) => estimate::estimate(a),
+        Command::Convert(a) => convert::convert(a),
     });
     match result {
         Ok(Ok(summary)) => {

@@ -6,6 +6,8 @@
 //!   `manifest.toml`.
 //! - [`read_and_process`] / [`preprocess`]: recordings read and pre-processed in parallel with one
 //!   [`PreprocessConfig`], into one [`SampleSet`] that records it.
+//! - [`convert`]: recordings read and written back as their canonical channels (a file, or a
+//!   Parquet dataset by run).
 //! - [`run_jobs`] / [`evaluate`]: protocol fits in parallel, results in job order.
 //! - [`reproduce`]: the paper end to end on the built-in campaign (Table II, 10-fold CV, figures,
 //!   report), with [`reproduce_figures`] for its analysis figures.
@@ -27,6 +29,7 @@ use crate::eval::protocol::{self, Job, JobResult, Protocol};
 use crate::eval::EvalError;
 use crate::learn::model::{Hyperparameters, RegressorKind};
 use crate::learn::{NoProgress, Progress};
+use crate::recording::convert::{ConvertTarget, ConvertedRun, Dataset};
 use crate::recording::{self, ChannelMap, Format, Manifest, RunInfo};
 use crate::report::analysis::{build, AnalysisData, AnalysisFigures, Picks, RecordingCurves};
 use crate::report::evaluation::ReproduceInputs;
@@ -323,6 +326,63 @@ pub fn preprocess(
     }
     campaign::write_samples(out, &set, features.then_some(&feats))?;
     Ok(summary)
+}
+
+/// What [`convert`] wrote: one entry per recording, in input order.
+#[derive(Debug, Clone)]
+pub struct Converted {
+    /// Where it went.
+    pub target: ConvertTarget,
+    /// Each recording's table.
+    pub runs: Vec<ConvertedRun>,
+}
+
+/// `slipsense convert` ([`crate::recording::convert`]): every recording of `inputs` (directories
+/// or files, as [`campaign::resolve_inputs`]) read through `sources`' channel map and written as
+/// its canonical channels to `out`: a `.csv` or `.parquet` file (one recording only), or a
+/// Parquet dataset partitioned by run (a directory). Stage `convert`, one step per recording;
+/// recordings are read one at a time, so memory holds one.
+pub fn convert(
+    inputs: &[PathBuf],
+    sources: &Sources,
+    out: &Path,
+    progress: &dyn Reporter,
+) -> Result<Converted, PipelineError> {
+    let target = ConvertTarget::of(out)?;
+    let inputs = campaign::resolve_inputs(inputs)?;
+    let read = |input: &Input| {
+        recording::read(&input.path, &sources.map)
+            .map_err(|e| PipelineError::Input { path: input.path.clone(), source: Box::new(e.into()) })
+    };
+    let stage = progress.stage("convert", inputs.len() as u64);
+    let runs = match &target {
+        ConvertTarget::Csv(path) | ConvertTarget::Parquet(path) => {
+            let [input] = inputs.as_slice() else {
+                return Err(PipelineError::Usage {
+                    what: format!(
+                        "{} recordings for one file {}: give a directory (DIR/) for a dataset by run",
+                        inputs.len(),
+                        path.display()
+                    ),
+                });
+            };
+            let parquet = matches!(target, ConvertTarget::Parquet(_));
+            let run = recording::convert::write_table_file(&read(input)?, path, parquet)?;
+            stage.inc();
+            vec![run]
+        }
+        ConvertTarget::Dataset(dir) => {
+            let mut dataset = Dataset::create(dir)?;
+            let mut runs = Vec::with_capacity(inputs.len());
+            for input in &inputs {
+                runs.push(dataset.add(&read(input)?)?);
+                stage.inc();
+            }
+            dataset.finish()?;
+            runs
+        }
+    };
+    Ok(Converted { target, runs })
 }
 
 /// Run `jobs` on `set` in parallel with the paper's hyperparameters of each job's regressor

@@ -403,9 +403,13 @@ fn parse_quoted(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table, Re
 
 /// Write a recording as CSV (atomically). Reference samples must sit on DAQ times.
 pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> {
-    let table = Table::from_recording(rec, path)?;
+    write_table(path, &Table::from_recording(rec, path)?)
+}
+
+/// Write the present columns of a one-table layout as CSV (atomically; NaN as an empty cell).
+pub(crate) fn write_table(path: &Path, table: &Table) -> Result<(), RecordingError> {
     let cols = table.present();
-    let n = rec.t_s.len();
+    let n = table.len();
     let mut header: Vec<u8> = cols.iter().map(|&(s, _)| slot_name(s)).collect::<Vec<_>>().join(",").into_bytes();
     header.push(b'\n');
     let starts: Vec<usize> = (0..n).step_by(WRITE_CHUNK_ROWS).collect();

@@ -13,6 +13,7 @@
 use std::path::{Path, PathBuf};
 
 mod channel_map;
+pub mod convert;
 mod csv_file;
 mod manifest;
 pub(crate) mod num;

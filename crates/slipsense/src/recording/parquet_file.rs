@@ -423,6 +423,10 @@ pub(crate) fn read(path: &Path, map: &ChannelMap) -> Result<Table, RecordingErro
                 what: format!("column {name} is text, expected numbers"),
             });
         };
+        // An all-null DAQ column is no channel (a dataset part of a recording without it).
+        if !nullable(slot) && slot != super::table::T && slot != super::table::AZ && !v.is_empty() && v.iter().all(|x| x.is_nan()) {
+            continue;
+        }
         if !nullable(slot) {
             if let Some(row) = v.iter().position(|x| x.is_nan()) {
                 return Err(RecordingError::Malformed {
@@ -446,11 +450,25 @@ pub(crate) fn read(path: &Path, map: &ChannelMap) -> Result<Table, RecordingErro
 
 /// Write a recording as Parquet. Reference samples must sit on DAQ times.
 pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> {
-    let table = Table::from_recording(rec, path)?;
-    let cols: Vec<PqOut> = table
-        .present()
-        .into_iter()
-        .map(|(slot, values)| PqOut::Num { name: slot_name(slot), values, nullable: nullable(slot) })
+    write_table(path, &Table::from_recording(rec, path)?, &[])
+}
+
+/// Write the present columns of a one-table layout as Parquet (atomically): the DAQ channels
+/// `REQUIRED DOUBLE`, the reference channels `OPTIONAL DOUBLE` (NaN as null). The slots of
+/// `all_null` are written too where the table lacks them, as `OPTIONAL DOUBLE` columns of nulls
+/// (so that the files of a dataset share one schema).
+pub(crate) fn write_table(path: &Path, table: &Table, all_null: &[usize]) -> Result<(), RecordingError> {
+    let n = table.len();
+    let nulls = vec![f64::NAN; if all_null.is_empty() { 0 } else { n }];
+    let cols: Vec<PqOut> = (0..table.cols.len())
+        .filter_map(|slot| match table.cols.get(slot).and_then(Option::as_deref) {
+            Some(values) => {
+                let nullable = nullable(slot) || all_null.contains(&slot);
+                Some(PqOut::Num { name: slot_name(slot), values, nullable })
+            }
+            None if all_null.contains(&slot) => Some(PqOut::Num { name: slot_name(slot), values: &nulls, nullable: true }),
+            None => None,
+        })
         .collect();
-    write_columns(path, rec.t_s.len(), &cols, &[]).map_err(|e| rec_err(path, e))
+    write_columns(path, n, &cols, &[]).map_err(|e| rec_err(path, e))
 }

@@ -48,6 +48,35 @@ impl Table {
         Ok(t)
     }
 
+    /// Lay a recording out on its DAQ clock for `convert`: as [`Table::from_recording`], but a
+    /// reference sample between DAQ samples goes to the nearest DAQ row, and one farther than half
+    /// the median DAQ step from every DAQ time (outside the DAQ's span, or in a dropout) is left
+    /// out and counted. Two samples of one channel on one row (a rig clock faster than the DAQ's)
+    /// are an error. Returns the table and the reference samples left out.
+    pub fn on_daq_clock(rec: &Recording, path: &Path) -> Result<(Table, usize), RecordingError> {
+        let mut t = Table::default();
+        t.cols[T] = Some(rec.t_s.clone());
+        t.cols[AX] = rec.ax_g.clone();
+        t.cols[AY] = rec.ay_g.clone();
+        t.cols[AZ] = Some(rec.az_g.clone());
+        t.cols[ANGLE] = rec.angle_deg.clone();
+        let half = 0.5 * super::median_dt(&rec.t_s).unwrap_or(0.0);
+        let mut dropped = 0;
+        for (k, s) in ref_series(&rec.reference).into_iter().enumerate() {
+            if let Some(s) = s {
+                let (col, d) = nearest_rows(&rec.t_s, s, half, names::REFERENCE[k], path)?;
+                t.cols[REF0 + k] = Some(col);
+                dropped += d;
+            }
+        }
+        Ok((t, dropped))
+    }
+
+    /// The number of rows (of the time column).
+    pub fn len(&self) -> usize {
+        self.cols[T].as_ref().map_or(0, Vec::len)
+    }
+
     /// The present columns in file order, as (name, values).
     pub fn present(&self) -> Vec<(usize, &[f64])> {
         self.cols.iter().enumerate().filter_map(|(i, c)| c.as_deref().map(|c| (i, c))).collect()
@@ -125,6 +154,49 @@ fn align(t_s: &[f64], s: &Series, channel: &str, path: &Path) -> Result<Vec<f64>
         }
     }
     Ok(out)
+}
+
+/// Put `s` on the nearest rows of `t_s` (NaN where it has no sample), dropping samples farther
+/// than `half` from every row; by a merge walk of the two increasing clocks.
+fn nearest_rows(
+    t_s: &[f64],
+    s: &Series,
+    half: f64,
+    channel: &str,
+    path: &Path,
+) -> Result<(Vec<f64>, usize), RecordingError> {
+    let mut out = vec![f64::NAN; t_s.len()];
+    let mut row = 0;
+    let mut dropped = 0;
+    for (&t, &v) in s.t_s.iter().zip(&s.values) {
+        // The last row at or before t, then the nearer of it and the next.
+        while t_s.get(row + 1).is_some_and(|&d| d <= t) {
+            row += 1;
+        }
+        let near = match (t_s.get(row), t_s.get(row + 1)) {
+            (Some(&a), Some(&b)) if (b - t) < (t - a) => row + 1,
+            _ => row,
+        };
+        let Some(&d) = t_s.get(near) else { continue };
+        if (d - t).abs() > half {
+            dropped += 1;
+            continue;
+        }
+        if let Some(cell) = out.get_mut(near) {
+            // Values are finite (validated), so NaN marks a free row.
+            if !cell.is_nan() {
+                return Err(RecordingError::Malformed {
+                    path: path.to_path_buf(),
+                    what: format!(
+                        "reference channel {channel}: two samples fall on the DAQ row at {d} s (the second at {t} s): \
+                         the rig's clock is faster than the DAQ's"
+                    ),
+                });
+            }
+            *cell = v;
+        }
+    }
+    Ok((out, dropped))
 }
 
 /// The canonical name of a slot.
