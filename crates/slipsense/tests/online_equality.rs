@@ -53,7 +53,8 @@ fn assert_equal(batch: &[Sample], online: &[Sample], what: &str) {
             );
             continue;
         };
-        let close = |x: f64, y: f64| (x - y).abs() <= TOL;
+        // Both NaN: an axis the recording lacks (its window is NaN in both paths).
+        let close = |x: f64, y: f64| (x - y).abs() <= TOL || (x.is_nan() && y.is_nan());
         assert!(close(o.t_s, b.t_s), "{what}: rev {} t_s {} vs {}", b.revolution, o.t_s, b.t_s);
         assert!(
             close(o.omega_rad_s, b.omega_rad_s),
@@ -116,6 +117,31 @@ fn online_samples_equal_batch_without_encoder() {
     assert!(gaps > 0, "the dropouts cost revolutions");
     assert_speed_change(&batch);
     assert_equal(&batch, &online, "no encoder");
+}
+
+#[test]
+fn online_samples_equal_batch_for_a_single_axis_radial_sensor() {
+    // A recording with az_g only (issue 9): both paths give NaN ax, ay windows and the same az.
+    println!("seed {SEED} (simulation), {} (block sizes)", SEED + 2);
+    let run = speed_run();
+    let mut rec = run.recording.clone();
+    (rec.ax_g, rec.ay_g) = (None, None);
+    let m = meta(&run);
+    for (rec, what, seed) in [(rec.clone(), "az only", SEED + 2), (without_encoder(&rec), "az only, no encoder", SEED + 3)] {
+        let (batch, online, _) = both(&rec, &m, seed);
+        println!("{what}: batch {} samples, online {}", batch.len(), online.len());
+        assert!(batch.len() > 60, "{} samples", batch.len());
+        assert!(batch.iter().chain(&online).all(|s| s.ax.iter().chain(&s.ay).all(|v| v.is_nan())));
+        assert!(batch.iter().chain(&online).all(|s| s.az.iter().all(|v| v.is_finite())));
+        assert_equal(&batch, &online, what);
+        // The az windows are those of the three-axis recording (each axis is filtered alone).
+        let with_axes = if what == "az only" { run.recording.clone() } else { without_encoder(&run.recording) };
+        let full = preprocess(&with_axes, &m, &PreprocessConfig::default()).unwrap().samples;
+        assert_eq!(full.len(), batch.len(), "{what}");
+        for (a, b) in full.iter().zip(&batch) {
+            assert_eq!((a.revolution, a.t_s.to_bits(), a.az.map(f64::to_bits)), (b.revolution, b.t_s.to_bits(), b.az.map(f64::to_bits)));
+        }
+    }
 }
 
 /// A revolution alone in its segment: two short gaps (12 ms) cut the passages before and after

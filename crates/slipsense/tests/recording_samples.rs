@@ -64,6 +64,44 @@ fn csv_and_parquet_round_trip_bit_for_bit_with_none_cells() {
 }
 
 #[test]
+fn road_samples_leave_the_condition_and_the_other_axes_empty() {
+    // Road data from a single-axis sensor (issue 9): vx_kmh, fz_n, slip, fx_n, ax_*, ay_* empty.
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = set();
+    for r in &mut s.rows {
+        (r.vx_kmh, r.fz_n, r.slip, r.fx_n) = (f64::NAN, f64::NAN, None, None);
+        (r.ax, r.ay) = ([f64::NAN; N_ANGLES], [f64::NAN; N_ANGLES]);
+    }
+    for ext in ["csv", "parquet"] {
+        let p = dir.path().join(format!("road.{ext}"));
+        s.write(&p).unwrap();
+        let back = SampleSet::read(&p).unwrap();
+        assert_bit_equal(&s, &back);
+    }
+    let text = std::fs::read_to_string(dir.path().join("road.csv")).unwrap();
+    assert!(!text.to_ascii_lowercase().contains("nan"), "a literal NaN is written");
+    let first = text.lines().nth(1).unwrap();
+    let cells: Vec<&str> = first.rsplitn(61, ',').collect();
+    // The last 60 cells: az_19 .. az_00 filled, then ay and ax empty.
+    assert!(cells[..20].iter().all(|c| !c.is_empty()) && cells[20..60].iter().all(|c| c.is_empty()), "{first}");
+    // An infinite value is still refused, and so is an empty az or t_s cell.
+    let mut bad = set();
+    bad.rows[2].vx_kmh = f64::INFINITY;
+    let e = bad.write(&dir.path().join("inf.csv")).unwrap_err().to_string();
+    assert!(e.contains("row 3, column vx_kmh: inf is not finite"), "{e}");
+    let mut bad = set();
+    bad.rows[4].az[3] = f64::NAN;
+    let e = bad.write(&dir.path().join("nan.csv")).unwrap_err().to_string();
+    assert!(e.contains("row 5, column az_03"), "{e}");
+    // Empty the first az cell holding az_19's value (az_00 holds the same: the window is
+    // symmetric).
+    let empty_az = text.replacen(&format!(",{}", cells[0]), ",", 1);
+    std::fs::write(dir.path().join("empty_az.csv"), empty_az).unwrap();
+    let e = SampleSet::read(&dir.path().join("empty_az.csv")).unwrap_err().to_string();
+    assert!(e.contains("row 1, column az_") && e.ends_with(": empty"), "{e}");
+}
+
+#[test]
 fn extra_columns_are_written_and_ignored_or_returned() {
     let dir = tempfile::tempdir().unwrap();
     let s = set();
