@@ -138,7 +138,9 @@ fn check_case(dir: &Path, c: &Case, truth: &[(f64, f64)], tag: &str) {
     run(&["predict", "--model", &model, "--samples", &s(&road_samples), "--out", &s(&d("road_pred.csv"))]);
     let (rmse_labelled, n_labelled) = rmse_vs_truth(&predictions(&d("labelled_pred.csv")), truth);
     let (rmse_road, n_road) = rmse_vs_truth(&predictions(&d("road_pred.csv")), truth);
-    eprintln!("{tag}: predict RMSE vs truth: labelled {rmse_labelled:.5} ({n_labelled}), road {rmse_road:.5} ({n_road})");
+    eprintln!(
+        "{tag}: predict RMSE vs truth: labelled {rmse_labelled:.5} ({n_labelled}), road {rmse_road:.5} ({n_road})"
+    );
     // The model is worth testing: its error is a small part of the +-0.04 programme.
     assert!(rmse_labelled < 0.01, "{tag}: labelled RMSE {rmse_labelled}");
     // Nothing the rig measured enters a prediction: the road run is predicted as well.
@@ -249,6 +251,15 @@ fn a_recording_without_time_takes_the_rate() {
     }
     // A map's rate works the same, and the command line's wins over it.
     std::fs::write(p.join("map.toml"), "[time]\nrate_hz = 5000\n").unwrap();
-    run(&["preprocess", &s(&untimed), "--channels", &s(&p.join("map.toml")), "--rate", "10000", "--out", &s(&p.join("m.csv"))]);
+    run(&[
+        "preprocess",
+        &s(&untimed),
+        "--channels",
+        &s(&p.join("map.toml")),
+        "--rate",
+        "10000",
+        "--out",
+        &s(&p.join("m.csv")),
+    ]);
     assert_eq!(column(&p.join("m.csv"), "t_s"), a);
 }

@@ -261,9 +261,12 @@ impl<'a> CurveMaker<'a> {
         let i0 = t.partition_point(|&v| v < t_c - reach);
         let i1 = t.partition_point(|&v| v <= t_c + reach);
         // The curves show all three axes: a recording without ax_g or ay_g has none.
-        let (Some(ts), Some(ax), Some(ay), Some(az)) =
-            (t.get(i0..i1), rec.ax_g.as_ref().and_then(|v| v.get(i0..i1)), rec.ay_g.as_ref().and_then(|v| v.get(i0..i1)), rec.az_g.get(i0..i1))
-        else {
+        let (Some(ts), Some(ax), Some(ay), Some(az)) = (
+            t.get(i0..i1),
+            rec.ax_g.as_ref().and_then(|v| v.get(i0..i1)),
+            rec.ay_g.as_ref().and_then(|v| v.get(i0..i1)),
+            rec.az_g.get(i0..i1),
+        ) else {
             return Ok(None);
         };
         let clean =

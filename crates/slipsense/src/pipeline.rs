@@ -630,14 +630,15 @@ pub fn prepare_evaluate(
 /// samples, e.g. road data, cannot be evaluated), `vx_kmh` for loso, `fz_n` for lolo. The error
 /// names the column and its first empty row.
 fn check_labels(set: &SampleSet, path: &Path, protocol: Protocol) -> Result<(), PipelineError> {
-    let mut needs: Vec<(&str, fn(&crate::samples::Sample) -> bool)> = vec![("slip", |s| s.slip.is_some())];
+    type Has = fn(&crate::samples::Sample) -> bool;
+    let mut needs: Vec<(&str, Has)> = vec![("slip", |s| s.slip.is_some())];
     match protocol {
         Protocol::Loso => needs.push(("vx_kmh", |s| s.vx_kmh.is_finite())),
         Protocol::Lolo => needs.push(("fz_n", |s| s.fz_n.is_finite())),
         _ => {}
     }
     for (column, has) in needs {
-        let empty: Vec<usize> = (0..set.rows.len()).filter(|&i| !has(&set.rows[i])).collect();
+        let empty: Vec<usize> = set.rows.iter().enumerate().filter(|(_, s)| !has(s)).map(|(i, _)| i).collect();
         if let Some(first) = empty.first() {
             return Err(PipelineError::Usage {
                 what: format!(
@@ -975,7 +976,8 @@ pub fn analyze(
             return Ok(figs);
         }
     }
-    let Loaded { inputs, map, cfg, processed: items } = read_and_process(inputs, &Sources::load(channels, None)?, cfg, progress)?;
+    let Loaded { inputs, map, cfg, processed: items } =
+        read_and_process(inputs, &Sources::load(channels, None)?, cfg, progress)?;
     let extractions: Vec<(String, crate::revolution::Extraction)> =
         items.iter().map(|p| (p.run.clone(), p.extraction.clone())).collect();
     let (set, features, summary) = campaign::combine(items, &cfg);

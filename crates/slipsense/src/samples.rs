@@ -479,7 +479,8 @@ impl SampleSet {
         let names = required_names();
         for (r, s) in self.rows.iter().enumerate() {
             for (v, name) in required_values(s).zip(&names) {
-                if !v.is_finite() && !(v.is_nan() && may_be_empty(name)) {
+                let empty = v.is_nan() && may_be_empty(name);
+                if !(v.is_finite() || empty) {
                     return Err(bad(path, r + 1, name, format!("{v} is not finite")));
                 }
             }

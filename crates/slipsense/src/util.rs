@@ -38,6 +38,18 @@ pub fn temp_path(path: &Path) -> PathBuf {
     }
 }
 
+/// The TOML reader's error in one line: its line number, its message and the line it points
+/// at (at most 80 characters, control characters shown as `?`), where its own rendering spans
+/// several lines.
+pub(crate) fn toml_message(text: &str, e: &toml::de::Error) -> String {
+    let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+    let Some(before) = e.span().and_then(|span| text.get(..span.start)) else { return message };
+    let line_no = before.matches('\n').count() + 1;
+    let line = text.lines().nth(line_no - 1).unwrap_or_default().trim();
+    let shown: String = line.chars().take(80).map(|c| if c.is_control() { '?' } else { c }).collect();
+    format!("line {line_no}: {message}: `{shown}`")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -55,16 +67,4 @@ mod tests {
         assert_eq!(fs::read(&p).unwrap(), b"good");
         assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
     }
-}
-
-/// The TOML reader's error in one line: its line number, its message and the line it points
-/// at (at most 80 characters, control characters shown as `?`), where its own rendering spans
-/// several lines.
-pub(crate) fn toml_message(text: &str, e: &toml::de::Error) -> String {
-    let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
-    let Some(before) = e.span().and_then(|span| text.get(..span.start)) else { return message };
-    let line_no = before.matches('\n').count() + 1;
-    let line = text.lines().nth(line_no - 1).unwrap_or_default().trim();
-    let shown: String = line.chars().take(80).map(|c| if c.is_control() { '?' } else { c }).collect();
-    format!("line {line_no}: {message}: `{shown}`")
 }

@@ -127,7 +127,9 @@ fn online_samples_equal_batch_for_a_single_axis_radial_sensor() {
     let mut rec = run.recording.clone();
     (rec.ax_g, rec.ay_g) = (None, None);
     let m = meta(&run);
-    for (rec, what, seed) in [(rec.clone(), "az only", SEED + 2), (without_encoder(&rec), "az only, no encoder", SEED + 3)] {
+    for (rec, what, seed) in
+        [(rec.clone(), "az only", SEED + 2), (without_encoder(&rec), "az only, no encoder", SEED + 3)]
+    {
         let (batch, online, _) = both(&rec, &m, seed);
         println!("{what}: batch {} samples, online {}", batch.len(), online.len());
         assert!(batch.len() > 60, "{} samples", batch.len());
@@ -139,7 +141,10 @@ fn online_samples_equal_batch_for_a_single_axis_radial_sensor() {
         let full = preprocess(&with_axes, &m, &PreprocessConfig::default()).unwrap().samples;
         assert_eq!(full.len(), batch.len(), "{what}");
         for (a, b) in full.iter().zip(&batch) {
-            assert_eq!((a.revolution, a.t_s.to_bits(), a.az.map(f64::to_bits)), (b.revolution, b.t_s.to_bits(), b.az.map(f64::to_bits)));
+            assert_eq!(
+                (a.revolution, a.t_s.to_bits(), a.az.map(f64::to_bits)),
+                (b.revolution, b.t_s.to_bits(), b.az.map(f64::to_bits))
+            );
         }
     }
 }

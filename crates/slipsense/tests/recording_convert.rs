@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use parquet::basic::{Repetition, Type as PhysicalType};
 use parquet::file::reader::{FileReader, SerializedFileReader};
-use slipsense::pipeline::{self, PipelineError, Silent, Sources};
+use slipsense::pipeline::{self, Silent, Sources};
 use slipsense::recording::convert::ConvertTarget;
 use slipsense::recording::{self, ChannelMap, Format, Recording, Reference, Series, CANONICAL};
 
@@ -50,8 +50,9 @@ fn entries(dir: &Path) -> Vec<String> {
     v
 }
 
-fn convert(inputs: &[PathBuf], out: &Path) -> Result<pipeline::Converted, PipelineError> {
-    pipeline::convert(inputs, &Sources::default(), out, &Silent)
+/// `pipeline::convert` with the identity map; the error as its message.
+fn convert(inputs: &[PathBuf], out: &Path) -> Result<pipeline::Converted, String> {
+    pipeline::convert(inputs, &Sources::default(), out, &Silent).map_err(|e| e.to_string())
 }
 
 #[test]
@@ -64,7 +65,7 @@ fn a_folder_becomes_a_parquet_dataset_partitioned_by_run_with_one_schema() {
     recording::write(&inputs.join("full run.tdms"), &rec("full run", 3000, true, true), Format::Tdms).unwrap();
     recording::write(&inputs.join("az.csv"), &rec("az", 2000, false, false), Format::Csv).unwrap();
     let out = d.join("ds");
-    let done = convert(std::slice::from_ref(&inputs), &Path::new(&format!("{}/", out.display()))).unwrap();
+    let done = convert(std::slice::from_ref(&inputs), Path::new(&format!("{}/", out.display()))).unwrap();
     assert!(matches!(done.target, ConvertTarget::Dataset(_)));
     assert_eq!(done.runs.len(), 2);
 
@@ -131,17 +132,15 @@ fn files_take_one_recording_and_nothing_foreign_is_overwritten() {
     assert_eq!(run.rows, 3000);
     let pq = d.join("a_out.parquet");
     convert(std::slice::from_ref(&a), &pq).unwrap();
-    let (x, y) = (
-        recording::read(&csv, &ChannelMap::default()).unwrap(),
-        recording::read(&pq, &ChannelMap::default()).unwrap(),
-    );
+    let (x, y) =
+        (recording::read(&csv, &ChannelMap::default()).unwrap(), recording::read(&pq, &ChannelMap::default()).unwrap());
     assert_eq!(x.az_g, y.az_g);
     assert_eq!(x.reference, y.reference);
     let header = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(header.lines().next(), Some("t_s,ax_g,ay_g,az_g,angle_deg,slip,fz_n"));
 
     // Two recordings do not go into one file.
-    let e = convert(&[a.clone(), b.clone()], &d.join("both.csv")).unwrap_err().to_string();
+    let e = convert(&[a.clone(), b.clone()], &d.join("both.csv")).unwrap_err();
     assert!(e.contains("2 recordings") && e.contains("DIR/"), "{e}");
     assert!(!d.join("both.csv").exists());
     // Unknown extension.
@@ -150,11 +149,11 @@ fn files_take_one_recording_and_nothing_foreign_is_overwritten() {
     let other = d.join("other");
     std::fs::create_dir(&other).unwrap();
     std::fs::write(other.join("keep.txt"), "mine").unwrap();
-    let e = convert(&[a.clone(), b], &other).unwrap_err().to_string();
+    let e = convert(&[a.clone(), b], &other).unwrap_err();
     assert!(e.contains("not replaced"), "{e}");
     assert_eq!(std::fs::read_to_string(other.join("keep.txt")).unwrap(), "mine");
     // A failed conversion leaves nothing: a missing input after a good one.
-    let e = convert(&[a, d.join("missing.csv")], &d.join("ds")).unwrap_err().to_string();
+    let e = convert(&[a, d.join("missing.csv")], &d.join("ds")).unwrap_err();
     assert!(e.contains("missing.csv"), "{e}");
     assert!(!d.join("ds").exists());
     assert!(entries(d).iter().all(|e| !e.ends_with(".tmp")), "{:?}", entries(d));

@@ -124,7 +124,8 @@ impl Synth {
                 0.0
             }
         };
-        let mut rec = Recording { name: "synth".into(), ax_g: Some(Vec::new()), ay_g: Some(Vec::new()), ..Default::default() };
+        let mut rec =
+            Recording { name: "synth".into(), ax_g: Some(Vec::new()), ay_g: Some(Vec::new()), ..Default::default() };
         let mut angle = Vec::with_capacity(n);
         for i in 0..n {
             let t = i as f64 / self.fs;

@@ -86,7 +86,15 @@ fn preprocess_throughput() {
                 ",,,".into()
             };
             let a = rec.angle_deg.as_ref().unwrap()[i];
-            out.push_str(&format!("{},{},{},{},{},{}\n", rec.t_s[i], rec.ax_g.as_ref().unwrap()[i], rec.ay_g.as_ref().unwrap()[i], rec.az_g[i], a, rig));
+            out.push_str(&format!(
+                "{},{},{},{},{},{}\n",
+                rec.t_s[i],
+                rec.ax_g.as_ref().unwrap()[i],
+                rec.ay_g.as_ref().unwrap()[i],
+                rec.az_g[i],
+                a,
+                rig
+            ));
         }
         std::fs::write(path, out).unwrap();
     }

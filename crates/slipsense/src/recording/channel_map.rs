@@ -126,9 +126,7 @@ fn check_rate(path: &Path, rate_hz: f64) -> Result<f64, RecordingError> {
 
 /// The line `(scale, offset)` through the two points `[[v1, c1], [v2, c2]]`.
 fn line_through(path: &Path, key: &str, [[v1, c1], [v2, c2]]: [[f64; 2]; 2]) -> Result<(f64, f64), RecordingError> {
-    let bad = |why: &str| {
-        map_err(path, format!("[calibration] {key} = [[{v1}, {c1}], [{v2}, {c2}]]: {why}"))
-    };
+    let bad = |why: &str| map_err(path, format!("[calibration] {key} = [[{v1}, {c1}], [{v2}, {c2}]]: {why}"));
     if ![v1, c1, v2, c2].iter().all(|v| v.is_finite()) {
         return Err(bad("the points must be finite"));
     }

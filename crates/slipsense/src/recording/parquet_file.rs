@@ -424,7 +424,12 @@ pub(crate) fn read(path: &Path, map: &ChannelMap) -> Result<Table, RecordingErro
             });
         };
         // An all-null DAQ column is no channel (a dataset part of a recording without it).
-        if !nullable(slot) && slot != super::table::T && slot != super::table::AZ && !v.is_empty() && v.iter().all(|x| x.is_nan()) {
+        if !nullable(slot)
+            && slot != super::table::T
+            && slot != super::table::AZ
+            && !v.is_empty()
+            && v.iter().all(|x| x.is_nan())
+        {
             continue;
         }
         if !nullable(slot) {
@@ -466,7 +471,9 @@ pub(crate) fn write_table(path: &Path, table: &Table, all_null: &[usize]) -> Res
                 let nullable = nullable(slot) || all_null.contains(&slot);
                 Some(PqOut::Num { name: slot_name(slot), values, nullable })
             }
-            None if all_null.contains(&slot) => Some(PqOut::Num { name: slot_name(slot), values: &nulls, nullable: true }),
+            None if all_null.contains(&slot) => {
+                Some(PqOut::Num { name: slot_name(slot), values: &nulls, nullable: true })
+            }
             None => None,
         })
         .collect();

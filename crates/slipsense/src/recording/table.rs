@@ -97,7 +97,10 @@ impl Table {
             (Some(t), _) => t,
             (None, Some(rate)) => (0..az_g.len()).map(|i| i as f64 / rate).collect(),
             (None, None) => {
-                return Err(missing(&format!("{} (and no sample rate: [time] rate_hz in the map, or --rate)", names::T)))
+                return Err(missing(&format!(
+                    "{} (and no sample rate: [time] rate_hz in the map, or --rate)",
+                    names::T
+                )))
             }
         };
         let ax_g = self.cols[AX].take();

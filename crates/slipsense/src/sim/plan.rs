@@ -497,7 +497,8 @@ impl Plan {
     /// Parse and validate a plan. Unknown keys, wrong types and out-of-range values are errors
     /// that name the key and the value.
     pub fn from_toml(text: &str) -> Result<Plan, SimError> {
-        let plan: Plan = toml::from_str(text).map_err(|e| SimError::Parse { message: crate::util::toml_message(text, &e) })?;
+        let plan: Plan =
+            toml::from_str(text).map_err(|e| SimError::Parse { message: crate::util::toml_message(text, &e) })?;
         plan.validate()?;
         Ok(plan)
     }
