@@ -62,18 +62,34 @@ pub fn simulate(a: SimulateArgs) -> Result<String> {
     ))
 }
 
+/// How recordings are read: `--channels MAP.toml` and `--rate HZ` (preprocess, estimate,
+/// convert).
 #[derive(Args)]
-pub struct PreprocessArgs {
-    /// A campaign directory (with manifest.toml, or every recording in it), or recording files.
-    #[arg(required = true)]
-    inputs: Vec<PathBuf>,
-    /// A channel map (TOML) for recordings whose channels have other names.
+pub struct MapArgs {
+    /// A channel map (TOML) for recordings whose channels have other names, units or no time
+    /// channel.
     #[arg(long)]
     channels: Option<PathBuf>,
     /// The sample rate, Hz, of recordings without a t_s channel (sample i at i / rate; replaces
     /// the channel map's [time] rate_hz).
     #[arg(long, value_name = "HZ")]
     rate: Option<f64>,
+}
+
+impl MapArgs {
+    /// The channel map with the rate applied, as [`pipeline::Sources`] (no nominal condition).
+    pub fn sources(&self) -> Result<pipeline::Sources> {
+        Ok(pipeline::Sources::load(self.channels.as_deref(), self.rate)?)
+    }
+}
+
+#[derive(Args)]
+pub struct PreprocessArgs {
+    /// A campaign directory (with manifest.toml, or every recording in it), or recording files.
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    #[command(flatten)]
+    map: MapArgs,
     /// Nominal belt (vehicle) speed, km/h, of every run: written as vx_kmh, before the
     /// manifest's and the rig channel's median. Without any, vx_kmh is left empty.
     #[arg(long, value_name = "KMH")]
@@ -109,8 +125,7 @@ pub fn preprocess_config(sets: &[String]) -> Result<PreprocessConfig> {
 
 pub fn preprocess(a: PreprocessArgs) -> Result<String> {
     let cfg = preprocess_config(&a.set)?;
-    let sources =
-        pipeline::Sources { vx_kmh: a.vx, fz_n: a.fz, ..pipeline::Sources::load(a.channels.as_deref(), a.rate)? };
+    let sources = pipeline::Sources { vx_kmh: a.vx, fz_n: a.fz, ..a.map.sources()? };
     let summary = pipeline::preprocess(&a.inputs, &sources, &cfg, &a.out, a.features, &Bars::new())?;
     Ok(summary.to_string())
 }

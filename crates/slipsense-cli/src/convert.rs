@@ -18,13 +18,8 @@ pub struct ConvertArgs {
     /// Recordings (CSV, TDMS, Parquet), or campaign directories.
     #[arg(required = true)]
     inputs: Vec<PathBuf>,
-    /// A channel map (TOML) for recordings whose channels have other names or units.
-    #[arg(long)]
-    channels: Option<PathBuf>,
-    /// The sample rate, Hz, of recordings without a t_s channel (sample i at i / rate; replaces
-    /// the channel map's [time] rate_hz).
-    #[arg(long, value_name = "HZ")]
-    rate: Option<f64>,
+    #[command(flatten)]
+    map: crate::commands::MapArgs,
     /// OUT.csv or OUT.parquet (one recording), or DIR/ for a Parquet dataset partitioned by run
     /// (DIR/run=NAME/part-0.parquet).
     #[arg(long)]
@@ -33,7 +28,7 @@ pub struct ConvertArgs {
 
 /// `slipsense convert`: the summary names what was written.
 pub fn convert(a: ConvertArgs) -> Result<String> {
-    let sources = pipeline::Sources::load(a.channels.as_deref(), a.rate)?;
+    let sources = a.map.sources()?;
     let done = pipeline::convert(&a.inputs, &sources, &a.out, &Bars::new())?;
     let rows: usize = done.runs.iter().map(|r| r.rows).sum();
     for r in done.runs.iter().filter(|r| r.reference_dropped > 0) {

@@ -38,13 +38,8 @@ pub struct EstimateArgs {
     /// A bad input row stops the stream (exit 1) or is skipped with a warning.
     #[arg(long, value_enum, default_value = "stop")]
     on_error: OnError,
-    /// A channel map (TOML) for inputs whose channels have other names.
-    #[arg(long)]
-    channels: Option<PathBuf>,
-    /// The sample rate, Hz, of an input without a t_s channel (sample i at i / rate; replaces
-    /// the channel map's [time] rate_hz).
-    #[arg(long, value_name = "HZ")]
-    rate: Option<f64>,
+    #[command(flatten)]
+    map: crate::commands::MapArgs,
 }
 
 /// One output row; NaN is written as an empty field.
@@ -102,7 +97,7 @@ impl Rows {
 /// stderr, so that stdout is the CSV alone).
 pub fn estimate(a: EstimateArgs) -> Result<String> {
     let model = Estimator::load(&a.model).with_context(|| format!("model {}", a.model.display()))?;
-    let map = slipsense::pipeline::Sources::load(a.channels.as_deref(), a.rate)?.map;
+    let map = a.map.sources()?.map;
     let run = if a.input == "-" {
         "stdin".to_string()
     } else {

@@ -30,16 +30,22 @@ pub(crate) struct Table {
 }
 
 impl Table {
-    /// Lay a recording out on its DAQ clock. Every reference sample time must equal one DAQ time
-    /// (bit for bit); a rig sample between DAQ samples cannot be put on a row, so it is an error
-    /// (write TDMS, which keeps each clock).
-    pub fn from_recording(rec: &Recording, path: &Path) -> Result<Table, RecordingError> {
+    /// The DAQ channels of a recording (time, the axes it has, the encoder), no reference yet.
+    fn daq_columns(rec: &Recording) -> Table {
         let mut t = Table::default();
         t.cols[T] = Some(rec.t_s.clone());
         t.cols[AX] = rec.ax_g.clone();
         t.cols[AY] = rec.ay_g.clone();
         t.cols[AZ] = Some(rec.az_g.clone());
         t.cols[ANGLE] = rec.angle_deg.clone();
+        t
+    }
+
+    /// Lay a recording out on its DAQ clock. Every reference sample time must equal one DAQ time
+    /// (bit for bit); a rig sample between DAQ samples cannot be put on a row, so it is an error
+    /// (write TDMS, which keeps each clock).
+    pub fn from_recording(rec: &Recording, path: &Path) -> Result<Table, RecordingError> {
+        let mut t = Table::daq_columns(rec);
         for (k, s) in ref_series(&rec.reference).into_iter().enumerate() {
             if let Some(s) = s {
                 t.cols[REF0 + k] = Some(align(&rec.t_s, s, names::REFERENCE[k], path)?);
@@ -54,12 +60,7 @@ impl Table {
     /// out and counted. Two samples of one channel on one row (a rig clock faster than the DAQ's)
     /// are an error. Returns the table and the reference samples left out.
     pub fn on_daq_clock(rec: &Recording, path: &Path) -> Result<(Table, usize), RecordingError> {
-        let mut t = Table::default();
-        t.cols[T] = Some(rec.t_s.clone());
-        t.cols[AX] = rec.ax_g.clone();
-        t.cols[AY] = rec.ay_g.clone();
-        t.cols[AZ] = Some(rec.az_g.clone());
-        t.cols[ANGLE] = rec.angle_deg.clone();
+        let mut t = Table::daq_columns(rec);
         let half = 0.5 * super::median_dt(&rec.t_s).unwrap_or(0.0);
         let mut dropped = 0;
         for (k, s) in ref_series(&rec.reference).into_iter().enumerate() {
