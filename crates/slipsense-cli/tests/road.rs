@@ -226,6 +226,13 @@ fn road_recordings_without_reference_channels_are_predicted_as_well_as_labelled_
     assert!(column(&with_vx, "fz_n").iter().all(|v| *v == Some(4020.0)));
     let err = fail(&["preprocess", &s(&road), "--vx=-3", "--out", &s(&with_vx)]);
     assert!(err.contains("--vx -3"), "{err}");
+    // ... or from a manifest that gives only what is known (no data set, no load).
+    std::fs::write(solo.join("manifest.toml"), "[[run]]\nfile = \"road.csv\"\nvx_kmh = 61.5\n").unwrap();
+    let from_manifest = p.join("manifest_vx.csv");
+    run(&["preprocess", &s(&road), "--out", &s(&from_manifest)]);
+    assert!(column(&from_manifest, "vx_kmh").iter().all(|v| *v == Some(61.5)));
+    assert!(column(&from_manifest, "fz_n").iter().all(Option::is_none));
+    assert!(column(&from_manifest, "dataset").iter().all(Option::is_none));
 }
 
 #[test]

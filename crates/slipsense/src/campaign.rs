@@ -27,7 +27,7 @@ pub const RECORDING_EXTENSIONS: [&str; 3] = ["csv", "tdms", "parquet"];
 /// The run metadata a manifest entry gives.
 pub fn meta_for(info: &RunInfo) -> RunMeta {
     let run = Path::new(&info.file).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    RunMeta { run, dataset: Some(info.dataset), vx_kmh: Some(info.vx_kmh), fz_n: Some(info.fz_n) }
+    RunMeta { run, dataset: info.dataset, vx_kmh: info.vx_kmh, fz_n: info.fz_n }
 }
 
 /// The run metadata of a simulated run.

@@ -185,15 +185,23 @@ fn manifest_round_trips_and_checks_ranges() {
     let p = dir.path().join("manifest.toml");
     let m = Manifest {
         runs: vec![
-            RunInfo { file: "ds1_60kmh_4020n.csv".into(), dataset: 1, vx_kmh: 60.0, fz_n: 4020.0 },
-            RunInfo { file: "ds3_30kmh_2680n.tdms".into(), dataset: 3, vx_kmh: 30.000000000000004, fz_n: 2680.5 },
+            RunInfo { file: "ds1_60kmh_4020n.csv".into(), dataset: Some(1), vx_kmh: Some(60.0), fz_n: Some(4020.0) },
+            RunInfo {
+                file: "ds3_30kmh_2680n.tdms".into(),
+                dataset: Some(3),
+                vx_kmh: Some(30.000000000000004),
+                fz_n: Some(2680.5),
+            },
+            // Road data: no data set, no nominal condition.
+            RunInfo { file: "road.csv".into(), dataset: None, vx_kmh: None, fz_n: None },
         ],
     };
     m.write(&p).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
     assert!(text.contains("[[run]]"), "{text}");
     assert_eq!(Manifest::load(&p).unwrap(), m);
-    assert_eq!(m.run("ds1_60kmh_4020n.csv").unwrap().dataset, 1);
+    assert_eq!(m.run("ds1_60kmh_4020n.csv").unwrap().dataset, Some(1));
+    assert!(text.contains("[[run]]\nfile = \"road.csv\"\n") && !text.contains("nan"), "{text}");
     // The INTERFACES.md example parses.
     let ex = "[[run]]\nfile = \"ds1_60kmh_4020n.csv\"\ndataset = 1          # paper data set\nvx_kmh = 60.0\nfz_n = 4020.0\n";
     assert_eq!(Manifest::from_toml(ex, Path::new("m")).unwrap().runs.len(), 1);
@@ -207,7 +215,9 @@ fn manifest_round_trips_and_checks_ranges() {
         (1, 60.0, -1.0, false),
         (1, f64::NAN, 1.0, false),
     ] {
-        let m = Manifest { runs: vec![RunInfo { file: "a.csv".into(), dataset: ds, vx_kmh: vx, fz_n: fz }] };
+        let m = Manifest {
+            runs: vec![RunInfo { file: "a.csv".into(), dataset: Some(ds), vx_kmh: Some(vx), fz_n: Some(fz) }],
+        };
         assert_eq!(m.check(Path::new("m")).is_ok(), ok, "{ds} {vx} {fz}");
         if !ok {
             let q = dir.path().join("bad.toml");

@@ -11,7 +11,9 @@
 //! ```
 //!
 //! Valid ranges: `dataset` in 1..=3; `vx_kmh` and `fz_n` finite and > 0; `file` non-empty and
-//! unique within the manifest.
+//! unique within the manifest. `dataset`, `vx_kmh` and `fz_n` may be left out (road data: no
+//! paper data set, no rig; the samples' cells are then empty unless the recording or the
+//! command line gives them).
 
 use std::path::{Path, PathBuf};
 
@@ -23,12 +25,15 @@ use super::RecordingError;
 pub struct RunInfo {
     /// The recording's file name, relative to the manifest's directory.
     pub file: String,
-    /// The paper's data set, 1..=3.
-    pub dataset: u8,
-    /// Nominal belt speed, km/h (> 0).
-    pub vx_kmh: f64,
-    /// Nominal vertical load, N (> 0).
-    pub fz_n: f64,
+    /// The paper's data set, 1..=3; `None`: not one of the paper's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dataset: Option<u8>,
+    /// Nominal belt speed, km/h (> 0); `None`: unknown here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vx_kmh: Option<f64>,
+    /// Nominal vertical load, N (> 0); `None`: unknown here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fz_n: Option<f64>,
 }
 
 /// A campaign: its runs, in file order.
@@ -80,14 +85,13 @@ impl Manifest {
             if r.file.trim().is_empty() {
                 return Err(bad(i, "empty file name".into()));
             }
-            if !(1..=3).contains(&r.dataset) {
-                return Err(bad(i, format!("{}: dataset {} (expected 1, 2 or 3)", r.file, r.dataset)));
+            if let Some(d) = r.dataset.filter(|d| !(1..=3).contains(d)) {
+                return Err(bad(i, format!("{}: dataset {d} (expected 1, 2 or 3)", r.file)));
             }
-            if !(r.vx_kmh.is_finite() && r.vx_kmh > 0.0) {
-                return Err(bad(i, format!("{}: vx_kmh {} (expected > 0)", r.file, r.vx_kmh)));
-            }
-            if !(r.fz_n.is_finite() && r.fz_n > 0.0) {
-                return Err(bad(i, format!("{}: fz_n {} (expected > 0)", r.file, r.fz_n)));
+            for (name, v) in [("vx_kmh", r.vx_kmh), ("fz_n", r.fz_n)] {
+                if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                    return Err(bad(i, format!("{}: {name} {v} (expected > 0)", r.file)));
+                }
             }
             if self.runs.iter().take(i).any(|o| o.file == r.file) {
                 return Err(bad(i, format!("{}: listed twice", r.file)));
