@@ -170,7 +170,7 @@ fn stream_csv<R: Read>(
     let t_col = match (find("t_s"), map.rate_hz()) {
         (Some(c), _) => Some(c),
         (None, Some(_)) => None,
-        (None, None) => return Err(missing("t_s (and no --rate)")),
+        (None, None) => bail!("stdin: header has no t_s column, and no sample rate was given (--rate)"),
     };
     let cols = Columns {
         t: t_col,
