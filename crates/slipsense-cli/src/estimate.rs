@@ -193,6 +193,7 @@ fn stream_csv<R: Read>(
     let mut last_t = f64::NEG_INFINITY;
     let (mut n_rows, mut n_bad) = (0usize, 0usize);
     let mut row = 1usize; // the header is row 1
+    let mut data_rows = 0usize; // non-blank rows after the header, bad ones included
     loop {
         line.clear();
         let got = reader.read_line(&mut line).context("stdin: reading")?;
@@ -200,8 +201,9 @@ fn stream_csv<R: Read>(
             row += 1;
             let text = line.trim_end_matches(['\n', '\r']);
             if !text.trim().is_empty() {
-                // Without a time column, data row k (counting bad rows too) is at k / rate.
-                let t_rate = map.rate_hz().map(|r| (row - 2) as f64 / r);
+                data_rows += 1;
+                // Without a time column, data row k (from 0, bad rows counted) is at k / rate.
+                let t_rate = map.rate_hz().map(|r| (data_rows - 1) as f64 / r);
                 match parse_row(text, n_cols, &cols, map, t_rate, last_t) {
                     Ok(v) => {
                         last_t = v.t;

@@ -269,4 +269,24 @@ fn a_recording_without_time_takes_the_rate() {
         &s(&p.join("m.csv")),
     ]);
     assert_eq!(column(&p.join("m.csv"), "t_s"), a);
+
+    // estimate: the rate stands for the time channel, from a file and from stdin alike.
+    run(&["preprocess", &s(&p.join("camp")), "--out", &s(&p.join("train.csv"))]);
+    let model = s(&p.join("m.json"));
+    run(&["train", "--samples", &s(&p.join("train.csv")), "--model", "rf", "--set", "trees=10", "--out", &model]);
+    let timed_est = estimates(&run(&["estimate", "--model", &model, &s(&timed)]));
+    assert!(timed_est.len() >= 25, "{} estimates", timed_est.len());
+    let file_est = estimates(&run(&["estimate", "--model", &model, "--rate", "10000", &s(&untimed)]));
+    let o = bin()
+        .args(["estimate", "--model", &model, "--rate", "10000", "-"])
+        .stdin(std::fs::File::open(&untimed).unwrap())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdin_est = estimates(&o);
+    assert_eq!(file_est.len(), timed_est.len());
+    assert_eq!(stdin_est, file_est);
+    for (x, y) in file_est.iter().zip(&timed_est) {
+        assert!((x.0 - y.0).abs() < 1e-9 && (x.1 - y.1).abs() < 1e-9, "{x:?} vs {y:?}");
+    }
 }
