@@ -6,6 +6,8 @@
 //!   `manifest.toml`.
 //! - [`read_and_process`] / [`preprocess`]: recordings read and pre-processed in parallel with one
 //!   [`PreprocessConfig`], into one [`SampleSet`] that records it.
+//! - [`convert`]: recordings read and written back as their canonical channels (a file, or a
+//!   Parquet dataset by run).
 //! - [`run_jobs`] / [`evaluate`]: protocol fits in parallel, results in job order.
 //! - [`reproduce`]: the paper end to end on the built-in campaign (Table II, 10-fold CV, figures,
 //!   report), with [`reproduce_figures`] for its analysis figures.
@@ -27,6 +29,7 @@ use crate::eval::protocol::{self, Job, JobResult, Protocol};
 use crate::eval::EvalError;
 use crate::learn::model::{Hyperparameters, RegressorKind};
 use crate::learn::{NoProgress, Progress};
+use crate::recording::convert::{ConvertTarget, ConvertedRun, Dataset};
 use crate::recording::{self, ChannelMap, Format, Manifest, RunInfo};
 use crate::report::analysis::{build, AnalysisData, AnalysisFigures, Picks, RecordingCurves};
 use crate::report::evaluation::ReproduceInputs;
@@ -237,7 +240,7 @@ fn simulate_into(
             recording::write(&out.join(&file), &run.recording, format)?;
             recording::write_truth(&out.join(format!("{}.truth.csv", spec.name)), &run.truth)?;
             stage.inc();
-            let info = RunInfo { file, dataset: spec.dataset, vx_kmh: spec.vx_kmh, fz_n: spec.fz_n };
+            let info = RunInfo { file, dataset: Some(spec.dataset), vx_kmh: Some(spec.vx_kmh), fz_n: Some(spec.fz_n) };
             Ok((info, run.recording.t_s.len()))
         })
         .collect::<Result<_, _>>()?;
@@ -260,20 +263,66 @@ pub struct Loaded {
     pub processed: Vec<campaign::Processed>,
 }
 
+/// How recordings are read (issue 9, "Recordings without a rig"): the channel map, and the
+/// nominal belt speed and load of every run, given on the command line (`--vx`, `--fz`).
+///
+/// A run's nominal speed (and likewise its load) is, in order: the one given here, the
+/// manifest's, the median of the recording's rig channel, or none (an empty `vx_kmh` cell in
+/// the samples; road data).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Sources {
+    /// The channel map (identity by default).
+    pub map: ChannelMap,
+    /// Nominal belt speed, km/h, for every run (finite, > 0); `None`: from the manifest or rig.
+    pub vx_kmh: Option<f64>,
+    /// Nominal load, N, for every run (finite, > 0); `None`: from the manifest or rig.
+    pub fz_n: Option<f64>,
+}
+
+impl Sources {
+    /// The channel map file `channels` (identity if `None`) with the sample rate `rate_hz`, if
+    /// given, replacing the map's ([`ChannelMap::with_rate_hz`]).
+    pub fn load(channels: Option<&Path>, rate_hz: Option<f64>) -> Result<Sources, PipelineError> {
+        let map = match channels {
+            Some(p) => ChannelMap::load(p)?,
+            None => ChannelMap::default(),
+        };
+        let map = match rate_hz {
+            Some(r) => map.with_rate_hz(r).map_err(|_| PipelineError::Usage {
+                what: format!("--rate {r}: a sample rate must be finite and > 0"),
+            })?,
+            None => map,
+        };
+        Ok(Sources { map, vx_kmh: None, fz_n: None })
+    }
+
+    /// Check the nominal values (finite, > 0), naming the option.
+    pub fn check(&self) -> Result<(), PipelineError> {
+        for (name, v) in [("--vx", self.vx_kmh), ("--fz", self.fz_n)] {
+            if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(PipelineError::Usage { what: format!("{name} {v}: expected a finite value > 0") });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Read and pre-process with `cfg` every recording of `inputs` (directories or files, as
-/// [`campaign::resolve_inputs`]) in parallel (stage `preprocess`), reading channels through the
-/// channel map `channels` (TOML) if given.
+/// [`campaign::resolve_inputs`]) in parallel (stage `preprocess`), reading channels through
+/// `sources`' channel map and taking its nominal speed and load ([`Sources`]).
 pub fn read_and_process(
     inputs: &[PathBuf],
-    channels: Option<&Path>,
+    sources: &Sources,
     cfg: &PreprocessConfig,
     progress: &dyn Reporter,
 ) -> Result<Loaded, PipelineError> {
-    let map = match channels {
-        Some(p) => ChannelMap::load(p)?,
-        None => ChannelMap::default(),
-    };
-    let inputs = campaign::resolve_inputs(inputs)?;
+    sources.check()?;
+    let map = sources.map.clone();
+    let mut inputs = campaign::resolve_inputs(inputs)?;
+    for input in &mut inputs {
+        input.meta.vx_kmh = sources.vx_kmh.or(input.meta.vx_kmh);
+        input.meta.fz_n = sources.fz_n.or(input.meta.fz_n);
+    }
     cfg.validate()?;
     let stage = progress.stage("preprocess", inputs.len() as u64);
     let results = inputs
@@ -295,19 +344,76 @@ pub fn read_and_process(
 /// complete revolution.
 pub fn preprocess(
     inputs: &[PathBuf],
-    channels: Option<&Path>,
+    sources: &Sources,
     cfg: &PreprocessConfig,
     out: &Path,
     features: bool,
     progress: &dyn Reporter,
 ) -> Result<Summary, PipelineError> {
-    let loaded = read_and_process(inputs, channels, cfg, progress)?;
+    let loaded = read_and_process(inputs, sources, cfg, progress)?;
     let (set, feats, summary) = campaign::combine(loaded.processed, &loaded.cfg);
     if set.rows.is_empty() {
         return Err(PipelineError::NoRevolution { summary });
     }
     campaign::write_samples(out, &set, features.then_some(&feats))?;
     Ok(summary)
+}
+
+/// What [`convert`] wrote: one entry per recording, in input order.
+#[derive(Debug, Clone)]
+pub struct Converted {
+    /// Where it went.
+    pub target: ConvertTarget,
+    /// Each recording's table.
+    pub runs: Vec<ConvertedRun>,
+}
+
+/// `slipsense convert` ([`crate::recording::convert`]): every recording of `inputs` (directories
+/// or files, as [`campaign::resolve_inputs`]) read through `sources`' channel map and written as
+/// its canonical channels to `out`: a `.csv` or `.parquet` file (one recording only), or a
+/// Parquet dataset partitioned by run (a directory). Stage `convert`, one step per recording;
+/// recordings are read one at a time, so memory holds one.
+pub fn convert(
+    inputs: &[PathBuf],
+    sources: &Sources,
+    out: &Path,
+    progress: &dyn Reporter,
+) -> Result<Converted, PipelineError> {
+    let target = ConvertTarget::of(out)?;
+    let inputs = campaign::resolve_inputs(inputs)?;
+    let read = |input: &Input| {
+        recording::read(&input.path, &sources.map)
+            .map_err(|e| PipelineError::Input { path: input.path.clone(), source: Box::new(e.into()) })
+    };
+    let stage = progress.stage("convert", inputs.len() as u64);
+    let runs = match &target {
+        ConvertTarget::Csv(path) | ConvertTarget::Parquet(path) => {
+            let [input] = inputs.as_slice() else {
+                return Err(PipelineError::Usage {
+                    what: format!(
+                        "{} recordings for one file {}: give a directory (DIR/) for a dataset by run",
+                        inputs.len(),
+                        path.display()
+                    ),
+                });
+            };
+            let parquet = matches!(target, ConvertTarget::Parquet(_));
+            let run = recording::convert::write_table_file(&read(input)?, path, parquet)?;
+            stage.inc();
+            vec![run]
+        }
+        ConvertTarget::Dataset(dir) => {
+            let mut dataset = Dataset::create(dir)?;
+            let mut runs = Vec::with_capacity(inputs.len());
+            for input in &inputs {
+                runs.push(dataset.add(&read(input)?)?);
+                stage.inc();
+            }
+            dataset.finish()?;
+            runs
+        }
+    };
+    Ok(Converted { target, runs })
 }
 
 /// Run `jobs` on `set` in parallel with the paper's hyperparameters of each job's regressor
@@ -506,6 +612,7 @@ pub fn prepare_evaluate(
     let default: &[InputSet] = if protocol.is_paper() { &InputSet::ALL } else { &InputSet::EVERY };
     let mut inputs = if request.inputs.is_empty() { default.to_vec() } else { request.inputs.clone() };
     let set = SampleSet::read(samples)?;
+    check_labels(&set, samples, protocol)?;
     // An input set the samples cannot feed: refused when named, left out (with a warning) when
     // it came with the default.
     let lacking = |i: InputSet| set.rows.iter().find_map(|s| s.missing_column(i));
@@ -536,6 +643,7 @@ pub fn prepare_evaluate(
             return Err(PipelineError::Usage { what: "holdout needs --test TEST.(csv|parquet)".into() });
         };
         let test = SampleSet::read(path)?;
+        check_labels(&test, path, protocol)?;
         crate::config::check_same(&test.preprocess_config(), &train.preprocess_config())
             .map_err(|e| PipelineError::Usage { what: format!("{}: {e}", path.display()) })?;
         let held_out = test.rows.iter().map(|s| s.run.clone()).collect();
@@ -547,6 +655,35 @@ pub fn prepare_evaluate(
         jobs.retain(|j| request.regressors.contains(&j.regressor));
     }
     Ok(PreparedEvaluation { protocol, seed, set, jobs, settings: request.hyperparameters.clone(), warnings })
+}
+
+/// The labels `protocol` scores against or groups by, on every row: `slip` always (unlabelled
+/// samples, e.g. road data, cannot be evaluated), `vx_kmh` for loso, `fz_n` for lolo. The error
+/// names the column and its first empty row.
+fn check_labels(set: &SampleSet, path: &Path, protocol: Protocol) -> Result<(), PipelineError> {
+    type Has = fn(&crate::samples::Sample) -> bool;
+    let mut needs: Vec<(&str, Has)> = vec![("slip", |s| s.slip.is_some())];
+    match protocol {
+        Protocol::Loso => needs.push(("vx_kmh", |s| s.vx_kmh.is_finite())),
+        Protocol::Lolo => needs.push(("fz_n", |s| s.fz_n.is_finite())),
+        _ => {}
+    }
+    for (column, has) in needs {
+        let empty: Vec<usize> = set.rows.iter().enumerate().filter(|(_, s)| !has(s)).map(|(i, _)| i).collect();
+        if let Some(first) = empty.first() {
+            return Err(PipelineError::Usage {
+                what: format!(
+                    "{}: evaluate {} needs column {column} on every row; it is empty on {} of {} rows (first: row {})",
+                    path.display(),
+                    protocol.name(),
+                    empty.len(),
+                    set.rows.len(),
+                    first + 1
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Run a [`PreparedEvaluation`]'s fits and write its tables into `out`.
@@ -890,7 +1027,8 @@ fn analyze_into(
             return Ok(figs);
         }
     }
-    let Loaded { inputs, map, cfg, processed: items } = read_and_process(inputs, channels, cfg, progress)?;
+    let Loaded { inputs, map, cfg, processed: items } =
+        read_and_process(inputs, &Sources::load(channels, None)?, cfg, progress)?;
     let extractions: Vec<(String, crate::revolution::Extraction)> =
         items.iter().map(|p| (p.run.clone(), p.extraction.clone())).collect();
     let (set, features, summary) = campaign::combine(items, &cfg);

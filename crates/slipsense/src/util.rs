@@ -1,4 +1,5 @@
-//! Outputs that a failed run cannot damage (issue 10, "Campaign and output safety").
+//! Small helpers shared by every area: outputs that a failed run cannot damage (issue 10,
+//! "Campaign and output safety"), and TOML errors in one line.
 //!
 //! - [`write_atomic`]: one file, written to a temporary sibling and renamed over its path only
 //!   once complete. A symlink is resolved and its target replaced; a path that exists and is not a
@@ -272,6 +273,18 @@ fn roll_back(log: &[Step]) {
             }
         }
     }
+}
+
+/// The TOML reader's error in one line: its line number, its message and the line it points
+/// at (at most 80 characters, control characters shown as `?`), where its own rendering spans
+/// several lines.
+pub(crate) fn toml_message(text: &str, e: &toml::de::Error) -> String {
+    let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+    let Some(before) = e.span().and_then(|span| text.get(..span.start)) else { return message };
+    let line_no = before.matches('\n').count() + 1;
+    let line = text.lines().nth(line_no - 1).unwrap_or_default().trim();
+    let shown: String = line.chars().take(80).map(|c| if c.is_control() { '?' } else { c }).collect();
+    format!("line {line_no}: {message}: `{shown}`")
 }
 
 #[cfg(test)]

@@ -32,8 +32,8 @@ fn sample_recording() -> Recording {
     Recording {
         name: "rt".into(),
         t_s: t,
-        ax_g: ax,
-        ay_g: ay,
+        ax_g: Some(ax),
+        ay_g: Some(ay),
         az_g: az,
         angle_deg: Some(angle),
         reference: Reference {
@@ -51,8 +51,8 @@ fn bits(v: &[f64]) -> Vec<u64> {
 
 fn assert_bit_equal(a: &Recording, b: &Recording) {
     assert_eq!(bits(&a.t_s), bits(&b.t_s));
-    assert_eq!(bits(&a.ax_g), bits(&b.ax_g));
-    assert_eq!(bits(&a.ay_g), bits(&b.ay_g));
+    assert_eq!(a.ax_g.as_deref().map(bits), b.ax_g.as_deref().map(bits));
+    assert_eq!(a.ay_g.as_deref().map(bits), b.ay_g.as_deref().map(bits));
     assert_eq!(bits(&a.az_g), bits(&b.az_g));
     assert_eq!(a.angle_deg.as_deref().map(bits), b.angle_deg.as_deref().map(bits));
     for (x, y) in [
@@ -140,16 +140,23 @@ fn validate_names_what_is_wrong() {
     let mut r = good.clone();
     r.az_g.clear();
     assert!(matches!(r.validate(), Err(RecordingError::MissingChannel { channel, .. }) if channel == "az_g"));
+    // ax_g and ay_g are optional (a single-axis radial sensor), but present they must be whole.
     let mut r = good.clone();
-    r.ay_g.clear();
-    assert!(matches!(r.validate(), Err(RecordingError::MissingChannel { channel, .. }) if channel == "ay_g"));
+    r.ay_g = None;
+    r.ax_g = None;
+    assert!(r.validate().is_ok());
     let mut r = good.clone();
-    r.ax_g.pop();
+    r.ay_g = Some(Vec::new());
+    assert!(
+        matches!(r.validate(), Err(RecordingError::LengthMismatch { channel, len: 0, expected: 5000, .. }) if channel == "ay_g")
+    );
+    let mut r = good.clone();
+    r.ax_g.as_mut().unwrap().pop();
     assert!(
         matches!(r.validate(), Err(RecordingError::LengthMismatch { channel, len: 4999, expected: 5000, .. }) if channel == "ax_g")
     );
     let mut r = good.clone();
-    r.ay_g[123] = f64::INFINITY;
+    r.ay_g.as_mut().unwrap()[123] = f64::INFINITY;
     assert!(matches!(r.validate(), Err(RecordingError::NonFinite { channel, index: 123, .. }) if channel == "ay_g"));
     let mut r = good.clone();
     r.t_s[42] = r.t_s[41];
@@ -178,15 +185,23 @@ fn manifest_round_trips_and_checks_ranges() {
     let p = dir.path().join("manifest.toml");
     let m = Manifest {
         runs: vec![
-            RunInfo { file: "ds1_60kmh_4020n.csv".into(), dataset: 1, vx_kmh: 60.0, fz_n: 4020.0 },
-            RunInfo { file: "ds3_30kmh_2680n.tdms".into(), dataset: 3, vx_kmh: 30.000000000000004, fz_n: 2680.5 },
+            RunInfo { file: "ds1_60kmh_4020n.csv".into(), dataset: Some(1), vx_kmh: Some(60.0), fz_n: Some(4020.0) },
+            RunInfo {
+                file: "ds3_30kmh_2680n.tdms".into(),
+                dataset: Some(3),
+                vx_kmh: Some(30.000000000000004),
+                fz_n: Some(2680.5),
+            },
+            // Road data: no data set, no nominal condition.
+            RunInfo { file: "road.csv".into(), dataset: None, vx_kmh: None, fz_n: None },
         ],
     };
     m.write(&p).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
     assert!(text.contains("[[run]]"), "{text}");
     assert_eq!(Manifest::load(&p).unwrap(), m);
-    assert_eq!(m.run("ds1_60kmh_4020n.csv").unwrap().dataset, 1);
+    assert_eq!(m.run("ds1_60kmh_4020n.csv").unwrap().dataset, Some(1));
+    assert!(text.contains("[[run]]\nfile = \"road.csv\"\n") && !text.contains("nan"), "{text}");
     // The INTERFACES.md example parses.
     let ex = "[[run]]\nfile = \"ds1_60kmh_4020n.csv\"\ndataset = 1          # paper data set\nvx_kmh = 60.0\nfz_n = 4020.0\n";
     assert_eq!(Manifest::from_toml(ex, Path::new("m")).unwrap().runs.len(), 1);
@@ -203,7 +218,9 @@ fn manifest_round_trips_and_checks_ranges() {
         (1, 60.0, -1.0, false),
         (1, f64::NAN, 1.0, false),
     ] {
-        let m = Manifest { runs: vec![RunInfo { file: "a.csv".into(), dataset: ds, vx_kmh: vx, fz_n: fz }] };
+        let m = Manifest {
+            runs: vec![RunInfo { file: "a.csv".into(), dataset: Some(ds), vx_kmh: Some(vx), fz_n: Some(fz) }],
+        };
         assert_eq!(m.check(Path::new("m")).is_ok(), ok, "{ds} {vx} {fz}");
         if !ok {
             let q = dir.path().join("bad.toml");
