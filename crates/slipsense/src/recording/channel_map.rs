@@ -11,6 +11,10 @@
 //!
 //! [scale]             # canonical name = factor; value_canonical = factor * value_in_file
 //! az_g = 0.10197162129779283   # m/s^2 to g (1 / 9.80665)
+//!
+//! [csv]               # how delimited text is read (see `CsvOptions`); every key defaults to auto
+//! delimiter = ";"
+//! decimal = ","
 //! ```
 //!
 //! Keys are the canonical names of [`super::names`] (`t_s`, `ax_g`, `ay_g`, `az_g`, `angle_deg`,
@@ -39,6 +43,8 @@ pub struct ChannelMap {
     channels: BTreeMap<String, String>,
     /// Canonical name -> factor, for the scaled channels only.
     scale: BTreeMap<String, f64>,
+    /// How CSV and other delimited text is read (the `[csv]` table).
+    csv: super::csv_file::CsvOptions,
 }
 
 #[derive(serde::Deserialize)]
@@ -48,6 +54,8 @@ struct MapFile {
     channels: BTreeMap<String, String>,
     #[serde(default)]
     scale: BTreeMap<String, f64>,
+    #[serde(default)]
+    csv: Option<toml::Table>,
 }
 
 fn map_err(path: &Path, what: String) -> RecordingError {
@@ -71,6 +79,9 @@ impl ChannelMap {
     fn parse(text: &str, path: &Path) -> Result<ChannelMap, RecordingError> {
         let file: MapFile = toml::from_str(text).map_err(|e| map_err(path, format!("channel map: {e}")))?;
         let mut map = ChannelMap::default();
+        if let Some(t) = &file.csv {
+            map.csv = super::csv_file::options_from_toml(t, path)?;
+        }
         let mut taken: BTreeMap<&str, &str> = BTreeMap::new();
         for (canonical, in_file) in &file.channels {
             let key = canonical_key(path, "channels", canonical)?;
@@ -110,6 +121,18 @@ impl ChannelMap {
             ));
         }
         self.scale.insert(key.to_string(), factor);
+        Ok(self)
+    }
+
+    /// How delimited text is read (the `[csv]` table; [`super::CsvOptions::default`] detects all).
+    pub fn csv(&self) -> &super::csv_file::CsvOptions {
+        &self.csv
+    }
+
+    /// Read delimited text with `options` (builder form of the `[csv]` table).
+    pub fn with_csv(mut self, options: super::csv_file::CsvOptions) -> Result<ChannelMap, RecordingError> {
+        options.validate().map_err(|e| map_err(Path::new("channel map"), format!("[csv] {e}")))?;
+        self.csv = options;
         Ok(self)
     }
 

@@ -1,23 +1,44 @@
-//! CSV recordings (INTERFACES.md, "Recording"): a header row, then one row per DAQ sample.
+//! CSV and other delimited text recordings (INTERFACES.md, "Recording"; issue 9, "CSV and text
+//! as DAQ software writes them"): column names, then one row per DAQ sample.
 //!
-//! Reading: the whole file is read into memory, the data after the header is cut into line-aligned
-//! chunks that are parsed in parallel (rayon), each field with the exact parser of
-//! [`super::num`], and the chunks are joined in order. Columns are found by name through the
+//! Layout: [`sniff`] finds Excel's `sep=` line, skipped lines, `#` comments, a header block of
+//! key/value lines, the column names, a units row, the delimiter (comma, semicolon, tab, `|`,
+//! whitespace) and the decimal comma, unless [`CsvOptions`] (a channel map's `[csv]` table, or the
+//! command line) sets them. UTF-8 with or without BOM, UTF-16 with BOM, LF, CRLF or CR line ends.
+//! A LabVIEW `.lvm` file (first line `LabVIEW Measurement`) goes to [`super::lvm_file`].
+//!
+//! Reading: the data after the header is cut into line-aligned chunks that are parsed in
+//! parallel (rayon), each field with the exact parser of [`super::num`], and the chunks are joined
+//! in order. Dialects go around that parser, not through a slower one: another delimiter or the
+//! decimal comma is one byte-for-byte translation of the data to comma and point; comment lines,
+//! whitespace delimiters and ISO-8601 timestamps in the time column ([`time`]) are one rewrite of
+//! each line to plain CSV. Both keep every line where it was, so errors name the file's own line
+//! (1-based, counting every line) and column. Columns are found by name through the
 //! [`ChannelMap`]; other columns are ignored; an empty reference cell means the rig had no sample
-//! on that row. A file with a `"` anywhere goes through the `csv` crate instead (quoted fields),
-//! with the same rules (the quote scan runs only when the header has a quote or the fast path
-//! fails). Errors name the line (1-based, the header is line 1) and the column.
+//! on that row. A file with quoted fields goes through the `csv` crate (when the header has a
+//! quote, or the fast path fails on data that has one), with the same rules.
 //!
 //! Writing: rows are formatted in parallel chunks with `ryu` (shortest round-trip), so a value
 //! read back is bit-equal to the value written; the file is written atomically.
 
+mod dialect;
+mod sniff;
+mod time;
+
+use std::borrow::Cow;
 use std::path::Path;
 
 use rayon::prelude::*;
 
+pub use dialect::{
+    options_from_toml, parse_comment, parse_skip, CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow, MAX_SKIP,
+};
+use sniff::{Delim, Plan};
+pub(super) use time::parse_iso_ns;
+
 use super::channel_map::ChannelMap;
 use super::num::{parse_f64, push_f64};
-use super::table::{nullable, slot_name, Table};
+use super::table::{nullable, slot_name, Table, T};
 use super::{Recording, RecordingError};
 
 /// Lines per parallel chunk when writing.
@@ -32,7 +53,7 @@ struct ChunkError {
 
 enum ErrKind {
     Fields { found: usize, expected: usize },
-    Number { column: String, text: String },
+    Number { column: String, field: usize, text: String },
     EmptyCell { column: String },
     NonFinite { slot: usize },
 }
@@ -50,7 +71,7 @@ struct Layout {
 }
 
 impl Layout {
-    fn new(header: Vec<String>, map: &ChannelMap, path: &Path) -> Result<Layout, RecordingError> {
+    fn new(header: Vec<String>, map: &ChannelMap, path: &Path, line: usize) -> Result<Layout, RecordingError> {
         let mut slots = Vec::with_capacity(header.len());
         let mut seen: [Option<usize>; 9] = [None; 9];
         for (j, h) in header.iter().enumerate() {
@@ -61,7 +82,7 @@ impl Layout {
                         return Err(RecordingError::Malformed {
                             path: path.to_path_buf(),
                             what: format!(
-                                "line 1: columns {} and {} are both channel {}",
+                                "line {line}: columns {} and {} are both channel {}",
                                 first + 1,
                                 j + 1,
                                 slot_name(s)
@@ -105,6 +126,7 @@ impl Layout {
                     None => {
                         return Err(ErrKind::Number {
                             column: self.col_name(j),
+                            field: j,
                             text: String::from_utf8_lossy(field).chars().take(40).collect(),
                         })
                     }
@@ -138,30 +160,267 @@ fn trim(mut s: &[u8]) -> &[u8] {
     s
 }
 
-/// Read a CSV recording.
+/// Read a CSV (or other delimited text, or LabVIEW `.lvm`) recording.
 pub(crate) fn read(path: &Path, map: &ChannelMap) -> Result<Table, RecordingError> {
     let bytes = std::fs::read(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
     parse(&bytes, map, path)
 }
 
-/// Parse CSV bytes (see the module docs).
+/// The text as UTF-8 with `\n` line ends somewhere: a UTF-8 BOM dropped, UTF-16 (with BOM)
+/// transcoded, and old Mac CR-only line ends turned into LF.
+fn decode(bytes: &[u8]) -> Cow<'_, [u8]> {
+    let utf16 = |be: bool, rest: &[u8]| {
+        let units = rest.chunks_exact(2).map(|c| if be { u16::from_be_bytes([c[0], c[1]]) } else { u16::from_le_bytes([c[0], c[1]]) });
+        let s: String = char::decode_utf16(units).map(|c| c.unwrap_or(char::REPLACEMENT_CHARACTER)).collect();
+        s.into_bytes()
+    };
+    let text: Cow<'_, [u8]> = match bytes {
+        [0xEF, 0xBB, 0xBF, rest @ ..] => Cow::Borrowed(rest),
+        [0xFF, 0xFE, rest @ ..] => Cow::Owned(utf16(false, rest)),
+        [0xFE, 0xFF, rest @ ..] => Cow::Owned(utf16(true, rest)),
+        _ => Cow::Borrowed(bytes),
+    };
+    if memchr::memchr(b'\n', &text).is_none() && memchr::memchr(b'\r', &text).is_some() {
+        return Cow::Owned(text.iter().map(|&b| if b == b'\r' { b'\n' } else { b }).collect());
+    }
+    text
+}
+
+/// Parse delimited text (see the module docs), with the map's [`CsvOptions`].
 pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table, RecordingError> {
-    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let bytes = decode(bytes);
+    let bytes: &[u8] = &bytes;
+    if super::lvm_file::is_lvm(bytes) {
+        return super::lvm_file::parse(bytes, map, path);
+    }
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(RecordingError::Empty { path: path.to_path_buf() });
     }
-    let header_end = memchr::memchr(b'\n', bytes).unwrap_or(bytes.len());
-    // Quotes: in the header, go to the csv crate at once; in the data, only when the fast path
-    // fails (a quoted field breaks its field count or number), so clean files skip the scan.
-    if memchr::memchr(b'"', bytes.get(..header_end).unwrap_or_default()).is_some() {
-        return parse_quoted(bytes, map, path);
-    }
-    let header_line = bytes.get(..header_end).unwrap_or_default();
-    let header: Vec<String> =
-        header_line.split(|&b| b == b',').map(|f| String::from_utf8_lossy(trim(f)).into_owned()).collect();
-    let layout = Layout::new(header, map, path)?;
-    let data = bytes.get(header_end + 1..).unwrap_or_default();
+    let opts = map.csv();
+    let plan = sniff::sniff(bytes, opts, map);
+    let header_no = plan.header.map_or(0, |h| h.no);
+    let layout = Layout::new(plan.names.clone(), map, path, header_no)?;
+    check_layout(&plan, &layout, bytes, path)?;
+    parse_body(bytes, &plan, &layout, opts.comment, path)
+}
 
+/// Parse the data after the header with the plan's dialect (used by the LVM reader too).
+fn parse_body(
+    bytes: &[u8],
+    plan: &Plan,
+    layout: &Layout,
+    comment: Option<u8>,
+    path: &Path,
+) -> Result<Table, RecordingError> {
+    let data = bytes.get(plan.data_start..).unwrap_or_default();
+    let text = |l: &sniff::Line| bytes.get(l.start..l.end).unwrap_or_default();
+    // A time column of ISO-8601 timestamps (judged on the first data line).
+    let t_col = layout.slots.iter().position(|s| *s == Some(T));
+    let stamps = match (t_col, plan.first_data) {
+        (Some(j), Some(l)) => sniff::split(text(&l), plan.delim)
+            .get(j)
+            .is_some_and(|f| time::parse_iso_ns(sniff::clean(f)).is_some()),
+        _ => false,
+    };
+    let dialect = Dialect { delim: plan.delim, decimal_comma: plan.decimal_comma, stamps: t_col.filter(|_| stamps) };
+    let header_quoted = plan.header.is_some_and(|h| memchr::memchr(b'"', text(&h)).is_some());
+    if header_quoted {
+        return parse_quoted(data, plan.data_line, layout, &dialect, comment, path);
+    }
+    let has_comment = comment.is_some_and(|c| memchr::memchr(c, data).is_some());
+    let owned: Option<Vec<u8>> = if dialect.stamps.is_some() || has_comment || plan.delim == Delim::Blanks {
+        Some(rewrite(data, &dialect, comment))
+    } else if plan.delim != Delim::Byte(b',') || plan.decimal_comma {
+        Some(translate(data, &dialect))
+    } else {
+        None
+    };
+    let buf = owned.as_deref().unwrap_or(data);
+    match parse_rows(buf, layout) {
+        Ok(cols) => Ok(to_table(layout, cols)),
+        Err(e) => {
+            if memchr::memchr(b'"', data).is_some() && plan.delim != Delim::Blanks {
+                return parse_quoted(data, plan.data_line, layout, &dialect, comment, path);
+            }
+            let e = match (owned.is_some(), e) {
+                // The message quotes the file's own text, not the translated one.
+                (true, ChunkError { line, row, kind: ErrKind::Number { column, field, .. } }) => {
+                    let text = original_field(data, line, field, plan.delim);
+                    ChunkError { line, row, kind: ErrKind::Number { column, field, text } }
+                }
+                (_, e) => e,
+            };
+            Err(chunk_error(e, plan.data_line, 0, path, &dialect))
+        }
+    }
+}
+
+/// Parse `buf`, plain CSV (comma, point) laid out line for line as the file `original` (other
+/// lines blank), whose data columns are `names` (from line `header_no`), as the LVM reader
+/// rewrites a file. `delim` and `decimal_comma` are the file's own, for messages.
+pub(super) fn parse_canonical(
+    buf: &[u8],
+    original: &[u8],
+    names: Vec<String>,
+    header_no: usize,
+    (delim, decimal_comma): (u8, bool),
+    map: &ChannelMap,
+    path: &Path,
+) -> Result<Table, RecordingError> {
+    let layout = Layout::new(names, map, path, header_no)?;
+    let dialect = Dialect { delim: Delim::Byte(delim), decimal_comma, stamps: None };
+    if !layout.slots.contains(&Some(T)) {
+        return Err(RecordingError::Malformed {
+            path: path.to_path_buf(),
+            what: format!("line {header_no}: no column is channel t_s ({})", layout.names.join(", ")),
+        });
+    }
+    match parse_rows(buf, &layout) {
+        Ok(cols) => Ok(to_table(&layout, cols)),
+        Err(e) => {
+            let e = match e {
+                ChunkError { line, row, kind: ErrKind::Number { column, field, .. } } => {
+                    let text = original_field(original, line, field, dialect.delim);
+                    ChunkError { line, row, kind: ErrKind::Number { column, field, text } }
+                }
+                e => e,
+            };
+            Err(chunk_error(e, 1, 0, path, &dialect))
+        }
+    }
+}
+
+/// How the data is written, as the body parsers need it.
+struct Dialect {
+    delim: Delim,
+    decimal_comma: bool,
+    /// The time column, when it holds ISO-8601 timestamps.
+    stamps: Option<usize>,
+}
+
+/// The layout error a wrong delimiter gives, said as such: no time column, or one column read
+/// from a header that holds another candidate delimiter.
+fn check_layout(plan: &Plan, layout: &Layout, bytes: &[u8], path: &Path) -> Result<(), RecordingError> {
+    let has_time = layout.slots.contains(&Some(T));
+    let header = plan.header.map(|h| (h.no, bytes.get(h.start..h.end).unwrap_or_default()));
+    let hint = header.and_then(|(_, h)| delimiter_hint(h, plan.delim, layout.names.len()));
+    if has_time && (hint.is_none() || layout.names.len() > 1) {
+        return Ok(());
+    }
+    let d = plan.delim.describe();
+    let what = match (header, hint) {
+        (Some((no, _)), Some(hint)) => format!("line {no}: {hint} (no column is channel t_s)"),
+        (Some((no, _)), None) => {
+            let shown: Vec<&str> = layout.names.iter().take(8).map(String::as_str).collect();
+            let more = if layout.names.len() > 8 { ", ..." } else { "" };
+            format!(
+                "line {no}: no column is channel t_s among the {} columns read with delimiter `{d}` ({}{more}); \
+                 name the time column in the channel map's [channels], or set [csv] header_row",
+                layout.names.len(),
+                shown.join(", ")
+            )
+        }
+        (None, _) => format!(
+            "line {}: no header row (the first line is data, {} columns with delimiter `{d}`); name the columns \
+             1, 2, ... in the channel map's [channels] (e.g. t_s = \"1\"), or set [csv] header_row",
+            plan.data_line,
+            layout.names.len()
+        ),
+    };
+    Err(RecordingError::Malformed { path: path.to_path_buf(), what })
+}
+
+/// "read 1 column from a header with 6 semicolons: delimiter `;`?" when the header holds another
+/// candidate delimiter more often than it was split into columns.
+fn delimiter_hint(header: &[u8], used: Delim, ncols: usize) -> Option<String> {
+    let names = [(b',', "comma"), (b';', "semicolon"), (b'\t', "tab"), (b'|', "pipe")];
+    let (b, name, n) = names
+        .iter()
+        .filter(|(b, _)| Delim::Byte(*b) != used)
+        .map(|&(b, name)| (b, name, memchr::memchr_iter(b, header).count()))
+        .max_by_key(|x| x.2)?;
+    if n + 1 <= ncols || n == 0 {
+        return None;
+    }
+    let cols = if ncols == 1 { "1 column".to_string() } else { format!("{ncols} columns") };
+    let plural = if n == 1 { "" } else { "s" };
+    Some(format!(
+        "read {cols} from a header with {n} {name}{plural}: delimiter `{}`?",
+        Delim::Byte(b).describe()
+    ))
+}
+
+/// Field `field` of line `line` (0-based from `data`), as the file writes it, for messages.
+fn original_field(data: &[u8], line: usize, field: usize, delim: Delim) -> String {
+    let start = if line == 0 { 0 } else { memchr::memchr_iter(b'\n', data).nth(line - 1).map_or(data.len(), |k| k + 1) };
+    let rest = data.get(start..).unwrap_or_default();
+    let l = rest.get(..memchr::memchr(b'\n', rest).unwrap_or(rest.len())).unwrap_or_default();
+    let f = sniff::split(l, delim).get(field).map(|f| sniff::clean(f)).unwrap_or_default();
+    String::from_utf8_lossy(f).chars().take(40).collect()
+}
+
+/// The byte-for-byte translation to plain CSV: the delimiter becomes `,`, a decimal comma `.`;
+/// a byte that cannot stay (a `,` when it is not the decimal, a `.` when `,` is) becomes `?`, so
+/// its number fails to parse rather than read as something else.
+fn translate(data: &[u8], d: &Dialect) -> Vec<u8> {
+    let mut lut: [u8; 256] = std::array::from_fn(|b| b as u8);
+    lut[b',' as usize] = if d.decimal_comma { b'.' } else { b'?' };
+    if d.decimal_comma {
+        lut[b'.' as usize] = b'?';
+    }
+    if let Delim::Byte(b) = d.delim {
+        lut[b as usize] = b',';
+    }
+    let mut out = data.to_vec();
+    out.par_chunks_mut(1 << 20).for_each(|c| c.iter_mut().for_each(|b| *b = lut[*b as usize]));
+    out
+}
+
+/// The line-by-line rewrite to plain CSV: comment lines become blank, fields are split by the
+/// delimiter (or blanks) and translated as by [`translate`], a timestamp in the time column
+/// becomes seconds from the first. One line out per line in.
+fn rewrite(data: &[u8], d: &Dialect, comment: Option<u8>) -> Vec<u8> {
+    let mut out = Vec::with_capacity(data.len() + data.len() / 8);
+    let mut buf = ryu::Buffer::new();
+    let mut t0: Option<i64> = None;
+    let mut start = 0;
+    while start < data.len() {
+        let end = memchr::memchr(b'\n', data.get(start..).unwrap_or_default()).map_or(data.len(), |k| start + k);
+        let line = data.get(start..end).unwrap_or_default();
+        let line = line.strip_suffix(b"\r").unwrap_or(line);
+        let blank = line.iter().all(|b| b.is_ascii_whitespace());
+        let commented = comment.is_some_and(|c| line.iter().find(|b| !b.is_ascii_whitespace()) == Some(&c));
+        if !blank && !commented {
+            for (j, f) in sniff::split(line, d.delim).iter().enumerate() {
+                if j > 0 {
+                    out.push(b',');
+                }
+                let stamp = (d.stamps == Some(j)).then(|| time::parse_iso_ns(sniff::clean(f))).flatten();
+                match stamp {
+                    Some(ns) => {
+                        let t0 = *t0.get_or_insert(ns);
+                        push_f64(&mut out, &mut buf, time::seconds_since(ns, t0));
+                    }
+                    None => out.extend(f.iter().map(|&b| match b {
+                        b',' if d.decimal_comma => b'.',
+                        b'.' if d.decimal_comma => b'?',
+                        b',' => b'?',
+                        b => b,
+                    })),
+                }
+            }
+        }
+        if end < data.len() {
+            out.push(b'\n');
+        }
+        start = end + 1;
+    }
+    out
+}
+
+/// Parse plain CSV rows (comma, point) into the layout's columns: line-aligned chunks in
+/// parallel. A failure carries its line relative to `data` (0-based).
+fn parse_rows(data: &[u8], layout: &Layout) -> Result<Vec<Vec<f64>>, ChunkError> {
     // Cut the data into line-aligned chunks.
     let n_chunks = (rayon::current_num_threads() * 4).max(1);
     let target = data.len() / n_chunks + 1;
@@ -202,9 +461,9 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
     let outs: Vec<Result<(usize, usize), ChunkError>> = chunks
         .par_iter()
         .zip(per_chunk.into_par_iter())
-        .map(|(chunk, mut out)| parse_chunk(&layout, chunk, &mut out))
+        .map(|(chunk, mut out)| parse_chunk(layout, chunk, &mut out))
         .collect();
-    let (mut line0, mut row0, mut cap0) = (2usize, 0usize, 0usize);
+    let (mut line0, mut row0, mut cap0) = (0usize, 0usize, 0usize);
     for (out, &cap) in outs.into_iter().zip(&caps) {
         match out {
             Ok((lines, rows)) => {
@@ -218,18 +477,13 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
                 row0 += rows;
                 cap0 += cap;
             }
-            Err(e) => {
-                if memchr::memchr(b'"', data).is_some() {
-                    return parse_quoted(bytes, map, path);
-                }
-                return Err(chunk_error(e, line0, row0, path));
-            }
+            Err(e) => return Err(ChunkError { line: line0 + e.line, row: row0 + e.row, kind: e.kind }),
         }
     }
     for col in table_cols.iter_mut() {
         col.truncate(row0);
     }
-    Ok(to_table(&layout, table_cols))
+    Ok(table_cols)
 }
 
 /// Parse one line-aligned chunk in a single pass: each wanted field is parsed in place by
@@ -296,7 +550,7 @@ fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result
                                 None => {
                                     let column = layout.col_name(j);
                                     let text = String::from_utf8_lossy(field).chars().take(40).collect();
-                                    return Err(err(lines, rows, ErrKind::Number { column, text }));
+                                    return Err(err(lines, rows, ErrKind::Number { column, field: j, text }));
                                 }
                             }
                         };
@@ -322,7 +576,7 @@ fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result
                         .chars()
                         .take(40)
                         .collect();
-                    return Err(err(lines, rows, ErrKind::Number { column, text }));
+                    return Err(err(lines, rows, ErrKind::Number { column, field: j, text }));
                 }
                 (_, _) => {
                     // Too few fields (end of line early) or too many (a comma after the last).
@@ -349,17 +603,25 @@ fn to_table(layout: &Layout, cols: Vec<Vec<f64>>) -> Table {
     t
 }
 
-fn chunk_error(e: ChunkError, line0: usize, row0: usize, path: &Path) -> RecordingError {
+/// The error of a failure at `e.line` lines below the data's first line, `line0` (1-based), and
+/// `row0 + e.row` samples in.
+fn chunk_error(e: ChunkError, line0: usize, row0: usize, path: &Path, d: &Dialect) -> RecordingError {
     let line = line0 + e.line;
     let path = path.to_path_buf();
     match e.kind {
         ErrKind::Fields { found, expected } => RecordingError::Malformed {
             path,
-            what: format!("line {line}: {found} fields, expected {expected} (truncated or garbled row)"),
+            what: format!(
+                "line {line}: {found} fields, expected {expected} (truncated or garbled row; delimiter `{}`)",
+                d.delim.describe()
+            ),
         },
-        ErrKind::Number { column, text } => RecordingError::Malformed {
+        ErrKind::Number { column, text, .. } => RecordingError::Malformed {
             path,
-            what: format!("line {line}, column {column}: \"{text}\" is not a number"),
+            what: format!(
+                "line {line}, column {column}: \"{text}\" is not a number{}",
+                if d.decimal_comma { " (decimal `,`)" } else { "" }
+            ),
         },
         ErrKind::EmptyCell { column } => {
             RecordingError::Malformed { path, what: format!("line {line}, column {column}: empty cell") }
@@ -370,36 +632,86 @@ fn chunk_error(e: ChunkError, line0: usize, row0: usize, path: &Path) -> Recordi
     }
 }
 
-/// The slow path for files with quoted fields: the `csv` crate, one thread.
-fn parse_quoted(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table, RecordingError> {
-    let mut rdr = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(bytes);
-    let header = rdr
-        .byte_headers()
-        .map_err(|e| RecordingError::Malformed { path: path.to_path_buf(), what: format!("line 1: {e}") })?
-        .iter()
-        .map(|f| String::from_utf8_lossy(trim(f)).into_owned())
-        .collect();
-    let layout = Layout::new(header, map, path)?;
+/// The slow path for files with quoted fields: the `csv` crate, one thread, on the data after
+/// the header (whose first line is line `line0` of the file).
+fn parse_quoted(
+    data: &[u8],
+    line0: usize,
+    layout: &Layout,
+    d: &Dialect,
+    comment: Option<u8>,
+    path: &Path,
+) -> Result<Table, RecordingError> {
+    let delimiter = match d.delim {
+        Delim::Byte(b) => b,
+        Delim::Blanks => b' ',
+    };
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .delimiter(delimiter)
+        .comment(comment)
+        .from_reader(data);
     let mut cols: Vec<Vec<f64>> = (0..layout.present.len()).map(|_| Vec::new()).collect();
     let mut rec = csv::ByteRecord::new();
     let mut row = 0;
+    let mut t0: Option<i64> = None;
+    let mut buf = ryu::Buffer::new();
     loop {
+        let line = rdr.position().line() as usize;
         match rdr.read_byte_record(&mut rec) {
             Ok(false) => break,
             Ok(true) => {}
-            Err(e) => return Err(RecordingError::Malformed { path: path.to_path_buf(), what: e.to_string() }),
+            Err(e) => {
+                return Err(RecordingError::Malformed {
+                    path: path.to_path_buf(),
+                    what: format!("line {}: {e}", line0 + line.saturating_sub(1)),
+                })
+            }
         }
-        let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
+        // The record starts on the line after any blank lines the reader skipped.
+        let line = rec.position().map_or(line, |p| p.line() as usize);
         if rec.len() == 1 && rec.get(0).is_some_and(|f| trim(f).is_empty()) {
             continue;
         }
-        layout
-            .record(rec.iter(), &mut cols)
-            .map_err(|kind| chunk_error(ChunkError { line: 0, row, kind }, line, 0, path))?;
+        let fields: Vec<Cow<'_, [u8]>> = rec
+            .iter()
+            .enumerate()
+            .map(|(j, f)| {
+                if d.stamps == Some(j) {
+                    if let Some(ns) = time::parse_iso_ns(trim(f)) {
+                        let t0 = *t0.get_or_insert(ns);
+                        let mut out = Vec::new();
+                        push_f64(&mut out, &mut buf, time::seconds_since(ns, t0));
+                        return Cow::Owned(out);
+                    }
+                }
+                if d.decimal_comma {
+                    Cow::Owned(f.iter().map(|&b| match b {
+                        b',' => b'.',
+                        b'.' => b'?',
+                        b => b,
+                    }).collect())
+                } else {
+                    Cow::Borrowed(f)
+                }
+            })
+            .collect();
+        layout.record(fields.iter().map(|f| f.as_ref()), &mut cols).map_err(|kind| {
+            let kind = match kind {
+                ErrKind::Number { column, field, .. } => {
+                    let text = String::from_utf8_lossy(rec.get(field).unwrap_or_default()).chars().take(40).collect();
+                    ErrKind::Number { column, field, text }
+                }
+                k => k,
+            };
+            chunk_error(ChunkError { line: line.saturating_sub(1), row, kind }, line0, 0, path, d)
+        })?;
         row += 1;
     }
-    Ok(to_table(&layout, cols))
+    Ok(to_table(layout, cols))
 }
+
 
 /// Write a recording as CSV (atomically). Reference samples must sit on DAQ times.
 pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> {

@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 mod channel_map;
 mod csv_file;
+mod lvm_file;
 mod manifest;
 pub(crate) mod num;
 pub(crate) mod parquet_file;
@@ -22,6 +23,7 @@ mod truth;
 mod validate;
 
 pub use channel_map::{ChannelMap, CANONICAL};
+pub use csv_file::{CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow};
 pub use manifest::{Manifest, RunInfo};
 pub use truth::{read_truth, write_truth, TRUTH_COLUMNS};
 

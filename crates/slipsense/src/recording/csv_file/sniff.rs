@@ -1,0 +1,369 @@
+//! Finding the layout of a delimited text recording before the data is parsed (issue 9, "CSV and
+//! text as DAQ software writes them"): Excel's `sep=` first line, skipped lines, `#` comments, a
+//! header block of key/value lines, the column names, a units row, then the data.
+//!
+//! The sniff looks at the first [`SNIFF_LINES`] lines (at most [`SNIFF_BYTES`]) after the skipped
+//! ones. For each (delimiter, decimal) pair still allowed by the options it finds the longest run
+//! of *data lines* at the end of that window: lines whose every field is empty, a number or an
+//! ISO-8601 timestamp, all with the same field count. The pair with the longest run wins, then
+//! the most fields, then the order comma, semicolon, tab, `|`, whitespace (decimal point before
+//! comma). The header is the last text line above that run, or the line above it when the line
+//! between is a units row (`s,g,g` or `[s];[g]`) and the upper line names more channels of the map.
+
+use super::dialect::{CsvOptions, Decimal, Delimiter, HeaderRow};
+use crate::recording::channel_map::ChannelMap;
+use crate::recording::num::parse_f64;
+
+/// Lines the sniff looks at.
+pub(super) const SNIFF_LINES: usize = 1000;
+/// Bytes the sniff looks at.
+pub(super) const SNIFF_BYTES: usize = 1 << 20;
+
+/// The delimiter as read: one byte, or runs of blanks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Delim {
+    Byte(u8),
+    Blanks,
+}
+
+impl Delim {
+    pub(super) fn describe(self) -> String {
+        match self {
+            Delim::Byte(b) => Delimiter::Byte(b).describe(),
+            Delim::Blanks => Delimiter::Whitespace.describe(),
+        }
+    }
+}
+
+/// One line of the file: byte range without the line end, and its 1-based number.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Line {
+    pub start: usize,
+    pub end: usize,
+    pub no: usize,
+}
+
+/// What the sniff found.
+#[derive(Debug)]
+pub(super) struct Plan {
+    pub delim: Delim,
+    pub decimal_comma: bool,
+    /// The column names (`1`, `2`... without a header).
+    pub names: Vec<String>,
+    /// The header line, if any.
+    pub header: Option<Line>,
+    /// Byte offset where the data starts (after the header and units row).
+    pub data_start: usize,
+    /// Line number of the line at `data_start`.
+    pub data_line: usize,
+    /// The first data line seen by the sniff (for the timestamp check).
+    pub first_data: Option<Line>,
+}
+
+/// The lines from byte `from` (numbered from `no`), at most `max_lines` and `max_bytes`; a line
+/// cut by the byte limit is left out unless it is the file's last.
+fn lines_from(bytes: &[u8], from: usize, no: usize, max_lines: usize, max_bytes: usize) -> Vec<Line> {
+    let mut out = Vec::new();
+    let mut pos = from;
+    let limit = from.saturating_add(max_bytes).min(bytes.len());
+    while pos < bytes.len() && out.len() < max_lines {
+        let rest = bytes.get(pos..).unwrap_or_default();
+        let (end, next) = match memchr::memchr(b'\n', rest) {
+            Some(k) => (pos + k, pos + k + 1),
+            None => (bytes.len(), bytes.len()),
+        };
+        if end > limit && end < bytes.len() && !out.is_empty() {
+            break;
+        }
+        let mut e = end;
+        if e > pos && bytes.get(e - 1) == Some(&b'\r') {
+            e -= 1;
+        }
+        out.push(Line { start: pos, end: e, no: no + out.len() });
+        pos = next;
+    }
+    out
+}
+
+/// Byte offset of the start of line `n` (1-based), or the end of the file.
+fn line_offset(bytes: &[u8], n: usize) -> usize {
+    if n <= 1 {
+        return 0;
+    }
+    memchr::memchr_iter(b'\n', bytes).nth(n - 2).map_or(bytes.len(), |k| k + 1)
+}
+
+fn trim(mut s: &[u8]) -> &[u8] {
+    while let [b' ' | b'\t' | b'\r', rest @ ..] = s {
+        s = rest;
+    }
+    while let [rest @ .., b' ' | b'\t' | b'\r'] = s {
+        s = rest;
+    }
+    s
+}
+
+/// A field without blanks and surrounding quotes.
+pub(super) fn clean(field: &[u8]) -> &[u8] {
+    let f = trim(field);
+    match f {
+        [b'"', inner @ .., b'"'] => trim(inner),
+        _ => f,
+    }
+}
+
+/// Split a line into fields: by `delim` outside double quotes, or by runs of blanks.
+pub(super) fn split(line: &[u8], delim: Delim) -> Vec<&[u8]> {
+    match delim {
+        Delim::Blanks => line.split(|b| *b == b' ' || *b == b'\t').filter(|f| !f.is_empty()).collect(),
+        Delim::Byte(d) => {
+            let mut out = Vec::new();
+            let (mut start, mut quoted) = (0, false);
+            for (i, &b) in line.iter().enumerate() {
+                if b == b'"' {
+                    quoted = !quoted;
+                } else if b == d && !quoted {
+                    out.push(line.get(start..i).unwrap_or_default());
+                    start = i + 1;
+                }
+            }
+            out.push(line.get(start..).unwrap_or_default());
+            out
+        }
+    }
+}
+
+/// Whether `field` (cleaned) is a number with this decimal separator.
+pub(super) fn is_number(field: &[u8], decimal_comma: bool) -> bool {
+    if field.len() > 64 {
+        return false;
+    }
+    if decimal_comma {
+        if field.contains(&b'.') {
+            return false;
+        }
+        let mut buf = [0u8; 64];
+        let Some(b) = buf.get_mut(..field.len()) else { return false };
+        for (o, &c) in b.iter_mut().zip(field) {
+            *o = if c == b',' { b'.' } else { c };
+        }
+        parse_f64(b).is_some()
+    } else {
+        parse_f64(field).is_some()
+    }
+}
+
+/// The field count of a data line (every field empty, a number or a timestamp, one not empty).
+fn data_fields(line: &[u8], delim: Delim, decimal_comma: bool) -> Option<usize> {
+    let fields = split(line, delim);
+    let mut any = false;
+    for f in &fields {
+        let f = clean(f);
+        if f.is_empty() {
+            continue;
+        }
+        if !(is_number(f, decimal_comma) || super::time::parse_iso_ns(f).is_some()) {
+            return None;
+        }
+        any = true;
+    }
+    any.then_some(fields.len())
+}
+
+fn is_blank(line: &[u8]) -> bool {
+    trim(line).is_empty()
+}
+
+fn is_comment(line: &[u8], comment: Option<u8>) -> bool {
+    comment.is_some_and(|c| trim(line).first() == Some(&c))
+}
+
+/// `sep=;` (Excel's first line naming the delimiter), possibly quoted.
+fn sep_line(line: &[u8]) -> Option<u8> {
+    let l = clean(line);
+    match l {
+        [b's' | b'S', b'e' | b'E', b'p' | b'P', b'=', d] => Some(*d),
+        _ => None,
+    }
+}
+
+/// Which channel names of the map a row of names holds.
+fn matches(names: &[&[u8]], map: &ChannelMap) -> usize {
+    names.iter().filter(|n| map.slot(&String::from_utf8_lossy(clean(n))).is_some()).count()
+}
+
+/// A units row: every field empty or a short unit (`s`, `g`, `m/s^2`, `[s]`, `(N)`, `km/h`).
+fn units_like(fields: &[&[u8]]) -> bool {
+    fields.iter().all(|f| {
+        let f = clean(f);
+        f.len() <= 16 && !f.contains(&b' ') && !is_number(f, false)
+    }) && fields.iter().any(|f| !clean(f).is_empty())
+}
+
+fn bracketed(fields: &[&[u8]]) -> bool {
+    fields.iter().map(|f| clean(f)).filter(|f| !f.is_empty()).all(|f| {
+        matches!((f.first(), f.last()), (Some(b'['), Some(b']')) | (Some(b'('), Some(b')')))
+    })
+}
+
+/// The candidates, in preference order, that the options allow.
+fn candidates(o: &CsvOptions, sep: Option<u8>) -> Vec<(Delim, bool)> {
+    let delims: Vec<Delim> = match (o.delimiter, sep) {
+        (Delimiter::Byte(b), _) => vec![Delim::Byte(b)],
+        (Delimiter::Whitespace, _) => vec![Delim::Blanks],
+        (Delimiter::Auto, Some(b)) => vec![Delim::Byte(b)],
+        (Delimiter::Auto, None) => {
+            vec![Delim::Byte(b','), Delim::Byte(b';'), Delim::Byte(b'\t'), Delim::Byte(b'|'), Delim::Blanks]
+        }
+    };
+    let decimals: &[bool] = match o.decimal {
+        Decimal::Point => &[false],
+        Decimal::Comma => &[true],
+        Decimal::Auto => &[false, true],
+    };
+    let mut out = Vec::new();
+    for &d in &delims {
+        for &c in decimals {
+            if !(c && d == Delim::Byte(b',')) {
+                out.push((d, c));
+            }
+        }
+    }
+    out
+}
+
+/// Find the layout (see the module docs). Never fails: a file it cannot make sense of gets the
+/// first candidate and its first line as the header, and the parse reports the line that breaks.
+pub(super) fn sniff(bytes: &[u8], o: &CsvOptions, map: &ChannelMap) -> Plan {
+    let first = lines_from(bytes, 0, 1, 1, SNIFF_BYTES);
+    let sep = first.first().and_then(|l| sep_line(bytes.get(l.start..l.end).unwrap_or_default()));
+    let from_line = (o.skip + 1).max(if sep.is_some() { 2 } else { 1 });
+    let from = line_offset(bytes, from_line);
+    let window = lines_from(bytes, from, from_line, SNIFF_LINES, SNIFF_BYTES);
+    let text = |l: &Line| bytes.get(l.start..l.end).unwrap_or_default();
+    let cand: Vec<Line> = window.iter().copied().filter(|l| !is_blank(text(l)) && !is_comment(text(l), o.comment)).collect();
+
+    // The longest run of data lines at the end of the window, per candidate dialect.
+    let mut best: Option<((Delim, bool), usize, usize)> = None;
+    let options = candidates(o, sep);
+    for &(d, c) in &options {
+        let mut run = 0;
+        let mut n = None;
+        for l in cand.iter().rev() {
+            match (data_fields(text(l), d, c), n) {
+                (Some(k), None) => n = Some(k),
+                (Some(k), Some(m)) if k == m => {}
+                _ => break,
+            }
+            run += 1;
+        }
+        let n = n.unwrap_or(0);
+        if run > 0 && best.is_none_or(|(_, r, m)| (run, n) > (r, m)) {
+            best = Some(((d, c), run, n));
+        }
+    }
+    let Some(((delim, decimal_comma), run, _)) = best else {
+        // No data line at all: the delimiter the first line holds most of, that line the header.
+        let d = options
+            .iter()
+            .map(|x| x.0)
+            .max_by_key(|d| match (d, cand.first()) {
+                (Delim::Byte(b), Some(l)) => memchr::memchr_iter(*b, text(l)).count(),
+                _ => 0,
+            })
+            .unwrap_or(Delim::Byte(b','));
+        let header_no = match o.header_row {
+            HeaderRow::Line(n) => Some(n),
+            HeaderRow::None => None,
+            HeaderRow::Auto => cand.first().map(|l| l.no),
+        };
+        return finish(bytes, d, o.decimal == Decimal::Comma, header_no, cand.first().copied());
+    };
+    let first_data = cand.len() - run;
+    let header_no = match o.header_row {
+        HeaderRow::Line(n) => Some(n),
+        HeaderRow::None => None,
+        HeaderRow::Auto => {
+            let l1 = first_data.checked_sub(1).and_then(|k| cand.get(k));
+            let l2 = first_data.checked_sub(2).and_then(|k| cand.get(k));
+            match (l1, l2) {
+                (None, _) => None,
+                (Some(a), Some(b)) => {
+                    let (fa, fb) = (split(text(a), delim), split(text(b), delim));
+                    let (ma, mb) = (matches(&fa, map), matches(&fb, map));
+                    let upper = fa.len() == fb.len() && units_like(&fa) && (mb > ma || (mb == 0 && ma == 0 && bracketed(&fa)));
+                    Some(if upper { b.no } else { a.no })
+                }
+                (Some(a), None) => Some(a.no),
+            }
+        }
+    };
+    let first = if header_no.is_some() { cand.get(first_data) } else { cand.first() };
+    finish(bytes, delim, decimal_comma, header_no, first.copied())
+}
+
+/// Build the plan from the header's line number: names, the units row below it, and where the
+/// data starts. Without a header the data starts at `first` and columns are numbered.
+fn finish(bytes: &[u8], delim: Delim, decimal_comma: bool, header_no: Option<usize>, first: Option<Line>) -> Plan {
+    let text = |l: &Line| bytes.get(l.start..l.end).unwrap_or_default();
+    let Some(no) = header_no else {
+        let n = first.map_or(0, |l| split(text(&l), delim).len());
+        let (data_start, data_line) = first.map_or((bytes.len(), 1), |l| (l.start, l.no));
+        return Plan {
+            delim,
+            decimal_comma,
+            names: (1..=n).map(|j| j.to_string()).collect(),
+            header: None,
+            data_start,
+            data_line,
+            first_data: first,
+        };
+    };
+    let hl = lines_from(bytes, line_offset(bytes, no), no, 2, usize::MAX);
+    let Some(h) = hl.first().copied() else {
+        let names = Vec::new();
+        return Plan { delim, decimal_comma, names, header: None, data_start: bytes.len(), data_line: no, first_data: None };
+    };
+    let fields = split(text(&h), delim);
+    let names: Vec<String> = fields.iter().map(|f| String::from_utf8_lossy(clean(f)).into_owned()).collect();
+    let after = |l: &Line| {
+        memchr::memchr(b'\n', bytes.get(l.start..).unwrap_or_default()).map_or(bytes.len(), |k| l.start + k + 1)
+    };
+    let (mut data_start, mut data_line) = (after(&h), h.no + 1);
+    // A units row right below the names: same field count, not data.
+    if let Some(u) = hl.get(1) {
+        let uf = split(text(u), delim);
+        if uf.len() == fields.len() && data_fields(text(u), delim, decimal_comma).is_none() && units_like(&uf) {
+            data_start = after(u);
+            data_line = u.no + 1;
+        }
+    }
+    let first_data = first.filter(|l| l.start >= data_start);
+    Plan { delim, decimal_comma, names, header: Some(h), data_start, data_line, first_data }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(text: &str) -> Plan {
+        sniff(text.as_bytes(), &CsvOptions::default(), &ChannelMap::default())
+    }
+
+    #[test]
+    fn finds_delimiter_decimal_header_and_units() {
+        let p = plan("t_s,az_g\n0.1,2\n");
+        assert_eq!((p.delim, p.decimal_comma, p.data_line), (Delim::Byte(b','), false, 2));
+        let p = plan("# made by X\nrate;1000\nt_s;az_g\ns;g\n0,1;2,5\n0,2;3\n");
+        assert_eq!((p.delim, p.decimal_comma, p.data_line), (Delim::Byte(b';'), true, 5));
+        assert_eq!(p.names, ["t_s", "az_g"]);
+        let p = plan("sep=;\nt_s;az_g\n1;2\n");
+        assert_eq!((p.delim, p.data_line, p.header.map(|h| h.no)), (Delim::Byte(b';'), 3, Some(2)));
+        let p = plan("Time [s]\tAcc\n[s]\t[g]\n1\t2\n");
+        assert_eq!((p.delim, p.data_line, p.names[0].as_str()), (Delim::Byte(b'\t'), 3, "Time [s]"));
+        let p = plan("  t_s   az_g\n  0.1   2.0\n  0.2   2.5\n");
+        assert_eq!((p.delim, p.data_line), (Delim::Blanks, 2));
+        let p = plan("1,2\n3,4\n");
+        assert_eq!((p.header.is_none(), p.names.clone()), (true, vec!["1".to_string(), "2".to_string()]));
+    }
+}
