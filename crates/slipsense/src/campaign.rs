@@ -22,7 +22,7 @@ pub struct Input {
 }
 
 /// The recording extensions a directory is searched for.
-pub const RECORDING_EXTENSIONS: [&str; 3] = ["csv", "tdms", "parquet"];
+pub const RECORDING_EXTENSIONS: [&str; 4] = ["csv", "lvm", "tdms", "parquet"];
 
 /// The run metadata a manifest entry gives.
 pub fn meta_for(info: &RunInfo) -> RunMeta {

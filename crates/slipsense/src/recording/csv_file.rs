@@ -30,9 +30,7 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-pub use dialect::{
-    options_from_toml, parse_comment, parse_skip, CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow, MAX_SKIP,
-};
+pub use dialect::{options_from_toml, CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow, MAX_SKIP};
 use sniff::{Delim, Plan};
 pub(super) use time::parse_iso_ns;
 

@@ -23,7 +23,7 @@ mod truth;
 mod validate;
 
 pub use channel_map::{ChannelMap, CANONICAL};
-pub use csv_file::{CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow};
+pub use csv_file::{CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow, MAX_SKIP};
 pub use manifest::{Manifest, RunInfo};
 pub use truth::{read_truth, write_truth, TRUTH_COLUMNS};
 
@@ -226,11 +226,12 @@ pub struct TruthRow {
 }
 
 impl Format {
-    /// The format a file's extension names (`.csv`, `.tdms`, `.parquet`, any case).
+    /// The format a file's extension names (`.csv`, `.txt`, `.lvm`, `.tdms`, `.parquet`, any case).
     pub fn from_path(path: &Path) -> Result<Format, RecordingError> {
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         match ext.as_deref() {
-            Some("csv") => Ok(Format::Csv),
+            // Delimited text and LabVIEW .lvm are read by the CSV reader (it sniffs which).
+            Some("csv") | Some("txt") | Some("lvm") => Ok(Format::Csv),
             Some("tdms") => Ok(Format::Tdms),
             Some("parquet") | Some("pq") => Ok(Format::Parquet),
             _ => Err(RecordingError::UnknownFormat { path: path.to_path_buf() }),

@@ -160,20 +160,22 @@ impl HeaderRow {
     }
 }
 
-/// Parse `skip`: a count of lines, `0..=`[`MAX_SKIP`].
-pub fn parse_skip(s: &str) -> Result<usize, String> {
+impl CsvOptions {
+    /// Parse `skip`: a count of lines, `0..=`[`MAX_SKIP`].
+    pub fn parse_skip(s: &str) -> Result<usize, String> {
     match s.parse::<usize>() {
         Ok(n) if n <= MAX_SKIP => Ok(n),
         _ => Err(format!("skip {s:?}: expected a number of lines from 0 to {MAX_SKIP}")),
     }
 }
 
-/// Parse `comment`: one ASCII character, or empty for none.
-pub fn parse_comment(s: &str) -> Result<Option<u8>, String> {
+    /// Parse `comment`: one ASCII character, or empty for none.
+    pub fn parse_comment(s: &str) -> Result<Option<u8>, String> {
     match s.as_bytes() {
         [] => Ok(None),
         [b] if b.is_ascii_punctuation() && !matches!(b, b'.' | b'-' | b'+' | b'"') => Ok(Some(*b)),
         _ => Err(format!("comment {s:?}: expected one ASCII punctuation character (e.g. #), or \"\" for none")),
+    }
     }
 }
 
@@ -238,9 +240,9 @@ pub fn options_from_toml(table: &toml::Table, path: &Path) -> Result<CsvOptions,
         match key.as_str() {
             "delimiter" => o.delimiter = Delimiter::parse(&text).map_err(bad)?,
             "decimal" => o.decimal = Decimal::parse(&text).map_err(bad)?,
-            "skip" => o.skip = parse_skip(&text).map_err(bad)?,
+            "skip" => o.skip = CsvOptions::parse_skip(&text).map_err(bad)?,
             "header_row" => o.header_row = HeaderRow::parse(&text).map_err(bad)?,
-            "comment" => o.comment = parse_comment(&text).map_err(bad)?,
+            "comment" => o.comment = CsvOptions::parse_comment(&text).map_err(bad)?,
             _ => {
                 return Err(bad(format!("{key}: unknown key (expected delimiter, decimal, skip, header_row, comment)")))
             }
