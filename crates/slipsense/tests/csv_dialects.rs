@@ -302,9 +302,9 @@ fn line_numbers_are_exact_after_blank_lines_crlf_and_header_blocks() {
         assert!(e.contains(&format!("line {line}, column ay_g: \"x\" is not a number")), "{text:?}: {e}");
     }
     // Field counts too, and the decimal-comma text is quoted as the file writes it.
-    let e = err("a.csv", "t_s;ax_g;ay_g;az_g\r\n0;1;2;3\r\n\r\n0,1;1;2\r\n", &ChannelMap::default());
+    let e = err("a.csv", "t_s;ax_g;ay_g;az_g\r\n0,5;1;2;3\r\n\r\n0,7;1;2\r\n", &ChannelMap::default());
     assert!(e.contains("line 4: 3 fields, expected 4"), "{e}");
-    let e = err("a.csv", "t_s;ax_g;ay_g;az_g\n0;1;2;3\n0,1;1;2.5;3\n", &ChannelMap::default());
+    let e = err("a.csv", "t_s;ax_g;ay_g;az_g\n0,0;1;2;3\n0,1;1;2.5;3\n", &ChannelMap::default());
     assert!(e.contains("line 3, column ay_g: \"2.5\" is not a number (decimal `,`)"), "{e}");
 }
 
@@ -349,7 +349,7 @@ fn labview_lvm_files_read() {
     assert_eq!(r.ay_g, [-0.028189, -0.031060, -0.013517, -0.021172]);
     assert_eq!(r.az_g[3], -0.009433);
     // X_Columns One, a Comment column of text on every row.
-    let r = lvm("with_comments.lvm", &map3("PressM-co ABS. (MPa)", "Temperatura (M-0C)", "Volume (ml)")).unwrap();
+    let r = lvm("with_comments.lvm", &map3("Press\u{e3}o ABS. (MPa)", "Temperatura (\u{b0}C)", "Volume (ml)")).unwrap();
     assert_eq!(r.t_s.len(), 9);
     assert_eq!((r.t_s[1], r.ax_g[0], r.az_g[8]), (0.328878, 1.833787, 89.8217));
     // Empty channels beside full ones.

@@ -32,6 +32,7 @@ use rayon::prelude::*;
 
 pub use dialect::{options_from_toml, CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow, MAX_SKIP};
 use sniff::{Delim, Plan};
+pub(super) use sniff::text_of;
 pub(super) use time::parse_iso_ns;
 
 use super::channel_map::ChannelMap;
@@ -568,6 +569,10 @@ fn parse_chunk(layout: &Layout, chunk: &[u8], cols: &mut [&mut [f64]]) -> Result
                 (Some(b','), false) => pos += 1,
                 (Some(b'\n') | None, true) => pos += 1,
                 (Some(b'\r'), true) if matches!(chunk.get(pos + 1), None | Some(b'\n')) => pos += 2,
+                (Some(b'\r'), false) if matches!(chunk.get(pos + 1), None | Some(b'\n')) => {
+                    // A CRLF line that ends early: too few fields, not a bad number.
+                    return Err(err(lines, rows, ErrKind::Fields { found: j + 1, expected: nfields }));
+                }
                 (Some(b'\r'), _) => {
                     let column = layout.col_name(j);
                     let text = String::from_utf8_lossy(rest.get(..field_end(rest)).unwrap_or_default())
@@ -655,6 +660,8 @@ fn parse_quoted(
     let mut row = 0;
     let mut t0: Option<i64> = None;
     let mut buf = ryu::Buffer::new();
+    // (byte offset, newlines before it) of the last record start.
+    let mut seen = (0usize, 0usize);
     loop {
         let line = rdr.position().line() as usize;
         match rdr.read_byte_record(&mut rec) {
@@ -667,8 +674,17 @@ fn parse_quoted(
                 })
             }
         }
-        // The record starts on the line after any blank lines the reader skipped.
-        let line = rec.position().map_or(line, |p| p.line() as usize);
+        // The reader's own line count starts a record at the blank lines it skipped before it
+        // (the off-by-one of issue 9): count the newlines up to the record's first byte.
+        let mut b = rec.position().map_or(seen.0, |p| p.byte() as usize);
+        while matches!(data.get(b), Some(b'\r' | b'\n')) {
+            b += 1;
+        }
+        if b > seen.0 {
+            seen.1 += memchr::memchr_iter(b'\n', data.get(seen.0..b).unwrap_or_default()).count();
+            seen.0 = b;
+        }
+        let line = seen.1 + 1;
         if rec.len() == 1 && rec.get(0).is_some_and(|f| trim(f).is_empty()) {
             continue;
         }

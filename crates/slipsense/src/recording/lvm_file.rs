@@ -10,9 +10,10 @@
 //! Columns: the first `X_Value` column is the time `t_s` unless the file has a `t_s` column or
 //! the channel map names another; further `X_Value` columns (`X_Columns` `Multi`) are called
 //! `X_Value_2`, `X_Value_3`, ...; the `Comment` column and any text after the named columns are
-//! ignored. Where a row's `X_Value` is empty (`X_Columns` `No`), its time is
-//! `X0 + i * Delta_X` of the segment's first channel, plus the segment's start (its `Date` and
-//! `Time`) after the first segment's. Every segment must have the first one's columns.
+//! ignored. Names that are not UTF-8 are read as Latin-1 (LabVIEW writes the Windows code page).
+//! Where a row's `X_Value` is empty (`X_Columns` `No`), its time is `X0 + i * Delta_X` of the
+//! segment's first channel, plus the segment's start (its `Date` and `Time`) after the first
+//! segment's. Every segment must have the first one's columns.
 //!
 //! The file is rewritten line for line to plain CSV (header lines left blank) and parsed by the
 //! CSV reader's parser, so errors name the file's own lines.
@@ -141,7 +142,7 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
             }
             State::Names if blank => {}
             State::Names => {
-                let mut these: Vec<String> = fields.iter().map(|f| lossy(trim(f))).collect();
+                let mut these: Vec<String> = fields.iter().map(|f| super::csv_file::text_of(trim(f))).collect();
                 if these.last().is_some_and(|n| n == "Comment") {
                     these.pop();
                 }

@@ -3,12 +3,13 @@
 //! header block of key/value lines, the column names, a units row, then the data.
 //!
 //! The sniff looks at the first [`SNIFF_LINES`] lines (at most [`SNIFF_BYTES`]) after the skipped
-//! ones. For each (delimiter, decimal) pair still allowed by the options it finds the longest run
-//! of *data lines* at the end of that window: lines whose every field is empty, a number or an
-//! ISO-8601 timestamp, all with the same field count. The pair with the longest run wins, then
-//! the most fields, then the order comma, semicolon, tab, `|`, whitespace (decimal point before
-//! comma). The header is the last text line above that run, or the line above it when the line
-//! between is a units row (`s,g,g` or `[s];[g]`) and the upper line names more channels of the map.
+//! ones. For each (delimiter, decimal) pair still allowed by the options it finds the runs of
+//! *data lines*: lines whose every field is empty, a number or an ISO-8601 timestamp, with one
+//! field count. The pair with the longest run wins, then the most fields, then the order comma,
+//! semicolon, tab, `|`, whitespace (decimal point before comma). The data starts at the first run
+//! of the winner's field count at least 3 lines long (or as long as the longest). The header is
+//! the last text line above it, or the line above that when the line between is a units row
+//! (`s,g,g` or `[s];[g]`) and the upper line names more channels of the map.
 
 use super::dialect::{CsvOptions, Decimal, Delimiter, HeaderRow};
 use crate::recording::channel_map::ChannelMap;
@@ -112,6 +113,14 @@ pub(super) fn clean(field: &[u8]) -> &[u8] {
     }
 }
 
+/// A name as text: UTF-8, or else Latin-1 (LabVIEW and Excel on Windows write the code page).
+pub(in crate::recording) fn text_of(b: &[u8]) -> String {
+    match std::str::from_utf8(b) {
+        Ok(s) => s.to_string(),
+        Err(_) => b.iter().map(|&c| c as char).collect(),
+    }
+}
+
 /// Split a line into fields: by `delim` outside double quotes, or by runs of blanks.
 pub(super) fn split(line: &[u8], delim: Delim) -> Vec<&[u8]> {
     match delim {
@@ -189,7 +198,7 @@ fn sep_line(line: &[u8]) -> Option<u8> {
 
 /// Which channel names of the map a row of names holds.
 fn matches(names: &[&[u8]], map: &ChannelMap) -> usize {
-    names.iter().filter(|n| map.slot(&String::from_utf8_lossy(clean(n))).is_some()).count()
+    names.iter().filter(|n| map.slot(&text_of(clean(n))).is_some()).count()
 }
 
 /// A units row: every field empty or a short unit (`s`, `g`, `m/s^2`, `[s]`, `(N)`, `km/h`).
@@ -243,26 +252,31 @@ pub(super) fn sniff(bytes: &[u8], o: &CsvOptions, map: &ChannelMap) -> Plan {
     let text = |l: &Line| bytes.get(l.start..l.end).unwrap_or_default();
     let cand: Vec<Line> = window.iter().copied().filter(|l| !is_blank(text(l)) && !is_comment(text(l), o.comment)).collect();
 
-    // The longest run of data lines at the end of the window, per candidate dialect.
-    let mut best: Option<((Delim, bool), usize, usize)> = None;
+    // Per candidate dialect, the runs of data lines with one field count; the longest wins.
+    let mut best: Option<((Delim, bool), usize, usize, usize)> = None;
     let options = candidates(o, sep);
     for &(d, c) in &options {
-        let mut run = 0;
-        let mut n = None;
-        for l in cand.iter().rev() {
-            match (data_fields(text(l), d, c), n) {
-                (Some(k), None) => n = Some(k),
-                (Some(k), Some(m)) if k == m => {}
-                _ => break,
+        let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+        for (k, l) in cand.iter().enumerate() {
+            match (data_fields(text(l), d, c), runs.last_mut()) {
+                (Some(n), Some(r)) if r.2 == n && r.0 + r.1 == k => r.1 += 1,
+                (Some(n), _) => runs.push((k, 1, n)),
+                (None, _) => {}
             }
-            run += 1;
         }
-        let n = n.unwrap_or(0);
-        if run > 0 && best.is_none_or(|(_, r, m)| (run, n) > (r, m)) {
-            best = Some(((d, c), run, n));
+        let Some(&(_, longest, n)) = runs.iter().fold(None, |m: Option<&(usize, usize, usize)>, r| match m {
+            Some(x) if x.1 >= r.1 => Some(x),
+            _ => Some(r),
+        }) else {
+            continue;
+        };
+        // The data starts at the first run of that field count that is not a stray line or two.
+        let first = runs.iter().find(|r| r.2 == n && r.1 >= longest.min(3)).map_or(0, |r| r.0);
+        if best.is_none_or(|(_, l, m, _)| (longest, n) > (l, m)) {
+            best = Some(((d, c), longest, n, first));
         }
     }
-    let Some(((delim, decimal_comma), run, _)) = best else {
+    let Some(((delim, decimal_comma), _, _, first_data)) = best else {
         // No data line at all: the delimiter the first line holds most of, that line the header.
         let d = options
             .iter()
@@ -279,7 +293,6 @@ pub(super) fn sniff(bytes: &[u8], o: &CsvOptions, map: &ChannelMap) -> Plan {
         };
         return finish(bytes, d, o.decimal == Decimal::Comma, header_no, cand.first().copied());
     };
-    let first_data = cand.len() - run;
     let header_no = match o.header_row {
         HeaderRow::Line(n) => Some(n),
         HeaderRow::None => None,
@@ -325,7 +338,7 @@ fn finish(bytes: &[u8], delim: Delim, decimal_comma: bool, header_no: Option<usi
         return Plan { delim, decimal_comma, names, header: None, data_start: bytes.len(), data_line: no, first_data: None };
     };
     let fields = split(text(&h), delim);
-    let names: Vec<String> = fields.iter().map(|f| String::from_utf8_lossy(clean(f)).into_owned()).collect();
+    let names: Vec<String> = fields.iter().map(|f| text_of(clean(f))).collect();
     let after = |l: &Line| {
         memchr::memchr(b'\n', bytes.get(l.start..).unwrap_or_default()).map_or(bytes.len(), |k| l.start + k + 1)
     };
