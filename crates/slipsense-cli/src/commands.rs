@@ -20,6 +20,7 @@ use slipsense::samples::{InputSet, SampleSet};
 
 use crate::out::eline;
 use crate::progress::{fit_bar, Bars};
+use crate::read_args::ReadArgs;
 
 /// The default seed of every command (printed, and stored with every result).
 pub const DEFAULT_SEED: u64 = 20_221_024;
@@ -70,6 +71,8 @@ pub struct PreprocessArgs {
     /// A channel map (TOML) for recordings whose channels have other names.
     #[arg(long)]
     channels: Option<PathBuf>,
+    #[command(flatten)]
+    read: ReadArgs,
     /// Also write the scalar features z_min, z_lp, z_tp, z_diff, patch_deg and patch_s as columns
     /// (the features input sets read them).
     #[arg(long)]
@@ -97,7 +100,8 @@ pub fn preprocess_config(sets: &[String]) -> Result<PreprocessConfig> {
 
 pub fn preprocess(a: PreprocessArgs) -> Result<String> {
     let cfg = preprocess_config(&a.set)?;
-    let summary = pipeline::preprocess(&a.inputs, a.channels.as_deref(), &cfg, &a.out, a.features, &Bars::new())?;
+    let map = a.read.channel_map(a.channels.as_deref())?;
+    let summary = pipeline::preprocess_with(&a.inputs, map, &cfg, &a.out, a.features, &Bars::new())?;
     Ok(summary.to_string())
 }
 

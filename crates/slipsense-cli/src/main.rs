@@ -7,6 +7,7 @@ mod commands;
 mod estimate;
 mod out;
 mod progress;
+mod read_args;
 
 use std::process::ExitCode;
 use std::sync::Mutex;

@@ -242,6 +242,17 @@ pub fn read_and_process(
         Some(p) => ChannelMap::load(p)?,
         None => ChannelMap::default(),
     };
+    read_and_process_with(inputs, map, cfg, progress)
+}
+
+/// [`read_and_process`] with a channel map already loaded (and its `[csv]` options overridden,
+/// as the command line does).
+pub fn read_and_process_with(
+    inputs: &[PathBuf],
+    map: ChannelMap,
+    cfg: &PreprocessConfig,
+    progress: &dyn Reporter,
+) -> Result<Loaded, PipelineError> {
     let inputs = campaign::resolve_inputs(inputs)?;
     cfg.validate()?;
     let stage = progress.stage("preprocess", inputs.len() as u64);
@@ -270,7 +281,23 @@ pub fn preprocess(
     features: bool,
     progress: &dyn Reporter,
 ) -> Result<Summary, PipelineError> {
-    let loaded = read_and_process(inputs, channels, cfg, progress)?;
+    let map = match channels {
+        Some(p) => ChannelMap::load(p)?,
+        None => ChannelMap::default(),
+    };
+    preprocess_with(inputs, map, cfg, out, features, progress)
+}
+
+/// [`preprocess`] with a channel map already loaded (see [`read_and_process_with`]).
+pub fn preprocess_with(
+    inputs: &[PathBuf],
+    map: ChannelMap,
+    cfg: &PreprocessConfig,
+    out: &Path,
+    features: bool,
+    progress: &dyn Reporter,
+) -> Result<Summary, PipelineError> {
+    let loaded = read_and_process_with(inputs, map, cfg, progress)?;
     let (set, feats, summary) = campaign::combine(loaded.processed, &loaded.cfg);
     if set.rows.is_empty() {
         return Err(PipelineError::NoRevolution { summary });

@@ -74,7 +74,7 @@ fn csv_errors() {
     std::fs::write(&p, &g).unwrap();
     assert!(read(&p).is_err());
     // Unknown extension.
-    assert!(matches!(read(&csv_with(d, "x.txt", HEADER)), Err(RecordingError::UnknownFormat { .. })));
+    assert!(matches!(read(&csv_with(d, "x.dat", HEADER)), Err(RecordingError::UnknownFormat { .. })));
 }
 
 #[test]

@@ -198,7 +198,7 @@ pub enum RecordingError {
         what: String,
     },
     /// The file extension names no known format.
-    #[error("{path}: unknown format (expected .csv, .tdms or .parquet)")]
+    #[error("{path}: unknown format (expected .csv, .txt, .lvm, .tdms or .parquet)")]
     UnknownFormat {
         /// The file.
         path: PathBuf,
