@@ -359,6 +359,39 @@ fn labview_lvm_files_read() {
     assert!(e.contains("line 24, column Untitled: empty cell"), "{e}");
 }
 
+/// DAQ exports that others wrote (tests/data/real/csv/SOURCES.md); the expected values are read
+/// off the files (python: split at tabs, `,` to `.`).
+#[test]
+fn real_daq_exports_read() {
+    // MTS 793: key/value block, section title, names, units, tab, decimal comma; the second
+    // section after the blank line at line 676 ends the data.
+    let map = ChannelMap::from_toml(
+        "[channels]\nt_s = \"Laufzeit\"\naz_g = \"Ch 1 Kraft\"\nax_g = \"Ch 1 Weg\"\nay_g = \"1944 B\"\n",
+    )
+    .unwrap();
+    let r = recording::read(&data("real/csv/mts793_specimen.txt"), &map).unwrap();
+    assert_eq!(r.t_s.len(), 660);
+    assert_eq!((r.t_s[0], r.az_g[0], r.ax_g[0], r.ay_g[0]), (15.679688, 0.070801005, 5.0005169, 0.97301191));
+    assert_eq!((r.t_s[659], r.az_g[659], r.ax_g[659]), (345.17969, 0.087529421, 0.48078001));
+    let sum: f64 = r.az_g.iter().sum();
+    assert!((sum - -29912.40191729601).abs() < 1e-9, "{sum}");
+    // Without the map, the error lists the names row it found (not the units row).
+    let e = recording::read(&data("real/csv/mts793_specimen.txt"), &ChannelMap::default()).unwrap_err().to_string();
+    assert!(e.contains("line 14: no column is channel t_s among the 8 columns read with delimiter `tab` (Datum, Laufzeit, Ch 1 Kraft Sollwert"), "{e}");
+
+    // A test bench's 94 columns, text among them, an unnamed index column (named by number).
+    let map = ChannelMap::from_toml(
+        "[channels]\nt_s = \"1\"\nax_g = \"6\"\nay_g = \"7\"\naz_g = \"8\"\n[csv]\nskip = 1\nheader_row = \"none\"\n",
+    )
+    .unwrap();
+    let r = recording::read(&data("real/csv/small_BZ011_Rohdaten.txt"), &map).unwrap();
+    assert_eq!(r.t_s.len(), 100);
+    assert_eq!((r.t_s[0], r.ax_g[0], r.ay_g[0], r.az_g[0]), (1967.0, 663.0, 1.94, 31.05));
+    assert_eq!((r.t_s[99], r.ax_g[99], r.ay_g[99], r.az_g[99]), (2066.0, 604.5, 1.963, 31.32));
+    let sum: f64 = r.ax_g.iter().sum();
+    assert!((sum - 60635.25).abs() < 1e-9, "{sum}");
+}
+
 /// Corrupt and hostile text: no panic, an error or a recording, for every mutation of a few
 /// dialect files (xorshift seeded with SEED: byte flips, cuts, inserted delimiters and quotes).
 #[test]

@@ -212,6 +212,7 @@ fn parse_body(
     path: &Path,
 ) -> Result<Table, RecordingError> {
     let data = bytes.get(plan.data_start..).unwrap_or_default();
+    let data = data.get(..data_end(data)).unwrap_or(data);
     let text = |l: &sniff::Line| bytes.get(l.start..l.end).unwrap_or_default();
     // A time column of ISO-8601 timestamps (judged on the first data line).
     let t_col = layout.slots.iter().position(|s| *s == Some(T));
@@ -287,6 +288,26 @@ pub(super) fn parse_canonical(
             Err(chunk_error(e, 1, 0, path, &dialect))
         }
     }
+}
+
+/// Where the data ends: at a blank line followed by a line that starts with a letter, the next
+/// section of an export (MTS writes its end-of-test block so); else at the end of the file. A
+/// data line starts with a digit, sign, point, quote, blank or delimiter.
+fn data_end(data: &[u8]) -> usize {
+    let mut end = data.len();
+    for pat in [&b"\n\n"[..], b"\n\r\n"] {
+        for k in memchr::memmem::find_iter(data, pat) {
+            if k >= end {
+                break;
+            }
+            let rest = data.get(k + pat.len()..).unwrap_or_default();
+            if rest.iter().find(|b| !b.is_ascii_whitespace()).is_some_and(|b| b.is_ascii_alphabetic()) {
+                end = k + 1;
+                break;
+            }
+        }
+    }
+    end
 }
 
 /// How the data is written, as the body parsers need it.

@@ -4,12 +4,14 @@
 //!
 //! The sniff looks at the first [`SNIFF_LINES`] lines (at most [`SNIFF_BYTES`]) after the skipped
 //! ones. For each (delimiter, decimal) pair still allowed by the options it finds the runs of
-//! *data lines*: lines whose every field is empty, a number or an ISO-8601 timestamp, with one
-//! field count. The pair with the longest run wins, then the most fields, then the order comma,
+//! *data lines*: lines where more of the non-empty fields are numbers or ISO-8601 timestamps than
+//! not, with one field count. The pair with the longest run wins, then the most fields, then the
+//! most numbers, then the order comma,
 //! semicolon, tab, `|`, whitespace (decimal point before comma). The data starts at the first run
 //! of the winner's field count at least 3 lines long (or as long as the longest). The header is
 //! the last text line above it, or the line above that when the line between is a units row
-//! (`s,g,g` or `[s];[g]`) and the upper line names more channels of the map.
+//! (`s,g,g` or `[s];[g]`) and the upper line names more channels of the map (or as many, and is
+//! not itself unit-like).
 
 use super::dialect::{CsvOptions, Decimal, Delimiter, HeaderRow};
 use crate::recording::channel_map::ChannelMap;
@@ -162,21 +164,23 @@ pub(super) fn is_number(field: &[u8], decimal_comma: bool) -> bool {
     }
 }
 
-/// The field count of a data line (every field empty, a number or a timestamp, one not empty).
-fn data_fields(line: &[u8], delim: Delim, decimal_comma: bool) -> Option<usize> {
+/// The field count and number of numeric fields of a data line: more than half of its non-empty
+/// fields are numbers or timestamps (DAQ exports mix in a text column or two: a date, a comment).
+fn data_fields(line: &[u8], delim: Delim, decimal_comma: bool) -> Option<(usize, usize)> {
     let fields = split(line, delim);
-    let mut any = false;
+    let (mut numeric, mut text) = (0, 0);
     for f in &fields {
         let f = clean(f);
         if f.is_empty() {
             continue;
         }
-        if !(is_number(f, decimal_comma) || super::time::parse_iso_ns(f).is_some()) {
-            return None;
+        if is_number(f, decimal_comma) || super::time::parse_iso_ns(f).is_some() {
+            numeric += 1;
+        } else {
+            text += 1;
         }
-        any = true;
     }
-    any.then_some(fields.len())
+    (numeric > text).then_some((fields.len(), numeric))
 }
 
 fn is_blank(line: &[u8]) -> bool {
@@ -253,18 +257,22 @@ pub(super) fn sniff(bytes: &[u8], o: &CsvOptions, map: &ChannelMap) -> Plan {
     let cand: Vec<Line> = window.iter().copied().filter(|l| !is_blank(text(l)) && !is_comment(text(l), o.comment)).collect();
 
     // Per candidate dialect, the runs of data lines with one field count; the longest wins.
-    let mut best: Option<((Delim, bool), usize, usize, usize)> = None;
+    let mut best: Option<((Delim, bool), (usize, usize, usize), usize)> = None;
     let options = candidates(o, sep);
     for &(d, c) in &options {
-        let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+        // (first line, length, field count, numeric fields in all its lines)
+        let mut runs: Vec<(usize, usize, usize, usize)> = Vec::new();
         for (k, l) in cand.iter().enumerate() {
             match (data_fields(text(l), d, c), runs.last_mut()) {
-                (Some(n), Some(r)) if r.2 == n && r.0 + r.1 == k => r.1 += 1,
-                (Some(n), _) => runs.push((k, 1, n)),
+                (Some((n, num)), Some(r)) if r.2 == n && r.0 + r.1 == k => {
+                    r.1 += 1;
+                    r.3 += num;
+                }
+                (Some((n, num)), _) => runs.push((k, 1, n, num)),
                 (None, _) => {}
             }
         }
-        let Some(&(_, longest, n)) = runs.iter().fold(None, |m: Option<&(usize, usize, usize)>, r| match m {
+        let Some(&(_, longest, n, num)) = runs.iter().fold(None, |m: Option<&(usize, usize, usize, usize)>, r| match m {
             Some(x) if x.1 >= r.1 => Some(x),
             _ => Some(r),
         }) else {
@@ -272,11 +280,13 @@ pub(super) fn sniff(bytes: &[u8], o: &CsvOptions, map: &ChannelMap) -> Plan {
         };
         // The data starts at the first run of that field count that is not a stray line or two.
         let first = runs.iter().find(|r| r.2 == n && r.1 >= longest.min(3)).map_or(0, |r| r.0);
-        if best.is_none_or(|(_, l, m, _)| (longest, n) > (l, m)) {
-            best = Some(((d, c), longest, n, first));
+        // Longest run, then most fields, then most numbers (a decimal comma turns text into numbers).
+        let score = (longest, n, num);
+        if best.is_none_or(|(_, b, _)| score > b) {
+            best = Some(((d, c), score, first));
         }
     }
-    let Some(((delim, decimal_comma), _, _, first_data)) = best else {
+    let Some(((delim, decimal_comma), _, first_data)) = best else {
         // No data line at all: the delimiter the first line holds most of, that line the header.
         let d = options
             .iter()
@@ -304,7 +314,9 @@ pub(super) fn sniff(bytes: &[u8], o: &CsvOptions, map: &ChannelMap) -> Plan {
                 (Some(a), Some(b)) => {
                     let (fa, fb) = (split(text(a), delim), split(text(b), delim));
                     let (ma, mb) = (matches(&fa, map), matches(&fb, map));
-                    let upper = fa.len() == fb.len() && units_like(&fa) && (mb > ma || (mb == 0 && ma == 0 && bracketed(&fa)));
+                    let upper = fa.len() == fb.len()
+                        && units_like(&fa)
+                        && (mb > ma || (mb == ma && (!units_like(&fb) || (mb == 0 && bracketed(&fa)))));
                     Some(if upper { b.no } else { a.no })
                 }
                 (Some(a), None) => Some(a.no),
