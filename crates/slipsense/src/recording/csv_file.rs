@@ -12,7 +12,9 @@
 //! in order. Dialects go around that parser, not through a slower one: another delimiter or the
 //! decimal comma is one byte-for-byte translation of the data to comma and point; comment lines,
 //! whitespace delimiters and ISO-8601 timestamps in the time column ([`time`]) are one rewrite of
-//! each line to plain CSV. Both keep every line where it was, so errors name the file's own line
+//! each line to plain CSV. Comment lines among the data and a blank line followed by a text line
+//! (the next section of an export, which ends the data) are looked for only when the first parse
+//! fails, so a plain file pays for neither scan. Both keep every line where it was, so errors name the file's own line
 //! (1-based, counting every line) and column. Columns are found by name through the
 //! [`ChannelMap`]; other columns are ignored; an empty reference cell means the rig had no sample
 //! on that row. A file with quoted fields goes through the `csv` crate (when the header has a
@@ -212,7 +214,6 @@ fn parse_body(
     path: &Path,
 ) -> Result<Table, RecordingError> {
     let data = bytes.get(plan.data_start..).unwrap_or_default();
-    let data = data.get(..data_end(data)).unwrap_or(data);
     let text = |l: &sniff::Line| bytes.get(l.start..l.end).unwrap_or_default();
     // A time column of ISO-8601 timestamps (judged on the first data line).
     let t_col = layout.slots.iter().position(|s| *s == Some(T));
@@ -225,34 +226,47 @@ fn parse_body(
     let dialect = Dialect { delim: plan.delim, decimal_comma: plan.decimal_comma, stamps: t_col.filter(|_| stamps) };
     let header_quoted = plan.header.is_some_and(|h| memchr::memchr(b'"', text(&h)).is_some());
     if header_quoted {
+        let data = data.get(..data_end(data)).unwrap_or(data);
         return parse_quoted(data, plan.data_line, layout, &dialect, comment, path);
     }
-    let has_comment = comment.is_some_and(|c| memchr::memchr(c, data).is_some());
-    let owned: Option<Vec<u8>> = if dialect.stamps.is_some() || has_comment || plan.delim == Delim::Blanks {
-        Some(rewrite(data, &dialect, comment))
-    } else if plan.delim != Delim::Byte(b',') || plan.decimal_comma {
-        Some(translate(data, &dialect))
-    } else {
-        None
+    // Plain CSV goes straight to the parser; another dialect is translated or rewritten first.
+    // Comment lines and a later section are looked for only when that fails, so a plain file
+    // pays for neither scan.
+    let attempt = |data: &[u8], comments: bool| -> Result<Vec<Vec<f64>>, (ChunkError, bool)> {
+        let owned: Option<Vec<u8>> = if dialect.stamps.is_some() || comments || plan.delim == Delim::Blanks {
+            Some(rewrite(data, &dialect, comment))
+        } else if plan.delim != Delim::Byte(b',') || plan.decimal_comma {
+            Some(translate(data, &dialect))
+        } else {
+            None
+        };
+        parse_rows(owned.as_deref().unwrap_or(data), layout).map_err(|e| (e, owned.is_some()))
     };
-    let buf = owned.as_deref().unwrap_or(data);
-    match parse_rows(buf, layout) {
-        Ok(cols) => Ok(to_table(layout, cols)),
-        Err(e) => {
-            if memchr::memchr(b'"', data).is_some() && plan.delim != Delim::Blanks {
-                return parse_quoted(data, plan.data_line, layout, &dialect, comment, path);
-            }
-            let e = match (owned.is_some(), e) {
-                // The message quotes the file's own text, not the translated one.
-                (true, ChunkError { line, row, kind: ErrKind::Number { column, field, .. } }) => {
-                    let text = original_field(data, line, field, plan.delim);
-                    ChunkError { line, row, kind: ErrKind::Number { column, field, text } }
-                }
-                (_, e) => e,
-            };
-            Err(chunk_error(e, plan.data_line, 0, path, &dialect))
+    let (mut e, mut owned) = match attempt(data, false) {
+        Ok(cols) => return Ok(to_table(layout, cols)),
+        Err(x) => x,
+    };
+    let whole = data.len();
+    let data = data.get(..data_end(data)).unwrap_or(data);
+    let comments = comment.is_some_and(|c| memchr::memchr(c, data).is_some());
+    if comments || data.len() < whole {
+        match attempt(data, comments) {
+            Ok(cols) => return Ok(to_table(layout, cols)),
+            Err(x) => (e, owned) = x,
         }
     }
+    if memchr::memchr(b'"', data).is_some() && plan.delim != Delim::Blanks {
+        return parse_quoted(data, plan.data_line, layout, &dialect, comment, path);
+    }
+    let e = match (owned, e) {
+        // The message quotes the file's own text, not the translated one.
+        (true, ChunkError { line, row, kind: ErrKind::Number { column, field, .. } }) => {
+            let text = original_field(data, line, field, plan.delim);
+            ChunkError { line, row, kind: ErrKind::Number { column, field, text } }
+        }
+        (_, e) => e,
+    };
+    Err(chunk_error(e, plan.data_line, 0, path, &dialect))
 }
 
 /// Parse `buf`, plain CSV (comma, point) laid out line for line as the file `original` (other

@@ -18,7 +18,7 @@ use crate::recording::channel_map::ChannelMap;
 use crate::recording::num::parse_f64;
 
 /// Lines the sniff looks at.
-pub(super) const SNIFF_LINES: usize = 1000;
+pub(super) const SNIFF_LINES: usize = 256;
 /// Bytes the sniff looks at.
 pub(super) const SNIFF_BYTES: usize = 1 << 20;
 
@@ -284,6 +284,11 @@ pub(super) fn sniff(bytes: &[u8], o: &CsvOptions, map: &ChannelMap) -> Plan {
         let score = (longest, n, num);
         if best.is_none_or(|(_, b, _)| score > b) {
             best = Some(((d, c), score, first));
+        }
+        // Comma and point over every line below the first: no other pair can read more of them
+        // (their commas break every other pair's numbers), so the plain file stops here.
+        if (d, c) == (Delim::Byte(b','), false) && n >= 2 && longest + 1 >= cand.len() {
+            break;
         }
     }
     let Some(((delim, decimal_comma), _, first_data)) = best else {
