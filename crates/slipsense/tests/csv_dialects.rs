@@ -84,6 +84,8 @@ fn iso(t: f64) -> String {
 }
 
 /// The dialects that must read equal to the plain file: (name, file name, bytes, map).
+// One push per dialect reads as the table it is.
+#[allow(clippy::vec_init_then_push)]
 fn dialects(text: &str) -> Vec<(&'static str, &'static str, Vec<u8>, ChannelMap)> {
     let id = ChannelMap::default();
     let plain_rows = mapped(text, |_, v| v.to_string());
@@ -92,7 +94,12 @@ fn dialects(text: &str) -> Vec<(&'static str, &'static str, Vec<u8>, ChannelMap)
     let body = &plain_rows[1..];
     let mut out: Vec<(&'static str, &'static str, Vec<u8>, ChannelMap)> = Vec::new();
     out.push(("plain", "a.csv", text.as_bytes().to_vec(), id.clone()));
-    out.push(("semicolon + decimal comma", "a.csv", join(&mapped(text, |_, v| comma(v)), ";", "\n").into(), id.clone()));
+    out.push((
+        "semicolon + decimal comma",
+        "a.csv",
+        join(&mapped(text, |_, v| comma(v)), ";", "\n").into(),
+        id.clone(),
+    ));
     out.push(("semicolon", "a.csv", join(&plain_rows, ";", "\n").into(), id.clone()));
     out.push(("tab", "a.txt", join(&plain_rows, "\t", "\n").into(), id.clone()));
     out.push(("tab + decimal comma", "a.txt", join(&mapped(text, |_, v| comma(v)), "\t", "\n").into(), id.clone()));
@@ -102,13 +109,23 @@ fn dialects(text: &str) -> Vec<(&'static str, &'static str, Vec<u8>, ChannelMap)
     // the DAQ channels only (below).
     out.push(("CRLF", "a.csv", join(&plain_rows, ",", "\r\n").into(), id.clone()));
     out.push(("UTF-8 BOM", "a.csv", [&b"\xEF\xBB\xBF"[..], text.as_bytes()].concat(), id.clone()));
-    out.push(("BOM + CRLF + semicolon", "a.csv", [&b"\xEF\xBB\xBF"[..], join(&plain_rows, ";", "\r\n").as_bytes()].concat(), id.clone()));
+    out.push((
+        "BOM + CRLF + semicolon",
+        "a.csv",
+        [&b"\xEF\xBB\xBF"[..], join(&plain_rows, ";", "\r\n").as_bytes()].concat(),
+        id.clone(),
+    ));
     let quoted: Vec<Vec<String>> = plain_rows.iter().map(|r| r.iter().map(|v| format!("\"{v}\"")).collect()).collect();
     out.push(("quoted fields", "a.csv", join(&quoted, ",", "\n").into(), id.clone()));
     let quoted_sc: Vec<Vec<String>> =
         mapped(text, |_, v| comma(v)).iter().map(|r| r.iter().map(|v| format!("\"{v}\"")).collect()).collect();
     out.push(("quoted + semicolon + decimal comma", "a.csv", join(&quoted_sc, ";", "\n").into(), id.clone()));
-    out.push(("Excel sep=; line", "a.csv", format!("sep=;\n{}", join(&mapped(text, |_, v| comma(v)), ";", "\n")).into(), id.clone()));
+    out.push((
+        "Excel sep=; line",
+        "a.csv",
+        format!("sep=;\n{}", join(&mapped(text, |_, v| comma(v)), ";", "\n")).into(),
+        id.clone(),
+    ));
     out.push(("Excel \"sep=,\" line", "a.csv", format!("\"sep=,\"\n{text}").into(), id.clone()));
     let mut commented = String::from("# slipsense dialect test\n# sensor: in-tire triaxial\n");
     for (i, l) in text.lines().enumerate() {
@@ -148,9 +165,8 @@ fn dialects(text: &str) -> Vec<(&'static str, &'static str, Vec<u8>, ChannelMap)
     with_brackets.extend(mapped(text, |_, v| comma(v)).into_iter().skip(1));
     out.push(("units row [s];[g] + decimal comma", "a.csv", join(&with_brackets, ";", "\n").into(), id.clone()));
     // A DAQ header block: key/value lines, a blank line, then names and units.
-    let mut block = String::from(
-        "Acquisition software;DAQ Express 5.1\nDate;2023-05-01\nSample rate [Hz];10000\nChannels;9\n\n",
-    );
+    let mut block =
+        String::from("Acquisition software;DAQ Express 5.1\nDate;2023-05-01\nSample rate [Hz];10000\nChannels;9\n\n");
     block.push_str(&join(&with_units, ";", "\n").replace('.', ","));
     out.push(("header block + units row (semicolon, decimal comma)", "a.csv", block.into(), id.clone()));
     // MTS TestSuite-like export: quoted key lines, tab-delimited names and units, other names.
@@ -211,10 +227,8 @@ fn fixed_width_and_iso_timestamps_read_equal_to_the_plain_csv() {
     let cfg = PreprocessConfig::default();
     let want_ex = preprocess(&want, &meta, &cfg).unwrap();
 
-    let padded: String = text
-        .lines()
-        .map(|l| l.split(',').map(|v| format!("{v:>24}")).collect::<String>() + "\n")
-        .collect();
+    let padded: String =
+        text.lines().map(|l| l.split(',').map(|v| format!("{v:>24}")).collect::<String>() + "\n").collect();
     let got = read_bytes("a.txt", padded.as_bytes(), &id).unwrap();
     assert!(got == want, "fixed-width");
     assert_eq!(preprocess(&got, &meta, &cfg).unwrap(), want_ex, "fixed-width samples");
@@ -273,7 +287,10 @@ fn a_wrong_delimiter_says_what_was_detected() {
     assert!(e.contains("read 1 column from a header with 2 tabs: delimiter `tab`?"), "{e}");
     // No time column under the detected delimiter: the columns read are listed.
     let e = err("a.csv", "Time,AccZ\n0,1\n", &ChannelMap::default());
-    assert!(e.contains("line 1: no column is channel t_s among the 2 columns read with delimiter `,` (Time, AccZ)"), "{e}");
+    assert!(
+        e.contains("line 1: no column is channel t_s among the 2 columns read with delimiter `,` (Time, AccZ)"),
+        "{e}"
+    );
     // No header at all.
     let e = err("a.csv", "0;1\n1;2\n", &ChannelMap::default());
     assert!(e.contains("line 1: no header row"), "{e}");
@@ -334,7 +351,13 @@ fn overrides_skip_header_row_decimal_and_comment() {
 fn labview_lvm_files_read() {
     let lvm = |f: &str, map: &ChannelMap| recording::read(&data(&format!("real/lvm/{f}")), map);
     let map3 = |x: &str, y: &str, z: &str| {
-        ChannelMap::default().with_channel("ax_g", x).unwrap().with_channel("ay_g", y).unwrap().with_channel("az_g", z).unwrap()
+        ChannelMap::default()
+            .with_channel("ax_g", x)
+            .unwrap()
+            .with_channel("ay_g", y)
+            .unwrap()
+            .with_channel("az_g", z)
+            .unwrap()
     };
     // X_Columns No, decimal comma, two channels: read up to the channel it lacks (a recording
     // needs ax_g, ay_g and az_g until road data relaxes it), so the layout itself was understood.

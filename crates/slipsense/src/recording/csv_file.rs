@@ -33,8 +33,8 @@ use std::path::Path;
 use rayon::prelude::*;
 
 pub use dialect::{options_from_toml, CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow, MAX_SKIP};
-use sniff::{Delim, Plan};
 pub(super) use sniff::text_of;
+use sniff::{Delim, Plan};
 pub(super) use time::parse_iso_ns;
 
 use super::channel_map::ChannelMap;
@@ -171,7 +171,13 @@ pub(crate) fn read(path: &Path, map: &ChannelMap) -> Result<Table, RecordingErro
 /// transcoded, and old Mac CR-only line ends turned into LF.
 fn decode(bytes: &[u8]) -> Cow<'_, [u8]> {
     let utf16 = |be: bool, rest: &[u8]| {
-        let units = rest.chunks_exact(2).map(|c| if be { u16::from_be_bytes([c[0], c[1]]) } else { u16::from_le_bytes([c[0], c[1]]) });
+        let units = rest.chunks_exact(2).map(|c| {
+            if be {
+                u16::from_be_bytes([c[0], c[1]])
+            } else {
+                u16::from_le_bytes([c[0], c[1]])
+            }
+        });
         let s: String = char::decode_utf16(units).map(|c| c.unwrap_or(char::REPLACEMENT_CHARACTER)).collect();
         s.into_bytes()
     };
@@ -218,9 +224,9 @@ fn parse_body(
     // A time column of ISO-8601 timestamps (judged on the first data line).
     let t_col = layout.slots.iter().position(|s| *s == Some(T));
     let stamps = match (t_col, plan.first_data) {
-        (Some(j), Some(l)) => sniff::split(text(&l), plan.delim)
-            .get(j)
-            .is_some_and(|f| time::parse_iso_ns(sniff::clean(f)).is_some()),
+        (Some(j), Some(l)) => {
+            sniff::split(text(&l), plan.delim).get(j).is_some_and(|f| time::parse_iso_ns(sniff::clean(f)).is_some())
+        }
         _ => false,
     };
     let dialect = Dialect { delim: plan.delim, decimal_comma: plan.decimal_comma, stamps: t_col.filter(|_| stamps) };
@@ -373,20 +379,18 @@ fn delimiter_hint(header: &[u8], used: Delim, ncols: usize) -> Option<String> {
         .filter(|(b, _)| Delim::Byte(*b) != used)
         .map(|&(b, name)| (b, name, memchr::memchr_iter(b, header).count()))
         .max_by_key(|x| x.2)?;
-    if n + 1 <= ncols || n == 0 {
+    if n < ncols || n == 0 {
         return None;
     }
     let cols = if ncols == 1 { "1 column".to_string() } else { format!("{ncols} columns") };
     let plural = if n == 1 { "" } else { "s" };
-    Some(format!(
-        "read {cols} from a header with {n} {name}{plural}: delimiter `{}`?",
-        Delim::Byte(b).describe()
-    ))
+    Some(format!("read {cols} from a header with {n} {name}{plural}: delimiter `{}`?", Delim::Byte(b).describe()))
 }
 
 /// Field `field` of line `line` (0-based from `data`), as the file writes it, for messages.
 fn original_field(data: &[u8], line: usize, field: usize, delim: Delim) -> String {
-    let start = if line == 0 { 0 } else { memchr::memchr_iter(b'\n', data).nth(line - 1).map_or(data.len(), |k| k + 1) };
+    let start =
+        if line == 0 { 0 } else { memchr::memchr_iter(b'\n', data).nth(line - 1).map_or(data.len(), |k| k + 1) };
     let rest = data.get(start..).unwrap_or_default();
     let l = rest.get(..memchr::memchr(b'\n', rest).unwrap_or(rest.len())).unwrap_or_default();
     let f = sniff::split(l, delim).get(field).map(|f| sniff::clean(f)).unwrap_or_default();
@@ -736,11 +740,15 @@ fn parse_quoted(
                     }
                 }
                 if d.decimal_comma {
-                    Cow::Owned(f.iter().map(|&b| match b {
-                        b',' => b'.',
-                        b'.' => b'?',
-                        b => b,
-                    }).collect())
+                    Cow::Owned(
+                        f.iter()
+                            .map(|&b| match b {
+                                b',' => b'.',
+                                b'.' => b'?',
+                                b => b,
+                            })
+                            .collect(),
+                    )
                 } else {
                     Cow::Borrowed(f)
                 }
@@ -760,7 +768,6 @@ fn parse_quoted(
     }
     Ok(to_table(layout, cols))
 }
-
 
 /// Write a recording as CSV (atomically). Reference samples must sit on DAQ times.
 pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> {

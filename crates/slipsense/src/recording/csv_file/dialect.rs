@@ -163,19 +163,19 @@ impl HeaderRow {
 impl CsvOptions {
     /// Parse `skip`: a count of lines, `0..=`[`MAX_SKIP`].
     pub fn parse_skip(s: &str) -> Result<usize, String> {
-    match s.parse::<usize>() {
-        Ok(n) if n <= MAX_SKIP => Ok(n),
-        _ => Err(format!("skip {s:?}: expected a number of lines from 0 to {MAX_SKIP}")),
+        match s.parse::<usize>() {
+            Ok(n) if n <= MAX_SKIP => Ok(n),
+            _ => Err(format!("skip {s:?}: expected a number of lines from 0 to {MAX_SKIP}")),
+        }
     }
-}
 
     /// Parse `comment`: one ASCII character, or empty for none.
     pub fn parse_comment(s: &str) -> Result<Option<u8>, String> {
-    match s.as_bytes() {
-        [] => Ok(None),
-        [b] if b.is_ascii_punctuation() && !matches!(b, b'.' | b'-' | b'+' | b'"') => Ok(Some(*b)),
-        _ => Err(format!("comment {s:?}: expected one ASCII punctuation character (e.g. #), or \"\" for none")),
-    }
+        match s.as_bytes() {
+            [] => Ok(None),
+            [b] if b.is_ascii_punctuation() && !matches!(b, b'.' | b'-' | b'+' | b'"') => Ok(Some(*b)),
+            _ => Err(format!("comment {s:?}: expected one ASCII punctuation character (e.g. #), or \"\" for none")),
+        }
     }
 }
 

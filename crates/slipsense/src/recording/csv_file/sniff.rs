@@ -214,13 +214,18 @@ fn units_like(fields: &[&[u8]]) -> bool {
 }
 
 fn bracketed(fields: &[&[u8]]) -> bool {
-    fields.iter().map(|f| clean(f)).filter(|f| !f.is_empty()).all(|f| {
-        matches!((f.first(), f.last()), (Some(b'['), Some(b']')) | (Some(b'('), Some(b')')))
-    })
+    fields
+        .iter()
+        .map(|f| clean(f))
+        .filter(|f| !f.is_empty())
+        .all(|f| matches!((f.first(), f.last()), (Some(b'['), Some(b']')) | (Some(b'('), Some(b')'))))
 }
 
+/// A delimiter and whether the decimal is a comma.
+type Candidate = (Delim, bool);
+
 /// The candidates, in preference order, that the options allow.
-fn candidates(o: &CsvOptions, sep: Option<u8>) -> Vec<(Delim, bool)> {
+fn candidates(o: &CsvOptions, sep: Option<u8>) -> Vec<Candidate> {
     let delims: Vec<Delim> = match (o.delimiter, sep) {
         (Delimiter::Byte(b), _) => vec![Delim::Byte(b)],
         (Delimiter::Whitespace, _) => vec![Delim::Blanks],
@@ -254,10 +259,12 @@ pub(super) fn sniff(bytes: &[u8], o: &CsvOptions, map: &ChannelMap) -> Plan {
     let from = line_offset(bytes, from_line);
     let window = lines_from(bytes, from, from_line, SNIFF_LINES, SNIFF_BYTES);
     let text = |l: &Line| bytes.get(l.start..l.end).unwrap_or_default();
-    let cand: Vec<Line> = window.iter().copied().filter(|l| !is_blank(text(l)) && !is_comment(text(l), o.comment)).collect();
+    let cand: Vec<Line> =
+        window.iter().copied().filter(|l| !is_blank(text(l)) && !is_comment(text(l), o.comment)).collect();
 
     // Per candidate dialect, the runs of data lines with one field count; the longest wins.
-    let mut best: Option<((Delim, bool), (usize, usize, usize), usize)> = None;
+    // (dialect, (longest run, fields, numbers), first data line)
+    let mut best: Option<(Candidate, (usize, usize, usize), usize)> = None;
     let options = candidates(o, sep);
     for &(d, c) in &options {
         // (first line, length, field count, numeric fields in all its lines)
@@ -272,10 +279,12 @@ pub(super) fn sniff(bytes: &[u8], o: &CsvOptions, map: &ChannelMap) -> Plan {
                 (None, _) => {}
             }
         }
-        let Some(&(_, longest, n, num)) = runs.iter().fold(None, |m: Option<&(usize, usize, usize, usize)>, r| match m {
-            Some(x) if x.1 >= r.1 => Some(x),
-            _ => Some(r),
-        }) else {
+        let Some(&(_, longest, n, num)) =
+            runs.iter().fold(None, |m: Option<&(usize, usize, usize, usize)>, r| match m {
+                Some(x) if x.1 >= r.1 => Some(x),
+                _ => Some(r),
+            })
+        else {
             continue;
         };
         // The data starts at the first run of that field count that is not a stray line or two.
@@ -352,7 +361,15 @@ fn finish(bytes: &[u8], delim: Delim, decimal_comma: bool, header_no: Option<usi
     let hl = lines_from(bytes, line_offset(bytes, no), no, 2, usize::MAX);
     let Some(h) = hl.first().copied() else {
         let names = Vec::new();
-        return Plan { delim, decimal_comma, names, header: None, data_start: bytes.len(), data_line: no, first_data: None };
+        return Plan {
+            delim,
+            decimal_comma,
+            names,
+            header: None,
+            data_start: bytes.len(),
+            data_line: no,
+            first_data: None,
+        };
     };
     let fields = split(text(&h), delim);
     let names: Vec<String> = fields.iter().map(|f| text_of(clean(f))).collect();
