@@ -378,6 +378,23 @@ fn labview_lvm_files_read() {
     // Empty channels beside full ones.
     let r = lvm("with_empty_fields.lvm", &map3("Dev0/Ai0", "Dev0/Ai2", "Dev0/Ai0 1")).unwrap();
     assert_eq!((r.ax_g[0], r.az_g[0], r.ay_g[0]), (-0.011923, -0.011923, 7.254639));
+    // Two segments without X values (X_Columns No), the second starting 0.5 s after the first
+    // by its Date and Time: t = start + X0 + i * Delta_X.
+    let two_segments = "LabVIEW Measurement\t\nSeparator\tTab\nDecimal_Separator\t.\nX_Columns\tNo\n\
+        ***End_of_Header***\t\n\n\
+        Channels\t3\nDate\t2016/08/23\nTime\t10:45:47.25\nX0\t0.0\nDelta_X\t0.125\n***End_of_Header***\t\n\
+        X_Value\tax\tay\taz\tComment\n\t1\t2\t3\n\t4\t5\t6\n\n\
+        Channels\t3\nDate\t2016/08/23\nTime\t10:45:47.75\nX0\t0.0\nDelta_X\t0.125\n***End_of_Header***\t\n\
+        X_Value\tax\tay\taz\tComment\n\t7\t8\t9\n\tx\t8\t9\n";
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("two.lvm");
+    std::fs::write(&p, two_segments.replace("\tx\t8\t9\n", "")).unwrap();
+    let r = recording::read(&p, &map3("ax", "ay", "az")).unwrap();
+    assert_eq!(r.t_s, [0.0, 0.125, 0.5]);
+    assert_eq!(r.az_g, [3.0, 6.0, 9.0]);
+    std::fs::write(&p, two_segments).unwrap();
+    let e = recording::read(&p, &map3("ax", "ay", "az")).unwrap_err().to_string();
+    assert!(e.contains("line 25, column ax: \"x\" is not a number"), "{e}");
     let e = lvm("with_empty_fields.lvm", &map3("Dev0/Ai0", "Untitled", "Dev0/Ai0 1")).unwrap_err().to_string();
     assert!(e.contains("line 24, column Untitled: empty cell"), "{e}");
 }
@@ -467,6 +484,9 @@ fn corrupt_text_never_panics() {
     ] {
         let p = dir.path().join(name);
         std::fs::write(&p, &v).unwrap();
-        assert!(recording::read(&p, &map).is_err(), "{name}");
+        let e = recording::read(&p, &map).unwrap_err().to_string();
+        if name == "long.csv" {
+            assert!(e.contains("line 1: more than 65536 columns with delimiter `;`"), "{e}");
+        }
     }
 }

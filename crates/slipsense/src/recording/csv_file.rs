@@ -206,6 +206,17 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
     let opts = map.csv();
     let plan = sniff::sniff(bytes, opts, map);
     let header_no = plan.header.map_or(0, |h| h.no);
+    if plan.names.len() > sniff::MAX_COLUMNS {
+        return Err(RecordingError::Malformed {
+            path: path.to_path_buf(),
+            what: format!(
+                "line {}: more than {} columns with delimiter `{}`",
+                plan.header.map_or(plan.data_line, |h| h.no),
+                sniff::MAX_COLUMNS,
+                plan.delim.describe()
+            ),
+        });
+    }
     let layout = Layout::new(plan.names.clone(), map, path, header_no)?;
     check_layout(&plan, &layout, bytes, path)?;
     parse_body(bytes, &plan, &layout, opts.comment, path)

@@ -123,10 +123,17 @@ pub(in crate::recording) fn text_of(b: &[u8]) -> String {
     }
 }
 
-/// Split a line into fields: by `delim` outside double quotes, or by runs of blanks.
+/// The most columns a file may have (a bound on what a hostile header can make us allocate);
+/// [`split`] stops one past it.
+pub(super) const MAX_COLUMNS: usize = 65_536;
+
+/// Split a line into fields: by `delim` outside double quotes, or by runs of blanks; at most
+/// [`MAX_COLUMNS`]` + 1` of them.
 pub(super) fn split(line: &[u8], delim: Delim) -> Vec<&[u8]> {
     match delim {
-        Delim::Blanks => line.split(|b| *b == b' ' || *b == b'\t').filter(|f| !f.is_empty()).collect(),
+        Delim::Blanks => {
+            line.split(|b| *b == b' ' || *b == b'\t').filter(|f| !f.is_empty()).take(MAX_COLUMNS + 1).collect()
+        }
         Delim::Byte(d) => {
             let mut out = Vec::new();
             let (mut start, mut quoted) = (0, false);
@@ -136,6 +143,9 @@ pub(super) fn split(line: &[u8], delim: Delim) -> Vec<&[u8]> {
                 } else if b == d && !quoted {
                     out.push(line.get(start..i).unwrap_or_default());
                     start = i + 1;
+                    if out.len() > MAX_COLUMNS {
+                        return out;
+                    }
                 }
             }
             out.push(line.get(start..).unwrap_or_default());
