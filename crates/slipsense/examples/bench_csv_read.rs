@@ -1,13 +1,13 @@
 //! CSV reading alone (issue 9, "no slowdown"): every recording of a campaign directory read with
-//! `recording::read`, one thread, best of N of the thread's CPU time.
+//! `recording::read`, in turn, best of N of the wall clock.
 //!
 //! ```text
 //! RAYON_NUM_THREADS=1 cargo run -p slipsense --example bench_csv_read -- DIR [--repeat N]
 //! ```
 //!
-//! Prints one JSON line: `raw_samples`, `files`, `cpu_s` (best of N, `/proc/thread-self/schedstat`
-//! summed over rayon's one worker and this thread is not possible, so run it with
-//! `RAYON_NUM_THREADS=1` and read the process's user+sys with `/usr/bin/time` as well).
+//! Prints one JSON line: `raw_samples`, `files` and `wall_s` (best of N). The machine may be
+//! shared: compare builds by the process's CPU time, user + sys from `/usr/bin/time`, with
+//! `RAYON_NUM_THREADS=1`.
 
 use std::path::PathBuf;
 use std::time::Instant;

@@ -323,6 +323,12 @@ pub(super) fn sniff(bytes: &[u8], o: &CsvOptions, map: &ChannelMap) -> Plan {
         let header_no = match o.header_row {
             HeaderRow::Line(n) => Some(n),
             HeaderRow::None => None,
+            // A delimiter that was set (and reads no data): the header is where detection finds
+            // it, so that the error can say what that line holds.
+            HeaderRow::Auto if o.delimiter != Delimiter::Auto => {
+                let auto = sniff(bytes, &CsvOptions { delimiter: Delimiter::Auto, ..*o }, map);
+                auto.header.map(|h| h.no).or_else(|| cand.first().map(|l| l.no))
+            }
             HeaderRow::Auto => cand.first().map(|l| l.no),
         };
         return finish(bytes, d, o.decimal == Decimal::Comma, header_no, cand.first().copied());
