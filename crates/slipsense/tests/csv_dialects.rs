@@ -365,6 +365,11 @@ fn labview_lvm_files_read() {
     let two = two.with_channel("ax_g", "Response (Trigger)").unwrap();
     let e = lvm("short.lvm", &two).unwrap_err().to_string();
     assert!(e.ends_with("missing channel ay_g"), "{e}");
+    // X_Columns Multi: the first X_Value is time, the second is called X_Value_2.
+    let r = lvm("multi_time_column.lvm", &map3("Voltage", "X_Value_2", "Acceleration")).unwrap();
+    assert_eq!(r.t_s, [0.0, 1.953125e-5, 3.90625e-5]);
+    assert_eq!(r.ay_g, r.t_s);
+    assert_eq!((r.ax_g[0], r.az_g[0], r.az_g[2]), (-0.035229, 0.532608, 0.467541));
     // X_Columns Multi, no Decimal_Separator key: three channels, the first X_Value is time.
     let r = lvm("no_decimal_separator.lvm", &map3("ax", "ay", "az")).unwrap();
     assert_eq!(r.t_s, [0.0, 0.00025, 0.0005, 0.00075]);

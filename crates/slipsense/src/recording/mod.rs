@@ -6,8 +6,9 @@
 //! which may be slower than the DAQ's. [`Reference::on`] interpolates them onto the
 //! accelerometer's time base.
 //!
-//! Files: CSV, NI TDMS and Apache Parquet ([`Format`]), with a [`ChannelMap`] for other channel
-//! names, and a campaign's [`Manifest`].
+//! Files: CSV (and other delimited text as DAQ software writes it, and LabVIEW `.lvm`, read
+//! through [`CsvOptions`]), NI TDMS and Apache Parquet ([`Format`]), with a [`ChannelMap`] for
+//! other channel names, and a campaign's [`Manifest`].
 
 use std::path::{Path, PathBuf};
 
@@ -109,7 +110,7 @@ pub struct Recording {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Format {
-    /// Comma-separated values with a header row.
+    /// Comma-separated values with a header row (read: any delimited text, `.txt`, LabVIEW `.lvm`).
     Csv,
     /// National Instruments TDMS.
     Tdms,
