@@ -397,6 +397,13 @@ fn labview_lvm_files_read() {
     let r = recording::read(&p, &map3("ax", "ay", "az")).unwrap();
     assert_eq!(r.t_s, [0.0, 0.125, 0.5]);
     assert_eq!(r.az_g, [3.0, 6.0, 9.0]);
+    // Multi_Headings No: the second segment has no header of its own and goes on on the clock.
+    let headless = "LabVIEW Measurement\t\nMulti_Headings\tNo\n***End_of_Header***\t\n\n\
+        Channels\t3\nX0\t1.0\nDelta_X\t0.25\n***End_of_Header***\t\n\
+        X_Value\tax\tay\taz\tComment\n\t1\t2\t3\n\t4\t5\t6\n\n\t7\t8\t9\n";
+    std::fs::write(&p, headless).unwrap();
+    let r = recording::read(&p, &map3("ax", "ay", "az")).unwrap();
+    assert_eq!((r.t_s, r.az_g), (vec![1.0, 1.25, 1.5], vec![3.0, 6.0, 9.0]));
     std::fs::write(&p, two_segments).unwrap();
     let e = recording::read(&p, &map3("ax", "ay", "az")).unwrap_err().to_string();
     assert!(e.contains("line 25, column ax: \"x\" is not a number"), "{e}");

@@ -13,7 +13,8 @@
 //! ignored. Names that are not UTF-8 are read as Latin-1 (LabVIEW writes the Windows code page).
 //! Where a row's `X_Value` is empty (`X_Columns` `No`), its time is `X0 + i * Delta_X` of the
 //! segment's first channel, plus the segment's start (its `Date` and `Time`) after the first
-//! segment's. Every segment must have the first one's columns.
+//! segment's. Every segment must have the first one's columns. Rows after a blank line without a
+//! segment header (`Multi_Headings No`) continue the segment before, on its clock.
 //!
 //! The file is rewritten line for line to plain CSV (header lines left blank) and parsed by the
 //! CSV reader's parser, so errors name the file's own lines.
@@ -90,6 +91,12 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
         let fields: Vec<&[u8]> = line.split(|&b| b == sep).collect();
         let key = fields.first().map_or(&b""[..], |f| trim(f));
         let blank = fields.iter().all(|f| trim(f).is_empty());
+        // A data row where a segment header would start (`Multi_Headings No`: later segments
+        // have no header): the data goes on, on the same clock.
+        let numeric_key = key.is_empty() || number(key, decimal_comma).is_some();
+        if matches!(state, State::SegmentHeader) && names.is_some() && !blank && key != END && numeric_key {
+            state = State::Data;
+        }
         match state {
             State::FileHeader => {
                 // Key and value up to the first tab or comma: the separator is not known yet.
@@ -177,7 +184,6 @@ pub(crate) fn parse(bytes: &[u8], map: &ChannelMap, path: &Path) -> Result<Table
                 state = State::Data;
             }
             State::Data => {
-                let numeric_key = key.is_empty() || number(key, decimal_comma).is_some();
                 if blank {
                     // End of the segment; the next one starts with its header.
                     state = State::SegmentHeader;
