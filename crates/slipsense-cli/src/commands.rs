@@ -62,8 +62,8 @@ pub fn simulate(a: SimulateArgs) -> Result<String> {
     ))
 }
 
-/// How recordings are read: `--channels MAP.toml` and `--rate HZ` (preprocess, estimate,
-/// convert).
+/// How recordings are read: `--channels MAP.toml`, `--rate HZ` and the CSV layout flags
+/// (preprocess, estimate, convert).
 #[derive(Args)]
 pub struct MapArgs {
     /// A channel map (TOML) for recordings whose channels have other names, units or no time
@@ -74,12 +74,16 @@ pub struct MapArgs {
     /// the channel map's [time] rate_hz).
     #[arg(long, value_name = "HZ")]
     rate: Option<f64>,
+    #[command(flatten)]
+    read: crate::read_args::ReadArgs,
 }
 
 impl MapArgs {
     /// The channel map with the rate applied, as [`pipeline::Sources`] (no nominal condition).
     pub fn sources(&self) -> Result<pipeline::Sources> {
-        Ok(pipeline::Sources::load(self.channels.as_deref(), self.rate)?)
+        let mut sources = pipeline::Sources::load(self.channels.as_deref(), self.rate)?;
+        sources.map = self.read.over(sources.map, self.channels.as_deref())?;
+        Ok(sources)
     }
 }
 

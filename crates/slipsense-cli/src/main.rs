@@ -8,6 +8,7 @@ mod convert;
 mod estimate;
 mod out;
 mod progress;
+mod read_args;
 
 use std::process::ExitCode;
 use std::sync::Mutex;

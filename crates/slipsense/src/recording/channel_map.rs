@@ -20,6 +20,9 @@
 //!
 //! [time]
 //! rate_hz = 10000     # the DAQ sample rate, for a file without a time channel
+//! [csv]               # how delimited text is read (see `CsvOptions`); every key defaults to auto
+//! delimiter = ";"
+//! decimal = ","
 //! ```
 //!
 //! Keys are the canonical names of [`super::names`] (`t_s`, `ax_g`, `ay_g`, `az_g`, `angle_deg`,
@@ -70,6 +73,8 @@ pub struct ChannelMap {
     offset: BTreeMap<String, f64>,
     /// The sample rate of a file without a time channel, Hz.
     rate_hz: Option<f64>,
+    /// How CSV and other delimited text is read (the `[csv]` table).
+    csv: super::csv_file::CsvOptions,
 }
 
 #[derive(serde::Deserialize)]
@@ -87,6 +92,7 @@ struct MapFile {
     calibration: BTreeMap<String, Vec<Vec<f64>>>,
     #[serde(default)]
     time: TimeTable,
+    csv: Option<toml::Table>,
 }
 
 #[derive(serde::Deserialize, Default)]
@@ -162,6 +168,9 @@ impl ChannelMap {
         let file: MapFile = toml::from_str(text)
             .map_err(|e| map_err(path, format!("channel map: {}", crate::util::toml_message(text, &e))))?;
         let mut map = ChannelMap::default();
+        if let Some(t) = &file.csv {
+            map.csv = super::csv_file::options_from_toml(t, path)?;
+        }
         let mut taken: BTreeMap<&str, &str> = BTreeMap::new();
         for (canonical, in_file) in &file.channels {
             let key = canonical_key(path, "channels", canonical)?;
@@ -244,6 +253,18 @@ impl ChannelMap {
     /// and what `--rate` does: it replaces the map's; finite, > 0).
     pub fn with_rate_hz(mut self, rate_hz: f64) -> Result<ChannelMap, RecordingError> {
         self.rate_hz = Some(check_rate(builder_path(), rate_hz)?);
+        Ok(self)
+    }
+
+    /// How delimited text is read (the `[csv]` table; [`super::CsvOptions::default`] detects all).
+    pub fn csv(&self) -> &super::csv_file::CsvOptions {
+        &self.csv
+    }
+
+    /// Read delimited text with `options` (builder form of the `[csv]` table).
+    pub fn with_csv(mut self, options: super::csv_file::CsvOptions) -> Result<ChannelMap, RecordingError> {
+        options.validate().map_err(|e| map_err(Path::new("channel map"), format!("[csv] {e}")))?;
+        self.csv = options;
         Ok(self)
     }
 

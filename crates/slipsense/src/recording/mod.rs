@@ -7,14 +7,16 @@
 //! which may be slower than the DAQ's. [`Reference::on`] interpolates them onto the
 //! accelerometer's time base.
 //!
-//! Files: CSV, NI TDMS and Apache Parquet ([`Format`]), with a [`ChannelMap`] for other channel
-//! names, and a campaign's [`Manifest`].
+//! Files: CSV (and other delimited text as DAQ software writes it, and LabVIEW `.lvm`, read
+//! through [`CsvOptions`]), NI TDMS and Apache Parquet ([`Format`]), with a [`ChannelMap`] for
+//! other channel names, and a campaign's [`Manifest`].
 
 use std::path::{Path, PathBuf};
 
 mod channel_map;
 pub mod convert;
 mod csv_file;
+mod lvm_file;
 mod manifest;
 pub(crate) mod num;
 pub(crate) mod parquet_file;
@@ -24,6 +26,7 @@ mod truth;
 mod validate;
 
 pub use channel_map::{ChannelMap, CANONICAL};
+pub use csv_file::{CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow, MAX_SKIP};
 pub use manifest::{Manifest, RunInfo};
 pub use truth::{read_truth, write_truth, TRUTH_COLUMNS};
 
@@ -109,7 +112,7 @@ pub struct Recording {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Format {
-    /// Comma-separated values with a header row.
+    /// Comma-separated values with a header row (read: any delimited text, `.txt`, LabVIEW `.lvm`).
     Csv,
     /// National Instruments TDMS.
     Tdms,
@@ -198,7 +201,7 @@ pub enum RecordingError {
         what: String,
     },
     /// The file extension names no known format.
-    #[error("{path}: unknown format (expected .csv, .tdms or .parquet)")]
+    #[error("{path}: unknown format (expected .csv, .txt, .lvm, .tdms or .parquet)")]
     UnknownFormat {
         /// The file.
         path: PathBuf,
@@ -226,11 +229,12 @@ pub struct TruthRow {
 }
 
 impl Format {
-    /// The format a file's extension names (`.csv`, `.tdms`, `.parquet`, any case).
+    /// The format a file's extension names (`.csv`, `.txt`, `.lvm`, `.tdms`, `.parquet`, any case).
     pub fn from_path(path: &Path) -> Result<Format, RecordingError> {
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         match ext.as_deref() {
-            Some("csv") => Ok(Format::Csv),
+            // Delimited text and LabVIEW .lvm are read by the CSV reader (it sniffs which).
+            Some("csv") | Some("txt") | Some("lvm") => Ok(Format::Csv),
             Some("tdms") => Ok(Format::Tdms),
             Some("parquet") | Some("pq") => Ok(Format::Parquet),
             _ => Err(RecordingError::UnknownFormat { path: path.to_path_buf() }),
