@@ -6,6 +6,7 @@ mod analyze;
 mod commands;
 mod convert;
 mod estimate;
+mod inspect;
 mod out;
 mod progress;
 mod read_args;
@@ -48,6 +49,8 @@ enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Estimate slip online, one CSV row per revolution, from a recording or from stdin (`-`).
     Estimate(estimate::EstimateArgs),
+    /// Show what a recording file holds: TDMS groups, channels, types, rates, units, scaling.
+    Inspect(inspect::InspectArgs),
     /// Write recordings back as the canonical channels read from them: CSV, Parquet, or a
     /// Parquet dataset by run (DIR/).
     Convert(convert::ConvertArgs),
@@ -79,6 +82,7 @@ fn main() -> ExitCode {
         Command::Reproduce(a) => commands::reproduce(a),
         Command::Analyze(a) => analyze::analyze(a),
         Command::Estimate(a) => estimate::estimate(a),
+        Command::Inspect(a) => inspect::run(a),
         Command::Convert(a) => convert::convert(a),
     });
     match result {

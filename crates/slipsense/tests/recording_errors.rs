@@ -123,10 +123,30 @@ fn tdms_errors() {
     let p = d.join("empty.tdms");
     std::fs::write(&p, b"").unwrap();
     assert!(matches!(read(&p), Err(RecordingError::Empty { .. })));
-    // A valid npTDMS file cut at many points: always an error, never a panic.
+    // A valid npTDMS file cut at many points: an error inside the metadata, and in the raw
+    // data the complete chunks with a warning (issue 9: a power loss keeps what was written);
+    // never a panic.
     let full = std::fs::read(data("np_tchan.tdms")).unwrap();
     let p = d.join("cut.tdms");
     for cut in [3, 27, 28, 40, 200, 500, 1000, full.len() / 2, full.len() - 1] {
+        std::fs::write(&p, &full[..cut]).unwrap();
+        match recording::tdms::read_recording(&p, &ChannelMap::default(), None) {
+            Ok((rec, warnings)) => {
+                assert!(!warnings.is_empty() && rec.t_s.len() < 1000, "cut at {cut}: no warning");
+            }
+            Err(e) => assert!(
+                matches!(
+                    e,
+                    RecordingError::Malformed { .. }
+                        | RecordingError::Empty { .. }
+                        | RecordingError::MissingChannel { .. }
+                        | RecordingError::LengthMismatch { .. }
+                ),
+                "cut at {cut}: {e}"
+            ),
+        }
+    }
+    for cut in [3, 27, 28, 40] {
         std::fs::write(&p, &full[..cut]).unwrap();
         let e = read(&p).unwrap_err();
         assert!(matches!(e, RecordingError::Malformed { .. }), "cut at {cut}: {e}");

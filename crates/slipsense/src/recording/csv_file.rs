@@ -364,7 +364,9 @@ fn check_layout(
     bytes: &[u8],
     path: &Path,
 ) -> Result<(), RecordingError> {
-    let has_time = timed(layout, map);
+    // az_g found means the delimiter is right: a missing time is then the recording's
+    // `MissingChannel` (with its way out), not a layout error
+    let has_time = timed(layout, map) || layout.slots.contains(&Some(AZ));
     let header = plan.header.map(|h| (h.no, bytes.get(h.start..h.end).unwrap_or_default()));
     let hint = header.and_then(|(_, h)| delimiter_hint(h, plan.delim, layout.names.len()));
     if has_time && (hint.is_none() || layout.names.len() > 1) {

@@ -16,12 +16,13 @@ use std::path::{Path, PathBuf};
 mod channel_map;
 pub mod convert;
 mod csv_file;
+pub mod inspect;
 mod lvm_file;
 mod manifest;
 pub(crate) mod num;
 pub(crate) mod parquet_file;
 mod table;
-mod tdms_file;
+pub mod tdms;
 mod truth;
 mod validate;
 
@@ -253,7 +254,7 @@ pub fn read(path: &Path, map: &ChannelMap) -> Result<Recording, RecordingError> 
     let rec = match format {
         Format::Csv => scaled(csv_file::read(path, map)?, map).into_recording(name, path, map.rate_hz())?,
         Format::Parquet => scaled(parquet_file::read(path, map)?, map).into_recording(name, path, map.rate_hz())?,
-        Format::Tdms => tdms_file::read(path, map, name)?,
+        Format::Tdms => tdms::read(path, map, name)?,
     };
     rec.validate_as(path)?;
     Ok(rec)
@@ -277,7 +278,7 @@ pub fn write(path: &Path, rec: &Recording, format: Format) -> Result<(), Recordi
     rec.validate_as(path)?;
     match format {
         Format::Csv => csv_file::write(path, rec),
-        Format::Tdms => tdms_file::write(path, rec),
+        Format::Tdms => tdms::write(path, rec),
         Format::Parquet => parquet_file::write(path, rec),
     }
 }
