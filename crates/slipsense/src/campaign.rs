@@ -5,6 +5,7 @@
 //! [`revolution::preprocess`] ([`process`]), and the union of many ([`combine`]) with the
 //! one-line [`Summary`] every command prints.
 
+use std::collections::hash_map::{Entry, HashMap};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -51,6 +52,9 @@ fn is_recording(path: &Path) -> bool {
 /// from a `manifest.toml` beside it when there is one.
 pub fn resolve_inputs(paths: &[PathBuf]) -> Result<Vec<Input>, RecordingError> {
     let mut out = Vec::new();
+    // The manifests beside file inputs, each loaded once and indexed by file (issue 10,
+    // Deliver 7: `preprocess camp/*.csv` loaded it again for every file).
+    let mut beside_manifests: HashMap<PathBuf, HashMap<String, RunInfo>> = HashMap::new();
     for p in paths {
         if p.is_dir() {
             let manifest = p.join("manifest.toml");
@@ -76,7 +80,14 @@ pub fn resolve_inputs(paths: &[PathBuf]) -> Result<Vec<Input>, RecordingError> {
             let entry = match beside {
                 Some(m) if m.exists() => {
                     let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-                    Manifest::load(&m)?.runs.into_iter().find(|r| r.file == name)
+                    let runs = match beside_manifests.entry(m) {
+                        Entry::Occupied(e) => e.into_mut(),
+                        Entry::Vacant(e) => {
+                            let runs = Manifest::load(e.key())?.runs.into_iter().map(|r| (r.file.clone(), r));
+                            e.insert(runs.collect())
+                        }
+                    };
+                    runs.get(&name).cloned()
                 }
                 _ => None,
             };
@@ -181,4 +192,27 @@ pub fn write_predictions(path: &Path, set: &SampleSet, pred: &[f64]) -> Result<(
         Ok(())
     })
     .map_err(io)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recording::MANIFEST_LOADS as LOADS;
+
+    #[test]
+    fn files_beside_a_manifest_load_it_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let info = |i: usize| RunInfo { file: format!("ds2_{i}kmh_4020n.csv"), dataset: 2, vx_kmh: i as f64, fz_n: 4020.0 };
+        let manifest = Manifest { runs: (1..=200).map(info).collect() };
+        manifest.write(&dir.path().join("manifest.toml")).unwrap();
+        let mut files: Vec<PathBuf> = manifest.runs.iter().map(|r| dir.path().join(&r.file)).collect();
+        files.push(dir.path().join("not_listed.csv"));
+        LOADS.with(|c| c.set(0));
+        let inputs = resolve_inputs(&files).unwrap();
+        // issue 10, cause 10: one load per file before (2000 files took 22 s)
+        assert_eq!(LOADS.with(|c| c.get()), 1);
+        assert_eq!(inputs.len(), 201);
+        assert_eq!(inputs[149].meta, meta_for(&info(150)));
+        assert_eq!(inputs[200].meta.dataset, None);
+    }
 }

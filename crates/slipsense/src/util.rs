@@ -1,6 +1,9 @@
-//! Small helpers shared by every area: atomic file writes.
+//! Small helpers shared by every area: atomic file writes, and the duplicate check of names
+//! (issue 10, Deliver 7: linear in the names, through a hash set).
 
+use std::collections::HashSet;
 use std::fs;
+use std::hash::{Hash, Hasher};
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
@@ -38,9 +41,67 @@ pub fn temp_path(path: &Path) -> PathBuf {
     }
 }
 
+/// The first item equal to an earlier one, with its index: one hash-set insert per item, so the
+/// cost is linear in the items (a pairwise scan made a 60 000-run manifest take 31 s).
+pub fn first_duplicate<T: Hash + Eq>(items: impl IntoIterator<Item = T>) -> Option<(usize, T)> {
+    let mut seen = HashSet::new();
+    for (i, item) in items.into_iter().enumerate() {
+        if let Some(Counted(dup)) = seen.replace(Counted(item)) {
+            return Some((i, dup));
+        }
+    }
+    None
+}
+
+/// A key of [`first_duplicate`]'s set; in the crate's own tests its equality tests are counted
+/// ([`comparisons`]), so that a test can show the check is linear without timing it.
+struct Counted<T>(T);
+
+impl<T: PartialEq> PartialEq for Counted<T> {
+    fn eq(&self, other: &Self) -> bool {
+        #[cfg(test)]
+        COMPARISONS.with(|c| c.set(c.get() + 1));
+        self.0 == other.0
+    }
+}
+
+impl<T: Eq> Eq for Counted<T> {}
+
+impl<T: Hash> Hash for Counted<T> {
+    fn hash<H: Hasher>(&self, state: &mut H) {
+        self.0.hash(state)
+    }
+}
+
+#[cfg(test)]
+thread_local! {
+    static COMPARISONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// The equality tests [`first_duplicate`] made on this thread since the last call (tests only).
+#[cfg(test)]
+pub(crate) fn comparisons() -> usize {
+    COMPARISONS.with(|c| c.replace(0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn first_duplicate_finds_the_second_occurrence_with_linear_comparisons() {
+        let names: Vec<String> = (0..50_000).map(|i| format!("ds1_{i}kmh_4020n")).collect();
+        comparisons();
+        assert_eq!(first_duplicate(names.iter()), None);
+        // hashbrown compares only keys whose 7-bit hash tags match: a fraction of one per name,
+        // where a pairwise scan makes n (n - 1) / 2 = 1.25e9 comparisons
+        let n = comparisons();
+        assert!(n < names.len(), "{n} comparisons");
+        let mut with_dup = names.clone();
+        with_dup.insert(30_000, names[12].clone());
+        assert_eq!(first_duplicate(with_dup.iter()), Some((30_000, &names[12])));
+        assert_eq!(first_duplicate(["a", "b", "c", "b", "a"]), Some((3, "b")));
+    }
 
     #[test]
     fn failed_write_leaves_the_old_file_and_no_temp() {

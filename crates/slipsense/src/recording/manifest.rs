@@ -51,6 +51,8 @@ impl Manifest {
 
     /// Read and check a manifest file.
     pub fn load(path: &Path) -> Result<Manifest, RecordingError> {
+        #[cfg(test)]
+        LOADS.with(|c| c.set(c.get() + 1));
         let text =
             std::fs::read_to_string(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
         Manifest::from_toml(&text, path)
@@ -89,10 +91,48 @@ impl Manifest {
             if !(r.fz_n.is_finite() && r.fz_n > 0.0) {
                 return Err(bad(i, format!("{}: fz_n {} (expected > 0)", r.file, r.fz_n)));
             }
-            if self.runs.iter().take(i).any(|o| o.file == r.file) {
-                return Err(bad(i, format!("{}: listed twice", r.file)));
-            }
         }
-        Ok(())
+        self.check_unique_files(path)
+    }
+
+    /// Each `file` listed once: one hash-set pass (issue 10, Deliver 7), not a pairwise scan.
+    fn check_unique_files(&self, path: &Path) -> Result<(), RecordingError> {
+        match crate::util::first_duplicate(self.runs.iter().map(|r| r.file.as_str())) {
+            Some((i, file)) => Err(RecordingError::Malformed {
+                path: PathBuf::from(path),
+                what: format!("[[run]] {}: {file}: listed twice", i + 1),
+            }),
+            None => Ok(()),
+        }
+    }
+}
+
+// The manifests loaded on this thread, so that a test can show a command loads each once.
+#[cfg(test)]
+thread_local! {
+    pub(crate) static LOADS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn runs(n: usize) -> Manifest {
+        let run = |i: usize| RunInfo { file: format!("r{i}.csv"), dataset: 1, vx_kmh: 60.0, fz_n: 4020.0 };
+        Manifest { runs: (0..n).map(run).collect() }
+    }
+
+    #[test]
+    fn a_file_listed_twice_is_found_with_linear_comparisons() {
+        let path = Path::new("camp/manifest.toml");
+        let mut m = runs(60_000);
+        crate::util::comparisons();
+        m.check(path).unwrap();
+        // fewer comparisons than runs; the pairwise scan made 60 000 x 59 999 / 2 = 1.8e9 (31 s)
+        let n = crate::util::comparisons();
+        assert!(n < m.runs.len(), "{n} comparisons");
+        m.runs.push(m.runs[7].clone());
+        let e = m.check(path).unwrap_err().to_string();
+        assert!(e.contains("[[run]] 60001: r7.csv: listed twice"), "{e}");
     }
 }

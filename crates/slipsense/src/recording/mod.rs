@@ -23,6 +23,8 @@ mod validate;
 
 pub use channel_map::{ChannelMap, CANONICAL};
 pub use manifest::{Manifest, RunInfo};
+#[cfg(test)]
+pub(crate) use manifest::LOADS as MANIFEST_LOADS;
 pub use truth::{read_truth, write_truth, TRUTH_COLUMNS};
 
 /// Canonical channel names (INTERFACES.md).

@@ -100,7 +100,7 @@ pub mod tire;
 
 pub use plan::{
     DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RunLength, RunSpec, SensorParams,
-    SpeedProgramme, TireParams, PAPER_PLAN_TOML, SPEED_CHANGES_PLAN_TOML,
+    SpeedProgramme, TireParams, MAX_RUNS, PAPER_PLAN_TOML, SPEED_CHANGES_PLAN_TOML,
 };
 
 use rand::{Rng, SeedableRng};

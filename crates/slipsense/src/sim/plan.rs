@@ -1,6 +1,7 @@
 //! The simulation plan: which runs to simulate and with which tire, sensor and rig (SIMULATOR.md,
 //! "What it models" and "The default campaign"). Read from TOML ([`Plan::from_toml`]); unknown keys
 //! are errors and every value is checked against its documented range ([`Plan::validate`]).
+//! A plan has at most [`MAX_RUNS`] runs.
 //! The format, with every key, its default, unit and range, is the paper plan in the
 //! [module documentation](super).
 
@@ -17,6 +18,11 @@ pub const PAPER_PLAN_TOML: &str = include_str!("paper.toml");
 /// A short campaign with belt-speed changes (a ramp, and steps) and gaps, for tests of speed
 /// changes; about 32 s of recording in all (see the file's comments).
 pub const SPEED_CHANGES_PLAN_TOML: &str = include_str!("speed_changes.toml");
+
+/// The most runs a plan may have, over all its data sets (speeds x loads, or loads for a data set
+/// with a speed programme). The paper's campaign has 18; the cap keeps a small plan file from
+/// asking for an unbounded number of runs (issue 10: 200 x 200 runs in 3 KB).
+pub const MAX_RUNS: usize = 10_000;
 
 /// A simulation plan: rates, models and the data sets to simulate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -584,6 +590,7 @@ impl Plan {
         if self.dataset.is_empty() {
             return Err(bad("dataset", "[]", "at least one [[dataset]]"));
         }
+        self.check_run_count()?;
         for (i, d) in self.dataset.iter().enumerate() {
             self.validate_dataset(i, d)?;
         }
@@ -598,10 +605,22 @@ impl Plan {
                 })?;
             }
         }
-        for (i, a) in runs.iter().enumerate() {
-            if runs[..i].iter().any(|b| b.name == a.name) {
-                return Err(bad("dataset", &a.name, "unique run names (a data set id, speed and load used twice)"));
-            }
+        // one hash-set pass, not a pairwise scan (issue 10, Deliver 7)
+        if let Some((_, name)) = crate::util::first_duplicate(runs.iter().map(|r| r.name.as_str())) {
+            return Err(bad("dataset", name, "unique run names (a data set id, speed and load used twice)"));
+        }
+        Ok(())
+    }
+
+    /// At most [`MAX_RUNS`] runs in all, counted before any run is built.
+    fn check_run_count(&self) -> Result<(), SimError> {
+        let per_dataset = |d: &DatasetPlan| {
+            let speeds = if d.speed_programme.is_some() { 1 } else { d.speeds_kmh.len() };
+            speeds.saturating_mul(d.loads_n.len())
+        };
+        let n = self.dataset.iter().map(per_dataset).fold(0usize, usize::saturating_add);
+        if n > MAX_RUNS {
+            return Err(bad("dataset", format!("{n} runs"), format!("at most {MAX_RUNS} runs in all")));
         }
         Ok(())
     }
@@ -768,6 +787,38 @@ fn three_angles<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::E
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One data set of `speeds` x `loads` runs of one revolution each.
+    fn grid_plan(speeds: usize, loads: usize) -> String {
+        let list = |n: usize, f: &dyn Fn(usize) -> f64| (0..n).map(|i| format!("{:?}", f(i))).collect::<Vec<_>>().join(", ");
+        format!(
+            "[[dataset]]\nid = 1\nspeeds_kmh = [{}]\nloads_n = [{}]\nrevolutions_per_run = 1\nprogramme = {{ kind = \"constant\", slip = 0.01 }}\n",
+            list(speeds, &|i| 1.0 + i as f64),
+            list(loads, &|i| 1000.0 + 40.0 * i as f64)
+        )
+    }
+
+    #[test]
+    fn a_plan_above_the_run_cap_is_refused_before_its_runs_are_built() {
+        // issue 10, cause 10: 200 x 200 runs in 3 KB took 3.9 s to validate
+        let e = Plan::from_toml(&grid_plan(200, 200)).unwrap_err().to_string();
+        assert_eq!(e, "plan: dataset = 40000 runs: expected at most 10000 runs in all");
+    }
+
+    #[test]
+    fn run_names_are_checked_for_duplicates_in_linear_comparisons() {
+        let plan = Plan::from_toml(&grid_plan(100, 100)).unwrap();
+        assert_eq!(plan.runs().len(), MAX_RUNS);
+        crate::util::comparisons();
+        plan.validate().unwrap();
+        // fewer comparisons than runs; the pairwise scan made 10 000 x 9 999 / 2 = 5e7
+        let n = crate::util::comparisons();
+        assert!(n < MAX_RUNS, "{n} comparisons");
+        let twice = "[[dataset]]\nid = 1\nspeeds_kmh = [60.0, 60.0]\nloads_n = [4020.0]\nrevolutions = 2\n\
+                     programme = { kind = \"constant\", slip = 0.01 }\n";
+        let e = Plan::from_toml(twice).unwrap_err().to_string();
+        assert!(e.contains("ds1_60kmh_4020n: expected unique run names"), "{e}");
+    }
 
     #[test]
     fn misalignment_needs_exactly_three_angles() {
