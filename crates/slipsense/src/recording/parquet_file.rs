@@ -16,8 +16,10 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use parquet::basic::{Compression, LogicalType, Repetition, Type as PhysicalType};
-use parquet::column::reader::{ColumnReader, ColumnReaderImpl};
+use parquet::basic::{Compression, Encoding, LogicalType, PageType, Repetition, Type as PhysicalType};
+use parquet::column::page::{Page, PageMetadata, PageReader};
+use parquet::column::reader::{get_column_reader, ColumnReader, ColumnReaderImpl};
+use parquet::errors::ParquetError;
 use parquet::data_type::{ByteArray, ByteArrayType, DataType, DoubleType, Int64Type};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
@@ -190,7 +192,8 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<Column
         let rg = reader.get_row_group(g).map_err(pq)?;
         let n = row_count(rg.metadata().num_rows(), &format!("row group {g}"))?;
         for (j, name, max_def, out) in &mut picked {
-            let cr = rg.get_column_reader(*j).map_err(pq)?;
+            let pages = CheckedPages { inner: rg.get_column_page_reader(*j).map_err(pq)?, dictionary: false };
+            let cr = get_column_reader(schema.column(*j), Box::new(pages));
             let bad = |what: &str| PqError::Malformed(format!("column {name}, row group {g}: {what}"));
             match (cr, out) {
                 (ColumnReader::DoubleColumnReader(mut r), PqColumn::Num(v)) => {
@@ -225,6 +228,71 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<Column
         row0 += n;
     }
     Ok((row0, picked.into_iter().map(|(_, name, _, c)| (name, c)).collect(), key_values))
+}
+
+/// The pages of one column chunk, refusing a dictionary-encoded data page that no dictionary page
+/// preceded: `parquet` 60.2 panics on one ("Decoder for dict should have been set", found by the
+/// fuzzer, `fuzz/corpus/samples_parquet/crash-dict-without-dictionary`).
+struct CheckedPages {
+    inner: Box<dyn PageReader>,
+    /// Whether a dictionary page was read.
+    dictionary: bool,
+}
+
+impl CheckedPages {
+    fn check(&mut self, page: &Page) -> parquet::errors::Result<()> {
+        if page.page_type() == PageType::DICTIONARY_PAGE {
+            self.dictionary = true;
+        } else if matches!(page.encoding(), Encoding::PLAIN_DICTIONARY | Encoding::RLE_DICTIONARY) && !self.dictionary {
+            return Err(ParquetError::General(format!(
+                "a {} data page before any dictionary page",
+                page.encoding()
+            )));
+        }
+        Ok(())
+    }
+}
+
+impl Iterator for CheckedPages {
+    type Item = parquet::errors::Result<Page>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.get_next_page().transpose()
+    }
+}
+
+impl PageReader for CheckedPages {
+    fn get_next_page(&mut self) -> parquet::errors::Result<Option<Page>> {
+        let page = self.inner.get_next_page()?;
+        if let Some(p) = &page {
+            self.check(p)?;
+        }
+        Ok(page)
+    }
+
+    fn peek_next_page(&mut self) -> parquet::errors::Result<Option<PageMetadata>> {
+        self.inner.peek_next_page()
+    }
+
+    fn skip_next_page(&mut self) -> parquet::errors::Result<()> {
+        self.inner.skip_next_page()
+    }
+
+    fn supports_deferred_dictionary(&self) -> bool {
+        self.inner.supports_deferred_dictionary()
+    }
+
+    fn take_deferred_dictionary(&mut self) -> parquet::errors::Result<Option<Page>> {
+        let page = self.inner.take_deferred_dictionary()?;
+        if let Some(p) = &page {
+            self.check(p)?;
+        }
+        Ok(page)
+    }
+
+    fn at_record_boundary(&mut self) -> parquet::errors::Result<bool> {
+        self.inner.at_record_boundary()
+    }
 }
 
 /// Every column chunk's byte range inside the file and its row count within [`MAX_ROWS`], checked
