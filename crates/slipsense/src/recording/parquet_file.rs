@@ -192,7 +192,8 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<Column
         let rg = reader.get_row_group(g).map_err(pq)?;
         let n = row_count(rg.metadata().num_rows(), &format!("row group {g}"))?;
         for (j, name, max_def, out) in &mut picked {
-            let pages = CheckedPages { inner: rg.get_column_page_reader(*j).map_err(pq)?, dictionary: false };
+            let inner = rg.get_column_page_reader(*j).map_err(pq)?;
+            let pages = CheckedPages { inner, max_def: *max_def, dictionary: false };
             let cr = get_column_reader(schema.column(*j), Box::new(pages));
             let bad = |what: &str| PqError::Malformed(format!("column {name}, row group {g}: {what}"));
             match (cr, out) {
@@ -230,11 +231,21 @@ fn read_columns_inner(path: &Path, want: &dyn Fn(&str) -> bool) -> Result<Column
     Ok((row0, picked.into_iter().map(|(_, name, _, c)| (name, c)).collect(), key_values))
 }
 
-/// The pages of one column chunk, refusing a dictionary-encoded data page that no dictionary page
-/// preceded: `parquet` 60.2 panics on one ("Decoder for dict should have been set", found by the
-/// fuzzer, `fuzz/corpus/samples_parquet/crash-dict-without-dictionary`).
+/// The pages of one (non-repeated) column chunk, each checked for what `parquet` 60.2 panics on
+/// rather than failing (all found by the fuzzer, reproducers in `fuzz/corpus/`):
+///
+/// - a dictionary-encoded data page that no dictionary page preceded ("Decoder for dict should
+///   have been set");
+/// - a run header of more than 10 bytes in the definition levels or dictionary indices ("Num of
+///   bytes exceed MAX_VLQ_BYTE_LEN");
+/// - bit-packed (deprecated) definition levels longer than the page (a slice out of range).
+///
+/// The delta encodings, which the crate decodes with the same run headers, are refused: neither
+/// this crate nor pandas/pyarrow (by default) write them.
 struct CheckedPages {
     inner: Box<dyn PageReader>,
+    /// The column's maximum definition level (0: required).
+    max_def: i16,
     /// Whether a dictionary page was read.
     dictionary: bool,
 }
@@ -243,14 +254,98 @@ impl CheckedPages {
     fn check(&mut self, page: &Page) -> parquet::errors::Result<()> {
         if page.page_type() == PageType::DICTIONARY_PAGE {
             self.dictionary = true;
-        } else if matches!(page.encoding(), Encoding::PLAIN_DICTIONARY | Encoding::RLE_DICTIONARY) && !self.dictionary {
-            return Err(ParquetError::General(format!(
-                "a {} data page before any dictionary page",
-                page.encoding()
-            )));
+            return Ok(());
+        }
+        let encoding = page.encoding();
+        let dictionary = matches!(encoding, Encoding::PLAIN_DICTIONARY | Encoding::RLE_DICTIONARY);
+        if dictionary && !self.dictionary {
+            return Err(ParquetError::General(format!("a {encoding} data page before any dictionary page")));
+        }
+        if matches!(
+            encoding,
+            Encoding::DELTA_BINARY_PACKED | Encoding::DELTA_LENGTH_BYTE_ARRAY | Encoding::DELTA_BYTE_ARRAY
+        ) {
+            return Err(ParquetError::General(format!("encoding {encoding} is not supported")));
+        }
+        let bad = |what: &str| ParquetError::General(format!("data page: {what}"));
+        // the bit width of the levels, as the crate's num_required_bits
+        let level_bits = (16 - self.max_def.max(0).leading_zeros()) as u8;
+        let (levels, values): (&[u8], &[u8]) = match page {
+            Page::DataPage { buf, num_values, def_level_encoding, .. } if self.max_def > 0 => {
+                match *def_level_encoding {
+                    Encoding::RLE => {
+                        let len = buf.get(..4).map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+                        let end = len.and_then(|l| usize::try_from(l).ok()).and_then(|l| l.checked_add(4));
+                        match end.and_then(|e| buf.get(4..e).zip(buf.get(e..))) {
+                            Some(parts) => parts,
+                            None => return Err(bad("definition levels longer than the page")),
+                        }
+                    }
+                    #[allow(deprecated)]
+                    Encoding::BIT_PACKED => {
+                        let bits = u64::from(*num_values) * u64::from(level_bits);
+                        match usize::try_from(bits.div_ceil(8)).ok().and_then(|n| buf.get(n..)) {
+                            Some(values) => (&[], values),
+                            None => return Err(bad("definition levels longer than the page")),
+                        }
+                    }
+                    e => return Err(bad(&format!("definition level encoding {e}"))),
+                }
+            }
+            Page::DataPage { buf, .. } => (&[], buf),
+            Page::DataPageV2 { buf, def_levels_byte_len, rep_levels_byte_len, .. } => {
+                let rep = *rep_levels_byte_len as usize;
+                let end = rep.checked_add(*def_levels_byte_len as usize);
+                match end.and_then(|e| buf.get(rep..e).zip(buf.get(e..))) {
+                    Some(parts) if self.max_def > 0 => parts,
+                    Some((_, values)) => (&[], values),
+                    None => return Err(bad("levels longer than the page")),
+                }
+            }
+            Page::DictionaryPage { .. } => return Ok(()),
+        };
+        if !rle_headers_fit(levels, level_bits) {
+            return Err(bad("a definition-level run header longer than 10 bytes"));
+        }
+        if let (true, Some((&bits, indices))) = (dictionary, values.split_first()) {
+            // a width above 32 is the crate's own error
+            if bits <= 32 && !rle_headers_fit(indices, bits) {
+                return Err(bad("a dictionary-index run header longer than 10 bytes"));
+            }
         }
         Ok(())
     }
+}
+
+/// Whether every run header of the RLE/bit-packed hybrid stream `buf` (values `bit_width` bits
+/// wide) is a ULEB128 of at most 10 bytes, walking the runs as the crate's `RleDecoder` does. A
+/// stream that ends inside a run is left to the crate (it stops there, without a panic).
+fn rle_headers_fit(buf: &[u8], bit_width: u8) -> bool {
+    let mut i = 0usize;
+    while i < buf.len() {
+        let mut header = 0u64;
+        let mut n = 0;
+        loop {
+            let Some(&b) = buf.get(i) else { return true };
+            if n == 10 {
+                return false;
+            }
+            header |= u64::from(b & 0x7f) << (7 * n);
+            i += 1;
+            n += 1;
+            if b & 0x80 == 0 {
+                break;
+            }
+        }
+        // a bit-packed run holds (header >> 1) groups of 8 values; an RLE run one value
+        let skip = if header & 1 == 1 {
+            (header >> 1).saturating_mul(u64::from(bit_width))
+        } else {
+            u64::from(bit_width).div_ceil(8)
+        };
+        i = i.saturating_add(usize::try_from(skip).unwrap_or(usize::MAX));
+    }
+    true
 }
 
 impl Iterator for CheckedPages {
@@ -521,4 +616,21 @@ pub(crate) fn write(path: &Path, rec: &Recording) -> Result<(), RecordingError> 
         .map(|(slot, values)| PqOut::Num { name: slot_name(slot), values, nullable: nullable(slot) })
         .collect();
     write_columns(path, rec.t_s.len(), &cols, &[]).map_err(|e| rec_err(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_headers_of_more_than_ten_bytes_are_found_where_the_crate_reads_them() {
+        // an RLE run of 5 ones (header 5 << 1), then a bit-packed run of one group of 1-bit values
+        assert!(rle_headers_fit(&[10, 1, 3, 0xff], 1));
+        // the bit-packed group's 0xff bytes are values, not headers
+        assert!(rle_headers_fit(&[0x81, 0x01, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff], 8));
+        let long = [0x80; 11];
+        assert!(!rle_headers_fit(&long, 1));
+        assert!(rle_headers_fit(&long[..10], 1), "a stream ending inside a header is the crate's EOF");
+        assert!(!rle_headers_fit(&[2, 1, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0], 1));
+    }
 }
