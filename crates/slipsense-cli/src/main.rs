@@ -12,6 +12,7 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 
 use out::eline;
+use slipsense::util::escape_control;
 
 /// The last panic's message, kept by the hook and printed only if the panic reaches `main`: a
 /// panic that the library catches itself (the Parquet decoder's guard) becomes its own one-line
@@ -63,7 +64,10 @@ fn main() -> ExitCode {
             *last = Some(format!("{msg}{at}"));
         }
     }));
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return usage_error(&e),
+    };
     let result = std::panic::catch_unwind(|| match cli.command {
         Command::Simulate(a) => commands::simulate(a),
         Command::Preprocess(a) => commands::preprocess(a),
@@ -100,7 +104,36 @@ fn main() -> ExitCode {
         }
         Err(_) => {
             let msg = LAST_PANIC.lock().ok().and_then(|mut m| m.take()).unwrap_or_else(|| "unknown".into());
-            eline!("slipsense: internal error (a bug, please report it): {msg}");
+            eline!("slipsense: internal error (a bug, please report it): {}", escape_control(&msg));
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// `--help` and `--version` print clap's text on stdout and exit 0. Any other argument error is a
+/// usage error (README, "Exit status"): one line on stderr, clap's first line and where to look,
+/// exit 1 (clap's own form is several lines and exit 2).
+fn usage_error(e: &clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+            let text = e.render().to_string();
+            match out::out_line(text.trim_end()) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(_) => ExitCode::FAILURE,
+            }
+        }
+        kind => {
+            // clap's first paragraph: the error, and the arguments it lists on the next lines
+            let text = e.render().to_string();
+            let first: Vec<&str> =
+                text.lines().map(str::trim).skip_while(|l| l.is_empty()).take_while(|l| !l.is_empty()).collect();
+            let first = match kind {
+                ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => "error: no command given".to_string(),
+                _ if first.is_empty() => "error: bad arguments".to_string(),
+                _ => first.join(" "),
+            };
+            eline!("slipsense: {} (see slipsense --help)", escape_control(&first));
             ExitCode::FAILURE
         }
     }
@@ -118,5 +151,7 @@ fn one_line(chain: &[String]) -> String {
         }
         out.push_str(c);
     }
-    out.replace('\n', " ")
+    // every message is one line: a newline of a cause becomes a space, and any other control
+    // character (echoed from an input by a reader) is escaped
+    escape_control(&out.replace('\n', " "))
 }

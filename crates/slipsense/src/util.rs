@@ -1,7 +1,10 @@
-//! Small helpers shared by every area: atomic file writes, and the duplicate check of names
-//! (issue 10, Deliver 7: linear in the names, through a hash set).
+//! Small helpers shared by every area: atomic file writes, the duplicate check of names
+//! (issue 10, Deliver 7: linear in the names, through a hash set), and the forms in which error
+//! messages echo input (issue 10, Deliver 6: one line, control bytes escaped, huge and tiny
+//! numbers in exponent form).
 
 use std::collections::HashSet;
+use std::fmt;
 use std::fs;
 use std::hash::{Hash, Hasher};
 use std::io::{self, Write};
@@ -38,6 +41,44 @@ pub fn temp_path(path: &Path) -> PathBuf {
     match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir.join(tmp),
         _ => PathBuf::from(tmp),
+    }
+}
+
+/// Input text as an error message echoes it: every control character escaped (`\r`, `\n`, `\t`,
+/// `\0`, else `\x0b` or `\u{85}`), so that a message stays one line and shows what the file
+/// holds (a CR once moved the terminal's cursor back over the message).
+pub fn escape_control(s: &str) -> String {
+    if !s.chars().any(char::is_control) {
+        return s.to_string();
+    }
+    let mut out = String::with_capacity(s.len() + 8);
+    for c in s.chars() {
+        match c {
+            '\r' => out.push_str("\\r"),
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            '\0' => out.push_str("\\0"),
+            c if c.is_ascii_control() => out.push_str(&format!("\\x{:02x}", c as u32)),
+            c if c.is_control() => out.push_str(&format!("\\u{{{:x}}}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A number from the input as an error message shows it: as `{}` prints it in the common range,
+/// in exponent form from 1e9 up and below 1e-6 (`{}` printed 1e308 as 309 digits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let a = self.0.abs();
+        if a.is_finite() && a != 0.0 && !(1e-6..1e9).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
     }
 }
 
@@ -87,6 +128,20 @@ pub(crate) fn comparisons() -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn control_bytes_are_escaped_and_numbers_short() {
+        assert_eq!(escape_control("a\rb\0c\x0bd\ne\tf\u{85}g"), "a\\rb\\0c\\x0bd\\ne\\tf\\u{85}g");
+        assert_eq!(escape_control("ds1_60kmh_4020n.csv"), "ds1_60kmh_4020n.csv");
+        let shown: Vec<String> = [1e308, -1e308, 1e-300, 5e-324, 7760497736.0, 123456.5, 0.25, 1e-6, 0.0, f64::NAN]
+            .iter()
+            .map(|&v| Num(v).to_string())
+            .collect();
+        assert_eq!(
+            shown,
+            ["1e308", "-1e308", "1e-300", "5e-324", "7.760497736e9", "123456.5", "0.25", "0.000001", "0", "NaN"]
+        );
+    }
 
     #[test]
     fn first_duplicate_finds_the_second_occurrence_with_linear_comparisons() {

@@ -317,11 +317,11 @@ impl SvrModel {
         }
         let gamma = self.params.gamma;
         if !(gamma.is_finite() && gamma > 0.0) {
-            return bad(format!("gamma {gamma} must be finite and > 0"));
+            return bad(format!("gamma {} must be finite and > 0", crate::util::Num(gamma)));
         }
         let cost = self.params.cost;
         if !(cost.is_finite() && cost > 0.0) {
-            return bad(format!("cost {cost} must be finite and > 0"));
+            return bad(format!("cost {} must be finite and > 0", crate::util::Num(cost)));
         }
         if self.x_scale.len() != d {
             return bad(format!("{} input scales for {d} inputs", self.x_scale.len()));
@@ -347,7 +347,7 @@ impl SvrModel {
         check_value("svr", "y_center", self.y_center, bound)?;
         check_value("svr", "y_scale", self.y_scale, bound)?;
         if self.y_scale <= 0.0 {
-            return bad(format!("y_scale {} must be > 0", self.y_scale));
+            return bad(format!("y_scale {} must be > 0", crate::util::Num(self.y_scale)));
         }
         Ok(())
     }

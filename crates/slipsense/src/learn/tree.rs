@@ -195,7 +195,7 @@ impl Tree {
                 ));
             }
             if !n.threshold.is_finite() {
-                return Err(ModelFault::new(place(), format!("cut {} is not finite", n.threshold)));
+                return Err(ModelFault::new(place(), format!("cut {} is not finite", crate::util::Num(n.threshold))));
             }
         }
         Ok(())

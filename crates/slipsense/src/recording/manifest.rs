@@ -16,6 +16,7 @@
 use std::path::{Path, PathBuf};
 
 use super::RecordingError;
+use crate::util::{escape_control, Num};
 
 /// One run of a campaign.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -79,17 +80,18 @@ impl Manifest {
             what: format!("[[run]] {}: {what}", i + 1),
         };
         for (i, r) in self.runs.iter().enumerate() {
+            let file = escape_control(&r.file);
             if r.file.trim().is_empty() {
                 return Err(bad(i, "empty file name".into()));
             }
             if !(1..=3).contains(&r.dataset) {
-                return Err(bad(i, format!("{}: dataset {} (expected 1, 2 or 3)", r.file, r.dataset)));
+                return Err(bad(i, format!("{file}: dataset {} (expected 1, 2 or 3)", r.dataset)));
             }
             if !(r.vx_kmh.is_finite() && r.vx_kmh > 0.0) {
-                return Err(bad(i, format!("{}: vx_kmh {} (expected > 0)", r.file, r.vx_kmh)));
+                return Err(bad(i, format!("{file}: vx_kmh {} (expected > 0)", Num(r.vx_kmh))));
             }
             if !(r.fz_n.is_finite() && r.fz_n > 0.0) {
-                return Err(bad(i, format!("{}: fz_n {} (expected > 0)", r.file, r.fz_n)));
+                return Err(bad(i, format!("{file}: fz_n {} (expected > 0)", Num(r.fz_n))));
             }
         }
         self.check_unique_files(path)
@@ -100,7 +102,7 @@ impl Manifest {
         match crate::util::first_duplicate(self.runs.iter().map(|r| r.file.as_str())) {
             Some((i, file)) => Err(RecordingError::Malformed {
                 path: PathBuf::from(path),
-                what: format!("[[run]] {}: {file}: listed twice", i + 1),
+                what: format!("[[run]] {}: {}: listed twice", i + 1, escape_control(file)),
             }),
             None => Ok(()),
         }

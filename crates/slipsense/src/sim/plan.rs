@@ -11,6 +11,7 @@ use super::magic_formula::MagicFormula;
 use super::rig;
 use super::tire::PatchGeometry;
 use super::SimError;
+use crate::util::{escape_control, Num};
 
 /// The paper's campaign as TOML, with every key and its default (see the module docs).
 pub const PAPER_PLAN_TOML: &str = include_str!("paper.toml");
@@ -376,7 +377,7 @@ fn range(key: &str, v: f64, lo: f64, hi: f64, open_lo: bool) -> Result<(), SimEr
         Ok(())
     } else {
         let l = if open_lo { "(" } else { "[" };
-        Err(bad(key, v, format!("a number in {l}{lo}, {hi}]")))
+        Err(bad(key, Num(v), format!("a number in {l}{}, {}]", Num(lo), Num(hi))))
     }
 }
 
@@ -772,7 +773,7 @@ fn parse_message(text: &str, e: &toml::de::Error) -> String {
     let Some(before) = e.span().and_then(|span| text.get(..span.start)) else { return message };
     let line_no = before.matches('\n').count() + 1;
     let line = text.lines().nth(line_no - 1).unwrap_or_default().trim();
-    let shown: String = line.chars().take(80).map(|c| if c.is_control() { '?' } else { c }).collect();
+    let shown: String = escape_control(&line.chars().take(80).collect::<String>());
     format!("line {line_no}: {message}: `{shown}`")
 }
 
