@@ -66,7 +66,8 @@ fn control_bytes_of_a_samples_cell_and_a_manifest_file_are_escaped() {
     let mut row = vec!["r".to_string(), "1".into(), "0".into(), "1\x0b2".into()];
     row.resize(header.len(), "1".into());
     std::fs::write(d.path().join("s.csv"), format!("{}\n{}\n", header.join(","), row.join(","))).unwrap();
-    let line = one_error_line(&slipsense(&["train", "--samples", "s.csv", "--model", "rf", "--out", "m.json"], d.path()));
+    let line =
+        one_error_line(&slipsense(&["train", "--samples", "s.csv", "--model", "rf", "--out", "m.json"], d.path()));
     assert!(line.contains("column t_s: \"1\\x0b2\""), "{line}");
 
     std::fs::create_dir(d.path().join("camp")).unwrap();

@@ -202,7 +202,8 @@ mod tests {
     #[test]
     fn files_beside_a_manifest_load_it_once() {
         let dir = tempfile::tempdir().unwrap();
-        let info = |i: usize| RunInfo { file: format!("ds2_{i}kmh_4020n.csv"), dataset: 2, vx_kmh: i as f64, fz_n: 4020.0 };
+        let info =
+            |i: usize| RunInfo { file: format!("ds2_{i}kmh_4020n.csv"), dataset: 2, vx_kmh: i as f64, fz_n: 4020.0 };
         let manifest = Manifest { runs: (1..=200).map(info).collect() };
         manifest.write(&dir.path().join("manifest.toml")).unwrap();
         let mut files: Vec<PathBuf> = manifest.runs.iter().map(|r| dir.path().join(&r.file)).collect();

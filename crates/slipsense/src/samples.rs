@@ -786,10 +786,9 @@ fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColum
             let v = if cell.is_empty() {
                 None
             } else {
-                Some(
-                    parse_f64(cell.as_bytes())
-                        .ok_or_else(|| bad(path, row, name, format!("\"{}\" is not a number", crate::util::escape_control(cell))))?,
-                )
+                Some(parse_f64(cell.as_bytes()).ok_or_else(|| {
+                    bad(path, row, name, format!("\"{}\" is not a number", crate::util::escape_control(cell)))
+                })?)
             };
             if let Some(c) = raw.num.get_mut(name) {
                 c.push(v);

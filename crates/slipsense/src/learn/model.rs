@@ -327,7 +327,10 @@ impl Estimator {
         }
         if let Some(sp) = &self.spread {
             if !(sp.scale.is_finite() && sp.scale >= 0.0) {
-                return Err(ModelFault::new("spread", format!("scale {} must be finite and >= 0", crate::util::Num(sp.scale))));
+                return Err(ModelFault::new(
+                    "spread",
+                    format!("scale {} must be finite and >= 0", crate::util::Num(sp.scale)),
+                ));
             }
             if let Some(f) = &sp.forest {
                 f.validate("spread forest", n_inputs, bound)?;

@@ -22,9 +22,9 @@ mod truth;
 mod validate;
 
 pub use channel_map::{ChannelMap, CANONICAL};
-pub use manifest::{Manifest, RunInfo};
 #[cfg(test)]
 pub(crate) use manifest::LOADS as MANIFEST_LOADS;
+pub use manifest::{Manifest, RunInfo};
 pub use truth::{read_truth, write_truth, TRUTH_COLUMNS};
 
 /// Canonical channel names (INTERFACES.md).

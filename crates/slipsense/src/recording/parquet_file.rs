@@ -19,8 +19,8 @@ use std::sync::Arc;
 use parquet::basic::{Compression, Encoding, LogicalType, PageType, Repetition, Type as PhysicalType};
 use parquet::column::page::{Page, PageMetadata, PageReader};
 use parquet::column::reader::{get_column_reader, ColumnReader, ColumnReaderImpl};
-use parquet::errors::ParquetError;
 use parquet::data_type::{ByteArray, ByteArrayType, DataType, DoubleType, Int64Type};
+use parquet::errors::ParquetError;
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::file::reader::{FileReader, SerializedFileReader};
@@ -271,27 +271,26 @@ impl CheckedPages {
         // the bit width of the levels, as the crate's num_required_bits
         let level_bits = (16 - self.max_def.max(0).leading_zeros()) as u8;
         let (levels, values): (&[u8], &[u8]) = match page {
-            Page::DataPage { buf, num_values, def_level_encoding, .. } if self.max_def > 0 => {
-                match *def_level_encoding {
-                    Encoding::RLE => {
-                        let len = buf.get(..4).map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]]));
-                        let end = len.and_then(|l| usize::try_from(l).ok()).and_then(|l| l.checked_add(4));
-                        match end.and_then(|e| buf.get(4..e).zip(buf.get(e..))) {
-                            Some(parts) => parts,
-                            None => return Err(bad("definition levels longer than the page")),
-                        }
+            Page::DataPage { buf, num_values, def_level_encoding, .. } if self.max_def > 0 => match *def_level_encoding
+            {
+                Encoding::RLE => {
+                    let len = buf.get(..4).map(|b| i32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+                    let end = len.and_then(|l| usize::try_from(l).ok()).and_then(|l| l.checked_add(4));
+                    match end.and_then(|e| buf.get(4..e).zip(buf.get(e..))) {
+                        Some(parts) => parts,
+                        None => return Err(bad("definition levels longer than the page")),
                     }
-                    #[allow(deprecated)]
-                    Encoding::BIT_PACKED => {
-                        let bits = u64::from(*num_values) * u64::from(level_bits);
-                        match usize::try_from(bits.div_ceil(8)).ok().and_then(|n| buf.get(n..)) {
-                            Some(values) => (&[], values),
-                            None => return Err(bad("definition levels longer than the page")),
-                        }
-                    }
-                    e => return Err(bad(&format!("definition level encoding {e}"))),
                 }
-            }
+                #[allow(deprecated)]
+                Encoding::BIT_PACKED => {
+                    let bits = u64::from(*num_values) * u64::from(level_bits);
+                    match usize::try_from(bits.div_ceil(8)).ok().and_then(|n| buf.get(n..)) {
+                        Some(values) => (&[], values),
+                        None => return Err(bad("definition levels longer than the page")),
+                    }
+                }
+                e => return Err(bad(&format!("definition level encoding {e}"))),
+            },
             Page::DataPage { buf, .. } => (&[], buf),
             Page::DataPageV2 { buf, def_levels_byte_len, rep_levels_byte_len, .. } => {
                 let rep = *rep_levels_byte_len as usize;

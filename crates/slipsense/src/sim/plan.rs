@@ -791,7 +791,8 @@ mod tests {
 
     /// One data set of `speeds` x `loads` runs of one revolution each.
     fn grid_plan(speeds: usize, loads: usize) -> String {
-        let list = |n: usize, f: &dyn Fn(usize) -> f64| (0..n).map(|i| format!("{:?}", f(i))).collect::<Vec<_>>().join(", ");
+        let list =
+            |n: usize, f: &dyn Fn(usize) -> f64| (0..n).map(|i| format!("{:?}", f(i))).collect::<Vec<_>>().join(", ");
         format!(
             "[[dataset]]\nid = 1\nspeeds_kmh = [{}]\nloads_n = [{}]\nrevolutions_per_run = 1\nprogramme = {{ kind = \"constant\", slip = 0.01 }}\n",
             list(speeds, &|i| 1.0 + i as f64),
