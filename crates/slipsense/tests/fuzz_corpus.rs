@@ -57,9 +57,8 @@ fn every_corpus_input_is_read_without_a_panic_and_within_the_allocation_bound() 
             *CURRENT.lock().unwrap() = name.clone();
             // A panic that escapes is caught here only so that the replay goes on and reports
             // every failing file; the hook has counted it already.
-            match std::panic::catch_unwind(|| check(kind, &data)) {
-                Ok(Err(e)) => over.push(format!("{name}: {e}")),
-                Ok(Ok(())) | Err(_) => {}
+            if let Ok(Err(e)) = std::panic::catch_unwind(|| check(kind, &data)) {
+                over.push(format!("{name}: {e}"));
             }
             replayed += 1;
         }
