@@ -766,7 +766,7 @@ impl Plan {
 }
 
 /// The TOML reader's error in one line: its line number, its message and the line it points
-/// at (at most 80 characters, control characters shown as `?`), where its own rendering spans
+/// at (at most 80 characters, control characters escaped), where its own rendering spans
 /// several lines.
 fn parse_message(text: &str, e: &toml::de::Error) -> String {
     let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
