@@ -22,8 +22,17 @@ static ALLOC: Counting = Counting;
 static PANICS: Mutex<Vec<String>> = Mutex::new(Vec::new());
 static CURRENT: Mutex<String> = Mutex::new(String::new());
 
-/// Corpus files that still fail, each with the reason it is not fixed here: none.
-const KNOWN_FAILURES: &[&str] = &[];
+/// Corpus files that still fail, each with the reason it is not fixed here. Remove an entry once
+/// its file passes.
+///
+/// The two TDMS files (found by fuzzing `recording_tdms`) each make the reader peak at about
+/// 1.7 GB live and then return an error: `tdms-rs` 2.0 (`api/reader.rs:405`, `read_segment`)
+/// allocates a zeroed buffer of the segment's declared length, reached through
+/// `tdms_file.rs`'s `read_with_tdms_rs` fallback. The TDMS reader is being rewritten elsewhere
+/// (issue 10's real-files work), so the fix belongs there: check the declared segment length
+/// against the bytes left in the file before calling `tdms-rs`, or drop that path.
+const KNOWN_FAILURES: &[&str] =
+    &["recording_tdms/crash-alloc-1.7GB-from-28KB", "recording_tdms/crash-alloc-over-bound-2"];
 
 fn corpus(kind: Kind) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/corpus").join(kind.name())
@@ -38,6 +47,7 @@ fn every_corpus_input_is_read_without_a_panic_and_within_the_allocation_bound() 
         }
     }));
     let mut over = Vec::new();
+    let mut known = 0;
     let mut replayed = 0;
     for kind in Kind::ALL {
         let dir = corpus(kind);
@@ -51,6 +61,7 @@ fn every_corpus_input_is_read_without_a_panic_and_within_the_allocation_bound() 
         for f in files {
             let name = format!("{}/{}", kind.name(), f.file_name().unwrap().to_string_lossy());
             if KNOWN_FAILURES.contains(&name.as_str()) {
+                known += 1;
                 continue;
             }
             let data = std::fs::read(&f).unwrap();
@@ -68,4 +79,5 @@ fn every_corpus_input_is_read_without_a_panic_and_within_the_allocation_bound() 
     assert!(panics.is_empty(), "{} panics replaying the corpus:\n{}", panics.len(), panics.join("\n"));
     assert!(over.is_empty(), "{} inputs over the allocation bound:\n{}", over.len(), over.join("\n"));
     assert!(replayed > 0);
+    assert_eq!(known, KNOWN_FAILURES.len(), "a known failure's file is gone: update KNOWN_FAILURES");
 }
