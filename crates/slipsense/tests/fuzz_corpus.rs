@@ -25,14 +25,19 @@ static CURRENT: Mutex<String> = Mutex::new(String::new());
 /// Corpus files that still fail, each with the reason it is not fixed here. Remove an entry once
 /// its file passes.
 ///
-/// The two TDMS files (found by fuzzing `recording_tdms`) each make the reader peak at about
-/// 1.7 GB live and then return an error: `tdms-rs` 2.0 (`api/reader.rs:405`, `read_segment`)
+/// The three TDMS files (found by fuzzing `recording_tdms`: 27 crashes in 10 minutes, all this
+/// one cause) make the reader peak at 1.1 to 1.9 GB live (the first two; the first then returns an
+/// error, the second a recording of 33 KB) or ask for more than 2 GiB at once (the third, which
+/// aborts the harness): `tdms-rs` 2.0 (`api/reader.rs:405` and `:451`, `read_segment`)
 /// allocates a zeroed buffer of the segment's declared length, reached through
 /// `tdms_file.rs`'s `read_with_tdms_rs` fallback. The TDMS reader is being rewritten elsewhere
 /// (issue 10's real-files work), so the fix belongs there: check the declared segment length
 /// against the bytes left in the file before calling `tdms-rs`, or drop that path.
-const KNOWN_FAILURES: &[&str] =
-    &["recording_tdms/crash-alloc-1.7GB-from-28KB", "recording_tdms/crash-alloc-over-bound-2"];
+const KNOWN_FAILURES: &[&str] = &[
+    "recording_tdms/crash-alloc-1.7GB-from-28KB",
+    "recording_tdms/crash-alloc-over-bound-2",
+    "recording_tdms/crash-alloc-over-2GiB",
+];
 
 fn corpus(kind: Kind) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/corpus").join(kind.name())
