@@ -4,9 +4,10 @@
 //! - return, never panic (a panic caught inside a reader counts too: libFuzzer's panic hook, and
 //!   the replay test's, see it before any `catch_unwind` does);
 //! - keep its peak live heap within the bound of the issue: 64 MiB + 8 x the input's size + the
-//!   rows it returned x their columns x 8 bytes ([`check`]). The last term is the bound's
-//!   `min(declared rows, limit) x columns x 8` taken at the rows the reader actually kept, which is
-//!   never more, so a reader that allocates for rows a file only declares is caught. For plans
+//!   bytes of what it returned ([`check`]: the live heap it left, measured before the result is
+//!   dropped). The last term is the bound's `min(declared rows, limit) x columns x 8` taken at the
+//!   rows the reader actually kept, which is never more, so a reader that allocates for rows a
+//!   file only declares is caught. For plans
 //!   the bound covers parsing and validation, not simulation.
 //!
 //! This file is shared: `fuzz/src/lib.rs` makes it a module of the fuzz crate, and
@@ -20,9 +21,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
 
 use slipsense::learn::model::Estimator;
-use slipsense::recording::{self, ChannelMap, Format, Manifest, Recording, Reference, Series};
-use slipsense::revolution::{Features, PreprocessConfig};
-use slipsense::samples::{Sample, SampleSet, N_ANGLES};
+use slipsense::recording::{self, ChannelMap, Manifest};
+use slipsense::samples::SampleSet;
 use slipsense::sim::Plan;
 
 /// The fixed part of the allocation bound, bytes.
@@ -193,122 +193,62 @@ fn scratch() -> &'static Path {
     })
 }
 
-/// A small valid recording (0.1 s at 10 kHz, a slip channel on the DAQ clock) written once as
-/// CSV, which a fuzzed channel map reads.
+/// The fuzz folder (the fuzz crate's, or seen from the library's replay test).
+fn fuzz_dir() -> PathBuf {
+    let m = Path::new(env!("CARGO_MANIFEST_DIR"));
+    if m.join("fuzz_targets").is_dir() {
+        m.to_path_buf()
+    } else {
+        m.join("../../fuzz")
+    }
+}
+
+/// A small valid recording (0.1 s at 10 kHz, a slip channel) written once as CSV text, which a
+/// fuzzed channel map reads.
 fn fixed_recording() -> &'static Path {
     static PATH: OnceLock<PathBuf> = OnceLock::new();
     PATH.get_or_init(|| {
-        let n = 1000;
-        let t_s: Vec<f64> = (0..n).map(|i| i as f64 * 1e-4).collect();
-        let wave = |k: f64| t_s.iter().map(|t| k * (t * 400.0).sin()).collect::<Vec<f64>>();
-        let rec = Recording {
-            name: "fixed".into(),
-            ax_g: wave(30.0),
-            ay_g: wave(5.0),
-            az_g: wave(200.0),
-            angle_deg: Some(t_s.iter().map(|t| (t * 3600.0) % 360.0).collect()),
-            reference: Reference {
-                slip: Some(Series { t_s: t_s.clone(), values: vec![0.01; n] }),
-                ..Reference::default()
-            },
-            t_s,
-        };
+        let mut csv = String::from("t_s,ax_g,ay_g,az_g,angle_deg,slip\n");
+        for i in 0..1000 {
+            let t = i as f64 * 1e-4;
+            let w = (t * 400.0).sin();
+            csv.push_str(&format!("{t},{},{},{},{},0.01\n", 30.0 * w, 5.0 * w, 200.0 * w, (t * 3600.0) % 360.0));
+        }
         let path = scratch().join("fixed.csv");
-        if let Err(e) = recording::write(&path, &rec, Format::Csv) {
+        if let Err(e) = std::fs::write(&path, csv) {
             panic!("slipsense-fuzz: cannot write the fixed recording: {e}");
         }
         path
     })
 }
 
-/// Sixteen plausible samples made with the default pre-processing config (what the models in the
-/// corpus were trained on), which a fuzzed model predicts.
+/// The samples a fuzzed model predicts: the seed corpus's samples with features (from
+/// `seed.py`, default pre-processing config, as the corpus's models).
 fn fixed_samples() -> &'static SampleSet {
     static SAMPLES: OnceLock<SampleSet> = OnceLock::new();
     SAMPLES.get_or_init(|| {
-        let rows = (0..16)
-            .map(|i| {
-                let k = i as f64 / 16.0;
-                let window = |a: f64| -> [f64; N_ANGLES] {
-                    std::array::from_fn(|j| a * (1.0 + k) * ((j as f64 - 9.5) / 3.0).cos())
-                };
-                Sample {
-                    run: "fixed".into(),
-                    dataset: Some(1),
-                    revolution: i,
-                    t_s: i as f64 * 0.1,
-                    omega_rad_s: 50.0 + k,
-                    vx_kmh: 60.0,
-                    fz_n: 4020.0,
-                    slip: Some(0.04 * k - 0.02),
-                    fx_n: Some(1000.0 * k),
-                    ax: window(30.0),
-                    ay: window(3.0),
-                    az: window(-150.0),
-                    features: Some(Features {
-                        z_min: -150.0,
-                        z_lp: 10.0 + k,
-                        z_tp: 12.0,
-                        z_diff: 2.0 - k,
-                        patch_deg: 25.0,
-                        patch_s: 0.004,
-                    }),
-                }
-            })
-            .collect();
-        SampleSet::new(rows, PreprocessConfig::default())
+        let path = fuzz_dir().join("corpus/samples_csv/seed-samples_features.csv");
+        SampleSet::read(&path).unwrap_or_else(|e| panic!("slipsense-fuzz: the fixed samples: {e}"))
     })
 }
 
-fn recording_bytes(r: &Recording) -> usize {
-    let series = |s: &Option<Series>| s.as_ref().map_or(0, |s| s.t_s.len() + s.values.len());
-    let f = &r.reference;
-    let values = r.t_s.len()
-        + r.ax_g.len()
-        + r.ay_g.len()
-        + r.az_g.len()
-        + r.angle_deg.as_ref().map_or(0, Vec::len)
-        + series(&f.slip)
-        + series(&f.fx_n)
-        + series(&f.fz_n)
-        + series(&f.vx_kmh);
-    8 * values + r.name.len()
-}
-
-fn samples_bytes(s: &SampleSet, extra: &[(String, Vec<f64>)]) -> usize {
-    let rows: usize = s.rows.iter().map(|r| std::mem::size_of::<Sample>() + r.run.len()).sum();
-    rows + extra.iter().map(|(name, v)| name.len() + 8 * v.len()).sum::<usize>()
-}
-
-/// Feed `data` to `kind`'s entry point (from `file` for the file kinds); the bytes of data it
-/// returned (its rows x columns x 8).
-fn run(kind: Kind, data: &[u8], file: Option<&Path>) -> usize {
+/// Feed `data` to `kind`'s entry point (from `file` for the file kinds), and return what it
+/// returned, so that the caller can count the bytes it keeps before dropping it.
+fn run(kind: Kind, data: &[u8], file: Option<&Path>) -> Box<dyn std::any::Any> {
     let text = || String::from_utf8_lossy(data);
     let named = Path::new("fuzz-input");
     match (kind, file) {
         (Kind::RecordingCsv | Kind::RecordingTdms | Kind::RecordingParquet | Kind::RecordingLvm, Some(f)) => {
-            recording::read(f, &ChannelMap::default()).map_or(0, |r| recording_bytes(&r))
+            Box::new(recording::read(f, &ChannelMap::default()))
         }
-        (Kind::SamplesCsv | Kind::SamplesParquet, Some(f)) => {
-            SampleSet::read_with(f).map_or(0, |(s, extra)| samples_bytes(&s, &extra))
+        (Kind::SamplesCsv | Kind::SamplesParquet, Some(f)) => Box::new(SampleSet::read_with(f)),
+        (Kind::Model, _) => Box::new(Estimator::from_json(data, named).map(|est| est.predict(fixed_samples()))),
+        (Kind::Plan, _) => Box::new(Plan::from_toml(&text()).map(|_| ())),
+        (Kind::Manifest, _) => Box::new(Manifest::from_toml(&text(), named).map(|_| ())),
+        (Kind::ChannelMap, _) => {
+            Box::new(ChannelMap::from_toml(&text()).map(|map| recording::read(fixed_recording(), &map)))
         }
-        (Kind::Model, _) => match Estimator::from_json(data, named) {
-            Ok(est) => est.predict(fixed_samples()).map_or(0, |p| 8 * p.len()),
-            Err(_) => 0,
-        },
-        (Kind::Plan, _) => {
-            let _ = Plan::from_toml(&text());
-            0
-        }
-        (Kind::Manifest, _) => {
-            let _ = Manifest::from_toml(&text(), named);
-            0
-        }
-        (Kind::ChannelMap, _) => match ChannelMap::from_toml(&text()) {
-            Ok(map) => recording::read(fixed_recording(), &map).map_or(0, |r| recording_bytes(&r)),
-            Err(_) => 0,
-        },
-        (_, None) => 0,
+        (_, None) => Box::new(()),
     }
 }
 
@@ -341,8 +281,11 @@ pub fn check(kind: Kind, data: &[u8]) -> Result<(), String> {
     let soft = BASE_BYTES.saturating_add(PER_INPUT_BYTE.saturating_mul(data.len()));
     PEAK.store(before, Ordering::Relaxed);
     CAP.store(before.saturating_add(soft).saturating_add(HARD_EXTRA_BYTES), Ordering::Relaxed);
-    let kept = run(kind, data, file.as_deref());
+    let result = run(kind, data, file.as_deref());
     CAP.store(usize::MAX, Ordering::Relaxed);
+    // the bytes of what the entry point returned: the rows it kept (or an error, a few bytes)
+    let kept = LIVE.load(Ordering::Relaxed).saturating_sub(before);
+    drop(result);
     let peak = PEAK.load(Ordering::Relaxed).saturating_sub(before);
     let bound = soft.saturating_add(kept);
     if peak > bound {
