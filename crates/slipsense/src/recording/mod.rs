@@ -28,6 +28,8 @@ mod validate;
 
 pub use channel_map::{ChannelMap, CANONICAL};
 pub use csv_file::{CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow, MAX_SKIP};
+#[cfg(test)]
+pub(crate) use manifest::LOADS as MANIFEST_LOADS;
 pub use manifest::{Manifest, RunInfo};
 pub use truth::{read_truth, write_truth, TRUTH_COLUMNS};
 
