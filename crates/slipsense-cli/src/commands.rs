@@ -133,6 +133,9 @@ pub fn preprocess(a: PreprocessArgs) -> Result<String> {
     let out = output_path(&a.out, &inputs)?;
     let sources = pipeline::Sources { vx_kmh: a.vx, fz_n: a.fz, ..a.map.sources()? };
     let summary = pipeline::preprocess(&a.inputs, &sources, &cfg, &out, a.features, &Bars::new())?;
+    for w in &summary.warnings {
+        eline!("slipsense: warning: {w}");
+    }
     Ok(summary.to_string())
 }
 

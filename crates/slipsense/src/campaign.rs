@@ -105,12 +105,14 @@ pub struct Processed {
     pub run: String,
     /// Its samples and patches.
     pub extraction: revolution::Extraction,
+    /// What its reader warned of (data left out), one line each naming the file.
+    pub warnings: Vec<String>,
 }
 
 /// Pre-process one recording.
 pub fn process(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Result<Processed, PreprocessError> {
     let extraction = revolution::preprocess(rec, meta, cfg)?;
-    Ok(Processed { run: meta.run.clone(), extraction })
+    Ok(Processed { run: meta.run.clone(), extraction, warnings: Vec::new() })
 }
 
 /// What a pre-processing of many recordings found.
@@ -126,6 +128,9 @@ pub struct Summary {
     pub edge: usize,
     /// Raw DAQ samples read.
     pub raw_samples: usize,
+    /// The readers' warnings (data left out, e.g. a cut TDMS segment), in input order; not part
+    /// of the one-line summary.
+    pub warnings: Vec<String>,
 }
 
 impl fmt::Display for Summary {
@@ -151,6 +156,7 @@ pub fn combine(items: Vec<Processed>, cfg: &PreprocessConfig) -> (SampleSet, Vec
         summary.skipped.add(&e.skipped);
         summary.edge += e.edge;
         summary.raw_samples += e.n_raw;
+        summary.warnings.extend(p.warnings);
         features.extend(e.patches.iter().map(|p| p.features));
         set.rows.extend(e.samples);
     }

@@ -328,9 +328,10 @@ pub fn read_and_process(
     let results = inputs
         .par_iter()
         .map(|input: &Input| -> Result<campaign::Processed, PipelineError> {
-            let rec = recording::read(&input.path, &map)?;
-            let p = campaign::process(&rec, &input.meta, cfg)
+            let (rec, warnings) = recording::read_with_warnings(&input.path, &map)?;
+            let mut p = campaign::process(&rec, &input.meta, cfg)
                 .map_err(|e| PipelineError::Input { path: input.path.clone(), source: Box::new(e.into()) })?;
+            p.warnings = warnings;
             stage.inc();
             Ok(p)
         })

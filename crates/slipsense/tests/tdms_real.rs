@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 use slipsense::recording::tdms::{ChannelValues, PropValue, TdmsFile};
-use slipsense::recording::{ChannelMap, RecordingError};
+use slipsense::recording::ChannelMap;
 
 fn dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/real/tdms")
@@ -295,10 +295,11 @@ fn a_name_in_several_groups_asks_for_the_group() {
     let e = slipsense::recording::tdms::read_recording(&p, &map, Some(1000.0)).unwrap_err();
     let msg = e.to_string();
     assert!(msg.contains("is in groups") && msg.contains(&format!("{}/{}", dup.group, dup.name)), "{msg}");
-    // Naming the group resolves it (then the other accelerometer channels are missing).
+    // Naming the group resolves it: a single-axis recording of that group's channel.
     let map = ChannelMap::default().with_channel("az_g", &format!("{}/{}", dup.group, dup.name)).unwrap();
-    let e = slipsense::recording::tdms::read_recording(&p, &map, Some(1000.0)).unwrap_err();
-    assert!(matches!(e, RecordingError::MissingChannel { ref channel, .. } if channel == "ax_g"), "{e}");
+    let (rec, _) = slipsense::recording::tdms::read_recording(&p, &map, Some(1000.0)).unwrap();
+    assert!(!rec.az_g.is_empty() && rec.t_s.len() == rec.az_g.len());
+    assert!(rec.ax_g.is_none() && rec.ay_g.is_none());
 }
 
 /// A one-segment little-endian TDMS file: `objects` are (path, Some((dtype, count)) or None,

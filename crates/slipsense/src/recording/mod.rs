@@ -251,15 +251,25 @@ impl Format {
 /// ([`ChannelMap::rate_hz`]; CSV and Parquet then take `t_i = i / rate`); every other channel is
 /// optional (a command that needs one says so).
 pub fn read(path: &Path, map: &ChannelMap) -> Result<Recording, RecordingError> {
+    read_with_warnings(path, map).map(|(rec, _)| rec)
+}
+
+/// [`read`], with what the reader warns of: data it had to leave out (a TDMS file whose last
+/// segment was cut keeps every complete chunk, and says how much was lost), each warning one
+/// line naming the file.
+pub fn read_with_warnings(path: &Path, map: &ChannelMap) -> Result<(Recording, Vec<String>), RecordingError> {
     let format = Format::from_path(path)?;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let rec = match format {
-        Format::Csv => scaled(csv_file::read(path, map)?, map).into_recording(name, path, map.rate_hz())?,
-        Format::Parquet => scaled(parquet_file::read(path, map)?, map).into_recording(name, path, map.rate_hz())?,
+    let (rec, warnings) = match format {
+        Format::Csv => (scaled(csv_file::read(path, map)?, map).into_recording(name, path, map.rate_hz())?, Vec::new()),
+        Format::Parquet => {
+            (scaled(parquet_file::read(path, map)?, map).into_recording(name, path, map.rate_hz())?, Vec::new())
+        }
         Format::Tdms => tdms::read(path, map, name)?,
     };
     rec.validate_as(path)?;
-    Ok(rec)
+    let warnings = warnings.into_iter().map(|w| format!("{}: {w}", path.display())).collect();
+    Ok((rec, warnings))
 }
 
 /// Each column's `value * scale + offset` ([`ChannelMap::apply`]; NaN marks an empty reference

@@ -486,9 +486,10 @@ pub fn read_recording(
     Ok((rec, warnings))
 }
 
-/// Read a TDMS recording (the path [`super::read`] takes; warnings are dropped there).
-pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<Recording, RecordingError> {
-    read_with(path, map, name, map.rate_hz()).map(|(r, _)| r)
+/// Read a TDMS recording with the map's rate, and its warnings (the path
+/// [`super::read_with_warnings`] takes).
+pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<(Recording, Vec<String>), RecordingError> {
+    read_with(path, map, name, map.rate_hz())
 }
 
 fn read_with(
@@ -628,13 +629,31 @@ fn read_with(
             }
         }
     }
-    let az_g = values(&mut file, AZ)?.unwrap_or_default();
-    let ax_g = values(&mut file, 1)?;
-    let ay_g = values(&mut file, 2)?;
-    let angle_deg = values(&mut file, 4)?;
+    let mut t_s = t_s;
+    let mut az_g = values(&mut file, AZ)?.unwrap_or_default();
+    let mut ax_g = values(&mut file, 1)?;
+    let mut ay_g = values(&mut file, 2)?;
+    let mut angle_deg = values(&mut file, 4)?;
+    let mut warnings = file.warnings().to_vec();
+    // A cut last chunk leaves the DAQ channels with different lengths (each keeps what it had):
+    // the recording keeps the samples that every one of them has.
+    let lens = [Some(t_s.len()), Some(az_g.len()), ax_g.as_ref().map(Vec::len), ay_g.as_ref().map(Vec::len)];
+    let lens = lens.into_iter().chain([angle_deg.as_ref().map(Vec::len)]).flatten();
+    let (n, longest) = lens.fold((usize::MAX, 0), |(lo, hi), l| (lo.min(l), hi.max(l)));
+    if n < longest {
+        t_s.truncate(n);
+        az_g.truncate(n);
+        for c in [&mut ax_g, &mut ay_g, &mut angle_deg].into_iter().flatten() {
+            c.truncate(n);
+        }
+        warnings.push(format!(
+            "the DAQ channels end at different samples (a cut chunk): {n} samples kept, {} dropped from the longest",
+            longest - n
+        ));
+    }
     let [slip, fx_n, fz_n, vx_kmh] = ref_series;
     let rec = Recording { name, t_s, ax_g, ay_g, az_g, angle_deg, reference: Reference { slip, fx_n, fz_n, vx_kmh } };
-    Ok((rec, file.warnings().to_vec()))
+    Ok((rec, warnings))
 }
 
 /// Write a recording as one TDMS segment (layout in the module docs), atomically.
