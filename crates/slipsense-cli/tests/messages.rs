@@ -71,10 +71,10 @@ fn control_bytes_of_a_samples_cell_and_a_manifest_file_are_escaped() {
     assert!(line.contains("column t_s: \"1\\x0b2\""), "{line}");
 
     std::fs::create_dir(d.path().join("camp")).unwrap();
-    let manifest = "[[run]]\nfile = \"a\\u000bb\\rc.csv\"\ndataset = 7\nvx_kmh = 60.0\nfz_n = 4020.0\n";
+    let manifest = "[[run]]\nfile = \"a\\u000bb\\rc.csv\"\ndataset = 4\nvx_kmh = 60.0\nfz_n = 4020.0\n";
     std::fs::write(d.path().join("camp/manifest.toml"), manifest).unwrap();
     let line = one_error_line(&slipsense(&["preprocess", "camp", "--out", "s2.csv"], d.path()));
-    assert!(line.contains("a\\x0bb\\rc.csv: dataset 7"), "{line}");
+    assert!(line.contains("a\\x0bb\\rc.csv: dataset 4"), "{line}");
 }
 
 #[test]
