@@ -781,6 +781,9 @@ fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColum
     let mut cols: Vec<(usize, String, bool)> = Vec::new();
     for (j, h) in header.iter().enumerate() {
         if h == "run" {
+            if j != run_col {
+                return Err(malformed("line 1: column run appears twice".into()));
+            }
             continue;
         }
         let known = standard.iter().any(|c| c == h);

@@ -225,3 +225,13 @@ fn the_preprocess_config_travels_with_csv_sidecar_and_parquet_metadata() {
     let msg = SampleSet::read(&p).unwrap_err().to_string();
     assert!(msg.contains("c.csv.json") && msg.contains("filter_order"), "{msg}");
 }
+
+#[test]
+fn a_duplicate_run_column_is_refused() {
+    // issue 10, cause 11: a second `run` column was ignored silently
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("s.csv");
+    std::fs::write(&p, "run,dataset,revolution,run\nr,1,0,q\n").unwrap();
+    let e = SampleSet::read(&p).unwrap_err().to_string();
+    assert!(e.contains("line 1: column run appears twice"), "{e}");
+}
