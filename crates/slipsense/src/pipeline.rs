@@ -219,36 +219,29 @@ pub fn simulate(
     plan.validate()?;
     let cost = sim::cost::PlanCost::of(plan, format, rayon::current_num_threads());
     cost.check(sim::cost::available_bytes(out)).map_err(|what| PipelineError::TooCostly { what })?;
-    into_folder(out, |out| simulate_into(plan, seed, format, out, progress))
-}
-
-fn simulate_into(
-    plan: &Plan,
-    seed: u64,
-    format: Format,
-    out: &Path,
-    progress: &dyn Reporter,
-) -> Result<Simulated, PipelineError> {
-    let specs = plan.runs();
-    let stage = progress.stage("simulate", specs.len() as u64);
-    let infos: Vec<(RunInfo, usize)> = specs
-        .par_iter()
-        .enumerate()
-        .map(|(i, spec)| -> Result<(RunInfo, usize), PipelineError> {
-            let run = sim::simulate_run(plan, spec, i, seed)?;
-            let file = format!("{}.{}", spec.name, format.extension());
-            recording::write(&out.join(&file), &run.recording, format)?;
-            recording::write_truth(&out.join(format!("{}.truth.csv", spec.name)), &run.truth)?;
-            stage.inc();
-            let info = RunInfo { file, dataset: Some(spec.dataset), vx_kmh: Some(spec.vx_kmh), fz_n: Some(spec.fz_n) };
-            Ok((info, run.recording.t_s.len()))
-        })
-        .collect::<Result<_, _>>()?;
-    drop(stage);
-    let samples: usize = infos.iter().map(|(_, n)| n).sum();
-    let manifest = Manifest { runs: infos.into_iter().map(|(i, _)| i).collect() };
-    manifest.write(&out.join("manifest.toml"))?;
-    Ok(Simulated { manifest, samples })
+    into_folder(out, |out| {
+        let specs = plan.runs();
+        let stage = progress.stage("simulate", specs.len() as u64);
+        let infos: Vec<(RunInfo, usize)> = specs
+            .par_iter()
+            .enumerate()
+            .map(|(i, spec)| -> Result<(RunInfo, usize), PipelineError> {
+                let run = sim::simulate_run(plan, spec, i, seed)?;
+                let file = format!("{}.{}", spec.name, format.extension());
+                recording::write(&out.join(&file), &run.recording, format)?;
+                recording::write_truth(&out.join(format!("{}.truth.csv", spec.name)), &run.truth)?;
+                stage.inc();
+                let info =
+                    RunInfo { file, dataset: Some(spec.dataset), vx_kmh: Some(spec.vx_kmh), fz_n: Some(spec.fz_n) };
+                Ok((info, run.recording.t_s.len()))
+            })
+            .collect::<Result<_, _>>()?;
+        drop(stage);
+        let samples: usize = infos.iter().map(|(_, n)| n).sum();
+        let manifest = Manifest { runs: infos.into_iter().map(|(i, _)| i).collect() };
+        manifest.write(&out.join("manifest.toml"))?;
+        Ok(Simulated { manifest, samples })
+    })
 }
 
 /// Recordings read and pre-processed, with what was needed to read them.

@@ -184,11 +184,6 @@ impl FolderOutput {
         &self.work
     }
 
-    /// The folder the output ends up in.
-    pub fn target(&self) -> &Path {
-        &self.target
-    }
-
     /// Move what was written into the target. A new target is one rename. Into an existing
     /// folder, each file is moved in after the file it replaces has been set aside; if a move
     /// fails, every file moved so far is taken out again and every replaced file is put back, so
