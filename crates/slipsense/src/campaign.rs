@@ -10,7 +10,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::recording::{Manifest, Recording, RecordingError, RunInfo};
-use crate::revolution::{self, Features, PreprocessConfig, PreprocessError, RunMeta, Skipped};
+use crate::revolution::{self, Features, Gaps, PreprocessConfig, PreprocessError, RunMeta, Skipped};
 use crate::samples::{SampleError, SampleSet};
 
 /// One recording to pre-process: its file and its nominal condition.
@@ -126,6 +126,8 @@ pub struct Summary {
     pub skipped: Skipped,
     /// Incomplete revolutions at the recordings' ends (neither samples nor skips).
     pub edge: usize,
+    /// The recordings' time gaps, by count and length.
+    pub gaps: Gaps,
     /// Raw DAQ samples read.
     pub raw_samples: usize,
     /// The readers' warnings (data left out, e.g. a cut TDMS segment), in input order; not part
@@ -140,7 +142,11 @@ impl fmt::Display for Summary {
         if n > 0 {
             write!(f, " ({})", self.skipped)?;
         }
-        write!(f, ", {} edge", self.edge)
+        write!(f, ", {} edge", self.edge)?;
+        if self.gaps.count > 0 {
+            write!(f, ", {}", self.gaps)?;
+        }
+        Ok(())
     }
 }
 
@@ -155,6 +161,7 @@ pub fn combine(items: Vec<Processed>, cfg: &PreprocessConfig) -> (SampleSet, Vec
         summary.revolutions += e.samples.len();
         summary.skipped.add(&e.skipped);
         summary.edge += e.edge;
+        summary.gaps.add(&e.gaps);
         summary.raw_samples += e.n_raw;
         summary.warnings.extend(p.warnings);
         features.extend(e.patches.iter().map(|p| p.features));

@@ -89,8 +89,8 @@ use crate::learn::model::{input_matrix, Estimator};
 use crate::learn::LearnError;
 use crate::recording::Recording;
 use crate::revolution::{
-    half_period_samples, median_of, overlaps, side_rate, Bound, Calibration, Channels, Labels, Outcome,
-    PreprocessConfig, PreprocessError, Preprocessor, Reason, Refined, RevolutionAt, RunMeta, Segment,
+    gap_skips, half_period_samples, lost_steps, median_of, overlaps, side_rate, Bound, Calibration, Channels, Gaps,
+    Labels, Outcome, PreprocessConfig, PreprocessError, Preprocessor, Reason, Refined, RevolutionAt, RunMeta, Segment,
 };
 use crate::samples::{Sample, SampleSet};
 
@@ -319,6 +319,8 @@ struct OSeg {
     theta_a: f64,
     /// Time of the segment's first sample, s.
     t_a: f64,
+    /// Time of its last sample, s, once it has closed.
+    t_end: f64,
     /// A passage was still open at the segment's end (an edge if the recording ends there);
     /// `Some(true)` until the right bound is known.
     cut_open: Option<bool>,
@@ -353,6 +355,8 @@ pub struct OnlinePreprocessor {
     /// Which of `ax_g`, `ay_g`, `az_g` the stream carries (set by its first block; az always).
     axes: Option<[bool; 3]>,
     n_in: usize,
+    /// Time gaps seen so far.
+    gaps: Gaps,
     last_t: Option<f64>,
     buf: Buffer,
     // Calibration.
@@ -423,6 +427,7 @@ impl OnlinePreprocessor {
             has_encoder: None,
             axes: None,
             n_in: 0,
+            gaps: Gaps::default(),
             last_t: None,
             buf: Buffer::default(),
             pre: None,
@@ -493,6 +498,14 @@ impl OnlinePreprocessor {
     /// Samples fed so far.
     pub fn samples_fed(&self) -> usize {
         self.n_in
+    }
+
+    /// The time gaps seen so far, as batch reports them ([`Extraction::gaps`]); steps before
+    /// the sample interval settles (the first 2 revolutions' worth of samples) are not judged.
+    ///
+    /// [`Extraction::gaps`]: crate::revolution::Extraction::gaps
+    pub fn gaps(&self) -> Gaps {
+        self.gaps
     }
 
     /// Feed a block; the events it completes can then be taken with
@@ -653,6 +666,9 @@ impl OnlinePreprocessor {
         let ang = self.buf.angle.get(k).copied();
         let ok = x.iter().all(|v| v.is_finite()) && ang.is_none_or(f64::is_finite);
         let gap_dt = self.dt() * self.cfg.gap_factor;
+        if k > 0 {
+            self.gaps.step(self.buf.t[k] - self.buf.t[k - 1], gap_dt);
+        }
         if !ok {
             if self.seg.is_some() {
                 self.close_segment(i)?;
@@ -676,6 +692,7 @@ impl OnlinePreprocessor {
                 right: None,
                 theta_a: 0.0,
                 t_a: self.buf.t[k],
+                t_end: f64::NAN,
                 cut_open: None,
             });
             self.kept = false;
@@ -1034,7 +1051,7 @@ impl OnlinePreprocessor {
                 } else {
                     (cand.t_at_c - p.t_at_c) / self.local.unwrap_or(cand.t_at_c - p.t_at_c)
                 };
-                let steps = (r.round() as usize).max(1);
+                let steps = lost_steps(r, cand.c - p.c);
                 if steps == 1 {
                     self.local = Some(if enc { (cand.t_at_c - p.t_at_c) / r } else { cand.t_at_c - p.t_at_c });
                 }
@@ -1117,6 +1134,7 @@ impl OnlinePreprocessor {
             self.scan();
         }
         s.b = Some(end);
+        s.t_end = self.buf.t[end - 1 - base];
         s.cut_open = self.open.take().map(|(r0, _, _)| r0 != s.a || s.left != Bound::End);
         if s.cut_open.is_none() || s.cut_open == Some(false) {
             // A passage open at both ends of a segment that starts the recording is an edge.
@@ -1408,14 +1426,30 @@ impl OnlinePreprocessor {
             (me.step.max(1), SkipReason::NoPatch)
         } else {
             let period = 0.5 * (p.period_s.unwrap_or(f64::NAN) + me.period_s.unwrap_or(f64::NAN));
-            let steps = (((me.t_at_c - p.t_at_c) / period).round() as usize).max(1);
-            let nan = self.segs.iter().any(|s| s.id >= p.seg && s.id < me.seg && s.right == Some(Bound::Nan));
-            (steps, if nan { SkipReason::Nan } else { SkipReason::Gap })
+            let gap = self.segs.iter().any(|s| s.id >= p.seg && s.id < me.seg && s.right == Some(Bound::Gap));
+            let steps = lost_steps((me.t_at_c - p.t_at_c) / period, if gap { usize::MAX } else { me.c - p.c });
+            if gap {
+                // As batch: only the revolutions whose spans the gap cuts are events; those
+                // wholly inside it are not (it may be any length), [`OnlinePreprocessor::gaps`].
+                let edges = (
+                    self.segment(p.seg).map_or(f64::NAN, |(s, _)| s.t_end),
+                    self.segment(me.seg).map_or(f64::NAN, |(s, _)| s.t_a),
+                );
+                for j in gap_skips(steps, p.t_at_c, me.t_at_c, period, edges) {
+                    self.events.push_back(Event::Skip {
+                        revolution: prev_rev.saturating_add(j),
+                        t_s: f64::NAN,
+                        reason: SkipReason::Gap,
+                    });
+                }
+                return prev_rev.saturating_add(steps);
+            }
+            (steps, SkipReason::Nan)
         };
         for j in 1..steps {
             self.events.push_back(Event::Skip { revolution: prev_rev + j, t_s: f64::NAN, reason });
         }
-        prev_rev + steps
+        prev_rev.saturating_add(steps)
     }
 
     fn channels(&self) -> Channels<'_> {

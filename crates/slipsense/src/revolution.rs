@@ -19,8 +19,13 @@
 //!    already unwrapped input both work; a decreasing encoder is handled by rolling direction),
 //!    so the patch may sit anywhere relative to the encoder zero. Consecutive passages that lie
 //!    `n > 1` revolutions apart (by encoder angle, or by time over the local period without
-//!    one) mean `n - 1` revolutions were lost: as `no_patch` inside a segment, as `gap` (or
-//!    `nan`) across a break. The revolution index counts these, so it follows encoder turns.
+//!    one) mean `n - 1` revolutions were lost: as `no_patch` inside a segment, as `nan` across
+//!    non-finite samples. Across a time gap only those whose spans hold an edge of the gap (at
+//!    most one per edge, the one next to the passage on that side) count as `gap`; those wholly
+//!    inside are not counted, since a gap may last any time: the gaps are reported by count and
+//!    length ([`Gaps`]). The revolution index counts all of them, so it follows encoder turns.
+//!    Except across a time gap, `n` is at most the samples between the passages, so a hostile
+//!    clock or encoder cannot make the skips grow beyond the input.
 //!    Without an encoder a revolution's local period is the mean of its single-revolution
 //!    spacings to its neighbours; one without such a neighbour (alone between two breaks) takes
 //!    the last single-revolution spacing before it (the median spacing before the first), which
@@ -290,6 +295,50 @@ impl fmt::Display for Skipped {
     }
 }
 
+/// Time gaps in a recording: steps longer than `gap_factor` median steps (step 1 of the module
+/// docs). They are reported by count and length, never as revolutions: a gap may last any time,
+/// and the revolutions inside one were never recorded.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Gaps {
+    /// Number of gaps.
+    pub count: usize,
+    /// Their total length, s (the time steps across them).
+    pub seconds: f64,
+}
+
+impl Gaps {
+    /// The gaps of time base `t`: the steps longer than `gap_dt`.
+    fn of(t: &[f64], gap_dt: f64) -> Gaps {
+        let mut g = Gaps::default();
+        for w in t.windows(2) {
+            g.step(w[1] - w[0], gap_dt);
+        }
+        g
+    }
+
+    /// Count one time step `d`, a gap when longer than `gap_dt`.
+    pub(crate) fn step(&mut self, d: f64, gap_dt: f64) {
+        if d > gap_dt {
+            self.count += 1;
+            self.seconds += d;
+        }
+    }
+
+    /// Add another recording's gaps to these.
+    pub fn add(&mut self, o: &Gaps) {
+        self.count += o.count;
+        self.seconds += o.seconds;
+    }
+}
+
+impl fmt::Display for Gaps {
+    /// `1 gap (0.05 s)`, `3 gaps (1.2e9 s)`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = if self.count == 1 { "" } else { "s" };
+        write!(f, "{} gap{s} ({} s)", self.count, crate::util::Num(self.seconds))
+    }
+}
+
 /// What [`preprocess`] extracts from one recording.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Extraction {
@@ -301,6 +350,8 @@ pub struct Extraction {
     pub skipped: Skipped,
     /// Incomplete revolutions at the recording's start and end (neither samples nor skips).
     pub edge: usize,
+    /// The recording's time gaps; the revolutions inside them are neither samples nor skips.
+    pub gaps: Gaps,
     /// Raw samples in the recording.
     pub n_raw: usize,
 }
@@ -567,7 +618,9 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     // 1. Segments. An absent axis is scanned as az once more, so that validity and clipping
     // are az's (and the other axis's) alone.
     let angle = rec.angle_deg.as_deref();
-    let scan = scan(t, [ax.unwrap_or(az), ay.unwrap_or(az), az], angle, dt * cfg.gap_factor, cfg);
+    let gap_dt = dt * cfg.gap_factor;
+    let gaps = if max_step(t, |p, q| q - p) <= gap_dt { Gaps::default() } else { Gaps::of(t, gap_dt) };
+    let scan = scan(t, [ax.unwrap_or(az), ay.unwrap_or(az), az], angle, gap_dt, gaps.count > 0, cfg);
     let segments = segments(&scan.raw, &scan.break_has_nan, min_len);
 
     // 2. Filter.
@@ -740,7 +793,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     if samples.is_empty() && skipped.total() == 0 {
         return Err(PreprocessError::TooShort { run, duration_s, n_edge: edge });
     }
-    Ok(Extraction { samples, patches, skipped, edge, n_raw: n })
+    Ok(Extraction { samples, patches, skipped, edge, gaps, n_raw: n })
 }
 
 /// The recording-wide quantities the per-revolution steps read (METHOD.md §3.1-3.4). Batch
@@ -1135,8 +1188,8 @@ struct Scan {
 /// level. A recording with every sample finite, no gap and no saturation level (the usual case)
 /// takes branch-free passes ([`scan_clean`]); any other the general one-pass loop
 /// ([`scan_general`]). Both give the same result.
-fn scan(t: &[f64], axes: [&[f64]; 3], angle: Option<&[f64]>, gap_dt: f64, cfg: &PreprocessConfig) -> Scan {
-    if cfg.saturation_g.is_none() && max_step(t, |p, q| q - p) <= gap_dt {
+fn scan(t: &[f64], axes: [&[f64]; 3], angle: Option<&[f64]>, gap_dt: f64, gaps: bool, cfg: &PreprocessConfig) -> Scan {
+    if cfg.saturation_g.is_none() && !gaps {
         if let Some(s) = scan_clean(axes, angle) {
             return s;
         }
@@ -1410,6 +1463,40 @@ fn revs_between(a: &Cand, b: &Cand, t: &[f64], enc: Option<&Encoder>, period_s: 
     }
 }
 
+/// Revolution steps between two passages `r` revolutions and `samples` samples apart: at least
+/// one, and at most one per sample (pass `usize::MAX` across a time gap), so that a hostile
+/// clock or encoder cannot make the skip count (or the online path's skip events) grow beyond
+/// the input.
+pub(crate) fn lost_steps(r: f64, samples: usize) -> usize {
+    let steps = if r.is_finite() && r > 1.0 { r.round() as usize } else { 1 };
+    steps.clamp(1, samples.max(1))
+}
+
+/// The revolutions lost across a time gap that count as `gap` skips, as offsets from the
+/// passage before it (at `t_p`; the one after it at `t_next`, `steps` revolutions of about
+/// `period` s later), for a gap from the last sample at `g0` to the next at `g1`. Each edge of
+/// the gap lies in one revolution's span: a passage's that was seen (then skipped as `gap`
+/// when refined) or the lost one next to it, counted here. The lost revolutions between lie
+/// wholly inside the gap and are not counted, since a gap may last any time; [`Gaps`] reports it
+/// by count and length.
+pub(crate) fn gap_skips(
+    steps: usize,
+    t_p: f64,
+    t_next: f64,
+    period: f64,
+    (g0, g1): (f64, f64),
+) -> impl Iterator<Item = usize> {
+    let last = steps.saturating_sub(1);
+    let first = (last >= 1 && t_p + 0.5 * period < g0).then_some(1);
+    let second = (last >= 1 && t_next - 0.5 * period > g1 && !(last == 1 && first.is_some())).then_some(last);
+    first.into_iter().chain(second)
+}
+
+/// Whether a time gap lies between segments `from` and `to` (`from < to`).
+pub(crate) fn crosses_gap(segments: &[Segment], from: usize, to: usize) -> bool {
+    segments[from..to].iter().any(|s| s.right == Bound::Gap)
+}
+
 /// Drop passages closer than half a revolution to a deeper neighbour (noise dips).
 fn drop_spurious(cands: &mut Vec<Cand>, t: &[f64], enc: Option<&Encoder>, period_s: f64) {
     let mut out: Vec<Cand> = Vec::with_capacity(cands.len());
@@ -1446,7 +1533,7 @@ fn assign_revolutions(
         let step = match prev {
             Some(p) if p.seg == cands[k].seg => {
                 let r = revs_between(&p, &cands[k], t, enc, local);
-                let steps = (r.round() as usize).max(1);
+                let steps = lost_steps(r, cands[k].c - p.c);
                 if steps == 1 {
                     local = match enc {
                         Some(_) => (t[cands[k].c] - t[p.c]) / r,
@@ -1500,17 +1587,18 @@ fn assign_revolutions(
                 me.step
             } else {
                 let period = 0.5 * (p.period_s + me.period_s);
-                let steps = (((t[me.c] - t[p.c]) / period).round() as usize).max(1);
-                // The break between: NaN if any segment boundary in between is NaN.
-                let nan = (p.seg..me.seg).any(|s| segments[s].right == Bound::Nan);
-                if nan {
-                    skipped.nan += steps - 1;
+                let gap = crosses_gap(segments, p.seg, me.seg);
+                // Across a time gap the wheel turns on unrecorded: no bound by samples there.
+                let steps = lost_steps((t[me.c] - t[p.c]) / period, if gap { usize::MAX } else { me.c - p.c });
+                if gap {
+                    let edges = (t[segments[p.seg].b - 1], t[segments[me.seg].a]);
+                    skipped.gap += gap_skips(steps, t[p.c], t[me.c], period, edges).count();
                 } else {
-                    skipped.gap += steps - 1;
+                    skipped.nan += steps - 1;
                 }
                 steps
             };
-            rev += steps;
+            rev = rev.saturating_add(steps);
         }
         cands[k].rev = rev;
     }
@@ -1805,7 +1893,7 @@ mod tests {
         let cfg = PreprocessConfig::default();
         let general = scan_general(&t, [&x, &y, &z], Some(&angle), 1.5e-4, &cfg);
         assert_eq!(general.clips, vec![(100, 107), (4000, 4004), (4995, 4999)]);
-        assert_eq!(scan(&t, [&x, &y, &z], Some(&angle), 1.5e-4, &cfg), general);
+        assert_eq!(scan(&t, [&x, &y, &z], Some(&angle), 1.5e-4, false, &cfg), general);
         // Equal consecutive values (here the constant axis) leave the branch-free pass.
         assert_eq!(scan_clean([&x, &y, &z], Some(&angle)), None);
         // Without them it finds one clean segment, as the general pass does.
@@ -1817,7 +1905,7 @@ mod tests {
         an[77] = f64::INFINITY;
         assert_eq!(scan_clean([&w, &w, &w], Some(&an)), None);
         assert_eq!(
-            scan(&t, [&w, &w, &w], Some(&an), 1.5e-4, &cfg),
+            scan(&t, [&w, &w, &w], Some(&an), 1.5e-4, false, &cfg),
             scan_general(&t, [&w, &w, &w], Some(&an), 1.5e-4, &cfg)
         );
         // A gap or a NaN leaves the clean path, with the general result.
@@ -1825,12 +1913,15 @@ mod tests {
         for v in &mut tg[2500..] {
             *v += 0.01;
         }
-        assert_eq!(scan(&tg, [&x, &y, &z], None, 1.5e-4, &cfg), scan_general(&tg, [&x, &y, &z], None, 1.5e-4, &cfg));
-        assert_eq!(scan(&tg, [&x, &y, &z], None, 1.5e-4, &cfg).raw, vec![(0, 2500), (2500, n)]);
+        assert_eq!(
+            scan(&tg, [&x, &y, &z], None, 1.5e-4, true, &cfg),
+            scan_general(&tg, [&x, &y, &z], None, 1.5e-4, &cfg)
+        );
+        assert_eq!(scan(&tg, [&x, &y, &z], None, 1.5e-4, true, &cfg).raw, vec![(0, 2500), (2500, n)]);
         let mut xn = x.clone();
         xn[10] = f64::NAN;
         let g = scan_general(&t, [&xn, &y, &z], None, 1.5e-4, &cfg);
-        assert_eq!(scan(&t, [&xn, &y, &z], None, 1.5e-4, &cfg), g);
+        assert_eq!(scan(&t, [&xn, &y, &z], None, 1.5e-4, false, &cfg), g);
         assert_eq!(g.raw, vec![(0, 10), (11, n)]);
     }
 

@@ -235,3 +235,45 @@ fn ann_and_svr_estimates_equal_batch_with_and_without_encoder() {
         assert_estimates_equal(model, &bare, &m, SEED + 5, &format!("{name}, no encoder"));
     }
 }
+
+#[test]
+fn a_gap_of_1e9_s_is_a_gap_in_seconds_not_a_count_of_revolutions() {
+    // Issue 10, cause 11: a 1e9 s gap was reported as "7760497736 skipped", and the online path
+    // queued one skip event per revolution inside it.
+    println!("seed {SEED} (simulation and block sizes)");
+    let run = speed_run();
+    let mut rec = run.recording.clone();
+    let mid = rec.t_s.len() / 2;
+    for t in &mut rec.t_s[mid..] {
+        *t += 1e9;
+    }
+    let m = meta(&run);
+    let cfg = PreprocessConfig::default();
+    let before = preprocess(&run.recording, &m, &cfg).unwrap();
+    let batch = preprocess(&rec, &m, &cfg).unwrap();
+    // The run's own dropouts, and one more.
+    assert_eq!(batch.gaps.count, before.gaps.count + 1);
+    let added = batch.gaps.seconds - before.gaps.seconds;
+    assert!((added - 1e9).abs() < 1.0, "{added} s");
+    // One revolution's span holds each edge of the gap: at most two more skips.
+    assert!(batch.skipped.gap <= before.skipped.gap + 2, "{} against {}", batch.skipped, before.skipped);
+    assert!(batch.skipped.total() <= before.skipped.total() + 2, "{}", batch.skipped);
+    let (events, _) = feed(&rec, &m, &cfg, SEED, MAX_BLOCK);
+    let skips = events.iter().filter(|e| matches!(e, Event::Skip { reason: SkipReason::Gap, .. })).count();
+    assert_eq!(skips, batch.skipped.gap, "online and batch count the same gap skips");
+    assert!(events.len() <= batch.samples.len() + batch.skipped.total() + batch.edge, "{} events", events.len());
+    let revs = |s: &[Sample]| s.iter().map(|s| s.revolution).max().unwrap_or(0);
+    let online: Vec<Sample> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Sample(s) => Some((**s).clone()),
+            _ => None,
+        })
+        .collect();
+    // The revolution index still follows the wheel through the gap: about 8e9 turns at the
+    // run's 0.11-0.20 s periods. Across a gap it is an estimate from each path's local period
+    // there, which differ by a few per cent over 1e9 s.
+    for (what, r) in [("batch", revs(&batch.samples)), ("online", revs(&online))] {
+        assert!((5_000_000_000..10_000_000_000).contains(&r), "{what}: {r}");
+    }
+}

@@ -419,10 +419,18 @@ fn a_gap_loses_only_the_revolutions_that_touch_it() {
         let tend = rec.t_s.last().copied().unwrap();
         let sp = spans(&s);
         let touching: Vec<i64> = sp.iter().filter(|r| r.2 < g1 && r.3 > g0).map(|r| r.0).collect();
+        // Revolutions wholly inside the gap were never recorded: the gap's count and length
+        // report them (issue 10: a gap may last any time), not the skip count.
+        let cut: Vec<i64> = sp.iter().filter(|r| r.2 < g1 && r.3 > g0 && (r.2 < g0 || r.3 > g1)).map(|r| r.0).collect();
         let inside: Vec<i64> =
             sp.iter().filter(|r| r.2 > 0.0 && r.3 < tend && !(r.2 < g1 && r.3 > g0)).map(|r| r.0).collect();
-        assert_eq!(ex.skipped.gap, touching.len(), "encoder {with_encoder}: skipped {}", ex.skipped);
+        assert!(touching.len() > cut.len(), "the 3-revolution gap holds a whole revolution");
+        assert_eq!(ex.skipped.gap, cut.len(), "encoder {with_encoder}: skipped {}", ex.skipped);
         assert_eq!(ex.skipped.total(), ex.skipped.gap);
+        assert_eq!(ex.gaps.count, 1);
+        let (before, after) = (rec.t_s.iter().rfind(|&&t| t <= g0), rec.t_s.iter().find(|&&t| t >= g1));
+        let step = after.unwrap() - before.unwrap();
+        assert_eq!(ex.gaps.seconds, step, "the gap's length is its time step");
         assert_eq!(ex.samples.len(), inside.len(), "encoder {with_encoder}");
         // The surviving revolutions are the same as without the gap, with the same indices.
         let ts: Vec<f64> = ex.patches.iter().map(|p| p.t_s).collect();
