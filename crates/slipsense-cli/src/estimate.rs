@@ -12,6 +12,7 @@ use slipsense::online::{Block, Estimate, OnlineEstimator};
 use slipsense::recording::{self, ChannelMap};
 use slipsense::revolution::RunMeta;
 use slipsense::samples::{Axis, InputSet};
+use slipsense::util::Num;
 
 use crate::out::eline;
 
@@ -295,6 +296,14 @@ fn parse_row(
     }
     if v.t <= last_t {
         return Err(format!("t_s {} does not increase (previous {last_t})", v.t));
+    }
+    // As a recording file is checked when read: a non-finite value is a break in the data, but
+    // a finite one beyond the limit is a fault.
+    let limit = map.limits().accel_g;
+    for (name, x) in [("ax_g", v.ax), ("ay_g", v.ay), ("az_g", Some(v.az))] {
+        if let Some(x) = x.filter(|x| x.is_finite() && x.abs() > limit) {
+            return Err(format!("{name} = {} is outside |a| <= {} g ([limits] accel_g)", Num(x), Num(limit)));
+        }
     }
     Ok(v)
 }

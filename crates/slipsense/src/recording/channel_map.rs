@@ -20,6 +20,9 @@
 //!
 //! [time]
 //! rate_hz = 10000     # the DAQ sample rate, for a file without a time channel
+//! [limits]            # physical ranges (`Limits`): refuse |a| above accel_g, warn of slip above slip_warn
+//! accel_g = 20000     # the default
+//! slip_warn = 1.0     # the default
 //! [csv]               # how delimited text is read (see `CsvOptions`); every key defaults to auto
 //! delimiter = ";"
 //! decimal = ","
@@ -55,7 +58,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::{names, RecordingError};
+use super::{names, Limits, RecordingError};
 
 /// Every canonical channel name, in file order.
 pub const CANONICAL: [&str; 9] =
@@ -75,6 +78,8 @@ pub struct ChannelMap {
     rate_hz: Option<f64>,
     /// How CSV and other delimited text is read (the `[csv]` table).
     csv: super::csv_file::CsvOptions,
+    /// The physical ranges values are checked against (the `[limits]` table).
+    limits: Limits,
 }
 
 #[derive(serde::Deserialize)]
@@ -93,6 +98,15 @@ struct MapFile {
     #[serde(default)]
     time: TimeTable,
     csv: Option<toml::Table>,
+    #[serde(default)]
+    limits: LimitsTable,
+}
+
+#[derive(serde::Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct LimitsTable {
+    accel_g: Option<f64>,
+    slip_warn: Option<f64>,
 }
 
 #[derive(serde::Deserialize, Default)]
@@ -215,6 +229,13 @@ impl ChannelMap {
         if let Some(rate_hz) = file.time.rate_hz {
             map.rate_hz = Some(check_rate(path, rate_hz)?);
         }
+        let d = Limits::default();
+        let limits = Limits {
+            accel_g: file.limits.accel_g.unwrap_or(d.accel_g),
+            slip_warn: file.limits.slip_warn.unwrap_or(d.slip_warn),
+        };
+        limits.check().map_err(|what| map_err(path, what))?;
+        map.limits = limits;
         Ok(map)
     }
 
@@ -253,6 +274,18 @@ impl ChannelMap {
     /// and what `--rate` does: it replaces the map's; finite, > 0).
     pub fn with_rate_hz(mut self, rate_hz: f64) -> Result<ChannelMap, RecordingError> {
         self.rate_hz = Some(check_rate(builder_path(), rate_hz)?);
+        Ok(self)
+    }
+
+    /// The physical ranges values are checked against (the `[limits]` table; [`Limits::default`]).
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// Check values against `limits` (builder form of the `[limits]` table).
+    pub fn with_limits(mut self, limits: Limits) -> Result<ChannelMap, RecordingError> {
+        limits.check().map_err(|what| map_err(builder_path(), what))?;
+        self.limits = limits;
         Ok(self)
     }
 

@@ -79,7 +79,8 @@ pub struct ConvertedRun {
 
 /// The recording laid out for a converted table.
 fn table_of(rec: &Recording, path: &Path) -> Result<(Table, Vec<&'static str>, usize), RecordingError> {
-    rec.validate_as(path)?;
+    // Its ranges were checked against the map's limits when it was read.
+    rec.validate_with(path, &super::Limits::UNCHECKED)?;
     let (table, dropped) = Table::on_daq_clock(rec, path)?;
     let channels = table.present().into_iter().filter_map(|(slot, _)| CANONICAL.get(slot).copied()).collect();
     Ok((table, channels, dropped))

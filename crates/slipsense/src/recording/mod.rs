@@ -32,6 +32,7 @@ pub use csv_file::{CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow, MAX_
 pub(crate) use manifest::LOADS as MANIFEST_LOADS;
 pub use manifest::{Manifest, RunInfo};
 pub use truth::{read_truth, write_truth, TRUTH_COLUMNS};
+pub use validate::Limits;
 
 /// Canonical channel names (INTERFACES.md).
 pub mod names {
@@ -169,6 +170,20 @@ pub enum RecordingError {
         /// The sample index (0-based, data rows).
         index: usize,
     },
+    /// A value outside its physical range ([`Limits`]).
+    #[error("{path}: {channel} = {value} at sample {index} is outside {range}")]
+    OutOfRange {
+        /// The file (or run name).
+        path: PathBuf,
+        /// The channel.
+        channel: String,
+        /// The sample index (0-based, data rows; for a reference channel, its own samples).
+        index: usize,
+        /// The value.
+        value: crate::util::Num,
+        /// The range, in words, and what sets it.
+        range: String,
+    },
     /// Time does not strictly increase.
     #[error("{path}: time not increasing in {channel} at sample {index} ({prev} s then {next} s)")]
     TimeNotIncreasing {
@@ -267,7 +282,9 @@ pub fn read_with_warnings(path: &Path, map: &ChannelMap) -> Result<(Recording, V
         }
         Format::Tdms => tdms::read(path, map, name)?,
     };
-    rec.validate_as(path)?;
+    rec.validate_with(path, map.limits())?;
+    let mut warnings = warnings;
+    warnings.extend(rec.range_warnings(map.limits()));
     let warnings = warnings.into_iter().map(|w| format!("{}: {w}", path.display())).collect();
     Ok((rec, warnings))
 }

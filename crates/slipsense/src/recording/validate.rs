@@ -5,20 +5,76 @@
 //! radial sensor has neither); every DAQ channel present has the time base's length; time strictly increases (`t[i] > t[i-1]`; a gap
 //! is a dropout, not an error); every value is finite (channel and sample index named); each
 //! reference series has matching lengths, at least one sample, increasing time and finite values.
+//!
+//! **Physical ranges** ([`Limits`], issue 10): an acceleration beyond `±accel_g` (default
+//! 20 000 g) is refused, and so is a slip below -1 (the wheel turning backwards). Slip has no
+//! upper bound (a spinning wheel), so a slip above `slip_warn` (default 1: the wheel turning at
+//! twice the ground speed) is a warning, not an error. A channel map's `[limits]` table sets
+//! both.
 
 use std::path::Path;
 
 use super::table::ref_series;
 use super::{names, Recording, RecordingError, Series};
+use crate::util::Num;
+
+/// The physical ranges a recording's values are checked against (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// An acceleration beyond `±accel_g` is refused, g. Default 20 000 (the simulator reaches
+    /// about 9600 g at 400 km/h on a 0.15 m liner); valid: finite, > 0.
+    pub accel_g: f64,
+    /// A slip above this is warned of. Default 1; valid: finite, >= 0.
+    pub slip_warn: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { accel_g: 20_000.0, slip_warn: 1.0 }
+    }
+}
+
+impl Limits {
+    /// No range check (for a recording already checked when it was read).
+    pub(crate) const UNCHECKED: Limits = Limits { accel_g: f64::INFINITY, slip_warn: f64::INFINITY };
+
+    /// Check the limits themselves; the error says which is out of its range.
+    pub fn check(&self) -> Result<(), String> {
+        if !(self.accel_g.is_finite() && self.accel_g > 0.0) {
+            return Err(format!("[limits] accel_g = {}: must be finite and > 0", Num(self.accel_g)));
+        }
+        if !(self.slip_warn.is_finite() && self.slip_warn >= 0.0) {
+            return Err(format!("[limits] slip_warn = {}: must be finite and >= 0", Num(self.slip_warn)));
+        }
+        Ok(())
+    }
+}
 
 impl Recording {
-    /// Check the recording (module docs); errors name the run.
+    /// Check the recording (module docs) against the default [`Limits`]; errors name the run.
     pub fn validate(&self) -> Result<(), RecordingError> {
-        self.validate_as(Path::new(&self.name))
+        self.validate_with(Path::new(&self.name), &Limits::default())
     }
 
     /// [`Recording::validate`] with errors naming `path`.
     pub(crate) fn validate_as(&self, path: &Path) -> Result<(), RecordingError> {
+        self.validate_with(path, &Limits::default())
+    }
+
+    /// The warnings a valid recording deserves under `limits`: a slip above `slip_warn`.
+    pub(crate) fn range_warnings(&self, limits: &Limits) -> Vec<String> {
+        let Some(s) = &self.reference.slip else { return Vec::new() };
+        let over = s.values.iter().filter(|v| **v > limits.slip_warn).count();
+        let Some(i) = s.values.iter().position(|v| *v > limits.slip_warn) else { return Vec::new() };
+        vec![format!(
+            "slip reaches {} at reference sample {i} ({over} samples above {}; a spinning wheel? [limits] slip_warn sets this)",
+            Num(s.values[i]),
+            Num(limits.slip_warn)
+        )]
+    }
+
+    /// [`Recording::validate`] with errors naming `path`, against `limits`.
+    pub(crate) fn validate_with(&self, path: &Path, limits: &Limits) -> Result<(), RecordingError> {
         let p = || path.to_path_buf();
         let n = self.t_s.len();
         if n == 0 {
@@ -46,15 +102,45 @@ impl Recording {
         }
         check_time(path, names::T, &self.t_s)?;
         for &(name, ch) in &daq {
-            check_finite(path, name, ch)?;
+            if name == names::ANGLE {
+                check_finite(path, name, ch)?;
+            } else {
+                check_accel(path, name, ch, limits.accel_g)?;
+            }
         }
         for (k, s) in ref_series(&self.reference).into_iter().enumerate() {
             if let Some(s) = s {
                 check_series(path, names::REFERENCE[k], s)?;
             }
         }
+        if let Some(s) = &self.reference.slip {
+            if let Some(index) = s.values.iter().position(|v| *v < -1.0) {
+                return Err(RecordingError::OutOfRange {
+                    path: path.to_path_buf(),
+                    channel: names::SLIP.to_string(),
+                    index,
+                    value: Num(s.values[index]),
+                    range: "slip >= -1 (-1 is a locked wheel)".to_string(),
+                });
+            }
+        }
         Ok(())
     }
+}
+
+/// Every value finite and within `±limit` g (one pass: NaN fails the comparison too).
+fn check_accel(path: &Path, channel: &str, v: &[f64], limit: f64) -> Result<(), RecordingError> {
+    let Some(index) = v.iter().position(|x| !(x.abs() <= limit)) else { return Ok(()) };
+    if !v[index].is_finite() {
+        return Err(RecordingError::NonFinite { path: path.to_path_buf(), channel: channel.to_string(), index });
+    }
+    Err(RecordingError::OutOfRange {
+        path: path.to_path_buf(),
+        channel: channel.to_string(),
+        index,
+        value: Num(v[index]),
+        range: format!("|a| <= {} g ([limits] accel_g in the channel map sets this)", Num(limit)),
+    })
 }
 
 fn check_finite(path: &Path, channel: &str, v: &[f64]) -> Result<(), RecordingError> {

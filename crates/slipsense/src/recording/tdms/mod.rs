@@ -481,8 +481,9 @@ pub fn read_recording(
     rate_hz: Option<f64>,
 ) -> Result<(Recording, Vec<String>), RecordingError> {
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let (rec, warnings) = read_with(path, map, name, rate_hz)?;
-    rec.validate_as(path)?;
+    let (rec, mut warnings) = read_with(path, map, name, rate_hz)?;
+    rec.validate_with(path, map.limits())?;
+    warnings.extend(rec.range_warnings(map.limits()));
     Ok((rec, warnings))
 }
 
