@@ -128,9 +128,9 @@ impl Recording {
     }
 }
 
-/// Every value finite and within `±limit` g (one pass: NaN fails the comparison too).
+/// Every value finite and within `±limit` g, in one pass.
 fn check_accel(path: &Path, channel: &str, v: &[f64], limit: f64) -> Result<(), RecordingError> {
-    let Some(index) = v.iter().position(|x| !(x.abs() <= limit)) else { return Ok(()) };
+    let Some(index) = v.iter().position(|x| !x.is_finite() || x.abs() > limit) else { return Ok(()) };
     if !v[index].is_finite() {
         return Err(RecordingError::NonFinite { path: path.to_path_buf(), channel: channel.to_string(), index });
     }
