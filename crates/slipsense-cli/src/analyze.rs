@@ -14,6 +14,7 @@ use clap::Args;
 use slipsense::pipeline;
 use slipsense::report::analysis::AnalysisFigures;
 
+use crate::out::eline;
 use crate::progress::Bars;
 
 #[derive(Args)]
@@ -51,6 +52,9 @@ fn summary_line(figs: &AnalysisFigures, out: &Path) -> String {
 
 pub fn analyze(a: AnalyzeArgs) -> Result<String> {
     let cfg = crate::commands::preprocess_config(&a.set)?;
-    let figs = pipeline::analyze(&a.inputs, a.channels.as_deref(), &cfg, &a.out, &Bars::new())?;
-    Ok(summary_line(&figs, &a.out))
+    let done = pipeline::analyze(&a.inputs, a.channels.as_deref(), &cfg, &a.out, &Bars::new())?;
+    for w in &done.warnings {
+        eline!("slipsense: warning: {w}");
+    }
+    Ok(summary_line(&done.figures, &a.out))
 }

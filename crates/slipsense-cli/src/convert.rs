@@ -31,6 +31,9 @@ pub fn convert(a: ConvertArgs) -> Result<String> {
     let sources = a.map.sources()?;
     let done = pipeline::convert(&a.inputs, &sources, &a.out, &Bars::new())?;
     let rows: usize = done.runs.iter().map(|r| r.rows).sum();
+    for w in &done.warnings {
+        eline!("slipsense: warning: {w}");
+    }
     for r in done.runs.iter().filter(|r| r.reference_dropped > 0) {
         eline!(
             "slipsense: warning: {}: {} reference samples lie more than half a DAQ step from every DAQ time; left out",

@@ -126,7 +126,10 @@ pub fn estimate(a: EstimateArgs) -> Result<String> {
         n_bad = bad;
     } else {
         let path = PathBuf::from(&a.input);
-        let rec = recording::read(&path, &map)?;
+        let (rec, warnings) = recording::read_with_warnings(&path, &map)?;
+        for w in &warnings {
+            eline!("slipsense: warning: {w}");
+        }
         // Refused before any row goes out: the model reads an axis the recording lacks.
         if let Some(channel) = missing_axis(est.model().inputs, rec.ax_g.is_some(), rec.ay_g.is_some()) {
             bail!(

@@ -1,5 +1,6 @@
 //! Issue 9, Deliver 1: a TDMS recording whose last segment was cut (power loss) keeps every
-//! complete chunk, and `preprocess` says how much was lost, on stderr, with exit 0.
+//! complete chunk, and `preprocess` says how much was lost, on stderr, with exit 0. So do
+//! `convert`, `analyze` and `estimate`, which read recordings too.
 
 use std::process::Command;
 
@@ -37,4 +38,21 @@ fn a_cut_tdms_file_is_read_with_a_warning() {
     assert!(warnings.iter().any(|w| w.contains("samples kept")), "{err}");
     let rows = |p: &std::path::Path| std::fs::read_to_string(p).unwrap().lines().count();
     assert!(rows(&out) < rows(&whole) && rows(&out) > 1, "{err}");
+
+    // The same warnings from every other command that reads the recording.
+    let model = root.path().join("m.json");
+    let o = bin().arg("train").arg("--samples").arg(&whole).args(["--model", "rf", "--out"]).arg(&model).output();
+    assert!(o.unwrap().status.success());
+    let commands: [Vec<std::ffi::OsString>; 3] = [
+        vec!["convert".into(), cut.clone().into(), "--out".into(), root.path().join("c.csv").into()],
+        vec!["analyze".into(), cut.clone().into(), "--out".into(), root.path().join("fig").into()],
+        vec!["estimate".into(), "--model".into(), model.clone().into(), cut.clone().into()],
+    ];
+    for args in commands {
+        let o = bin().args(&args).output().unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{args:?}: {e}");
+        let got: Vec<&str> = e.lines().filter(|l| l.starts_with("slipsense: warning:")).collect();
+        assert_eq!(got, warnings, "{args:?}");
+    }
 }

@@ -360,6 +360,8 @@ pub struct Converted {
     pub target: ConvertTarget,
     /// Each recording's table.
     pub runs: Vec<ConvertedRun>,
+    /// The readers' warnings (data left out, slip above the warning limit), in input order.
+    pub warnings: Vec<String>,
 }
 
 /// `slipsense convert` ([`crate::recording::convert`]): every recording of `inputs` (directories
@@ -375,9 +377,12 @@ pub fn convert(
 ) -> Result<Converted, PipelineError> {
     let target = ConvertTarget::of(out)?;
     let inputs = campaign::resolve_inputs(inputs)?;
+    let warnings = std::cell::RefCell::new(Vec::new());
     let read = |input: &Input| {
-        recording::read(&input.path, &sources.map)
-            .map_err(|e| PipelineError::Input { path: input.path.clone(), source: Box::new(e.into()) })
+        let (rec, w) = recording::read_with_warnings(&input.path, &sources.map)
+            .map_err(|e| PipelineError::Input { path: input.path.clone(), source: Box::new(e.into()) })?;
+        warnings.borrow_mut().extend(w);
+        Ok::<_, PipelineError>(rec)
     };
     let stage = progress.stage("convert", inputs.len() as u64);
     let runs = match &target {
@@ -407,7 +412,7 @@ pub fn convert(
             runs
         }
     };
-    Ok(Converted { target, runs })
+    Ok(Converted { target, runs, warnings: warnings.into_inner() })
 }
 
 /// Run `jobs` on `set` in parallel with the paper's hyperparameters of each job's regressor
@@ -992,8 +997,17 @@ pub fn analyze(
     cfg: &PreprocessConfig,
     out: &Path,
     progress: &dyn Reporter,
-) -> Result<AnalysisFigures, PipelineError> {
+) -> Result<Analyzed, PipelineError> {
     into_folder(out, |out| analyze_into(inputs, channels, cfg, out, progress))
+}
+
+/// What [`analyze`] drew, and the readers' warnings (none for a samples file).
+#[derive(Debug)]
+pub struct Analyzed {
+    /// The figures drawn and skipped.
+    pub figures: AnalysisFigures,
+    /// The readers' warnings, in input order.
+    pub warnings: Vec<String>,
 }
 
 fn analyze_into(
@@ -1002,7 +1016,7 @@ fn analyze_into(
     cfg: &PreprocessConfig,
     out: &Path,
     progress: &dyn Reporter,
-) -> Result<AnalysisFigures, PipelineError> {
+) -> Result<Analyzed, PipelineError> {
     if let [path] = inputs {
         if is_samples_file(path) {
             let (set, extra) = SampleSet::read_with(path)?;
@@ -1018,17 +1032,18 @@ fn analyze_into(
             };
             let figs = build(&data);
             write_analysis(out, &figs, &format!("the samples file {}", path.display()))?;
-            return Ok(figs);
+            return Ok(Analyzed { figures: figs, warnings: Vec::new() });
         }
     }
     let Loaded { inputs, map, cfg, processed: items } =
         read_and_process(inputs, &Sources::load(channels, None)?, cfg, progress)?;
     let extractions: Vec<(String, crate::revolution::Extraction)> =
         items.iter().map(|p| (p.run.clone(), p.extraction.clone())).collect();
-    let (set, features, summary) = campaign::combine(items, &cfg);
+    let (set, features, mut summary) = campaign::combine(items, &cfg);
     if set.rows.is_empty() {
         return Err(PipelineError::NoRevolution { summary });
     }
+    let warnings = std::mem::take(&mut summary.warnings);
     let picks = Picks::choose(&set);
     let mut curves = RecordingCurves::default();
     for run in picks.runs() {
@@ -1041,7 +1056,7 @@ fn analyze_into(
     let data = AnalysisData { samples: set, features, features_from_window: false, curves };
     let figs = build(&data);
     write_analysis(out, &figs, &format!("{} recordings ({summary})", summary.recordings))?;
-    Ok(figs)
+    Ok(Analyzed { figures: figs, warnings })
 }
 
 #[cfg(test)]
