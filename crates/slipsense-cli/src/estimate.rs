@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use slipsense::learn::model::Estimator;
 use slipsense::online::{Block, Estimate, OnlineEstimator};
-use slipsense::recording::{self, ChannelMap};
+use slipsense::recording::{self, ChannelMap, LineLayout};
 use slipsense::revolution::RunMeta;
 use slipsense::samples::{Axis, InputSet};
 use slipsense::util::Num;
@@ -165,16 +165,38 @@ fn stream_csv<R: Read>(
 ) -> Result<(usize, usize)> {
     let mut reader = BufReader::new(input);
     let mut line = String::new();
-    if reader.read_line(&mut line).context("stdin: reading the header")? == 0 {
+    // The layout is sniffed from the first lines as a file's is (the map's [csv] options apply);
+    // the lines read for it are then processed as data from the layout's first data line on.
+    let mut prefix: Vec<u8> = Vec::new();
+    let mut pending: Vec<String> = Vec::new();
+    let layout = loop {
+        line.clear();
+        let got = reader.read_line(&mut line).context("stdin: reading the header")?;
+        if got > 0 {
+            prefix.extend_from_slice(line.as_bytes());
+            if !line.ends_with('\n') {
+                prefix.push(b'\n');
+            }
+            pending.push(line.trim_end_matches(['\n', '\r']).to_string());
+        }
+        if let Some(l) = LineLayout::sniff(&prefix, map, got == 0) {
+            break l;
+        }
+    };
+    drop(prefix);
+    if layout.names().is_empty() {
         bail!("stdin: no header row");
     }
-    let names: Vec<&str> = line.trim_end().split(',').collect();
+    let names: Vec<&str> = layout.names().iter().map(String::as_str).collect();
     let find = |c: &str| names.iter().position(|n| map.canonical(n) == Some(c));
-    let missing = |c: &str| anyhow::anyhow!("stdin: header has no {c} column");
+    let missing = |c: &str| anyhow::anyhow!("stdin: header has no {c} column (delimiter {})", layout.delimiter());
     let t_col = match (find("t_s"), map.rate_hz()) {
         (Some(c), _) => Some(c),
         (None, Some(_)) => None,
-        (None, None) => bail!("stdin: header has no t_s column, and no sample rate was given (--rate)"),
+        (None, None) => bail!(
+            "stdin: header has no t_s column, and no sample rate was given (--rate) (delimiter {})",
+            layout.delimiter()
+        ),
     };
     let cols = Columns {
         t: t_col,
@@ -196,19 +218,29 @@ fn stream_csv<R: Read>(
     };
     let mut last_t = f64::NEG_INFINITY;
     let (mut n_rows, mut n_bad) = (0usize, 0usize);
-    let mut row = 1usize; // the header is row 1
-    let mut data_rows = 0usize; // non-blank rows after the header, bad ones included
+    let first = layout.data_line();
+    let mut row = first - 1; // the stream's line number, from 1
+    let mut data_rows = 0usize; // data lines, bad ones included
+    let mut pending = pending.into_iter().skip(first - 1);
     loop {
-        line.clear();
-        let got = reader.read_line(&mut line).context("stdin: reading")?;
+        let got = match pending.next() {
+            Some(l) => {
+                line = l;
+                line.len() + 1
+            }
+            None => {
+                line.clear();
+                reader.read_line(&mut line).context("stdin: reading")?
+            }
+        };
         if got > 0 {
             row += 1;
             let text = line.trim_end_matches(['\n', '\r']);
-            if !text.trim().is_empty() {
+            if !layout.skips(text.as_bytes()) {
                 data_rows += 1;
                 // Without a time column, data row k (from 0, bad rows counted) is at k / rate.
                 let t_rate = map.rate_hz().map(|r| (data_rows - 1) as f64 / r);
-                match parse_row(text, n_cols, &cols, map, t_rate, last_t) {
+                match parse_row(&layout.fields(text.as_bytes()), n_cols, &cols, map, t_rate, last_t) {
                     Ok(v) => {
                         last_t = v.t;
                         rows.t.push(v.t);
@@ -234,7 +266,8 @@ fn stream_csv<R: Read>(
             }
         }
         // Push what is there when the reader has nothing more at hand, or at the end.
-        if rows.len() >= BLOCK_ROWS || (rows.len() > 0 && (got == 0 || reader.buffer().is_empty())) {
+        let at_hand = pending.len() > 0 || !reader.buffer().is_empty();
+        if rows.len() >= BLOCK_ROWS || (rows.len() > 0 && (got == 0 || !at_hand)) {
             let mut it = est.push(&rows.block())?;
             emit(&mut it, out)?;
             drop(it);
@@ -267,20 +300,22 @@ struct RowValues {
 /// One data row (scaled as the map says; `t_rate` is the row's time when the input has no time
 /// column), or what is wrong.
 fn parse_row(
-    text: &str,
+    fields: &[std::result::Result<f64, String>],
     n_cols: usize,
     cols: &Columns,
     map: &ChannelMap,
     t_rate: Option<f64>,
     last_t: f64,
 ) -> Result<RowValues, String> {
-    let fields: Vec<&str> = text.split(',').collect();
     if fields.len() != n_cols {
         return Err(format!("{} fields, the header has {n_cols}", fields.len()));
     }
     let num = |i: usize, name: &str| -> Result<f64, String> {
-        let f = fields.get(i).map(|s| s.trim()).unwrap_or("");
-        f.parse::<f64>().map(|v| map.apply_one(name, v)).map_err(|_| format!("{name} {f:?} is not a number"))
+        match fields.get(i) {
+            Some(Ok(v)) => Ok(map.apply_one(name, *v)),
+            Some(Err(f)) => Err(format!("{name} {f:?} is not a number")),
+            None => Err(format!("{name} is missing")),
+        }
     };
     let opt = |c: Option<usize>, name: &str| c.map(|c| num(c, name)).transpose();
     let t = match cols.t {

@@ -105,3 +105,32 @@ fn estimate_file_and_stdin_agree_and_bad_rows_stop_or_skip() {
     let rows_skip = estimates(&skip);
     assert!(rows_skip.len() + 3 >= rows_file.len(), "{} of {}", rows_skip.len(), rows_file.len());
 }
+
+#[test]
+fn stdin_in_another_dialect_gives_the_same_estimates() {
+    // Issue 9: the [csv] dialect reaches estimate's stdin as it reaches a file: semicolons, a
+    // decimal comma, a comment block and a units row are sniffed, or set by --delimiter.
+    let dir = tempfile::tempdir().unwrap();
+    campaign(dir.path());
+    let csv = recording_csv(dir.path());
+    let plain = estimate_stdin(dir.path(), &csv, &[]);
+    assert!(plain.status.success(), "{}", String::from_utf8_lossy(&plain.stderr));
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    let units = header.split(',').map(|h| format!("[{}]", h.rsplit('_').next().unwrap())).collect::<Vec<_>>();
+    let mut euro = format!("# logged by a DAQ\n# rate 10 kHz\n{}\n{}\n", header.replace(',', ";"), units.join(";"));
+    for l in lines {
+        euro.push_str(&l.replace(',', ";").replace('.', ","));
+        euro.push('\n');
+    }
+    for extra in [&[][..], &["--delimiter", ";", "--decimal", ","][..]] {
+        let o = estimate_stdin(dir.path(), &euro, extra);
+        assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(estimates(&o), estimates(&plain), "{extra:?}");
+    }
+    // A wrong delimiter forced on it says what it used.
+    let o = estimate_stdin(dir.path(), &euro, &["--delimiter", ","]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("delimiter"), "{err}");
+}

@@ -837,3 +837,76 @@ pub(crate) fn write_table(path: &Path, table: &Table) -> Result<(), RecordingErr
     })
     .map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })
 }
+
+/// The layout of delimited text that arrives line by line (`slipsense estimate -` reading a DAQ
+/// pipe): sniffed once, as a file is ([`sniff`]), from the first lines, then applied to each
+/// data line. The map's `[csv]` options (and their command-line overrides) apply as for a file.
+#[derive(Debug, Clone)]
+pub struct LineLayout {
+    delim: Delim,
+    decimal_comma: bool,
+    comment: Option<u8>,
+    names: Vec<String>,
+    data_line: usize,
+}
+
+impl LineLayout {
+    /// The layout of a stream whose first lines are `prefix` (complete lines only), or `None`
+    /// while the sniff needs more: it waits for three data lines after the header, unless
+    /// `at_end` (the stream ended, or the prefix reached the sniff's own line limit).
+    pub fn sniff(prefix: &[u8], map: &ChannelMap, at_end: bool) -> Option<LineLayout> {
+        let bytes = decode(prefix);
+        let plan = sniff::sniff(&bytes, map.csv(), map);
+        let data = bytes.get(plan.data_start..).unwrap_or_default();
+        let comment = map.csv().comment;
+        let data_lines =
+            data.split(|b| *b == b'\n').filter(|l| !sniff::is_blank(l) && !sniff::is_comment(l, comment)).count();
+        let full =
+            at_end || bytes.len() >= sniff::SNIFF_BYTES || bytes.split(|b| *b == b'\n').count() > sniff::SNIFF_LINES;
+        (full || (plan.first_data.is_some() && data_lines >= 3)).then(|| LineLayout {
+            delim: plan.delim,
+            decimal_comma: plan.decimal_comma,
+            comment,
+            names: plan.names,
+            data_line: plan.data_line,
+        })
+    }
+
+    /// The column names.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The 1-based number of the first data line (after the header and a units row).
+    pub fn data_line(&self) -> usize {
+        self.data_line
+    }
+
+    /// The delimiter, in words (for an error message).
+    pub fn delimiter(&self) -> String {
+        self.delim.describe()
+    }
+
+    /// Whether `line` holds no data (blank, or a comment).
+    pub fn skips(&self, line: &[u8]) -> bool {
+        sniff::is_blank(line) || sniff::is_comment(line, self.comment)
+    }
+
+    /// The fields of a data line, without blanks and quotes, each a number if it is one (with the
+    /// layout's decimal separator), else `Err` with the field as text.
+    pub fn fields(&self, line: &[u8]) -> Vec<Result<f64, String>> {
+        sniff::split(line, self.delim)
+            .into_iter()
+            .map(|f| {
+                let f = sniff::clean(f);
+                let v = if self.decimal_comma {
+                    let swapped: Vec<u8> = f.iter().map(|&b| if b == b',' { b'.' } else { b }).collect();
+                    parse_f64(&swapped)
+                } else {
+                    parse_f64(f)
+                };
+                v.ok_or_else(|| sniff::text_of(f))
+            })
+            .collect()
+    }
+}

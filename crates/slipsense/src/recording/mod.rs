@@ -27,7 +27,7 @@ mod truth;
 mod validate;
 
 pub use channel_map::{ChannelMap, CANONICAL};
-pub use csv_file::{CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow, MAX_SKIP};
+pub use csv_file::{CsvOptions, CsvOverrides, Decimal, Delimiter, HeaderRow, LineLayout, MAX_SKIP};
 #[cfg(test)]
 pub(crate) use manifest::LOADS as MANIFEST_LOADS;
 pub use manifest::{Manifest, RunInfo};

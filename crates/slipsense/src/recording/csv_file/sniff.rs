@@ -193,11 +193,11 @@ fn data_fields(line: &[u8], delim: Delim, decimal_comma: bool) -> Option<(usize,
     (numeric > text).then_some((fields.len(), numeric))
 }
 
-fn is_blank(line: &[u8]) -> bool {
+pub(super) fn is_blank(line: &[u8]) -> bool {
     trim(line).is_empty()
 }
 
-fn is_comment(line: &[u8], comment: Option<u8>) -> bool {
+pub(super) fn is_comment(line: &[u8], comment: Option<u8>) -> bool {
     comment.is_some_and(|c| trim(line).first() == Some(&c))
 }
 
