@@ -863,7 +863,7 @@ impl LineLayout {
             data.split(|b| *b == b'\n').filter(|l| !sniff::is_blank(l) && !sniff::is_comment(l, comment)).count();
         let full =
             at_end || bytes.len() >= sniff::SNIFF_BYTES || bytes.split(|b| *b == b'\n').count() > sniff::SNIFF_LINES;
-        (full || (plan.first_data.is_some() && data_lines >= 3)).then(|| LineLayout {
+        (full || (plan.first_data.is_some() && data_lines >= 3)).then_some(LineLayout {
             delim: plan.delim,
             decimal_comma: plan.decimal_comma,
             comment,
