@@ -319,13 +319,36 @@ fn n_weights(layers: &[usize]) -> usize {
     layers.windows(2).map(|p| (p[0] + 1) * p[1]).sum()
 }
 
-/// [`logistic`] of a block's lanes: the same bits, its `exp` lanes overlapped.
+/// [`logistic`] of `N` lanes: the same bits, its `exp` lanes overlapped.
 #[inline(always)]
-fn logistic_block(v: &mut [f64; BLOCK]) {
-    let mut e: [f64; BLOCK] = std::array::from_fn(|r| -v[r]);
+fn logistic_lanes<const N: usize>(v: &mut [f64; N]) {
+    let mut e: [f64; N] = std::array::from_fn(|r| -v[r]);
     super::exp::exp_lanes(&mut e);
-    for r in 0..BLOCK {
+    for r in 0..N {
         v[r] = 1.0 / (1.0 + e[r]);
+    }
+}
+
+/// Lanes per [`logistic_lanes`] call in [`logistic_layer`]: the `exp` polynomial is a chain of
+/// 22 dependent operations per lane, so one block's 16 lanes (four AVX2 vectors) wait on its
+/// latency about three quarters of the time; 32 lanes of a layer's units at once overlap enough
+/// chains to keep the multipliers busy (measured in the commit that introduced it).
+const LOGISTIC_LANES: usize = 32;
+
+/// [`logistic`] of every value of a layer's block outputs (`fo x BLOCK`, so a multiple of
+/// [`BLOCK`] long), [`LOGISTIC_LANES`] at a time: lane by lane the same bits as [`logistic`].
+#[inline(always)]
+fn logistic_layer(out: &mut [f64]) {
+    let mut wide = out.chunks_exact_mut(LOGISTIC_LANES);
+    for v in &mut wide {
+        if let Ok(v) = <&mut [f64; LOGISTIC_LANES]>::try_from(v) {
+            logistic_lanes(v);
+        }
+    }
+    for v in wide.into_remainder().chunks_exact_mut(BLOCK) {
+        if let Ok(v) = <&mut [f64; BLOCK]>::try_from(v) {
+            logistic_lanes(v);
+        }
     }
 }
 
@@ -538,11 +561,7 @@ macro_rules! batched_gradient {
                     };
                     affine_block(w, fan_in, input, out);
                     if l + 1 < n_layers {
-                        for o in out.chunks_exact_mut(BLOCK) {
-                            if let Ok(o) = <&mut [f64; BLOCK]>::try_from(o) {
-                                logistic_block(o);
-                            }
-                        }
+                        logistic_layer(out);
                     }
                 }
                 // output deltas yhat - y; padding lanes get 0 and are never accumulated
@@ -678,14 +697,14 @@ macro_rules! batched_gradient {
 
 /// The batched gradient for any CPU (x86-64: SSE2).
 mod portable {
-    use super::{accumulate_units, logistic_block, tile_5x8, Batch, Workspace, BLOCK};
+    use super::{accumulate_units, logistic_layer, tile_5x8, Batch, Workspace, BLOCK};
     batched_gradient!();
 }
 
 /// The batched gradient compiled for AVX2, chosen at run time when the CPU has it.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{accumulate_units, logistic_block, Batch, Workspace, BLOCK};
+    use super::{accumulate_units, logistic_layer, Batch, Workspace, BLOCK};
     use std::arch::x86_64::{_mm256_add_pd, _mm256_broadcast_sd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_storeu_pd};
     batched_gradient!(#[target_feature(enable = "avx2")]);
 

@@ -79,7 +79,12 @@ pub(crate) fn exp_lanes<const N: usize>(v: &mut [f64; N]) {
         r[i] = (x - k[i] * LN2_HI) - k[i] * LN2_LO;
     }
     let mut p = [INV_FACT[11]; N];
-    for c in INV_FACT[..11].iter().rev() {
+    // A loop the compiler cannot unroll (its trip count hidden from it): unrolled, LLVM
+    // schedules each vector's whole 22-operation chain before the next (measured: AVX2 code
+    // running one chain at a time, latency-bound at about 3 ns a lane); kept as a loop, every
+    // iteration holds one Horner step of all the lanes, whose chains then overlap.
+    let n_coef = std::hint::black_box(INV_FACT.len() - 1);
+    for c in INV_FACT.iter().take(n_coef).rev() {
         for i in 0..N {
             p[i] = p[i] * r[i] + c;
         }
