@@ -389,15 +389,27 @@ struct Workspace {
     wn: Vec<f64>,
     /// The gradient, natural layout.
     g: Vec<f64>,
+    /// Per layer, the padded row length of the batched gradient's accumulation: `fan_in + 1`
+    /// rounded up to a multiple of 4, so that every column tile is a whole AVX2 vector.
+    strides: Vec<usize>,
+    /// Start of each layer's block in `gp`.
+    pad_offsets: Vec<usize>,
+    /// The batched gradient as it accumulates, unit `j` of layer `l` at `pad_offsets[l] + j *
+    /// strides[l]`; the padding columns (inputs that are always 0) are dropped when it is copied
+    /// to `g`.
+    gp: Vec<f64>,
     acts: Vec<f64>,
     #[cfg(test)]
     deltas: Vec<f64>,
     /// Every layer's outputs for one block of rows, `[unit][row]` ([`BLOCK`] lanes per unit).
-    block_acts: Vec<f64>,
+    block_acts: Aligned,
     /// Every layer's deltas for one block, as `block_acts`.
-    block_deltas: Vec<f64>,
-    /// One hidden layer's inputs for a block, row-major with a leading 1.
-    block_rows: Vec<f64>,
+    block_deltas: Aligned,
+    /// Every hidden layer's inputs for a block, row-major, rows `strides[l]` long: layer `l`'s
+    /// [`BLOCK`] rows from `row_offsets[l]`. The leading 1 (the bias input) and the zero padding
+    /// are written once here, so a block only copies its activations in.
+    block_rows: Aligned,
+    row_offsets: Vec<usize>,
 }
 
 impl Workspace {
@@ -408,7 +420,26 @@ impl Workspace {
             offsets.push(off);
             off += (p[0] + 1) * p[1];
         }
-        let widest = layers.iter().skip(1).copied().max().unwrap_or(0);
+        let strides: Vec<usize> = layers.iter().take(layers.len().saturating_sub(1)).map(|&f| padded(f + 1)).collect();
+        let mut pad_offsets = Vec::with_capacity(strides.len());
+        let mut poff = 0;
+        for (s, &fo) in strides.iter().zip(layers.iter().skip(1)) {
+            pad_offsets.push(poff);
+            poff += s * fo;
+        }
+        // the hidden layers' rows (layer 0's rows live in the `Batch`)
+        let mut row_offsets = vec![0; strides.len()];
+        let mut rows_len = 0;
+        for (ro, s) in row_offsets.iter_mut().zip(&strides).skip(1) {
+            *ro = rows_len;
+            rows_len += BLOCK * s;
+        }
+        let mut block_rows = Aligned::zeros(rows_len);
+        for (&ro, &s) in row_offsets.iter().zip(&strides).skip(1) {
+            for row in block_rows.as_mut_slice()[ro..ro + BLOCK * s].chunks_exact_mut(s) {
+                row[0] = 1.0;
+            }
+        }
         let mut unit_offsets = Vec::with_capacity(layers.len());
         let mut u = 0;
         for &n in layers.iter().skip(1) {
@@ -422,12 +453,16 @@ impl Workspace {
             wt: vec![0.0; off],
             wn: vec![0.0; off],
             g: vec![0.0; off],
+            strides,
+            pad_offsets,
+            gp: vec![0.0; poff],
             acts: vec![0.0; u],
             #[cfg(test)]
             deltas: vec![0.0; u],
-            block_acts: vec![0.0; u * BLOCK],
-            block_deltas: vec![0.0; u * BLOCK],
-            block_rows: vec![0.0; BLOCK * (widest + 1)],
+            block_acts: Aligned::zeros(u * BLOCK),
+            block_deltas: Aligned::zeros(u * BLOCK),
+            block_rows,
+            row_offsets,
         }
     }
 
@@ -500,14 +535,48 @@ impl Workspace {
 /// Rows per block of the batched gradient (the lanes of its loops).
 const BLOCK: usize = 16;
 
+/// `n` rounded up to a multiple of 4 (an AVX2 vector of `f64`).
+fn padded(n: usize) -> usize {
+    n.div_ceil(4) * 4
+}
+
+/// A zeroed buffer of `f64` whose first value sits on a 64-byte boundary (a cache line), so
+/// that the kernels' 32-byte loads of rows padded to multiples of 4 never straddle two lines.
+/// (A `Vec` with 8 values of slack, viewed from its first aligned value: no `unsafe`.)
+#[derive(Debug)]
+struct Aligned {
+    buf: Vec<f64>,
+    start: usize,
+    len: usize,
+}
+
+impl Aligned {
+    fn zeros(len: usize) -> Aligned {
+        let buf = vec![0.0; len + 8];
+        // `align_offset` may in principle give up (usize::MAX): then the view is merely unaligned
+        let start = buf.as_ptr().align_offset(64).min(8);
+        Aligned { buf, start, len }
+    }
+
+    fn as_slice(&self) -> &[f64] {
+        &self.buf[self.start..self.start + self.len]
+    }
+
+    fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.buf[self.start..self.start + self.len]
+    }
+}
+
 /// The training rows laid out once per fit for [`Workspace::gradient_batch`].
 struct Batch {
     n: usize,
     d: usize,
     /// Per block of [`BLOCK`] rows, the inputs transposed: `xt[blk][k][r]`, zero padded.
-    xt: Vec<f64>,
-    /// Per row `[1, x_0, ..., x_{d-1}]` (the bias input first), row-major.
-    x1: Vec<f64>,
+    xt: Aligned,
+    /// Per row `[1, x_0, ..., x_{d-1}]` (the bias input first), then zeros up to `stride`.
+    x1: Aligned,
+    /// `d + 1` rounded up to a multiple of 4: the row length of `x1`.
+    stride: usize,
     y: Vec<f64>,
 }
 
@@ -515,17 +584,19 @@ impl Batch {
     fn new(x: &Matrix, y: &[f64]) -> Batch {
         let (n, d) = (x.n_rows(), x.n_cols());
         let n_blocks = n.div_ceil(BLOCK);
-        let mut xt = vec![0.0; n_blocks * d * BLOCK];
-        let mut x1 = Vec::with_capacity(n * (d + 1));
-        for (i, row) in x.as_slice().chunks_exact(d).enumerate() {
+        let stride = padded(d + 1);
+        let mut xt = Aligned::zeros(n_blocks * d * BLOCK);
+        let mut x1 = Aligned::zeros(n * stride);
+        let (xts, x1s) = (xt.as_mut_slice(), x1.as_mut_slice());
+        for (i, (row, r1)) in x.as_slice().chunks_exact(d).zip(x1s.chunks_exact_mut(stride)).enumerate() {
             let (blk, r) = (i / BLOCK, i % BLOCK);
             for (k, &v) in row.iter().enumerate() {
-                xt[(blk * d + k) * BLOCK + r] = v;
+                xts[(blk * d + k) * BLOCK + r] = v;
             }
-            x1.push(1.0);
-            x1.extend_from_slice(row);
+            r1[0] = 1.0;
+            r1[1..=d].copy_from_slice(row);
         }
-        Batch { n, d, xt, x1, y: y.to_vec() }
+        Batch { n, d, xt, x1, stride, y: y.to_vec() }
     }
 }
 
@@ -540,9 +611,26 @@ macro_rules! batched_gradient {
         /// Full-batch error and gradient (see [`Workspace::gradient_batch`]), the gradient left in `ws.g`.
         $(#[$attr])*
         pub(super) fn gradient(ws: &mut Workspace, b: &Batch) -> f64 {
-            ws.g.fill(0.0);
+            ws.gp.fill(0.0);
             let n_layers = ws.layers.len() - 1;
-            let Workspace { layers, offsets, unit_offsets, wt, wn, g, block_acts, block_deltas, block_rows, .. } = ws;
+            let Workspace {
+                layers,
+                offsets,
+                unit_offsets,
+                wt,
+                wn,
+                strides,
+                pad_offsets,
+                gp,
+                block_acts,
+                block_deltas,
+                block_rows,
+                row_offsets,
+                ..
+            } = ws;
+            let (block_acts, block_deltas, block_rows) =
+                (block_acts.as_mut_slice(), block_deltas.as_mut_slice(), block_rows.as_mut_slice());
+            let (xt, x1, s0) = (b.xt.as_slice(), b.x1.as_slice(), b.stride);
             let d = b.d;
             let mut sse = 0.0;
             for (blk, start) in (0..b.n).step_by(BLOCK).enumerate() {
@@ -555,7 +643,7 @@ macro_rules! batched_gradient {
                     let (before, after) = block_acts.split_at_mut(uo * BLOCK);
                     let out = &mut after[..fo * BLOCK];
                     let input: &[f64] = if l == 0 {
-                        &b.xt[blk * d * BLOCK..(blk + 1) * d * BLOCK]
+                        &xt[blk * d * BLOCK..(blk + 1) * d * BLOCK]
                     } else {
                         &before[unit_offsets[l - 1] * BLOCK..]
                     };
@@ -580,24 +668,26 @@ macro_rules! batched_gradient {
                     let (fan_in, fo) = (layers[l], layers[l + 1]);
                     let off = offsets[l];
                     let size = (fan_in + 1) * fo;
+                    let (stride, poff) = (strides[l], pad_offsets[l]);
                     let uo = unit_offsets[l];
                     let (d_before, d_after) = block_deltas.split_at_mut(uo * BLOCK);
                     let delta = &d_after[..fo * BLOCK];
-                    // the layer's inputs, row-major with a leading 1 for the bias
+                    // the layer's inputs, row-major with a leading 1 for the bias, zero padded
                     let rows: &[f64] = if l == 0 {
-                        &b.x1[start * (d + 1)..(start + len) * (d + 1)]
+                        &x1[start * s0..(start + len) * s0]
                     } else {
                         let a = &block_acts[unit_offsets[l - 1] * BLOCK..uo * BLOCK];
-                        let rm = &mut block_rows[..len * (fan_in + 1)];
-                        for (r, row) in rm.chunks_exact_mut(fan_in + 1).enumerate() {
-                            row[0] = 1.0;
-                            for (k, v) in row[1..].iter_mut().enumerate() {
-                                *v = a[k * BLOCK + r];
+                        let rm = &mut block_rows[row_offsets[l]..row_offsets[l] + BLOCK * stride];
+                        for (k, ak) in a.chunks_exact(BLOCK).enumerate() {
+                            for (row, &v) in rm.chunks_exact_mut(stride).zip(ak) {
+                                if let Some(x) = row.get_mut(k + 1) {
+                                    *x = v;
+                                }
                             }
                         }
-                        rm
+                        &rm[..len * stride]
                     };
-                    accumulate_block(&mut g[off..off + size], fan_in + 1, delta, rows, len);
+                    accumulate_block(&mut gp[poff..poff + stride * fo], stride, delta, rows, len);
                     if l > 0 {
                         let w = &wt[off..off + size];
                         let pu = unit_offsets[l - 1];
@@ -605,6 +695,14 @@ macro_rules! batched_gradient {
                         let prev = &mut d_before[pu * BLOCK..];
                         back_block(w, fan_in, fo, delta, a, prev);
                     }
+                }
+            }
+            // the natural layout, without the padding columns
+            for l in 0..n_layers {
+                let (fi1, stride) = (layers[l] + 1, strides[l]);
+                let g = &mut ws.g[offsets[l]..offsets[l] + fi1 * layers[l + 1]];
+                for (gj, pj) in g.chunks_exact_mut(fi1).zip(gp[pad_offsets[l]..].chunks_exact(stride)) {
+                    gj.copy_from_slice(&pj[..fi1]);
                 }
             }
             0.5 * sse
