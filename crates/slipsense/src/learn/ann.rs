@@ -517,10 +517,9 @@ impl Workspace {
     /// operations in the same order as one row after another would (bias then inputs in order,
     /// rows in order), so the result is bit-identical to the row-at-a-time gradient. On an
     /// x86-64 CPU with AVX2 the same source compiled for AVX2 runs (chosen at run time; same bits).
-    ///
-    /// One thing outside this module can still differ between CPUs: the logistic's `exp` is the
-    /// C library's, and glibc picks an FMA-compiled variant of it at run time where the CPU has
-    /// FMA (seen in profiles here), which may round a rare value differently.
+    /// The logistic's `exp` is our own (`learn::exp`), so it too gives the same bits on every CPU.
+    /// The accumulation runs on rows padded with zero inputs to whole vectors (`Workspace::gp`);
+    /// the padding's gradient is dropped, and the real weights' sums are unchanged.
     fn gradient_batch(&mut self, b: &Batch) -> f64 {
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") {
@@ -743,7 +742,8 @@ macro_rules! batched_gradient {
         }
 
         /// `g[j][c] += sum_r rows[r][c] * delta[j][r]` over the block's first `len` rows, in row order
-        /// (`g`: `fo x fi1`, natural layout; `rows`: `len x fi1`; `delta`: `fo x BLOCK`), by
+        /// (`g`: `fo x fi1`, one unit's `fi1` columns contiguous; `rows`: `len x fi1`; `delta`:
+        /// `fo x BLOCK`; the batched gradient passes the padded row length as `fi1`), by
         /// [`accumulate_units`] five units at a time (then the rest).
         $(#[$attr])*
         #[inline(never)]

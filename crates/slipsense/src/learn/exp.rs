@@ -130,15 +130,20 @@ mod tests {
 
     #[test]
     fn lanes_give_the_scalar_bits() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
-        for _ in 0..10_000 {
-            let x: [f64; 16] = std::array::from_fn(|_| rng.gen_range(-800.0..800.0));
-            let mut v = x;
-            super::exp_lanes(&mut v);
-            for (a, b) in x.iter().zip(v) {
-                assert_eq!(exp(*a).to_bits(), b.to_bits(), "exp({a})");
+        // 16 and 32 lanes: the widths the ANN's logistic uses
+        fn check<const N: usize>(rng: &mut rand_chacha::ChaCha8Rng) {
+            for _ in 0..10_000 {
+                let x: [f64; N] = std::array::from_fn(|_| rng.gen_range(-800.0..800.0));
+                let mut v = x;
+                super::exp_lanes(&mut v);
+                for (a, b) in x.iter().zip(v) {
+                    assert_eq!(exp(*a).to_bits(), b.to_bits(), "exp({a}), {N} lanes");
+                }
             }
         }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        check::<16>(&mut rng);
+        check::<32>(&mut rng);
     }
 
     #[test]
