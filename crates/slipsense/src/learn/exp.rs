@@ -79,7 +79,12 @@ pub(crate) fn exp_lanes<const N: usize>(v: &mut [f64; N]) {
         r[i] = (x - k[i] * LN2_HI) - k[i] * LN2_LO;
     }
     let mut p = [INV_FACT[11]; N];
-    for c in INV_FACT[..11].iter().rev() {
+    // A loop the compiler cannot unroll (its trip count hidden from it): unrolled, LLVM
+    // schedules each vector's whole 22-operation chain before the next (measured: AVX2 code
+    // running one chain at a time, latency-bound at about 3 ns a lane); kept as a loop, every
+    // iteration holds one Horner step of all the lanes, whose chains then overlap.
+    let n_coef = std::hint::black_box(INV_FACT.len() - 1);
+    for c in INV_FACT.iter().take(n_coef).rev() {
         for i in 0..N {
             p[i] = p[i] * r[i] + c;
         }
@@ -125,15 +130,20 @@ mod tests {
 
     #[test]
     fn lanes_give_the_scalar_bits() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
-        for _ in 0..10_000 {
-            let x: [f64; 16] = std::array::from_fn(|_| rng.gen_range(-800.0..800.0));
-            let mut v = x;
-            super::exp_lanes(&mut v);
-            for (a, b) in x.iter().zip(v) {
-                assert_eq!(exp(*a).to_bits(), b.to_bits(), "exp({a})");
+        // 16 and 32 lanes: the widths the ANN's logistic uses
+        fn check<const N: usize>(rng: &mut rand_chacha::ChaCha8Rng) {
+            for _ in 0..10_000 {
+                let x: [f64; N] = std::array::from_fn(|_| rng.gen_range(-800.0..800.0));
+                let mut v = x;
+                super::exp_lanes(&mut v);
+                for (a, b) in x.iter().zip(v) {
+                    assert_eq!(exp(*a).to_bits(), b.to_bits(), "exp({a}), {N} lanes");
+                }
             }
         }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        check::<16>(&mut rng);
+        check::<32>(&mut rng);
     }
 
     #[test]
