@@ -228,6 +228,15 @@ pub(crate) trait Packed: Copy + Default + Send + Sync + std::fmt::Debug + 'stati
     fn row(self) -> usize;
     /// The rank of the row's value among the input's distinct values.
     fn rank(self) -> u32;
+    /// Every [`Packed::row`] is below this, whatever the entry's bits: a per-row array at least
+    /// this long can be indexed by any entry without a check.
+    const ROW_LIMIT: usize;
+    /// Stable partition of `src` into `dst`: rows marked in `goes_left` first (there are
+    /// `n_left`). [`part_into`]; [`Narrow`] has a SIMD version.
+    #[inline]
+    fn part_into(src: &[Self], dst: &mut [Self], goes_left: &[u8], n_left: usize) {
+        part_into(src, dst, goes_left, n_left);
+    }
 }
 
 /// Row in the low 32 bits, rank in the high 32.
@@ -236,6 +245,7 @@ pub(crate) struct Wide(u64);
 
 impl Packed for Wide {
     const MAX_ROWS: usize = u32::MAX as usize / 2;
+    const ROW_LIMIT: usize = usize::MAX;
 
     fn new(row: u32, rank: u32) -> Wide {
         Wide(u64::from(row) | (u64::from(rank) << 32))
@@ -254,10 +264,26 @@ impl Packed for Wide {
 
 /// Row in the low 16 bits, rank in the high 16.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[repr(transparent)] // the SIMD partition reads and writes it as u32
 pub(crate) struct Narrow(u32);
 
 impl Packed for Narrow {
     const MAX_ROWS: usize = 1 << 16;
+    const ROW_LIMIT: usize = 1 << 16;
+
+    #[inline]
+    fn part_into(src: &[Narrow], dst: &mut [Narrow], goes_left: &[u8], n_left: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if goes_left.len() >= Self::ROW_LIMIT
+            && std::is_x86_feature_detected!("avx2")
+            && std::is_x86_feature_detected!("bmi2")
+        {
+            // SAFETY: the CPU has AVX2 and BMI2; `goes_left` covers every 16-bit row.
+            unsafe { part_into_narrow_avx2(src, dst, goes_left, n_left) };
+            return;
+        }
+        part_into(src, dst, goes_left, n_left);
+    }
 
     fn new(row: u32, rank: u32) -> Narrow {
         Narrow((row & 0xffff) | (rank << 16))
@@ -377,7 +403,8 @@ impl<E: Packed> Workspace<E> {
         Workspace {
             bufs: [vec![E::default(); n * pre.n_features], vec![E::default(); n * pre.n_features]],
             n_in: 0,
-            goes_left: vec![0; n],
+            // Narrow: every 16-bit row has a slot, so SIMD code indexes it unchecked.
+            goes_left: vec![0; if E::ROW_LIMIT <= 1 << 16 { n.max(E::ROW_LIMIT) } else { n }],
             wz: vec![0.0; n],
             w: vec![0.0; n],
             full_unit: false,
@@ -828,10 +855,17 @@ fn choose_split<E: Packed>(
 /// row to the next slot from `n_left` on.
 #[inline]
 fn part_into<E: Packed>(src: &[E], dst: &mut [E], goes_left: &[u8], n_left: usize) {
-    let n = src.len();
-    let dst = &mut dst[..n];
-    let mut l = 0usize;
-    let mut r = n_left;
+    part_tail(src, &mut dst[..src.len()], goes_left, 0, n_left);
+}
+
+/// [`part_into`] from the state it has after `l` left and `r - n_left` right rows; `src` and
+/// `dst` start there (the SIMD partition finishes with it).
+#[inline]
+fn part_tail<E: Packed>(src: &[E], dst: &mut [E], goes_left: &[u8], mut l: usize, mut r: usize) {
+    let n = dst.len();
+    if n == 0 {
+        return;
+    }
     for &e in src {
         let g = goes_left[e.row()] != 0;
         let at = if g { l } else { r };
@@ -839,6 +873,66 @@ fn part_into<E: Packed>(src: &[E], dst: &mut [E], goes_left: &[u8], n_left: usiz
         l += usize::from(g);
         r += usize::from(!g);
     }
+}
+
+/// [`part_into`] for 4-byte entries, eight at a time: the eight marks form a byte mask, and
+/// each side's entries are packed to the front of a register (a permutation whose indices BMI2's
+/// `pdep`/`pext` compute from the mask) and stored at once. A store of eight where fewer than
+/// eight slots remain on its side is masked, so nothing outside the side's range is written;
+/// the last `< 8` entries (and marks inconsistent with `n_left`, which the tree never makes)
+/// go through [`part_tail`].
+///
+/// # Safety
+/// The CPU must have AVX2 and BMI2, and `goes_left.len() >= Narrow::ROW_LIMIT`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,bmi2")]
+unsafe fn part_into_narrow_avx2(src: &[Narrow], dst: &mut [Narrow], goes_left: &[u8], n_left: usize) {
+    use std::arch::x86_64::*;
+    let n = src.len();
+    let dst = &mut dst[..n];
+    if goes_left.len() < Narrow::ROW_LIMIT || n_left > n {
+        return part_tail(src, dst, goes_left, 0, n_left.min(n));
+    }
+    let (sp, dp, gl) = (src.as_ptr() as *const u32, dst.as_mut_ptr() as *mut i32, goes_left.as_ptr());
+    let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    // The entries whose bit is set in `m`, in order, at the front.
+    let compress = |v: __m256i, m: u32| {
+        let spread = _pdep_u64(u64::from(m), 0x0101_0101_0101_0101) * 0xff;
+        let idx = _pext_u64(0x0706_0504_0302_0100, spread);
+        _mm256_permutevar8x32_epi32(v, _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(idx as i64)))
+    };
+    let (mut l, mut r, mut j) = (0usize, n_left, 0usize);
+    // SAFETY (loop): `j + 8 <= n` bounds the loads of `src`; a row is 16 bits, below
+    // `goes_left.len()`; a full store at `l` needs `l + 8 <= n_left <= n` (at `r`: `r + 8 <= n`),
+    // a masked one writes `cl` lanes with `l + cl <= n_left` (`cr`, `r + cr <= n`).
+    while j + 8 <= n {
+        let v = _mm256_loadu_si256(sp.add(j) as *const __m256i);
+        let mut m = 0u32;
+        for k in 0..8 {
+            let row = (*sp.add(j + k) & 0xffff) as usize;
+            m |= u32::from(*gl.add(row) != 0) << k;
+        }
+        let cl = m.count_ones() as usize;
+        let cr = 8 - cl;
+        if l + cl > n_left || r + cr > n {
+            break;
+        }
+        let (vl, vr) = (compress(v, m), compress(v, !m & 0xff));
+        if l + 8 <= n_left {
+            _mm256_storeu_si256(dp.add(l) as *mut __m256i, vl);
+        } else {
+            _mm256_maskstore_epi32(dp.add(l), _mm256_cmpgt_epi32(_mm256_set1_epi32(cl as i32), lanes), vl);
+        }
+        if r + 8 <= n {
+            _mm256_storeu_si256(dp.add(r) as *mut __m256i, vr);
+        } else {
+            _mm256_maskstore_epi32(dp.add(r), _mm256_cmpgt_epi32(_mm256_set1_epi32(cr as i32), lanes), vr);
+        }
+        l += cl;
+        r += cr;
+        j += 8;
+    }
+    part_tail(&src[j..], dst, goes_left, l, r);
 }
 
 /// Split segment `seg` at `split`: every input's rows move, stably partitioned, to the other
@@ -891,7 +985,7 @@ fn partition<E: Packed>(
                 if f == f_split {
                     d.copy_from_slice(s);
                 } else {
-                    part_into(s, d, goes_left, n_left);
+                    E::part_into(s, d, goes_left, n_left);
                 }
             }
             let Some(lo) = lo else { continue };
@@ -1266,6 +1360,39 @@ mod tests {
                 // SAFETY: the CPU has AVX2.
                 let avx2 = unsafe { pass_proxy4_unit_avx2(lanes, &ws.wz, &pre.inv, total, lo) };
                 assert_eq!(avx2.map(f64::to_bits), want.map(f64::to_bits), "avx2, lo {lo}");
+            }
+        }
+    }
+
+    /// The SIMD partition of 4-byte entries writes exactly what the scalar one does, for every
+    /// length around the 8-entry steps and splits from all-left to all-right.
+    #[test]
+    fn narrow_partition_equals_the_scalar_one() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut marks = vec![0u8; Narrow::ROW_LIMIT];
+        for n in (0..40).chain([100, 257, 1553]) {
+            for trial in 0..6 {
+                // Rows: a random subset of 0..65536 in random order (a node's rows in one input's order).
+                let rows: Vec<u32> = (0..n).map(|_| rng.gen_range(0..1u32 << 16)).collect();
+                let p_left = [0.0, 1.0, 0.5, 0.1, 0.9, 0.3][trial];
+                for &r in &rows {
+                    marks[r as usize] = 0;
+                }
+                for &r in &rows {
+                    marks[r as usize] |= u8::from(rng.gen::<f64>() < p_left);
+                }
+                // A row listed twice counts on its side twice, as the tree never does; n_left
+                // counts what the scalar partition sees.
+                let n_left = rows.iter().filter(|&&r| marks[r as usize] != 0).count();
+                let src: Vec<Narrow> = rows.iter().enumerate().map(|(k, &r)| Narrow::new(r, k as u32 & 0xffff)).collect();
+                let mut want = vec![Narrow::default(); n + 3];
+                let mut got = vec![Narrow::default(); n + 3];
+                part_into(&src, &mut want, &marks, n_left);
+                <Narrow as Packed>::part_into(&src, &mut got, &marks, n_left);
+                assert_eq!(got, want, "n {n}, trial {trial}");
+                // Marks that disagree with n_left stay inside the destination.
+                <Narrow as Packed>::part_into(&src, &mut got, &marks, n_left / 2);
+                assert!(got[n..].iter().all(|e| *e == Narrow::default()));
             }
         }
     }
