@@ -12,7 +12,8 @@
 //! scales them (1553 x 60); with neither, a synthetic set of 1553 rows x 60 inputs in [0, 1]
 //! with a smooth nonlinear target is generated. `--write-rows` saves the rows, so the Python
 //! side can fit the very same ones. Each thread count runs in its own rayon pool; the best of
-//! `--repeat` wall times is reported as one JSON line per thread count, with the time per tree.
+//! `--repeat` wall times (and, apart, the least CPU time of the process, all threads) is reported
+//! as one JSON line per thread count, with the wall time per tree.
 //! `--check` compares every thread count's training predictions with a `pred` CSV written
 //! earlier by `--pred-out` (e.g. by the GBM before a change) and reports the max |difference|.
 
@@ -76,6 +77,17 @@ fn dataset4() -> Result<(Matrix, Vec<f64>), Box<dyn Error>> {
     Ok((x, slip_targets(&set, &job.train)?))
 }
 
+/// CPU seconds used so far by the whole process (all threads: user + system).
+fn cpu_seconds() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid timespec to write to.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
+}
+
 fn read_pred(path: &str) -> Result<Vec<f64>, Box<dyn Error>> {
     let mut rd = csv::Reader::from_path(path)?;
     rd.records().map(|r| Ok(r?[0].parse::<f64>()?)).collect()
@@ -130,12 +142,13 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut last_pred = Vec::new();
     for &t in &threads {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
-        let mut best = f64::INFINITY;
+        let (mut best, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
         for _ in 0..repeat {
-            let t0 = Instant::now();
+            let (t0, c0) = (Instant::now(), cpu_seconds());
             let model = pool.install(|| params.fit(&x, &y, 0))?;
             let secs = t0.elapsed().as_secs_f64();
             best = best.min(secs);
+            best_cpu = best_cpu.min(cpu_seconds() - c0);
             last_pred = model.predict(&x)?;
         }
         let rmse = (last_pred.iter().zip(&y).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / y.len() as f64).sqrt();
@@ -148,7 +161,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             None => String::new(),
         };
         println!(
-            "{{\"impl\": \"slipsense\", \"threads\": {t}, \"seconds\": {best:.4}, \"ms_per_tree\": {:.4}, \"rows\": {}, \"inputs\": {}, \"trees\": {trees}, \"train_rmse\": {rmse:.6e}{check}}}",
+            "{{\"impl\": \"slipsense\", \"threads\": {t}, \"seconds\": {best:.4}, \"cpu_seconds\": {best_cpu:.4}, \"ms_per_tree\": {:.4}, \"rows\": {}, \"inputs\": {}, \"trees\": {trees}, \"train_rmse\": {rmse:.6e}{check}}}",
             1e3 * best / trees as f64,
             x.n_rows(),
             x.n_cols()

@@ -380,8 +380,10 @@ pub(crate) struct Workspace<E: Packed = Wide> {
     /// Two buffers of `n_features * n_in` entries; input `f` at `f * n_in ..`.
     bufs: [Vec<E>; 2],
     n_in: usize,
+    /// Per row, whether it goes left in the split being made (`Packed::ROW_LIMIT` slots for
+    /// [`Narrow`], else one per row; as for `wz`).
     goes_left: Vec<u8>,
-    /// `w_i z_i` per row.
+    /// `w_i z_i` per row, then zeros up to `goes_left.len()`.
     wz: Vec<f64>,
     /// `w_i` per row (0 = not in this tree's sample).
     w: Vec<f64>,
@@ -400,12 +402,13 @@ pub(crate) struct Workspace<E: Packed = Wide> {
 impl<E: Packed> Workspace<E> {
     pub(crate) fn new(pre: &Presorted<E>) -> Workspace<E> {
         let n = pre.n_rows;
+        // Narrow: a slot for every 16-bit row (576 KB), so the SIMD passes index by row unchecked.
+        let slots = if E::ROW_LIMIT <= 1 << 16 { n.max(E::ROW_LIMIT) } else { n };
         Workspace {
             bufs: [vec![E::default(); n * pre.n_features], vec![E::default(); n * pre.n_features]],
             n_in: 0,
-            // Narrow: every 16-bit row has a slot, so SIMD code indexes it unchecked.
-            goes_left: vec![0; if E::ROW_LIMIT <= 1 << 16 { n.max(E::ROW_LIMIT) } else { n }],
-            wz: vec![0.0; n],
+            goes_left: vec![0; slots],
+            wz: vec![0.0; slots],
             w: vec![0.0; n],
             full_unit: false,
             all_features: (0..pre.n_features).collect(),
@@ -417,7 +420,7 @@ impl<E: Packed> Workspace<E> {
 
     /// Response `z` for the next tree: all rows, weight 1.
     pub(crate) fn set_full(&mut self, z: &[f64]) {
-        self.wz.copy_from_slice(z);
+        self.wz[..z.len()].copy_from_slice(z);
         self.w.iter_mut().for_each(|w| *w = 1.0);
         self.n_in = self.w.len();
         self.full_unit = true;
@@ -563,8 +566,17 @@ fn proxy4_bounds<'a, E: Packed>(
 /// inputs per SSE2 register (every x86_64 CPU has SSE2). The same IEEE operations in the same
 /// order (no fused multiply-add), so the result is bit-identical to the portable pass.
 #[cfg(target_arch = "x86_64")]
-fn pass_proxy4_unit_sse2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], total: Sums, lo: usize) -> [f64; 4] {
+fn pass_proxy4_unit_sse2<E: Packed, const CLAMP: bool>(
+    lanes: [&[E]; 4],
+    wz: &[f64],
+    inv: &[f64],
+    total: Sums,
+    lo: usize,
+) -> [f64; 4] {
     use std::arch::x86_64::*;
+    if !CLAMP && wz.len() < E::ROW_LIMIT {
+        return pass_proxy4_unit_sse2::<E, true>(lanes, wz, inv, total, lo);
+    }
     let len = total.n;
     let Some(([e0, e1, e2, e3], inv, hi, last)) = proxy4_bounds(lanes, wz, inv, len, lo) else { return [0.0; 4] };
     let mask = |cut: bool| -(i64::from(cut));
@@ -572,7 +584,7 @@ fn pass_proxy4_unit_sse2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], t
     // `len` (the loops stop at hi = len - lo, lo >= 1) for the four slices of length `len`, and
     // `inv` has `len + 1` entries.
     unsafe {
-        let wz_at = |e: E| *wz.get_unchecked(e.row().min(last));
+        let wz_at = |e: E| *wz.get_unchecked(if CLAMP { e.row().min(last) } else { e.row() });
         let load = |j: usize| {
             let (a, b, c, d) = (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j));
             let v01 = _mm_set_pd(wz_at(b), wz_at(a));
@@ -629,15 +641,24 @@ fn pass_proxy4_unit_sse2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], t
 /// the four ranks in one instruction instead of four.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn pass_proxy4_unit_avx2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], total: Sums, lo: usize) -> [f64; 4] {
+fn pass_proxy4_unit_avx2<E: Packed, const CLAMP: bool>(
+    lanes: [&[E]; 4],
+    wz: &[f64],
+    inv: &[f64],
+    total: Sums,
+    lo: usize,
+) -> [f64; 4] {
     use std::arch::x86_64::*;
+    if !CLAMP && wz.len() < E::ROW_LIMIT {
+        return pass_proxy4_unit_avx2::<E, true>(lanes, wz, inv, total, lo);
+    }
     let len = total.n;
     let Some(([e0, e1, e2, e3], inv, hi, last)) = proxy4_bounds(lanes, wz, inv, len, lo) else { return [0.0; 4] };
     // SAFETY: AVX2 is enabled for this function (the caller checked the CPU has it); rows are
     // clamped to `last < wz.len()`; every `j` is below `len` (the loops stop at hi = len - lo,
     // lo >= 1) for the four slices of length `len`, and `inv` has `len + 1` entries.
     unsafe {
-        let wz_at = |e: E| *wz.get_unchecked(e.row().min(last));
+        let wz_at = |e: E| *wz.get_unchecked(if CLAMP { e.row().min(last) } else { e.row() });
         let at = |j: usize| (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j));
         let values = |(a, b, c, d): (E, E, E, E)| _mm256_set_pd(wz_at(d), wz_at(c), wz_at(b), wz_at(a));
         let ranks = |(a, b, c, d): (E, E, E, E)| {
@@ -739,11 +760,16 @@ fn block_proxy<E: Packed>(
     match (m, unit) {
         #[cfg(target_arch = "x86_64")]
         (4, true) => {
-            out = if std::is_x86_feature_detected!("avx2") {
+            // A `wz` with a slot for every possible row (Narrow's workspace) needs no clamp.
+            let clamp = wz.len() < E::ROW_LIMIT;
+            let lanes = [e0, e1, e2, e3];
+            out = match (std::is_x86_feature_detected!("avx2"), clamp) {
                 // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
-                unsafe { pass_proxy4_unit_avx2([e0, e1, e2, e3], wz, inv, total, lo) }
-            } else {
-                pass_proxy4_unit_sse2([e0, e1, e2, e3], wz, inv, total, lo)
+                (true, true) => unsafe { pass_proxy4_unit_avx2::<E, true>(lanes, wz, inv, total, lo) },
+                // SAFETY: as above.
+                (true, false) => unsafe { pass_proxy4_unit_avx2::<E, false>(lanes, wz, inv, total, lo) },
+                (false, true) => pass_proxy4_unit_sse2::<E, true>(lanes, wz, inv, total, lo),
+                (false, false) => pass_proxy4_unit_sse2::<E, false>(lanes, wz, inv, total, lo),
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -1347,19 +1373,25 @@ mod tests {
         let mut ws = Workspace::new(&pre);
         ws.set_full(&y);
         let n = x.n_rows();
-        let total = Sums { s: ws.wz.iter().sum(), w: n as f64, n };
+        assert_eq!(ws.wz.len(), Narrow::ROW_LIMIT, "a slot for every 16-bit row");
+        let total = Sums { s: ws.wz[..n].iter().sum(), w: n as f64, n };
         let seg = Seg { a: 0, b: n, buf: 2 };
         let lanes = [0, 1, 2, 3].map(|f| ws.entries(&pre, f, seg));
         for lo in [1, 2, 10, 128] {
             let want = pass_proxy::<Narrow, 4, true>(lanes, &ws.wz, &ws.w, &pre.inv, total, lo);
             // (at lo = 128 only two positions remain, where the 9-level inputs have no cut)
             assert!(lo == 128 || want.iter().all(|q| *q > 0.0), "lo {lo}: {want:?}");
-            let sse2 = pass_proxy4_unit_sse2(lanes, &ws.wz, &pre.inv, total, lo);
+            let sse2 = pass_proxy4_unit_sse2::<_, true>(lanes, &ws.wz, &pre.inv, total, lo);
             assert_eq!(sse2.map(f64::to_bits), want.map(f64::to_bits), "sse2, lo {lo}");
+            let sse2 = pass_proxy4_unit_sse2::<_, false>(lanes, &ws.wz, &pre.inv, total, lo);
+            assert_eq!(sse2.map(f64::to_bits), want.map(f64::to_bits), "sse2 unclamped, lo {lo}");
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU has AVX2.
-                let avx2 = unsafe { pass_proxy4_unit_avx2(lanes, &ws.wz, &pre.inv, total, lo) };
+                let avx2 = unsafe { pass_proxy4_unit_avx2::<_, true>(lanes, &ws.wz, &pre.inv, total, lo) };
                 assert_eq!(avx2.map(f64::to_bits), want.map(f64::to_bits), "avx2, lo {lo}");
+                // SAFETY: the CPU has AVX2.
+                let avx2 = unsafe { pass_proxy4_unit_avx2::<_, false>(lanes, &ws.wz, &pre.inv, total, lo) };
+                assert_eq!(avx2.map(f64::to_bits), want.map(f64::to_bits), "avx2 unclamped, lo {lo}");
             }
         }
     }
