@@ -21,7 +21,8 @@ leaf, learning rate 0.1, no subsampling.
 
 With --pred (slipsense's training predictions) it also prints each model's max |difference|
 from slipsense's training predictions, as a check that all three fit the same model.
-One JSON line per (implementation, thread count).
+One JSON line per (implementation, thread count): the least wall time ("seconds") and the least
+CPU time of the process, all threads ("cpu_seconds"), over --repeat fits.
 """
 import argparse
 import json
@@ -47,8 +48,8 @@ def main():
     ours = pd.read_csv(a.pred)["pred"].to_numpy() if a.pred else None
     threads = [int(t) for t in a.threads.split(",")]
 
-    def report(name, t, secs, pred):
-        rec = {"impl": name, "threads": t, "seconds": round(secs, 4),
+    def report(name, t, secs, cpu, pred):
+        rec = {"impl": name, "threads": t, "seconds": round(secs, 4), "cpu_seconds": round(cpu, 4),
                "ms_per_tree": round(1e3 * secs / a.trees, 4), "rows": x.shape[0],
                "inputs": x.shape[1], "trees": a.trees,
                "train_rmse": float(np.sqrt(np.mean((pred - y) ** 2)))}
@@ -61,35 +62,37 @@ def main():
     if not a.skip_sklearn:
         from sklearn.ensemble import GradientBoostingRegressor
         for t in threads:
-            best, pred = np.inf, None
+            best, cpu, pred = np.inf, np.inf, None
             for _ in range(a.repeat):
                 m = GradientBoostingRegressor(
                     n_estimators=a.trees, max_leaf_nodes=4, max_depth=None, min_samples_leaf=10,
                     learning_rate=0.1, subsample=1.0, loss="squared_error", random_state=0)
                 with threadpool_limits(limits=t):
-                    t0 = time.perf_counter()
+                    t0, c0 = time.perf_counter(), time.process_time()
                     m.fit(x, y)
                     best = min(best, time.perf_counter() - t0)
+                    cpu = min(cpu, time.process_time() - c0)
                 pred = m.predict(x)
-            report("sklearn", t, best, pred)
+            report("sklearn", t, best, cpu, pred)
 
     import lightgbm as lgb
     modes = [("lightgbm", dict(max_bin=255)),
              ("lightgbm_exact", dict(max_bin=x.shape[0] + 1, min_data_in_bin=1))]
     for name, bins in modes:
         for t in threads:
-            best, pred = np.inf, None
+            best, cpu, pred = np.inf, np.inf, None
             for _ in range(a.repeat):
                 m = lgb.LGBMRegressor(
                     n_estimators=a.trees, num_leaves=4, max_depth=-1, min_child_samples=10,
                     learning_rate=0.1, min_child_weight=0.0, min_split_gain=0.0, reg_lambda=0.0,
                     reg_alpha=0.0, subsample=1.0, colsample_bytree=1.0, n_jobs=t,
                     force_col_wise=True, verbose=-1, **bins)
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 m.fit(x, y)
                 best = min(best, time.perf_counter() - t0)
+                cpu = min(cpu, time.process_time() - c0)
                 pred = m.predict(x)
-            report(name, t, best, pred)
+            report(name, t, best, cpu, pred)
 
 
 if __name__ == "__main__":
