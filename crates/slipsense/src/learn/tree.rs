@@ -24,7 +24,7 @@
 //! totals, in sorted order: exactly the running sums of gbm's `CNodeSearch::IncorporateObs`.
 //!
 //! That pass evaluates the division-free proxy `q = sL^2/wL + sR^2/wR` (reciprocals from a
-//! table), four inputs in lockstep, branch-free (on x86_64 two inputs per SSE2 register, the same
+//! table), four inputs in lockstep (eight, as two groups of four, with AVX2), branch-free (on x86_64 two inputs per SSE2 register, the same
 //! IEEE operations in the same order, so bit-identical to the portable pass). Since
 //! `gain = q - (sL + sR)^2/(wL + wR)` and `sL + sR` is the node total up to rounding, only cuts
 //! whose proxy is within `tol = 64 eps (Q + |S| A + n eps A^2)` of the largest proxy `Q` (`S`,
@@ -37,12 +37,12 @@
 //!   ([`Wide`]): the arrays a tree streams through are half as large.
 //! - The presorted order is the root's segment for every tree without bagging (it is never
 //!   copied); the two buffers are allocated once per fit, as are the per-input proxy arrays.
-//! - Splitting a node and searching its two children is one step, four inputs at a time: a
+//! - Splitting a node and searching its two children is one step, eight inputs at a time: a
 //!   block is partitioned and, while its rows are in cache, scanned for both children. A gbm
 //!   tree of 3 splits therefore costs three passes over its rows per input (root search;
 //!   partition + children's search; the chosen child's partition + its children's search),
 //!   and the last split costs nothing (only the split input's array is needed for the leaves).
-//! - Inputs are spread over rayon's pool for large nodes, one contiguous group of 4-blocks per
+//! - Inputs are spread over rayon's pool for large nodes, one contiguous group of 8-blocks per
 //!   thread, so a tree level is one fork-join; below 40 000 entries (node rows x inputs) a
 //!   node runs on one thread, where spreading would cost more than it saves. Every input's proxy
 //!   is computed by the same operations whatever the grouping and the reduction runs in input
@@ -277,8 +277,9 @@ impl Packed for Narrow {
         if goes_left.len() >= Self::ROW_LIMIT
             && std::is_x86_feature_detected!("avx2")
             && std::is_x86_feature_detected!("bmi2")
+            && std::is_x86_feature_detected!("popcnt")
         {
-            // SAFETY: the CPU has AVX2 and BMI2; `goes_left` covers every 16-bit row.
+            // SAFETY: the CPU has AVX2, BMI2 and POPCNT; `goes_left` covers every 16-bit row.
             unsafe { part_into_narrow_avx2(src, dst, goes_left, n_left) };
             return;
         }
@@ -635,62 +636,84 @@ fn pass_proxy4_unit_sse2<E: Packed, const CLAMP: bool>(
     }
 }
 
-/// [`pass_proxy4_unit_sse2`] with the four inputs in one AVX2 register, chosen at run time
-/// where the CPU has AVX2: the same IEEE operations per lane in the same order (no fused
-/// multiply-add), so the same bits, with half the arithmetic instructions; the cut test compares
-/// the four ranks in one instruction instead of four.
+/// [`pass_proxy4_unit_sse2`] with each four inputs in one AVX2 register, for `G` groups of
+/// four inputs scanned in lockstep (`G = 2`: two independent chains of running sums, which
+/// hides their add latency, and one load of the `inv` pair per step for eight inputs), chosen
+/// at run time where the CPU has AVX2: the same IEEE operations per lane in the same order (no
+/// fused multiply-add), so the same bits, with half the arithmetic instructions; the cut test
+/// compares four ranks in one instruction instead of four.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn pass_proxy4_unit_avx2<E: Packed, const CLAMP: bool>(
-    lanes: [&[E]; 4],
+fn pass_proxy4_unit_avx2<E: Packed, const G: usize, const CLAMP: bool>(
+    lanes: [[&[E]; 4]; G],
     wz: &[f64],
     inv: &[f64],
     total: Sums,
     lo: usize,
-) -> [f64; 4] {
+) -> [[f64; 4]; G] {
     use std::arch::x86_64::*;
     if !CLAMP && wz.len() < E::ROW_LIMIT {
-        return pass_proxy4_unit_avx2::<E, true>(lanes, wz, inv, total, lo);
+        return pass_proxy4_unit_avx2::<E, G, true>(lanes, wz, inv, total, lo);
     }
     let len = total.n;
-    let Some(([e0, e1, e2, e3], inv, hi, last)) = proxy4_bounds(lanes, wz, inv, len, lo) else { return [0.0; 4] };
+    let mut groups = [[&[][..]; 4]; G];
+    let (mut inv_len, mut hi, mut last) = (&[][..], 0, 0);
+    for (g, l) in groups.iter_mut().zip(lanes) {
+        let Some((es, i, h, z)) = proxy4_bounds(l, wz, inv, len, lo) else { return [[0.0; 4]; G] };
+        (*g, inv_len, hi, last) = (es, i, h, z);
+    }
+    let inv = inv_len;
     // SAFETY: AVX2 is enabled for this function (the caller checked the CPU has it); rows are
-    // clamped to `last < wz.len()`; every `j` is below `len` (the loops stop at hi = len - lo,
-    // lo >= 1) for the four slices of length `len`, and `inv` has `len + 1` entries.
+    // clamped to `last < wz.len()` (unclamped: below `E::ROW_LIMIT <= wz.len()`); every `j` is
+    // below `len` (the loops stop at hi = len - lo, lo >= 1) for the `4 G` slices of length
+    // `len`, and `inv` has `len + 1` entries.
     unsafe {
         let wz_at = |e: E| *wz.get_unchecked(if CLAMP { e.row().min(last) } else { e.row() });
-        let at = |j: usize| (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j));
+        let at = |g: usize, j: usize| {
+            let [e0, e1, e2, e3] = groups[g];
+            (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j))
+        };
         let values = |(a, b, c, d): (E, E, E, E)| _mm256_set_pd(wz_at(d), wz_at(c), wz_at(b), wz_at(a));
         let ranks = |(a, b, c, d): (E, E, E, E)| {
             // ranks are below 2^31 (at most MAX_ROWS), so the i32 view keeps them distinct
             _mm_set_epi32(d.rank() as i32, c.rank() as i32, b.rank() as i32, a.rank() as i32)
         };
-        let mut sl = _mm256_setzero_pd();
-        let mut sr = _mm256_set1_pd(total.s);
-        let mut best = _mm256_setzero_pd();
+        let mut sl = [_mm256_setzero_pd(); G];
+        let mut sr = [_mm256_set1_pd(total.s); G];
+        let mut best = [_mm256_setzero_pd(); G];
         for j in 0..lo {
-            let v = values(at(j));
-            sl = _mm256_add_pd(sl, v);
-            sr = _mm256_sub_pd(sr, v);
+            for g in 0..G {
+                let v = values(at(g, j));
+                sl[g] = _mm256_add_pd(sl[g], v);
+                sr[g] = _mm256_sub_pd(sr[g], v);
+            }
         }
-        let mut prev = ranks(at(lo - 1));
+        let mut prev = [_mm_setzero_si128(); G];
+        for (g, p) in prev.iter_mut().enumerate() {
+            *p = ranks(at(g, lo - 1));
+        }
         for j in lo..hi + 1 {
             let il = _mm256_broadcast_sd(inv.get_unchecked(j));
             let ir = _mm256_broadcast_sd(inv.get_unchecked(len - j));
-            let e = at(j);
-            let v = values(e);
-            let r = ranks(e);
-            // all ones where the rank repeats: not a cut
-            let same = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_cmpeq_epi32(r, prev)));
-            prev = r;
-            let q = _mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(sl, sl), il), _mm256_mul_pd(_mm256_mul_pd(sr, sr), ir));
-            // Not a cut: proxy +0.0, as in the portable pass; max(best, q) = best > q ? best : q.
-            best = _mm256_max_pd(best, _mm256_andnot_pd(same, q));
-            sl = _mm256_add_pd(sl, v);
-            sr = _mm256_sub_pd(sr, v);
+            for g in 0..G {
+                let e = at(g, j);
+                let v = values(e);
+                let r = ranks(e);
+                // all ones where the rank repeats: not a cut
+                let same = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_cmpeq_epi32(r, prev[g])));
+                prev[g] = r;
+                let (l, rr) = (sl[g], sr[g]);
+                let q = _mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(l, l), il), _mm256_mul_pd(_mm256_mul_pd(rr, rr), ir));
+                // Not a cut: proxy +0.0, as in the portable pass; max(best, q) = best > q ? best : q.
+                best[g] = _mm256_max_pd(best[g], _mm256_andnot_pd(same, q));
+                sl[g] = _mm256_add_pd(l, v);
+                sr[g] = _mm256_sub_pd(rr, v);
+            }
         }
-        let mut out = [0.0f64; 4];
-        _mm256_storeu_pd(out.as_mut_ptr(), best);
+        let mut out = [[0.0f64; 4]; G];
+        for (o, b) in out.iter_mut().zip(best) {
+            _mm256_storeu_pd(o.as_mut_ptr(), b);
+        }
         out
     }
 }
@@ -742,10 +765,46 @@ fn pass_exact<E: Packed, const UNIT: bool>(
     best
 }
 
-/// The largest proxies of up to four inputs' entries `lanes[..m]` (each a node's segment), by
-/// [`pass_proxy`]; `m` in `1..=4`, lanes past `m` are ignored and give 0.
+/// The largest proxies of up to eight inputs' entries `lanes[..m]` (each a node's segment), by
+/// [`pass_proxy`]; `m` in `1..=8`, lanes past `m` are ignored and give 0. A full block of
+/// eight with unit weights runs as two lockstep groups of four where the CPU has AVX2.
 #[allow(clippy::too_many_arguments)]
 fn block_proxy<E: Packed>(
+    lanes: [&[E]; 8],
+    m: usize,
+    unit: bool,
+    wz: &[f64],
+    w: &[f64],
+    inv: &[f64],
+    total: Sums,
+    lo: usize,
+) -> [f64; 8] {
+    let [a, b, c, d, e, f, g, h] = lanes;
+    let mut out = [0.0; 8];
+    #[cfg(target_arch = "x86_64")]
+    if unit && m == 8 && std::is_x86_feature_detected!("avx2") {
+        let groups = [[a, b, c, d], [e, f, g, h]];
+        let q = if wz.len() < E::ROW_LIMIT {
+            // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
+            unsafe { pass_proxy4_unit_avx2::<E, 2, true>(groups, wz, inv, total, lo) }
+        } else {
+            // SAFETY: as above.
+            unsafe { pass_proxy4_unit_avx2::<E, 2, false>(groups, wz, inv, total, lo) }
+        };
+        out[..4].copy_from_slice(&q[0]);
+        out[4..].copy_from_slice(&q[1]);
+        return out;
+    }
+    out[..4].copy_from_slice(&block_proxy4([a, b, c, d], m.min(4), unit, wz, w, inv, total, lo));
+    if m > 4 {
+        out[4..].copy_from_slice(&block_proxy4([e, f, g, h], m - 4, unit, wz, w, inv, total, lo));
+    }
+    out
+}
+
+/// [`block_proxy`] for up to four inputs (`m` in `1..=4`).
+#[allow(clippy::too_many_arguments)]
+fn block_proxy4<E: Packed>(
     lanes: [&[E]; 4],
     m: usize,
     unit: bool,
@@ -765,9 +824,9 @@ fn block_proxy<E: Packed>(
             let lanes = [e0, e1, e2, e3];
             out = match (std::is_x86_feature_detected!("avx2"), clamp) {
                 // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
-                (true, true) => unsafe { pass_proxy4_unit_avx2::<E, true>(lanes, wz, inv, total, lo) },
+                (true, true) => unsafe { pass_proxy4_unit_avx2::<E, 1, true>([lanes], wz, inv, total, lo)[0] },
                 // SAFETY: as above.
-                (true, false) => unsafe { pass_proxy4_unit_avx2::<E, false>(lanes, wz, inv, total, lo) },
+                (true, false) => unsafe { pass_proxy4_unit_avx2::<E, 1, false>([lanes], wz, inv, total, lo)[0] },
                 (false, true) => pass_proxy4_unit_sse2::<E, true>(lanes, wz, inv, total, lo),
                 (false, false) => pass_proxy4_unit_sse2::<E, false>(lanes, wz, inv, total, lo),
             }
@@ -786,6 +845,9 @@ fn block_proxy<E: Packed>(
     out
 }
 
+/// Inputs searched (and partitioned) together: [`block_proxy`]'s width.
+const BLOCK: usize = 8;
+
 /// Whether a node of `len` rows can be split at all with `>= lo` rows per child.
 fn splittable(len: usize, lo: usize) -> bool {
     len >= 2 * lo
@@ -793,7 +855,7 @@ fn splittable(len: usize, lo: usize) -> bool {
 
 /// The best split of segment `seg` over `features` (searched in that order), exactly as gbm's
 /// `CNodeSearch` chooses it: the largest gain `> 0`, ties to the first input, then the first cut.
-/// The proxy pass ([`pass_proxy`], four inputs in lockstep) runs here; [`choose_split`] does
+/// The proxy pass ([`block_proxy`], eight inputs at a time) runs here; [`choose_split`] does
 /// the rest.
 #[allow(clippy::too_many_arguments)]
 fn best_split<E: Packed>(
@@ -813,19 +875,20 @@ fn best_split<E: Packed>(
     let (wz, w, inv, unit) = (&ws.wz[..], &ws.w[..], &pre.inv[..], ws.full_unit);
     let block = |fs: &[usize], out: &mut [f64]| {
         let e = |k: usize| fs.get(k).map_or(&[][..], |&f| ws.entries(pre, f, seg));
-        let q = block_proxy([e(0), e(1), e(2), e(3)], fs.len(), unit, wz, w, inv, total, lo);
+        let lanes = [e(0), e(1), e(2), e(3), e(4), e(5), e(6), e(7)];
+        let q = block_proxy(lanes, fs.len(), unit, wz, w, inv, total, lo);
         out.copy_from_slice(&q[..fs.len()]);
     };
     qs.clear();
     qs.resize(features.len(), 0.0);
     if parallel {
-        // One contiguous group of whole 4-blocks per thread: few, large tasks.
-        let group = features.len().div_ceil(4 * rayon::current_num_threads()).max(1) * 4;
+        // One contiguous group of whole blocks per thread: few, large tasks.
+        let group = features.len().div_ceil(BLOCK * rayon::current_num_threads()).max(1) * BLOCK;
         features.par_chunks(group).zip(qs.par_chunks_mut(group)).for_each(|(g, q)| {
-            g.chunks(4).zip(q.chunks_mut(4)).for_each(|(fs, out)| block(fs, out));
+            g.chunks(BLOCK).zip(q.chunks_mut(BLOCK)).for_each(|(fs, out)| block(fs, out));
         });
     } else {
-        features.chunks(4).zip(qs.chunks_mut(4)).for_each(|(fs, out)| block(fs, out));
+        features.chunks(BLOCK).zip(qs.chunks_mut(BLOCK)).for_each(|(fs, out)| block(fs, out));
     }
     choose_split(pre, ws, features, seg, total, lo, qs)
 }
@@ -909,9 +972,9 @@ fn part_tail<E: Packed>(src: &[E], dst: &mut [E], goes_left: &[u8], mut l: usize
 /// go through [`part_tail`].
 ///
 /// # Safety
-/// The CPU must have AVX2 and BMI2, and `goes_left.len() >= Narrow::ROW_LIMIT`.
+/// The CPU must have AVX2, BMI2 and POPCNT, and `goes_left.len() >= Narrow::ROW_LIMIT`.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,bmi2")]
+#[target_feature(enable = "avx2,bmi2,popcnt")]
 unsafe fn part_into_narrow_avx2(src: &[Narrow], dst: &mut [Narrow], goes_left: &[u8], n_left: usize) {
     use std::arch::x86_64::*;
     let n = src.len();
@@ -936,7 +999,7 @@ unsafe fn part_into_narrow_avx2(src: &[Narrow], dst: &mut [Narrow], goes_left: &
         let mut m = 0u32;
         for k in 0..8 {
             let row = (*sp.add(j + k) & 0xffff) as usize;
-            m |= u32::from(*gl.add(row) != 0) << k;
+            m |= u32::from(*gl.add(row) & 1) << k; // marks are 0 or 1
         }
         let cl = m.count_ones() as usize;
         let cr = 8 - cl;
@@ -1000,12 +1063,12 @@ fn partition<E: Packed>(
     let split_l = lo.is_some_and(|lo| splittable(n_left, lo));
     let split_r = lo.is_some_and(|lo| splittable(b - mid, lo));
     // Inputs f0.. (one per n_in-long piece of `chunk`), their proxy maxima into `ql`, `qr`;
-    // four inputs at a time, each block searched right after it is partitioned.
+    // `BLOCK` inputs at a time, each block searched right after it is partitioned.
     let group_task = |f0: usize, chunk: &mut [E], ql: &mut [f64], qr: &mut [f64]| {
-        let blocks = chunk.chunks_mut(4 * n_in).zip(ql.chunks_mut(4).zip(qr.chunks_mut(4)));
+        let blocks = chunk.chunks_mut(BLOCK * n_in).zip(ql.chunks_mut(BLOCK).zip(qr.chunks_mut(BLOCK)));
         for (kb, (block, (ql, qr))) in blocks.enumerate() {
             for (k, d) in block.chunks_mut(n_in).enumerate() {
-                let f = f0 + 4 * kb + k;
+                let f = f0 + BLOCK * kb + k;
                 let s = &src[f * stride + a..f * stride + b];
                 let d = &mut d[a..b];
                 if f == f_split {
@@ -1023,14 +1086,15 @@ fn partition<E: Packed>(
                     continue;
                 }
                 let lane = |k: usize| if k < m { &block[k * n_in + x..k * n_in + y] } else { &[][..] };
-                let q = block_proxy([lane(0), lane(1), lane(2), lane(3)], m, unit, wz, w, inv, t, lo);
+                let lanes = [lane(0), lane(1), lane(2), lane(3), lane(4), lane(5), lane(6), lane(7)];
+                let q = block_proxy(lanes, m, unit, wz, w, inv, t, lo);
                 out.copy_from_slice(&q[..m]);
             }
         }
     };
     if parallel {
-        // One contiguous group of whole 4-blocks of inputs per thread: few, large tasks.
-        let group = p.div_ceil(rayon::current_num_threads()).div_ceil(4).max(1) * 4;
+        // One contiguous group of whole blocks of inputs per thread: few, large tasks.
+        let group = p.div_ceil(rayon::current_num_threads()).div_ceil(BLOCK).max(1) * BLOCK;
         dst[..p * n_in]
             .par_chunks_mut(group * n_in)
             .zip(q_left.par_chunks_mut(group))
@@ -1387,11 +1451,22 @@ mod tests {
             assert_eq!(sse2.map(f64::to_bits), want.map(f64::to_bits), "sse2 unclamped, lo {lo}");
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU has AVX2.
-                let avx2 = unsafe { pass_proxy4_unit_avx2::<_, true>(lanes, &ws.wz, &pre.inv, total, lo) };
+                let avx2 = unsafe { pass_proxy4_unit_avx2::<_, 1, true>([lanes], &ws.wz, &pre.inv, total, lo)[0] };
                 assert_eq!(avx2.map(f64::to_bits), want.map(f64::to_bits), "avx2, lo {lo}");
                 // SAFETY: the CPU has AVX2.
-                let avx2 = unsafe { pass_proxy4_unit_avx2::<_, false>(lanes, &ws.wz, &pre.inv, total, lo) };
+                let avx2 = unsafe { pass_proxy4_unit_avx2::<_, 1, false>([lanes], &ws.wz, &pre.inv, total, lo)[0] };
                 assert_eq!(avx2.map(f64::to_bits), want.map(f64::to_bits), "avx2 unclamped, lo {lo}");
+                // Two groups in lockstep: each its own bits (the second group reversed).
+                let rev = [lanes[3], lanes[2], lanes[1], lanes[0]];
+                // SAFETY: the CPU has AVX2.
+                let two = unsafe { pass_proxy4_unit_avx2::<_, 2, false>([lanes, rev], &ws.wz, &pre.inv, total, lo) };
+                assert_eq!(two[0].map(f64::to_bits), want.map(f64::to_bits), "avx2 x2, lo {lo}");
+                let mut back = want;
+                back.reverse();
+                assert_eq!(two[1].map(f64::to_bits), back.map(f64::to_bits), "avx2 x2 reversed, lo {lo}");
+                let all = block_proxy([lanes[0], lanes[1], lanes[2], lanes[3], rev[0], rev[1], rev[2], rev[3]], 8, true, &ws.wz, &ws.w, &pre.inv, total, lo);
+                assert_eq!(all[..4], want[..], "block of eight, lo {lo}");
+                assert_eq!(all[4..], back[..], "block of eight, lo {lo}");
             }
         }
     }
