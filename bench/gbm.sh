@@ -10,8 +10,9 @@
 # x..,y file. All fit the very same rows. Threads: 1 and 2 (a rayon pool on our side, n_jobs for
 # LightGBM; sklearn's GBM is single-threaded, so its two runs show the machine's noise). Our
 # fit's predictions are checked against bench/ref/gbm_ds4_4295_pred_before.csv (the GBM before
-# issue 8) when the rows and tree count are that file's. Prints one JSON line per run, the load
-# average before and after, and the ratios.
+# issue 8) when the rows and tree count are that file's. Prints one JSON line per run (wall and
+# CPU seconds), the load average before and after, and the ratios (wall; CPU where both have it:
+# on a loaded machine CPU time is the steadier figure at 1 thread).
 # Python: $PYTHON if set, else bench/.venv (created with numpy, pandas, scikit-learn, lightgbm).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -55,12 +56,17 @@ echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
 t = {(r["impl"], r["threads"]): r["seconds"] for r in rows}
+c = {(r["impl"], r["threads"]): r.get("cpu_seconds") for r in rows}
 for th in (1, 2):
     ours = t.get(("slipsense", th))
     for other in ("sklearn", "lightgbm", "lightgbm_exact"):
         if ours and (other, th) in t:
+            cpu = ""
+            if c.get(("slipsense", th)) and c.get((other, th)):
+                cpu = (f"; CPU {c[(other, th)] / c[('slipsense', th)]:.2f}x "
+                       f"({c[(other, th)]:.2f} s vs {c[('slipsense', th)]:.2f} s)")
             print(f"threads={th}: {other} / slipsense = {t[(other, th)] / ours:.2f}x "
-                  f"({t[(other, th)]:.2f} s vs {ours:.2f} s)")
+                  f"({t[(other, th)]:.2f} s vs {ours:.2f} s wall{cpu})")
 if ("slipsense", 1) in t and ("slipsense", 2) in t:
-    print(f"slipsense 1 thread / 2 threads = {t[('slipsense', 1)] / t[('slipsense', 2)]:.2f}x")
+    print(f"slipsense 1 thread / 2 threads = {t[('slipsense', 1)] / t[('slipsense', 2)]:.2f}x (wall)")
 PYEOF

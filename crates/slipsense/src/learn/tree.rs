@@ -1464,7 +1464,16 @@ mod tests {
                 let mut back = want;
                 back.reverse();
                 assert_eq!(two[1].map(f64::to_bits), back.map(f64::to_bits), "avx2 x2 reversed, lo {lo}");
-                let all = block_proxy([lanes[0], lanes[1], lanes[2], lanes[3], rev[0], rev[1], rev[2], rev[3]], 8, true, &ws.wz, &ws.w, &pre.inv, total, lo);
+                let all = block_proxy(
+                    [lanes[0], lanes[1], lanes[2], lanes[3], rev[0], rev[1], rev[2], rev[3]],
+                    8,
+                    true,
+                    &ws.wz,
+                    &ws.w,
+                    &pre.inv,
+                    total,
+                    lo,
+                );
                 assert_eq!(all[..4], want[..], "block of eight, lo {lo}");
                 assert_eq!(all[4..], back[..], "block of eight, lo {lo}");
             }
@@ -1491,7 +1500,8 @@ mod tests {
                 // A row listed twice counts on its side twice, as the tree never does; n_left
                 // counts what the scalar partition sees.
                 let n_left = rows.iter().filter(|&&r| marks[r as usize] != 0).count();
-                let src: Vec<Narrow> = rows.iter().enumerate().map(|(k, &r)| Narrow::new(r, k as u32 & 0xffff)).collect();
+                let src: Vec<Narrow> =
+                    rows.iter().enumerate().map(|(k, &r)| Narrow::new(r, k as u32 & 0xffff)).collect();
                 let mut want = vec![Narrow::default(); n + 3];
                 let mut got = vec![Narrow::default(); n + 3];
                 part_into(&src, &mut want, &marks, n_left);
