@@ -765,20 +765,23 @@ fn pass_exact<E: Packed, const UNIT: bool>(
     best
 }
 
+/// What a proxy pass over one node reads besides the entries: unit weights or not, `w z` and
+/// `w` per row, the reciprocal table, the node's totals and the least rows per child.
+#[derive(Clone, Copy)]
+struct PassIn<'a> {
+    unit: bool,
+    wz: &'a [f64],
+    w: &'a [f64],
+    inv: &'a [f64],
+    total: Sums,
+    lo: usize,
+}
+
 /// The largest proxies of up to eight inputs' entries `lanes[..m]` (each a node's segment), by
 /// [`pass_proxy`]; `m` in `1..=8`, lanes past `m` are ignored and give 0. A full block of
 /// eight with unit weights runs as two lockstep groups of four where the CPU has AVX2.
-#[allow(clippy::too_many_arguments)]
-fn block_proxy<E: Packed>(
-    lanes: [&[E]; 8],
-    m: usize,
-    unit: bool,
-    wz: &[f64],
-    w: &[f64],
-    inv: &[f64],
-    total: Sums,
-    lo: usize,
-) -> [f64; 8] {
+fn block_proxy<E: Packed>(lanes: [&[E]; 8], m: usize, pass: PassIn) -> [f64; 8] {
+    let PassIn { unit, wz, inv, total, lo, .. } = pass;
     let [a, b, c, d, e, f, g, h] = lanes;
     let mut out = [0.0; 8];
     #[cfg(target_arch = "x86_64")]
@@ -795,25 +798,16 @@ fn block_proxy<E: Packed>(
         out[4..].copy_from_slice(&q[1]);
         return out;
     }
-    out[..4].copy_from_slice(&block_proxy4([a, b, c, d], m.min(4), unit, wz, w, inv, total, lo));
+    out[..4].copy_from_slice(&block_proxy4([a, b, c, d], m.min(4), pass));
     if m > 4 {
-        out[4..].copy_from_slice(&block_proxy4([e, f, g, h], m - 4, unit, wz, w, inv, total, lo));
+        out[4..].copy_from_slice(&block_proxy4([e, f, g, h], m - 4, pass));
     }
     out
 }
 
 /// [`block_proxy`] for up to four inputs (`m` in `1..=4`).
-#[allow(clippy::too_many_arguments)]
-fn block_proxy4<E: Packed>(
-    lanes: [&[E]; 4],
-    m: usize,
-    unit: bool,
-    wz: &[f64],
-    w: &[f64],
-    inv: &[f64],
-    total: Sums,
-    lo: usize,
-) -> [f64; 4] {
+fn block_proxy4<E: Packed>(lanes: [&[E]; 4], m: usize, pass: PassIn) -> [f64; 4] {
+    let PassIn { unit, wz, w, inv, total, lo } = pass;
     let [e0, e1, e2, e3] = lanes;
     let mut out = [0.0; 4];
     match (m, unit) {
@@ -876,7 +870,7 @@ fn best_split<E: Packed>(
     let block = |fs: &[usize], out: &mut [f64]| {
         let e = |k: usize| fs.get(k).map_or(&[][..], |&f| ws.entries(pre, f, seg));
         let lanes = [e(0), e(1), e(2), e(3), e(4), e(5), e(6), e(7)];
-        let q = block_proxy(lanes, fs.len(), unit, wz, w, inv, total, lo);
+        let q = block_proxy(lanes, fs.len(), PassIn { unit, wz, w, inv, total, lo });
         out.copy_from_slice(&q[..fs.len()]);
     };
     qs.clear();
@@ -1087,7 +1081,7 @@ fn partition<E: Packed>(
                 }
                 let lane = |k: usize| if k < m { &block[k * n_in + x..k * n_in + y] } else { &[][..] };
                 let lanes = [lane(0), lane(1), lane(2), lane(3), lane(4), lane(5), lane(6), lane(7)];
-                let q = block_proxy(lanes, m, unit, wz, w, inv, t, lo);
+                let q = block_proxy(lanes, m, PassIn { unit, wz, w, inv, total: t, lo });
                 out.copy_from_slice(&q[..m]);
             }
         }
@@ -1464,16 +1458,9 @@ mod tests {
                 let mut back = want;
                 back.reverse();
                 assert_eq!(two[1].map(f64::to_bits), back.map(f64::to_bits), "avx2 x2 reversed, lo {lo}");
-                let all = block_proxy(
-                    [lanes[0], lanes[1], lanes[2], lanes[3], rev[0], rev[1], rev[2], rev[3]],
-                    8,
-                    true,
-                    &ws.wz,
-                    &ws.w,
-                    &pre.inv,
-                    total,
-                    lo,
-                );
+                let eight = [lanes[0], lanes[1], lanes[2], lanes[3], rev[0], rev[1], rev[2], rev[3]];
+                let pass = PassIn { unit: true, wz: &ws.wz, w: &ws.w, inv: &pre.inv, total, lo };
+                let all = block_proxy(eight, 8, pass);
                 assert_eq!(all[..4], want[..], "block of eight, lo {lo}");
                 assert_eq!(all[4..], back[..], "block of eight, lo {lo}");
             }
