@@ -34,7 +34,9 @@
 //!
 //! # How the work is laid out
 //! - Entries are packed in 4 bytes (16-bit row and rank, [`Narrow`]) up to 65536 rows, else in 8
-//!   ([`Wide`]): the arrays a tree streams through are half as large.
+//!   ([`Wide`]): the arrays a tree streams through are half as large. With [`Narrow`] the per-row
+//!   arrays have a slot for every 16-bit row, so the x86_64 passes index them unchecked, and
+//!   the partition moves eight entries per step (AVX2 + BMI2, same output as the scalar one).
 //! - The presorted order is the root's segment for every tree without bagging (it is never
 //!   copied); the two buffers are allocated once per fit, as are the per-input proxy arrays.
 //! - Splitting a node and searching its two children is one step, eight inputs at a time: a
