@@ -24,7 +24,7 @@
 //! totals, in sorted order: exactly the running sums of gbm's `CNodeSearch::IncorporateObs`.
 //!
 //! That pass evaluates the division-free proxy `q = sL^2/wL + sR^2/wR` (reciprocals from a
-//! table), four inputs in lockstep, branch-free (on x86_64 two inputs per SSE2 register, the same
+//! table), four inputs in lockstep (eight, as two groups of four, with AVX2), branch-free (on x86_64 two inputs per SSE2 register, the same
 //! IEEE operations in the same order, so bit-identical to the portable pass). Since
 //! `gain = q - (sL + sR)^2/(wL + wR)` and `sL + sR` is the node total up to rounding, only cuts
 //! whose proxy is within `tol = 64 eps (Q + |S| A + n eps A^2)` of the largest proxy `Q` (`S`,
@@ -34,15 +34,17 @@
 //!
 //! # How the work is laid out
 //! - Entries are packed in 4 bytes (16-bit row and rank, [`Narrow`]) up to 65536 rows, else in 8
-//!   ([`Wide`]): the arrays a tree streams through are half as large.
+//!   ([`Wide`]): the arrays a tree streams through are half as large. With [`Narrow`] the per-row
+//!   arrays have a slot for every 16-bit row, so the x86_64 passes index them unchecked, and
+//!   the partition moves eight entries per step (AVX2 + BMI2, same output as the scalar one).
 //! - The presorted order is the root's segment for every tree without bagging (it is never
 //!   copied); the two buffers are allocated once per fit, as are the per-input proxy arrays.
-//! - Splitting a node and searching its two children is one step, four inputs at a time: a
+//! - Splitting a node and searching its two children is one step, eight inputs at a time: a
 //!   block is partitioned and, while its rows are in cache, scanned for both children. A gbm
 //!   tree of 3 splits therefore costs three passes over its rows per input (root search;
 //!   partition + children's search; the chosen child's partition + its children's search),
 //!   and the last split costs nothing (only the split input's array is needed for the leaves).
-//! - Inputs are spread over rayon's pool for large nodes, one contiguous group of 4-blocks per
+//! - Inputs are spread over rayon's pool for large nodes, one contiguous group of 8-blocks per
 //!   thread, so a tree level is one fork-join; below 40 000 entries (node rows x inputs) a
 //!   node runs on one thread, where spreading would cost more than it saves. Every input's proxy
 //!   is computed by the same operations whatever the grouping and the reduction runs in input
@@ -228,6 +230,15 @@ pub(crate) trait Packed: Copy + Default + Send + Sync + std::fmt::Debug + 'stati
     fn row(self) -> usize;
     /// The rank of the row's value among the input's distinct values.
     fn rank(self) -> u32;
+    /// Every [`Packed::row`] is below this, whatever the entry's bits: a per-row array at least
+    /// this long can be indexed by any entry without a check.
+    const ROW_LIMIT: usize;
+    /// Stable partition of `src` into `dst`: rows marked in `goes_left` first (there are
+    /// `n_left`). [`part_into`]; [`Narrow`] has a SIMD version.
+    #[inline]
+    fn part_into(src: &[Self], dst: &mut [Self], goes_left: &[u8], n_left: usize) {
+        part_into(src, dst, goes_left, n_left);
+    }
 }
 
 /// Row in the low 32 bits, rank in the high 32.
@@ -236,6 +247,7 @@ pub(crate) struct Wide(u64);
 
 impl Packed for Wide {
     const MAX_ROWS: usize = u32::MAX as usize / 2;
+    const ROW_LIMIT: usize = usize::MAX;
 
     fn new(row: u32, rank: u32) -> Wide {
         Wide(u64::from(row) | (u64::from(rank) << 32))
@@ -254,10 +266,27 @@ impl Packed for Wide {
 
 /// Row in the low 16 bits, rank in the high 16.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[repr(transparent)] // the SIMD partition reads and writes it as u32
 pub(crate) struct Narrow(u32);
 
 impl Packed for Narrow {
     const MAX_ROWS: usize = 1 << 16;
+    const ROW_LIMIT: usize = 1 << 16;
+
+    #[inline]
+    fn part_into(src: &[Narrow], dst: &mut [Narrow], goes_left: &[u8], n_left: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if goes_left.len() >= Self::ROW_LIMIT
+            && std::is_x86_feature_detected!("avx2")
+            && std::is_x86_feature_detected!("bmi2")
+            && std::is_x86_feature_detected!("popcnt")
+        {
+            // SAFETY: the CPU has AVX2, BMI2 and POPCNT; `goes_left` covers every 16-bit row.
+            unsafe { part_into_narrow_avx2(src, dst, goes_left, n_left) };
+            return;
+        }
+        part_into(src, dst, goes_left, n_left);
+    }
 
     fn new(row: u32, rank: u32) -> Narrow {
         Narrow((row & 0xffff) | (rank << 16))
@@ -354,8 +383,10 @@ pub(crate) struct Workspace<E: Packed = Wide> {
     /// Two buffers of `n_features * n_in` entries; input `f` at `f * n_in ..`.
     bufs: [Vec<E>; 2],
     n_in: usize,
+    /// Per row, whether it goes left in the split being made (`Packed::ROW_LIMIT` slots for
+    /// [`Narrow`], else one per row; as for `wz`).
     goes_left: Vec<u8>,
-    /// `w_i z_i` per row.
+    /// `w_i z_i` per row, then zeros up to `goes_left.len()`.
     wz: Vec<f64>,
     /// `w_i` per row (0 = not in this tree's sample).
     w: Vec<f64>,
@@ -374,11 +405,13 @@ pub(crate) struct Workspace<E: Packed = Wide> {
 impl<E: Packed> Workspace<E> {
     pub(crate) fn new(pre: &Presorted<E>) -> Workspace<E> {
         let n = pre.n_rows;
+        // Narrow: a slot for every 16-bit row (576 KB), so the SIMD passes index by row unchecked.
+        let slots = if E::ROW_LIMIT <= 1 << 16 { n.max(E::ROW_LIMIT) } else { n };
         Workspace {
             bufs: [vec![E::default(); n * pre.n_features], vec![E::default(); n * pre.n_features]],
             n_in: 0,
-            goes_left: vec![0; n],
-            wz: vec![0.0; n],
+            goes_left: vec![0; slots],
+            wz: vec![0.0; slots],
             w: vec![0.0; n],
             full_unit: false,
             all_features: (0..pre.n_features).collect(),
@@ -390,7 +423,7 @@ impl<E: Packed> Workspace<E> {
 
     /// Response `z` for the next tree: all rows, weight 1.
     pub(crate) fn set_full(&mut self, z: &[f64]) {
-        self.wz.copy_from_slice(z);
+        self.wz[..z.len()].copy_from_slice(z);
         self.w.iter_mut().for_each(|w| *w = 1.0);
         self.n_in = self.w.len();
         self.full_unit = true;
@@ -536,8 +569,17 @@ fn proxy4_bounds<'a, E: Packed>(
 /// inputs per SSE2 register (every x86_64 CPU has SSE2). The same IEEE operations in the same
 /// order (no fused multiply-add), so the result is bit-identical to the portable pass.
 #[cfg(target_arch = "x86_64")]
-fn pass_proxy4_unit_sse2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], total: Sums, lo: usize) -> [f64; 4] {
+fn pass_proxy4_unit_sse2<E: Packed, const CLAMP: bool>(
+    lanes: [&[E]; 4],
+    wz: &[f64],
+    inv: &[f64],
+    total: Sums,
+    lo: usize,
+) -> [f64; 4] {
     use std::arch::x86_64::*;
+    if !CLAMP && wz.len() < E::ROW_LIMIT {
+        return pass_proxy4_unit_sse2::<E, true>(lanes, wz, inv, total, lo);
+    }
     let len = total.n;
     let Some(([e0, e1, e2, e3], inv, hi, last)) = proxy4_bounds(lanes, wz, inv, len, lo) else { return [0.0; 4] };
     let mask = |cut: bool| -(i64::from(cut));
@@ -545,7 +587,7 @@ fn pass_proxy4_unit_sse2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], t
     // `len` (the loops stop at hi = len - lo, lo >= 1) for the four slices of length `len`, and
     // `inv` has `len + 1` entries.
     unsafe {
-        let wz_at = |e: E| *wz.get_unchecked(e.row().min(last));
+        let wz_at = |e: E| *wz.get_unchecked(if CLAMP { e.row().min(last) } else { e.row() });
         let load = |j: usize| {
             let (a, b, c, d) = (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j));
             let v01 = _mm_set_pd(wz_at(b), wz_at(a));
@@ -596,53 +638,84 @@ fn pass_proxy4_unit_sse2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], t
     }
 }
 
-/// [`pass_proxy4_unit_sse2`] with the four inputs in one AVX2 register, chosen at run time
-/// where the CPU has AVX2: the same IEEE operations per lane in the same order (no fused
-/// multiply-add), so the same bits, with half the arithmetic instructions; the cut test compares
-/// the four ranks in one instruction instead of four.
+/// [`pass_proxy4_unit_sse2`] with each four inputs in one AVX2 register, for `G` groups of
+/// four inputs scanned in lockstep (`G = 2`: two independent chains of running sums, which
+/// hides their add latency, and one load of the `inv` pair per step for eight inputs), chosen
+/// at run time where the CPU has AVX2: the same IEEE operations per lane in the same order (no
+/// fused multiply-add), so the same bits, with half the arithmetic instructions; the cut test
+/// compares four ranks in one instruction instead of four.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn pass_proxy4_unit_avx2<E: Packed>(lanes: [&[E]; 4], wz: &[f64], inv: &[f64], total: Sums, lo: usize) -> [f64; 4] {
+fn pass_proxy4_unit_avx2<E: Packed, const G: usize, const CLAMP: bool>(
+    lanes: [[&[E]; 4]; G],
+    wz: &[f64],
+    inv: &[f64],
+    total: Sums,
+    lo: usize,
+) -> [[f64; 4]; G] {
     use std::arch::x86_64::*;
+    if !CLAMP && wz.len() < E::ROW_LIMIT {
+        return pass_proxy4_unit_avx2::<E, G, true>(lanes, wz, inv, total, lo);
+    }
     let len = total.n;
-    let Some(([e0, e1, e2, e3], inv, hi, last)) = proxy4_bounds(lanes, wz, inv, len, lo) else { return [0.0; 4] };
+    let mut groups = [[&[][..]; 4]; G];
+    let (mut inv_len, mut hi, mut last) = (&[][..], 0, 0);
+    for (g, l) in groups.iter_mut().zip(lanes) {
+        let Some((es, i, h, z)) = proxy4_bounds(l, wz, inv, len, lo) else { return [[0.0; 4]; G] };
+        (*g, inv_len, hi, last) = (es, i, h, z);
+    }
+    let inv = inv_len;
     // SAFETY: AVX2 is enabled for this function (the caller checked the CPU has it); rows are
-    // clamped to `last < wz.len()`; every `j` is below `len` (the loops stop at hi = len - lo,
-    // lo >= 1) for the four slices of length `len`, and `inv` has `len + 1` entries.
+    // clamped to `last < wz.len()` (unclamped: below `E::ROW_LIMIT <= wz.len()`); every `j` is
+    // below `len` (the loops stop at hi = len - lo, lo >= 1) for the `4 G` slices of length
+    // `len`, and `inv` has `len + 1` entries.
     unsafe {
-        let wz_at = |e: E| *wz.get_unchecked(e.row().min(last));
-        let at = |j: usize| (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j));
+        let wz_at = |e: E| *wz.get_unchecked(if CLAMP { e.row().min(last) } else { e.row() });
+        let at = |g: usize, j: usize| {
+            let [e0, e1, e2, e3] = groups[g];
+            (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j))
+        };
         let values = |(a, b, c, d): (E, E, E, E)| _mm256_set_pd(wz_at(d), wz_at(c), wz_at(b), wz_at(a));
         let ranks = |(a, b, c, d): (E, E, E, E)| {
             // ranks are below 2^31 (at most MAX_ROWS), so the i32 view keeps them distinct
             _mm_set_epi32(d.rank() as i32, c.rank() as i32, b.rank() as i32, a.rank() as i32)
         };
-        let mut sl = _mm256_setzero_pd();
-        let mut sr = _mm256_set1_pd(total.s);
-        let mut best = _mm256_setzero_pd();
+        let mut sl = [_mm256_setzero_pd(); G];
+        let mut sr = [_mm256_set1_pd(total.s); G];
+        let mut best = [_mm256_setzero_pd(); G];
         for j in 0..lo {
-            let v = values(at(j));
-            sl = _mm256_add_pd(sl, v);
-            sr = _mm256_sub_pd(sr, v);
+            for g in 0..G {
+                let v = values(at(g, j));
+                sl[g] = _mm256_add_pd(sl[g], v);
+                sr[g] = _mm256_sub_pd(sr[g], v);
+            }
         }
-        let mut prev = ranks(at(lo - 1));
+        let mut prev = [_mm_setzero_si128(); G];
+        for (g, p) in prev.iter_mut().enumerate() {
+            *p = ranks(at(g, lo - 1));
+        }
         for j in lo..hi + 1 {
             let il = _mm256_broadcast_sd(inv.get_unchecked(j));
             let ir = _mm256_broadcast_sd(inv.get_unchecked(len - j));
-            let e = at(j);
-            let v = values(e);
-            let r = ranks(e);
-            // all ones where the rank repeats: not a cut
-            let same = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_cmpeq_epi32(r, prev)));
-            prev = r;
-            let q = _mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(sl, sl), il), _mm256_mul_pd(_mm256_mul_pd(sr, sr), ir));
-            // Not a cut: proxy +0.0, as in the portable pass; max(best, q) = best > q ? best : q.
-            best = _mm256_max_pd(best, _mm256_andnot_pd(same, q));
-            sl = _mm256_add_pd(sl, v);
-            sr = _mm256_sub_pd(sr, v);
+            for g in 0..G {
+                let e = at(g, j);
+                let v = values(e);
+                let r = ranks(e);
+                // all ones where the rank repeats: not a cut
+                let same = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_cmpeq_epi32(r, prev[g])));
+                prev[g] = r;
+                let (l, rr) = (sl[g], sr[g]);
+                let q = _mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(l, l), il), _mm256_mul_pd(_mm256_mul_pd(rr, rr), ir));
+                // Not a cut: proxy +0.0, as in the portable pass; max(best, q) = best > q ? best : q.
+                best[g] = _mm256_max_pd(best[g], _mm256_andnot_pd(same, q));
+                sl[g] = _mm256_add_pd(l, v);
+                sr[g] = _mm256_sub_pd(rr, v);
+            }
         }
-        let mut out = [0.0f64; 4];
-        _mm256_storeu_pd(out.as_mut_ptr(), best);
+        let mut out = [[0.0f64; 4]; G];
+        for (o, b) in out.iter_mut().zip(best) {
+            _mm256_storeu_pd(o.as_mut_ptr(), b);
+        }
         out
     }
 }
@@ -694,29 +767,64 @@ fn pass_exact<E: Packed, const UNIT: bool>(
     best
 }
 
-/// The largest proxies of up to four inputs' entries `lanes[..m]` (each a node's segment), by
-/// [`pass_proxy`]; `m` in `1..=4`, lanes past `m` are ignored and give 0.
-#[allow(clippy::too_many_arguments)]
-fn block_proxy<E: Packed>(
-    lanes: [&[E]; 4],
-    m: usize,
+/// What a proxy pass over one node reads besides the entries: unit weights or not, `w z` and
+/// `w` per row, the reciprocal table, the node's totals and the least rows per child.
+#[derive(Clone, Copy)]
+struct PassIn<'a> {
     unit: bool,
-    wz: &[f64],
-    w: &[f64],
-    inv: &[f64],
+    wz: &'a [f64],
+    w: &'a [f64],
+    inv: &'a [f64],
     total: Sums,
     lo: usize,
-) -> [f64; 4] {
+}
+
+/// The largest proxies of up to eight inputs' entries `lanes[..m]` (each a node's segment), by
+/// [`pass_proxy`]; `m` in `1..=8`, lanes past `m` are ignored and give 0. A full block of
+/// eight with unit weights runs as two lockstep groups of four where the CPU has AVX2.
+fn block_proxy<E: Packed>(lanes: [&[E]; 8], m: usize, pass: PassIn) -> [f64; 8] {
+    let PassIn { unit, wz, inv, total, lo, .. } = pass;
+    let [a, b, c, d, e, f, g, h] = lanes;
+    let mut out = [0.0; 8];
+    #[cfg(target_arch = "x86_64")]
+    if unit && m == 8 && std::is_x86_feature_detected!("avx2") {
+        let groups = [[a, b, c, d], [e, f, g, h]];
+        let q = if wz.len() < E::ROW_LIMIT {
+            // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
+            unsafe { pass_proxy4_unit_avx2::<E, 2, true>(groups, wz, inv, total, lo) }
+        } else {
+            // SAFETY: as above.
+            unsafe { pass_proxy4_unit_avx2::<E, 2, false>(groups, wz, inv, total, lo) }
+        };
+        out[..4].copy_from_slice(&q[0]);
+        out[4..].copy_from_slice(&q[1]);
+        return out;
+    }
+    out[..4].copy_from_slice(&block_proxy4([a, b, c, d], m.min(4), pass));
+    if m > 4 {
+        out[4..].copy_from_slice(&block_proxy4([e, f, g, h], m - 4, pass));
+    }
+    out
+}
+
+/// [`block_proxy`] for up to four inputs (`m` in `1..=4`).
+fn block_proxy4<E: Packed>(lanes: [&[E]; 4], m: usize, pass: PassIn) -> [f64; 4] {
+    let PassIn { unit, wz, w, inv, total, lo } = pass;
     let [e0, e1, e2, e3] = lanes;
     let mut out = [0.0; 4];
     match (m, unit) {
         #[cfg(target_arch = "x86_64")]
         (4, true) => {
-            out = if std::is_x86_feature_detected!("avx2") {
+            // A `wz` with a slot for every possible row (Narrow's workspace) needs no clamp.
+            let clamp = wz.len() < E::ROW_LIMIT;
+            let lanes = [e0, e1, e2, e3];
+            out = match (std::is_x86_feature_detected!("avx2"), clamp) {
                 // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
-                unsafe { pass_proxy4_unit_avx2([e0, e1, e2, e3], wz, inv, total, lo) }
-            } else {
-                pass_proxy4_unit_sse2([e0, e1, e2, e3], wz, inv, total, lo)
+                (true, true) => unsafe { pass_proxy4_unit_avx2::<E, 1, true>([lanes], wz, inv, total, lo)[0] },
+                // SAFETY: as above.
+                (true, false) => unsafe { pass_proxy4_unit_avx2::<E, 1, false>([lanes], wz, inv, total, lo)[0] },
+                (false, true) => pass_proxy4_unit_sse2::<E, true>(lanes, wz, inv, total, lo),
+                (false, false) => pass_proxy4_unit_sse2::<E, false>(lanes, wz, inv, total, lo),
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -733,6 +841,9 @@ fn block_proxy<E: Packed>(
     out
 }
 
+/// Inputs searched (and partitioned) together: [`block_proxy`]'s width.
+const BLOCK: usize = 8;
+
 /// Whether a node of `len` rows can be split at all with `>= lo` rows per child.
 fn splittable(len: usize, lo: usize) -> bool {
     len >= 2 * lo
@@ -740,7 +851,7 @@ fn splittable(len: usize, lo: usize) -> bool {
 
 /// The best split of segment `seg` over `features` (searched in that order), exactly as gbm's
 /// `CNodeSearch` chooses it: the largest gain `> 0`, ties to the first input, then the first cut.
-/// The proxy pass ([`pass_proxy`], four inputs in lockstep) runs here; [`choose_split`] does
+/// The proxy pass ([`block_proxy`], eight inputs at a time) runs here; [`choose_split`] does
 /// the rest.
 #[allow(clippy::too_many_arguments)]
 fn best_split<E: Packed>(
@@ -760,19 +871,20 @@ fn best_split<E: Packed>(
     let (wz, w, inv, unit) = (&ws.wz[..], &ws.w[..], &pre.inv[..], ws.full_unit);
     let block = |fs: &[usize], out: &mut [f64]| {
         let e = |k: usize| fs.get(k).map_or(&[][..], |&f| ws.entries(pre, f, seg));
-        let q = block_proxy([e(0), e(1), e(2), e(3)], fs.len(), unit, wz, w, inv, total, lo);
+        let lanes = [e(0), e(1), e(2), e(3), e(4), e(5), e(6), e(7)];
+        let q = block_proxy(lanes, fs.len(), PassIn { unit, wz, w, inv, total, lo });
         out.copy_from_slice(&q[..fs.len()]);
     };
     qs.clear();
     qs.resize(features.len(), 0.0);
     if parallel {
-        // One contiguous group of whole 4-blocks per thread: few, large tasks.
-        let group = features.len().div_ceil(4 * rayon::current_num_threads()).max(1) * 4;
+        // One contiguous group of whole blocks per thread: few, large tasks.
+        let group = features.len().div_ceil(BLOCK * rayon::current_num_threads()).max(1) * BLOCK;
         features.par_chunks(group).zip(qs.par_chunks_mut(group)).for_each(|(g, q)| {
-            g.chunks(4).zip(q.chunks_mut(4)).for_each(|(fs, out)| block(fs, out));
+            g.chunks(BLOCK).zip(q.chunks_mut(BLOCK)).for_each(|(fs, out)| block(fs, out));
         });
     } else {
-        features.chunks(4).zip(qs.chunks_mut(4)).for_each(|(fs, out)| block(fs, out));
+        features.chunks(BLOCK).zip(qs.chunks_mut(BLOCK)).for_each(|(fs, out)| block(fs, out));
     }
     choose_split(pre, ws, features, seg, total, lo, qs)
 }
@@ -828,10 +940,17 @@ fn choose_split<E: Packed>(
 /// row to the next slot from `n_left` on.
 #[inline]
 fn part_into<E: Packed>(src: &[E], dst: &mut [E], goes_left: &[u8], n_left: usize) {
-    let n = src.len();
-    let dst = &mut dst[..n];
-    let mut l = 0usize;
-    let mut r = n_left;
+    part_tail(src, &mut dst[..src.len()], goes_left, 0, n_left);
+}
+
+/// [`part_into`] from the state it has after `l` left and `r - n_left` right rows; `src` and
+/// `dst` start there (the SIMD partition finishes with it).
+#[inline]
+fn part_tail<E: Packed>(src: &[E], dst: &mut [E], goes_left: &[u8], mut l: usize, mut r: usize) {
+    let n = dst.len();
+    if n == 0 {
+        return;
+    }
     for &e in src {
         let g = goes_left[e.row()] != 0;
         let at = if g { l } else { r };
@@ -839,6 +958,66 @@ fn part_into<E: Packed>(src: &[E], dst: &mut [E], goes_left: &[u8], n_left: usiz
         l += usize::from(g);
         r += usize::from(!g);
     }
+}
+
+/// [`part_into`] for 4-byte entries, eight at a time: the eight marks form a byte mask, and
+/// each side's entries are packed to the front of a register (a permutation whose indices BMI2's
+/// `pdep`/`pext` compute from the mask) and stored at once. A store of eight where fewer than
+/// eight slots remain on its side is masked, so nothing outside the side's range is written;
+/// the last `< 8` entries (and marks inconsistent with `n_left`, which the tree never makes)
+/// go through [`part_tail`].
+///
+/// # Safety
+/// The CPU must have AVX2, BMI2 and POPCNT, and `goes_left.len() >= Narrow::ROW_LIMIT`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,bmi2,popcnt")]
+unsafe fn part_into_narrow_avx2(src: &[Narrow], dst: &mut [Narrow], goes_left: &[u8], n_left: usize) {
+    use std::arch::x86_64::*;
+    let n = src.len();
+    let dst = &mut dst[..n];
+    if goes_left.len() < Narrow::ROW_LIMIT || n_left > n {
+        return part_tail(src, dst, goes_left, 0, n_left.min(n));
+    }
+    let (sp, dp, gl) = (src.as_ptr() as *const u32, dst.as_mut_ptr() as *mut i32, goes_left.as_ptr());
+    let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    // The entries whose bit is set in `m`, in order, at the front.
+    let compress = |v: __m256i, m: u32| {
+        let spread = _pdep_u64(u64::from(m), 0x0101_0101_0101_0101) * 0xff;
+        let idx = _pext_u64(0x0706_0504_0302_0100, spread);
+        _mm256_permutevar8x32_epi32(v, _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(idx as i64)))
+    };
+    let (mut l, mut r, mut j) = (0usize, n_left, 0usize);
+    // SAFETY (loop): `j + 8 <= n` bounds the loads of `src`; a row is 16 bits, below
+    // `goes_left.len()`; a full store at `l` needs `l + 8 <= n_left <= n` (at `r`: `r + 8 <= n`),
+    // a masked one writes `cl` lanes with `l + cl <= n_left` (`cr`, `r + cr <= n`).
+    while j + 8 <= n {
+        let v = _mm256_loadu_si256(sp.add(j) as *const __m256i);
+        let mut m = 0u32;
+        for k in 0..8 {
+            let row = (*sp.add(j + k) & 0xffff) as usize;
+            m |= u32::from(*gl.add(row) & 1) << k; // marks are 0 or 1
+        }
+        let cl = m.count_ones() as usize;
+        let cr = 8 - cl;
+        if l + cl > n_left || r + cr > n {
+            break;
+        }
+        let (vl, vr) = (compress(v, m), compress(v, !m & 0xff));
+        if l + 8 <= n_left {
+            _mm256_storeu_si256(dp.add(l) as *mut __m256i, vl);
+        } else {
+            _mm256_maskstore_epi32(dp.add(l), _mm256_cmpgt_epi32(_mm256_set1_epi32(cl as i32), lanes), vl);
+        }
+        if r + 8 <= n {
+            _mm256_storeu_si256(dp.add(r) as *mut __m256i, vr);
+        } else {
+            _mm256_maskstore_epi32(dp.add(r), _mm256_cmpgt_epi32(_mm256_set1_epi32(cr as i32), lanes), vr);
+        }
+        l += cl;
+        r += cr;
+        j += 8;
+    }
+    part_tail(&src[j..], dst, goes_left, l, r);
 }
 
 /// Split segment `seg` at `split`: every input's rows move, stably partitioned, to the other
@@ -880,18 +1059,18 @@ fn partition<E: Packed>(
     let split_l = lo.is_some_and(|lo| splittable(n_left, lo));
     let split_r = lo.is_some_and(|lo| splittable(b - mid, lo));
     // Inputs f0.. (one per n_in-long piece of `chunk`), their proxy maxima into `ql`, `qr`;
-    // four inputs at a time, each block searched right after it is partitioned.
+    // `BLOCK` inputs at a time, each block searched right after it is partitioned.
     let group_task = |f0: usize, chunk: &mut [E], ql: &mut [f64], qr: &mut [f64]| {
-        let blocks = chunk.chunks_mut(4 * n_in).zip(ql.chunks_mut(4).zip(qr.chunks_mut(4)));
+        let blocks = chunk.chunks_mut(BLOCK * n_in).zip(ql.chunks_mut(BLOCK).zip(qr.chunks_mut(BLOCK)));
         for (kb, (block, (ql, qr))) in blocks.enumerate() {
             for (k, d) in block.chunks_mut(n_in).enumerate() {
-                let f = f0 + 4 * kb + k;
+                let f = f0 + BLOCK * kb + k;
                 let s = &src[f * stride + a..f * stride + b];
                 let d = &mut d[a..b];
                 if f == f_split {
                     d.copy_from_slice(s);
                 } else {
-                    part_into(s, d, goes_left, n_left);
+                    E::part_into(s, d, goes_left, n_left);
                 }
             }
             let Some(lo) = lo else { continue };
@@ -903,14 +1082,15 @@ fn partition<E: Packed>(
                     continue;
                 }
                 let lane = |k: usize| if k < m { &block[k * n_in + x..k * n_in + y] } else { &[][..] };
-                let q = block_proxy([lane(0), lane(1), lane(2), lane(3)], m, unit, wz, w, inv, t, lo);
+                let lanes = [lane(0), lane(1), lane(2), lane(3), lane(4), lane(5), lane(6), lane(7)];
+                let q = block_proxy(lanes, m, PassIn { unit, wz, w, inv, total: t, lo });
                 out.copy_from_slice(&q[..m]);
             }
         }
     };
     if parallel {
-        // One contiguous group of whole 4-blocks of inputs per thread: few, large tasks.
-        let group = p.div_ceil(rayon::current_num_threads()).div_ceil(4).max(1) * 4;
+        // One contiguous group of whole blocks of inputs per thread: few, large tasks.
+        let group = p.div_ceil(rayon::current_num_threads()).div_ceil(BLOCK).max(1) * BLOCK;
         dst[..p * n_in]
             .par_chunks_mut(group * n_in)
             .zip(q_left.par_chunks_mut(group))
@@ -1253,19 +1433,72 @@ mod tests {
         let mut ws = Workspace::new(&pre);
         ws.set_full(&y);
         let n = x.n_rows();
-        let total = Sums { s: ws.wz.iter().sum(), w: n as f64, n };
+        assert_eq!(ws.wz.len(), Narrow::ROW_LIMIT, "a slot for every 16-bit row");
+        let total = Sums { s: ws.wz[..n].iter().sum(), w: n as f64, n };
         let seg = Seg { a: 0, b: n, buf: 2 };
         let lanes = [0, 1, 2, 3].map(|f| ws.entries(&pre, f, seg));
         for lo in [1, 2, 10, 128] {
             let want = pass_proxy::<Narrow, 4, true>(lanes, &ws.wz, &ws.w, &pre.inv, total, lo);
             // (at lo = 128 only two positions remain, where the 9-level inputs have no cut)
             assert!(lo == 128 || want.iter().all(|q| *q > 0.0), "lo {lo}: {want:?}");
-            let sse2 = pass_proxy4_unit_sse2(lanes, &ws.wz, &pre.inv, total, lo);
+            let sse2 = pass_proxy4_unit_sse2::<_, true>(lanes, &ws.wz, &pre.inv, total, lo);
             assert_eq!(sse2.map(f64::to_bits), want.map(f64::to_bits), "sse2, lo {lo}");
+            let sse2 = pass_proxy4_unit_sse2::<_, false>(lanes, &ws.wz, &pre.inv, total, lo);
+            assert_eq!(sse2.map(f64::to_bits), want.map(f64::to_bits), "sse2 unclamped, lo {lo}");
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU has AVX2.
-                let avx2 = unsafe { pass_proxy4_unit_avx2(lanes, &ws.wz, &pre.inv, total, lo) };
+                let avx2 = unsafe { pass_proxy4_unit_avx2::<_, 1, true>([lanes], &ws.wz, &pre.inv, total, lo)[0] };
                 assert_eq!(avx2.map(f64::to_bits), want.map(f64::to_bits), "avx2, lo {lo}");
+                // SAFETY: the CPU has AVX2.
+                let avx2 = unsafe { pass_proxy4_unit_avx2::<_, 1, false>([lanes], &ws.wz, &pre.inv, total, lo)[0] };
+                assert_eq!(avx2.map(f64::to_bits), want.map(f64::to_bits), "avx2 unclamped, lo {lo}");
+                // Two groups in lockstep: each its own bits (the second group reversed).
+                let rev = [lanes[3], lanes[2], lanes[1], lanes[0]];
+                // SAFETY: the CPU has AVX2.
+                let two = unsafe { pass_proxy4_unit_avx2::<_, 2, false>([lanes, rev], &ws.wz, &pre.inv, total, lo) };
+                assert_eq!(two[0].map(f64::to_bits), want.map(f64::to_bits), "avx2 x2, lo {lo}");
+                let mut back = want;
+                back.reverse();
+                assert_eq!(two[1].map(f64::to_bits), back.map(f64::to_bits), "avx2 x2 reversed, lo {lo}");
+                let eight = [lanes[0], lanes[1], lanes[2], lanes[3], rev[0], rev[1], rev[2], rev[3]];
+                let pass = PassIn { unit: true, wz: &ws.wz, w: &ws.w, inv: &pre.inv, total, lo };
+                let all = block_proxy(eight, 8, pass);
+                assert_eq!(all[..4], want[..], "block of eight, lo {lo}");
+                assert_eq!(all[4..], back[..], "block of eight, lo {lo}");
+            }
+        }
+    }
+
+    /// The SIMD partition of 4-byte entries writes exactly what the scalar one does, for every
+    /// length around the 8-entry steps and splits from all-left to all-right.
+    #[test]
+    fn narrow_partition_equals_the_scalar_one() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut marks = vec![0u8; Narrow::ROW_LIMIT];
+        for n in (0..40).chain([100, 257, 1553]) {
+            for trial in 0..6 {
+                // Rows: a random subset of 0..65536 in random order (a node's rows in one input's order).
+                let rows: Vec<u32> = (0..n).map(|_| rng.gen_range(0..1u32 << 16)).collect();
+                let p_left = [0.0, 1.0, 0.5, 0.1, 0.9, 0.3][trial];
+                for &r in &rows {
+                    marks[r as usize] = 0;
+                }
+                for &r in &rows {
+                    marks[r as usize] |= u8::from(rng.gen::<f64>() < p_left);
+                }
+                // A row listed twice counts on its side twice, as the tree never does; n_left
+                // counts what the scalar partition sees.
+                let n_left = rows.iter().filter(|&&r| marks[r as usize] != 0).count();
+                let src: Vec<Narrow> =
+                    rows.iter().enumerate().map(|(k, &r)| Narrow::new(r, k as u32 & 0xffff)).collect();
+                let mut want = vec![Narrow::default(); n + 3];
+                let mut got = vec![Narrow::default(); n + 3];
+                part_into(&src, &mut want, &marks, n_left);
+                <Narrow as Packed>::part_into(&src, &mut got, &marks, n_left);
+                assert_eq!(got, want, "n {n}, trial {trial}");
+                // Marks that disagree with n_left stay inside the destination.
+                <Narrow as Packed>::part_into(&src, &mut got, &marks, n_left / 2);
+                assert!(got[n..].iter().all(|e| *e == Narrow::default()));
             }
         }
     }
