@@ -20,10 +20,17 @@ fn csv_with(dir: &Path, name: &str, body: &str) -> std::path::PathBuf {
     p
 }
 
+/// `n` rows; `ax_g` and `az_g` wrap below the ±20 000 g limit (row 150 000: ax 10 000, az 17 080).
 fn good_rows(n: usize) -> String {
     (0..n)
         .map(|i| {
-            format!("{},{},0.5,{},{}\n", i as f64 * 1e-4, i, 80.0 + i as f64, if i % 10 == 0 { "0.01" } else { "" })
+            format!(
+                "{},{},0.5,{},{}\n",
+                i as f64 * 1e-4,
+                i % 20_000,
+                80.0 + (i % 19_000) as f64,
+                if i % 10 == 0 { "0.01" } else { "" }
+            )
         })
         .collect()
 }
@@ -90,9 +97,9 @@ fn csv_errors_are_found_in_any_parallel_chunk() {
     // error must still name its own line and sample.
     let dir = tempfile::tempdir().unwrap();
     let mut body = format!("{HEADER}{}", good_rows(200_000));
-    let needle = format!("\n{},{},0.5,", 150_000f64 * 1e-4, 150_000);
+    let needle = format!("\n{},{},0.5,", 150_000f64 * 1e-4, 150_000 % 20_000);
     let at = body.find(&needle).unwrap();
-    body.replace_range(at + needle.len()..at + needle.len() + 1, "in"); // "8" -> "in": 150080 -> in50080
+    body.replace_range(at + needle.len()..at + needle.len() + 1, "in"); // "1" -> "in": 17080 -> in7080
     let e = read(&csv_with(dir.path(), "big.csv", &body)).unwrap_err();
     assert!(e.to_string().contains("line 150002, column az_g"), "{e}");
     let body =

@@ -130,7 +130,7 @@ impl Recording {
 
 /// Every value finite and within `±limit` g, in one pass.
 fn check_accel(path: &Path, channel: &str, v: &[f64], limit: f64) -> Result<(), RecordingError> {
-    let Some(index) = v.iter().position(|x| !x.is_finite() || x.abs() > limit) else { return Ok(()) };
+    let Some(index) = first_where(v, |x| !x.is_finite() || x.abs() > limit) else { return Ok(()) };
     if !v[index].is_finite() {
         return Err(RecordingError::NonFinite { path: path.to_path_buf(), channel: channel.to_string(), index });
     }
@@ -143,8 +143,32 @@ fn check_accel(path: &Path, channel: &str, v: &[f64], limit: f64) -> Result<(), 
     })
 }
 
+/// Chunk length of the validation scans: a chunk is judged without early exit, so the test
+/// vectorises, and only a chunk that fails is searched for the index. Validation runs on every
+/// sample a reader returns.
+const CHUNK: usize = 256;
+
+/// The first index `i` with `bad(v[i])`.
+fn first_where(v: &[f64], bad: impl Fn(f64) -> bool) -> Option<usize> {
+    v.chunks(CHUNK).enumerate().find_map(|(k, c)| {
+        c.iter().fold(false, |acc, &x| acc | bad(x)).then(|| k * CHUNK + c.iter().position(|&x| bad(x)).unwrap_or(0))
+    })
+}
+
+/// The first index `i >= 1` with `v[i] <= v[i - 1]` (time not increasing).
+fn first_step_down(v: &[f64]) -> Option<usize> {
+    let (prev, cur) = (v.get(..v.len().saturating_sub(1))?, v.get(1..)?);
+    prev.chunks(CHUNK).zip(cur.chunks(CHUNK)).enumerate().find_map(|(k, (p, c))| {
+        let down = |(a, b): (&f64, &f64)| b <= a;
+        p.iter()
+            .zip(c)
+            .fold(false, |acc, pc| acc | down(pc))
+            .then(|| k * CHUNK + 1 + p.iter().zip(c).position(down).unwrap_or(0))
+    })
+}
+
 fn check_finite(path: &Path, channel: &str, v: &[f64]) -> Result<(), RecordingError> {
-    match v.iter().position(|x| !x.is_finite()) {
+    match first_where(v, |x| !x.is_finite()) {
         Some(index) => Err(RecordingError::NonFinite { path: path.to_path_buf(), channel: channel.to_string(), index }),
         None => Ok(()),
     }
@@ -152,18 +176,16 @@ fn check_finite(path: &Path, channel: &str, v: &[f64]) -> Result<(), RecordingEr
 
 fn check_time(path: &Path, channel: &str, t: &[f64]) -> Result<(), RecordingError> {
     check_finite(path, channel, t)?;
-    for (i, w) in t.windows(2).enumerate() {
-        if w[1] <= w[0] {
-            return Err(RecordingError::TimeNotIncreasing {
-                path: path.to_path_buf(),
-                channel: channel.to_string(),
-                index: i + 1,
-                prev: w[0],
-                next: w[1],
-            });
-        }
+    match first_step_down(t) {
+        Some(i) => Err(RecordingError::TimeNotIncreasing {
+            path: path.to_path_buf(),
+            channel: channel.to_string(),
+            index: i,
+            prev: t[i - 1],
+            next: t[i],
+        }),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 fn check_series(path: &Path, channel: &str, s: &Series) -> Result<(), RecordingError> {
@@ -183,4 +205,32 @@ fn check_series(path: &Path, channel: &str, s: &Series) -> Result<(), RecordingE
     }
     check_time(path, &format!("{channel} (time)"), &s.t_s)?;
     check_finite(path, channel, &s.values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chunked_scans_find_the_first_index_as_a_plain_scan_does() {
+        for n in [0usize, 1, 2, 255, 256, 257, 600] {
+            let base: Vec<f64> = (0..n).map(|i| i as f64).collect();
+            assert_eq!(first_where(&base, |x| !x.is_finite()), None);
+            assert_eq!(first_step_down(&base), None);
+            for at in [0, 1, 254, 255, 256, 257, 511, 599].into_iter().filter(|&i| i < n) {
+                let mut v = base.clone();
+                v[at] = f64::NAN;
+                assert_eq!(first_where(&v, |x| !x.is_finite()), Some(at), "n {n} at {at}");
+                v[at] = -1.0;
+                let want = v.windows(2).position(|w| w[1] <= w[0]).map(|i| i + 1);
+                assert_eq!(first_step_down(&v), want, "n {n} at {at}");
+                // A second fault later: the first is reported.
+                if at + 300 < n {
+                    v[at + 300] = f64::INFINITY;
+                    v[at] = f64::NAN;
+                    assert_eq!(first_where(&v, |x| !x.is_finite()), Some(at));
+                }
+            }
+        }
+    }
 }
