@@ -11,7 +11,6 @@ use clap::Args;
 use slipsense::campaign;
 use slipsense::eval::protocol::Protocol;
 use slipsense::learn::model::{Estimator, Hyperparameters, RegressorKind};
-use slipsense::learn::spread::SpreadParams;
 use slipsense::learn::Stop;
 use slipsense::pipeline;
 use slipsense::recording::Format;
@@ -220,16 +219,14 @@ pub fn train(a: TrainArgs) -> Result<String> {
     let hyper = hyperparameters(a.model, &a.set)?;
     let set = SampleSet::read(&a.samples)?;
     eline!("seed {}", a.seed);
-    let rows: Vec<usize> = (0..set.rows.len()).collect();
     let start = Instant::now();
     let pb = fit_bar(&format!("{} {}", a.model.name(), a.inputs.name()));
     let progress = |done: u64, total: u64| {
         pb.set_length(total);
         pb.set_position(done);
     };
-    let mut est = Estimator::fit_with_progress(&set, &rows, &hyper, a.inputs, a.seed, &progress)?;
+    let est = pipeline::train(&set, &hyper, a.inputs, a.seed, &progress)?;
     pb.finish_and_clear();
-    est.fit_spread(&set, &rows, &SpreadParams::default())?;
     if est.report.stop == Stop::MaxSteps {
         eline!(
             "slipsense: warning: {} did not converge in {} steps (criterion {:?}); its weights are kept",
@@ -243,7 +240,7 @@ pub fn train(a: TrainArgs) -> Result<String> {
         "{} on {} ({} rows), {:?} after {} steps in {:.1} s, seed {}, written to {}",
         a.model.name(),
         a.inputs.name(),
-        rows.len(),
+        set.rows.len(),
         est.report.stop,
         est.report.steps,
         start.elapsed().as_secs_f64(),

@@ -6,6 +6,7 @@
 //!   `manifest.toml`.
 //! - [`read_and_process`] / [`preprocess`]: recordings read and pre-processed in parallel with one
 //!   [`PreprocessConfig`], into one [`SampleSet`] that records it.
+//! - [`train`]: one fit on every row of a sample set, with its spread model.
 //! - [`convert`]: recordings read and written back as their canonical channels (a file, or a
 //!   Parquet dataset by run).
 //! - [`run_jobs`] / [`evaluate`]: protocol fits in parallel, results in job order.
@@ -27,7 +28,8 @@ use crate::analysis::{self, AnalysisError};
 use crate::campaign::{self, Input, Summary};
 use crate::eval::protocol::{self, Job, JobResult, Protocol};
 use crate::eval::EvalError;
-use crate::learn::model::{Hyperparameters, RegressorKind};
+use crate::learn::model::{Estimator, Hyperparameters, RegressorKind};
+use crate::learn::spread::SpreadParams;
 use crate::learn::{NoProgress, Progress};
 use crate::recording::convert::{ConvertTarget, ConvertedRun, Dataset};
 use crate::recording::{self, ChannelMap, Format, Manifest, RunInfo};
@@ -351,6 +353,23 @@ pub fn preprocess(
     }
     campaign::write_samples(out, &set, features.then_some(&feats))?;
     Ok(summary)
+}
+
+/// `slipsense train`: fit `hyperparameters` on every row of `samples` reading `inputs` with
+/// `seed`, reporting to `progress`, then the spread model on the same rows (its defaults). The
+/// caller saves the model ([`Estimator::save`]) and warns when it stopped at its step limit.
+pub fn train(
+    samples: &SampleSet,
+    hyperparameters: &Hyperparameters,
+    inputs: InputSet,
+    seed: u64,
+    progress: &dyn Progress,
+) -> Result<Estimator, PipelineError> {
+    let rows: Vec<usize> = (0..samples.rows.len()).collect();
+    let learn = |e: crate::learn::LearnError| PipelineError::Area(e.into());
+    let mut est = Estimator::fit_with_progress(samples, &rows, hyperparameters, inputs, seed, progress).map_err(learn)?;
+    est.fit_spread(samples, &rows, &SpreadParams::default()).map_err(learn)?;
+    Ok(est)
 }
 
 /// What [`convert`] wrote: one entry per recording, in input order.
