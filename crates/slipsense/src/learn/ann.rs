@@ -958,6 +958,9 @@ fn train(
         updates += 1;
         if updates.is_multiple_of(256) {
             progress.update(updates as u64, p.stepmax as u64);
+            if progress.cancelled() {
+                return Err(LearnError::Cancelled { steps: updates });
+            }
         }
         if !(crit.is_finite() && err.is_finite()) {
             return Err(LearnError::Diverged { what: "ANN gradient", step: updates });

@@ -290,6 +290,10 @@ fn boost<E: Packed>(
         if trees.len() % 64 == 0 || trees.len() == p.trees {
             progress.update(trees.len() as u64, p.trees as u64);
         }
+        // Every tree: 64 trees of a large set can take longer than the 100 ms a cancel may wait.
+        if progress.cancelled() {
+            return Err(LearnError::Cancelled { steps: trees.len() });
+        }
     }
     Ok((init, trees, f))
 }

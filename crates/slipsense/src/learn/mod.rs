@@ -110,6 +110,13 @@ pub fn check_training(x: &Matrix, y: &[f64]) -> Result<(), LearnError> {
 pub trait Progress: Sync {
     /// `done` of at most `total` steps are finished.
     fn update(&self, done: u64, total: u64);
+
+    /// Whether the caller wants the fit stopped (e.g. Ctrl-C in Python): the ANN, GBM and RF
+    /// fits ask where they report progress, at least every 100 ms of work, and stop with
+    /// [`LearnError::Cancelled`]. The SVR fit cannot stop inside libsvm.
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 impl<F: Fn(u64, u64) + Sync> Progress for F {
@@ -357,6 +364,12 @@ pub enum LearnError {
     TooFewRows {
         /// What needs more rows.
         what: String,
+    },
+    /// The fit was stopped because its [`Progress::cancelled`] said so.
+    #[error("fit cancelled after {steps} steps")]
+    Cancelled {
+        /// Steps done before it stopped (Rprop steps, trees).
+        steps: usize,
     },
     /// The SVR solver (libsvm) refused the settings or failed.
     #[error("SVR solver failed: {0}")]

@@ -266,6 +266,11 @@ impl Fit for ValidRfParams {
             .map_init(
                 || Workspace::new(&pre),
                 |ws, t| {
+                    // Before each tree: a cancelled fit stops within one tree's work per thread.
+                    if progress.cancelled() {
+                        let steps = grown_count.load(std::sync::atomic::Ordering::Relaxed) as usize;
+                        return Err(LearnError::Cancelled { steps });
+                    }
                     let mut rng = ChaCha8Rng::seed_from_u64(seed);
                     rng.set_stream(t as u64);
                     let mut mult = vec![0u32; n];
@@ -276,10 +281,10 @@ impl Fit for ValidRfParams {
                     let tree = tree::grow_fifo(&pre, ws, mtry, nodesize, max_nodes, &mut rng);
                     let done = grown_count.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                     progress.update(done, self.0.trees as u64);
-                    (tree, mult)
+                    Ok((tree, mult))
                 },
             )
-            .collect();
+            .collect::<Result<_, LearnError>>()?;
         // Out-of-bag MSE, accumulated in tree order.
         let mut oob_sum = vec![0.0; n];
         let mut oob_k = vec![0usize; n];
