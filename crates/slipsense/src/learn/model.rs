@@ -152,6 +152,70 @@ pub fn input_matrix(samples: &SampleSet, rows: &[usize], inputs: InputSet) -> Re
     Matrix::new(data, rows.len(), p)
 }
 
+/// The regressor part of an [`Estimator`] on any matrix of inputs (e.g. scikit-learn's `X`): the
+/// input and target scaling the regressor's kind asks for, and the fit, exactly as
+/// [`Estimator::fit`] does them on a sample set's rows.
+#[derive(Debug, Clone)]
+pub struct ScaledFit {
+    /// Min-max scaling of the inputs (ANN, SVR), fitted on the training inputs.
+    pub scaler: Option<MinMaxScaler>,
+    /// Scaling of the target (ANN), fitted on the training targets.
+    pub target_scaler: Option<TargetScaler>,
+    /// The fitted regressor.
+    pub fitted: Fitted,
+}
+
+impl ScaledFit {
+    /// Scale `raw` and `y` as the kind of `hyperparameters` asks, and fit them with `seed`.
+    pub fn fit(
+        raw: &Matrix,
+        y: &[f64],
+        hyperparameters: &Hyperparameters,
+        seed: u64,
+        progress: &dyn Progress,
+    ) -> Result<ScaledFit, LearnError> {
+        let (scaler, x) = if hyperparameters.kind().scales_inputs() {
+            let scaler = MinMaxScaler::fit(raw)?;
+            let x = scaler.transform(raw)?;
+            (Some(scaler), x)
+        } else {
+            (None, raw.clone())
+        };
+        let target_scaler = if hyperparameters.kind().scales_target() { Some(TargetScaler::fit(y)?) } else { None };
+        let fitted = match &target_scaler {
+            Some(t) => hyperparameters.fit(&x, &t.scale(y), seed, progress)?,
+            None => hyperparameters.fit(&x, y, seed, progress)?,
+        };
+        Ok(ScaledFit { scaler, target_scaler, fitted })
+    }
+
+    /// Predict from unscaled inputs, as [`Estimator::predict_raw`].
+    pub fn predict(&self, raw: &Matrix) -> Result<Vec<f64>, LearnError> {
+        predict_scaled(self.scaler.as_ref(), self.target_scaler.as_ref(), &self.fitted, raw)
+    }
+}
+
+/// The scalers (if any) and the regressor applied to unscaled inputs; the first non-finite
+/// prediction is an error naming its row.
+fn predict_scaled(
+    scaler: Option<&MinMaxScaler>,
+    target_scaler: Option<&TargetScaler>,
+    fitted: &Fitted,
+    raw: &Matrix,
+) -> Result<Vec<f64>, LearnError> {
+    let mut pred = match scaler {
+        Some(s) => fitted.predict(&s.transform(raw)?)?,
+        None => fitted.predict(raw)?,
+    };
+    if let Some(t) = target_scaler {
+        t.unscale(&mut pred);
+    }
+    if let Some((row, &value)) = pred.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(LearnError::NonFinitePrediction { row, value });
+    }
+    Ok(pred)
+}
+
 impl Estimator {
     /// Fit `hyperparameters` on `rows` of `samples` reading `inputs`, with `seed`.
     pub fn fit(
@@ -178,18 +242,7 @@ impl Estimator {
         }
         let y = slip_targets(samples, rows)?;
         let raw = input_matrix(samples, rows, inputs)?;
-        let (scaler, x) = if hyperparameters.kind().scales_inputs() {
-            let scaler = MinMaxScaler::fit(&raw)?;
-            let x = scaler.transform(&raw)?;
-            (Some(scaler), x)
-        } else {
-            (None, raw)
-        };
-        let target_scaler = if hyperparameters.kind().scales_target() { Some(TargetScaler::fit(&y)?) } else { None };
-        let fitted = match &target_scaler {
-            Some(t) => hyperparameters.fit(&x, &t.scale(&y), seed, progress)?,
-            None => hyperparameters.fit(&x, &y, seed, progress)?,
-        };
+        let ScaledFit { scaler, target_scaler, fitted } = ScaledFit::fit(&raw, &y, hyperparameters, seed, progress)?;
         let n = y.len() as f64;
         let mut runs: Vec<String> = rows.iter().filter_map(|&i| samples.rows.get(i).map(|s| s.run.clone())).collect();
         runs.sort();
@@ -358,17 +411,7 @@ impl Estimator {
     /// non-finite prediction is an error naming its row of `raw`
     /// ([`LearnError::NonFinitePrediction`]), so that NaN or inf is never written.
     pub fn predict_raw(&self, raw: &Matrix) -> Result<Vec<f64>, LearnError> {
-        let mut pred = match &self.scaler {
-            Some(s) => self.fitted.predict(&s.transform(raw)?)?,
-            None => self.fitted.predict(raw)?,
-        };
-        if let Some(t) = &self.target_scaler {
-            t.unscale(&mut pred);
-        }
-        if let Some((row, &value)) = pred.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(LearnError::NonFinitePrediction { row, value });
-        }
-        Ok(pred)
+        predict_scaled(self.scaler.as_ref(), self.target_scaler.as_ref(), &self.fitted, raw)
     }
 
     /// Save as JSON, atomically.
