@@ -732,6 +732,21 @@ impl PyMatrixFit {
     fn report(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         json_to_py(py, self.fit.fitted.report())
     }
+
+    /// The scalers, the fitted regressor and the column count as JSON (for pickling).
+    fn to_json(&self) -> PyResult<String> {
+        let f = &self.fit;
+        serde_json::to_string(&(&f.scaler, &f.target_scaler, &f.fitted, self.n_cols))
+            .map_err(|e| Error::new_err(e.to_string()))
+    }
+
+    /// The inverse of `to_json`.
+    #[staticmethod]
+    fn from_json(json: &str) -> PyResult<PyMatrixFit> {
+        let (scaler, target_scaler, fitted, n_cols) = serde_json::from_str(json)
+            .map_err(|e| ModelFileError::new_err(format!("not a slipsense matrix fit: {e}")))?;
+        Ok(PyMatrixFit { fit: ScaledFit { scaler, target_scaler, fitted }, n_cols })
+    }
 }
 
 /// Fit `model` (with `--set` style `sets`) on the rows of `x` and targets `y`.
@@ -925,6 +940,23 @@ impl PyOnline {
     }
 }
 
+/// The folds of `evaluate --protocol cv10` on these samples with `seed` (Data Set 4's rows):
+/// per fold, the training and test row indices.
+#[pyfunction]
+#[pyo3(signature = (cols, seed, config=None))]
+fn cv10_folds(cols: &Bound<'_, PyDict>, seed: u64, config: Option<&str>) -> PyResult<Vec<(Vec<usize>, Vec<usize>)>> {
+    let set = samples_from_py(cols, config)?;
+    let jobs = slipsense::eval::protocol::cv10_jobs_for(&set, seed, &[InputSet::Az]).map_err(lib_err)?;
+    let first = RegressorKind::ALL.first().copied();
+    Ok(jobs.into_iter().filter(|j| Some(j.regressor) == first).map(|j| (j.train, j.test)).collect())
+}
+
+/// NRMS, %, of predictions `y_hat` against `y` (METHOD.md's metric, as the tables report it).
+#[pyfunction]
+fn nrms(y: Vec<f64>, y_hat: Vec<f64>) -> PyResult<f64> {
+    Ok(slipsense::eval::Metrics::compute(&y, &y_hat).map_err(lib_err)?.nrms_pct)
+}
+
 /// The registry's regressor names and the input set names.
 #[pyfunction]
 fn names() -> (Vec<&'static str>, Vec<&'static str>) {
@@ -967,5 +999,7 @@ fn _slipsense(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(inspect, m)?)?;
     m.add_function(wrap_pyfunction!(convert, m)?)?;
     m.add_function(wrap_pyfunction!(names, m)?)?;
+    m.add_function(wrap_pyfunction!(cv10_folds, m)?)?;
+    m.add_function(wrap_pyfunction!(nrms, m)?)?;
     Ok(())
 }
