@@ -467,7 +467,7 @@ def evaluate(
             path, protocol, list(inputs), list(regressors), test_path, int(seed), _settings(set), os.fspath(folder), progress
         )
         name = "table2" if protocol == "table2" else protocol
-        df = pd.read_csv(folder / f"{name}.csv", float_precision="round_trip")
+        df = pd.read_csv(folder / f"{name}.csv", engine="python")  # float() per cell: exact
     df.attrs.update(written=written, fits=fits, at_limit=at_limit, warnings=warnings)
     return df
 
