@@ -21,24 +21,29 @@ use pyo3::types::PyDict;
 use slipsense::campaign;
 use slipsense::eval::protocol::Protocol;
 use slipsense::learn::model::{Estimator, Hyperparameters, RegressorKind, ScaledFit};
-use slipsense::learn::{LearnError, Matrix, Predict, Progress};
+use slipsense::learn::{LearnError as LibLearnError, Matrix, Predict, Progress};
 use slipsense::online::{Block, OnlineEstimator};
 use slipsense::pipeline::{self, PipelineError, Reporter, Stage};
 use slipsense::recording::{self, Format, Recording, Reference, Series};
 use slipsense::revolution::{Features, PreprocessConfig, RunMeta};
 use slipsense::samples::{InputSet, Sample, SampleSet, FEATURE_COLUMNS, N_ANGLES};
 
-create_exception!(_slipsense, Error, PyException, "Any slipsense failure; the message is the library's one line.");
-create_exception!(_slipsense, RecordingError, Error, "Reading, validating or writing a recording, manifest or channel map.");
-create_exception!(_slipsense, SamplesError, Error, "Reading, writing or converting samples.");
-create_exception!(_slipsense, ModelFileError, Error, "A model file that cannot be read, parsed or validated.");
-create_exception!(_slipsense, LearnError_, Error, "Fitting or applying a model (hyperparameters, shapes, data).");
-create_exception!(_slipsense, PlanError, Error, "A simulation plan that cannot be read, parsed or afforded.");
-create_exception!(_slipsense, PreprocessError, Error, "Pre-processing recordings into revolutions (or its settings).");
-create_exception!(_slipsense, EvalError, Error, "An evaluation protocol that cannot run.");
-create_exception!(_slipsense, OnlineError, Error, "The online estimator's input or state.");
-create_exception!(_slipsense, UsageError, Error, "A request that cannot be carried out as given.");
-create_exception!(_slipsense, OutputError, Error, "An output file or folder that cannot be written.");
+create_exception!(slipsense, Error, PyException, "Any slipsense failure; the message is the library's one line.");
+create_exception!(
+    slipsense,
+    RecordingError,
+    Error,
+    "Reading, validating or writing a recording, manifest or channel map."
+);
+create_exception!(slipsense, SamplesError, Error, "Reading, writing or converting samples.");
+create_exception!(slipsense, ModelFileError, Error, "A model file that cannot be read, parsed or validated.");
+create_exception!(slipsense, LearnError, Error, "Fitting or applying a model (hyperparameters, shapes, data).");
+create_exception!(slipsense, PlanError, Error, "A simulation plan that cannot be read, parsed or afforded.");
+create_exception!(slipsense, PreprocessError, Error, "Pre-processing recordings into revolutions (or its settings).");
+create_exception!(slipsense, EvalError, Error, "An evaluation protocol that cannot run.");
+create_exception!(slipsense, OnlineError, Error, "The online estimator's input or state.");
+create_exception!(slipsense, UsageError, Error, "A request that cannot be carried out as given.");
+create_exception!(slipsense, OutputError, Error, "An output file or folder that cannot be written.");
 
 /// The exception class of a library error.
 fn area_error(e: &slipsense::Error, msg: String) -> PyErr {
@@ -54,14 +59,14 @@ fn area_error(e: &slipsense::Error, msg: String) -> PyErr {
     }
 }
 
-fn learn_error(e: &LearnError, msg: String) -> PyErr {
+fn learn_error(e: &LibLearnError, msg: String) -> PyErr {
     match e {
-        LearnError::Version { .. }
-        | LearnError::BadModelFile { .. }
-        | LearnError::InvalidModel { .. }
-        | LearnError::Io { .. } => ModelFileError::new_err(msg),
-        LearnError::Preprocess(_) => PreprocessError::new_err(msg),
-        _ => LearnError_::new_err(msg),
+        LibLearnError::Version { .. }
+        | LibLearnError::BadModelFile { .. }
+        | LibLearnError::InvalidModel { .. }
+        | LibLearnError::Io { .. } => ModelFileError::new_err(msg),
+        LibLearnError::Preprocess(_) => PreprocessError::new_err(msg),
+        _ => LearnError::new_err(msg),
     }
 }
 
@@ -98,10 +103,11 @@ fn pipe_err(e: PipelineError) -> PyErr {
 /// well under the second in which Ctrl-C must stop a fit.
 const CHECK_EVERY: Duration = Duration::from_millis(50);
 
-/// The progress hook of one call: Python's signal check (Ctrl-C) and the optional
-/// `progress(done, total)` callback, run with the GIL taken briefly at most every
-/// [`CHECK_EVERY`]. The first Python exception (KeyboardInterrupt, or one the callback raised)
-/// is kept, cancels the fit, and is raised when the call returns.
+/// The progress hook of one call: the cancel flag, which the calling (main) thread sets when
+/// Python's signal check raises (Ctrl-C) while the fit runs on a worker thread ([`run`]), and
+/// the optional `progress(done, total)` callback, called with the GIL taken briefly at most
+/// every [`CHECK_EVERY`]. The first Python exception (KeyboardInterrupt, or one the callback
+/// raised) is kept, cancels the fit, and is raised when the call returns.
 struct Hook {
     callback: Option<Py<PyAny>>,
     cancelled: AtomicBool,
@@ -114,7 +120,7 @@ impl Hook {
         Hook { callback, cancelled: AtomicBool::new(false), raised: Mutex::new(None), last: Mutex::new(Instant::now()) }
     }
 
-    /// Whether [`CHECK_EVERY`] has passed since the last check (and restart the clock if so).
+    /// Whether [`CHECK_EVERY`] has passed since the last callback (and restart the clock if so).
     fn due(&self) -> bool {
         let Ok(mut last) = self.last.lock() else { return false };
         if last.elapsed() < CHECK_EVERY {
@@ -131,25 +137,8 @@ impl Hook {
         }
     }
 
-    /// Check signals and call the callback (with `done`, `total` when given).
-    fn check(&self, step: Option<(u64, u64)>) {
-        if self.cancelled.load(Ordering::Relaxed) {
-            return;
-        }
-        Python::attach(|py| {
-            if let Err(e) = py.check_signals() {
-                return self.keep(e);
-            }
-            if let (Some(cb), Some((done, total))) = (&self.callback, step) {
-                if let Err(e) = cb.call1(py, (done, total)) {
-                    self.keep(e);
-                }
-            }
-        });
-    }
-
-    /// The error to raise for a failed call: the kept Python exception if there is one (the
-    /// library then says only that the fit was cancelled), else `err`.
+    /// The kept Python exception wins over the library's error (which then only says that the
+    /// fit was cancelled).
     fn finish<T>(&self, result: Result<T, PyErr>) -> PyResult<T> {
         let kept = self.raised.lock().ok().and_then(|mut r| r.take());
         match (result, kept) {
@@ -161,16 +150,19 @@ impl Hook {
 
 impl Progress for Hook {
     fn update(&self, done: u64, total: u64) {
+        let Some(cb) = &self.callback else { return };
         // The last step always reaches the callback, so that a bar ends full.
-        if done == total || self.due() {
-            self.check(Some((done, total)));
+        if self.cancelled.load(Ordering::Relaxed) || !(done == total || self.due()) {
+            return;
         }
+        Python::attach(|py| {
+            if let Err(e) = cb.call1(py, (done, total)) {
+                self.keep(e);
+            }
+        });
     }
 
     fn cancelled(&self) -> bool {
-        if self.due() {
-            self.check(None);
-        }
         self.cancelled.load(Ordering::Relaxed)
     }
 }
@@ -212,17 +204,41 @@ impl Progress for FitOfStage<'_> {
     }
 }
 
-/// Run `f` without the GIL, with a [`Hook`] on `progress`; the hook's kept exception wins.
+/// Run `f` without the GIL on a worker thread, with a [`Hook`] on `progress`, while the calling
+/// thread checks Python's signals every [`CHECK_EVERY`] (only the main thread sees them, and a
+/// fit's progress may come from rayon's threads): Ctrl-C sets the cancel flag, which the fit
+/// polls, and is raised as KeyboardInterrupt once `f` returns.
 fn run<T: Send>(
     py: Python<'_>,
     progress: Option<Py<PyAny>>,
     f: impl FnOnce(&Hook) -> PyResult<T> + Send,
 ) -> PyResult<T> {
     let hook = Hook::new(progress);
-    let result = py.detach(|| f(&hook));
-    // A Ctrl-C that arrived after the last check still interrupts.
+    let result = py.detach(|| {
+        std::thread::scope(|s| {
+            let caller = std::thread::current();
+            let hook = &hook;
+            let worker = s.spawn(move || {
+                let r = f(hook);
+                caller.unpark();
+                r
+            });
+            while !worker.is_finished() {
+                std::thread::park_timeout(CHECK_EVERY);
+                if !worker.is_finished() && !hook.cancelled.load(Ordering::Relaxed) {
+                    Python::attach(|py| {
+                        if let Err(e) = py.check_signals() {
+                            hook.keep(e);
+                        }
+                    });
+                }
+            }
+            worker.join().unwrap_or_else(|_| Err(Error::new_err("internal error (a bug, please report it): a panic")))
+        })
+    });
     let result = hook.finish(result);
     if result.is_ok() {
+        // A Ctrl-C that arrived after the last check still interrupts.
         py.check_signals()?;
     }
     result
@@ -256,7 +272,12 @@ fn recording_to_py<'py>(py: Python<'py>, rec: Recording, warnings: Vec<String>) 
     Ok(d)
 }
 
-fn sources(channels: Option<PathBuf>, rate: Option<f64>, vx: Option<f64>, fz: Option<f64>) -> PyResult<pipeline::Sources> {
+fn sources(
+    channels: Option<PathBuf>,
+    rate: Option<f64>,
+    vx: Option<f64>,
+    fz: Option<f64>,
+) -> PyResult<pipeline::Sources> {
     let s = pipeline::Sources::load(channels.as_deref(), rate).map_err(pipe_err)?;
     Ok(pipeline::Sources { vx_kmh: vx, fz_n: fz, ..s })
 }
@@ -392,17 +413,24 @@ fn samples_from_py(cols: &Bound<'_, PyDict>, config: Option<&str>) -> PyResult<S
     let missing = |c: &str| SamplesError::new_err(format!("samples: missing column {c}"));
     let get = |c: &str| -> PyResult<Vec<f64>> {
         let v = cols.get_item(c)?.ok_or_else(|| missing(c))?;
-        v.extract::<Vec<f64>>()
-            .map_err(|_| SamplesError::new_err(format!("samples: column {c}: expected numbers")))
+        v.extract::<Vec<f64>>().map_err(|_| SamplesError::new_err(format!("samples: column {c}: expected numbers")))
     };
-    let opt = |c: &str| -> PyResult<Option<Vec<f64>>> { if cols.contains(c)? { get(c).map(Some) } else { Ok(None) } };
+    let opt = |c: &str| -> PyResult<Option<Vec<f64>>> {
+        if cols.contains(c)? {
+            get(c).map(Some)
+        } else {
+            Ok(None)
+        }
+    };
     let run: Vec<String> = cols
         .get_item("run")?
         .ok_or_else(|| missing("run"))?
         .extract()
         .map_err(|_| SamplesError::new_err("samples: column run: expected strings"))?;
     let n = run.len();
-    let bad = |row: usize, c: &str, what: String| SamplesError::new_err(format!("samples: row {}, column {c}: {what}", row + 1));
+    let bad = |row: usize, c: &str, what: String| {
+        SamplesError::new_err(format!("samples: row {}, column {c}: {what}", row + 1))
+    };
     let required = |c: &str, may_be_empty: bool| -> PyResult<Vec<f64>> {
         let v = get(c)?;
         if v.len() != n {
@@ -719,8 +747,8 @@ impl PyMatrixFit {
     fn predict<'py>(&self, py: Python<'py>, x: PyReadonlyArray2<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let m = matrix(&x)?;
         if m.n_cols() != self.n_cols {
-            return Err(LearnError_::new_err(
-                LearnError::Shape { what: "input columns", expected: self.n_cols, got: m.n_cols() }.to_string(),
+            return Err(LearnError::new_err(
+                LibLearnError::Shape { what: "input columns", expected: self.n_cols, got: m.n_cols() }.to_string(),
             ));
         }
         let pred = py.detach(|| self.fit.predict(&m)).map_err(lib_err)?;
@@ -799,7 +827,8 @@ fn simulate(
         pipeline::load_plan(plan).map_err(pipe_err)?
     };
     let format = parse_format(format)?;
-    let done = run(py, progress, |hook| pipeline::simulate(&plan, seed, format, &out, &HookReporter(hook)).map_err(pipe_err))?;
+    let done =
+        run(py, progress, |hook| pipeline::simulate(&plan, seed, format, &out, &HookReporter(hook)).map_err(pipe_err))?;
     let runs = done.manifest.runs.into_iter().map(|r| (r.file, r.dataset, r.vx_kmh, r.fz_n)).collect();
     Ok((runs, done.samples))
 }
@@ -854,7 +883,8 @@ fn reproduce(
     beyond: bool,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<(String, PathBuf)> {
-    let done = run(py, progress, |hook| pipeline::reproduce(&out, seed, beyond, &HookReporter(hook)).map_err(pipe_err))?;
+    let done =
+        run(py, progress, |hook| pipeline::reproduce(&out, seed, beyond, &HookReporter(hook)).map_err(pipe_err))?;
     Ok((done.summary.to_string(), done.report))
 }
 
@@ -970,7 +1000,7 @@ fn _slipsense(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RecordingError", py.get_type::<RecordingError>())?;
     m.add("SamplesError", py.get_type::<SamplesError>())?;
     m.add("ModelFileError", py.get_type::<ModelFileError>())?;
-    m.add("LearnError", py.get_type::<LearnError_>())?;
+    m.add("LearnError", py.get_type::<LearnError>())?;
     m.add("PlanError", py.get_type::<PlanError>())?;
     m.add("PreprocessError", py.get_type::<PreprocessError>())?;
     m.add("EvalError", py.get_type::<EvalError>())?;
