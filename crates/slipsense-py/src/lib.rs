@@ -597,7 +597,7 @@ fn read_samples<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(Bound<'py, PyD
 #[pyo3(signature = (cols, path, config=None))]
 fn write_samples(py: Python<'_>, cols: &Bound<'_, PyDict>, path: PathBuf, config: Option<&str>) -> PyResult<()> {
     let set = samples_from_py(cols, config)?;
-    let feats: Option<Vec<Features>> = set.rows.iter().map(|s| s.features.clone()).collect();
+    let feats: Option<Vec<Features>> = set.rows.iter().map(|s| s.features).collect();
     py.detach(|| campaign::write_samples(&path, &set, feats.as_ref())).map_err(lib_err)
 }
 
@@ -807,6 +807,9 @@ fn params_doc(model: &str) -> PyResult<Vec<(&'static str, &'static str, &'static
 // ---------------------------------------------------------------------------------------------
 // Commands that write folders
 
+/// One run of a manifest: file, data set, nominal speed (km/h) and load (N).
+type ManifestRow = (String, Option<u8>, Option<f64>, Option<f64>);
+
 /// Simulate a plan (`paper`, a TOML file, or TOML text with `text=True`) into `out`; the
 /// manifest's runs and the DAQ samples written.
 #[pyfunction]
@@ -819,7 +822,7 @@ fn simulate(
     format: &str,
     text: bool,
     progress: Option<Py<PyAny>>,
-) -> PyResult<(Vec<(String, Option<u8>, Option<f64>, Option<f64>)>, usize)> {
+) -> PyResult<(Vec<ManifestRow>, usize)> {
     let plan = if text {
         slipsense::sim::Plan::from_toml(plan)
             .map_err(|source| pipe_err(PipelineError::Plan { plan: "(dict)".into(), source }))?
@@ -907,7 +910,8 @@ fn convert(
     rate: Option<f64>,
 ) -> PyResult<Vec<(String, usize, Vec<String>)>> {
     let src = sources(channels, rate, None, None)?;
-    let done = py.detach(|| pipeline::convert(&inputs, &src, &out, &pipeline::Silent)).map_err(pipe_err)?;
+    let done = py.detach(|| pipeline::convert(&inputs, &src, &out, &pipeline::Silent).map_err(Box::new));
+    let done = done.map_err(|e| pipe_err(*e))?;
     Ok(done.runs.into_iter().map(|r| (r.run, r.rows, r.channels.iter().map(|c| c.to_string()).collect())).collect())
 }
 
