@@ -4,13 +4,21 @@
 use std::path::Path;
 
 use slipsense::recording::{
-    self, read_truth, write_truth, ChannelMap, Format, Manifest, Recording, RecordingError, Reference, RunInfo, Series,
-    TruthRow,
+    self, read_truth, write_truth, ChannelMap, Format, Limits, Manifest, Recording, RecordingError, Reference, RunInfo,
+    Series, TruthRow,
 };
 
 /// A recording with awkward values: full-precision doubles, negative zero, tiny and huge
 /// magnitudes, a dropout in time, and reference channels on a 10x slower clock (a subset of the
 /// DAQ times, so all three formats can hold it).
+/// Limits wide enough for the extreme values below (`f64::MAX` as an acceleration): this file
+/// tests the formats, not the physical ranges (`tests/physical_ranges.rs` in the CLI does).
+const WIDE: Limits = Limits { accel_g: f64::MAX, slip_warn: f64::MAX };
+
+fn wide_map() -> ChannelMap {
+    ChannelMap::default().with_limits(WIDE).unwrap()
+}
+
 fn sample_recording() -> Recording {
     let n = 5000;
     let mut t: Vec<f64> = (0..n).map(|i| 0.1 + i as f64 * 1e-4).collect();
@@ -70,11 +78,11 @@ fn assert_bit_equal(a: &Recording, b: &Recording) {
 fn every_format_round_trips_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
     let rec = sample_recording();
-    rec.validate().unwrap();
+    rec.validate_within(&WIDE).unwrap();
     for format in [Format::Csv, Format::Tdms, Format::Parquet] {
         let p = dir.path().join(format!("rt.{}", format.extension()));
         recording::write(&p, &rec, format).unwrap();
-        let back = recording::read(&p, &ChannelMap::default()).unwrap();
+        let back = recording::read(&p, &wide_map()).unwrap();
         assert_eq!(back.name, "rt");
         assert_bit_equal(&rec, &back);
     }
@@ -96,7 +104,7 @@ fn reference_off_the_daq_clock_needs_tdms() {
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "a failed write leaves nothing");
     let p = dir.path().join("off.tdms");
     recording::write(&p, &rec, Format::Tdms).unwrap();
-    let back = recording::read(&p, &ChannelMap::default()).unwrap();
+    let back = recording::read(&p, &wide_map()).unwrap();
     assert_bit_equal(&rec, &back);
 }
 
@@ -139,31 +147,37 @@ fn validate_names_what_is_wrong() {
     let good = sample_recording();
     let mut r = good.clone();
     r.az_g.clear();
-    assert!(matches!(r.validate(), Err(RecordingError::MissingChannel { channel, .. }) if channel == "az_g"));
+    assert!(
+        matches!(r.validate_within(&WIDE), Err(RecordingError::MissingChannel { channel, .. }) if channel == "az_g")
+    );
     // ax_g and ay_g are optional (a single-axis radial sensor), but present they must be whole.
     let mut r = good.clone();
     r.ay_g = None;
     r.ax_g = None;
-    assert!(r.validate().is_ok());
+    assert!(r.validate_within(&WIDE).is_ok());
     let mut r = good.clone();
     r.ay_g = Some(Vec::new());
     assert!(
-        matches!(r.validate(), Err(RecordingError::LengthMismatch { channel, len: 0, expected: 5000, .. }) if channel == "ay_g")
+        matches!(r.validate_within(&WIDE), Err(RecordingError::LengthMismatch { channel, len: 0, expected: 5000, .. }) if channel == "ay_g")
     );
     let mut r = good.clone();
     r.ax_g.as_mut().unwrap().pop();
     assert!(
-        matches!(r.validate(), Err(RecordingError::LengthMismatch { channel, len: 4999, expected: 5000, .. }) if channel == "ax_g")
+        matches!(r.validate_within(&WIDE), Err(RecordingError::LengthMismatch { channel, len: 4999, expected: 5000, .. }) if channel == "ax_g")
     );
     let mut r = good.clone();
     r.ay_g.as_mut().unwrap()[123] = f64::INFINITY;
-    assert!(matches!(r.validate(), Err(RecordingError::NonFinite { channel, index: 123, .. }) if channel == "ay_g"));
+    assert!(
+        matches!(r.validate_within(&WIDE), Err(RecordingError::NonFinite { channel, index: 123, .. }) if channel == "ay_g")
+    );
     let mut r = good.clone();
     r.t_s[42] = r.t_s[41];
-    assert!(matches!(r.validate(), Err(RecordingError::TimeNotIncreasing { index: 42, .. })));
+    assert!(matches!(r.validate_within(&WIDE), Err(RecordingError::TimeNotIncreasing { index: 42, .. })));
     let mut r = good.clone();
     r.reference.fx_n.as_mut().unwrap().values[3] = f64::NAN;
-    assert!(matches!(r.validate(), Err(RecordingError::NonFinite { channel, index: 3, .. }) if channel == "fx_n"));
+    assert!(
+        matches!(r.validate_within(&WIDE), Err(RecordingError::NonFinite { channel, index: 3, .. }) if channel == "fx_n")
+    );
     assert!(matches!(Recording::default().validate(), Err(RecordingError::Empty { .. })));
 }
 

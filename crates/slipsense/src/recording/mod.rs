@@ -304,7 +304,8 @@ fn scaled(mut t: table::Table, map: &ChannelMap) -> table::Table {
 /// recording is validated first. CSV and Parquet hold one table on the DAQ clock, so every
 /// reference sample time must equal a DAQ time; TDMS keeps each clock.
 pub fn write(path: &Path, rec: &Recording, format: Format) -> Result<(), RecordingError> {
-    rec.validate_as(path)?;
+    // A writer keeps what it is given; the physical ranges are a reader's check.
+    rec.validate_with(path, &Limits::UNCHECKED)?;
     match format {
         Format::Csv => csv_file::write(path, rec),
         Format::Tdms => tdms::write(path, rec),

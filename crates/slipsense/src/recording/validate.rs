@@ -56,6 +56,11 @@ impl Recording {
         self.validate_with(Path::new(&self.name), &Limits::default())
     }
 
+    /// [`Recording::validate`] against other limits (a channel map's `[limits]`).
+    pub fn validate_within(&self, limits: &Limits) -> Result<(), RecordingError> {
+        self.validate_with(Path::new(&self.name), limits)
+    }
+
     /// [`Recording::validate`] with errors naming `path`.
     pub(crate) fn validate_as(&self, path: &Path) -> Result<(), RecordingError> {
         self.validate_with(path, &Limits::default())
