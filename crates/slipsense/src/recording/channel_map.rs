@@ -357,6 +357,46 @@ impl ChannelMap {
         let c = self.canonical(in_file)?;
         CANONICAL.iter().position(|&k| k == c)
     }
+
+    /// In a file of grouped channels (TDMS groups, MDF4 channel groups), given as (group, channel)
+    /// names, the one this map names for `slot`: a bare channel name (an error naming the groups
+    /// when it is in several), or `"group/channel"`. `group` restricts the search to one group.
+    pub(crate) fn resolve_grouped(
+        &self,
+        path: &Path,
+        chans: &[(&str, &str)],
+        slot: usize,
+        group: Option<&str>,
+    ) -> Result<Option<usize>, RecordingError> {
+        let Some(&canonical) = CANONICAL.get(slot) else { return Ok(None) };
+        let spec = self.file_name(canonical);
+        let in_group = |g: &str| group.is_none_or(|want| g == want);
+        let bare: Vec<usize> = (0..chans.len())
+            .filter(|&k| chans[k].1 == spec && self.slot(chans[k].1) == Some(slot) && in_group(chans[k].0))
+            .collect();
+        if bare.len() > 1 {
+            let groups: Vec<String> = bare.iter().map(|&k| format!("{:?}", chans[k].0)).collect();
+            return Err(map_err(
+                path,
+                format!(
+                    "channel {spec} ({canonical}) is in groups {}: name one in the channel map as \"{}/{spec}\"",
+                    groups.join(", "),
+                    chans[bare[0]].0
+                ),
+            ));
+        }
+        if let Some(&k) = bare.first() {
+            return Ok(Some(k));
+        }
+        // `group/channel`: try every `/` (group and channel names may hold one themselves).
+        for (i, _) in spec.match_indices('/') {
+            let (g, c) = (&spec[..i], &spec[i + 1..]);
+            if let Some(k) = chans.iter().position(|&(cg, cn)| cg == g && cn == c && in_group(cg)) {
+                return Ok(Some(k));
+            }
+        }
+        Ok(None)
+    }
 }
 
 fn two_points(path: &Path, key: &str) -> RecordingError {

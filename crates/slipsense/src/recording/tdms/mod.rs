@@ -44,7 +44,7 @@ use std::collections::HashMap;
 use std::fs::File;
 use std::path::Path;
 
-use super::channel_map::{ChannelMap, CANONICAL};
+use super::channel_map::ChannelMap;
 use super::table::{ref_series, slot_name, AZ, REF0, T};
 use super::{median_dt, names, Recording, RecordingError, Reference, Series};
 
@@ -434,7 +434,7 @@ fn rate_property(levels: [&[(String, PropValue)]; 3]) -> Option<(String, f64)> {
     None
 }
 
-/// Find the channel that `spec` (a bare channel name or `group/channel`) names for `slot`.
+/// Find the channel that the map names for `slot` ([`ChannelMap::resolve_grouped`]).
 fn resolve(
     path: &Path,
     chans: &[ChannelInfo],
@@ -442,34 +442,8 @@ fn resolve(
     slot: usize,
     group: Option<&str>,
 ) -> Result<Option<usize>, RecordingError> {
-    let canonical = CANONICAL[slot];
-    let spec = map.file_name(canonical);
-    let in_group = |c: &ChannelInfo| group.is_none_or(|g| c.group == g);
-    let bare: Vec<usize> = (0..chans.len())
-        .filter(|&k| chans[k].name == spec && map.slot(&chans[k].name) == Some(slot) && in_group(&chans[k]))
-        .collect();
-    if bare.len() > 1 {
-        let groups: Vec<String> = bare.iter().map(|&k| format!("{:?}", chans[k].group)).collect();
-        return Err(malformed(
-            path,
-            format!(
-                "channel {spec} ({canonical}) is in groups {}: name one in the channel map as \"{}/{spec}\"",
-                groups.join(", "),
-                chans[bare[0]].group
-            ),
-        ));
-    }
-    if let Some(&k) = bare.first() {
-        return Ok(Some(k));
-    }
-    // `group/channel`: try every `/` (group and channel names may hold one themselves).
-    for (i, _) in spec.match_indices('/') {
-        let (g, c) = (&spec[..i], &spec[i + 1..]);
-        if let Some(k) = chans.iter().position(|ch| ch.group == g && ch.name == c && in_group(ch)) {
-            return Ok(Some(k));
-        }
-    }
-    Ok(None)
+    let pairs: Vec<(&str, &str)> = chans.iter().map(|c| (c.group.as_str(), c.name.as_str())).collect();
+    map.resolve_grouped(path, &pairs, slot, group)
 }
 
 /// Read a TDMS recording with an optional explicit sample rate (Hz, for `--rate`), returning
