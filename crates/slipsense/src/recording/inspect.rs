@@ -96,6 +96,7 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecordingError> {
     };
     match format {
         Format::Tdms => inspect_tdms(path, &mut out)?,
+        Format::Mdf4 => inspect_mdf4(path, &mut out)?,
         Format::Csv => {
             let (names, cols) = read_csv(path)?;
             out.groups.push(table_group(names, cols));
@@ -115,6 +116,38 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecordingError> {
         }
     }
     Ok(out)
+}
+
+/// MDF4: each channel group (named as the reader names it), its channels with their stored data
+/// type, sample count and unit, and for numeric channels of a group with a master time channel the
+/// group's rate (1 / median step) and time span.
+fn inspect_mdf4(path: &Path, out: &mut Inspection) -> Result<(), RecordingError> {
+    let file = super::mdf4_file::Mdf4File::open(path)?;
+    let chans = file.channels();
+    let mut k = 0;
+    while let Some(first) = chans.get(k) {
+        let end = chans[k..].iter().position(|c| c.group_index != first.group_index).map_or(chans.len(), |e| k + e);
+        // The group's time: its master channel, if it reads as numbers.
+        let time = (k..end).find(|&j| chans[j].is_time).and_then(|j| file.read_numbers(j).ok());
+        let rate_hz = time.as_deref().and_then(median_dt).filter(|dt| *dt > 0.0).map(|dt| 1.0 / dt);
+        let time_span_s = time.as_deref().and_then(|t| Some([*t.first()?, *t.last()?]));
+        let channels = chans[k..end]
+            .iter()
+            .map(|c| ChannelInspection {
+                name: c.name.clone(),
+                data_type: Some(c.data_type.clone()),
+                count: c.count,
+                unit: Some(c.unit.clone()).filter(|u| !u.is_empty()),
+                rate_hz,
+                time_span_s,
+                scaling: Vec::new(),
+                properties: Vec::new(),
+            })
+            .collect();
+        out.groups.push(GroupInspection { name: first.group.clone(), properties: Vec::new(), channels });
+        k = end;
+    }
+    Ok(())
 }
 
 fn inspect_tdms(path: &Path, out: &mut Inspection) -> Result<(), RecordingError> {

@@ -8,7 +8,7 @@
 //! accelerometer's time base.
 //!
 //! Files: CSV (and other delimited text as DAQ software writes it, and LabVIEW `.lvm`, read
-//! through [`CsvOptions`]), NI TDMS and Apache Parquet ([`Format`]), with a [`ChannelMap`] for
+//! through [`CsvOptions`]), NI TDMS, Apache Parquet and (read only) ASAM MDF4 ([`Format`]), with a [`ChannelMap`] for
 //! other channel names, and a campaign's [`Manifest`].
 
 use std::path::{Path, PathBuf};
@@ -19,6 +19,7 @@ mod csv_file;
 pub mod inspect;
 mod lvm_file;
 mod manifest;
+pub mod mdf4_file;
 pub(crate) mod num;
 pub(crate) mod parquet_file;
 mod table;
@@ -122,6 +123,8 @@ pub enum Format {
     Tdms,
     /// Apache Parquet.
     Parquet,
+    /// ASAM MDF4 (`.mf4`, `.mdf`; read only).
+    Mdf4,
 }
 
 impl Format {
@@ -131,6 +134,7 @@ impl Format {
             Format::Csv => "csv",
             Format::Tdms => "tdms",
             Format::Parquet => "parquet",
+            Format::Mdf4 => "mf4",
         }
     }
 }
@@ -219,7 +223,7 @@ pub enum RecordingError {
         what: String,
     },
     /// The file extension names no known format.
-    #[error("{path}: unknown format (expected .csv, .txt, .lvm, .tdms or .parquet)")]
+    #[error("{path}: unknown format (expected .csv, .txt, .lvm, .tdms, .parquet or .mf4)")]
     UnknownFormat {
         /// The file.
         path: PathBuf,
@@ -247,7 +251,8 @@ pub struct TruthRow {
 }
 
 impl Format {
-    /// The format a file's extension names (`.csv`, `.txt`, `.lvm`, `.tdms`, `.parquet`, any case).
+    /// The format a file's extension names (`.csv`, `.txt`, `.lvm`, `.tdms`, `.parquet`, `.mf4`,
+    /// `.mdf`, any case).
     pub fn from_path(path: &Path) -> Result<Format, RecordingError> {
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         match ext.as_deref() {
@@ -255,6 +260,7 @@ impl Format {
             Some("csv") | Some("txt") | Some("lvm") => Ok(Format::Csv),
             Some("tdms") => Ok(Format::Tdms),
             Some("parquet") | Some("pq") => Ok(Format::Parquet),
+            Some("mf4") | Some("mdf") => Ok(Format::Mdf4),
             _ => Err(RecordingError::UnknownFormat { path: path.to_path_buf() }),
         }
     }
@@ -281,6 +287,7 @@ pub fn read_with_warnings(path: &Path, map: &ChannelMap) -> Result<(Recording, V
             (scaled(parquet_file::read(path, map)?, map).into_recording(name, path, map.rate_hz())?, Vec::new())
         }
         Format::Tdms => tdms::read(path, map, name)?,
+        Format::Mdf4 => mdf4_file::read(path, map, name)?,
     };
     rec.validate_with(path, map.limits())?;
     let mut warnings = warnings;
@@ -309,6 +316,10 @@ pub fn write(path: &Path, rec: &Recording, format: Format) -> Result<(), Recordi
         Format::Csv => csv_file::write(path, rec),
         Format::Tdms => tdms::write(path, rec),
         Format::Parquet => parquet_file::write(path, rec),
+        Format::Mdf4 => Err(RecordingError::Malformed {
+            path: path.to_path_buf(),
+            what: "writing MDF4 is not supported (write .csv, .tdms or .parquet)".to_string(),
+        }),
     }
 }
 

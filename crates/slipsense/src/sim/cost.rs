@@ -33,6 +33,8 @@ pub fn bytes_per_sample_written(format: Format) -> f64 {
         Format::Csv => 90.0,
         Format::Tdms => 48.0,
         Format::Parquet => 48.0,
+        // Never written (MDF4 is read only); as TDMS, its nearest layout.
+        Format::Mdf4 => 48.0,
     }
 }
 
