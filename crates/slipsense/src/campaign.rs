@@ -23,7 +23,7 @@ pub struct Input {
 }
 
 /// The recording extensions a directory is searched for.
-pub const RECORDING_EXTENSIONS: [&str; 4] = ["csv", "lvm", "tdms", "parquet"];
+pub const RECORDING_EXTENSIONS: [&str; 6] = ["csv", "lvm", "tdms", "parquet", "mf4", "mdf"];
 
 /// The run metadata a manifest entry gives.
 pub fn meta_for(info: &RunInfo) -> RunMeta {
