@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 CORPUS = ROOT / "fuzz" / "corpus"
 DATA = ROOT / "crates" / "slipsense" / "tests" / "data"
 TARGETS = [
-    "recording_csv", "recording_tdms", "recording_parquet", "recording_lvm", "samples_csv",
+    "recording_csv", "recording_tdms", "recording_parquet", "recording_lvm", "recording_mdf4", "samples_csv",
     "samples_parquet", "model", "plan", "manifest", "channel_map",
 ]
 
@@ -89,6 +89,20 @@ def flip_bytes(data, rng, n, lo=0, hi=None):
     return bytes(b)
 
 
+def mdf4_seeds():
+    """MDF4: the small public test files (issue 9, Deliver 6), whole, with flipped bytes and cut
+    (their own random stream, so the other targets' seeds do not change)."""
+    rng = random.Random(SEED + 6)
+    for f in ["peak_simple.mf4", "peak_all_datatypes_test.mf4", "peak_asammdf_dimensional_demo.mf4",
+              "mdf4rs_29-bit-wwh-obd.MF4", "mdf4rs_sample_with_hl.mf4"]:
+        m = (DATA / "real" / "mdf4" / f).read_bytes()
+        stem = f.rsplit(".", 1)[0]
+        put("recording_mdf4", stem, m)
+        for i in range(2):
+            put("recording_mdf4", f"{stem}_flip_{i}", flip_bytes(m, rng, 6))
+        put("recording_mdf4", stem + "_cut", m[: len(m) * 2 // 3])
+
+
 def varint(n):
     out = bytearray()
     while True:
@@ -146,6 +160,7 @@ def recordings(cli, work, rng):
     # committed test recordings (the small ones)
     for f in ["np_chunks.csv", "np_chunks.tdms", "garbage.tdms", "np_wf_rig.csv"]:
         put("recording_" + f.rsplit(".", 1)[1], f, (DATA / f).read_bytes())
+    mdf4_seeds()
     pq = sorted(camp["parquet"].glob("*.parquet"))[0].read_bytes()
     # cause 1: corrupt Parquet, in the footer and anywhere
     for i in range(4):

@@ -45,6 +45,8 @@ pub enum Kind {
     /// A LabVIEW measurement file, through `recording::read` on a `.lvm` file (an unknown format
     /// until the LabVIEW reader is merged).
     RecordingLvm,
+    /// An ASAM MDF4 recording, through `recording::read` on a `.mf4` file (the `falcon_mdf` crate).
+    RecordingMdf4,
     /// A samples CSV, through `SampleSet::read_with`.
     SamplesCsv,
     /// A samples Parquet file, through `SampleSet::read_with`.
@@ -62,11 +64,12 @@ pub enum Kind {
 
 impl Kind {
     /// Every kind.
-    pub const ALL: [Kind; 10] = [
+    pub const ALL: [Kind; 11] = [
         Kind::RecordingCsv,
         Kind::RecordingTdms,
         Kind::RecordingParquet,
         Kind::RecordingLvm,
+        Kind::RecordingMdf4,
         Kind::SamplesCsv,
         Kind::SamplesParquet,
         Kind::Model,
@@ -82,6 +85,7 @@ impl Kind {
             Kind::RecordingTdms => "recording_tdms",
             Kind::RecordingParquet => "recording_parquet",
             Kind::RecordingLvm => "recording_lvm",
+            Kind::RecordingMdf4 => "recording_mdf4",
             Kind::SamplesCsv => "samples_csv",
             Kind::SamplesParquet => "samples_parquet",
             Kind::Model => "model",
@@ -99,6 +103,7 @@ impl Kind {
             Kind::RecordingTdms => Some("tdms"),
             Kind::RecordingParquet | Kind::SamplesParquet => Some("parquet"),
             Kind::RecordingLvm => Some("lvm"),
+            Kind::RecordingMdf4 => Some("mf4"),
             Kind::Model | Kind::Plan | Kind::Manifest | Kind::ChannelMap => None,
         }
     }
@@ -238,7 +243,14 @@ fn run(kind: Kind, data: &[u8], file: Option<&Path>) -> Box<dyn std::any::Any> {
     let text = || String::from_utf8_lossy(data);
     let named = Path::new("fuzz-input");
     match (kind, file) {
-        (Kind::RecordingCsv | Kind::RecordingTdms | Kind::RecordingParquet | Kind::RecordingLvm, Some(f)) => {
+        (
+            Kind::RecordingCsv
+            | Kind::RecordingTdms
+            | Kind::RecordingParquet
+            | Kind::RecordingLvm
+            | Kind::RecordingMdf4,
+            Some(f),
+        ) => {
             Box::new(recording::read(f, &ChannelMap::default()))
         }
         (Kind::SamplesCsv | Kind::SamplesParquet, Some(f)) => Box::new(SampleSet::read_with(f)),
