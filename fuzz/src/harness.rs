@@ -250,9 +250,7 @@ fn run(kind: Kind, data: &[u8], file: Option<&Path>) -> Box<dyn std::any::Any> {
             | Kind::RecordingLvm
             | Kind::RecordingMdf4,
             Some(f),
-        ) => {
-            Box::new(recording::read(f, &ChannelMap::default()))
-        }
+        ) => Box::new(recording::read(f, &ChannelMap::default())),
         (Kind::SamplesCsv | Kind::SamplesParquet, Some(f)) => Box::new(SampleSet::read_with(f)),
         (Kind::Model, _) => Box::new(Estimator::from_json(data, named).map(|est| est.predict(fixed_samples()))),
         (Kind::Plan, _) => Box::new(Plan::from_toml(&text()).map(|_| ())),

@@ -36,8 +36,11 @@ fn every_channel_reads_as_asammdf_reads_it() {
     let mut compared = 0;
     let mut refused = 0;
     let mut rounded = 0;
-    let mut entries: Vec<PathBuf> =
-        std::fs::read_dir(dir()).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("mf4"))).collect();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("mf4")))
+        .collect();
     entries.sort();
     for path in entries {
         files += 1;
@@ -92,9 +95,10 @@ fn every_channel_reads_as_asammdf_reads_it() {
                         compared += 1;
                     }
                     None if c.get("error").is_none() => {
-                        let e = file.read_numbers(k).err().unwrap_or_else(|| {
-                            panic!("{what}: asammdf reads {} data, we read numbers", c["dtype"])
-                        });
+                        let e = file
+                            .read_numbers(k)
+                            .err()
+                            .unwrap_or_else(|| panic!("{what}: asammdf reads {} data, we read numbers", c["dtype"]));
                         let msg = e.to_string();
                         assert!(msg.contains(cname) && !msg.contains('\n'), "{what}: {msg}");
                         refused += 1;

@@ -112,7 +112,8 @@ impl Mdf4File {
             return Err(malformed(&self.path, format!("no channel {k}")));
         };
         let (di, gi, ci) = info.at;
-        let ch = self.file.data_groups().get(di).and_then(|d| d.channel_groups.get(gi)).and_then(|g| g.channels.get(ci));
+        let ch =
+            self.file.data_groups().get(di).and_then(|d| d.channel_groups.get(gi)).and_then(|g| g.channels.get(ci));
         let Some(ch) = ch else {
             return Err(malformed(&self.path, format!("no channel {k}")));
         };
@@ -172,13 +173,18 @@ pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<(Recor
     if !chans.iter().any(numeric) {
         return Err(malformed(
             path,
-            format!("no numeric channel ({} channels in {} groups)", chans.len(), chans.last().map_or(0, |c| c.group_index + 1)),
+            format!(
+                "no numeric channel ({} channels in {} groups)",
+                chans.len(),
+                chans.last().map_or(0, |c| c.group_index + 1)
+            ),
         ));
     }
     // A group is named by its name or its index: list each channel under both.
     let index_names: Vec<String> = chans.iter().map(|c| c.group_index.to_string()).collect();
     let by_name: Vec<(&str, &str)> = chans.iter().map(|c| (c.group.as_str(), c.name.as_str())).collect();
-    let by_index: Vec<(&str, &str)> = chans.iter().zip(&index_names).map(|(c, g)| (g.as_str(), c.name.as_str())).collect();
+    let by_index: Vec<(&str, &str)> =
+        chans.iter().zip(&index_names).map(|(c, g)| (g.as_str(), c.name.as_str())).collect();
     let resolve = |slot: usize, group: Option<usize>| -> Result<Option<usize>, RecordingError> {
         let g = group.and_then(|k| chans.get(k)).map(|c| c.group.as_str());
         if let Some(k) = map.resolve_grouped(path, &by_name, slot, g)? {
