@@ -124,6 +124,11 @@ fn a_simulated_recording_as_mdf4_gives_the_samples_of_its_csv() {
     // Two channel groups, daq and rig, each with its own master t_s: the rig keeps its clock.
     assert_eq!(mf4.reference.slip.as_ref().unwrap().t_s.len(), 450);
     assert_eq!(csv, mf4);
+    // "group/channel" names a channel group by its acquisition name or its index.
+    let m = ChannelMap::default().with_channel("vx_kmh", "rig/vx_kmh").unwrap().with_channel("fz_n", "1/fz_n").unwrap();
+    assert_eq!(recording::read(&data.join("sim_small.mf4"), &m).unwrap(), csv);
+    let m = ChannelMap::default().with_channel("fz_n", "daq/fz_n").unwrap();
+    assert!(recording::read(&data.join("sim_small.mf4"), &m).unwrap().reference.fz_n.is_none());
     let out = tempfile::tempdir().unwrap();
     let mut got = Vec::new();
     for ext in ["csv", "mf4"] {
