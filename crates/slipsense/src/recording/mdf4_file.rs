@@ -1,6 +1,6 @@
 //! ASAM MDF4 recordings (`.mf4`, `.mdf`), the format of in-vehicle loggers (issue 9, Deliver 6),
 //! read through the `falcon_mdf` crate (it matched asammdf bit for bit on every public example file
-//! evaluated; `/work/mdf4eval/RESULTS.md`).
+//! evaluated, where mf4-rs 3.8 and mdf4-rs 0.6 did not; `tests/mdf4_real.rs` holds it to that).
 //!
 //! Channels are found through the [`ChannelMap`] as in TDMS: by canonical name, or as renamed in
 //! `[channels]`, as `"group/channel"` when a name is in several channel groups. A channel group is
