@@ -61,11 +61,6 @@ impl Recording {
         self.validate_with(Path::new(&self.name), limits)
     }
 
-    /// [`Recording::validate`] with errors naming `path`.
-    pub(crate) fn validate_as(&self, path: &Path) -> Result<(), RecordingError> {
-        self.validate_with(path, &Limits::default())
-    }
-
     /// The warnings a valid recording deserves under `limits`: a slip above `slip_warn`.
     pub(crate) fn range_warnings(&self, limits: &Limits) -> Vec<String> {
         let Some(s) = &self.reference.slip else { return Vec::new() };
