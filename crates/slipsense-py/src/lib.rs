@@ -282,16 +282,21 @@ fn sources(
     Ok(pipeline::Sources { vx_kmh: vx, fz_n: fz, ..s })
 }
 
-/// Read one recording through a channel map (`channels`, a TOML file) and sample rate.
+/// Read one recording through a channel map (`channels`, a TOML file), factors per canonical
+/// channel (`scale`, replacing the map's `[scale]` for those channels) and sample rate.
 #[pyfunction]
-#[pyo3(signature = (path, channels=None, rate=None))]
+#[pyo3(signature = (path, channels=None, scale=None, rate=None))]
 fn read_recording<'py>(
     py: Python<'py>,
     path: PathBuf,
     channels: Option<PathBuf>,
+    scale: Option<std::collections::BTreeMap<String, f64>>,
     rate: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let src = sources(channels, rate, None, None)?;
+    let mut src = sources(channels, rate, None, None)?;
+    for (channel, factor) in scale.unwrap_or_default() {
+        src.map = src.map.with_scale(&channel, factor).map_err(lib_err)?;
+    }
     let (rec, warnings) = py.detach(|| recording::read_with_warnings(&path, &src.map)).map_err(lib_err)?;
     recording_to_py(py, rec, warnings)
 }

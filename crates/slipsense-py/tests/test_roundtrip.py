@@ -37,6 +37,12 @@ def test_recording_arrays_equal_the_files_values(campaign):
     has = raw["slip"].notna()
     np.testing.assert_array_equal(t, raw["t_s"][has].to_numpy())
     np.testing.assert_array_equal(v, raw["slip"][has].to_numpy())
+    # scale= multiplies a channel as a map's [scale] does; a bad factor is the library's error
+    scaled = ss.read_recording(path, scale={"az_g": 0.5})
+    np.testing.assert_array_equal(scaled.az_g, raw["az_g"].to_numpy() * 0.5)
+    np.testing.assert_array_equal(scaled.ax_g, rec.ax_g)
+    with pytest.raises(ss.RecordingError, match="must be finite and non-zero"):
+        ss.read_recording(path, scale={"az_g": 0.0})
     df = rec.to_pandas()
     assert list(df.columns) == ["t_s", "ax_g", "ay_g", "az_g", "angle_deg"]
     assert len(df) == len(raw)

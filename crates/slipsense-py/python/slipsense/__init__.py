@@ -155,10 +155,18 @@ class Recording:
         return f"Recording({self.name!r}, {len(self)} samples, channels {chans}, reference {sorted(self.reference)})"
 
 
-def read_recording(path: PathLike, channels: Optional[PathLike] = None, rate: Optional[float] = None) -> Recording:
-    """Read one recording (CSV, NI TDMS, LVM or Parquet) through an optional channel map
-    (``channels``, a TOML file, as ``--channels``) and sample rate (``rate``, Hz, as ``--rate``)."""
-    return Recording._from_dict(_rs.read_recording(os.fspath(path), _opt_path(channels), rate))
+def read_recording(
+    path: PathLike,
+    channels: Optional[PathLike] = None,
+    scale: Optional[Mapping[str, float]] = None,
+    rate: Optional[float] = None,
+) -> Recording:
+    """Read one recording (CSV, NI TDMS, LVM, Parquet or MDF4) through an optional channel map
+    (``channels``, a TOML file, as ``--channels``), factors per canonical channel (``scale``, e.g.
+    ``{"az_g": 1 / 9.80665}`` for m/s^2; they replace the map's ``[scale]`` for those channels)
+    and sample rate (``rate``, Hz, as ``--rate``)."""
+    factors = None if scale is None else {str(k): float(v) for k, v in scale.items()}
+    return Recording._from_dict(_rs.read_recording(os.fspath(path), _opt_path(channels), factors, rate))
 
 
 def _opt_path(p):
