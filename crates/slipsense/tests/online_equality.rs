@@ -31,14 +31,19 @@ fn both(rec: &Recording, meta: &RunMeta, seed: u64) -> (Vec<Sample>, Vec<Sample>
     let cfg = PreprocessConfig::default();
     let batch = preprocess(rec, meta, &cfg).unwrap();
     let (events, _) = feed(rec, meta, &cfg, seed, MAX_BLOCK);
-    let online: Vec<Sample> = events
+    let online = samples_of(&events);
+    (batch.samples, online, events)
+}
+
+/// The sample rows among online events.
+fn samples_of(events: &[Event]) -> Vec<Sample> {
+    events
         .iter()
         .filter_map(|e| match e {
             Event::Sample(s) => Some((**s).clone()),
             _ => None,
         })
-        .collect();
-    (batch.samples, online, events)
+        .collect()
 }
 
 fn assert_equal(batch: &[Sample], online: &[Sample], what: &str) {
@@ -263,13 +268,7 @@ fn a_gap_of_1e9_s_is_a_gap_in_seconds_not_a_count_of_revolutions() {
     assert_eq!(skips, batch.skipped.gap, "online and batch count the same gap skips");
     assert!(events.len() <= batch.samples.len() + batch.skipped.total() + batch.edge, "{} events", events.len());
     let revs = |s: &[Sample]| s.iter().map(|s| s.revolution).max().unwrap_or(0);
-    let online: Vec<Sample> = events
-        .iter()
-        .filter_map(|e| match e {
-            Event::Sample(s) => Some((**s).clone()),
-            _ => None,
-        })
-        .collect();
+    let online = samples_of(&events);
     // The revolution index still follows the wheel through the gap: about 8e9 turns at the
     // run's 0.11-0.20 s periods. Across a gap it is an estimate from each path's local period
     // there, which differ by a few per cent over 1e9 s.
