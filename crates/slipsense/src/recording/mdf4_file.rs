@@ -207,19 +207,12 @@ pub(crate) fn read(path: &Path, map: &ChannelMap, name: String) -> Result<(Recor
         let len = usize::try_from(ch.count).unwrap_or(usize::MAX);
         if let Some(t) = resolve(T, Some(k))?.or_else(|| file.master_of(k)) {
             let mut tv = file.read_numbers(t)?;
-            if tv.len() != len {
-                return Err(RecordingError::LengthMismatch {
-                    path: path.to_path_buf(),
-                    channel: format!("{}/{}", ch.group, ch.name),
-                    len,
-                    expected: tv.len(),
-                });
-            }
+            super::check_time_len(path, &ch.group, &ch.name, len, &tv)?;
             map.apply(names::T, &mut tv);
             return Ok(tv);
         }
         if let Some(r) = rate_hz {
-            return Ok((0..len).map(|i| i as f64 / r).collect());
+            return Ok(super::rate_times(len, r));
         }
         Err(RecordingError::MissingChannel {
             path: path.to_path_buf(),

@@ -324,6 +324,31 @@ pub fn write(path: &Path, rec: &Recording, format: Format) -> Result<(), Recordi
     }
 }
 
+/// The times `i / rate_hz` of `n` samples: the time base of a file without a time channel.
+pub(crate) fn rate_times(n: usize, rate_hz: f64) -> Vec<f64> {
+    (0..n).map(|i| i as f64 / rate_hz).collect()
+}
+
+/// A time channel `t` for the `len` samples of channel `group/name` of a grouped file (TDMS,
+/// MDF4): the same length, or the error naming the channel.
+pub(crate) fn check_time_len(
+    path: &Path,
+    group: &str,
+    name: &str,
+    len: usize,
+    t: &[f64],
+) -> Result<(), RecordingError> {
+    if t.len() == len {
+        return Ok(());
+    }
+    Err(RecordingError::LengthMismatch {
+        path: path.to_path_buf(),
+        channel: format!("{group}/{name}"),
+        len,
+        expected: t.len(),
+    })
+}
+
 /// The median of the positive steps of `t` (`None` for fewer than two samples).
 pub(crate) fn median_dt(t: &[f64]) -> Option<f64> {
     let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();

@@ -96,7 +96,7 @@ impl Table {
         let az_g = self.cols[AZ].take().ok_or_else(|| missing(names::AZ))?;
         let t_s = match (self.cols[T].take(), rate_hz) {
             (Some(t), _) => t,
-            (None, Some(rate)) => (0..az_g.len()).map(|i| i as f64 / rate).collect(),
+            (None, Some(rate)) => super::rate_times(az_g.len(), rate),
             (None, None) => {
                 return Err(missing(&format!(
                     "{} (and no sample rate: [time] rate_hz in the map, or --rate)",

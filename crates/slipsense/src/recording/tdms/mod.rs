@@ -523,23 +523,15 @@ fn read_with(
         let len = ch.len as usize;
         if let Some(t) = resolve(path, &chans, map, T, Some(&ch.group))? {
             let is_stamp = chans[t].data_type.as_deref() == Some("timestamp");
-            let tv = time_values(file, t)?;
-            if tv.len() != len {
-                return Err(RecordingError::LengthMismatch {
-                    path: path.to_path_buf(),
-                    channel: format!("{}/{}", ch.group, ch.name),
-                    len,
-                    expected: tv.len(),
-                });
-            }
-            let mut tv = tv;
+            let mut tv = time_values(file, t)?;
+            super::check_time_len(path, &ch.group, &ch.name, len, &tv)?;
             if !is_stamp {
                 map.apply(names::T, &mut tv);
             }
             return Ok(tv);
         }
         if let Some(r) = rate_hz {
-            return Ok((0..len).map(|i| i as f64 / r).collect());
+            return Ok(super::rate_times(len, r));
         }
         let prop = |n: &str| ch.properties.iter().find(|(p, _)| p == n).and_then(|(_, v)| v.as_f64());
         if let Some(inc) = prop("wf_increment") {
@@ -560,7 +552,7 @@ fn read_with(
                     format!("channel {}/{}: {pname} {r} is not a positive rate", ch.group, ch.name),
                 ));
             }
-            return Ok((0..len).map(|i| i as f64 / r).collect());
+            return Ok(super::rate_times(len, r));
         }
         Err(RecordingError::MissingChannel {
             path: path.to_path_buf(),
