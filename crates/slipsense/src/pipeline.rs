@@ -714,12 +714,7 @@ pub fn run_evaluate(
     let PreparedEvaluation { protocol, seed, set, jobs, settings, warnings } = prepared;
     let results = run_jobs_with(&set, &jobs, &settings, protocol.name(), progress)?;
     into_folder(out, |out| {
-        let mut written = report::results::write_protocol(out, protocol, &results, seed, settings.overrides())?;
-        if !protocol.is_paper() {
-            let name = format!("{}_spread.csv", protocol.name());
-            report::results::write_spread_csv(&out.join(&name), &crate::eval::protocol::protocol_rows(&results))?;
-            written.push_str(&format!(", {name}"));
-        }
+        let written = report::results::write_protocol(out, protocol, &results, seed, settings.overrides())?;
         let at_limit = results.iter().filter(|r| r.report.stop == crate::learn::Stop::MaxSteps).count();
         Ok(Evaluated { protocol, fits: results.len(), at_limit, written, warnings })
     })
@@ -872,15 +867,25 @@ fn reproduce_into(
     let mut beyond_results = Vec::new();
     if beyond {
         let t3 = Instant::now();
-        let jobs = protocol::table2_jobs_for(&set, seed, &InputSet::BEYOND)?;
-        let jobs: Vec<_> = jobs.into_iter().filter(|j| j.dataset == 4).collect();
-        beyond_results.push((Protocol::Table2, run_jobs(&set, &jobs, "table2 beyond", progress)?));
+        // Table II Data Set 4 and the CV of the input sets beyond the paper, in one pool: the
+        // protocols' seen-condition figures.
+        let mut jobs: Vec<_> =
+            protocol::table2_jobs_for(&set, seed, &InputSet::BEYOND)?.into_iter().filter(|j| j.dataset == 4).collect();
+        let n_t2 = jobs.len();
+        jobs.extend(protocol::cv10_jobs_for(&set, seed, &InputSet::BEYOND)?);
+        let mut t2 = run_jobs(&set, &jobs, "table2 + cv10 beyond", progress)?;
+        let cv = t2.split_off(n_t2);
+        beyond_results.push((Protocol::Table2, t2));
+        beyond_results.push((Protocol::Cv10, cv));
         for p in [Protocol::Loso, Protocol::Lolo, Protocol::Loro, Protocol::Unseen] {
             let transfer = |train: SampleSet| Ok(crate::eval::unseen::transfer_set(&train, seed, &cfg)?);
             let (all, jobs) = protocol_jobs(set.clone(), p, &InputSet::EVERY, seed, transfer)?;
             beyond_results.push((p, run_jobs(&all, &jobs, p.name(), progress)?));
         }
-        timings.push(("beyond the paper (loso, lolo, loro, unseen)".to_string(), t3.elapsed().as_secs_f64()));
+        timings.push((
+            "beyond the paper (table2, cv10, loso, lolo, loro, unseen)".to_string(),
+            t3.elapsed().as_secs_f64(),
+        ));
     }
     let inputs = ReproduceInputs {
         samples: &set,

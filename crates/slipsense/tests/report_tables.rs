@@ -111,7 +111,12 @@ fn report_shows_the_protocols_beside_table2() {
     let jobs = rf(jobs);
     assert!(jobs.len() >= 4, "{} loro jobs", jobs.len());
     let loro = pipeline::run_jobs_with(&all, &jobs, &settings, "loro", &pipeline::Silent).unwrap();
-    let beyond = vec![(slipsense::eval::protocol::Protocol::Loro, loro)];
+    // The CV of the input sets beyond the paper, as `reproduce --beyond` adds it (omega here).
+    let cv_jobs = rf(cv10_jobs_for(&set, seed, &[InputSet::Omega]).unwrap());
+    let cv_beyond = pipeline::run_jobs_with(&set, &cv_jobs, &settings, "cv10", &pipeline::Silent).unwrap();
+    let cv_omega = cv_beyond.iter().map(|r| r.metrics.nrms_pct).sum::<f64>() / cv_beyond.len() as f64;
+    let beyond =
+        vec![(slipsense::eval::protocol::Protocol::Cv10, cv_beyond), (slipsense::eval::protocol::Protocol::Loro, loro)];
     let dir = tempfile::tempdir().unwrap();
     let inputs = ReproduceInputs {
         samples: &set,
@@ -125,18 +130,24 @@ fn report_shows_the_protocols_beside_table2() {
         beyond: &beyond,
     };
     let written = write_reproduce(dir.path(), &inputs, &[]).unwrap();
-    for f in ["loro.csv", "loro.md", "index.html"] {
+    for f in ["loro.csv", "loro.md", "loro_spread.csv", "cv10_beyond.csv", "index.html"] {
         assert!(written.iter().any(|w| w == f), "{f} in {written:?}");
         assert!(dir.path().join(f).is_file(), "{f} written");
     }
     let html = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
     assert!(html.contains("Beyond the paper: generalisation protocols beside Table II"));
-    assert!(html.contains("<th>inputs</th><th>table2 DS4</th><th>loro</th>"), "protocol table header");
-    // Each row: the input set, its Table II DS4 value and the loro cell (NRMS, regressor,
-    // coverage, verdict); omega is the leak detector.
+    assert!(
+        html.contains("<th>inputs</th><th>table2 DS4</th><th>cv10 mean</th><th>loro</th>"),
+        "protocol table header"
+    );
+    // Each row: the input set, its Table II DS4 value, its CV mean where it was run (omega; the
+    // CV of az was not) and the loro cell (NRMS, regressor, coverage, verdict); omega is the
+    // leak detector.
     for (name, verdict) in [("az", ""), ("omega", "the leak detector")] {
         let row = html.split("<tr>").find(|r| r.starts_with(&format!("<td>{name}</td>"))).unwrap_or_default();
         assert!(row.contains("(RF)</td><td>"), "{name}: Table II DS4 cell: {row}");
+        let cv_cell = if name == "omega" { format!("<td>{cv_omega:.2} (RF)</td>") } else { "<td>–</td>".into() };
+        assert!(row.contains(&cv_cell), "{name}: cv10 cell {cv_cell}: {row}");
         assert!(row.contains("(RF), ") && row.contains(" %, "), "{name}: loro cell: {row}");
         assert!(row.contains(verdict), "{name}: {row}");
     }

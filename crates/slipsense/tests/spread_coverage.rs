@@ -1,8 +1,9 @@
 //! The spread's calibration on a held-out condition of the simulator (issue 7, "Uncertainty";
 //! `learn::spread`): trained at 30 and 60 km/h, the estimates at 45 km/h, a speed no training
 //! row has, satisfy `|error| <= 2 spread` on at least 90 % of the revolutions, against the
-//! simulator's rig slip (the truth), while the out-of-bag calibration alone (the distance terms
-//! removed) does not.
+//! simulator's rig slip (the truth), while the scale alone (the distance terms removed) does not;
+//! and with every run left out in turn at a seen speed and load, the out-of-run scale covers
+//! the held-out runs where an out-of-bag one does not.
 
 use std::sync::OnceLock;
 
@@ -52,13 +53,13 @@ fn hyper(kind: RegressorKind) -> Hyperparameters {
 }
 
 #[test]
-fn spread_covers_a_held_out_speed_and_the_out_of_bag_scale_alone_does_not() {
+fn spread_covers_a_held_out_speed_and_the_scale_alone_does_not() {
     let set = campaign();
     let (test, train): (Vec<usize>, Vec<usize>) = (0..set.rows.len()).partition(|&i| set.rows[i].vx_kmh == 45.0);
     assert!(test.len() >= 200 && train.len() >= 400, "{} {}", test.len(), train.len());
     let y: Vec<f64> = test.iter().map(|&i| set.rows[i].slip.unwrap()).collect();
     let params = SpreadParams { trees: 20, ..SpreadParams::default() };
-    let mut oob_only_undercovers = false;
+    let mut scale_only_undercovers = false;
     // RF: the forest's own trees; GBM: a companion forest. az reads the speed through the
     // window level (the leak), az/level does not.
     for kind in [RegressorKind::Rf, RegressorKind::Gbm] {
@@ -91,17 +92,66 @@ fn spread_covers_a_held_out_speed_and_the_out_of_bag_scale_alone_does_not() {
             );
             // Two training speeds and loads: both terms are calibrated, not the fallback.
             assert!(model.speed.at_distance.is_some() && model.load.at_distance.is_some());
-            // The same model without its distance terms: the out-of-bag scale only.
-            let mut oob = est.clone();
-            if let Some(m) = oob.spread.as_mut() {
+            // The same model without its distance terms: the scale only.
+            let mut bare = est.clone();
+            if let Some(m) = bare.spread.as_mut() {
                 m.speed = DistanceTerm::default();
                 m.load = DistanceTerm::default();
             }
-            let (_, s0) = oob.predict_rows_with_spread(set, &test).unwrap();
+            let (_, s0) = bare.predict_rows_with_spread(set, &test).unwrap();
             let c0 = coverage(&y, &p, &s0);
-            println!("  out of bag only: coverage {c0:.3}");
-            oob_only_undercovers |= c0 < 0.9;
+            println!("  scale only: coverage {c0:.3}");
+            scale_only_undercovers |= c0 < 0.9;
         }
     }
-    assert!(oob_only_undercovers, "the held-out speed is not harder than out-of-bag rows: the test proves nothing");
+    assert!(scale_only_undercovers, "the held-out speed is not harder than other runs: the test proves nothing");
+}
+
+#[test]
+fn spread_covers_held_out_runs_at_seen_conditions_and_an_out_of_bag_scale_does_not() {
+    // Leave one run out (loro), every run in turn, pooled over the held-out rows as the loro
+    // protocol pools them: each run's speed and load are those of the other data set's runs, so
+    // no distance term applies and the scale alone must cover it. A held-out run's neighbouring
+    // revolutions are in no training row; out-of-bag rows have theirs.
+    let set = campaign();
+    let mut runs: Vec<&str> = set.rows.iter().map(|s| s.run.as_str()).collect();
+    runs.sort_unstable();
+    runs.dedup();
+    assert_eq!(runs.len(), 12);
+    // The same rows labelled as one run: the scale falls back to out of bag.
+    let mut one_run = set.clone();
+    one_run.rows.iter_mut().for_each(|s| s.run = "one".into());
+    let params = SpreadParams { trees: 20, ..SpreadParams::default() };
+    let mut oob_undercovers = false;
+    for kind in [RegressorKind::Rf, RegressorKind::Gbm] {
+        for inputs in [InputSet::Az, InputSet::AzLevel] {
+            let (mut y, mut p, mut s, mut s0) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            for run in &runs {
+                let (test, train): (Vec<usize>, Vec<usize>) =
+                    (0..set.rows.len()).partition(|&i| set.rows[i].run == *run);
+                let est = Estimator::fit(set, &train, &hyper(kind), inputs, 5).unwrap();
+                let (mut by_run, mut oob) = (est.clone(), est);
+                by_run.fit_spread(set, &train, &params).unwrap();
+                oob.fit_spread(&one_run, &train, &params).unwrap();
+                let (pr, sr) = by_run.predict_rows_with_spread(set, &test).unwrap();
+                let (_, so) = oob.predict_rows_with_spread(set, &test).unwrap();
+                y.extend(test.iter().map(|&i| set.rows[i].slip.unwrap()));
+                p.extend(pr);
+                s.extend(sr);
+                s0.extend(so);
+            }
+            let (c, c0) = (coverage(&y, &p, &s), coverage(&y, &p, &s0));
+            let rmse = (y.iter().zip(&p).map(|(a, b)| (a - b) * (a - b)).sum::<f64>() / y.len() as f64).sqrt();
+            let ratio = s.iter().sum::<f64>() / s.len() as f64 / rmse;
+            println!(
+                "{} {}: coverage {c:.3} (out of bag {c0:.3}), mean spread / RMSE {ratio:.2}",
+                kind.name(),
+                inputs.name()
+            );
+            assert!(c >= 0.9, "{} {}: coverage {c} of the held-out runs", kind.name(), inputs.name());
+            assert!(ratio < 4.0, "{} {}: mean spread / RMSE {ratio}", kind.name(), inputs.name());
+            oob_undercovers |= c0 < 0.9;
+        }
+    }
+    assert!(oob_undercovers, "held-out runs are not harder than out-of-bag rows: the test proves nothing");
 }

@@ -286,9 +286,15 @@ impl Estimator {
             Fitted::Rf(rf) => Some((rf, self.seed)),
             _ => None,
         };
-        let conditions: Vec<_> = rows.iter().filter_map(|&i| samples.rows.get(i)).map(|s| (s.vx_kmh, s.fz_n)).collect();
+        let train: Vec<&crate::samples::Sample> = rows.iter().filter_map(|&i| samples.rows.get(i)).collect();
+        let conditions: Vec<_> = train.iter().map(|s| (s.vx_kmh, s.fz_n)).collect();
+        let mut names: Vec<&str> = train.iter().map(|s| s.run.as_str()).collect();
+        names.sort_unstable();
+        names.dedup();
+        let runs: Vec<u32> =
+            train.iter().map(|s| names.binary_search(&s.run.as_str()).map_or(0, |j| j as u32)).collect();
         let seed = crate::eval::protocol::derive_seed(self.seed, "spread", 0);
-        self.spread = Some(SpreadModel::fit(&raw, &y, &conditions, own, params, seed)?);
+        self.spread = Some(SpreadModel::fit(&raw, &y, &conditions, &runs, own, params, seed)?);
         Ok(())
     }
 

@@ -13,12 +13,21 @@
 //! The trees' spread is where the training rows leave the estimate undetermined; the
 //! disagreement `yhat - m` of two regressor families is what grows when a row lies outside the
 //! training rows and each family extrapolates its own way. `scale` is calibrated on the
-//! training rows themselves, out of bag: the [`SpreadParams::quantile`] quantile of
-//! `|y - m_oob| / s_oob` over the rows with at least two out-of-bag trees, halved, so that
-//! `|error| <= 2 spread` holds on that fraction of out-of-bag rows.
+//! training rows themselves, twice, and the larger is kept:
+//! - out of bag: the [`SpreadParams::quantile`] quantile of `|y - m_oob| / s_oob` over the rows
+//!   with at least two out-of-bag trees, halved, so that `|error| <= 2 spread` holds on that
+//!   fraction of out-of-bag rows: fresh revolutions of the training runs;
+//! - out of run, where the rows come from two runs or more: the runs are dealt to at most
+//!   [`RUN_FOLDS`] folds, a forest of [`SpreadParams::fold_trees`] trees is fitted on the other
+//!   folds' rows for each, and the same quantile of `|y - m_f| / s_f`, halved, covers rows of a
+//!   run the forest has not seen. Out-of-bag rows have their neighbouring revolutions in the
+//!   training rows, a new run has not: on the paper campaign's leave-one-run-out protocol an
+//!   out-of-bag scale alone covered 87-90 % of the held-out runs' rows in three cells. Neither
+//!   bounds the other: where a fresh run's trees disagree more, its ratio can be the smaller
+//!   one.
 //!
 //! ## Why the distance terms
-//! Out-of-bag rows are neighbouring revolutions of the same runs, so `scale` only measures the
+//! The training runs share their speeds and loads with each other, so `scale` only measures the
 //! error at a seen speed and load. At a speed or load the training rows lack, the error is
 //! mostly a bias that every tree shares (on the paper campaign, trained at 30 km/h and tested at
 //! 60 km/h, the trees of an az forest agree on the wrong leaf, 29 pp off, and `s` stays small),
@@ -225,12 +234,14 @@ pub type Condition = (f64, f64);
 
 impl SpreadModel {
     /// Fit the spread model. `x_raw`: the raw (unscaled) training inputs; `y`: their slip;
-    /// `conditions`: each row's speed and load (for the distance terms); `own`: the estimator's
-    /// forest with the seed it was fitted with, when it is one.
+    /// `conditions`: each row's speed and load (for the distance terms); `runs`: the run each
+    /// row comes from (any labels; for the out-of-run scale); `own`: the estimator's forest with
+    /// the seed it was fitted with, when it is one.
     pub fn fit(
         x_raw: &Matrix,
         y: &[f64],
         conditions: &[Condition],
+        runs: &[u32],
         own: Option<(&RfModel, u64)>,
         params: &SpreadParams,
         seed: u64,
@@ -239,21 +250,28 @@ impl SpreadModel {
         if conditions.len() != y.len() {
             return Err(LearnError::Shape { what: "training conditions", expected: y.len(), got: conditions.len() });
         }
-        let (forest, oob) = match own {
-            Some((rf, rf_seed)) => (None, rf.oob_mean_sd(x_raw, rf_seed)?),
-            None => {
-                let p = RfParams { trees: params.trees, ..RfParams::default() }.check()?;
-                let rf = p.fit(x_raw, y, seed)?;
-                let oob = rf.oob_mean_sd(x_raw, seed)?;
-                (Some(rf), oob)
-            }
+        if runs.len() != y.len() {
+            return Err(LearnError::Shape { what: "training runs", expected: y.len(), got: runs.len() });
+        }
+        let forest = match own {
+            Some(_) => None,
+            None => Some(RfParams { trees: params.trees, ..RfParams::default() }.check()?.fit(x_raw, y, seed)?),
+        };
+        let oob = match (own, &forest) {
+            (Some((rf, rf_seed)), _) => rf.oob_mean_sd(x_raw, rf_seed)?,
+            (None, Some(rf)) => rf.oob_mean_sd(x_raw, seed)?,
+            (None, None) => Vec::new(),
         };
         let ratios: Vec<f64> =
             oob.iter().zip(y).filter_map(|(o, &yi)| o.map(|(m, s)| (yi - m).abs() / s.max(SD_FLOOR))).collect();
         if ratios.is_empty() {
             return Err(LearnError::TooFewRows { what: "spread calibration: no row was out of bag twice".into() });
         }
-        let scale = 0.5 * quantile(ratios, params.quantile);
+        let out_of_run = out_of_run_ratios(x_raw, y, runs, params, seed ^ 0x0f_2e4)?;
+        let scale = 0.5
+            * out_of_run
+                .map_or(f64::NEG_INFINITY, |r| quantile(r, params.quantile))
+                .max(quantile(ratios, params.quantile));
         let speed_of = |c: &Condition| c.0;
         let load_of = |c: &Condition| c.1;
         let speed = distance_term(x_raw, y, conditions, speed_of, scale, params, seed ^ 0x5eed)?;
@@ -293,6 +311,48 @@ impl SpreadModel {
             })
             .collect())
     }
+}
+
+/// At most this many folds of whole runs calibrate the scale ([`SpreadModel::fit`]): five
+/// forests of [`SpreadParams::fold_trees`] trees, as many as the distance terms cost on the
+/// paper campaign.
+pub const RUN_FOLDS: usize = 5;
+
+/// `|y - m_f| / s_f` of every training row, estimated by a forest fitted without the rows of its
+/// fold of runs (runs dealt to `min(runs, RUN_FOLDS)` folds in label order); `None` when the
+/// rows come from fewer than two runs.
+fn out_of_run_ratios(
+    x_raw: &Matrix,
+    y: &[f64],
+    runs: &[u32],
+    params: &SpreadParams,
+    seed: u64,
+) -> Result<Option<Vec<f64>>, LearnError> {
+    let mut labels = runs.to_vec();
+    labels.sort_unstable();
+    labels.dedup();
+    if labels.len() < 2 {
+        return Ok(None);
+    }
+    let k = labels.len().min(RUN_FOLDS);
+    let fold_of = |i: usize| runs.get(i).and_then(|r| labels.binary_search(r).ok()).map(|j| j % k);
+    let p = RfParams { trees: params.fold_trees, ..RfParams::default() }.check()?;
+    let mut ratios = Vec::with_capacity(y.len());
+    for f in 0..k {
+        let (held, train): (Vec<usize>, Vec<usize>) = (0..y.len()).partition(|&i| fold_of(i) == Some(f));
+        let y_train: Vec<f64> = train.iter().filter_map(|&i| y.get(i).copied()).collect();
+        if held.is_empty() || y_train.len() < 2 {
+            continue;
+        }
+        let rf = p.fit(&x_raw.select_rows(&train), &y_train, seed.wrapping_add(f as u64))?;
+        let (m, sd) = rf.predict_mean_sd(&x_raw.select_rows(&held))?;
+        for ((&i, mi), si) in held.iter().zip(m).zip(sd) {
+            if let Some(&yi) = y.get(i) {
+                ratios.push((yi - mi).abs() / si.max(SD_FLOOR));
+            }
+        }
+    }
+    Ok(Some(ratios))
 }
 
 /// The distance term of one condition (`value` of each row): calibrated by leaving each of its
@@ -494,7 +554,7 @@ mod tests {
             }
         }
         let x = Matrix::new(x, y.len(), 1).unwrap();
-        let m = SpreadModel::fit(&x, &y, &cond, None, &SpreadParams::default(), 3).unwrap();
+        let m = SpreadModel::fit(&x, &y, &cond, &vec![0; y.len()], None, &SpreadParams::default(), 3).unwrap();
         let want = 0.5 * c * 2f64.ln();
         assert!((m.speed.level - want).abs() < 1e-12, "{:?}", m.speed);
         assert_eq!(m.speed.at_distance, Some(2f64.ln()));

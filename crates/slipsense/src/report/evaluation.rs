@@ -243,15 +243,18 @@ pub struct ReproduceInputs<'a> {
     pub beyond: &'a [(Protocol, Vec<JobResult>)],
 }
 
-/// **[beyond]** The protocols beside Table II: per input set, Table II Data Set 4 and each
-/// protocol's pooled held-out NRMS of the best regressor (named), its coverage, and whether the
-/// input set beats `omega` there (reads the contact patch).
-pub fn protocols_table(table2: &[JobResult], beyond: &[(Protocol, Vec<JobResult>)]) -> Table {
+/// **[beyond]** The protocols beside Table II: per input set, Table II Data Set 4 and the
+/// 10-fold CV mean of the best regressor (the seen-condition figures), and each protocol's
+/// pooled held-out NRMS of the best regressor (named), its coverage, and whether the input set
+/// beats `omega` there (reads the contact patch).
+pub fn protocols_table(table2: &[JobResult], cv10: &[JobResult], beyond: &[(Protocol, Vec<JobResult>)]) -> Table {
     let protos: Vec<(Protocol, Vec<ProtocolRow>)> =
         beyond.iter().filter(|(p, _)| !p.is_paper()).map(|(p, r)| (*p, protocol_rows(r))).collect();
-    let extra_t2: Vec<&JobResult> =
-        beyond.iter().filter(|(p, _)| *p == Protocol::Table2).flat_map(|(_, r)| r.iter()).collect();
-    let mut header = vec!["inputs".to_string(), "table2 DS4".to_string()];
+    let extra = |which: Protocol| beyond.iter().filter(move |(p, _)| *p == which).flat_map(|(_, r)| r.iter());
+    let extra_t2: Vec<&JobResult> = extra(Protocol::Table2).collect();
+    let all_cv: Vec<JobResult> = cv10.iter().chain(extra(Protocol::Cv10)).cloned().collect();
+    let cv = cv_summary(&all_cv);
+    let mut header = vec!["inputs".to_string(), "table2 DS4".to_string(), "cv10 mean".to_string()];
     header.extend(protos.iter().map(|(p, _)| p.name().to_string()));
     let mut t = Table::new(
         "Beyond the paper: pooled held-out NRMS (%) of the best regressor per input set; coverage of |error| <= 2 spread",
@@ -278,7 +281,13 @@ pub fn protocols_table(table2: &[JobResult], beyond: &[(Protocol, Vec<JobResult>
             .min_by(|a, b| a.metrics.nrms_pct.total_cmp(&b.metrics.nrms_pct))
             .map(|r| format!("{:.2} ({})", r.metrics.nrms_pct, upper(r.job.regressor)))
             .unwrap_or_else(|| "–".into());
-        let mut row = vec![Cell::text(i.name()), Cell::text(t2)];
+        let cv_best = cv
+            .iter()
+            .filter(|c| c.inputs == i)
+            .min_by(|a, b| a.mean.total_cmp(&b.mean))
+            .map(|c| format!("{:.2} ({})", c.mean, upper(c.regressor)))
+            .unwrap_or_else(|| "–".into());
+        let mut row = vec![Cell::text(i.name()), Cell::text(t2), Cell::text(cv_best)];
         for (_, rows) in &protos {
             let verdicts = results::reads_patch(rows);
             let best = results::best_pooled(rows).into_iter().find(|r| r.inputs == i);
@@ -410,10 +419,22 @@ pub fn write_reproduce(
         html.figure(fig, caption.clone())?;
     }
     if !r.beyond.is_empty() {
-        for (p, res) in r.beyond.iter().filter(|(p, _)| !p.is_paper()) {
+        for (p, res) in r.beyond {
             let name = p.name();
-            results::write_protocol(dir, *p, res, r.seed, r.overrides)?;
-            written.extend([format!("{name}.csv"), format!("{name}.md")]);
+            match p {
+                Protocol::Table2 => {
+                    results::write_table2_csv(&dir.join("table2_beyond.csv"), res)?;
+                    written.push("table2_beyond.csv".into());
+                }
+                Protocol::Cv10 => {
+                    results::write_cv10_csv(&dir.join("cv10_beyond.csv"), res)?;
+                    written.push("cv10_beyond.csv".into());
+                }
+                _ => {
+                    results::write_protocol(dir, *p, res, r.seed, r.overrides)?;
+                    written.extend([format!("{name}.csv"), format!("{name}.md"), format!("{name}_spread.csv")]);
+                }
+            }
         }
         html.heading(2, "Beyond the paper: generalisation protocols beside Table II");
         html.paragraph(
@@ -421,7 +442,7 @@ pub fn write_reproduce(
              train on this campaign, test on simulated runs at 45 and 90 km/h, at 3350 N and at friction 0.6, each \
              with the paper's three programmes. Per-fold rows are in PROTOCOL.csv.",
         );
-        html.table(protocols_table(r.table2, r.beyond));
+        html.table(protocols_table(r.table2, r.cv10, r.beyond));
     }
     html.heading(2, "Plan");
     html.preformatted(r.plan);

@@ -218,7 +218,7 @@ impl CvSummary {
 /// Summarise CV results per input set and regressor (input sets in Table II order).
 pub fn cv_summary(results: &[JobResult]) -> Vec<CvSummary> {
     let mut out = Vec::new();
-    for inputs in InputSet::ALL {
+    for inputs in InputSet::EVERY {
         for regressor in RegressorKind::ALL {
             let mut rs: Vec<&JobResult> =
                 results.iter().filter(|r| r.job.inputs == inputs && r.job.regressor == regressor).collect();
@@ -264,7 +264,8 @@ pub fn write_protocol(
             let md = format!("{}\n{}\n", protocol_markdown(protocol, &rows), hyperparameters_note(overrides));
             let p = dir.join(format!("{name}.md"));
             crate::util::write_bytes_atomic(&p, md.as_bytes()).map_err(io_err(&p))?;
-            Ok(format!("wrote {name}.csv, {name}.md to {}", dir.display()))
+            write_spread_csv(&dir.join(format!("{name}_spread.csv")), &rows)?;
+            Ok(format!("wrote {name}.csv, {name}.md, {name}_spread.csv to {}", dir.display()))
         }
     }
 }
