@@ -9,7 +9,9 @@
 //! turn, as bench/preprocess_bench.py's `compute` runs) and `compute_parallel_s` (the recordings
 //! spread over rayon's threads, as `slipsense preprocess` runs them), each the best of N of the
 //! wall clock, and `compute_cpu_s`, the one-thread run's CPU time (Linux
-//! `/proc/thread-self/schedstat`; NaN elsewhere), which other jobs on the machine inflate less.
+//! `/proc/thread-self/schedstat`; NaN elsewhere), which other jobs on the machine inflate less,
+//! and `validate_cpu_s`, the CPU time of the readers' checks (`Recording::validate`) on every
+//! recording, which every end-to-end `preprocess` pays once.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -46,7 +48,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut best_seq = f64::INFINITY;
     let mut best_par = f64::INFINITY;
     let mut best_cpu = f64::INFINITY;
+    let mut best_validate = f64::INFINITY;
     for _ in 0..repeat {
+        // The readers' checks (issue 10: finite values, physical ranges, time order), which
+        // every reader runs once on what it read: their share of an end-to-end `preprocess`.
+        let c0 = thread_cpu_s();
+        for (rec, _) in &recs {
+            rec.validate()?;
+        }
+        best_validate = best_validate.min(thread_cpu_s() - c0);
         let (t0, c0) = (Instant::now(), thread_cpu_s());
         let mut n = 0;
         for (rec, meta) in &recs {
@@ -67,7 +77,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!(
         "{{\"files\": {}, \"raw_samples\": {raw}, \"revolutions\": {revolutions}, \"compute_s\": {best_seq}, \
-         \"compute_cpu_s\": {best_cpu}, \"compute_parallel_s\": {best_par}, \"threads\": {}}}",
+         \"compute_cpu_s\": {best_cpu}, \"compute_parallel_s\": {best_par}, \"validate_cpu_s\": {best_validate}, \
+         \"threads\": {}}}",
         recs.len(),
         rayon::current_num_threads()
     );
