@@ -42,8 +42,7 @@ pub enum Kind {
     RecordingTdms,
     /// A recording in Parquet, through `recording::read` on a `.parquet` file.
     RecordingParquet,
-    /// A LabVIEW measurement file, through `recording::read` on a `.lvm` file (an unknown format
-    /// until the LabVIEW reader is merged).
+    /// A LabVIEW measurement file, through `recording::read` on a `.lvm` file.
     RecordingLvm,
     /// An ASAM MDF4 recording, through `recording::read` on a `.mf4` file (the `falcon_mdf` crate).
     RecordingMdf4,
