@@ -90,3 +90,20 @@ fn huge_numbers_from_the_input_are_in_exponent_form() {
     let line = one_error_line(&slipsense(&["simulate", "--plan", "p.toml", "--out", "camp"], d.path()));
     assert!(line.ends_with("dataset[0].programme.slip = -1e300: expected a number in [-0.5, 0.5]"), "{line}");
 }
+
+#[test]
+fn a_reader_error_names_the_file_once_in_every_command() {
+    // A recording without az_g: each command that reads it names the file once (convert named
+    // it twice before).
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("r.csv"), "t_s,ax_g\n0,1\n0.0001,2\n").unwrap();
+    for args in [
+        &["preprocess", "r.csv", "--out", "s.csv"][..],
+        &["convert", "r.csv", "--out", "c.csv"][..],
+        &["analyze", "r.csv", "--out", "a"][..],
+    ] {
+        let line = one_error_line(&slipsense(args, d.path()));
+        assert_eq!(line.matches("r.csv").count(), 1, "{args:?}: {line}");
+        assert!(line.contains("missing channel az_g"), "{args:?}: {line}");
+    }
+}

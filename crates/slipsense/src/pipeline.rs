@@ -399,8 +399,8 @@ pub fn convert(
     let inputs = campaign::resolve_inputs(inputs)?;
     let warnings = std::cell::RefCell::new(Vec::new());
     let read = |input: &Input| {
-        let (rec, w) = recording::read_with_warnings(&input.path, &sources.map)
-            .map_err(|e| PipelineError::Input { path: input.path.clone(), source: Box::new(e.into()) })?;
+        // The reader's errors name the file already.
+        let (rec, w) = recording::read_with_warnings(&input.path, &sources.map)?;
         warnings.borrow_mut().extend(w);
         Ok::<_, PipelineError>(rec)
     };
