@@ -45,7 +45,7 @@ use std::fs::File;
 use std::path::Path;
 
 use super::channel_map::ChannelMap;
-use super::table::{ref_series, slot_name, AZ, REF0, T};
+use super::table::{ref_series, slot_name, ANGLE, AX, AY, AZ, REF0, T};
 use super::{median_dt, names, Recording, RecordingError, Reference, Series};
 
 mod daqmx;
@@ -506,22 +506,60 @@ fn read_with(
             }
         }
     };
-    // Time channels serve several channels of their group: read each once.
-    let time_cache: std::cell::RefCell<HashMap<usize, Vec<f64>>> = Default::default();
-    let time_values = |file: &mut TdmsFile, k: usize| -> Result<Vec<f64>, RecordingError> {
-        if let Some(v) = time_cache.borrow().get(&k) {
+    // The channels' values first, in slot order, then their time bases.
+    let values = |file: &mut TdmsFile, slot: usize| -> Result<Option<Vec<f64>>, RecordingError> {
+        let Some(k) = found[slot] else { return Ok(None) };
+        let mut v = numbers(file, k)?;
+        map.apply(slot_name(slot), &mut v);
+        Ok(Some(v))
+    };
+    let mut data: [Option<Vec<f64>>; 9] = Default::default();
+    for (slot, d) in data.iter_mut().enumerate().skip(1) {
+        *d = values(&mut file, slot)?;
+    }
+
+    // The channels that need a time base, in the order they get it: az_g (the recording's),
+    // the DAQ channels outside az_g's group (only to check that they share its clock), then
+    // the reference channels; and each one's time channel, if its group has one.
+    let az_k = found[AZ].unwrap_or_default();
+    let elsewhere =
+        [AX, AY, ANGLE].into_iter().filter(|&s| found[s].is_some_and(|k| chans[k].group != chans[az_k].group));
+    let users: Vec<usize> =
+        std::iter::once(AZ).chain(elsewhere).chain(REF0..REF0 + 4).filter(|&s| found[s].is_some()).collect();
+    let mut clock: HashMap<usize, Option<usize>> = HashMap::new();
+    for &slot in &users {
+        let k = found[slot].unwrap_or_default();
+        clock.insert(k, resolve(path, &chans, map, T, Some(&chans[k].group))?);
+    }
+    // A time channel serves every channel of its group: it is read once, copied for each user
+    // but the last, which takes it.
+    let mut uses_left: HashMap<usize, usize> = HashMap::new();
+    for t in clock.values().flatten() {
+        *uses_left.entry(*t).or_default() += 1;
+    }
+    let mut cache: HashMap<usize, Vec<f64>> = HashMap::new();
+    let mut time_values = |file: &mut TdmsFile, t: usize| -> Result<Vec<f64>, RecordingError> {
+        let left = uses_left.entry(t).or_default();
+        *left = left.saturating_sub(1);
+        if *left == 0 {
+            return match cache.remove(&t) {
+                Some(v) => Ok(v),
+                None => numbers(file, t),
+            };
+        }
+        if let Some(v) = cache.get(&t) {
             return Ok(v.clone());
         }
-        let v = numbers(file, k)?;
-        time_cache.borrow_mut().insert(k, v.clone());
+        let v = numbers(file, t)?;
+        cache.insert(t, v.clone());
         Ok(v)
     };
 
     // Time of channel k: its group's t_s channel, the explicit rate, wf_increment, a rate property.
-    let time_of = |file: &mut TdmsFile, k: usize| -> Result<Vec<f64>, RecordingError> {
+    let mut time_of = |file: &mut TdmsFile, k: usize| -> Result<Vec<f64>, RecordingError> {
         let ch = &chans[k];
         let len = ch.len as usize;
-        if let Some(t) = resolve(path, &chans, map, T, Some(&ch.group))? {
+        if let Some(t) = clock.get(&k).copied().flatten() {
             let is_stamp = chans[t].data_type.as_deref() == Some("timestamp");
             let mut tv = time_values(file, t)?;
             super::check_time_len(path, &ch.group, &ch.name, len, &tv)?;
@@ -566,41 +604,30 @@ fn read_with(
         })
     };
 
-    let az_k = found[AZ].unwrap_or_default();
-    let t_s = time_of(&mut file, az_k)?;
+    let mut t_s = time_of(&mut file, az_k)?;
     // The DAQ channels must share az_g's clock.
-    for slot in [1, 2, 4] {
+    for &slot in users.iter().filter(|&&s| s < REF0 && s != AZ) {
         let Some(k) = found[slot] else { continue };
-        if chans[k].group != chans[az_k].group {
-            let t = time_of(&mut file, k)?;
-            let same =
-                t.len() == t_s.len() && t.iter().zip(&t_s).all(|(a, b)| (a - b).abs() <= 1e-9 * b.abs().max(1.0));
-            if !same {
-                return Err(malformed(path, format!("channel {} is not on {}'s clock", slot_name(slot), names::AZ)));
-            }
+        let t = time_of(&mut file, k)?;
+        let same = t.len() == t_s.len() && t.iter().zip(&t_s).all(|(a, b)| (a - b).abs() <= 1e-9 * b.abs().max(1.0));
+        if !same {
+            return Err(malformed(path, format!("channel {} is not on {}'s clock", slot_name(slot), names::AZ)));
         }
     }
-    let values = |file: &mut TdmsFile, slot: usize| -> Result<Option<Vec<f64>>, RecordingError> {
-        let Some(k) = found[slot] else { return Ok(None) };
-        let mut v = numbers(file, k)?;
-        map.apply(slot_name(slot), &mut v);
-        Ok(Some(v))
-    };
     let mut ref_series: [Option<Series>; 4] = Default::default();
     for (j, s) in ref_series.iter_mut().enumerate() {
         if let Some(k) = found[REF0 + j] {
             let t = time_of(&mut file, k)?;
-            let v = values(&mut file, REF0 + j)?.unwrap_or_default();
+            let v = data[REF0 + j].take().unwrap_or_default();
             if !v.is_empty() {
                 *s = Some(Series { t_s: t, values: v });
             }
         }
     }
-    let mut t_s = t_s;
-    let mut az_g = values(&mut file, AZ)?.unwrap_or_default();
-    let mut ax_g = values(&mut file, 1)?;
-    let mut ay_g = values(&mut file, 2)?;
-    let mut angle_deg = values(&mut file, 4)?;
+    let mut az_g = data[AZ].take().unwrap_or_default();
+    let mut ax_g = data[AX].take();
+    let mut ay_g = data[AY].take();
+    let mut angle_deg = data[ANGLE].take();
     let mut warnings = file.warnings().to_vec();
     // A cut last chunk leaves the DAQ channels with different lengths (each keeps what it had):
     // the recording keeps the samples that every one of them has.
