@@ -506,7 +506,11 @@ fn read_with(
             }
         }
     };
-    // The channels' values first, in slot order, then their time bases.
+    // The channels' values first, in slot order, then their time bases, and no spare copy of a
+    // time channel outlives the read. Why: with the time bases read first and a cached copy of
+    // each time channel freed only at the end, the recording's DAQ channels sat at the top of
+    // glibc's arena, so freeing each recording trimmed it and the next one faulted it back in
+    // (the paper campaign: 31 k minor page faults, 21.9 k with tdms-rs, 19.1 k in this order).
     let values = |file: &mut TdmsFile, slot: usize| -> Result<Option<Vec<f64>>, RecordingError> {
         let Some(k) = found[slot] else { return Ok(None) };
         let mut v = numbers(file, k)?;
