@@ -1,9 +1,9 @@
 //! The spread's calibration on a held-out condition of the simulator (issue 7, "Uncertainty";
 //! `learn::spread`): trained at 30 and 60 km/h, the estimates at 45 km/h, a speed no training
 //! row has, satisfy `|error| <= 2 spread` on at least 90 % of the revolutions, against the
-//! simulator's rig slip (the truth), while the scale alone (the distance terms removed) does not;
-//! and with every run left out in turn at a seen speed and load, the out-of-run scale covers
-//! the held-out runs where an out-of-bag one does not.
+//! simulator's rig slip (the truth), while the spread without its distance terms does not; and
+//! with every run left out in turn at a seen speed and load, the spread with its out-of-run term
+//! covers the held-out runs where an out-of-bag calibration alone does not.
 
 use std::sync::OnceLock;
 
@@ -53,13 +53,13 @@ fn hyper(kind: RegressorKind) -> Hyperparameters {
 }
 
 #[test]
-fn spread_covers_a_held_out_speed_and_the_scale_alone_does_not() {
+fn spread_covers_a_held_out_speed_and_without_its_distance_terms_does_not() {
     let set = campaign();
     let (test, train): (Vec<usize>, Vec<usize>) = (0..set.rows.len()).partition(|&i| set.rows[i].vx_kmh == 45.0);
     assert!(test.len() >= 200 && train.len() >= 400, "{} {}", test.len(), train.len());
     let y: Vec<f64> = test.iter().map(|&i| set.rows[i].slip.unwrap()).collect();
     let params = SpreadParams { trees: 20, ..SpreadParams::default() };
-    let mut scale_only_undercovers = false;
+    let mut bare_undercovers = false;
     // RF: the forest's own trees; GBM: a companion forest. az reads the speed through the
     // window level (the leak), az/level does not.
     for kind in [RegressorKind::Rf, RegressorKind::Gbm] {
@@ -92,7 +92,7 @@ fn spread_covers_a_held_out_speed_and_the_scale_alone_does_not() {
             );
             // Two training speeds and loads: both terms are calibrated, not the fallback.
             assert!(model.speed.at_distance.is_some() && model.load.at_distance.is_some());
-            // The same model without its distance terms: the scale only.
+            // The same model without its distance terms.
             let mut bare = est.clone();
             if let Some(m) = bare.spread.as_mut() {
                 m.speed = DistanceTerm::default();
@@ -100,11 +100,11 @@ fn spread_covers_a_held_out_speed_and_the_scale_alone_does_not() {
             }
             let (_, s0) = bare.predict_rows_with_spread(set, &test).unwrap();
             let c0 = coverage(&y, &p, &s0);
-            println!("  scale only: coverage {c0:.3}");
-            scale_only_undercovers |= c0 < 0.9;
+            println!("  without the distance terms: coverage {c0:.3}");
+            bare_undercovers |= c0 < 0.9;
         }
     }
-    assert!(scale_only_undercovers, "the held-out speed is not harder than other runs: the test proves nothing");
+    assert!(bare_undercovers, "the held-out speed is not harder than other runs: the test proves nothing");
 }
 
 #[test]
@@ -118,7 +118,7 @@ fn spread_covers_held_out_runs_at_seen_conditions_and_an_out_of_bag_scale_does_n
     runs.sort_unstable();
     runs.dedup();
     assert_eq!(runs.len(), 12);
-    // The same rows labelled as one run: the scale falls back to out of bag.
+    // The same rows labelled as one run: no out-of-run term, the out-of-bag scale alone.
     let mut one_run = set.clone();
     one_run.rows.iter_mut().for_each(|s| s.run = "one".into());
     let params = SpreadParams { trees: 20, ..SpreadParams::default() };

@@ -8,23 +8,25 @@
 //! mean `m` and standard deviation `s`, the regressor's estimate `yhat`, and the row's distances
 //! `d_speed`, `d_load` from the training domain ([`Domain::distance`]):
 //! ```text
-//! spread = sqrt((scale * s)^2 + (max(scale, 1/2) * (yhat - m))^2) + g_speed(d_speed) + g_load(d_load)
+//! spread = sqrt((scale * s)^2 + (max(scale, 1/2) * (yhat - m))^2) + run + g_speed(d_speed) + g_load(d_load)
 //! ```
 //! The trees' spread is where the training rows leave the estimate undetermined; the
 //! disagreement `yhat - m` of two regressor families is what grows when a row lies outside the
-//! training rows and each family extrapolates its own way. `scale` is calibrated on the
-//! training rows themselves, twice, and the larger is kept:
-//! - out of bag: the [`SpreadParams::quantile`] quantile of `|y - m_oob| / s_oob` over the rows
-//!   with at least two out-of-bag trees, halved, so that `|error| <= 2 spread` holds on that
-//!   fraction of out-of-bag rows: fresh revolutions of the training runs;
-//! - out of run, where the rows come from two runs or more: the runs are dealt to at most
+//! training rows and each family extrapolates its own way. All of it is calibrated on the
+//! training rows themselves, never on the rows being estimated:
+//! - `scale`, out of bag: the [`SpreadParams::quantile`] quantile of `|y - m_oob| / s_oob` over
+//!   the rows with at least two out-of-bag trees, halved, so that `|error| <= 2 spread` holds on
+//!   that fraction of out-of-bag rows: fresh revolutions of the training runs.
+//! - `run`, out of run, where the rows come from two runs or more: the runs are dealt to at most
 //!   [`RUN_FOLDS`] folds, a forest of [`SpreadParams::fold_trees`] trees is fitted on the other
-//!   folds' rows for each, and the same quantile of `|y - m_f| / s_f`, halved, covers rows of a
-//!   run the forest has not seen. Out-of-bag rows have their neighbouring revolutions in the
-//!   training rows, a new run has not: on the paper campaign's leave-one-run-out protocol an
-//!   out-of-bag scale alone covered 87-90 % of the held-out runs' rows in three cells. Neither
-//!   bounds the other: where a fresh run's trees disagree more, its ratio can be the smaller
-//!   one.
+//!   folds' rows for each, and each row of the left-out fold (residual `r = |y - m_f|`, tree
+//!   spread `s_f`) needs `max(0, r / 2 - scale * s_f)` more to be covered; `run` is the
+//!   quantile of those needs. Out-of-bag rows have their neighbouring revolutions among the
+//!   training rows, a new run has not: on the paper campaign's leave-one-run-out protocol the
+//!   out-of-bag scale alone covered 87-90 % of the held-out runs' rows in three cells. The
+//!   term is added, not multiplied into `scale`: a new run's error is mostly a shift that every
+//!   tree shares, and on one input (`omega`) the trees agree to the fourth digit, so a scale
+//!   taken from `r / s_f` made the spread 6-10 times the error there.
 //!
 //! ## Why the distance terms
 //! The training runs share their speeds and loads with each other, so `scale` only measures the
@@ -37,8 +39,8 @@
 //! - For a condition (belt speed, load) with at least two distinct training values, leave each
 //!   value out in turn, fit a forest of [`SpreadParams::fold_trees`] trees on the other rows,
 //!   and estimate the left-out rows. A row with residual `r = |y - m_f|` and tree spread `s_f`
-//!   needs `max(0, r / 2 - scale * s_f)` more spread to be covered; the term's level is the
-//!   [`SpreadParams::quantile`] quantile of those needs ([`calibrate_term`]). It applies in full
+//!   needs `max(0, r / 2 - scale * s_f - run)` more spread to be covered; the term's level is
+//!   the [`SpreadParams::quantile`] quantile of those needs ([`calibrate_term`]). It applies in full
 //!   from [`Domain::TOLERANCE`] on (rising linearly from 0 at a training value), and grows in
 //!   proportion to the distance beyond the median distance it was calibrated at
 //!   ([`DistanceTerm`]). Not a gain per unit distance from the origin: a model that reads the
@@ -59,7 +61,7 @@
 //! and 60 -> 30 km/h are both ln 2), and in the speed it is what the window level, `Omega^2 r`,
 //! reads (its log changes by twice as much). Friction has no term: nothing in the training rows
 //! varies it or in the window measures it, so a wet belt at a seen speed and load is covered only
-//! as well as `scale` covers it.
+//! as well as `scale` and `run` cover it.
 //!
 //! Measured on the paper campaign (`bench/protocols/RESULTS.md`), pooled over each protocol's
 //! held-out rows, 40 cells (input set x regressor) each: coverage >= 90 % in all 40 loso and
@@ -154,8 +156,12 @@ impl SpreadParams {
 pub struct SpreadModel {
     /// The companion forest on raw inputs; `None` when the estimator is itself a forest.
     pub forest: Option<RfModel>,
-    /// The calibrated scale.
+    /// The calibrated scale (out of bag).
     pub scale: f64,
+    /// What every estimate's spread adds for a run the forest has not seen, slip ratio,
+    /// calibrated out of run (0 in a file written before it, or from the rows of one run).
+    #[serde(default)]
+    pub run: f64,
     /// The settings it was fitted with.
     pub params: SpreadParams,
     /// What the spread grows by with the distance from the training speeds (none in a file
@@ -195,21 +201,19 @@ impl DistanceTerm {
 
 /// The distance term that covers the `q` quantile of grouped out-of-sample rows: each row (`r`
 /// its residual `|y - m_f|`, `s` its trees' spread, `d` its distance from the training values it
-/// was estimated from) needs `max(0, r / 2 - scale * s)`, so that `2 (scale * s + level) >= r`;
-/// `level` is their `q` quantile and `at_distance` the median of `d`. Rows whose distance is not
-/// finite and positive are left out; `None` when no row remains.
-pub fn calibrate_term(r: &[f64], s: &[f64], d: &[f64], scale: f64, q: f64) -> Option<DistanceTerm> {
-    let (needs, dist): (Vec<f64>, Vec<f64>) = r
-        .iter()
-        .zip(s)
-        .zip(d)
-        .filter(|&((&r, &s), &d)| d.is_finite() && d > 0.0 && (0.5 * r - scale * s).is_finite())
-        .map(|((&r, &s), &d)| ((0.5 * r - scale * s).max(0.0), d))
-        .unzip();
-    if needs.is_empty() {
+/// was estimated from) needs `max(0, r / 2 - scale * s - run)`, so that
+/// `2 (scale * s + run + level) >= r`; `level` is their `q` quantile and `at_distance` the median
+/// of `d`. Rows whose distance is not finite and positive are left out; `None` when no row
+/// remains.
+pub fn calibrate_term(r: &[f64], s: &[f64], d: &[f64], scale: f64, run: f64, q: f64) -> Option<DistanceTerm> {
+    let (rs, dist): (Vec<(f64, f64)>, Vec<f64>) =
+        r.iter().zip(s).zip(d).filter(|&(_, &d)| d.is_finite() && d > 0.0).map(|((&r, &s), &d)| ((r, s), d)).unzip();
+    let (r, s): (Vec<f64>, Vec<f64>) = rs.into_iter().unzip();
+    let finite = r.iter().zip(&s).any(|(&r, &s)| (0.5 * r - scale * s - run).is_finite());
+    if !finite {
         return None;
     }
-    Some(DistanceTerm { level: quantile(needs, q), at_distance: Some(quantile(dist, 0.5)) })
+    Some(DistanceTerm { level: level_needed(&r, &s, scale, run, q), at_distance: Some(quantile(dist, 0.5)) })
 }
 
 /// The smallest `s_oob` a calibration ratio is divided by (slip ratio), so that a row on which
@@ -235,7 +239,7 @@ pub type Condition = (f64, f64);
 impl SpreadModel {
     /// Fit the spread model. `x_raw`: the raw (unscaled) training inputs; `y`: their slip;
     /// `conditions`: each row's speed and load (for the distance terms); `runs`: the run each
-    /// row comes from (any labels; for the out-of-run scale); `own`: the estimator's forest with
+    /// row comes from (any labels; for the out-of-run term); `own`: the estimator's forest with
     /// the seed it was fitted with, when it is one.
     pub fn fit(
         x_raw: &Matrix,
@@ -267,16 +271,17 @@ impl SpreadModel {
         if ratios.is_empty() {
             return Err(LearnError::TooFewRows { what: "spread calibration: no row was out of bag twice".into() });
         }
-        let out_of_run = out_of_run_ratios(x_raw, y, runs, params, seed ^ 0x0f_2e4)?;
-        let scale = 0.5
-            * out_of_run
-                .map_or(f64::NEG_INFINITY, |r| quantile(r, params.quantile))
-                .max(quantile(ratios, params.quantile));
+        let scale = 0.5 * quantile(ratios, params.quantile);
+        let run = match out_of_run(x_raw, y, runs, params, seed ^ 0x0f_2e4)? {
+            Some((r, s)) => level_needed(&r, &s, scale, 0.0, params.quantile),
+            None => 0.0,
+        };
         let speed_of = |c: &Condition| c.0;
         let load_of = |c: &Condition| c.1;
-        let speed = distance_term(x_raw, y, conditions, speed_of, scale, params, seed ^ 0x5eed)?;
-        let load = distance_term(x_raw, y, conditions, load_of, scale, params, seed ^ 0x10ad)?;
-        Ok(SpreadModel { forest, scale, params: params.clone(), speed, load })
+        let base = Base { scale, run };
+        let speed = distance_term(x_raw, y, conditions, speed_of, base, params, seed ^ 0x5eed)?;
+        let load = distance_term(x_raw, y, conditions, load_of, base, params, seed ^ 0x10ad)?;
+        Ok(SpreadModel { forest, scale, run, params: params.clone(), speed, load })
     }
 
     /// The spread of each estimate `y_hat` given the raw inputs and each row's distances (speed,
@@ -307,7 +312,7 @@ impl SpreadModel {
             .zip(m.iter().zip(&s))
             .zip(distances)
             .map(|((&e, (&mi, &si)), &(ds, dl))| {
-                (self.scale * si).hypot(w * (e - mi)) + self.speed.at(ds) + self.load.at(dl)
+                (self.scale * si).hypot(w * (e - mi)) + self.run + self.speed.at(ds) + self.load.at(dl)
             })
             .collect())
     }
@@ -318,16 +323,19 @@ impl SpreadModel {
 /// paper campaign.
 pub const RUN_FOLDS: usize = 5;
 
-/// `|y - m_f| / s_f` of every training row, estimated by a forest fitted without the rows of its
-/// fold of runs (runs dealt to `min(runs, RUN_FOLDS)` folds in label order); `None` when the
-/// rows come from fewer than two runs.
-fn out_of_run_ratios(
+/// Residuals `|y - m_f|` and tree spreads `s_f` of rows estimated out of sample.
+type Residuals = (Vec<f64>, Vec<f64>);
+
+/// The residual `|y - m_f|` and tree spread `s_f` of every training row, estimated by a forest
+/// fitted without the rows of its fold of runs (runs dealt to `min(runs, RUN_FOLDS)` folds in
+/// label order); `None` when the rows come from fewer than two runs.
+fn out_of_run(
     x_raw: &Matrix,
     y: &[f64],
     runs: &[u32],
     params: &SpreadParams,
     seed: u64,
-) -> Result<Option<Vec<f64>>, LearnError> {
+) -> Result<Option<Residuals>, LearnError> {
     let mut labels = runs.to_vec();
     labels.sort_unstable();
     labels.dedup();
@@ -337,7 +345,7 @@ fn out_of_run_ratios(
     let k = labels.len().min(RUN_FOLDS);
     let fold_of = |i: usize| runs.get(i).and_then(|r| labels.binary_search(r).ok()).map(|j| j % k);
     let p = RfParams { trees: params.fold_trees, ..RfParams::default() }.check()?;
-    let mut ratios = Vec::with_capacity(y.len());
+    let (mut r, mut s) = (Vec::with_capacity(y.len()), Vec::with_capacity(y.len()));
     for f in 0..k {
         let (held, train): (Vec<usize>, Vec<usize>) = (0..y.len()).partition(|&i| fold_of(i) == Some(f));
         let y_train: Vec<f64> = train.iter().filter_map(|&i| y.get(i).copied()).collect();
@@ -348,11 +356,36 @@ fn out_of_run_ratios(
         let (m, sd) = rf.predict_mean_sd(&x_raw.select_rows(&held))?;
         for ((&i, mi), si) in held.iter().zip(m).zip(sd) {
             if let Some(&yi) = y.get(i) {
-                ratios.push((yi - mi).abs() / si.max(SD_FLOOR));
+                r.push((yi - mi).abs());
+                s.push(si);
             }
         }
     }
-    Ok(Some(ratios))
+    Ok(Some((r, s)))
+}
+
+/// The `q` quantile of what each row (residual `r`, tree spread `s`) needs beyond
+/// `scale * s + offset` to be covered, `max(0, r / 2 - scale * s - offset)`; 0 for no row.
+fn level_needed(r: &[f64], s: &[f64], scale: f64, offset: f64, q: f64) -> f64 {
+    let needs: Vec<f64> = r
+        .iter()
+        .zip(s)
+        .map(|(&r, &s)| 0.5 * r - scale * s - offset)
+        .filter(|v| v.is_finite())
+        .map(|v| v.max(0.0))
+        .collect();
+    if needs.is_empty() {
+        0.0
+    } else {
+        quantile(needs, q)
+    }
+}
+
+/// The part of the spread every row has: `scale * s + run` ([`SpreadModel`]).
+#[derive(Debug, Clone, Copy)]
+struct Base {
+    scale: f64,
+    run: f64,
 }
 
 /// The distance term of one condition (`value` of each row): calibrated by leaving each of its
@@ -363,7 +396,7 @@ fn distance_term(
     y: &[f64],
     conditions: &[Condition],
     value: impl Fn(&Condition) -> f64,
-    scale: f64,
+    base: Base,
     params: &SpreadParams,
     seed: u64,
 ) -> Result<DistanceTerm, LearnError> {
@@ -397,7 +430,7 @@ fn distance_term(
             d.push(nearest(&rest, vi).map_or(f64::NAN, |(_, dist)| dist));
         }
     }
-    Ok(calibrate_term(&r, &s, &d, scale, params.quantile).unwrap_or_default())
+    Ok(calibrate_term(&r, &s, &d, base.scale, base.run, params.quantile).unwrap_or_default())
 }
 
 /// The index of the value of `known` nearest to `v` in log ratio, and that distance
@@ -511,12 +544,12 @@ mod tests {
         let r = [0.1, 0.2, 0.04, 0.3, 0.3];
         let s = [0.01, 0.02, 0.05, 0.0, 0.0];
         let d = [0.5, 1.0, 0.2, 0.0, f64::NAN];
-        let t = calibrate_term(&r, &s, &d, 1.0, 1.0).unwrap();
+        let t = calibrate_term(&r, &s, &d, 1.0, 0.0, 1.0).unwrap();
         assert!((t.level - 0.08).abs() < 1e-12, "{t:?}");
         assert_eq!(t.at_distance, Some(0.5));
-        let t = calibrate_term(&r, &s, &d, 1.0, 0.5).unwrap();
+        let t = calibrate_term(&r, &s, &d, 1.0, 0.0, 0.5).unwrap();
         assert!((t.level - 0.04).abs() < 1e-12, "{t:?}");
-        assert_eq!(calibrate_term(&[0.1], &[0.0], &[0.0], 1.0, 0.9), None);
+        assert_eq!(calibrate_term(&[0.1], &[0.0], &[0.0], 1.0, 0.0, 0.9), None);
     }
 
     #[test]
