@@ -370,8 +370,9 @@ pub fn reproduce(a: ReproduceArgs) -> Result<String> {
     eline!("seed {}", a.seed);
     let done = pipeline::reproduce(&a.out, a.seed, a.beyond, &Bars::new())?;
     Ok(format!(
-        "{}; 64 table2 + 160 cv10 fits in {:.1} s, seed {}, report {}",
+        "{}; {} fits in {:.1} s, seed {}, report {}",
         done.summary,
+        done.fits,
         done.seconds,
         a.seed,
         done.report.display()

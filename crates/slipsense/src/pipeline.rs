@@ -803,6 +803,8 @@ pub struct Reproduced {
     pub summary: Summary,
     /// Wall time of the whole call, s.
     pub seconds: f64,
+    /// The fits run: 224 for the paper (64 Table II + 160 CV), more with `beyond`.
+    pub fits: usize,
     /// The report written (`index.html` in the output directory).
     pub report: PathBuf,
 }
@@ -839,8 +841,8 @@ pub fn simulate_and_preprocess(
 /// and the report.
 pub fn reproduce(out: &Path, seed: u64, beyond: bool, progress: &dyn Reporter) -> Result<Reproduced, PipelineError> {
     let t0 = Instant::now();
-    let summary = into_folder(out, |dir| reproduce_into(dir, seed, beyond, t0, progress))?;
-    Ok(Reproduced { summary, seconds: t0.elapsed().as_secs_f64(), report: out.join("index.html") })
+    let (summary, fits) = into_folder(out, |dir| reproduce_into(dir, seed, beyond, t0, progress))?;
+    Ok(Reproduced { summary, seconds: t0.elapsed().as_secs_f64(), fits, report: out.join("index.html") })
 }
 
 fn reproduce_into(
@@ -849,7 +851,7 @@ fn reproduce_into(
     beyond: bool,
     t0: Instant,
     progress: &dyn Reporter,
-) -> Result<Summary, PipelineError> {
+) -> Result<(Summary, usize), PipelineError> {
     let plan = Plan::paper();
     let cfg = PreprocessConfig::default();
     let (set, features, summary) = simulate_and_preprocess(&plan, seed, &cfg, progress)?;
@@ -900,7 +902,8 @@ fn reproduce_into(
     };
     let analysis = reproduce_figures(out, &plan, seed, &set, &features, &cfg)?;
     report::evaluation::write_reproduce(out, &inputs, &analysis)?;
-    Ok(summary)
+    let fits = table2.len() + cv10.len() + beyond_results.iter().map(|(_, r)| r.len()).sum::<usize>();
+    Ok((summary, fits))
 }
 
 /// The analysis figures of `reproduce`: the picked runs of `plan` are simulated again
