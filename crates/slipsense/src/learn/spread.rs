@@ -63,17 +63,19 @@
 //! varies it or in the window measures it, so a wet belt at a seen speed and load is covered only
 //! as well as `scale` and `run` cover it.
 //!
-//! Measured on the paper campaign (`bench/protocols/RESULTS.md`), pooled over each protocol's
-//! held-out rows, 40 cells (input set x regressor) each: coverage >= 90 % in all 40 loso and
-//! lolo cells (out of bag alone: 10 and 37) and 28 unseen cells (4); the 12 short of it
-//! (85.9-88.1 %) are the patch-only input sets on the wet belt, which nothing in the
-//! training rows or the window can see. Mean spread / RMSE: median 0.97 on lolo, 0.66 on
-//! unseen, 1.43 on loso (up to 6 for the patch-only sets, from the half-range fallback).
+//! Measured on the paper campaign (`bench/protocols/RESULTS.md`, one `reproduce --beyond`),
+//! pooled over each protocol's held-out rows, 40 cells (input set x regressor) each: a coverage
+//! of at least 90 % in all 160 loso, lolo, loro and unseen cells (lowest 100, 90.7, 93.5 and 91.7 %;
+//! out of bag alone, loso, lolo and unseen: 10, 37 and 4 cells). Mean spread / RMSE: median 1.53 on loso (up
+//! to 7 for the patch-only sets, from the half-range fallback), 0.97 on lolo, 0.56 on loro,
+//! 0.66 on unseen. The wet belt of unseen (mu 0.6) is where it is thinnest: the patch-only input
+//! sets cover 75-82 % of its rows, which nothing in the training rows or the window can see.
 //!
 //! A forest was chosen over an ensemble of refits of the regressor (k times the cost of every
 //! fit) and over quantile boosting (a second 4295-tree GBM per quantile): the companion forest
 //! costs one 50-tree fit, and the calibration one [`SpreadParams::fold_trees`]-tree fit per
-//! distinct training speed and load (5 on the paper campaign), a few % of the GBM's or ANN's.
+//! distinct training speed and load (5 on the paper campaign) and per fold of runs (5), a few %
+//! of the GBM's or ANN's.
 //! Spreads are computed only where asked ([`crate::learn::model::Estimator::fit_spread`]), so
 //! Table II and 10-fold CV do not pay for them. A model file written before the distance terms
 //! reads with none.
