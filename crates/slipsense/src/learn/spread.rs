@@ -108,9 +108,10 @@ pub struct SpreadParams {
     /// easier than held-out runs; also the coverage of the grouped residuals the distance
     /// terms are calibrated to; valid 0.5 ..= 0.999.
     pub quantile: f64,
-    /// Trees of each forest refitted with one training speed or load left out, to calibrate the
-    /// distance terms. Default 20: only their mean is needed, and there are several per fit;
-    /// valid 1 ..= 10 000. (A model file without it reads with the default.)
+    /// Trees of each forest refitted with one training speed or load, or one fold of runs, left
+    /// out, to calibrate the distance terms and the out-of-run term. Default 20: only their mean
+    /// is needed, and there are several per fit; valid 1 ..= 10 000. (A model file without it
+    /// reads with the default.)
     #[serde(default = "default_fold_trees")]
     pub fold_trees: usize,
 }
@@ -320,8 +321,8 @@ impl SpreadModel {
     }
 }
 
-/// At most this many folds of whole runs calibrate the scale ([`SpreadModel::fit`]): five
-/// forests of [`SpreadParams::fold_trees`] trees, as many as the distance terms cost on the
+/// At most this many folds of whole runs calibrate the out-of-run term ([`SpreadModel::run`]):
+/// five forests of [`SpreadParams::fold_trees`] trees, as many as the distance terms cost on the
 /// paper campaign.
 pub const RUN_FOLDS: usize = 5;
 
