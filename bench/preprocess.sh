@@ -25,8 +25,9 @@ source "$here/venv.sh"
 cd "$root"
 cargo build --release -q -p slipsense-cli --bins
 cargo build --release -q -p slipsense --example bench_preprocess
-bin="$root/target/release/slipsense"
-ex="$root/target/release/examples/bench_preprocess"
+target="${CARGO_TARGET_DIR:-$root/target}"
+bin="$target/release/slipsense"
+ex="$target/release/examples/bench_preprocess"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 "$bin" simulate --plan paper --format csv --out "$tmp/csv" >/dev/null
