@@ -17,9 +17,12 @@ import slipsense as ss
 from slipsense.sklearn import ANNRegressor, GBMRegressor, RFRegressor
 
 # A fit that would run for minutes: 4000 rows of 20 inputs (seed 1).
+# The child installs Python's own SIGINT handler first: a job started in the background by a
+# non-interactive shell inherits SIGINT ignored, and Python then keeps it ignored.
 CHILD = textwrap.dedent(
     """
-    import sys, time, numpy as np
+    import signal, sys, time, numpy as np
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from slipsense.sklearn import ANNRegressor, GBMRegressor, RFRegressor
     rng = np.random.default_rng(1)
     X = rng.random((4000, 20)); y = X[:, 0] + np.sin(3 * X[:, 1])
