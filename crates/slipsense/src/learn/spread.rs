@@ -347,24 +347,49 @@ fn out_of_run(
     }
     let k = labels.len().min(RUN_FOLDS);
     let fold_of = |i: usize| runs.get(i).and_then(|r| labels.binary_search(r).ok()).map(|j| j % k);
+    let held = out_of_group(x_raw, y, k, fold_of, params, seed)?;
+    Ok(Some(held.iter().map(|h| (h.r, h.s)).unzip()))
+}
+
+/// One training row estimated out of its group ([`out_of_group`]).
+struct Held {
+    row: usize,
+    group: usize,
+    /// `|y - m_f|`.
+    r: f64,
+    /// The trees' spread `s_f`.
+    s: f64,
+}
+
+/// Each training row estimated by a forest of [`SpreadParams::fold_trees`] trees fitted on the
+/// rows of the other groups (`group_of` a row's group in `0..groups`), group by group; a group
+/// with no row, or whose complement has fewer than two, is left out. The forest of group `g`
+/// has seed `seed + g`.
+fn out_of_group(
+    x_raw: &Matrix,
+    y: &[f64],
+    groups: usize,
+    group_of: impl Fn(usize) -> Option<usize>,
+    params: &SpreadParams,
+    seed: u64,
+) -> Result<Vec<Held>, LearnError> {
     let p = RfParams { trees: params.fold_trees, ..RfParams::default() }.check()?;
-    let (mut r, mut s) = (Vec::with_capacity(y.len()), Vec::with_capacity(y.len()));
-    for f in 0..k {
-        let (held, train): (Vec<usize>, Vec<usize>) = (0..y.len()).partition(|&i| fold_of(i) == Some(f));
+    let mut out = Vec::with_capacity(y.len());
+    for g in 0..groups {
+        let (held, train): (Vec<usize>, Vec<usize>) = (0..y.len()).partition(|&i| group_of(i) == Some(g));
         let y_train: Vec<f64> = train.iter().filter_map(|&i| y.get(i).copied()).collect();
         if held.is_empty() || y_train.len() < 2 {
             continue;
         }
-        let rf = p.fit(&x_raw.select_rows(&train), &y_train, seed.wrapping_add(f as u64))?;
+        let rf = p.fit(&x_raw.select_rows(&train), &y_train, seed.wrapping_add(g as u64))?;
         let (m, sd) = rf.predict_mean_sd(&x_raw.select_rows(&held))?;
-        for ((&i, mi), si) in held.iter().zip(m).zip(sd) {
-            if let Some(&yi) = y.get(i) {
-                r.push((yi - mi).abs());
-                s.push(si);
+        for ((&row, mi), si) in held.iter().zip(m).zip(sd) {
+            if let Some(&yi) = y.get(row) {
+                out.push(Held { row, group: g, r: (yi - mi).abs(), s: si });
             }
         }
     }
-    Ok(Some((r, s)))
+    Ok(out)
 }
 
 /// The `q` quantile of what each row (residual `r`, tree spread `s`) needs beyond
@@ -414,25 +439,20 @@ fn distance_term(
             DistanceTerm { level: half_range.max(0.0), at_distance: None }
         });
     }
-    let group = |v: f64| nearest(&known, v).map(|(k, _)| k);
-    let (mut r, mut s, mut d) = (Vec::new(), Vec::new(), Vec::new());
-    let p = RfParams { trees: params.fold_trees, ..RfParams::default() }.check()?;
-    for (k, _) in known.iter().enumerate() {
-        let (held, train): (Vec<usize>, Vec<usize>) = (0..values.len()).partition(|&i| group(values[i]) == Some(k));
-        let rest: Vec<f64> = known.iter().enumerate().filter(|&(j, _)| j != k).map(|(_, &v)| v).collect();
-        let y_train: Vec<f64> = train.iter().filter_map(|&i| y.get(i).copied()).collect();
-        if held.is_empty() || y_train.len() < 2 {
-            continue;
-        }
-        let rf = p.fit(&x_raw.select_rows(&train), &y_train, seed.wrapping_add(k as u64))?;
-        let (m, sd) = rf.predict_mean_sd(&x_raw.select_rows(&held))?;
-        for ((&i, mi), si) in held.iter().zip(m).zip(sd) {
-            let (Some(&yi), Some(&vi)) = (y.get(i), values.get(i)) else { continue };
-            r.push((yi - mi).abs());
-            s.push(si);
-            d.push(nearest(&rest, vi).map_or(f64::NAN, |(_, dist)| dist));
-        }
-    }
+    let group_of = |i: usize| values.get(i).and_then(|&v| nearest(&known, v)).map(|(k, _)| k);
+    let held = out_of_group(x_raw, y, known.len(), group_of, params, seed)?;
+    // Each row's distance from the training values its forest saw: all but its own group's.
+    let rest: Vec<Vec<f64>> = (0..known.len())
+        .map(|k| known.iter().enumerate().filter(|&(j, _)| j != k).map(|(_, &v)| v).collect())
+        .collect();
+    let d: Vec<f64> = held
+        .iter()
+        .map(|h| {
+            let seen = rest.get(h.group).map_or(&[][..], Vec::as_slice);
+            values.get(h.row).and_then(|&v| nearest(seen, v)).map_or(f64::NAN, |(_, dist)| dist)
+        })
+        .collect();
+    let (r, s): (Vec<f64>, Vec<f64>) = held.iter().map(|h| (h.r, h.s)).unzip();
     Ok(calibrate_term(&r, &s, &d, base.scale, base.run, params.quantile).unwrap_or_default())
 }
 
