@@ -39,6 +39,7 @@
 pub mod analysis;
 pub mod campaign;
 pub mod config;
+pub mod cpu;
 pub mod dsp;
 pub mod error;
 pub mod eval;

@@ -522,8 +522,8 @@ impl Workspace {
     /// the padding's gradient is dropped, and the real weights' sums are unchanged.
     fn gradient_batch(&mut self, b: &Batch) -> f64 {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above), the only feature `avx2::gradient`
+        if crate::cpu::dispatch().avx2 {
+            // SAFETY: the CPU has AVX2 (`Dispatch::avx2`), the only feature `avx2::gradient`
             // and the kernels it calls are compiled for.
             return unsafe { avx2::gradient(self, b) };
         }

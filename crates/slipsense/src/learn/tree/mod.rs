@@ -24,8 +24,11 @@
 //! totals, in sorted order: exactly the running sums of gbm's `CNodeSearch::IncorporateObs`.
 //!
 //! That pass evaluates the division-free proxy `q = sL^2/wL + sR^2/wR` (reciprocals from a
-//! table), four inputs in lockstep (eight, as two groups of four, with AVX2), branch-free (on x86_64 two inputs per SSE2 register, the same
-//! IEEE operations in the same order, so bit-identical to the portable pass). Since
+//! table), four inputs in lockstep (eight, as two groups of four, with AVX2), branch-free (on
+//! x86_64 two inputs per SSE2 register, the same IEEE operations in the same order, so
+//! bit-identical to the portable pass). The x86-64 kernels live in their own module, `x86`,
+//! with what each relies on and costs on Intel and AMD; [`crate::cpu`] chooses them at run
+//! time, and `SLIPSENSE_PORTABLE=1` runs the portable code an AArch64 build runs. Since
 //! `gain = q - (sL + sR)^2/(wL + wR)` and `sL + sR` is the node total up to rounding, only cuts
 //! whose proxy is within `tol = 64 eps (Q + |S| A + n eps A^2)` of the largest proxy `Q` (`S`,
 //! `A`: sum and sum of absolute values of `w z` in the node) can carry gbm's largest gain; those
@@ -36,7 +39,7 @@
 //! - Entries are packed in 4 bytes (16-bit row and rank, [`Narrow`]) up to 65536 rows, else in 8
 //!   ([`Wide`]): the arrays a tree streams through are half as large. With [`Narrow`] the per-row
 //!   arrays have a slot for every 16-bit row, so the x86_64 passes index them unchecked, and
-//!   the partition moves eight entries per step (AVX2 + BMI2, same output as the scalar one).
+//!   the partition moves eight entries per step (AVX2, same output as the scalar one).
 //! - The presorted order is the root's segment for every tree without bagging (it is never
 //!   copied); the two buffers are allocated once per fit, as are the per-input proxy arrays.
 //! - Splitting a node and searching its two children is one step, eight inputs at a time: a
@@ -75,6 +78,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::{check_value, LearnError, Matrix, ModelFault};
+
+#[cfg(target_arch = "x86_64")]
+mod x86;
 
 /// One node of a fitted tree. A leaf has `left == right == 0` (no node points back to the root).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -276,13 +282,10 @@ impl Packed for Narrow {
     #[inline]
     fn part_into(src: &[Narrow], dst: &mut [Narrow], goes_left: &[u8], n_left: usize) {
         #[cfg(target_arch = "x86_64")]
-        if goes_left.len() >= Self::ROW_LIMIT
-            && std::is_x86_feature_detected!("avx2")
-            && std::is_x86_feature_detected!("bmi2")
-            && std::is_x86_feature_detected!("popcnt")
-        {
-            // SAFETY: the CPU has AVX2, BMI2 and POPCNT; `goes_left` covers every 16-bit row.
-            unsafe { part_into_narrow_avx2(src, dst, goes_left, n_left) };
+        if goes_left.len() >= Self::ROW_LIMIT && crate::cpu::dispatch().avx2 {
+            // SAFETY: the CPU has AVX2 and POPCNT (`Dispatch::avx2`); `goes_left` covers every
+            // 16-bit row.
+            unsafe { x86::part_into_narrow_avx2(src, dst, goes_left, n_left) };
             return;
         }
         part_into(src, dst, goes_left, n_left);
@@ -543,183 +546,6 @@ fn pass_proxy<E: Packed, const L: usize, const UNIT: bool>(
     best
 }
 
-/// What the x86_64 proxy passes index unchecked, checked once: the four lanes cut to the node's
-/// `len` rows, `inv[..=len]`, the last cut `hi = len - lo` (it leaves rows `0..hi` on the left)
-/// and the last row of `wz`; `None` when no cut is allowed. Rows are `< wz.len()` by
-/// construction; the passes clamp them to `last` (a conditional move, never taken), so their
-/// unchecked loads are safe whatever the entries hold.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-#[allow(clippy::type_complexity)]
-fn proxy4_bounds<'a, E: Packed>(
-    lanes: [&'a [E]; 4],
-    wz: &[f64],
-    inv: &'a [f64],
-    len: usize,
-    lo: usize,
-) -> Option<([&'a [E]; 4], &'a [f64], usize, usize)> {
-    if lo == 0 || len < 2 * lo {
-        return None;
-    }
-    let last = wz.len().checked_sub(1)?;
-    Some((lanes.map(|s| &s[..len]), &inv[..=len], len - lo, last))
-}
-
-/// [`pass_proxy`] for four inputs and unit weights (the hot case: gbm without bagging), two
-/// inputs per SSE2 register (every x86_64 CPU has SSE2). The same IEEE operations in the same
-/// order (no fused multiply-add), so the result is bit-identical to the portable pass.
-#[cfg(target_arch = "x86_64")]
-fn pass_proxy4_unit_sse2<E: Packed, const CLAMP: bool>(
-    lanes: [&[E]; 4],
-    wz: &[f64],
-    inv: &[f64],
-    total: Sums,
-    lo: usize,
-) -> [f64; 4] {
-    use std::arch::x86_64::*;
-    if !CLAMP && wz.len() < E::ROW_LIMIT {
-        return pass_proxy4_unit_sse2::<E, true>(lanes, wz, inv, total, lo);
-    }
-    let len = total.n;
-    let Some(([e0, e1, e2, e3], inv, hi, last)) = proxy4_bounds(lanes, wz, inv, len, lo) else { return [0.0; 4] };
-    let mask = |cut: bool| -(i64::from(cut));
-    // SAFETY: SSE2 is part of x86_64; rows are clamped to `last < wz.len()`; every `j` is below
-    // `len` (the loops stop at hi = len - lo, lo >= 1) for the four slices of length `len`, and
-    // `inv` has `len + 1` entries.
-    unsafe {
-        let wz_at = |e: E| *wz.get_unchecked(if CLAMP { e.row().min(last) } else { e.row() });
-        let load = |j: usize| {
-            let (a, b, c, d) = (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j));
-            let v01 = _mm_set_pd(wz_at(b), wz_at(a));
-            let v23 = _mm_set_pd(wz_at(d), wz_at(c));
-            (a, b, c, d, v01, v23)
-        };
-        let (mut sl01, mut sl23) = (_mm_setzero_pd(), _mm_setzero_pd());
-        let (mut sr01, mut sr23) = (_mm_set1_pd(total.s), _mm_set1_pd(total.s));
-        let (mut b01, mut b23) = (_mm_setzero_pd(), _mm_setzero_pd());
-        for j in 0..lo {
-            let (_, _, _, _, v01, v23) = load(j);
-            sl01 = _mm_add_pd(sl01, v01);
-            sl23 = _mm_add_pd(sl23, v23);
-            sr01 = _mm_sub_pd(sr01, v01);
-            sr23 = _mm_sub_pd(sr23, v23);
-        }
-        let (mut p0, mut p1, mut p2, mut p3) = {
-            let j = lo - 1;
-            (
-                e0.get_unchecked(j).rank(),
-                e1.get_unchecked(j).rank(),
-                e2.get_unchecked(j).rank(),
-                e3.get_unchecked(j).rank(),
-            )
-        };
-        // (`lo..hi + 1`, not `lo..=hi`: the inclusive range costs a flag test per step.)
-        for j in lo..hi + 1 {
-            let (il, ir) = (_mm_set1_pd(*inv.get_unchecked(j)), _mm_set1_pd(*inv.get_unchecked(len - j)));
-            let (a, b, c, d, v01, v23) = load(j);
-            let (ra, rb, rc, rd) = (a.rank(), b.rank(), c.rank(), d.rank());
-            let m01 = _mm_castsi128_pd(_mm_set_epi64x(mask(rb != p1), mask(ra != p0)));
-            let m23 = _mm_castsi128_pd(_mm_set_epi64x(mask(rd != p3), mask(rc != p2)));
-            (p0, p1, p2, p3) = (ra, rb, rc, rd);
-            let q01 = _mm_add_pd(_mm_mul_pd(_mm_mul_pd(sl01, sl01), il), _mm_mul_pd(_mm_mul_pd(sr01, sr01), ir));
-            let q23 = _mm_add_pd(_mm_mul_pd(_mm_mul_pd(sl23, sl23), il), _mm_mul_pd(_mm_mul_pd(sr23, sr23), ir));
-            // Not a cut: proxy +0.0, as in the portable pass; max(best, q) = best > q ? best : q.
-            b01 = _mm_max_pd(b01, _mm_and_pd(q01, m01));
-            b23 = _mm_max_pd(b23, _mm_and_pd(q23, m23));
-            sl01 = _mm_add_pd(sl01, v01);
-            sl23 = _mm_add_pd(sl23, v23);
-            sr01 = _mm_sub_pd(sr01, v01);
-            sr23 = _mm_sub_pd(sr23, v23);
-        }
-        let mut out = [0.0f64; 4];
-        _mm_storeu_pd(out.as_mut_ptr(), b01);
-        _mm_storeu_pd(out.as_mut_ptr().add(2), b23);
-        out
-    }
-}
-
-/// [`pass_proxy4_unit_sse2`] with each four inputs in one AVX2 register, for `G` groups of
-/// four inputs scanned in lockstep (`G = 2`: two independent chains of running sums, which
-/// hides their add latency, and one load of the `inv` pair per step for eight inputs), chosen
-/// at run time where the CPU has AVX2: the same IEEE operations per lane in the same order (no
-/// fused multiply-add), so the same bits, with half the arithmetic instructions; the cut test
-/// compares four ranks in one instruction instead of four.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn pass_proxy4_unit_avx2<E: Packed, const G: usize, const CLAMP: bool>(
-    lanes: [[&[E]; 4]; G],
-    wz: &[f64],
-    inv: &[f64],
-    total: Sums,
-    lo: usize,
-) -> [[f64; 4]; G] {
-    use std::arch::x86_64::*;
-    if !CLAMP && wz.len() < E::ROW_LIMIT {
-        return pass_proxy4_unit_avx2::<E, G, true>(lanes, wz, inv, total, lo);
-    }
-    let len = total.n;
-    let mut groups = [[&[][..]; 4]; G];
-    let (mut inv_len, mut hi, mut last) = (&[][..], 0, 0);
-    for (g, l) in groups.iter_mut().zip(lanes) {
-        let Some((es, i, h, z)) = proxy4_bounds(l, wz, inv, len, lo) else { return [[0.0; 4]; G] };
-        (*g, inv_len, hi, last) = (es, i, h, z);
-    }
-    let inv = inv_len;
-    // SAFETY: AVX2 is enabled for this function (the caller checked the CPU has it); rows are
-    // clamped to `last < wz.len()` (unclamped: below `E::ROW_LIMIT <= wz.len()`); every `j` is
-    // below `len` (the loops stop at hi = len - lo, lo >= 1) for the `4 G` slices of length
-    // `len`, and `inv` has `len + 1` entries.
-    unsafe {
-        let wz_at = |e: E| *wz.get_unchecked(if CLAMP { e.row().min(last) } else { e.row() });
-        let at = |g: usize, j: usize| {
-            let [e0, e1, e2, e3] = groups[g];
-            (*e0.get_unchecked(j), *e1.get_unchecked(j), *e2.get_unchecked(j), *e3.get_unchecked(j))
-        };
-        let values = |(a, b, c, d): (E, E, E, E)| _mm256_set_pd(wz_at(d), wz_at(c), wz_at(b), wz_at(a));
-        let ranks = |(a, b, c, d): (E, E, E, E)| {
-            // ranks are below 2^31 (at most MAX_ROWS), so the i32 view keeps them distinct
-            _mm_set_epi32(d.rank() as i32, c.rank() as i32, b.rank() as i32, a.rank() as i32)
-        };
-        let mut sl = [_mm256_setzero_pd(); G];
-        let mut sr = [_mm256_set1_pd(total.s); G];
-        let mut best = [_mm256_setzero_pd(); G];
-        for j in 0..lo {
-            for g in 0..G {
-                let v = values(at(g, j));
-                sl[g] = _mm256_add_pd(sl[g], v);
-                sr[g] = _mm256_sub_pd(sr[g], v);
-            }
-        }
-        let mut prev = [_mm_setzero_si128(); G];
-        for (g, p) in prev.iter_mut().enumerate() {
-            *p = ranks(at(g, lo - 1));
-        }
-        for j in lo..hi + 1 {
-            let il = _mm256_broadcast_sd(inv.get_unchecked(j));
-            let ir = _mm256_broadcast_sd(inv.get_unchecked(len - j));
-            for g in 0..G {
-                let e = at(g, j);
-                let v = values(e);
-                let r = ranks(e);
-                // all ones where the rank repeats: not a cut
-                let same = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_cmpeq_epi32(r, prev[g])));
-                prev[g] = r;
-                let (l, rr) = (sl[g], sr[g]);
-                let q = _mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(l, l), il), _mm256_mul_pd(_mm256_mul_pd(rr, rr), ir));
-                // Not a cut: proxy +0.0, as in the portable pass; max(best, q) = best > q ? best : q.
-                best[g] = _mm256_max_pd(best[g], _mm256_andnot_pd(same, q));
-                sl[g] = _mm256_add_pd(l, v);
-                sr[g] = _mm256_sub_pd(rr, v);
-            }
-        }
-        let mut out = [[0.0f64; 4]; G];
-        for (o, b) in out.iter_mut().zip(best) {
-            _mm256_storeu_pd(o.as_mut_ptr(), b);
-        }
-        out
-    }
-}
-
 /// A candidate split of one input: gain, position, left and right sums.
 type Cand = (f64, usize, Sums, Sums);
 
@@ -787,14 +613,14 @@ fn block_proxy<E: Packed>(lanes: [&[E]; 8], m: usize, pass: PassIn) -> [f64; 8] 
     let [a, b, c, d, e, f, g, h] = lanes;
     let mut out = [0.0; 8];
     #[cfg(target_arch = "x86_64")]
-    if unit && m == 8 && std::is_x86_feature_detected!("avx2") {
+    if unit && m == 8 && crate::cpu::dispatch().avx2 {
         let groups = [[a, b, c, d], [e, f, g, h]];
         let q = if wz.len() < E::ROW_LIMIT {
             // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
-            unsafe { pass_proxy4_unit_avx2::<E, 2, true>(groups, wz, inv, total, lo) }
+            unsafe { x86::pass_proxy4_unit_avx2::<E, 2, true>(groups, wz, inv, total, lo) }
         } else {
             // SAFETY: as above.
-            unsafe { pass_proxy4_unit_avx2::<E, 2, false>(groups, wz, inv, total, lo) }
+            unsafe { x86::pass_proxy4_unit_avx2::<E, 2, false>(groups, wz, inv, total, lo) }
         };
         out[..4].copy_from_slice(&q[0]);
         out[4..].copy_from_slice(&q[1]);
@@ -814,20 +640,19 @@ fn block_proxy4<E: Packed>(lanes: [&[E]; 4], m: usize, pass: PassIn) -> [f64; 4]
     let mut out = [0.0; 4];
     match (m, unit) {
         #[cfg(target_arch = "x86_64")]
-        (4, true) => {
+        (4, true) if crate::cpu::dispatch().sse2 => {
             // A `wz` with a slot for every possible row (Narrow's workspace) needs no clamp.
             let clamp = wz.len() < E::ROW_LIMIT;
             let lanes = [e0, e1, e2, e3];
-            out = match (std::is_x86_feature_detected!("avx2"), clamp) {
+            out = match (crate::cpu::dispatch().avx2, clamp) {
                 // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
-                (true, true) => unsafe { pass_proxy4_unit_avx2::<E, 1, true>([lanes], wz, inv, total, lo)[0] },
+                (true, true) => unsafe { x86::pass_proxy4_unit_avx2::<E, 1, true>([lanes], wz, inv, total, lo)[0] },
                 // SAFETY: as above.
-                (true, false) => unsafe { pass_proxy4_unit_avx2::<E, 1, false>([lanes], wz, inv, total, lo)[0] },
-                (false, true) => pass_proxy4_unit_sse2::<E, true>(lanes, wz, inv, total, lo),
-                (false, false) => pass_proxy4_unit_sse2::<E, false>(lanes, wz, inv, total, lo),
+                (true, false) => unsafe { x86::pass_proxy4_unit_avx2::<E, 1, false>([lanes], wz, inv, total, lo)[0] },
+                (false, true) => x86::pass_proxy4_unit_sse2::<E, true>(lanes, wz, inv, total, lo),
+                (false, false) => x86::pass_proxy4_unit_sse2::<E, false>(lanes, wz, inv, total, lo),
             }
         }
-        #[cfg(not(target_arch = "x86_64"))]
         (4, true) => out = pass_proxy::<E, 4, true>([e0, e1, e2, e3], wz, w, inv, total, lo),
         (4, false) => out = pass_proxy::<E, 4, false>([e0, e1, e2, e3], wz, w, inv, total, lo),
         (3, true) => out[..3].copy_from_slice(&pass_proxy::<E, 3, true>([e0, e1, e2], wz, w, inv, total, lo)),
@@ -958,66 +783,6 @@ fn part_tail<E: Packed>(src: &[E], dst: &mut [E], goes_left: &[u8], mut l: usize
         l += usize::from(g);
         r += usize::from(!g);
     }
-}
-
-/// [`part_into`] for 4-byte entries, eight at a time: the eight marks form a byte mask, and
-/// each side's entries are packed to the front of a register (a permutation whose indices BMI2's
-/// `pdep`/`pext` compute from the mask) and stored at once. A store of eight where fewer than
-/// eight slots remain on its side is masked, so nothing outside the side's range is written;
-/// the last `< 8` entries (and marks inconsistent with `n_left`, which the tree never makes)
-/// go through [`part_tail`].
-///
-/// # Safety
-/// The CPU must have AVX2, BMI2 and POPCNT, and `goes_left.len() >= Narrow::ROW_LIMIT`.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,bmi2,popcnt")]
-unsafe fn part_into_narrow_avx2(src: &[Narrow], dst: &mut [Narrow], goes_left: &[u8], n_left: usize) {
-    use std::arch::x86_64::*;
-    let n = src.len();
-    let dst = &mut dst[..n];
-    if goes_left.len() < Narrow::ROW_LIMIT || n_left > n {
-        return part_tail(src, dst, goes_left, 0, n_left.min(n));
-    }
-    let (sp, dp, gl) = (src.as_ptr() as *const u32, dst.as_mut_ptr() as *mut i32, goes_left.as_ptr());
-    let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    // The entries whose bit is set in `m`, in order, at the front.
-    let compress = |v: __m256i, m: u32| {
-        let spread = _pdep_u64(u64::from(m), 0x0101_0101_0101_0101) * 0xff;
-        let idx = _pext_u64(0x0706_0504_0302_0100, spread);
-        _mm256_permutevar8x32_epi32(v, _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(idx as i64)))
-    };
-    let (mut l, mut r, mut j) = (0usize, n_left, 0usize);
-    // SAFETY (loop): `j + 8 <= n` bounds the loads of `src`; a row is 16 bits, below
-    // `goes_left.len()`; a full store at `l` needs `l + 8 <= n_left <= n` (at `r`: `r + 8 <= n`),
-    // a masked one writes `cl` lanes with `l + cl <= n_left` (`cr`, `r + cr <= n`).
-    while j + 8 <= n {
-        let v = _mm256_loadu_si256(sp.add(j) as *const __m256i);
-        let mut m = 0u32;
-        for k in 0..8 {
-            let row = (*sp.add(j + k) & 0xffff) as usize;
-            m |= u32::from(*gl.add(row) & 1) << k; // marks are 0 or 1
-        }
-        let cl = m.count_ones() as usize;
-        let cr = 8 - cl;
-        if l + cl > n_left || r + cr > n {
-            break;
-        }
-        let (vl, vr) = (compress(v, m), compress(v, !m & 0xff));
-        if l + 8 <= n_left {
-            _mm256_storeu_si256(dp.add(l) as *mut __m256i, vl);
-        } else {
-            _mm256_maskstore_epi32(dp.add(l), _mm256_cmpgt_epi32(_mm256_set1_epi32(cl as i32), lanes), vl);
-        }
-        if r + 8 <= n {
-            _mm256_storeu_si256(dp.add(r) as *mut __m256i, vr);
-        } else {
-            _mm256_maskstore_epi32(dp.add(r), _mm256_cmpgt_epi32(_mm256_set1_epi32(cr as i32), lanes), vr);
-        }
-        l += cl;
-        r += cr;
-        j += 8;
-    }
-    part_tail(&src[j..], dst, goes_left, l, r);
 }
 
 /// Split segment `seg` at `split`: every input's rows move, stably partitioned, to the other
@@ -1309,6 +1074,8 @@ pub(crate) mod testdata {
 
 #[cfg(test)]
 mod tests {
+    #[cfg(target_arch = "x86_64")]
+    use super::x86::{part_into_narrow_avx2, pass_proxy4_unit_avx2, pass_proxy4_unit_sse2};
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
@@ -1499,6 +1266,17 @@ mod tests {
                 // Marks that disagree with n_left stay inside the destination.
                 <Narrow as Packed>::part_into(&src, &mut got, &marks, n_left / 2);
                 assert!(got[n..].iter().all(|e| *e == Narrow::default()));
+                // The AVX2 kernel itself, whatever the dispatch (SLIPSENSE_PORTABLE may be set).
+                #[cfg(target_arch = "x86_64")]
+                if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("popcnt") {
+                    let mut got = vec![Narrow::default(); n + 3];
+                    // SAFETY: the CPU has AVX2 and POPCNT; `marks` covers every 16-bit row.
+                    unsafe { part_into_narrow_avx2(&src, &mut got, &marks, n_left) };
+                    assert_eq!(got, want, "avx2, n {n}, trial {trial}");
+                    // SAFETY: as above.
+                    unsafe { part_into_narrow_avx2(&src, &mut got, &marks, n_left / 2) };
+                    assert!(got[n..].iter().all(|e| *e == Narrow::default()), "avx2, n {n}, trial {trial}");
+                }
             }
         }
     }
