@@ -39,7 +39,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::gbm::{check_inputs, MALFORMED};
-use super::tree::{self, Presorted, Tree, Workspace};
+use super::tree::{self, Narrow, Packed, Presorted, Tree, Wide, Workspace};
 use super::{
     check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ModelFault, ParamDoc, Params, Predict, Progress,
     Stop,
@@ -259,32 +259,13 @@ impl Fit for ValidRfParams {
         let nodesize = self.0.nodesize;
         // randomForest.default: maxnodes = 2 * trunc(sampsize / max(1, nodesize - 4)) + 1.
         let max_nodes = 2 * (n / nodesize.saturating_sub(4).max(1)) + 1;
-        let pre: Presorted = Presorted::new(x)?;
-        let grown_count = std::sync::atomic::AtomicU64::new(0);
-        let grown: Vec<(Tree, Vec<u32>)> = (0..self.0.trees)
-            .into_par_iter()
-            .map_init(
-                || Workspace::new(&pre),
-                |ws, t| {
-                    // Before each tree: a cancelled fit stops within one tree's work per thread.
-                    if progress.cancelled() {
-                        let steps = grown_count.load(std::sync::atomic::Ordering::Relaxed) as usize;
-                        return Err(LearnError::Cancelled { steps });
-                    }
-                    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                    rng.set_stream(t as u64);
-                    let mut mult = vec![0u32; n];
-                    for _ in 0..n {
-                        mult[rng.gen_range(0..n)] += 1;
-                    }
-                    ws.set_weighted(y, &mult);
-                    let tree = tree::grow_fifo(&pre, ws, mtry, nodesize, max_nodes, &mut rng);
-                    let done = grown_count.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                    progress.update(done, self.0.trees as u64);
-                    Ok((tree, mult))
-                },
-            )
-            .collect::<Result<_, LearnError>>()?;
+        // Up to 65536 rows the presorted entries take 4 bytes instead of 8 (as gbm's): the same
+        // trees with half the memory traffic, and the SIMD partition.
+        let grown = if n <= Narrow::MAX_ROWS {
+            grow_forest::<Narrow>(x, y, self.0.trees, mtry, nodesize, max_nodes, seed, progress)?
+        } else {
+            grow_forest::<Wide>(x, y, self.0.trees, mtry, nodesize, max_nodes, seed, progress)?
+        };
         // Out-of-bag MSE, accumulated in tree order.
         let mut oob_sum = vec![0.0; n];
         let mut oob_k = vec![0usize; n];
@@ -313,6 +294,48 @@ impl Fit for ValidRfParams {
             report: FitReport { stop: Stop::Completed, steps: self.0.trees, criterion },
         })
     }
+}
+
+/// The forest's trees with each tree's bootstrap multiplicities, tree `t` drawn from stream `t`
+/// of `seed` (so the thread count never changes a tree).
+#[allow(clippy::too_many_arguments)]
+fn grow_forest<E: Packed>(
+    x: &Matrix,
+    y: &[f64],
+    trees: usize,
+    mtry: usize,
+    nodesize: usize,
+    max_nodes: usize,
+    seed: u64,
+    progress: &dyn Progress,
+) -> Result<Vec<(Tree, Vec<u32>)>, LearnError> {
+    let n = x.n_rows();
+    let pre: Presorted<E> = Presorted::new(x)?;
+    let grown_count = std::sync::atomic::AtomicU64::new(0);
+    (0..trees)
+        .into_par_iter()
+        .map_init(
+            || Workspace::new(&pre),
+            |ws, t| {
+                // Before each tree: a cancelled fit stops within one tree's work per thread.
+                if progress.cancelled() {
+                    let steps = grown_count.load(std::sync::atomic::Ordering::Relaxed) as usize;
+                    return Err(LearnError::Cancelled { steps });
+                }
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                rng.set_stream(t as u64);
+                let mut mult = vec![0u32; n];
+                for _ in 0..n {
+                    mult[rng.gen_range(0..n)] += 1;
+                }
+                ws.set_weighted(y, &mult);
+                let tree = tree::grow_fifo(&pre, ws, mtry, nodesize, max_nodes, &mut rng);
+                let done = grown_count.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                progress.update(done, trees as u64);
+                Ok((tree, mult))
+            },
+        )
+        .collect()
 }
 
 #[cfg(test)]
