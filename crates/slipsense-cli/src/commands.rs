@@ -218,6 +218,9 @@ fn hyperparameters(kind: RegressorKind, sets: &[String]) -> Result<Hyperparamete
 pub fn train(a: TrainArgs) -> Result<String> {
     let hyper = hyperparameters(a.model, &a.set)?;
     let set = SampleSet::read(&a.samples)?;
+    for w in set.check_slip(&a.samples)? {
+        eline!("slipsense: warning: {w}");
+    }
     eline!("seed {}", a.seed);
     let start = Instant::now();
     let pb = fit_bar(&format!("{} {}", a.model.name(), a.inputs.name()));
@@ -313,6 +316,13 @@ pub struct EvaluateArgs {
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
+}
+
+/// `Run an evaluation protocol (table2, cv10, ...)`: the protocols `--protocol` takes, from the
+/// library's list.
+pub fn evaluate_about() -> String {
+    let names: Vec<&str> = Protocol::ALL.iter().map(|p| p.name()).collect();
+    format!("Run an evaluation protocol ({})", names.join(", "))
 }
 
 /// `Regressors (repeatable): ann, gbm, rf, svr. Default: all of them`, from the registry.

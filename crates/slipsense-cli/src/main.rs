@@ -42,7 +42,7 @@ enum Command {
     Train(commands::TrainArgs),
     /// Apply a model file to samples.
     Predict(commands::PredictArgs),
-    /// Run an evaluation protocol (Table II 70/30 or 10-fold CV).
+    #[command(about = commands::evaluate_about())]
     Evaluate(commands::EvaluateArgs),
     /// The paper end to end on the built-in simulated campaign.
     Reproduce(commands::ReproduceArgs),

@@ -698,7 +698,8 @@ impl PyModel {
     }
 }
 
-/// Train one regressor on every row (as `slipsense train`).
+/// Train one regressor on every row (as `slipsense train`): a slip label outside -1 to 10 raises
+/// `SamplesError` naming its row, as the CLI refuses it (the warning above 1 is the CLI's only).
 #[pyfunction]
 #[pyo3(signature = (cols, config, model, inputs, seed, sets, progress=None))]
 #[allow(clippy::too_many_arguments)]
@@ -713,6 +714,7 @@ fn train(
     progress: Option<Py<PyAny>>,
 ) -> PyResult<PyModel> {
     let set = samples_from_py(cols, config)?;
+    set.check_slip(std::path::Path::new("samples")).map_err(lib_err)?;
     let hyper = hyperparameters(model, sets)?;
     let inputs = input_set(inputs)?;
     let est = run(py, progress, |hook| pipeline::train(&set, &hyper, inputs, seed, hook).map_err(pipe_err))?;

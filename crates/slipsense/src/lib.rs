@@ -26,7 +26,8 @@
 //!   versioned JSON document, set by key, compared setting by setting).
 //! - [`learn`]: min-max scaling and the four regressors (ANN, GBM, RF, SVR) with the semantics of
 //!   the R packages the paper used.
-//! - [`eval`]: NRMS and the paper's protocols (Table II 70/30 splits, 10-fold CV).
+//! - [`eval`]: NRMS and the protocols: the paper's Table II 70/30 splits and 10-fold CV, and
+//!   beyond it leave one speed, load or run out, unseen conditions and holdout.
 //! - [`report`]: tables, figures and the HTML report.
 //! - [`pipeline`]: the commands' orchestration over many recordings and fits (simulate,
 //!   pre-process, evaluate, reproduce, analyze), with progress through [`pipeline::Reporter`].

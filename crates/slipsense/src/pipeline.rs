@@ -586,7 +586,8 @@ pub struct Evaluated {
     pub fits: usize,
     /// Fits that stopped at their step limit (`stop = maxsteps`).
     pub at_limit: usize,
-    /// What was written, as [`report::results::write_protocol`] says it.
+    /// What was written, and where: `wrote table2.csv, table2.md to OUT`, naming the output
+    /// folder as given (the files are written into a temporary sibling and moved into it).
     pub written: String,
     /// Warnings for the caller to show (e.g. an input set left out).
     pub warnings: Vec<String>,
@@ -631,11 +632,10 @@ pub fn prepare_evaluate(
     let default: &[InputSet] = if protocol.is_paper() { &InputSet::ALL } else { &InputSet::EVERY };
     let mut inputs = if request.inputs.is_empty() { default.to_vec() } else { request.inputs.clone() };
     let set = SampleSet::read(samples)?;
-    check_labels(&set, samples, protocol)?;
+    let mut warnings = check_labels(&set, samples, protocol)?;
     // An input set the samples cannot feed: refused when named, left out (with a warning) when
     // it came with the default.
     let lacking = |i: InputSet| set.rows.iter().find_map(|s| s.missing_column(i));
-    let mut warnings = Vec::new();
     if request.inputs.is_empty() {
         inputs.retain(|&i| match lacking(i) {
             Some(c) => {
@@ -654,6 +654,7 @@ pub fn prepare_evaluate(
         });
     }
     let cfg = set.preprocess_config();
+    let mut test_warnings = Vec::new();
     let transfer = |train: SampleSet| -> Result<(SampleSet, usize, Vec<String>), PipelineError> {
         if protocol == Protocol::Unseen {
             return Ok(crate::eval::unseen::transfer_set(&train, seed, &cfg)?);
@@ -662,7 +663,7 @@ pub fn prepare_evaluate(
             return Err(PipelineError::Usage { what: "holdout needs --test TEST.(csv|parquet)".into() });
         };
         let test = SampleSet::read(path)?;
-        check_labels(&test, path, protocol)?;
+        test_warnings = check_labels(&test, path, protocol)?;
         crate::config::check_same(&test.preprocess_config(), &train.preprocess_config())
             .map_err(|e| PipelineError::Usage { what: format!("{}: {e}", path.display()) })?;
         let held_out = test.rows.iter().map(|s| s.run.clone()).collect();
@@ -670,6 +671,7 @@ pub fn prepare_evaluate(
         Ok((crate::eval::unseen::concat(&train, &test), n_train, held_out))
     };
     let (set, mut jobs) = protocol_jobs(set, protocol, &inputs, seed, transfer)?;
+    warnings.append(&mut test_warnings);
     if !request.regressors.is_empty() {
         jobs.retain(|j| request.regressors.contains(&j.regressor));
     }
@@ -678,8 +680,9 @@ pub fn prepare_evaluate(
 
 /// The labels `protocol` scores against or groups by, on every row: `slip` always (unlabelled
 /// samples, e.g. road data, cannot be evaluated), `vx_kmh` for loso, `fz_n` for lolo. The error
-/// names the column and its first empty row.
-fn check_labels(set: &SampleSet, path: &Path, protocol: Protocol) -> Result<(), PipelineError> {
+/// names the column and its first empty row. Then the slip range ([`SampleSet::check_slip`]):
+/// its error, or its warnings.
+fn check_labels(set: &SampleSet, path: &Path, protocol: Protocol) -> Result<Vec<String>, PipelineError> {
     type Has = fn(&crate::samples::Sample) -> bool;
     let mut needs: Vec<(&str, Has)> = vec![("slip", |s| s.slip.is_some())];
     match protocol {
@@ -702,7 +705,7 @@ fn check_labels(set: &SampleSet, path: &Path, protocol: Protocol) -> Result<(), 
             });
         }
     }
-    Ok(())
+    Ok(set.check_slip(path)?)
 }
 
 /// Run a [`PreparedEvaluation`]'s fits and write its tables into `out`.
@@ -713,11 +716,12 @@ pub fn run_evaluate(
 ) -> Result<Evaluated, PipelineError> {
     let PreparedEvaluation { protocol, seed, set, jobs, settings, warnings } = prepared;
     let results = run_jobs_with(&set, &jobs, &settings, protocol.name(), progress)?;
-    into_folder(out, |out| {
-        let written = report::results::write_protocol(out, protocol, &results, seed, settings.overrides())?;
-        let at_limit = results.iter().filter(|r| r.report.stop == crate::learn::Stop::MaxSteps).count();
-        Ok(Evaluated { protocol, fits: results.len(), at_limit, written, warnings })
-    })
+    let files = into_folder(out, |dir| {
+        Ok(report::results::write_protocol(dir, protocol, &results, seed, settings.overrides())?)
+    })?;
+    let written = format!("wrote {} to {}", files.join(", "), out.display());
+    let at_limit = results.iter().filter(|r| r.report.stop == crate::learn::Stop::MaxSteps).count();
+    Ok(Evaluated { protocol, fits: results.len(), at_limit, written, warnings })
 }
 
 /// What `evaluate` runs: the protocol, its input sets and regressors (empty: the protocol's

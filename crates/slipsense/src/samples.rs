@@ -351,6 +351,53 @@ impl SampleSet {
         }
         out
     }
+
+    /// Check the slip labels of samples read from `path` before they are fitted or scored
+    /// (`train`, `evaluate`): a label outside [`SLIP_MIN`] to [`SLIP_MAX`] is an error naming
+    /// `path`, the row (1-based, as the file's data rows) and the value ([`slip_fault`]). Returns
+    /// the warning for labels above the recordings' default `slip_warn` (1: a spinning wheel?),
+    /// naming the first such row; none when every label is at most 1. Rows without a label are
+    /// left to the caller.
+    pub fn check_slip(&self, path: &Path) -> Result<Vec<String>, SampleError> {
+        let labels = || self.rows.iter().enumerate().filter_map(|(i, s)| s.slip.map(|v| (i + 1, v)));
+        if let Some((row, fault)) = labels().find_map(|(row, v)| slip_fault(v).map(|f| (row, f))) {
+            return Err(bad(path, row, "slip", fault));
+        }
+        let warn = crate::recording::Limits::default().slip_warn;
+        let Some((row, v)) = labels().find(|(_, v)| *v > warn) else { return Ok(Vec::new()) };
+        let over = labels().filter(|(_, v)| *v > warn).count();
+        Ok(vec![format!(
+            "{}: slip reaches {} at row {row} ({over} of {} rows above {}; a spinning wheel?)",
+            path.display(),
+            Num(v),
+            self.rows.len(),
+            Num(warn)
+        )])
+    }
+}
+
+/// The smallest slip label a fit or a score accepts: -1 is a locked wheel; below it the wheel
+/// would turn backwards while the belt runs forward.
+pub const SLIP_MIN: f64 = -1.0;
+
+/// The largest slip label a fit or a score accepts: 10, a driven wheel turning 11 times as fast
+/// as the ground. Slip is a ratio, so a larger label is a unit error (a percentage) or a
+/// sentinel (1e19), which would swamp every fit and the range that NRMS divides by.
+pub const SLIP_MAX: f64 = 10.0;
+
+/// What is wrong with the slip label `v`, led by the value (`1e19 is above 10 (...)`): not
+/// finite, below [`SLIP_MIN`] or above [`SLIP_MAX`]; `None` for a label within them (the bounds
+/// included).
+pub fn slip_fault(v: f64) -> Option<String> {
+    if !v.is_finite() {
+        Some(format!("{v} is not finite"))
+    } else if v < SLIP_MIN {
+        Some(format!("{} is below {SLIP_MIN} (-1 is a locked wheel)", Num(v)))
+    } else if v > SLIP_MAX {
+        Some(format!("{} is above {SLIP_MAX} (slip is a ratio, not a percentage; 10 is a wheel turning 11 times as fast as the ground)", Num(v)))
+    } else {
+        None
+    }
 }
 
 /// Errors reading or writing samples.
@@ -418,6 +465,7 @@ use std::path::Path;
 
 use crate::recording::num::{parse_f64, push_f64};
 use crate::recording::parquet_file::{self, PqColumn, PqError, PqOut};
+use crate::util::Num;
 
 /// Extra named f64 columns read beside the samples (NaN for an empty cell), in file order.
 pub type ExtraColumns = Vec<(String, Vec<f64>)>;
@@ -890,4 +938,64 @@ fn read_parquet_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraC
     let (mut set, extra) = build(path, raw, with_extra)?;
     set.preprocess = preprocess;
     Ok((set, extra))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn labelled(slips: &[Option<f64>]) -> SampleSet {
+        let rows = slips
+            .iter()
+            .enumerate()
+            .map(|(i, &slip)| Sample {
+                run: "r".into(),
+                dataset: Some(1),
+                revolution: i,
+                t_s: i as f64,
+                omega_rad_s: 50.0,
+                vx_kmh: 60.0,
+                fz_n: 4020.0,
+                slip,
+                fx_n: None,
+                ax: [0.0; N_ANGLES],
+                ay: [0.0; N_ANGLES],
+                az: [1.0; N_ANGLES],
+                features: None,
+            })
+            .collect();
+        SampleSet::new(rows, PreprocessConfig::default())
+    }
+
+    #[test]
+    fn slip_labels_from_minus_one_to_ten_are_accepted_and_beyond_them_refused() {
+        for ok in [SLIP_MIN, -0.5, 0.0, 1.0, 9.999_999, SLIP_MAX] {
+            assert_eq!(slip_fault(ok), None, "{ok}");
+        }
+        assert_eq!(slip_fault(-1.000_001).as_deref(), Some("-1.000001 is below -1 (-1 is a locked wheel)"));
+        let above = slip_fault(10.000_001).unwrap_or_default();
+        assert!(above.starts_with("10.000001 is above 10 (slip is a ratio"), "{above}");
+        assert!(slip_fault(1e19).unwrap_or_default().starts_with("1e19 is above 10"));
+        for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert!(slip_fault(v).unwrap_or_default().ends_with("is not finite"), "{v}");
+        }
+    }
+
+    #[test]
+    fn check_slip_names_the_file_the_row_from_one_and_the_value() {
+        let set = labelled(&[Some(0.01), None, Some(1e19), Some(-3.0)]);
+        let e = set.check_slip(Path::new("data/s.csv")).unwrap_err().to_string();
+        assert!(e.starts_with("data/s.csv: row 3, column slip: 1e19 is above 10"), "{e}");
+        let e = labelled(&[Some(-3.0)]).check_slip(Path::new("s.csv")).unwrap_err().to_string();
+        assert!(e.starts_with("s.csv: row 1, column slip: -3 is below -1"), "{e}");
+    }
+
+    #[test]
+    fn check_slip_warns_above_one_naming_the_first_row_and_is_quiet_up_to_one() {
+        let quiet = labelled(&[Some(-1.0), Some(1.0), None, Some(0.5)]);
+        assert_eq!(quiet.check_slip(Path::new("s.csv")).unwrap(), Vec::<String>::new());
+        let spin = labelled(&[Some(0.1), Some(2.0), Some(10.0), None]);
+        let w = spin.check_slip(Path::new("s.csv")).unwrap();
+        assert_eq!(w, ["s.csv: slip reaches 2 at row 2 (2 of 4 rows above 1; a spinning wheel?)"]);
+    }
 }

@@ -1,5 +1,6 @@
 //! Issue 10, cause 5: samples with impossible slip labels are refused before any fit, naming the
 //! row, instead of training a model that cannot be loaded (`"init": null` after 1e308 on every row).
+//! Issue 18: a slip above 10 (1e19) is refused too.
 
 use std::path::Path;
 
@@ -33,7 +34,7 @@ fn slip_1e308_on_every_row_is_refused_for_every_regressor() {
     }
     for kind in [RegressorKind::Rf, RegressorKind::Gbm, RegressorKind::Ann, RegressorKind::Svr] {
         let e = fit(&set, kind).unwrap_err().to_string();
-        assert!(e.contains("overflows") && e.contains("1e308") && e.contains("nothing was fitted"), "{kind:?}: {e}");
+        assert!(e.contains("row 1: 1e308 is above 10") && e.contains("nothing was fitted"), "{kind:?}: {e}");
         assert!(e.len() < 200, "{e}");
     }
 }
@@ -43,8 +44,21 @@ fn a_slip_below_minus_one_is_refused_naming_its_row() {
     let mut set = samples();
     set.rows[17].slip = Some(-1.5);
     let e = fit(&set, RegressorKind::Rf).unwrap_err().to_string();
-    assert!(e.contains("row 17 has slip -1.5e0"), "{e}");
+    // rows count from 1, as a samples file's data rows (and the missing-column error) do
+    assert!(e.contains("row 18: -1.5 is below -1"), "{e}");
     // -1 itself (a locked wheel) is a slip
     set.rows[17].slip = Some(-1.0);
+    assert!(fit(&set, RegressorKind::Rf).is_ok());
+}
+
+#[test]
+fn a_slip_above_ten_is_refused_naming_its_row_and_ten_itself_fits() {
+    let mut set = samples();
+    set.rows[4].slip = Some(1e19);
+    let e = fit(&set, RegressorKind::Rf).unwrap_err().to_string();
+    assert!(e.contains("row 5: 1e19 is above 10") && e.contains("nothing was fitted"), "{e}");
+    set.rows[4].slip = Some(10.000001);
+    assert!(fit(&set, RegressorKind::Rf).unwrap_err().to_string().contains("row 5: 10.000001 is above 10"));
+    set.rows[4].slip = Some(10.0);
     assert!(fit(&set, RegressorKind::Rf).is_ok());
 }

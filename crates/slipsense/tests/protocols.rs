@@ -103,6 +103,22 @@ fn leave_one_group_out_folds_hold_out_every_row_of_one_group_once() {
 }
 
 #[test]
+fn a_slip_reference_above_ten_is_refused_by_every_protocol_naming_its_row() {
+    // Issue 18: a test row's 1e19 would have been scored, and NRMS divided by a 1e19 range.
+    let mut set = campaign();
+    set.rows[41].slip = Some(1e19);
+    let text = |e: slipsense::eval::EvalError| e.to_string();
+    let group = group_jobs(&set, Protocol::Loro, protocol::run_label, &[InputSet::Az], 1).map_err(text);
+    let cv = protocol::cv10_jobs_for(&set, 1, &[InputSet::Az]).map_err(text);
+    let transfer = transfer_jobs(&set, Protocol::Holdout, 200, &[], &[InputSet::Az], 1).map_err(text);
+    for e in [group.unwrap_err(), cv.unwrap_err(), transfer.unwrap_err()] {
+        assert_eq!(e.split(" (").next(), Some("row 42: slip 1e19 is above 10"), "{e}");
+    }
+    set.rows[41].slip = Some(10.0);
+    assert!(group_jobs(&set, Protocol::Loro, protocol::run_label, &[InputSet::Az], 1).is_ok());
+}
+
+#[test]
 fn pooled_nrms_is_the_nrms_of_the_concatenated_held_out_rows_and_coverage_is_counted() {
     let set = campaign();
     let jobs: Vec<_> = group_jobs(&set, Protocol::Lolo, protocol::load_label, &[InputSet::AzLevel], 3)

@@ -68,6 +68,14 @@ pub enum EvalError {
         /// Rows in all.
         n: usize,
     },
+    /// A slip reference outside the range a fit accepts ([`crate::samples::slip_fault`]).
+    #[error("row {row}: slip {what}")]
+    BadReference {
+        /// The row (1-based).
+        row: usize,
+        /// What is wrong, led by the value.
+        what: String,
+    },
     /// A data set the protocol needs has no rows.
     #[error("data set {dataset} has no samples")]
     EmptyDataset {

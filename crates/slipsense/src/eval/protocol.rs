@@ -29,7 +29,7 @@ use super::EvalError;
 use crate::learn::model::{Estimator, Hyperparameters, RegressorKind};
 use crate::learn::spread::SpreadParams;
 use crate::learn::{FitReport, NoProgress, Progress};
-use crate::samples::{InputSet, Sample, SampleSet};
+use crate::samples::{slip_fault, InputSet, Sample, SampleSet};
 
 /// The paper's training fraction for Table II.
 pub const TRAIN_FRACTION: f64 = 0.7;
@@ -191,10 +191,17 @@ pub fn dataset_rows(samples: &SampleSet, d: u8) -> Vec<usize> {
         .collect()
 }
 
+/// Every row has a slip reference, within the range a fit accepts
+/// ([`crate::samples::slip_fault`]): a test row's reference is scored, and NRMS divides by
+/// their range.
 fn check_reference(samples: &SampleSet) -> Result<(), EvalError> {
     let missing = samples.rows.iter().filter(|s| s.slip.is_none()).count();
     if missing > 0 {
         return Err(EvalError::MissingReference { missing, n: samples.rows.len() });
+    }
+    let fault = |(i, s): (usize, &Sample)| s.slip.and_then(slip_fault).map(|what| (i + 1, what));
+    if let Some((row, what)) = samples.rows.iter().enumerate().find_map(fault) {
+        return Err(EvalError::BadReference { row, what });
     }
     Ok(())
 }

@@ -419,8 +419,8 @@ pub enum LearnError {
         /// The value predicted.
         value: f64,
     },
-    /// Slip labels that no fit should see: below -1 (a wheel turning backwards), or so large
-    /// that their sum or range overflows.
+    /// Slip labels that no fit should see: below -1 (a wheel turning backwards), above 10 (a unit
+    /// error, or a sentinel such as 1e19 or 1e308 whose sum overflows), or not finite.
     #[error("slip labels: {what}; nothing was fitted")]
     BadLabels {
         /// What is wrong, naming the row.

@@ -27,7 +27,7 @@ use super::scale::{MinMaxScaler, TargetScaler};
 use super::spread::{Domain, SpreadModel, SpreadParams};
 use super::{FitReport, LearnError, Matrix, ModelFault, NoProgress, Predict, Progress};
 use crate::revolution::PreprocessConfig;
-use crate::samples::{InputSet, Sample, SampleSet};
+use crate::samples::{slip_fault, InputSet, Sample, SampleSet};
 
 pub use super::registry::{Fitted, Hyperparameters, RegressorKind};
 
@@ -106,9 +106,10 @@ pub struct Estimator {
 
 /// The target of every fit: each row's rig slip, or an error naming the first row without one.
 ///
-/// Refused (issue 10, "values with physical ranges"): a slip below -1, which would need the wheel
-/// to turn backwards while the belt runs forward, and labels whose sum or range overflows (a
-/// finite 1e308 on every row), since every regressor sums or subtracts them.
+/// Refused (issue 10, "values with physical ranges"; issue 18): a slip below -1, which would need
+/// the wheel to turn backwards while the belt runs forward, or above 10 (a unit error or a
+/// sentinel such as 1e19, or a finite 1e308 whose sum overflows in every regressor;
+/// [`crate::samples::slip_fault`]), the row named 1-based as a samples file's data rows.
 pub fn slip_targets(samples: &SampleSet, rows: &[usize]) -> Result<Vec<f64>, LearnError> {
     let y: Vec<f64> = rows
         .iter()
@@ -120,14 +121,9 @@ pub fn slip_targets(samples: &SampleSet, rows: &[usize]) -> Result<Vec<f64>, Lea
                 .ok_or(LearnError::MissingInput { column: "slip".to_string(), row: i + 1 })
         })
         .collect::<Result<_, _>>()?;
-    let bad = |what: String| Err(LearnError::BadLabels { what });
-    if let Some(k) = y.iter().position(|v| !v.is_finite() || *v < -1.0) {
-        let row = rows.get(k).copied().unwrap_or(k);
-        return bad(format!("row {row} has slip {:e}, below -1 or not finite", y[k]));
-    }
-    let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-    if !(hi - lo).is_finite() || !y.iter().map(|v| v.abs()).sum::<f64>().is_finite() {
-        return bad(format!("they span {lo:e} to {hi:e} on {} rows, and their sum or range overflows", y.len()));
+    if let Some((k, fault)) = y.iter().enumerate().find_map(|(k, &v)| slip_fault(v).map(|f| (k, f))) {
+        let row = rows.get(k).map_or(k, |&i| i) + 1;
+        return Err(LearnError::BadLabels { what: format!("row {row}: {fault}") });
     }
     Ok(y)
 }

@@ -420,7 +420,6 @@ pub fn write_reproduce(
     }
     if !r.beyond.is_empty() {
         for (p, res) in r.beyond {
-            let name = p.name();
             match p {
                 Protocol::Table2 => {
                     results::write_table2_csv(&dir.join("table2_beyond.csv"), res)?;
@@ -430,10 +429,7 @@ pub fn write_reproduce(
                     results::write_cv10_csv(&dir.join("cv10_beyond.csv"), res)?;
                     written.push("cv10_beyond.csv".into());
                 }
-                _ => {
-                    results::write_protocol(dir, *p, res, r.seed, r.overrides)?;
-                    written.extend([format!("{name}.csv"), format!("{name}.md"), format!("{name}_spread.csv")]);
-                }
+                _ => written.extend(results::write_protocol(dir, *p, res, r.seed, r.overrides)?),
             }
         }
         html.heading(2, "Beyond the paper: generalisation protocols beside Table II");

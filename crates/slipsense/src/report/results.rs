@@ -236,26 +236,27 @@ pub fn cv_summary(results: &[JobResult]) -> Vec<CvSummary> {
     out
 }
 
-/// Write the files of one `evaluate` run into `dir`; returns a short list of what was written.
-/// `overrides`: the hyperparameters other than the paper's (`regressor.key=value`), named in
-/// `table2.md`.
+/// Write the files of one `evaluate` run into `dir`; returns the names of the files written, in
+/// order. `dir` may be a temporary folder moved into place later, so the caller names the
+/// folder. `overrides`: the hyperparameters other than the paper's (`regressor.key=value`),
+/// named in `table2.md`.
 pub fn write_protocol(
     dir: &Path,
     protocol: Protocol,
     results: &[JobResult],
     seed: u64,
     overrides: &[String],
-) -> Result<String, ReportError> {
+) -> Result<Vec<String>, ReportError> {
     let _ = seed;
     match protocol {
         Protocol::Table2 => {
             write_table2_csv(&dir.join("table2.csv"), results)?;
             write_table2_md(&dir.join("table2.md"), results, overrides)?;
-            Ok(format!("wrote table2.csv, table2.md to {}", dir.display()))
+            Ok(vec!["table2.csv".into(), "table2.md".into()])
         }
         Protocol::Cv10 => {
             write_cv10_csv(&dir.join("cv10.csv"), results)?;
-            Ok(format!("wrote cv10.csv to {}", dir.display()))
+            Ok(vec!["cv10.csv".into()])
         }
         _ => {
             let rows = protocol_rows(results);
@@ -265,7 +266,7 @@ pub fn write_protocol(
             let p = dir.join(format!("{name}.md"));
             crate::util::write_bytes_atomic(&p, md.as_bytes()).map_err(io_err(&p))?;
             write_spread_csv(&dir.join(format!("{name}_spread.csv")), &rows)?;
-            Ok(format!("wrote {name}.csv, {name}.md, {name}_spread.csv to {}", dir.display()))
+            Ok(vec![format!("{name}.csv"), format!("{name}.md"), format!("{name}_spread.csv")])
         }
     }
 }
