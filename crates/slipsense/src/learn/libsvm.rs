@@ -1,5 +1,11 @@
-//! A small safe API over libsvm 3.24 (crate `libsvm-sys`, which compiles libsvm's `svm.cpp`): the
-//! eps-SVR solver of METHOD.md §5, as R `e1071::svm` calls it. This is the only FFI in the crate.
+//! A small safe API over libsvm 3.24 (its `svm.cpp`, vendored in `libsvm/` and compiled by
+//! `build.rs`): the eps-SVR solver of METHOD.md §5, as R `e1071::svm` calls it. This is the only
+//! FFI in the crate.
+//!
+//! The one change to libsvm's source (marked `[slipsense]` there): a kernel row of the RBF kernel
+//! on dense rows is formed four dot products at a time, each still one in-order sum, so every
+//! kernel value, and so the solver's path and the model, is the double libsvm's own loop gives.
+//! That is what scikit-learn's dense libsvm build gains over a sparse `svm_node` walk.
 //!
 //! - [`Problem`] copies dense rows into libsvm's `svm_node` arrays (every column, index 1..=d, then
 //!   the `-1` terminator) and owns that memory. libsvm's model points its support vectors into the
@@ -22,7 +28,84 @@ use std::ffi::CStr;
 use std::os::raw::{c_char, c_int};
 use std::sync::Once;
 
-use libsvm_sys as sys;
+/// The declarations of `libsvm/svm.h` this module calls, with its layouts.
+#[allow(non_camel_case_types, non_snake_case, dead_code)]
+mod sys {
+    use std::os::raw::{c_char, c_double, c_int};
+
+    pub const EPSILON_SVR: c_int = 3;
+    pub const RBF: c_int = 2;
+
+    #[repr(C)]
+    #[derive(Debug, Clone, Copy)]
+    pub struct svm_node {
+        pub index: c_int,
+        pub value: c_double,
+    }
+
+    #[repr(C)]
+    pub struct svm_problem {
+        pub l: c_int,
+        pub y: *mut c_double,
+        pub x: *mut *mut svm_node,
+    }
+
+    #[repr(C)]
+    pub struct svm_parameter {
+        pub svm_type: c_int,
+        pub kernel_type: c_int,
+        pub degree: c_int,
+        pub gamma: c_double,
+        pub coef0: c_double,
+        pub cache_size: c_double,
+        pub eps: c_double,
+        pub C: c_double,
+        pub nr_weight: c_int,
+        pub weight_label: *mut c_int,
+        pub weight: *mut c_double,
+        pub nu: c_double,
+        pub p: c_double,
+        pub shrinking: c_int,
+        pub probability: c_int,
+    }
+
+    #[repr(C)]
+    pub struct svm_model {
+        pub param: svm_parameter,
+        pub nr_class: c_int,
+        pub l: c_int,
+        pub SV: *mut *mut svm_node,
+        pub sv_coef: *mut *mut c_double,
+        pub rho: *mut c_double,
+        pub probA: *mut c_double,
+        pub probB: *mut c_double,
+        pub sv_indices: *mut c_int,
+        pub label: *mut c_int,
+        pub nSV: *mut c_int,
+        pub free_sv: c_int,
+    }
+
+    // The layouts svm.h gives on every 64-bit target (LP64 and LLP64 alike).
+    #[cfg(target_pointer_width = "64")]
+    const _: () = {
+        assert!(std::mem::size_of::<svm_node>() == 16);
+        assert!(std::mem::size_of::<svm_problem>() == 24);
+        assert!(std::mem::size_of::<svm_parameter>() == 104);
+        assert!(std::mem::size_of::<svm_model>() == 184);
+        assert!(std::mem::offset_of!(svm_model, sv_coef) == 120);
+        assert!(std::mem::offset_of!(svm_model, rho) == 128);
+    };
+
+    extern "C" {
+        pub fn svm_train(prob: *const svm_problem, param: *const svm_parameter) -> *mut svm_model;
+        pub fn svm_check_parameter(prob: *const svm_problem, param: *const svm_parameter) -> *const c_char;
+        pub fn svm_free_and_destroy_model(model_ptr_ptr: *mut *mut svm_model);
+        pub fn svm_get_nr_sv(model: *const svm_model) -> c_int;
+        pub fn svm_get_sv_indices(model: *const svm_model, sv_indices: *mut c_int);
+        pub fn svm_predict(model: *const svm_model, x: *const svm_node) -> c_double;
+        pub fn svm_set_print_string_function(print_func: Option<unsafe extern "C" fn(*const c_char)>);
+    }
+}
 
 use super::LearnError;
 
@@ -48,8 +131,8 @@ impl EpsSvr {
     /// (degree 3, coef0 0, nu 0.5, no class weights, no probability model).
     fn parameter(&self) -> sys::svm_parameter {
         sys::svm_parameter {
-            svm_type: sys::EPSILON_SVR as c_int,
-            kernel_type: sys::RBF as c_int,
+            svm_type: sys::EPSILON_SVR,
+            kernel_type: sys::RBF,
             degree: 3,
             gamma: self.gamma,
             coef0: 0.0,

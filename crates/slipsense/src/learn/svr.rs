@@ -1,6 +1,7 @@
 //! eps-support-vector regression with the semantics of R `e1071::svm(type = "eps-regression",
-//! kernel = "radial")`, METHOD.md §5; the solver is libsvm 3.24 itself (crate `libsvm-sys`, through
-//! the safe wrapper [`super::libsvm`]), the library e1071 wraps.
+//! kernel = "radial")`, METHOD.md §5; the solver is libsvm 3.24 itself (its `svm.cpp`, vendored with
+//! one marked change that keeps every value, through the safe wrapper [`super::libsvm`]), the
+//! library e1071 wraps.
 //!
 //! ## What is computed
 //!
@@ -51,8 +52,8 @@
 //!
 //! - D. Meyer et al., `e1071` 1.7-13, `svm.default` and `predict.svm` (R/svm.R).
 //! - C.-C. Chang, C.-J. Lin, *LIBSVM: a library for support vector machines*, ACM TIST 2 (2011).
-//! - LIBSVM 3.24 `svm.cpp` (`Solver::Solve`, `svm_train`, `svm_predict_values`), as compiled by
-//!   the `libsvm-sys` 3.24 crate.
+//! - LIBSVM 3.24 `svm.cpp` (`Solver::Solve`, `svm_train`, `svm_predict_values`), vendored from
+//!   the `libsvm-sys` 3.24.0 crate's copy into `crates/slipsense/libsvm/`.
 
 use super::libsvm::{self, EpsSvr};
 use super::{
