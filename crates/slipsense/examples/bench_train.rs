@@ -7,7 +7,8 @@
 //! ```
 //!
 //! Prints one JSON line per model: rows, inputs, and the least wall and CPU seconds over the
-//! repeats of the fit and of the spread. `bench/train.sh` compares them with the peers' fits.
+//! repeats of the fit and of the spread, and of both as `train` runs them
+//! ([`Estimator::fit_with_spread`], side by side where they can be). `bench/train.sh` compares them with the peers' fits.
 
 use std::error::Error;
 use std::path::PathBuf;
@@ -16,6 +17,7 @@ use std::time::Instant;
 use slipsense::learn::model::{Estimator, Hyperparameters};
 use slipsense::learn::registry::RegressorKind;
 use slipsense::learn::spread::SpreadParams;
+use slipsense::learn::NoProgress;
 use slipsense::samples::{InputSet, SampleSet};
 
 /// CPU seconds of this process so far (user + system, all threads).
@@ -48,26 +50,31 @@ fn main() -> Result<(), Box<dyn Error>> {
     for name in models.split(',') {
         let kind = RegressorKind::from_name(name)?;
         let hp = Hyperparameters::paper(kind);
-        let mut best = [f64::INFINITY; 4];
+        let mut best = [f64::INFINITY; 5];
         for _ in 0..repeat.max(1) {
             let (t0, c0) = (Instant::now(), cpu_s());
             let mut est = Estimator::fit(&samples, &rows, &hp, inputs, 20221024)?;
             let (t1, c1) = (Instant::now(), cpu_s());
             est.fit_spread(&samples, &rows, &SpreadParams::default())?;
             let (t2, c2) = (Instant::now(), cpu_s());
-            let now = [(t1 - t0).as_secs_f64(), c1 - c0, (t2 - t1).as_secs_f64(), c2 - c1];
+            let spread = SpreadParams::default();
+            let t3 = Instant::now();
+            Estimator::fit_with_spread(&samples, &rows, &hp, inputs, 20221024, &spread, &NoProgress)?;
+            let together = t3.elapsed().as_secs_f64();
+            let now = [(t1 - t0).as_secs_f64(), c1 - c0, (t2 - t1).as_secs_f64(), c2 - c1, together];
             for (b, n) in best.iter_mut().zip(now) {
                 *b = b.min(n);
             }
         }
         println!(
-            "{{\"model\":\"{name}\",\"rows\":{},\"inputs\":{},\"fit_s\":{:.4},\"fit_cpu_s\":{:.3},\"spread_s\":{:.4},\"spread_cpu_s\":{:.3},\"threads\":{}}}",
+            "{{\"model\":\"{name}\",\"rows\":{},\"inputs\":{},\"fit_s\":{:.4},\"fit_cpu_s\":{:.3},\"spread_s\":{:.4},\"spread_cpu_s\":{:.3},\"together_s\":{:.4},\"threads\":{}}}",
             rows.len(),
             inputs.n_inputs(),
             best[0],
             best[1],
             best[2],
             best[3],
+            best[4],
             rayon::current_num_threads()
         );
     }

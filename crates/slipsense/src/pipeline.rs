@@ -367,10 +367,8 @@ pub fn train(
 ) -> Result<Estimator, PipelineError> {
     let rows: Vec<usize> = (0..samples.rows.len()).collect();
     let learn = |e: crate::learn::LearnError| PipelineError::Area(e.into());
-    let mut est =
-        Estimator::fit_with_progress(samples, &rows, hyperparameters, inputs, seed, progress).map_err(learn)?;
-    est.fit_spread(samples, &rows, &SpreadParams::default()).map_err(learn)?;
-    Ok(est)
+    Estimator::fit_with_spread(samples, &rows, hyperparameters, inputs, seed, &SpreadParams::default(), progress)
+        .map_err(learn)
 }
 
 /// What [`convert`] wrote: one entry per recording, in input order.

@@ -312,10 +312,14 @@ pub fn run_job_with_progress(
         split: job.label(),
         source,
     };
-    let mut est =
-        Estimator::fit_with_progress(samples, &job.train, hyper, job.inputs, job.seed, progress).map_err(fit_err)?;
+    let (train, params) = (&job.train, &SpreadParams::default());
+    let est = if job.spread {
+        Estimator::fit_with_spread(samples, train, hyper, job.inputs, job.seed, params, progress)
+    } else {
+        Estimator::fit_with_progress(samples, train, hyper, job.inputs, job.seed, progress)
+    }
+    .map_err(fit_err)?;
     let (y_pred, spread, flags) = if job.spread {
-        est.fit_spread(samples, &job.train, &SpreadParams::default()).map_err(fit_err)?;
         let (y_pred, spread) = est.predict_rows_with_spread(samples, &job.test).map_err(fit_err)?;
         let flags = job.test.iter().map(|&i| samples.rows.get(i).and_then(|s| est.domain_flag(s))).collect();
         (y_pred, Some(spread), flags)

@@ -128,6 +128,28 @@ pub fn slip_targets(samples: &SampleSet, rows: &[usize]) -> Result<Vec<f64>, Lea
     Ok(y)
 }
 
+/// The spread model of an estimator of `inputs` fitted on `rows` with `seed` ([`SpreadModel::fit`]
+/// with the rows' conditions and runs); `own` is the estimator's forest when it is one.
+fn spread_fit(
+    samples: &SampleSet,
+    rows: &[usize],
+    inputs: InputSet,
+    seed: u64,
+    own: Option<(&super::rf::RfModel, u64)>,
+    params: &SpreadParams,
+) -> Result<SpreadModel, LearnError> {
+    let y = slip_targets(samples, rows)?;
+    let raw = input_matrix(samples, rows, inputs)?;
+    let train: Vec<&Sample> = rows.iter().filter_map(|&i| samples.rows.get(i)).collect();
+    let conditions: Vec<_> = train.iter().map(|s| (s.vx_kmh, s.fz_n)).collect();
+    let mut names: Vec<&str> = train.iter().map(|s| s.run.as_str()).collect();
+    names.sort_unstable();
+    names.dedup();
+    let runs: Vec<u32> = train.iter().map(|s| names.binary_search(&s.run.as_str()).map_or(0, |j| j as u32)).collect();
+    let seed = crate::eval::protocol::derive_seed(seed, "spread", 0);
+    SpreadModel::fit(&raw, &y, &conditions, &runs, own, params, seed)
+}
+
 /// The input matrix of `rows` for `inputs`, or an error naming a window column the samples lack
 /// (a samples file without that axis reads as NaN there).
 pub fn input_matrix(samples: &SampleSet, rows: &[usize], inputs: InputSet) -> Result<Matrix, LearnError> {
@@ -276,22 +298,39 @@ impl Estimator {
     /// Fit the spread model on the same training `rows` the estimator was fitted on (their
     /// inputs and slip); its random choices come from the estimator's seed.
     pub fn fit_spread(&mut self, samples: &SampleSet, rows: &[usize], params: &SpreadParams) -> Result<(), LearnError> {
-        let y = slip_targets(samples, rows)?;
-        let raw = input_matrix(samples, rows, self.inputs)?;
         let own = match &self.fitted {
             Fitted::Rf(rf) => Some((rf, self.seed)),
             _ => None,
         };
-        let train: Vec<&crate::samples::Sample> = rows.iter().filter_map(|&i| samples.rows.get(i)).collect();
-        let conditions: Vec<_> = train.iter().map(|s| (s.vx_kmh, s.fz_n)).collect();
-        let mut names: Vec<&str> = train.iter().map(|s| s.run.as_str()).collect();
-        names.sort_unstable();
-        names.dedup();
-        let runs: Vec<u32> =
-            train.iter().map(|s| names.binary_search(&s.run.as_str()).map_or(0, |j| j as u32)).collect();
-        let seed = crate::eval::protocol::derive_seed(self.seed, "spread", 0);
-        self.spread = Some(SpreadModel::fit(&raw, &y, &conditions, &runs, own, params, seed)?);
+        self.spread = Some(spread_fit(samples, rows, self.inputs, self.seed, own, params)?);
         Ok(())
+    }
+
+    /// [`Estimator::fit_with_progress`], then [`Estimator::fit_spread`]: the same model. For a
+    /// regressor that is not a forest the spread's forests do not need the fit, so the two run
+    /// side by side (`rayon::join`), and `train` costs the longer of them, not their sum.
+    #[allow(clippy::too_many_arguments)]
+    pub fn fit_with_spread(
+        samples: &SampleSet,
+        rows: &[usize],
+        hyperparameters: &Hyperparameters,
+        inputs: InputSet,
+        seed: u64,
+        params: &SpreadParams,
+        progress: &dyn Progress,
+    ) -> Result<Estimator, LearnError> {
+        if hyperparameters.kind() == RegressorKind::Rf {
+            let mut est = Estimator::fit_with_progress(samples, rows, hyperparameters, inputs, seed, progress)?;
+            est.fit_spread(samples, rows, params)?;
+            return Ok(est);
+        }
+        let (fit, spread) = rayon::join(
+            || Estimator::fit_with_progress(samples, rows, hyperparameters, inputs, seed, progress),
+            || spread_fit(samples, rows, inputs, seed, None, params),
+        );
+        let mut est = fit?;
+        est.spread = Some(spread?);
+        Ok(est)
     }
 
     /// Predict the slip of `rows` of `samples` and the spread of each estimate (slip ratio):

@@ -41,8 +41,8 @@ use serde::{Deserialize, Serialize};
 use super::gbm::{check_inputs, MALFORMED};
 use super::tree::{self, Narrow, Packed, Presorted, Tree, Wide, Workspace};
 use super::{
-    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ModelFault, ParamDoc, Params, Predict, Progress,
-    Stop,
+    check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ModelFault, NoProgress, ParamDoc, Params, Predict,
+    Progress, Stop,
 };
 
 /// Random forest hyperparameters (unchecked); [`Params::check`] validates them.
@@ -250,23 +250,57 @@ impl Fit for ValidRfParams {
         seed: u64,
         progress: &dyn Progress,
     ) -> Result<RfModel, LearnError> {
+        let (mtry, nodesize, max_nodes) = self.shape(x, y)?;
+        // Up to 65536 rows the presorted entries take 4 bytes instead of 8 (as gbm's): the same
+        // trees with half the memory traffic, and the SIMD partition.
+        let shape = (mtry, nodesize, max_nodes);
+        let grown = if x.n_rows() <= Narrow::MAX_ROWS {
+            exact_forest::<Narrow>(x, y, self.0.trees, shape, seed, progress)?
+        } else {
+            exact_forest::<Wide>(x, y, self.0.trees, shape, seed, progress)?
+        };
+        self.assemble(x, y, mtry, grown)
+    }
+}
+
+impl ValidRfParams {
+    /// **[beyond]** A forest of histogram trees ([`tree::binned`]) with these settings and the
+    /// bootstrap draws [`Fit::fit`] makes from `seed` (so [`RfModel::oob_mean_sd`] applies):
+    /// for the spread's forests, which need a forest's mean and spread, not randomForest's
+    /// trees, at a fraction of the cost.
+    pub(crate) fn fit_binned(&self, x: &Matrix, y: &[f64], seed: u64) -> Result<RfModel, LearnError> {
+        let (mtry, nodesize, max_nodes) = self.shape(x, y)?;
+        let bins = tree::binned::Bins::new(x);
+        let grown =
+            grow_forest(x.n_rows(), self.0.trees, seed, &NoProgress, tree::binned::BinWork::new, |w, mult, rng| {
+                tree::binned::grow_binned(&bins, w, y, mult, mtry, nodesize, max_nodes, rng)
+            })?;
+        self.assemble(x, y, mtry, grown)
+    }
+
+    /// The training rows checked; `mtry`, `nodesize` and randomForest's default `maxnodes`.
+    fn shape(&self, x: &Matrix, y: &[f64]) -> Result<(usize, usize, usize), LearnError> {
         check_training(x, y)?;
-        let (n, p) = (x.n_rows(), x.n_cols());
-        let mtry = self.mtry_for(p);
-        if mtry > p {
+        let mtry = self.mtry_for(x.n_cols());
+        if mtry > x.n_cols() {
             return Err(MTRY.invalid(mtry));
         }
         let nodesize = self.0.nodesize;
         // randomForest.default: maxnodes = 2 * trunc(sampsize / max(1, nodesize - 4)) + 1.
-        let max_nodes = 2 * (n / nodesize.saturating_sub(4).max(1)) + 1;
-        // Up to 65536 rows the presorted entries take 4 bytes instead of 8 (as gbm's): the same
-        // trees with half the memory traffic, and the SIMD partition.
-        let grown = if n <= Narrow::MAX_ROWS {
-            grow_forest::<Narrow>(x, y, self.0.trees, mtry, nodesize, max_nodes, seed, progress)?
-        } else {
-            grow_forest::<Wide>(x, y, self.0.trees, mtry, nodesize, max_nodes, seed, progress)?
-        };
-        // Out-of-bag MSE, accumulated in tree order.
+        let max_nodes = 2 * (x.n_rows() / nodesize.saturating_sub(4).max(1)) + 1;
+        Ok((mtry, nodesize, max_nodes))
+    }
+
+    /// The model of grown trees, with the out-of-bag MSE (accumulated in tree order) as its
+    /// report's criterion.
+    fn assemble(
+        &self,
+        x: &Matrix,
+        y: &[f64],
+        mtry: usize,
+        grown: Vec<(Tree, Vec<u32>)>,
+    ) -> Result<RfModel, LearnError> {
+        let n = x.n_rows();
         let mut oob_sum = vec![0.0; n];
         let mut oob_k = vec![0usize; n];
         for (t, mult) in &grown {
@@ -289,52 +323,66 @@ impl Fit for ValidRfParams {
         Ok(RfModel {
             params: self.0.clone(),
             mtry,
-            n_features: p,
+            n_features: x.n_cols(),
             trees: grown.into_iter().map(|(t, _)| t).collect(),
             report: FitReport { stop: Stop::Completed, steps: self.0.trees, criterion },
         })
     }
 }
 
-/// The forest's trees with each tree's bootstrap multiplicities, tree `t` drawn from stream `t`
-/// of `seed` (so the thread count never changes a tree).
-#[allow(clippy::too_many_arguments)]
-fn grow_forest<E: Packed>(
+/// randomForest's trees on the presorted inputs ([`tree::grow_fifo`]); `shape` is `mtry`,
+/// `nodesize` and `maxnodes`.
+fn exact_forest<E: Packed>(
     x: &Matrix,
     y: &[f64],
     trees: usize,
-    mtry: usize,
-    nodesize: usize,
-    max_nodes: usize,
+    (mtry, nodesize, max_nodes): (usize, usize, usize),
     seed: u64,
     progress: &dyn Progress,
 ) -> Result<Vec<(Tree, Vec<u32>)>, LearnError> {
-    let n = x.n_rows();
     let pre: Presorted<E> = Presorted::new(x)?;
+    let grow = |ws: &mut Workspace<E>, mult: &[u32], rng: &mut ChaCha8Rng| {
+        ws.set_weighted(y, mult);
+        tree::grow_fifo(&pre, ws, mtry, nodesize, max_nodes, rng)
+    };
+    grow_forest(x.n_rows(), trees, seed, progress, || Workspace::new(&pre), grow)
+}
+
+/// `trees` trees with each tree's bootstrap multiplicities over `n` rows, tree `t` drawn from
+/// stream `t` of `seed` (so the thread count never changes a tree); `grow` grows one from the
+/// multiplicities and the tree's generator, in a per-thread workspace made by `init`.
+fn grow_forest<W, I, G>(
+    n: usize,
+    trees: usize,
+    seed: u64,
+    progress: &dyn Progress,
+    init: I,
+    grow: G,
+) -> Result<Vec<(Tree, Vec<u32>)>, LearnError>
+where
+    I: Fn() -> W + Sync + Send,
+    G: Fn(&mut W, &[u32], &mut ChaCha8Rng) -> Tree + Sync + Send,
+{
     let grown_count = std::sync::atomic::AtomicU64::new(0);
     (0..trees)
         .into_par_iter()
-        .map_init(
-            || Workspace::new(&pre),
-            |ws, t| {
-                // Before each tree: a cancelled fit stops within one tree's work per thread.
-                if progress.cancelled() {
-                    let steps = grown_count.load(std::sync::atomic::Ordering::Relaxed) as usize;
-                    return Err(LearnError::Cancelled { steps });
-                }
-                let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                rng.set_stream(t as u64);
-                let mut mult = vec![0u32; n];
-                for _ in 0..n {
-                    mult[rng.gen_range(0..n)] += 1;
-                }
-                ws.set_weighted(y, &mult);
-                let tree = tree::grow_fifo(&pre, ws, mtry, nodesize, max_nodes, &mut rng);
-                let done = grown_count.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                progress.update(done, trees as u64);
-                Ok((tree, mult))
-            },
-        )
+        .map_init(init, |ws, t| {
+            // Before each tree: a cancelled fit stops within one tree's work per thread.
+            if progress.cancelled() {
+                let steps = grown_count.load(std::sync::atomic::Ordering::Relaxed) as usize;
+                return Err(LearnError::Cancelled { steps });
+            }
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(t as u64);
+            let mut mult = vec![0u32; n];
+            for _ in 0..n {
+                mult[rng.gen_range(0..n)] += 1;
+            }
+            let tree = grow(ws, &mult, &mut rng);
+            let done = grown_count.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress.update(done, trees as u64);
+            Ok((tree, mult))
+        })
         .collect()
 }
 

@@ -4,7 +4,10 @@
 //! # Spread
 //! Every regressor's estimate carries a spread from a random forest on the same inputs: the
 //! model's own forest for RF, otherwise a companion forest fitted on the same training rows
-//! (raw inputs, as RF reads them). For one row, with the forest's trees `t_1 .. t_T`, their
+//! (raw inputs, as RF reads them). The companion forest and the calibration's refitted forests
+//! are histogram forests ([`crate::learn::tree::binned`]: randomForest's growth on inputs cut
+//! into at most 64 bins), about a fifth of an exact forest's cost (issue 18); the estimator's
+//! own forest, for RF, is randomForest's. For one row, with the forest's trees `t_1 .. t_T`, their
 //! mean `m` and standard deviation `s`, the regressor's estimate `yhat`, and the row's distances
 //! `d_speed`, `d_load` from the training domain ([`Domain::distance`]):
 //! ```text
@@ -74,8 +77,9 @@
 //! A forest was chosen over an ensemble of refits of the regressor (k times the cost of every
 //! fit) and over quantile boosting (a second 4295-tree GBM per quantile): the companion forest
 //! costs one 50-tree fit, and the calibration one [`SpreadParams::fold_trees`]-tree fit per
-//! distinct training speed and load (5 on the paper campaign) and per fold of runs (5), a few %
-//! of the GBM's or ANN's.
+//! distinct training speed and load (5 on the paper campaign) and per fold of runs (5), all
+//! histogram forests: on the paper's 2218 x 60 rows 0.3 CPU-s in all, which
+//! [`crate::learn::model::Estimator::fit_with_spread`] runs beside the regressor's fit.
 //! Spreads are computed only where asked ([`crate::learn::model::Estimator::fit_spread`]), so
 //! Table II and 10-fold CV do not pay for them. A model file written before the distance terms
 //! reads with none.
@@ -90,7 +94,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::rf::{RfModel, RfParams};
-use super::{Fit, LearnError, Matrix, Params};
+use super::{LearnError, Matrix, Params};
 use crate::samples::Sample;
 
 const QUANTILE_VALID: &str = "a number in [0.5, 0.999]";
@@ -262,7 +266,7 @@ impl SpreadModel {
         }
         let forest = match own {
             Some(_) => None,
-            None => Some(RfParams { trees: params.trees, ..RfParams::default() }.check()?.fit(x_raw, y, seed)?),
+            None => Some(RfParams { trees: params.trees, ..RfParams::default() }.check()?.fit_binned(x_raw, y, seed)?),
         };
         let oob = match (own, &forest) {
             (Some((rf, rf_seed)), _) => rf.oob_mean_sd(x_raw, rf_seed)?,
@@ -381,7 +385,7 @@ fn out_of_group(
         if held.is_empty() || y_train.len() < 2 {
             continue;
         }
-        let rf = p.fit(&x_raw.select_rows(&train), &y_train, seed.wrapping_add(g as u64))?;
+        let rf = p.fit_binned(&x_raw.select_rows(&train), &y_train, seed.wrapping_add(g as u64))?;
         let (m, sd) = rf.predict_mean_sd(&x_raw.select_rows(&held))?;
         for ((&row, mi), si) in held.iter().zip(m).zip(sd) {
             if let Some(&yi) = y.get(row) {

@@ -79,6 +79,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{check_value, LearnError, Matrix, ModelFault};
 
+pub mod binned;
 #[cfg(target_arch = "x86_64")]
 mod x86;
 
