@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Throughput of `estimate`, the online estimator (issue 7, "Benchmark"), as a multiple of real
-# time at 10 kHz, and its compute time per revolution, for an RF and an ANN model:
+# time at 10 kHz, and its compute time per revolution, for an RF, an ANN and an SVR model with its
+# spread (issue 18: the SVR's companion forest is what an estimate with a spread costs):
 #
 #   bench/estimate.sh [REPEAT] [RUN]     (default 10, ds1_60kmh_4020n of the paper plan)
 #
@@ -18,6 +19,7 @@ root="$(cd "$here/.." && pwd)"
 repeat="${1:-10}"
 run="${2:-ds1_60kmh_4020n}"
 cd "$root"
+lscpu | grep -E '^(Model name|CPU family|Model):' || true
 target="${CARGO_TARGET_DIR:-$root/target}"
 cargo build --release -q -p slipsense-cli --bins
 cargo build --release -q -p slipsense --example bench_online
@@ -45,7 +47,7 @@ cpu_best() {
 
 echo "== CLI (slipsense estimate), $rows rows, $duration s of recording, $revs revolutions"
 printf '%-40s %8s %12s %16s\n' "" "cpu s" "x real time" "us/revolution"
-for m in rf ann; do
+for m in rf ann svr; do
   for how in file stdin; do
     if [ "$how" = file ]; then
       c="$(STDIN_FILE=/dev/null cpu_best "$bin" estimate --model "$tmp/$m.json" "$tmp/recording.csv")"

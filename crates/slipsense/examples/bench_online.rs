@@ -18,6 +18,8 @@ use std::time::Instant;
 use slipsense::campaign::meta_for_spec;
 use slipsense::learn::ann::AnnParams;
 use slipsense::learn::model::{Estimator, Hyperparameters, RegressorKind};
+use slipsense::learn::spread::SpreadParams;
+use slipsense::learn::NoProgress;
 use slipsense::online::{Block, OnlineEstimator, OnlinePreprocessor};
 use slipsense::recording::{self, Format, Recording};
 use slipsense::revolution::{preprocess, PreprocessConfig, RunMeta};
@@ -139,7 +141,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let rf = Estimator::fit(&set, &rows, &Hyperparameters::paper(RegressorKind::Rf), InputSet::Az, SEED)?;
     let ann_hp = Hyperparameters::Ann(AnnParams { stepmax: 2000, ..AnnParams::default() });
     let ann = Estimator::fit(&set, &rows, &ann_hp, InputSet::Az, SEED)?;
-    for (model, what) in [(&rf, "online estimator, RF 50 trees, az"), (&ann, "online estimator, ANN 10-5, az")] {
+    // SVR with its spread (a 50-tree companion forest), as `slipsense train` writes it.
+    let svr_hp = Hyperparameters::paper(RegressorKind::Svr);
+    let svr =
+        Estimator::fit_with_spread(&set, &rows, &svr_hp, InputSet::Az, SEED, &SpreadParams::default(), &NoProgress)?;
+    for (model, what) in [
+        (&rf, "online estimator, RF 50 trees, az"),
+        (&ann, "online estimator, ANN 10-5, az"),
+        (&svr, "online estimator, SVR + spread, az"),
+    ] {
         let (cpu, n) = best(repeat, || estimate(model, rec, &meta))?;
         report(what, cpu, duration, n);
     }
@@ -148,6 +158,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         recording::write(&dir.join("recording.csv"), rec, Format::Csv)?;
         rf.save(&dir.join("rf.json"))?;
         ann.save(&dir.join("ann.json"))?;
+        svr.save(&dir.join("svr.json"))?;
         println!("duration_s {duration}");
         println!("revolutions {n_rev}");
     }

@@ -96,6 +96,47 @@ pub fn cpu_name() -> String {
     std::env::consts::ARCH.to_string()
 }
 
+/// One kernel's time on this CPU, for `bench/kernels.sh` ([`bench_kernels`]).
+#[doc(hidden)]
+#[derive(Debug, Clone)]
+pub struct KernelTiming {
+    /// The kernel (`tree proxy pass, unit weights`, ...).
+    pub kernel: &'static str,
+    /// Its version: `portable`, `sse2`, `avx2`, ...
+    pub path: &'static str,
+    /// What one entry is (an input's row in a node, a training row).
+    pub per: &'static str,
+    /// Nanoseconds per entry, the least over several rounds.
+    pub ns: f64,
+}
+
+/// The least time per call of `f` (seconds) over 7 rounds of at least `min_s / 7` each.
+#[doc(hidden)]
+pub fn time_call(min_s: f64, mut f: impl FnMut()) -> f64 {
+    f();
+    let mut best = f64::INFINITY;
+    for _ in 0..7 {
+        let start = std::time::Instant::now();
+        let mut calls = 0u32;
+        while start.elapsed().as_secs_f64() < min_s / 7.0 || calls == 0 {
+            f();
+            calls += 1;
+        }
+        best = best.min(start.elapsed().as_secs_f64() / f64::from(calls));
+    }
+    best
+}
+
+/// Every kernel with an x86-64 version, each version this CPU can run beside the portable one,
+/// on synthetic inputs of `rows` rows, each timed for about `min_s` seconds: the table
+/// `bench/kernels.sh` prints. Every version runs whatever [`dispatch`] chose.
+#[doc(hidden)]
+pub fn bench_kernels(rows: usize, min_s: f64) -> Vec<KernelTiming> {
+    let mut out = crate::learn::tree::bench_kernels(rows, min_s);
+    out.extend(crate::learn::ann::bench_kernels(rows, min_s));
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

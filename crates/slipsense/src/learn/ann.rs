@@ -1179,6 +1179,40 @@ impl Predict for AnnModel {
     }
 }
 
+/// The batched gradient's versions timed on `rows` random rows of 60 inputs through the paper's
+/// 10-5 network ([`crate::cpu::bench_kernels`]).
+#[doc(hidden)]
+pub fn bench_kernels(rows: usize, min_s: f64) -> Vec<crate::cpu::KernelTiming> {
+    use crate::cpu::{time_call, KernelTiming};
+    use rand::Rng;
+    use std::hint::black_box;
+    let (n, d) = (rows.max(1), 60);
+    let mut rng = ChaCha8Rng::seed_from_u64(18);
+    let Ok(x) = Matrix::new((0..n * d).map(|_| rng.gen::<f64>()).collect(), n, d) else { return Vec::new() };
+    let y: Vec<f64> = (0..n).map(|_| rng.gen::<f64>()).collect();
+    let Ok(p) = AnnParams::default().check() else { return Vec::new() };
+    let mut ws = Workspace::new(p.layers(d));
+    ws.load_weights(&p.start_weights(d, 1));
+    let batch = Batch::new(&x, &y);
+    let kernel = "ann gradient, 60-10-5-1 (exp inside)";
+    let mut out = Vec::new();
+    let ns =
+        1e9 * time_call(min_s, || {
+            black_box(portable::gradient(&mut ws, black_box(&batch)));
+        }) / n as f64;
+    out.push(KernelTiming { kernel, path: "portable", per: "ns per row", ns });
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        let ns =
+            1e9 * time_call(min_s, || {
+                // SAFETY: the CPU has AVX2, the only feature `avx2::gradient` is compiled for.
+                black_box(unsafe { avx2::gradient(&mut ws, black_box(&batch)) });
+            }) / n as f64;
+        out.push(KernelTiming { kernel, path: "avx2", per: "ns per row", ns });
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::svr::fixture;

@@ -1037,6 +1037,90 @@ pub(crate) fn grow_fifo<E: Packed, R: Rng>(
     Tree { rule: CutRule::LessOrEqual, nodes }
 }
 
+/// The tree kernels' versions timed on `rows` random rows ([`crate::cpu::bench_kernels`]):
+/// the proxy pass with unit weights (gbm) and with weights (randomForest's bootstrap), and
+/// the partition of 4-byte entries.
+#[doc(hidden)]
+pub fn bench_kernels(rows: usize, min_s: f64) -> Vec<crate::cpu::KernelTiming> {
+    use crate::cpu::{time_call, KernelTiming};
+    use rand::SeedableRng;
+    use std::hint::black_box;
+    let n = rows.clamp(16, Narrow::MAX_ROWS);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(18);
+    let Ok(x) = Matrix::new((0..n * 8).map(|_| rng.gen::<f64>()).collect(), n, 8) else { return Vec::new() };
+    let y: Vec<f64> = (0..n).map(|_| rng.gen::<f64>()).collect();
+    let mut out = Vec::new();
+    let Ok(pre) = Presorted::<Narrow>::new(&x) else { return out };
+    let mut ws = Workspace::new(&pre);
+    ws.set_full(&y);
+    let total = Sums { s: ws.wz[..n].iter().sum(), w: n as f64, n };
+    let seg = Seg { a: 0, b: n, buf: 2 };
+    let lanes: [&[Narrow]; 8] = std::array::from_fn(|f| ws.entries(&pre, f, seg));
+    let four = [lanes[0], lanes[1], lanes[2], lanes[3]];
+    let (wz, w, inv) = (&ws.wz[..], &ws.w[..], &pre.inv[..]);
+    let entry = "ns per input-row";
+    let mut push = |kernel, path, entries: usize, f: &mut dyn FnMut()| {
+        let ns = 1e9 * time_call(min_s, f) / entries as f64;
+        out.push(KernelTiming { kernel, path, per: entry, ns });
+    };
+    let unit = "tree proxy pass, unit weights (gbm)";
+    push(unit, "portable", 4 * n, &mut || {
+        black_box(pass_proxy::<Narrow, 4, true>(black_box(four), wz, w, inv, total, 1));
+    });
+    #[cfg(target_arch = "x86_64")]
+    {
+        push(unit, "sse2", 4 * n, &mut || {
+            black_box(x86::pass_proxy4_unit_sse2::<Narrow, false>(black_box(four), wz, inv, total, 1));
+        });
+        if std::is_x86_feature_detected!("avx2") {
+            push(unit, "avx2, 4 inputs", 4 * n, &mut || {
+                // SAFETY: the CPU has AVX2.
+                black_box(unsafe {
+                    x86::pass_proxy4_unit_avx2::<Narrow, 1, false>([black_box(four)], wz, inv, total, 1)
+                });
+            });
+            let eight = [four, [lanes[4], lanes[5], lanes[6], lanes[7]]];
+            push(unit, "avx2, 2 x 4 inputs", 8 * n, &mut || {
+                // SAFETY: the CPU has AVX2.
+                black_box(unsafe {
+                    x86::pass_proxy4_unit_avx2::<Narrow, 2, false>(black_box(eight), wz, inv, total, 1)
+                });
+            });
+        }
+    }
+    // a bootstrap draw, as randomForest's: the weights sum to n, the reciprocal table's length
+    let mut mult = vec![0u32; n];
+    for _ in 0..n {
+        mult[rng.gen_range(0..n)] += 1;
+    }
+    let mut wsw = Workspace::new(&pre);
+    wsw.set_weighted(&y, &mult);
+    let root = wsw.root(&pre);
+    let wl: [&[Narrow]; 4] = std::array::from_fn(|f| wsw.entries(&pre, f, root));
+    let wtotal = root_sums(&wsw);
+    push("tree proxy pass, weights (randomForest)", "portable (the only one)", 4 * wtotal.n, &mut || {
+        black_box(pass_proxy::<Narrow, 4, false>(black_box(wl), &wsw.wz, &wsw.w, inv, wtotal, 1));
+    });
+    let src = lanes[0];
+    let marks: Vec<u8> = (0..Narrow::ROW_LIMIT).map(|_| u8::from(rng.gen::<bool>())).collect();
+    let n_left = src.iter().filter(|e| marks[e.row()] != 0).count();
+    let mut dst = vec![Narrow::default(); n];
+    let part = "tree partition, 4-byte entries";
+    push(part, "portable", n, &mut || {
+        part_into(black_box(src), &mut dst, &marks, n_left);
+        black_box(&dst);
+    });
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("popcnt") {
+        push(part, "avx2 (permutation table)", n, &mut || {
+            // SAFETY: the CPU has AVX2 and POPCNT; `marks` covers every 16-bit row.
+            unsafe { x86::part_into_narrow_avx2(black_box(src), &mut dst, &marks, n_left) };
+            black_box(&dst);
+        });
+    }
+    out
+}
+
 #[cfg(test)]
 pub(crate) mod testdata {
     //! The regression fixtures (copied from the shared reference set).
