@@ -800,6 +800,17 @@ mod portable {
 }
 
 /// The batched gradient compiled for AVX2, chosen at run time when the CPU has it.
+///
+/// What it relies on (issue 18's audit): the compiler's 256-bit forms of the portable code's
+/// `mulpd`, `addpd`, `subpd`, `divpd` (the logistic), `maxpd`/`minpd` (`exp`'s clamp) and the
+/// integer shift of `learn::exp`'s bit moves (`vpsllq`), loads,
+/// stores and `vbroadcastsd`, and `tile_5x8`'s `vmulpd`/`vaddpd`/`vbroadcastsd`. No FMA (Rust
+/// never fuses, so the bits equal the portable path's), no gather, no masked move, no
+/// `pdep`/`pext`, no lane-crossing permute. In Agner Fog's instruction tables and on
+/// uops.info these are one µop per 256 bits, fully pipelined, on Intel since Haswell and AMD
+/// Zen 2-5; Zen 1 splits each 256-bit operation into two 128-bit µops, so there it costs what
+/// the SSE2 path does, never more. Measured by `bench/kernels.sh` on Zen 5 (family 26): 0.63x
+/// the portable path's time per row.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{accumulate_units, logistic_layer, Batch, Workspace, BLOCK};

@@ -4,10 +4,14 @@
 //! its portable version on the machine it runs on.
 //!
 //! # What each relies on, and what it costs where
-//! Measured (`bench/kernels.sh`, ns per entry) on an AMD EPYC of family 23 model 1 (Zen 1);
-//! for the CPUs not at hand, the instructions' rows in Agner Fog's *Instruction tables* (2022,
-//! sections "AMD Zen 1-2", "AMD Zen 3", "AMD Zen 4", "Intel Skylake", "Intel Alder Lake P") and
-//! on uops.info:
+//! Measured with `bench/kernels.sh` (ns per entry against the portable version) on an AMD EPYC
+//! of family 26 model 2 (Zen 5): proxy pass SSE2 0.61x, AVX2 0.47x (4 inputs) and 0.38x (2 x 4),
+//! partition AVX2 0.55x. On an AMD EPYC of family 23 model 1 (Zen 1, issue 18) the partition's
+//! former `pdep`/`pext` pack took 80 ns per 8 entries against 1.9 ns through the table, and
+//! `train --model gbm` on 2218 x 60 went from 12.5 s to 3.5 s with the table (the same model).
+//! For the CPUs not at hand, the instructions' rows in Agner Fog's *Instruction tables*
+//! (sections "AMD Zen 1-2", "AMD Zen 3", "AMD Zen 4", "Intel Skylake", "Intel Alder Lake P")
+//! and on uops.info:
 //! - [`pass_proxy4_unit_sse2`]: SSE2 only (`movsd`/`movhpd` loads, `addpd`, `subpd`, `mulpd`,
 //!   `maxpd`, `andpd`): single-µop, fully pipelined on every x86-64 core listed there.
 //! - [`pass_proxy4_unit_avx2`]: the same operations on 256-bit registers plus `vpcmpeqd` (xmm),
