@@ -66,12 +66,13 @@
 //! varies it or in the window measures it, so a wet belt at a seen speed and load is covered only
 //! as well as `scale` and `run` cover it.
 //!
-//! Measured on the paper campaign (`bench/protocols/RESULTS.md`, one `reproduce --beyond`),
-//! pooled over each protocol's held-out rows, 40 cells (input set x regressor) each: a coverage
-//! of at least 90 % in all 160 loso, lolo, loro and unseen cells (lowest 100, 90.7, 93.5 and 91.7 %;
-//! out of bag alone, loso, lolo and unseen: 10, 37 and 4 cells). Mean spread / RMSE: median 1.53 on loso (up
-//! to 7 for the patch-only sets, from the half-range fallback), 0.97 on lolo, 0.56 on loro,
-//! 0.66 on unseen. The wet belt of unseen (mu 0.6) is where it is thinnest: the patch-only input
+//! Measured on the paper campaign (`bench/protocols/RESULTS.md`, one `reproduce --beyond`, with
+//! the histogram forests), pooled over each protocol's held-out rows, 40 cells (input set x
+//! regressor) each: a coverage of at least 90 % in all 160 loso, lolo, loro and unseen cells
+//! (lowest 100, 94.7, 93.1 and 91.4 %; out of bag alone, with exact forests, loso, lolo and
+//! unseen: 10, 37 and 4 cells). Mean spread / RMSE: median 1.55 on loso (up to 7 for the
+//! patch-only sets, from the half-range fallback), 1.02 on lolo, 0.61 on loro, 0.68 on unseen
+//! (with exact forests 1.53, 0.97, 0.56, 0.66). The wet belt of unseen (mu 0.6) is where it is thinnest: the patch-only input
 //! sets cover 75-82 % of its rows, which nothing in the training rows or the window can see.
 //!
 //! A forest was chosen over an ensemble of refits of the regressor (k times the cost of every
