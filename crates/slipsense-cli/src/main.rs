@@ -57,7 +57,25 @@ enum Command {
     Convert(convert::ConvertArgs),
 }
 
+/// glibc's allocator: channel-sized blocks (up to 32 MB) from the heap, and freed memory kept for
+/// the next recording. Why: by default glibc maps every block above a threshold afresh and
+/// unmaps it when freed, and raises that threshold only to the largest block freed so far, so a
+/// campaign whose recordings grow (the 20 kHz plan of bench/plans/daq20k.toml: 0.2, 0.3 then
+/// 0.4 M samples) maps, faults in page by page and unmaps every channel of every recording:
+/// 27 k page faults for its 1.8 M samples against 37 k for the paper plan's 4.1 M, and half of
+/// `preprocess`'s CPU time in the kernel. Other allocators and C libraries are left as they are.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; it runs first in `main`, before any other
+    // thread exists. A refused setting (return value 0) leaves glibc's default, which is correct too.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
+    }
+}
+
 fn main() -> ExitCode {
+    keep_freed_memory();
     // A panic is a bug, but the user still gets one line and status 1, not a trace. The hook
     // only keeps the message (it may be caught below `main`); writing there could fail too.
     std::panic::set_hook(Box::new(|info| {
