@@ -624,25 +624,29 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     let segments = segments(&scan.raw, &scan.break_has_nan, min_len);
 
     // 2. Filter.
-    // Samples outside the segments are never read; zero-filled allocations are the cheapest. An
-    // absent axis stays NaN, so its window values are NaN (empty cells in the samples).
+    // Samples outside the segments are never read: they are filled (0, or NaN for an absent
+    // axis, so that its window values are NaN: empty cells in the samples), and each segment's
+    // output is written once, appended, with no zero-filling pass over the whole recording.
     let absent = |v: Option<&[f64]>| if v.is_some() { 0.0 } else { f64::NAN };
-    let mut fx = vec![absent(ax); n];
-    let mut fy = vec![absent(ay); n];
-    let mut fz = vec![0.0; n];
+    let (fill_x, fill_y) = (absent(ax), absent(ay));
+    let mut fx = Vec::with_capacity(n);
+    let mut fy = Vec::with_capacity(n);
+    let mut fz = Vec::with_capacity(n);
     let filter_err = |source| PreprocessError::Filter { run: run.clone(), source };
     for s in &segments {
         let r = s.a..s.b;
+        fx.resize(s.a, fill_x);
+        fy.resize(s.a, fill_y);
+        fz.resize(s.a, 0.0);
         match (ax, ay) {
-            (Some(ax), Some(ay)) => dsp::sosfiltfilt_into3(
-                &sos,
-                [&ax[r.clone()], &ay[r.clone()], &az[r.clone()]],
-                [&mut fx[r.clone()], &mut fy[r.clone()], &mut fz[r]],
-            )
-            .map_err(filter_err)?,
+            (Some(ax), Some(ay)) => {
+                dsp::sosfiltfilt_append3(&sos, [&ax[r.clone()], &ay[r.clone()], &az[r]], [&mut fx, &mut fy, &mut fz])
+                    .map_err(filter_err)?
+            }
             _ => {
                 // Each channel alone gives the same values as in three (dsp::sosfiltfilt_into3).
-                for (x, f) in [(ax, &mut fx), (ay, &mut fy), (Some(az), &mut fz)] {
+                for (x, f, fill) in [(ax, &mut fx, fill_x), (ay, &mut fy, fill_y), (Some(az), &mut fz, 0.0)] {
+                    f.resize(s.b, fill);
                     if let Some(x) = x {
                         dsp::sosfiltfilt_into(&sos, &x[r.clone()], &mut f[r.clone()]).map_err(filter_err)?;
                     }
@@ -650,6 +654,9 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             }
         }
     }
+    fx.resize(n, fill_x);
+    fy.resize(n, fill_y);
+    fz.resize(n, 0.0);
 
     // Encoder: rolled, unwrapped angle per segment.
     let enc = match angle {
@@ -1380,7 +1387,9 @@ struct Encoder {
 }
 
 fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder> {
-    let mut theta = vec![0.0; a.len()];
+    // Written once, segment by segment, 0 between segments (never read there): no zero-filling
+    // pass over the whole recording first.
+    let mut theta = Vec::with_capacity(a.len());
     let mut corrected = false;
     for s in segments {
         // theta = a + whole turns: each value exact to its own rounding (a running sum of the
@@ -1388,14 +1397,13 @@ fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder>
         // Blocks without a wrap-around (every step within ±180 deg) take a branch-free loop.
         const BLOCK: usize = 256;
         let mut turns = 0.0;
-        theta[s.a] = a[s.a];
+        theta.resize(s.a, 0.0);
+        theta.push(a[s.a]);
         let mut lo = s.a + 1;
         while lo < s.b {
             let hi = (lo + BLOCK).min(s.b);
             if max_step(&a[lo - 1..hi], |p, q| (q - p).abs()) <= 180.0 {
-                for (th, &v) in theta[lo..hi].iter_mut().zip(&a[lo..hi]) {
-                    *th = v + turns;
-                }
+                theta.extend(a[lo..hi].iter().map(|&v| v + turns));
             } else {
                 for i in lo..hi {
                     let d = a[i] - a[i - 1];
@@ -1403,12 +1411,13 @@ fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder>
                         turns -= 360.0 * (d / 360.0).round();
                         corrected = true;
                     }
-                    theta[i] = a[i] + turns;
+                    theta.push(a[i] + turns);
                 }
             }
             lo = hi;
         }
     }
+    theta.resize(a.len(), 0.0);
     let net: f64 = segments.iter().map(|s| theta[s.b - 1] - theta[s.a]).sum();
     if net.is_nan() || net == 0.0 {
         return None;

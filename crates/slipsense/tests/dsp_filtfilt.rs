@@ -177,6 +177,35 @@ fn three_channels_at_once_equal_one_at_a_time() {
 }
 
 #[test]
+fn three_channels_appended_equal_one_at_a_time_after_what_the_vectors_held() {
+    // sosfiltfilt_append3 (revolution::preprocess's filter, segment after segment): each
+    // channel's output appended, bit-identical to it alone, what the vector held kept; the
+    // two-section path (order 4, at 10 and 20 kHz) and the general one (order 5).
+    let (x, _) = fixture();
+    let y: Vec<f64> = x.iter().map(|v| 0.5 * v - 3.0).rev().collect();
+    let z: Vec<f64> = x.iter().map(|v| v.sin()).collect();
+    for (order, fs) in [(4, 10_000.0), (4, 20_000.0), (5, 10_000.0)] {
+        let sos = butter_lowpass_sos(order, 400.0, fs).unwrap();
+        let (mut a, mut b, mut c) = (vec![1.5; 7], vec![f64::NAN; 3], Vec::new());
+        slipsense::dsp::sosfiltfilt_append3(&sos, [&x, &y, &z], [&mut a, &mut b, &mut c]).unwrap();
+        assert_eq!(a[..7], [1.5; 7]);
+        assert!(b[..3].iter().all(|v| v.is_nan()));
+        assert_eq!(a[7..], sosfiltfilt(&sos, &x).unwrap()[..]);
+        assert_eq!(b[3..], sosfiltfilt(&sos, &y).unwrap()[..]);
+        assert_eq!(c, sosfiltfilt(&sos, &z).unwrap());
+    }
+    let sos = butter_lowpass_sos(4, 400.0, 10_000.0).unwrap();
+    let (mut a, mut b, mut c) = (Vec::new(), Vec::new(), Vec::new());
+    let r = slipsense::dsp::sosfiltfilt_append3(&sos, [&x[..10], &x[..10], &x[..9]], [&mut a, &mut b, &mut c]);
+    assert!(matches!(r, Err(DspError::LengthMismatch { .. })));
+    let r = slipsense::dsp::sosfiltfilt_append3(&sos, [&x[..15], &x[..15], &x[..15]], [&mut a, &mut b, &mut c]);
+    assert_eq!(r, Err(DspError::TooShort { len: 15, padlen: 15 }));
+    assert!(a.is_empty() && b.is_empty() && c.is_empty(), "nothing appended on an error");
+    let r = slipsense::dsp::sosfiltfilt_append3(&sos, [&x[..16], &x[..16], &x[..16]], [&mut a, &mut b, &mut c]);
+    assert!(r.is_ok() && a.len() == 16, "padlen + 1 is just enough");
+}
+
+#[test]
 fn other_orders_and_rates_match_scipy() {
     // scipy.signal 1.17.1 sosfiltfilt(butter(N, fc, output='sos', fs=fs), x) for order 3
     // (a first-order section: b2 = a2 = 0, padlen 12), order 6 (three sections, the general

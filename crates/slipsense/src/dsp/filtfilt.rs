@@ -200,8 +200,8 @@ pub fn sosfiltfilt_into3(sos: &[[f64; 6]], x: [&[f64]; 3], out: [&mut [f64]; 3])
         let bad = x.iter().map(|c| c.len()).chain(out.iter().map(|c| c.len())).find(|&l| l != n).unwrap_or(n);
         return Err(DspError::LengthMismatch { input: n, output: bad });
     }
+    let [o0, o1, o2] = out;
     let [s0, s1] = sos else {
-        let [o0, o1, o2] = out;
         filtfilt_one(sos, x[0], o0)?;
         filtfilt_one(sos, x[1], o1)?;
         return filtfilt_one(sos, x[2], o2);
@@ -210,63 +210,213 @@ pub fn sosfiltfilt_into3(sos: &[[f64; 6]], x: [&[f64]; 3], out: [&mut [f64]; 3])
     if n <= pl {
         return Err(DspError::TooShort { len: n, padlen: pl });
     }
-    let zi = sosfilt_zi(sos);
-    let [o0, o1, o2] = out;
-    let mut left: Vec<[f64; 3]> = (0..pl).map(|j| std::array::from_fn(|c| 2.0 * x[c][0] - x[c][pl - j])).collect();
-    let mut right: Vec<[f64; 3]> =
-        (0..pl).map(|j| std::array::from_fn(|c| 2.0 * x[c][n - 1] - x[c][n - 2 - j])).collect();
-    // State per lane, in locals so that it stays in registers: (u0, u1) of the first section,
-    // (w0, w1) of the second.
-    #[derive(Clone, Copy)]
-    struct Lane {
-        u0: f64,
-        u1: f64,
-        w0: f64,
-        w1: f64,
+    let mut sink = SliceSink { out: [o0, o1, o2], i: 0 };
+    let right = forward3(s0, s1, pl, x, &mut sink);
+    backward3(s0, s1, pl, right, sink.out);
+    Ok(())
+}
+
+/// [`sosfiltfilt_into3`] appending each channel's output to the end of its vector (`x[c].len()`
+/// values each), so that a new output is written once, with no zero-filling pass before the
+/// filter overwrites it.
+pub fn sosfiltfilt_append3(sos: &[[f64; 6]], x: [&[f64]; 3], out: [&mut Vec<f64>; 3]) -> Result<(), DspError> {
+    validate(sos)?;
+    let n = x[0].len();
+    if let Some(bad) = x.iter().map(|c| c.len()).find(|&l| l != n) {
+        return Err(DspError::LengthMismatch { input: n, output: bad });
     }
-    let init = |v: f64| Lane { u0: zi[0][0] * v, u1: zi[0][1] * v, w0: zi[1][0] * v, w1: zi[1][1] * v };
-    #[inline(always)]
-    fn tick(s0: &[f64; 6], s1: &[f64; 6], l: &mut Lane, x0: f64) -> f64 {
-        let y0 = s0[0] * x0 + l.u0;
-        l.u0 = s0[1] * x0 - s0[4] * y0 + l.u1;
-        l.u1 = s0[2] * x0 - s0[5] * y0;
-        let y1 = s1[0] * y0 + l.w0;
-        l.w0 = s1[1] * y0 - s1[4] * y1 + l.w1;
-        l.w1 = s1[2] * y0 - s1[5] * y1;
-        y1
+    // Checked before anything is appended, so that an error leaves the vectors as they were.
+    let pl = padlen(sos);
+    if n <= pl {
+        return Err(DspError::TooShort { len: n, padlen: pl });
     }
-    let (s0, s1) = (*s0, *s1);
-    let run3 = |la: &mut Lane, lb: &mut Lane, lc: &mut Lane, a: &mut f64, b: &mut f64, c: &mut f64| {
-        *a = tick(&s0, &s1, la, *a);
-        *b = tick(&s0, &s1, lb, *b);
-        *c = tick(&s0, &s1, lc, *c);
+    let [s0, s1] = sos else {
+        for (x, o) in x.into_iter().zip(out) {
+            let start = o.len();
+            o.resize(start + n, 0.0);
+            filtfilt_one(sos, x, &mut o[start..])?;
+        }
+        return Ok(());
     };
-    let (mut la, mut lb, mut lc) = (init(left[0][0]), init(left[0][1]), init(left[0][2]));
-    for v in left.iter_mut() {
-        let [a, b, c] = v;
-        run3(&mut la, &mut lb, &mut lc, a, b, c);
+    let start = out.each_ref().map(|o| o.len());
+    let mut sink = VecSink { out };
+    for o in sink.out.iter_mut() {
+        o.reserve(n);
     }
-    // Forward over the data, reading the input and writing the output.
-    for (((a, b), c), ((&xa, &xb), &xc)) in
-        o0.iter_mut().zip(o1.iter_mut()).zip(o2.iter_mut()).zip(x[0].iter().zip(x[1]).zip(x[2]))
-    {
-        (*a, *b, *c) = (xa, xb, xc);
-        run3(&mut la, &mut lb, &mut lc, a, b, c);
+    let right = forward3(s0, s1, pl, x, &mut sink);
+    let [o0, o1, o2] = sink.out;
+    backward3(s0, s1, pl, right, [&mut o0[start[0]..], &mut o1[start[1]..], &mut o2[start[2]..]]);
+    Ok(())
+}
+
+/// Three channels side by side (the fourth lane is zero and stays zero): one vector register
+/// of four f64 where the processor has them.
+type Lanes = [f64; 4];
+
+/// The two sections' state, per lane: `(u0, u1)` of the first section, `(w0, w1)` of the second.
+#[derive(Clone, Copy)]
+struct State3 {
+    u0: Lanes,
+    u1: Lanes,
+    w0: Lanes,
+    w1: Lanes,
+}
+
+impl State3 {
+    /// The steady state of `v` (per lane): `zi * v`.
+    fn steady(zi: &[[f64; 2]], v: Lanes) -> State3 {
+        State3 {
+            u0: v.map(|v| zi[0][0] * v),
+            u1: v.map(|v| zi[0][1] * v),
+            w0: v.map(|v| zi[1][0] * v),
+            w1: v.map(|v| zi[1][1] * v),
+        }
+    }
+}
+
+/// One sample of every lane through the two sections: per lane exactly the operations, in the
+/// same order, of [`step`] (IEEE arithmetic is the same in a vector lane as in a scalar, and
+/// nothing is fused), so that each channel's output is bit for bit its output alone.
+#[inline(always)]
+fn tick3(s0: &[f64; 6], s1: &[f64; 6], l: &mut State3, x: Lanes) -> Lanes {
+    let mut out = [0.0; 4];
+    for k in 0..4 {
+        let y0 = s0[0] * x[k] + l.u0[k];
+        l.u0[k] = s0[1] * x[k] - s0[4] * y0 + l.u1[k];
+        l.u1[k] = s0[2] * x[k] - s0[5] * y0;
+        let y1 = s1[0] * y0 + l.w0[k];
+        l.w0[k] = s1[1] * y0 - s1[4] * y1 + l.w1[k];
+        l.w1[k] = s1[2] * y0 - s1[5] * y1;
+        out[k] = y1;
+    }
+    out
+}
+
+/// Where the forward pass puts each data sample's outputs, in order.
+trait Sink {
+    fn put(&mut self, y: Lanes);
+}
+
+/// Into slices of the data's length.
+struct SliceSink<'a> {
+    out: [&'a mut [f64]; 3],
+    i: usize,
+}
+
+impl Sink for SliceSink<'_> {
+    #[inline(always)]
+    fn put(&mut self, y: Lanes) {
+        let [o0, o1, o2] = &mut self.out;
+        (o0[self.i], o1[self.i], o2[self.i]) = (y[0], y[1], y[2]);
+        self.i += 1;
+    }
+}
+
+/// Onto the ends of vectors (with room reserved for the data).
+struct VecSink<'a> {
+    out: [&'a mut Vec<f64>; 3],
+}
+
+impl Sink for VecSink<'_> {
+    #[inline(always)]
+    fn put(&mut self, y: Lanes) {
+        let [o0, o1, o2] = &mut self.out;
+        o0.push(y[0]);
+        o1.push(y[1]);
+        o2.push(y[2]);
+    }
+}
+
+/// The forward pass of the three channels (left extension, data, right extension): each data
+/// sample's outputs go to `sink` in order; the filtered right extension, where the backward
+/// pass starts, is returned.
+fn forward3(s0: &[f64; 6], s1: &[f64; 6], pl: usize, x: [&[f64]; 3], sink: &mut impl Sink) -> Vec<Lanes> {
+    let n = x[0].len();
+    let zi = sosfilt_zi(&[*s0, *s1]);
+    let ext = |j: usize, at: usize, c: usize| if c < 3 { 2.0 * x[c][at] - x[c][j] } else { 0.0 };
+    let mut left: Vec<Lanes> = (0..pl).map(|j| std::array::from_fn(|c| ext(pl - j, 0, c))).collect();
+    let mut right: Vec<Lanes> = (0..pl).map(|j| std::array::from_fn(|c| ext(n - 2 - j, n - 1, c))).collect();
+    let mut st = State3::steady(&zi, left[0]);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the processor has AVX, the only feature `forward_avx` is compiled for.
+        unsafe { forward_avx(s0, s1, &mut st, &mut left, x, &mut right, sink) };
+        return right;
+    }
+    forward_body(s0, s1, &mut st, &mut left, x, &mut right, sink);
+    right
+}
+
+/// The loops of [`forward3`].
+#[inline(always)]
+fn forward_body(
+    s0: &[f64; 6],
+    s1: &[f64; 6],
+    st: &mut State3,
+    left: &mut [Lanes],
+    x: [&[f64]; 3],
+    right: &mut [Lanes],
+    sink: &mut impl Sink,
+) {
+    for v in left.iter_mut() {
+        *v = tick3(s0, s1, st, *v);
+    }
+    for ((&a, &b), &c) in x[0].iter().zip(x[1]).zip(x[2]) {
+        sink.put(tick3(s0, s1, st, [a, b, c, 0.0]));
     }
     for v in right.iter_mut() {
-        let [a, b, c] = v;
-        run3(&mut la, &mut lb, &mut lc, a, b, c);
+        *v = tick3(s0, s1, st, *v);
     }
-    let last = right[pl - 1];
-    let (mut la, mut lb, mut lc) = (init(last[0]), init(last[1]), init(last[2]));
+}
+
+/// [`forward_body`] compiled for AVX: the three lanes in one 256-bit register instead of a
+/// pair and a single. The results are the same bit for bit ([`tick3`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn forward_avx(
+    s0: &[f64; 6],
+    s1: &[f64; 6],
+    st: &mut State3,
+    left: &mut [Lanes],
+    x: [&[f64]; 3],
+    right: &mut [Lanes],
+    sink: &mut impl Sink,
+) {
+    forward_body(s0, s1, st, left, x, right, sink)
+}
+
+/// The backward pass over the forward outputs `out` (in place), from the steady state of the
+/// last forward value, through the filtered right extension first (its outputs are dropped).
+fn backward3(s0: &[f64; 6], s1: &[f64; 6], pl: usize, mut right: Vec<Lanes>, out: [&mut [f64]; 3]) {
+    let zi = sosfilt_zi(&[*s0, *s1]);
+    let mut st = State3::steady(&zi, right[pl - 1]);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the processor has AVX, the only feature `backward_avx` is compiled for.
+        unsafe { backward_avx(s0, s1, &mut st, &mut right, out) };
+        return;
+    }
+    backward_body(s0, s1, &mut st, &mut right, out)
+}
+
+/// The loops of [`backward3`].
+#[inline(always)]
+fn backward_body(s0: &[f64; 6], s1: &[f64; 6], st: &mut State3, right: &mut [Lanes], out: [&mut [f64]; 3]) {
     for v in right.iter_mut().rev() {
-        let [a, b, c] = v;
-        run3(&mut la, &mut lb, &mut lc, a, b, c);
+        *v = tick3(s0, s1, st, *v);
     }
+    let [o0, o1, o2] = out;
     for ((a, b), c) in o0.iter_mut().zip(o1.iter_mut()).zip(o2.iter_mut()).rev() {
-        run3(&mut la, &mut lb, &mut lc, a, b, c);
+        let y = tick3(s0, s1, st, [*a, *b, *c, 0.0]);
+        (*a, *b, *c) = (y[0], y[1], y[2]);
     }
-    Ok(())
+}
+
+/// [`backward_body`] compiled for AVX (see [`forward_avx`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn backward_avx(s0: &[f64; 6], s1: &[f64; 6], st: &mut State3, right: &mut [Lanes], out: [&mut [f64]; 3]) {
+    backward_body(s0, s1, st, right, out)
 }
 
 /// The state of the forward (causal) pass after the left odd extension of a signal whose first
@@ -375,4 +525,50 @@ pub fn margin(sos: &[[f64; 6]]) -> usize {
         return 0;
     }
     (1e-12f64.ln() / p.ln()).ceil() as usize
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX build of the three-lane loops gives the same bits as the portable one (which
+    /// runs where the processor has no AVX): vector lanes round as scalars do, nothing fused.
+    #[test]
+    fn avx_and_portable_loops_agree_bit_for_bit() {
+        let sos = crate::dsp::butter_lowpass_sos(4, 400.0, 20_000.0).unwrap();
+        let [s0, s1] = [sos[0], sos[1]];
+        let n = 5000;
+        let x: [Vec<f64>; 3] =
+            std::array::from_fn(|c| (0..n).map(|i| ((i * (c + 3)) as f64 * 0.0137).sin() * 40.0 + c as f64).collect());
+        let xs = [&x[0][..], &x[1][..], &x[2][..]];
+        let zi = sosfilt_zi(&sos);
+        let run = |avx: bool| {
+            let mut left: Vec<Lanes> = (0..15).map(|j| [xs[0][j], xs[1][j], xs[2][j], 0.0]).collect();
+            let mut right = left.clone();
+            let mut out = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+            let [o0, o1, o2] = &mut out;
+            let mut sink = SliceSink { out: [o0, o1, o2], i: 0 };
+            let mut st = State3::steady(&zi, [1.0, -2.0, 3.0, 0.0]);
+            let mut back = st;
+            if avx {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: only called where the processor has AVX (checked below).
+                unsafe {
+                    forward_avx(&s0, &s1, &mut st, &mut left, xs, &mut right, &mut sink);
+                    backward_avx(&s0, &s1, &mut back, &mut right, sink.out);
+                }
+            } else {
+                forward_body(&s0, &s1, &mut st, &mut left, xs, &mut right, &mut sink);
+                backward_body(&s0, &s1, &mut back, &mut right, sink.out);
+            }
+            (out, left, right)
+        };
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            let (a, b) = (run(true), run(false));
+            assert!(a.0 == b.0 && a.1 == b.1 && a.2 == b.2);
+            return;
+        }
+        let _ = run(false);
+    }
 }

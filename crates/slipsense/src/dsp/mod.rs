@@ -22,7 +22,7 @@ mod peaks;
 pub use butterworth::{butter_lowpass_sos, MAX_ORDER};
 pub use filtfilt::{
     forward_state_at_start, margin, max_pole_magnitude, padlen, sosfilt_backward, sosfilt_in_place, sosfilt_zi,
-    sosfiltfilt, sosfiltfilt_into, sosfiltfilt_into3, BackwardStart,
+    sosfiltfilt, sosfiltfilt_append3, sosfiltfilt_into, sosfiltfilt_into3, BackwardStart,
 };
 pub use integrate::{cumulative_trapezoid, cumulative_trapezoid_into};
 pub use interp::{interp_linear, lerp};
