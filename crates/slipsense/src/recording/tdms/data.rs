@@ -140,15 +140,49 @@ fn read_f64_into(
         return Err(malformed(path, format!("byte {off}: {n} values run past their segment's end")));
     };
     let start = out.len();
-    if start == 0 && out.capacity() < n as usize {
-        *out = vec![0.0; n as usize];
-    } else {
-        out.resize(start + n as usize, 0.0);
+    // The length is inside the segment, which is inside the file: a bounded allocation.
+    out.reserve_exact(n as usize);
+    #[cfg(unix)]
+    {
+        // Straight into the vector's spare room: no zero-filling pass first (memory the
+        // allocator hands back from an earlier recording is not zero, and filling it cost as
+        // much as reading the file).
+        use std::os::unix::io::AsRawFd;
+        let fd = file.as_raw_fd();
+        let dst = out.spare_capacity_mut().as_mut_ptr().cast::<u8>();
+        let mut done = 0u64;
+        while done < len {
+            let at = libc::off_t::try_from(off + done)
+                .map_err(|_| malformed(path, format!("byte {off}: raw data offset out of range")))?;
+            let want = usize::try_from(len - done).unwrap_or(usize::MAX);
+            // SAFETY: `dst` points to `n * 8 = len` bytes of spare capacity (reserved above);
+            // pread writes at most `want = len - done` bytes from `dst + done`, inside it.
+            let got = unsafe { libc::pread(fd, dst.add(done as usize).cast(), want, at) };
+            if got < 0 {
+                let e = std::io::Error::last_os_error();
+                if e.kind() == std::io::ErrorKind::Interrupted {
+                    continue;
+                }
+                return Err(io_err(path, e));
+            }
+            if got == 0 {
+                // As `read_exact` says it (the path before this one).
+                return Err(io_err(path, std::io::ErrorKind::UnexpectedEof.into()));
+            }
+            done += got as u64;
+        }
+        // SAFETY: all `n` values' bytes were written above, and every bit pattern is an f64.
+        unsafe { out.set_len(start + n as usize) };
+        Ok(())
     }
-    file.seek(SeekFrom::Start(off)).map_err(|e| io_err(path, e))?;
-    let bytes: &mut [u8] = bytemuck::cast_slice_mut(&mut out[start..]);
-    debug_assert_eq!(bytes.len() as u64, len);
-    file.read_exact(bytes).map_err(|e| io_err(path, e))
+    #[cfg(not(unix))]
+    {
+        out.resize(start + n as usize, 0.0);
+        file.seek(SeekFrom::Start(off)).map_err(|e| io_err(path, e))?;
+        let bytes: &mut [u8] = bytemuck::cast_slice_mut(&mut out[start..]);
+        debug_assert_eq!(bytes.len() as u64, len);
+        file.read_exact(bytes).map_err(|e| io_err(path, e))
+    }
 }
 
 /// Read object `k`'s raw values from every segment.
@@ -169,10 +203,7 @@ pub(super) fn read_object(path: &Path, file: &mut File, idx: &Index, k: usize) -
         }
         _ => {}
     }
-    // A one-segment f64 channel is allocated zeroed in one go by `read_f64_into` (calloc: the
-    // OS's zero pages, no memset pass).
-    let one_block = dtype == Some(DT_DOUBLE) && idx.segments.len() == 1;
-    if obj.len > 0 && dtype != Some(DT_STRING) && dtype != Some(DT_DAQMX_RAW) && !one_block {
+    if obj.len > 0 && dtype != Some(DT_STRING) && dtype != Some(DT_DAQMX_RAW) {
         // The index counted these values inside the file, so this allocation is bounded by it.
         numbers.reserve(obj.len as usize);
     }
