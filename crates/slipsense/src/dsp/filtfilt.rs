@@ -238,13 +238,24 @@ pub fn sosfiltfilt_append3(sos: &[[f64; 6]], x: [&[f64]; 3], out: [&mut Vec<f64>
         }
         return Ok(());
     };
-    let start = out.each_ref().map(|o| o.len());
-    let mut sink = VecSink { out };
-    for o in sink.out.iter_mut() {
+    let [o0, o1, o2] = out;
+    let start = [o0.len(), o1.len(), o2.len()];
+    for o in [&mut *o0, &mut *o1, &mut *o2] {
         o.reserve(n);
     }
+    let mut sink = SpareSink {
+        out: [&mut o0.spare_capacity_mut()[..n], &mut o1.spare_capacity_mut()[..n], &mut o2.spare_capacity_mut()[..n]],
+        i: 0,
+    };
     let right = forward3(s0, s1, pl, x, &mut sink);
-    let [o0, o1, o2] = sink.out;
+    assert_eq!(sink.i, n, "the forward pass writes every sample");
+    // SAFETY: the forward pass wrote each of the `n` reserved values past each vector's length
+    // (`sink.i == n`: one `put` per data sample, in order).
+    unsafe {
+        o0.set_len(start[0] + n);
+        o1.set_len(start[1] + n);
+        o2.set_len(start[2] + n);
+    }
     backward3(s0, s1, pl, right, [&mut o0[start[0]..], &mut o1[start[1]..], &mut o2[start[2]..]]);
     Ok(())
 }
@@ -312,18 +323,21 @@ impl Sink for SliceSink<'_> {
     }
 }
 
-/// Onto the ends of vectors (with room reserved for the data).
-struct VecSink<'a> {
-    out: [&'a mut Vec<f64>; 3],
+/// Into vectors' spare room (`push` per value would check the capacity each time, which
+/// slowed the forward pass to twice the backward one).
+struct SpareSink<'a> {
+    out: [&'a mut [std::mem::MaybeUninit<f64>]; 3],
+    i: usize,
 }
 
-impl Sink for VecSink<'_> {
+impl Sink for SpareSink<'_> {
     #[inline(always)]
     fn put(&mut self, y: Lanes) {
         let [o0, o1, o2] = &mut self.out;
-        o0.push(y[0]);
-        o1.push(y[1]);
-        o2.push(y[2]);
+        o0[self.i].write(y[0]);
+        o1[self.i].write(y[1]);
+        o2[self.i].write(y[2]);
+        self.i += 1;
     }
 }
 
