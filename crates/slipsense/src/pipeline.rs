@@ -320,19 +320,52 @@ pub fn read_and_process(
     }
     cfg.validate()?;
     let stage = progress.stage("preprocess", inputs.len() as u64);
-    let results = inputs
-        .par_iter()
-        .map(|input: &Input| -> Result<campaign::Processed, PipelineError> {
-            let (rec, warnings) = recording::read_with_warnings(&input.path, &map)?;
-            let mut p = campaign::process(&rec, &input.meta, cfg)
-                .map_err(|e| PipelineError::Input { path: input.path.clone(), source: Box::new(e.into()) })?;
-            p.warnings = warnings;
-            stage.inc();
-            Ok(p)
-        })
-        .collect::<Result<_, _>>();
+    let one = |input: &Input| -> Result<campaign::Processed, PipelineError> {
+        let (rec, warnings) = recording::read_with_warnings(&input.path, &map)?;
+        let mut p = campaign::process(&rec, &input.meta, cfg)
+            .map_err(|e| PipelineError::Input { path: input.path.clone(), source: Box::new(e.into()) })?;
+        p.warnings = warnings;
+        stage.inc();
+        Ok(p)
+    };
+    // Largest file first, each worker taking the next as it becomes free (greedy list
+    // scheduling, as `run_jobs_with`): splitting the list in halves left one thread with
+    // 1.1 M of the 20 kHz plan's 1.8 M samples (files of 0.2, 0.3 and 0.4 M in that order).
+    // Each recording is processed alone, so the order changes no result.
+    let size = |i: &Input| std::fs::metadata(&i.path).map_or(0, |m| m.len());
+    let mut order: Vec<usize> = (0..inputs.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(size(&inputs[i])));
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let (tx, rx) = std::sync::mpsc::channel();
+    rayon::scope(|s| {
+        for _ in 0..rayon::current_num_threads().min(inputs.len()) {
+            let tx = tx.clone();
+            let (order, next, failed, inputs, one) = (&order, &next, &failed, &inputs, &one);
+            s.spawn(move |_| {
+                while !failed.load(Ordering::Relaxed) {
+                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                    let r = one(&inputs[i]);
+                    failed.fetch_or(r.is_err(), Ordering::Relaxed);
+                    // the receiver outlives the scope, so a send cannot fail
+                    let _ = tx.send((i, r));
+                }
+            });
+        }
+    });
+    drop(tx);
     drop(stage);
-    Ok(Loaded { processed: results?, inputs, map, cfg: cfg.clone() })
+    let mut done: Vec<Option<Result<campaign::Processed, PipelineError>>> = (0..inputs.len()).map(|_| None).collect();
+    for (i, r) in rx {
+        done[i] = Some(r);
+    }
+    // The first error in input order. A slot stays empty only for a recording not started after
+    // a failure, whose error is among the filled slots, so `processed` is complete when Ok.
+    let mut processed = Vec::with_capacity(inputs.len());
+    for r in done.into_iter().flatten() {
+        processed.push(r?);
+    }
+    Ok(Loaded { processed, inputs, map, cfg: cfg.clone() })
 }
 
 /// [`read_and_process`], then write the samples (which record `cfg`) to `out` (CSV or Parquet by
