@@ -1,8 +1,9 @@
 //! Which instruction-set path the numeric kernels take, decided once per process.
 //!
-//! Three kernels have an x86-64 version beside the portable Rust they must equal bit for bit:
-//! the tree core's split-proxy pass and its partition ([`crate::learn::tree`]), and the ANN's
-//! batched gradient ([`crate::learn::ann`]). Each is chosen at run time from what the CPU
+//! Four kernels have an x86-64 version beside the portable Rust they must equal bit for bit:
+//! the tree core's split-proxy pass and its partition ([`crate::learn::tree`]), the ANN's
+//! batched gradient ([`crate::learn::ann`]), and the three-axis zero-phase filter of the
+//! pre-processing ([`crate::dsp::sosfiltfilt_into3`]). Each is chosen at run time from what the CPU
 //! reports (`is_x86_feature_detected!`), never from the build machine, so one binary is right on
 //! every x86-64. Setting the environment variable [`PORTABLE_ENV`] (`SLIPSENSE_PORTABLE=1`)
 //! before the process starts forces the portable paths everywhere: the code an AArch64 build
@@ -26,6 +27,8 @@ pub struct Dispatch {
     pub sse2: bool,
     /// The AVX2 kernels run (the CPU has AVX2 and POPCNT).
     pub avx2: bool,
+    /// The AVX kernels run (the CPU has AVX: the filter's three lanes in one register).
+    pub avx: bool,
 }
 
 impl Dispatch {
@@ -34,10 +37,16 @@ impl Dispatch {
         #[cfg(target_arch = "x86_64")]
         {
             let avx2 = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("popcnt");
-            Dispatch { forced_portable, sse2: !forced_portable, avx2: avx2 && !forced_portable }
+            let avx = std::is_x86_feature_detected!("avx");
+            Dispatch {
+                forced_portable,
+                sse2: !forced_portable,
+                avx2: avx2 && !forced_portable,
+                avx: avx && !forced_portable,
+            }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        Dispatch { forced_portable, sse2: false, avx2: false }
+        Dispatch { forced_portable, sse2: false, avx2: false, avx: false }
     }
 
     /// The features dispatched on, for a benchmark's header: `avx2 sse2`, `sse2`, or `portable`.
@@ -45,6 +54,9 @@ impl Dispatch {
         let mut on = Vec::new();
         if self.avx2 {
             on.push("avx2+popcnt");
+        }
+        if self.avx {
+            on.push("avx");
         }
         if self.sse2 {
             on.push("sse2");
@@ -134,6 +146,7 @@ pub fn time_call(min_s: f64, mut f: impl FnMut()) -> f64 {
 pub fn bench_kernels(rows: usize, min_s: f64) -> Vec<KernelTiming> {
     let mut out = crate::learn::tree::bench_kernels(rows, min_s);
     out.extend(crate::learn::ann::bench_kernels(rows, min_s));
+    out.extend(crate::dsp::bench_filter_kernels(min_s));
     out
 }
 
@@ -144,7 +157,7 @@ mod tests {
     #[test]
     fn forcing_portable_turns_every_kernel_off() {
         let d = Dispatch::detect(true);
-        assert!(d.forced_portable && !d.sse2 && !d.avx2);
+        assert!(d.forced_portable && !d.sse2 && !d.avx2 && !d.avx);
         assert!(d.describe().contains("SLIPSENSE_PORTABLE"));
         let d = Dispatch::detect(false);
         assert!(!d.forced_portable);

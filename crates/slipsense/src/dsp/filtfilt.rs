@@ -352,7 +352,7 @@ fn forward3(s0: &[f64; 6], s1: &[f64; 6], pl: usize, x: [&[f64]; 3], sink: &mut 
     let mut right: Vec<Lanes> = (0..pl).map(|j| std::array::from_fn(|c| ext(n - 2 - j, n - 1, c))).collect();
     let mut st = State3::steady(&zi, left[0]);
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
+    if crate::cpu::dispatch().avx {
         // SAFETY: the processor has AVX, the only feature `forward_avx` is compiled for.
         unsafe { forward_avx(s0, s1, &mut st, &mut left, x, &mut right, sink) };
         return right;
@@ -385,6 +385,13 @@ fn forward_body(
 
 /// [`forward_body`] compiled for AVX: the three lanes in one 256-bit register instead of a
 /// pair and a single. The results are the same bit for bit ([`tick3`]).
+///
+/// What it relies on (issue 18's audit): the compiler's 256-bit `vmulpd`, `vaddpd`, `vsubpd`,
+/// `vbroadcastsd`, unaligned loads and stores, and a lane extract for the three outputs. No FMA
+/// (AVX alone has none, and Rust never fuses), no gather, no masked move. In Agner Fog's tables
+/// and on uops.info: one µop per 256-bit operation on Intel since Sandy Bridge and AMD Zen 2-5;
+/// Zen 1 splits each into two 128-bit µops, as many as the portable path's pair and single, so
+/// it is never slower there. Measured by `bench/kernels.sh`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 fn forward_avx(
@@ -405,7 +412,7 @@ fn backward3(s0: &[f64; 6], s1: &[f64; 6], pl: usize, mut right: Vec<Lanes>, out
     let zi = sosfilt_zi(&[*s0, *s1]);
     let mut st = State3::steady(&zi, right[pl - 1]);
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
+    if crate::cpu::dispatch().avx {
         // SAFETY: the processor has AVX, the only feature `backward_avx` is compiled for.
         unsafe { backward_avx(s0, s1, &mut st, &mut right, out) };
         return;
@@ -431,6 +438,50 @@ fn backward_body(s0: &[f64; 6], s1: &[f64; 6], st: &mut State3, right: &mut [Lan
 #[target_feature(enable = "avx")]
 fn backward_avx(s0: &[f64; 6], s1: &[f64; 6], st: &mut State3, right: &mut [Lanes], out: [&mut [f64]; 3]) {
     backward_body(s0, s1, st, right, out)
+}
+
+/// The three-axis filter's versions timed on three 100 000-sample channels through the paper's
+/// 4th-order low-pass ([`crate::cpu::bench_kernels`]): ns per sample of all three axes.
+#[doc(hidden)]
+pub fn bench_kernels(min_s: f64) -> Vec<crate::cpu::KernelTiming> {
+    use crate::cpu::{time_call, KernelTiming};
+    use std::hint::black_box;
+    let mut out = Vec::new();
+    let Ok(sos) = crate::dsp::butter_lowpass_sos(4, 400.0, 10_000.0) else { return out };
+    let (Some(&s0), Some(&s1)) = (sos.first(), sos.get(1)) else { return out };
+    let n = 100_000;
+    let x: [Vec<f64>; 3] = std::array::from_fn(|c| (0..n).map(|i| ((i * (c + 3)) as f64 * 0.0137).sin()).collect());
+    let xs = [&x[0][..], &x[1][..], &x[2][..]];
+    let zi = sosfilt_zi(&sos);
+    let mut o = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    let mut run = |avx: bool| {
+        let mut left: Vec<Lanes> = (0..15).map(|j| [xs[0][j], xs[1][j], xs[2][j], 0.0]).collect();
+        let mut right = left.clone();
+        let [o0, o1, o2] = &mut o;
+        let mut sink = SliceSink { out: [o0, o1, o2], i: 0 };
+        let (mut st, mut back) = (State3::steady(&zi, left[0]), State3::steady(&zi, left[0]));
+        #[cfg(target_arch = "x86_64")]
+        if avx {
+            // SAFETY: only called where the processor has AVX (checked by the caller).
+            unsafe {
+                forward_avx(&s0, &s1, &mut st, &mut left, black_box(xs), &mut right, &mut sink);
+                backward_avx(&s0, &s1, &mut back, &mut right, sink.out);
+            }
+            return;
+        }
+        let _ = avx;
+        forward_body(&s0, &s1, &mut st, &mut left, black_box(xs), &mut right, &mut sink);
+        backward_body(&s0, &s1, &mut back, &mut right, sink.out);
+    };
+    let kernel = "zero-phase filter, three axes (preprocess)";
+    let ns = 1e9 * time_call(min_s, || run(false)) / n as f64;
+    out.push(KernelTiming { kernel, path: "portable", per: "ns per sample", ns });
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        let ns = 1e9 * time_call(min_s, || run(true)) / n as f64;
+        out.push(KernelTiming { kernel, path: "avx", per: "ns per sample", ns });
+    }
+    out
 }
 
 /// The state of the forward (causal) pass after the left odd extension of a signal whose first

@@ -20,6 +20,8 @@ mod lsq;
 mod peaks;
 
 pub use butterworth::{butter_lowpass_sos, MAX_ORDER};
+#[doc(hidden)]
+pub use filtfilt::bench_kernels as bench_filter_kernels;
 pub use filtfilt::{
     forward_state_at_start, margin, max_pole_magnitude, padlen, sosfilt_backward, sosfilt_in_place, sosfilt_zi,
     sosfiltfilt, sosfiltfilt_append3, sosfiltfilt_into, sosfiltfilt_into3, BackwardStart,
