@@ -268,14 +268,27 @@ impl ValidRfParams {
     /// bootstrap draws [`Fit::fit`] makes from `seed` (so [`RfModel::oob_mean_sd`] applies):
     /// for the spread's forests, which need a forest's mean and spread, not randomForest's
     /// trees, at a fraction of the cost.
-    pub(crate) fn fit_binned(&self, x: &Matrix, y: &[f64], seed: u64) -> Result<RfModel, LearnError> {
+    ///
+    /// With `criterion` the report has the out-of-bag MSE, as [`Fit::fit`]'s (the companion
+    /// forest's, kept in the model file); without, none (a calibration forest's is never read,
+    /// and it costs a prediction per tree and out-of-bag row).
+    pub(crate) fn fit_binned(&self, x: &Matrix, y: &[f64], seed: u64, criterion: bool) -> Result<RfModel, LearnError> {
         let (mtry, nodesize, max_nodes) = self.shape(x, y)?;
         let bins = tree::binned::Bins::new(x);
-        let grown =
-            grow_forest(x.n_rows(), self.0.trees, seed, &NoProgress, tree::binned::BinWork::new, |w, mult, rng| {
-                tree::binned::grow_binned(&bins, w, y, mult, mtry, nodesize, max_nodes, rng)
-            })?;
-        self.assemble(x, y, mtry, grown)
+        let grow = |w: &mut tree::binned::BinWork, mult: &[u32], rng: &mut ChaCha8Rng| {
+            tree::binned::grow_binned(&bins, w, y, mult, mtry, nodesize, max_nodes, rng)
+        };
+        let grown = grow_forest(x.n_rows(), self.0.trees, seed, &NoProgress, tree::binned::BinWork::new, grow)?;
+        if criterion {
+            return self.assemble(x, y, mtry, grown);
+        }
+        Ok(RfModel {
+            params: self.0.clone(),
+            mtry,
+            n_features: x.n_cols(),
+            trees: grown.into_iter().map(|(t, _)| t).collect(),
+            report: FitReport { stop: Stop::Completed, steps: self.0.trees, criterion: None },
+        })
     }
 
     /// The training rows checked; `mtry`, `nodesize` and randomForest's default `maxnodes`.

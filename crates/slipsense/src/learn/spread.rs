@@ -267,7 +267,9 @@ impl SpreadModel {
         }
         let forest = match own {
             Some(_) => None,
-            None => Some(RfParams { trees: params.trees, ..RfParams::default() }.check()?.fit_binned(x_raw, y, seed)?),
+            None => Some(
+                RfParams { trees: params.trees, ..RfParams::default() }.check()?.fit_binned(x_raw, y, seed, true)?,
+            ),
         };
         let oob = match (own, &forest) {
             (Some((rf, rf_seed)), _) => rf.oob_mean_sd(x_raw, rf_seed)?,
@@ -374,27 +376,30 @@ fn out_of_group(
     x_raw: &Matrix,
     y: &[f64],
     groups: usize,
-    group_of: impl Fn(usize) -> Option<usize>,
+    group_of: impl Fn(usize) -> Option<usize> + Sync,
     params: &SpreadParams,
     seed: u64,
 ) -> Result<Vec<Held>, LearnError> {
+    use rayon::prelude::*;
     let p = RfParams { trees: params.fold_trees, ..RfParams::default() }.check()?;
-    let mut out = Vec::with_capacity(y.len());
-    for g in 0..groups {
-        let (held, train): (Vec<usize>, Vec<usize>) = (0..y.len()).partition(|&i| group_of(i) == Some(g));
-        let y_train: Vec<f64> = train.iter().filter_map(|&i| y.get(i).copied()).collect();
-        if held.is_empty() || y_train.len() < 2 {
-            continue;
-        }
-        let rf = p.fit_binned(&x_raw.select_rows(&train), &y_train, seed.wrapping_add(g as u64))?;
-        let (m, sd) = rf.predict_mean_sd(&x_raw.select_rows(&held))?;
-        for ((&row, mi), si) in held.iter().zip(m).zip(sd) {
-            if let Some(&yi) = y.get(row) {
-                out.push(Held { row, group: g, r: (yi - mi).abs(), s: si });
+    // The groups' forests side by side (each its own seed), their rows kept in group order.
+    let per_group = (0..groups)
+        .into_par_iter()
+        .map(|g| {
+            let (held, train): (Vec<usize>, Vec<usize>) = (0..y.len()).partition(|&i| group_of(i) == Some(g));
+            let y_train: Vec<f64> = train.iter().filter_map(|&i| y.get(i).copied()).collect();
+            if held.is_empty() || y_train.len() < 2 {
+                return Ok(Vec::new());
             }
-        }
-    }
-    Ok(out)
+            let rf = p.fit_binned(&x_raw.select_rows(&train), &y_train, seed.wrapping_add(g as u64), false)?;
+            let (m, sd) = rf.predict_mean_sd(&x_raw.select_rows(&held))?;
+            let rows = held.iter().zip(m).zip(sd);
+            Ok(rows
+                .filter_map(|((&row, mi), si)| y.get(row).map(|&yi| Held { row, group: g, r: (yi - mi).abs(), s: si }))
+                .collect())
+        })
+        .collect::<Result<Vec<Vec<Held>>, LearnError>>()?;
+    Ok(per_group.into_iter().flatten().collect())
 }
 
 /// The `q` quantile of what each row (residual `r`, tree spread `s`) needs beyond

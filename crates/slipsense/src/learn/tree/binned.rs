@@ -55,7 +55,8 @@ impl Bins {
                 *c = x.row(i)[f];
             }
             let mut sorted = col.clone();
-            sorted.sort_by(f64::total_cmp);
+            // (unstable: values equal under total_cmp are the same bits, so the same order)
+            sorted.sort_unstable_by(f64::total_cmp);
             let mut uniq = sorted.clone();
             uniq.dedup();
             let c: Vec<f64> = if uniq.len() <= MAX_BINS {
@@ -97,7 +98,7 @@ pub(crate) struct BinWork {
     wz: Vec<f64>,
     w: Vec<f64>,
     /// Per drawn input, `MAX_BINS` (sum w z, sum w) pairs, and the bins occupied (bit `c`).
-    hist: Vec<[f64; 2]>,
+    hist: Vec<[[f64; 2]; MAX_BINS]>,
     occupied: Vec<u64>,
     chosen: Vec<usize>,
 }
@@ -136,28 +137,28 @@ fn best_cut(bins: &Bins, work: &mut BinWork, a: usize, b: usize, s: f64, w: f64)
     // the set bits of a 64-bit mask per input, so a scan visits only them (a small node's
     // few), in code order.
     let m = chosen.len();
-    hist.resize(m * MAX_BINS, [0.0; 2]);
+    hist.resize(m, [[0.0; 2]; MAX_BINS]);
     occupied.clear();
     occupied.resize(m, 0);
+    let (hist, occupied) = (&mut hist[..m], &mut occupied[..m]);
     for &r in rows {
         let r = r as usize;
         let (z, wt) = (wz[r], wv[r]);
         let codes = &bins.codes[r * bins.p..(r + 1) * bins.p];
-        for (k, &f) in chosen.iter().enumerate() {
+        // (zipped, and the code taken mod 64, so that no index but the input's is checked)
+        for ((&f, h), o) in chosen.iter().zip(hist.iter_mut()).zip(occupied.iter_mut()) {
             let c = usize::from(codes[f]) % MAX_BINS;
-            let h = &mut hist[k * MAX_BINS + c];
-            h[0] += z;
-            h[1] += wt;
-            occupied[k] |= 1u64 << c;
+            h[c][0] += z;
+            h[c][1] += wt;
+            *o |= 1u64 << c;
         }
     }
-    for (k, &f) in chosen.iter().enumerate() {
-        let h = &mut hist[k * MAX_BINS..(k + 1) * MAX_BINS];
+    for ((&f, h), &o) in chosen.iter().zip(hist.iter_mut()).zip(occupied.iter()) {
         let (mut sl, mut wl) = (0.0, 0.0);
         let mut prev: Option<usize> = None;
-        let mut bits = occupied[k];
+        let mut bits = o;
         while bits != 0 {
-            let c = bits.trailing_zeros() as usize;
+            let c = bits.trailing_zeros() as usize % MAX_BINS;
             bits &= bits - 1;
             if let Some(p) = prev {
                 consider(f, sl, wl, p, c);
@@ -301,7 +302,7 @@ mod tests {
         let x = data(600, 3, Some(10), 3);
         let y: Vec<f64> = (0..600).map(|i| if x.row(i)[1] <= 4.0 { 0.0 } else { 1.0 }).collect();
         let rf = RfParams { trees: 20, mtry: Some(3), ..RfParams::default() }.check().unwrap();
-        let m = rf.fit_binned(&x, &y, 1).unwrap();
+        let m = rf.fit_binned(&x, &y, 1, true).unwrap();
         assert!(m.trees().iter().all(|t| t.nodes[0].feature == 1 && t.nodes[0].threshold == 4.5));
         let pred = m.predict(&x).unwrap();
         assert!(pred.iter().zip(&y).all(|(p, y)| (p - y).abs() < 1e-12));
@@ -309,7 +310,7 @@ mod tests {
         let x = data(1500, 6, None, 5);
         let y: Vec<f64> = (0..1500).map(|i| (3.0 * x.row(i)[0]).sin() + x.row(i)[2] * x.row(i)[3]).collect();
         let rf = RfParams { trees: 30, ..RfParams::default() }.check().unwrap();
-        let (exact, binned) = (rf.fit(&x, &y, 2).unwrap(), rf.fit_binned(&x, &y, 2).unwrap());
+        let (exact, binned) = (rf.fit(&x, &y, 2).unwrap(), rf.fit_binned(&x, &y, 2, true).unwrap());
         let (e, b) = (exact.report().criterion.unwrap(), binned.report().criterion.unwrap());
         assert!(b < 1.5 * e && b > 0.5 * e, "oob mse: exact {e}, binned {b}");
     }
