@@ -328,44 +328,15 @@ pub fn read_and_process(
         stage.inc();
         Ok(p)
     };
-    // Largest file first, each worker taking the next as it becomes free (greedy list
-    // scheduling, as `run_jobs_with`): splitting the list in halves left one thread with
+    // Largest file first ([`largest_first`]): splitting the list in halves left one thread with
     // 1.1 M of the 20 kHz plan's 1.8 M samples (files of 0.2, 0.3 and 0.4 M in that order).
     // Each recording is processed alone, so the order changes no result.
     let size = |i: &Input| std::fs::metadata(&i.path).map_or(0, |m| m.len());
     let mut order: Vec<usize> = (0..inputs.len()).collect();
     order.sort_by_key(|&i| std::cmp::Reverse(size(&inputs[i])));
-    let next = AtomicUsize::new(0);
-    let failed = AtomicBool::new(false);
-    let (tx, rx) = std::sync::mpsc::channel();
-    rayon::scope(|s| {
-        for _ in 0..rayon::current_num_threads().min(inputs.len()) {
-            let tx = tx.clone();
-            let (order, next, failed, inputs, one) = (&order, &next, &failed, &inputs, &one);
-            s.spawn(move |_| {
-                while !failed.load(Ordering::Relaxed) {
-                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
-                    let r = one(&inputs[i]);
-                    failed.fetch_or(r.is_err(), Ordering::Relaxed);
-                    // the receiver outlives the scope, so a send cannot fail
-                    let _ = tx.send((i, r));
-                }
-            });
-        }
-    });
-    drop(tx);
+    let processed = largest_first(&order, |i| one(&inputs[i]));
     drop(stage);
-    let mut done: Vec<Option<Result<campaign::Processed, PipelineError>>> = (0..inputs.len()).map(|_| None).collect();
-    for (i, r) in rx {
-        done[i] = Some(r);
-    }
-    // The first error in input order. A slot stays empty only for a recording not started after
-    // a failure, whose error is among the filled slots, so `processed` is complete when Ok.
-    let mut processed = Vec::with_capacity(inputs.len());
-    for r in done.into_iter().flatten() {
-        processed.push(r?);
-    }
-    Ok(Loaded { processed, inputs, map, cfg: cfg.clone() })
+    Ok(Loaded { processed: processed?, inputs, map, cfg: cfg.clone() })
 }
 
 /// [`read_and_process`], then write the samples (which record `cfg`) to `out` (CSV or Parquet by
@@ -477,6 +448,40 @@ pub fn run_jobs(
     run_jobs_with(set, jobs, &RegressorSettings::paper(), what, progress)
 }
 
+/// `run(i)` for every `i` of `order` (a permutation of `0..order.len()`), largest first: each
+/// worker takes the next item as it becomes free (greedy list scheduling), so the last to start
+/// are the small ones and the threads finish together. After an error no new item starts.
+/// Returns the results in index order, or the first error in index order: a slot stays empty
+/// only for an item not started after a failure, whose error is among the filled slots.
+fn largest_first<T: Send, E: Send>(order: &[usize], run: impl Fn(usize) -> Result<T, E> + Sync) -> Result<Vec<T>, E> {
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let (tx, rx) = std::sync::mpsc::channel();
+    rayon::scope(|s| {
+        for _ in 0..rayon::current_num_threads().min(order.len()) {
+            let tx = tx.clone();
+            let (next, failed, run) = (&next, &failed, &run);
+            s.spawn(move |_| {
+                while !failed.load(Ordering::Relaxed) {
+                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                    let r = run(i);
+                    failed.fetch_or(r.is_err(), Ordering::Relaxed);
+                    // the receiver outlives the scope, so a send cannot fail
+                    let _ = tx.send((i, r));
+                }
+            });
+        }
+    });
+    drop(tx);
+    let mut done: Vec<Option<Result<T, E>>> = (0..order.len()).map(|_| None).collect();
+    for (i, r) in rx {
+        if let Some(slot) = done.get_mut(i) {
+            *slot = Some(r);
+        }
+    }
+    done.into_iter().flatten().collect()
+}
+
 /// [`run_jobs`] with the hyperparameters of `settings` (e.g. `evaluate --set stepmax=10`).
 pub fn run_jobs_with(
     set: &SampleSet,
@@ -486,47 +491,21 @@ pub fn run_jobs_with(
     progress: &dyn Reporter,
 ) -> Result<Vec<JobResult>, EvalError> {
     let stage = progress.stage(what, jobs.len() as u64);
-    // Longest first, each worker taking the next job as it becomes free (greedy list
-    // scheduling): the last jobs to start are the short ones, so the threads finish together.
-    // Every fit is deterministic and independent, so the order changes no result.
+    // Longest first ([`largest_first`]); every fit is deterministic and independent, so the
+    // order changes no result.
     let mut order: Vec<usize> = (0..jobs.len()).collect();
     order.sort_by(|&a, &b| expected_cost(&jobs[b]).total_cmp(&expected_cost(&jobs[a])));
-    let next = AtomicUsize::new(0);
-    let failed = AtomicBool::new(false);
-    let (tx, rx) = std::sync::mpsc::channel();
-    rayon::scope(|s| {
-        for _ in 0..rayon::current_num_threads().min(jobs.len()) {
-            let tx = tx.clone();
-            let (order, next, failed, stage) = (&order, &next, &failed, &stage);
-            s.spawn(move |_| {
-                while !failed.load(Ordering::Relaxed) {
-                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
-                    let job = &jobs[i];
-                    let hyper = settings.get(job.regressor);
-                    let fit = stage.fit(&job.label());
-                    let r = protocol::run_job_with_progress(set, job, &hyper, fit.as_ref());
-                    drop(fit);
-                    stage.inc();
-                    failed.fetch_or(r.is_err(), Ordering::Relaxed);
-                    // the receiver outlives the scope, so a send cannot fail
-                    let _ = tx.send((i, r));
-                }
-            });
-        }
+    let out = largest_first(&order, |i| {
+        let job = &jobs[i];
+        let hyper = settings.get(job.regressor);
+        let fit = stage.fit(&job.label());
+        let r = protocol::run_job_with_progress(set, job, &hyper, fit.as_ref());
+        drop(fit);
+        stage.inc();
+        r
     });
-    drop(tx);
     drop(stage);
-    let mut done: Vec<Option<Result<JobResult, EvalError>>> = (0..jobs.len()).map(|_| None).collect();
-    for (i, r) in rx {
-        done[i] = Some(r);
-    }
-    // The first error in job order. A slot stays empty only for a job not started after a
-    // failure, whose error is among the filled slots, so `out` is complete when Ok.
-    let mut out = Vec::with_capacity(jobs.len());
-    for r in done.into_iter().flatten() {
-        out.push(r?);
-    }
-    Ok(out)
+    out
 }
 
 /// A fit's expected cost, to schedule the longest first: rows times inputs, weighted by
