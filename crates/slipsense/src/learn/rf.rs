@@ -259,7 +259,7 @@ impl Fit for ValidRfParams {
         } else {
             exact_forest::<Wide>(x, y, self.0.trees, shape, seed, progress)?
         };
-        self.assemble(x, y, mtry, grown)
+        self.assemble(x, y, mtry, grown, true)
     }
 }
 
@@ -279,16 +279,7 @@ impl ValidRfParams {
             tree::binned::grow_binned(&bins, w, y, mult, mtry, nodesize, max_nodes, rng)
         };
         let grown = grow_forest(x.n_rows(), self.0.trees, seed, &NoProgress, tree::binned::BinWork::new, grow)?;
-        if criterion {
-            return self.assemble(x, y, mtry, grown);
-        }
-        Ok(RfModel {
-            params: self.0.clone(),
-            mtry,
-            n_features: x.n_cols(),
-            trees: grown.into_iter().map(|(t, _)| t).collect(),
-            report: FitReport { stop: Stop::Completed, steps: self.0.trees, criterion: None },
-        })
+        self.assemble(x, y, mtry, grown, criterion)
     }
 
     /// The training rows checked; `mtry`, `nodesize` and randomForest's default `maxnodes`.
@@ -305,15 +296,17 @@ impl ValidRfParams {
     }
 
     /// The model of grown trees, with the out-of-bag MSE (accumulated in tree order) as its
-    /// report's criterion.
+    /// report's criterion when `oob_mse`, else none.
     fn assemble(
         &self,
         x: &Matrix,
         y: &[f64],
         mtry: usize,
         grown: Vec<(Tree, Vec<u32>)>,
+        oob_mse: bool,
     ) -> Result<RfModel, LearnError> {
-        let n = x.n_rows();
+        // Without `oob_mse` no row is visited, so the criterion is None.
+        let n = if oob_mse { x.n_rows() } else { 0 };
         let mut oob_sum = vec![0.0; n];
         let mut oob_k = vec![0usize; n];
         for (t, mult) in &grown {

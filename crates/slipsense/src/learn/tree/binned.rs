@@ -208,17 +208,7 @@ pub(crate) fn grow_binned<R: Rng>(
         }
         let (a, b, s, w, to_split) = info[k];
         if to_split && b - a >= 2 {
-            for (i, v) in var_idx.iter_mut().enumerate() {
-                *v = i;
-            }
-            work.chosen.clear();
-            let mut last = p - 1;
-            for _ in 0..mtry.min(p) {
-                let j = rng.gen_range(0..=last);
-                work.chosen.push(var_idx[j]);
-                var_idx.swap(j, last);
-                last = last.saturating_sub(1);
-            }
+            super::draw_inputs(rng, mtry, &mut var_idx, &mut work.chosen);
             // A split must reduce the squared error: gain = q - s^2/w > 0 (beyond rounding).
             let pick = best_cut(bins, work, a, b, s, w).filter(|&(q, ..)| q - s * s / w > 1e-12 * q.abs());
             if let Some((_, f, kl, kr)) = pick {

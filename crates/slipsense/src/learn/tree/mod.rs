@@ -977,6 +977,24 @@ pub(crate) fn leaf_rows<'a, E: Packed>(
     ws.entries(pre, leaf.feature, leaf.seg).iter().map(|e| e.row())
 }
 
+/// The `mtry` inputs of a node, into `chosen`, drawn as randomForest's `findBestSplit` draws
+/// them: from `0..p` (`p = var_idx.len()`, its scratch), pick `j` uniform in `0..=last`, swap
+/// it to the end, `last -= 1`. Both tree growers draw through it, so both draw the same inputs.
+pub(crate) fn draw_inputs<R: Rng>(rng: &mut R, mtry: usize, var_idx: &mut [usize], chosen: &mut Vec<usize>) {
+    let p = var_idx.len();
+    for (i, v) in var_idx.iter_mut().enumerate() {
+        *v = i;
+    }
+    chosen.clear();
+    let mut last = p.saturating_sub(1);
+    for _ in 0..mtry.min(p) {
+        let j = rng.gen_range(0..=last);
+        chosen.push(var_idx[j]);
+        var_idx.swap(j, last);
+        last = last.saturating_sub(1);
+    }
+}
+
 /// randomForest's `regTree`: nodes split in creation order, each on the best of `mtry` inputs
 /// drawn without replacement (R's swap-to-end draw), a child with `<= nodesize` rows (counted
 /// with multiplicity) terminal, at most `max_nodes` nodes. Node values are weighted means.
@@ -1005,17 +1023,7 @@ pub(crate) fn grow_fifo<E: Packed, R: Rng>(
         }
         let (seg, t, to_split) = info[k];
         if to_split {
-            for (i, v) in var_idx.iter_mut().enumerate() {
-                *v = i;
-            }
-            chosen.clear();
-            let mut last = p - 1;
-            for _ in 0..mtry.min(p) {
-                let j = rng.gen_range(0..=last);
-                chosen.push(var_idx[j]);
-                var_idx.swap(j, last);
-                last = last.saturating_sub(1);
-            }
+            draw_inputs(rng, mtry, &mut var_idx, &mut chosen);
             if let Some(sp) = best_split(pre, ws, &chosen, seg, t, 1, false, &mut qs) {
                 let (ls, rs) = partition(pre, ws, seg, &sp, None, false);
                 let li = nodes.len();
