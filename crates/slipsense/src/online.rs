@@ -24,11 +24,12 @@
 //!   clock's rounding; on a jittered clock the filter differs by the difference of the medians.
 //! - encoder direction: the sign of the first segment's net angle once it has turned 180 deg
 //!   (batch: of the net angle over the recording).
-//! - az level `M`: the median of an evenly strided reservoir (at most 4096 values) of the
-//!   filtered az seen so far, first after 2048 samples, then updated every 8192 samples. A
-//!   passage's coarse centre is its minimum, so `M` only decides whether a dip is a passage;
-//!   batch's single `M` and the running one decide alike unless a dip's depth lies near a
-//!   quarter of either.
+//! - passage scale `S` (revolution/passage.rs): of an evenly strided reservoir (at most 4096
+//!   values) of the `dz` seen so far, first after 2048 samples, then updated every 8192 samples
+//!   (every 2048 until the reservoir holds dips). The trailing moving mean under `dz` is batch's,
+//!   computed in the same order from each segment's first sample. A passage's coarse centre is its az minimum, so `S`
+//!   only decides whether a dip is a passage; batch's single `S` and the running one decide
+//!   alike unless a dip's depth below the mean lies near a quarter of either.
 //! - reference period: 360 deg over the encoder's mean rate so far, or the median of the last 64
 //!   passage spacings (batch: over the recording). It enters the first revolution steps, how
 //!   far back the buffer reaches, and with an encoder the quarter revolution of the encoder's
@@ -89,24 +90,22 @@ use crate::learn::model::{input_matrix, Estimator};
 use crate::learn::LearnError;
 use crate::recording::Recording;
 use crate::revolution::{
-    gap_skips, half_period_samples, lost_steps, median_of, overlaps, side_rate, Bound, Calibration, Channels, Gaps,
-    Labels, Outcome, PreprocessConfig, PreprocessError, Preprocessor, Reason, Refined, RevolutionAt, RunMeta, Segment,
+    gap_skips, half_period_samples, lost_steps, median_of, overlaps, side_rate, window_samples, Bound, Calibration,
+    Channels, Detrend, Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, PreprocessError, Preprocessor, Reason,
+    Refined, RevolutionAt, RunMeta, Scale, Segment,
 };
 use crate::samples::{Sample, SampleSet};
 
 /// Steps of the clock that give the sample interval.
 const DT_STEPS: usize = 1024;
-/// Filtered az samples before the first az level.
+/// `dz` samples before the first passage scale, and between tries until it holds dips.
 const LEVEL_FIRST: usize = 2048;
-/// Filtered az samples between updates of the az level.
+/// `dz` samples between updates of the passage scale.
 const LEVEL_EVERY: usize = 8192;
-/// Values kept for the az level's median.
+/// Values kept for the passage scale.
 const LEVEL_RESERVOIR: usize = 4096;
 /// Passage spacings kept for the reference period without an encoder.
 const SPACINGS: usize = 64;
-/// As batch's: entry and exit of a passage, fractions of the az level.
-const PASSAGE_ENTER: f64 = 0.25;
-const PASSAGE_EXIT: f64 = 0.35;
 /// As batch's angle tolerance for the span (deg).
 const ANGLE_EPS_DEG: f64 = 1e-9;
 /// The buffer is drained once this many samples before the oldest needed one have piled up.
@@ -285,6 +284,8 @@ struct Buffer {
     theta: Vec<f64>,
     fwd: [Vec<f64>; 3],
     zp: [Vec<f64>; 3],
+    /// The zero-phase az less its moving mean (passage.rs).
+    dz: Vec<f64>,
 }
 
 impl Buffer {
@@ -294,7 +295,7 @@ impl Buffer {
         if k == 0 {
             return;
         }
-        let all = [&mut self.t, &mut self.angle, &mut self.unwrapped, &mut self.theta];
+        let all = [&mut self.t, &mut self.angle, &mut self.unwrapped, &mut self.theta, &mut self.dz];
         for v in all {
             v.drain(..k.min(v.len()));
         }
@@ -365,10 +366,11 @@ pub struct OnlinePreprocessor {
     padlen: usize,
     margin: usize,
     dir: Option<f64>,
-    level: Option<f64>,
+    scale: Option<Scale>,
     reservoir: Vec<f64>,
     stride: usize,
-    zp_count: usize,
+    dz_count: usize,
+    detrend: Detrend,
     level_scratch: Vec<f64>,
     enc_net: f64,
     enc_time: f64,
@@ -387,6 +389,8 @@ pub struct OnlinePreprocessor {
     fstate: [Vec<[f64; 2]>; 3],
     fwd_done: usize,
     zp_done: usize,
+    /// `dz` is known up to here (exclusive): `zp_done` once a segment's first 0.2 s are in.
+    dz_done: usize,
     theta_done: usize,
     turns: f64,
     // Clipping.
@@ -435,10 +439,11 @@ impl OnlinePreprocessor {
             padlen: 0,
             margin: 0,
             dir: None,
-            level: None,
+            scale: None,
             reservoir: Vec::with_capacity(LEVEL_RESERVOIR),
             stride: 1,
-            zp_count: 0,
+            dz_count: 0,
+            detrend: Detrend::default(),
             level_scratch: Vec::with_capacity(LEVEL_RESERVOIR),
             enc_net: 0.0,
             enc_time: 0.0,
@@ -454,6 +459,7 @@ impl OnlinePreprocessor {
             fstate: [Vec::new(), Vec::new(), Vec::new()],
             fwd_done: 0,
             zp_done: 0,
+            dz_done: 0,
             theta_done: 0,
             turns: 0.0,
             lo: [f64::INFINITY; 3],
@@ -615,7 +621,9 @@ impl OnlinePreprocessor {
             self.zi = dsp::sosfilt_zi(&sos);
             self.padlen = dsp::padlen(&sos);
             self.margin = dsp::margin(&sos);
-            let cal = Calibration { dt, sos, level: f64::NAN, period_ref_s: f64::NAN, encoder_dir: None };
+            let scale = Scale { dip_g: f64::NAN, spread_g: f64::NAN };
+            let cal = Calibration { dt, sos, scale, period_ref_s: f64::NAN, encoder_dir: None };
+            self.detrend = Detrend::new(window_samples(dt));
             self.pre = Some(Preprocessor::new(&self.cfg, cal)?);
             from = self.buf.base;
         }
@@ -631,6 +639,7 @@ impl OnlinePreprocessor {
             f.resize(n, fill);
             z.resize(n, fill);
         }
+        self.buf.dz.resize(n, f64::NAN);
         for i in from..self.n_in {
             self.ingest(i)?;
         }
@@ -749,6 +758,8 @@ impl OnlinePreprocessor {
         }
         self.fwd_done = s.a;
         self.zp_done = s.a;
+        self.dz_done = s.a;
+        self.detrend.reset();
         self.theta_done = s.a;
         self.scan_pos = s.a;
         self.open = None;
@@ -817,35 +828,48 @@ impl OnlinePreprocessor {
             dsp::sosfilt_backward(sos, &self.zi, &mut self.tmp, start, &mut self.scratch, &mut self.bstate)?;
             self.buf.zp[c][a..z].copy_from_slice(&self.tmp[..z - a]);
         }
-        // The level reservoir: every `stride`-th zero-phase az value.
+        let mut detrend = std::mem::take(&mut self.detrend);
         for i in from..to {
-            if self.zp_count.is_multiple_of(self.stride) {
-                if self.reservoir.len() == LEVEL_RESERVOIR {
-                    let mut j = 0;
-                    self.reservoir.retain(|_| {
-                        j += 1;
-                        j % 2 == 1
-                    });
-                    self.stride *= 2;
-                }
-                if self.zp_count.is_multiple_of(self.stride) {
-                    self.reservoir.push(self.buf.zp[2][i - base]);
-                }
-            }
-            self.zp_count += 1;
-            if self.zp_count == LEVEL_FIRST
-                || (self.zp_count > LEVEL_FIRST && self.zp_count.is_multiple_of(LEVEL_EVERY))
-            {
-                self.level_scratch.clear();
-                self.level_scratch.extend_from_slice(&self.reservoir);
-                let m = median_of(&mut self.level_scratch);
-                self.level = (m > 0.0).then_some(m);
-            }
+            detrend.push(self.buf.zp[2][i - base], |d| self.take_dz(d));
         }
+        self.detrend = detrend;
         self.zp_done = to;
         self.fill_theta()?;
         self.scan();
         Ok(())
+    }
+
+    /// The next `dz` of the running segment: stored, and every `stride`-th into the scale's
+    /// reservoir.
+    fn take_dz(&mut self, d: f64) {
+        let i = self.dz_done;
+        self.buf.dz[i - self.buf.base] = d;
+        self.dz_done = i + 1;
+        if self.dz_count.is_multiple_of(self.stride) {
+            if self.reservoir.len() == LEVEL_RESERVOIR {
+                let mut j = 0;
+                self.reservoir.retain(|_| {
+                    j += 1;
+                    j % 2 == 1
+                });
+                self.stride *= 2;
+            }
+            if self.dz_count.is_multiple_of(self.stride) {
+                self.reservoir.push(d);
+            }
+        }
+        self.dz_count += 1;
+        let every = if self.scale.is_some() { LEVEL_EVERY } else { LEVEL_FIRST };
+        if self.dz_count >= LEVEL_FIRST && self.dz_count.is_multiple_of(every) {
+            self.update_scale();
+        }
+    }
+
+    fn update_scale(&mut self) {
+        self.level_scratch.clear();
+        self.level_scratch.extend_from_slice(&self.reservoir);
+        let s = Scale::of(&mut self.level_scratch);
+        self.scale = s.has_dips().then_some(s);
     }
 
     /// The rolled encoder angle up to the zero-phase mark, once the direction is known.
@@ -875,32 +899,22 @@ impl OnlinePreprocessor {
     /// Passages in the zero-phase az from the scan mark to the zero-phase mark (batch's
     /// hysteresis), once the az level (and, with an encoder, the direction) is known.
     fn scan(&mut self) {
-        let Some(level) = self.level else { return };
+        let Some(scale) = self.scale else { return };
         if self.has_encoder == Some(true) && self.dir.is_none() {
             return;
         }
         let Some(s) = self.seg.filter(|_| self.kept) else { return };
-        let (enter, exit) = (PASSAGE_ENTER * level, PASSAGE_EXIT * level);
+        let mut p = Hysteresis::new(&scale);
+        p.open = self.open;
         let base = self.buf.base;
-        for i in self.scan_pos.max(s.a)..self.zp_done {
-            let v = self.buf.zp[2][i - base];
-            match self.open {
-                None => {
-                    if v < enter {
-                        self.open = Some((i, v, i));
-                    }
-                }
-                Some((r0, d, at)) => {
-                    if v > exit {
-                        self.open = None;
-                        self.passage(s, r0, false, d, at);
-                    } else if v < d {
-                        self.open = Some((r0, v, i));
-                    }
-                }
+        for i in self.scan_pos.max(s.a)..self.dz_done {
+            if let Some((r0, _, d, at)) = p.step(i, self.buf.zp[2][i - base], self.buf.dz[i - base]) {
+                self.open = None;
+                self.passage(s, r0, false, d, at);
             }
+            self.open = p.open;
         }
-        self.scan_pos = self.zp_done;
+        self.scan_pos = self.dz_done;
         self.settle_tentative();
     }
 
@@ -1123,12 +1137,13 @@ impl OnlinePreprocessor {
         if end > self.zp_done {
             self.backward(self.zp_done, end, Some(end))?;
         }
-        if self.level.is_none() && !self.reservoir.is_empty() {
-            // A short stream: the level from what there is.
-            self.level_scratch.clear();
-            self.level_scratch.extend_from_slice(&self.reservoir);
-            let m = median_of(&mut self.level_scratch);
-            self.level = (m > 0.0).then_some(m);
+        let mut detrend = std::mem::take(&mut self.detrend);
+        detrend.flush(|d| self.take_dz(d));
+        self.detrend = detrend;
+        self.scan();
+        if self.scale.is_none() && !self.reservoir.is_empty() {
+            // A short stream: the scale from what there is.
+            self.update_scale();
             self.scan_pos = s.a;
             self.open = None;
             self.scan();

@@ -9,11 +9,16 @@
 //!    recording is cut into contiguous segments there; nothing assumes 10 kHz.
 //! 2. **Low-pass.** Butterworth of `filter_order`, `cutoff_hz` at `fs = 1/median dt`, zero phase
 //!    with scipy `sosfiltfilt` semantics ([`crate::dsp`]), on each axis of each segment.
-//! 3. **Patch passages.** `az` reads about `Omega^2 r` away from the patch and about 0 inside it.
-//!    With `M` the median of the filtered `az` (of at most 131 072 evenly strided samples), a passage is a stretch that enters below
-//!    `0.25 M` and ends above `0.35 M` (hysteresis); the sample of its minimum is the coarse
-//!    centre `c` (the minimum, unlike the passage's midpoint, does not move with `M`, so a
-//!    revolution's result does not depend on samples far from it).
+//! 3. **Patch passages** (passage.rs), alike on a DC-coupled (MEMS) and an AC-coupled (IEPE)
+//!    chain. The patch is where az dips about `Omega^2 r` below its local mean on both chains
+//!    (to about 0 on DC, to about `-(1 - d) Omega^2 r` on AC). With `dz` the filtered az less its
+//!    trailing moving mean over 0.2 s, and `S` minus the 1 % quantile of `dz` (of at most
+//!    131 072 evenly strided samples; no passage unless `S` exceeds 4 median absolute
+//!    deviations of `dz`), a passage is a stretch that enters below `-0.25 S` and ends above
+//!    `-0.15 S` (hysteresis); the sample of its az minimum is the coarse centre `c` (the
+//!    minimum, unlike the passage's midpoint, does not move with the thresholds, so a
+//!    revolution's result does not depend on samples far from it; on DC it is the az minimum
+//!    that the earlier rule, below a quarter of az's median, found).
 //!    Passages closer than half a revolution to a deeper one are dropped as spurious.
 //! 4. **Revolutions.** One per passage. With an encoder the angle is unwrapped (wrapped 0..360 or
 //!    already unwrapped input both work; a decreasing encoder is handled by rolling direction),
@@ -77,11 +82,11 @@ use crate::dsp::{self, DspError};
 use crate::recording::{Recording, Series};
 use crate::samples::{Sample, N_ANGLES};
 
-/// Entry level of a patch passage, as a fraction of the median filtered `az`.
-const PASSAGE_ENTER: f64 = 0.25;
-/// Exit level of a patch passage, as a fraction of the median filtered `az`.
-const PASSAGE_EXIT: f64 = 0.35;
-/// At most this many samples enter the median of `az` (evenly strided).
+mod passage;
+pub(crate) use passage::{window_samples, Detrend, Hysteresis};
+pub use passage::{Scale, BASELINE_S};
+
+/// At most this many samples enter the median time step and the passage scale (evenly strided).
 const LEVEL_SAMPLES: usize = 1 << 17;
 /// Angle comparisons of the span (180 and 360 deg of unwrapped encoder angle) allow this much,
 /// deg: a quantised encoder steps exactly 180 deg apart in many sample pairs, and whether their
@@ -427,7 +432,9 @@ pub enum PreprocessError {
     /// No contact-patch passage was found at all.
     #[error(
         "{run}: no contact-patch passage found in {duration_s} s ({n_samples} samples): the recording is too short \
-         for one revolution, or az (median {median_az_g} g) never drops to a quarter of its median"
+         for one revolution, or az never dips below its moving mean by more than {ratio} times its spread \
+         (deepest dips {dip_g} g, spread {spread_g} g)",
+        ratio = passage::SPREAD_RATIO
     )]
     NoPassage {
         /// The run.
@@ -436,8 +443,10 @@ pub enum PreprocessError {
         n_samples: usize,
         /// Its duration, s.
         duration_s: f64,
-        /// The median of the filtered az, g.
-        median_az_g: f64,
+        /// The passage scale `S` ([`Scale::dip_g`]), g.
+        dip_g: f64,
+        /// The spread of az about its moving mean ([`Scale::spread_g`]), g.
+        spread_g: f64,
     },
     /// Passages were found, but no complete revolution.
     #[error(
@@ -604,10 +613,15 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         }
     }
     let duration_s = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
-    let no_passage =
-        |median_az_g: f64| PreprocessError::NoPassage { run: run.clone(), n_samples: n, duration_s, median_az_g };
+    let no_passage = |s: Scale| PreprocessError::NoPassage {
+        run: run.clone(),
+        n_samples: n,
+        duration_s,
+        dip_g: s.dip_g,
+        spread_g: s.spread_g,
+    };
     if n < 3 {
-        return Err(no_passage(f64::NAN));
+        return Err(no_passage(Scale { dip_g: f64::NAN, spread_g: f64::NAN }));
     }
     let dt = median_step(t);
     let fs = 1.0 / dt;
@@ -666,20 +680,33 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         None => None,
     };
 
-    // 3. Passages.
-    let level = {
+    // 3. Passages: dips below az's moving mean (passage.rs).
+    let mut dz = vec![f64::NAN; n];
+    let mut detrend = Detrend::new(window_samples(dt));
+    for s in &segments {
+        let mut at = s.a;
+        let mut put = |d: f64| {
+            dz[at] = d;
+            at += 1;
+        };
+        for &v in &fz[s.a..s.b] {
+            detrend.push(v, &mut put);
+        }
+        detrend.flush(&mut put);
+    }
+    let scale = {
         let total: usize = segments.iter().map(|s| s.b - s.a).sum();
         let stride = total.div_ceil(LEVEL_SAMPLES).max(1);
-        let v: Vec<f64> = segments.iter().flat_map(|s| fz[s.a..s.b].iter().step_by(stride).copied()).collect();
-        median(v)
+        let mut v: Vec<f64> = segments.iter().flat_map(|s| dz[s.a..s.b].iter().step_by(stride).copied()).collect();
+        Scale::of(&mut v)
     };
-    if level.is_nan() || level <= 0.0 {
-        return Err(no_passage(level));
+    if !scale.has_dips() {
+        return Err(no_passage(scale));
     }
     let mut edge = 0usize;
     let mut cands: Vec<Cand> = Vec::new();
     for (si, s) in segments.iter().enumerate() {
-        find_passages(&fz[s.a..s.b], level, |r0, r1, depth, at| {
+        find_passages(&fz[s.a..s.b], &dz[s.a..s.b], &scale, |r0, r1, depth, at| {
             let cut_left = r0 == 0;
             let cut_right = r1 == s.b - s.a;
             if (cut_left && s.left == Bound::End) || (cut_right && s.right == Bound::End) {
@@ -707,7 +734,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         if edge > 0 {
             return Err(PreprocessError::TooShort { run, duration_s, n_edge: edge });
         }
-        return Err(no_passage(level));
+        return Err(no_passage(scale));
     }
 
     // 4. Revolution spacing and indices.
@@ -728,7 +755,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
 
     // 5. Refine each passage: span, saturation, v_z extremes B and D.
     let clips = scan.clips;
-    let cal = Calibration { dt, sos, level, period_ref_s, encoder_dir: enc.as_ref().map(|e| e.dir) };
+    let cal = Calibration { dt, sos, scale, period_ref_s, encoder_dir: enc.as_ref().map(|e| e.dir) };
     let pre = Preprocessor::new(cfg, cal)?;
     let ch = Channels { t, fx: &fx, fy: &fy, fz: &fz, theta: enc.as_ref().map(|e| &e.theta[..]) };
     let mut vz: Vec<f64> = Vec::new();
@@ -811,8 +838,8 @@ pub struct Calibration {
     pub dt: f64,
     /// The low-pass filter's second-order sections, designed at `1/dt`.
     pub sos: Vec<[f64; 6]>,
-    /// The az level `M`, g: the median of the filtered az.
-    pub level: f64,
+    /// The passage scale: how deep az dips below its moving mean ([`Scale`]).
+    pub scale: Scale,
     /// The reference revolution period, s: 360 deg over the encoder's mean rate, else the median
     /// spacing of successive patch passages.
     pub period_ref_s: f64,
@@ -1436,30 +1463,17 @@ fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder>
     Some(Encoder { theta, dir, wrapped: corrected && in_range, mean_rate: net.abs() / time })
 }
 
-/// Call `f(r0, r1, depth, at)` for each patch passage `[r0, r1)` of `z` (indices relative to
-/// `z`): entered below `PASSAGE_ENTER * level`, left above `PASSAGE_EXIT * level`; `r1 == z.len()`
-/// if the passage is still open at the end; `depth` its minimum, at index `at` (the first one).
-fn find_passages(z: &[f64], level: f64, mut f: impl FnMut(usize, usize, f64, usize)) {
-    let (enter, exit) = (PASSAGE_ENTER * level, PASSAGE_EXIT * level);
-    let mut open: Option<(usize, f64, usize)> = None;
-    for (i, &v) in z.iter().enumerate() {
-        match open {
-            None => {
-                if v < enter {
-                    open = Some((i, v, i));
-                }
-            }
-            Some((r0, d, at)) => {
-                if v > exit {
-                    f(r0, i, d, at);
-                    open = None;
-                } else if v < d {
-                    open = Some((r0, v, i));
-                }
-            }
+/// Call `f(r0, r1, depth, at)` for each patch passage `[r0, r1)` of a segment's filtered az `z`
+/// and its `dz` (indices relative to them, passage.rs); `r1 == z.len()` if the passage is still
+/// open at the end; `depth` its az minimum, at index `at` (the first one).
+fn find_passages(z: &[f64], dz: &[f64], scale: &Scale, mut f: impl FnMut(usize, usize, f64, usize)) {
+    let mut p = Hysteresis::new(scale);
+    for (i, (&v, &d)) in z.iter().zip(dz).enumerate() {
+        if let Some((r0, r1, depth, at)) = p.step(i, v, d) {
+            f(r0, r1, depth, at);
         }
     }
-    if let Some((r0, d, at)) = open {
+    if let Some((r0, d, at)) = p.open {
         f(r0, z.len(), d, at);
     }
 }
@@ -1863,15 +1877,6 @@ mod tests {
         assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
         assert!(median(vec![]).is_nan());
-    }
-
-    #[test]
-    fn passages_with_hysteresis() {
-        // Level 10: enter below 2.5, leave above 3.5; chatter between 2.5 and 3.5 stays inside.
-        let z = [10.0, 2.0, 3.0, 2.0, 3.4, 9.0, 10.0, 1.0, 0.5];
-        let mut got = Vec::new();
-        find_passages(&z, 10.0, |a, b, d, at| got.push((a, b, d, at)));
-        assert_eq!(got, vec![(1, 5, 2.0, 1), (7, 9, 0.5, 8)]);
     }
 
     #[test]
