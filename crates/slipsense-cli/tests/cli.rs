@@ -297,7 +297,7 @@ fn samples_and_models_carry_the_preprocess_config_and_predict_refuses_another() 
     let model = d.path().join("m.json");
     ok(&run(&["train", "--samples", s(&csv), "--model", "rf", "--set", "trees=5", "--out", s(&model)]));
     let m: serde_json::Value = serde_json::from_slice(&std::fs::read(&model).unwrap()).unwrap();
-    assert_eq!(m["format_version"], 2);
+    assert_eq!(m["format_version"], 3);
     assert_eq!(m["preprocess"]["cutoff_hz"], 400.0);
 
     let pred = d.path().join("p.csv");

@@ -58,6 +58,13 @@ pub struct Sample {
 /// so a window divided by its away-from-patch level ([`Sample::level_g`]) keeps the patch's shape
 /// and drops the speed. `omega` alone is the leak detector: at a fixed belt speed it gives the
 /// slip through `Omega = Vx (1 + kappa) / Re` without reading the contact patch at all.
+///
+/// `az/level` needs a DC-coupled chain: an AC-coupled (IEPE) sensor removes the level it
+/// divides by, and such samples are refused for it ([`Sample::level_fault`]). The `/omega2` sets
+/// need no DC level on either chain: each window less its own away-from-patch level (a
+/// difference, which the coupling leaves alone), divided by `Omega^2 r_n / g` with `Omega` the
+/// revolution's own rate (`omega_rad_s`, from its period) and `r_n` = [`NOMINAL_LINER_RADIUS_M`]:
+/// about -1 at a DC patch centre.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 pub enum InputSet {
     /// `az` only: 20 inputs.
@@ -91,6 +98,18 @@ pub enum InputSet {
     /// **[beyond]** `features` and `omega_rad_s`: 5 inputs.
     #[serde(rename = "features,omega")]
     FeaturesOmega,
+    /// **[beyond]** the `az` window less its away level, over `Omega^2 r_n / g`: 20 inputs, on
+    /// either sensor chain.
+    #[serde(rename = "az-level/omega2")]
+    AzOmega2,
+    /// **[beyond]** the `ax` and `az` windows, each less its own away level, over
+    /// `Omega^2 r_n / g`: 40 inputs, on either sensor chain.
+    #[serde(rename = "ax,az-level/omega2")]
+    AxAzOmega2,
+    /// **[beyond]** `z_diff`, `z_min - level` (each over `Omega^2 r_n / g`), `patch_deg` and
+    /// `patch_s`: 4 inputs, on either chain (needs the `--features` columns).
+    #[serde(rename = "features/omega2")]
+    FeaturesOmega2,
 }
 
 /// One block of a regressor's inputs.
@@ -104,27 +123,44 @@ pub enum InputPart {
     Omega,
     /// `z_diff / level`, `z_min / level`, `patch_deg`, `patch_s` (the `--features` columns).
     Features,
+    /// The 20 window values of an axis less the axis's own away level, over `Omega^2 r_n / g`.
+    PerOmega2(Axis),
+    /// `z_diff`, `z_min - level` over `Omega^2 r_n / g`, `patch_deg`, `patch_s`.
+    FeaturesOmega2,
 }
 
 /// The input names of [`InputPart::Features`].
 pub const FEATURE_INPUTS: [&str; 4] = ["z_diff/level", "z_min/level", "patch_deg", "patch_s"];
+/// The input names of [`InputPart::FeaturesOmega2`].
+pub const FEATURE_OMEGA2_INPUTS: [&str; 4] = ["z_diff/omega2", "z_min-level/omega2", "patch_deg", "patch_s"];
+
+/// The liner radius, m, that the `/omega2` input sets and the `az/level` check take: the
+/// paper's 215/55R17 (SIMULATOR.md). The check's band of 0.5-1.5 times `Omega^2 r_n` accepts
+/// liners of 0.16-0.48 m; a constant factor does not change what a regressor learns.
+pub const NOMINAL_LINER_RADIUS_M: f64 = 0.32;
+
+/// The band of `level / (Omega^2 r_n / g)` that `az/level` accepts ([`Sample::level_fault`]).
+pub const LEVEL_BAND: (f64, f64) = (0.5, 1.5);
 
 impl InputSet {
     /// The paper's four, in its Table II column order (what `table2` and `cv10` run by default).
     pub const ALL: [InputSet; 4] = [InputSet::AxAyAz, InputSet::AxAz, InputSet::AyAz, InputSet::Az];
 
     /// The input sets beyond the paper, `omega` first.
-    pub const BEYOND: [InputSet; 6] = [
+    pub const BEYOND: [InputSet; 9] = [
         InputSet::Omega,
         InputSet::AzLevel,
         InputSet::AxAzLevel,
         InputSet::AzLevelOmega,
         InputSet::Features,
         InputSet::FeaturesOmega,
+        InputSet::AzOmega2,
+        InputSet::AxAzOmega2,
+        InputSet::FeaturesOmega2,
     ];
 
     /// Every input set: the paper's four, then those beyond it.
-    pub const EVERY: [InputSet; 10] = [
+    pub const EVERY: [InputSet; 13] = [
         InputSet::AxAyAz,
         InputSet::AxAz,
         InputSet::AyAz,
@@ -135,10 +171,14 @@ impl InputSet {
         InputSet::AzLevelOmega,
         InputSet::Features,
         InputSet::FeaturesOmega,
+        InputSet::AzOmega2,
+        InputSet::AxAzOmega2,
+        InputSet::FeaturesOmega2,
     ];
 
     /// The name used on the command line and in files: `az`, `ax,az`, `ay,az`, `ax,ay,az`,
-    /// `omega`, `az/level`, `ax,az/level`, `az/level,omega`, `features`, `features,omega`.
+    /// `omega`, `az/level`, `ax,az/level`, `az/level,omega`, `features`, `features,omega`,
+    /// `az-level/omega2`, `ax,az-level/omega2`, `features/omega2`.
     pub fn name(self) -> &'static str {
         match self {
             InputSet::Az => "az",
@@ -151,6 +191,9 @@ impl InputSet {
             InputSet::AzLevelOmega => "az/level,omega",
             InputSet::Features => "features",
             InputSet::FeaturesOmega => "features,omega",
+            InputSet::AzOmega2 => "az-level/omega2",
+            InputSet::AxAzOmega2 => "ax,az-level/omega2",
+            InputSet::FeaturesOmega2 => "features/omega2",
         }
     }
 
@@ -166,7 +209,7 @@ impl InputSet {
 
     /// The blocks of inputs, in column order.
     pub fn parts(self) -> &'static [InputPart] {
-        use InputPart::{Features, Leveled, Omega, Window};
+        use InputPart::{Features, FeaturesOmega2, Leveled, Omega, PerOmega2, Window};
         match self {
             InputSet::Az => &[Window(Axis::Z)],
             InputSet::AxAz => &[Window(Axis::X), Window(Axis::Z)],
@@ -178,6 +221,9 @@ impl InputSet {
             InputSet::AzLevelOmega => &[Leveled(Axis::Z), Omega],
             InputSet::Features => &[Features],
             InputSet::FeaturesOmega => &[Features, Omega],
+            InputSet::AzOmega2 => &[PerOmega2(Axis::Z)],
+            InputSet::AxAzOmega2 => &[PerOmega2(Axis::X), PerOmega2(Axis::Z)],
+            InputSet::FeaturesOmega2 => &[FeaturesOmega2],
         }
     }
 
@@ -195,7 +241,15 @@ impl InputSet {
     /// Whether the inputs read the window of `axis`, raw or levelled (a recording without that
     /// channel cannot feed them).
     pub fn reads_axis(self, axis: Axis) -> bool {
-        self.parts().iter().any(|p| matches!(p, InputPart::Window(a) | InputPart::Leveled(a) if *a == axis))
+        self.parts()
+            .iter()
+            .any(|p| matches!(p, InputPart::Window(a) | InputPart::Leveled(a) | InputPart::PerOmega2(a) if *a == axis))
+    }
+
+    /// Whether the inputs divide by the `az` window's away level (`az/level` and the sets
+    /// built on it), which only a DC-coupled chain keeps.
+    pub fn reads_level(self) -> bool {
+        self.parts().iter().any(|p| matches!(p, InputPart::Leveled(_) | InputPart::Features))
     }
 
     /// The number of inputs.
@@ -203,9 +257,10 @@ impl InputSet {
         self.parts()
             .iter()
             .map(|p| match p {
-                InputPart::Window(_) | InputPart::Leveled(_) => N_ANGLES,
+                InputPart::Window(_) | InputPart::Leveled(_) | InputPart::PerOmega2(_) => N_ANGLES,
                 InputPart::Omega => 1,
                 InputPart::Features => FEATURE_INPUTS.len(),
+                InputPart::FeaturesOmega2 => FEATURE_OMEGA2_INPUTS.len(),
             })
             .sum()
     }
@@ -220,6 +275,10 @@ impl InputSet {
                 InputPart::Leveled(a) => out.extend((0..N_ANGLES).map(|i| format!("{}_{i:02}/level", a.name()))),
                 InputPart::Omega => out.push("omega_rad_s".to_string()),
                 InputPart::Features => out.extend(FEATURE_INPUTS.iter().map(|s| s.to_string())),
+                InputPart::PerOmega2(a) => {
+                    out.extend((0..N_ANGLES).map(|i| format!("{}_{i:02}-level/omega2", a.name())))
+                }
+                InputPart::FeaturesOmega2 => out.extend(FEATURE_OMEGA2_INPUTS.iter().map(|s| s.to_string())),
             }
         }
         out
@@ -228,7 +287,7 @@ impl InputSet {
     /// The samples-file columns this input set reads beyond the 60 window values, which a samples
     /// file may lack: the `--features` columns it needs.
     pub fn needs_features(self) -> &'static [&'static str] {
-        if self.parts().contains(&InputPart::Features) {
+        if self.parts().iter().any(|p| matches!(p, InputPart::Features | InputPart::FeaturesOmega2)) {
             &["z_min", "z_diff", "patch_deg", "patch_s"]
         } else {
             &[]
@@ -272,8 +331,28 @@ impl Sample {
     /// each side (±33.25° and ±29.75°, beyond the patch and most of its bending zone), which
     /// reads about `Omega^2 r_l / g` (SIMULATOR.md, "Accelerations").
     pub fn level_g(&self) -> f64 {
-        let n = N_ANGLES;
-        0.25 * (self.az[0] + self.az[1] + self.az[n - 2] + self.az[n - 1])
+        self.away_g(Axis::Z)
+    }
+
+    /// The away-from-patch level of one axis's window, g, as [`Sample::level_g`] for `az`.
+    pub fn away_g(&self, axis: Axis) -> f64 {
+        let (w, n) = (self.window(axis), N_ANGLES);
+        0.25 * (w[0] + w[1] + w[n - 2] + w[n - 1])
+    }
+
+    /// `Omega^2 r_n / g`, g: the centripetal level a DC-coupled `az` reads away from the patch
+    /// at this revolution's rate, for a liner of [`NOMINAL_LINER_RADIUS_M`].
+    pub fn centripetal_g(&self) -> f64 {
+        self.omega_rad_s * self.omega_rad_s * NOMINAL_LINER_RADIUS_M / crate::G
+    }
+
+    /// `Some((level, Omega^2 r_n / g))` when the `az` window's away level is not the physical
+    /// one: outside [`LEVEL_BAND`] times the centripetal level at the revolution's rate (an
+    /// AC-coupled chain reads a few g there; a DC one about the centripetal level).
+    pub fn level_fault(&self) -> Option<(f64, f64)> {
+        let (level, want) = (self.level_g(), self.centripetal_g());
+        let ratio = level / want;
+        (!(ratio >= LEVEL_BAND.0 && ratio <= LEVEL_BAND.1)).then_some((level, want))
     }
 
     /// Append this sample's inputs for `inputs` to `out` (row-major feature vector). A feature
@@ -292,6 +371,17 @@ impl Sample {
                     match &self.features {
                         Some(f) => out.extend([f.z_diff / level, f.z_min / level, f.patch_deg, f.patch_s]),
                         None => out.extend([f64::NAN; FEATURE_INPUTS.len()]),
+                    }
+                }
+                InputPart::PerOmega2(a) => {
+                    let (away, c) = (self.away_g(a), self.centripetal_g());
+                    out.extend(self.window(a).iter().map(|v| (v - away) / c));
+                }
+                InputPart::FeaturesOmega2 => {
+                    let (level, c) = (self.level_g(), self.centripetal_g());
+                    match &self.features {
+                        Some(f) => out.extend([f.z_diff / c, (f.z_min - level) / c, f.patch_deg, f.patch_s]),
+                        None => out.extend([f64::NAN; FEATURE_OMEGA2_INPUTS.len()]),
                     }
                 }
             }

@@ -87,10 +87,10 @@ fn model_file_of_another_version_is_refused_before_parsing_the_rest() {
     let rows: Vec<usize> = (0..train.rows.len()).collect();
     let est = Estimator::fit(&train, &rows, &quick(RegressorKind::Rf), InputSet::Az, 1).unwrap();
     let mut json: serde_json::Value = serde_json::to_value(&est).unwrap();
-    for v in [0, 3] {
+    for v in [0, 4] {
         json["format_version"] = serde_json::json!(v);
         let err = Estimator::from_json(json.to_string().as_bytes(), Path::new("m.json")).unwrap_err();
-        assert!(matches!(err, LearnError::Version { found, expected: 2, .. } if found == v), "{err}");
+        assert!(matches!(err, LearnError::Version { found, expected: 3, .. } if found == v), "{err}");
         assert!(err.to_string().contains(&format!("version {v}")));
     }
 }
@@ -102,7 +102,7 @@ fn version_1_model_file_loads_as_trained_with_the_default_config() {
     let mut made = train.clone();
     made.preprocess = Some(PreprocessConfig { cutoff_hz: 300.0, ..Default::default() });
     let est = Estimator::fit(&made, &rows, &quick(RegressorKind::Rf), InputSet::Az, 1).unwrap();
-    assert_eq!(est.format_version, 2);
+    assert_eq!(est.format_version, 3);
     assert_eq!(est.preprocess.cutoff_hz, 300.0, "the model records its training samples' config");
     // A version-1 file: the same model as written before models recorded their config.
     let mut json: serde_json::Value = serde_json::to_value(&est).unwrap();
@@ -110,7 +110,7 @@ fn version_1_model_file_loads_as_trained_with_the_default_config() {
     json.as_object_mut().unwrap().remove("preprocess");
     let v1 = Estimator::from_json(json.to_string().as_bytes(), Path::new("v1.json")).unwrap();
     assert_eq!(v1.preprocess, PreprocessConfig::default());
-    assert_eq!(v1.format_version, 2, "upgraded on load, so it saves as version 2");
+    assert_eq!(v1.format_version, 3, "upgraded on load, so it saves as version 3");
     // Samples without a recorded config (None) are the defaults, so the v1 model takes them...
     let test = fixture_samples("regression_test.csv", 1);
     assert_eq!(v1.predict(&test).unwrap(), est.predict_raw(&input_matrix_of(&test)).unwrap());
@@ -247,7 +247,7 @@ fn version_1_ann_file_loads_with_an_identity_target_scaler() {
     let est = Estimator::fit(&train, &rows, &quick(RegressorKind::Ann), InputSet::Az, 3).unwrap();
     let t = est.target_scaler.unwrap();
     let mut json: serde_json::Value = serde_json::to_value(&est).unwrap();
-    assert_eq!(json["format_version"], serde_json::json!(2));
+    assert_eq!(json["format_version"], serde_json::json!(3));
     json.as_object_mut().unwrap().remove("target_scaler");
     json["format_version"] = serde_json::json!(1);
     let old = Estimator::from_json(json.to_string().as_bytes(), Path::new("v1.json")).unwrap();

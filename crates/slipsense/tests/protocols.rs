@@ -278,7 +278,7 @@ fn spread_covers_fresh_rows_of_the_training_distribution() {
 }
 
 #[test]
-fn domain_flags_unseen_speed_load_and_window_level() {
+fn domain_flags_unseen_speed_load_and_wheel_speed_and_a_version_2_file_its_window_level() {
     let set = campaign();
     let rows: Vec<usize> = (0..set.rows.len()).collect();
     let est = Estimator::fit(&set, &rows, &quick(RegressorKind::Rf), InputSet::Az, 1).unwrap();
@@ -287,12 +287,31 @@ fn domain_flags_unseen_speed_load_and_window_level() {
     assert_eq!(est.domain_flag(&Sample { vx_kmh: 31.0, ..s.clone() }), None);
     assert_eq!(est.domain_flag(&Sample { vx_kmh: 45.0, ..s.clone() }), Some("speed"));
     assert_eq!(est.domain_flag(&Sample { fz_n: 3350.0, ..s.clone() }), Some("load"));
-    let mut fast = s.clone();
-    for v in &mut fast.az {
-        *v *= 9.0; // a window level of 3x the speed, with the nominal speed unknown
+    // Road data: no nominal speed. The wheel speed is the check, on either sensor chain.
+    let road = Sample { vx_kmh: f64::NAN, ..s.clone() };
+    assert_eq!(est.domain_flag(&road), None);
+    let (lo, hi) = est.domain.as_ref().unwrap().omega_rad_s.unwrap();
+    assert!(lo > 20.0 && hi < 70.0 && lo < hi, "{lo} {hi}");
+    assert_eq!(est.domain_flag(&Sample { omega_rad_s: 1.2 * hi, ..road.clone() }), Some("wheel speed"));
+    assert_eq!(est.domain_flag(&Sample { omega_rad_s: 0.6 * lo, ..road.clone() }), Some("wheel speed"));
+    assert_eq!(est.domain_flag(&Sample { omega_rad_s: 1.05 * hi, ..road.clone() }), None, "within 10 %");
+    let mut ac = road.clone();
+    let level = ac.level_g();
+    for v in &mut ac.az {
+        *v -= level; // an AC-coupled chain: no DC level
     }
-    fast.vx_kmh = f64::NAN;
-    assert_eq!(est.domain_flag(&fast), Some("window level"));
+    assert_eq!(est.domain_flag(&ac), None, "the window level no longer flags");
+    // A version-2 file has no wheel-speed range and keeps its window-level flag.
+    let mut json = serde_json::to_value(&est).unwrap();
+    json["format_version"] = serde_json::json!(2);
+    json["domain"].as_object_mut().unwrap().remove("omega_rad_s");
+    let v2 = Estimator::from_json(json.to_string().as_bytes(), std::path::Path::new("v2.json")).unwrap();
+    let mut fast = road.clone();
+    for v in &mut fast.az {
+        *v *= 9.0; // a window level of 3x the speed
+    }
+    assert_eq!(v2.domain_flag(&fast), Some("window level"));
+    assert_eq!(v2.domain_flag(&Sample { omega_rad_s: 1.2 * hi, ..road }), None);
 }
 
 #[test]
@@ -306,7 +325,7 @@ fn model_file_round_trip_keeps_domain_and_spread_and_reads_version_1() {
         let path = dir.path().join(format!("{}.json", kind.name()));
         est.save(&path).unwrap();
         let back = Estimator::load(&path).unwrap();
-        assert_eq!(back.format_version, 2);
+        assert_eq!(back.format_version, 3);
         assert_eq!(back.inputs, InputSet::AzLevelOmega);
         assert_eq!(back.domain, est.domain);
         let (p0, s0) = est.predict_with_spread(&set).unwrap();
@@ -352,4 +371,74 @@ fn unseen_plan_has_four_conditions_each_with_the_three_programmes() {
     // No unseen run shares a name with a paper run.
     let paper: Vec<String> = slipsense::sim::Plan::paper().runs().into_iter().map(|r| r.name).collect();
     assert!(runs.iter().all(|r| !paper.contains(&r.name)));
+}
+
+/// Issue 19: the AC twin of a DC sample, as an IEPE chain gives it: every axis less a level
+/// (the coupling removes az's centripetal level, and the mean of the others).
+fn ac_twin(s: &Sample) -> Sample {
+    let mut ac = s.clone();
+    let offset = 0.93 * s.level_g();
+    for v in &mut ac.az {
+        *v -= offset;
+    }
+    for v in &mut ac.ax {
+        *v -= 0.7;
+    }
+    if let Some(f) = ac.features.as_mut() {
+        (f.z_min, f.z_lp, f.z_tp) = (f.z_min - offset, f.z_lp - offset, f.z_tp - offset);
+    }
+    ac
+}
+
+#[test]
+fn omega2_sets_read_the_same_on_both_chains_and_az_level_refuses_an_ac_level() {
+    let mut set = campaign();
+    for s in &mut set.rows {
+        let z_min = s.az.iter().copied().fold(f64::INFINITY, f64::min);
+        s.features = Some(Features {
+            z_min,
+            z_lp: s.az[5],
+            z_tp: s.az[14],
+            z_diff: s.az[5] - s.az[14],
+            patch_deg: 20.0,
+            patch_s: 0.01,
+        });
+    }
+    let ac = SampleSet { rows: set.rows.iter().map(ac_twin).collect(), preprocess: set.preprocess.clone() };
+    let rows: Vec<usize> = (0..set.rows.len()).collect();
+    for inputs in [InputSet::AzOmega2, InputSet::AxAzOmega2, InputSet::FeaturesOmega2] {
+        let (d, a) = (input_matrix(&set, &rows, inputs).unwrap(), input_matrix(&ac, &rows, inputs).unwrap());
+        let worst = d.as_slice().iter().zip(a.as_slice()).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        assert!(worst < 1e-12, "{}: DC and AC inputs differ by {worst}", inputs.name());
+        assert_eq!(inputs.columns().len(), inputs.n_inputs());
+        assert!(!inputs.reads_level() && !inputs.is_paper());
+    }
+    // Speed-free on DC: the patch centre reads about -1 (0 less Omega^2 r_n, over Omega^2 r_n) at
+    // 30 and at 60 km/h alike.
+    let mut x = Vec::new();
+    for s in [&set.rows[0], &set.rows[200]] {
+        x.clear();
+        s.push_inputs(InputSet::AzOmega2, &mut x);
+        let centre = x.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!((centre + 1.0).abs() < 0.1, "{} km/h: {centre}", s.vx_kmh);
+    }
+    // az/level: the DC level is physical, the AC one is refused, naming the run and the level.
+    assert!(set.rows.iter().all(|s| s.level_fault().is_none()));
+    for inputs in [InputSet::AzLevel, InputSet::AxAzLevel, InputSet::AzLevelOmega, InputSet::Features] {
+        assert!(inputs.reads_level());
+        input_matrix(&set, &rows, inputs).unwrap();
+        let err = input_matrix(&ac, &rows, inputs).unwrap_err();
+        assert!(matches!(err, LearnError::UnphysicalLevel(_)), "{err}");
+        let msg = err.to_string();
+        assert!(
+            msg.contains(inputs.name())
+                && msg.contains("ds1_30kmh_2680n revolution 0")
+                && msg.contains("az-level/omega2"),
+            "{msg}"
+        );
+        assert!(!msg.contains('\n'));
+    }
+    // And a fit refuses it too (nothing fitted).
+    let err = Estimator::fit(&ac, &rows, &quick(RegressorKind::Rf), InputSet::AzLevel, 1).unwrap_err();
+    assert!(matches!(err, LearnError::UnphysicalLevel(_)), "{err}");
 }

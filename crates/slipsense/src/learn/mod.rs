@@ -434,6 +434,11 @@ pub enum LearnError {
         /// The first row without it (1-based, as a samples file's data rows).
         row: usize,
     },
+    /// An input set that divides by the `az` away level (`az/level`, ...) given samples whose
+    /// level is not the physical one: an AC-coupled (IEPE) chain removes it (boxed: every fit
+    /// returns this type).
+    #[error(transparent)]
+    UnphysicalLevel(Box<LevelFault>),
     /// Samples made with another pre-processing config than the model's training samples
     /// (boxed: the config errors are large, and every fit returns this type).
     #[error(transparent)]
@@ -449,6 +454,26 @@ pub enum LearnError {
         /// The underlying error.
         source: std::io::Error,
     },
+}
+
+/// A sample whose `az` away level an input set divides by, though it is not the physical one.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "{inputs} needs az's DC level, but {run} revolution {revolution} reads {level_g:.3} g away from the patch, \
+     outside 0.5-1.5 times Omega^2 r_l = {centripetal_g:.3} g at its wheel speed (an AC-coupled IEPE sensor \
+     removes the level): use az-level/omega2, ax,az-level/omega2 or features/omega2"
+)]
+pub struct LevelFault {
+    /// The input set.
+    pub inputs: &'static str,
+    /// The sample's run.
+    pub run: String,
+    /// Its revolution.
+    pub revolution: usize,
+    /// Its away level, g.
+    pub level_g: f64,
+    /// `Omega^2 r_n / g` at its wheel speed ([`crate::samples::Sample::centripetal_g`]).
+    pub centripetal_g: f64,
 }
 
 /// What is wrong with a loaded model, and where: checked when a model file is loaded

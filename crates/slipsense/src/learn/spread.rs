@@ -87,10 +87,13 @@
 //!
 //! # Domain
 //! [`Domain`] records the nominal speeds and loads of the training rows and the range of their
-//! window level ([`crate::samples::Sample::level_g`], which reads `Omega^2 r_l`); an estimate
-//! farther than [`Domain::TOLERANCE`] from every training speed or load, or with a window level
-//! outside the range widened by that tolerance, is flagged. Friction is not flagged: nothing in
-//! the window measures it.
+//! wheel speed `omega_rad_s` (from each revolution's period, which both sensor chains give); an
+//! estimate farther than [`Domain::TOLERANCE`] from every training speed or load, or with a
+//! wheel speed outside the range widened by that tolerance, is flagged. The wheel speed is road
+//! data's only speed check (no nominal speed there). A model file written before format 3
+//! recorded the range of the window level ([`crate::samples::Sample::level_g`], which reads
+//! `Omega^2 r_l` on a DC-coupled chain only, and a few g on an AC-coupled one) instead, and keeps
+//! its flag by it. Friction is not flagged: nothing in the window measures it.
 
 use serde::{Deserialize, Serialize};
 
@@ -488,8 +491,25 @@ pub struct Domain {
     pub speeds_kmh: Vec<f64>,
     /// The distinct nominal loads, N, as the speeds.
     pub loads_n: Vec<f64>,
-    /// The smallest and largest window level of the training rows, g.
+    /// The smallest and largest window level of the training rows, g (flagged by in files
+    /// before format 3 only).
     pub level_g: (f64, f64),
+    /// The smallest and largest wheel speed of the training rows, rad/s (format 3; `None` in an
+    /// older file, which flags by the window level).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub omega_rad_s: Option<(f64, f64)>,
+}
+
+/// The smallest and largest of the finite values.
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+}
+
+/// Whether `v` lies outside `[lo, hi]` widened by the tolerance (not judged: `v` not finite, or
+/// an empty range).
+fn outside((lo, hi): (f64, f64), v: f64) -> bool {
+    let widen = Domain::TOLERANCE * lo.abs().max(hi.abs());
+    v.is_finite() && lo <= hi && (v < lo - widen || v > hi + widen)
 }
 
 /// Distinct finite values, ascending, merging each value within 1 % of the previous kept one.
@@ -512,12 +532,11 @@ impl Domain {
 
     /// The domain of `rows`.
     pub fn of<'a>(rows: impl Iterator<Item = &'a Sample> + Clone) -> Domain {
-        let levels = rows.clone().map(Sample::level_g).filter(|v| v.is_finite());
-        let level_g = levels.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
         Domain {
             speeds_kmh: distinct(rows.clone().map(|s| s.vx_kmh)),
-            loads_n: distinct(rows.map(|s| s.fz_n)),
-            level_g,
+            loads_n: distinct(rows.clone().map(|s| s.fz_n)),
+            level_g: range(rows.clone().map(Sample::level_g)),
+            omega_rad_s: Some(range(rows.map(|s| s.omega_rad_s))),
         }
     }
 
@@ -529,8 +548,9 @@ impl Domain {
         (d(&self.speeds_kmh, s.vx_kmh), d(&self.loads_n, s.fz_n))
     }
 
-    /// Why `s` lies outside the domain: `speed`, `load` or `window level` (the first that
-    /// applies), or `None`. A speed or load that the sample does not know (NaN) is not judged.
+    /// Why `s` lies outside the domain: `speed`, `load`, then `wheel speed` (or, for a domain
+    /// read from a file before format 3, `window level`): the first that applies, or `None`. A
+    /// value that the sample does not know (NaN) is not judged.
     pub fn flag(&self, s: &Sample) -> Option<&'static str> {
         let far = |known: &[f64], v: f64| {
             v.is_finite()
@@ -543,13 +563,10 @@ impl Domain {
         if far(&self.loads_n, s.fz_n) {
             return Some("load");
         }
-        let (lo, hi) = self.level_g;
-        let level = s.level_g();
-        let widen = Domain::TOLERANCE * lo.abs().max(hi.abs());
-        if level.is_finite() && lo <= hi && (level < lo - widen || level > hi + widen) {
-            return Some("window level");
+        match self.omega_rad_s {
+            Some(w) => outside(w, s.omega_rad_s).then_some("wheel speed"),
+            None => outside(self.level_g, s.level_g()).then_some("window level"),
         }
-        None
     }
 }
 
