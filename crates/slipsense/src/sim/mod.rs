@@ -34,6 +34,11 @@
 //!   `Rz Ry Rx` (misalignment) mixing the axes; a quantised encoder (`encoder_counts` per
 //!   revolution) with a zero drawn from the seed; optional dropouts (samples removed, the time
 //!   channel jumps, the rig's samples in the gap removed with them) and clipping.
+//! - **Sensor chain** ([`chain`]): after the rotation and the ringing, cross-axis sensitivity
+//!   (`cross_axis`), the sensor's bandwidth (`bandwidth_hz`, a second-order Butterworth), the
+//!   noise, its full scale (`range_g`), the conditioner's coupling (`coupling = "dc"`, or `"ac"`:
+//!   a first-order high-pass at `highpass_hz`, started settled, as an IEPE chain has), then the
+//!   DAQ's dropouts and clipping. [`Plan::paper_iepe`] is the paper campaign on the AC chain.
 //! - **Rig channels** on their own clock (`rig_hz`, whose sample times are DAQ sample times:
 //!   `t = (k * daq_hz/rig_hz) / daq_hz`), with white noise.
 //!
@@ -93,6 +98,7 @@
 //! per purpose), so the same `(plan, spec, index, seed)` gives the same recording bit for bit on
 //! one platform, and runs can be simulated in any order or in parallel ([`simulate_all`]).
 
+pub mod chain;
 pub mod cost;
 pub mod magic_formula;
 pub mod plan;
@@ -100,8 +106,9 @@ pub mod rig;
 pub mod tire;
 
 pub use plan::{
-    DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RunLength, RunSpec, SensorParams,
-    SpeedProgramme, TireParams, MAX_RUNS, PAPER_PLAN_TOML, SPEED_CHANGES_PLAN_TOML,
+    Coupling, DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RunLength, RunSpec, SensorParams,
+    SpeedProgramme, TireParams, BUILTIN_PLANS, MAX_RUNS, PAPER_IEPE_PLAN_TOML, PAPER_PLAN_TOML,
+    SPEED_CHANGES_PLAN_TOML,
 };
 
 use rand::{Rng, SeedableRng};
@@ -110,6 +117,7 @@ use rand_distr::StandardNormal;
 
 use crate::recording::{Recording, Reference, Series, TruthRow};
 use crate::G;
+use chain::Chain;
 use magic_formula::MagicFormula;
 use rig::{Controller, SpeedProfile};
 use tire::{Liner, PatchGeometry};
@@ -302,6 +310,8 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     let shift0 = Liner::new(tire, &geom, fx0, fz).shift_rad;
     let mut theta = shift0 - margin_start; // sensor polar angle from the downward vertical
     let mut omega = omega_of(belt_at(0.0).0, kappa0);
+    // the rest of the sensor chain (cross-axis to the DAQ's clamp), run over the whole record
+    let chain = Chain::new(plan, omega, &mut stream(6))?;
 
     let (n_revs, max_samples) = match spec.length {
         RunLength::Revolutions(n) => (n, ((3.0 * run_s + 10.0) * fs) as usize),
@@ -455,13 +465,6 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
                 }
             }
         }
-        for c in m.iter_mut() {
-            let z: f64 = rng_noise.sample(StandardNormal);
-            *c += sensor.noise_g * z;
-            if let Some(clip) = plan.faults.clip_g {
-                *c = c.clamp(-clip, clip);
-            }
-        }
         t_s.push(t);
         ax.push(m[0]);
         ay.push(m[1]);
@@ -495,6 +498,8 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     } else if truth.len() != n_revs {
         return Err(bad_run(spec, "length", truth.len(), "the requested revolutions within the sample cap"));
     }
+    // before the dropouts: the sensor and its conditioner see the signal the DAQ misses
+    chain.apply([&mut ax, &mut ay, &mut az], &mut rng_noise);
 
     // dropouts: gaps in time (samples removed)
     let t_end = t_s.last().copied().unwrap_or(0.0);

@@ -16,6 +16,14 @@ use crate::util::Num;
 /// The paper's campaign as TOML, with every key and its default (see the module docs).
 pub const PAPER_PLAN_TOML: &str = include_str!("paper.toml");
 
+/// The paper's campaign on an IEPE chain: every run, seed and programme of [`PAPER_PLAN_TOML`],
+/// the accelerometer AC-coupled at 0.5 Hz (see the file's comments and [`Plan::paper_iepe`]).
+pub const PAPER_IEPE_PLAN_TOML: &str = include_str!("paper_iepe.toml");
+
+/// The built-in plans by name, as `--plan NAME` takes them: `paper` ([`Plan::paper`]) and
+/// `paper-iepe` ([`Plan::paper_iepe`]).
+pub const BUILTIN_PLANS: [&str; 2] = ["paper", "paper-iepe"];
+
 /// A short campaign with belt-speed changes (a ramp, and steps) and gaps, for tests of speed
 /// changes; about 32 s of recording in all (see the file's comments).
 pub const SPEED_CHANGES_PLAN_TOML: &str = include_str!("speed_changes.toml");
@@ -178,6 +186,37 @@ pub struct SensorParams {
     pub misalignment_deg: [f64; 3],
     /// Encoder counts per revolution. Default 3600, range [1, 1e7].
     pub encoder_counts: u32,
+    /// Cross-axis sensitivity: each axis picks up each of the other two times this fraction,
+    /// with signs drawn once per run (MEMS datasheets: 0.01-0.03). Default 0 (off), range [0, 0.05].
+    pub cross_axis: f64,
+    /// The sensor's full scale, g: each axis clamped at `+-range_g` (a +-200 g MEMS saturates
+    /// at 100 km/h on DC, where az is about 240 g away from the patch). Default absent (no
+    /// limit), range (0, 1e4].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub range_g: Option<f64>,
+    /// The sensor's -3 dB bandwidth, Hz: a second-order Butterworth low-pass. Default absent (no
+    /// limit), range [10, 0.45 daq_hz].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bandwidth_hz: Option<f64>,
+    /// The conditioner's coupling: `dc` (a MEMS sensor on a DC amplifier keeps the centripetal
+    /// level) or `ac` (an IEPE chain's capacitor removes it). Default `dc`.
+    pub coupling: Coupling,
+    /// The AC coupling's -3 dB corner, Hz (a first-order high-pass; used with `coupling = "ac"`
+    /// only). Default 0.5, range [0.01, 10].
+    pub highpass_hz: f64,
+}
+
+/// How the accelerometer's conditioner couples the signal (see [`super::chain`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Coupling {
+    /// DC-coupled: the signal as the sensor gives it, its mean included (a capacitive MEMS
+    /// sensor on a DC amplifier).
+    #[default]
+    Dc,
+    /// AC-coupled: a first-order high-pass at `highpass_hz` (an IEPE chain's coupling
+    /// capacitor and the sensor's discharge time constant).
+    Ac,
 }
 
 impl Default for SensorParams {
@@ -191,6 +230,11 @@ impl Default for SensorParams {
             scatter: 0.01,
             misalignment_deg: [0.8, 1.2, 0.6],
             encoder_counts: 3600,
+            cross_axis: 0.0,
+            range_g: None,
+            bandwidth_hz: None,
+            coupling: Coupling::Dc,
+            highpass_hz: 0.5,
         }
     }
 }
@@ -501,6 +545,26 @@ impl Plan {
         }
     }
 
+    /// The paper's campaign on an IEPE chain ([`PAPER_IEPE_PLAN_TOML`]): [`Plan::paper`] with
+    /// `sensor.coupling = "ac"` at `highpass_hz = 0.5`, so that with the same seed each run is
+    /// the AC twin of the paper run of the same name. Equal to
+    /// `Plan::from_toml(PAPER_IEPE_PLAN_TOML)`.
+    pub fn paper_iepe() -> Plan {
+        let mut plan = Plan::paper();
+        plan.sensor.coupling = Coupling::Ac;
+        plan.sensor.highpass_hz = 0.5;
+        plan
+    }
+
+    /// A built-in plan by its name in [`BUILTIN_PLANS`] (`None` for any other name).
+    pub fn builtin(name: &str) -> Option<Plan> {
+        match name {
+            "paper" => Some(Plan::paper()),
+            "paper-iepe" => Some(Plan::paper_iepe()),
+            _ => None,
+        }
+    }
+
     /// Parse and validate a plan. Unknown keys, wrong types and out-of-range values are errors
     /// that name the key and the value.
     pub fn from_toml(text: &str) -> Result<Plan, SimError> {
@@ -575,6 +639,16 @@ impl Plan {
         if !(1..=10_000_000).contains(&s.encoder_counts) {
             return Err(bad("sensor.encoder_counts", s.encoder_counts, "an integer in [1, 10000000]"));
         }
+        range("sensor.cross_axis", s.cross_axis, 0.0, 0.05, false)?;
+        if let Some(r) = s.range_g {
+            range("sensor.range_g", r, 0.0, 1e4, true)?;
+        }
+        // below the Nyquist rate with room to spare, where the bilinear transform holds
+        if let Some(b) = s.bandwidth_hz {
+            range("sensor.bandwidth_hz", b, 10.0, 0.45 * self.daq_hz, false)?;
+        }
+        // checked with either coupling, so that a plan switched to "ac" later is still valid
+        range("sensor.highpass_hz", s.highpass_hz, 0.01, 10.0, false)?;
         let r = &self.rig;
         range("rig.controller_tau_s", r.controller_tau_s, 0.0, 10.0, true)?;
         range("rig.slip_noise", r.slip_noise, 0.0, 0.05, false)?;
@@ -825,6 +899,21 @@ mod tests {
     }
 
     #[test]
+    fn paper_iepe_plan_equals_its_toml_and_differs_from_paper_only_in_the_coupling() {
+        let parsed = Plan::from_toml(PAPER_IEPE_PLAN_TOML).unwrap();
+        assert_eq!(parsed, Plan::paper_iepe());
+        assert_eq!(parsed.sensor.coupling, Coupling::Ac);
+        let mut dc = parsed.clone();
+        dc.sensor.coupling = Coupling::Dc;
+        assert_eq!(dc, Plan::paper());
+        for name in BUILTIN_PLANS {
+            assert!(Plan::builtin(name).is_some(), "{name}");
+        }
+        assert_eq!(Plan::builtin("paper"), Some(Plan::paper()));
+        assert_eq!(Plan::builtin("paper_iepe"), None);
+    }
+
+    #[test]
     fn paper_plan_equals_its_documented_toml() {
         let parsed = Plan::from_toml(PAPER_PLAN_TOML).unwrap();
         assert_eq!(parsed, Plan::paper());
@@ -949,6 +1038,14 @@ mod tests {
             ("sensor", "scatter", "0.2", "0.21"),
             ("sensor", "misalignment_deg", "[10.0, 0.0, -10.0]", "[0.0, 10.1, 0.0]"),
             ("sensor", "encoder_counts", "1", "0"),
+            ("sensor", "cross_axis", "0.05", "0.051"),
+            ("sensor", "cross_axis", "0.0", "-0.001"),
+            ("sensor", "range_g", "1e4", "1.1e4"),
+            ("sensor", "range_g", "0.5", "0.0"),
+            ("sensor", "bandwidth_hz", "4500.0", "4501.0"),
+            ("sensor", "bandwidth_hz", "10.0", "9.9"),
+            ("sensor", "highpass_hz", "10.0", "10.1"),
+            ("sensor", "highpass_hz", "0.01", "0.0099"),
             ("rig", "controller_tau_s", "10.0", "0.0"),
             ("rig", "slip_noise", "0.05", "0.051"),
             ("rig", "fx_noise_n", "1000.0", "1001.0"),
