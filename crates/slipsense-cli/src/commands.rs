@@ -25,7 +25,8 @@ pub const DEFAULT_SEED: u64 = 20_221_024;
 
 #[derive(Args)]
 pub struct SimulateArgs {
-    /// `paper` (the paper's Table I campaign) or a plan TOML file.
+    /// `paper` (the paper's Table I campaign), `paper-iepe` (the same on an AC-coupled IEPE
+    /// chain) or a plan TOML file.
     #[arg(long, default_value = "paper")]
     plan: String,
     /// Seed of every random choice (noise, encoder zero, scatter).

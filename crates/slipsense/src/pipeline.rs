@@ -188,10 +188,11 @@ fn into_folder<T>(out: &Path, write: impl FnOnce(&Path) -> Result<T, PipelineErr
     Ok(value)
 }
 
-/// `paper` (the built-in Table I campaign) or a plan TOML file.
+/// A built-in plan by name (`paper`, the Table I campaign, or `paper-iepe`, the same on an
+/// AC-coupled chain: [`sim::BUILTIN_PLANS`]) or a plan TOML file.
 pub fn load_plan(plan: &str) -> Result<Plan, PipelineError> {
-    if plan == "paper" {
-        return Ok(Plan::paper());
+    if let Some(p) = Plan::builtin(plan) {
+        return Ok(p);
     }
     let text =
         std::fs::read_to_string(plan).map_err(|source| PipelineError::PlanRead { plan: plan.to_string(), source })?;
