@@ -22,7 +22,7 @@
 //! the rotation. The bandwidth comes before the noise because it is the sensing element's and
 //! the noise is its output's; the range before the coupling because the sensor's own output
 //! saturates, upstream of the conditioner's capacitor. The DAQ's clamp commutes with removing
-//! samples, so [`Chain::apply`] clamps before `simulate_run` cuts the dropouts out, with the
+//! samples, so the chain clamps before `simulate_run` cuts the dropouts out, with the
 //! same result. With every new stage off (`coupling = "dc"`, `cross_axis = 0`, no `range_g`, no
 //! `bandwidth_hz`) the chain is the noise and the clamp, with the noise drawn in the order and
 //! added with the arithmetic of the earlier in-loop code: the same bits.
