@@ -8,8 +8,8 @@
 mod online_support;
 
 use online_support::{
-    block, block_sizes, cut, feed, meta, nearest, simulate, speed_run, true_centres, without_encoder, SEED,
-    TRAIN_PLAN_TOML,
+    block, block_sizes, cut, feed, meta, nearest, simulate, speed_run, speed_run_ac, true_centres, without_encoder,
+    SEED, TRAIN_PLAN_TOML,
 };
 use slipsense::learn::ann::AnnParams;
 use slipsense::learn::model::{Estimator, Hyperparameters};
@@ -122,6 +122,39 @@ fn online_samples_equal_batch_without_encoder() {
     assert!(gaps > 0, "the dropouts cost revolutions");
     assert_speed_change(&batch);
     assert_equal(&batch, &online, "no encoder");
+}
+
+/// Issue 19: the same on an AC-coupled (IEPE) chain, whose az has no DC level (its median is
+/// near 0): online equals batch with and without the encoder, at corners of 0.1 and 1 Hz, and
+/// both find the revolutions of the DC twin.
+#[test]
+fn online_samples_equal_batch_on_an_ac_coupled_chain() {
+    let dc = speed_run();
+    let m = meta(&dc);
+    let dc_batch = preprocess(&dc.recording, &m, &PreprocessConfig::default()).unwrap().samples;
+    for (k, hz) in [0.1, 1.0].into_iter().enumerate() {
+        let seed = SEED + 10 + k as u64;
+        println!("seed {SEED} (simulation), {seed} (block sizes), AC at {hz} Hz");
+        let run = speed_run_ac(hz);
+        let mut az = run.recording.az_g.clone();
+        az.sort_by(f64::total_cmp);
+        let median = az[az.len() / 2];
+        assert!(median.abs() < 5.0, "AC: az median {median} g (DC: about 40-120 g)");
+        for (rec, what) in [(run.recording.clone(), "AC, encoder"), (without_encoder(&run.recording), "AC, no encoder")]
+        {
+            let (batch, online, _) = both(&rec, &m, seed);
+            println!(
+                "{what} {hz} Hz: batch {} samples, online {}, DC twin {}",
+                batch.len(),
+                online.len(),
+                dc_batch.len()
+            );
+            assert_speed_change(&batch);
+            assert_equal(&batch, &online, what);
+            let revs = |v: &[Sample]| v.iter().map(|s| s.revolution).collect::<Vec<_>>();
+            assert_eq!(revs(&batch), revs(&dc_batch), "{what} {hz} Hz: the DC twin's revolutions");
+        }
+    }
 }
 
 #[test]

@@ -53,6 +53,13 @@ pub fn speed_run() -> SimRun {
     simulate(SPEED_PLAN_TOML, SEED)
 }
 
+/// The test run on an AC-coupled (IEPE) chain: the same plan and seed with `[sensor] coupling =
+/// "ac"` at `highpass_hz` (issue 19), so its az has no DC level.
+pub fn speed_run_ac(highpass_hz: f64) -> SimRun {
+    let toml = format!("[sensor]\ncoupling = \"ac\"\nhighpass_hz = {highpass_hz}\n{SPEED_PLAN_TOML}");
+    simulate(&toml, SEED)
+}
+
 /// The run's meta (name, nominal speed and load), as the campaign gives it.
 pub fn meta(run: &SimRun) -> RunMeta {
     meta_for_spec(&run.spec)

@@ -1,0 +1,77 @@
+//! Issue 19, "Deliver 2": the paper campaign simulated on both sensor chains with the same seed
+//! (SIMULATOR.md, "Sensor chains and the rig as they are"): DC-coupled (`--plan paper`) and
+//! AC-coupled (`[sensor] coupling = "ac"`) at corners of 0.1, 0.5 and 1 Hz. The AC runs have
+//! no DC level (az's median is near 0), yet every run gives the DC twin's revolutions (count
+//! within 0.5 %; asserted equal here, which holds), and in every run at least 99 % of the
+//! detected patch centres lie within 1 deg of the truth file's. The truth file is read only for
+//! the centres, as in pipeline_paper.rs.
+
+use rayon::prelude::*;
+use slipsense::revolution::{preprocess, Extraction, PreprocessConfig};
+use slipsense::sim::{self, Coupling, Plan, SimRun};
+
+const SEED: u64 = 20_221_024;
+
+fn campaign(plan: &Plan) -> Vec<(SimRun, Extraction)> {
+    sim::simulate_all(plan, SEED)
+        .unwrap()
+        .into_par_iter()
+        .map(|s| {
+            let meta = slipsense::campaign::meta_for_spec(&s.spec);
+            let ex = preprocess(&s.recording, &meta, &PreprocessConfig::default()).unwrap();
+            (s, ex)
+        })
+        .collect()
+}
+
+fn wrap180(x: f64) -> f64 {
+    (x + 180.0).rem_euclid(360.0) - 180.0
+}
+
+/// The share of truth rows whose nearest detected patch (within a quarter revolution) has its
+/// centre within 1 deg of the truth's.
+fn share_within_1_deg(run: &SimRun, ex: &Extraction) -> f64 {
+    let p = &ex.patches;
+    let period = std::f64::consts::TAU / ex.samples[0].omega_rad_s;
+    let within = run
+        .truth
+        .iter()
+        .filter(|tr| {
+            let j = p.partition_point(|x| x.t_s < tr.t_s);
+            [j.checked_sub(1), Some(j)].into_iter().flatten().filter(|&i| i < p.len()).any(|i| {
+                (p[i].t_s - tr.t_s).abs() < 0.25 * period && wrap180(p[i].centre_deg - tr.centre_deg).abs() <= 1.0
+            })
+        })
+        .count();
+    within as f64 / run.truth.len() as f64
+}
+
+#[test]
+fn ac_and_dc_twins_give_the_same_revolutions_at_every_corner() {
+    let dc = campaign(&Plan::paper());
+    for hz in [0.1, 0.5, 1.0] {
+        let mut plan = Plan::paper();
+        plan.sensor.coupling = Coupling::Ac;
+        plan.sensor.highpass_hz = hz;
+        let ac = campaign(&plan);
+        assert_eq!(ac.len(), 18);
+        let mut worst = 1.0f64;
+        for ((d_run, d), (a_run, a)) in dc.iter().zip(&ac) {
+            let name = &a_run.spec.name;
+            assert_eq!(name, &d_run.spec.name);
+            let mut az = a_run.recording.az_g.clone();
+            az.sort_by(f64::total_cmp);
+            let median = az[az.len() / 2];
+            assert!(median.abs() < 3.0, "{name} AC {hz} Hz: az median {median} g, no DC level");
+            let (n_a, n_d) = (a.samples.len(), d.samples.len());
+            assert!((n_a as f64 - n_d as f64).abs() <= 0.005 * n_d as f64, "{name} {hz} Hz: {n_a} vs DC {n_d}");
+            let revs = |e: &Extraction| e.samples.iter().map(|s| s.revolution).collect::<Vec<_>>();
+            assert_eq!(revs(a), revs(d), "{name} {hz} Hz: the DC twin's revolutions");
+            assert_eq!((a.skipped.total(), a.edge), (0, 0), "{name} {hz} Hz");
+            let share = share_within_1_deg(a_run, a);
+            worst = worst.min(share);
+            assert!(share >= 0.99, "{name} AC {hz} Hz: {:.2} % of centres within 1 deg of truth", 100.0 * share);
+        }
+        println!("AC {hz} Hz: every run the DC twin's revolutions; lowest share within 1 deg {:.2} %", 100.0 * worst);
+    }
+}
