@@ -299,8 +299,9 @@ pub struct EvaluateArgs {
     #[arg(long)]
     test: Option<PathBuf>,
     /// Input sets (repeatable): a name (az, ax,az, ay,az, ax,ay,az, omega, az/level, ax,az/level,
-    /// az/level,omega, features, features,omega), or paper, beyond, all. Default: paper for
-    /// table2 and cv10, all for the others.
+    /// az/level,omega, features, features,omega, az-level/omega2, ax,az-level/omega2,
+    /// features/omega2; the /level sets need a DC-coupled az, the /omega2 ones either chain), or
+    /// paper, beyond, all. Default: paper for table2 and cv10, all for the others.
     #[arg(long = "inputs")]
     inputs: Vec<String>,
     /// Regressors (repeatable; the names of `train --model`). Default: all of them.

@@ -392,7 +392,8 @@ def simulate(
     format: str = "csv",
     progress: Progress = None,
 ) -> Simulated:
-    """Simulate a flat-belt campaign: ``plan`` is ``"paper"`` (Table I), a plan TOML file, or
+    """Simulate a flat-belt campaign: ``plan`` is ``"paper"`` (Table I), ``"paper-iepe"`` (the
+    same runs on an AC-coupled IEPE chain), a plan TOML file, or
     a plan as a dict (the TOML's tables). Writes recordings, truth files and
     ``manifest.toml`` into ``out`` (a new temporary folder when ``None``)."""
     out = Path(tempfile.mkdtemp(prefix="slipsense-sim-")) / "campaign" if out is None else Path(out)
