@@ -148,7 +148,8 @@ pub struct TrainArgs {
     #[arg(long, value_parser = parse_regressor, help = regressor_help(), long_help = regressor_long_help())]
     model: RegressorKind,
     /// Input set: az, ax,az, ay,az, ax,ay,az, or beyond the paper omega, az/level, ax,az/level,
-    /// az/level,omega, features, features,omega.
+    /// az/level,omega, features, features,omega (these need a DC-coupled az), az-level/omega2,
+    /// ax,az-level/omega2, features/omega2 (either sensor chain).
     #[arg(long, default_value = "az", value_parser = parse_inputs)]
     inputs: InputSet,
     /// Seed of every random choice of the fit.

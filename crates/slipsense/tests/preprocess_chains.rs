@@ -73,5 +73,45 @@ fn ac_and_dc_twins_give_the_same_revolutions_at_every_corner() {
             assert!(share >= 0.99, "{name} AC {hz} Hz: {:.2} % of centres within 1 deg of truth", 100.0 * share);
         }
         println!("AC {hz} Hz: every run the DC twin's revolutions; lowest share within 1 deg {:.2} %", 100.0 * worst);
+        if hz == 0.5 {
+            features_on_both_chains(&dc, &ac);
+        }
     }
+}
+
+/// The paper's features are defined on both chains. z_diff = z_lp - z_tp is a difference of
+/// two window values 20-70 ms apart. The coupling's level moves between them by about the dip's
+/// area over `tau` (a few tenths of a g to 2 g), so an AC z_diff is its DC twin's less an
+/// offset that follows the speed and load: within each run (slip changing) the two move
+/// together, correlation above 0.99. z_min on AC is the dip below the level, negative and deeper
+/// at 60 than at 30 km/h (SIMULATOR.md: about -(1 - d) Omega^2 r).
+fn features_on_both_chains(dc: &[(SimRun, Extraction)], ac: &[(SimRun, Extraction)]) {
+    let mut z_min = [Vec::new(), Vec::new()];
+    let mut worst = 1.0f64;
+    for ((_, d), (a_run, a)) in dc.iter().zip(ac) {
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for (sd, sa) in d.samples.iter().zip(&a.samples) {
+            let (fd, fa) = (sd.features.unwrap(), sa.features.unwrap());
+            assert!([fa.z_min, fa.z_lp, fa.z_tp, fa.z_diff].iter().all(|v| v.is_finite()));
+            x.push(fd.z_diff);
+            y.push(fa.z_diff);
+            z_min[usize::from(a_run.spec.vx_kmh > 45.0)].push(fa.z_min);
+        }
+        let n = x.len() as f64;
+        let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+        let cov: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+        let vx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+        let vy: f64 = y.iter().map(|b| (b - my) * (b - my)).sum();
+        let r = cov / (vx * vy).sqrt();
+        worst = worst.min(r);
+        assert!(r > 0.99, "{}: z_diff AC vs DC correlation {r}", a_run.spec.name);
+    }
+    println!("z_diff AC vs DC: lowest correlation within a run {worst:.4}");
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (slow, fast) = (med(&mut z_min[0]), med(&mut z_min[1]));
+    println!("AC z_min median: {slow:.1} g at 30 km/h, {fast:.1} g at 60 km/h");
+    assert!(slow < -10.0 && fast < 3.0 * slow, "AC z_min {slow} g (30 km/h), {fast} g (60 km/h)");
 }
