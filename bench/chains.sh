@@ -24,13 +24,19 @@ seed=20221024
 ac_head=$'[sensor]\ncoupling = "ac"\nhighpass_hz = 0.5\n'
 common=(--inputs az --inputs ax,az --inputs ay,az --inputs ax,ay,az --inputs omega
   --inputs az-level/omega2 --inputs ax,az-level/omega2 --inputs features/omega2)
+# INPUTS="a b" re-runs only those sets, into PROTOCOL/rerun/ (chains_summary.py prefers them).
+sub=""
+if [ -n "${INPUTS:-}" ]; then
+  common=(); for i in $INPUTS; do common+=(--inputs "$i"); done
+  sub=/rerun
+fi
 echo "CPU: $(lscpu | sed -n 's/^Model name: *//p'), family $(lscpu | sed -n 's/^CPU family: *//p'); commit $(git rev-parse --short HEAD)"
 for chain in dc ac; do
   d="$work/$chain"
   mkdir -p "$d"
   if [ "$chain" = dc ]; then paper=paper; head=""; else paper=paper-iepe; head="$ac_head"; fi
   inputs=("${common[@]}")
-  [ "$chain" = dc ] && inputs+=(--inputs az/level --inputs ax,az/level)
+  [ "$chain" = dc ] && [ -z "$sub" ] && inputs+=(--inputs az/level --inputs ax,az/level)
   sim() { # NAME PLAN-TOML-OR-BUILTIN
     local plan=$2
     if [ -f "$2" ]; then plan="$d/$1.toml"; { printf '%s' "$head"; cat "$2"; } >"$plan"; fi
@@ -46,8 +52,8 @@ for chain in dc ac; do
         args=(--samples "$d/paper.csv" --protocol holdout --test "$d/unseen.csv") ;;
       *) args=(--samples "$d/paper.csv" --protocol "$p") ;;
     esac
-    rm -rf "$out/$chain/$p"
-    /usr/bin/time -f "$chain $p: %e s wall, %U s user" $bin evaluate "${args[@]}" "${inputs[@]}" --seed "$seed" --out "$out/$chain/$p" | tail -2
+    rm -rf "$out/$chain/$p$sub"
+    /usr/bin/time -f "$chain $p: %e s wall, %U s user" $bin evaluate "${args[@]}" "${inputs[@]}" --seed "$seed" --out "$out/$chain/$p$sub" | tail -2
   done
 done
 python3 bench/chains_summary.py "$out"

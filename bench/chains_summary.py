@@ -9,7 +9,8 @@ PROTOCOLS = ['loso', 'lolo', 'loro', 'holdout', 'unseen']
 data, order = {}, []
 for chain in ['dc', 'ac']:
     for p in PROTOCOLS:
-        for f in glob.glob(os.path.join(d, chain, p, '*.csv')):
+        # PROTOCOL/rerun/ (INPUTS=... bash bench/chains.sh) comes last and replaces those sets.
+        for f in sorted(glob.glob(os.path.join(d, chain, p, '*.csv'))) + sorted(glob.glob(os.path.join(d, chain, p, 'rerun', '*.csv'))):
             if f.endswith('_spread.csv') or os.path.basename(f).startswith(('table2', 'cv10')):
                 continue
             for r in csv.DictReader(open(f)):

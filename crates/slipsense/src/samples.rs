@@ -106,8 +106,9 @@ pub enum InputSet {
     /// `Omega^2 r_n / g`: 40 inputs, on either sensor chain.
     #[serde(rename = "ax,az-level/omega2")]
     AxAzOmega2,
-    /// **[beyond]** `z_diff`, `z_min - level` (each over `Omega^2 r_n / g`), `patch_deg` and
-    /// `patch_s`: 4 inputs, on either chain (needs the `--features` columns).
+    /// **[beyond]** `z_diff`, `z_min - level` (each over `Omega^2 r_n / g`) and `patch_deg`: 3
+    /// inputs, on either chain (needs the `--features` columns). Not `patch_s`, the patch's
+    /// length in time: at a given angle it is `1/Omega`, the `omega` leak.
     #[serde(rename = "features/omega2")]
     FeaturesOmega2,
 }
@@ -125,14 +126,14 @@ pub enum InputPart {
     Features,
     /// The 20 window values of an axis less the axis's own away level, over `Omega^2 r_n / g`.
     PerOmega2(Axis),
-    /// `z_diff`, `z_min - level` over `Omega^2 r_n / g`, `patch_deg`, `patch_s`.
+    /// `z_diff`, `z_min - level` over `Omega^2 r_n / g`, `patch_deg`.
     FeaturesOmega2,
 }
 
 /// The input names of [`InputPart::Features`].
 pub const FEATURE_INPUTS: [&str; 4] = ["z_diff/level", "z_min/level", "patch_deg", "patch_s"];
 /// The input names of [`InputPart::FeaturesOmega2`].
-pub const FEATURE_OMEGA2_INPUTS: [&str; 4] = ["z_diff/omega2", "z_min-level/omega2", "patch_deg", "patch_s"];
+pub const FEATURE_OMEGA2_INPUTS: [&str; 3] = ["z_diff/omega2", "z_min-level/omega2", "patch_deg"];
 
 /// The liner radius, m, that the `/omega2` input sets and the `az/level` check take: the
 /// paper's 215/55R17 (SIMULATOR.md). The check's band of 0.5-1.5 times `Omega^2 r_n` accepts
@@ -287,8 +288,10 @@ impl InputSet {
     /// The samples-file columns this input set reads beyond the 60 window values, which a samples
     /// file may lack: the `--features` columns it needs.
     pub fn needs_features(self) -> &'static [&'static str] {
-        if self.parts().iter().any(|p| matches!(p, InputPart::Features | InputPart::FeaturesOmega2)) {
+        if self.parts().contains(&InputPart::Features) {
             &["z_min", "z_diff", "patch_deg", "patch_s"]
+        } else if self.parts().contains(&InputPart::FeaturesOmega2) {
+            &["z_min", "z_diff", "patch_deg"]
         } else {
             &[]
         }
@@ -380,7 +383,7 @@ impl Sample {
                 InputPart::FeaturesOmega2 => {
                     let (level, c) = (self.level_g(), self.centripetal_g());
                     match &self.features {
-                        Some(f) => out.extend([f.z_diff / c, (f.z_min - level) / c, f.patch_deg, f.patch_s]),
+                        Some(f) => out.extend([f.z_diff / c, (f.z_min - level) / c, f.patch_deg]),
                         None => out.extend([f64::NAN; FEATURE_OMEGA2_INPUTS.len()]),
                     }
                 }
