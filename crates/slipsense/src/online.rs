@@ -26,10 +26,11 @@
 //!   (batch: of the net angle over the recording).
 //! - passage scale `S` (revolution/passage.rs): of an evenly strided reservoir (at most 4096
 //!   values) of the `dz` seen so far, first after 2048 samples, then updated every 8192 samples
-//!   (every 2048 until the reservoir holds dips). The trailing moving mean under `dz` is batch's,
-//!   computed in the same order from each segment's first sample. A passage's coarse centre is its az minimum, so `S`
-//!   only decides whether a dip is a passage; batch's single `S` and the running one decide
-//!   alike unless a dip's depth below the mean lies near a quarter of either.
+//!   (every 2048 until the reservoir holds dips). The trailing moving mean under `dz` is
+//!   batch's, computed in the same order from each segment's first sample (whose first 0.2 s
+//!   wait for the window to fill). A passage's coarse centre is its az minimum, so `S` only
+//!   decides whether a dip is a passage; batch's single `S` and the running one decide alike
+//!   unless a dip's depth below the mean lies near a quarter of either.
 //! - reference period: 360 deg over the encoder's mean rate so far, or the median of the last 64
 //!   passage spacings (batch: over the recording). It enters the first revolution steps, how
 //!   far back the buffer reaches, and with an encoder the quarter revolution of the encoder's
@@ -897,7 +898,7 @@ impl OnlinePreprocessor {
     }
 
     /// Passages in the zero-phase az from the scan mark to the zero-phase mark (batch's
-    /// hysteresis), once the az level (and, with an encoder, the direction) is known.
+    /// hysteresis), once the passage scale (and, with an encoder, the direction) is known.
     fn scan(&mut self) {
         let Some(scale) = self.scale else { return };
         if self.has_encoder == Some(true) && self.dir.is_none() {

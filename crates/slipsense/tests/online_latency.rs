@@ -23,7 +23,7 @@ const DT_S: f64 = 1e-4;
 /// minimum, where the span is centred) lies a few samples from the true one, and a half period
 /// is rounded.
 const SLACK: f64 = 0.01;
-/// Revolutions at the stream's start exempt (the warm-up: the az level needs 2048 samples).
+/// Revolutions at the stream's start exempt (the warm-up: the passage scale needs 2048 samples).
 const WARM_UP: usize = 3;
 
 /// The filter margin `m` at the test run's rate.
