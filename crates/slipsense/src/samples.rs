@@ -98,15 +98,15 @@ pub enum InputSet {
     /// **[beyond]** `features` and `omega_rad_s`: 5 inputs.
     #[serde(rename = "features,omega")]
     FeaturesOmega,
-    /// **[beyond]** the `az` window less its away level, over `Omega^2 r_n / g`: 20 inputs, on
+    /// **\[beyond\]** the `az` window less its away level, over `Omega^2 r_n / g`: 20 inputs, on
     /// either sensor chain.
     #[serde(rename = "az-level/omega2")]
     AzOmega2,
-    /// **[beyond]** the `ax` and `az` windows, each less its own away level, over
+    /// **\[beyond\]** the `ax` and `az` windows, each less its own away level, over
     /// `Omega^2 r_n / g`: 40 inputs, on either sensor chain.
     #[serde(rename = "ax,az-level/omega2")]
     AxAzOmega2,
-    /// **[beyond]** `z_diff`, `z_min - level` (each over `Omega^2 r_n / g`) and `patch_deg`: 3
+    /// **\[beyond\]** `z_diff`, `z_min - level` (each over `Omega^2 r_n / g`) and `patch_deg`: 3
     /// inputs, on either chain (needs the `--features` columns). Not `patch_s`, the patch's
     /// length in time: at a given angle it is `1/Omega`, the `omega` leak.
     #[serde(rename = "features/omega2")]

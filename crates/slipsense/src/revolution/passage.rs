@@ -133,7 +133,7 @@ impl Scale {
         Scale { dip_g: -q, spread_g: median_of(v) }
     }
 
-    /// Whether the values hold dips: `S` finite, positive and above [`SPREAD_RATIO`] deviations.
+    /// Whether the values hold dips: `S` finite, positive and above `SPREAD_RATIO` (4) deviations.
     pub fn has_dips(&self) -> bool {
         self.dip_g.is_finite() && self.dip_g > 0.0 && self.dip_g > SPREAD_RATIO * self.spread_g
     }
