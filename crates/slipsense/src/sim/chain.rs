@@ -161,7 +161,7 @@ impl Chain {
 }
 
 /// `x` through the sections in place, from the steady state of its first value.
-fn lowpass_settled(sos: &[[f64; 6]], x: &mut [f64]) {
+pub(super) fn lowpass_settled(sos: &[[f64; 6]], x: &mut [f64]) {
     let x0 = x.first().copied().unwrap_or(0.0);
     let mut state: Vec<[f64; 2]> = sosfilt_zi(sos).iter().map(|z| [z[0] * x0, z[1] * x0]).collect();
     sosfilt_in_place(sos, &mut state, x);

@@ -100,6 +100,7 @@
 
 pub mod chain;
 pub mod cost;
+pub mod flattrac;
 pub mod magic_formula;
 pub mod plan;
 pub mod rig;
@@ -118,6 +119,8 @@ use rand_distr::StandardNormal;
 use crate::recording::{Recording, Reference, Series, TruthRow};
 use crate::G;
 use chain::Chain;
+pub use flattrac::RigDraws;
+use flattrac::RigReport;
 use magic_formula::MagicFormula;
 use rig::{Controller, SpeedProfile};
 use tire::{Liner, PatchGeometry};
@@ -176,6 +179,8 @@ pub struct SimRun {
     pub recording: Recording,
     /// What the simulator knows per complete revolution (never a channel of the recording).
     pub truth: Vec<TruthRow>,
+    /// What the run's rig drew: its label's errors and clock offset ([`flattrac`]).
+    pub rig: RigDraws,
 }
 
 /// SplitMix64's output function (Steele, Lea, Flood 2014), used to decorrelate run seeds.
@@ -312,6 +317,8 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     let mut omega = omega_of(belt_at(0.0).0, kappa0);
     // the rest of the sensor chain (cross-axis to the DAQ's clamp), run over the whole record
     let chain = Chain::new(plan, omega, &mut stream(6))?;
+    // the rig's label errors, clock and filter (flattrac.rs)
+    let report = RigReport::new(&plan.rig, plan.rig_hz, &mut stream(7))?;
 
     let (n_revs, max_samples) = match spec.length {
         RunLength::Revolutions(n) => (n, ((3.0 * run_s + 10.0) * fs) as usize),
@@ -472,16 +479,25 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
         let enc = ((theta.to_degrees() + encoder_zero_deg) * counts / 360.0).floor().rem_euclid(counts);
         angle.push(enc * 360.0 / counts);
         if rig_phase == 0 {
-            let n = |r: &mut ChaCha8Rng| -> f64 { r.sample(StandardNormal) };
+            // noiseless here: the rig's clock and filter, then the noise, after the loop
             rig_t.push(t);
-            r_slip.push(kappa + plan.rig.slip_noise * n(&mut rng_rig));
-            r_fx.push(fx + plan.rig.fx_noise_n * n(&mut rng_rig));
-            r_fz.push(fz + plan.rig.fz_noise_n * n(&mut rng_rig));
-            let vx_kmh = if belt.is_some() { vx_t * 3.6 } else { spec.vx_kmh };
-            r_vx.push(vx_kmh + plan.rig.vx_noise_kmh * n(&mut rng_rig));
+            r_slip.push(report.label(kappa, t));
+            r_fx.push(fx);
+            r_fz.push(fz);
+            r_vx.push(if belt.is_some() { vx_t * 3.6 } else { spec.vx_kmh });
         }
         rig_phase = if rig_phase + 1 == ratio { 0 } else { rig_phase + 1 };
         i += 1;
+    }
+    report.clock_and_filter(&rig_t, [&mut r_slip, &mut r_fx, &mut r_fz, &mut r_vx]);
+    // the channels' noise, drawn slip, Fx, Fz, Vx per rig sample as the in-loop code did
+    let r = &plan.rig;
+    for k in 0..rig_t.len() {
+        let n = |g: &mut ChaCha8Rng| -> f64 { g.sample(StandardNormal) };
+        r_slip[k] += r.slip_noise * n(&mut rng_rig);
+        r_fx[k] += r.fx_noise_n * n(&mut rng_rig);
+        r_fz[k] += r.fz_noise_n * n(&mut rng_rig);
+        r_vx[k] += r.vx_noise_kmh * n(&mut rng_rig);
     }
     if let RunLength::Duration(_) = spec.length {
         // cut back to the last sample clear of every patch centre
@@ -541,5 +557,5 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
             vx_kmh: Some(series(&rig_t, r_vx)),
         },
     };
-    Ok(SimRun { spec: spec.clone(), recording, truth })
+    Ok(SimRun { spec: spec.clone(), recording, truth, rig: report.draws })
 }

@@ -253,11 +253,41 @@ pub struct RigParams {
     pub fz_noise_n: f64,
     /// Belt-speed channel noise, km/h rms. Default 0.05, range [0, 10].
     pub vx_noise_kmh: f64,
+    /// The slip label's reference radius error `e` (`Re_ref = Re (1 + e)`), relative: its
+    /// standard deviation, drawn once per run (sim::flattrac). Default 0 (off), range [0, 0.05].
+    pub reference_radius_error_sd: f64,
+    /// The belt-speed setpoint's relative error, standard deviation of its per-run draw. Default
+    /// 0 (off), range [0, 0.05].
+    pub belt_speed_error_sd: f64,
+    /// The belt speed's relative ripple amplitude, unseen by the rig's label. Default 0 (off),
+    /// range [0, 0.05].
+    pub belt_ripple: f64,
+    /// The ripple's frequency, Hz. Default 2, range (0, 100].
+    pub belt_ripple_hz: f64,
+    /// The rig clock's offset from the DAQ's, standard deviation of its per-run draw, s.
+    /// Default 0 (off, synchronised clocks), range [0, 1].
+    pub clock_offset_sd_s: f64,
+    /// The rig's own low-pass on its channels (2nd-order Butterworth), Hz; absent: none. Range
+    /// [0.1, 0.45 rig_hz].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub filter_hz: Option<f64>,
 }
 
 impl Default for RigParams {
     fn default() -> Self {
-        RigParams { controller_tau_s: 0.15, slip_noise: 0.0005, fx_noise_n: 15.0, fz_noise_n: 10.0, vx_noise_kmh: 0.05 }
+        RigParams {
+            controller_tau_s: 0.15,
+            slip_noise: 0.0005,
+            fx_noise_n: 15.0,
+            fz_noise_n: 10.0,
+            vx_noise_kmh: 0.05,
+            reference_radius_error_sd: 0.0,
+            belt_speed_error_sd: 0.0,
+            belt_ripple: 0.0,
+            belt_ripple_hz: 2.0,
+            clock_offset_sd_s: 0.0,
+            filter_hz: None,
+        }
     }
 }
 
@@ -655,6 +685,14 @@ impl Plan {
         range("rig.fx_noise_n", r.fx_noise_n, 0.0, 1000.0, false)?;
         range("rig.fz_noise_n", r.fz_noise_n, 0.0, 1000.0, false)?;
         range("rig.vx_noise_kmh", r.vx_noise_kmh, 0.0, 10.0, false)?;
+        range("rig.reference_radius_error_sd", r.reference_radius_error_sd, 0.0, 0.05, false)?;
+        range("rig.belt_speed_error_sd", r.belt_speed_error_sd, 0.0, 0.05, false)?;
+        range("rig.belt_ripple", r.belt_ripple, 0.0, 0.05, false)?;
+        range("rig.belt_ripple_hz", r.belt_ripple_hz, 0.0, 100.0, true)?;
+        range("rig.clock_offset_sd_s", r.clock_offset_sd_s, 0.0, 1.0, false)?;
+        if let Some(f) = r.filter_hz {
+            range("rig.filter_hz", f, 0.1, 0.45 * self.rig_hz, false)?;
+        }
         let fa = &self.faults;
         if fa.dropouts > 1000 {
             return Err(bad("faults.dropouts", fa.dropouts, "an integer in [0, 1000]"));
