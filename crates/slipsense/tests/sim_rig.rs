@@ -155,3 +155,46 @@ fn bad_rig_keys_are_refused_naming_the_key() {
         assert!(err.contains(&format!("rig.{key}")), "{err}");
     }
 }
+
+/// SIMULATOR.md, "Rolling radius": TNO MF-Tyre 6.1's `Re = R_Omega - (Fz0/Cz)(D atan(B rho_d)
+/// + F rho_d)`, `rho_d = delta / (Fz0/Cz)`, `R_Omega = R0 (Q_RE0 + Q_V1 (V/V0)^2)`, with the
+/// vertical stiffness `Cz = kz (1 + Q_V2 V/V0)`, at the spec's values (B, D, F = 8.4, 0.26,
+/// 0.074; Q_V1 7e-4; Q_V2 0.047; R0 0.334 m, kz 230 kN/m, Fz0 4020 N, V0 16.7 m/s).
+fn mf_tyre_re(fz: f64, v: f64) -> f64 {
+    let (r0, kz, fz0, v0) = (0.334, 230_000.0, 4020.0, 16.7);
+    let cz = kz * (1.0 + 0.047 * v / v0);
+    let (delta, s) = (fz / cz, fz0 / cz);
+    let rho = delta / s;
+    r0 * (1.0 + 7e-4 * (v / v0).powi(2)) - s * (0.26 * (8.4 * rho).atan() + 0.074 * rho)
+}
+
+#[test]
+fn free_rolling_wheel_speed_follows_the_mf_tyre_rolling_radius() {
+    let loads = [2680.0, 4020.0, 5360.0];
+    let mut p = plan(Programme::Constant { slip: 0.0 }, "", &loads);
+    p.dataset[0].speeds_kmh = vec![30.0, 60.0];
+    p.tire.rolling_radius = slipsense::sim::RollingRadius::MfTyre;
+    p.validate().unwrap();
+    let mut re = Vec::new();
+    for run in runs(&p, 11) {
+        let rec = &run.recording;
+        // the mean wheel speed from the encoder: whole turns over the recording's time
+        let a = rec.angle_deg.as_ref().unwrap();
+        let turned: f64 = a.windows(2).map(|w| (w[1] - w[0] + 180.0).rem_euclid(360.0) - 180.0).sum();
+        let omega = turned.to_radians() / (rec.t_s[rec.t_s.len() - 1] - rec.t_s[0]);
+        let v = run.spec.vx_kmh / 3.6;
+        let want = mf_tyre_re(run.spec.fz_n, v);
+        let ratio = omega * want / v;
+        println!("{}: Omega Re / V = {ratio:.6} (Re {:.2} mm)", run.spec.name, 1e3 * want);
+        // the encoder's quantisation (0.1 deg) over ~6 s: below 1e-6
+        assert!((ratio - 1.0).abs() < 1e-4, "{}: Omega Re_MF / V = {ratio}", run.spec.name);
+        re.push(want);
+    }
+    // Over the loads, the radius moves by about 1.3 mm (R0 - delta/3: 3.9 mm), at either speed.
+    for (k, speed) in ["30", "60"].iter().enumerate() {
+        let span = re[3 * k] - re[3 * k + 2];
+        println!("{speed} km/h: Re(2680 N) - Re(5360 N) = {:.2} mm", 1e3 * span);
+        assert!(span > 1.0e-3 && span < 1.6e-3, "{span}");
+    }
+    assert!(re[3] > re[0], "the radius grows with speed");
+}

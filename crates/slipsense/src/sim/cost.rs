@@ -41,7 +41,7 @@ pub fn bytes_per_sample_written(format: Format) -> f64 {
 /// The DAQ samples of one run of `plan` (an estimate within a revolution; `inf` for a run that
 /// would never end, such as a belt speed of 1e-9 km/h).
 pub fn run_samples(plan: &Plan, spec: &RunSpec) -> f64 {
-    let re = PatchGeometry::new(&plan.tire, spec.fz_n).effective_radius_m;
+    let re = PatchGeometry::new(&plan.tire, spec.fz_n, spec.vx_kmh).effective_radius_m;
     let run_s = match (&spec.speed_programme, spec.length) {
         (None, RunLength::Duration(s)) => s,
         (p, length) => rig::nominal_run_s(p.as_ref(), spec.vx_kmh, length, re),

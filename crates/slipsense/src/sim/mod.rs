@@ -107,8 +107,8 @@ pub mod rig;
 pub mod tire;
 
 pub use plan::{
-    Coupling, DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RunLength, RunSpec, SensorParams,
-    SpeedProgramme, TireParams, BUILTIN_PLANS, MAX_RUNS, PAPER_IEPE_PLAN_TOML, PAPER_PLAN_TOML,
+    Coupling, DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RollingRadius, RunLength, RunSpec,
+    SensorParams, SpeedProgramme, TireParams, BUILTIN_PLANS, MAX_RUNS, PAPER_IEPE_PLAN_TOML, PAPER_PLAN_TOML,
     SPEED_CHANGES_PLAN_TOML,
 };
 
@@ -237,7 +237,7 @@ fn check_spec(plan: &Plan, spec: &RunSpec) -> Result<(), SimError> {
         l => return Err(bad_run(spec, "length", format!("{l:?}"), "1..=1e7 revolutions or (0, 3600] s")),
     }
     if let Some(p) = &spec.speed_programme {
-        let re = PatchGeometry::new(&plan.tire, spec.fz_n).effective_radius_m;
+        let re = PatchGeometry::new(&plan.tire, spec.fz_n, spec.vx_kmh).effective_radius_m;
         let run_s = rig::nominal_run_s(Some(p), spec.vx_kmh, spec.length, re);
         plan::check_speed(p, Some(run_s))
             .map_err(|(key, value, expected)| bad_run(spec, &format!("speed_programme.{key}"), value, &expected))?;
@@ -265,7 +265,7 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     let dt = 1.0 / fs;
     let ratio = (plan.daq_hz / plan.rig_hz).round().max(1.0) as usize;
     let fz = spec.fz_n;
-    let geom = PatchGeometry::new(tire, fz);
+    let geom = PatchGeometry::new(tire, fz, spec.vx_kmh);
     let mf = MagicFormula::new(&plan.force, fz, spec.mu)?;
     let vx = spec.vx_kmh / 3.6;
     let re = geom.effective_radius_m;

@@ -104,6 +104,39 @@ pub struct TireParams {
     pub centre_shift_m_per_kn: f64,
     /// Lateral liner displacement per unit radial deflection. Default 0.1, range [0, 1].
     pub lateral_ratio: f64,
+    /// The effective rolling radius law: `"delta/3"` (`R0 - delta/3`, the default) or
+    /// `"mf-tyre"` (TNO MF-Tyre 6.1, with the `mf_*` keys; the vertical stiffness then grows with
+    /// speed, which also shortens the patch).
+    pub rolling_radius: RollingRadius,
+    /// MF-Tyre 6.1's `Re = R_Omega - (Fz0/Cz)(D atan(B rho_d) + F rho_d)`: B. Default 8.4, range [0, 50].
+    pub mf_re_b: f64,
+    /// D. Default 0.26, range [0, 2].
+    pub mf_re_d: f64,
+    /// F. Default 0.074, range [0, 1].
+    pub mf_re_f: f64,
+    /// `R_Omega = R0 (Q_RE0 + Q_V1 (V/V0)^2)`: Q_RE0. Default 1, range [0.9, 1.1].
+    pub mf_q_re0: f64,
+    /// Q_V1. Default 7e-4, range [0, 0.01].
+    pub mf_q_v1: f64,
+    /// The vertical stiffness's growth with speed, `Cz = kz (1 + Q_V2 V/V0)`: Q_V2. Default 0.047,
+    /// range [0, 0.5].
+    pub mf_q_v2: f64,
+    /// The reference speed V0 (MF-Tyre's LONGVL), m/s. Default 16.7, range [1, 100].
+    pub mf_v0_mps: f64,
+    /// The nominal load Fz0 (MF-Tyre's FNOMIN), N. Default 4020, range [100, 1e5].
+    pub mf_fz0_n: f64,
+}
+
+/// The effective rolling radius law ([`TireParams::rolling_radius`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum RollingRadius {
+    /// `Re = R0 - delta/3`, `delta = Fz / kz`.
+    #[default]
+    #[serde(rename = "delta/3")]
+    DeltaThird,
+    /// TNO MF-Tyre 6.1 (SIMULATOR.md, "Rolling radius").
+    #[serde(rename = "mf-tyre")]
+    MfTyre,
 }
 
 impl Default for TireParams {
@@ -123,6 +156,15 @@ impl Default for TireParams {
             sharpening_gain: 0.25,
             centre_shift_m_per_kn: 0.0015,
             lateral_ratio: 0.1,
+            rolling_radius: RollingRadius::DeltaThird,
+            mf_re_b: 8.4,
+            mf_re_d: 0.26,
+            mf_re_f: 0.074,
+            mf_q_re0: 1.0,
+            mf_q_v1: 7e-4,
+            mf_q_v2: 0.047,
+            mf_v0_mps: 16.7,
+            mf_fz0_n: 4020.0,
         }
     }
 }
@@ -624,6 +666,14 @@ impl Plan {
             ));
         }
         range("tire.vertical_stiffness_n_per_m", t.vertical_stiffness_n_per_m, 5e4, 2e6, false)?;
+        range("tire.mf_re_b", t.mf_re_b, 0.0, 50.0, false)?;
+        range("tire.mf_re_d", t.mf_re_d, 0.0, 2.0, false)?;
+        range("tire.mf_re_f", t.mf_re_f, 0.0, 1.0, false)?;
+        range("tire.mf_q_re0", t.mf_q_re0, 0.9, 1.1, false)?;
+        range("tire.mf_q_v1", t.mf_q_v1, 0.0, 0.01, false)?;
+        range("tire.mf_q_v2", t.mf_q_v2, 0.0, 0.5, false)?;
+        range("tire.mf_v0_mps", t.mf_v0_mps, 1.0, 100.0, false)?;
+        range("tire.mf_fz0_n", t.mf_fz0_n, 100.0, 1e5, false)?;
         range("tire.patch_q1", t.patch_q1, 0.1, 2.0, false)?;
         range("tire.patch_q2", t.patch_q2, 0.0, 3.0, false)?;
         range("tire.liner_deflection_ratio", t.liner_deflection_ratio, 0.1, 1.5, false)?;
@@ -712,7 +762,7 @@ impl Plan {
         for a in &runs {
             if let Some(p) = &a.speed_programme {
                 let i = self.dataset.iter().position(|d| d.id == a.dataset).unwrap_or(0);
-                let re = PatchGeometry::new(&self.tire, a.fz_n).effective_radius_m;
+                let re = PatchGeometry::new(&self.tire, a.fz_n, a.vx_kmh).effective_radius_m;
                 let run_s = rig::nominal_run_s(Some(p), a.vx_kmh, a.length, re);
                 check_speed(p, Some(run_s)).map_err(|(key, value, expected)| {
                     bad(format!("dataset[{i}].speed_programme.{key}"), value, expected)
@@ -855,7 +905,7 @@ impl Plan {
                     let (tag, vx) = match &d.speed_programme {
                         None => (format!("{}kmh", fmt_name_num(vx)), vx),
                         Some(p) => {
-                            let re = PatchGeometry::new(&self.tire, fz).effective_radius_m;
+                            let re = PatchGeometry::new(&self.tire, fz, vx).effective_radius_m;
                             let run_s = rig::nominal_run_s(Some(p), vx, length, re);
                             (speed_tag(p), rig::SpeedProfile::new(p, run_s).mean_kmh(run_s))
                         }
@@ -1231,7 +1281,7 @@ mod tests {
             .unwrap();
         let r = &p.runs()[0];
         assert!((r.vx_kmh - 45.0).abs() < 1e-9, "{}", r.vx_kmh);
-        let re = PatchGeometry::new(&p.tire, 4020.0).effective_radius_m;
+        let re = PatchGeometry::new(&p.tire, 4020.0, 60.0).effective_radius_m;
         let run_s = rig::nominal_run_s(r.speed_programme.as_ref(), r.vx_kmh, r.length, re);
         let want = 21.0 * std::f64::consts::TAU * re / (45.0 / 3.6);
         assert!((run_s / want - 1.0).abs() < 1e-9, "{run_s} vs {want}");

@@ -9,6 +9,14 @@
 //! h     = r_l - liner_deflection_ratio * delta          liner depth below the axle at the centre
 //! a     = atan(a_len / h)              patch half-angle seen from the axle at the liner
 //! ```
+//! With `rolling_radius = "mf-tyre"` (TNO MF-Tyre 6.1, SIMULATOR.md "Rolling radius") instead:
+//! ```text
+//! Cz    = kz (1 + Q_V2 V/V0)           vertical stiffness, growing with speed
+//! delta = Fz / Cz
+//! Re    = R0 (Q_RE0 + Q_V1 (V/V0)^2) - (Fz0/Cz) (D atan(B rho_d) + F rho_d),  rho_d = delta Cz / Fz0
+//! ```
+//! at the run's nominal belt speed `V` (free rolling: `Omega R0 ~ V`): Re moves by about 1.2 mm
+//! over 2680-5360 N where `R0 - delta/3` moves 3.9 mm.
 //! The liner is not a rigid circle cut by the ground: the cut would give 15-23 deg, not the
 //! 9-14 deg that these lengths imply. Outside the patch the carcass takes up the deflection over a
 //! bending zone.
@@ -51,7 +59,7 @@
 //! Away from the patch `az = Omega^2 r_l + g cos(theta)`. The lateral axis sees the liner's
 //! lateral displacement `y = c_y (r_l - r)`: `ay = -c_y (r'' Omega^2 + r' Omega_dot)`.
 
-use super::plan::TireParams;
+use super::plan::{RollingRadius, TireParams};
 use crate::G;
 
 /// The contact patch at one load.
@@ -59,7 +67,7 @@ use crate::G;
 pub struct PatchGeometry {
     /// Vertical deflection `Fz/kz`, m.
     pub delta_m: f64,
-    /// Effective rolling radius `R0 - delta/3`, m.
+    /// Effective rolling radius, m: `R0 - delta/3`, or MF-Tyre 6.1's ([`TireParams::rolling_radius`]).
     pub effective_radius_m: f64,
     /// Half contact length (MF 6.x), m.
     pub half_length_m: f64,
@@ -70,15 +78,30 @@ pub struct PatchGeometry {
 }
 
 impl PatchGeometry {
-    /// The geometry at load `fz_n` (N).
-    pub fn new(t: &TireParams, fz_n: f64) -> PatchGeometry {
+    /// The geometry at load `fz_n` (N) and belt speed `vx_kmh` (which only the MF-Tyre law reads).
+    pub fn new(t: &TireParams, fz_n: f64, vx_kmh: f64) -> PatchGeometry {
         let r0 = t.unloaded_radius_m;
-        let delta = fz_n / t.vertical_stiffness_n_per_m;
+        let (delta, re) = match t.rolling_radius {
+            RollingRadius::DeltaThird => {
+                let delta = fz_n / t.vertical_stiffness_n_per_m;
+                (delta, r0 - delta / 3.0)
+            }
+            RollingRadius::MfTyre => {
+                // free rolling, so Omega R0 / V0 is about V / V0; an unknown speed (a speed
+                // programme's run before its mean is known) is taken as V0
+                let v = if vx_kmh.is_finite() { vx_kmh.abs() / 3.6 / t.mf_v0_mps } else { 1.0 };
+                let cz = t.vertical_stiffness_n_per_m * (1.0 + t.mf_q_v2 * v);
+                let (delta, scale) = (fz_n / cz, t.mf_fz0_n / cz);
+                let rho = delta / scale;
+                let r_omega = r0 * (t.mf_q_re0 + t.mf_q_v1 * v * v);
+                (delta, r_omega - scale * (t.mf_re_d * (t.mf_re_b * rho).atan() + t.mf_re_f * rho))
+            }
+        };
         let a_len = r0 * (t.patch_q1 * (delta / r0).sqrt() + t.patch_q2 * delta / r0);
         let h = t.liner_radius_m - t.liner_deflection_ratio * delta;
         PatchGeometry {
             delta_m: delta,
-            effective_radius_m: r0 - delta / 3.0,
+            effective_radius_m: re,
             half_length_m: a_len,
             line_depth_m: h,
             half_angle_rad: (a_len / h).atan(),
@@ -259,7 +282,7 @@ mod tests {
         let want =
             [(2680.0, 0.096, 0.106, 8.5, 9.5), (4020.0, 0.122, 0.135, 11.0, 13.0), (5360.0, 0.145, 0.161, 13.0, 15.0)];
         for (fz, lo, hi, alo, ahi) in want {
-            let g = PatchGeometry::new(&t, fz);
+            let g = PatchGeometry::new(&t, fz, 60.0);
             let len = 2.0 * g.half_length_m;
             assert!((lo..=hi).contains(&len), "{fz}: {len}");
             let deg = g.half_angle_rad.to_degrees();
@@ -272,7 +295,7 @@ mod tests {
     #[test]
     fn liner_shape_is_smooth_and_consistent() {
         let t = TireParams::default();
-        let g = PatchGeometry::new(&t, 4020.0);
+        let g = PatchGeometry::new(&t, 4020.0, 60.0);
         for fx in [-4000.0, 0.0, 3000.0] {
             let l = Liner::new(&t, &g, fx, 4020.0);
             let h = 1e-5;
@@ -295,7 +318,7 @@ mod tests {
     #[test]
     fn away_from_patch_is_centripetal_plus_gravity() {
         let t = TireParams::default();
-        let g = PatchGeometry::new(&t, 4020.0);
+        let g = PatchGeometry::new(&t, 4020.0, 60.0);
         let l = Liner::new(&t, &g, 0.0, 4020.0);
         let f = specific_force(&l, 2.0, 2.0, 50.0, 0.0, 0.1);
         let az = f.kinematic[2] + f.gravity[2];
