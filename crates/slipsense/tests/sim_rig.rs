@@ -156,8 +156,9 @@ fn bad_rig_keys_are_refused_naming_the_key() {
     }
 }
 
-/// SIMULATOR.md, "Rolling radius": TNO MF-Tyre 6.1's `Re = R_Omega - (Fz0/Cz)(D atan(B rho_d)
-/// + F rho_d)`, `rho_d = delta / (Fz0/Cz)`, `R_Omega = R0 (Q_RE0 + Q_V1 (V/V0)^2)`, with the
+/// SIMULATOR.md, "Rolling radius": TNO MF-Tyre 6.1's
+/// `Re = R_Omega - (Fz0/Cz)(D atan(B rho_d) + F rho_d)`, `rho_d = delta / (Fz0/Cz)`,
+/// `R_Omega = R0 (Q_RE0 + Q_V1 (V/V0)^2)`, with the
 /// vertical stiffness `Cz = kz (1 + Q_V2 V/V0)`, at the spec's values (B, D, F = 8.4, 0.26,
 /// 0.074; Q_V1 7e-4; Q_V2 0.047; R0 0.334 m, kz 230 kN/m, Fz0 4020 N, V0 16.7 m/s).
 fn mf_tyre_re(fz: f64, v: f64) -> f64 {
