@@ -199,3 +199,42 @@ fn free_rolling_wheel_speed_follows_the_mf_tyre_rolling_radius() {
     }
     assert!(re[3] > re[0], "the radius grows with speed");
 }
+
+/// SIMULATOR.md, "Scatter where it belongs": with `scatter_mode = "patch"` the revolution's
+/// gain acts on the deformation only, so away from the patch (the liner a rigid circle there)
+/// az is the unscattered run's, while a whole-signal gain moves the away level with it; in the
+/// patch both scatter. Noise and ringing off, the same seed with and without scatter.
+#[test]
+fn patch_scatter_leaves_the_away_level_alone() {
+    let quiet = "[sensor]\nnoise_g = 0.0\nringing_g = 0.0\n";
+    let one = |extra: &str| -> SimRun {
+        let toml = format!("{quiet}{extra}\n[[dataset]]\nid = 1\nspeeds_kmh = [60.0]\nloads_n = [4020.0]\nrevolutions_per_run = 20\nprogramme = {{ kind = \"constant\", slip = 0.02 }}\n");
+        let p = Plan::from_toml(&toml).unwrap();
+        simulate_run(&p, &p.runs()[0], 0, 9).unwrap()
+    };
+    let base = one("scatter = 0.0");
+    for (mode, away_moves) in [("patch", false), ("whole", true)] {
+        let run = one(&format!("scatter = 0.05\nscatter_mode = \"{mode}\""));
+        let (mut away, mut patch) = (0.0f64, 0.0f64);
+        for tr in &run.truth {
+            let c = run.recording.t_s.partition_point(|t| *t < tr.t_s);
+            // samples per revolution, about: 60 km/h at 2 % slip on a 0.327 m radius is 52 rad/s
+            let period = (std::f64::consts::TAU / 52.0 * 1e4) as usize;
+            // half a revolution from the centre: the top of the wheel, where the gain is blended
+            // between revolutions; a quarter: away from the patch, inside this revolution's gain
+            for (k, sink) in [(period / 4, &mut away), (0, &mut patch)] {
+                for i in [c.saturating_sub(k), c + k] {
+                    let d = (run.recording.az_g[i] - base.recording.az_g[i]).abs();
+                    *sink = sink.max(d);
+                }
+            }
+        }
+        println!("scatter 5 % {mode}: |az - unscattered az| up to {away:.3e} g a quarter turn from the patch, {patch:.3} g at its centre");
+        if away_moves {
+            assert!(away > 1.0, "{mode}: {away}");
+        } else {
+            assert!(away < 1e-9, "{mode}: {away}");
+        }
+        assert!(patch > 0.5, "{mode}: the patch scatters ({patch} g)");
+    }
+}

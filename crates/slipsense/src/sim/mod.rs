@@ -108,8 +108,8 @@ pub mod tire;
 
 pub use plan::{
     Coupling, DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RollingRadius, RunLength, RunSpec,
-    SensorParams, SpeedProgramme, TireParams, BUILTIN_PLANS, MAX_RUNS, PAPER_IEPE_PLAN_TOML, PAPER_PLAN_TOML,
-    SPEED_CHANGES_PLAN_TOML,
+    ScatterMode, SensorParams, SpeedProgramme, TireParams, BUILTIN_PLANS, MAX_RUNS, PAPER_IEPE_PLAN_TOML,
+    PAPER_PLAN_TOML, SPEED_CHANGES_PLAN_TOML,
 };
 
 use rand::{Rng, SeedableRng};
@@ -456,7 +456,15 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
         } else {
             gain(j, &mut rng_gain)
         };
-        let v: [f64; 3] = std::array::from_fn(|c| (g * sf.kinematic[c] + sf.gravity[c]) / G);
+        let v: [f64; 3] = match sensor.scatter_mode {
+            ScatterMode::Whole => std::array::from_fn(|c| (g * sf.kinematic[c] + sf.gravity[c]) / G),
+            ScatterMode::Patch => {
+                // the rigid liner circle's kinematic part (tire::specific_force at r = r_l)
+                let rl = tire.liner_radius_m;
+                let rigid = [rl * omega_dot, 0.0, rl * omega * omega];
+                std::array::from_fn(|c| (rigid[c] + g * (sf.kinematic[c] - rigid[c]) + sf.gravity[c]) / G)
+            }
+        };
         let mut m: [f64; 3] = std::array::from_fn(|r| rot[r][0] * v[0] + rot[r][1] * v[1] + rot[r][2] * v[2]);
         for b in bursts.iter_mut() {
             if let Some(bu) = *b {

@@ -127,6 +127,18 @@ pub struct TireParams {
     pub mf_fz0_n: f64,
 }
 
+/// Where the revolution-to-revolution scatter acts ([`SensorParams::scatter_mode`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum ScatterMode {
+    /// A gain on the whole kinematic signal.
+    #[default]
+    #[serde(rename = "whole")]
+    Whole,
+    /// A gain on the deformation only (the kinematic signal less the rigid circle's).
+    #[serde(rename = "patch")]
+    Patch,
+}
+
 /// The effective rolling radius law ([`TireParams::rolling_radius`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum RollingRadius {
@@ -222,6 +234,12 @@ pub struct SensorParams {
     pub ringing_decay_s: f64,
     /// Revolution-to-revolution amplitude scatter, relative rms. Default 0.01, range [0, 0.2].
     pub scatter: f64,
+    /// Where the scatter acts: `"whole"` (a gain on the whole kinematic signal, the default) or
+    /// `"patch"` (on the deformation only: `a = a_rigid + g_j (a_kin - a_rigid)`, with `a_rigid`
+    /// the rigid liner circle's `Omega^2 r_l` and `r_l dOmega/dt`; SIMULATOR.md, "Scatter where
+    /// it belongs"). A whole-signal gain reads as a random slip of about 0.5 % per revolution
+    /// that no label has.
+    pub scatter_mode: ScatterMode,
     /// Sensor rotation about its x, y, z axes, deg. Default [0.8, 1.2, 0.6], each in [-10, 10];
     /// exactly three values.
     #[serde(deserialize_with = "three_angles")]
@@ -270,6 +288,7 @@ impl Default for SensorParams {
             ringing_max_hz: 3000.0,
             ringing_decay_s: 0.0005,
             scatter: 0.01,
+            scatter_mode: ScatterMode::Whole,
             misalignment_deg: [0.8, 1.2, 0.6],
             encoder_counts: 3600,
             cross_axis: 0.0,
