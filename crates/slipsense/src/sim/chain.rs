@@ -98,14 +98,7 @@ impl Chain {
             }
             c
         });
-        let lowpass = match s.bandwidth_hz {
-            Some(b) => Some(butter_lowpass_sos(2, b, fs).map_err(|e| SimError::BadValue {
-                key: "sensor.bandwidth_hz".into(),
-                value: b.to_string(),
-                expected: e.to_string(),
-            })?),
-            None => None,
-        };
+        let lowpass = s.bandwidth_hz.map(|b| lowpass_2nd("sensor.bandwidth_hz", b, fs)).transpose()?;
         let highpass = (s.coupling == Coupling::Ac).then(|| {
             let tau = 1.0 / (TAU * s.highpass_hz);
             let dt = 1.0 / fs;
@@ -158,6 +151,16 @@ impl Chain {
             }
         }
     }
+}
+
+/// A 2nd-order Butterworth low-pass at `hz` for the sample rate `fs`, a design failure named as
+/// the plan key `key` that set `hz`.
+pub(super) fn lowpass_2nd(key: &str, hz: f64, fs: f64) -> Result<Vec<[f64; 6]>, SimError> {
+    butter_lowpass_sos(2, hz, fs).map_err(|e| SimError::BadValue {
+        key: key.into(),
+        value: hz.to_string(),
+        expected: e.to_string(),
+    })
 }
 
 /// `x` through the sections in place, from the steady state of its first value.

@@ -26,10 +26,9 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use super::chain::lowpass_settled;
+use super::chain::{lowpass_2nd, lowpass_settled};
 use super::plan::RigParams;
 use super::SimError;
-use crate::dsp::butter_lowpass_sos;
 
 use std::f64::consts::TAU;
 
@@ -75,14 +74,7 @@ impl RigReport {
         if rig.clock_offset_sd_s > 0.0 {
             draws.clock_offset_s = rig.clock_offset_sd_s * normal(rng);
         }
-        let sos = match rig.filter_hz {
-            Some(f) => Some(butter_lowpass_sos(2, f, rig_hz).map_err(|e| SimError::BadValue {
-                key: "rig.filter_hz".into(),
-                value: f.to_string(),
-                expected: e.to_string(),
-            })?),
-            None => None,
-        };
+        let sos = rig.filter_hz.map(|f| lowpass_2nd("rig.filter_hz", f, rig_hz)).transpose()?;
         let label_errors = draws.reference_radius_error != 0.0 || draws.belt_speed_error != 0.0 || ripple.is_some();
         Ok(RigReport { draws, ripple, label_errors, sos })
     }
