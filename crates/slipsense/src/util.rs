@@ -60,13 +60,27 @@ pub fn remove_temporaries() -> TemporariesRemoved {
     let mut removed = 0;
     for p in reg.drain(..) {
         let ok = match fs::symlink_metadata(&p) {
-            Ok(m) if m.is_dir() => fs::remove_dir_all(&p).is_ok(),
+            Ok(m) if m.is_dir() => remove_dir_racing_a_writer(&p),
             Ok(_) => fs::remove_file(&p).is_ok(),
             Err(_) => false,
         };
         removed += usize::from(ok);
     }
     TemporariesRemoved { removed, _held: reg }
+}
+
+/// Remove a temporary folder that another thread may still be writing into: a file it creates
+/// after `remove_dir_all` has listed the folder makes the last `rmdir` fail (not empty), so try
+/// again until the folder is gone. Each attempt removes what was created since, and the writer
+/// creates a file at a time, so the folder is gone after a few (CI once saw it left behind).
+fn remove_dir_racing_a_writer(p: &Path) -> bool {
+    for _ in 0..200 {
+        if fs::remove_dir_all(p).is_ok() || fs::symlink_metadata(p).is_err() {
+            return true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    false
 }
 
 /// Where a write to `path` goes: `path` itself, or the end of its chain of symlinks (at most 40
