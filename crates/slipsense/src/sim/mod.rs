@@ -34,6 +34,9 @@
 //!   `Rz Ry Rx` (misalignment) mixing the axes; a quantised encoder (`encoder_counts` per
 //!   revolution) with a zero drawn from the seed; optional dropouts (samples removed, the time
 //!   channel jumps, the rig's samples in the gap removed with them) and clipping.
+//! - **Torsion** ([`torsion`], optional: `torsion_hz`): the belt carrying the sensor follows the
+//!   rim through a damped torsional mode driven by `-R Fx`; the sensor sees the belt's angle,
+//!   speed and acceleration, the encoder and the rig's label the rim's, and Fx the belt's slip.
 //! - **Sensor chain** ([`chain`]): after the rotation and the ringing, cross-axis sensitivity
 //!   (`cross_axis`), the sensor's bandwidth (`bandwidth_hz`, a second-order Butterworth), the
 //!   noise, its full scale (`range_g`), the conditioner's coupling (`coupling = "dc"`, or `"ac"`:
@@ -105,6 +108,7 @@ pub mod magic_formula;
 pub mod plan;
 pub mod rig;
 pub mod tire;
+pub mod torsion;
 
 pub use plan::{
     Coupling, DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RollingRadius, RunLength, RunSpec,
@@ -124,6 +128,7 @@ use flattrac::RigReport;
 use magic_formula::MagicFormula;
 use rig::{Controller, SpeedProfile};
 use tire::{Liner, PatchGeometry};
+use torsion::Torsion;
 
 use std::f64::consts::{PI, TAU};
 
@@ -313,7 +318,13 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
     let omega_of = |v: f64, k: f64| v * (1.0 + k) / re;
     let fx0 = mf.fx(kappa0);
     let shift0 = Liner::new(tire, &geom, fx0, fz).shift_rad;
-    let mut theta = shift0 - margin_start; // sensor polar angle from the downward vertical
+    // the belt's twist on the rim (torsion.rs), settled at the first force; none: a rigid wheel
+    let mut twist =
+        tire.torsion_hz.map(|hz| Torsion::new(tire, hz, tire.unloaded_radius_m - geom.delta_m, kappa0, fx0));
+    let psi0 = twist.map_or(0.0, |tw| tw.psi);
+    // the rim's (the encoder's) polar angle from the downward vertical; the sensor is at
+    // theta + psi, starting `margin_start` before the first patch centre
+    let mut theta = shift0 - margin_start - psi0;
     let mut omega = omega_of(belt_at(0.0).0, kappa0);
     // the rest of the sensor chain (cross-axis to the DAQ's clamp), run over the whole record
     let chain = Chain::new(plan, omega, &mut stream(6))?;
@@ -381,14 +392,32 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
         } else {
             vx * ctrl.kappa_dot / re
         };
+        // the slip that sets Fx: the rim's, or with torsion the belt's through the relaxation
+        let slip_fx = match twist.as_mut() {
+            Some(tw) => {
+                if i > 0 {
+                    tw.advance(dt, kappa, vx_t, re);
+                }
+                tw.slip_fx
+            }
+            None => kappa,
+        };
         // the force and the liner's shape, recomputed when the slip has moved by more than 1e-9
         // (an Fx change below 1e-4 N): a settled step costs no Magic Formula or shape per sample
-        if (kappa - cached.0).abs() > 1e-9 || i == 0 {
-            let fx = mf.fx(kappa);
-            cached = (kappa, fx, Liner::new(tire, &geom, fx, fz));
+        if (slip_fx - cached.0).abs() > 1e-9 || i == 0 {
+            let fx = mf.fx(slip_fx);
+            cached = (slip_fx, fx, Liner::new(tire, &geom, fx, fz));
         }
         let (fx, liner) = (cached.1, cached.2);
-        let u = theta - liner.shift_rad; // unwrapped angle from the first patch centre
+        // the sensor's angle, speed and angular acceleration: the rim's plus the belt's twist
+        let (theta_s, omega_s, omega_dot_s) = match twist.as_mut() {
+            Some(tw) => {
+                tw.accelerate(fx, omega_dot);
+                (theta + tw.psi, omega + tw.psi_dot, omega_dot + tw.psi_ddot)
+            }
+            None => (theta, omega, omega_dot),
+        };
+        let u = theta_s - liner.shift_rad; // unwrapped angle from the first patch centre
         if u >= u_end {
             break;
         }
@@ -443,7 +472,7 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
         prev = Some((t, u, theta, kappa, fx));
 
         // accelerations
-        let sf = tire::specific_force(&liner, phi, theta, omega, omega_dot, tire.lateral_ratio);
+        let sf = tire::specific_force(&liner, phi, theta_s, omega_s, omega_dot_s, tire.lateral_ratio);
         let j = (k + 1.0).max(0.0) as usize; // revolution k -> gain index k + 1
         let g = if phi > 0.5 * PI {
             let s = 0.5 * smooth((phi - 0.5 * PI) / PI);
@@ -461,7 +490,7 @@ pub fn simulate_run(plan: &Plan, spec: &RunSpec, index: usize, seed: u64) -> Res
             ScatterMode::Patch => {
                 // the rigid liner circle's kinematic part (tire::specific_force at r = r_l)
                 let rl = tire.liner_radius_m;
-                let rigid = [rl * omega_dot, 0.0, rl * omega * omega];
+                let rigid = [rl * omega_dot_s, 0.0, rl * omega_s * omega_s];
                 std::array::from_fn(|c| (rigid[c] + g * (sf.kinematic[c] - rigid[c]) + sf.gravity[c]) / G)
             }
         };

@@ -125,6 +125,19 @@ pub struct TireParams {
     pub mf_v0_mps: f64,
     /// The nominal load Fz0 (MF-Tyre's FNOMIN), N. Default 4020, range [100, 1e5].
     pub mf_fz0_n: f64,
+    /// The belt-rim torsional mode's natural frequency, Hz (MF-Swift-style: the belt carrying the
+    /// sensor follows the rim through the sidewall's torsional stiffness). Default absent (a rigid
+    /// wheel), range [10, 500].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub torsion_hz: Option<f64>,
+    /// The torsional mode's damping ratio. Default 0.05, range [0.005, 2]; SIMULATOR.md gives
+    /// 0.02-0.1.
+    pub torsion_damping: f64,
+    /// The belt's (tread ring's) rotational inertia, kg m². Default 0.3, range [0.01, 5].
+    pub belt_inertia_kgm2: f64,
+    /// The longitudinal relaxation length through which the belt's slip reaches Fx, m (used with
+    /// `torsion_hz`). Default 0 (none), range [0, 2]; SIMULATOR.md gives about 0.2.
+    pub relaxation_length_m: f64,
 }
 
 /// Where the revolution-to-revolution scatter acts ([`SensorParams::scatter_mode`]).
@@ -177,6 +190,10 @@ impl Default for TireParams {
             mf_q_v2: 0.047,
             mf_v0_mps: 16.7,
             mf_fz0_n: 4020.0,
+            torsion_hz: None,
+            torsion_damping: 0.05,
+            belt_inertia_kgm2: 0.3,
+            relaxation_length_m: 0.0,
         }
     }
 }
@@ -693,6 +710,12 @@ impl Plan {
         range("tire.mf_q_v2", t.mf_q_v2, 0.0, 0.5, false)?;
         range("tire.mf_v0_mps", t.mf_v0_mps, 1.0, 100.0, false)?;
         range("tire.mf_fz0_n", t.mf_fz0_n, 100.0, 1e5, false)?;
+        if let Some(f) = t.torsion_hz {
+            range("tire.torsion_hz", f, 10.0, 500.0, false)?;
+        }
+        range("tire.torsion_damping", t.torsion_damping, 0.005, 2.0, false)?;
+        range("tire.belt_inertia_kgm2", t.belt_inertia_kgm2, 0.01, 5.0, false)?;
+        range("tire.relaxation_length_m", t.relaxation_length_m, 0.0, 2.0, false)?;
         range("tire.patch_q1", t.patch_q1, 0.1, 2.0, false)?;
         range("tire.patch_q2", t.patch_q2, 0.0, 3.0, false)?;
         range("tire.liner_deflection_ratio", t.liner_deflection_ratio, 0.1, 1.5, false)?;
