@@ -377,11 +377,17 @@ pub struct ReproduceArgs {
     /// beside Table II. Off by default: reproduce is the paper.
     #[arg(long)]
     beyond: bool,
+    /// The campaign: a built-in plan (paper: calibrated, IEPE; paper-mems: the same on a DC
+    /// chain; paper-ideal: the plan before the calibration; paper-iepe) or a plan TOML file with
+    /// Data Sets 1-3.
+    #[arg(long, default_value = "paper")]
+    plan: String,
 }
 
 pub fn reproduce(a: ReproduceArgs) -> Result<String> {
     eline!("seed {}", a.seed);
-    let done = pipeline::reproduce(&a.out, a.seed, a.beyond, &Bars::new())?;
+    let plan = pipeline::load_plan_text(&a.plan)?;
+    let done = pipeline::reproduce(&a.out, &plan, a.seed, a.beyond, &Bars::new())?;
     Ok(format!(
         "{}; {} fits in {:.1} s, seed {}, report {}",
         done.summary,

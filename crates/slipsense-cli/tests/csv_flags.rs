@@ -23,7 +23,7 @@ fn preprocess(input: &Path, out: &Path, extra: &[&str]) -> Output {
 
 #[test]
 fn csv_flags_read_a_european_export_like_the_plain_file() {
-    let plan = Plan::paper();
+    let plan = Plan::paper_ideal();
     let specs = plan.runs();
     let i = specs.iter().position(|s| s.name == "ds2_60kmh_4020n").unwrap();
     let mut rec = sim::simulate_run(&plan, &specs[i], i, 20_221_024).unwrap().recording.without_samples(|t| t > 0.6);

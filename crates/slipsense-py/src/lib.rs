@@ -885,16 +885,19 @@ fn evaluate(
 
 /// The paper end to end (as `slipsense reproduce`); the summary line and the report's path.
 #[pyfunction]
-#[pyo3(signature = (out, seed, beyond=false, progress=None))]
+#[pyo3(signature = (out, seed, beyond=false, plan="paper".to_string(), progress=None))]
 fn reproduce(
     py: Python<'_>,
     out: PathBuf,
     seed: u64,
     beyond: bool,
+    plan: String,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<(String, PathBuf)> {
-    let done =
-        run(py, progress, |hook| pipeline::reproduce(&out, seed, beyond, &HookReporter(hook)).map_err(pipe_err))?;
+    let plan = pipeline::load_plan_text(&plan).map_err(pipe_err)?;
+    let done = run(py, progress, |hook| {
+        pipeline::reproduce(&out, &plan, seed, beyond, &HookReporter(hook)).map_err(pipe_err)
+    })?;
     Ok((done.summary.to_string(), done.report))
 }
 

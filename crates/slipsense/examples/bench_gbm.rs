@@ -54,7 +54,7 @@ fn dataset4() -> Result<(Matrix, Vec<f64>), Box<dyn Error>> {
     use slipsense::learn::model::{input_matrix, slip_targets, RegressorKind};
     use slipsense::samples::InputSet;
     let seed = 20_221_024;
-    let plan = slipsense::sim::Plan::paper();
+    let plan = slipsense::sim::Plan::paper_ideal();
     let cfg = slipsense::revolution::PreprocessConfig::default();
     let items = plan
         .runs()

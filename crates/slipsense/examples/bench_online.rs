@@ -105,7 +105,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
-    let plan = Plan::paper();
+    let plan = Plan::paper_ideal();
     let specs = plan.runs();
     let i = specs.iter().position(|s| s.name == name).ok_or("no such run in the paper plan")?;
     let run = sim::simulate_run(&plan, &specs[i], i, SEED)?;

@@ -191,12 +191,18 @@ fn into_folder<T>(out: &Path, write: impl FnOnce(&Path) -> Result<T, PipelineErr
 /// A built-in plan by name (`paper`, the Table I campaign, or `paper-iepe`, the same on an
 /// AC-coupled chain: [`sim::BUILTIN_PLANS`]) or a plan TOML file.
 pub fn load_plan(plan: &str) -> Result<Plan, PipelineError> {
-    if let Some(p) = Plan::builtin(plan) {
-        return Ok(p);
+    load_plan_text(plan).map(|(p, _)| p)
+}
+
+/// [`load_plan`], with the plan's TOML text: the file's, or a built-in plan's documented file.
+pub fn load_plan_text(plan: &str) -> Result<(Plan, String), PipelineError> {
+    if let (Some(p), Some(text)) = (Plan::builtin(plan), Plan::builtin_toml(plan)) {
+        return Ok((p, text.to_string()));
     }
     let text =
         std::fs::read_to_string(plan).map_err(|source| PipelineError::PlanRead { plan: plan.to_string(), source })?;
-    Plan::from_toml(&text).map_err(|source| PipelineError::Plan { plan: plan.to_string(), source })
+    let p = Plan::from_toml(&text).map_err(|source| PipelineError::Plan { plan: plan.to_string(), source })?;
+    Ok((p, text))
 }
 
 /// What [`simulate`] wrote.
@@ -854,22 +860,28 @@ pub fn simulate_and_preprocess(
 /// simulated and pre-processed in memory with the default config (stage `simulate`), Table II
 /// (64 fits) and 10-fold CV (160 fits) in one stage, longest fits first, the analysis figures
 /// and the report.
-pub fn reproduce(out: &Path, seed: u64, beyond: bool, progress: &dyn Reporter) -> Result<Reproduced, PipelineError> {
+pub fn reproduce(
+    out: &Path,
+    plan: &(Plan, String),
+    seed: u64,
+    beyond: bool,
+    progress: &dyn Reporter,
+) -> Result<Reproduced, PipelineError> {
     let t0 = Instant::now();
-    let (summary, fits) = into_folder(out, |dir| reproduce_into(dir, seed, beyond, t0, progress))?;
+    let (summary, fits) = into_folder(out, |dir| reproduce_into(dir, plan, seed, beyond, t0, progress))?;
     Ok(Reproduced { summary, seconds: t0.elapsed().as_secs_f64(), fits, report: out.join("index.html") })
 }
 
 fn reproduce_into(
     out: &Path,
+    (plan, plan_toml): &(Plan, String),
     seed: u64,
     beyond: bool,
     t0: Instant,
     progress: &dyn Reporter,
 ) -> Result<(Summary, usize), PipelineError> {
-    let plan = Plan::paper();
     let cfg = PreprocessConfig::default();
-    let (set, features, summary) = simulate_and_preprocess(&plan, seed, &cfg, progress)?;
+    let (set, features, summary) = simulate_and_preprocess(plan, seed, &cfg, progress)?;
     let t_pre = t0.elapsed().as_secs_f64();
     // Table II's and the CV's fits in one pool, longest first: no thread idles at the end of
     // Table II while its longest fit finishes.
@@ -910,12 +922,12 @@ fn reproduce_into(
         table2: &table2,
         cv10: &cv10,
         seed,
-        plan: crate::sim::PAPER_PLAN_TOML,
+        plan: plan_toml,
         overrides: &[],
         stages: &timings,
         beyond: &beyond_results,
     };
-    let analysis = reproduce_figures(out, &plan, seed, &set, &features, &cfg)?;
+    let analysis = reproduce_figures(out, plan, seed, &set, &features, &cfg)?;
     report::evaluation::write_reproduce(out, &inputs, &analysis)?;
     let fits = table2.len() + cv10.len() + beyond_results.iter().map(|(_, r)| r.len()).sum::<usize>();
     Ok((summary, fits))

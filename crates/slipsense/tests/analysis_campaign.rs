@@ -23,7 +23,7 @@ struct Campaign {
 fn campaign() -> &'static Campaign {
     static C: OnceLock<Campaign> = OnceLock::new();
     C.get_or_init(|| {
-        let plan = Plan::paper();
+        let plan = Plan::paper_ideal();
         let cfg = PreprocessConfig::default();
         let (set, features, _) =
             slipsense::pipeline::simulate_and_preprocess(&plan, SEED, &cfg, &slipsense::pipeline::Silent).unwrap();

@@ -33,7 +33,7 @@ fn data(name: &str) -> PathBuf {
 
 /// The plain CSV slipsense writes, its recording and the run's metadata.
 fn plain() -> (String, Recording, slipsense::revolution::RunMeta) {
-    let plan = Plan::paper();
+    let plan = Plan::paper_ideal();
     let specs = plan.runs();
     let i = specs.iter().position(|s| s.name == "ds2_60kmh_4020n").unwrap();
     let run = sim::simulate_run(&plan, &specs[i], i, SEED).unwrap();

@@ -30,7 +30,7 @@ fn fixture_path() -> std::path::PathBuf {
 
 /// The simulated, pre-processed paper campaign.
 fn paper_samples() -> SampleSet {
-    let plan = Plan::paper();
+    let plan = Plan::paper_ideal();
     let cfg = PreprocessConfig::default();
     slipsense::pipeline::simulate_and_preprocess(&plan, SEED, &cfg, &slipsense::pipeline::Silent).unwrap().0
 }

@@ -29,7 +29,7 @@ fn at(ex: &Extraction, k: usize, deg: f64) -> f64 {
 
 #[test]
 fn a_dropout_loses_only_the_revolutions_whose_span_touches_it() {
-    let plan = Plan::paper();
+    let plan = Plan::paper_ideal();
     let specs = plan.runs();
     let i = specs.iter().position(|s| s.name == "ds1_60kmh_4020n").unwrap();
     let run = sim::simulate_run(&plan, &specs[i], i, SEED).unwrap();

@@ -20,7 +20,7 @@ use slipsense::sim::{self, Plan, SimRun};
 const SEED: u64 = 20_221_024;
 
 fn run() -> SimRun {
-    let plan = Plan::paper();
+    let plan = Plan::paper_ideal();
     let specs = plan.runs();
     let i = specs.iter().position(|s| s.name == "ds2_60kmh_4020n").unwrap();
     sim::simulate_run(&plan, &specs[i], i, SEED).unwrap()

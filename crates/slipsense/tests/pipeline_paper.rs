@@ -1,7 +1,7 @@
 //! The simulator's physics, measured from the paper plan's recordings through the pipeline
 //! (SIMULATOR.md, "How we know it is right"; issue 2's "must show" list).
 //!
-//! The paper plan is simulated once per test binary (`sim::simulate_all(&Plan::paper(), seed)`)
+//! The paper plan is simulated once per test binary (`sim::simulate_all(&Plan::paper_ideal(), seed)`)
 //! and every run is pre-processed with the default settings (`revolution::preprocess`). The
 //! tests read only what a real rig would record (the INTERFACES.md channels: `t_s`, `ax_g`,
 //! `ay_g`, `az_g`, `angle_deg`, the rig's `slip`, `fx_n`) and what the pipeline outputs
@@ -33,7 +33,7 @@ struct Run {
 fn paper() -> &'static [Run] {
     static RUNS: OnceLock<Vec<Run>> = OnceLock::new();
     RUNS.get_or_init(|| {
-        let sims = sim::simulate_all(&Plan::paper(), SEED).unwrap();
+        let sims = sim::simulate_all(&Plan::paper_ideal(), SEED).unwrap();
         sims.into_par_iter()
             .map(|s| {
                 let meta = slipsense::campaign::meta_for_spec(&s.spec);

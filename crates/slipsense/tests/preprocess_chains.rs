@@ -48,9 +48,9 @@ fn share_within_1_deg(run: &SimRun, ex: &Extraction) -> f64 {
 
 #[test]
 fn ac_and_dc_twins_give_the_same_revolutions_at_every_corner() {
-    let dc = campaign(&Plan::paper());
+    let dc = campaign(&Plan::paper_ideal());
     for hz in [0.1, 0.5, 1.0] {
-        let mut plan = Plan::paper();
+        let mut plan = Plan::paper_ideal();
         plan.sensor.coupling = Coupling::Ac;
         plan.sensor.highpass_hz = hz;
         let ac = campaign(&plan);

@@ -365,11 +365,11 @@ fn unseen_plan_has_four_conditions_each_with_the_three_programmes() {
             .collect();
         assert_eq!(progs.len(), 3, "{l}");
         let paper: Vec<_> =
-            slipsense::sim::Plan::paper().dataset.iter().map(|d| format!("{:?}", d.programme)).collect();
+            slipsense::sim::Plan::paper_ideal().dataset.iter().map(|d| format!("{:?}", d.programme)).collect();
         assert_eq!(progs, paper, "{l}: the paper's three programmes");
     }
     // No unseen run shares a name with a paper run.
-    let paper: Vec<String> = slipsense::sim::Plan::paper().runs().into_iter().map(|r| r.name).collect();
+    let paper: Vec<String> = slipsense::sim::Plan::paper_ideal().runs().into_iter().map(|r| r.name).collect();
     assert!(runs.iter().all(|r| !paper.contains(&r.name)));
 }
 

@@ -433,6 +433,6 @@ fn paper_iepe_is_a_built_in_plan() {
     let p = slipsense::pipeline::load_plan("paper-iepe").unwrap();
     assert_eq!(p, Plan::paper_iepe());
     assert_eq!(p.sensor.coupling, Coupling::Ac);
-    assert_eq!(p.runs(), Plan::paper().runs());
+    assert_eq!(p.runs(), Plan::paper_ideal().runs());
     assert_eq!(slipsense::pipeline::load_plan("paper").unwrap(), Plan::paper());
 }

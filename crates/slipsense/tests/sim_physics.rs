@@ -61,7 +61,7 @@ fn lowpass(x: &[f64]) -> Vec<f64> {
 }
 
 fn plan_with(speeds: &[f64], loads: &[f64], programme: Programme, revolutions_per_run: usize) -> Plan {
-    let mut p = Plan::paper();
+    let mut p = Plan::paper_ideal();
     p.dataset.truncate(1);
     let d = &mut p.dataset[0];
     d.speeds_kmh = speeds.to_vec();
@@ -500,7 +500,7 @@ fn complete_patches_from_signal(rec: &Recording) -> usize {
 // signal (patches whose +-35 deg window is inside the recording).
 #[test]
 fn paper_plan_revolution_counts() {
-    let plan = Plan::paper();
+    let plan = Plan::paper_ideal();
     let t0 = std::time::Instant::now();
     let runs = simulate_all(&plan, 2024).unwrap();
     let secs = t0.elapsed().as_secs_f64();
@@ -567,7 +567,7 @@ fn same_bits(a: &SimRun, b: &SimRun) -> bool {
 // independent of the order they are simulated in.
 #[test]
 fn same_seed_same_bits_other_seed_differs() {
-    let plan = Plan::paper();
+    let plan = Plan::paper_ideal();
     let runs = plan.runs();
     let a = simulate_run(&plan, &runs[13], 13, 99).unwrap();
     let b = simulate_run(&plan, &runs[13], 13, 99).unwrap();
@@ -656,7 +656,7 @@ fn duration_runs_end_clear_of_the_patch() {
 #[test]
 #[ignore]
 fn paper_plan_speed_single_thread() {
-    let plan = Plan::paper();
+    let plan = Plan::paper_ideal();
     let t0 = std::time::Instant::now();
     let mut n = 0;
     for (i, spec) in plan.runs().iter().enumerate() {

@@ -392,8 +392,10 @@ def simulate(
     format: str = "csv",
     progress: Progress = None,
 ) -> Simulated:
-    """Simulate a flat-belt campaign: ``plan`` is ``"paper"`` (Table I), ``"paper-iepe"`` (the
-    same runs on an AC-coupled IEPE chain), a plan TOML file, or
+    """Simulate a flat-belt campaign: ``plan`` is ``"paper"`` (Table I, as calibrated on Table
+    II: an IEPE chain and the rig as a Flat-Trac reports it), ``"paper-mems"`` (the same on a DC
+    chain), ``"paper-ideal"`` (the plan before the calibration: an ideal rig, a DC chain),
+    ``"paper-iepe"`` (that one AC-coupled), a plan TOML file, or
     a plan as a dict (the TOML's tables). Writes recordings, truth files and
     ``manifest.toml`` into ``out`` (a new temporary folder when ``None``)."""
     out = Path(tempfile.mkdtemp(prefix="slipsense-sim-")) / "campaign" if out is None else Path(out)
@@ -481,10 +483,18 @@ def evaluate(
     return df
 
 
-def reproduce(out: PathLike = "out/reproduce", seed: int = DEFAULT_SEED, *, beyond: bool = False, progress: Progress = None) -> Path:
-    """The paper end to end on the built-in simulated campaign (as ``slipsense reproduce``);
-    returns the report's path."""
-    _summary, report = _rs.reproduce(os.fspath(out), int(seed), beyond, progress)
+def reproduce(
+    out: PathLike = "out/reproduce",
+    seed: int = DEFAULT_SEED,
+    *,
+    beyond: bool = False,
+    plan: Union[str, PathLike] = "paper",
+    progress: Progress = None,
+) -> Path:
+    """The paper end to end on a simulated campaign (as ``slipsense reproduce``): ``plan`` is a
+    built-in plan's name (``"paper"``, ``"paper-mems"``, ``"paper-ideal"``, ``"paper-iepe"``) or
+    a plan TOML file; returns the report's path."""
+    _summary, report = _rs.reproduce(os.fspath(out), int(seed), beyond, os.fspath(plan), progress)
     return Path(report)
 
 

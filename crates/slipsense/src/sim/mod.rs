@@ -60,7 +60,7 @@
 //! are exactly those whose +-35 deg window lies inside it, and a plan's `revolutions` are exact.
 //! A `duration_s` run is cut back to its last sample at least 90 deg from any patch centre.
 //!
-//! ## The paper plan ([`Plan::paper`])
+//! ## The paper plan ([`Plan::paper`]; before the calibration [`Plan::paper_ideal`])
 //! 18 runs `ds{1,2,3}_{30,60}kmh_{2680,4020,5360}n` (speeds outer, loads inner). Complete
 //! revolutions per run, in that order:
 //!
@@ -76,9 +76,11 @@
 //!
 //! ## Plan format (TOML)
 //! Every key except the `[[dataset]]` entries is optional; unknown keys are errors. This is the
-//! paper plan ([`PAPER_PLAN_TOML`]), listing every key with its default, unit and range:
+//! paper plan before the calibration ([`PAPER_IDEAL_PLAN_TOML`], `--plan paper-ideal`), listing
+//! every key with its default, unit and range; `--plan paper` ([`PAPER_PLAN_TOML`]) is the same
+//! file with the calibrated keys marked (see [`Plan::paper`]):
 //!
-#![doc = concat!("```toml\n", include_str!("paper.toml"), "```\n")]
+#![doc = concat!("```toml\n", include_str!("paper_ideal.toml"), "```\n")]
 //!
 //! Programmes: `{ kind = "constant", slip = 0.02 }`, `{ kind = "steps", levels = [...],
 //! hold_s = 2.0 }` (`hold_s` optional), `{ kind = "triangle", amplitude = 0.03, periods = 2.0 }`
@@ -112,8 +114,8 @@ pub mod torsion;
 
 pub use plan::{
     Coupling, DatasetPlan, FaultParams, ForceParams, Plan, Programme, RigParams, RollingRadius, RunLength, RunSpec,
-    ScatterMode, SensorParams, SpeedProgramme, TireParams, BUILTIN_PLANS, MAX_RUNS, PAPER_IEPE_PLAN_TOML,
-    PAPER_PLAN_TOML, SPEED_CHANGES_PLAN_TOML,
+    ScatterMode, SensorParams, SpeedProgramme, TireParams, BUILTIN_PLANS, MAX_RUNS, PAPER_IDEAL_PLAN_TOML,
+    PAPER_IEPE_PLAN_TOML, PAPER_PLAN_TOML, SPEED_CHANGES_PLAN_TOML,
 };
 
 use rand::{Rng, SeedableRng};

@@ -13,16 +13,28 @@ use super::tire::PatchGeometry;
 use super::SimError;
 use crate::util::Num;
 
-/// The paper's campaign as TOML, with every key and its default (see the module docs).
+/// The paper's campaign as calibrated (`--plan paper`, [`Plan::paper`]), as TOML: every key, the
+/// calibrated ones marked with their sources.
 pub const PAPER_PLAN_TOML: &str = include_str!("paper.toml");
 
-/// The paper's campaign on an IEPE chain: every run, seed and programme of [`PAPER_PLAN_TOML`],
+/// [`PAPER_PLAN_TOML`] on a DC chain (`--plan paper-mems`, [`Plan::paper_mems`]).
+pub const PAPER_MEMS_PLAN_TOML: &str = include_str!("paper_mems.toml");
+
+/// The paper's campaign as it was simulated before the calibration (`--plan paper-ideal`): an
+/// ideal rig and a DC chain, every model key at its default, documented with its unit and range
+/// ([`Plan::paper_ideal`]). Its samples are byte-identical to those of the plan that was
+/// `--plan paper` until then.
+pub const PAPER_IDEAL_PLAN_TOML: &str = include_str!("paper_ideal.toml");
+
+/// The ideal paper campaign on an IEPE chain: every run, seed and programme of [`PAPER_IDEAL_PLAN_TOML`],
 /// the accelerometer AC-coupled at 0.5 Hz (see the file's comments and [`Plan::paper_iepe`]).
 pub const PAPER_IEPE_PLAN_TOML: &str = include_str!("paper_iepe.toml");
 
-/// The built-in plans by name, as `--plan NAME` takes them: `paper` ([`Plan::paper`]) and
-/// `paper-iepe` ([`Plan::paper_iepe`]).
-pub const BUILTIN_PLANS: [&str; 2] = ["paper", "paper-iepe"];
+/// The built-in plans by name, as `--plan NAME` takes them: `paper` ([`Plan::paper`], calibrated,
+/// IEPE), `paper-mems` ([`Plan::paper_mems`], the same on a DC chain), `paper-ideal`
+/// ([`Plan::paper_ideal`], the plan before the calibration) and `paper-iepe`
+/// ([`Plan::paper_iepe`], that one AC-coupled).
+pub const BUILTIN_PLANS: [&str; 4] = ["paper", "paper-mems", "paper-ideal", "paper-iepe"];
 
 /// A short campaign with belt-speed changes (a ramp, and steps) and gaps, for tests of speed
 /// changes; about 32 s of recording in all (see the file's comments).
@@ -617,11 +629,32 @@ fn speed_tag(p: &SpeedProgramme) -> String {
     }
 }
 
+/// The values that the calibration (bench/calibrate.py, issue 20) chose for [`Plan::paper`].
+struct Calibrated {
+    highpass_hz: f64,
+    scatter: f64,
+    torsion_damping: f64,
+    clock_offset_sd_s: f64,
+    filter_hz: Option<f64>,
+    reference_radius_error_sd: f64,
+    belt_speed_error_sd: f64,
+}
+
+const CALIBRATED: Calibrated = Calibrated {
+    highpass_hz: 0.3,
+    scatter: 0.0,
+    torsion_damping: 0.05,
+    clock_offset_sd_s: 0.0,
+    filter_hz: None,
+    reference_radius_error_sd: 0.0,
+    belt_speed_error_sd: 0.0,
+};
+
 impl Plan {
-    /// The paper's campaign (Table I): Data Sets 1-3, speeds 30 and 60 km/h, loads 2680, 4020 and
-    /// 5360 N, 1082 / 666 / 470 complete revolutions, every model parameter at its default.
-    /// Equal to `Plan::from_toml(PAPER_PLAN_TOML)`.
-    pub fn paper() -> Plan {
+    /// The paper's campaign (Table I) on an ideal rig and a DC chain: Data Sets 1-3, speeds 30
+    /// and 60 km/h, loads 2680, 4020 and 5360 N, 1082 / 666 / 470 complete revolutions, every
+    /// model parameter at its default. Equal to `Plan::from_toml(PAPER_IDEAL_PLAN_TOML)`.
+    pub fn paper_ideal() -> Plan {
         let ds = |id: u8, revolutions: usize, programme: Programme| DatasetPlan {
             id,
             speeds_kmh: vec![30.0, 60.0],
@@ -653,21 +686,63 @@ impl Plan {
         }
     }
 
-    /// The paper's campaign on an IEPE chain ([`PAPER_IEPE_PLAN_TOML`]): [`Plan::paper`] with
+    /// The ideal paper campaign on an IEPE chain ([`PAPER_IEPE_PLAN_TOML`]): [`Plan::paper_ideal`] with
     /// `sensor.coupling = "ac"` at `highpass_hz = 0.5`, so that with the same seed each run is
     /// the AC twin of the paper run of the same name. Equal to
     /// `Plan::from_toml(PAPER_IEPE_PLAN_TOML)`.
     pub fn paper_iepe() -> Plan {
-        let mut plan = Plan::paper();
+        let mut plan = Plan::paper_ideal();
         plan.sensor.coupling = Coupling::Ac;
         plan.sensor.highpass_hz = 0.5;
         plan
+    }
+
+    /// The paper's campaign as calibrated on Table II's structure (issue 20; [`PAPER_PLAN_TOML`],
+    /// whose comments give each value's source): [`Plan::paper_ideal`]'s runs on an IEPE chain,
+    /// with the rig as a Flat-Trac reports it, MF-Tyre's rolling radius, the scatter on the patch
+    /// and the belt-rim torsional mode. Equal to `Plan::from_toml(PAPER_PLAN_TOML)`.
+    pub fn paper() -> Plan {
+        let mut plan = Plan::paper_ideal();
+        let (t, s, r) = (&mut plan.tire, &mut plan.sensor, &mut plan.rig);
+        t.rolling_radius = RollingRadius::MfTyre;
+        t.torsion_hz = Some(70.0);
+        t.torsion_damping = CALIBRATED.torsion_damping;
+        s.coupling = Coupling::Ac;
+        s.highpass_hz = CALIBRATED.highpass_hz;
+        s.scatter_mode = ScatterMode::Patch;
+        s.scatter = CALIBRATED.scatter;
+        r.clock_offset_sd_s = CALIBRATED.clock_offset_sd_s;
+        r.filter_hz = CALIBRATED.filter_hz;
+        r.reference_radius_error_sd = CALIBRATED.reference_radius_error_sd;
+        r.belt_speed_error_sd = CALIBRATED.belt_speed_error_sd;
+        plan
+    }
+
+    /// [`Plan::paper`] on a DC chain (a MEMS sensor on a DC amplifier): the calibrated rig and
+    /// tire, the same seeds, `sensor.coupling = "dc"`.
+    pub fn paper_mems() -> Plan {
+        let mut plan = Plan::paper();
+        plan.sensor.coupling = Coupling::Dc;
+        plan
+    }
+
+    /// The documented TOML file of a built-in plan (`None` for any other name).
+    pub fn builtin_toml(name: &str) -> Option<&'static str> {
+        match name {
+            "paper" => Some(PAPER_PLAN_TOML),
+            "paper-mems" => Some(PAPER_MEMS_PLAN_TOML),
+            "paper-ideal" => Some(PAPER_IDEAL_PLAN_TOML),
+            "paper-iepe" => Some(PAPER_IEPE_PLAN_TOML),
+            _ => None,
+        }
     }
 
     /// A built-in plan by its name in [`BUILTIN_PLANS`] (`None` for any other name).
     pub fn builtin(name: &str) -> Option<Plan> {
         match name {
             "paper" => Some(Plan::paper()),
+            "paper-mems" => Some(Plan::paper_mems()),
+            "paper-ideal" => Some(Plan::paper_ideal()),
             "paper-iepe" => Some(Plan::paper_iepe()),
             _ => None,
         }
@@ -1017,7 +1092,7 @@ mod tests {
 
     #[test]
     fn misalignment_needs_exactly_three_angles() {
-        let paper = PAPER_PLAN_TOML;
+        let paper = PAPER_IDEAL_PLAN_TOML;
         assert!(paper.contains("misalignment_deg = [0.8, 1.2, 0.6]"));
         for bad in ["[0.8, 1.2, 0.6, 0.1]", "[0.8, 1.2]", "[]"] {
             let text = paper.replace("misalignment_deg = [0.8, 1.2, 0.6]", &format!("misalignment_deg = {bad}"));
@@ -1035,23 +1110,32 @@ mod tests {
         assert_eq!(parsed.sensor.coupling, Coupling::Ac);
         let mut dc = parsed.clone();
         dc.sensor.coupling = Coupling::Dc;
-        assert_eq!(dc, Plan::paper());
+        assert_eq!(dc, Plan::paper_ideal());
         for name in BUILTIN_PLANS {
             assert!(Plan::builtin(name).is_some(), "{name}");
         }
         assert_eq!(Plan::builtin("paper"), Some(Plan::paper()));
         assert_eq!(Plan::builtin("paper_iepe"), None);
+        for name in BUILTIN_PLANS {
+            let text = Plan::builtin_toml(name).unwrap();
+            assert_eq!(Plan::from_toml(text).unwrap(), Plan::builtin(name).unwrap(), "{name}");
+        }
     }
 
     #[test]
-    fn paper_plan_equals_its_documented_toml() {
-        let parsed = Plan::from_toml(PAPER_PLAN_TOML).unwrap();
-        assert_eq!(parsed, Plan::paper());
+    fn paper_plans_equal_their_documented_toml() {
+        assert_eq!(Plan::from_toml(PAPER_IDEAL_PLAN_TOML).unwrap(), Plan::paper_ideal());
+        assert_eq!(Plan::from_toml(PAPER_PLAN_TOML).unwrap(), Plan::paper());
+        // the calibrated plan keeps the runs, and differs from its MEMS twin only in the coupling
+        assert_eq!(Plan::paper().dataset, Plan::paper_ideal().dataset);
+        let mut ac = Plan::paper_mems();
+        ac.sensor.coupling = Coupling::Ac;
+        assert_eq!(ac, Plan::paper());
     }
 
     #[test]
     fn paper_runs_names_and_revolution_split() {
-        let runs = Plan::paper().runs();
+        let runs = Plan::paper_ideal().runs();
         assert_eq!(runs.len(), 18);
         assert_eq!(runs[0].name, "ds1_30kmh_2680n");
         assert_eq!(runs[4].name, "ds1_60kmh_4020n");
@@ -1092,7 +1176,7 @@ mod tests {
         let mut out = Vec::new();
         let mut current = String::new();
         let mut done = false;
-        for line in PAPER_PLAN_TOML.lines() {
+        for line in PAPER_IDEAL_PLAN_TOML.lines() {
             let t = line.trim_start();
             if t.starts_with('[') {
                 if !done && current == section && !section.is_empty() {
@@ -1117,17 +1201,18 @@ mod tests {
     fn unknown_keys_are_errors_naming_the_key() {
         for (section, key) in [("", "daq_rate"), ("tire", "radius"), ("sensor", "noise")] {
             let text = if section.is_empty() {
-                format!("{key} = 5.0\n{PAPER_PLAN_TOML}")
+                format!("{key} = 5.0\n{PAPER_IDEAL_PLAN_TOML}")
             } else {
-                PAPER_PLAN_TOML.replacen(&format!("[{section}]"), &format!("[{section}]\n{key} = 5.0\n#"), 1)
+                PAPER_IDEAL_PLAN_TOML.replacen(&format!("[{section}]"), &format!("[{section}]\n{key} = 5.0\n#"), 1)
             };
             let e = Plan::from_toml(&text).unwrap_err();
             assert!(matches!(e, SimError::Parse { .. }), "{e}");
             assert!(e.to_string().contains(key), "{e}");
         }
-        let e = Plan::from_toml(&PAPER_PLAN_TOML.replace("periods = 2.0", "periods = 2.0, phase = 1.0")).unwrap_err();
+        let e =
+            Plan::from_toml(&PAPER_IDEAL_PLAN_TOML.replace("periods = 2.0", "periods = 2.0, phase = 1.0")).unwrap_err();
         assert!(e.to_string().contains("phase"), "{e}");
-        let e = Plan::from_toml(&PAPER_PLAN_TOML.replace("kind = \"steps\"", "kind = \"ramp\"")).unwrap_err();
+        let e = Plan::from_toml(&PAPER_IDEAL_PLAN_TOML.replace("kind = \"steps\"", "kind = \"ramp\"")).unwrap_err();
         assert!(e.to_string().contains("ramp"), "{e}");
     }
 
