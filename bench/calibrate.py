@@ -196,7 +196,16 @@ AC = ['sensor.coupling="ac"', "sensor.highpass_hz=0.3"]
 Q = AC + ["sensor.scatter=0.0", "sensor.noise_g=0.5"]
 QT = Q + ["tire.torsion_damping=0.02"]
 RIG = ["rig.clock_offset_sd_s=0.1", "rig.reference_radius_error_sd=0.003", "rig.belt_speed_error_sd=0.002"]
+I15 = QT + ["tire.belt_inertia_kgm2=0.15"]
 GRIDS = {
+    # around the best point of "mode"
+    "inertia": [
+        QT + ["tire.belt_inertia_kgm2=0.12"],
+        QT + ["tire.belt_inertia_kgm2=0.1"],
+        Q + ["tire.torsion_damping=0.03", "tire.belt_inertia_kgm2=0.15"],
+        I15 + ["rig.clock_offset_sd_s=0.05", "rig.reference_radius_error_sd=0.002", "rig.belt_speed_error_sd=0.001"],
+        I15 + ["sensor.noise_g=0.6"],
+    ],
     # the torsional mode's other two parameters (MF-Swift-style values, not published)
     "mode": [
         QT + ["tire.belt_inertia_kgm2=0.2"],

@@ -296,6 +296,11 @@ pub struct EvaluateArgs {
     /// holdout (test on --test).
     #[arg(long, default_value = "table2")]
     protocol: String,
+    /// The plan (a built-in name or a TOML file) on whose sensor chain, tire and rig unseen
+    /// simulates its runs. Default: the plan the samples record (samples of `simulate`'s
+    /// campaigns do), else every default
+    #[arg(long, value_name = "PLAN")]
+    unseen_plan: Option<String>,
     /// The test samples of holdout (.csv or .parquet).
     #[arg(long)]
     test: Option<PathBuf>,
@@ -347,6 +352,7 @@ pub fn evaluate(a: EvaluateArgs) -> Result<String> {
         regressors: a.regressors,
         test: a.test,
         hyperparameters,
+        unseen_plan: a.unseen_plan,
     };
     let prepared = pipeline::prepare_evaluate(&a.samples, &request, a.seed)?;
     for w in &prepared.warnings {

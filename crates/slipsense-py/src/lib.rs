@@ -502,7 +502,7 @@ fn samples_from_py(cols: &Bound<'_, PyDict>, config: Option<&str>) -> PyResult<S
         Some(doc) => Some(PreprocessConfig::from_document(doc).map_err(|e| PreprocessError::new_err(e.to_string()))?),
         None => None,
     };
-    Ok(SampleSet { rows, preprocess })
+    Ok(SampleSet { rows, preprocess, plan: None })
 }
 
 fn config_of(settings: Vec<(String, String)>) -> PyResult<PreprocessConfig> {
@@ -872,6 +872,7 @@ fn evaluate(
         regressors,
         test,
         hyperparameters,
+        unseen_plan: None,
     };
     let done = run(py, progress, |hook| {
         let prepared = pipeline::prepare_evaluate(&samples, &request, seed).map_err(pipe_err)?;

@@ -136,7 +136,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     })?;
     report("online preprocessor", cpu, duration, n);
 
-    let set = SampleSet { rows: batch.samples.clone(), preprocess: Some(cfg.clone()) };
+    let set = SampleSet { rows: batch.samples.clone(), preprocess: Some(cfg.clone()), plan: None };
     let rows: Vec<usize> = (0..set.rows.len()).collect();
     let rf = Estimator::fit(&set, &rows, &Hyperparameters::paper(RegressorKind::Rf), InputSet::Az, SEED)?;
     let ann_hp = Hyperparameters::Ann(AnnParams { stepmax: 2000, ..AnnParams::default() });

@@ -47,6 +47,25 @@ fn is_recording(path: &Path) -> bool {
     RECORDING_EXTENSIONS.contains(&ext.as_str()) && !name.ends_with(".truth.csv") && !name.starts_with('.')
 }
 
+/// The file in which `simulate` records its plan beside the recordings (TOML, every key).
+pub const PLAN_FILE: &str = "plan.toml";
+
+/// The simulation plan the inputs came from: the [`PLAN_FILE`] of the folder of every input (a
+/// campaign folder, or a recording's folder), when all of them have the same one; `None` when
+/// any has none or two differ (samples of two campaigns record no plan).
+pub fn campaign_plan(paths: &[PathBuf]) -> Option<String> {
+    let mut plan: Option<String> = None;
+    for p in paths {
+        let dir = if p.is_dir() { p.as_path() } else { p.parent()? };
+        let text = std::fs::read_to_string(dir.join(PLAN_FILE)).ok()?;
+        match &plan {
+            Some(t) if *t != text => return None,
+            _ => plan = Some(text),
+        }
+    }
+    plan
+}
+
 /// Expand command-line inputs: a directory gives the runs of its `manifest.toml` (or, without
 /// one, every recording file in it, in name order); a file is taken as it is, with its entry
 /// from a `manifest.toml` beside it when there is one.

@@ -1596,7 +1596,7 @@ impl OnlineEstimator {
                     let flag = self.model.domain_flag(&s).unwrap_or("");
                     let (run, revolution, t_s, omega_rad_s) = (s.run.clone(), s.revolution, s.t_s, s.omega_rad_s);
                     // One revolution's row, made with the model's own config (so not checked).
-                    let one = SampleSet { rows: vec![*s], preprocess: None };
+                    let one = SampleSet { rows: vec![*s], preprocess: None, plan: None };
                     let raw = input_matrix(&one, &[0], self.model.inputs)?;
                     let distances = self.model.domain_distances(&one.rows);
                     let (pred, spread) = self.model.predict_raw_with_spread(&raw, &distances)?;

@@ -205,6 +205,13 @@ pub fn load_plan_text(plan: &str) -> Result<(Plan, String), PipelineError> {
     Ok((p, text))
 }
 
+/// A plan as TOML with every key (what `simulate` writes beside the recordings, and what the
+/// samples of a simulated campaign record).
+pub fn plan_toml(plan: &Plan) -> String {
+    // a plan is numbers, strings and tables of them: it always has a TOML form
+    toml::to_string(plan).unwrap_or_default()
+}
+
 /// What [`simulate`] wrote.
 #[derive(Debug, Clone)]
 pub struct Simulated {
@@ -249,6 +256,15 @@ pub fn simulate(
         let samples: usize = infos.iter().map(|(_, n)| n).sum();
         let manifest = Manifest { runs: infos.into_iter().map(|(i, _)| i).collect() };
         manifest.write(&out.join("manifest.toml"))?;
+        // the plan beside the recordings: samples made from them record it, and the unseen
+        // protocol simulates on its chain, tire and rig
+        let plan_path = out.join(campaign::PLAN_FILE);
+        let text = plan_toml(plan);
+        crate::util::write_bytes_atomic(&plan_path, text.as_bytes()).map_err(|source| PipelineError::Output {
+            what: "writing",
+            path: plan_path.clone(),
+            source,
+        })?;
         Ok(Simulated { manifest, samples })
     })
 }
@@ -358,7 +374,8 @@ pub fn preprocess(
     progress: &dyn Reporter,
 ) -> Result<Summary, PipelineError> {
     let loaded = read_and_process(inputs, sources, cfg, progress)?;
-    let (set, feats, summary) = campaign::combine(loaded.processed, &loaded.cfg);
+    let (mut set, feats, summary) = campaign::combine(loaded.processed, &loaded.cfg);
+    set.plan = campaign::campaign_plan(inputs);
     if set.rows.is_empty() {
         return Err(PipelineError::NoRevolution { summary });
     }
@@ -646,9 +663,15 @@ pub fn prepare_evaluate(
     if request.test.is_some() && protocol != Protocol::Holdout {
         return Err(PipelineError::Usage { what: "--test is for --protocol holdout only".into() });
     }
+    if request.unseen_plan.is_some() && protocol != Protocol::Unseen {
+        return Err(PipelineError::Usage { what: "--unseen-plan is for --protocol unseen only".into() });
+    }
     let default: &[InputSet] = if protocol.is_paper() { &InputSet::ALL } else { &InputSet::EVERY };
     let mut inputs = if request.inputs.is_empty() { default.to_vec() } else { request.inputs.clone() };
-    let set = SampleSet::read(samples)?;
+    let mut set = SampleSet::read(samples)?;
+    if let Some(p) = &request.unseen_plan {
+        set.plan = Some(load_plan_text(p)?.1);
+    }
     let mut warnings = check_labels(&set, samples, protocol)?;
     // An input set the samples cannot feed: refused when named, left out (with a warning) when
     // it came with the default.
@@ -757,6 +780,10 @@ pub struct EvaluateRequest {
     /// The hyperparameters ([`RegressorSettings::paper`] for the paper's); overrides are named
     /// in the tables written.
     pub hyperparameters: RegressorSettings,
+    /// The plan (a built-in name or a TOML file) on whose models `unseen` simulates its runs,
+    /// for samples that record none, or to replace the one they record; `None`: the samples'
+    /// own ([`SampleSet::plan`]), else every default.
+    pub unseen_plan: Option<String>,
 }
 
 /// The input sets named by `names` (an input set's name, or `paper`, `beyond`, `all`), in order
@@ -853,7 +880,9 @@ pub fn simulate_and_preprocess(
         })
         .collect::<Result<_, _>>()?;
     drop(stage);
-    Ok(campaign::combine(processed, cfg))
+    let (mut set, features, summary) = campaign::combine(processed, cfg);
+    set.plan = Some(plan_toml(plan));
+    Ok((set, features, summary))
 }
 
 /// The paper end to end on the built-in campaign with `seed`, into `out`: the paper plan

@@ -415,12 +415,26 @@ pub struct SampleSet {
     /// samples recorded it (a CSV without a sidecar, a Parquet file without the metadata key),
     /// which means the defaults ([`SampleSet::preprocess_config`]).
     pub preprocess: Option<PreprocessConfig>,
+    /// The simulation plan (TOML) whose campaign the rows came from, when `simulate` made it:
+    /// the `unseen` protocol simulates its runs on this plan's chain, tire and rig. Beside a CSV
+    /// in `SAMPLES.csv.plan.toml` ([`plan_sidecar_path`]), in Parquet under [`PARQUET_PLAN_KEY`].
+    pub plan: Option<String>,
+}
+
+/// The Parquet key-value metadata key of the simulation plan ([`SampleSet::plan`]).
+pub const PARQUET_PLAN_KEY: &str = "slipsense.plan";
+
+/// The plan sidecar of a samples CSV: `SAMPLES.csv` -> `SAMPLES.csv.plan.toml`.
+pub fn plan_sidecar_path(samples_csv: &Path) -> std::path::PathBuf {
+    let mut s = samples_csv.as_os_str().to_os_string();
+    s.push(".plan.toml");
+    s.into()
 }
 
 impl SampleSet {
     /// Samples made with `cfg`.
     pub fn new(rows: Vec<Sample>, cfg: PreprocessConfig) -> SampleSet {
-        SampleSet { rows, preprocess: Some(cfg) }
+        SampleSet { rows, preprocess: Some(cfg), plan: None }
     }
 
     /// The config that made the rows: the recorded one, else the defaults.
@@ -707,15 +721,9 @@ impl SampleSet {
             // a device or FIFO has no "beside": the CSV goes alone
             return Ok(());
         }
-        let side = crate::config::sidecar_path(path);
-        let io = |source| SampleError::Io { path: side.clone(), source };
-        match &self.preprocess {
-            Some(cfg) => crate::util::write_bytes_atomic(&side, cfg.to_document().as_bytes()).map_err(io),
-            None => match std::fs::remove_file(&side) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io(e)),
-                _ => Ok(()),
-            },
-        }
+        let config = self.preprocess.as_ref().map(PreprocessConfig::to_document);
+        write_or_remove(&crate::config::sidecar_path(path), config.as_deref())?;
+        write_or_remove(&plan_sidecar_path(path), self.plan.as_deref())
     }
 
     /// Read a samples CSV (unknown columns ignored), and its sidecar if there is one.
@@ -766,8 +774,9 @@ impl SampleSet {
         for (name, col) in extra {
             cols.push(PqOut::Num { name, values: col, nullable: true });
         }
-        let meta: Vec<(&str, String)> =
+        let mut meta: Vec<(&str, String)> =
             self.preprocess.iter().map(|c| (crate::config::PARQUET_KEY, c.to_document())).collect();
+        meta.extend(self.plan.iter().map(|p| (PARQUET_PLAN_KEY, p.clone())));
         parquet_file::write_columns(path, n, &cols, &meta).map_err(|e| pq_err(path, e))
     }
 
@@ -891,7 +900,7 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
             }
         }
     }
-    Ok((SampleSet { rows, preprocess: None }, extra))
+    Ok((SampleSet { rows, preprocess: None, plan: None }, extra))
 }
 
 /// Row `r`'s features from the `--features` columns, if the file has any of them.
@@ -971,7 +980,30 @@ fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColum
     }
     let (mut set, extra) = build(path, raw, with_extra)?;
     set.preprocess = read_sidecar(path)?;
+    set.plan = read_plan_sidecar(path)?;
     Ok((set, extra))
+}
+
+/// Write `text` to `side` (atomically), or remove a stale `side` when there is none.
+fn write_or_remove(side: &Path, text: Option<&str>) -> Result<(), SampleError> {
+    let io = |source| SampleError::Io { path: side.to_path_buf(), source };
+    match text {
+        Some(t) => crate::util::write_bytes_atomic(side, t.as_bytes()).map_err(io),
+        None => match std::fs::remove_file(side) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io(e)),
+            _ => Ok(()),
+        },
+    }
+}
+
+/// The plan beside the CSV `path` ([`plan_sidecar_path`]); `None` when there is none.
+fn read_plan_sidecar(path: &Path) -> Result<Option<String>, SampleError> {
+    let side = plan_sidecar_path(path);
+    match std::fs::read_to_string(&side) {
+        Ok(t) => Ok(Some(t)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(source) => Err(SampleError::Io { path: side, source }),
+    }
 }
 
 /// The config in the sidecar of the CSV `path`; `None` when there is no sidecar.
@@ -1030,6 +1062,7 @@ fn read_parquet_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraC
     }
     let (mut set, extra) = build(path, raw, with_extra)?;
     set.preprocess = preprocess;
+    set.plan = meta.into_iter().find(|(k, _)| k == PARQUET_PLAN_KEY).map(|(_, v)| v);
     Ok((set, extra))
 }
 

@@ -40,7 +40,7 @@ fn fixture_samples(file: &str, dataset: u8) -> SampleSet {
             }
         })
         .collect();
-    SampleSet { rows, preprocess: None }
+    SampleSet { rows, preprocess: None, plan: None }
 }
 
 fn quick(kind: RegressorKind) -> Hyperparameters {

@@ -113,8 +113,11 @@ fn steady_state_allocates_per_revolution_not_per_sample() {
     let m = meta(&run);
     let train = simulate(TRAIN_PLAN_TOML, SEED + 2);
     let cfg = PreprocessConfig::default();
-    let set =
-        SampleSet { rows: preprocess(&train.recording, &meta(&train), &cfg).unwrap().samples, preprocess: Some(cfg) };
+    let set = SampleSet {
+        rows: preprocess(&train.recording, &meta(&train), &cfg).unwrap().samples,
+        preprocess: Some(cfg),
+        plan: None,
+    };
     let rows: Vec<usize> = (0..set.rows.len()).collect();
     let hyper = Hyperparameters::Ann(AnnParams { hidden: vec![6], stepmax: 50, ..AnnParams::default() });
     let model = Estimator::fit(&set, &rows, &hyper, InputSet::AxAz, SEED + 3).unwrap();

@@ -221,7 +221,7 @@ fn fitted(hyper: Hyperparameters) -> Estimator {
     let cfg = PreprocessConfig::default();
     let train = simulate(TRAIN_PLAN_TOML, SEED + 2);
     let samples = preprocess(&train.recording, &meta(&train), &cfg).unwrap().samples;
-    let set = SampleSet { rows: samples, preprocess: Some(cfg) };
+    let set = SampleSet { rows: samples, preprocess: Some(cfg), plan: None };
     let rows: Vec<usize> = (0..set.rows.len()).collect();
     assert!(rows.len() > 40, "{} training rows", rows.len());
     Estimator::fit(&set, &rows, &hyper, InputSet::AxAz, SEED + 3).unwrap()
@@ -232,7 +232,7 @@ fn fitted(hyper: Hyperparameters) -> Estimator {
 fn assert_estimates_equal(model: &Estimator, rec: &Recording, m: &RunMeta, seed: u64, what: &str) {
     let batch = preprocess(rec, m, &model.preprocess).unwrap().samples;
     let first = batch.first().map_or(0, |s| s.revolution);
-    let set = SampleSet { rows: batch, preprocess: Some(model.preprocess.clone()) };
+    let set = SampleSet { rows: batch, preprocess: Some(model.preprocess.clone()), plan: None };
     let predicted = model.predict(&set).unwrap();
     let mut on = OnlineEstimator::with_meta(model.clone(), m.clone()).unwrap();
     let mut estimates = Vec::new();

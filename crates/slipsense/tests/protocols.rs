@@ -52,7 +52,7 @@ fn campaign() -> SampleSet {
             }
         }
     }
-    SampleSet { rows, preprocess: None }
+    SampleSet { rows, preprocess: None, plan: None }
 }
 
 fn quick(kind: RegressorKind) -> Hyperparameters {
@@ -404,7 +404,7 @@ fn omega2_sets_read_the_same_on_both_chains_and_az_level_refuses_an_ac_level() {
             patch_s: 0.01,
         });
     }
-    let ac = SampleSet { rows: set.rows.iter().map(ac_twin).collect(), preprocess: set.preprocess.clone() };
+    let ac = SampleSet { rows: set.rows.iter().map(ac_twin).collect(), preprocess: set.preprocess.clone(), plan: None };
     let rows: Vec<usize> = (0..set.rows.len()).collect();
     for inputs in [InputSet::AzOmega2, InputSet::AxAzOmega2, InputSet::FeaturesOmega2] {
         let (d, a) = (input_matrix(&set, &rows, inputs).unwrap(), input_matrix(&ac, &rows, inputs).unwrap());

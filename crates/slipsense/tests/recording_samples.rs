@@ -25,7 +25,7 @@ fn set() -> SampleSet {
             }
         })
         .collect();
-    SampleSet { rows, preprocess: None }
+    SampleSet { rows, preprocess: None, plan: None }
 }
 
 fn assert_bit_equal(a: &SampleSet, b: &SampleSet) {

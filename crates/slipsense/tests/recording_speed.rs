@@ -81,7 +81,7 @@ fn write_samples_for_pandas() {
             features: None,
         })
         .collect();
-    let s = SampleSet { rows, preprocess: None };
+    let s = SampleSet { rows, preprocess: None, plan: None };
     let extra = [("z_min", (0..10).map(|i| i as f64 * 0.1).collect::<Vec<_>>())];
     s.write_with(&dir.join("samples.csv"), &extra).unwrap();
     s.write_with(&dir.join("samples.parquet"), &extra).unwrap();

@@ -33,5 +33,5 @@ pub fn samples() -> SampleSet {
             }
         })
         .collect();
-    SampleSet { rows, preprocess: None }
+    SampleSet { rows, preprocess: None, plan: None }
 }
