@@ -149,8 +149,51 @@ def residuals(s):
 
 def fmt_row(keys, s, n):
     short = " ".join(k for k in keys if k not in BASE) or "(base)"
+    if not all(b in keys for b in BASE):
+        short = "today's plan (no base keys): " + short
     med = " / ".join(f"{m:.2f}" for m in s["med"])
     return f"| {short} | {n} | {s['loss']:.3f} | {s['within']} | {med} | {'yes' if s['ds3'] else 'no'} |"
+
+
+def write_table(done, n):
+    """TABLE.md: every point with n seeds, best first."""
+    rows = []
+    for key, per_seed in done.items():
+        seeds = {k: v for k, v in per_seed.items() if k in SEEDS[:n]}
+        if len(seeds) == n:
+            keys = key.split(";")
+            rows.append((summary(seeds), keys))
+    rows.sort(key=lambda r: r[0]["loss"])
+    head = [
+        f"# Calibration search: {len(rows)} points, {n} seeds each (bench/calibrate.py)",
+        "",
+        "Each point: today's paper plan (`paper_ideal.toml`) with the keys shown set; `(base)` keys",
+        f"on every point where named: {', '.join(BASE)} (unless the row says otherwise). Score: mean",
+        "squared log-ratio ours / paper over Table II's 64 cells, each cell averaged over the seeds;",
+        "within: cells within 0.5-2x; medians: each data set's median ratio (aim 0.67-1.5); DS3",
+        "hardest: Data Set 3 has the highest median NRMS.",
+        "",
+        "| keys | seeds | score | within 0.5-2x | median ratio DS1 / DS2 / DS3 / DS4 | DS3 hardest |",
+        "|---|---|---|---|---|---|",
+    ]
+    lines = head + [fmt_row(keys, s, n) for s, keys in rows]
+    if rows:
+        lines += ["", "Ratio ours / paper per cell at the best point:", "", residuals(rows[0][0])]
+    os.makedirs(OUT, exist_ok=True)
+    open(os.path.join(OUT, "TABLE.md"), "w").write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+def compare(done, today, chosen, n):
+    """Table II: the paper's, today's plan's and the chosen point's NRMS (%), seed means."""
+    mean = lambda key: summary({k: v for k, v in done[key].items() if k in SEEDS[:n]})["mean"]
+    a, b = mean(today), mean(chosen)
+    lines = ["| DS | regressor | " + " | ".join(INPUTS) + " |", "|---|---|---|---|---|---|"]
+    for k in range(0, 64, 4):
+        d, r, _ = CELLS[k]
+        cells = [f"{PAPER_T2[CELLS[j]]:.2f} / {a[j]:.2f} / {b[j]:.2f}" for j in range(k, k + 4)]
+        lines.append(f"| {d} | {r} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def main():
@@ -161,6 +204,8 @@ def main():
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--cv", action="store_true", help="also the 10-fold CV of the points (held out)")
     ap.add_argument("--residuals", action="store_true", help="print each point's ratio table")
+    ap.add_argument("--table", action="store_true", help="write TABLE.md from every point so far")
+    ap.add_argument("--compare", nargs=2, metavar=("TODAY", "CHOSEN"), help="Table II of two points (keys, space-separated)")
     a = ap.parse_args()
     points = []
     if a.point is not None:
@@ -168,6 +213,12 @@ def main():
     if a.grid:
         points += [BASE + p for p in GRIDS[a.grid]]
     done = load_points()
+    if a.table:
+        write_table(done, a.seeds)
+        return
+    if a.compare:
+        print(compare(done, ";".join(a.compare[0].split()), ";".join(a.compare[1].split()), a.seeds))
+        return
     work = tempfile.mkdtemp()
     try:
         for keys in points:
@@ -197,7 +248,17 @@ Q = AC + ["sensor.scatter=0.0", "sensor.noise_g=0.5"]
 QT = Q + ["tire.torsion_damping=0.02"]
 RIG = ["rig.clock_offset_sd_s=0.1", "rig.reference_radius_error_sd=0.003", "rig.belt_speed_error_sd=0.002"]
 I15 = QT + ["tire.belt_inertia_kgm2=0.15"]
+F = Q + ["tire.torsion_damping=0.03", "tire.belt_inertia_kgm2=0.15"] + [
+    "rig.clock_offset_sd_s=0.05", "rig.reference_radius_error_sd=0.002", "rig.belt_speed_error_sd=0.001"]
 GRIDS = {
+    # the chosen point with small rig errors, and each chain choice and the scatter around it
+    "final": [
+        F,
+        F + ["sensor.highpass_hz=0.1"],
+        F + ["sensor.highpass_hz=1.0"],
+        F + ['sensor.coupling="dc"'],
+        F + ["sensor.scatter=0.005"],
+    ],
     # around the best point of "mode"
     "inertia": [
         QT + ["tire.belt_inertia_kgm2=0.12"],

@@ -632,8 +632,10 @@ fn speed_tag(p: &SpeedProgramme) -> String {
 /// The values that the calibration (bench/calibrate.py, issue 20) chose for [`Plan::paper`].
 struct Calibrated {
     highpass_hz: f64,
+    noise_g: f64,
     scatter: f64,
     torsion_damping: f64,
+    belt_inertia_kgm2: f64,
     clock_offset_sd_s: f64,
     filter_hz: Option<f64>,
     reference_radius_error_sd: f64,
@@ -642,12 +644,14 @@ struct Calibrated {
 
 const CALIBRATED: Calibrated = Calibrated {
     highpass_hz: 0.3,
+    noise_g: 0.5,
     scatter: 0.0,
-    torsion_damping: 0.05,
-    clock_offset_sd_s: 0.0,
+    torsion_damping: 0.03,
+    belt_inertia_kgm2: 0.15,
+    clock_offset_sd_s: 0.05,
     filter_hz: None,
-    reference_radius_error_sd: 0.0,
-    belt_speed_error_sd: 0.0,
+    reference_radius_error_sd: 0.002,
+    belt_speed_error_sd: 0.001,
 };
 
 impl Plan {
@@ -707,8 +711,10 @@ impl Plan {
         t.rolling_radius = RollingRadius::MfTyre;
         t.torsion_hz = Some(70.0);
         t.torsion_damping = CALIBRATED.torsion_damping;
+        t.belt_inertia_kgm2 = CALIBRATED.belt_inertia_kgm2;
         s.coupling = Coupling::Ac;
         s.highpass_hz = CALIBRATED.highpass_hz;
+        s.noise_g = CALIBRATED.noise_g;
         s.scatter_mode = ScatterMode::Patch;
         s.scatter = CALIBRATED.scatter;
         r.clock_offset_sd_s = CALIBRATED.clock_offset_sd_s;
