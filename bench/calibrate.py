@@ -251,6 +251,13 @@ I15 = QT + ["tire.belt_inertia_kgm2=0.15"]
 F = Q + ["tire.torsion_damping=0.03", "tire.belt_inertia_kgm2=0.15"] + [
     "rig.clock_offset_sd_s=0.05", "rig.reference_radius_error_sd=0.002", "rig.belt_speed_error_sd=0.001"]
 GRIDS = {
+    # the chosen point's torsion with a relaxation length: a limit cycle that strong (60 km/h,
+    # beyond the peak) made the patch detection miss and double revolutions
+    "relax": [
+        F + ["tire.relaxation_length_m=0.05"],
+        F + ["tire.relaxation_length_m=0.1"],
+        Q + ["tire.torsion_damping=0.02", "tire.belt_inertia_kgm2=0.1", "tire.relaxation_length_m=0.05"] + F[-3:],
+    ],
     # the chosen point with small rig errors, and each chain choice and the scatter around it
     "final": [
         F,
