@@ -237,7 +237,9 @@ def main():
                 best = []
                 for seed in SEEDS[: a.seeds]:
                     cv = table2(keys, seed, work, protocol="cv10")
-                    best.append(min(cv.values()))
+                    b = min(cv, key=cv.get)
+                    best.append(cv[b])
+                    print(f"  cv10 seed {seed}: best mean {cv[b]:.2f} % ({b[1]} {b[2]})", flush=True)
                 print(f"  cv10 best mean per seed: {', '.join(f'{b:.2f}' for b in best)}; mean {statistics.fmean(best):.2f} % (paper 4.88)", flush=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
