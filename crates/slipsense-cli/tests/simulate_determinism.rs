@@ -35,8 +35,9 @@ fn same_seed_same_bytes_other_seed_other_bytes() {
         let a = simulate(&plan, 7, format, &d.path().join(format!("{format}_a")));
         let b = simulate(&plan, 7, format, &d.path().join(format!("{format}_b")));
         let c = simulate(&plan, 8, format, &d.path().join(format!("{format}_c")));
-        // Two recordings, two truth files and the manifest.
-        assert_eq!(a.len(), 5, "{format}: {:?}", a.keys().collect::<Vec<_>>());
+        // Two recordings, two truth files, the manifest and the plan.
+        assert_eq!(a.len(), 6, "{format}: {:?}", a.keys().collect::<Vec<_>>());
+        assert!(a.contains_key("plan.toml"), "{format}: {:?}", a.keys().collect::<Vec<_>>());
         assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
         for (name, bytes) in &a {
             assert!(!bytes.is_empty(), "{format}: {name} is empty");

@@ -7,11 +7,13 @@
 //! - `z_diff` about linear on -4..8 %, then saturating (Data Sets 2 and 3);
 //! - B and D near +-10 deg.
 
+mod campaign_support;
+
 use std::sync::OnceLock;
 
-use rayon::prelude::*;
-use slipsense::revolution::{preprocess, Extraction, PreprocessConfig};
-use slipsense::sim::{self, Plan, SimRun};
+use campaign_support::median;
+use slipsense::revolution::Extraction;
+use slipsense::sim::{Plan, SimRun};
 
 const SEED: u64 = 20_221_024;
 
@@ -21,15 +23,7 @@ struct Run {
 }
 
 fn simulate(plan: &Plan) -> Vec<Run> {
-    sim::simulate_all(plan, SEED)
-        .unwrap()
-        .into_par_iter()
-        .map(|s| {
-            let meta = slipsense::campaign::meta_for_spec(&s.spec);
-            let ex = preprocess(&s.recording, &meta, &PreprocessConfig::default()).unwrap();
-            Run { sim: s, ex }
-        })
-        .collect()
+    campaign_support::campaign(plan, SEED).into_iter().map(|(sim, ex)| Run { sim, ex }).collect()
 }
 
 fn iepe() -> &'static [Run] {
@@ -44,20 +38,6 @@ fn mems() -> &'static [Run] {
 
 fn both() -> [(&'static str, &'static [Run]); 2] {
     [("IEPE", iepe()), ("MEMS", mems())]
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
 }
 
 /// (slip label, feature) of every revolution of the runs at `kmh` and `fz` in `datasets`.

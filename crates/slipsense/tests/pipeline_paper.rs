@@ -10,8 +10,11 @@
 //! revolution count it holds. No simulator parameter is read back; the one physical constant, the
 //! inner-liner radius r = 0.32 m, is the value SIMULATOR.md gives ("inner-liner radius ~0.32 m").
 
+mod campaign_support;
+
 use std::sync::OnceLock;
 
+use campaign_support::median;
 use rayon::prelude::*;
 use slipsense::dsp;
 use slipsense::recording::Series;
@@ -33,14 +36,7 @@ struct Run {
 fn paper() -> &'static [Run] {
     static RUNS: OnceLock<Vec<Run>> = OnceLock::new();
     RUNS.get_or_init(|| {
-        let sims = sim::simulate_all(&Plan::paper_ideal(), SEED).unwrap();
-        sims.into_par_iter()
-            .map(|s| {
-                let meta = slipsense::campaign::meta_for_spec(&s.spec);
-                let ex = preprocess(&s.recording, &meta, &PreprocessConfig::default()).unwrap();
-                Run { sim: s, ex }
-            })
-            .collect()
+        campaign_support::campaign(&Plan::paper_ideal(), SEED).into_iter().map(|(sim, ex)| Run { sim, ex }).collect()
     })
 }
 
@@ -83,20 +79,6 @@ fn matched(run: &Run) -> Vec<(usize, Option<usize>)> {
 
 fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
 }
 
 /// SIMULATOR.md, "How we know it is right": "revolution counts per data set"; "The default

@@ -6,22 +6,15 @@
 //! detected patch centres lie within 1 deg of the truth file's. The truth file is read only for
 //! the centres, as in pipeline_paper.rs.
 
-use rayon::prelude::*;
-use slipsense::revolution::{preprocess, Extraction, PreprocessConfig};
-use slipsense::sim::{self, Coupling, Plan, SimRun};
+mod campaign_support;
+
+use slipsense::revolution::Extraction;
+use slipsense::sim::{Coupling, Plan, SimRun};
 
 const SEED: u64 = 20_221_024;
 
 fn campaign(plan: &Plan) -> Vec<(SimRun, Extraction)> {
-    sim::simulate_all(plan, SEED)
-        .unwrap()
-        .into_par_iter()
-        .map(|s| {
-            let meta = slipsense::campaign::meta_for_spec(&s.spec);
-            let ex = preprocess(&s.recording, &meta, &PreprocessConfig::default()).unwrap();
-            (s, ex)
-        })
-        .collect()
+    campaign_support::campaign(plan, SEED)
 }
 
 fn wrap180(x: f64) -> f64 {
