@@ -1,5 +1,7 @@
 //! Shared by the tests that simulate a whole plan and pre-process every run with the default
 //! settings (pipeline_paper.rs, preprocess_chains.rs, paper_calibrated.rs).
+// Each test binary uses part of it.
+#![allow(dead_code)]
 
 use rayon::prelude::*;
 use slipsense::revolution::{preprocess, Extraction, PreprocessConfig};
