@@ -67,11 +67,6 @@ impl Torsion {
         }
     }
 
-    /// The torsional stiffness `k`, N m/rad.
-    pub fn stiffness(&self) -> f64 {
-        self.stiffness
-    }
-
     /// Advance the twist over one step `dt` (with the last acceleration), then the slip that sets
     /// Fx: the rim's `kappa` plus the twist's rate, through the relaxation length at belt speed
     /// `vx` (m/s), for a tire of rolling radius `re` (m).
