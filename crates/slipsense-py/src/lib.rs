@@ -483,6 +483,7 @@ fn samples_from_py(cols: &Bound<'_, PyDict>, config: Option<&str>) -> PyResult<S
             omega_rad_s: omega[i],
             vx_kmh: vx[i],
             fz_n: fz[i],
+            mu: None,
             slip: Some(slip[i]).filter(|v| !v.is_nan()),
             fx_n: Some(fx[i]).filter(|v| !v.is_nan()),
             ax: window(0),

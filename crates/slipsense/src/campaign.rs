@@ -28,17 +28,23 @@ pub const RECORDING_EXTENSIONS: [&str; 6] = ["csv", "lvm", "tdms", "parquet", "m
 /// The run metadata a manifest entry gives.
 pub fn meta_for(info: &RunInfo) -> RunMeta {
     let run = Path::new(&info.file).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    RunMeta { run, dataset: info.dataset, vx_kmh: info.vx_kmh, fz_n: info.fz_n }
+    RunMeta { run, dataset: info.dataset, vx_kmh: info.vx_kmh, fz_n: info.fz_n, mu: info.mu }
 }
 
 /// The run metadata of a simulated run.
 pub fn meta_for_spec(spec: &crate::sim::RunSpec) -> RunMeta {
-    RunMeta { run: spec.name.clone(), dataset: Some(spec.dataset), vx_kmh: Some(spec.vx_kmh), fz_n: Some(spec.fz_n) }
+    RunMeta {
+        run: spec.name.clone(),
+        dataset: Some(spec.dataset),
+        vx_kmh: Some(spec.vx_kmh),
+        fz_n: Some(spec.fz_n),
+        mu: spec.mu_reported,
+    }
 }
 
 fn meta_without_manifest(path: &Path) -> RunMeta {
     let run = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    RunMeta { run, dataset: None, vx_kmh: None, fz_n: None }
+    RunMeta { run, dataset: None, vx_kmh: None, fz_n: None, mu: None }
 }
 
 fn is_recording(path: &Path) -> bool {
@@ -239,6 +245,7 @@ mod tests {
             dataset: Some(2),
             vx_kmh: Some(i as f64),
             fz_n: Some(4020.0),
+            mu: None,
         };
         let manifest = Manifest { runs: (1..=200).map(info).collect() };
         manifest.write(&dir.path().join("manifest.toml")).unwrap();

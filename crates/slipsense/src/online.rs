@@ -1399,6 +1399,7 @@ impl OnlinePreprocessor {
                         dataset: self.meta.dataset,
                         vx_kmh: self.meta.vx_kmh.unwrap_or(f64::NAN),
                         fz_n: self.meta.fz_n.unwrap_or(f64::NAN),
+                        mu: self.meta.mu,
                         slip: None,
                         fx_n: None,
                     };

@@ -247,8 +247,13 @@ pub fn simulate(
                 recording::write(&out.join(&file), &run.recording, format)?;
                 recording::write_truth(&out.join(format!("{}.truth.csv", spec.name)), &run.truth)?;
                 stage.inc();
-                let info =
-                    RunInfo { file, dataset: Some(spec.dataset), vx_kmh: Some(spec.vx_kmh), fz_n: Some(spec.fz_n) };
+                let info = RunInfo {
+                    file,
+                    dataset: Some(spec.dataset),
+                    vx_kmh: Some(spec.vx_kmh),
+                    fz_n: Some(spec.fz_n),
+                    mu: spec.mu_reported,
+                };
                 Ok((info, run.recording.t_s.len()))
             })
             .collect::<Result<_, _>>()?;

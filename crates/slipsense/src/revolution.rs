@@ -193,6 +193,9 @@ pub struct RunMeta {
     pub vx_kmh: Option<f64>,
     /// Nominal load, N; `None`: the median of the rig's `fz_n` channel.
     pub fz_n: Option<f64>,
+    /// The belt's friction level as the rig reports it; `None`: not reported (a recording has
+    /// no channel for it).
+    pub mu: Option<f64>,
 }
 
 /// Where one revolution's contact patch was found.
@@ -776,6 +779,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         dataset: meta.dataset,
         vx_kmh: meta.vx_kmh.or_else(|| rec.reference.vx_kmh.as_ref().and_then(series_median)).unwrap_or(f64::NAN),
         fz_n: meta.fz_n.or_else(|| rec.reference.fz_n.as_ref().and_then(series_median)).unwrap_or(f64::NAN),
+        mu: meta.mu,
         slip: rec.reference.slip.as_ref(),
         fx_n: rec.reference.fx_n.as_ref(),
     };
@@ -903,6 +907,7 @@ pub(crate) struct Labels<'a> {
     pub dataset: Option<u8>,
     pub vx_kmh: f64,
     pub fz_n: f64,
+    pub mu: Option<f64>,
     /// Reference slip and Fx, interpolated at the centre; `None`: no such channel.
     pub slip: Option<&'a Series>,
     pub fx_n: Option<&'a Series>,
@@ -1078,6 +1083,7 @@ impl Preprocessor {
             omega_rad_s,
             vx_kmh: labels.vx_kmh,
             fz_n: labels.fz_n,
+            mu: labels.mu,
             slip: label(labels.slip),
             fx_n: label(labels.fx_n),
             ax,

@@ -34,6 +34,10 @@ pub struct Sample {
     pub vx_kmh: f64,
     /// The run's nominal load, N; NaN when unknown.
     pub fz_n: f64,
+    /// The belt's friction level as the rig reported it (manifest `mu`); `None`: not reported.
+    /// A samples file has its `mu` column only when some row knows it, so that a campaign
+    /// without it writes the file it always did.
+    pub mu: Option<f64>,
     /// Rig slip ratio at the patch centre, if recorded.
     pub slip: Option<f64>,
     /// Rig longitudinal force at the patch centre, N, if recorded.
@@ -581,6 +585,10 @@ pub type ExtraColumns = Vec<(String, Vec<f64>)>;
 /// [`Sample::features`] from them when the file has any (NaN for those it lacks).
 pub const FEATURE_COLUMNS: [&str; 6] = ["z_min", "z_lp", "z_tp", "z_diff", "patch_deg", "patch_s"];
 
+/// The optional column of the belt's friction level ([`Sample::mu`]), after the window columns:
+/// written only when some row knows it.
+pub const MU_COLUMN: &str = "mu";
+
 /// The key and label columns, in file order, before the window columns.
 pub const KEY_COLUMNS: [&str; 9] =
     ["run", "dataset", "revolution", "t_s", "omega_rad_s", "vx_kmh", "fz_n", "slip", "fx_n"];
@@ -631,7 +639,18 @@ fn may_be_empty(name: &str) -> bool {
     matches!(name, "vx_kmh" | "fz_n") || name.starts_with("ax_") || name.starts_with("ay_")
 }
 
+/// Why a friction level cannot be a sample's `mu`.
+fn mu_fault(mu: Option<f64>) -> Option<String> {
+    mu.filter(|v| !(v.is_finite() && *v > 0.0)).map(|v| format!("{} is not a friction level (> 0)", Num(v)))
+}
+
 impl SampleSet {
+    /// The [`MU_COLUMN`] values (NaN where not reported), when some row knows its friction.
+    fn mu_column(&self) -> Option<Vec<f64>> {
+        let value = |s: &Sample| s.mu.unwrap_or(f64::NAN);
+        self.rows.iter().any(|s| s.mu.is_some()).then(|| self.rows.iter().map(value).collect())
+    }
+
     /// Check the rows and the extra columns before a write.
     fn check_for_write(&self, path: &Path, extra: &[(&str, Vec<f64>)]) -> Result<(), SampleError> {
         let names = required_names();
@@ -647,8 +666,12 @@ impl SampleSet {
                     return Err(bad(path, r + 1, name, format!("{v} is not finite")));
                 }
             }
+            if let Some(what) = mu_fault(s.mu) {
+                return Err(bad(path, r + 1, MU_COLUMN, what));
+            }
         }
-        let standard = sample_columns();
+        let mut standard = sample_columns();
+        standard.push(MU_COLUMN.to_string());
         for (k, (name, col)) in extra.iter().enumerate() {
             let what = if name.trim().is_empty() || name.contains([',', '"', '\n', '\r']) {
                 Some(format!("extra column {name:?}: not a plain column name"))
@@ -679,6 +702,10 @@ impl SampleSet {
         let io = |e: std::io::Error| SampleError::Io { path: path.to_path_buf(), source: e };
         let mut w = csv::WriterBuilder::new().from_writer(Vec::with_capacity(self.rows.len() * 1400 + 4096));
         let mut header = sample_columns();
+        let mu = self.mu_column();
+        if mu.is_some() {
+            header.push(MU_COLUMN.to_string());
+        }
         header.extend(extra.iter().map(|(n, _)| n.to_string()));
         w.write_record(&header).map_err(|e| io(e.into()))?;
         let mut buf = ryu::Buffer::new();
@@ -703,6 +730,9 @@ impl SampleSet {
             }
             for v in s.ax.iter().chain(&s.ay).chain(&s.az) {
                 cells.push(num(*v, &mut buf));
+            }
+            if mu.is_some() {
+                cells.push(s.mu.map(|v| num(v, &mut buf)).unwrap_or_default());
             }
             for (_, col) in extra {
                 cells.push(col.get(r).map(|&v| num(v, &mut buf)).unwrap_or_default());
@@ -770,6 +800,10 @@ impl SampleSet {
         cols.push(PqOut::Num { name: "fx_n", values: &fx, nullable: true });
         for (k, name) in names.iter().enumerate().skip(4) {
             cols.push(PqOut::Num { name, values: &req[k], nullable: may_be_empty(name) });
+        }
+        let mu = self.mu_column();
+        if let Some(values) = &mu {
+            cols.push(PqOut::Num { name: MU_COLUMN, values, nullable: true });
         }
         for (name, col) in extra {
             cols.push(PqOut::Num { name, values: col, nullable: true });
@@ -846,6 +880,7 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
     let dataset = raw.num.remove("dataset");
     let slip = raw.num.remove("slip");
     let fx = raw.num.remove("fx_n");
+    let mu = raw.num.remove(MU_COLUMN);
     let mut rows = Vec::with_capacity(raw.n);
     for r in 0..raw.n {
         let get = |col: &[Option<f64>], name: &str| -> Result<f64, SampleError> {
@@ -876,6 +911,10 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
             }
         };
         let win = |a: usize| -> [f64; N_ANGLES] { std::array::from_fn(|i| vals[4 + a * N_ANGLES + i]) };
+        let mu = opt(&mu, MU_COLUMN)?;
+        if let Some(what) = mu_fault(mu) {
+            return Err(bad(path, r + 1, MU_COLUMN, what));
+        }
         rows.push(Sample {
             run: raw.run.get(r).cloned().unwrap_or_default(),
             dataset: ds,
@@ -884,6 +923,7 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
             omega_rad_s: vals[1],
             vx_kmh: vals[2],
             fz_n: vals[3],
+            mu,
             slip: opt(&slip, "slip")?,
             fx_n: opt(&fx, "fx_n")?,
             ax: win(0),
@@ -937,7 +977,7 @@ fn read_csv_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColum
             continue;
         }
         let known = standard.iter().any(|c| c == h);
-        if known || with_extra || FEATURE_COLUMNS.contains(&h.as_str()) {
+        if known || with_extra || FEATURE_COLUMNS.contains(&h.as_str()) || h == MU_COLUMN {
             if cols.iter().any(|(_, n, _)| n == h) {
                 return Err(malformed(format!("line 1: column {h} appears twice")));
             }
@@ -1021,7 +1061,9 @@ fn read_sidecar(path: &Path) -> Result<Option<PreprocessConfig>, SampleError> {
 
 fn read_parquet_impl(path: &Path, with_extra: bool) -> Result<(SampleSet, ExtraColumns), SampleError> {
     let standard = sample_columns();
-    let want = |name: &str| with_extra || FEATURE_COLUMNS.contains(&name) || standard.iter().any(|c| c == name);
+    let want = |name: &str| {
+        with_extra || FEATURE_COLUMNS.contains(&name) || name == MU_COLUMN || standard.iter().any(|c| c == name)
+    };
     let (n, cols, meta) = parquet_file::read_columns_with_metadata(path, &want).map_err(|e| pq_err(path, e))?;
     let preprocess = match meta.iter().find(|(k, _)| k == crate::config::PARQUET_KEY) {
         None => None,
@@ -1082,6 +1124,7 @@ mod tests {
                 omega_rad_s: 50.0,
                 vx_kmh: 60.0,
                 fz_n: 4020.0,
+                mu: None,
                 slip,
                 fx_n: None,
                 ax: [0.0; N_ANGLES],

@@ -31,6 +31,7 @@ fn fixture_samples(file: &str, dataset: u8) -> SampleSet {
                 omega_rad_s: 50.0,
                 vx_kmh: 60.0,
                 fz_n: 4020.0,
+                mu: None,
                 slip: Some(v[N_ANGLES]),
                 fx_n: None,
                 ax: std::array::from_fn(|k| (3.0 * v[k]).sin()),

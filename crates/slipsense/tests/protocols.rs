@@ -35,6 +35,7 @@ fn campaign() -> SampleSet {
                     omega_rad_s: omega,
                     vx_kmh: vx,
                     fz_n: fz,
+                    mu: None,
                     slip: Some(slip),
                     fx_n: None,
                     ax: std::array::from_fn(|i| az[i] * 0.1),

@@ -199,15 +199,23 @@ fn manifest_round_trips_and_checks_ranges() {
     let p = dir.path().join("manifest.toml");
     let m = Manifest {
         runs: vec![
-            RunInfo { file: "ds1_60kmh_4020n.csv".into(), dataset: Some(1), vx_kmh: Some(60.0), fz_n: Some(4020.0) },
+            RunInfo {
+                file: "ds1_60kmh_4020n.csv".into(),
+                dataset: Some(1),
+                vx_kmh: Some(60.0),
+                fz_n: Some(4020.0),
+                mu: None,
+            },
+            // a rig that reports the belt's friction
             RunInfo {
                 file: "ds3_30kmh_2680n.tdms".into(),
                 dataset: Some(3),
                 vx_kmh: Some(30.000000000000004),
                 fz_n: Some(2680.5),
+                mu: Some(0.6),
             },
             // Road data: no data set, no nominal condition.
-            RunInfo { file: "road.csv".into(), dataset: None, vx_kmh: None, fz_n: None },
+            RunInfo { file: "road.csv".into(), dataset: None, vx_kmh: None, fz_n: None, mu: None },
         ],
     };
     m.write(&p).unwrap();
@@ -219,8 +227,8 @@ fn manifest_round_trips_and_checks_ranges() {
     // The INTERFACES.md example parses.
     let ex = "[[run]]\nfile = \"ds1_60kmh_4020n.csv\"\ndataset = 1          # paper data set\nvx_kmh = 60.0\nfz_n = 4020.0\n";
     assert_eq!(Manifest::from_toml(ex, Path::new("m")).unwrap().runs.len(), 1);
-    // Ranges: dataset 1..=255 except 4, as a plan's ids (3, 5 and 255 in, 4 and 0 out); speed
-    // and load > 0.
+    // Ranges: dataset 1..=255 except 4, as a plan's ids (3, 5 and 255 in, 4 and 0 out); speed,
+    // load and friction > 0.
     for (ds, vx, fz, ok) in [
         (3, 60.0, 4020.0, true),
         (5, 60.0, 4020.0, true),
@@ -233,7 +241,7 @@ fn manifest_round_trips_and_checks_ranges() {
         (1, f64::NAN, 1.0, false),
     ] {
         let m = Manifest {
-            runs: vec![RunInfo { file: "a.csv".into(), dataset: Some(ds), vx_kmh: Some(vx), fz_n: Some(fz) }],
+            runs: vec![RunInfo { file: "a.csv".into(), dataset: Some(ds), vx_kmh: Some(vx), fz_n: Some(fz), mu: None }],
         };
         assert_eq!(m.check(Path::new("m")).is_ok(), ok, "{ds} {vx} {fz}");
         if !ok {
@@ -241,6 +249,13 @@ fn manifest_round_trips_and_checks_ranges() {
             assert!(m.write(&q).is_err());
             assert!(!q.exists());
         }
+    }
+    for mu in [0.0, -0.6, f64::INFINITY] {
+        let m = Manifest {
+            runs: vec![RunInfo { file: "a.csv".into(), dataset: None, vx_kmh: None, fz_n: None, mu: Some(mu) }],
+        };
+        let e = m.check(Path::new("m")).unwrap_err().to_string();
+        assert!(e.contains("mu"), "{e}");
     }
     let dup = "[[run]]\nfile = \"a.csv\"\ndataset = 1\nvx_kmh = 60.0\nfz_n = 1.0\n".repeat(2);
     assert!(Manifest::from_toml(&dup, Path::new("m")).unwrap_err().to_string().contains("twice"));

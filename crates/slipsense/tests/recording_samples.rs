@@ -16,6 +16,7 @@ fn set() -> SampleSet {
                 omega_rad_s: 52.1 + f * 1e-9,
                 vx_kmh: 60.0,
                 fz_n: 4020.0,
+                mu: None,
                 slip: if i % 5 == 0 { None } else { Some(-0.04 + f * 1e-3) },
                 fx_n: if i % 4 == 0 { None } else { Some(1234.567890123 * f) },
                 ax: std::array::from_fn(|k| (f + k as f64).sin()),

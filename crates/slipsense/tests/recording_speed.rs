@@ -73,6 +73,7 @@ fn write_samples_for_pandas() {
             omega_rad_s: 52.0,
             vx_kmh: 60.0,
             fz_n: 4020.0,
+            mu: None,
             slip: (i % 3 != 0).then_some(0.01 * i as f64),
             fx_n: None,
             ax: [0.5; 20],

@@ -161,7 +161,7 @@ impl Synth {
 }
 
 fn meta() -> RunMeta {
-    RunMeta { run: "synth".into(), dataset: Some(1), vx_kmh: None, fz_n: None }
+    RunMeta { run: "synth".into(), dataset: Some(1), vx_kmh: None, fz_n: None, mu: None }
 }
 
 /// For each detected patch: the nearest true centre's index and the angular error, deg

@@ -144,7 +144,7 @@ fn spread_fit(
     let y = slip_targets(samples, rows)?;
     let raw = input_matrix(samples, rows, inputs)?;
     let train: Vec<&Sample> = rows.iter().filter_map(|&i| samples.rows.get(i)).collect();
-    let conditions: Vec<_> = train.iter().map(|s| (s.vx_kmh, s.fz_n)).collect();
+    let conditions: Vec<_> = train.iter().map(|s| (s.vx_kmh, s.fz_n, s.mu.unwrap_or(f64::NAN))).collect();
     let mut names: Vec<&str> = train.iter().map(|s| s.run.as_str()).collect();
     names.sort_unstable();
     names.dedup();
@@ -371,7 +371,7 @@ impl Estimator {
     pub fn predict_raw_with_spread(
         &self,
         raw: &Matrix,
-        distances: &[(f64, f64)],
+        distances: &[super::spread::Distances],
     ) -> Result<(Vec<f64>, Option<Vec<f64>>), LearnError> {
         let y_hat = self.predict_raw(raw)?;
         let Some(model) = self.spread.as_ref() else { return Ok((y_hat, None)) };
@@ -383,11 +383,12 @@ impl Estimator {
         Ok((y_hat, Some(spread)))
     }
 
-    /// Each sample's distances from the training domain in speed and load
+    /// Each sample's distances from the training domain in speed, load and friction
     /// ([`crate::learn::spread::Domain::distance`]); NaN, so no distance term, for a model without
     /// a domain (a version-1 file).
-    pub fn domain_distances<'a>(&self, samples: impl IntoIterator<Item = &'a Sample>) -> Vec<(f64, f64)> {
-        samples.into_iter().map(|s| self.domain.as_ref().map_or((f64::NAN, f64::NAN), |d| d.distance(s))).collect()
+    pub fn domain_distances<'a>(&self, samples: impl IntoIterator<Item = &'a Sample>) -> Vec<super::spread::Distances> {
+        let unknown = (f64::NAN, f64::NAN, f64::NAN);
+        samples.into_iter().map(|s| self.domain.as_ref().map_or(unknown, |d| d.distance(s))).collect()
     }
 
     /// Predict the slip of every row of `samples` with the spread of each estimate.
@@ -396,8 +397,8 @@ impl Estimator {
         self.predict_rows_with_spread(samples, &rows)
     }
 
-    /// Why an estimate of `s` lies outside the training domain (`speed`, `load`, `window
-    /// level`), or `None` (also for a version 1 model file, which stores no domain).
+    /// Why an estimate of `s` lies outside the training domain (`speed`, `load`, `friction`,
+    /// `wheel speed` or `window level`), or `None` (also for a version 1 model file, which stores no domain).
     pub fn domain_flag(&self, s: &Sample) -> Option<&'static str> {
         self.domain.as_ref().and_then(|d| d.flag(s))
     }

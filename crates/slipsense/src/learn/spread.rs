@@ -11,7 +11,8 @@
 //! mean `m` and standard deviation `s`, the regressor's estimate `yhat`, and the row's distances
 //! `d_speed`, `d_load` from the training domain ([`Domain::distance`]):
 //! ```text
-//! spread = sqrt((scale * s)^2 + (max(scale, 1/2) * (yhat - m))^2) + run + g_speed(d_speed) + g_load(d_load)
+//! spread = sqrt((scale * s)^2 + (max(scale, 1/2) * (yhat - m))^2) + run
+//!          + g_speed(d_speed) + g_load(d_load) + g_friction(d_friction)
 //! ```
 //! The trees' spread is where the training rows leave the estimate undetermined; the
 //! disagreement `yhat - m` of two regressor families is what grows when a row lies outside the
@@ -62,8 +63,20 @@
 //!
 //! Distances are in log ratio, `|ln(v / v_nearest)|`, symmetric in up and down (30 -> 60 km/h
 //! and 60 -> 30 km/h are both ln 2), and in the speed it is what the window level, `Omega^2 r`,
-//! reads (its log changes by twice as much). Friction has no term: nothing in the training rows
-//! varies it or in the window measures it, so a wet belt at a seen speed and load is covered only
+//! reads (its log changes by twice as much).
+//!
+//! ## Friction
+//! Nothing in the window measures the belt's friction: on a wet belt (mu 0.6) a patch sliding at
+//! 30 % slip carries about 0.6 Fz, which a model trained dry reads as the 3 % of a dry belt at that
+//! force (measured on the calibrated paper campaign: a forest on `az-level/omega2` estimates
+//! 2-4 % all through Data Set 3's wet +-30 % triangle, and its trees agree to 0.5 pp). So no term
+//! can see it from the inputs; it comes from the rig instead. Where the rig reports each run's
+//! friction level (the surface a test plan names; the manifest's `mu`, the samples' `mu` column,
+//! [`crate::samples::Sample::mu`]), `g_friction` is a distance term like the speed's and load's:
+//! calibrated by leaving each training level out when there are two or more, and with one (a
+//! dry campaign) half the training slip range beyond the tolerance, with the row flagged
+//! `friction`. Where no friction is reported (road data, a rig that does not report it, a file
+//! written before it) the term is none, and a wet belt at a seen speed and load is covered only
 //! as well as `scale` and `run` cover it.
 //!
 //! Measured on the paper campaign (`bench/protocols/RESULTS.md`, one `reproduce --beyond`, with
@@ -86,14 +99,16 @@
 //! reads with none.
 //!
 //! # Domain
-//! [`Domain`] records the nominal speeds and loads of the training rows and the range of their
-//! wheel speed `omega_rad_s` (from each revolution's period, which both sensor chains give); an
-//! estimate farther than [`Domain::TOLERANCE`] from every training speed or load, or with a
+//! [`Domain`] records the nominal speeds and loads of the training rows, their friction levels
+//! where the rig reported them, and the range of their wheel speed `omega_rad_s` (from each
+//! revolution's period, which both sensor chains give); an estimate farther than
+//! [`Domain::TOLERANCE`] from every training speed, load or reported friction, or with a
 //! wheel speed outside the range widened by that tolerance, is flagged. The wheel speed is road
 //! data's only speed check (no nominal speed there). A model file written before format 3
 //! recorded the range of the window level ([`crate::samples::Sample::level_g`], which reads
 //! `Omega^2 r_l` on a DC-coupled chain only, and a few g on an AC-coupled one) instead, and keeps
-//! its flag by it. Friction is not flagged: nothing in the window measures it.
+//! its flag by it. Friction is flagged only where the rig reports it: nothing in the window
+//! measures it.
 
 use serde::{Deserialize, Serialize};
 
@@ -182,6 +197,11 @@ pub struct SpreadModel {
     /// What the spread grows by with the distance from the training loads (as `speed`).
     #[serde(default)]
     pub load: DistanceTerm,
+    /// What the spread grows by with the distance from the training rows' friction levels, where
+    /// the rig reported them (as `speed`; none in a file written before it, or when no training
+    /// row knows its friction).
+    #[serde(default)]
+    pub friction: DistanceTerm,
 }
 
 /// The part of the spread that comes with a row's distance `d` from the training values of one
@@ -244,8 +264,13 @@ pub fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
     a + (h - lo as f64) * (b - a)
 }
 
-/// One training row's condition: nominal belt speed (km/h) and load (N); NaN where unknown.
-pub type Condition = (f64, f64);
+/// One training row's condition: nominal belt speed (km/h), load (N) and the belt's friction
+/// level as the rig reports it; NaN where unknown.
+pub type Condition = (f64, f64, f64);
+
+/// One row's distances from the training domain in speed, load and friction
+/// ([`Domain::distance`]); NaN where unknown, which no term reads.
+pub type Distances = (f64, f64, f64);
 
 impl SpreadModel {
     /// Fit the spread model. `x_raw`: the raw (unscaled) training inputs; `y`: their slip;
@@ -291,20 +316,22 @@ impl SpreadModel {
         };
         let speed_of = |c: &Condition| c.0;
         let load_of = |c: &Condition| c.1;
+        let friction_of = |c: &Condition| c.2;
         let base = Base { scale, run };
         let speed = distance_term(x_raw, y, conditions, speed_of, base, params, seed ^ 0x5eed)?;
         let load = distance_term(x_raw, y, conditions, load_of, base, params, seed ^ 0x10ad)?;
-        Ok(SpreadModel { forest, scale, run, params: params.clone(), speed, load })
+        let friction = distance_term(x_raw, y, conditions, friction_of, base, params, seed ^ 0xf71c)?;
+        Ok(SpreadModel { forest, scale, run, params: params.clone(), speed, load, friction })
     }
 
     /// The spread of each estimate `y_hat` given the raw inputs and each row's distances (speed,
-    /// load) from the training domain ([`Domain::distance`]); `own` is the estimator's forest
-    /// when it is one.
+    /// load, friction) from the training domain ([`Domain::distance`]); `own` is the estimator's
+    /// forest when it is one.
     pub fn spread(
         &self,
         x_raw: &Matrix,
         y_hat: &[f64],
-        distances: &[(f64, f64)],
+        distances: &[Distances],
         own: Option<&RfModel>,
     ) -> Result<Vec<f64>, LearnError> {
         let forest = self.forest.as_ref().or(own).ok_or(LearnError::NoSpread)?;
@@ -324,8 +351,12 @@ impl SpreadModel {
             .iter()
             .zip(m.iter().zip(&s))
             .zip(distances)
-            .map(|((&e, (&mi, &si)), &(ds, dl))| {
-                (self.scale * si).hypot(w * (e - mi)) + self.run + self.speed.at(ds) + self.load.at(dl)
+            .map(|((&e, (&mi, &si)), &(ds, dl, df))| {
+                (self.scale * si).hypot(w * (e - mi))
+                    + self.run
+                    + self.speed.at(ds)
+                    + self.load.at(dl)
+                    + self.friction.at(df)
             })
             .collect())
     }
@@ -498,6 +529,10 @@ pub struct Domain {
     /// older file, which flags by the window level).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub omega_rad_s: Option<(f64, f64)>,
+    /// The distinct friction levels the rig reported for the training rows, as the speeds
+    /// (empty: none reported, or a file written before them).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub frictions: Vec<f64>,
 }
 
 /// The smallest and largest of the finite values.
@@ -536,21 +571,22 @@ impl Domain {
             speeds_kmh: distinct(rows.clone().map(|s| s.vx_kmh)),
             loads_n: distinct(rows.clone().map(|s| s.fz_n)),
             level_g: range(rows.clone().map(Sample::level_g)),
-            omega_rad_s: Some(range(rows.map(|s| s.omega_rad_s))),
+            omega_rad_s: Some(range(rows.clone().map(|s| s.omega_rad_s))),
+            frictions: distinct(rows.filter_map(|s| s.mu)),
         }
     }
 
     /// The distance of `s` from the training speeds and loads: `|ln(v / v_nearest)|` for each
     /// (0 at a training value; NaN where the sample or the domain does not know it, which no
     /// spread term reads).
-    pub fn distance(&self, s: &Sample) -> (f64, f64) {
+    pub fn distance(&self, s: &Sample) -> Distances {
         let d = |known: &[f64], v: f64| nearest(known, v).map_or(f64::NAN, |(_, d)| d);
-        (d(&self.speeds_kmh, s.vx_kmh), d(&self.loads_n, s.fz_n))
+        (d(&self.speeds_kmh, s.vx_kmh), d(&self.loads_n, s.fz_n), d(&self.frictions, s.mu.unwrap_or(f64::NAN)))
     }
 
-    /// Why `s` lies outside the domain: `speed`, `load`, then `wheel speed` (or, for a domain
-    /// read from a file before format 3, `window level`): the first that applies, or `None`. A
-    /// value that the sample does not know (NaN) is not judged.
+    /// Why `s` lies outside the domain: `speed`, `load`, `friction`, then `wheel speed` (or, for
+    /// a domain read from a file before format 3, `window level`): the first that applies, or
+    /// `None`. A value that the sample or the domain does not know (NaN, none) is not judged.
     pub fn flag(&self, s: &Sample) -> Option<&'static str> {
         let far = |known: &[f64], v: f64| {
             v.is_finite()
@@ -562,6 +598,9 @@ impl Domain {
         }
         if far(&self.loads_n, s.fz_n) {
             return Some("load");
+        }
+        if far(&self.frictions, s.mu.unwrap_or(f64::NAN)) {
+            return Some("friction");
         }
         match self.omega_rad_s {
             Some(w) => outside(w, s.omega_rad_s).then_some("wheel speed"),
@@ -633,7 +672,7 @@ mod tests {
                 state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
                 x.push((state >> 11) as f64 / (1u64 << 53) as f64);
                 y.push(c * (v / 30.0).ln());
-                cond.push((v, 4020.0));
+                cond.push((v, 4020.0, f64::NAN));
             }
         }
         let x = Matrix::new(x, y.len(), 1).unwrap();
@@ -647,7 +686,7 @@ mod tests {
         // full level on top of the trees' part.
         let (k, ds) = nearest(&[30.0, 60.0], 45.0).unwrap();
         assert!(k == 1 && (ds - (60.0f64 / 45.0).ln()).abs() < 1e-12);
-        let sp = m.spread(&x.select_rows(&[0]), &[y[0]], &[(ds, 0.0)], None).unwrap();
+        let sp = m.spread(&x.select_rows(&[0]), &[y[0]], &[(ds, 0.0, f64::NAN)], None).unwrap();
         assert!(sp[0] >= want, "{sp:?}");
     }
 

@@ -9,12 +9,14 @@
 //! dataset = 1
 //! vx_kmh = 60.0
 //! fz_n = 4020.0
+//! mu = 1.0
 //! ```
 //!
-//! Valid ranges: `dataset` in 1..=255 except 4 (the ids a plan accepts); `vx_kmh` and `fz_n`
-//! finite and > 0; `file` non-empty and unique within the manifest. `dataset`, `vx_kmh` and
-//! `fz_n` may be left out (road data: no paper data set, no rig; the samples' cells are then
-//! empty unless the recording or the command line gives them).
+//! Valid ranges: `dataset` in 1..=255 except 4 (the ids a plan accepts); `vx_kmh`, `fz_n` and
+//! `mu` (the belt's friction level, where the rig reports it) finite and > 0; `file` non-empty
+//! and unique within the manifest. `dataset`, `vx_kmh`, `fz_n` and `mu` may be left out (road
+//! data: no paper data set, no rig; the samples' cells are then empty unless the recording or
+//! the command line gives them).
 
 use std::path::{Path, PathBuf};
 
@@ -36,6 +38,10 @@ pub struct RunInfo {
     /// Nominal vertical load, N (> 0); `None`: unknown here.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fz_n: Option<f64>,
+    /// The belt's friction level as the rig reports it (dry 1.0, wet about 0.6; > 0); `None`:
+    /// not reported.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mu: Option<f64>,
 }
 
 /// A campaign: its runs, in file order.
@@ -93,7 +99,7 @@ impl Manifest {
             if let Some(d) = r.dataset.filter(|d| *d == 0 || *d == 4) {
                 return Err(bad(i, format!("{file}: dataset {d} (expected 1..=255 except 4, the union of 1-3)")));
             }
-            for (name, v) in [("vx_kmh", r.vx_kmh), ("fz_n", r.fz_n)] {
+            for (name, v) in [("vx_kmh", r.vx_kmh), ("fz_n", r.fz_n), ("mu", r.mu)] {
                 if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
                     return Err(bad(i, format!("{file}: {name} {} (expected > 0)", Num(v))));
                 }
@@ -125,8 +131,13 @@ mod tests {
     use super::*;
 
     fn runs(n: usize) -> Manifest {
-        let run =
-            |i: usize| RunInfo { file: format!("r{i}.csv"), dataset: Some(1), vx_kmh: Some(60.0), fz_n: Some(4020.0) };
+        let run = |i: usize| RunInfo {
+            file: format!("r{i}.csv"),
+            dataset: Some(1),
+            vx_kmh: Some(60.0),
+            fz_n: Some(4020.0),
+            mu: None,
+        };
         Manifest { runs: (0..n).map(run).collect() }
     }
 

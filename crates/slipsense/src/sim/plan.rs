@@ -361,6 +361,11 @@ pub struct RigParams {
     /// [0.1, 0.45 rig_hz].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub filter_hz: Option<f64>,
+    /// Whether the rig reports each run's belt friction level (the surface a test plan names:
+    /// dry, or wet at about 0.6) in the run's metadata: the manifest's `mu`, and from it the
+    /// samples' `mu` column, which the spread and the domain flag read. Default false (off: no
+    /// friction reported).
+    pub reports_friction: bool,
 }
 
 impl Default for RigParams {
@@ -377,6 +382,7 @@ impl Default for RigParams {
             belt_ripple_hz: 2.0,
             clock_offset_sd_s: 0.0,
             filter_hz: None,
+            reports_friction: false,
         }
     }
 }
@@ -522,6 +528,9 @@ pub struct RunSpec {
     pub fz_n: f64,
     /// Friction level.
     pub mu: f64,
+    /// The friction level the rig reports in the run's metadata: `mu` when the plan's
+    /// `[rig] reports_friction` is on, else `None`.
+    pub mu_reported: Option<f64>,
     /// The slip programme.
     pub programme: Programme,
     /// The belt-speed programme (`None`: constant at `vx_kmh`).
@@ -703,8 +712,9 @@ impl Plan {
 
     /// The paper's campaign as calibrated on Table II's structure (issue 20; [`PAPER_PLAN_TOML`],
     /// whose comments give each value's source): [`Plan::paper_ideal`]'s runs on an IEPE chain,
-    /// with the rig as a Flat-Trac reports it, MF-Tyre's rolling radius, the scatter on the patch
-    /// and the belt-rim torsional mode. Equal to `Plan::from_toml(PAPER_PLAN_TOML)`.
+    /// with the rig as a Flat-Trac reports it (also each run's belt friction), MF-Tyre's rolling
+    /// radius, the scatter on the patch and the belt-rim torsional mode. Equal to
+    /// `Plan::from_toml(PAPER_PLAN_TOML)`.
     pub fn paper() -> Plan {
         let mut plan = Plan::paper_ideal();
         let (t, s, r) = (&mut plan.tire, &mut plan.sensor, &mut plan.rig);
@@ -721,6 +731,7 @@ impl Plan {
         r.filter_hz = CALIBRATED.filter_hz;
         r.reference_radius_error_sd = CALIBRATED.reference_radius_error_sd;
         r.belt_speed_error_sd = CALIBRATED.belt_speed_error_sd;
+        r.reports_friction = true;
         plan
     }
 
@@ -1039,6 +1050,7 @@ impl Plan {
                         vx_kmh: vx,
                         fz_n: fz,
                         mu: d.mu,
+                        mu_reported: self.rig.reports_friction.then_some(d.mu),
                         programme: d.programme.clone(),
                         speed_programme: d.speed_programme.clone(),
                         length,

@@ -24,6 +24,7 @@ pub fn samples() -> SampleSet {
                 omega_rad_s: 50.0,
                 vx_kmh: 60.0,
                 fz_n: 4020.0,
+                mu: None,
                 slip: Some(v[N_ANGLES]),
                 fx_n: None,
                 ax: [0.0; N_ANGLES],
