@@ -5,10 +5,10 @@
 # the training campaign's chain, tire and rig (the plan its samples record). Writes
 # bench/protocols/calibrated/{dc,ac}/PROTOCOL/ and prints the table (chains_summary.py).
 #
-#   bash bench/protocols_calibrated.sh [PROTOCOLS...]    default: loso lolo unseen
+#   bash bench/protocols_calibrated.sh [PROTOCOLS...]    default: loso lolo loro unseen
 set -euo pipefail
 cd "$(dirname "$0")/.."
-protocols=("${@:-loso lolo unseen}")
+protocols=("${@:-loso lolo loro unseen}")
 read -r -a protocols <<<"${protocols[*]}"
 cargo build --release -q -p slipsense-cli
 bin=target/release/slipsense

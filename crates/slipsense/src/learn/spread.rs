@@ -77,7 +77,9 @@
 //! dry campaign) half the training slip range beyond the tolerance, with the row flagged
 //! `friction`. Where no friction is reported (road data, a rig that does not report it, a file
 //! written before it) the term is none, and a wet belt at a seen speed and load is covered only
-//! as well as `scale` and `run` cover it.
+//! as well as `scale` and `run` cover it. Measured on the calibrated campaign's unseen protocol
+//! (`bench/protocols/RESULTS.md`): its wet rows covered 63-86 % without the report, 7 of 32 cells
+//! per chain below 90 % pooled; with it every wet row is covered, at a spread of about 30 pp.
 //!
 //! Measured on the paper campaign (`bench/protocols/RESULTS.md`, one `reproduce --beyond`, with
 //! the histogram forests), pooled over each protocol's held-out rows, 40 cells (input set x

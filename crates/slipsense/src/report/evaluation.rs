@@ -265,7 +265,11 @@ pub fn protocols_table(table2: &[JobResult], cv10: &[JobResult], beyond: &[(Prot
          with |error| <= 2 spread, and whether the input set beats omega (wheel speed alone, the leak detector) by \
          more than 10 %: an input set reads the contact patch only where it beats omega. The leak is real on a rig, \
          not an artefact of the simulator: a Flat-Trac computes its slip label from the wheel speed (SL = Omega \
-         Re_ref / V_belt - 1), so in a campaign at a few fixed belt speeds the wheel speed alone predicts the label.",
+         Re_ref / V_belt - 1), so in a campaign at a few fixed belt speeds the wheel speed alone predicts the label. \
+         This table is one campaign on one sensor chain; which of its conclusions hold on both chains (a MEMS, DC \
+         sensor: --plan paper-mems; the paper's IEPE, AC one: --plan paper) is measured in the repository's \
+         bench/protocols/RESULTS.md: there the omega leak on lolo and loro, and the sets that need no DC level \
+         beating az on unseen speeds and conditions, hold on both.",
     );
     let all_t2: Vec<&JobResult> = table2.iter().chain(extra_t2).filter(|r| r.job.dataset == 4).collect();
     let mut inputs: Vec<InputSet> = Vec::new();
