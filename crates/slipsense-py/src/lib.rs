@@ -26,7 +26,7 @@ use slipsense::online::{Block, OnlineEstimator};
 use slipsense::pipeline::{self, PipelineError, Reporter, Stage};
 use slipsense::recording::{self, Format, Recording, Reference, Series};
 use slipsense::revolution::{Features, PreprocessConfig, RunMeta};
-use slipsense::samples::{InputSet, Sample, SampleSet, FEATURE_COLUMNS, N_ANGLES};
+use slipsense::samples::{InputSet, Sample, SampleSet, FEATURE_COLUMNS, MU_COLUMN, N_ANGLES};
 
 create_exception!(slipsense, Error, PyException, "Any slipsense failure; the message is the library's one line.");
 create_exception!(
@@ -402,6 +402,9 @@ fn samples_to_py<'py>(py: Python<'py>, set: &SampleSet, features: Option<&[Featu
             d.set_item(format!("{axis}_{k:02}"), arr(py, v))?;
         }
     }
+    if rows.iter().any(|s| s.mu.is_some()) {
+        d.set_item(MU_COLUMN, arr(py, col(&|s| s.mu.unwrap_or(f64::NAN))))?;
+    }
     if let Some(fs) = features {
         type Get = fn(&Features) -> f64;
         let gets: [Get; 6] = [|f| f.z_min, |f| f.z_lp, |f| f.z_tp, |f| f.z_diff, |f| f.patch_deg, |f| f.patch_s];
@@ -457,6 +460,15 @@ fn samples_from_py(cols: &Bound<'_, PyDict>, config: Option<&str>) -> PyResult<S
             windows.push(required(&format!("{axis}_{k:02}"), axis != "az")?);
         }
     }
+    let mu = opt(MU_COLUMN)?;
+    if let Some(v) = &mu {
+        if v.len() != n {
+            return Err(SamplesError::new_err(format!("samples: column mu has {} values for {n} rows", v.len())));
+        }
+        if let Some(i) = v.iter().position(|x| !x.is_nan() && !(x.is_finite() && *x > 0.0)) {
+            return Err(bad(i, MU_COLUMN, format!("{} is not a friction level (> 0)", v[i])));
+        }
+    }
     let feats: Vec<Option<Vec<f64>>> = FEATURE_COLUMNS.iter().map(|c| opt(c)).collect::<PyResult<_>>()?;
     let any_feature = feats.iter().any(Option::is_some);
     let mut rows = Vec::with_capacity(n);
@@ -483,7 +495,7 @@ fn samples_from_py(cols: &Bound<'_, PyDict>, config: Option<&str>) -> PyResult<S
             omega_rad_s: omega[i],
             vx_kmh: vx[i],
             fz_n: fz[i],
-            mu: None,
+            mu: mu.as_ref().and_then(|v| v.get(i).copied()).filter(|v| !v.is_nan()),
             slip: Some(slip[i]).filter(|v| !v.is_nan()),
             fx_n: Some(fx[i]).filter(|v| !v.is_nan()),
             ax: window(0),

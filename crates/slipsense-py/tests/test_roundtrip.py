@@ -150,3 +150,24 @@ def test_inspect_and_convert(campaign, cli, tmp_path):
     assert ours == theirs
     for p in ours:
         assert (tmp_path / "ds" / p).read_bytes() == (tmp_path / "cli_ds" / p).read_bytes()
+
+
+def test_the_belt_friction_column_goes_both_ways(samples, tmp_path):
+    # A rig that reports the belt's friction gives the samples a mu column (issue 20); the
+    # DataFrame carries it to the file and back, and a value that is no friction level is refused.
+    df = samples.copy()
+    df["mu"] = np.where(np.arange(len(df)) % 2 == 0, 1.0, 0.6)
+    df.attrs = samples.attrs
+    path = tmp_path / "mu.csv"
+    ss.write_samples(df, path)
+    back = ss.read_samples(path)
+    np.testing.assert_array_equal(back["mu"].to_numpy(), df["mu"].to_numpy())
+    assert "mu" not in ss.read_samples(_written(samples, tmp_path / "dry.csv")).columns
+    df.loc[df.index[3], "mu"] = -0.6
+    with pytest.raises(ss.SamplesError, match="row 4, column mu"):
+        ss.write_samples(df, tmp_path / "bad.csv")
+
+
+def _written(df, path):
+    ss.write_samples(df, path)
+    return path
