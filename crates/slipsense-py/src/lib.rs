@@ -465,7 +465,8 @@ fn samples_from_py(cols: &Bound<'_, PyDict>, config: Option<&str>) -> PyResult<S
         if v.len() != n {
             return Err(SamplesError::new_err(format!("samples: column mu has {} values for {n} rows", v.len())));
         }
-        if let Some(i) = v.iter().position(|x| !x.is_nan() && !(x.is_finite() && *x > 0.0)) {
+        let fine = |x: f64| x.is_nan() || (x.is_finite() && x > 0.0);
+        if let Some(i) = v.iter().position(|&x| !fine(x)) {
             return Err(bad(i, MU_COLUMN, format!("{} is not a friction level (> 0)", v[i])));
         }
     }
