@@ -578,9 +578,9 @@ impl Domain {
         }
     }
 
-    /// The distance of `s` from the training speeds and loads: `|ln(v / v_nearest)|` for each
-    /// (0 at a training value; NaN where the sample or the domain does not know it, which no
-    /// spread term reads).
+    /// The distance of `s` from the training speeds, loads and reported friction levels:
+    /// `|ln(v / v_nearest)|` for each (0 at a training value; NaN where the sample or the domain
+    /// does not know it, which no spread term reads).
     pub fn distance(&self, s: &Sample) -> Distances {
         let d = |known: &[f64], v: f64| nearest(known, v).map_or(f64::NAN, |(_, d)| d);
         (d(&self.speeds_kmh, s.vx_kmh), d(&self.loads_n, s.fz_n), d(&self.frictions, s.mu.unwrap_or(f64::NAN)))
