@@ -32,6 +32,7 @@
 //! - [`pipeline`]: the commands' orchestration over many recordings and fits (simulate,
 //!   pre-process, evaluate, reproduce, analyze), with progress through [`pipeline::Reporter`].
 //! - [`campaign`]: the glue of many recordings into one sample set.
+//! - [`seed`]: the sub-seeds every random choice draws from the one printed seed.
 //!
 //! The library never prints and never exits: every failure is a typed error that names the file,
 //! channel, row or value at fault, and the `slipsense` binary turns it into a one-line message.
@@ -51,6 +52,7 @@ pub mod recording;
 pub mod report;
 pub mod revolution;
 pub mod samples;
+pub mod seed;
 pub mod sim;
 pub mod util;
 

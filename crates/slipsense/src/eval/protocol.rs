@@ -30,6 +30,7 @@ use crate::learn::model::{Estimator, Hyperparameters, RegressorKind};
 use crate::learn::spread::SpreadParams;
 use crate::learn::{FitReport, NoProgress, Progress};
 use crate::samples::{slip_fault, InputSet, Sample, SampleSet};
+use crate::seed::derive_seed;
 
 /// The paper's training fraction for Table II.
 pub const TRAIN_FRACTION: f64 = 0.7;
@@ -162,18 +163,6 @@ pub struct JobResult {
     pub report: FitReport,
     /// Wall time of fit + predict, s.
     pub seconds: f64,
-}
-
-/// SplitMix64 of `seed` mixed with a tag and an index: independent, reproducible sub-seeds.
-pub fn derive_seed(seed: u64, tag: &str, index: u64) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in tag.bytes() {
-        h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-    }
-    let mut z = seed ^ h.rotate_left(17) ^ index.wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
 }
 
 /// The rows of data set `d` (1-3: by the samples' data set; 4: all rows with a data set 1-3).

@@ -10,11 +10,11 @@
 
 use rayon::prelude::*;
 
-use super::protocol::derive_seed;
 use super::EvalError;
 use crate::campaign;
 use crate::revolution::PreprocessConfig;
 use crate::samples::SampleSet;
+use crate::seed::derive_seed;
 use crate::sim::{self, Plan, RunSpec};
 
 /// The unseen-conditions plan, as shipped.

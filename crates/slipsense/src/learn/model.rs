@@ -149,7 +149,7 @@ fn spread_fit(
     names.sort_unstable();
     names.dedup();
     let runs: Vec<u32> = train.iter().map(|s| names.binary_search(&s.run.as_str()).map_or(0, |j| j as u32)).collect();
-    let seed = crate::eval::protocol::derive_seed(seed, "spread", 0);
+    let seed = crate::seed::derive_seed(seed, "spread", 0);
     SpreadModel::fit(&raw, &y, &conditions, &runs, own, params, seed)
 }
 
