@@ -80,6 +80,8 @@ use std::fmt;
 
 use crate::dsp::{self, DspError};
 use crate::recording::{Recording, Series};
+/// The scalar features, now owned by [`crate::samples`] with the [`Sample`] they belong to.
+pub use crate::samples::Features;
 use crate::samples::{Sample, N_ANGLES};
 
 mod passage;
@@ -215,23 +217,6 @@ pub struct Patch {
     pub d_deg: f64,
     /// Scalar features of the window.
     pub features: Features,
-}
-
-/// Scalar features of a revolution's `az` window (paper section III; METHOD.md §7).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Features {
-    /// Minimum filtered `az` in the window, g.
-    pub z_min: f64,
-    /// Maximum filtered `az` on the leading side (negative angles), g.
-    pub z_lp: f64,
-    /// Maximum filtered `az` on the trailing side (positive angles), g.
-    pub z_tp: f64,
-    /// `z_lp - z_tp`, g.
-    pub z_diff: f64,
-    /// Patch width D - B, deg.
-    pub patch_deg: f64,
-    /// Patch length in time, `t_D - t_B`, s.
-    pub patch_s: f64,
 }
 
 /// Revolutions skipped, by reason (METHOD.md §3.6).

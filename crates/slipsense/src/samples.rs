@@ -12,10 +12,25 @@
 
 use crate::revolution::PreprocessConfig;
 
-use crate::revolution::Features;
-
 /// The number of window angles per axis (METHOD.md §3.4).
 pub const N_ANGLES: usize = 20;
+
+/// Scalar features of a revolution's `az` window (paper section III; METHOD.md §7).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Features {
+    /// Minimum filtered `az` in the window, g.
+    pub z_min: f64,
+    /// Maximum filtered `az` on the leading side (negative angles), g.
+    pub z_lp: f64,
+    /// Maximum filtered `az` on the trailing side (positive angles), g.
+    pub z_tp: f64,
+    /// `z_lp - z_tp`, g.
+    pub z_diff: f64,
+    /// Patch width D - B, deg.
+    pub patch_deg: f64,
+    /// Patch length in time, `t_D - t_B`, s.
+    pub patch_s: f64,
+}
 
 /// One revolution's sample.
 #[derive(Debug, Clone, PartialEq)]
