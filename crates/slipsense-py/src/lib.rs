@@ -26,7 +26,7 @@ use slipsense::online::{Block, OnlineEstimator};
 use slipsense::pipeline::{self, PipelineError, Reporter, Stage};
 use slipsense::recording::{self, Format, Recording, Reference, Series};
 use slipsense::revolution::{Features, PreprocessConfig, RunMeta};
-use slipsense::samples::{InputSet, Sample, SampleSet, FEATURE_COLUMNS, MU_COLUMN, N_ANGLES};
+use slipsense::samples::{friction_fault, InputSet, Sample, SampleSet, FEATURE_COLUMNS, MU_COLUMN, N_ANGLES};
 
 create_exception!(slipsense, Error, PyException, "Any slipsense failure; the message is the library's one line.");
 create_exception!(
@@ -465,9 +465,11 @@ fn samples_from_py(cols: &Bound<'_, PyDict>, config: Option<&str>) -> PyResult<S
         if v.len() != n {
             return Err(SamplesError::new_err(format!("samples: column mu has {} values for {n} rows", v.len())));
         }
-        let fine = |x: f64| x.is_nan() || (x.is_finite() && x > 0.0);
-        if let Some(i) = v.iter().position(|&x| !fine(x)) {
-            return Err(bad(i, MU_COLUMN, format!("{} is not a friction level (> 0)", v[i])));
+        // NaN is a row without a report; any other value must be a friction level.
+        let fault =
+            v.iter().enumerate().find_map(|(i, &x)| if x.is_nan() { None } else { friction_fault(x).map(|f| (i, f)) });
+        if let Some((i, what)) = fault {
+            return Err(bad(i, MU_COLUMN, what));
         }
     }
     let feats: Vec<Option<Vec<f64>>> = FEATURE_COLUMNS.iter().map(|c| opt(c)).collect::<PyResult<_>>()?;

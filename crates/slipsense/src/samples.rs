@@ -654,9 +654,10 @@ fn may_be_empty(name: &str) -> bool {
     matches!(name, "vx_kmh" | "fz_n") || name.starts_with("ax_") || name.starts_with("ay_")
 }
 
-/// Why a friction level cannot be a sample's `mu`.
-fn mu_fault(mu: Option<f64>) -> Option<String> {
-    mu.filter(|v| !(v.is_finite() && *v > 0.0)).map(|v| format!("{} is not a friction level (> 0)", Num(v)))
+/// Why `v` cannot be a sample's reported friction level ([`Sample::mu`]): it must be finite and
+/// > 0; `None` when it can.
+pub fn friction_fault(v: f64) -> Option<String> {
+    (!(v.is_finite() && v > 0.0)).then(|| format!("{} is not a friction level (> 0)", Num(v)))
 }
 
 impl SampleSet {
@@ -681,7 +682,7 @@ impl SampleSet {
                     return Err(bad(path, r + 1, name, format!("{v} is not finite")));
                 }
             }
-            if let Some(what) = mu_fault(s.mu) {
+            if let Some(what) = s.mu.and_then(friction_fault) {
                 return Err(bad(path, r + 1, MU_COLUMN, what));
             }
         }
@@ -927,7 +928,7 @@ fn build(path: &Path, mut raw: RawColumns, with_extra: bool) -> Result<(SampleSe
         };
         let win = |a: usize| -> [f64; N_ANGLES] { std::array::from_fn(|i| vals[4 + a * N_ANGLES + i]) };
         let mu = opt(&mu, MU_COLUMN)?;
-        if let Some(what) = mu_fault(mu) {
+        if let Some(what) = mu.and_then(friction_fault) {
             return Err(bad(path, r + 1, MU_COLUMN, what));
         }
         rows.push(Sample {
