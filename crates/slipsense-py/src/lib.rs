@@ -50,7 +50,7 @@ fn area_error(e: &slipsense::Error, msg: String) -> PyErr {
     use slipsense::Error as E;
     match e {
         E::Recording(_) => RecordingError::new_err(msg),
-        E::Dsp(_) | E::Preprocess(_) => PreprocessError::new_err(msg),
+        E::Dsp(_) | E::Config(_) | E::Preprocess(_) => PreprocessError::new_err(msg),
         E::Sim(_) => PlanError::new_err(msg),
         E::Samples(_) => SamplesError::new_err(msg),
         E::Learn(l) => learn_error(l, msg),

@@ -18,8 +18,6 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::revolution::{PreprocessConfig, PreprocessError};
-
 /// The format version of the config document this build reads and writes.
 pub const CONFIG_FORMAT_VERSION: u32 = 1;
 
@@ -31,6 +29,105 @@ pub fn sidecar_path(samples_csv: &Path) -> PathBuf {
     let mut name = samples_csv.as_os_str().to_os_string();
     name.push(".json");
     PathBuf::from(name)
+}
+
+/// Pre-processing settings (METHOD.md §3). Every field has a documented default and valid range,
+/// checked by [`PreprocessConfig::validate`], or once by [`PreprocessConfig::check`], whose
+/// [`CheckedConfig`] the per-revolution steps take.
+///
+/// It travels with the samples it made and the models trained on them, as JSON
+/// ([`crate::config`]): a missing field takes its default, an unknown field is refused.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PreprocessConfig {
+    /// Butterworth order. Default 4 (METHOD.md §3.1); valid 1..=12.
+    pub filter_order: usize,
+    /// Low-pass cut-off, Hz. Default 400 (the paper); valid: finite, > 0, and below half the
+    /// recording's sample rate (checked per recording).
+    pub cutoff_hz: f64,
+    /// Half-width of the angle window, deg. Default 35 (the paper); valid 5..=90. The window holds
+    /// [`crate::samples::N_ANGLES`] = 20 angles, the centres of 20 equal intervals.
+    pub window_half_deg: f64,
+    /// Smallest accepted patch width D - B, deg. Default 3; valid: > 0 and < `patch_max_deg`.
+    pub patch_min_deg: f64,
+    /// Largest accepted patch width D - B, deg. Default 40; valid: > `patch_min_deg`, <= 180.
+    pub patch_max_deg: f64,
+    /// A time step larger than this many median steps is a gap. Default 1.5; valid (1, 1000].
+    pub gap_factor: f64,
+    /// Acceleration magnitude, g, at or above which a raw sample counts as saturated. Default
+    /// `None` (only the clip-run test); valid: finite and > 0.
+    pub saturation_g: Option<f64>,
+    /// A run of at least this many identical raw samples at a channel's maximum or minimum is
+    /// clipping. Default 5; valid 2..=100000.
+    pub clip_run: usize,
+}
+
+impl Default for PreprocessConfig {
+    fn default() -> Self {
+        PreprocessConfig {
+            filter_order: 4,
+            cutoff_hz: 400.0,
+            window_half_deg: 35.0,
+            patch_min_deg: 3.0,
+            patch_max_deg: 40.0,
+            gap_factor: 1.5,
+            saturation_g: None,
+            clip_run: 5,
+        }
+    }
+}
+
+impl PreprocessConfig {
+    /// Check every field against its documented range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad =
+            |name: &'static str, value: f64, range: &'static str| Err(ConfigError::OutOfRange { name, value, range });
+        if !(1..=12).contains(&self.filter_order) {
+            return bad("filter_order", self.filter_order as f64, "1..=12");
+        }
+        if !(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0) {
+            return bad("cutoff_hz", self.cutoff_hz, "> 0 and < fs/2");
+        }
+        if !(5.0..=90.0).contains(&self.window_half_deg) {
+            return bad("window_half_deg", self.window_half_deg, "5..=90");
+        }
+        if !(self.patch_min_deg > 0.0 && self.patch_min_deg < self.patch_max_deg) {
+            return bad("patch_min_deg", self.patch_min_deg, "> 0 and < patch_max_deg");
+        }
+        if self.patch_max_deg.is_nan() || self.patch_max_deg > 180.0 {
+            return bad("patch_max_deg", self.patch_max_deg, "> patch_min_deg and <= 180");
+        }
+        if !(self.gap_factor > 1.0 && self.gap_factor <= 1000.0) {
+            return bad("gap_factor", self.gap_factor, "(1, 1000]");
+        }
+        if let Some(s) = self.saturation_g {
+            if !(s.is_finite() && s > 0.0) {
+                return bad("saturation_g", s, "finite and > 0");
+            }
+        }
+        if !(2..=100_000).contains(&self.clip_run) {
+            return bad("clip_run", self.clip_run as f64, "2..=100000");
+        }
+        Ok(())
+    }
+
+    /// Check every field once: the [`CheckedConfig`] that the steps take.
+    pub fn check(&self) -> Result<CheckedConfig, ConfigError> {
+        self.validate()?;
+        Ok(CheckedConfig(self.clone()))
+    }
+}
+
+/// A [`PreprocessConfig`] whose every field is in range ([`PreprocessConfig::check`]), so that
+/// what takes one (the per-revolution steps, the online path) need not check it again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckedConfig(PreprocessConfig);
+
+impl std::ops::Deref for CheckedConfig {
+    type Target = PreprocessConfig;
+    fn deref(&self) -> &PreprocessConfig {
+        &self.0
+    }
 }
 
 /// Errors of reading, setting and comparing pre-processing configs.
@@ -55,8 +152,15 @@ pub enum ConfigError {
         what: String,
     },
     /// A value outside its documented range.
-    #[error(transparent)]
-    Invalid(#[from] PreprocessError),
+    #[error("preprocess setting {name} = {value} is outside its valid range {range}")]
+    OutOfRange {
+        /// The field.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The valid range.
+        range: &'static str,
+    },
     /// A config document that does not parse.
     #[error("not a slipsense pre-processing config: {what}")]
     BadDocument {

@@ -13,6 +13,9 @@ pub enum Error {
     /// The simulator or its plan.
     #[error(transparent)]
     Sim(#[from] crate::sim::SimError),
+    /// Pre-processing settings: out of range, unknown, or a document that does not parse.
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
     /// Pre-processing a recording into revolutions.
     #[error(transparent)]
     Preprocess(#[from] crate::revolution::PreprocessError),

@@ -86,14 +86,15 @@
 
 use std::collections::VecDeque;
 
+use crate::config::{CheckedConfig, ConfigError};
 use crate::dsp::{self, BackwardStart, DspError};
 use crate::learn::model::{input_matrix, Estimator};
 use crate::learn::LearnError;
 use crate::recording::Recording;
 use crate::revolution::{
     gap_skips, half_period_samples, lost_steps, median_of, overlaps, side_rate, window_samples, Bound, Calibration,
-    Channels, Detrend, Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, PreprocessError, Preprocessor, Reason,
-    Refined, RevolutionAt, RunMeta, Scale, Segment,
+    Channels, Detrend, Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Reason, Refined,
+    RevolutionAt, RunMeta, Scale, Segment,
 };
 use crate::samples::{Sample, SampleSet};
 
@@ -220,7 +221,7 @@ pub enum Event {
 pub enum OnlineError {
     /// A setting is invalid.
     #[error(transparent)]
-    Config(#[from] PreprocessError),
+    Config(#[from] ConfigError),
     /// A block's channels have different lengths.
     #[error("block starting at sample {start}: channel {channel} has {len} samples, t_s has {expected}")]
     BlockLength {
@@ -350,7 +351,7 @@ struct OCand {
 /// The online pre-processing of one stream (one run): blocks in, [`Event`]s out.
 #[derive(Debug)]
 pub struct OnlinePreprocessor {
-    cfg: PreprocessConfig,
+    cfg: CheckedConfig,
     meta: RunMeta,
     run: String,
     has_encoder: Option<bool>,
@@ -423,10 +424,10 @@ impl OnlinePreprocessor {
     /// A new stream pre-processed with `cfg` (validated here); `meta` names the run and gives
     /// its nominal speed and load for the sample rows.
     pub fn new(cfg: &PreprocessConfig, meta: RunMeta) -> Result<OnlinePreprocessor, OnlineError> {
-        cfg.validate()?;
+        let cfg = cfg.check()?;
         let run = if meta.run.is_empty() { "stream".to_string() } else { meta.run.clone() };
         Ok(OnlinePreprocessor {
-            cfg: cfg.clone(),
+            cfg,
             meta,
             run,
             has_encoder: None,
@@ -625,7 +626,7 @@ impl OnlinePreprocessor {
             let scale = Scale { dip_g: f64::NAN, spread_g: f64::NAN };
             let cal = Calibration { dt, sos, scale, period_ref_s: f64::NAN, encoder_dir: None };
             self.detrend = Detrend::new(window_samples(dt));
-            self.pre = Some(Preprocessor::new(&self.cfg, cal)?);
+            self.pre = Some(Preprocessor::new(self.cfg.clone(), cal));
             from = self.buf.base;
         }
         // Every per-sample vector as long as the raw ones (filled in by the steps); an absent

@@ -163,6 +163,7 @@ macro_rules! from_area {
 }
 from_area!(
     crate::recording::RecordingError,
+    crate::config::ConfigError,
     crate::revolution::PreprocessError,
     crate::samples::SampleError,
     crate::sim::SimError,

@@ -54,7 +54,7 @@
 //!    `omega_rad_s = w * pi/180` (the rate at the centre). The patch width `theta(t_D) - theta(t_B)` must lie in
 //!    `patch_min_deg..=patch_max_deg`.
 //! 7. **Window.** The 20 angles `phi_i = -h + (i + 1/2) 2h/20` (`h = window_half_deg`; the
-//!    default 35 deg gives `-33.25, -29.75, ..., 33.25`, [`PreprocessConfig::window_angles`]): each axis's
+//!    default 35 deg gives `-33.25, -29.75, ..., 33.25`, [`crate::samples::window_angles`]): each axis's
 //!    filtered value at angle `theta_c + phi_i`, by linear interpolation on angle between the two
 //!    bracketing samples. Negative angles are the leading side (before the centre in time).
 //! 8. **Labels.** `slip` and `fx_n` are the reference channels linearly interpolated at `t_c`
@@ -78,11 +78,13 @@
 
 use std::fmt;
 
+pub use crate::config::PreprocessConfig;
+use crate::config::{CheckedConfig, ConfigError};
 use crate::dsp::{self, DspError};
 use crate::recording::{Recording, Series};
 /// The scalar features, now owned by [`crate::samples`] with the [`Sample`] they belong to.
 pub use crate::samples::Features;
-use crate::samples::{Sample, N_ANGLES};
+use crate::samples::{window_angles, Sample, N_ANGLES};
 
 mod passage;
 pub(crate) use passage::{window_samples, Detrend, Hysteresis};
@@ -95,94 +97,6 @@ const LEVEL_SAMPLES: usize = 1 << 17;
 /// rounded difference lands just below or above 180 would otherwise depend on the unwrapped
 /// angle's magnitude (the turns counted since the segment began).
 const ANGLE_EPS_DEG: f64 = 1e-9;
-
-/// Pre-processing settings (METHOD.md §3). Every field has a documented default and valid range,
-/// checked by [`PreprocessConfig::validate`] (which [`preprocess`] calls).
-///
-/// It travels with the samples it made and the models trained on them, as JSON
-/// ([`crate::config`]): a missing field takes its default, an unknown field is refused.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PreprocessConfig {
-    /// Butterworth order. Default 4 (METHOD.md §3.1); valid 1..=12.
-    pub filter_order: usize,
-    /// Low-pass cut-off, Hz. Default 400 (the paper); valid: finite, > 0, and below half the
-    /// recording's sample rate (checked per recording).
-    pub cutoff_hz: f64,
-    /// Half-width of the angle window, deg. Default 35 (the paper); valid 5..=90. The window holds
-    /// [`N_ANGLES`] = 20 angles, the centres of 20 equal intervals.
-    pub window_half_deg: f64,
-    /// Smallest accepted patch width D - B, deg. Default 3; valid: > 0 and < `patch_max_deg`.
-    pub patch_min_deg: f64,
-    /// Largest accepted patch width D - B, deg. Default 40; valid: > `patch_min_deg`, <= 180.
-    pub patch_max_deg: f64,
-    /// A time step larger than this many median steps is a gap. Default 1.5; valid (1, 1000].
-    pub gap_factor: f64,
-    /// Acceleration magnitude, g, at or above which a raw sample counts as saturated. Default
-    /// `None` (only the clip-run test); valid: finite and > 0.
-    pub saturation_g: Option<f64>,
-    /// A run of at least this many identical raw samples at a channel's maximum or minimum is
-    /// clipping. Default 5; valid 2..=100000.
-    pub clip_run: usize,
-}
-
-impl Default for PreprocessConfig {
-    fn default() -> Self {
-        PreprocessConfig {
-            filter_order: 4,
-            cutoff_hz: 400.0,
-            window_half_deg: 35.0,
-            patch_min_deg: 3.0,
-            patch_max_deg: 40.0,
-            gap_factor: 1.5,
-            saturation_g: None,
-            clip_run: 5,
-        }
-    }
-}
-
-impl PreprocessConfig {
-    /// Check every field against its documented range.
-    pub fn validate(&self) -> Result<(), PreprocessError> {
-        let bad = |name: &'static str, value: f64, range: &'static str| {
-            Err(PreprocessError::InvalidConfig { name, value, range })
-        };
-        if !(1..=12).contains(&self.filter_order) {
-            return bad("filter_order", self.filter_order as f64, "1..=12");
-        }
-        if !(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0) {
-            return bad("cutoff_hz", self.cutoff_hz, "> 0 and < fs/2");
-        }
-        if !(5.0..=90.0).contains(&self.window_half_deg) {
-            return bad("window_half_deg", self.window_half_deg, "5..=90");
-        }
-        if !(self.patch_min_deg > 0.0 && self.patch_min_deg < self.patch_max_deg) {
-            return bad("patch_min_deg", self.patch_min_deg, "> 0 and < patch_max_deg");
-        }
-        if self.patch_max_deg.is_nan() || self.patch_max_deg > 180.0 {
-            return bad("patch_max_deg", self.patch_max_deg, "> patch_min_deg and <= 180");
-        }
-        if !(self.gap_factor > 1.0 && self.gap_factor <= 1000.0) {
-            return bad("gap_factor", self.gap_factor, "(1, 1000]");
-        }
-        if let Some(s) = self.saturation_g {
-            if !(s.is_finite() && s > 0.0) {
-                return bad("saturation_g", s, "finite and > 0");
-            }
-        }
-        if !(2..=100_000).contains(&self.clip_run) {
-            return bad("clip_run", self.clip_run as f64, "2..=100000");
-        }
-        Ok(())
-    }
-
-    /// The 20 window angles, deg: `-h + (i + 1/2) * 2h/20`.
-    pub fn window_angles(&self) -> [f64; N_ANGLES] {
-        let h = self.window_half_deg;
-        let step = 2.0 * h / N_ANGLES as f64;
-        std::array::from_fn(|i| -h + (i as f64 + 0.5) * step)
-    }
-}
 
 /// The run's identity and nominal condition (INTERFACES.md "Manifest").
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -353,15 +267,8 @@ pub struct Extraction {
 #[derive(Debug, thiserror::Error)]
 pub enum PreprocessError {
     /// A setting is outside its documented range.
-    #[error("preprocess setting {name} = {value} is outside its valid range {range}")]
-    InvalidConfig {
-        /// The field.
-        name: &'static str,
-        /// Its value.
-        value: f64,
-        /// The valid range.
-        range: &'static str,
-    },
+    #[error(transparent)]
+    Config(#[from] ConfigError),
     /// The recording holds no samples.
     #[error("{run}: empty recording (no samples)")]
     Empty {
@@ -565,7 +472,7 @@ impl AngleModel {
 /// non-increasing time, a cut-off not below half the sample rate, a still encoder, no patch
 /// passage at all, or no complete revolution.
 pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Result<Extraction, PreprocessError> {
-    cfg.validate()?;
+    let cfg = cfg.check()?;
     let run = if meta.run.is_empty() { rec.name.clone() } else { meta.run.clone() };
     let t = &rec.t_s;
     let n = t.len();
@@ -622,7 +529,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     let angle = rec.angle_deg.as_deref();
     let gap_dt = dt * cfg.gap_factor;
     let gaps = if max_step(t, |p, q| q - p) <= gap_dt { Gaps::default() } else { Gaps::of(t, gap_dt) };
-    let scan = scan(t, [ax.unwrap_or(az), ay.unwrap_or(az), az], angle, gap_dt, gaps.count > 0, cfg);
+    let scan = scan(t, [ax.unwrap_or(az), ay.unwrap_or(az), az], angle, gap_dt, gaps.count > 0, &cfg);
     let segments = segments(&scan.raw, &scan.break_has_nan, min_len);
 
     // 2. Filter.
@@ -744,7 +651,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     // 5. Refine each passage: span, saturation, v_z extremes B and D.
     let clips = scan.clips;
     let cal = Calibration { dt, sos, scale, period_ref_s, encoder_dir: enc.as_ref().map(|e| e.dir) };
-    let pre = Preprocessor::new(cfg, cal)?;
+    let pre = Preprocessor::new(cfg.clone(), cal);
     let ch = Channels { t, fx: &fx, fy: &fy, fz: &fz, theta: enc.as_ref().map(|e| &e.theta[..]) };
     let mut vz: Vec<f64> = Vec::new();
     for cand in cands.iter_mut() {
@@ -842,7 +749,7 @@ pub struct Calibration {
 /// and the online path ([`crate::online`]) both call them, on the whole recording or on a buffer.
 #[derive(Debug, Clone)]
 pub struct Preprocessor {
-    cfg: PreprocessConfig,
+    cfg: CheckedConfig,
     cal: Calibration,
     angles: [f64; N_ANGLES],
 }
@@ -920,10 +827,10 @@ pub(crate) fn side_rate(t_c_a: f64, t_c_b: f64, steps: usize) -> Option<f64> {
 }
 
 impl Preprocessor {
-    /// Build the steps from `cfg` (validated here) and the recording's calibration.
-    pub fn new(cfg: &PreprocessConfig, cal: Calibration) -> Result<Preprocessor, PreprocessError> {
-        cfg.validate()?;
-        Ok(Preprocessor { cfg: cfg.clone(), angles: cfg.window_angles(), cal })
+    /// Build the steps from checked settings and the recording's calibration.
+    pub fn new(cfg: CheckedConfig, cal: Calibration) -> Preprocessor {
+        let angles = window_angles(cfg.window_half_deg);
+        Preprocessor { cfg, angles, cal }
     }
 
     /// The settings.
@@ -1860,7 +1767,7 @@ mod tests {
     #[test]
     fn default_window_angles_are_the_papers() {
         let paper: [f64; N_ANGLES] = std::array::from_fn(|i| -33.25 + 3.5 * i as f64);
-        assert_eq!(PreprocessConfig::default().window_angles(), paper);
+        assert_eq!(window_angles(PreprocessConfig::default().window_half_deg), paper);
     }
 
     #[test]

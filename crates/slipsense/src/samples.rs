@@ -10,10 +10,18 @@
 //! it in the sidecar `SAMPLES.csv.json`, a Parquet file in its key-value metadata
 //! ([`crate::config`]).
 
-use crate::revolution::PreprocessConfig;
+use crate::config::PreprocessConfig;
 
 /// The number of window angles per axis (METHOD.md §3.4).
 pub const N_ANGLES: usize = 20;
+
+/// The [`N_ANGLES`] window angles of a window of half-width `half_deg` (the setting
+/// `window_half_deg`), deg: `-h + (i + 1/2) * 2h/20`, the centres of 20 equal intervals. They
+/// name the sample columns `ax_i`, `ay_i`, `az_i`.
+pub fn window_angles(half_deg: f64) -> [f64; N_ANGLES] {
+    let step = 2.0 * half_deg / N_ANGLES as f64;
+    std::array::from_fn(|i| -half_deg + (i as f64 + 0.5) * step)
+}
 
 /// Scalar features of a revolution's `az` window (paper section III; METHOD.md §7).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -463,10 +471,8 @@ impl SampleSet {
 
     /// The 20 window angles of the rows, deg, from the config that made them.
     pub fn window_angles_deg(&self) -> [f64; N_ANGLES] {
-        match &self.preprocess {
-            Some(c) => c.window_angles(),
-            None => PreprocessConfig::default().window_angles(),
-        }
+        let h = self.preprocess.as_ref().map_or(PreprocessConfig::default().window_half_deg, |c| c.window_half_deg);
+        window_angles(h)
     }
 
     /// The feature matrix for `inputs`, row-major, `rows.len() x inputs.n_inputs()`.

@@ -8,7 +8,7 @@ use slipsense::analysis::{self, CurveConfig, RevolutionCurve};
 use slipsense::campaign;
 use slipsense::recording::Recording;
 use slipsense::revolution::{Extraction, Features, PreprocessConfig};
-use slipsense::samples::SampleSet;
+use slipsense::samples::{window_angles, SampleSet};
 use slipsense::sim::{self, Plan};
 
 const SEED: u64 = 20_221_024;
@@ -206,7 +206,7 @@ fn curves_reproduce_the_samples_and_features() {
     let mut worst: f64 = 0.0;
     for cv in &curves {
         let s = ex.samples.iter().find(|s| s.revolution == cv.revolution).unwrap();
-        for (i, a) in PreprocessConfig::default().window_angles().iter().enumerate() {
+        for (i, a) in window_angles(PreprocessConfig::default().window_half_deg).iter().enumerate() {
             worst = worst.max((cv.az_at(*a) - s.az[i]).abs());
         }
         // The marks are computed like the pipeline's features, from the same filtered samples.

@@ -2,7 +2,7 @@
 //! columns, and bad input.
 
 use slipsense::revolution::PreprocessConfig;
-use slipsense::samples::{sample_columns, Sample, SampleError, SampleSet, N_ANGLES};
+use slipsense::samples::{sample_columns, window_angles, Sample, SampleError, SampleSet, N_ANGLES};
 
 fn set() -> SampleSet {
     let rows = (0..40)
@@ -192,7 +192,7 @@ fn the_preprocess_config_travels_with_csv_sidecar_and_parquet_metadata() {
         assert_bit_equal(&s, &back);
         assert_eq!(back.preprocess.as_ref(), Some(&cfg), "{ext}");
         assert_eq!(back.preprocess_config().cutoff_hz.to_bits(), cfg.cutoff_hz.to_bits());
-        assert_eq!(back.window_angles_deg(), cfg.window_angles());
+        assert_eq!(back.window_angles_deg(), window_angles(cfg.window_half_deg));
     }
     // CSV: the sidecar SAMPLES.csv.json holds the config with its format version; Parquet holds
     // no sidecar (the config is in the file's metadata).

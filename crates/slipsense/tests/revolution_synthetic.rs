@@ -12,8 +12,10 @@
 
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
+use slipsense::config::ConfigError;
 use slipsense::recording::{Recording, Reference, Series};
 use slipsense::revolution::{preprocess, PreprocessConfig, PreprocessError, RunMeta};
+use slipsense::samples::window_angles;
 
 const R_LINER: f64 = 0.32;
 const R_ROLL: f64 = 0.31;
@@ -301,7 +303,7 @@ fn window_values_equal_the_analytic_signal_noise_free() {
             let a = s.level(0.0);
             let mut worst: f64 = 0.0;
             for smp in &ex.samples {
-                for (j, phi) in PreprocessConfig::default().window_angles().iter().enumerate() {
+                for (j, phi) in window_angles(PreprocessConfig::default().window_half_deg).iter().enumerate() {
                     let want = s.az_clean(*phi, a);
                     worst = worst.max((smp.az[j] - want).abs());
                 }
@@ -682,7 +684,7 @@ fn config_ranges_just_inside_and_outside() {
     let bad = PreprocessConfig { filter_order: 0, ..d() };
     assert!(matches!(
         preprocess(&Recording::default(), &meta(), &bad),
-        Err(PreprocessError::InvalidConfig { name: "filter_order", .. })
+        Err(PreprocessError::Config(ConfigError::OutOfRange { name: "filter_order", .. }))
     ));
 }
 
