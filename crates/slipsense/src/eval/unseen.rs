@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use super::EvalError;
 use crate::campaign;
-use crate::revolution::PreprocessConfig;
+use crate::config::PreprocessConfig;
 use crate::samples::SampleSet;
 use crate::seed::derive_seed;
 use crate::sim::{self, Plan, RunSpec};

@@ -29,7 +29,7 @@ use std::path::Path;
 use super::scale::{MinMaxScaler, TargetScaler};
 use super::spread::{Domain, SpreadModel, SpreadParams};
 use super::{FitReport, LearnError, LevelFault, Matrix, ModelFault, NoProgress, Predict, Progress};
-use crate::revolution::PreprocessConfig;
+use crate::config::PreprocessConfig;
 use crate::samples::{slip_fault, InputSet, Sample, SampleSet};
 
 pub use super::registry::{Fitted, Hyperparameters, RegressorKind};
