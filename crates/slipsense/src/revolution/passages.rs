@@ -1,4 +1,4 @@
-//! Step 3 of pre-processing: the patch passages, found alike on both sensor chains
+//! Steps 3 and 4 of pre-processing: the patch passages and the revolutions they mark, found alike on both sensor chains
 //! (SIMULATOR.md, "Sensor chains and the rig as they are").
 //!
 //! A DC-coupled (MEMS) chain keeps az's level: about `Omega^2 r` away from the patch, about 0 in
@@ -24,10 +24,15 @@
 //!
 //! Batch and online both feed the filtered az through [`Detrend`] in sample order from each
 //! segment's first sample, and scan with [`Hysteresis`], so they find the same passages.
+//!
+//! The revolutions: passages closer than half a revolution to a deeper one are spurious; the
+//! rest count revolutions ([`lost_steps`]), with the revolutions lost between them inside a
+//! segment, across non-finite samples and across a time gap ([`gap_skips`]).
 
 use std::collections::VecDeque;
 
-use super::median_of;
+use super::scan::Encoder;
+use super::*;
 
 /// The moving mean's span, s.
 pub const BASELINE_S: f64 = 0.2;
@@ -173,6 +178,185 @@ impl Hysteresis {
                 None
             }
         }
+    }
+}
+
+/// Call `f(r0, r1, depth, at)` for each patch passage `[r0, r1)` of a segment's filtered az `z`
+/// and its `dz` (indices relative to them, passage.rs); `r1 == z.len()` if the passage is still
+/// open at the end; `depth` its az minimum, at index `at` (the first one).
+pub(super) fn find_passages(z: &[f64], dz: &[f64], scale: &Scale, mut f: impl FnMut(usize, usize, f64, usize)) {
+    let mut p = Hysteresis::new(scale);
+    for (i, (&v, &d)) in z.iter().zip(dz).enumerate() {
+        if let Some((r0, r1, depth, at)) = p.step(i, v, d) {
+            f(r0, r1, depth, at);
+        }
+    }
+    if let Some((r0, d, at)) = p.open {
+        f(r0, z.len(), d, at);
+    }
+}
+
+/// Revolutions between two candidates of one segment, as a real number.
+pub(super) fn revs_between(a: &Cand, b: &Cand, t: &[f64], enc: Option<&Encoder>, period_s: f64) -> f64 {
+    match enc {
+        Some(e) => (e.theta[b.c] - e.theta[a.c]) / 360.0,
+        None => (t[b.c] - t[a.c]) / period_s,
+    }
+}
+
+/// Revolution steps between two passages `r` revolutions and `samples` samples apart: at least
+/// one, and at most one per sample (pass `usize::MAX` across a time gap), so that a hostile
+/// clock or encoder cannot make the skip count (or the online path's skip events) grow beyond
+/// the input.
+pub(crate) fn lost_steps(r: f64, samples: usize) -> usize {
+    let steps = if r.is_finite() && r > 1.0 { r.round() as usize } else { 1 };
+    steps.clamp(1, samples.max(1))
+}
+
+/// The revolutions lost across a time gap that count as `gap` skips, as offsets from the
+/// passage before it (at `t_p`; the one after it at `t_next`, `steps` revolutions of about
+/// `period` s later), for a gap from the last sample at `g0` to the next at `g1`. Each edge of
+/// the gap lies in one revolution's span: a passage's that was seen (then skipped as `gap`
+/// when refined) or the lost one next to it, counted here. The lost revolutions between lie
+/// wholly inside the gap and are not counted, since a gap may last any time; [`Gaps`] reports it
+/// by count and length.
+pub(crate) fn gap_skips(
+    steps: usize,
+    t_p: f64,
+    t_next: f64,
+    period: f64,
+    (g0, g1): (f64, f64),
+) -> impl Iterator<Item = usize> {
+    let last = steps.saturating_sub(1);
+    let first = (last >= 1 && t_p + 0.5 * period < g0).then_some(1);
+    let second = (last >= 1 && t_next - 0.5 * period > g1 && !(last == 1 && first.is_some())).then_some(last);
+    first.into_iter().chain(second)
+}
+
+/// Whether a time gap lies between segments `from` and `to` (`from < to`).
+pub(crate) fn crosses_gap(segments: &[Segment], from: usize, to: usize) -> bool {
+    segments[from..to].iter().any(|s| s.right == Bound::Gap)
+}
+
+/// Drop passages closer than half a revolution to a deeper neighbour (noise dips).
+pub(super) fn drop_spurious(cands: &mut Vec<Cand>, t: &[f64], enc: Option<&Encoder>, period_s: f64) {
+    let mut out: Vec<Cand> = Vec::with_capacity(cands.len());
+    for c in cands.drain(..) {
+        if let Some(last) = out.last_mut() {
+            if last.seg == c.seg && revs_between(last, &c, t, enc, period_s) < 0.5 {
+                if c.depth < last.depth {
+                    *last = c;
+                }
+                continue;
+            }
+        }
+        out.push(c);
+    }
+    *cands = out;
+}
+
+/// Local periods, revolution indices and the revolutions lost between passages.
+pub(super) fn assign_revolutions(
+    cands: &mut [Cand],
+    t: &[f64],
+    enc: Option<&Encoder>,
+    period_ref_s: f64,
+    segments: &[Segment],
+    skipped: &mut Skipped,
+) {
+    // Steps within segments, tracking the last single-revolution spacing as the local period.
+    // `local_after[k]`: that spacing as of candidate k, the period of a candidate without
+    // single-revolution neighbours (it follows a speed change; the reference does not).
+    let mut local = period_ref_s;
+    let mut local_after = vec![period_ref_s; cands.len()];
+    for k in 0..cands.len() {
+        let prev = k.checked_sub(1).map(|j| cands[j]);
+        let step = match prev {
+            Some(p) if p.seg == cands[k].seg => {
+                let r = revs_between(&p, &cands[k], t, enc, local);
+                let steps = lost_steps(r, cands[k].c - p.c);
+                if steps == 1 {
+                    local = match enc {
+                        Some(_) => (t[cands[k].c] - t[p.c]) / r,
+                        None => t[cands[k].c] - t[p.c],
+                    };
+                }
+                steps
+            }
+            _ => 0,
+        };
+        cands[k].step = step;
+        local_after[k] = local;
+    }
+    // Local period per candidate: the mean of its single-revolution spacings, else the last
+    // single-revolution spacing before it (the reference until there is one).
+    for k in 0..cands.len() {
+        let mut sum = 0.0;
+        let mut m = 0.0;
+        let me = cands[k];
+        if me.step == 1 {
+            if let Some(p) = k.checked_sub(1).map(|j| cands[j]) {
+                sum += t[me.c] - t[p.c];
+                m += 1.0;
+            }
+        }
+        if let Some(nx) = cands.get(k + 1) {
+            if nx.step == 1 {
+                sum += t[nx.c] - t[me.c];
+                m += 1.0;
+            }
+        }
+        cands[k].period_s = match enc {
+            // With an encoder the rate near the passage is measured directly.
+            Some(e) => local_period_encoder(e, t, me.c, segments[me.seg], period_ref_s),
+            None => {
+                if m > 0.0 {
+                    sum / m
+                } else {
+                    local_after[k]
+                }
+            }
+        };
+    }
+    // Revolution indices; lost revolutions inside segments (no passage) and across breaks.
+    let mut rev = 0usize;
+    for k in 0..cands.len() {
+        if k > 0 {
+            let (p, me) = (cands[k - 1], cands[k]);
+            let steps = if p.seg == me.seg {
+                skipped.no_patch += me.step - 1;
+                me.step
+            } else {
+                let period = 0.5 * (p.period_s + me.period_s);
+                let gap = crosses_gap(segments, p.seg, me.seg);
+                // Across a time gap the wheel turns on unrecorded: no bound by samples there.
+                let steps = lost_steps((t[me.c] - t[p.c]) / period, if gap { usize::MAX } else { me.c - p.c });
+                if gap {
+                    let edges = (t[segments[p.seg].b - 1], t[segments[me.seg].a]);
+                    skipped.gap += gap_skips(steps, t[p.c], t[me.c], period, edges).count();
+                } else {
+                    skipped.nan += steps - 1;
+                }
+                steps
+            };
+            rev = rev.saturating_add(steps);
+        }
+        cands[k].rev = rev;
+    }
+}
+
+/// The period near sample `c`, s, from the encoder's mean rate over about half a revolution
+/// around it (within the segment).
+pub(super) fn local_period_encoder(e: &Encoder, t: &[f64], c: usize, s: Segment, period_ref_s: f64) -> f64 {
+    let dt = (t[s.b - 1] - t[s.a]) / (s.b - s.a - 1) as f64;
+    let q = ((0.25 * period_ref_s / dt) as usize).max(1);
+    let lo = c.saturating_sub(q).max(s.a);
+    let hi = (c + q).min(s.b - 1);
+    let rate = (e.theta[hi] - e.theta[lo]) / (t[hi] - t[lo]);
+    if rate > 0.0 && rate.is_finite() {
+        360.0 / rate
+    } else {
+        period_ref_s
     }
 }
 
