@@ -92,9 +92,10 @@ use crate::learn::model::{input_matrix, Estimator};
 use crate::learn::LearnError;
 use crate::recording::Recording;
 use crate::revolution::{
-    gap_skips, half_period_samples, lost_steps, median_of, overlaps, side_rate, window_samples, Bound, Calibration,
-    Channels, Detrend, Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Reason, Refined,
-    RevolutionAt, RunMeta, Scale, Segment,
+    half_period_samples, insert_run, local_period, local_period_encoder, median_of, neighbour_rate, overlaps,
+    window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps,
+    Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Reason, Refined, RevolutionAt, RevolutionCounter,
+    RunMeta, Scale, Scanner, Segment, Spurious, Step, ANGLE_EPS_DEG,
 };
 use crate::samples::{Sample, SampleSet};
 
@@ -108,8 +109,6 @@ const LEVEL_EVERY: usize = 8192;
 const LEVEL_RESERVOIR: usize = 4096;
 /// Passage spacings kept for the reference period without an encoder.
 const SPACINGS: usize = 64;
-/// As batch's angle tolerance for the span (deg).
-const ANGLE_EPS_DEG: f64 = 1e-9;
 /// The buffer is drained once this many samples before the oldest needed one have piled up.
 const DRAIN_AT: usize = 1 << 15;
 
@@ -329,25 +328,6 @@ struct OSeg {
     cut_open: Option<bool>,
 }
 
-/// A patch passage (a revolution candidate) and what has been found of it.
-#[derive(Debug, Clone, Copy)]
-struct OCand {
-    seg: usize,
-    c: usize,
-    t_at_c: f64,
-    theta_at_c: f64,
-    depth: f64,
-    step: usize,
-    period_s: Option<f64>,
-    rev: Option<usize>,
-    /// Refinement, in stream indices.
-    refined: Option<Result<Refined, Outcome>>,
-    /// Index up to which the right half-span has been searched for (encoder), to resume there.
-    searched: usize,
-    /// The spacing to the previous candidate, s, when that is one revolution back.
-    back: Option<f64>,
-}
-
 /// The online pre-processing of one stream (one run): blocks in, [`Event`]s out.
 #[derive(Debug)]
 pub struct OnlinePreprocessor {
@@ -383,8 +363,10 @@ pub struct OnlinePreprocessor {
     seg: Option<OSeg>,
     kept: bool,
     seg_count: usize,
-    any_kept: bool,
-    nan_since_kept: bool,
+    scanner: Scanner,
+    bounds: Bounds,
+    /// The scanner's clipped runs, until judged (scratch).
+    emitted: Vec<Clip>,
     /// The last closed kept segment, until its right bound is known.
     /// Closed kept segments still referred to (the last one's right bound may be unknown).
     segs: VecDeque<OSeg>,
@@ -394,23 +376,21 @@ pub struct OnlinePreprocessor {
     /// `dz` is known up to here (exclusive): `zp_done` once a segment's first 0.2 s are in.
     dz_done: usize,
     theta_done: usize,
-    turns: f64,
-    // Clipping.
-    lo: [f64; 3],
-    hi: [f64; 3],
-    same: [(usize, f64); 3],
-    over_start: Option<usize>,
+    unwrap: EncoderUnwrap,
+    /// Sorted, merged clipped runs (stream indices).
     clips: Vec<(usize, usize)>,
+    /// Passages found by one scan (scratch).
+    found: Vec<(usize, f64, usize)>,
     // Passages and revolutions.
     scan_pos: usize,
-    open: Option<(usize, f64, usize)>,
-    tentative: Option<OCand>,
+    hysteresis: Option<Hysteresis>,
+    spurious: Spurious,
     /// Segment and centre time of the last passage found (spurious or not).
     last_passage: Option<(usize, f64)>,
-    queue: VecDeque<OCand>,
-    prev: Option<OCand>,
-    last_accepted: Option<OCand>,
-    local: Option<f64>,
+    queue: VecDeque<Candidate>,
+    prev: Option<Candidate>,
+    /// From the first passage accepted, with the reference period then.
+    counter: Option<RevolutionCounter>,
     edge: usize,
     events: VecDeque<Event>,
     finished: bool,
@@ -424,10 +404,10 @@ impl OnlinePreprocessor {
     /// A new stream pre-processed with `cfg` (validated here); `meta` names the run and gives
     /// its nominal speed and load for the sample rows.
     pub fn new(cfg: &PreprocessConfig, meta: RunMeta) -> Result<OnlinePreprocessor, OnlineError> {
-        let cfg = cfg.check()?;
+        let checked = cfg.check()?;
         let run = if meta.run.is_empty() { "stream".to_string() } else { meta.run.clone() };
         Ok(OnlinePreprocessor {
-            cfg,
+            cfg: checked,
             meta,
             run,
             has_encoder: None,
@@ -455,28 +435,25 @@ impl OnlinePreprocessor {
             seg: None,
             kept: false,
             seg_count: 0,
-            any_kept: false,
-            nan_since_kept: false,
+            scanner: Scanner::new(cfg, f64::NAN),
+            bounds: Bounds::default(),
+            emitted: Vec::new(),
             segs: VecDeque::new(),
             fstate: [Vec::new(), Vec::new(), Vec::new()],
             fwd_done: 0,
             zp_done: 0,
             dz_done: 0,
             theta_done: 0,
-            turns: 0.0,
-            lo: [f64::INFINITY; 3],
-            hi: [f64::NEG_INFINITY; 3],
-            same: [(0, f64::NAN); 3],
-            over_start: None,
+            unwrap: EncoderUnwrap::default(),
             clips: Vec::new(),
+            found: Vec::new(),
             scan_pos: 0,
-            open: None,
-            tentative: None,
+            hysteresis: None,
+            spurious: Spurious::default(),
             last_passage: None,
             queue: VecDeque::new(),
             prev: None,
-            last_accepted: None,
-            local: None,
+            counter: None,
             edge: 0,
             events: VecDeque::new(),
             finished: false,
@@ -624,8 +601,10 @@ impl OnlinePreprocessor {
             self.padlen = dsp::padlen(&sos);
             self.margin = dsp::margin(&sos);
             let scale = Scale { dip_g: f64::NAN, spread_g: f64::NAN };
-            let cal = Calibration { dt, sos, scale, period_ref_s: f64::NAN, encoder_dir: None };
+            let cal =
+                Calibration { dt, sos, scale, period_ref_s: f64::NAN, encoder_dir: None, clip_extremes: None };
             self.detrend = Detrend::new(window_samples(dt));
+            self.scanner.set_gap_dt(dt * self.cfg.gap_factor);
             self.pre = Some(Preprocessor::new(self.cfg.clone(), cal));
             from = self.buf.base;
         }
@@ -647,8 +626,12 @@ impl OnlinePreprocessor {
         }
         self.flush_forward(self.n_in);
         if end {
+            let mut emitted = std::mem::take(&mut self.emitted);
+            self.scanner.finish(self.n_in, |c| emitted.push(c));
+            self.take_clips(&mut emitted);
+            self.emitted = emitted;
             self.close_segment(self.n_in)?;
-            let tail = if self.nan_since_kept { Bound::Nan } else { Bound::End };
+            let tail = self.bounds.tail();
             self.resolve_right(tail);
         } else {
             self.finalise_zero_phase()?;
@@ -667,7 +650,8 @@ impl OnlinePreprocessor {
         self.pre.as_ref().map_or(f64::NAN, |p| p.calibration().dt)
     }
 
-    /// One raw sample through segmentation, clipping, the encoder and the forward pass.
+    /// One raw sample through segmentation, clipping (batch's [`Scanner`]), the encoder
+    /// unwrap ([`EncoderUnwrap`]) and the forward pass.
     fn ingest(&mut self, i: usize) -> Result<(), OnlineError> {
         let k = i - self.buf.base;
         // An absent axis reads as az once more, as in batch: validity and clipping are the
@@ -676,52 +660,44 @@ impl OnlinePreprocessor {
         let x = [self.buf.raw[0].get(k).copied().unwrap_or(z), self.buf.raw[1].get(k).copied().unwrap_or(z), z];
         let ang = self.buf.angle.get(k).copied();
         let ok = x.iter().all(|v| v.is_finite()) && ang.is_none_or(f64::is_finite);
-        let gap_dt = self.dt() * self.cfg.gap_factor;
+        let dt = if k > 0 { self.buf.t[k] - self.buf.t[k - 1] } else { f64::NAN };
         if k > 0 {
-            self.gaps.step(self.buf.t[k] - self.buf.t[k - 1], gap_dt);
+            self.gaps.step(dt, self.dt() * self.cfg.gap_factor);
         }
-        if !ok {
-            if self.seg.is_some() {
-                self.close_segment(i)?;
-            }
-            self.close_over(i);
-            self.nan_since_kept = true;
-            return Ok(());
-        }
-        if let Some(s) = self.seg {
-            if k > 0 && self.buf.t[k] - self.buf.t[k - 1] > gap_dt && i > s.a {
-                self.close_segment(i)?;
-                self.close_over(i);
-            }
-        }
-        if self.seg.is_none() {
-            self.seg = Some(OSeg {
-                id: self.seg_count,
-                a: i,
-                b: None,
-                left: Bound::End,
-                right: None,
-                theta_a: 0.0,
-                t_a: self.buf.t[k],
-                t_end: f64::NAN,
-                cut_open: None,
-            });
-            self.kept = false;
-            self.turns = 0.0;
-        }
-        self.track_clipping(i, x);
-        let Some(s) = self.seg else { return Ok(()) };
-        // Encoder: a + whole turns, as batch.
-        if let Some(a) = ang {
-            if i > s.a {
-                let d = a - self.buf.angle[k - 1];
-                if !(-180.0..=180.0).contains(&d) {
-                    self.turns -= 360.0 * (d / 360.0).round();
+        let mut emitted = std::mem::take(&mut self.emitted);
+        let step = self.scanner.push(i, dt, x, ok, |c| emitted.push(c));
+        self.take_clips(&mut emitted);
+        self.emitted = emitted;
+        match step {
+            Step::Same => {}
+            Step::Invalid { .. } => {
+                if self.seg.is_some() {
+                    self.close_segment(i)?;
                 }
-                self.buf.unwrapped[k] = a + self.turns;
-            } else {
-                self.buf.unwrapped[k] = a;
+                self.bounds.invalid();
+                return Ok(());
             }
+            Step::Start { ended, .. } => {
+                if ended.is_some() && self.seg.is_some() {
+                    self.close_segment(i)?;
+                }
+                self.seg = Some(OSeg {
+                    id: self.seg_count,
+                    a: i,
+                    b: None,
+                    left: Bound::End,
+                    right: None,
+                    theta_a: 0.0,
+                    t_a: self.buf.t[k],
+                    t_end: f64::NAN,
+                    cut_open: None,
+                });
+                self.kept = false;
+            }
+        }
+        let Some(s) = self.seg else { return Ok(()) };
+        if let Some(a) = ang {
+            self.buf.unwrapped[k] = if i > s.a { self.unwrap.push(a) } else { self.unwrap.start(a) };
         }
         let len = i + 1 - s.a;
         if !self.kept && len == self.padlen + 1 {
@@ -731,23 +707,32 @@ impl OnlinePreprocessor {
         Ok(())
     }
 
+    /// The clipped runs the scanner found: those that count (by the calibration's extremes, or
+    /// each axis's so far) join the sorted, merged runs.
+    fn take_clips(&mut self, emitted: &mut Vec<Clip>) {
+        let extremes = self.clip_extremes();
+        for c in emitted.drain(..) {
+            if let Some((a, b)) = c.counts(&extremes) {
+                insert_run(&mut self.clips, a, b);
+            }
+        }
+    }
+
+    /// The extremes that decide whether a run of identical values is clipping: the
+    /// calibration's, else each axis's so far (batch: over the whole recording).
+    fn clip_extremes(&self) -> [(f64, f64); 3] {
+        self.pre.as_ref().and_then(|p| p.calibration().clip_extremes).unwrap_or_else(|| self.scanner.clip.extremes())
+    }
+
     /// The running segment has reached `padlen + 1` samples: it is kept (batch keeps runs of at
     /// least that length), its left bound is known, and so is the previous one's right bound.
     fn keep_segment(&mut self) -> Result<(), OnlineError> {
         let Some(mut s) = self.seg else { return Ok(()) };
-        let left = if !self.any_kept && !self.nan_since_kept {
-            Bound::End
-        } else if self.nan_since_kept {
-            Bound::Nan
-        } else {
-            Bound::Gap
-        };
+        let left = self.bounds.keep();
         s.left = left;
         s.id = self.seg_count;
         self.seg_count += 1;
         self.resolve_right(left);
-        self.any_kept = true;
-        self.nan_since_kept = false;
         self.kept = true;
         let ka = s.a - self.buf.base;
         s.theta_a = self.buf.unwrapped[ka];
@@ -764,7 +749,7 @@ impl OnlinePreprocessor {
         self.detrend.reset();
         self.theta_done = s.a;
         self.scan_pos = s.a;
-        self.open = None;
+        self.hysteresis = None;
         self.forward(s.a, s.a + self.padlen + 1);
         Ok(())
     }
@@ -906,69 +891,56 @@ impl OnlinePreprocessor {
             return;
         }
         let Some(s) = self.seg.filter(|_| self.kept) else { return };
-        let mut p = Hysteresis::new(&scale);
-        p.open = self.open;
+        let mut p = self.hysteresis.take().unwrap_or_else(|| Hysteresis::new(&scale));
+        p.retune(&scale);
         let base = self.buf.base;
-        for i in self.scan_pos.max(s.a)..self.dz_done {
-            if let Some((r0, _, d, at)) = p.step(i, self.buf.zp[2][i - base], self.buf.dz[i - base]) {
-                self.open = None;
-                self.passage(s, r0, false, d, at);
-            }
-            self.open = p.open;
+        let mut found = std::mem::take(&mut self.found);
+        p.scan(self.scan_pos.max(s.a)..self.dz_done, &self.buf.zp[2], &self.buf.dz, base, |r0, _, d, at| {
+            found.push((r0, d, at))
+        });
+        for &(r0, d, at) in &found {
+            self.passage(s, r0, d, at);
         }
+        found.clear();
+        self.found = found;
+        self.hysteresis = Some(p);
         self.scan_pos = self.dz_done;
         self.settle_tentative();
     }
 
     /// Accept the tentative passage as soon as no later passage can lie within half a
     /// revolution of it, rather than when the next passage comes (half a revolution sooner).
-    /// Batch's drop_spurious compares each passage with the last one kept only, so the outcome
+    /// Batch's spurious test compares each passage with the last one kept only, so the outcome
     /// is the same. A later passage's minimum lies at or after the open passage's minimum so
     /// far, else after the last sample scanned; the rolled angle does not decrease.
     fn settle_tentative(&mut self) {
-        let Some(t) = self.tentative else { return };
+        let Some(t) = self.spurious.tentative else { return };
         if self.scan_pos == 0 || self.seg.is_none_or(|s| !self.kept || s.id != t.seg) {
             return;
         }
-        let earliest = self.open.map_or(self.scan_pos - 1, |(_, _, at)| at);
+        let open = self.hysteresis.and_then(|h| h.open);
+        let earliest = open.map_or(self.scan_pos - 1, |(_, _, at)| at);
         let k = earliest - self.buf.base;
-        let revs = if self.has_encoder == Some(true) {
-            (self.buf.theta[k] - t.theta_at_c) / 360.0
-        } else {
-            (self.buf.t[k] - t.t_at_c) / self.spurious_period(&t)
-        };
-        if revs >= 0.5 {
-            self.tentative = None;
+        let here = Candidate::new(t.seg, earliest, self.buf.t[k], self.buf.theta[k], f64::NAN);
+        let revs = t.revs_to(&here, self.has_encoder == Some(true), self.spurious_period(&t));
+        if let Some(t) = self.spurious.settle(revs) {
             self.accept(t);
         }
     }
 
-    /// A passage `[r0, ..)` of segment `s` with its minimum `depth` at `at`; `cut_right`: still
-    /// open at the segment's end.
-    fn passage(&mut self, s: OSeg, r0: usize, cut_right: bool, depth: f64, at: usize) {
-        let cut_left = r0 == s.a;
-        if (cut_left && s.left == Bound::End) || (cut_right && s.right == Some(Bound::End)) {
-            self.edge += 1;
-            return;
-        }
-        if cut_left || cut_right {
-            // A passage cut by an inner break belongs to the revolutions lost to that break.
-            return;
+    /// A complete passage `[r0, ..)` of segment `s` (not open at its end) with its minimum
+    /// `depth` at `at`.
+    fn passage(&mut self, s: OSeg, r0: usize, depth: f64, at: usize) {
+        match Found::of(r0 == s.a, false, s.left, Bound::End) {
+            Found::Edge => {
+                self.edge += 1;
+                return;
+            }
+            Found::Lost => return,
+            Found::Revolution => {}
         }
         let k = at - self.buf.base;
-        let cand = OCand {
-            seg: s.id,
-            c: at,
-            t_at_c: self.buf.t[k],
-            theta_at_c: self.buf.theta[k],
-            depth,
-            step: 0,
-            period_s: None,
-            rev: None,
-            refined: None,
-            searched: at,
-            back: None,
-        };
+        let cand = Candidate::new(s.id, at, self.buf.t[k], self.buf.theta[k], depth);
         let t_c = cand.t_at_c;
         // Spacing of successive passages (before dropping spurious ones, as batch).
         if let Some((_, t_p)) = self.last_passage.filter(|p| p.0 == cand.seg) {
@@ -981,18 +953,10 @@ impl OnlinePreprocessor {
             self.median_spacing = median_of(&mut self.spacing_scratch);
         }
         self.last_passage = Some((cand.seg, t_c));
-        // Batch's drop_spurious: within half a revolution of the last one, keep the deeper.
-        match self.tentative {
-            Some(last) if last.seg == cand.seg && self.revs_between(&last, &cand) < 0.5 => {
-                if cand.depth < last.depth {
-                    self.tentative = Some(cand);
-                }
-            }
-            Some(last) => {
-                self.accept(last);
-                self.tentative = Some(cand);
-            }
-            None => self.tentative = Some(cand),
+        let encoder = self.has_encoder == Some(true);
+        let period = self.spurious.tentative.map_or(f64::NAN, |last| self.spurious_period(&last));
+        if let Some(last) = self.spurious.push(cand, |a, b| a.revs_to(b, encoder, period)) {
+            self.accept(last);
         }
     }
 
@@ -1024,103 +988,58 @@ impl OnlinePreprocessor {
         self.median_spacing
     }
 
-    fn revs_between(&self, a: &OCand, b: &OCand) -> f64 {
-        if self.has_encoder == Some(true) {
-            (b.theta_at_c - a.theta_at_c) / 360.0
-        } else {
-            (b.t_at_c - a.t_at_c) / self.spurious_period(a)
-        }
-    }
-
     /// The period of the half-revolution test of spurious passages after `a` without an encoder
-    /// (batch: the median spacing over the recording): the local period as accepting `a` would
-    /// leave it (its spacing from the last accepted passage when that is one revolution, else
-    /// the last single-revolution spacing), so that it follows a speed change; the median
-    /// spacing so far before there is one.
-    fn spurious_period(&self, a: &OCand) -> f64 {
-        let p = match (self.local, self.last_accepted) {
-            (Some(local), Some(l)) if l.seg == a.seg && ((a.t_at_c - l.t_at_c) / local).round() as usize <= 1 => {
-                a.t_at_c - l.t_at_c
+    /// (batch: the median spacing over the recording, the one named difference): the counter's
+    /// ([`RevolutionCounter::spurious_period`]), which follows a speed change; the median
+    /// spacing so far before the first passage is accepted.
+    fn spurious_period(&self, a: &Candidate) -> f64 {
+        match &self.counter {
+            Some(c) => c.spurious_period(a),
+            None => {
+                let p = self.tmp_median_spacing();
+                if p.is_finite() && p > 0.0 {
+                    p
+                } else {
+                    f64::INFINITY
+                }
             }
-            (Some(local), _) => local,
-            (None, _) => self.tmp_median_spacing(),
-        };
-        if p.is_finite() && p > 0.0 {
-            p
-        } else {
-            f64::INFINITY
         }
     }
 
-    /// A passage that is not spurious: its revolution step (batch's assign_revolutions, first
-    /// loop), and without an encoder the previous candidate's period (which needs this step).
-    fn accept(&mut self, mut cand: OCand) {
-        if self.local.is_none() {
-            let p = self.period_ref();
-            self.local = p.is_finite().then_some(p);
-        }
+    /// A passage that is not spurious: its revolution step (batch's [`RevolutionCounter`]), and
+    /// without an encoder the previous candidate's period (which needs this step).
+    fn accept(&mut self, mut cand: Candidate) {
         let enc = self.has_encoder == Some(true);
-        cand.step = match self.last_accepted {
-            Some(p) if p.seg == cand.seg => {
-                let r = if enc {
-                    (cand.theta_at_c - p.theta_at_c) / 360.0
-                } else {
-                    (cand.t_at_c - p.t_at_c) / self.local.unwrap_or(cand.t_at_c - p.t_at_c)
-                };
-                let steps = lost_steps(r, cand.c - p.c);
-                if steps == 1 {
-                    self.local = Some(if enc { (cand.t_at_c - p.t_at_c) / r } else { cand.t_at_c - p.t_at_c });
-                }
-                if steps == 1 {
-                    cand.back = Some(cand.t_at_c - p.t_at_c);
-                }
-                steps
-            }
-            _ => 0,
-        };
-        if !enc {
-            let fwd = (cand.step == 1).then_some(cand.t_at_c);
-            self.settle_last_period(fwd);
+        if self.counter.is_none() {
+            self.counter = Some(RevolutionCounter::new(enc, self.period_ref()));
         }
-        self.last_accepted = Some(cand);
+        let Some(counter) = self.counter.as_mut() else { return };
+        counter.accept(&mut cand);
+        if !enc {
+            self.settle_last_period(cand.back);
+        }
         self.queue.push_back(cand);
     }
 
-    /// Without an encoder: the period of the last queued candidate, from its single-revolution
-    /// spacings, the next one's centre time `next_t` when that is one revolution on.
-    fn settle_last_period(&mut self, next_t: Option<f64>) {
-        // Batch's fallback: the last single-revolution spacing so far (`local`, which the
-        // candidate's own step has already updated).
-        let fallback = self.local.unwrap_or_else(|| self.period_ref());
+    /// Without an encoder: the period of the last queued candidate ([`local_period`]), given the
+    /// next one's spacing back to it (`next_back`, when that is one revolution).
+    fn settle_last_period(&mut self, next_back: Option<f64>) {
+        // Batch's fallback: the last single-revolution spacing so far (which the next
+        // candidate's own step has not changed unless it is one revolution on).
+        let fallback = match &self.counter {
+            Some(c) => c.local,
+            None => self.period_ref(),
+        };
         let Some(last) = self.queue.back_mut() else { return };
-        if last.period_s.is_some() {
-            return;
+        if last.period_s.is_nan() {
+            last.period_s = local_period(last.back, next_back, fallback);
         }
-        let mut sum = 0.0;
-        let mut m = 0.0;
-        if let Some(b) = last.back {
-            sum += b;
-            m += 1.0;
-        }
-        if let Some(t) = next_t {
-            sum += t - last.t_at_c;
-            m += 1.0;
-        }
-        last.period_s = Some(if m > 0.0 { sum / m } else { fallback });
     }
 
     /// Close the running segment at `end` (exclusive): batch's odd extension for the rest of its
     /// zero-phase values, its last passages, its encoder totals.
     fn close_segment(&mut self, end: usize) -> Result<(), OnlineError> {
         let Some(mut s) = self.seg else { return Ok(()) };
-        // Runs of identical values end with the segment (batch's `close`).
-        for k in 0..3 {
-            let r = self.same[k];
-            if end - r.0 >= self.cfg.clip_run && !r.1.is_nan() && self.is_extreme(k, r.1) {
-                self.add_clip(r.0, end - 1);
-            }
-            self.same[k].1 = f64::NAN;
-        }
         if !self.kept {
             self.seg = None;
             return Ok(());
@@ -1147,20 +1066,14 @@ impl OnlinePreprocessor {
             // A short stream: the scale from what there is.
             self.update_scale();
             self.scan_pos = s.a;
-            self.open = None;
+            self.hysteresis = None;
             self.scan();
         }
         s.b = Some(end);
         s.t_end = self.buf.t[end - 1 - base];
-        s.cut_open = self.open.take().map(|(r0, _, _)| r0 != s.a || s.left != Bound::End);
-        if s.cut_open.is_none() || s.cut_open == Some(false) {
-            // A passage open at both ends of a segment that starts the recording is an edge.
-            if s.cut_open == Some(false) {
-                self.edge += 1;
-            }
-            s.cut_open = None;
-        }
-        if let Some(t) = self.tentative.take() {
+        // A passage still open: what it is depends on what lies beyond (`resolve_right`).
+        s.cut_open = self.hysteresis.take().and_then(|h| h.open).map(|(r0, _, _)| r0 == s.a);
+        if let Some(t) = self.spurious.tentative.take() {
             self.accept(t);
         }
         if self.has_encoder != Some(true) {
@@ -1176,62 +1089,12 @@ impl OnlinePreprocessor {
     fn resolve_right(&mut self, bound: Bound) {
         if let Some(s) = self.segs.back_mut().filter(|s| s.right.is_none()) {
             s.right = Some(bound);
-            // A passage open at its end: edge at the recording's end, else lost to the break.
-            if s.cut_open.take().is_some() && bound == Bound::End {
-                self.edge += 1;
-            }
-        }
-    }
-
-    fn is_extreme(&self, k: usize, v: f64) -> bool {
-        self.hi[k] > self.lo[k] && (v == self.hi[k] || v == self.lo[k])
-    }
-
-    /// Insert the clipped run `[a, b]`, keeping the runs sorted and merged.
-    fn add_clip(&mut self, a: usize, b: usize) {
-        let i = self.clips.partition_point(|r| r.0 < a);
-        self.clips.insert(i, (a, b));
-        let mut merged: Vec<(usize, usize)> = Vec::with_capacity(self.clips.len());
-        for &r in &self.clips {
-            match merged.last_mut() {
-                Some(last) if r.0 <= last.1 + 1 => last.1 = last.1.max(r.1),
-                _ => merged.push(r),
-            }
-        }
-        self.clips = merged;
-    }
-
-    /// Batch's clipping tests on one valid raw sample: runs of identical values at the channel's
-    /// extreme (so far), and stretches at or over the saturation level.
-    fn track_clipping(&mut self, i: usize, x: [f64; 3]) {
-        let level = self.cfg.saturation_g.unwrap_or(f64::INFINITY);
-        let mut over = false;
-        for (k, &v) in x.iter().enumerate() {
-            self.lo[k] = self.lo[k].min(v);
-            self.hi[k] = self.hi[k].max(v);
-            let r = self.same[k];
-            if v != r.1 {
-                if i - r.0 >= self.cfg.clip_run && !r.1.is_nan() && self.is_extreme(k, r.1) {
-                    self.add_clip(r.0, i - 1);
+            // A passage open at its end (`cut_open`: whether it is cut at the start too).
+            if let Some(cut_left) = s.cut_open.take() {
+                if Found::of(cut_left, true, s.left, bound) == Found::Edge {
+                    self.edge += 1;
                 }
-                self.same[k] = (i, v);
             }
-            over |= v.abs() >= level;
-        }
-        match (over, self.over_start) {
-            (true, None) => self.over_start = Some(i),
-            (false, Some(o)) => {
-                self.add_clip(o, i - 1);
-                self.over_start = None;
-            }
-            _ => {}
-        }
-    }
-
-    /// A stretch over the saturation level ends before `i` (a break).
-    fn close_over(&mut self, i: usize) {
-        if let Some(o) = self.over_start.take() {
-            self.add_clip(o, i - 1);
         }
     }
 
@@ -1283,18 +1146,12 @@ impl OnlinePreprocessor {
                     }
                 }
             }
-            // Batch's local_period_encoder, with dt for the segment's mean step.
-            let period_ref = self.period_ref();
-            let seg_end = s.b.unwrap_or(self.zp_done);
-            let lo = cand.c.saturating_sub(q).max(s.a);
-            let hi = (cand.c + q).min(seg_end - 1);
-            let th = |i: usize| self.buf.theta[i - base];
-            let tt = |i: usize| self.buf.t[i - base];
-            let rate = (th(hi) - th(lo)) / (tt(hi) - tt(lo));
-            let period = if rate > 0.0 && rate.is_finite() { 360.0 / rate } else { period_ref };
+            let seg = self.local_segment(&s);
+            let period =
+                local_period_encoder(&self.buf.theta, &self.buf.t, cand.c - base, (seg.a, seg.b), dt, self.period_ref());
             Some((s, period))
         } else {
-            let period = cand.period_s?;
+            let period = Some(cand.period_s).filter(|p| !p.is_nan())?;
             if open {
                 let half = half_period_samples(period, dt);
                 if cand.c + half >= self.zp_done {
@@ -1339,13 +1196,17 @@ impl OnlinePreprocessor {
             let seg = self.local_segment(&s);
             let mut vz = std::mem::take(&mut self.vz);
             let ch = self.channels();
-            let clips = &self.clips;
-            let r =
-                pre.refine(&ch, cand.c - base, seg, period, |lo, hi| overlaps(clips, lo + base, hi + base), &mut vz);
+            let (clips, now, extremes) = (&self.clips, self.n_in.saturating_sub(1), self.clip_extremes());
+            // A run that began in the span may still be running: it counts once it is long enough.
+            let clipped = |lo: usize, hi: usize| {
+                let (lo, hi) = (lo + base, hi + base);
+                overlaps(clips, lo, hi) || self.scanner.clip.open_runs(now, extremes).any(|(a, b)| a <= hi && b >= lo)
+            };
+            let r = pre.refine(&ch, cand.c - base, seg, period, clipped, &mut vz);
             self.vz = vz;
             let r = r.map(|r| Refined { lo: r.lo + base, hi: r.hi + base, ..r });
             let c = &mut self.queue[k];
-            c.period_s = Some(period);
+            c.period_s = period;
             c.refined = Some(r);
         }
         // Finish in order.
@@ -1356,14 +1217,10 @@ impl OnlinePreprocessor {
                 None
             } else {
                 match self.queue.get(1) {
-                    Some(next) if next.seg == front.seg => match next.refined {
-                        None => break,
-                        Some(Ok(nr)) => refined.ok().and_then(|fr| side_rate(fr.t_c, nr.t_c, next.step)),
-                        Some(Err(_)) => None,
-                    },
-                    Some(_) => None,
+                    Some(next) if next.seg == front.seg && next.refined.is_none() => break,
+                    Some(next) => neighbour_rate(&front, next),
                     None => {
-                        let more = self.tentative.is_some_and(|t| t.seg == front.seg)
+                        let more = self.spurious.tentative.is_some_and(|t| t.seg == front.seg)
                             || self.seg.is_some_and(|s| self.kept && s.id == front.seg);
                         if more {
                             break;
@@ -1372,17 +1229,14 @@ impl OnlinePreprocessor {
                     }
                 }
             };
-            let before = match (self.prev, refined) {
-                (Some(p), Ok(fr)) if !enc && p.seg == front.seg => match p.refined {
-                    Some(Ok(pr)) => side_rate(pr.t_c, fr.t_c, front.step),
-                    _ => None,
-                },
+            let before = match self.prev {
+                Some(p) if !enc => neighbour_rate(&p, &front),
                 _ => None,
             };
             self.queue.pop_front();
-            let rev = self.assign_revolution(&front);
+            let rev = self.index(&front);
             let mut done = front;
-            done.rev = Some(rev);
+            done.rev = rev;
             match refined {
                 Ok(r) => {
                     let base = self.buf.base;
@@ -1392,7 +1246,7 @@ impl OnlinePreprocessor {
                         c: front.c - base,
                         seg: self.local_segment(&s),
                         rev,
-                        period_s: front.period_s.unwrap_or(f64::NAN),
+                        period_s: front.period_s,
                         rates: (before, after),
                     };
                     let labels = Labels {
@@ -1431,43 +1285,23 @@ impl OnlinePreprocessor {
                 self.edge += 1;
                 None
             }
-            _ => Some(Event::Skip { revolution, t_s, reason: SkipReason::NoPatch }),
         }
     }
 
-    /// Batch's revolution index (assign_revolutions, last loop), with a skip event for each
-    /// revolution lost before this one.
-    fn assign_revolution(&mut self, me: &OCand) -> usize {
-        let Some(p) = self.prev else { return 0 };
-        let prev_rev = p.rev.unwrap_or(0);
-        let (steps, reason) = if p.seg == me.seg {
-            (me.step.max(1), SkipReason::NoPatch)
-        } else {
-            let period = 0.5 * (p.period_s.unwrap_or(f64::NAN) + me.period_s.unwrap_or(f64::NAN));
-            let gap = self.segs.iter().any(|s| s.id >= p.seg && s.id < me.seg && s.right == Some(Bound::Gap));
-            let steps = lost_steps((me.t_at_c - p.t_at_c) / period, if gap { usize::MAX } else { me.c - p.c });
-            if gap {
-                // As batch: only the revolutions whose spans the gap cuts are events; those
-                // wholly inside it are not (it may be any length), [`OnlinePreprocessor::gaps`].
-                let edges = (
-                    self.segment(p.seg).map_or(f64::NAN, |(s, _)| s.t_end),
-                    self.segment(me.seg).map_or(f64::NAN, |(s, _)| s.t_a),
-                );
-                for j in gap_skips(steps, p.t_at_c, me.t_at_c, period, edges) {
-                    self.events.push_back(Event::Skip {
-                        revolution: prev_rev.saturating_add(j),
-                        t_s: f64::NAN,
-                        reason: SkipReason::Gap,
-                    });
-                }
-                return prev_rev.saturating_add(steps);
-            }
-            (steps, SkipReason::Nan)
+    /// The revolution index ([`RevolutionCounter::index`], as batch), with a skip event for each
+    /// revolution lost before this one that counts.
+    fn index(&mut self, me: &Candidate) -> usize {
+        let Some(counter) = self.counter.as_mut() else { return 0 };
+        let (segs, events) = (&self.segs, &mut self.events);
+        let running = self.seg.filter(|_| self.kept);
+        let between = |from: usize, to: usize| {
+            let gap = segs.iter().any(|s| s.id >= from && s.id < to && s.right == Some(Bound::Gap));
+            let find = |id: usize| running.filter(|s| s.id == id).or_else(|| segs.iter().find(|s| s.id == id).copied());
+            (gap, (find(from).map_or(f64::NAN, |s| s.t_end), find(to).map_or(f64::NAN, |s| s.t_a)))
         };
-        for j in 1..steps {
-            self.events.push_back(Event::Skip { revolution: prev_rev + j, t_s: f64::NAN, reason });
-        }
-        prev_rev.saturating_add(steps)
+        counter.index(me, between, |revolution, r| {
+            events.push_back(Event::Skip { revolution, t_s: f64::NAN, reason: SkipReason::of(r) })
+        })
     }
 
     fn channels(&self) -> Channels<'_> {
@@ -1501,10 +1335,10 @@ impl OnlinePreprocessor {
                 keep = keep.min(r.lo);
             }
         }
-        if let Some(t) = self.tentative {
+        if let Some(t) = self.spurious.tentative {
             keep = keep.min(t.c);
         }
-        if let Some((r0, _, _)) = self.open {
+        if let Some((r0, _, _)) = self.hysteresis.and_then(|h| h.open) {
             keep = keep.min(r0);
         }
         let keep = keep.saturating_sub(back);

@@ -90,12 +90,14 @@ mod passages;
 mod patch;
 mod scan;
 mod window;
-use passages::{assign_revolutions, drop_spurious, find_passages};
-pub(crate) use passages::{gap_skips, lost_steps, window_samples, Detrend, Hysteresis};
+use passages::{crosses_gap, find_passages};
+pub(crate) use passages::{local_period, local_period_encoder, Candidate, Found, RevolutionCounter, Spurious};
+pub(crate) use passages::{window_samples, Detrend, Hysteresis};
 pub use passages::{Scale, BASELINE_S};
-pub(crate) use patch::{half_period_samples, overlaps};
+pub(crate) use patch::{half_period_samples, overlaps, ANGLE_EPS_DEG};
 use scan::{any_non_finite, max_step, median_step, scan, segments, unwrap_encoder};
-pub(crate) use window::side_rate;
+pub(crate) use scan::{insert_run, Bounds, Clip, EncoderUnwrap, Scanner, Step};
+pub(crate) use window::neighbour_rate;
 
 /// At most this many samples enter the median time step and the passage scale (evenly strided).
 const LEVEL_SAMPLES: usize = 1 << 17;
@@ -263,6 +265,10 @@ pub struct Extraction {
     pub gaps: Gaps,
     /// Raw samples in the recording.
     pub n_raw: usize,
+    /// The recording-wide quantities the steps used: give them to
+    /// [`crate::online::OnlinePreprocessor::with_calibration`] and the online path gives these
+    /// samples.
+    pub calibration: Calibration,
 }
 
 /// Errors of pre-processing; each names the run.
@@ -400,36 +406,23 @@ pub(crate) struct Segment {
     pub(crate) right: Bound,
 }
 
+/// What became of a revolution that gave no sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Outcome {
-    Pending,
+    /// Incomplete, at the recording's start or end: neither a sample nor a skip.
     Edge,
+    /// Skipped, for this reason.
     Skip(Reason),
-    /// Pass 1 found B and D.
-    Refined,
 }
 
-/// A patch passage and what became of it.
-#[derive(Debug, Clone, Copy)]
-struct Cand {
-    seg: usize,
-    /// Coarse centre index: the sample of the passage's minimum.
-    c: usize,
-    /// Minimum filtered az in the passage.
-    depth: f64,
-    /// Revolution index.
-    rev: usize,
-    /// Revolutions since the previous candidate of the same segment (0 for the first).
-    step: usize,
-    /// Local period, s.
-    period_s: f64,
-    /// The span: `[lo, hi]` inclusive sample indices.
-    lo: usize,
-    hi: usize,
-    t_b: f64,
-    t_d: f64,
-    t_c: f64,
-    outcome: Outcome,
+impl Outcome {
+    /// Count it: as `edge`, or as a skip.
+    fn count(self, skipped: &mut Skipped, edge: &mut usize) {
+        match self {
+            Outcome::Edge => *edge += 1,
+            Outcome::Skip(r) => skipped.count(r),
+        }
+    }
 }
 
 /// Pre-process one recording into samples (see the module docs for every step).
@@ -565,33 +558,18 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         return Err(no_passage(scale));
     }
     let mut edge = 0usize;
-    let mut cands: Vec<Cand> = Vec::new();
+    let mut passages: Vec<Candidate> = Vec::new();
+    let theta_at = |c: usize| enc.as_ref().map_or(0.0, |e| e.theta[c]);
     for (si, s) in segments.iter().enumerate() {
         find_passages(&fz[s.a..s.b], &dz[s.a..s.b], &scale, |r0, r1, depth, at| {
-            let cut_left = r0 == 0;
-            let cut_right = r1 == s.b - s.a;
-            if (cut_left && s.left == Bound::End) || (cut_right && s.right == Bound::End) {
-                edge += 1;
-            } else if !(cut_left || cut_right) {
-                cands.push(Cand {
-                    seg: si,
-                    c: s.a + at,
-                    depth,
-                    rev: 0,
-                    step: 0,
-                    period_s: f64::NAN,
-                    lo: 0,
-                    hi: 0,
-                    t_b: f64::NAN,
-                    t_d: f64::NAN,
-                    t_c: f64::NAN,
-                    outcome: Outcome::Pending,
-                });
+            match Found::of(r0 == 0, r1 == s.b - s.a, s.left, s.right) {
+                Found::Edge => edge += 1,
+                Found::Revolution => passages.push(Candidate::new(si, s.a + at, t[s.a + at], theta_at(s.a + at), depth)),
+                Found::Lost => {}
             }
-            // A passage cut by an inner break belongs to the revolutions lost to that break.
         });
     }
-    if cands.is_empty() {
+    if passages.is_empty() {
         if edge > 0 {
             return Err(PreprocessError::TooShort { run, duration_s, n_edge: edge });
         }
@@ -604,31 +582,68 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         Some(e) => 360.0 / e.mean_rate,
         None => {
             let sp: Vec<f64> =
-                cands.windows(2).filter(|w| w[0].seg == w[1].seg).map(|w| t[w[1].c] - t[w[0].c]).collect();
+                passages.windows(2).filter(|w| w[0].seg == w[1].seg).map(|w| w[1].t_at_c - w[0].t_at_c).collect();
             if sp.is_empty() {
-                return Err(PreprocessError::TooShort { run, duration_s, n_edge: edge + cands.len() });
+                return Err(PreprocessError::TooShort { run, duration_s, n_edge: edge + passages.len() });
             }
             median(sp)
         }
     };
-    drop_spurious(&mut cands, t, enc.as_ref(), period_ref_s);
-    assign_revolutions(&mut cands, t, enc.as_ref(), period_ref_s, &segments, &mut skipped);
+    // Spurious passages (tested on the median spacing: online's one named difference), then each
+    // kept one's step, with the local period as of it (the period of a revolution without
+    // single-revolution neighbours).
+    let encoder = enc.is_some();
+    let mut spurious = Spurious::default();
+    let mut counter = RevolutionCounter::new(encoder, period_ref_s);
+    let mut cands: Vec<Candidate> = Vec::with_capacity(passages.len());
+    let mut local_after: Vec<f64> = Vec::with_capacity(passages.len());
+    let kept = passages.into_iter().map(Some).chain([None]);
+    for p in kept {
+        let settled = match p {
+            Some(p) => spurious.push(p, |a, b| a.revs_to(b, encoder, period_ref_s)),
+            None => spurious.tentative.take(),
+        };
+        if let Some(mut c) = settled {
+            counter.accept(&mut c);
+            cands.push(c);
+            local_after.push(counter.local);
+        }
+    }
+    for k in 0..cands.len() {
+        let me = cands[k];
+        let s = segments[me.seg];
+        cands[k].period_s = match &enc {
+            // With an encoder the rate near the passage is measured directly.
+            Some(e) => {
+                let dt_seg = (t[s.b - 1] - t[s.a]) / (s.b - s.a - 1) as f64;
+                local_period_encoder(&e.theta, t, me.c, (s.a, s.b), dt_seg, period_ref_s)
+            }
+            None => local_period(me.back, cands.get(k + 1).and_then(|n| n.back), local_after[k]),
+        };
+    }
+    let between = |from: usize, to: usize| {
+        (crosses_gap(&segments, from, to), (t[segments[from].b - 1], t[segments[to].a]))
+    };
+    for c in cands.iter_mut() {
+        c.rev = counter.index(c, between, |_, r| skipped.count(r));
+    }
 
     // 5. Refine each passage: span, saturation, v_z extremes B and D.
     let clips = scan.clips;
-    let cal = Calibration { dt, sos, scale, period_ref_s, encoder_dir: enc.as_ref().map(|e| e.dir) };
+    let cal = Calibration {
+        dt,
+        sos,
+        scale,
+        period_ref_s,
+        encoder_dir: enc.as_ref().map(|e| e.dir),
+        clip_extremes: scan.extremes,
+    };
     let pre = Preprocessor::new(cfg.clone(), cal);
     let ch = Channels { t, fx: &fx, fy: &fy, fz: &fz, theta: enc.as_ref().map(|e| &e.theta[..]) };
     let mut vz: Vec<f64> = Vec::new();
     for cand in cands.iter_mut() {
         let s = segments[cand.seg];
-        match pre.refine(&ch, cand.c, s, cand.period_s, |lo, hi| overlaps(&clips, lo, hi), &mut vz) {
-            Ok(r) => {
-                (cand.lo, cand.hi, cand.t_b, cand.t_d, cand.t_c) = (r.lo, r.hi, r.t_b, r.t_d, r.t_c);
-                cand.outcome = Outcome::Refined;
-            }
-            Err(o) => cand.outcome = o,
-        }
+        cand.refined = Some(pre.refine(&ch, cand.c, s, cand.period_s, |lo, hi| overlaps(&clips, lo, hi), &mut vz));
     }
 
     // 6-9. Angle, width, window, labels.
@@ -644,56 +659,54 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     let frame = enc.as_ref().map(|e| EncoderFrame { dir: e.dir, wrapped: e.wrapped });
     let mut samples = Vec::new();
     let mut patches = Vec::new();
-    for k in 0..cands.len() {
-        let cand = cands[k];
-        match cand.outcome {
-            Outcome::Edge => {
-                edge += 1;
+    for (k, cand) in cands.iter().enumerate() {
+        let refined = match cand.refined {
+            Some(Ok(r)) => r,
+            Some(Err(o)) => {
+                o.count(&mut skipped, &mut edge);
                 continue;
             }
-            Outcome::Skip(r) => {
-                skipped.count(r);
-                continue;
-            }
-            Outcome::Pending => {
+            None => {
                 skipped.count(Reason::NoPatch);
                 continue;
             }
-            Outcome::Refined => {}
-        }
+        };
         let rates = match &enc {
             Some(_) => (None, None),
-            None => {
-                let rate = |a: &Cand, b: &Cand, steps: usize| -> Option<f64> {
-                    (a.seg == b.seg && a.outcome == Outcome::Refined && b.outcome == Outcome::Refined)
-                        .then(|| side_rate(a.t_c, b.t_c, steps))
-                        .flatten()
-                };
-                let before = k.checked_sub(1).and_then(|j| rate(&cands[j], &cand, cand.step));
-                let after = cands.get(k + 1).and_then(|next| rate(&cand, next, next.step));
-                (before, after)
-            }
+            None => (
+                k.checked_sub(1).and_then(|j| neighbour_rate(&cands[j], cand)),
+                cands.get(k + 1).and_then(|next| neighbour_rate(cand, next)),
+            ),
         };
-        let refined = Refined { lo: cand.lo, hi: cand.hi, t_b: cand.t_b, t_d: cand.t_d, t_c: cand.t_c };
         let rv = RevolutionAt { c: cand.c, seg: segments[cand.seg], rev: cand.rev, period_s: cand.period_s, rates };
         match pre.revolution(&ch, &refined, &rv, &labels, frame) {
             Ok((sample, patch)) => {
                 samples.push(sample);
                 patches.push(patch);
             }
-            Err(Outcome::Edge) => edge += 1,
-            Err(Outcome::Skip(r)) => skipped.count(r),
-            Err(_) => skipped.count(Reason::NoPatch),
+            Err(o) => o.count(&mut skipped, &mut edge),
         }
     }
     if samples.is_empty() && skipped.total() == 0 {
         return Err(PreprocessError::TooShort { run, duration_s, n_edge: edge });
     }
-    Ok(Extraction { samples, patches, skipped, edge, gaps, n_raw: n })
+    let calibration = pre.calibration().clone();
+    Ok(Extraction { samples, patches, skipped, edge, gaps, n_raw: n, calibration })
 }
 
-/// The recording-wide quantities the per-revolution steps read (METHOD.md §3.1-3.4). Batch
-/// [`preprocess`] takes them from the whole recording; the online path keeps running values.
+/// The recording-wide quantities the steps read (METHOD.md §3.1-3.4): what a stream cannot know
+/// until it has seen the whole recording. Batch [`preprocess`] takes each from the whole
+/// recording ([`Extraction::calibration`]); the online path ([`crate::online`]) keeps a running
+/// value of each, or takes them all from a given calibration, and then gives batch's samples.
+///
+/// | quantity | batch | online, running |
+/// |---|---|---|
+/// | `dt` | median step of the recording | median of the first 1024 steps |
+/// | `sos` | designed at `1/dt` | the same, once `dt` is known |
+/// | `scale` (the az level's dips) | over the recording | over a reservoir of the `dz` so far |
+/// | `period_ref_s` | the encoder's mean rate, or the median passage spacing | the same, so far (the last 64 spacings) |
+/// | `encoder_dir` | sign of the net angle | sign once the first segment has turned 180 deg |
+/// | `clip_extremes` | each axis's over the recording | each axis's so far |
 #[derive(Debug, Clone, PartialEq)]
 pub struct Calibration {
     /// Sample interval, s (batch: the median step).
@@ -707,6 +720,10 @@ pub struct Calibration {
     pub period_ref_s: f64,
     /// The encoder's direction, +1 (increasing) or -1; `None` without an encoder.
     pub encoder_dir: Option<f64>,
+    /// Each axis's `(min, max)` over the valid raw samples (an absent axis: az's): a run of
+    /// `clip_run` identical values is clipping only at one of them. `None`: no run of identical
+    /// values at all (batch), or each axis's extremes so far (online).
+    pub clip_extremes: Option<[(f64, f64); 3]>,
 }
 
 /// The per-revolution steps of pre-processing (METHOD.md §3.5-3.9), built once from the settings

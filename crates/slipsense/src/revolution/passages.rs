@@ -31,7 +31,6 @@
 
 use std::collections::VecDeque;
 
-use super::scan::Encoder;
 use super::*;
 
 /// The moving mean's span, s.
@@ -158,6 +157,29 @@ impl Hysteresis {
         Hysteresis { enter: -ENTER * scale.dip_g, exit: -EXIT * scale.dip_g, open: None }
     }
 
+    /// Take the thresholds of a new scale (online: the running scale), keeping an open passage.
+    pub(crate) fn retune(&mut self, scale: &Scale) {
+        let Hysteresis { open, .. } = *self;
+        *self = Hysteresis { open, ..Hysteresis::new(scale) };
+    }
+
+    /// [`Hysteresis::step`] over the samples `range`, read at `i - base` of `z` and `dz`; `f` is
+    /// called for each passage that ends.
+    pub(crate) fn scan(
+        &mut self,
+        range: std::ops::Range<usize>,
+        z: &[f64],
+        dz: &[f64],
+        base: usize,
+        mut f: impl FnMut(usize, usize, f64, usize),
+    ) {
+        for i in range {
+            if let Some((r0, r1, depth, at)) = self.step(i, z[i - base], dz[i - base]) {
+                f(r0, r1, depth, at);
+            }
+        }
+    }
+
     /// Sample `i`: a passage `(r0, i, depth, at)` when it ends here.
     pub(crate) fn step(&mut self, i: usize, z: f64, dz: f64) -> Option<(usize, usize, f64, usize)> {
         match self.open {
@@ -182,25 +204,252 @@ impl Hysteresis {
 }
 
 /// Call `f(r0, r1, depth, at)` for each patch passage `[r0, r1)` of a segment's filtered az `z`
-/// and its `dz` (indices relative to them, passage.rs); `r1 == z.len()` if the passage is still
-/// open at the end; `depth` its az minimum, at index `at` (the first one).
+/// and its `dz` (indices relative to them); `r1 == z.len()` if the passage is still open at the
+/// end; `depth` its az minimum, at index `at` (the first one).
 pub(super) fn find_passages(z: &[f64], dz: &[f64], scale: &Scale, mut f: impl FnMut(usize, usize, f64, usize)) {
     let mut p = Hysteresis::new(scale);
-    for (i, (&v, &d)) in z.iter().zip(dz).enumerate() {
-        if let Some((r0, r1, depth, at)) = p.step(i, v, d) {
-            f(r0, r1, depth, at);
-        }
-    }
+    p.scan(0..z.len(), z, dz, 0, &mut f);
     if let Some((r0, d, at)) = p.open {
         f(r0, z.len(), d, at);
     }
 }
 
-/// Revolutions between two candidates of one segment, as a real number.
-pub(super) fn revs_between(a: &Cand, b: &Cand, t: &[f64], enc: Option<&Encoder>, period_s: f64) -> f64 {
-    match enc {
-        Some(e) => (e.theta[b.c] - e.theta[a.c]) / 360.0,
-        None => (t[b.c] - t[a.c]) / period_s,
+/// What a passage found in a segment is, given whether it is cut by the segment's start or end
+/// (still open there) and what lies beyond them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Found {
+    /// A complete passage: a revolution.
+    Revolution,
+    /// Cut by the recording's first or last sample: an incomplete revolution (`edge`).
+    Edge,
+    /// Cut by an inner break: it belongs to the revolutions lost to that break.
+    Lost,
+}
+
+impl Found {
+    pub(crate) fn of(cut_left: bool, cut_right: bool, left: Bound, right: Bound) -> Found {
+        if (cut_left && left == Bound::End) || (cut_right && right == Bound::End) {
+            Found::Edge
+        } else if cut_left || cut_right {
+            Found::Lost
+        } else {
+            Found::Revolution
+        }
+    }
+}
+
+/// A patch passage (a revolution candidate) and what has been found of it. Indices are the
+/// caller's: into the recording in batch, into the stream online.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Candidate {
+    /// Its segment (index in batch, id online).
+    pub(crate) seg: usize,
+    /// Coarse centre: the sample of the passage's az minimum.
+    pub(crate) c: usize,
+    /// The time at `c`, s.
+    pub(crate) t_at_c: f64,
+    /// The rolled, unwrapped encoder angle at `c`, deg (0 without an encoder).
+    pub(crate) theta_at_c: f64,
+    /// The az minimum.
+    pub(crate) depth: f64,
+    /// Revolutions since the previous candidate of the same segment (0 for the first).
+    pub(crate) step: usize,
+    /// The spacing to the previous candidate, s, when that is one revolution back.
+    pub(crate) back: Option<f64>,
+    /// Local period, s (NaN until known).
+    pub(crate) period_s: f64,
+    /// Revolution index.
+    pub(crate) rev: usize,
+    /// Step 5's result, once refined: the span and B and D, or the outcome.
+    pub(crate) refined: Option<Result<Refined, Outcome>>,
+    /// Online, with an encoder: how far the right half-span has been searched for.
+    pub(crate) searched: usize,
+}
+
+impl Candidate {
+    pub(crate) fn new(seg: usize, c: usize, t_at_c: f64, theta_at_c: f64, depth: f64) -> Candidate {
+        Candidate {
+            seg,
+            c,
+            t_at_c,
+            theta_at_c,
+            depth,
+            step: 0,
+            back: None,
+            period_s: f64::NAN,
+            rev: 0,
+            refined: None,
+            searched: c,
+        }
+    }
+
+    /// Revolutions from `self` to `later`, as a real number: by encoder angle, else by time
+    /// over `period_s`.
+    pub(crate) fn revs_to(&self, later: &Candidate, encoder: bool, period_s: f64) -> f64 {
+        if encoder {
+            (later.theta_at_c - self.theta_at_c) / 360.0
+        } else {
+            (later.t_at_c - self.t_at_c) / period_s
+        }
+    }
+}
+
+/// The spurious-passage test: a passage within half a revolution of the last one kept is a noise
+/// dip, unless it is deeper (then it replaces that one). Passages go in in order; each is settled
+/// once a passage half a revolution or more after it, or in another segment, comes.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Spurious {
+    /// The last passage kept, not yet settled.
+    pub(crate) tentative: Option<Candidate>,
+}
+
+impl Spurious {
+    /// The next passage; `revs(last, next)` the revolutions between two of one segment. Returns
+    /// the passage it settles as not spurious.
+    pub(crate) fn push(
+        &mut self,
+        next: Candidate,
+        revs: impl FnOnce(&Candidate, &Candidate) -> f64,
+    ) -> Option<Candidate> {
+        match self.tentative {
+            Some(last) if last.seg == next.seg && revs(&last, &next) < 0.5 => {
+                if next.depth < last.depth {
+                    self.tentative = Some(next);
+                }
+                None
+            }
+            last => {
+                self.tentative = Some(next);
+                last
+            }
+        }
+    }
+
+    /// Settle the tentative passage early (online) when no later passage can lie within half a
+    /// revolution of it: `revs` revolutions from it to the earliest place one could.
+    pub(crate) fn settle(&mut self, revs: f64) -> Option<Candidate> {
+        if revs >= 0.5 {
+            self.tentative.take()
+        } else {
+            None
+        }
+    }
+}
+
+/// Step 4's revolution counting over the passages kept, in order: each one's step from the
+/// previous one of its segment ([`RevolutionCounter::accept`], tracking the last
+/// single-revolution spacing as the local period), its period ([`local_period`]), and its index
+/// with the revolutions lost before it ([`RevolutionCounter::index`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RevolutionCounter {
+    encoder: bool,
+    /// The last single-revolution spacing, s: the reference period until there is one.
+    pub(crate) local: f64,
+    /// The last passage accepted.
+    pub(crate) last: Option<Candidate>,
+    /// The last candidate indexed.
+    indexed: Option<Candidate>,
+}
+
+impl RevolutionCounter {
+    pub(crate) fn new(encoder: bool, period_ref_s: f64) -> RevolutionCounter {
+        RevolutionCounter { encoder, local: period_ref_s, last: None, indexed: None }
+    }
+
+    /// A passage that is not spurious: its `step` (and `back`) from the last one accepted in its
+    /// segment.
+    pub(crate) fn accept(&mut self, cand: &mut Candidate) {
+        cand.step = match self.last {
+            Some(p) if p.seg == cand.seg => {
+                let spacing = cand.t_at_c - p.t_at_c;
+                let r = p.revs_to(cand, self.encoder, self.local);
+                let steps = lost_steps(r, cand.c - p.c);
+                if steps == 1 {
+                    self.local = if self.encoder { spacing / r } else { spacing };
+                    cand.back = Some(spacing);
+                }
+                steps
+            }
+            _ => 0,
+        };
+        self.last = Some(*cand);
+    }
+
+    /// The period of the half-revolution test of spurious passages after `a` without an encoder,
+    /// as streaming can know it: the local period as accepting `a` would leave it (its spacing
+    /// from the last accepted passage when that is one revolution, else the last
+    /// single-revolution spacing), so that it follows a speed change.
+    pub(crate) fn spurious_period(&self, a: &Candidate) -> f64 {
+        let p = match self.last {
+            Some(l) if l.seg == a.seg && ((a.t_at_c - l.t_at_c) / self.local).round() as usize <= 1 => {
+                a.t_at_c - l.t_at_c
+            }
+            _ => self.local,
+        };
+        if p.is_finite() && p > 0.0 {
+            p
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// The revolution index of `me`, the next candidate in order (accepted, with its period),
+    /// calling `lost(rev, reason)` for each revolution lost since the previous one that counts
+    /// as a skip: `no_patch` inside a segment, `nan` across non-finite samples, and across a time
+    /// gap only those whose spans hold an edge of it ([`gap_skips`]). `between(from, to)`: whether
+    /// a time gap lies between the two segments, and the times of the last sample before the
+    /// break and the first after it.
+    pub(crate) fn index(
+        &mut self,
+        me: &Candidate,
+        between: impl FnOnce(usize, usize) -> (bool, (f64, f64)),
+        mut lost: impl FnMut(usize, Reason),
+    ) -> usize {
+        let Some(p) = self.indexed.replace(*me) else { return 0 };
+        let steps = if p.seg == me.seg {
+            let steps = me.step.max(1);
+            for j in 1..steps {
+                lost(p.rev + j, Reason::NoPatch);
+            }
+            steps
+        } else {
+            let period = 0.5 * (p.period_s + me.period_s);
+            let (gap, edges) = between(p.seg, me.seg);
+            // Across a time gap the wheel turns on unrecorded: no bound by samples there.
+            let steps = lost_steps((me.t_at_c - p.t_at_c) / period, if gap { usize::MAX } else { me.c - p.c });
+            if gap {
+                for j in gap_skips(steps, p.t_at_c, me.t_at_c, period, edges) {
+                    lost(p.rev.saturating_add(j), Reason::Gap);
+                }
+            } else {
+                for j in 1..steps {
+                    lost(p.rev + j, Reason::Nan);
+                }
+            }
+            steps
+        };
+        let rev = p.rev.saturating_add(steps);
+        if let Some(i) = self.indexed.as_mut() {
+            i.rev = rev;
+        }
+        rev
+    }
+}
+
+/// The local period of a revolution without an encoder, s: the mean of its single-revolution
+/// spacings (`back` to the previous passage, `next_back` from it to the next), else the last
+/// single-revolution spacing before it (`fallback`, which follows a speed change).
+pub(crate) fn local_period(back: Option<f64>, next_back: Option<f64>, fallback: f64) -> f64 {
+    let mut sum = 0.0;
+    let mut m = 0.0;
+    for s in [back, next_back].into_iter().flatten() {
+        sum += s;
+        m += 1.0;
+    }
+    if m > 0.0 {
+        sum / m
+    } else {
+        fallback
     }
 }
 
@@ -238,121 +487,21 @@ pub(crate) fn crosses_gap(segments: &[Segment], from: usize, to: usize) -> bool 
     segments[from..to].iter().any(|s| s.right == Bound::Gap)
 }
 
-/// Drop passages closer than half a revolution to a deeper neighbour (noise dips).
-pub(super) fn drop_spurious(cands: &mut Vec<Cand>, t: &[f64], enc: Option<&Encoder>, period_s: f64) {
-    let mut out: Vec<Cand> = Vec::with_capacity(cands.len());
-    for c in cands.drain(..) {
-        if let Some(last) = out.last_mut() {
-            if last.seg == c.seg && revs_between(last, &c, t, enc, period_s) < 0.5 {
-                if c.depth < last.depth {
-                    *last = c;
-                }
-                continue;
-            }
-        }
-        out.push(c);
-    }
-    *cands = out;
-}
-
-/// Local periods, revolution indices and the revolutions lost between passages.
-pub(super) fn assign_revolutions(
-    cands: &mut [Cand],
-    t: &[f64],
-    enc: Option<&Encoder>,
-    period_ref_s: f64,
-    segments: &[Segment],
-    skipped: &mut Skipped,
-) {
-    // Steps within segments, tracking the last single-revolution spacing as the local period.
-    // `local_after[k]`: that spacing as of candidate k, the period of a candidate without
-    // single-revolution neighbours (it follows a speed change; the reference does not).
-    let mut local = period_ref_s;
-    let mut local_after = vec![period_ref_s; cands.len()];
-    for k in 0..cands.len() {
-        let prev = k.checked_sub(1).map(|j| cands[j]);
-        let step = match prev {
-            Some(p) if p.seg == cands[k].seg => {
-                let r = revs_between(&p, &cands[k], t, enc, local);
-                let steps = lost_steps(r, cands[k].c - p.c);
-                if steps == 1 {
-                    local = match enc {
-                        Some(_) => (t[cands[k].c] - t[p.c]) / r,
-                        None => t[cands[k].c] - t[p.c],
-                    };
-                }
-                steps
-            }
-            _ => 0,
-        };
-        cands[k].step = step;
-        local_after[k] = local;
-    }
-    // Local period per candidate: the mean of its single-revolution spacings, else the last
-    // single-revolution spacing before it (the reference until there is one).
-    for k in 0..cands.len() {
-        let mut sum = 0.0;
-        let mut m = 0.0;
-        let me = cands[k];
-        if me.step == 1 {
-            if let Some(p) = k.checked_sub(1).map(|j| cands[j]) {
-                sum += t[me.c] - t[p.c];
-                m += 1.0;
-            }
-        }
-        if let Some(nx) = cands.get(k + 1) {
-            if nx.step == 1 {
-                sum += t[nx.c] - t[me.c];
-                m += 1.0;
-            }
-        }
-        cands[k].period_s = match enc {
-            // With an encoder the rate near the passage is measured directly.
-            Some(e) => local_period_encoder(e, t, me.c, segments[me.seg], period_ref_s),
-            None => {
-                if m > 0.0 {
-                    sum / m
-                } else {
-                    local_after[k]
-                }
-            }
-        };
-    }
-    // Revolution indices; lost revolutions inside segments (no passage) and across breaks.
-    let mut rev = 0usize;
-    for k in 0..cands.len() {
-        if k > 0 {
-            let (p, me) = (cands[k - 1], cands[k]);
-            let steps = if p.seg == me.seg {
-                skipped.no_patch += me.step - 1;
-                me.step
-            } else {
-                let period = 0.5 * (p.period_s + me.period_s);
-                let gap = crosses_gap(segments, p.seg, me.seg);
-                // Across a time gap the wheel turns on unrecorded: no bound by samples there.
-                let steps = lost_steps((t[me.c] - t[p.c]) / period, if gap { usize::MAX } else { me.c - p.c });
-                if gap {
-                    let edges = (t[segments[p.seg].b - 1], t[segments[me.seg].a]);
-                    skipped.gap += gap_skips(steps, t[p.c], t[me.c], period, edges).count();
-                } else {
-                    skipped.nan += steps - 1;
-                }
-                steps
-            };
-            rev = rev.saturating_add(steps);
-        }
-        cands[k].rev = rev;
-    }
-}
-
 /// The period near sample `c`, s, from the encoder's mean rate over about half a revolution
-/// around it (within the segment).
-pub(super) fn local_period_encoder(e: &Encoder, t: &[f64], c: usize, s: Segment, period_ref_s: f64) -> f64 {
-    let dt = (t[s.b - 1] - t[s.a]) / (s.b - s.a - 1) as f64;
+/// around it: `q = 0.25 period_ref_s / dt` samples either side, within the segment's samples
+/// `[a, b)` (indices into `theta` and `t`).
+pub(crate) fn local_period_encoder(
+    theta: &[f64],
+    t: &[f64],
+    c: usize,
+    (a, b): (usize, usize),
+    dt: f64,
+    period_ref_s: f64,
+) -> f64 {
     let q = ((0.25 * period_ref_s / dt) as usize).max(1);
-    let lo = c.saturating_sub(q).max(s.a);
-    let hi = (c + q).min(s.b - 1);
-    let rate = (e.theta[hi] - e.theta[lo]) / (t[hi] - t[lo]);
+    let lo = c.saturating_sub(q).max(a);
+    let hi = (c + q).min(b - 1);
+    let rate = (theta[hi] - theta[lo]) / (t[hi] - t[lo]);
     if rate > 0.0 && rate.is_finite() {
         360.0 / rate
     } else {

@@ -8,7 +8,7 @@ use crate::dsp;
 /// deg: a quantised encoder steps exactly 180 deg apart in many sample pairs, and whether their
 /// rounded difference lands just below or above 180 would otherwise depend on the unwrapped
 /// angle's magnitude (the turns counted since the segment began).
-pub(super) const ANGLE_EPS_DEG: f64 = 1e-9;
+pub(crate) const ANGLE_EPS_DEG: f64 = 1e-9;
 
 /// Half a period in samples, rounded, with halves rounded up whatever the last bits of `dt`: a
 /// passage spacing of an odd number of samples gives exactly `k + 1/2`, and whether the

@@ -68,14 +68,31 @@ pub(super) fn min_max(v: &[f64]) -> (f64, f64) {
 /// Sort and merge overlapping or touching inclusive runs.
 pub(super) fn merge_runs(mut runs: Vec<(usize, usize)>) -> Vec<(usize, usize)> {
     runs.sort_unstable();
-    let mut clips: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
-    for r in runs {
-        match clips.last_mut() {
+    merge_sorted(&mut runs);
+    runs
+}
+
+/// Insert the inclusive run `[a, b]` into sorted, merged runs, keeping them so (in place).
+pub(crate) fn insert_run(runs: &mut Vec<(usize, usize)>, a: usize, b: usize) {
+    let i = runs.partition_point(|r| r.0 < a);
+    runs.insert(i, (a, b));
+    merge_sorted(runs);
+}
+
+/// Merge overlapping or touching runs of runs sorted by start, in place.
+fn merge_sorted(runs: &mut Vec<(usize, usize)>) {
+    let mut w = 0usize;
+    for k in 0..runs.len() {
+        let r = runs[k];
+        match w.checked_sub(1).map(|j| &mut runs[j]) {
             Some(last) if r.0 <= last.1 + 1 => last.1 = last.1.max(r.1),
-            _ => clips.push(r),
+            _ => {
+                runs[w] = r;
+                w += 1;
+            }
         }
     }
-    clips
+    runs.truncate(w);
 }
 
 /// What one pass over the raw samples finds.
@@ -88,6 +105,8 @@ pub(super) struct Scan {
     pub(super) break_has_nan: Vec<bool>,
     /// Sorted, merged `[start, end]` (inclusive) runs of saturated raw samples over all axes.
     pub(super) clips: Vec<(usize, usize)>,
+    /// Each axis's `(min, max)`; `None` from the clean pass (no run of identical values).
+    pub(super) extremes: Option<[(f64, f64); 3]>,
 }
 
 /// The scan of the samples: validity (every channel finite), time gaps (`dt > gap_dt`), each
@@ -142,10 +161,11 @@ pub(super) fn scan_clean(axes: [&[f64]; 3], angle: Option<&[f64]>) -> Option<Sca
     if first != 0 || angle.is_some_and(any_non_finite) {
         return None;
     }
-    Some(Scan { raw: vec![(0, n)], break_has_nan: vec![false, false], clips: Vec::new() })
+    Some(Scan { raw: vec![(0, n)], break_has_nan: vec![false, false], clips: Vec::new(), extremes: None })
 }
 
-/// [`scan`] in one general pass over the samples.
+/// [`scan`] in one general pass over the samples: the [`Scanner`] over the whole recording, with
+/// the clipped runs kept at the end by the recording's own extremes.
 pub(super) fn scan_general(
     t: &[f64],
     axes: [&[f64]; 3],
@@ -154,134 +174,303 @@ pub(super) fn scan_general(
     cfg: &PreprocessConfig,
 ) -> Scan {
     let n = t.len();
-    let level = cfg.saturation_g.unwrap_or(f64::INFINITY);
     let mut raw: Vec<(usize, usize)> = Vec::new();
     let mut break_has_nan: Vec<bool> = Vec::new();
-    let mut nan_pending = false;
-    let mut start: Option<usize> = None;
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    // Current run of identical values per axis: (start, value).
-    let mut same: [(usize, f64); 3] = [(0, f64::NAN); 3];
-    let mut equal_runs: Vec<(usize, usize, usize, f64)> = Vec::new(); // (axis, start, end incl., value)
-    let mut over_runs: Vec<(usize, usize)> = Vec::new();
-    let mut over_start: Option<usize> = None;
-    let clip_run = cfg.clip_run;
-    let close = |i: usize, same: &mut [(usize, f64); 3], runs: &mut Vec<(usize, usize, usize, f64)>| {
-        for (k, r) in same.iter_mut().enumerate() {
-            if i - r.0 >= clip_run && !r.1.is_nan() {
-                runs.push((k, r.0, i - 1, r.1));
-            }
-            r.1 = f64::NAN;
-        }
-    };
+    let mut runs: Vec<Clip> = Vec::new();
+    let mut scanner = Scanner::new(cfg, gap_dt);
     for i in 0..n {
-        let (x, y, z) = (axes[0][i], axes[1][i], axes[2][i]);
-        let ok = x.is_finite() & y.is_finite() & z.is_finite() & angle.is_none_or(|a| a[i].is_finite());
+        let x = [axes[0][i], axes[1][i], axes[2][i]];
+        let ok = x[0].is_finite() & x[1].is_finite() & x[2].is_finite() & angle.is_none_or(|a| a[i].is_finite());
+        let dt = if i > 0 { t[i] - t[i - 1] } else { f64::NAN };
+        match scanner.push(i, dt, x, ok, |c| runs.push(c)) {
+            Step::Same => {}
+            Step::Invalid { ended } => raw.extend(ended),
+            Step::Start { ended, after_nan } => {
+                raw.extend(ended);
+                break_has_nan.push(after_nan);
+            }
+        }
+    }
+    raw.extend(scanner.finish(n, |c| runs.push(c)));
+    break_has_nan.push(scanner.nan_pending);
+    // Identical runs count as clipping only at the channel's extreme, and only if the channel is
+    // not constant (e.g. an absent axis written as zeros).
+    let extremes = scanner.clip.extremes();
+    let runs = runs.into_iter().filter_map(|c| c.counts(&extremes)).collect();
+    Scan { raw, break_has_nan, clips: merge_runs(runs), extremes: Some(extremes) }
+}
+
+/// Step 1 on raw samples in order: validity (every channel finite), time gaps (`dt > gap_dt`)
+/// and clipping ([`ClipTracker`]). Batch drives it over the whole recording ([`scan_general`]),
+/// the online path sample by sample as they come.
+#[derive(Debug, Clone)]
+pub(crate) struct Scanner {
+    gap_dt: f64,
+    /// The first sample of the running stretch of valid samples without a gap.
+    start: Option<usize>,
+    /// An invalid sample lies after the last stretch.
+    pub(crate) nan_pending: bool,
+    /// The clipping tests.
+    pub(crate) clip: ClipTracker,
+}
+
+/// What one sample does to the stretches of valid samples ([`Scanner::push`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Step {
+    /// It continues the running stretch.
+    Same,
+    /// It is invalid; `ended`: the stretch `[a, b)` it ends.
+    Invalid {
+        /// The stretch it ends, if one was running.
+        ended: Option<(usize, usize)>,
+    },
+    /// It starts a stretch: after a time gap (which ends the stretch `ended`), after invalid
+    /// samples (`after_nan`), or as the first.
+    Start {
+        /// The stretch the gap ends.
+        ended: Option<(usize, usize)>,
+        /// Invalid samples lie between it and the stretch before.
+        after_nan: bool,
+    },
+}
+
+impl Scanner {
+    pub(crate) fn new(cfg: &PreprocessConfig, gap_dt: f64) -> Scanner {
+        Scanner { gap_dt, start: None, nan_pending: false, clip: ClipTracker::new(cfg) }
+    }
+
+    /// The gap threshold, s (online: once the sample interval is known; NaN judges no step a gap).
+    pub(crate) fn set_gap_dt(&mut self, gap_dt: f64) {
+        self.gap_dt = gap_dt;
+    }
+
+    /// Sample `i`, `dt` after the one before (NaN for the first), with the three axes `x` (an
+    /// absent axis as az once more, so that validity and clipping are the present axes'), `ok`
+    /// when every channel is finite; clipped runs that end go to `out`.
+    #[inline]
+    pub(crate) fn push(&mut self, i: usize, dt: f64, x: [f64; 3], ok: bool, mut out: impl FnMut(Clip)) -> Step {
         if !ok {
-            if let Some(a) = start.take() {
-                raw.push((a, i));
-                close(i, &mut same, &mut equal_runs);
+            let ended = self.start.take().map(|a| (a, i));
+            if ended.is_some() {
+                self.clip.end_runs(i, &mut out);
             }
-            if let Some(o) = over_start.take() {
-                over_runs.push((o, i - 1));
-            }
-            nan_pending = true;
-            continue;
+            self.clip.end_over(i, &mut out);
+            self.nan_pending = true;
+            return Step::Invalid { ended };
         }
-        let new_segment = match start {
-            None => true,
-            Some(a) => {
-                if t[i] - t[i - 1] > gap_dt {
-                    raw.push((a, i));
-                    close(i, &mut same, &mut equal_runs);
-                    true
-                } else {
-                    false
-                }
+        let step = match self.start {
+            Some(a) if dt > self.gap_dt => {
+                self.clip.end_runs(i, &mut out);
+                Step::Start { ended: Some((a, i)), after_nan: false }
             }
+            Some(_) => Step::Same,
+            None => Step::Start { ended: None, after_nan: self.nan_pending },
         };
-        if new_segment {
-            start = Some(i);
-            break_has_nan.push(nan_pending);
-            nan_pending = false;
-            if let Some(o) = over_start.take() {
-                over_runs.push((o, i - 1));
-            }
+        if step != Step::Same {
+            self.start = Some(i);
+            self.nan_pending = false;
+            self.clip.end_over(i, &mut out);
         }
+        self.clip.push(i, x, &mut out);
+        step
+    }
+
+    /// The end of the samples, `n` of them: the stretch it ends, and the runs still open.
+    pub(crate) fn finish(&mut self, n: usize, mut out: impl FnMut(Clip)) -> Option<(usize, usize)> {
+        let ended = self.start.take().map(|a| (a, n));
+        if ended.is_some() {
+            self.clip.end_runs(n, &mut out);
+        }
+        self.clip.end_over(n, &mut out);
+        ended
+    }
+}
+
+/// A clipped-looking run of raw samples, `[a, b]` inclusive ([`ClipTracker`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Clip {
+    /// At least `clip_run` identical values of one axis: clipping if `value` is that axis's
+    /// extreme ([`Clip::counts`]).
+    Equal {
+        /// The axis.
+        axis: usize,
+        /// First sample.
+        a: usize,
+        /// Last sample.
+        b: usize,
+        /// The value.
+        value: f64,
+    },
+    /// Samples at or over the saturation level: clipping.
+    Over {
+        /// First sample.
+        a: usize,
+        /// Last sample.
+        b: usize,
+    },
+}
+
+impl Clip {
+    /// The run, if it counts as clipping given each axis's `(min, max)`: a run of identical
+    /// values only at the extreme of an axis that is not constant (e.g. an absent axis written
+    /// as zeros).
+    pub(crate) fn counts(self, extremes: &[(f64, f64); 3]) -> Option<(usize, usize)> {
+        match self {
+            Clip::Equal { axis, a, b, value } => {
+                let (lo, hi) = extremes[axis];
+                (hi > lo && (value == hi || value == lo)).then_some((a, b))
+            }
+            Clip::Over { a, b } => Some((a, b)),
+        }
+    }
+}
+
+/// The clipping tests over valid raw samples in order: each axis's extremes, its runs of
+/// identical values (at least `clip_run`), and the stretches at or over `saturation_g`.
+#[derive(Debug, Clone)]
+pub(crate) struct ClipTracker {
+    clip_run: usize,
+    level: f64,
+    lo: [f64; 3],
+    hi: [f64; 3],
+    /// The running run of identical values per axis: (first sample, value); NaN: none.
+    same: [(usize, f64); 3],
+    over_start: Option<usize>,
+}
+
+impl ClipTracker {
+    pub(crate) fn new(cfg: &PreprocessConfig) -> ClipTracker {
+        ClipTracker {
+            clip_run: cfg.clip_run,
+            level: cfg.saturation_g.unwrap_or(f64::INFINITY),
+            lo: [f64::INFINITY; 3],
+            hi: [f64::NEG_INFINITY; 3],
+            same: [(0, f64::NAN); 3],
+            over_start: None,
+        }
+    }
+
+    /// Valid sample `i` of the three axes.
+    #[inline]
+    pub(crate) fn push(&mut self, i: usize, x: [f64; 3], out: &mut impl FnMut(Clip)) {
         let mut over = false;
-        for (k, v) in [x, y, z].into_iter().enumerate() {
-            lo[k] = if v < lo[k] { v } else { lo[k] };
-            hi[k] = if v > hi[k] { v } else { hi[k] };
-            let r = &mut same[k];
+        for (k, v) in x.into_iter().enumerate() {
+            self.lo[k] = if v < self.lo[k] { v } else { self.lo[k] };
+            self.hi[k] = if v > self.hi[k] { v } else { self.hi[k] };
+            let r = &mut self.same[k];
             if v != r.1 {
-                if i - r.0 >= clip_run && !r.1.is_nan() {
-                    equal_runs.push((k, r.0, i - 1, r.1));
+                if i - r.0 >= self.clip_run && !r.1.is_nan() {
+                    out(Clip::Equal { axis: k, a: r.0, b: i - 1, value: r.1 });
                 }
                 *r = (i, v);
             }
-            over |= v.abs() >= level;
+            over |= v.abs() >= self.level;
         }
-        match (over, over_start) {
-            (true, None) => over_start = Some(i),
+        match (over, self.over_start) {
+            (true, None) => self.over_start = Some(i),
             (false, Some(o)) => {
-                over_runs.push((o, i - 1));
-                over_start = None;
+                out(Clip::Over { a: o, b: i - 1 });
+                self.over_start = None;
             }
             _ => {}
         }
     }
-    if let Some(a) = start {
-        raw.push((a, n));
-        close(n, &mut same, &mut equal_runs);
+
+    /// The runs of identical values end before `i` (the stretch ends).
+    pub(crate) fn end_runs(&mut self, i: usize, out: &mut impl FnMut(Clip)) {
+        for (k, r) in self.same.iter_mut().enumerate() {
+            if i - r.0 >= self.clip_run && !r.1.is_nan() {
+                out(Clip::Equal { axis: k, a: r.0, b: i - 1, value: r.1 });
+            }
+            r.1 = f64::NAN;
+        }
     }
-    if let Some(o) = over_start {
-        over_runs.push((o, n - 1));
+
+    /// A stretch over the saturation level ends before `i`.
+    pub(crate) fn end_over(&mut self, i: usize, out: &mut impl FnMut(Clip)) {
+        if let Some(o) = self.over_start.take() {
+            out(Clip::Over { a: o, b: i - 1 });
+        }
     }
-    break_has_nan.push(nan_pending);
-    // Identical runs count as clipping only at the channel's extreme, and only if the channel is
-    // not constant (e.g. an absent axis written as zeros).
-    let runs: Vec<(usize, usize)> = equal_runs
-        .into_iter()
-        .filter(|&(k, _, _, v)| hi[k] > lo[k] && (v == hi[k] || v == lo[k]))
-        .map(|(_, a, b, _)| (a, b))
-        .chain(over_runs)
-        .collect();
-    Scan { raw, break_has_nan, clips: merge_runs(runs) }
+
+    /// Each axis's `(min, max)` so far.
+    pub(crate) fn extremes(&self) -> [(f64, f64); 3] {
+        std::array::from_fn(|k| (self.lo[k], self.hi[k]))
+    }
+
+    /// The runs still open after sample `now` that already count: a run of identical values of
+    /// `clip_run` or more (given the extremes), a stretch over the level. Online, a revolution
+    /// is refined while a run that began in its span may still be running.
+    pub(crate) fn open_runs(&self, now: usize, extremes: [(f64, f64); 3]) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let equal = self.same.iter().enumerate().filter_map(move |(k, r)| {
+            let run = Clip::Equal { axis: k, a: r.0, b: now, value: r.1 };
+            (!r.1.is_nan() && now + 1 - r.0 >= self.clip_run).then(|| run.counts(&extremes)).flatten()
+        });
+        equal.chain(self.over_start.map(|o| (o, now)))
+    }
+}
+
+/// The bounds of the segments, as runs of valid samples are kept ([`Bounds::keep`]): what lies
+/// before a kept run is the recording's start, non-finite samples, or a time gap.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Bounds {
+    any_kept: bool,
+    nan_since_kept: bool,
+}
+
+impl Bounds {
+    /// An invalid sample (or a break holding one) since the last kept run.
+    pub(crate) fn invalid(&mut self) {
+        self.nan_since_kept = true;
+    }
+
+    /// A run is kept (long enough to filter): its left bound, which is the previous kept run's
+    /// right bound.
+    pub(crate) fn keep(&mut self) -> Bound {
+        let left = match (self.any_kept, self.nan_since_kept) {
+            (_, true) => Bound::Nan,
+            (false, false) => Bound::End,
+            (true, false) => Bound::Gap,
+        };
+        self.any_kept = true;
+        self.nan_since_kept = false;
+        left
+    }
+
+    /// The right bound of the last kept run at the end of the samples.
+    pub(crate) fn tail(&self) -> Bound {
+        if self.nan_since_kept {
+            Bound::Nan
+        } else {
+            Bound::End
+        }
+    }
 }
 
 /// The segments: the raw runs long enough to filter (`min_len`), each with what lies beyond its
 /// ends. A dropped short run becomes part of the break around it.
 pub(super) fn segments(raw: &[(usize, usize)], break_has_nan: &[bool], min_len: usize) -> Vec<Segment> {
-    // For each kept run: whether any break between it and the previous kept run (or the start)
-    // holds an invalid sample.
     let mut out: Vec<Segment> = Vec::with_capacity(raw.len());
-    let mut nan_since_last = false;
+    let mut bounds = Bounds::default();
     for (j, &(a, b)) in raw.iter().enumerate() {
-        nan_since_last |= break_has_nan.get(j).copied().unwrap_or(false);
+        if break_has_nan.get(j).copied().unwrap_or(false) {
+            bounds.invalid();
+        }
         if b - a < min_len {
             continue;
         }
-        let left = match out.last() {
-            None if !nan_since_last => Bound::End,
-            _ if nan_since_last => Bound::Nan,
-            _ => Bound::Gap,
-        };
+        let left = bounds.keep();
         if let Some(prev) = out.last_mut() {
             prev.right = left;
         }
         out.push(Segment { a, b, left, right: Bound::End });
-        nan_since_last = false;
     }
     // After the last kept run: NaN if an invalid sample follows it.
-    let tail_nan = raw
-        .iter()
-        .enumerate()
-        .skip_while(|(_, r)| out.last().is_none_or(|s| r.0 < s.b))
-        .any(|(j, _)| break_has_nan.get(j).copied().unwrap_or(false))
-        || break_has_nan.last().copied().unwrap_or(false);
+    if break_has_nan.get(raw.len()).copied().unwrap_or(false) {
+        bounds.invalid();
+    }
     if let Some(last) = out.last_mut() {
-        last.right = if tail_nan { Bound::Nan } else { Bound::End };
+        last.right = bounds.tail();
     }
     out
 }
@@ -299,37 +488,66 @@ pub(super) struct Encoder {
     pub(super) mean_rate: f64,
 }
 
+/// Step 4's encoder unwrap, streamed: each angle plus the whole turns counted since its segment's
+/// first sample, so that each value is exact to its own rounding (a running sum of the steps
+/// would accumulate one rounding per sample). Wrapped (0..360) and already unwrapped input both
+/// work. Batch ([`unwrap_encoder`]) and online both drive it.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct EncoderUnwrap {
+    turns: f64,
+    prev: f64,
+    /// A wrap-around was corrected (in any segment).
+    pub(crate) corrected: bool,
+}
+
+impl EncoderUnwrap {
+    /// A segment's first sample.
+    pub(crate) fn start(&mut self, a: f64) -> f64 {
+        self.turns = 0.0;
+        self.prev = a;
+        a
+    }
+
+    /// The segment's next sample: a step beyond ±180 deg is a wrap-around.
+    #[inline]
+    pub(crate) fn push(&mut self, a: f64) -> f64 {
+        let d = a - self.prev;
+        if !(-180.0..=180.0).contains(&d) {
+            self.turns -= 360.0 * (d / 360.0).round();
+            self.corrected = true;
+        }
+        self.prev = a;
+        a + self.turns
+    }
+
+    /// [`EncoderUnwrap::push`] of each of the segment's next samples `a`, appended to `out`:
+    /// blocks without a wrap-around (every step within ±180 deg) take a branch-free loop.
+    pub(crate) fn extend(&mut self, a: &[f64], out: &mut Vec<f64>) {
+        const BLOCK: usize = 256;
+        for blk in a.chunks(BLOCK) {
+            let (first, last) = (blk[0], blk[blk.len() - 1]);
+            if (first - self.prev).abs() <= 180.0 && max_step(blk, |p, q| (q - p).abs()) <= 180.0 {
+                let turns = self.turns;
+                out.extend(blk.iter().map(|&v| v + turns));
+                self.prev = last;
+            } else {
+                out.extend(blk.iter().map(|&v| self.push(v)));
+            }
+        }
+    }
+}
+
 pub(super) fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder> {
     // Written once, segment by segment, 0 between segments (never read there): no zero-filling
     // pass over the whole recording first.
     let mut theta = Vec::with_capacity(a.len());
-    let mut corrected = false;
+    let mut unwrap = EncoderUnwrap::default();
     for s in segments {
-        // theta = a + whole turns: each value exact to its own rounding (a running sum of the
-        // steps would accumulate one rounding per sample).
-        // Blocks without a wrap-around (every step within ±180 deg) take a branch-free loop.
-        const BLOCK: usize = 256;
-        let mut turns = 0.0;
         theta.resize(s.a, 0.0);
-        theta.push(a[s.a]);
-        let mut lo = s.a + 1;
-        while lo < s.b {
-            let hi = (lo + BLOCK).min(s.b);
-            if max_step(&a[lo - 1..hi], |p, q| (q - p).abs()) <= 180.0 {
-                theta.extend(a[lo..hi].iter().map(|&v| v + turns));
-            } else {
-                for i in lo..hi {
-                    let d = a[i] - a[i - 1];
-                    if !(-180.0..=180.0).contains(&d) {
-                        turns -= 360.0 * (d / 360.0).round();
-                        corrected = true;
-                    }
-                    theta.push(a[i] + turns);
-                }
-            }
-            lo = hi;
-        }
+        theta.push(unwrap.start(a[s.a]));
+        unwrap.extend(&a[s.a + 1..s.b], &mut theta);
     }
+    let corrected = unwrap.corrected;
     theta.resize(a.len(), 0.0);
     let net: f64 = segments.iter().map(|s| theta[s.b - 1] - theta[s.a]).sum();
     if net.is_nan() || net == 0.0 {
