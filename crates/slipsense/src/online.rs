@@ -268,6 +268,12 @@ pub enum OnlineError {
     /// The filter could not be designed at the stream's sample rate.
     #[error("low-pass filter at the stream's sample rate: {0}")]
     Filter(#[from] DspError),
+    /// A given calibration that cannot be used.
+    #[error("calibration: {what}")]
+    Calibration {
+        /// What is wrong.
+        what: String,
+    },
     /// The model could not predict.
     #[error("model: {0}")]
     Model(#[from] LearnError),
@@ -328,6 +334,39 @@ struct OSeg {
     cut_open: Option<bool>,
 }
 
+/// The running estimates of the [`Calibration`]'s quantities (unused when one is given).
+#[derive(Debug)]
+struct Running {
+    /// An evenly strided reservoir of the `dz` so far, every `stride`-th: the passage scale's.
+    reservoir: Vec<f64>,
+    stride: usize,
+    dz_count: usize,
+    level_scratch: Vec<f64>,
+    /// Net rolled angle and time over the closed kept segments: the encoder's mean rate.
+    enc_net: f64,
+    enc_time: f64,
+    /// The last passage spacings and their median: the reference period without an encoder.
+    spacings: VecDeque<f64>,
+    spacing_scratch: Vec<f64>,
+    median_spacing: f64,
+}
+
+impl Running {
+    fn new() -> Running {
+        Running {
+            reservoir: Vec::with_capacity(LEVEL_RESERVOIR),
+            stride: 1,
+            dz_count: 0,
+            level_scratch: Vec::with_capacity(LEVEL_RESERVOIR),
+            enc_net: 0.0,
+            enc_time: 0.0,
+            spacings: VecDeque::with_capacity(SPACINGS),
+            spacing_scratch: Vec::with_capacity(SPACINGS),
+            median_spacing: f64::NAN,
+        }
+    }
+}
+
 /// The online pre-processing of one stream (one run): blocks in, [`Event`]s out.
 #[derive(Debug)]
 pub struct OnlinePreprocessor {
@@ -349,16 +388,10 @@ pub struct OnlinePreprocessor {
     margin: usize,
     dir: Option<f64>,
     scale: Option<Scale>,
-    reservoir: Vec<f64>,
-    stride: usize,
-    dz_count: usize,
     detrend: Detrend,
-    level_scratch: Vec<f64>,
-    enc_net: f64,
-    enc_time: f64,
-    spacings: VecDeque<f64>,
-    spacing_scratch: Vec<f64>,
-    median_spacing: f64,
+    /// The calibration given ([`OnlinePreprocessor::with_calibration`]); `None`: running.
+    given: Option<Calibration>,
+    running: Running,
     // Segments.
     seg: Option<OSeg>,
     kept: bool,
@@ -422,16 +455,9 @@ impl OnlinePreprocessor {
             margin: 0,
             dir: None,
             scale: None,
-            reservoir: Vec::with_capacity(LEVEL_RESERVOIR),
-            stride: 1,
-            dz_count: 0,
             detrend: Detrend::default(),
-            level_scratch: Vec::with_capacity(LEVEL_RESERVOIR),
-            enc_net: 0.0,
-            enc_time: 0.0,
-            spacings: VecDeque::with_capacity(SPACINGS),
-            spacing_scratch: Vec::with_capacity(SPACINGS),
-            median_spacing: f64::NAN,
+            given: None,
+            running: Running::new(),
             seg: None,
             kept: false,
             seg_count: 0,
@@ -464,14 +490,48 @@ impl OnlinePreprocessor {
         })
     }
 
+    /// A new stream pre-processed with `cfg` and a given calibration instead of running
+    /// estimates: with batch's ([`Extraction::calibration`]), online gives batch's samples
+    /// (module docs).
+    ///
+    /// [`Extraction::calibration`]: crate::revolution::Extraction::calibration
+    pub fn with_calibration(
+        cfg: &PreprocessConfig,
+        meta: RunMeta,
+        calibration: Calibration,
+    ) -> Result<OnlinePreprocessor, OnlineError> {
+        let cal = calibration;
+        if !(cal.dt.is_finite() && cal.dt > 0.0) || cal.sos.is_empty() || !cal.period_ref_s.is_finite() {
+            return Err(OnlineError::Calibration {
+                what: format!("dt {} s, {} filter sections, reference period {} s", cal.dt, cal.sos.len(), cal.period_ref_s),
+            });
+        }
+        let mut on = OnlinePreprocessor::new(cfg, meta)?;
+        on.scale = cal.scale.has_dips().then_some(cal.scale);
+        on.dir = cal.encoder_dir;
+        on.given = Some(cal);
+        Ok(on)
+    }
+
     /// The backward pass's margin, samples (0 until the filter is designed).
     pub fn margin(&self) -> usize {
         self.margin
     }
 
-    /// The calibration in force (`None` before the first 1024 steps are in).
-    pub fn calibration(&self) -> Option<&Calibration> {
-        self.pre.as_ref().map(Preprocessor::calibration)
+    /// The calibration in force: the one given, else the running values so far (`None` before
+    /// the first 1024 steps are in).
+    pub fn calibration(&self) -> Option<Calibration> {
+        if let Some(c) = &self.given {
+            return Some(c.clone());
+        }
+        let cal = self.pre.as_ref()?.calibration();
+        Some(Calibration {
+            scale: self.scale.unwrap_or(Scale { dip_g: f64::NAN, spread_g: f64::NAN }),
+            period_ref_s: self.period_ref(),
+            encoder_dir: self.dir,
+            clip_extremes: Some(self.scanner.clip.extremes()),
+            ..cal.clone()
+        })
     }
 
     /// Incomplete revolutions at the stream's start (and, after [`OnlinePreprocessor::finish`],
@@ -584,6 +644,12 @@ impl OnlinePreprocessor {
     /// from `from` through the steps.
     fn advance(&mut self, from: usize, end: bool) -> Result<(), OnlineError> {
         let mut from = from;
+        if let Some(cal) = self.pre.is_none().then_some(self.given.as_ref()).flatten() {
+            let cal = cal.clone();
+            self.design(&cal);
+            self.pre = Some(Preprocessor::new(self.cfg.clone(), cal));
+            from = self.buf.base;
+        }
         if self.pre.is_none() {
             let n = self.buf.t.len();
             if n < DT_STEPS + 1 && !end {
@@ -597,14 +663,10 @@ impl OnlinePreprocessor {
             self.tmp.extend((0..steps).map(|i| self.buf.t[i + 1] - self.buf.t[i]));
             let dt = median_of(&mut self.tmp);
             let sos = dsp::butter_lowpass_sos(self.cfg.filter_order, self.cfg.cutoff_hz, 1.0 / dt)?;
-            self.zi = dsp::sosfilt_zi(&sos);
-            self.padlen = dsp::padlen(&sos);
-            self.margin = dsp::margin(&sos);
             let scale = Scale { dip_g: f64::NAN, spread_g: f64::NAN };
             let cal =
                 Calibration { dt, sos, scale, period_ref_s: f64::NAN, encoder_dir: None, clip_extremes: None };
-            self.detrend = Detrend::new(window_samples(dt));
-            self.scanner.set_gap_dt(dt * self.cfg.gap_factor);
+            self.design(&cal);
             self.pre = Some(Preprocessor::new(self.cfg.clone(), cal));
             from = self.buf.base;
         }
@@ -639,6 +701,15 @@ impl OnlinePreprocessor {
         self.process()?;
         self.prune();
         Ok(())
+    }
+
+    /// The filter's state and margin, the moving mean and the gap threshold at `cal`'s `dt`.
+    fn design(&mut self, cal: &Calibration) {
+        self.zi = dsp::sosfilt_zi(&cal.sos);
+        self.padlen = dsp::padlen(&cal.sos);
+        self.margin = dsp::margin(&cal.sos);
+        self.detrend = Detrend::new(window_samples(cal.dt));
+        self.scanner.set_gap_dt(cal.dt * self.cfg.gap_factor);
     }
 
     /// Which axes the stream carries (all three until the first block says).
@@ -832,30 +903,33 @@ impl OnlinePreprocessor {
         let i = self.dz_done;
         self.buf.dz[i - self.buf.base] = d;
         self.dz_done = i + 1;
-        if self.dz_count.is_multiple_of(self.stride) {
-            if self.reservoir.len() == LEVEL_RESERVOIR {
+        if self.given.is_some() {
+            return;
+        }
+        if self.running.dz_count.is_multiple_of(self.running.stride) {
+            if self.running.reservoir.len() == LEVEL_RESERVOIR {
                 let mut j = 0;
-                self.reservoir.retain(|_| {
+                self.running.reservoir.retain(|_| {
                     j += 1;
                     j % 2 == 1
                 });
-                self.stride *= 2;
+                self.running.stride *= 2;
             }
-            if self.dz_count.is_multiple_of(self.stride) {
-                self.reservoir.push(d);
+            if self.running.dz_count.is_multiple_of(self.running.stride) {
+                self.running.reservoir.push(d);
             }
         }
-        self.dz_count += 1;
+        self.running.dz_count += 1;
         let every = if self.scale.is_some() { LEVEL_EVERY } else { LEVEL_FIRST };
-        if self.dz_count >= LEVEL_FIRST && self.dz_count.is_multiple_of(every) {
+        if self.running.dz_count >= LEVEL_FIRST && self.running.dz_count.is_multiple_of(every) {
             self.update_scale();
         }
     }
 
     fn update_scale(&mut self) {
-        self.level_scratch.clear();
-        self.level_scratch.extend_from_slice(&self.reservoir);
-        let s = Scale::of(&mut self.level_scratch);
+        self.running.level_scratch.clear();
+        self.running.level_scratch.extend_from_slice(&self.running.reservoir);
+        let s = Scale::of(&mut self.running.level_scratch);
         self.scale = s.has_dips().then_some(s);
     }
 
@@ -944,13 +1018,13 @@ impl OnlinePreprocessor {
         let t_c = cand.t_at_c;
         // Spacing of successive passages (before dropping spurious ones, as batch).
         if let Some((_, t_p)) = self.last_passage.filter(|p| p.0 == cand.seg) {
-            if self.spacings.len() == SPACINGS {
-                self.spacings.pop_front();
+            if self.running.spacings.len() == SPACINGS {
+                self.running.spacings.pop_front();
             }
-            self.spacings.push_back(t_c - t_p);
-            self.spacing_scratch.clear();
-            self.spacing_scratch.extend(self.spacings.iter().copied());
-            self.median_spacing = median_of(&mut self.spacing_scratch);
+            self.running.spacings.push_back(t_c - t_p);
+            self.running.spacing_scratch.clear();
+            self.running.spacing_scratch.extend(self.running.spacings.iter().copied());
+            self.running.median_spacing = median_of(&mut self.running.spacing_scratch);
         }
         self.last_passage = Some((cand.seg, t_c));
         let encoder = self.has_encoder == Some(true);
@@ -961,6 +1035,9 @@ impl OnlinePreprocessor {
     }
 
     fn period_ref(&self) -> f64 {
+        if let Some(c) = &self.given {
+            return c.period_ref_s;
+        }
         if self.has_encoder == Some(true) {
             let (net, time) = self.encoder_totals();
             360.0 / (net / time)
@@ -971,8 +1048,8 @@ impl OnlinePreprocessor {
 
     /// Net rolled angle and time over the kept segments so far.
     fn encoder_totals(&self) -> (f64, f64) {
-        let mut net = self.enc_net;
-        let mut time = self.enc_time;
+        let mut net = self.running.enc_net;
+        let mut time = self.running.enc_time;
         if let Some(s) = self.seg.filter(|s| self.kept && s.b.is_none()) {
             let base = self.buf.base;
             let last = self.fwd_done - 1;
@@ -985,7 +1062,7 @@ impl OnlinePreprocessor {
     /// The median of the passage spacings kept (NaN before the first), kept up to date by
     /// [`OnlinePreprocessor::passage`].
     fn tmp_median_spacing(&self) -> f64 {
-        self.median_spacing
+        self.running.median_spacing
     }
 
     /// The period of the half-revolution test of spurious passages after `a` without an encoder
@@ -996,7 +1073,7 @@ impl OnlinePreprocessor {
         match &self.counter {
             Some(c) => c.spurious_period(a),
             None => {
-                let p = self.tmp_median_spacing();
+                let p = self.period_ref();
                 if p.is_finite() && p > 0.0 {
                     p
                 } else {
@@ -1051,8 +1128,8 @@ impl OnlinePreprocessor {
             if self.dir.is_none() && net != 0.0 {
                 self.dir = Some(net.signum());
             }
-            self.enc_net += net;
-            self.enc_time += self.buf.t[end - 1 - base] - s.t_a;
+            self.running.enc_net += net;
+            self.running.enc_time += self.buf.t[end - 1 - base] - s.t_a;
         }
         self.fill_theta()?;
         if end > self.zp_done {
@@ -1062,7 +1139,7 @@ impl OnlinePreprocessor {
         detrend.flush(|d| self.take_dz(d));
         self.detrend = detrend;
         self.scan();
-        if self.scale.is_none() && !self.reservoir.is_empty() {
+        if self.scale.is_none() && self.given.is_none() && !self.running.reservoir.is_empty() {
             // A short stream: the scale from what there is.
             self.update_scale();
             self.scan_pos = s.a;

@@ -589,9 +589,9 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             median(sp)
         }
     };
-    // Spurious passages (tested on the median spacing: online's one named difference), then each
-    // kept one's step, with the local period as of it (the period of a revolution without
-    // single-revolution neighbours).
+    // Spurious passages (without an encoder on the local period as streaming knows it, which
+    // follows a speed change), then each kept one's step, with the local period as of it (the
+    // period of a revolution without single-revolution neighbours).
     let encoder = enc.is_some();
     let mut spurious = Spurious::default();
     let mut counter = RevolutionCounter::new(encoder, period_ref_s);
@@ -600,7 +600,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     let kept = passages.into_iter().map(Some).chain([None]);
     for p in kept {
         let settled = match p {
-            Some(p) => spurious.push(p, |a, b| a.revs_to(b, encoder, period_ref_s)),
+            Some(p) => spurious.push(p, |a, b| a.revs_to(b, encoder, counter.spurious_period(a))),
             None => spurious.tentative.take(),
         };
         if let Some(mut c) = settled {
