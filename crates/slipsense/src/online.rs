@@ -503,7 +503,12 @@ impl OnlinePreprocessor {
         let cal = calibration;
         if !(cal.dt.is_finite() && cal.dt > 0.0) || cal.sos.is_empty() || !cal.period_ref_s.is_finite() {
             return Err(OnlineError::Calibration {
-                what: format!("dt {} s, {} filter sections, reference period {} s", cal.dt, cal.sos.len(), cal.period_ref_s),
+                what: format!(
+                    "dt {} s, {} filter sections, reference period {} s",
+                    cal.dt,
+                    cal.sos.len(),
+                    cal.period_ref_s
+                ),
             });
         }
         let mut on = OnlinePreprocessor::new(cfg, meta)?;
@@ -664,8 +669,7 @@ impl OnlinePreprocessor {
             let dt = median_of(&mut self.tmp);
             let sos = dsp::butter_lowpass_sos(self.cfg.filter_order, self.cfg.cutoff_hz, 1.0 / dt)?;
             let scale = Scale { dip_g: f64::NAN, spread_g: f64::NAN };
-            let cal =
-                Calibration { dt, sos, scale, period_ref_s: f64::NAN, encoder_dir: None, clip_extremes: None };
+            let cal = Calibration { dt, sos, scale, period_ref_s: f64::NAN, encoder_dir: None, clip_extremes: None };
             self.design(&cal);
             self.pre = Some(Preprocessor::new(self.cfg.clone(), cal));
             from = self.buf.base;
@@ -1207,7 +1211,9 @@ impl OnlinePreprocessor {
                 if let Some(c) = self.queue.get_mut(k) {
                     c.searched = j;
                 }
-                if j >= self.zp_done {
+                // One sample beyond the span, so that a complete span never ends where the
+                // running segment's samples do (the window step would take that for its end).
+                if j + 1 >= self.zp_done {
                     return None;
                 }
                 if s.left == Bound::End {
@@ -1224,14 +1230,20 @@ impl OnlinePreprocessor {
                 }
             }
             let seg = self.local_segment(&s);
-            let period =
-                local_period_encoder(&self.buf.theta, &self.buf.t, cand.c - base, (seg.a, seg.b), dt, self.period_ref());
+            let period = local_period_encoder(
+                &self.buf.theta,
+                &self.buf.t,
+                cand.c - base,
+                (seg.a, seg.b),
+                dt,
+                self.period_ref(),
+            );
             Some((s, period))
         } else {
             let period = Some(cand.period_s).filter(|p| !p.is_nan())?;
             if open {
                 let half = half_period_samples(period, dt);
-                if cand.c + half >= self.zp_done {
+                if cand.c + half + 1 >= self.zp_done {
                     return None;
                 }
                 if s.left == Bound::End && cand.c < s.a + half && s.a + 2 * half >= self.zp_done {

@@ -564,7 +564,9 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         find_passages(&fz[s.a..s.b], &dz[s.a..s.b], &scale, |r0, r1, depth, at| {
             match Found::of(r0 == 0, r1 == s.b - s.a, s.left, s.right) {
                 Found::Edge => edge += 1,
-                Found::Revolution => passages.push(Candidate::new(si, s.a + at, t[s.a + at], theta_at(s.a + at), depth)),
+                Found::Revolution => {
+                    passages.push(Candidate::new(si, s.a + at, t[s.a + at], theta_at(s.a + at), depth))
+                }
                 Found::Lost => {}
             }
         });
@@ -621,9 +623,8 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             None => local_period(me.back, cands.get(k + 1).and_then(|n| n.back), local_after[k]),
         };
     }
-    let between = |from: usize, to: usize| {
-        (crosses_gap(&segments, from, to), (t[segments[from].b - 1], t[segments[to].a]))
-    };
+    let between =
+        |from: usize, to: usize| (crosses_gap(&segments, from, to), (t[segments[from].b - 1], t[segments[to].a]));
     for c in cands.iter_mut() {
         c.rev = counter.index(c, between, |_, r| skipped.count(r));
     }
@@ -905,7 +906,9 @@ mod tests {
         let w: Vec<f64> = (0..n).map(|i| (i as f64 * 0.23).sin()).collect();
         let g = scan_general(&t, [&w, &w, &w], Some(&angle), 1.5e-4, &cfg);
         assert_eq!(g.clips, vec![]);
-        assert_eq!(scan_clean([&w, &w, &w], Some(&angle)), Some(g));
+        // (The clean pass leaves the extremes out: without a run of identical values they
+        // decide nothing.)
+        assert_eq!(scan_clean([&w, &w, &w], Some(&angle)), Some(Scan { extremes: None, ..g }));
         let mut an = angle.clone();
         an[77] = f64::INFINITY;
         assert_eq!(scan_clean([&w, &w, &w], Some(&an)), None);

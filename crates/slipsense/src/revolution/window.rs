@@ -173,10 +173,18 @@ impl Preprocessor {
         for (j, &phi) in self.angles.iter().enumerate() {
             let tj = model.time_of(phi);
             let Some(i) = bracket(t, tj, guess, r.lo, r.hi) else {
-                // The window leaves the span: the span estimate was too short for this window.
+                // The window leaves the span. Where the span is the recording's first or last
+                // revolution (shifted to lie inside), the window leaves the data: edge. Elsewhere
+                // the angle model and the span disagree: no usable patch. (Not the bound of the
+                // segment: online cannot know it while the segment runs.)
                 let h = self.cfg.window_half_deg;
-                let bound = if model.time_of(-h) < t[r.lo] { rv.seg.left } else { rv.seg.right };
-                return Err(bound.outcome());
+                let s = rv.seg;
+                let at_end = if model.time_of(-h) < t[r.lo] {
+                    r.lo == s.a && s.left == Bound::End
+                } else {
+                    r.hi + 1 == s.b && s.right == Bound::End
+                };
+                return Err(if at_end { Outcome::Edge } else { Outcome::Skip(Reason::NoPatch) });
             };
             guess = i;
             let (r0, r1) = (model.rel(t[i]), model.rel(t[i + 1]));

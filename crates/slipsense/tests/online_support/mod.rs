@@ -102,7 +102,12 @@ pub fn feed(
 
 /// Feed `rec` to `on` in blocks of random sizes `1..=max_block` drawn from `seed`; returns the
 /// events and, for each, the samples fed when it came out.
-pub fn feed_into(on: &mut OnlinePreprocessor, rec: &Recording, seed: u64, max_block: usize) -> (Vec<Event>, Vec<usize>) {
+pub fn feed_into(
+    on: &mut OnlinePreprocessor,
+    rec: &Recording,
+    seed: u64,
+    max_block: usize,
+) -> (Vec<Event>, Vec<usize>) {
     let n = rec.t_s.len();
     let mut events = Vec::new();
     let mut at = Vec::new();
