@@ -92,10 +92,10 @@ use crate::learn::model::{input_matrix, Estimator};
 use crate::learn::LearnError;
 use crate::recording::Recording;
 use crate::revolution::{
-    half_period_samples, insert_run, local_period, local_period_encoder, median_of, neighbour_rate, overlaps,
-    window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps,
-    Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Reason, Refined, RevolutionAt, RevolutionCounter,
-    RunMeta, Scale, Scanner, Segment, Spurious, Step, ANGLE_EPS_DEG,
+    blank_sample, half_period_samples, insert_run, local_period, local_period_encoder, median_of, neighbour_rate,
+    overlaps, window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found,
+    Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Reason, Refined, RevolutionAt,
+    RevolutionCounter, RunMeta, Scale, Scanner, Segment, Spurious, Step, ANGLE_EPS_DEG,
 };
 use crate::samples::{Sample, SampleSet};
 
@@ -212,6 +212,39 @@ pub enum Event {
         /// Why.
         reason: SkipReason,
     },
+}
+
+/// An [`Event`] borrowed from the pre-processor ([`OnlinePreprocessor::next_event_ref`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EventRef<'a> {
+    /// A usable revolution, as batch's sample row.
+    Sample(&'a Sample),
+    /// A revolution without a sample ([`Event::Skip`]).
+    Skip {
+        /// Revolution index.
+        revolution: usize,
+        /// Time, s, or NaN.
+        t_s: f64,
+        /// Why.
+        reason: SkipReason,
+    },
+}
+
+impl EventRef<'_> {
+    /// The owned event.
+    pub fn to_event(self) -> Event {
+        match self {
+            EventRef::Sample(s) => Event::Sample(Box::new(s.clone())),
+            EventRef::Skip { revolution, t_s, reason } => Event::Skip { revolution, t_s, reason },
+        }
+    }
+}
+
+/// A queued event: a sample's row by its slot, or a skip.
+#[derive(Debug, Clone, Copy)]
+enum Queued {
+    Sample(usize),
+    Skip { revolution: usize, t_s: f64, reason: SkipReason },
 }
 
 /// Errors of the online path; each names the sample (counted from the stream's first, 0-based)
@@ -425,7 +458,11 @@ pub struct OnlinePreprocessor {
     /// From the first passage accepted, with the reference period then.
     counter: Option<RevolutionCounter>,
     edge: usize,
-    events: VecDeque<Event>,
+    events: VecDeque<Queued>,
+    /// The sample rows of queued events, reused: `free` ones, and the one lent out last.
+    rows: Vec<Sample>,
+    free: Vec<usize>,
+    lent: Option<usize>,
     finished: bool,
     vz: Vec<f64>,
     scratch: Vec<f64>,
@@ -482,6 +519,9 @@ impl OnlinePreprocessor {
             counter: None,
             edge: 0,
             events: VecDeque::new(),
+            rows: Vec::new(),
+            free: Vec::new(),
+            lent: None,
             finished: false,
             vz: Vec::new(),
             scratch: Vec::new(),
@@ -642,7 +682,22 @@ impl OnlinePreprocessor {
 
     /// The next completed event, in revolution order.
     pub fn next_event(&mut self) -> Option<Event> {
-        self.events.pop_front()
+        self.next_event_ref().map(EventRef::to_event)
+    }
+
+    /// The next completed event, borrowed until the next call: no allocation (the sample's row
+    /// is reused for a later revolution).
+    pub fn next_event_ref(&mut self) -> Option<EventRef<'_>> {
+        if let Some(k) = self.lent.take() {
+            self.free.push(k);
+        }
+        Some(match self.events.pop_front()? {
+            Queued::Sample(k) => {
+                self.lent = Some(k);
+                EventRef::Sample(&self.rows[k])
+            }
+            Queued::Skip { revolution, t_s, reason } => EventRef::Skip { revolution, t_s, reason },
+        })
     }
 
     /// Design the filter once the first steps are in (or at the end), then run every sample
@@ -1347,10 +1402,20 @@ impl OnlinePreprocessor {
                         slip: None,
                         fx_n: None,
                     };
+                    let slot = self.free.pop().unwrap_or_else(|| {
+                        self.rows.push(blank_sample());
+                        self.rows.len() - 1
+                    });
+                    let mut row = std::mem::replace(&mut self.rows[slot], blank_sample());
                     let ch = self.channels();
-                    let ev = match pre.revolution(&ch, &local, &rv, &labels, None) {
-                        Ok((sample, _)) => Some(Event::Sample(Box::new(sample))),
-                        Err(o) => self.outcome_event(o, rev, front.t_at_c),
+                    let done = pre.revolution(&ch, &local, &rv, &labels, None, &mut row);
+                    self.rows[slot] = row;
+                    let ev = match done {
+                        Ok(_) => Some(Queued::Sample(slot)),
+                        Err(o) => {
+                            self.free.push(slot);
+                            self.outcome_event(o, rev, front.t_at_c)
+                        }
                     };
                     if let Some(e) = ev {
                         self.events.push_back(e);
@@ -1367,9 +1432,9 @@ impl OnlinePreprocessor {
         Ok(())
     }
 
-    fn outcome_event(&mut self, o: Outcome, revolution: usize, t_s: f64) -> Option<Event> {
+    fn outcome_event(&mut self, o: Outcome, revolution: usize, t_s: f64) -> Option<Queued> {
         match o {
-            Outcome::Skip(r) => Some(Event::Skip { revolution, t_s, reason: SkipReason::of(r) }),
+            Outcome::Skip(r) => Some(Queued::Skip { revolution, t_s, reason: SkipReason::of(r) }),
             Outcome::Edge => {
                 self.edge += 1;
                 None
@@ -1389,7 +1454,7 @@ impl OnlinePreprocessor {
             (gap, (find(from).map_or(f64::NAN, |s| s.t_end), find(to).map_or(f64::NAN, |s| s.t_a)))
         };
         counter.index(me, between, |revolution, r| {
-            events.push_back(Event::Skip { revolution, t_s: f64::NAN, reason: SkipReason::of(r) })
+            events.push_back(Queued::Skip { revolution, t_s: f64::NAN, reason: SkipReason::of(r) })
         })
     }
 
@@ -1515,13 +1580,13 @@ impl OnlineEstimator {
     }
 
     fn collect(&mut self) -> Result<(), OnlineError> {
-        while let Some(ev) = self.pre.next_event() {
+        while let Some(ev) = self.pre.next_event_ref() {
             let e = match ev {
-                Event::Sample(s) => {
-                    let flag = self.model.domain_flag(&s).unwrap_or("");
+                EventRef::Sample(s) => {
+                    let flag = self.model.domain_flag(s).unwrap_or("");
                     let (run, revolution, t_s, omega_rad_s) = (s.run.clone(), s.revolution, s.t_s, s.omega_rad_s);
                     // One revolution's row, made with the model's own config (so not checked).
-                    let one = SampleSet { rows: vec![*s], preprocess: None, plan: None };
+                    let one = SampleSet { rows: vec![s.clone()], preprocess: None, plan: None };
                     let raw = input_matrix(&one, &[0], self.model.inputs)?;
                     let distances = self.model.domain_distances(&one.rows);
                     let (pred, spread) = self.model.predict_raw_with_spread(&raw, &distances)?;
@@ -1536,7 +1601,7 @@ impl OnlineEstimator {
                         flag,
                     }
                 }
-                Event::Skip { revolution, t_s, reason } => Estimate {
+                EventRef::Skip { revolution, t_s, reason } => Estimate {
                     run: self.pre.run.clone(),
                     revolution,
                     t_s,

@@ -1,7 +1,9 @@
-//! Issue 7, "Memory is bounded, with no allocation per sample in steady state": a counting
-//! global allocator shows that, after a warm-up, pushing blocks to the online path allocates a
-//! small constant number of times per revolution, the same whether the blocks hold 1 sample or
-//! 1000 (so nothing is allocated per sample or per block).
+//! Issue 7, "Memory is bounded, with no allocation per sample in steady state", and issue 21,
+//! "No allocation per revolution in steady state": a counting global allocator shows that, after
+//! a warm-up, pushing blocks to the online pre-processing and taking its events by reference
+//! (`next_event_ref`) allocates nothing at all, whether the blocks hold 1 sample or 1000; the
+//! estimator allocates a small constant number of times per revolution (its input row, the
+//! prediction, the estimate's run name), the same for both block sizes.
 //!
 //! One test in this binary: the counter is process-wide.
 
@@ -44,21 +46,23 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// A run at a constant 40 km/h (the slowest of the tests: the longest revolutions), 8 s, no
+/// A run at a constant 40 km/h (the slowest of the tests: the longest revolutions), 16 s, no
 /// dropouts.
 const STEADY_PLAN_TOML: &str = r#"
 [[dataset]]
 id = 1
 speeds_kmh = [40.0]
 loads_n = [4020.0]
-duration_s = 8.0
+duration_s = 16.0
 programme = { kind = "steps", levels = [-0.02, 0.02] }
 "#;
 
-/// Samples fed before counting starts (the calibration's warm-up and the buffers' growth).
-const WARM_UP_SAMPLES: usize = 30_000;
-/// Allocations allowed per revolution in steady state.
-const PER_REV_PRE: f64 = 8.0;
+/// Samples fed before counting starts: the calibration's warm-up and the buffers' growth to
+/// their working size (the first drain comes at about 65 000 samples).
+const WARM_UP_SAMPLES: usize = 80_000;
+/// Allocations allowed per revolution in steady state: none for the pre-processing (events
+/// taken by reference, rows reused).
+const PER_REV_PRE: f64 = 0.0;
 const PER_REV_EST: f64 = 40.0;
 
 /// Feed `rec` in blocks of `size` through `push` (which returns the events it completed);
@@ -86,7 +90,7 @@ fn preprocessor_allocs(rec: &Recording, m: &RunMeta, size: usize) -> (usize, usi
     count(rec, size, |r| {
         on.push(&block(rec, r)).unwrap();
         let mut k = 0;
-        while on.next_event().is_some() {
+        while on.next_event_ref().is_some() {
             k += 1;
         }
         k

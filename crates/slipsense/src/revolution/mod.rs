@@ -97,7 +97,7 @@ pub use passages::{Scale, BASELINE_S};
 pub(crate) use patch::{half_period_samples, overlaps, ANGLE_EPS_DEG};
 use scan::{any_non_finite, max_step, median_step, scan, segments, unwrap_encoder};
 pub(crate) use scan::{insert_run, Bounds, Clip, EncoderUnwrap, Scanner, Step};
-pub(crate) use window::neighbour_rate;
+pub(crate) use window::{blank_sample, neighbour_rate};
 
 /// At most this many samples enter the median time step and the passage scale (evenly strided).
 const LEVEL_SAMPLES: usize = 1 << 17;
@@ -680,8 +680,9 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             ),
         };
         let rv = RevolutionAt { c: cand.c, seg: segments[cand.seg], rev: cand.rev, period_s: cand.period_s, rates };
-        match pre.revolution(&ch, &refined, &rv, &labels, frame) {
-            Ok((sample, patch)) => {
+        let mut sample = blank_sample();
+        match pre.revolution(&ch, &refined, &rv, &labels, frame, &mut sample) {
+            Ok(patch) => {
                 samples.push(sample);
                 patches.push(patch);
             }

@@ -208,7 +208,8 @@ impl Preprocessor {
         [ax, ay, az]: [[f64; N_ANGLES]; 3],
         labels: &Labels,
         frame: Option<EncoderFrame>,
-    ) -> (Sample, Patch) {
+        out: &mut Sample,
+    ) -> Patch {
         let features = Features {
             patch_s: r.t_d - r.t_b,
             ..window_features(ch.fz, ch.t, model, self.cfg.window_half_deg, r.lo, r.hi, width)
@@ -225,8 +226,12 @@ impl Preprocessor {
         let label = |sr: Option<&Series>| {
             sr.and_then(|s| dsp::interp_linear(&s.t_s, &s.values, r.t_c)).filter(|v| v.is_finite())
         };
-        let sample = Sample {
-            run: labels.run.to_string(),
+        // The run's name into the row's own string: a row reused online keeps its capacity.
+        let mut run = std::mem::take(&mut out.run);
+        run.clear();
+        run.push_str(labels.run);
+        *out = Sample {
+            run,
             dataset: labels.dataset,
             revolution: rv.rev,
             t_s: r.t_c,
@@ -241,11 +246,11 @@ impl Preprocessor {
             az,
             features: Some(features),
         };
-        (sample, Patch { revolution: rv.rev, t_s: r.t_c, centre_deg, b_deg, d_deg, features })
+        Patch { revolution: rv.rev, t_s: r.t_c, centre_deg, b_deg, d_deg, features }
     }
 
-    /// Steps 6-9 of one refined revolution: angle model, width, window, label. `Err`: the outcome
-    /// (a skip reason, or edge).
+    /// Steps 6-9 of one refined revolution: angle model, width, window, label, written into
+    /// `out` (whose string keeps its capacity). `Err`: the outcome (a skip reason, or edge).
     pub(crate) fn revolution(
         &self,
         ch: &Channels,
@@ -253,10 +258,31 @@ impl Preprocessor {
         rv: &RevolutionAt,
         labels: &Labels,
         frame: Option<EncoderFrame>,
-    ) -> Result<(Sample, Patch), Outcome> {
+        out: &mut Sample,
+    ) -> Result<Patch, Outcome> {
         let model = self.angle_model(ch, r, rv);
         let width = self.width(&model, r).map_err(Outcome::Skip)?;
         let windows = self.window(ch, &model, r, rv)?;
-        Ok(self.label(ch, &model, r, rv, width, windows, labels, frame))
+        Ok(self.label(ch, &model, r, rv, width, windows, labels, frame, out))
+    }
+}
+
+/// A row to be filled by [`Preprocessor::revolution`] (no allocation).
+pub(crate) fn blank_sample() -> Sample {
+    Sample {
+        run: String::new(),
+        dataset: None,
+        revolution: 0,
+        t_s: f64::NAN,
+        omega_rad_s: f64::NAN,
+        vx_kmh: f64::NAN,
+        fz_n: f64::NAN,
+        mu: None,
+        slip: None,
+        fx_n: None,
+        ax: [f64::NAN; N_ANGLES],
+        ay: [f64::NAN; N_ANGLES],
+        az: [f64::NAN; N_ANGLES],
+        features: None,
     }
 }
