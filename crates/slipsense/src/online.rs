@@ -91,10 +91,12 @@ use crate::dsp::{self, BackwardStart, DspError};
 use crate::learn::model::{input_matrix, Estimator};
 use crate::learn::LearnError;
 use crate::recording::Recording;
+/// The skip reasons, as batch counts them.
+pub use crate::revolution::SkipReason;
 use crate::revolution::{
     blank_sample, half_period_samples, insert_run, local_period, local_period_encoder, median_of, neighbour_rate,
     overlaps, window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found,
-    Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Reason, Refined, RevolutionAt,
+    Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Refined, RevolutionAt,
     RevolutionCounter, RunMeta, Scale, Scanner, Segment, Spurious, Step, ANGLE_EPS_DEG,
 };
 use crate::samples::{Sample, SampleSet};
@@ -145,55 +147,6 @@ impl<'a> Block<'a> {
             angle_deg: part(rec.angle_deg.as_ref())?,
             az_g: rec.az_g.get(r)?,
         })
-    }
-}
-
-/// Why a revolution gave no sample (the batch path's skip reasons, [`crate::revolution::Skipped`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SkipReason {
-    /// No usable patch (no B/D, or a revolution without a passage).
-    NoPatch,
-    /// Patch width outside the configured range.
-    Width,
-    /// The revolution touches a time gap.
-    Gap,
-    /// The revolution holds clipped samples.
-    Saturation,
-    /// The revolution touches a non-finite sample.
-    Nan,
-}
-
-impl SkipReason {
-    /// The name used in `flag` (`skip:<name>`).
-    pub fn name(self) -> &'static str {
-        match self {
-            SkipReason::NoPatch => "no_patch",
-            SkipReason::Width => "width",
-            SkipReason::Gap => "gap",
-            SkipReason::Saturation => "saturation",
-            SkipReason::Nan => "nan",
-        }
-    }
-
-    /// The `flag` of an estimate of a revolution skipped for this reason.
-    pub fn flag(self) -> &'static str {
-        match self {
-            SkipReason::NoPatch => "skip:no_patch",
-            SkipReason::Width => "skip:width",
-            SkipReason::Gap => "skip:gap",
-            SkipReason::Saturation => "skip:saturation",
-            SkipReason::Nan => "skip:nan",
-        }
-    }
-
-    fn of(r: Reason) -> SkipReason {
-        match r {
-            Reason::NoPatch => SkipReason::NoPatch,
-            Reason::Width => SkipReason::Width,
-            Reason::Gap => SkipReason::Gap,
-            Reason::Saturation => SkipReason::Saturation,
-            Reason::Nan => SkipReason::Nan,
-        }
     }
 }
 
@@ -1434,7 +1387,7 @@ impl OnlinePreprocessor {
 
     fn outcome_event(&mut self, o: Outcome, revolution: usize, t_s: f64) -> Option<Queued> {
         match o {
-            Outcome::Skip(r) => Some(Queued::Skip { revolution, t_s, reason: SkipReason::of(r) }),
+            Outcome::Skip(r) => Some(Queued::Skip { revolution, t_s, reason: r }),
             Outcome::Edge => {
                 self.edge += 1;
                 None
@@ -1454,7 +1407,7 @@ impl OnlinePreprocessor {
             (gap, (find(from).map_or(f64::NAN, |s| s.t_end), find(to).map_or(f64::NAN, |s| s.t_a)))
         };
         counter.index(me, between, |revolution, r| {
-            events.push_back(Queued::Skip { revolution, t_s: f64::NAN, reason: SkipReason::of(r) })
+            events.push_back(Queued::Skip { revolution, t_s: f64::NAN, reason: r })
         })
     }
 

@@ -168,13 +168,13 @@ impl Skipped {
         self.nan += o.nan;
     }
 
-    fn count(&mut self, r: Reason) {
+    fn count(&mut self, r: SkipReason) {
         match r {
-            Reason::NoPatch => self.no_patch += 1,
-            Reason::Width => self.width += 1,
-            Reason::Gap => self.gap += 1,
-            Reason::Saturation => self.saturation += 1,
-            Reason::Nan => self.nan += 1,
+            SkipReason::NoPatch => self.no_patch += 1,
+            SkipReason::Width => self.width += 1,
+            SkipReason::Gap => self.gap += 1,
+            SkipReason::Saturation => self.saturation += 1,
+            SkipReason::Nan => self.nan += 1,
         }
     }
 }
@@ -365,14 +365,44 @@ pub enum PreprocessError {
     },
 }
 
-/// Why one revolution was skipped.
+/// Why a revolution gave no sample: what [`Skipped`] counts, and what the online path's skip events
+/// ([`crate::online::Event::Skip`]) name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Reason {
+pub enum SkipReason {
+    /// No usable patch (no B/D, or a revolution without a passage).
     NoPatch,
+    /// Patch width outside the configured range.
     Width,
+    /// The revolution touches a time gap.
     Gap,
+    /// The revolution holds clipped samples.
     Saturation,
+    /// The revolution touches a non-finite sample.
     Nan,
+}
+
+impl SkipReason {
+    /// The name used in `flag` (`skip:<name>`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SkipReason::NoPatch => "no_patch",
+            SkipReason::Width => "width",
+            SkipReason::Gap => "gap",
+            SkipReason::Saturation => "saturation",
+            SkipReason::Nan => "nan",
+        }
+    }
+
+    /// The `flag` of an estimate of a revolution skipped for this reason.
+    pub fn flag(self) -> &'static str {
+        match self {
+            SkipReason::NoPatch => "skip:no_patch",
+            SkipReason::Width => "skip:width",
+            SkipReason::Gap => "skip:gap",
+            SkipReason::Saturation => "skip:saturation",
+            SkipReason::Nan => "skip:nan",
+        }
+    }
 }
 
 /// What lies beyond a segment's end.
@@ -391,8 +421,8 @@ impl Bound {
     fn outcome(self) -> Outcome {
         match self {
             Bound::End => Outcome::Edge,
-            Bound::Gap => Outcome::Skip(Reason::Gap),
-            Bound::Nan => Outcome::Skip(Reason::Nan),
+            Bound::Gap => Outcome::Skip(SkipReason::Gap),
+            Bound::Nan => Outcome::Skip(SkipReason::Nan),
         }
     }
 }
@@ -412,7 +442,7 @@ pub(crate) enum Outcome {
     /// Incomplete, at the recording's start or end: neither a sample nor a skip.
     Edge,
     /// Skipped, for this reason.
-    Skip(Reason),
+    Skip(SkipReason),
 }
 
 impl Outcome {
@@ -616,10 +646,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         let s = segments[me.seg];
         cands[k].period_s = match &enc {
             // With an encoder the rate near the passage is measured directly.
-            Some(e) => {
-                let dt_seg = (t[s.b - 1] - t[s.a]) / (s.b - s.a - 1) as f64;
-                local_period_encoder(&e.theta, t, me.c, (s.a, s.b), dt_seg, period_ref_s)
-            }
+            Some(e) => local_period_encoder(&e.theta, t, me.c, (s.a, s.b), dt, period_ref_s),
             None => local_period(me.back, cands.get(k + 1).and_then(|n| n.back), local_after[k]),
         };
     }
@@ -668,7 +695,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
                 continue;
             }
             None => {
-                skipped.count(Reason::NoPatch);
+                skipped.count(SkipReason::NoPatch);
                 continue;
             }
         };

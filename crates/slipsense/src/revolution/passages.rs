@@ -403,13 +403,13 @@ impl RevolutionCounter {
         &mut self,
         me: &Candidate,
         between: impl FnOnce(usize, usize) -> (bool, (f64, f64)),
-        mut lost: impl FnMut(usize, Reason),
+        mut lost: impl FnMut(usize, SkipReason),
     ) -> usize {
         let Some(p) = self.indexed.replace(*me) else { return 0 };
         let steps = if p.seg == me.seg {
             let steps = me.step.max(1);
             for j in 1..steps {
-                lost(p.rev + j, Reason::NoPatch);
+                lost(p.rev + j, SkipReason::NoPatch);
             }
             steps
         } else {
@@ -419,11 +419,11 @@ impl RevolutionCounter {
             let steps = lost_steps((me.t_at_c - p.t_at_c) / period, if gap { usize::MAX } else { me.c - p.c });
             if gap {
                 for j in gap_skips(steps, p.t_at_c, me.t_at_c, period, edges) {
-                    lost(p.rev.saturating_add(j), Reason::Gap);
+                    lost(p.rev.saturating_add(j), SkipReason::Gap);
                 }
             } else {
                 for j in 1..steps {
-                    lost(p.rev + j, Reason::Nan);
+                    lost(p.rev + j, SkipReason::Nan);
                 }
             }
             steps

@@ -196,12 +196,12 @@ impl Preprocessor {
         };
         let sp = span.map_err(Bound::outcome)?;
         if clipped(sp.lo, sp.hi) {
-            return Err(Outcome::Skip(Reason::Saturation));
+            return Err(Outcome::Skip(SkipReason::Saturation));
         }
         match find_b_d(ch.fz, ch.t, &sp, c, vz) {
             Ok((t_b, t_d)) => Ok(Refined { lo: sp.lo, hi: sp.hi, t_b, t_d, t_c: 0.5 * (t_b + t_d) }),
             Err(Some(_)) => Err(Outcome::Edge),
-            Err(None) => Err(Outcome::Skip(Reason::NoPatch)),
+            Err(None) => Err(Outcome::Skip(SkipReason::NoPatch)),
         }
     }
 }

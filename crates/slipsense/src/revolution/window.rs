@@ -144,15 +144,15 @@ impl Preprocessor {
 
     /// The width check: the angles of B and D from the centre and the width `D - B`, which must
     /// lie in `patch_min_deg..=patch_max_deg`.
-    pub(crate) fn width(&self, model: &AngleModel, r: &Refined) -> Result<(f64, f64, f64), Reason> {
+    pub(crate) fn width(&self, model: &AngleModel, r: &Refined) -> Result<(f64, f64, f64), SkipReason> {
         if !(model.before > 0.0 && model.after > 0.0) {
-            return Err(Reason::NoPatch);
+            return Err(SkipReason::NoPatch);
         }
         let b_rel = model.rel(r.t_b);
         let d_rel = model.rel(r.t_d);
         let width = d_rel - b_rel;
         if !(width >= self.cfg.patch_min_deg && width <= self.cfg.patch_max_deg) {
-            return Err(Reason::Width);
+            return Err(SkipReason::Width);
         }
         Ok((b_rel, d_rel, width))
     }
@@ -184,7 +184,7 @@ impl Preprocessor {
                 } else {
                     r.hi + 1 == s.b && s.right == Bound::End
                 };
-                return Err(if at_end { Outcome::Edge } else { Outcome::Skip(Reason::NoPatch) });
+                return Err(if at_end { Outcome::Edge } else { Outcome::Skip(SkipReason::NoPatch) });
             };
             guess = i;
             let (r0, r1) = (model.rel(t[i]), model.rel(t[i + 1]));
