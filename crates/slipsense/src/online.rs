@@ -96,8 +96,8 @@ pub use crate::revolution::SkipReason;
 use crate::revolution::{
     blank_sample, half_period_samples, insert_run, local_period, local_period_encoder, median_of, neighbour_rate,
     overlaps, window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found,
-    Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Refined, RevolutionAt,
-    RevolutionCounter, RunMeta, Scale, Scanner, Segment, Spurious, Step, ANGLE_EPS_DEG,
+    Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter,
+    RunMeta, Scale, Scanner, Segment, Spurious, Step, ANGLE_EPS_DEG,
 };
 use crate::samples::{Sample, SampleSet};
 
@@ -359,68 +359,119 @@ pub struct OnlinePreprocessor {
     cfg: CheckedConfig,
     meta: RunMeta,
     run: String,
+    stream: Stream,
+    buf: Buffer,
+    // The calibration in force: given, or running values.
+    /// The per-revolution steps, with `dt` and the filter once known.
+    pre: Option<Preprocessor>,
+    given: Option<Calibration>,
+    running: Running,
+    dir: Option<f64>,
+    scale: Option<Scale>,
+    // Each step's own state.
+    filter: Filter,
+    raw: Raw,
+    segments: Segments,
+    encoder: Unwrapped,
+    passages: Passages,
+    revolutions: Revolutions,
+    out: Output,
+    /// Scratch of step 5.
+    vz: Vec<f64>,
+}
+
+/// The stream's shape as its first block gives it, and how far it has come.
+#[derive(Debug, Default)]
+struct Stream {
     has_encoder: Option<bool>,
     /// Which of `ax_g`, `ay_g`, `az_g` the stream carries (set by its first block; az always).
     axes: Option<[bool; 3]>,
     n_in: usize,
+    last_t: Option<f64>,
     /// Time gaps seen so far.
     gaps: Gaps,
-    last_t: Option<f64>,
-    buf: Buffer,
-    // Calibration.
-    pre: Option<Preprocessor>,
+    finished: bool,
+}
+
+/// Step 2, the zero-phase filter: the forward pass's state per axis, the backward pass's margin,
+/// and how far each pass has come (stream indices).
+#[derive(Debug, Default)]
+struct Filter {
     zi: Vec<[f64; 2]>,
     padlen: usize,
     margin: usize,
-    dir: Option<f64>,
-    scale: Option<Scale>,
-    detrend: Detrend,
-    /// The calibration given ([`OnlinePreprocessor::with_calibration`]); `None`: running.
-    given: Option<Calibration>,
-    running: Running,
-    // Segments.
-    seg: Option<OSeg>,
-    kept: bool,
-    seg_count: usize,
-    scanner: Scanner,
-    bounds: Bounds,
-    /// The scanner's clipped runs, until judged (scratch).
-    emitted: Vec<Clip>,
-    /// The last closed kept segment, until its right bound is known.
-    /// Closed kept segments still referred to (the last one's right bound may be unknown).
-    segs: VecDeque<OSeg>,
     fstate: [Vec<[f64; 2]>; 3],
     fwd_done: usize,
     zp_done: usize,
-    /// `dz` is known up to here (exclusive): `zp_done` once a segment's first 0.2 s are in.
-    dz_done: usize,
-    theta_done: usize,
-    unwrap: EncoderUnwrap,
+    scratch: Vec<f64>,
+    bstate: Vec<[f64; 2]>,
+    tmp: Vec<f64>,
+}
+
+/// Step 1: the raw scan (batch's [`Scanner`]) and the clipped runs that count.
+#[derive(Debug)]
+struct Raw {
+    scanner: Scanner,
+    /// The scanner's clipped runs, until judged (scratch).
+    emitted: Vec<Clip>,
     /// Sorted, merged clipped runs (stream indices).
     clips: Vec<(usize, usize)>,
-    /// Passages found by one scan (scratch).
-    found: Vec<(usize, f64, usize)>,
-    // Passages and revolutions.
+}
+
+/// Step 1's segments: the running one, the closed ones still referred to, their bounds.
+#[derive(Debug, Default)]
+struct Segments {
+    seg: Option<OSeg>,
+    /// The running segment is long enough to filter.
+    kept: bool,
+    seg_count: usize,
+    /// Closed kept segments still referred to (the last one's right bound may be unknown).
+    segs: VecDeque<OSeg>,
+    bounds: Bounds,
+}
+
+/// Step 4's encoder unwrap, and how far the rolled angle is written.
+#[derive(Debug, Default)]
+struct Unwrapped {
+    unwrap: EncoderUnwrap,
+    theta_done: usize,
+}
+
+/// Step 3: `dz` (the moving mean), the passage hysteresis and the spurious-passage test.
+#[derive(Debug, Default)]
+struct Passages {
+    detrend: Detrend,
+    /// `dz` is known up to here (exclusive): the zero-phase mark once a segment's first 0.2 s
+    /// are in.
+    dz_done: usize,
     scan_pos: usize,
     hysteresis: Option<Hysteresis>,
+    /// Passages found by one scan (scratch).
+    found: Vec<(usize, f64, usize)>,
     spurious: Spurious,
     /// Segment and centre time of the last passage found (spurious or not).
     last_passage: Option<(usize, f64)>,
+}
+
+/// Step 4's revolutions: those pending in order, the last one finished, the counter.
+#[derive(Debug, Default)]
+struct Revolutions {
     queue: VecDeque<Candidate>,
     prev: Option<Candidate>,
     /// From the first passage accepted, with the reference period then.
     counter: Option<RevolutionCounter>,
-    edge: usize,
+}
+
+/// The events not yet taken; a sample's row sits in `rows`, reused: `free` ones, and the one lent
+/// out last.
+#[derive(Debug, Default)]
+struct Output {
     events: VecDeque<Queued>,
-    /// The sample rows of queued events, reused: `free` ones, and the one lent out last.
     rows: Vec<Sample>,
     free: Vec<usize>,
     lent: Option<usize>,
-    finished: bool,
-    vz: Vec<f64>,
-    scratch: Vec<f64>,
-    bstate: Vec<[f64; 2]>,
-    tmp: Vec<f64>,
+    /// Incomplete revolutions at the ends.
+    edge: usize,
 }
 
 impl OnlinePreprocessor {
@@ -429,57 +480,26 @@ impl OnlinePreprocessor {
     pub fn new(cfg: &PreprocessConfig, meta: RunMeta) -> Result<OnlinePreprocessor, OnlineError> {
         let checked = cfg.check()?;
         let run = if meta.run.is_empty() { "stream".to_string() } else { meta.run.clone() };
+        let raw = Raw { scanner: Scanner::new(cfg, f64::NAN), emitted: Vec::new(), clips: Vec::new() };
         Ok(OnlinePreprocessor {
             cfg: checked,
             meta,
             run,
-            has_encoder: None,
-            axes: None,
-            n_in: 0,
-            gaps: Gaps::default(),
-            last_t: None,
+            stream: Stream::default(),
             buf: Buffer::default(),
             pre: None,
-            zi: Vec::new(),
-            padlen: 0,
-            margin: 0,
-            dir: None,
-            scale: None,
-            detrend: Detrend::default(),
             given: None,
             running: Running::new(),
-            seg: None,
-            kept: false,
-            seg_count: 0,
-            scanner: Scanner::new(cfg, f64::NAN),
-            bounds: Bounds::default(),
-            emitted: Vec::new(),
-            segs: VecDeque::new(),
-            fstate: [Vec::new(), Vec::new(), Vec::new()],
-            fwd_done: 0,
-            zp_done: 0,
-            dz_done: 0,
-            theta_done: 0,
-            unwrap: EncoderUnwrap::default(),
-            clips: Vec::new(),
-            found: Vec::new(),
-            scan_pos: 0,
-            hysteresis: None,
-            spurious: Spurious::default(),
-            last_passage: None,
-            queue: VecDeque::new(),
-            prev: None,
-            counter: None,
-            edge: 0,
-            events: VecDeque::new(),
-            rows: Vec::new(),
-            free: Vec::new(),
-            lent: None,
-            finished: false,
+            dir: None,
+            scale: None,
+            filter: Filter::default(),
+            raw,
+            segments: Segments::default(),
+            encoder: Unwrapped::default(),
+            passages: Passages::default(),
+            revolutions: Revolutions::default(),
+            out: Output::default(),
             vz: Vec::new(),
-            scratch: Vec::new(),
-            bstate: Vec::new(),
-            tmp: Vec::new(),
         })
     }
 
@@ -513,7 +533,7 @@ impl OnlinePreprocessor {
 
     /// The backward pass's margin, samples (0 until the filter is designed).
     pub fn margin(&self) -> usize {
-        self.margin
+        self.filter.margin
     }
 
     /// The calibration in force: the one given, else the running values so far (`None` before
@@ -527,7 +547,7 @@ impl OnlinePreprocessor {
             scale: self.scale.unwrap_or(Scale { dip_g: f64::NAN, spread_g: f64::NAN }),
             period_ref_s: self.period_ref(),
             encoder_dir: self.dir,
-            clip_extremes: Some(self.scanner.clip.extremes()),
+            clip_extremes: Some(self.raw.scanner.clip.extremes()),
             ..cal.clone()
         })
     }
@@ -535,12 +555,12 @@ impl OnlinePreprocessor {
     /// Incomplete revolutions at the stream's start (and, after [`OnlinePreprocessor::finish`],
     /// end): neither samples nor skips, as batch's `edge`.
     pub fn edge(&self) -> usize {
-        self.edge
+        self.out.edge
     }
 
     /// Samples fed so far.
     pub fn samples_fed(&self) -> usize {
-        self.n_in
+        self.stream.n_in
     }
 
     /// The time gaps seen so far, as batch reports them ([`Extraction::gaps`]); steps before
@@ -548,7 +568,7 @@ impl OnlinePreprocessor {
     ///
     /// [`Extraction::gaps`]: crate::revolution::Extraction::gaps
     pub fn gaps(&self) -> Gaps {
-        self.gaps
+        self.stream.gaps
     }
 
     /// Feed a block; the events it completes can then be taken with
@@ -556,7 +576,7 @@ impl OnlinePreprocessor {
     /// stream is left as it was before the block's first bad sample (the samples before it are in).
     pub fn push(&mut self, block: &Block) -> Result<(), OnlineError> {
         let n = block.t_s.len();
-        let start = self.n_in;
+        let start = self.stream.n_in;
         for (channel, len) in [("ax_g", block.ax_g), ("ay_g", block.ay_g), ("az_g", Some(block.az_g))]
             .into_iter()
             .chain([("angle_deg", block.angle_deg)])
@@ -569,21 +589,21 @@ impl OnlinePreprocessor {
         if n == 0 {
             return Ok(());
         }
-        match self.has_encoder {
-            None => self.has_encoder = Some(block.angle_deg.is_some()),
+        match self.stream.has_encoder {
+            None => self.stream.has_encoder = Some(block.angle_deg.is_some()),
             Some(e) if e != block.angle_deg.is_some() => return Err(OnlineError::EncoderPresence { start }),
             _ => {}
         }
         let axes = [block.ax_g.is_some(), block.ay_g.is_some(), true];
-        match self.axes {
-            None => self.axes = Some(axes),
+        match self.stream.axes {
+            None => self.stream.axes = Some(axes),
             Some(known) => {
                 if let Some(k) = (0..2).find(|&k| known[k] != axes[k]) {
                     return Err(OnlineError::AxisPresence { start, channel: ["ax_g", "ay_g"][k] });
                 }
             }
         }
-        if self.finished {
+        if self.stream.finished {
             return Ok(());
         }
         // Take the samples up to the first bad time, then fail naming it.
@@ -592,14 +612,14 @@ impl OnlinePreprocessor {
         for (j, &v) in block.t_s.iter().enumerate() {
             if !v.is_finite() {
                 bad = Some(OnlineError::NonFiniteTime { index: start + j, value: v });
-            } else if let Some(p) = self.last_t.filter(|&p| v <= p) {
+            } else if let Some(p) = self.stream.last_t.filter(|&p| v <= p) {
                 bad = Some(OnlineError::TimeNotIncreasing { index: start + j, prev: p, next: v });
             }
             if bad.is_some() {
                 take = j;
                 break;
             }
-            self.last_t = Some(v);
+            self.stream.last_t = Some(v);
         }
         self.buf.t.extend_from_slice(&block.t_s[..take]);
         // An absent axis keeps an empty raw vector.
@@ -613,8 +633,8 @@ impl OnlinePreprocessor {
         if let Some(a) = block.angle_deg {
             self.buf.angle.extend_from_slice(&a[..take]);
         }
-        let from = self.n_in;
-        self.n_in += take;
+        let from = self.stream.n_in;
+        self.stream.n_in += take;
         self.advance(from, false)?;
         match bad {
             Some(e) => Err(e),
@@ -625,11 +645,11 @@ impl OnlinePreprocessor {
     /// The end of the stream: close the last segment (batch's odd extension) and yield what
     /// remains. Further blocks are ignored.
     pub fn finish(&mut self) -> Result<(), OnlineError> {
-        if self.finished {
+        if self.stream.finished {
             return Ok(());
         }
-        self.advance(self.n_in, true)?;
-        self.finished = true;
+        self.advance(self.stream.n_in, true)?;
+        self.stream.finished = true;
         Ok(())
     }
 
@@ -641,13 +661,13 @@ impl OnlinePreprocessor {
     /// The next completed event, borrowed until the next call: no allocation (the sample's row
     /// is reused for a later revolution).
     pub fn next_event_ref(&mut self) -> Option<EventRef<'_>> {
-        if let Some(k) = self.lent.take() {
-            self.free.push(k);
+        if let Some(k) = self.out.lent.take() {
+            self.out.free.push(k);
         }
-        Some(match self.events.pop_front()? {
+        Some(match self.out.events.pop_front()? {
             Queued::Sample(k) => {
-                self.lent = Some(k);
-                EventRef::Sample(&self.rows[k])
+                self.out.lent = Some(k);
+                EventRef::Sample(&self.out.rows[k])
             }
             Queued::Skip { revolution, t_s, reason } => EventRef::Skip { revolution, t_s, reason },
         })
@@ -672,9 +692,9 @@ impl OnlinePreprocessor {
                 return Ok(());
             }
             let steps = (n - 1).min(DT_STEPS);
-            self.tmp.clear();
-            self.tmp.extend((0..steps).map(|i| self.buf.t[i + 1] - self.buf.t[i]));
-            let dt = median_of(&mut self.tmp);
+            self.filter.tmp.clear();
+            self.filter.tmp.extend((0..steps).map(|i| self.buf.t[i + 1] - self.buf.t[i]));
+            let dt = median_of(&mut self.filter.tmp);
             let sos = dsp::butter_lowpass_sos(self.cfg.filter_order, self.cfg.cutoff_hz, 1.0 / dt)?;
             let scale = Scale { dip_g: f64::NAN, spread_g: f64::NAN };
             let cal = Calibration { dt, sos, scale, period_ref_s: f64::NAN, encoder_dir: None, clip_extremes: None };
@@ -695,17 +715,17 @@ impl OnlinePreprocessor {
             z.resize(n, fill);
         }
         self.buf.dz.resize(n, f64::NAN);
-        for i in from..self.n_in {
+        for i in from..self.stream.n_in {
             self.ingest(i)?;
         }
-        self.flush_forward(self.n_in);
+        self.flush_forward(self.stream.n_in);
         if end {
-            let mut emitted = std::mem::take(&mut self.emitted);
-            self.scanner.finish(self.n_in, |c| emitted.push(c));
+            let mut emitted = std::mem::take(&mut self.raw.emitted);
+            self.raw.scanner.finish(self.stream.n_in, |c| emitted.push(c));
             self.take_clips(&mut emitted);
-            self.emitted = emitted;
-            self.close_segment(self.n_in)?;
-            let tail = self.bounds.tail();
+            self.raw.emitted = emitted;
+            self.close_segment(self.stream.n_in)?;
+            let tail = self.segments.bounds.tail();
             self.resolve_right(tail);
         } else {
             self.finalise_zero_phase()?;
@@ -717,16 +737,16 @@ impl OnlinePreprocessor {
 
     /// The filter's state and margin, the moving mean and the gap threshold at `cal`'s `dt`.
     fn design(&mut self, cal: &Calibration) {
-        self.zi = dsp::sosfilt_zi(&cal.sos);
-        self.padlen = dsp::padlen(&cal.sos);
-        self.margin = dsp::margin(&cal.sos);
-        self.detrend = Detrend::new(window_samples(cal.dt));
-        self.scanner.set_gap_dt(cal.dt * self.cfg.gap_factor);
+        self.filter.zi = dsp::sosfilt_zi(&cal.sos);
+        self.filter.padlen = dsp::padlen(&cal.sos);
+        self.filter.margin = dsp::margin(&cal.sos);
+        self.passages.detrend = Detrend::new(window_samples(cal.dt));
+        self.raw.scanner.set_gap_dt(cal.dt * self.cfg.gap_factor);
     }
 
     /// Which axes the stream carries (all three until the first block says).
     fn present(&self) -> [bool; 3] {
-        self.axes.unwrap_or([true; 3])
+        self.stream.axes.unwrap_or([true; 3])
     }
 
     fn dt(&self) -> f64 {
@@ -745,27 +765,27 @@ impl OnlinePreprocessor {
         let ok = x.iter().all(|v| v.is_finite()) && ang.is_none_or(f64::is_finite);
         let dt = if k > 0 { self.buf.t[k] - self.buf.t[k - 1] } else { f64::NAN };
         if k > 0 {
-            self.gaps.step(dt, self.dt() * self.cfg.gap_factor);
+            self.stream.gaps.step(dt, self.dt() * self.cfg.gap_factor);
         }
-        let mut emitted = std::mem::take(&mut self.emitted);
-        let step = self.scanner.push(i, dt, x, ok, |c| emitted.push(c));
+        let mut emitted = std::mem::take(&mut self.raw.emitted);
+        let step = self.raw.scanner.push(i, dt, x, ok, |c| emitted.push(c));
         self.take_clips(&mut emitted);
-        self.emitted = emitted;
+        self.raw.emitted = emitted;
         match step {
             Step::Same => {}
             Step::Invalid { .. } => {
-                if self.seg.is_some() {
+                if self.segments.seg.is_some() {
                     self.close_segment(i)?;
                 }
-                self.bounds.invalid();
+                self.segments.bounds.invalid();
                 return Ok(());
             }
             Step::Start { ended, .. } => {
-                if ended.is_some() && self.seg.is_some() {
+                if ended.is_some() && self.segments.seg.is_some() {
                     self.close_segment(i)?;
                 }
-                self.seg = Some(OSeg {
-                    id: self.seg_count,
+                self.segments.seg = Some(OSeg {
+                    id: self.segments.seg_count,
                     a: i,
                     b: None,
                     left: Bound::End,
@@ -775,15 +795,15 @@ impl OnlinePreprocessor {
                     t_end: f64::NAN,
                     cut_open: None,
                 });
-                self.kept = false;
+                self.segments.kept = false;
             }
         }
-        let Some(s) = self.seg else { return Ok(()) };
+        let Some(s) = self.segments.seg else { return Ok(()) };
         if let Some(a) = ang {
-            self.buf.unwrapped[k] = if i > s.a { self.unwrap.push(a) } else { self.unwrap.start(a) };
+            self.buf.unwrapped[k] = if i > s.a { self.encoder.unwrap.push(a) } else { self.encoder.unwrap.start(a) };
         }
         let len = i + 1 - s.a;
-        if !self.kept && len == self.padlen + 1 {
+        if !self.segments.kept && len == self.filter.padlen + 1 {
             self.keep_segment()?;
         }
         // A kept segment's forward pass runs over whole stretches (`flush_forward`).
@@ -796,7 +816,7 @@ impl OnlinePreprocessor {
         let extremes = self.clip_extremes();
         for c in emitted.drain(..) {
             if let Some((a, b)) = c.counts(&extremes) {
-                insert_run(&mut self.clips, a, b);
+                insert_run(&mut self.raw.clips, a, b);
             }
         }
     }
@@ -804,36 +824,39 @@ impl OnlinePreprocessor {
     /// The extremes that decide whether a run of identical values is clipping: the
     /// calibration's, else each axis's so far (batch: over the whole recording).
     fn clip_extremes(&self) -> [(f64, f64); 3] {
-        self.pre.as_ref().and_then(|p| p.calibration().clip_extremes).unwrap_or_else(|| self.scanner.clip.extremes())
+        self.pre
+            .as_ref()
+            .and_then(|p| p.calibration().clip_extremes)
+            .unwrap_or_else(|| self.raw.scanner.clip.extremes())
     }
 
     /// The running segment has reached `padlen + 1` samples: it is kept (batch keeps runs of at
     /// least that length), its left bound is known, and so is the previous one's right bound.
     fn keep_segment(&mut self) -> Result<(), OnlineError> {
-        let Some(mut s) = self.seg else { return Ok(()) };
-        let left = self.bounds.keep();
+        let Some(mut s) = self.segments.seg else { return Ok(()) };
+        let left = self.segments.bounds.keep();
         s.left = left;
-        s.id = self.seg_count;
-        self.seg_count += 1;
+        s.id = self.segments.seg_count;
+        self.segments.seg_count += 1;
         self.resolve_right(left);
-        self.kept = true;
+        self.segments.kept = true;
         let ka = s.a - self.buf.base;
         s.theta_a = self.buf.unwrapped[ka];
-        self.seg = Some(s);
-        let head_end = ka + self.padlen + 1;
+        self.segments.seg = Some(s);
+        let head_end = ka + self.filter.padlen + 1;
         let sos = self.sos().to_vec();
         let present = self.present();
         for c in (0..3).filter(|&c| present[c]) {
-            self.fstate[c] = dsp::forward_state_at_start(&sos, &self.buf.raw[c][ka..head_end])?;
+            self.filter.fstate[c] = dsp::forward_state_at_start(&sos, &self.buf.raw[c][ka..head_end])?;
         }
-        self.fwd_done = s.a;
-        self.zp_done = s.a;
-        self.dz_done = s.a;
-        self.detrend.reset();
-        self.theta_done = s.a;
-        self.scan_pos = s.a;
-        self.hysteresis = None;
-        self.forward(s.a, s.a + self.padlen + 1);
+        self.filter.fwd_done = s.a;
+        self.filter.zp_done = s.a;
+        self.passages.dz_done = s.a;
+        self.passages.detrend.reset();
+        self.encoder.theta_done = s.a;
+        self.passages.scan_pos = s.a;
+        self.passages.hysteresis = None;
+        self.forward(s.a, s.a + self.filter.padlen + 1);
         Ok(())
     }
 
@@ -843,8 +866,8 @@ impl OnlinePreprocessor {
 
     /// The forward pass of the running kept segment up to `to` (exclusive).
     fn flush_forward(&mut self, to: usize) {
-        if self.kept && self.seg.is_some() && self.fwd_done < to {
-            self.forward(self.fwd_done, to);
+        if self.segments.kept && self.segments.seg.is_some() && self.filter.fwd_done < to {
+            self.forward(self.filter.fwd_done, to);
         }
     }
 
@@ -857,22 +880,22 @@ impl OnlinePreprocessor {
         for c in (0..3).filter(|&c| present[c]) {
             let (raw, fwd) = (&self.buf.raw[c], &mut self.buf.fwd[c]);
             fwd[a..b].copy_from_slice(&raw[a..b]);
-            dsp::sosfilt_in_place(sos, &mut self.fstate[c], &mut fwd[a..b]);
+            dsp::sosfilt_in_place(sos, &mut self.filter.fstate[c], &mut fwd[a..b]);
         }
-        self.fwd_done = to;
+        self.filter.fwd_done = to;
     }
 
     /// The backward pass over the forward outputs not yet final, leaving the last `margin` for
     /// the next call.
     fn finalise_zero_phase(&mut self) -> Result<(), OnlineError> {
-        if !self.kept {
+        if !self.segments.kept {
             return Ok(());
         }
-        let target = self.fwd_done.saturating_sub(self.margin);
-        if target <= self.zp_done {
+        let target = self.filter.fwd_done.saturating_sub(self.filter.margin);
+        if target <= self.filter.zp_done {
             return Ok(());
         }
-        self.backward(self.zp_done, target, None)?;
+        self.backward(self.filter.zp_done, target, None)?;
         Ok(())
     }
 
@@ -882,28 +905,35 @@ impl OnlinePreprocessor {
         let base = self.buf.base;
         let Some(pre) = self.pre.as_ref() else { return Ok(()) };
         let sos = &pre.calibration().sos;
-        let stop = end.unwrap_or(self.fwd_done);
+        let stop = end.unwrap_or(self.filter.fwd_done);
         let (a, e, z) = (from - base, stop - base, to - base);
-        let present = self.axes.unwrap_or([true; 3]);
+        let present = self.stream.axes.unwrap_or([true; 3]);
         for c in (0..3).filter(|&c| present[c]) {
-            self.tmp.clear();
-            self.tmp.extend_from_slice(&self.buf.fwd[c][a..e]);
+            self.filter.tmp.clear();
+            self.filter.tmp.extend_from_slice(&self.buf.fwd[c][a..e]);
             let start = match end {
                 None => BackwardStart::Cut,
                 Some(_) => {
-                    let tail = &self.buf.raw[c][e - self.padlen - 1..e];
-                    BackwardStart::End { raw_tail: tail, state: &self.fstate[c] }
+                    let tail = &self.buf.raw[c][e - self.filter.padlen - 1..e];
+                    BackwardStart::End { raw_tail: tail, state: &self.filter.fstate[c] }
                 }
             };
-            dsp::sosfilt_backward(sos, &self.zi, &mut self.tmp, start, &mut self.scratch, &mut self.bstate)?;
-            self.buf.zp[c][a..z].copy_from_slice(&self.tmp[..z - a]);
+            dsp::sosfilt_backward(
+                sos,
+                &self.filter.zi,
+                &mut self.filter.tmp,
+                start,
+                &mut self.filter.scratch,
+                &mut self.filter.bstate,
+            )?;
+            self.buf.zp[c][a..z].copy_from_slice(&self.filter.tmp[..z - a]);
         }
-        let mut detrend = std::mem::take(&mut self.detrend);
+        let mut detrend = std::mem::take(&mut self.passages.detrend);
         for i in from..to {
             detrend.push(self.buf.zp[2][i - base], |d| self.take_dz(d));
         }
-        self.detrend = detrend;
-        self.zp_done = to;
+        self.passages.detrend = detrend;
+        self.filter.zp_done = to;
         self.fill_theta()?;
         self.scan();
         Ok(())
@@ -912,9 +942,9 @@ impl OnlinePreprocessor {
     /// The next `dz` of the running segment: stored, and every `stride`-th into the scale's
     /// reservoir.
     fn take_dz(&mut self, d: f64) {
-        let i = self.dz_done;
+        let i = self.passages.dz_done;
         self.buf.dz[i - self.buf.base] = d;
-        self.dz_done = i + 1;
+        self.passages.dz_done = i + 1;
         if self.given.is_some() {
             return;
         }
@@ -947,13 +977,13 @@ impl OnlinePreprocessor {
 
     /// The rolled encoder angle up to the zero-phase mark, once the direction is known.
     fn fill_theta(&mut self) -> Result<(), OnlineError> {
-        let Some(s) = self.seg.filter(|_| self.kept) else { return Ok(()) };
-        if self.has_encoder != Some(true) {
+        let Some(s) = self.segments.seg.filter(|_| self.segments.kept) else { return Ok(()) };
+        if self.stream.has_encoder != Some(true) {
             return Ok(());
         }
         let base = self.buf.base;
         if self.dir.is_none() {
-            let net = self.buf.unwrapped[self.fwd_done - 1 - base] - s.theta_a;
+            let net = self.buf.unwrapped[self.filter.fwd_done - 1 - base] - s.theta_a;
             if net.abs() >= 180.0 || (s.b.is_some() && net != 0.0) {
                 self.dir = Some(net.signum());
             } else {
@@ -961,11 +991,11 @@ impl OnlinePreprocessor {
             }
         }
         let dir = self.dir.unwrap_or(1.0);
-        let to = self.fwd_done;
-        for i in self.theta_done.max(s.a)..to {
+        let to = self.filter.fwd_done;
+        for i in self.encoder.theta_done.max(s.a)..to {
             self.buf.theta[i - base] = dir * self.buf.unwrapped[i - base];
         }
-        self.theta_done = to;
+        self.encoder.theta_done = to;
         Ok(())
     }
 
@@ -973,24 +1003,28 @@ impl OnlinePreprocessor {
     /// hysteresis), once the passage scale (and, with an encoder, the direction) is known.
     fn scan(&mut self) {
         let Some(scale) = self.scale else { return };
-        if self.has_encoder == Some(true) && self.dir.is_none() {
+        if self.stream.has_encoder == Some(true) && self.dir.is_none() {
             return;
         }
-        let Some(s) = self.seg.filter(|_| self.kept) else { return };
-        let mut p = self.hysteresis.take().unwrap_or_else(|| Hysteresis::new(&scale));
+        let Some(s) = self.segments.seg.filter(|_| self.segments.kept) else { return };
+        let mut p = self.passages.hysteresis.take().unwrap_or_else(|| Hysteresis::new(&scale));
         p.retune(&scale);
         let base = self.buf.base;
-        let mut found = std::mem::take(&mut self.found);
-        p.scan(self.scan_pos.max(s.a)..self.dz_done, &self.buf.zp[2], &self.buf.dz, base, |r0, _, d, at| {
-            found.push((r0, d, at))
-        });
+        let mut found = std::mem::take(&mut self.passages.found);
+        p.scan(
+            self.passages.scan_pos.max(s.a)..self.passages.dz_done,
+            &self.buf.zp[2],
+            &self.buf.dz,
+            base,
+            |r0, _, d, at| found.push((r0, d, at)),
+        );
         for &(r0, d, at) in &found {
             self.passage(s, r0, d, at);
         }
         found.clear();
-        self.found = found;
-        self.hysteresis = Some(p);
-        self.scan_pos = self.dz_done;
+        self.passages.found = found;
+        self.passages.hysteresis = Some(p);
+        self.passages.scan_pos = self.passages.dz_done;
         self.settle_tentative();
     }
 
@@ -1000,16 +1034,16 @@ impl OnlinePreprocessor {
     /// is the same. A later passage's minimum lies at or after the open passage's minimum so
     /// far, else after the last sample scanned; the rolled angle does not decrease.
     fn settle_tentative(&mut self) {
-        let Some(t) = self.spurious.tentative else { return };
-        if self.scan_pos == 0 || self.seg.is_none_or(|s| !self.kept || s.id != t.seg) {
+        let Some(t) = self.passages.spurious.tentative else { return };
+        if self.passages.scan_pos == 0 || self.segments.seg.is_none_or(|s| !self.segments.kept || s.id != t.seg) {
             return;
         }
-        let open = self.hysteresis.and_then(|h| h.open);
-        let earliest = open.map_or(self.scan_pos - 1, |(_, _, at)| at);
+        let open = self.passages.hysteresis.and_then(|h| h.open);
+        let earliest = open.map_or(self.passages.scan_pos - 1, |(_, _, at)| at);
         let k = earliest - self.buf.base;
         let here = Candidate::new(t.seg, earliest, self.buf.t[k], self.buf.theta[k], f64::NAN);
-        let revs = t.revs_to(&here, self.has_encoder == Some(true), self.spurious_period(&t));
-        if let Some(t) = self.spurious.settle(revs) {
+        let revs = t.revs_to(&here, self.stream.has_encoder == Some(true), self.spurious_period(&t));
+        if let Some(t) = self.passages.spurious.settle(revs) {
             self.accept(t);
         }
     }
@@ -1019,7 +1053,7 @@ impl OnlinePreprocessor {
     fn passage(&mut self, s: OSeg, r0: usize, depth: f64, at: usize) {
         match Found::of(r0 == s.a, false, s.left, Bound::End) {
             Found::Edge => {
-                self.edge += 1;
+                self.out.edge += 1;
                 return;
             }
             Found::Lost => return,
@@ -1029,7 +1063,7 @@ impl OnlinePreprocessor {
         let cand = Candidate::new(s.id, at, self.buf.t[k], self.buf.theta[k], depth);
         let t_c = cand.t_at_c;
         // Spacing of successive passages (before dropping spurious ones, as batch).
-        if let Some((_, t_p)) = self.last_passage.filter(|p| p.0 == cand.seg) {
+        if let Some((_, t_p)) = self.passages.last_passage.filter(|p| p.0 == cand.seg) {
             if self.running.spacings.len() == SPACINGS {
                 self.running.spacings.pop_front();
             }
@@ -1038,10 +1072,10 @@ impl OnlinePreprocessor {
             self.running.spacing_scratch.extend(self.running.spacings.iter().copied());
             self.running.median_spacing = median_of(&mut self.running.spacing_scratch);
         }
-        self.last_passage = Some((cand.seg, t_c));
-        let encoder = self.has_encoder == Some(true);
-        let period = self.spurious.tentative.map_or(f64::NAN, |last| self.spurious_period(&last));
-        if let Some(last) = self.spurious.push(cand, |a, b| a.revs_to(b, encoder, period)) {
+        self.passages.last_passage = Some((cand.seg, t_c));
+        let encoder = self.stream.has_encoder == Some(true);
+        let period = self.passages.spurious.tentative.map_or(f64::NAN, |last| self.spurious_period(&last));
+        if let Some(last) = self.passages.spurious.push(cand, |a, b| a.revs_to(b, encoder, period)) {
             self.accept(last);
         }
     }
@@ -1050,7 +1084,7 @@ impl OnlinePreprocessor {
         if let Some(c) = &self.given {
             return c.period_ref_s;
         }
-        if self.has_encoder == Some(true) {
+        if self.stream.has_encoder == Some(true) {
             let (net, time) = self.encoder_totals();
             360.0 / (net / time)
         } else {
@@ -1062,9 +1096,9 @@ impl OnlinePreprocessor {
     fn encoder_totals(&self) -> (f64, f64) {
         let mut net = self.running.enc_net;
         let mut time = self.running.enc_time;
-        if let Some(s) = self.seg.filter(|s| self.kept && s.b.is_none()) {
+        if let Some(s) = self.segments.seg.filter(|s| self.segments.kept && s.b.is_none()) {
             let base = self.buf.base;
-            let last = self.fwd_done - 1;
+            let last = self.filter.fwd_done - 1;
             net += (self.buf.unwrapped[last - base] - s.theta_a).abs();
             time += self.buf.t[last - base] - s.t_a;
         }
@@ -1082,7 +1116,7 @@ impl OnlinePreprocessor {
     /// ([`RevolutionCounter::spurious_period`]), which follows a speed change; the median
     /// spacing so far before the first passage is accepted.
     fn spurious_period(&self, a: &Candidate) -> f64 {
-        match &self.counter {
+        match &self.revolutions.counter {
             Some(c) => c.spurious_period(a),
             None => {
                 let p = self.period_ref();
@@ -1098,16 +1132,16 @@ impl OnlinePreprocessor {
     /// A passage that is not spurious: its revolution step (batch's [`RevolutionCounter`]), and
     /// without an encoder the previous candidate's period (which needs this step).
     fn accept(&mut self, mut cand: Candidate) {
-        let enc = self.has_encoder == Some(true);
-        if self.counter.is_none() {
-            self.counter = Some(RevolutionCounter::new(enc, self.period_ref()));
+        let enc = self.stream.has_encoder == Some(true);
+        if self.revolutions.counter.is_none() {
+            self.revolutions.counter = Some(RevolutionCounter::new(enc, self.period_ref()));
         }
-        let Some(counter) = self.counter.as_mut() else { return };
+        let Some(counter) = self.revolutions.counter.as_mut() else { return };
         counter.accept(&mut cand);
         if !enc {
             self.settle_last_period(cand.back);
         }
-        self.queue.push_back(cand);
+        self.revolutions.queue.push_back(cand);
     }
 
     /// Without an encoder: the period of the last queued candidate ([`local_period`]), given the
@@ -1115,11 +1149,11 @@ impl OnlinePreprocessor {
     fn settle_last_period(&mut self, next_back: Option<f64>) {
         // Batch's fallback: the last single-revolution spacing so far (which the next
         // candidate's own step has not changed unless it is one revolution on).
-        let fallback = match &self.counter {
+        let fallback = match &self.revolutions.counter {
             Some(c) => c.local,
             None => self.period_ref(),
         };
-        let Some(last) = self.queue.back_mut() else { return };
+        let Some(last) = self.revolutions.queue.back_mut() else { return };
         if last.period_s.is_nan() {
             last.period_s = local_period(last.back, next_back, fallback);
         }
@@ -1128,14 +1162,14 @@ impl OnlinePreprocessor {
     /// Close the running segment at `end` (exclusive): batch's odd extension for the rest of its
     /// zero-phase values, its last passages, its encoder totals.
     fn close_segment(&mut self, end: usize) -> Result<(), OnlineError> {
-        let Some(mut s) = self.seg else { return Ok(()) };
-        if !self.kept {
-            self.seg = None;
+        let Some(mut s) = self.segments.seg else { return Ok(()) };
+        if !self.segments.kept {
+            self.segments.seg = None;
             return Ok(());
         }
         self.flush_forward(end);
         let base = self.buf.base;
-        if self.has_encoder == Some(true) {
+        if self.stream.has_encoder == Some(true) {
             let net = self.buf.unwrapped[end - 1 - base] - s.theta_a;
             if self.dir.is_none() && net != 0.0 {
                 self.dir = Some(net.signum());
@@ -1144,44 +1178,44 @@ impl OnlinePreprocessor {
             self.running.enc_time += self.buf.t[end - 1 - base] - s.t_a;
         }
         self.fill_theta()?;
-        if end > self.zp_done {
-            self.backward(self.zp_done, end, Some(end))?;
+        if end > self.filter.zp_done {
+            self.backward(self.filter.zp_done, end, Some(end))?;
         }
-        let mut detrend = std::mem::take(&mut self.detrend);
+        let mut detrend = std::mem::take(&mut self.passages.detrend);
         detrend.flush(|d| self.take_dz(d));
-        self.detrend = detrend;
+        self.passages.detrend = detrend;
         self.scan();
         if self.scale.is_none() && self.given.is_none() && !self.running.reservoir.is_empty() {
             // A short stream: the scale from what there is.
             self.update_scale();
-            self.scan_pos = s.a;
-            self.hysteresis = None;
+            self.passages.scan_pos = s.a;
+            self.passages.hysteresis = None;
             self.scan();
         }
         s.b = Some(end);
         s.t_end = self.buf.t[end - 1 - base];
         // A passage still open: what it is depends on what lies beyond (`resolve_right`).
-        s.cut_open = self.hysteresis.take().and_then(|h| h.open).map(|(r0, _, _)| r0 == s.a);
-        if let Some(t) = self.spurious.tentative.take() {
+        s.cut_open = self.passages.hysteresis.take().and_then(|h| h.open).map(|(r0, _, _)| r0 == s.a);
+        if let Some(t) = self.passages.spurious.tentative.take() {
             self.accept(t);
         }
-        if self.has_encoder != Some(true) {
+        if self.stream.has_encoder != Some(true) {
             self.settle_last_period(None);
         }
-        self.segs.push_back(s);
-        self.seg = None;
-        self.kept = false;
+        self.segments.segs.push_back(s);
+        self.segments.seg = None;
+        self.segments.kept = false;
         Ok(())
     }
 
     /// The right bound of the last closed segment is now known.
     fn resolve_right(&mut self, bound: Bound) {
-        if let Some(s) = self.segs.back_mut().filter(|s| s.right.is_none()) {
+        if let Some(s) = self.segments.segs.back_mut().filter(|s| s.right.is_none()) {
             s.right = Some(bound);
             // A passage open at its end (`cut_open`: whether it is cut at the start too).
             if let Some(cut_left) = s.cut_open.take() {
                 if Found::of(cut_left, true, s.left, bound) == Found::Edge {
-                    self.edge += 1;
+                    self.out.edge += 1;
                 }
             }
         }
@@ -1189,39 +1223,39 @@ impl OnlinePreprocessor {
 
     /// The segment `id`, as the steps see it: `open` when it is still running.
     fn segment(&self, id: usize) -> Option<(OSeg, bool)> {
-        if let Some(s) = self.seg.filter(|s| self.kept && s.id == id) {
+        if let Some(s) = self.segments.seg.filter(|s| self.segments.kept && s.id == id) {
             return Some((s, true));
         }
-        self.segs.iter().find(|s| s.id == id).map(|s| (*s, false))
+        self.segments.segs.iter().find(|s| s.id == id).map(|s| (*s, false))
     }
 
     /// Whether candidate `k` of the queue can be refined now: its period is known and its span
     /// (and, with an encoder, its local period's half-revolution) is in.
     fn ready(&mut self, k: usize) -> Option<(OSeg, f64)> {
-        let cand = *self.queue.get(k)?;
+        let cand = *self.revolutions.queue.get(k)?;
         let (s, open) = self.segment(cand.seg)?;
         if !open && s.right.is_none() {
             return None;
         }
         let base = self.buf.base;
         let dt = self.dt();
-        if self.has_encoder == Some(true) {
+        if self.stream.has_encoder == Some(true) {
             let q = ((0.25 * self.period_ref() / dt) as usize).max(1);
             if open {
-                if cand.c + q >= self.zp_done {
+                if cand.c + q >= self.filter.zp_done {
                     return None;
                 }
                 let tc = self.buf.theta[cand.c - base];
                 let mut j = cand.searched;
-                while j < self.zp_done && self.buf.theta[j - base] - tc < 180.0 - ANGLE_EPS_DEG {
+                while j < self.filter.zp_done && self.buf.theta[j - base] - tc < 180.0 - ANGLE_EPS_DEG {
                     j += 1;
                 }
-                if let Some(c) = self.queue.get_mut(k) {
+                if let Some(c) = self.revolutions.queue.get_mut(k) {
                     c.searched = j;
                 }
                 // One sample beyond the span, so that a complete span never ends where the
                 // running segment's samples do (the window step would take that for its end).
-                if j + 1 >= self.zp_done {
+                if j + 1 >= self.filter.zp_done {
                     return None;
                 }
                 if s.left == Bound::End {
@@ -1230,7 +1264,8 @@ impl OnlinePreprocessor {
                         (s.a..=cand.c).rev().any(|i| tc - self.buf.theta[i - base] >= 180.0 - ANGLE_EPS_DEG);
                     if !lo_reached {
                         let t0 = self.buf.theta[s.a - base];
-                        let found = (s.a..self.zp_done).any(|i| self.buf.theta[i - base] - t0 >= 360.0 - ANGLE_EPS_DEG);
+                        let found =
+                            (s.a..self.filter.zp_done).any(|i| self.buf.theta[i - base] - t0 >= 360.0 - ANGLE_EPS_DEG);
                         if !found {
                             return None;
                         }
@@ -1251,10 +1286,10 @@ impl OnlinePreprocessor {
             let period = Some(cand.period_s).filter(|p| !p.is_nan())?;
             if open {
                 let half = half_period_samples(period, dt);
-                if cand.c + half + 1 >= self.zp_done {
+                if cand.c + half + 1 >= self.filter.zp_done {
                     return None;
                 }
-                if s.left == Bound::End && cand.c < s.a + half && s.a + 2 * half >= self.zp_done {
+                if s.left == Bound::End && cand.c < s.a + half && s.a + 2 * half >= self.filter.zp_done {
                     return None;
                 }
             }
@@ -1267,7 +1302,7 @@ impl OnlinePreprocessor {
         let base = self.buf.base;
         Segment {
             a: s.a.max(base) - base,
-            b: s.b.unwrap_or(self.zp_done) - base,
+            b: s.b.unwrap_or(self.filter.zp_done) - base,
             left: s.left,
             right: s.right.unwrap_or(Bound::End),
         }
@@ -1283,42 +1318,43 @@ impl OnlinePreprocessor {
 
     fn process_with(&mut self, pre: &Preprocessor) -> Result<(), OnlineError> {
         // Refine.
-        for k in 0..self.queue.len() {
-            if self.queue[k].refined.is_some() {
+        for k in 0..self.revolutions.queue.len() {
+            if self.revolutions.queue[k].refined.is_some() {
                 continue;
             }
             let Some((s, period)) = self.ready(k) else { break };
             let base = self.buf.base;
-            let cand = self.queue[k];
+            let cand = self.revolutions.queue[k];
             let seg = self.local_segment(&s);
             let mut vz = std::mem::take(&mut self.vz);
             let ch = self.channels();
-            let (clips, now, extremes) = (&self.clips, self.n_in.saturating_sub(1), self.clip_extremes());
+            let (clips, now, extremes) = (&self.raw.clips, self.stream.n_in.saturating_sub(1), self.clip_extremes());
             // A run that began in the span may still be running: it counts once it is long enough.
             let clipped = |lo: usize, hi: usize| {
                 let (lo, hi) = (lo + base, hi + base);
-                overlaps(clips, lo, hi) || self.scanner.clip.open_runs(now, extremes).any(|(a, b)| a <= hi && b >= lo)
+                overlaps(clips, lo, hi)
+                    || self.raw.scanner.clip.open_runs(now, extremes).any(|(a, b)| a <= hi && b >= lo)
             };
             let r = pre.refine(&ch, cand.c - base, seg, period, clipped, &mut vz);
             self.vz = vz;
             let r = r.map(|r| Refined { lo: r.lo + base, hi: r.hi + base, ..r });
-            let c = &mut self.queue[k];
+            let c = &mut self.revolutions.queue[k];
             c.period_s = period;
             c.refined = Some(r);
         }
         // Finish in order.
-        while let Some(front) = self.queue.front().copied() {
+        while let Some(front) = self.revolutions.queue.front().copied() {
             let Some(refined) = front.refined else { break };
-            let enc = self.has_encoder == Some(true);
+            let enc = self.stream.has_encoder == Some(true);
             let after = if enc {
                 None
             } else {
-                match self.queue.get(1) {
+                match self.revolutions.queue.get(1) {
                     Some(next) if next.seg == front.seg && next.refined.is_none() => break,
                     Some(next) => neighbour_rate(&front, next),
                     None => {
-                        let more = self.spurious.tentative.is_some_and(|t| t.seg == front.seg)
-                            || self.seg.is_some_and(|s| self.kept && s.id == front.seg);
+                        let more = self.passages.spurious.tentative.is_some_and(|t| t.seg == front.seg)
+                            || self.segments.seg.is_some_and(|s| self.segments.kept && s.id == front.seg);
                         if more {
                             break;
                         }
@@ -1326,11 +1362,11 @@ impl OnlinePreprocessor {
                     }
                 }
             };
-            let before = match self.prev {
+            let before = match self.revolutions.prev {
                 Some(p) if !enc => neighbour_rate(&p, &front),
                 _ => None,
             };
-            self.queue.pop_front();
+            self.revolutions.queue.pop_front();
             let rev = self.index(&front);
             let mut done = front;
             done.rev = rev;
@@ -1355,32 +1391,32 @@ impl OnlinePreprocessor {
                         slip: None,
                         fx_n: None,
                     };
-                    let slot = self.free.pop().unwrap_or_else(|| {
-                        self.rows.push(blank_sample());
-                        self.rows.len() - 1
+                    let slot = self.out.free.pop().unwrap_or_else(|| {
+                        self.out.rows.push(blank_sample());
+                        self.out.rows.len() - 1
                     });
-                    let mut row = std::mem::replace(&mut self.rows[slot], blank_sample());
+                    let mut row = std::mem::replace(&mut self.out.rows[slot], blank_sample());
                     let ch = self.channels();
                     let done = pre.revolution(&ch, &local, &rv, &labels, None, &mut row);
-                    self.rows[slot] = row;
+                    self.out.rows[slot] = row;
                     let ev = match done {
                         Ok(_) => Some(Queued::Sample(slot)),
                         Err(o) => {
-                            self.free.push(slot);
+                            self.out.free.push(slot);
                             self.outcome_event(o, rev, front.t_at_c)
                         }
                     };
                     if let Some(e) = ev {
-                        self.events.push_back(e);
+                        self.out.events.push_back(e);
                     }
                 }
                 Err(o) => {
                     if let Some(e) = self.outcome_event(o, rev, front.t_at_c) {
-                        self.events.push_back(e);
+                        self.out.events.push_back(e);
                     }
                 }
             }
-            self.prev = Some(done);
+            self.revolutions.prev = Some(done);
         }
         Ok(())
     }
@@ -1389,7 +1425,7 @@ impl OnlinePreprocessor {
         match o {
             Outcome::Skip(r) => Some(Queued::Skip { revolution, t_s, reason: r }),
             Outcome::Edge => {
-                self.edge += 1;
+                self.out.edge += 1;
                 None
             }
         }
@@ -1398,17 +1434,16 @@ impl OnlinePreprocessor {
     /// The revolution index ([`RevolutionCounter::index`], as batch), with a skip event for each
     /// revolution lost before this one that counts.
     fn index(&mut self, me: &Candidate) -> usize {
-        let Some(counter) = self.counter.as_mut() else { return 0 };
-        let (segs, events) = (&self.segs, &mut self.events);
-        let running = self.seg.filter(|_| self.kept);
+        let Some(counter) = self.revolutions.counter.as_mut() else { return 0 };
+        let (segs, events) = (&self.segments.segs, &mut self.out.events);
+        let running = self.segments.seg.filter(|_| self.segments.kept);
         let between = |from: usize, to: usize| {
             let gap = segs.iter().any(|s| s.id >= from && s.id < to && s.right == Some(Bound::Gap));
             let find = |id: usize| running.filter(|s| s.id == id).or_else(|| segs.iter().find(|s| s.id == id).copied());
             (gap, (find(from).map_or(f64::NAN, |s| s.t_end), find(to).map_or(f64::NAN, |s| s.t_a)))
         };
-        counter.index(me, between, |revolution, r| {
-            events.push_back(Queued::Skip { revolution, t_s: f64::NAN, reason: r })
-        })
+        counter
+            .index(me, between, |revolution, r| events.push_back(Queued::Skip { revolution, t_s: f64::NAN, reason: r }))
     }
 
     fn channels(&self) -> Channels<'_> {
@@ -1418,7 +1453,7 @@ impl OnlinePreprocessor {
             fx: &b.zp[0],
             fy: &b.zp[1],
             fz: &b.zp[2],
-            theta: (self.has_encoder == Some(true)).then_some(&b.theta[..]),
+            theta: (self.stream.has_encoder == Some(true)).then_some(&b.theta[..]),
         }
     }
 
@@ -1432,32 +1467,32 @@ impl OnlinePreprocessor {
             return;
         }
         let back = (1.5 * p / dt).ceil() as usize + 4;
-        let mut keep = self.zp_done.min(self.scan_pos);
-        if let Some(s) = self.seg.filter(|_| !self.kept) {
+        let mut keep = self.filter.zp_done.min(self.passages.scan_pos);
+        if let Some(s) = self.segments.seg.filter(|_| !self.segments.kept) {
             keep = keep.min(s.a);
         }
-        if let Some(f) = self.queue.front() {
+        if let Some(f) = self.revolutions.queue.front() {
             keep = keep.min(f.c);
             if let Some(Ok(r)) = f.refined {
                 keep = keep.min(r.lo);
             }
         }
-        if let Some(t) = self.spurious.tentative {
+        if let Some(t) = self.passages.spurious.tentative {
             keep = keep.min(t.c);
         }
-        if let Some((r0, _, _)) = self.hysteresis.and_then(|h| h.open) {
+        if let Some((r0, _, _)) = self.passages.hysteresis.and_then(|h| h.open) {
             keep = keep.min(r0);
         }
         let keep = keep.saturating_sub(back);
         if keep >= self.buf.base + DRAIN_AT && keep - self.buf.base >= self.buf.t.len() / 2 {
             self.buf.drain_to(keep);
-            let drop = self.clips.partition_point(|r| r.1 < keep);
-            self.clips.drain(..drop);
+            let drop = self.raw.clips.partition_point(|r| r.1 < keep);
+            self.raw.clips.drain(..drop);
         }
         // Closed segments no pending revolution refers to.
-        let oldest = self.prev.map_or(0, |p| p.seg);
-        while self.segs.len() > 1 && self.segs.front().is_some_and(|s| s.id < oldest) {
-            self.segs.pop_front();
+        let oldest = self.revolutions.prev.map_or(0, |p| p.seg);
+        while self.segments.segs.len() > 1 && self.segments.segs.front().is_some_and(|s| s.id < oldest) {
+            self.segments.segs.pop_front();
         }
     }
 }
