@@ -94,10 +94,10 @@ use crate::recording::Recording;
 /// The skip reasons, as batch counts them.
 pub use crate::revolution::SkipReason;
 use crate::revolution::{
-    blank_sample, half_period_samples, insert_run, local_period, local_period_encoder, median_of, neighbour_rate,
-    overlaps, window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found,
-    Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter,
-    RunMeta, Scale, Scanner, Segment, Spurious, Step, ANGLE_EPS_DEG,
+    half_period_samples, insert_run, local_period, local_period_encoder, median_of, neighbour_rate, overlaps,
+    window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps,
+    Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter, RunMeta,
+    Scale, Scanner, Segment, Spurious, ANGLE_EPS_DEG,
 };
 use crate::samples::{Sample, SampleSet};
 
@@ -768,35 +768,29 @@ impl OnlinePreprocessor {
             self.stream.gaps.step(dt, self.dt() * self.cfg.gap_factor);
         }
         let mut emitted = std::mem::take(&mut self.raw.emitted);
-        let step = self.raw.scanner.push(i, dt, x, ok, |c| emitted.push(c));
+        let (ended, invalid) = self.raw.scanner.push(i, dt, x, ok, |c| emitted.push(c));
         self.take_clips(&mut emitted);
         self.raw.emitted = emitted;
-        match step {
-            Step::Same => {}
-            Step::Invalid { .. } => {
-                if self.segments.seg.is_some() {
-                    self.close_segment(i)?;
-                }
-                self.segments.bounds.invalid();
-                return Ok(());
-            }
-            Step::Start { ended, .. } => {
-                if ended.is_some() && self.segments.seg.is_some() {
-                    self.close_segment(i)?;
-                }
-                self.segments.seg = Some(OSeg {
-                    id: self.segments.seg_count,
-                    a: i,
-                    b: None,
-                    left: Bound::End,
-                    right: None,
-                    theta_a: 0.0,
-                    t_a: self.buf.t[k],
-                    t_end: f64::NAN,
-                    cut_open: None,
-                });
-                self.segments.kept = false;
-            }
+        if ended.is_some() && self.segments.seg.is_some() {
+            self.close_segment(i)?;
+        }
+        if invalid {
+            self.segments.bounds.invalid();
+            return Ok(());
+        }
+        if self.segments.seg.is_none() {
+            self.segments.seg = Some(OSeg {
+                id: self.segments.seg_count,
+                a: i,
+                b: None,
+                left: Bound::End,
+                right: None,
+                theta_a: 0.0,
+                t_a: self.buf.t[k],
+                t_end: f64::NAN,
+                cut_open: None,
+            });
+            self.segments.kept = false;
         }
         let Some(s) = self.segments.seg else { return Ok(()) };
         if let Some(a) = ang {
@@ -1392,10 +1386,10 @@ impl OnlinePreprocessor {
                         fx_n: None,
                     };
                     let slot = self.out.free.pop().unwrap_or_else(|| {
-                        self.out.rows.push(blank_sample());
+                        self.out.rows.push(Sample::default());
                         self.out.rows.len() - 1
                     });
-                    let mut row = std::mem::replace(&mut self.out.rows[slot], blank_sample());
+                    let mut row = std::mem::take(&mut self.out.rows[slot]);
                     let ch = self.channels();
                     let done = pre.revolution(&ch, &local, &rv, &labels, None, &mut row);
                     self.out.rows[slot] = row;

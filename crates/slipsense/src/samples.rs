@@ -40,8 +40,8 @@ pub struct Features {
     pub patch_s: f64,
 }
 
-/// One revolution's sample.
-#[derive(Debug, Clone, PartialEq)]
+/// One revolution's sample (`Default`: an empty row, all zeros, to be filled).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Sample {
     /// The run (recording) name.
     pub run: String,

@@ -95,9 +95,9 @@ pub(crate) use passages::{local_period, local_period_encoder, Candidate, Found, 
 pub(crate) use passages::{window_samples, Detrend, Hysteresis};
 pub use passages::{Scale, BASELINE_S};
 pub(crate) use patch::{half_period_samples, overlaps, ANGLE_EPS_DEG};
-use scan::{any_non_finite, max_step, median_step, scan, segments, unwrap_encoder};
-pub(crate) use scan::{insert_run, Bounds, Clip, EncoderUnwrap, Scanner, Step};
-pub(crate) use window::{blank_sample, neighbour_rate};
+use scan::{any_non_finite, max_step, median_step, scan, unwrap_encoder};
+pub(crate) use scan::{insert_run, Bounds, Clip, EncoderUnwrap, Scanner};
+pub(crate) use window::neighbour_rate;
 
 /// At most this many samples enter the median time step and the passage scale (evenly strided).
 const LEVEL_SAMPLES: usize = 1 << 17;
@@ -428,7 +428,7 @@ impl Bound {
 }
 
 /// A contiguous stretch of finite samples without gaps: `[a, b)`.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Segment {
     pub(crate) a: usize,
     pub(crate) b: usize,
@@ -518,8 +518,8 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
     let angle = rec.angle_deg.as_deref();
     let gap_dt = dt * cfg.gap_factor;
     let gaps = if max_step(t, |p, q| q - p) <= gap_dt { Gaps::default() } else { Gaps::of(t, gap_dt) };
-    let scan = scan(t, [ax.unwrap_or(az), ay.unwrap_or(az), az], angle, gap_dt, gaps.count > 0, &cfg);
-    let segments = segments(&scan.raw, &scan.break_has_nan, min_len);
+    let scan = scan(t, [ax.unwrap_or(az), ay.unwrap_or(az), az], angle, (gap_dt, gaps.count > 0), min_len, &cfg);
+    let segments = scan.segments;
 
     // 2. Filter.
     // Samples outside the segments are never read: they are filled (0, or NaN for an absent
@@ -707,7 +707,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             ),
         };
         let rv = RevolutionAt { c: cand.c, seg: segments[cand.seg], rev: cand.rev, period_s: cand.period_s, rates };
-        let mut sample = blank_sample();
+        let mut sample = Sample::default();
         match pre.revolution(&ch, &refined, &rv, &labels, frame, &mut sample) {
             Ok(patch) => {
                 samples.push(sample);
@@ -925,24 +925,24 @@ mod tests {
         }
         let angle: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3) % 360.0).collect();
         let cfg = PreprocessConfig::default();
-        let general = scan_general(&t, [&x, &y, &z], Some(&angle), 1.5e-4, &cfg);
+        let general = scan_general(&t, [&x, &y, &z], Some(&angle), 1.5e-4, 1, &cfg);
         assert_eq!(general.clips, vec![(100, 107), (4000, 4004), (4995, 4999)]);
-        assert_eq!(scan(&t, [&x, &y, &z], Some(&angle), 1.5e-4, false, &cfg), general);
+        assert_eq!(scan(&t, [&x, &y, &z], Some(&angle), (1.5e-4, false), 1, &cfg), general);
         // Equal consecutive values (here the constant axis) leave the branch-free pass.
-        assert_eq!(scan_clean([&x, &y, &z], Some(&angle)), None);
+        assert_eq!(scan_clean([&x, &y, &z], Some(&angle), 1), None);
         // Without them it finds one clean segment, as the general pass does.
         let w: Vec<f64> = (0..n).map(|i| (i as f64 * 0.23).sin()).collect();
-        let g = scan_general(&t, [&w, &w, &w], Some(&angle), 1.5e-4, &cfg);
+        let g = scan_general(&t, [&w, &w, &w], Some(&angle), 1.5e-4, 1, &cfg);
         assert_eq!(g.clips, vec![]);
         // (The clean pass leaves the extremes out: without a run of identical values they
         // decide nothing.)
-        assert_eq!(scan_clean([&w, &w, &w], Some(&angle)), Some(Scan { extremes: None, ..g }));
+        assert_eq!(scan_clean([&w, &w, &w], Some(&angle), 1), Some(Scan { extremes: None, ..g }));
         let mut an = angle.clone();
         an[77] = f64::INFINITY;
-        assert_eq!(scan_clean([&w, &w, &w], Some(&an)), None);
+        assert_eq!(scan_clean([&w, &w, &w], Some(&an), 1), None);
         assert_eq!(
-            scan(&t, [&w, &w, &w], Some(&an), 1.5e-4, false, &cfg),
-            scan_general(&t, [&w, &w, &w], Some(&an), 1.5e-4, &cfg)
+            scan(&t, [&w, &w, &w], Some(&an), (1.5e-4, false), 1, &cfg),
+            scan_general(&t, [&w, &w, &w], Some(&an), 1.5e-4, 1, &cfg)
         );
         // A gap or a NaN leaves the clean path, with the general result.
         let mut tg = t.clone();
@@ -950,15 +950,20 @@ mod tests {
             *v += 0.01;
         }
         assert_eq!(
-            scan(&tg, [&x, &y, &z], None, 1.5e-4, true, &cfg),
-            scan_general(&tg, [&x, &y, &z], None, 1.5e-4, &cfg)
+            scan(&tg, [&x, &y, &z], None, (1.5e-4, true), 1, &cfg),
+            scan_general(&tg, [&x, &y, &z], None, 1.5e-4, 1, &cfg)
         );
-        assert_eq!(scan(&tg, [&x, &y, &z], None, 1.5e-4, true, &cfg).raw, vec![(0, 2500), (2500, n)]);
+        let seg = |a, b, left, right| Segment { a, b, left, right };
+        let gapped = scan(&tg, [&x, &y, &z], None, (1.5e-4, true), 1, &cfg).segments;
+        assert_eq!(gapped, vec![seg(0, 2500, Bound::End, Bound::Gap), seg(2500, n, Bound::Gap, Bound::End)]);
         let mut xn = x.clone();
         xn[10] = f64::NAN;
-        let g = scan_general(&t, [&xn, &y, &z], None, 1.5e-4, &cfg);
-        assert_eq!(scan(&t, [&xn, &y, &z], None, 1.5e-4, false, &cfg), g);
-        assert_eq!(g.raw, vec![(0, 10), (11, n)]);
+        let g = scan_general(&t, [&xn, &y, &z], None, 1.5e-4, 1, &cfg);
+        assert_eq!(scan(&t, [&xn, &y, &z], None, (1.5e-4, false), 1, &cfg), g);
+        assert_eq!(g.segments, vec![seg(0, 10, Bound::End, Bound::Nan), seg(11, n, Bound::Nan, Bound::End)]);
+        // A run shorter than min_len joins the break around it.
+        let short = scan_general(&t, [&xn, &y, &z], None, 1.5e-4, 11, &cfg);
+        assert_eq!(short.segments, vec![seg(11, n, Bound::Nan, Bound::End)]);
     }
 
     #[test]

@@ -98,11 +98,9 @@ fn merge_sorted(runs: &mut Vec<(usize, usize)>) {
 /// What one pass over the raw samples finds.
 #[derive(Debug, PartialEq)]
 pub(super) struct Scan {
-    /// Maximal runs `[a, b)` of valid samples without a time gap, in order.
-    pub(super) raw: Vec<(usize, usize)>,
-    /// `break_has_nan[j]`: an invalid sample lies just before raw run `j` (index `raw.len()`: after
-    /// the last run).
-    pub(super) break_has_nan: Vec<bool>,
+    /// The segments: the maximal runs of valid samples without a time gap that are long enough
+    /// to filter (`min_len`), in order, each with what lies beyond its ends.
+    pub(super) segments: Vec<Segment>,
     /// Sorted, merged `[start, end]` (inclusive) runs of saturated raw samples over all axes.
     pub(super) clips: Vec<(usize, usize)>,
     /// Each axis's `(min, max)`; `None` from the clean pass (no run of identical values).
@@ -118,23 +116,23 @@ pub(super) fn scan(
     t: &[f64],
     axes: [&[f64]; 3],
     angle: Option<&[f64]>,
-    gap_dt: f64,
-    gaps: bool,
+    (gap_dt, gaps): (f64, bool),
+    min_len: usize,
     cfg: &PreprocessConfig,
 ) -> Scan {
     if cfg.saturation_g.is_none() && !gaps {
-        if let Some(s) = scan_clean(axes, angle) {
+        if let Some(s) = scan_clean(axes, angle, min_len) {
             return s;
         }
     }
-    scan_general(t, axes, angle, gap_dt, cfg)
+    scan_general(t, axes, angle, gap_dt, min_len, cfg)
 }
 
 /// [`scan`] of a recording without gaps or a saturation level, in one branch-free pass: when
 /// every sample is finite and no axis holds two equal consecutive values (so no run of identical
-/// values, `clip_run >= 2`), the recording is one segment without clipping. `None` otherwise
+/// values, `clip_run >= 2`), the recording is one segment (if long enough) without clipping. `None` otherwise
 /// (then the general pass decides).
-pub(super) fn scan_clean(axes: [&[f64]; 3], angle: Option<&[f64]>) -> Option<Scan> {
+pub(super) fn scan_clean(axes: [&[f64]; 3], angle: Option<&[f64]>, min_len: usize) -> Option<Scan> {
     const EXP: u64 = 0x7ff0_0000_0000_0000;
     let nf = |v: f64| u8::from(v.to_bits() & EXP == EXP);
     let n = axes[0].len();
@@ -161,7 +159,9 @@ pub(super) fn scan_clean(axes: [&[f64]; 3], angle: Option<&[f64]>) -> Option<Sca
     if first != 0 || angle.is_some_and(any_non_finite) {
         return None;
     }
-    Some(Scan { raw: vec![(0, n)], break_has_nan: vec![false, false], clips: Vec::new(), extremes: None })
+    let mut segments = Segments::default();
+    segments.end_run((0, n), min_len);
+    Some(segments.finish(Vec::new(), None))
 }
 
 /// [`scan`] in one general pass over the samples: the [`Scanner`] over the whole recording, with
@@ -171,33 +171,58 @@ pub(super) fn scan_general(
     axes: [&[f64]; 3],
     angle: Option<&[f64]>,
     gap_dt: f64,
+    min_len: usize,
     cfg: &PreprocessConfig,
 ) -> Scan {
-    let n = t.len();
-    let mut raw: Vec<(usize, usize)> = Vec::new();
-    let mut break_has_nan: Vec<bool> = Vec::new();
+    let mut segments = Segments::default();
     let mut runs: Vec<Clip> = Vec::new();
     let mut scanner = Scanner::new(cfg, gap_dt);
-    for i in 0..n {
+    for i in 0..t.len() {
         let x = [axes[0][i], axes[1][i], axes[2][i]];
         let ok = x[0].is_finite() & x[1].is_finite() & x[2].is_finite() & angle.is_none_or(|a| a[i].is_finite());
         let dt = if i > 0 { t[i] - t[i - 1] } else { f64::NAN };
-        match scanner.push(i, dt, x, ok, |c| runs.push(c)) {
-            Step::Same => {}
-            Step::Invalid { ended } => raw.extend(ended),
-            Step::Start { ended, after_nan } => {
-                raw.extend(ended);
-                break_has_nan.push(after_nan);
-            }
+        let (ended, invalid) = scanner.push(i, dt, x, ok, |c| runs.push(c));
+        if let Some(r) = ended {
+            segments.end_run(r, min_len);
+        }
+        if invalid {
+            segments.bounds.invalid();
         }
     }
-    raw.extend(scanner.finish(n, |c| runs.push(c)));
-    break_has_nan.push(scanner.nan_pending);
-    // Identical runs count as clipping only at the channel's extreme, and only if the channel is
-    // not constant (e.g. an absent axis written as zeros).
+    if let Some(r) = scanner.finish(t.len(), |c| runs.push(c)) {
+        segments.end_run(r, min_len);
+    }
     let extremes = scanner.clip.extremes();
     let runs = runs.into_iter().filter_map(|c| c.counts(&extremes)).collect();
-    Scan { raw, break_has_nan, clips: merge_runs(runs), extremes: Some(extremes) }
+    segments.finish(merge_runs(runs), Some(extremes))
+}
+
+/// The segments as the runs of valid samples end ([`Scan::segments`]).
+#[derive(Default)]
+struct Segments {
+    out: Vec<Segment>,
+    bounds: Bounds,
+}
+
+impl Segments {
+    /// A run `[a, b)` of valid samples ends: a segment if long enough to filter, else part of the
+    /// break around it.
+    fn end_run(&mut self, (a, b): (usize, usize), min_len: usize) {
+        if b - a >= min_len {
+            let left = self.bounds.keep();
+            if let Some(prev) = self.out.last_mut() {
+                prev.right = left;
+            }
+            self.out.push(Segment { a, b, left, right: Bound::End });
+        }
+    }
+
+    fn finish(mut self, clips: Vec<(usize, usize)>, extremes: Option<[(f64, f64); 3]>) -> Scan {
+        if let Some(last) = self.out.last_mut() {
+            last.right = self.bounds.tail();
+        }
+        Scan { segments: self.out, clips, extremes }
+    }
 }
 
 /// Step 1 on raw samples in order: validity (every channel finite), time gaps (`dt > gap_dt`)
@@ -208,35 +233,13 @@ pub(crate) struct Scanner {
     gap_dt: f64,
     /// The first sample of the running stretch of valid samples without a gap.
     start: Option<usize>,
-    /// An invalid sample lies after the last stretch.
-    pub(crate) nan_pending: bool,
     /// The clipping tests.
     pub(crate) clip: ClipTracker,
 }
 
-/// What one sample does to the stretches of valid samples ([`Scanner::push`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Step {
-    /// It continues the running stretch.
-    Same,
-    /// It is invalid; `ended`: the stretch `[a, b)` it ends.
-    Invalid {
-        /// The stretch it ends, if one was running.
-        ended: Option<(usize, usize)>,
-    },
-    /// It starts a stretch: after a time gap (which ends the stretch `ended`), after invalid
-    /// samples (`after_nan`), or as the first.
-    Start {
-        /// The stretch the gap ends.
-        ended: Option<(usize, usize)>,
-        /// Invalid samples lie between it and the stretch before.
-        after_nan: bool,
-    },
-}
-
 impl Scanner {
     pub(crate) fn new(cfg: &PreprocessConfig, gap_dt: f64) -> Scanner {
-        Scanner { gap_dt, start: None, nan_pending: false, clip: ClipTracker::new(cfg) }
+        Scanner { gap_dt, start: None, clip: ClipTracker::new(cfg) }
     }
 
     /// The gap threshold, s (online: once the sample interval is known; NaN judges no step a gap).
@@ -246,33 +249,36 @@ impl Scanner {
 
     /// Sample `i`, `dt` after the one before (NaN for the first), with the three axes `x` (an
     /// absent axis as az once more, so that validity and clipping are the present axes'), `ok`
-    /// when every channel is finite; clipped runs that end go to `out`.
+    /// when every channel is finite; clipped runs that end go to `out`. Returns the stretch
+    /// `[a, i)` it ends (by being invalid, or after a time gap), and whether it is invalid; a
+    /// valid sample not in a stretch starts one.
     #[inline]
-    pub(crate) fn push(&mut self, i: usize, dt: f64, x: [f64; 3], ok: bool, mut out: impl FnMut(Clip)) -> Step {
-        if !ok {
-            let ended = self.start.take().map(|a| (a, i));
-            if ended.is_some() {
+    pub(crate) fn push(
+        &mut self,
+        i: usize,
+        dt: f64,
+        x: [f64; 3],
+        ok: bool,
+        mut out: impl FnMut(Clip),
+    ) -> (Option<(usize, usize)>, bool) {
+        let ended = match self.start {
+            Some(a) if !ok || dt > self.gap_dt => {
                 self.clip.end_runs(i, &mut out);
+                self.start = None;
+                Some((a, i))
             }
-            self.clip.end_over(i, &mut out);
-            self.nan_pending = true;
-            return Step::Invalid { ended };
-        }
-        let step = match self.start {
-            Some(a) if dt > self.gap_dt => {
-                self.clip.end_runs(i, &mut out);
-                Step::Start { ended: Some((a, i)), after_nan: false }
-            }
-            Some(_) => Step::Same,
-            None => Step::Start { ended: None, after_nan: self.nan_pending },
+            _ => None,
         };
-        if step != Step::Same {
+        if !ok {
+            self.clip.end_over(i, &mut out);
+            return (ended, true);
+        }
+        if self.start.is_none() {
             self.start = Some(i);
-            self.nan_pending = false;
             self.clip.end_over(i, &mut out);
         }
         self.clip.push(i, x, &mut out);
-        step
+        (ended, false)
     }
 
     /// The end of the samples, `n` of them: the stretch it ends, and the runs still open.
@@ -286,28 +292,13 @@ impl Scanner {
     }
 }
 
-/// A clipped-looking run of raw samples, `[a, b]` inclusive ([`ClipTracker`]).
+/// A clipped-looking run of raw samples, `[a, b]` inclusive ([`ClipTracker`]): at or over the
+/// saturation level (`equal: None`), or at least `clip_run` identical values `(axis, value)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) enum Clip {
-    /// At least `clip_run` identical values of one axis: clipping if `value` is that axis's
-    /// extreme ([`Clip::counts`]).
-    Equal {
-        /// The axis.
-        axis: usize,
-        /// First sample.
-        a: usize,
-        /// Last sample.
-        b: usize,
-        /// The value.
-        value: f64,
-    },
-    /// Samples at or over the saturation level: clipping.
-    Over {
-        /// First sample.
-        a: usize,
-        /// Last sample.
-        b: usize,
-    },
+pub(crate) struct Clip {
+    a: usize,
+    b: usize,
+    equal: Option<(usize, f64)>,
 }
 
 impl Clip {
@@ -315,13 +306,11 @@ impl Clip {
     /// values only at the extreme of an axis that is not constant (e.g. an absent axis written
     /// as zeros).
     pub(crate) fn counts(self, extremes: &[(f64, f64); 3]) -> Option<(usize, usize)> {
-        match self {
-            Clip::Equal { axis, a, b, value } => {
-                let (lo, hi) = extremes[axis];
-                (hi > lo && (value == hi || value == lo)).then_some((a, b))
-            }
-            Clip::Over { a, b } => Some((a, b)),
-        }
+        let at_extreme = |(k, v): (usize, f64)| {
+            let (lo, hi) = extremes[k];
+            hi > lo && (v == hi || v == lo)
+        };
+        self.equal.is_none_or(at_extreme).then_some((self.a, self.b))
     }
 }
 
@@ -360,7 +349,7 @@ impl ClipTracker {
             let r = &mut self.same[k];
             if v != r.1 {
                 if i - r.0 >= self.clip_run && !r.1.is_nan() {
-                    out(Clip::Equal { axis: k, a: r.0, b: i - 1, value: r.1 });
+                    out(Clip { a: r.0, b: i - 1, equal: Some((k, r.1)) });
                 }
                 *r = (i, v);
             }
@@ -369,7 +358,7 @@ impl ClipTracker {
         match (over, self.over_start) {
             (true, None) => self.over_start = Some(i),
             (false, Some(o)) => {
-                out(Clip::Over { a: o, b: i - 1 });
+                out(Clip { a: o, b: i - 1, equal: None });
                 self.over_start = None;
             }
             _ => {}
@@ -380,7 +369,7 @@ impl ClipTracker {
     pub(crate) fn end_runs(&mut self, i: usize, out: &mut impl FnMut(Clip)) {
         for (k, r) in self.same.iter_mut().enumerate() {
             if i - r.0 >= self.clip_run && !r.1.is_nan() {
-                out(Clip::Equal { axis: k, a: r.0, b: i - 1, value: r.1 });
+                out(Clip { a: r.0, b: i - 1, equal: Some((k, r.1)) });
             }
             r.1 = f64::NAN;
         }
@@ -389,7 +378,7 @@ impl ClipTracker {
     /// A stretch over the saturation level ends before `i`.
     pub(crate) fn end_over(&mut self, i: usize, out: &mut impl FnMut(Clip)) {
         if let Some(o) = self.over_start.take() {
-            out(Clip::Over { a: o, b: i - 1 });
+            out(Clip { a: o, b: i - 1, equal: None });
         }
     }
 
@@ -403,7 +392,7 @@ impl ClipTracker {
     /// is refined while a run that began in its span may still be running.
     pub(crate) fn open_runs(&self, now: usize, extremes: [(f64, f64); 3]) -> impl Iterator<Item = (usize, usize)> + '_ {
         let equal = self.same.iter().enumerate().filter_map(move |(k, r)| {
-            let run = Clip::Equal { axis: k, a: r.0, b: now, value: r.1 };
+            let run = Clip { a: r.0, b: now, equal: Some((k, r.1)) };
             (!r.1.is_nan() && now + 1 - r.0 >= self.clip_run).then(|| run.counts(&extremes)).flatten()
         });
         equal.chain(self.over_start.map(|o| (o, now)))
@@ -445,47 +434,6 @@ impl Bounds {
             Bound::End
         }
     }
-}
-
-/// The segments: the raw runs long enough to filter (`min_len`), each with what lies beyond its
-/// ends. A dropped short run becomes part of the break around it.
-pub(super) fn segments(raw: &[(usize, usize)], break_has_nan: &[bool], min_len: usize) -> Vec<Segment> {
-    let mut out: Vec<Segment> = Vec::with_capacity(raw.len());
-    let mut bounds = Bounds::default();
-    for (j, &(a, b)) in raw.iter().enumerate() {
-        if break_has_nan.get(j).copied().unwrap_or(false) {
-            bounds.invalid();
-        }
-        if b - a < min_len {
-            continue;
-        }
-        let left = bounds.keep();
-        if let Some(prev) = out.last_mut() {
-            prev.right = left;
-        }
-        out.push(Segment { a, b, left, right: Bound::End });
-    }
-    // After the last kept run: NaN if an invalid sample follows it.
-    if break_has_nan.get(raw.len()).copied().unwrap_or(false) {
-        bounds.invalid();
-    }
-    if let Some(last) = out.last_mut() {
-        last.right = bounds.tail();
-    }
-    out
-}
-
-/// The encoder's angle, unwrapped within each segment and multiplied by the rolling direction so
-/// that it increases.
-pub(super) struct Encoder {
-    /// Rolled, unwrapped angle, deg (0 outside segments, never read there).
-    pub(super) theta: Vec<f64>,
-    /// +1 for an increasing encoder, -1 for a decreasing one.
-    pub(super) dir: f64,
-    /// The input was wrapped into 0..360.
-    pub(super) wrapped: bool,
-    /// Mean rolled rate over the segments, deg/s.
-    pub(super) mean_rate: f64,
 }
 
 /// Step 4's encoder unwrap, streamed: each angle plus the whole turns counted since its segment's
@@ -535,6 +483,19 @@ impl EncoderUnwrap {
             }
         }
     }
+}
+
+/// The encoder's angle, unwrapped within each segment and multiplied by the rolling direction so
+/// that it increases.
+pub(super) struct Encoder {
+    /// Rolled, unwrapped angle, deg (0 outside segments, never read there).
+    pub(super) theta: Vec<f64>,
+    /// +1 for an increasing encoder, -1 for a decreasing one.
+    pub(super) dir: f64,
+    /// The input was wrapped into 0..360.
+    pub(super) wrapped: bool,
+    /// Mean rolled rate over the segments, deg/s.
+    pub(super) mean_rate: f64,
 }
 
 pub(super) fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Option<Encoder> {

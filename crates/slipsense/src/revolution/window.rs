@@ -266,23 +266,3 @@ impl Preprocessor {
         Ok(self.label(ch, &model, r, rv, width, windows, labels, frame, out))
     }
 }
-
-/// A row to be filled by [`Preprocessor::revolution`] (no allocation).
-pub(crate) fn blank_sample() -> Sample {
-    Sample {
-        run: String::new(),
-        dataset: None,
-        revolution: 0,
-        t_s: f64::NAN,
-        omega_rad_s: f64::NAN,
-        vx_kmh: f64::NAN,
-        fz_n: f64::NAN,
-        mu: None,
-        slip: None,
-        fx_n: None,
-        ax: [f64::NAN; N_ANGLES],
-        ay: [f64::NAN; N_ANGLES],
-        az: [f64::NAN; N_ANGLES],
-        features: None,
-    }
-}
