@@ -5,62 +5,40 @@
 //! [`OnlinePreprocessor`] takes blocks of raw samples ([`Block`]) of any size and yields
 //! [`Event`]s: a [`Sample`] per usable revolution, a skip (with its reason) per skipped or lost
 //! revolution. [`OnlineEstimator`] turns these into [`Estimate`]s with a fitted [`Estimator`].
-//! Both call the same per-revolution steps as the batch path ([`Preprocessor`]: span, B/D, angle
-//! model, width, window, label); what differs is how the recording-wide quantities are had.
 //!
-//! **The zero-phase filter.** The forward pass runs continuously from each segment's first
-//! sample, from batch's state at that sample (its odd extension of the segment's first
-//! `padlen + 1` samples), so its output is batch's bit for bit. The backward pass runs over each
-//! newly complete stretch plus a margin `m = ceil(ln 1e-12 / ln |p_max|)` samples beyond it
-//! (`p_max` the filter's largest pole; about 290 for the paper's filter at 10 kHz), starting from
-//! the steady state of the last forward value; the margin's outputs are dropped and recomputed
-//! with the next stretch. So every zero-phase value agrees with batch's to about 1e-12 of the
-//! signal's scale. At a segment's end (a gap, a non-finite sample, or [`OnlinePreprocessor::finish`])
-//! the backward pass over the rest uses batch's odd extension and is batch's bit for bit.
+//! **One implementation of each step.** The online path composes the batch path's own step
+//! types, fed sample by sample or block by block where batch feeds the whole recording: the raw
+//! scan (validity, time gaps, clipping: `Scanner`, `ClipTracker`) and the segments' bounds
+//! (`Bounds`); the encoder unwrap (`EncoderUnwrap`); `dz` and the passage hysteresis (`Detrend`,
+//! `Hysteresis`); the spurious-passage test (`Spurious`); revolution counting, local periods and
+//! the revolutions lost between passages (`RevolutionCounter`); then span, B/D, angle model,
+//! width, window and label ([`Preprocessor`]).
 //!
-//! **Running calibration** (batch's recording-wide quantities, [`Calibration`]):
-//! - sample interval `dt`: the median of the first 1024 steps (batch: of the whole recording);
-//!   the filter is designed at `1/dt` once these are in. On a uniform clock the two agree to the
-//!   clock's rounding; on a jittered clock the filter differs by the difference of the medians.
-//! - encoder direction: the sign of the first segment's net angle once it has turned 180 deg
-//!   (batch: of the net angle over the recording).
-//! - passage scale `S` (revolution/passage.rs): of an evenly strided reservoir (at most 4096
-//!   values) of the `dz` seen so far, first after 2048 samples, then updated every 8192 samples
-//!   (every 2048 until the reservoir holds dips). The trailing moving mean under `dz` is
-//!   batch's, computed in the same order from each segment's first sample (whose first 0.2 s
-//!   wait for the window to fill). A passage's coarse centre is its az minimum, so `S` only
-//!   decides whether a dip is a passage; batch's single `S` and the running one decide alike
-//!   unless a dip's depth below the mean lies near a quarter of either.
-//! - reference period: 360 deg over the encoder's mean rate so far, or the median of the last 64
-//!   passage spacings (batch: over the recording). It enters the first revolution steps, how
-//!   far back the buffer reaches, and with an encoder the quarter revolution of the encoder's
-//!   local period. Without an encoder
-//!   the half-revolution test of spurious passages uses the local period instead (the spacing
-//!   of the passage tested from the last accepted one when that is one revolution, else the last
-//!   single-revolution spacing), which follows a speed change; batch uses its median spacing.
-//!   The two decide alike unless a dip lies near half a revolution from a passage.
-//! - local period of a revolution without single-revolution neighbours (alone in its segment
-//!   between two breaks, or between lost revolutions): in both paths the last single-revolution
-//!   spacing before it (batch used to take its median spacing, which cannot follow a speed
-//!   change: without an encoder the span, the window and `omega_rad_s` of such a revolution
-//!   then differed).
-//! - the encoder's local period near a passage uses `dt` where batch uses the segment's mean
-//!   step; both round to the same revolution counts across breaks.
-//! - clipping: a run of `clip_run` identical raw values counts when it sits at the extreme of
-//!   its channel so far (batch: over the whole recording), so a run at a level exceeded only
-//!   later counts online and not in batch.
-//! - a window that leaves a complete span (a window wider than the span) is `edge` in batch
-//!   when the segment on that side ends at the recording's end, else a skip for the break; online
-//!   the right end of a segment still open counts as the recording's end.
+//! **Calibration.** What streaming cannot know, the recording-wide quantities, sit in one
+//! [`Calibration`] (its doc has the table): the time step `dt`, the filter designed at it, the
+//! passage scale (how deep az dips below its moving mean), the reference period, the encoder's
+//! direction and each axis's extremes (where a run of identical values is clipping). By default
+//! the online path keeps a running value of each: `dt` from the first 1024 steps, the scale from
+//! a strided reservoir of the `dz` so far (first after 2048 samples, then every 8192), the
+//! reference period from the encoder's mean rate or the last 64 passage spacings, the direction
+//! once the first segment has turned 180 deg, the extremes so far. These settle within the first
+//! 2048 samples and the first revolutions (the warm-up, at most 3 revolutions; tested in
+//! tests/online_equality.rs on a belt-speed programme with dropouts). Given batch's calibration
+//! ([`OnlinePreprocessor::with_calibration`] with [`Extraction::calibration`]) the online path
+//! gives batch's revolutions, skips and edge count from the first revolution, with `t_s`,
+//! `omega_rad_s` and the windows equal but for the one difference below (tests/online_calibrated.rs:
+//! both sensor chains, with and without encoder, a jittered clock, clipping, non-finite samples).
 //!
-//! These settle within the first 2048 samples and the first revolutions (the warm-up, at most
-//! 3 revolutions). Tested (tests/online_equality.rs) on a simulated run with a belt-speed
-//! programme (40 -> 70 -> 50 km/h, joined by 3 m/s^2 ramps) and four dropouts, uniform clock,
-//! fed in blocks of seeded random sizes 1..10000, with and without the encoder: every sample
-//! row batch produces after the warm-up comes out online, online has none batch lacks, `t_s`,
-//! `omega_rad_s` and the 60 window values agree to 1e-9, and so do the estimates of an ANN and
-//! an SVR; also with a revolution alone between two gaps, at a constant speed and in the ramp.
-//! Not compared with batch there: a jittered clock, clipping, non-finite samples.
+//! **The one difference: the zero-phase filter's backward margin.** The forward pass runs
+//! continuously from each segment's first sample, from batch's state there (its odd extension of
+//! the segment's first `padlen + 1` samples), so it is batch's bit for bit. The backward pass runs
+//! over each newly complete stretch plus a margin `m = ceil(ln 1e-12 / ln |p_max|)` samples beyond
+//! it (`p_max` the filter's largest pole; about 290 for the paper's filter at 10 kHz), from the
+//! steady state of the last forward value; the margin's outputs are recomputed with the next
+//! stretch. So every zero-phase value agrees with batch's to about 1e-12 of the signal's scale
+//! (measured: 4e-15); at a segment's end the backward pass uses batch's odd extension.
+//!
+//! [`Extraction::calibration`]: crate::revolution::Extraction::calibration
 //!
 //! **Labels.** The stream carries no rig channels: `slip` and `fx_n` are `None`, `vx_kmh` and
 //! `fz_n` come from the [`RunMeta`] given (NaN if absent).
@@ -71,18 +49,20 @@
 //!
 //! **Latency** (in samples fed after the patch centre; tests/online_latency.rs checks it on
 //! every revolution after the warm-up, fed one sample at a time, against the simulator's true
-//! periods): with an encoder, half a revolution (the span's end) plus `m`. Without, the patch
-//! centre two revolutions on plus half a revolution plus `m` (about 2.5 revolutions plus `m`):
+//! periods): with an encoder, half a revolution (the span's end) plus one sample plus `m`.
+//! Without, the patch centre two revolutions on plus half a revolution plus `m` (about 2.5
+//! revolutions plus `m`):
 //! the angle model needs the next centre, whose local period needs the passage after it, which
 //! is known not to be spurious only half a revolution later. A passage is accepted as soon as
 //! no later one can lie within half a revolution of it, not when the next one comes.
 //!
 //! **Memory.** The buffer holds the samples from about one revolution before the oldest
-//! revolution still pending; its vectors are drained in place, so steady state allocates only
-//! per revolution (the sample's box and run name; with a model, its input row and prediction),
-//! never per sample or per block: tests/online_alloc.rs counts about 2.5 allocations per
-//! revolution for the pre-processing and about 17 with an ANN, the same for blocks of 1 and of
-//! 1000 samples.
+//! revolution still pending; its vectors are drained in place, and the sample rows of the events
+//! are reused, so that in steady state nothing is allocated, per sample, per block or per
+//! revolution, when the events are taken by reference ([`OnlinePreprocessor::next_event_ref`];
+//! tests/online_alloc.rs, blocks of 1 and of 1000 samples). [`OnlinePreprocessor::next_event`]
+//! gives an owned event (a boxed copy of the row); an [`OnlineEstimator`] allocates about 21
+//! times per revolution with an ANN (its input row, prediction and estimate).
 
 use std::collections::VecDeque;
 

@@ -19,7 +19,9 @@
 //!    minimum, unlike the passage's midpoint, does not move with the thresholds, so a
 //!    revolution's result does not depend on samples far from it; on DC it is the az minimum
 //!    that the earlier rule, below a quarter of az's median, found).
-//!    Passages closer than half a revolution to a deeper one are dropped as spurious.
+//!    Passages closer than half a revolution to a deeper one are dropped as spurious (by encoder
+//!    angle, or by time over the local period as a stream knows it: the spacing from the last
+//!    passage kept when that is one revolution, else the last single-revolution spacing).
 //! 4. **Revolutions.** One per passage. With an encoder the angle is unwrapped (wrapped 0..360 or
 //!    already unwrapped input both work; a decreasing encoder is handled by rolling direction),
 //!    so the patch may sit anywhere relative to the encoder zero. Consecutive passages that lie
@@ -70,11 +72,17 @@
 //! `clip_run` identical samples at a channel's extreme value, or `|a| >= saturation_g`).
 //! Revolutions at the recording's start and end whose ±h window, or whose B or D, leaves the data
 //! (including a passage cut by the first or last sample) are counted as `edge`, neither samples
-//! nor skips (METHOD.md §3.6). A span cut by a gap or a non-finite sample is not shifted: that
+//! nor skips (METHOD.md §3.6). A window that leaves a complete span elsewhere is `no_patch`. A span cut by a gap or a non-finite sample is not shifted: that
 //! revolution is skipped (`gap`, `nan`), so a dropout loses exactly the revolutions whose centred
 //! one-revolution span touches it.
 //!
 //! Cost: O(n) with a few passes over the samples; no allocation per revolution.
+//!
+//! The steps are written once, as types that batch drives over the whole recording and the
+//! online path ([`crate::online`]) sample by sample: `scan.rs` (steps 1 and 4's raw input: the
+//! scanner, clipping, the segments' bounds, the encoder unwrap), `passages.rs` (steps 3-4: `dz`,
+//! the hysteresis, the spurious test, revolution counting), `patch.rs` (step 5) and `window.rs`
+//! (steps 6-9). What only the whole recording can give sits in one [`Calibration`].
 
 use std::fmt;
 
