@@ -74,10 +74,10 @@ use crate::recording::Recording;
 /// The skip reasons, as batch counts them.
 pub use crate::revolution::SkipReason;
 use crate::revolution::{
-    half_period_samples, insert_run, local_period, local_period_encoder, median_of, neighbour_rate, overlaps,
-    window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps,
-    Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter, RunMeta,
-    Scale, Scanner, Segment, Spurious, ANGLE_EPS_DEG,
+    insert_run, local_period, local_period_encoder, median_of, neighbour_rate, overlaps, window_samples, Bound, Bounds,
+    Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps, Hysteresis, Labels, Outcome,
+    PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter, RunMeta, Scale, Scanner, Segment,
+    Spurious, ANGLE_EPS_DEG,
 };
 use crate::samples::{Sample, SampleSet};
 
@@ -1204,71 +1204,41 @@ impl OnlinePreprocessor {
     }
 
     /// Whether candidate `k` of the queue can be refined now: its period is known and its span
-    /// (and, with an encoder, its local period's half-revolution) is in.
-    fn ready(&mut self, k: usize) -> Option<(OSeg, f64)> {
+    /// (and, with an encoder, its local period's quarter revolutions) is in, one sample short of
+    /// the running segment's last, so that a complete span never ends where its samples do.
+    fn ready(&mut self, pre: &Preprocessor, k: usize) -> Option<(OSeg, f64)> {
         let cand = *self.revolutions.queue.get(k)?;
         let (s, open) = self.segment(cand.seg)?;
         if !open && s.right.is_none() {
             return None;
         }
-        let base = self.buf.base;
-        let dt = self.dt();
-        if self.stream.has_encoder == Some(true) {
+        let (base, dt, zp_done) = (self.buf.base, self.dt(), self.filter.zp_done);
+        let period = if self.stream.has_encoder == Some(true) {
             let q = ((0.25 * self.period_ref() / dt) as usize).max(1);
             if open {
-                if cand.c + q >= self.filter.zp_done {
-                    return None;
-                }
+                // The right half-span's end, searched on from where the last call stopped.
                 let tc = self.buf.theta[cand.c - base];
                 let mut j = cand.searched;
-                while j < self.filter.zp_done && self.buf.theta[j - base] - tc < 180.0 - ANGLE_EPS_DEG {
+                while j < zp_done && self.buf.theta[j - base] - tc < 180.0 - ANGLE_EPS_DEG {
                     j += 1;
                 }
-                if let Some(c) = self.revolutions.queue.get_mut(k) {
-                    c.searched = j;
-                }
-                // One sample beyond the span, so that a complete span never ends where the
-                // running segment's samples do (the window step would take that for its end).
-                if j + 1 >= self.filter.zp_done {
+                self.revolutions.queue[k].searched = j;
+                if cand.c + q >= zp_done || j + 1 >= zp_done {
                     return None;
-                }
-                if s.left == Bound::End {
-                    // A span cut by the recording's start is the first 360 deg instead.
-                    let lo_reached =
-                        (s.a..=cand.c).rev().any(|i| tc - self.buf.theta[i - base] >= 180.0 - ANGLE_EPS_DEG);
-                    if !lo_reached {
-                        let t0 = self.buf.theta[s.a - base];
-                        let found =
-                            (s.a..self.filter.zp_done).any(|i| self.buf.theta[i - base] - t0 >= 360.0 - ANGLE_EPS_DEG);
-                        if !found {
-                            return None;
-                        }
-                    }
                 }
             }
             let seg = self.local_segment(&s);
-            let period = local_period_encoder(
-                &self.buf.theta,
-                &self.buf.t,
-                cand.c - base,
-                (seg.a, seg.b),
-                dt,
-                self.period_ref(),
-            );
-            Some((s, period))
+            local_period_encoder(&self.buf.theta, &self.buf.t, cand.c - base, (seg.a, seg.b), dt, self.period_ref())
         } else {
-            let period = Some(cand.period_s).filter(|p| !p.is_nan())?;
-            if open {
-                let half = half_period_samples(period, dt);
-                if cand.c + half + 1 >= self.filter.zp_done {
-                    return None;
-                }
-                if s.left == Bound::End && cand.c < s.a + half && s.a + 2 * half >= self.filter.zp_done {
-                    return None;
-                }
+            Some(cand.period_s).filter(|p| !p.is_nan())?
+        };
+        if open {
+            let seg = Segment { b: zp_done - 1 - base, ..self.local_segment(&s) };
+            if pre.span(&self.channels(), cand.c - base, seg, period) == Err(Bound::Open) {
+                return None;
             }
-            Some((s, period))
         }
+        Some((s, period))
     }
 
     /// The local view of segment `s` for the steps (indices into the buffer).
@@ -1278,7 +1248,7 @@ impl OnlinePreprocessor {
             a: s.a.max(base) - base,
             b: s.b.unwrap_or(self.filter.zp_done) - base,
             left: s.left,
-            right: s.right.unwrap_or(Bound::End),
+            right: s.right.unwrap_or(Bound::Open),
         }
     }
 
@@ -1296,7 +1266,7 @@ impl OnlinePreprocessor {
             if self.revolutions.queue[k].refined.is_some() {
                 continue;
             }
-            let Some((s, period)) = self.ready(k) else { break };
+            let Some((s, period)) = self.ready(pre, k) else { break };
             let base = self.buf.base;
             let cand = self.revolutions.queue[k];
             let seg = self.local_segment(&s);

@@ -102,7 +102,7 @@ use passages::{crosses_gap, find_passages};
 pub(crate) use passages::{local_period, local_period_encoder, Candidate, Found, RevolutionCounter, Spurious};
 pub(crate) use passages::{window_samples, Detrend, Hysteresis};
 pub use passages::{Scale, BASELINE_S};
-pub(crate) use patch::{half_period_samples, overlaps, ANGLE_EPS_DEG};
+pub(crate) use patch::{overlaps, ANGLE_EPS_DEG};
 use scan::{any_non_finite, max_step, median_step, scan, unwrap_encoder};
 pub(crate) use scan::{insert_run, Bounds, Clip, EncoderUnwrap, Scanner};
 pub(crate) use window::neighbour_rate;
@@ -422,6 +422,9 @@ pub(crate) enum Bound {
     Gap,
     /// Non-finite samples.
     Nan,
+    /// Online: the samples so far of a segment still running (a span that reaches it is not in
+    /// yet; a revolution is refined only once its span is).
+    Open,
 }
 
 impl Bound {
@@ -431,6 +434,7 @@ impl Bound {
             Bound::End => Outcome::Edge,
             Bound::Gap => Outcome::Skip(SkipReason::Gap),
             Bound::Nan => Outcome::Skip(SkipReason::Nan),
+            Bound::Open => Outcome::Skip(SkipReason::NoPatch),
         }
     }
 }

@@ -178,6 +178,15 @@ pub(super) fn refine_time(ts: &[f64], v: &[f64], i: usize) -> Option<f64> {
 }
 
 impl Preprocessor {
+    /// The span of the revolution around the coarse centre `c`: by encoder angle, or by
+    /// `period_s`; `Err`: what cuts it (online, [`Bound::Open`]: not all in yet).
+    pub(crate) fn span(&self, ch: &Channels, c: usize, seg: Segment, period_s: f64) -> Result<Span, Bound> {
+        match ch.theta {
+            Some(theta) => encoder_span(theta, c, seg),
+            None => period_span(c, half_period_samples(period_s, self.cal.dt), seg),
+        }
+    }
+
     /// Step 5: the span of the revolution around the coarse centre `c` (by encoder angle, or by
     /// `period_s`), the saturation check (`clipped(lo, hi)`), and B and D of `v_z` over it.
     /// `Err`: the outcome (edge, or a skip reason). `vz` is scratch.
@@ -190,11 +199,7 @@ impl Preprocessor {
         clipped: impl Fn(usize, usize) -> bool,
         vz: &mut Vec<f64>,
     ) -> Result<Refined, Outcome> {
-        let span = match ch.theta {
-            Some(theta) => encoder_span(theta, c, seg),
-            None => period_span(c, half_period_samples(period_s, self.cal.dt), seg),
-        };
-        let sp = span.map_err(Bound::outcome)?;
+        let sp = self.span(ch, c, seg, period_s).map_err(Bound::outcome)?;
         if clipped(sp.lo, sp.hi) {
             return Err(Outcome::Skip(SkipReason::Saturation));
         }
