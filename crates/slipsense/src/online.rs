@@ -130,11 +130,12 @@ impl<'a> Block<'a> {
     }
 }
 
-/// What the online pre-processing yields, in revolution order.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Event {
-    /// A usable revolution, as batch's sample row (boxed: a sample is large beside a skip).
-    Sample(Box<Sample>),
+/// What the online pre-processing yields, in revolution order: owned ([`Event`], the sample
+/// boxed: it is large beside a skip), or borrowed ([`EventRef`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EventOf<S> {
+    /// A usable revolution, as batch's sample row.
+    Sample(S),
     /// A revolution without a sample. `t_s` is its passage's coarse centre time, or NaN for a
     /// revolution lost without a passage (inside a segment or across a break).
     Skip {
@@ -147,28 +148,18 @@ pub enum Event {
     },
 }
 
-/// An [`Event`] borrowed from the pre-processor ([`OnlinePreprocessor::next_event_ref`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum EventRef<'a> {
-    /// A usable revolution, as batch's sample row.
-    Sample(&'a Sample),
-    /// A revolution without a sample ([`Event::Skip`]).
-    Skip {
-        /// Revolution index.
-        revolution: usize,
-        /// Time, s, or NaN.
-        t_s: f64,
-        /// Why.
-        reason: SkipReason,
-    },
-}
+/// An event with its sample ([`OnlinePreprocessor::next_event`]).
+pub type Event = EventOf<Box<Sample>>;
+/// An event borrowed from the pre-processor until its next call
+/// ([`OnlinePreprocessor::next_event_ref`]).
+pub type EventRef<'a> = EventOf<&'a Sample>;
 
 impl EventRef<'_> {
     /// The owned event.
     pub fn to_event(self) -> Event {
         match self {
-            EventRef::Sample(s) => Event::Sample(Box::new(s.clone())),
-            EventRef::Skip { revolution, t_s, reason } => Event::Skip { revolution, t_s, reason },
+            EventOf::Sample(s) => Event::Sample(Box::new(s.clone())),
+            EventOf::Skip { revolution, t_s, reason } => Event::Skip { revolution, t_s, reason },
         }
     }
 }
@@ -1062,7 +1053,7 @@ impl OnlinePreprocessor {
             let (net, time) = self.encoder_totals();
             360.0 / (net / time)
         } else {
-            self.tmp_median_spacing()
+            self.running.median_spacing
         }
     }
 
@@ -1077,12 +1068,6 @@ impl OnlinePreprocessor {
             time += self.buf.t[last - base] - s.t_a;
         }
         (net, time)
-    }
-
-    /// The median of the passage spacings kept (NaN before the first), kept up to date by
-    /// [`OnlinePreprocessor::passage`].
-    fn tmp_median_spacing(&self) -> f64 {
-        self.running.median_spacing
     }
 
     /// The period of the half-revolution test of spurious passages after `a` without an encoder

@@ -98,7 +98,7 @@ mod passages;
 mod patch;
 mod scan;
 mod window;
-use passages::{crosses_gap, find_passages};
+use passages::find_passages;
 pub(crate) use passages::{local_period, local_period_encoder, Candidate, Found, RevolutionCounter, Spurious};
 pub(crate) use passages::{window_samples, Detrend, Hysteresis};
 pub use passages::{Scale, BASELINE_S};
@@ -662,8 +662,9 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             None => local_period(me.back, cands.get(k + 1).and_then(|n| n.back), local_after[k]),
         };
     }
-    let between =
-        |from: usize, to: usize| (crosses_gap(&segments, from, to), (t[segments[from].b - 1], t[segments[to].a]));
+    let between = |from: usize, to: usize| {
+        (segments[from..to].iter().any(|s| s.right == Bound::Gap), (t[segments[from].b - 1], t[segments[to].a]))
+    };
     for c in cands.iter_mut() {
         c.rev = counter.index(c, between, |_, r| skipped.count(r));
     }
@@ -813,7 +814,7 @@ pub(crate) struct RevolutionAt {
     /// Local period, s.
     pub period_s: f64,
     /// Without an encoder: the angular rates before and after the centre (deg/s) from the
-    /// neighbouring centres, where those are in the same segment and refined ([`side_rate`]).
+    /// neighbouring centres, where those are in the same segment and refined ([`neighbour_rate`]).
     pub rates: (Option<f64>, Option<f64>),
 }
 

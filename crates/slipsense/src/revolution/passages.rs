@@ -406,12 +406,8 @@ impl RevolutionCounter {
         mut lost: impl FnMut(usize, SkipReason),
     ) -> usize {
         let Some(p) = self.indexed.replace(*me) else { return 0 };
-        let steps = if p.seg == me.seg {
-            let steps = me.step.max(1);
-            for j in 1..steps {
-                lost(p.rev + j, SkipReason::NoPatch);
-            }
-            steps
+        let (steps, reason) = if p.seg == me.seg {
+            (me.step.max(1), SkipReason::NoPatch)
         } else {
             let period = 0.5 * (p.period_s + me.period_s);
             let (gap, edges) = between(p.seg, me.seg);
@@ -421,13 +417,14 @@ impl RevolutionCounter {
                 for j in gap_skips(steps, p.t_at_c, me.t_at_c, period, edges) {
                     lost(p.rev.saturating_add(j), SkipReason::Gap);
                 }
-            } else {
-                for j in 1..steps {
-                    lost(p.rev + j, SkipReason::Nan);
-                }
             }
-            steps
+            (steps, if gap { SkipReason::Gap } else { SkipReason::Nan })
         };
+        if reason != SkipReason::Gap {
+            for j in 1..steps {
+                lost(p.rev + j, reason);
+            }
+        }
         let rev = p.rev.saturating_add(steps);
         if let Some(i) = self.indexed.as_mut() {
             i.rev = rev;
@@ -440,16 +437,10 @@ impl RevolutionCounter {
 /// spacings (`back` to the previous passage, `next_back` from it to the next), else the last
 /// single-revolution spacing before it (`fallback`, which follows a speed change).
 pub(crate) fn local_period(back: Option<f64>, next_back: Option<f64>, fallback: f64) -> f64 {
-    let mut sum = 0.0;
-    let mut m = 0.0;
-    for s in [back, next_back].into_iter().flatten() {
-        sum += s;
-        m += 1.0;
-    }
-    if m > 0.0 {
-        sum / m
-    } else {
-        fallback
+    match (back, next_back) {
+        (Some(a), Some(b)) => (a + b) / 2.0,
+        (Some(s), None) | (None, Some(s)) => s,
+        (None, None) => fallback,
     }
 }
 
@@ -480,11 +471,6 @@ pub(crate) fn gap_skips(
     let first = (last >= 1 && t_p + 0.5 * period < g0).then_some(1);
     let second = (last >= 1 && t_next - 0.5 * period > g1 && !(last == 1 && first.is_some())).then_some(last);
     first.into_iter().chain(second)
-}
-
-/// Whether a time gap lies between segments `from` and `to` (`from < to`).
-pub(crate) fn crosses_gap(segments: &[Segment], from: usize, to: usize) -> bool {
-    segments[from..to].iter().any(|s| s.right == Bound::Gap)
 }
 
 /// The period near sample `c`, s, from the encoder's mean rate over about half a revolution

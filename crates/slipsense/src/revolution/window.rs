@@ -43,17 +43,12 @@ impl AngleModel {
 }
 
 /// The rolled rate from candidate `a` to `b`, the next one, where both are refined and in one
-/// segment ([`side_rate`] of their centres).
+/// segment: 360 deg per revolution step over the time between their centres.
 pub(crate) fn neighbour_rate(a: &Candidate, b: &Candidate) -> Option<f64> {
     match (a.refined, b.refined) {
-        (Some(Ok(ra)), Some(Ok(rb))) if a.seg == b.seg => side_rate(ra.t_c, rb.t_c, b.step),
+        (Some(Ok(ra)), Some(Ok(rb))) if a.seg == b.seg && b.step > 0 => Some(360.0 * b.step as f64 / (rb.t_c - ra.t_c)),
         _ => None,
     }
-}
-
-/// The rolled rate between two refined centres `steps` revolutions apart, deg/s.
-pub(crate) fn side_rate(t_c_a: f64, t_c_b: f64, steps: usize) -> Option<f64> {
-    (steps > 0).then(|| 360.0 * steps as f64 / (t_c_b - t_c_a))
 }
 
 /// The least-squares parabola `theta = c0 + c1 d + c2 d^2`, `d = t - t_c`, over `[lo, hi]`:
