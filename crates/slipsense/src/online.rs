@@ -74,8 +74,8 @@ use crate::recording::Recording;
 /// The skip reasons, as batch counts them.
 pub use crate::revolution::SkipReason;
 use crate::revolution::{
-    insert_run, local_period, local_period_encoder, median_of, neighbour_rate, overlaps, window_samples, Bound, Bounds,
-    Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps, Hysteresis, Labels, Outcome,
+    local_period, local_period_encoder, median_of, neighbour_rate, overlaps, window_samples, Bound, Bounds,
+    Calibration, Candidate, Channels, Detrend, EncoderUnwrap, Found, Gaps, Hysteresis, Labels, Outcome,
     PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter, RunMeta, Scale, Scanner, Segment,
     Spurious, ANGLE_EPS_DEG,
 };
@@ -383,8 +383,6 @@ struct Filter {
 #[derive(Debug)]
 struct Raw {
     scanner: Scanner,
-    /// The scanner's clipped runs, until judged (scratch).
-    emitted: Vec<Clip>,
     /// Sorted, merged clipped runs (stream indices).
     clips: Vec<(usize, usize)>,
 }
@@ -451,7 +449,7 @@ impl OnlinePreprocessor {
     pub fn new(cfg: &PreprocessConfig, meta: RunMeta) -> Result<OnlinePreprocessor, OnlineError> {
         let checked = cfg.check()?;
         let run = if meta.run.is_empty() { "stream".to_string() } else { meta.run.clone() };
-        let raw = Raw { scanner: Scanner::new(cfg, f64::NAN), emitted: Vec::new(), clips: Vec::new() };
+        let raw = Raw { scanner: Scanner::new(cfg, f64::NAN), clips: Vec::new() };
         Ok(OnlinePreprocessor {
             cfg: checked,
             meta,
@@ -486,14 +484,8 @@ impl OnlinePreprocessor {
     ) -> Result<OnlinePreprocessor, OnlineError> {
         let cal = calibration;
         if !(cal.dt.is_finite() && cal.dt > 0.0) || cal.sos.is_empty() || !cal.period_ref_s.is_finite() {
-            return Err(OnlineError::Calibration {
-                what: format!(
-                    "dt {} s, {} filter sections, reference period {} s",
-                    cal.dt,
-                    cal.sos.len(),
-                    cal.period_ref_s
-                ),
-            });
+            let what = format!("dt {} s, {} filter sections, period {} s", cal.dt, cal.sos.len(), cal.period_ref_s);
+            return Err(OnlineError::Calibration { what });
         }
         let mut on = OnlinePreprocessor::new(cfg, meta)?;
         on.scale = cal.scale.has_dips().then_some(cal.scale);
@@ -648,28 +640,28 @@ impl OnlinePreprocessor {
     /// from `from` through the steps.
     fn advance(&mut self, from: usize, end: bool) -> Result<(), OnlineError> {
         let mut from = from;
-        if let Some(cal) = self.pre.is_none().then_some(self.given.as_ref()).flatten() {
-            let cal = cal.clone();
-            self.design(&cal);
-            self.pre = Some(Preprocessor::new(self.cfg.clone(), cal));
-            from = self.buf.base;
-        }
         if self.pre.is_none() {
-            let n = self.buf.t.len();
-            if n < DT_STEPS + 1 && !end {
-                return Ok(());
-            }
-            if n < 3 {
-                return Ok(());
-            }
-            let steps = (n - 1).min(DT_STEPS);
-            self.filter.tmp.clear();
-            self.filter.tmp.extend((0..steps).map(|i| self.buf.t[i + 1] - self.buf.t[i]));
-            let dt = median_of(&mut self.filter.tmp);
-            let sos = dsp::butter_lowpass_sos(self.cfg.filter_order, self.cfg.cutoff_hz, 1.0 / dt)?;
-            let scale = Scale { dip_g: f64::NAN, spread_g: f64::NAN };
-            let cal = Calibration { dt, sos, scale, period_ref_s: f64::NAN, encoder_dir: None, clip_extremes: None };
-            self.design(&cal);
+            let cal = match &self.given {
+                Some(cal) => cal.clone(),
+                None => {
+                    let n = self.buf.t.len();
+                    if (n < DT_STEPS + 1 && !end) || n < 3 {
+                        return Ok(());
+                    }
+                    let steps = (n - 1).min(DT_STEPS);
+                    self.filter.tmp.clear();
+                    self.filter.tmp.extend((0..steps).map(|i| self.buf.t[i + 1] - self.buf.t[i]));
+                    let dt = median_of(&mut self.filter.tmp);
+                    let sos = dsp::butter_lowpass_sos(self.cfg.filter_order, self.cfg.cutoff_hz, 1.0 / dt)?;
+                    let scale = Scale { dip_g: f64::NAN, spread_g: f64::NAN };
+                    Calibration { dt, sos, scale, period_ref_s: f64::NAN, encoder_dir: None, clip_extremes: None }
+                }
+            };
+            self.filter.zi = dsp::sosfilt_zi(&cal.sos);
+            self.filter.padlen = dsp::padlen(&cal.sos);
+            self.filter.margin = dsp::margin(&cal.sos);
+            self.passages.detrend = Detrend::new(window_samples(cal.dt));
+            self.raw.scanner.set_gap_dt(cal.dt * self.cfg.gap_factor);
             self.pre = Some(Preprocessor::new(self.cfg.clone(), cal));
             from = self.buf.base;
         }
@@ -691,10 +683,8 @@ impl OnlinePreprocessor {
         }
         self.flush_forward(self.stream.n_in);
         if end {
-            let mut emitted = std::mem::take(&mut self.raw.emitted);
-            self.raw.scanner.finish(self.stream.n_in, |c| emitted.push(c));
-            self.take_clips(&mut emitted);
-            self.raw.emitted = emitted;
+            let (extremes, clips) = (self.clip_extremes(), &mut self.raw.clips);
+            self.raw.scanner.finish(self.stream.n_in, |c| c.insert_into(clips, &extremes));
             self.close_segment(self.stream.n_in)?;
             let tail = self.segments.bounds.tail();
             self.resolve_right(tail);
@@ -704,15 +694,6 @@ impl OnlinePreprocessor {
         self.process()?;
         self.prune();
         Ok(())
-    }
-
-    /// The filter's state and margin, the moving mean and the gap threshold at `cal`'s `dt`.
-    fn design(&mut self, cal: &Calibration) {
-        self.filter.zi = dsp::sosfilt_zi(&cal.sos);
-        self.filter.padlen = dsp::padlen(&cal.sos);
-        self.filter.margin = dsp::margin(&cal.sos);
-        self.passages.detrend = Detrend::new(window_samples(cal.dt));
-        self.raw.scanner.set_gap_dt(cal.dt * self.cfg.gap_factor);
     }
 
     /// Which axes the stream carries (all three until the first block says).
@@ -738,10 +719,10 @@ impl OnlinePreprocessor {
         if k > 0 {
             self.stream.gaps.step(dt, self.dt() * self.cfg.gap_factor);
         }
-        let mut emitted = std::mem::take(&mut self.raw.emitted);
-        let (ended, invalid) = self.raw.scanner.push(i, dt, x, ok, |c| emitted.push(c));
-        self.take_clips(&mut emitted);
-        self.raw.emitted = emitted;
+        // The clipped runs that count (by the calibration's extremes, or each axis's so far) join
+        // the sorted, merged runs.
+        let (extremes, clips) = (self.clip_extremes(), &mut self.raw.clips);
+        let (ended, invalid) = self.raw.scanner.push(i, dt, x, ok, |c| c.insert_into(clips, &extremes));
         if ended.is_some() && self.segments.seg.is_some() {
             self.close_segment(i)?;
         }
@@ -773,17 +754,6 @@ impl OnlinePreprocessor {
         }
         // A kept segment's forward pass runs over whole stretches (`flush_forward`).
         Ok(())
-    }
-
-    /// The clipped runs the scanner found: those that count (by the calibration's extremes, or
-    /// each axis's so far) join the sorted, merged runs.
-    fn take_clips(&mut self, emitted: &mut Vec<Clip>) {
-        let extremes = self.clip_extremes();
-        for c in emitted.drain(..) {
-            if let Some((a, b)) = c.counts(&extremes) {
-                insert_run(&mut self.raw.clips, a, b);
-            }
-        }
     }
 
     /// The extremes that decide whether a run of identical values is clipping: the

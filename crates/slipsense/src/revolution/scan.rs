@@ -73,7 +73,7 @@ pub(super) fn merge_runs(mut runs: Vec<(usize, usize)>) -> Vec<(usize, usize)> {
 }
 
 /// Insert the inclusive run `[a, b]` into sorted, merged runs, keeping them so (in place).
-pub(crate) fn insert_run(runs: &mut Vec<(usize, usize)>, a: usize, b: usize) {
+fn insert_run(runs: &mut Vec<(usize, usize)>, a: usize, b: usize) {
     let i = runs.partition_point(|r| r.0 < a);
     runs.insert(i, (a, b));
     merge_sorted(runs);
@@ -311,6 +311,13 @@ impl Clip {
             hi > lo && (v == hi || v == lo)
         };
         self.equal.is_none_or(at_extreme).then_some((self.a, self.b))
+    }
+
+    /// Insert the run, if it counts, into sorted, merged runs ([`insert_run`]).
+    pub(crate) fn insert_into(self, runs: &mut Vec<(usize, usize)>, extremes: &[(f64, f64); 3]) {
+        if let Some((a, b)) = self.counts(extremes) {
+            insert_run(runs, a, b);
+        }
     }
 }
 
