@@ -75,7 +75,7 @@ use crate::recording::Recording;
 pub use crate::revolution::SkipReason;
 use crate::revolution::{
     local_period, local_period_encoder, median_of, neighbour_rate, overlaps, window_samples, Bound, Bounds,
-    Calibration, Candidate, Channels, Detrend, EncoderUnwrap, Found, Gaps, Hysteresis, Labels, Outcome,
+    Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps, Hysteresis, Labels, Outcome,
     PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter, RunMeta, Scale, Scanner, Segment,
     Spurious, ANGLE_EPS_DEG,
 };
@@ -383,6 +383,8 @@ struct Filter {
 #[derive(Debug)]
 struct Raw {
     scanner: Scanner,
+    /// The scanner's clipped runs, until judged (scratch).
+    pending: Vec<Clip>,
     /// Sorted, merged clipped runs (stream indices).
     clips: Vec<(usize, usize)>,
 }
@@ -449,7 +451,7 @@ impl OnlinePreprocessor {
     pub fn new(cfg: &PreprocessConfig, meta: RunMeta) -> Result<OnlinePreprocessor, OnlineError> {
         let checked = cfg.check()?;
         let run = if meta.run.is_empty() { "stream".to_string() } else { meta.run.clone() };
-        let raw = Raw { scanner: Scanner::new(cfg, f64::NAN), clips: Vec::new() };
+        let raw = Raw { scanner: Scanner::new(cfg, f64::NAN), pending: Vec::new(), clips: Vec::new() };
         Ok(OnlinePreprocessor {
             cfg: checked,
             meta,
@@ -683,8 +685,9 @@ impl OnlinePreprocessor {
         }
         self.flush_forward(self.stream.n_in);
         if end {
-            let (extremes, clips) = (self.clip_extremes(), &mut self.raw.clips);
-            self.raw.scanner.finish(self.stream.n_in, |c| c.insert_into(clips, &extremes));
+            let Raw { scanner, pending, .. } = &mut self.raw;
+            scanner.finish(self.stream.n_in, |c| pending.push(c));
+            self.take_clips();
             self.close_segment(self.stream.n_in)?;
             let tail = self.segments.bounds.tail();
             self.resolve_right(tail);
@@ -719,10 +722,9 @@ impl OnlinePreprocessor {
         if k > 0 {
             self.stream.gaps.step(dt, self.dt() * self.cfg.gap_factor);
         }
-        // The clipped runs that count (by the calibration's extremes, or each axis's so far) join
-        // the sorted, merged runs.
-        let (extremes, clips) = (self.clip_extremes(), &mut self.raw.clips);
-        let (ended, invalid) = self.raw.scanner.push(i, dt, x, ok, |c| c.insert_into(clips, &extremes));
+        let Raw { scanner, pending, .. } = &mut self.raw;
+        let (ended, invalid) = scanner.push(i, dt, x, ok, |c| pending.push(c));
+        self.take_clips();
         if ended.is_some() && self.segments.seg.is_some() {
             self.close_segment(i)?;
         }
@@ -754,6 +756,17 @@ impl OnlinePreprocessor {
         }
         // A kept segment's forward pass runs over whole stretches (`flush_forward`).
         Ok(())
+    }
+
+    /// The clipped runs the scanner found: those that count (by the calibration's extremes, or
+    /// each axis's so far) join the sorted, merged runs.
+    fn take_clips(&mut self) {
+        if !self.raw.pending.is_empty() {
+            let extremes = self.clip_extremes();
+            for c in self.raw.pending.drain(..) {
+                c.insert_into(&mut self.raw.clips, &extremes);
+            }
+        }
     }
 
     /// The extremes that decide whether a run of identical values is clipping: the

@@ -104,7 +104,7 @@ pub(crate) use passages::{window_samples, Detrend, Hysteresis};
 pub use passages::{Scale, BASELINE_S};
 pub(crate) use patch::{overlaps, ANGLE_EPS_DEG};
 use scan::{any_non_finite, max_step, median_step, scan, unwrap_encoder};
-pub(crate) use scan::{Bounds, EncoderUnwrap, Scanner};
+pub(crate) use scan::{Bounds, Clip, EncoderUnwrap, Scanner};
 pub(crate) use window::neighbour_rate;
 
 /// At most this many samples enter the median time step and the passage scale (evenly strided).

@@ -173,8 +173,9 @@ impl Hysteresis {
         base: usize,
         mut f: impl FnMut(usize, usize, f64, usize),
     ) {
-        for i in range {
-            if let Some((r0, r1, depth, at)) = self.step(i, z[i - base], dz[i - base]) {
+        let (lo, hi) = (range.start - base, range.end - base);
+        for (j, (&v, &d)) in z[lo..hi].iter().zip(&dz[lo..hi]).enumerate() {
+            if let Some((r0, r1, depth, at)) = self.step(range.start + j, v, d) {
                 f(r0, r1, depth, at);
             }
         }
@@ -545,5 +546,84 @@ mod tests {
         let (got, open) = h(&z, &dz);
         assert_eq!(got, vec![(1, 5, 1.0, 2)]);
         assert_eq!(open, Some((7, 0.5, 8)));
+    }
+
+    /// A candidate of segment `seg` at sample `c`, time `t` and angle `theta`, of depth `depth`.
+    fn cand(seg: usize, c: usize, t: f64, theta: f64, depth: f64) -> Candidate {
+        Candidate::new(seg, c, t, theta, depth)
+    }
+
+    #[test]
+    fn spurious_keeps_the_deeper_within_half_a_revolution_and_settles_on_the_next() {
+        let revs = |a: &Candidate, b: &Candidate| a.revs_to(b, true, f64::NAN);
+        let mut s = Spurious::default();
+        assert!(s.push(cand(0, 100, 0.0, 0.0, -5.0), revs).is_none());
+        // 0.3 revolutions on and deeper: replaces the tentative one, settles nothing.
+        assert!(s.push(cand(0, 130, 0.03, 108.0, -8.0), revs).is_none());
+        // 0.4 on and shallower: dropped.
+        assert!(s.push(cand(0, 140, 0.04, 144.0, -1.0), revs).is_none());
+        assert_eq!(s.tentative.map(|c| c.c), Some(130));
+        // A full revolution on settles the deeper one.
+        assert_eq!(s.push(cand(0, 230, 0.13, 468.0, -7.0), revs).map(|c| c.c), Some(130));
+        // Another segment settles whatever the angle.
+        assert_eq!(s.push(cand(1, 240, 0.14, 470.0, -7.0), revs).map(|c| c.c), Some(230));
+        // Early settling only half a revolution or more after it.
+        assert!(s.settle(0.49).is_none());
+        assert_eq!(s.settle(0.5).map(|c| c.c), Some(240));
+    }
+
+    #[test]
+    fn counter_steps_follow_the_local_period_through_a_speed_change() {
+        // Without an encoder: passages 0.1 s apart, then 0.05 s apart (twice the speed), one lost.
+        let mut k = RevolutionCounter::new(false, 0.1);
+        let times = [0.0, 0.1, 0.2, 0.25, 0.3, 0.4];
+        let mut cands: Vec<Candidate> =
+            times.iter().enumerate().map(|(i, &t)| cand(0, 1000 * i, t, 0.0, -1.0)).collect();
+        for c in cands.iter_mut().take(5) {
+            k.accept(c);
+        }
+        // 0.25 after 0.2 is half the local 0.1 s: one step (rounding), and the local period
+        // becomes 0.05 s.
+        assert!((k.local - 0.05).abs() < 1e-12, "{}", k.local);
+        // The spurious test after a passage one local period on (0.35 s): its period is that
+        // spacing, so a dip at 0.38 s lies 0.6 revolutions on and is a passage (batch's median
+        // spacing, 0.1 s, would have made it 0.3 and dropped it).
+        let (a, b) = (cand(0, 7000, 0.35, 0.0, -1.0), cand(0, 7600, 0.38, 0.0, -1.0));
+        let p = k.spurious_period(&a);
+        assert!((p - 0.05).abs() < 1e-12, "{p}");
+        assert!((a.revs_to(&b, false, p) - 0.6).abs() < 1e-9);
+        // 0.4 after 0.3 is two steps (one revolution lost) at the local period.
+        k.accept(&mut cands[5]);
+        let steps: Vec<usize> = cands.iter().map(|c| c.step).collect();
+        assert_eq!(steps, vec![0, 1, 1, 1, 1, 2]);
+        assert_eq!(cands[5].back, None);
+        // The period of a revolution: the mean of its single-revolution spacings.
+        assert_eq!(local_period(Some(0.1), Some(0.05), 9.0), (0.1 + 0.05) / 2.0);
+        assert_eq!(local_period(None, Some(0.05), 9.0), 0.05);
+        assert_eq!(local_period(None, None, 9.0), 9.0);
+    }
+
+    #[test]
+    fn index_counts_the_revolutions_lost_inside_a_segment_and_across_breaks() {
+        let mut k = RevolutionCounter::new(true, 0.1);
+        let mut lost = Vec::new();
+        let mut at = |c: Candidate| {
+            let mut c = Candidate { period_s: 0.1, ..c };
+            k.accept(&mut c);
+            // Segment 0 then 1 across non-finite samples, then 2 across a gap of 1 s.
+            let between = |from: usize, to: usize| (to == 2 && from < 2, (0.95, 1.9));
+            k.index(&c, between, |r, why| lost.push((r, why)))
+        };
+        assert_eq!(at(cand(0, 0, 0.0, 0.0, -1.0)), 0);
+        assert_eq!(at(cand(0, 1000, 0.1, 360.0, -1.0)), 1);
+        // Three revolutions on by angle: two lost without a passage.
+        assert_eq!(at(cand(0, 4000, 0.4, 1440.0, -1.0)), 4);
+        // The next segment, 0.3 s on: two lost to the non-finite samples.
+        assert_eq!(at(cand(1, 7000, 0.7, 0.0, -1.0)), 7);
+        // Across the gap (0.95 .. 1.9 s), 1.3 s on: only the revolutions whose spans hold an edge
+        // count as gap skips (the first after the passage before, the last before the one after).
+        assert_eq!(at(cand(2, 8000, 2.0, 0.0, -1.0)), 20);
+        use SkipReason::{Gap, Nan, NoPatch};
+        assert_eq!(lost, vec![(2, NoPatch), (3, NoPatch), (5, Nan), (6, Nan), (8, Gap), (19, Gap)]);
     }
 }

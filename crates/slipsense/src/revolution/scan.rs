@@ -534,3 +534,62 @@ pub(super) fn unwrap_encoder(a: &[f64], t: &[f64], segments: &[Segment]) -> Opti
     let time: f64 = segments.iter().map(|s| t[s.b - 1] - t[s.a]).sum();
     Some(Encoder { theta, dir, wrapped: corrected && in_range, mean_rate: net.abs() / time })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn encoder_unwrap_slices_equal_samples() {
+        // A wrapped encoder with wrap-arounds inside blocks and at a block's first sample.
+        let a: Vec<f64> = (0..2000).map(|i| (i as f64 * 1.7 + 0.3) % 360.0).collect();
+        let mut one = EncoderUnwrap::default();
+        let mut each = vec![one.start(a[0])];
+        each.extend(a[1..].iter().map(|&v| one.push(v)));
+        let mut fast = EncoderUnwrap::default();
+        let mut sliced = vec![fast.start(a[0])];
+        fast.extend(&a[1..], &mut sliced);
+        assert_eq!(each, sliced);
+        assert!(one.corrected && fast.corrected);
+        assert!(each.windows(2).all(|w| (w[1] - w[0] - 1.7).abs() < 1e-9));
+    }
+
+    #[test]
+    fn clip_tracker_finds_runs_at_the_extremes_and_over_the_level() {
+        let cfg = PreprocessConfig { clip_run: 3, saturation_g: Some(9.0), ..Default::default() };
+        let x = [1.0, 5.0, 5.0, 5.0, 2.0, 2.0, 2.0, 9.5, 1.0, 5.0, 5.0];
+        let mut t = ClipTracker::new(&cfg);
+        let mut runs = Vec::new();
+        for (i, &v) in x.iter().enumerate() {
+            t.push(i, [v, 0.0, 0.0], &mut |c| runs.push(c));
+        }
+        t.end_runs(x.len(), &mut |c| runs.push(c));
+        t.end_over(x.len(), &mut |c| runs.push(c));
+        // Equal runs of 3 at 1..=3 (5) and 4..=6 (2); over the level at 7; the last two 5s are
+        // too short; the constant axes never count.
+        let ext = t.extremes();
+        assert_eq!(ext[0], (1.0, 9.5));
+        let mut kept = Vec::new();
+        for c in runs {
+            c.insert_into(&mut kept, &ext);
+        }
+        // Neither 5 nor 2 is an extreme of 1..9.5: only the stretch over the level counts.
+        assert_eq!(kept, vec![(7, 7)]);
+        // With 5 as the axis's maximum, its run counts and merges with nothing.
+        let ext5 = [(1.0, 5.0), (0.0, 0.0), (0.0, 0.0)];
+        let c = Clip { a: 1, b: 3, equal: Some((0, 5.0)) };
+        assert_eq!(c.counts(&ext5), Some((1, 3)));
+        assert_eq!(Clip { a: 1, b: 3, equal: Some((1, 0.0)) }.counts(&ext5), None);
+    }
+
+    #[test]
+    fn bounds_name_what_lies_beyond_each_kept_run() {
+        let mut b = Bounds::default();
+        assert_eq!(b.keep(), Bound::End);
+        assert_eq!(b.keep(), Bound::Gap);
+        b.invalid();
+        assert_eq!(b.tail(), Bound::Nan);
+        assert_eq!(b.keep(), Bound::Nan);
+        assert_eq!(b.tail(), Bound::End);
+    }
+}
