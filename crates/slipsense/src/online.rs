@@ -1280,67 +1280,48 @@ impl OnlinePreprocessor {
             };
             self.revolutions.queue.pop_front();
             let rev = self.index(&front);
-            let mut done = front;
-            done.rev = rev;
-            match refined {
-                Ok(r) => {
-                    let base = self.buf.base;
-                    let Some((s, _)) = self.segment(front.seg) else { break };
-                    let local = Refined { lo: r.lo - base, hi: r.hi - base, ..r };
-                    let rv = RevolutionAt {
-                        c: front.c - base,
-                        seg: self.local_segment(&s),
-                        rev,
-                        period_s: front.period_s,
-                        rates: (before, after),
-                    };
-                    let labels = Labels {
-                        run: &self.run,
-                        dataset: self.meta.dataset,
-                        vx_kmh: self.meta.vx_kmh.unwrap_or(f64::NAN),
-                        fz_n: self.meta.fz_n.unwrap_or(f64::NAN),
-                        mu: self.meta.mu,
-                        slip: None,
-                        fx_n: None,
-                    };
-                    let slot = self.out.free.pop().unwrap_or_else(|| {
-                        self.out.rows.push(Sample::default());
-                        self.out.rows.len() - 1
-                    });
-                    let mut row = std::mem::take(&mut self.out.rows[slot]);
-                    let ch = self.channels();
-                    let done = pre.revolution(&ch, &local, &rv, &labels, None, &mut row);
-                    self.out.rows[slot] = row;
-                    let ev = match done {
-                        Ok(_) => Some(Queued::Sample(slot)),
-                        Err(o) => {
-                            self.out.free.push(slot);
-                            self.outcome_event(o, rev, front.t_at_c)
-                        }
-                    };
-                    if let Some(e) = ev {
-                        self.out.events.push_back(e);
-                    }
-                }
-                Err(o) => {
-                    if let Some(e) = self.outcome_event(o, rev, front.t_at_c) {
-                        self.out.events.push_back(e);
-                    }
+            self.revolutions.prev = Some(Candidate { rev, ..front });
+            match refined.and_then(|r| self.revolution(pre, &front, r, rev, (before, after))) {
+                Ok(slot) => self.out.events.push_back(Queued::Sample(slot)),
+                Err(Outcome::Edge) => self.out.edge += 1,
+                Err(Outcome::Skip(reason)) => {
+                    self.out.events.push_back(Queued::Skip { revolution: rev, t_s: front.t_at_c, reason })
                 }
             }
-            self.revolutions.prev = Some(done);
         }
         Ok(())
     }
 
-    fn outcome_event(&mut self, o: Outcome, revolution: usize, t_s: f64) -> Option<Queued> {
-        match o {
-            Outcome::Skip(r) => Some(Queued::Skip { revolution, t_s, reason: r }),
-            Outcome::Edge => {
-                self.out.edge += 1;
-                None
-            }
-        }
+    /// Steps 6-9 of a refined revolution into a free row: its slot.
+    fn revolution(
+        &mut self,
+        pre: &Preprocessor,
+        c: &Candidate,
+        r: Refined,
+        rev: usize,
+        rates: (Option<f64>, Option<f64>),
+    ) -> Result<usize, Outcome> {
+        let base = self.buf.base;
+        let (s, _) = self.segment(c.seg).ok_or(Outcome::Skip(SkipReason::NoPatch))?;
+        let local = Refined { lo: r.lo - base, hi: r.hi - base, ..r };
+        let rv = RevolutionAt { c: c.c - base, seg: self.local_segment(&s), rev, period_s: c.period_s, rates };
+        let labels = Labels {
+            run: &self.run,
+            dataset: self.meta.dataset,
+            vx_kmh: self.meta.vx_kmh.unwrap_or(f64::NAN),
+            fz_n: self.meta.fz_n.unwrap_or(f64::NAN),
+            mu: self.meta.mu,
+            slip: None,
+            fx_n: None,
+        };
+        let slot = self.out.free.pop().unwrap_or_else(|| {
+            self.out.rows.push(Sample::default());
+            self.out.rows.len() - 1
+        });
+        let mut row = std::mem::take(&mut self.out.rows[slot]);
+        let made = pre.revolution(&self.channels(), &local, &rv, &labels, None, &mut row);
+        self.out.rows[slot] = row;
+        made.map(|_| slot).inspect_err(|_| self.out.free.push(slot))
     }
 
     /// The revolution index ([`RevolutionCounter::index`], as batch), with a skip event for each
