@@ -248,7 +248,7 @@ struct Buffer {
     theta: Vec<f64>,
     fwd: [Vec<f64>; 3],
     zp: [Vec<f64>; 3],
-    /// The zero-phase az less its moving mean (passage.rs).
+    /// The zero-phase az less its moving mean (passages.rs).
     dz: Vec<f64>,
 }
 
