@@ -74,8 +74,8 @@ use crate::recording::Recording;
 /// The skip reasons, as batch counts them.
 pub use crate::revolution::SkipReason;
 use crate::revolution::{
-    local_period, local_period_encoder, median_of, neighbour_rate, overlaps, window_samples, Bound, Bounds,
-    Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps, Hysteresis, Labels, Outcome,
+    encoder_quarter, local_period, local_period_encoder, median_of, neighbour_rate, overlaps, window_samples, Bound,
+    Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps, Hysteresis, Labels, Outcome,
     PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter, RunMeta, Scale, Scanner, Segment,
     Spurious, ANGLE_EPS_DEG,
 };
@@ -399,6 +399,16 @@ struct Segments {
     /// Closed kept segments still referred to (the last one's right bound may be unknown).
     segs: VecDeque<OSeg>,
     bounds: Bounds,
+}
+
+impl Segments {
+    /// The segment `id`, and whether it is still running (`open`).
+    fn find(&self, id: usize) -> Option<(OSeg, bool)> {
+        if let Some(s) = self.seg.filter(|s| self.kept && s.id == id) {
+            return Some((s, true));
+        }
+        self.segs.iter().find(|s| s.id == id).map(|s| (*s, false))
+    }
 }
 
 /// Step 4's encoder unwrap, and how far the rolled angle is written.
@@ -1165,10 +1175,7 @@ impl OnlinePreprocessor {
 
     /// The segment `id`, as the steps see it: `open` when it is still running.
     fn segment(&self, id: usize) -> Option<(OSeg, bool)> {
-        if let Some(s) = self.segments.seg.filter(|s| self.segments.kept && s.id == id) {
-            return Some((s, true));
-        }
-        self.segments.segs.iter().find(|s| s.id == id).map(|s| (*s, false))
+        self.segments.find(id)
     }
 
     /// Whether candidate `k` of the queue can be refined now: its period is known and its span
@@ -1182,7 +1189,7 @@ impl OnlinePreprocessor {
         }
         let (base, dt, zp_done) = (self.buf.base, self.dt(), self.filter.zp_done);
         let period = if self.stream.has_encoder == Some(true) {
-            let q = ((0.25 * self.period_ref() / dt) as usize).max(1);
+            let period_ref = self.period_ref();
             if open {
                 // The right half-span's end, searched on from where the last call stopped.
                 let tc = self.buf.theta[cand.c - base];
@@ -1191,12 +1198,12 @@ impl OnlinePreprocessor {
                     j += 1;
                 }
                 self.revolutions.queue[k].searched = j;
-                if cand.c + q >= zp_done || j + 1 >= zp_done {
+                if cand.c + encoder_quarter(period_ref, dt) >= zp_done || j + 1 >= zp_done {
                     return None;
                 }
             }
             let seg = self.local_segment(&s);
-            local_period_encoder(&self.buf.theta, &self.buf.t, cand.c - base, (seg.a, seg.b), dt, self.period_ref())
+            local_period_encoder(&self.buf.theta, &self.buf.t, cand.c - base, (seg.a, seg.b), dt, period_ref)
         } else {
             Some(cand.period_s).filter(|p| !p.is_nan())?
         };
@@ -1328,11 +1335,10 @@ impl OnlinePreprocessor {
     /// revolution lost before this one that counts.
     fn index(&mut self, me: &Candidate) -> usize {
         let Some(counter) = self.revolutions.counter.as_mut() else { return 0 };
-        let (segs, events) = (&self.segments.segs, &mut self.out.events);
-        let running = self.segments.seg.filter(|_| self.segments.kept);
+        let (segs, events) = (&self.segments, &mut self.out.events);
         let between = |from: usize, to: usize| {
-            let gap = segs.iter().any(|s| s.id >= from && s.id < to && s.right == Some(Bound::Gap));
-            let find = |id: usize| running.filter(|s| s.id == id).or_else(|| segs.iter().find(|s| s.id == id).copied());
+            let gap = segs.segs.iter().any(|s| s.id >= from && s.id < to && s.right == Some(Bound::Gap));
+            let find = |id: usize| segs.find(id).map(|(s, _)| s);
             (gap, (find(from).map_or(f64::NAN, |s| s.t_end), find(to).map_or(f64::NAN, |s| s.t_a)))
         };
         counter

@@ -99,7 +99,9 @@ mod patch;
 mod scan;
 mod window;
 use passages::find_passages;
-pub(crate) use passages::{local_period, local_period_encoder, Candidate, Found, RevolutionCounter, Spurious};
+pub(crate) use passages::{
+    encoder_quarter, local_period, local_period_encoder, Candidate, Found, RevolutionCounter, Spurious,
+};
 pub(crate) use passages::{window_samples, Detrend, Hysteresis};
 pub use passages::{Scale, BASELINE_S};
 pub(crate) use patch::{overlaps, ANGLE_EPS_DEG};

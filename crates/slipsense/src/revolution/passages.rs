@@ -474,6 +474,12 @@ pub(crate) fn gap_skips(
     first.into_iter().chain(second)
 }
 
+/// A quarter of the reference period in samples (at least 1): the reach of
+/// [`local_period_encoder`] either side of a passage.
+pub(crate) fn encoder_quarter(period_ref_s: f64, dt: f64) -> usize {
+    ((0.25 * period_ref_s / dt) as usize).max(1)
+}
+
 /// The period near sample `c`, s, from the encoder's mean rate over about half a revolution
 /// around it: `q = 0.25 period_ref_s / dt` samples either side, within the segment's samples
 /// `[a, b)` (indices into `theta` and `t`).
@@ -485,7 +491,7 @@ pub(crate) fn local_period_encoder(
     dt: f64,
     period_ref_s: f64,
 ) -> f64 {
-    let q = ((0.25 * period_ref_s / dt) as usize).max(1);
+    let q = encoder_quarter(period_ref_s, dt);
     let lo = c.saturating_sub(q).max(a);
     let hi = (c + q).min(b - 1);
     let rate = (theta[hi] - theta[lo]) / (t[hi] - t[lo]);
