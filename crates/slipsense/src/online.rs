@@ -165,11 +165,7 @@ impl EventRef<'_> {
 }
 
 /// A queued event: a sample's row by its slot, or a skip.
-#[derive(Debug, Clone, Copy)]
-enum Queued {
-    Sample(usize),
-    Skip { revolution: usize, t_s: f64, reason: SkipReason },
-}
+type Queued = EventOf<usize>;
 
 /// Errors of the online path; each names the sample (counted from the stream's first, 0-based)
 /// or the setting.
@@ -190,18 +186,12 @@ pub enum OnlineError {
         /// The time channel's length.
         expected: usize,
     },
-    /// The encoder channel appeared or disappeared mid-stream.
-    #[error("block starting at sample {start}: angle_deg present in some blocks and not in others")]
-    EncoderPresence {
-        /// First sample of the block.
-        start: usize,
-    },
-    /// An accelerometer axis appeared or disappeared mid-stream.
+    /// An axis or the encoder appeared or disappeared mid-stream.
     #[error("block starting at sample {start}: {channel} present in some blocks and not in others")]
-    AxisPresence {
+    Presence {
         /// First sample of the block.
         start: usize,
-        /// The axis.
+        /// The channel.
         channel: &'static str,
     },
     /// A time is non-finite.
@@ -292,11 +282,11 @@ struct OSeg {
 }
 
 /// The running estimates of the [`Calibration`]'s quantities (unused when one is given).
-#[derive(Debug)]
+#[derive(Debug, Default)]
 struct Running {
-    /// An evenly strided reservoir of the `dz` so far, every `stride`-th: the passage scale's.
+    /// An evenly strided reservoir of the `dz` so far, every `2^halvings`-th: the passage scale's.
     reservoir: Vec<f64>,
-    stride: usize,
+    halvings: u32,
     dz_count: usize,
     level_scratch: Vec<f64>,
     /// Net rolled angle and time over the closed kept segments: the encoder's mean rate.
@@ -305,22 +295,28 @@ struct Running {
     /// The last passage spacings and their median: the reference period without an encoder.
     spacings: VecDeque<f64>,
     spacing_scratch: Vec<f64>,
-    median_spacing: f64,
+    median_spacing: Option<f64>,
 }
 
 impl Running {
-    fn new() -> Running {
-        Running {
-            reservoir: Vec::with_capacity(LEVEL_RESERVOIR),
-            stride: 1,
-            dz_count: 0,
-            level_scratch: Vec::with_capacity(LEVEL_RESERVOIR),
-            enc_net: 0.0,
-            enc_time: 0.0,
-            spacings: VecDeque::with_capacity(SPACINGS),
-            spacing_scratch: Vec::with_capacity(SPACINGS),
-            median_spacing: f64::NAN,
+    /// The next `dz`: into the reservoir on the stride (which doubles as the reservoir fills,
+    /// keeping every other value). Whether the scale is due (`first`: none holds yet).
+    fn push_dz(&mut self, d: f64, first: bool) -> bool {
+        let on_stride = |r: &Running| r.dz_count.is_multiple_of(1 << r.halvings);
+        if on_stride(self) && self.reservoir.len() == LEVEL_RESERVOIR {
+            let mut j = 0;
+            self.reservoir.retain(|_| {
+                j += 1;
+                j % 2 == 1
+            });
+            self.halvings += 1;
         }
+        if on_stride(self) {
+            self.reservoir.push(d);
+        }
+        self.dz_count += 1;
+        let every = if first { LEVEL_FIRST } else { LEVEL_EVERY };
+        self.dz_count >= LEVEL_FIRST && self.dz_count.is_multiple_of(every)
     }
 }
 
@@ -354,9 +350,9 @@ pub struct OnlinePreprocessor {
 /// The stream's shape as its first block gives it, and how far it has come.
 #[derive(Debug, Default)]
 struct Stream {
-    has_encoder: Option<bool>,
-    /// Which of `ax_g`, `ay_g`, `az_g` the stream carries (set by its first block; az always).
-    axes: Option<[bool; 3]>,
+    /// Which of `ax_g`, `ay_g`, `az_g` (always) and `angle_deg` the stream carries, set by its
+    /// first block.
+    channels: Option<[bool; 4]>,
     n_in: usize,
     last_t: Option<f64>,
     /// Time gaps seen so far.
@@ -470,7 +466,7 @@ impl OnlinePreprocessor {
             buf: Buffer::default(),
             pre: None,
             given: None,
-            running: Running::new(),
+            running: Running::default(),
             dir: None,
             scale: None,
             filter: Filter::default(),
@@ -550,33 +546,21 @@ impl OnlinePreprocessor {
     /// [`OnlinePreprocessor::next_event`]. Errors name the sample at fault; after an error the
     /// stream is left as it was before the block's first bad sample (the samples before it are in).
     pub fn push(&mut self, block: &Block) -> Result<(), OnlineError> {
-        let n = block.t_s.len();
-        let start = self.stream.n_in;
-        for (channel, len) in [("ax_g", block.ax_g), ("ay_g", block.ay_g), ("az_g", Some(block.az_g))]
-            .into_iter()
-            .chain([("angle_deg", block.angle_deg)])
-            .filter_map(|(c, v)| v.map(|v| (c, v.len())))
-        {
-            if len != n {
-                return Err(OnlineError::BlockLength { start, channel, len, expected: n });
+        const NAMES: [&str; 4] = ["ax_g", "ay_g", "az_g", "angle_deg"];
+        let (n, start) = (block.t_s.len(), self.stream.n_in);
+        let channels = [block.ax_g, block.ay_g, Some(block.az_g), block.angle_deg];
+        for (k, v) in channels.iter().enumerate() {
+            if let Some(len) = v.map(<[f64]>::len).filter(|&len| len != n) {
+                return Err(OnlineError::BlockLength { start, channel: NAMES[k], len, expected: n });
             }
         }
         if n == 0 {
             return Ok(());
         }
-        match self.stream.has_encoder {
-            None => self.stream.has_encoder = Some(block.angle_deg.is_some()),
-            Some(e) if e != block.angle_deg.is_some() => return Err(OnlineError::EncoderPresence { start }),
-            _ => {}
-        }
-        let axes = [block.ax_g.is_some(), block.ay_g.is_some(), true];
-        match self.stream.axes {
-            None => self.stream.axes = Some(axes),
-            Some(known) => {
-                if let Some(k) = (0..2).find(|&k| known[k] != axes[k]) {
-                    return Err(OnlineError::AxisPresence { start, channel: ["ax_g", "ay_g"][k] });
-                }
-            }
+        let has = channels.map(|v| v.is_some());
+        let known = *self.stream.channels.get_or_insert(has);
+        if let Some(k) = (0..4).find(|&k| known[k] != has[k]) {
+            return Err(OnlineError::Presence { start, channel: NAMES[k] });
         }
         if self.stream.finished {
             return Ok(());
@@ -598,15 +582,9 @@ impl OnlinePreprocessor {
         }
         self.buf.t.extend_from_slice(&block.t_s[..take]);
         // An absent axis keeps an empty raw vector.
-        if let Some(ax) = block.ax_g {
-            self.buf.raw[0].extend_from_slice(&ax[..take]);
-        }
-        if let Some(ay) = block.ay_g {
-            self.buf.raw[1].extend_from_slice(&ay[..take]);
-        }
-        self.buf.raw[2].extend_from_slice(&block.az_g[..take]);
-        if let Some(a) = block.angle_deg {
-            self.buf.angle.extend_from_slice(&a[..take]);
+        let Buffer { raw: [x, y, z], angle, .. } = &mut self.buf;
+        for (v, to) in channels.iter().zip([x, y, z, angle]) {
+            to.extend_from_slice(v.map_or(&[][..], |v| &v[..take]));
         }
         let from = self.stream.n_in;
         self.stream.n_in += take;
@@ -702,16 +680,25 @@ impl OnlinePreprocessor {
             let tail = self.segments.bounds.tail();
             self.resolve_right(tail);
         } else {
-            self.finalise_zero_phase()?;
+            // The backward pass over the forward outputs not yet final, but the last `margin`.
+            let target = self.filter.fwd_done.saturating_sub(self.filter.margin);
+            if self.segments.kept && target > self.filter.zp_done {
+                self.backward(self.filter.zp_done, target, None)?;
+            }
         }
-        self.process()?;
+        self.process();
         self.prune();
         Ok(())
     }
 
     /// Which axes the stream carries (all three until the first block says).
     fn present(&self) -> [bool; 3] {
-        self.stream.axes.unwrap_or([true; 3])
+        self.stream.channels.map_or([true; 3], |c| [c[0], c[1], c[2]])
+    }
+
+    /// Whether the stream carries an encoder.
+    fn encoder(&self) -> bool {
+        self.stream.channels.is_some_and(|c| c[3])
     }
 
     fn dt(&self) -> f64 {
@@ -843,20 +830,6 @@ impl OnlinePreprocessor {
         self.filter.fwd_done = to;
     }
 
-    /// The backward pass over the forward outputs not yet final, leaving the last `margin` for
-    /// the next call.
-    fn finalise_zero_phase(&mut self) -> Result<(), OnlineError> {
-        if !self.segments.kept {
-            return Ok(());
-        }
-        let target = self.filter.fwd_done.saturating_sub(self.filter.margin);
-        if target <= self.filter.zp_done {
-            return Ok(());
-        }
-        self.backward(self.filter.zp_done, target, None)?;
-        Ok(())
-    }
-
     /// Zero-phase values for `[from, to)`: the backward pass over `[from, fwd_done)` from a cut
     /// (`end = None`), or from the segment's odd extension ending at `end`.
     fn backward(&mut self, from: usize, to: usize, end: Option<usize>) -> Result<(), OnlineError> {
@@ -865,7 +838,7 @@ impl OnlinePreprocessor {
         let sos = &pre.calibration().sos;
         let stop = end.unwrap_or(self.filter.fwd_done);
         let (a, e, z) = (from - base, stop - base, to - base);
-        let present = self.stream.axes.unwrap_or([true; 3]);
+        let present = self.present();
         for c in (0..3).filter(|&c| present[c]) {
             self.filter.tmp.clear();
             self.filter.tmp.extend_from_slice(&self.buf.fwd[c][a..e]);
@@ -892,7 +865,7 @@ impl OnlinePreprocessor {
         }
         self.passages.detrend = detrend;
         self.filter.zp_done = to;
-        self.fill_theta()?;
+        self.fill_theta();
         self.scan();
         Ok(())
     }
@@ -903,25 +876,7 @@ impl OnlinePreprocessor {
         let i = self.passages.dz_done;
         self.buf.dz[i - self.buf.base] = d;
         self.passages.dz_done = i + 1;
-        if self.given.is_some() {
-            return;
-        }
-        if self.running.dz_count.is_multiple_of(self.running.stride) {
-            if self.running.reservoir.len() == LEVEL_RESERVOIR {
-                let mut j = 0;
-                self.running.reservoir.retain(|_| {
-                    j += 1;
-                    j % 2 == 1
-                });
-                self.running.stride *= 2;
-            }
-            if self.running.dz_count.is_multiple_of(self.running.stride) {
-                self.running.reservoir.push(d);
-            }
-        }
-        self.running.dz_count += 1;
-        let every = if self.scale.is_some() { LEVEL_EVERY } else { LEVEL_FIRST };
-        if self.running.dz_count >= LEVEL_FIRST && self.running.dz_count.is_multiple_of(every) {
+        if self.given.is_none() && self.running.push_dz(d, self.scale.is_none()) {
             self.update_scale();
         }
     }
@@ -934,18 +889,15 @@ impl OnlinePreprocessor {
     }
 
     /// The rolled encoder angle up to the zero-phase mark, once the direction is known.
-    fn fill_theta(&mut self) -> Result<(), OnlineError> {
-        let Some(s) = self.segments.seg.filter(|_| self.segments.kept) else { return Ok(()) };
-        if self.stream.has_encoder != Some(true) {
-            return Ok(());
-        }
+    fn fill_theta(&mut self) {
+        let Some(s) = self.segments.seg.filter(|_| self.segments.kept && self.encoder()) else { return };
         let base = self.buf.base;
         if self.dir.is_none() {
             let net = self.buf.unwrapped[self.filter.fwd_done - 1 - base] - s.theta_a;
             if net.abs() >= 180.0 || (s.b.is_some() && net != 0.0) {
                 self.dir = Some(net.signum());
             } else {
-                return Ok(());
+                return;
             }
         }
         let dir = self.dir.unwrap_or(1.0);
@@ -954,14 +906,13 @@ impl OnlinePreprocessor {
             self.buf.theta[i - base] = dir * self.buf.unwrapped[i - base];
         }
         self.encoder.theta_done = to;
-        Ok(())
     }
 
     /// Passages in the zero-phase az from the scan mark to the zero-phase mark (batch's
     /// hysteresis), once the passage scale (and, with an encoder, the direction) is known.
     fn scan(&mut self) {
         let Some(scale) = self.scale else { return };
-        if self.stream.has_encoder == Some(true) && self.dir.is_none() {
+        if self.encoder() && self.dir.is_none() {
             return;
         }
         let Some(s) = self.segments.seg.filter(|_| self.segments.kept) else { return };
@@ -1000,7 +951,7 @@ impl OnlinePreprocessor {
         let earliest = open.map_or(self.passages.scan_pos - 1, |(_, _, at)| at);
         let k = earliest - self.buf.base;
         let here = Candidate::new(t.seg, earliest, self.buf.t[k], self.buf.theta[k], f64::NAN);
-        let revs = t.revs_to(&here, self.stream.has_encoder == Some(true), self.spurious_period(&t));
+        let revs = t.revs_to(&here, self.encoder(), self.spurious_period(&t));
         if let Some(t) = self.passages.spurious.settle(revs) {
             self.accept(t);
         }
@@ -1028,10 +979,10 @@ impl OnlinePreprocessor {
             self.running.spacings.push_back(t_c - t_p);
             self.running.spacing_scratch.clear();
             self.running.spacing_scratch.extend(self.running.spacings.iter().copied());
-            self.running.median_spacing = median_of(&mut self.running.spacing_scratch);
+            self.running.median_spacing = Some(median_of(&mut self.running.spacing_scratch));
         }
         self.passages.last_passage = Some((cand.seg, t_c));
-        let encoder = self.stream.has_encoder == Some(true);
+        let encoder = self.encoder();
         let period = self.passages.spurious.tentative.map_or(f64::NAN, |last| self.spurious_period(&last));
         if let Some(last) = self.passages.spurious.push(cand, |a, b| a.revs_to(b, encoder, period)) {
             self.accept(last);
@@ -1042,11 +993,11 @@ impl OnlinePreprocessor {
         if let Some(c) = &self.given {
             return c.period_ref_s;
         }
-        if self.stream.has_encoder == Some(true) {
+        if self.encoder() {
             let (net, time) = self.encoder_totals();
             360.0 / (net / time)
         } else {
-            self.running.median_spacing
+            self.running.median_spacing.unwrap_or(f64::NAN)
         }
     }
 
@@ -1084,7 +1035,7 @@ impl OnlinePreprocessor {
     /// A passage that is not spurious: its revolution step (batch's [`RevolutionCounter`]), and
     /// without an encoder the previous candidate's period (which needs this step).
     fn accept(&mut self, mut cand: Candidate) {
-        let enc = self.stream.has_encoder == Some(true);
+        let enc = self.encoder();
         if self.revolutions.counter.is_none() {
             self.revolutions.counter = Some(RevolutionCounter::new(enc, self.period_ref()));
         }
@@ -1121,7 +1072,7 @@ impl OnlinePreprocessor {
         }
         self.flush_forward(end);
         let base = self.buf.base;
-        if self.stream.has_encoder == Some(true) {
+        if self.encoder() {
             let net = self.buf.unwrapped[end - 1 - base] - s.theta_a;
             if self.dir.is_none() && net != 0.0 {
                 self.dir = Some(net.signum());
@@ -1129,7 +1080,7 @@ impl OnlinePreprocessor {
             self.running.enc_net += net;
             self.running.enc_time += self.buf.t[end - 1 - base] - s.t_a;
         }
-        self.fill_theta()?;
+        self.fill_theta();
         if end > self.filter.zp_done {
             self.backward(self.filter.zp_done, end, Some(end))?;
         }
@@ -1151,7 +1102,7 @@ impl OnlinePreprocessor {
         if let Some(t) = self.passages.spurious.tentative.take() {
             self.accept(t);
         }
-        if self.stream.has_encoder != Some(true) {
+        if !self.encoder() {
             self.settle_last_period(None);
         }
         self.segments.segs.push_back(s);
@@ -1173,22 +1124,17 @@ impl OnlinePreprocessor {
         }
     }
 
-    /// The segment `id`, as the steps see it: `open` when it is still running.
-    fn segment(&self, id: usize) -> Option<(OSeg, bool)> {
-        self.segments.find(id)
-    }
-
     /// Whether candidate `k` of the queue can be refined now: its period is known and its span
     /// (and, with an encoder, its local period's quarter revolutions) is in, one sample short of
     /// the running segment's last, so that a complete span never ends where its samples do.
     fn ready(&mut self, pre: &Preprocessor, k: usize) -> Option<(OSeg, f64)> {
         let cand = *self.revolutions.queue.get(k)?;
-        let (s, open) = self.segment(cand.seg)?;
+        let (s, open) = self.segments.find(cand.seg)?;
         if !open && s.right.is_none() {
             return None;
         }
         let (base, dt, zp_done) = (self.buf.base, self.dt(), self.filter.zp_done);
-        let period = if self.stream.has_encoder == Some(true) {
+        let period = if self.encoder() {
             let period_ref = self.period_ref();
             if open {
                 // The right half-span's end, searched on from where the last call stopped.
@@ -1228,14 +1174,13 @@ impl OnlinePreprocessor {
     }
 
     /// Refine what can be refined, then finish the revolutions at the queue's front in order.
-    fn process(&mut self) -> Result<(), OnlineError> {
-        let Some(pre) = self.pre.take() else { return Ok(()) };
-        let out = self.process_with(&pre);
+    fn process(&mut self) {
+        let Some(pre) = self.pre.take() else { return };
+        self.process_with(&pre);
         self.pre = Some(pre);
-        out
     }
 
-    fn process_with(&mut self, pre: &Preprocessor) -> Result<(), OnlineError> {
+    fn process_with(&mut self, pre: &Preprocessor) {
         // Refine.
         for k in 0..self.revolutions.queue.len() {
             if self.revolutions.queue[k].refined.is_some() {
@@ -1264,7 +1209,7 @@ impl OnlinePreprocessor {
         // Finish in order.
         while let Some(front) = self.revolutions.queue.front().copied() {
             let Some(refined) = front.refined else { break };
-            let enc = self.stream.has_encoder == Some(true);
+            let enc = self.encoder();
             let after = if enc {
                 None
             } else {
@@ -1296,7 +1241,6 @@ impl OnlinePreprocessor {
                 }
             }
         }
-        Ok(())
     }
 
     /// Steps 6-9 of a refined revolution into a free row: its slot.
@@ -1309,7 +1253,7 @@ impl OnlinePreprocessor {
         rates: (Option<f64>, Option<f64>),
     ) -> Result<usize, Outcome> {
         let base = self.buf.base;
-        let (s, _) = self.segment(c.seg).ok_or(Outcome::Skip(SkipReason::NoPatch))?;
+        let (s, _) = self.segments.find(c.seg).ok_or(Outcome::Skip(SkipReason::NoPatch))?;
         let local = Refined { lo: r.lo - base, hi: r.hi - base, ..r };
         let rv = RevolutionAt { c: c.c - base, seg: self.local_segment(&s), rev, period_s: c.period_s, rates };
         let labels = Labels {
@@ -1347,13 +1291,7 @@ impl OnlinePreprocessor {
 
     fn channels(&self) -> Channels<'_> {
         let b = &self.buf;
-        Channels {
-            t: &b.t,
-            fx: &b.zp[0],
-            fy: &b.zp[1],
-            fz: &b.zp[2],
-            theta: (self.stream.has_encoder == Some(true)).then_some(&b.theta[..]),
-        }
+        Channels { t: &b.t, fx: &b.zp[0], fy: &b.zp[1], fz: &b.zp[2], theta: (self.encoder()).then_some(&b.theta[..]) }
     }
 
     /// Forget the samples no pending revolution can reach: those more than 1.5 reference

@@ -199,20 +199,9 @@ impl fmt::Display for Skipped {
             (self.saturation, "saturation"),
             (self.nan, "nan"),
         ];
-        let mut first = true;
-        for (n, name) in parts {
-            if n > 0 {
-                if !first {
-                    f.write_str(", ")?;
-                }
-                write!(f, "{n} {name}")?;
-                first = false;
-            }
-        }
-        if first {
-            f.write_str("none")?;
-        }
-        Ok(())
+        let named: Vec<String> = parts.iter().filter(|p| p.0 > 0).map(|(n, name)| format!("{n} {name}")).collect();
+        let joined = named.join(", ");
+        f.write_str(if named.is_empty() { "none" } else { &joined })
     }
 }
 
@@ -394,13 +383,7 @@ pub enum SkipReason {
 impl SkipReason {
     /// The name used in `flag` (`skip:<name>`).
     pub fn name(self) -> &'static str {
-        match self {
-            SkipReason::NoPatch => "no_patch",
-            SkipReason::Width => "width",
-            SkipReason::Gap => "gap",
-            SkipReason::Saturation => "saturation",
-            SkipReason::Nan => "nan",
-        }
+        self.flag().strip_prefix("skip:").unwrap_or_default()
     }
 
     /// The `flag` of an estimate of a revolution skipped for this reason.

@@ -241,7 +241,7 @@ impl Found {
 
 /// A patch passage (a revolution candidate) and what has been found of it. Indices are the
 /// caller's: into the recording in batch, into the stream online.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Candidate {
     /// Its segment (index in batch, id online).
     pub(crate) seg: usize,
@@ -269,19 +269,7 @@ pub(crate) struct Candidate {
 
 impl Candidate {
     pub(crate) fn new(seg: usize, c: usize, t_at_c: f64, theta_at_c: f64, depth: f64) -> Candidate {
-        Candidate {
-            seg,
-            c,
-            t_at_c,
-            theta_at_c,
-            depth,
-            step: 0,
-            back: None,
-            period_s: f64::NAN,
-            rev: 0,
-            refined: None,
-            searched: c,
-        }
+        Candidate { seg, c, t_at_c, theta_at_c, depth, period_s: f64::NAN, searched: c, ..Default::default() }
     }
 
     /// Revolutions from `self` to `later`, as a real number: by encoder angle, else by time
