@@ -261,7 +261,7 @@ impl Buffer {
 }
 
 /// A segment: a stretch of finite samples without a gap, `[a, b)` in stream indices.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct OSeg {
     id: usize,
     a: usize,
@@ -388,9 +388,8 @@ struct Raw {
 /// Step 1's segments: the running one, the closed ones still referred to, their bounds.
 #[derive(Debug, Default)]
 struct Segments {
+    /// The running segment, once the scanner's stretch is long enough to filter.
     seg: Option<OSeg>,
-    /// The running segment is long enough to filter.
-    kept: bool,
     seg_count: usize,
     /// Closed kept segments still referred to (the last one's right bound may be unknown).
     segs: VecDeque<OSeg>,
@@ -400,7 +399,7 @@ struct Segments {
 impl Segments {
     /// The segment `id`, and whether it is still running (`open`).
     fn find(&self, id: usize) -> Option<(OSeg, bool)> {
-        if let Some(s) = self.seg.filter(|s| self.kept && s.id == id) {
+        if let Some(s) = self.seg.filter(|s| s.id == id) {
             return Some((s, true));
         }
         self.segs.iter().find(|s| s.id == id).map(|s| (*s, false))
@@ -682,7 +681,7 @@ impl OnlinePreprocessor {
         } else {
             // The backward pass over the forward outputs not yet final, but the last `margin`.
             let target = self.filter.fwd_done.saturating_sub(self.filter.margin);
-            if self.segments.kept && target > self.filter.zp_done {
+            if self.segments.seg.is_some() && target > self.filter.zp_done {
                 self.backward(self.filter.zp_done, target, None)?;
             }
         }
@@ -722,34 +721,20 @@ impl OnlinePreprocessor {
         let Raw { scanner, pending, .. } = &mut self.raw;
         let (ended, invalid) = scanner.push(i, dt, x, ok, |c| pending.push(c));
         self.take_clips();
-        if ended.is_some() && self.segments.seg.is_some() {
+        if ended.is_some() {
             self.close_segment(i)?;
         }
         if invalid {
             self.segments.bounds.invalid();
             return Ok(());
         }
-        if self.segments.seg.is_none() {
-            self.segments.seg = Some(OSeg {
-                id: self.segments.seg_count,
-                a: i,
-                b: None,
-                left: Bound::End,
-                right: None,
-                theta_a: 0.0,
-                t_a: self.buf.t[k],
-                t_end: f64::NAN,
-                cut_open: None,
-            });
-            self.segments.kept = false;
+        // The scanner's running stretch: a segment once it is long enough to filter.
+        let Some(a) = self.raw.scanner.start() else { return Ok(()) };
+        if let Some(v) = ang {
+            self.buf.unwrapped[k] = if i > a { self.encoder.unwrap.push(v) } else { self.encoder.unwrap.start(v) };
         }
-        let Some(s) = self.segments.seg else { return Ok(()) };
-        if let Some(a) = ang {
-            self.buf.unwrapped[k] = if i > s.a { self.encoder.unwrap.push(a) } else { self.encoder.unwrap.start(a) };
-        }
-        let len = i + 1 - s.a;
-        if !self.segments.kept && len == self.filter.padlen + 1 {
-            self.keep_segment()?;
+        if self.segments.seg.is_none() && i + 1 - a == self.filter.padlen + 1 {
+            self.keep_segment(a)?;
         }
         // A kept segment's forward pass runs over whole stretches (`flush_forward`).
         Ok(())
@@ -775,18 +760,16 @@ impl OnlinePreprocessor {
             .unwrap_or_else(|| self.raw.scanner.clip.extremes())
     }
 
-    /// The running segment has reached `padlen + 1` samples: it is kept (batch keeps runs of at
-    /// least that length), its left bound is known, and so is the previous one's right bound.
-    fn keep_segment(&mut self) -> Result<(), OnlineError> {
-        let Some(mut s) = self.segments.seg else { return Ok(()) };
+    /// The running stretch from `a` has reached `padlen + 1` samples: it is a segment (batch
+    /// keeps runs of at least that length), its left bound is known, and so is the previous
+    /// one's right bound.
+    fn keep_segment(&mut self, a: usize) -> Result<(), OnlineError> {
         let left = self.segments.bounds.keep();
-        s.left = left;
-        s.id = self.segments.seg_count;
-        self.segments.seg_count += 1;
         self.resolve_right(left);
-        self.segments.kept = true;
-        let ka = s.a - self.buf.base;
-        s.theta_a = self.buf.unwrapped[ka];
+        let ka = a - self.buf.base;
+        let (id, theta_a, t_a) = (self.segments.seg_count, self.buf.unwrapped[ka], self.buf.t[ka]);
+        let s = OSeg { id, a, left, theta_a, t_a, t_end: f64::NAN, ..OSeg::default() };
+        self.segments.seg_count += 1;
         self.segments.seg = Some(s);
         let head_end = ka + self.filter.padlen + 1;
         let sos = self.sos().to_vec();
@@ -811,7 +794,7 @@ impl OnlinePreprocessor {
 
     /// The forward pass of the running kept segment up to `to` (exclusive).
     fn flush_forward(&mut self, to: usize) {
-        if self.segments.kept && self.segments.seg.is_some() && self.filter.fwd_done < to {
+        if self.segments.seg.is_some() && self.filter.fwd_done < to {
             self.forward(self.filter.fwd_done, to);
         }
     }
@@ -890,17 +873,12 @@ impl OnlinePreprocessor {
 
     /// The rolled encoder angle up to the zero-phase mark, once the direction is known.
     fn fill_theta(&mut self) {
-        let Some(s) = self.segments.seg.filter(|_| self.segments.kept && self.encoder()) else { return };
+        let Some(s) = self.segments.seg.filter(|_| self.encoder()) else { return };
         let base = self.buf.base;
-        if self.dir.is_none() {
-            let net = self.buf.unwrapped[self.filter.fwd_done - 1 - base] - s.theta_a;
-            if net.abs() >= 180.0 || (s.b.is_some() && net != 0.0) {
-                self.dir = Some(net.signum());
-            } else {
-                return;
-            }
-        }
-        let dir = self.dir.unwrap_or(1.0);
+        // The direction once the segment has turned half a revolution (or has closed).
+        let net = self.buf.unwrapped[self.filter.fwd_done - 1 - base] - s.theta_a;
+        let Some(dir) = self.dir.or((net.abs() >= 180.0).then(|| net.signum())) else { return };
+        self.dir = Some(dir);
         let to = self.filter.fwd_done;
         for i in self.encoder.theta_done.max(s.a)..to {
             self.buf.theta[i - base] = dir * self.buf.unwrapped[i - base];
@@ -915,7 +893,7 @@ impl OnlinePreprocessor {
         if self.encoder() && self.dir.is_none() {
             return;
         }
-        let Some(s) = self.segments.seg.filter(|_| self.segments.kept) else { return };
+        let Some(s) = self.segments.seg else { return };
         let mut p = self.passages.hysteresis.take().unwrap_or_else(|| Hysteresis::new(&scale));
         p.retune(&scale);
         let base = self.buf.base;
@@ -944,7 +922,7 @@ impl OnlinePreprocessor {
     /// far, else after the last sample scanned; the rolled angle does not decrease.
     fn settle_tentative(&mut self) {
         let Some(t) = self.passages.spurious.tentative else { return };
-        if self.passages.scan_pos == 0 || self.segments.seg.is_none_or(|s| !self.segments.kept || s.id != t.seg) {
+        if self.passages.scan_pos == 0 || self.segments.seg.is_none_or(|s| s.id != t.seg) {
             return;
         }
         let open = self.passages.hysteresis.and_then(|h| h.open);
@@ -1005,7 +983,7 @@ impl OnlinePreprocessor {
     fn encoder_totals(&self) -> (f64, f64) {
         let mut net = self.running.enc_net;
         let mut time = self.running.enc_time;
-        if let Some(s) = self.segments.seg.filter(|s| self.segments.kept && s.b.is_none()) {
+        if let Some(s) = self.segments.seg {
             let base = self.buf.base;
             let last = self.filter.fwd_done - 1;
             net += (self.buf.unwrapped[last - base] - s.theta_a).abs();
@@ -1066,10 +1044,6 @@ impl OnlinePreprocessor {
     /// zero-phase values, its last passages, its encoder totals.
     fn close_segment(&mut self, end: usize) -> Result<(), OnlineError> {
         let Some(mut s) = self.segments.seg else { return Ok(()) };
-        if !self.segments.kept {
-            self.segments.seg = None;
-            return Ok(());
-        }
         self.flush_forward(end);
         let base = self.buf.base;
         if self.encoder() {
@@ -1107,7 +1081,6 @@ impl OnlinePreprocessor {
         }
         self.segments.segs.push_back(s);
         self.segments.seg = None;
-        self.segments.kept = false;
         Ok(())
     }
 
@@ -1218,7 +1191,7 @@ impl OnlinePreprocessor {
                     Some(next) => neighbour_rate(&front, next),
                     None => {
                         let more = self.passages.spurious.tentative.is_some_and(|t| t.seg == front.seg)
-                            || self.segments.seg.is_some_and(|s| self.segments.kept && s.id == front.seg);
+                            || self.segments.seg.is_some_and(|s| s.id == front.seg);
                         if more {
                             break;
                         }
@@ -1305,8 +1278,8 @@ impl OnlinePreprocessor {
         }
         let back = (1.5 * p / dt).ceil() as usize + 4;
         let mut keep = self.filter.zp_done.min(self.passages.scan_pos);
-        if let Some(s) = self.segments.seg.filter(|_| !self.segments.kept) {
-            keep = keep.min(s.a);
+        if let Some(a) = self.raw.scanner.start().filter(|_| self.segments.seg.is_none()) {
+            keep = keep.min(a);
         }
         if let Some(f) = self.revolutions.queue.front() {
             keep = keep.min(f.c);

@@ -399,9 +399,10 @@ impl SkipReason {
 }
 
 /// What lies beyond a segment's end.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub(crate) enum Bound {
     /// The recording's first or last sample.
+    #[default]
     End,
     /// A time gap.
     Gap,

@@ -242,6 +242,11 @@ impl Scanner {
         Scanner { gap_dt, start: None, clip: ClipTracker::new(cfg) }
     }
 
+    /// The first sample of the running stretch of valid samples without a gap.
+    pub(crate) fn start(&self) -> Option<usize> {
+        self.start
+    }
+
     /// The gap threshold, s (online: once the sample interval is known; NaN judges no step a gap).
     pub(crate) fn set_gap_dt(&mut self, gap_dt: f64) {
         self.gap_dt = gap_dt;
