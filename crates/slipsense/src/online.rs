@@ -70,14 +70,14 @@ use crate::config::{CheckedConfig, ConfigError};
 use crate::dsp::{self, BackwardStart, DspError};
 use crate::learn::model::{input_matrix, Estimator};
 use crate::learn::LearnError;
-use crate::recording::Recording;
+use crate::recording::{first_step_down, first_where, Recording};
 /// The skip reasons, as batch counts them.
 pub use crate::revolution::SkipReason;
 use crate::revolution::{
-    encoder_quarter, local_period, local_period_encoder, median_of, neighbour_rate, overlaps, window_samples, Bound,
-    Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps, Hysteresis, Labels, Outcome,
-    PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter, RunMeta, Scale, Scanner, Segment,
-    Spurious, ANGLE_EPS_DEG,
+    encoder_quarter, local_period, local_period_encoder, median_of, median_step, neighbour_rate, overlaps,
+    window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps,
+    Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter, RunMeta,
+    Scale, Scanner, Segment, Spurious, ANGLE_EPS_DEG,
 };
 use crate::samples::{Sample, SampleSet};
 
@@ -243,6 +243,12 @@ struct Buffer {
 }
 
 impl Buffer {
+    /// The zero-phase channels, and the rolled angle with an encoder.
+    fn channels(&self, encoder: bool) -> Channels<'_> {
+        let [fx, fy, fz] = &self.zp;
+        Channels { t: &self.t, fx, fy, fz, theta: encoder.then_some(&self.theta[..]) }
+    }
+
     /// Forget the samples before `keep_from` (moved in place: no allocation).
     fn drain_to(&mut self, keep_from: usize) {
         let k = keep_from.saturating_sub(self.base).min(self.t.len());
@@ -358,6 +364,18 @@ struct Stream {
     /// Time gaps seen so far.
     gaps: Gaps,
     finished: bool,
+}
+
+impl Stream {
+    /// Which axes the stream carries (all three until the first block says).
+    fn present(&self) -> [bool; 3] {
+        self.channels.map_or([true; 3], |c| [c[0], c[1], c[2]])
+    }
+
+    /// Whether the stream carries an encoder.
+    fn encoder(&self) -> bool {
+        self.channels.is_some_and(|c| c[3])
+    }
 }
 
 /// Step 2, the zero-phase filter: the forward pass's state per axis, the backward pass's margin,
@@ -564,20 +582,18 @@ impl OnlinePreprocessor {
         if self.stream.finished {
             return Ok(());
         }
-        // Take the samples up to the first bad time, then fail naming it.
-        let mut bad = None;
-        let mut take = n;
-        for (j, &v) in block.t_s.iter().enumerate() {
-            if !v.is_finite() {
-                bad = Some(OnlineError::NonFiniteTime { index: start + j, value: v });
-            } else if let Some(p) = self.stream.last_t.filter(|&p| v <= p) {
-                bad = Some(OnlineError::TimeNotIncreasing { index: start + j, prev: p, next: v });
-            }
-            if bad.is_some() {
-                take = j;
-                break;
-            }
-            self.stream.last_t = Some(v);
+        // Take the samples up to the first bad time (as a recording is checked), then fail
+        // naming it.
+        let t = block.t_s;
+        let finite = first_where(t, |v| !v.is_finite()).unwrap_or(n);
+        let back = self.stream.last_t.is_some_and(|p| t[0] <= p);
+        let take = if back { 0 } else { first_step_down(&t[..finite]).unwrap_or(finite) };
+        let bad = t.get(take).map(|&next| match take.checked_sub(1).map(|j| t[j]).or(self.stream.last_t) {
+            Some(prev) if next.is_finite() => OnlineError::TimeNotIncreasing { index: start + take, prev, next },
+            _ => OnlineError::NonFiniteTime { index: start + take, value: next },
+        });
+        if let Some(j) = take.checked_sub(1) {
+            self.stream.last_t = Some(t[j]);
         }
         self.buf.t.extend_from_slice(&block.t_s[..take]);
         // An absent axis keeps an empty raw vector.
@@ -637,10 +653,7 @@ impl OnlinePreprocessor {
                     if (n < DT_STEPS + 1 && !end) || n < 3 {
                         return Ok(());
                     }
-                    let steps = (n - 1).min(DT_STEPS);
-                    self.filter.tmp.clear();
-                    self.filter.tmp.extend((0..steps).map(|i| self.buf.t[i + 1] - self.buf.t[i]));
-                    let dt = median_of(&mut self.filter.tmp);
+                    let dt = median_step(&self.buf.t[..n.min(DT_STEPS + 1)]);
                     let sos = dsp::butter_lowpass_sos(self.cfg.filter_order, self.cfg.cutoff_hz, 1.0 / dt)?;
                     let scale = Scale { dip_g: f64::NAN, spread_g: f64::NAN };
                     Calibration { dt, sos, scale, period_ref_s: f64::NAN, encoder_dir: None, clip_extremes: None }
@@ -660,7 +673,7 @@ impl OnlinePreprocessor {
         for v in [&mut self.buf.unwrapped, &mut self.buf.theta] {
             v.resize(n, 0.0);
         }
-        let present = self.present();
+        let present = self.stream.present();
         for (c, (f, z)) in self.buf.fwd.iter_mut().zip(self.buf.zp.iter_mut()).enumerate() {
             let fill = if present[c] { 0.0 } else { f64::NAN };
             f.resize(n, fill);
@@ -688,16 +701,6 @@ impl OnlinePreprocessor {
         self.process();
         self.prune();
         Ok(())
-    }
-
-    /// Which axes the stream carries (all three until the first block says).
-    fn present(&self) -> [bool; 3] {
-        self.stream.channels.map_or([true; 3], |c| [c[0], c[1], c[2]])
-    }
-
-    /// Whether the stream carries an encoder.
-    fn encoder(&self) -> bool {
-        self.stream.channels.is_some_and(|c| c[3])
     }
 
     fn dt(&self) -> f64 {
@@ -772,10 +775,11 @@ impl OnlinePreprocessor {
         self.segments.seg_count += 1;
         self.segments.seg = Some(s);
         let head_end = ka + self.filter.padlen + 1;
-        let sos = self.sos().to_vec();
-        let present = self.present();
+        let present = self.stream.present();
+        let Some(pre) = self.pre.as_ref() else { return Ok(()) };
         for c in (0..3).filter(|&c| present[c]) {
-            self.filter.fstate[c] = dsp::forward_state_at_start(&sos, &self.buf.raw[c][ka..head_end])?;
+            let head = &self.buf.raw[c][ka..head_end];
+            self.filter.fstate[c] = dsp::forward_state_at_start(&pre.calibration().sos, head)?;
         }
         self.filter.fwd_done = s.a;
         self.filter.zp_done = s.a;
@@ -786,10 +790,6 @@ impl OnlinePreprocessor {
         self.passages.hysteresis = None;
         self.forward(s.a, s.a + self.filter.padlen + 1);
         Ok(())
-    }
-
-    fn sos(&self) -> &[[f64; 6]] {
-        self.pre.as_ref().map_or(&[], |p| &p.calibration().sos[..])
     }
 
     /// The forward pass of the running kept segment up to `to` (exclusive).
@@ -804,7 +804,7 @@ impl OnlinePreprocessor {
         let (a, b) = (from - self.buf.base, to - self.buf.base);
         let Some(pre) = self.pre.as_ref() else { return };
         let sos = &pre.calibration().sos;
-        let present = self.present();
+        let present = self.stream.present();
         for c in (0..3).filter(|&c| present[c]) {
             let (raw, fwd) = (&self.buf.raw[c], &mut self.buf.fwd[c]);
             fwd[a..b].copy_from_slice(&raw[a..b]);
@@ -821,7 +821,7 @@ impl OnlinePreprocessor {
         let sos = &pre.calibration().sos;
         let stop = end.unwrap_or(self.filter.fwd_done);
         let (a, e, z) = (from - base, stop - base, to - base);
-        let present = self.present();
+        let present = self.stream.present();
         for c in (0..3).filter(|&c| present[c]) {
             self.filter.tmp.clear();
             self.filter.tmp.extend_from_slice(&self.buf.fwd[c][a..e]);
@@ -873,7 +873,7 @@ impl OnlinePreprocessor {
 
     /// The rolled encoder angle up to the zero-phase mark, once the direction is known.
     fn fill_theta(&mut self) {
-        let Some(s) = self.segments.seg.filter(|_| self.encoder()) else { return };
+        let Some(s) = self.segments.seg.filter(|_| self.stream.encoder()) else { return };
         let base = self.buf.base;
         // The direction once the segment has turned half a revolution (or has closed).
         let net = self.buf.unwrapped[self.filter.fwd_done - 1 - base] - s.theta_a;
@@ -890,7 +890,7 @@ impl OnlinePreprocessor {
     /// hysteresis), once the passage scale (and, with an encoder, the direction) is known.
     fn scan(&mut self) {
         let Some(scale) = self.scale else { return };
-        if self.encoder() && self.dir.is_none() {
+        if self.stream.encoder() && self.dir.is_none() {
             return;
         }
         let Some(s) = self.segments.seg else { return };
@@ -929,7 +929,7 @@ impl OnlinePreprocessor {
         let earliest = open.map_or(self.passages.scan_pos - 1, |(_, _, at)| at);
         let k = earliest - self.buf.base;
         let here = Candidate::new(t.seg, earliest, self.buf.t[k], self.buf.theta[k], f64::NAN);
-        let revs = t.revs_to(&here, self.encoder(), self.spurious_period(&t));
+        let revs = t.revs_to(&here, self.stream.encoder(), self.spurious_period(&t));
         if let Some(t) = self.passages.spurious.settle(revs) {
             self.accept(t);
         }
@@ -960,7 +960,7 @@ impl OnlinePreprocessor {
             self.running.median_spacing = Some(median_of(&mut self.running.spacing_scratch));
         }
         self.passages.last_passage = Some((cand.seg, t_c));
-        let encoder = self.encoder();
+        let encoder = self.stream.encoder();
         let period = self.passages.spurious.tentative.map_or(f64::NAN, |last| self.spurious_period(&last));
         if let Some(last) = self.passages.spurious.push(cand, |a, b| a.revs_to(b, encoder, period)) {
             self.accept(last);
@@ -971,7 +971,7 @@ impl OnlinePreprocessor {
         if let Some(c) = &self.given {
             return c.period_ref_s;
         }
-        if self.encoder() {
+        if self.stream.encoder() {
             let (net, time) = self.encoder_totals();
             360.0 / (net / time)
         } else {
@@ -1013,7 +1013,7 @@ impl OnlinePreprocessor {
     /// A passage that is not spurious: its revolution step (batch's [`RevolutionCounter`]), and
     /// without an encoder the previous candidate's period (which needs this step).
     fn accept(&mut self, mut cand: Candidate) {
-        let enc = self.encoder();
+        let enc = self.stream.encoder();
         if self.revolutions.counter.is_none() {
             self.revolutions.counter = Some(RevolutionCounter::new(enc, self.period_ref()));
         }
@@ -1046,7 +1046,7 @@ impl OnlinePreprocessor {
         let Some(mut s) = self.segments.seg else { return Ok(()) };
         self.flush_forward(end);
         let base = self.buf.base;
-        if self.encoder() {
+        if self.stream.encoder() {
             let net = self.buf.unwrapped[end - 1 - base] - s.theta_a;
             if self.dir.is_none() && net != 0.0 {
                 self.dir = Some(net.signum());
@@ -1076,7 +1076,7 @@ impl OnlinePreprocessor {
         if let Some(t) = self.passages.spurious.tentative.take() {
             self.accept(t);
         }
-        if !self.encoder() {
+        if !self.stream.encoder() {
             self.settle_last_period(None);
         }
         self.segments.segs.push_back(s);
@@ -1107,7 +1107,7 @@ impl OnlinePreprocessor {
             return None;
         }
         let (base, dt, zp_done) = (self.buf.base, self.dt(), self.filter.zp_done);
-        let period = if self.encoder() {
+        let period = if self.stream.encoder() {
             let period_ref = self.period_ref();
             if open {
                 // The right half-span's end, searched on from where the last call stopped.
@@ -1128,7 +1128,7 @@ impl OnlinePreprocessor {
         };
         if open {
             let seg = Segment { b: zp_done - 1 - base, ..self.local_segment(&s) };
-            if pre.span(&self.channels(), cand.c - base, seg, period) == Err(Bound::Open) {
+            if pre.span(&self.buf.channels(self.stream.encoder()), cand.c - base, seg, period) == Err(Bound::Open) {
                 return None;
             }
         }
@@ -1163,8 +1163,7 @@ impl OnlinePreprocessor {
             let base = self.buf.base;
             let cand = self.revolutions.queue[k];
             let seg = self.local_segment(&s);
-            let mut vz = std::mem::take(&mut self.vz);
-            let ch = self.channels();
+            let ch = self.buf.channels(self.stream.encoder());
             let (clips, now, extremes) = (&self.raw.clips, self.stream.n_in.saturating_sub(1), self.clip_extremes());
             // A run that began in the span may still be running: it counts once it is long enough.
             let clipped = |lo: usize, hi: usize| {
@@ -1172,8 +1171,7 @@ impl OnlinePreprocessor {
                 overlaps(clips, lo, hi)
                     || self.raw.scanner.clip.open_runs(now, extremes).any(|(a, b)| a <= hi && b >= lo)
             };
-            let r = pre.refine(&ch, cand.c - base, seg, period, clipped, &mut vz);
-            self.vz = vz;
+            let r = pre.refine(&ch, cand.c - base, seg, period, clipped, &mut self.vz);
             let r = r.map(|r| Refined { lo: r.lo + base, hi: r.hi + base, ..r });
             let c = &mut self.revolutions.queue[k];
             c.period_s = period;
@@ -1182,7 +1180,7 @@ impl OnlinePreprocessor {
         // Finish in order.
         while let Some(front) = self.revolutions.queue.front().copied() {
             let Some(refined) = front.refined else { break };
-            let enc = self.encoder();
+            let enc = self.stream.encoder();
             let after = if enc {
                 None
             } else {
@@ -1242,9 +1240,8 @@ impl OnlinePreprocessor {
             self.out.rows.push(Sample::default());
             self.out.rows.len() - 1
         });
-        let mut row = std::mem::take(&mut self.out.rows[slot]);
-        let made = pre.revolution(&self.channels(), &local, &rv, &labels, None, &mut row);
-        self.out.rows[slot] = row;
+        let ch = self.buf.channels(self.stream.encoder());
+        let made = pre.revolution(&ch, &local, &rv, &labels, None, &mut self.out.rows[slot]);
         made.map(|_| slot).inspect_err(|_| self.out.free.push(slot))
     }
 
@@ -1262,11 +1259,6 @@ impl OnlinePreprocessor {
             .index(me, between, |revolution, r| events.push_back(Queued::Skip { revolution, t_s: f64::NAN, reason: r }))
     }
 
-    fn channels(&self) -> Channels<'_> {
-        let b = &self.buf;
-        Channels { t: &b.t, fx: &b.zp[0], fy: &b.zp[1], fz: &b.zp[2], theta: (self.encoder()).then_some(&b.theta[..]) }
-    }
-
     /// Forget the samples no pending revolution can reach: those more than 1.5 reference
     /// periods before the oldest pending passage (a span reaches half a revolution back).
     fn prune(&mut self) {
@@ -1277,23 +1269,16 @@ impl OnlinePreprocessor {
             return;
         }
         let back = (1.5 * p / dt).ceil() as usize + 4;
-        let mut keep = self.filter.zp_done.min(self.passages.scan_pos);
-        if let Some(a) = self.raw.scanner.start().filter(|_| self.segments.seg.is_none()) {
-            keep = keep.min(a);
-        }
-        if let Some(f) = self.revolutions.queue.front() {
-            keep = keep.min(f.c);
-            if let Some(Ok(r)) = f.refined {
-                keep = keep.min(r.lo);
-            }
-        }
-        if let Some(t) = self.passages.spurious.tentative {
-            keep = keep.min(t.c);
-        }
-        if let Some((r0, _, _)) = self.passages.hysteresis.and_then(|h| h.open) {
-            keep = keep.min(r0);
-        }
-        let keep = keep.saturating_sub(back);
+        let front = self.revolutions.queue.front();
+        let needed = [
+            self.raw.scanner.start().filter(|_| self.segments.seg.is_none()),
+            front.map(|f| f.c),
+            front.and_then(|f| f.refined?.ok()).map(|r| r.lo),
+            self.passages.spurious.tentative.map(|t| t.c),
+            self.passages.hysteresis.and_then(|h| h.open).map(|o| o.0),
+        ];
+        let done = self.filter.zp_done.min(self.passages.scan_pos);
+        let keep = needed.into_iter().flatten().fold(done, usize::min).saturating_sub(back);
         if keep >= self.buf.base + DRAIN_AT && keep - self.buf.base >= self.buf.t.len() / 2 {
             self.buf.drain_to(keep);
             let drop = self.raw.clips.partition_point(|r| r.1 < keep);
@@ -1412,5 +1397,46 @@ impl OnlineEstimator {
             self.out.push_back(e);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn block<'a>(t: &'a [f64], az: &'a [f64]) -> Block<'a> {
+        Block { t_s: t, ax_g: None, ay_g: None, az_g: az, angle_deg: None }
+    }
+
+    #[test]
+    fn a_bad_time_stops_the_block_there_naming_the_first_fault() {
+        let mut on = OnlinePreprocessor::new(&PreprocessConfig::default(), RunMeta::default()).unwrap();
+        let z = [1.0; 6];
+        on.push(&block(&[0.0, 0.1, 0.2], &z[..3])).unwrap();
+        // A step down inside a block, after a non-finite time further on: the step is first.
+        let e = on.push(&block(&[0.3, 0.4, 0.35, f64::NAN], &z[..4])).unwrap_err();
+        assert!(matches!(e, OnlineError::TimeNotIncreasing { index: 5, prev, next } if prev == 0.4 && next == 0.35));
+        assert_eq!(on.samples_fed(), 5);
+        // Across blocks: the first time at or before the last one taken.
+        let e = on.push(&block(&[0.4, 0.5], &z[..2])).unwrap_err();
+        assert!(matches!(e, OnlineError::TimeNotIncreasing { index: 5, prev, .. } if prev == 0.4));
+        let e = on.push(&block(&[0.5, f64::INFINITY, 0.7], &z[..3])).unwrap_err();
+        assert!(matches!(e, OnlineError::NonFiniteTime { index: 6, .. }));
+        assert_eq!(on.samples_fed(), 6);
+        on.push(&block(&[0.6, 0.7], &z[..2])).unwrap();
+        assert_eq!(on.samples_fed(), 8);
+    }
+
+    #[test]
+    fn channels_keep_their_presence_and_length() {
+        let mut on = OnlinePreprocessor::new(&PreprocessConfig::default(), RunMeta::default()).unwrap();
+        let (t, z) = ([0.0, 0.1], [1.0, 1.0]);
+        on.push(&block(&t, &z)).unwrap();
+        let with_angle = Block { angle_deg: Some(&z), ..block(&[0.2, 0.3], &z) };
+        let e = on.push(&with_angle).unwrap_err();
+        assert!(matches!(e, OnlineError::Presence { start: 2, channel: "angle_deg" }));
+        let short = block(&[0.2, 0.3], &z[..1]);
+        assert!(matches!(on.push(&short).unwrap_err(), OnlineError::BlockLength { channel: "az_g", len: 1, .. }));
+        assert_eq!(on.samples_fed(), 2);
     }
 }

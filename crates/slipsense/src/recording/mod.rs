@@ -34,6 +34,7 @@ pub(crate) use manifest::LOADS as MANIFEST_LOADS;
 pub use manifest::{Manifest, RunInfo};
 pub use truth::{read_truth, write_truth, TRUTH_COLUMNS};
 pub use validate::Limits;
+pub(crate) use validate::{first_step_down, first_where};
 
 /// Canonical channel names (INTERFACES.md).
 pub mod names {

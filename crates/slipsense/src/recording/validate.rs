@@ -149,14 +149,14 @@ fn check_accel(path: &Path, channel: &str, v: &[f64], limit: f64) -> Result<(), 
 const CHUNK: usize = 256;
 
 /// The first index `i` with `bad(v[i])`.
-fn first_where(v: &[f64], bad: impl Fn(f64) -> bool) -> Option<usize> {
+pub(crate) fn first_where(v: &[f64], bad: impl Fn(f64) -> bool) -> Option<usize> {
     v.chunks(CHUNK).enumerate().find_map(|(k, c)| {
         c.iter().fold(false, |acc, &x| acc | bad(x)).then(|| k * CHUNK + c.iter().position(|&x| bad(x)).unwrap_or(0))
     })
 }
 
 /// The first index `i >= 1` with `v[i] <= v[i - 1]` (time not increasing).
-fn first_step_down(v: &[f64]) -> Option<usize> {
+pub(crate) fn first_step_down(v: &[f64]) -> Option<usize> {
     let (prev, cur) = (v.get(..v.len().saturating_sub(1))?, v.get(1..)?);
     prev.chunks(CHUNK).zip(cur.chunks(CHUNK)).enumerate().find_map(|(k, (p, c))| {
         let down = |(a, b): (&f64, &f64)| b <= a;

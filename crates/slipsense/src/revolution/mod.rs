@@ -89,7 +89,7 @@ use std::fmt;
 pub use crate::config::PreprocessConfig;
 use crate::config::{CheckedConfig, ConfigError};
 use crate::dsp::{self, DspError};
-use crate::recording::{Recording, Series};
+use crate::recording::{first_step_down, first_where, Recording, Series};
 /// The scalar features, now owned by [`crate::samples`] with the [`Sample`] they belong to.
 pub use crate::samples::Features;
 use crate::samples::{window_angles, Sample, N_ANGLES};
@@ -105,7 +105,8 @@ pub(crate) use passages::{
 pub(crate) use passages::{window_samples, Detrend, Hysteresis};
 pub use passages::{Scale, BASELINE_S};
 pub(crate) use patch::{overlaps, ANGLE_EPS_DEG};
-use scan::{any_non_finite, max_step, median_step, scan, unwrap_encoder};
+pub(crate) use scan::median_step;
+use scan::{max_step, scan, unwrap_encoder};
 pub(crate) use scan::{Bounds, Clip, EncoderUnwrap, Scanner};
 pub(crate) use window::neighbour_rate;
 
@@ -479,20 +480,11 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
             return Err(PreprocessError::LengthMismatch { run, channel, len: v.len(), expected: n });
         }
     }
-    // Branch-free passes find whether anything is wrong; only then the loops that say what.
-    if any_non_finite(t) || max_step(t, |p, q| p - q) >= 0.0 {
-        for (i, &v) in t.iter().enumerate() {
-            if !v.is_finite() {
-                return Err(PreprocessError::NonFiniteTime { run, index: i, value: v });
-            }
-        }
-        for (i, w) in t.windows(2).enumerate() {
-            if let [p, q] = *w {
-                if q <= p {
-                    return Err(PreprocessError::TimeNotIncreasing { run, index: i + 1, prev: p, next: q });
-                }
-            }
-        }
+    if let Some(index) = first_where(t, |v| !v.is_finite()) {
+        return Err(PreprocessError::NonFiniteTime { run, index, value: t[index] });
+    }
+    if let Some(index) = first_step_down(t) {
+        return Err(PreprocessError::TimeNotIncreasing { run, index, prev: t[index - 1], next: t[index] });
     }
     let duration_s = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
     let no_passage = |s: Scale| PreprocessError::NoPassage {

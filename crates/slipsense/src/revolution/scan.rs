@@ -5,7 +5,7 @@ use super::*;
 
 /// The median time step: over all steps up to `LEVEL_SAMPLES` of them, else over that many
 /// evenly strided steps (exact for a uniform clock, and within the jitter otherwise).
-pub(super) fn median_step(t: &[f64]) -> f64 {
+pub(crate) fn median_step(t: &[f64]) -> f64 {
     let steps = t.len().saturating_sub(1);
     let stride = steps.div_ceil(LEVEL_SAMPLES).max(1);
     median((0..steps).step_by(stride).map(|i| t[i + 1] - t[i]).collect())
