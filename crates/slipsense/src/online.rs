@@ -114,19 +114,10 @@ pub struct Block<'a> {
 impl<'a> Block<'a> {
     /// The samples `r` of a recording in memory; `None` when `r` lies outside it.
     pub fn of(rec: &'a Recording, r: std::ops::Range<usize>) -> Option<Block<'a>> {
-        let part = |v: Option<&'a Vec<f64>>| -> Option<Option<&'a [f64]>> {
-            match v {
-                Some(v) => Some(Some(v.get(r.clone())?)),
-                None => Some(None),
-            }
-        };
-        Some(Block {
-            t_s: rec.t_s.get(r.clone())?,
-            ax_g: part(rec.ax_g.as_ref())?,
-            ay_g: part(rec.ay_g.as_ref())?,
-            angle_deg: part(rec.angle_deg.as_ref())?,
-            az_g: rec.az_g.get(r)?,
-        })
+        // Outer `None`: out of range; inner: the channel is absent.
+        let part = |v: &'a Option<Vec<f64>>| v.as_ref().map_or(Some(None), |v| v.get(r.clone()).map(Some));
+        let (t_s, az_g) = (rec.t_s.get(r.clone())?, rec.az_g.get(r.clone())?);
+        Some(Block { t_s, az_g, ax_g: part(&rec.ax_g)?, ay_g: part(&rec.ay_g)?, angle_deg: part(&rec.angle_deg)? })
     }
 }
 
@@ -971,43 +962,25 @@ impl OnlinePreprocessor {
         if let Some(c) = &self.given {
             return c.period_ref_s;
         }
-        if self.stream.encoder() {
-            let (net, time) = self.encoder_totals();
-            360.0 / (net / time)
-        } else {
-            self.running.median_spacing.unwrap_or(f64::NAN)
+        if !self.stream.encoder() {
+            return self.running.median_spacing.unwrap_or(f64::NAN);
         }
-    }
-
-    /// Net rolled angle and time over the kept segments so far.
-    fn encoder_totals(&self) -> (f64, f64) {
-        let mut net = self.running.enc_net;
-        let mut time = self.running.enc_time;
+        // The encoder's mean rate over the kept segments so far.
+        let (mut net, mut time) = (self.running.enc_net, self.running.enc_time);
         if let Some(s) = self.segments.seg {
-            let base = self.buf.base;
-            let last = self.filter.fwd_done - 1;
-            net += (self.buf.unwrapped[last - base] - s.theta_a).abs();
-            time += self.buf.t[last - base] - s.t_a;
+            let last = self.filter.fwd_done - 1 - self.buf.base;
+            net += (self.buf.unwrapped[last] - s.theta_a).abs();
+            time += self.buf.t[last] - s.t_a;
         }
-        (net, time)
+        360.0 / (net / time)
     }
 
-    /// The period of the half-revolution test of spurious passages after `a` without an encoder
-    /// (batch: the median spacing over the recording, the one named difference): the counter's
-    /// ([`RevolutionCounter::spurious_period`]), which follows a speed change; the median
-    /// spacing so far before the first passage is accepted.
+    /// The period of the half-revolution test of spurious passages after `a` without an encoder,
+    /// as batch: the counter's ([`RevolutionCounter::spurious_period`]), which follows a speed
+    /// change, from the reference period before the first passage is accepted.
     fn spurious_period(&self, a: &Candidate) -> f64 {
-        match &self.revolutions.counter {
-            Some(c) => c.spurious_period(a),
-            None => {
-                let p = self.period_ref();
-                if p.is_finite() && p > 0.0 {
-                    p
-                } else {
-                    f64::INFINITY
-                }
-            }
-        }
+        let first = || RevolutionCounter::new(self.stream.encoder(), self.period_ref());
+        self.revolutions.counter.unwrap_or_else(first).spurious_period(a)
     }
 
     /// A passage that is not spurious: its revolution step (batch's [`RevolutionCounter`]), and
