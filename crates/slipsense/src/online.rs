@@ -1339,23 +1339,16 @@ impl OnlineEstimator {
         while let Some(ev) = self.pre.next_event_ref() {
             let e = match ev {
                 EventRef::Sample(s) => {
-                    let flag = self.model.domain_flag(s).unwrap_or("");
-                    let (run, revolution, t_s, omega_rad_s) = (s.run.clone(), s.revolution, s.t_s, s.omega_rad_s);
                     // One revolution's row, made with the model's own config (so not checked).
                     let one = SampleSet { rows: vec![s.clone()], preprocess: None, plan: None };
                     let raw = input_matrix(&one, &[0], self.model.inputs)?;
-                    let distances = self.model.domain_distances(&one.rows);
-                    let (pred, spread) = self.model.predict_raw_with_spread(&raw, &distances)?;
-                    let spread = spread.and_then(|v| v.first().copied()).unwrap_or(f64::NAN);
-                    Estimate {
-                        run,
-                        revolution,
-                        t_s,
-                        omega_rad_s,
-                        slip_pred: pred.first().copied().unwrap_or(f64::NAN),
-                        spread,
-                        flag,
-                    }
+                    let (pred, spread) =
+                        self.model.predict_raw_with_spread(&raw, &self.model.domain_distances(&one.rows))?;
+                    let first = |v: Option<&Vec<f64>>| v.and_then(|v| v.first().copied()).unwrap_or(f64::NAN);
+                    let (slip_pred, spread) = (first(Some(&pred)), first(spread.as_ref()));
+                    let flag = self.model.domain_flag(s).unwrap_or("");
+                    let (run, revolution, t_s, omega_rad_s) = (s.run.clone(), s.revolution, s.t_s, s.omega_rad_s);
+                    Estimate { run, revolution, t_s, omega_rad_s, slip_pred, spread, flag }
                 }
                 EventRef::Skip { revolution, t_s, reason } => Estimate {
                     run: self.pre.run.clone(),
