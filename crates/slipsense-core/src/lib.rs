@@ -9,12 +9,18 @@
 //! double-precision FPU.
 //!
 //! - [`filter`]: step 2, the zero-phase low-pass (scipy `sosfiltfilt`), whole or streamed.
+//! - [`infer`]: a fitted model applied to one revolution's inputs: the ANN (R neuralnet's
+//!   `compute`), GBM and RF (their tree walks), and the min-max scaling around them, on
+//!   parameters the caller holds (slices, or a model exported to bytes).
+//! - [`exp`]: `e^x` of plain IEEE operations, the same bits on every CPU.
 
 #![no_std]
 #![forbid(unsafe_op_in_unsafe_fn)]
 #![warn(missing_docs)]
 
+pub mod exp;
 pub mod filter;
+pub mod infer;
 mod real;
 
 pub use real::Real;

@@ -2,7 +2,7 @@
 //! without a double-precision FPU.
 //!
 //! Every operation the steps use is an IEEE operation of the type itself (`+ - * /`, `sqrt`,
-//! `mul_add`, rounding), so that the `f64` build gives the library's bits on every target:
+//! `mul_add`, rounding, and an `exp` of plain operations), so that the `f64` build gives the library's bits on every target:
 //! `libm`'s `sqrt`, `fma`, `round`, `floor` and `ceil` are exact or correctly rounded, as the
 //! hardware's are. `ln` (only for the filter margin, rounded up to whole samples) is `libm`'s.
 
@@ -52,6 +52,9 @@ pub trait Real:
     fn sqrt(self) -> Self;
     /// The natural logarithm.
     fn ln(self) -> Self;
+    /// `e^x`: for `f64` the crate's own ([`crate::exp`], the same bits on every CPU), for
+    /// `f32` `libm`'s.
+    fn exp(self) -> Self;
     /// `self * a + b` with one rounding.
     fn mul_add(self, a: Self, b: Self) -> Self;
     /// Round half away from zero.
@@ -73,7 +76,7 @@ pub trait Real:
 }
 
 macro_rules! real {
-    ($t:ty, $sqrt:path, $ln:path, $fma:path, $round:path, $ceil:path) => {
+    ($t:ty, $sqrt:path, $ln:path, $exp:path, $fma:path, $round:path, $ceil:path) => {
         impl Real for $t {
             const ZERO: Self = 0.0;
             const ONE: Self = 1.0;
@@ -108,6 +111,10 @@ macro_rules! real {
             #[inline(always)]
             fn ln(self) -> Self {
                 $ln(self)
+            }
+            #[inline(always)]
+            fn exp(self) -> Self {
+                $exp(self)
             }
             #[inline(always)]
             fn mul_add(self, a: Self, b: Self) -> Self {
@@ -149,5 +156,5 @@ macro_rules! real {
     };
 }
 
-real!(f64, libm::sqrt, libm::log, libm::fma, libm::round, libm::ceil);
-real!(f32, libm::sqrtf, libm::logf, libm::fmaf, libm::roundf, libm::ceilf);
+real!(f64, libm::sqrt, libm::log, crate::exp::exp, libm::fma, libm::round, libm::ceil);
+real!(f32, libm::sqrtf, libm::logf, libm::expf, libm::fmaf, libm::roundf, libm::ceilf);

@@ -83,10 +83,11 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use slipsense_core::infer;
 
 use super::{
-    check_training, check_values, unknown_key, Fit, FitReport, LearnError, Matrix, ModelFault, NoProgress, ParamDoc,
-    Params, Predict, Progress, Stop,
+    check_training, check_values, infer_error, unknown_key, Fit, FitReport, LearnError, Matrix, ModelFault, NoProgress,
+    ParamDoc, Params, Predict, Progress, Stop,
 };
 
 const MAX_LAYERS: usize = 16;
@@ -319,7 +320,7 @@ fn n_weights(layers: &[usize]) -> usize {
     layers.windows(2).map(|p| (p[0] + 1) * p[1]).sum()
 }
 
-/// [`logistic`] of `N` lanes: the same bits, its `exp` lanes overlapped.
+/// The logistic ([`infer::logistic`]) of `N` lanes: the same bits, its `exp` lanes overlapped.
 #[inline(always)]
 fn logistic_lanes<const N: usize>(v: &mut [f64; N]) {
     let mut e: [f64; N] = std::array::from_fn(|r| -v[r]);
@@ -335,8 +336,8 @@ fn logistic_lanes<const N: usize>(v: &mut [f64; N]) {
 /// chains to keep the multipliers busy (measured in the commit that introduced it).
 const LOGISTIC_LANES: usize = 32;
 
-/// [`logistic`] of every value of a layer's block outputs (`fo x BLOCK`, so a multiple of
-/// [`BLOCK`] long), [`LOGISTIC_LANES`] at a time: lane by lane the same bits as [`logistic`].
+/// The logistic of every value of a layer's block outputs (`fo x BLOCK`, so a multiple of
+/// [`BLOCK`] long), [`LOGISTIC_LANES`] at a time: lane by lane the same bits as [`infer::logistic`].
 #[inline(always)]
 fn logistic_layer(out: &mut [f64]) {
     let mut wide = out.chunks_exact_mut(LOGISTIC_LANES);
@@ -350,12 +351,6 @@ fn logistic_layer(out: &mut [f64]) {
             logistic_lanes(v);
         }
     }
-}
-
-#[inline]
-fn logistic(s: f64) -> f64 {
-    // our own exp: the same bits on every CPU, and it vectorises (see `learn::exp`)
-    1.0 / (1.0 + super::exp::exp(-s))
 }
 
 /// R's `sign`: -1, 0 or 1 (0 for a zero gradient).
@@ -398,6 +393,7 @@ struct Workspace {
     /// strides[l]`; the padding columns (inputs that are always 0) are dropped when it is copied
     /// to `g`.
     gp: Vec<f64>,
+    #[cfg(test)]
     acts: Vec<f64>,
     #[cfg(test)]
     deltas: Vec<f64>,
@@ -456,6 +452,7 @@ impl Workspace {
             strides,
             pad_offsets,
             gp: vec![0.0; poff],
+            #[cfg(test)]
             acts: vec![0.0; u],
             #[cfg(test)]
             deltas: vec![0.0; u],
@@ -484,7 +481,9 @@ impl Workspace {
         g.copy_from_slice(&self.g);
     }
 
-    /// Forward pass of one row; returns yhat (acts hold every layer's outputs).
+    /// Forward pass of one row; returns yhat (acts hold every layer's outputs). Prediction is
+    /// the core's (`slipsense_core::infer::ann`); this is the tests' row-at-a-time reference.
+    #[cfg(test)]
     fn forward(&mut self, x: &[f64]) -> f64 {
         let n_layers = self.layers.len() - 1;
         for l in 0..n_layers {
@@ -496,7 +495,7 @@ impl Workspace {
             affine(w, input, out);
             if l + 1 < n_layers {
                 for o in out.iter_mut() {
-                    *o = logistic(*o);
+                    *o = infer::logistic(*o);
                 }
             }
         }
@@ -968,6 +967,7 @@ impl Workspace {
 /// `out[j] = w[j] + sum_k input[k] * w[(k + 1) * fo + j]` with `fo = out.len()`, summed in the
 /// order of `k` (R's `%*%` order). Common widths get a fixed-size accumulator the compiler keeps
 /// in registers.
+#[cfg(test)]
 fn affine(w: &[f64], input: &[f64], out: &mut [f64]) {
     macro_rules! fixed {
         ($($n:literal)*) => {
@@ -988,6 +988,7 @@ fn affine(w: &[f64], input: &[f64], out: &mut [f64]) {
     }
 }
 
+#[cfg(test)]
 fn affine_fixed<const FO: usize>(w: &[f64], input: &[f64], out: &mut [f64]) {
     let mut acc = [0.0; FO];
     let mut rows = w.chunks_exact(FO);
@@ -1180,9 +1181,11 @@ impl Predict for AnnModel {
         if let Some(k) = x.as_slice().iter().position(|v| !v.is_finite()) {
             return Err(LearnError::NonFinite { what: "input", row: k / n_in, col: k % n_in });
         }
-        let mut ws = Workspace::new(self.layers.clone());
-        ws.load_weights(&self.weights);
-        Ok(x.as_slice().chunks_exact(n_in).map(|r| ws.forward(r)).collect())
+        // The core's forward pass (`slipsense_core::infer::ann`), on the weights as they are.
+        let mut scratch = vec![0.0; infer::ann_scratch(&self.layers[..])];
+        let rows = x.as_slice().chunks_exact(n_in).enumerate();
+        rows.map(|(i, r)| infer::ann(&self.layers[..], &self.weights[..], r, &mut scratch).map_err(infer_error(i)))
+            .collect()
     }
 
     fn report(&self) -> &FitReport {

@@ -40,11 +40,13 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::tree::{self, Narrow, Packed, Presorted, Tree, Wide, Workspace};
+use super::infer_error;
+use super::tree::{self, Narrow, Packed, Presorted, Tree, Trees, Wide, Workspace};
 use super::{
     check_training, check_value, unknown_key, Fit, FitReport, LearnError, Matrix, ModelFault, ParamDoc, Params,
     Predict, Progress, Stop,
 };
+use slipsense_core::infer;
 
 /// GBM hyperparameters (unchecked); [`Params::check`] validates them. See the module table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -189,16 +191,9 @@ impl GbmModel {
     /// Predictions using only the first `n_trees` trees (R `predict.gbm(n.trees = ...)`).
     pub fn predict_trees(&self, x: &Matrix, n_trees: usize) -> Result<Vec<f64>, LearnError> {
         check_inputs(x, self.n_features)?;
-        let trees = &self.trees[..n_trees.min(self.trees.len())];
+        let trees = Trees(&self.trees[..n_trees.min(self.trees.len())]);
         (0..x.n_rows())
-            .map(|i| {
-                let row = x.row(i);
-                let mut f = self.init;
-                for t in trees {
-                    f += t.predict_row(row).ok_or(MALFORMED)?;
-                }
-                Ok(f)
-            })
+            .map(|i| infer::gbm(&trees, self.init, self.n_features, x.row(i)).map_err(infer_error(i)))
             .collect()
     }
 }

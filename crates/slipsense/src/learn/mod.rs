@@ -305,6 +305,17 @@ pub struct FitReport {
     pub criterion: Option<f64>,
 }
 
+/// The core's inference error for row `row` ([`slipsense_core::infer`]).
+pub(crate) fn infer_error(row: usize) -> impl Fn(slipsense_core::infer::InferError) -> LearnError {
+    use slipsense_core::infer::InferError;
+    move |e| match e {
+        InferError::Inputs { expected, got } => LearnError::Shape { what: "input columns", expected, got },
+        InferError::NonFinite { col } => LearnError::NonFinite { what: "input", row, col },
+        InferError::Malformed { what } => LearnError::Shape { what, expected: 0, got: 0 },
+        InferError::Scratch { needed, got } => LearnError::Shape { what: "inference scratch", expected: needed, got },
+    }
+}
+
 /// Errors of fitting, applying, saving and loading models.
 #[derive(Debug, thiserror::Error)]
 pub enum LearnError {

@@ -39,11 +39,13 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::gbm::{check_inputs, MALFORMED};
-use super::tree::{self, Narrow, Packed, Presorted, Tree, Wide, Workspace};
+use super::infer_error;
+use super::tree::{self, Narrow, Packed, Presorted, Tree, Trees, Wide, Workspace};
 use super::{
     check_training, unknown_key, Fit, FitReport, LearnError, Matrix, ModelFault, NoProgress, ParamDoc, Params, Predict,
     Progress, Stop,
 };
+use slipsense_core::infer;
 
 /// Random forest hyperparameters (unchecked); [`Params::check`] validates them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -222,17 +224,8 @@ impl Predict for RfModel {
     /// The mean of the trees' predictions.
     fn predict(&self, x: &Matrix) -> Result<Vec<f64>, LearnError> {
         check_inputs(x, self.n_features)?;
-        let k = self.trees.len() as f64;
-        (0..x.n_rows())
-            .map(|i| {
-                let row = x.row(i);
-                let mut s = 0.0;
-                for t in &self.trees {
-                    s += t.predict_row(row).ok_or(MALFORMED)?;
-                }
-                Ok(s / k)
-            })
-            .collect()
+        let trees = Trees(&self.trees);
+        (0..x.n_rows()).map(|i| infer::rf(&trees, self.n_features, x.row(i)).map_err(infer_error(i))).collect()
     }
 
     fn report(&self) -> &FitReport {

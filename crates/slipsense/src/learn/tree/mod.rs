@@ -77,6 +77,8 @@ use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use slipsense_core::infer;
+
 use super::{check_value, LearnError, Matrix, ModelFault};
 
 pub mod binned;
@@ -135,6 +137,29 @@ pub enum CutRule {
     LessOrEqual,
 }
 
+/// The trees of a model as the core walks them ([`slipsense_core::infer::Forest`]): the walk is
+/// the core's, one definition for the library and a sensor.
+pub(crate) struct Trees<'a>(pub(crate) &'a [Tree]);
+
+impl infer::Forest<f64> for Trees<'_> {
+    fn n_trees(&self) -> usize {
+        self.0.len()
+    }
+
+    fn rule(&self, t: usize) -> infer::CutRule {
+        match self.0.get(t).map(|t| t.rule) {
+            Some(CutRule::LessOrEqual) => infer::CutRule::LessOrEqual,
+            _ => infer::CutRule::Less,
+        }
+    }
+
+    #[inline]
+    fn node(&self, t: usize, i: usize) -> Option<infer::Node<f64>> {
+        let n = self.0.get(t)?.nodes.get(i)?;
+        Some(infer::Node { feature: n.feature, threshold: n.threshold, left: n.left, right: n.right, value: n.value })
+    }
+}
+
 /// A fitted regression tree: a flat node array, root at index 0, children after their parent.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Tree {
@@ -148,23 +173,7 @@ impl Tree {
     /// The value of the leaf row `x` falls into; `None` if the tree is malformed (a child index
     /// out of range or not after its parent) or `x` lacks a split input.
     pub fn predict_row(&self, x: &[f64]) -> Option<f64> {
-        let mut i = 0usize;
-        loop {
-            let node = self.nodes.get(i)?;
-            if node.is_leaf() {
-                return Some(node.value);
-            }
-            let v = *x.get(node.feature as usize)?;
-            let left = match self.rule {
-                CutRule::Less => v < node.threshold,
-                CutRule::LessOrEqual => v <= node.threshold,
-            };
-            let next = if left { node.left } else { node.right } as usize;
-            if next <= i {
-                return None;
-            }
-            i = next;
-        }
+        infer::tree(&Trees(std::slice::from_ref(self)), 0, x).ok()
     }
 
     /// Number of leaves.
