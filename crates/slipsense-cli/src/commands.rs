@@ -285,6 +285,42 @@ pub fn predict(a: PredictArgs) -> Result<String> {
     Ok(format!("{} predictions{extra}, written to {}", pred.len(), a.out.display()))
 }
 
+/// The float width of `slipsense export`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FloatArg {
+    /// 4-byte floats, for an MCU without a double-precision FPU.
+    F32,
+    /// 8-byte floats: the library's estimates bit for bit.
+    F64,
+}
+
+#[derive(Args)]
+pub struct ExportArgs {
+    /// Model file (JSON) from `slipsense train`: an ANN, GBM or RF.
+    #[arg(long)]
+    model: PathBuf,
+    /// The export to write: the format of slipsense-core's `model` module (version 1).
+    #[arg(long)]
+    out: PathBuf,
+    /// Float width of the export.
+    #[arg(long, value_enum, default_value = "f32")]
+    float: FloatArg,
+}
+
+pub fn export(a: ExportArgs) -> Result<String> {
+    use slipsense::learn::export::{export, Float};
+    let est = Estimator::load(&a.model)?;
+    let float = match a.float {
+        FloatArg::F32 => Float::F32,
+        FloatArg::F64 => Float::F64,
+    };
+    let bytes = export(&est, float).with_context(|| format!("{}", a.model.display()))?;
+    let out = output_path(&a.out, &[&a.model])?;
+    slipsense::util::write_atomic(&out, |w| w.write_all(&bytes)).with_context(|| format!("{}", out.display()))?;
+    let name = est.hyperparameters.kind().name();
+    Ok(format!("{name} exported for the core ({} bytes, {:?}), written to {}", bytes.len(), a.float, a.out.display()))
+}
+
 #[derive(Args)]
 pub struct EvaluateArgs {
     /// Samples file (.csv or .parquet) with data sets 1-3 (the training rows for unseen and

@@ -42,6 +42,8 @@ enum Command {
     Train(commands::TrainArgs),
     /// Apply a model file to samples.
     Predict(commands::PredictArgs),
+    /// Export a model for a sensor's MCU (slipsense-core reads it in place).
+    Export(commands::ExportArgs),
     #[command(about = commands::evaluate_about())]
     Evaluate(commands::EvaluateArgs),
     /// The paper end to end on the built-in simulated campaign.
@@ -100,6 +102,7 @@ fn main() -> ExitCode {
         Command::Preprocess(a) => commands::preprocess(a),
         Command::Train(a) => commands::train(a),
         Command::Predict(a) => commands::predict(a),
+        Command::Export(a) => commands::export(a),
         Command::Evaluate(a) => commands::evaluate(a),
         Command::Reproduce(a) => commands::reproduce(a),
         Command::Analyze(a) => analyze::analyze(a),

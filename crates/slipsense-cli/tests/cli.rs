@@ -300,6 +300,17 @@ fn samples_and_models_carry_the_preprocess_config_and_predict_refuses_another() 
     assert_eq!(m["format_version"], 3);
     assert_eq!(m["preprocess"]["cutoff_hz"], 400.0);
 
+    // Exported for a sensor: the core's format, and a failed export leaves the good one.
+    let bin = d.path().join("m.bin");
+    let line = ok(&run(&["export", "--model", s(&model), "--out", s(&bin)]));
+    assert!(line.contains("rf exported for the core") && line.contains("F32"), "{line}");
+    let bytes = std::fs::read(&bin).unwrap();
+    assert_eq!(&bytes[..8], b"SLPSENSE");
+    assert_eq!(bytes[12], 4, "f32 by default");
+    let bad = write(d.path(), "bad.json", b"{\"format_version\": 3");
+    assert_fails_with(&run(&["export", "--model", s(&bad), "--out", s(&bin)]), "bad.json");
+    assert_eq!(std::fs::read(&bin).unwrap(), bytes);
+
     let pred = d.path().join("p.csv");
     let predict = |samples: &Path, model: &Path| {
         run(&["predict", "--model", s(model), "--samples", s(samples), "--out", s(&pred)])

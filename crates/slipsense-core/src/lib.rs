@@ -12,6 +12,8 @@
 //! - [`infer`]: a fitted model applied to one revolution's inputs: the ANN (R neuralnet's
 //!   `compute`), GBM and RF (their tree walks), and the min-max scaling around them, on
 //!   parameters the caller holds (slices, or a model exported to bytes).
+//! - [`model`]: an estimator exported for a sensor (`slipsense export`), read in place from its
+//!   bytes: the format, and its prediction.
 //! - [`exp`]: `e^x` of plain IEEE operations, the same bits on every CPU.
 
 #![no_std]
@@ -21,6 +23,7 @@
 pub mod exp;
 pub mod filter;
 pub mod infer;
+pub mod model;
 mod real;
 
 pub use real::Real;

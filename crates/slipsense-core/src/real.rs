@@ -73,6 +73,10 @@ pub trait Real:
     fn signum(self) -> Self;
     /// IEEE total order.
     fn total_cmp(&self, o: &Self) -> core::cmp::Ordering;
+    /// Bytes of one value.
+    const BYTES: usize;
+    /// The value of `BYTES` little-endian bytes (NaN for another length).
+    fn from_le(b: &[u8]) -> Self;
 }
 
 macro_rules! real {
@@ -151,6 +155,11 @@ macro_rules! real {
             #[inline(always)]
             fn total_cmp(&self, o: &Self) -> core::cmp::Ordering {
                 <$t>::total_cmp(self, o)
+            }
+            const BYTES: usize = core::mem::size_of::<$t>();
+            #[inline(always)]
+            fn from_le(b: &[u8]) -> Self {
+                b.try_into().map_or(<$t>::NAN, <$t>::from_le_bytes)
             }
         }
     };

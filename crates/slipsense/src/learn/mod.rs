@@ -19,6 +19,7 @@
 
 pub mod ann;
 mod exp;
+pub mod export;
 pub mod gbm;
 mod libsvm;
 pub mod model;
