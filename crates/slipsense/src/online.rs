@@ -74,10 +74,10 @@ use crate::recording::{first_step_down, first_where, Recording};
 /// The skip reasons, as batch counts them.
 pub use crate::revolution::SkipReason;
 use crate::revolution::{
-    encoder_quarter, local_period, local_period_encoder, median_of, median_step, neighbour_rate, overlaps,
-    window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found, Gaps,
-    Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter, RunMeta,
-    Scale, Scanner, Segment, Spurious, ANGLE_EPS_DEG,
+    encoder_quarter, insert_clip, local_period, local_period_encoder, median_of, median_step, neighbour_rate, overlaps,
+    scanner, window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found,
+    Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter,
+    RunMeta, Scale, Scanner, Segment, Spurious, ANGLE_EPS_DEG,
 };
 use crate::samples::{Sample, SampleSet};
 
@@ -387,9 +387,9 @@ struct Filter {
 /// Step 1: the raw scan (batch's [`Scanner`]) and the clipped runs that count.
 #[derive(Debug)]
 struct Raw {
-    scanner: Scanner,
+    scanner: Scanner<f64>,
     /// The scanner's clipped runs, until judged (scratch).
-    pending: Vec<Clip>,
+    pending: Vec<Clip<f64>>,
     /// Sorted, merged clipped runs (stream indices).
     clips: Vec<(usize, usize)>,
 }
@@ -418,7 +418,7 @@ impl Segments {
 /// Step 4's encoder unwrap, and how far the rolled angle is written.
 #[derive(Debug, Default)]
 struct Unwrapped {
-    unwrap: EncoderUnwrap,
+    unwrap: EncoderUnwrap<f64>,
     theta_done: usize,
 }
 
@@ -465,7 +465,7 @@ impl OnlinePreprocessor {
     pub fn new(cfg: &PreprocessConfig, meta: RunMeta) -> Result<OnlinePreprocessor, OnlineError> {
         let checked = cfg.check()?;
         let run = if meta.run.is_empty() { "stream".to_string() } else { meta.run.clone() };
-        let raw = Raw { scanner: Scanner::new(cfg, f64::NAN), pending: Vec::new(), clips: Vec::new() };
+        let raw = Raw { scanner: scanner(cfg, f64::NAN), pending: Vec::new(), clips: Vec::new() };
         Ok(OnlinePreprocessor {
             cfg: checked,
             meta,
@@ -740,7 +740,7 @@ impl OnlinePreprocessor {
         if !self.raw.pending.is_empty() {
             let extremes = self.clip_extremes();
             for c in self.raw.pending.drain(..) {
-                c.insert_into(&mut self.raw.clips, &extremes);
+                insert_clip(c, &mut self.raw.clips, &extremes);
             }
         }
     }

@@ -93,6 +93,10 @@ use crate::recording::{first_step_down, first_where, Recording, Series};
 /// The scalar features, now owned by [`crate::samples`] with the [`Sample`] they belong to.
 pub use crate::samples::Features;
 use crate::samples::{window_angles, Sample, N_ANGLES};
+/// Why a revolution gave no sample (the core's): what [`Skipped`] counts, and what the online
+/// path's skip events ([`crate::online::Event::Skip`]) name.
+pub use slipsense_core::SkipReason;
+pub(crate) use slipsense_core::{Bound, Outcome, Segment};
 
 mod passages;
 mod patch;
@@ -106,8 +110,8 @@ pub(crate) use passages::{window_samples, Detrend, Hysteresis};
 pub use passages::{Scale, BASELINE_S};
 pub(crate) use patch::{overlaps, ANGLE_EPS_DEG};
 pub(crate) use scan::median_step;
+pub(crate) use scan::{insert_clip, scanner, Bounds, Clip, EncoderUnwrap, Scanner};
 use scan::{max_step, scan, unwrap_encoder};
-pub(crate) use scan::{Bounds, Clip, EncoderUnwrap, Scanner};
 pub(crate) use window::neighbour_rate;
 
 /// At most this many samples enter the median time step and the passage scale (evenly strided).
@@ -365,91 +369,12 @@ pub enum PreprocessError {
     },
 }
 
-/// Why a revolution gave no sample: what [`Skipped`] counts, and what the online path's skip events
-/// ([`crate::online::Event::Skip`]) name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SkipReason {
-    /// No usable patch (no B/D, or a revolution without a passage).
-    NoPatch,
-    /// Patch width outside the configured range.
-    Width,
-    /// The revolution touches a time gap.
-    Gap,
-    /// The revolution holds clipped samples.
-    Saturation,
-    /// The revolution touches a non-finite sample.
-    Nan,
-}
-
-impl SkipReason {
-    /// The name used in `flag` (`skip:<name>`).
-    pub fn name(self) -> &'static str {
-        self.flag().strip_prefix("skip:").unwrap_or_default()
-    }
-
-    /// The `flag` of an estimate of a revolution skipped for this reason.
-    pub fn flag(self) -> &'static str {
-        match self {
-            SkipReason::NoPatch => "skip:no_patch",
-            SkipReason::Width => "skip:width",
-            SkipReason::Gap => "skip:gap",
-            SkipReason::Saturation => "skip:saturation",
-            SkipReason::Nan => "skip:nan",
-        }
-    }
-}
-
-/// What lies beyond a segment's end.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub(crate) enum Bound {
-    /// The recording's first or last sample.
-    #[default]
-    End,
-    /// A time gap.
-    Gap,
-    /// Non-finite samples.
-    Nan,
-    /// Online: the samples so far of a segment still running (a span that reaches it is not in
-    /// yet; a revolution is refined only once its span is).
-    Open,
-}
-
-impl Bound {
-    /// The outcome for a revolution whose span crosses this boundary.
-    fn outcome(self) -> Outcome {
-        match self {
-            Bound::End => Outcome::Edge,
-            Bound::Gap => Outcome::Skip(SkipReason::Gap),
-            Bound::Nan => Outcome::Skip(SkipReason::Nan),
-            Bound::Open => Outcome::Skip(SkipReason::NoPatch),
-        }
-    }
-}
-
-/// A contiguous stretch of finite samples without gaps: `[a, b)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Segment {
-    pub(crate) a: usize,
-    pub(crate) b: usize,
-    pub(crate) left: Bound,
-    pub(crate) right: Bound,
-}
-
-/// What became of a revolution that gave no sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) enum Outcome {
-    /// Incomplete, at the recording's start or end: neither a sample nor a skip.
-    Edge,
-    /// Skipped, for this reason.
-    Skip(SkipReason),
-}
-
-impl Outcome {
-    /// Count it: as `edge`, or as a skip.
-    fn count(self, skipped: &mut Skipped, edge: &mut usize) {
-        match self {
+impl Skipped {
+    /// Count an outcome: as `edge`, or as a skip.
+    fn count_outcome(&mut self, o: Outcome, edge: &mut usize) {
+        match o {
             Outcome::Edge => *edge += 1,
-            Outcome::Skip(r) => skipped.count(r),
+            Outcome::Skip(r) => self.count(r),
         }
     }
 }
@@ -682,7 +607,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
         let refined = match cand.refined {
             Some(Ok(r)) => r,
             Some(Err(o)) => {
-                o.count(&mut skipped, &mut edge);
+                skipped.count_outcome(o, &mut edge);
                 continue;
             }
             None => {
@@ -704,7 +629,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
                 samples.push(sample);
                 patches.push(patch);
             }
-            Err(o) => o.count(&mut skipped, &mut edge),
+            Err(o) => skipped.count_outcome(o, &mut edge),
         }
     }
     if samples.is_empty() && skipped.total() == 0 {
