@@ -10,6 +10,7 @@
 //!
 //! - [`scan`]: step 1 on raw samples (validity, gaps, clipping, the segments' bounds) and
 //!   step 4's encoder unwrap.
+//! - [`passages`]: steps 3 and 4, the patch passages and the revolutions they count.
 //! - [`filter`]: step 2, the zero-phase low-pass (scipy `sosfiltfilt`), whole or streamed.
 //! - [`infer`]: a fitted model applied to one revolution's inputs: the ANN (R neuralnet's
 //!   `compute`), GBM and RF (their tree walks), and the min-max scaling around them, on
@@ -26,6 +27,7 @@ pub mod exp;
 pub mod filter;
 pub mod infer;
 pub mod model;
+pub mod passages;
 mod real;
 pub mod scan;
 

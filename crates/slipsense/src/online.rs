@@ -74,9 +74,9 @@ use crate::recording::{first_step_down, first_where, Recording};
 /// The skip reasons, as batch counts them.
 pub use crate::revolution::SkipReason;
 use crate::revolution::{
-    encoder_quarter, insert_clip, local_period, local_period_encoder, median_of, median_step, neighbour_rate, overlaps,
-    scanner, window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap, Found,
-    Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter,
+    detrend, encoder_quarter, insert_clip, local_period, local_period_encoder, median_of, median_step, neighbour_rate,
+    overlaps, scanner, window_samples, Bound, Bounds, Calibration, Candidate, Channels, Clip, Detrend, EncoderUnwrap,
+    Found, Gaps, Hysteresis, Labels, Outcome, PreprocessConfig, Preprocessor, Refined, RevolutionAt, RevolutionCounter,
     RunMeta, Scale, Scanner, Segment, Spurious, ANGLE_EPS_DEG,
 };
 use crate::samples::{Sample, SampleSet};
@@ -653,7 +653,7 @@ impl OnlinePreprocessor {
             self.filter.zi = dsp::sosfilt_zi(&cal.sos);
             self.filter.padlen = dsp::padlen(&cal.sos);
             self.filter.margin = dsp::margin(&cal.sos);
-            self.passages.detrend = Detrend::new(window_samples(cal.dt));
+            self.passages.detrend = detrend(window_samples(cal.dt));
             self.raw.scanner.set_gap_dt(cal.dt * self.cfg.gap_factor);
             self.pre = Some(Preprocessor::new(self.cfg.clone(), cal));
             from = self.buf.base;

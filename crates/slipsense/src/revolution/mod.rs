@@ -103,10 +103,10 @@ mod patch;
 mod scan;
 mod window;
 use passages::find_passages;
+pub(crate) use passages::{detrend, median_of, window_samples, Detrend, Hysteresis, Refined};
 pub(crate) use passages::{
     encoder_quarter, local_period, local_period_encoder, Candidate, Found, RevolutionCounter, Spurious,
 };
-pub(crate) use passages::{window_samples, Detrend, Hysteresis};
 pub use passages::{Scale, BASELINE_S};
 pub(crate) use patch::{overlaps, ANGLE_EPS_DEG};
 pub(crate) use scan::median_step;
@@ -481,7 +481,7 @@ pub fn preprocess(rec: &Recording, meta: &RunMeta, cfg: &PreprocessConfig) -> Re
 
     // 3. Passages: dips below az's moving mean (passages.rs).
     let mut dz = vec![f64::NAN; n];
-    let mut detrend = Detrend::new(window_samples(dt));
+    let mut detrend = detrend(window_samples(dt));
     for s in &segments {
         let mut at = s.a;
         let mut put = |d: f64| {
@@ -693,18 +693,6 @@ pub(crate) struct Channels<'a> {
     pub theta: Option<&'a [f64]>,
 }
 
-/// A revolution's span and its refined B and D: what [`Preprocessor::refine`] finds.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Refined {
-    /// The span `[lo, hi]`, inclusive.
-    pub lo: usize,
-    pub hi: usize,
-    pub t_b: f64,
-    pub t_d: f64,
-    /// The patch centre `(t_B + t_D)/2`, s.
-    pub t_c: f64,
-}
-
 /// What the angle, window and label steps need to know of a revolution besides its span.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct RevolutionAt {
@@ -761,21 +749,6 @@ impl Preprocessor {
 /// The median (the mean of the two middle values for an even count); NaN for no values.
 fn median(mut v: Vec<f64>) -> f64 {
     median_of(&mut v)
-}
-
-/// The median of `v` (reordered in place; the mean of the two middle values for an even count),
-/// NaN for none. Shared with the online path, whose running medians must equal batch's.
-pub(crate) fn median_of(v: &mut [f64]) -> f64 {
-    let n = v.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    let (_, &mut hi, _) = v.select_nth_unstable_by(n / 2, f64::total_cmp);
-    if n % 2 == 1 {
-        return hi;
-    }
-    let lo = v[..n / 2].iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    0.5 * (lo + hi)
 }
 
 fn series_median(s: &Series) -> Option<f64> {
