@@ -17,6 +17,7 @@
 //!   parameters the caller holds (slices, or a model exported to bytes).
 //! - [`model`]: an estimator exported for a sensor (`slipsense export`), read in place from its
 //!   bytes: the format, and its prediction.
+//! - [`numeric`]: parabola vertices, sub-sample extremes, argmax/argmin, least-squares parabolas.
 //! - [`exp`]: `e^x` of plain IEEE operations, the same bits on every CPU.
 
 #![no_std]
@@ -27,6 +28,7 @@ pub mod exp;
 pub mod filter;
 pub mod infer;
 pub mod model;
+pub mod numeric;
 pub mod passages;
 mod real;
 pub mod scan;

@@ -69,6 +69,8 @@ pub trait Real:
     fn max(self, o: Self) -> Self;
     /// The smaller (NaN-ignoring, as `f64::min`).
     fn min(self, o: Self) -> Self;
+    /// `self` within `[lo, hi]` (NaN stays NaN, as `f64::clamp`).
+    fn clamp(self, lo: Self, hi: Self) -> Self;
     /// 1 for positive (and +0), -1 for negative (and -0), NaN for NaN.
     fn signum(self) -> Self;
     /// IEEE total order.
@@ -147,6 +149,10 @@ macro_rules! real {
             #[inline(always)]
             fn min(self, o: Self) -> Self {
                 <$t>::min(self, o)
+            }
+            #[inline(always)]
+            fn clamp(self, lo: Self, hi: Self) -> Self {
+                <$t>::clamp(self, lo, hi)
             }
             #[inline(always)]
             fn signum(self) -> Self {
