@@ -11,6 +11,7 @@
 //! - [`scan`]: step 1 on raw samples (validity, gaps, clipping, the segments' bounds) and
 //!   step 4's encoder unwrap.
 //! - [`passages`]: steps 3 and 4, the patch passages and the revolutions they count.
+//! - [`patch`]: step 5, a revolution's span, saturation, and points B and D of `v_z`.
 //! - [`filter`]: step 2, the zero-phase low-pass (scipy `sosfiltfilt`), whole or streamed.
 //! - [`infer`]: a fitted model applied to one revolution's inputs: the ANN (R neuralnet's
 //!   `compute`), GBM and RF (their tree walks), and the min-max scaling around them, on
@@ -30,6 +31,7 @@ pub mod infer;
 pub mod model;
 pub mod numeric;
 pub mod passages;
+pub mod patch;
 mod real;
 pub mod scan;
 

@@ -685,13 +685,7 @@ pub struct Preprocessor {
 /// The filtered channels and time of a stretch of samples (the whole recording in batch, the
 /// buffer online); the steps' indices are into these slices. `theta` is the rolled, unwrapped
 /// encoder angle, if any.
-pub(crate) struct Channels<'a> {
-    pub t: &'a [f64],
-    pub fx: &'a [f64],
-    pub fy: &'a [f64],
-    pub fz: &'a [f64],
-    pub theta: Option<&'a [f64]>,
-}
+pub(crate) type Channels<'a> = slipsense_core::patch::Channels<'a, f64>;
 
 /// What the angle, window and label steps need to know of a revolution besides its span.
 #[derive(Debug, Clone, Copy)]
