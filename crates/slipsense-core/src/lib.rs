@@ -12,6 +12,7 @@
 //!   step 4's encoder unwrap.
 //! - [`passages`]: steps 3 and 4, the patch passages and the revolutions they count.
 //! - [`patch`]: step 5, a revolution's span, saturation, and points B and D of `v_z`.
+//! - [`window`]: steps 6-8, the angle model, the width check, the window and the features.
 //! - [`filter`]: step 2, the zero-phase low-pass (scipy `sosfiltfilt`), whole or streamed.
 //! - [`infer`]: a fitted model applied to one revolution's inputs: the ANN (R neuralnet's
 //!   `compute`), GBM and RF (their tree walks), and the min-max scaling around them, on
@@ -34,6 +35,7 @@ pub mod passages;
 pub mod patch;
 mod real;
 pub mod scan;
+pub mod window;
 
 pub use real::Real;
 

@@ -23,22 +23,9 @@ pub fn window_angles(half_deg: f64) -> [f64; N_ANGLES] {
     std::array::from_fn(|i| -half_deg + (i as f64 + 0.5) * step)
 }
 
-/// Scalar features of a revolution's `az` window (paper section III; METHOD.md §7).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Features {
-    /// Minimum filtered `az` in the window, g.
-    pub z_min: f64,
-    /// Maximum filtered `az` on the leading side (negative angles), g.
-    pub z_lp: f64,
-    /// Maximum filtered `az` on the trailing side (positive angles), g.
-    pub z_tp: f64,
-    /// `z_lp - z_tp`, g.
-    pub z_diff: f64,
-    /// Patch width D - B, deg.
-    pub patch_deg: f64,
-    /// Patch length in time, `t_D - t_B`, s.
-    pub patch_s: f64,
-}
+/// Scalar features of a revolution's `az` window (paper section III; METHOD.md §7): the core's
+/// ([`slipsense_core::window::Features`]), in `f64`.
+pub type Features = slipsense_core::window::Features<f64>;
 
 /// One revolution's sample (`Default`: an empty row, all zeros, to be filled).
 #[derive(Debug, Clone, PartialEq, Default)]

@@ -688,20 +688,7 @@ pub struct Preprocessor {
 pub(crate) type Channels<'a> = slipsense_core::patch::Channels<'a, f64>;
 
 /// What the angle, window and label steps need to know of a revolution besides its span.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct RevolutionAt {
-    /// Coarse centre (the passage's minimum).
-    pub c: usize,
-    /// Its segment.
-    pub seg: Segment,
-    /// Revolution index.
-    pub rev: usize,
-    /// Local period, s.
-    pub period_s: f64,
-    /// Without an encoder: the angular rates before and after the centre (deg/s) from the
-    /// neighbouring centres, where those are in the same segment and refined ([`neighbour_rate`]).
-    pub rates: (Option<f64>, Option<f64>),
-}
+pub(crate) type RevolutionAt = slipsense_core::window::RevolutionAt<f64>;
 
 /// The run's identity and labels, copied into every sample.
 pub(crate) struct Labels<'a> {
