@@ -112,6 +112,14 @@ fn scratch_of<T>(scratch: &mut [T], n: usize) -> Result<&mut [T], FilterError> {
     scratch.get_mut(..n).ok_or(FilterError::LengthMismatch { input: n, output: len })
 }
 
+/// The three channels' common length, or the error naming the first that differs.
+fn common_len(lens: [usize; 3]) -> Result<usize, FilterError> {
+    match lens.iter().find(|&&l| l != lens[0]) {
+        Some(&bad) => Err(FilterError::LengthMismatch { input: lens[0], output: bad }),
+        None => Ok(lens[0]),
+    }
+}
+
 fn same_len(expected: usize, given: usize) -> Result<(), FilterError> {
     if expected == given {
         Ok(())
@@ -465,10 +473,7 @@ pub fn filtfilt3_forward<R: Real>(
     simd: Simd,
 ) -> Result<(), FilterError> {
     check(sos)?;
-    let n = x[0].len();
-    if let Some(bad) = x.iter().map(|c| c.len()).find(|&l| l != n) {
-        return Err(FilterError::LengthMismatch { input: n, output: bad });
-    }
+    let n = common_len(x.map(<[R]>::len))?;
     let pl = padlen(sos);
     if n <= pl {
         return Err(FilterError::TooShort { len: n, padlen: pl });
@@ -503,10 +508,7 @@ pub fn filtfilt3_backward<R: Real>(
     simd: Simd,
 ) -> Result<(), FilterError> {
     check(sos)?;
-    let n = out[0].len();
-    if let Some(bad) = out.iter().map(|c| c.len()).find(|&l| l != n) {
-        return Err(FilterError::LengthMismatch { input: n, output: bad });
-    }
+    common_len([out[0].len(), out[1].len(), out[2].len()])?;
     let pl = padlen(sos);
     let right = scratch_of(right, pl)?;
     let mut zi = [[R::ZERO; 2]; 2];

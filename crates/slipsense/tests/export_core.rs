@@ -3,44 +3,22 @@
 //! stated tolerance in `f32`; an SVR, a truncated export, another version or another float
 //! width is refused.
 
-use std::path::Path;
+mod fixture_support;
 
 use slipsense::learn::export::{export, Float};
 use slipsense::learn::model::{input_matrix, Estimator, Hyperparameters, RegressorKind};
-use slipsense::samples::{InputSet, Sample, SampleSet, N_ANGLES};
+use slipsense::samples::{InputSet, SampleSet};
 use slipsense_core::model::{Kind, Model, ModelError};
 
-/// The reference regression fixture (20 inputs in [0, 1], target y) as samples whose az window
-/// holds the inputs; ax holds a transform of them.
-fn fixture_samples(file: &str) -> SampleSet {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(file);
-    let text = std::fs::read_to_string(path).unwrap();
-    let rows = text
-        .lines()
-        .skip(1)
-        .filter(|l| !l.trim().is_empty())
-        .enumerate()
-        .map(|(i, line)| {
-            let v: Vec<f64> = line.split(',').map(|f| f.parse().unwrap()).collect();
-            Sample {
-                run: "fixture".to_string(),
-                dataset: Some(1),
-                revolution: i,
-                t_s: i as f64 * 0.1,
-                omega_rad_s: 50.0,
-                vx_kmh: 60.0,
-                fz_n: 4020.0,
-                mu: None,
-                slip: Some(v[N_ANGLES]),
-                fx_n: None,
-                ax: std::array::from_fn(|k| (3.0 * v[k]).sin()),
-                ay: std::array::from_fn(|k| v[(k + 7) % N_ANGLES] * v[k]),
-                az: std::array::from_fn(|k| v[k]),
-                features: None,
-            }
-        })
-        .collect();
-    SampleSet { rows, preprocess: None, plan: None }
+/// The regression fixture (400 rows): the first 300 to fit, the last 100 to predict. Its ax
+/// holds a transform of the inputs, so that a two-axis input set has data.
+fn fixture() -> (SampleSet, SampleSet) {
+    let mut all = fixture_support::samples();
+    for s in &mut all.rows {
+        s.ax = s.az.map(|v| (3.0 * v).sin());
+    }
+    let test = SampleSet { rows: all.rows.split_off(300), preprocess: None, plan: None };
+    (all, test)
 }
 
 fn fitted(kind: RegressorKind, inputs: InputSet) -> Estimator {
@@ -51,14 +29,14 @@ fn fitted(kind: RegressorKind, inputs: InputSet) -> Estimator {
         RegressorKind::Rf => h.set("trees", "60").unwrap(),
         _ => {}
     }
-    let train = fixture_samples("regression_train.csv");
+    let (train, _) = fixture();
     let rows: Vec<usize> = (0..train.rows.len()).collect();
     Estimator::fit(&train, &rows, &h, inputs, 7).unwrap()
 }
 
 #[test]
 fn every_exported_regressor_gives_predicts_estimates() {
-    let test = fixture_samples("regression_test.csv");
+    let (_, test) = fixture();
     let rows: Vec<usize> = (0..test.rows.len()).collect();
     for (kind, inputs, core_kind) in [
         (RegressorKind::Ann, InputSet::Az, Kind::Ann),
